@@ -1,0 +1,125 @@
+"""One closed-loop run: measure -> solve -> apply -> step -> record, a pure function of a RunSpec.
+
+Each step k:
+1. measure: the true pose plus N(0, sigma^2) on x and y (localisation noise);
+2. stop if the measured pose is within both goal tolerances, or if max_time_s is used up;
+3. solve the OCP from the measured pose, warm-started from the shifted previous plan;
+   if the solver fails, apply the shifted previous plan instead (zero control if there is none);
+4. apply u_0 * (1 + control_rel * N(0, 1)) per component (control noise) to the true plant.
+
+All randomness comes from two numpy Generators spawned from SeedSequence(spec.seed), so the same
+spec gives the same trajectory on any worker, in any order. Only the timing fields vary.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .metrics import compute_metrics
+from .nmpc import Structure, get_controller, shifted
+from .plant import KinematicPlant
+from .scenario import RunSpec
+from .vehicle import wrap_angle
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Samples k = 0..K of the true and measured pose; controls and solver data per solved step."""
+
+    dt_s: float
+    true_states: np.ndarray  # (K+1, 3)
+    measured_states: np.ndarray  # (K+1, 3)
+    commanded: np.ndarray  # (K, 2) u_0 of the plan that was applied
+    applied: np.ndarray  # (K, 2) after control noise
+    solve_times: np.ndarray  # (K,)
+    iterations: np.ndarray  # (K,)
+    solver_success: np.ndarray  # (K,) bool
+    reached: bool
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.arange(len(self.true_states)) * self.dt_s
+
+    def as_arrays(self) -> dict[str, np.ndarray]:
+        return {name: np.asarray(getattr(self, name)) for name in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True)
+class RunResult:
+    spec: RunSpec
+    metrics: dict
+    trajectory: Trajectory
+
+
+def goal_reached(measured: np.ndarray, spec: RunSpec) -> bool:
+    target = spec.target
+    return (
+        np.hypot(measured[0] - target[0], measured[1] - target[1]) <= spec.stop.goal_position_tol_m
+        and abs(wrap_angle(measured[2] - target[2])) <= spec.stop.goal_rotation_tol_rad
+    )
+
+
+def simulate(spec: RunSpec) -> RunResult:
+    """Run one closed loop of `spec` to the goal or the time limit and compute its metrics."""
+    controller, built_now = get_controller(Structure.of(spec))
+    build_time = controller.build_time_s if built_now else 0.0
+
+    localisation_rng, control_rng = (
+        np.random.default_rng(seed) for seed in np.random.SeedSequence(spec.seed).spawn(2)
+    )
+    plant = KinematicPlant.of(spec.plant)
+    target = np.asarray(spec.target, dtype=float)
+    obstacles = np.array(
+        [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
+    ).reshape(-1, 3)
+
+    state = np.asarray(spec.start, dtype=float)
+    true_states, measured_states = [state.copy()], []
+    commanded, applied, solve_times, iterations, success = [], [], [], [], []
+    previous_plan, reached = None, False
+
+    started = time.perf_counter()
+    for k in range(spec.max_steps + 1):
+        measured = state.copy()
+        measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
+        measured_states.append(measured)
+        if goal_reached(measured, spec):
+            reached = True
+            break
+        if k == spec.max_steps:
+            break
+        guess = shifted(previous_plan) if (previous_plan is not None and spec.controller.warm_start) else None
+        plan = controller.solve(measured, target, obstacles, spec.vehicle, guess)
+        if plan.success:
+            controls = plan.controls
+        elif previous_plan is not None:
+            controls = shifted(previous_plan)
+        else:
+            controls = np.zeros_like(plan.controls)
+        previous_plan = controls
+        u = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
+        state = plant.step(state, u, spec.dt_s)
+
+        true_states.append(state.copy())
+        commanded.append(controls[0])
+        applied.append(u)
+        solve_times.append(plan.solve_time_s)
+        iterations.append(plan.iterations)
+        success.append(plan.success)
+    wall_time = time.perf_counter() - started
+
+    trajectory = Trajectory(
+        dt_s=spec.dt_s,
+        true_states=np.array(true_states),
+        measured_states=np.array(measured_states),
+        commanded=np.array(commanded).reshape(-1, 2),
+        applied=np.array(applied).reshape(-1, 2),
+        solve_times=np.array(solve_times, dtype=float),
+        iterations=np.array(iterations, dtype=int),
+        solver_success=np.array(success, dtype=bool),
+        reached=reached,
+    )
+    return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time), trajectory)

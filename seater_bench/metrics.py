@@ -1,0 +1,130 @@
+"""Every metric of a run and the pass/fail rule, each defined once (formulas also in README).
+
+Notation: p_k = (x_k, y_k) true position at sample k, theta_k true heading, (x^r, y^r, theta^r)
+the target, wrap(.) to (-pi, pi], t_k^solve the wall-clock time of the k-th solver call.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scenario import RunSpec
+from .vehicle import wrap_angle
+
+
+def position_error(state: np.ndarray, target) -> float:
+    """Euclidean position error: || p_final - (x^r, y^r) ||_2 on the true final state."""
+    return float(math.hypot(state[0] - target[0], state[1] - target[1]))
+
+
+def rotation_error(state: np.ndarray, target) -> float:
+    """Rotation error: | wrap(theta_final - theta^r) |, in [0, pi]."""
+    return abs(wrap_angle(state[2] - target[2]))
+
+
+def polyline_distance(points: np.ndarray, centre) -> float:
+    """Minimum distance from `centre` to the polyline through `points` (K, 2), segments included.
+
+    For segment a->b the closest point is a + s (b - a) with s = clip(((c - a).(b - a)) / |b - a|^2, 0, 1).
+    Measured along segments because the keep-out constraint holds only at samples: a path can cut a
+    corner of an obstacle between two samples.
+    """
+    points = np.asarray(points, dtype=float)[:, :2]
+    centre = np.asarray(centre, dtype=float)[:2]
+    if len(points) == 1:
+        return float(np.linalg.norm(points[0] - centre))
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    s = np.einsum("ij,ij->i", centre - a, ab) / np.where(length2 > 0, length2, 1.0)
+    closest = a + np.clip(s, 0.0, 1.0)[:, None] * ab
+    return float(np.min(np.linalg.norm(closest - centre, axis=1)))
+
+
+def obstacle_distances(path: np.ndarray, spec: RunSpec) -> tuple[list[float], list[float]]:
+    """Per obstacle j: centre-to-centre distance d_j = polyline_distance(path, c_j) (the paper's
+    "Minimum Euclidean Obstacle") and body clearance d_j - r_robot - r_j (< 0 means collision)."""
+    centres = [polyline_distance(path, (o.x, o.y)) for o in spec.obstacles]
+    clearances = [d - spec.vehicle.radius_m - o.diameter_m / 2 for d, o in zip(centres, spec.obstacles)]
+    return centres, clearances
+
+
+def timing_stats(solve_times: np.ndarray) -> dict[str, float]:
+    """max, median and 95th percentile (numpy 'linear') of the per-step solve times t_k^solve."""
+    if len(solve_times) == 0:
+        return {"solve_time_max_s": 0.0, "solve_time_median_s": 0.0, "solve_time_p95_s": 0.0}
+    return {
+        "solve_time_max_s": float(np.max(solve_times)),
+        "solve_time_median_s": float(np.median(solve_times)),
+        "solve_time_p95_s": float(np.percentile(solve_times, 95)),
+    }
+
+
+# Metrics that depend on wall-clock time; everything else is deterministic for a spec.
+TIMING_METRICS = (
+    "wall_time_s",
+    "solve_time_total_s",
+    "solve_time_max_s",
+    "solve_time_median_s",
+    "solve_time_p95_s",
+    "solver_build_time_s",
+)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    passed: bool
+    reasons: tuple[str, ...]  # the thresholds that failed, empty when passed
+
+
+def verdict(metrics: dict, spec: RunSpec) -> Verdict:
+    """Pass iff every enabled threshold holds:
+    position_error_m <= position threshold, rotation_error_rad <= rotation threshold,
+    solve_time_max_s < fraction * dt (real time), goal reached before max_time_s,
+    no collision (min body clearance >= 0, measured continuously)."""
+    t = spec.thresholds
+    reasons = []
+    if not metrics["position_error_m"] <= t.position_error_m:
+        reasons.append("position")
+    if not metrics["rotation_error_rad"] <= t.rotation_error_rad:
+        reasons.append("rotation")
+    if not metrics["solve_time_max_s"] < t.max_solve_fraction_of_dt * spec.dt_s:
+        reasons.append("real_time")
+    if t.require_goal_reached and not metrics["reached"]:
+        reasons.append("not_reached")
+    if t.require_no_collision and metrics["min_clearance_m"] < 0:
+        reasons.append("collision")
+    return Verdict(not reasons, tuple(reasons))
+
+
+def compute_metrics(spec: RunSpec, trajectory, wall_time_s: float, build_time_s: float) -> dict:
+    """All metrics of one finished closed loop (see the README for each definition)."""
+    final = trajectory.true_states[-1]
+    centres, clearances = obstacle_distances(trajectory.true_states, spec)
+    steps = len(trajectory.solve_times)
+    metrics = {
+        "position_error_m": position_error(final, spec.target),
+        "rotation_error_rad": rotation_error(final, spec.target),
+        "reached": bool(trajectory.reached),
+        "steps": steps,
+        "sim_time_s": steps * spec.dt_s,
+        "time_to_goal_s": steps * spec.dt_s if trajectory.reached else math.nan,
+        "solver_failures": int(np.sum(~trajectory.solver_success)),
+        "solver_iterations_total": int(np.sum(trajectory.iterations)),
+        "min_clearance_m": min(clearances, default=math.inf),
+        "min_obstacle_distance_m": min(centres, default=math.inf),
+        "wall_time_s": wall_time_s,
+        "solve_time_total_s": float(np.sum(trajectory.solve_times)),
+        "solver_build_time_s": build_time_s,
+        **timing_stats(trajectory.solve_times),
+    }
+    for j, (centre, clearance) in enumerate(zip(centres, clearances)):
+        metrics[f"obstacle_{j}_distance_m"] = centre
+        metrics[f"obstacle_{j}_clearance_m"] = clearance
+    result = verdict(metrics, spec)
+    metrics["passed"] = result.passed
+    metrics["fail_reasons"] = ";".join(result.reasons)
+    return metrics

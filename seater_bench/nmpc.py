@@ -1,0 +1,137 @@
+"""The paper's NMPC (eq. 4-8), transcribed as an NLP and solved with CasADi.
+
+Single shooting: the decision vector is w = [u_0, ..., u_{N-1}] only; the predicted states are
+rolled out symbolically from the measured state with the Euler model (eq. 3). Stage cost
+l = ||x_k - x^r||_Q^2 + ||u_k||_R^2 summed over k = 0..N-1 (heading error wrapped), plus an
+optional terminal cost on x_N. Obstacles are circular keep-outs on the predicted positions.
+
+Two deliberate departures from a literal reading of the paper:
+- the obstacle constraint is imposed on x_1..x_N, not x_0: x_0 is the measured state, a
+  constant, and localisation noise could put it inside a keep-out, making every NLP infeasible;
+- it is written squared, (x - x_ob)^2 + (y - y_ob)^2 - r^2 >= 0, which is equivalent for r > 0
+  and, unlike sqrt(.), differentiable where the distance is zero.
+
+Start pose, target and obstacle positions/radii are NLP parameters, so one built solver serves
+every run with the same structure. Built solvers live in one per-process cache (`get_controller`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .scenario import Controller, RunSpec, Vehicle
+from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi, wrap_angle_casadi
+
+# IPOPT statuses that leave a plan we apply as it is.
+_ACCEPTED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+_QUIET_IPOPT = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What fixes the shape of the NLP; one built solver per distinct Structure."""
+
+    dt_s: float
+    horizon: int
+    n_obstacles: int
+    controller: Controller
+
+    @classmethod
+    def of(cls, spec: RunSpec) -> Structure:
+        return cls(spec.dt_s, spec.horizon, len(spec.obstacles), spec.controller)
+
+
+@dataclass(frozen=True)
+class Plan:
+    controls: np.ndarray  # (N, 2): u_0..u_{N-1}
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float  # wall clock of the solver call only
+
+
+def _stage_error(state, target):
+    error = state - target
+    return ca.vertcat(error[0], error[1], wrap_angle_casadi(error[2]))
+
+
+def _single_shooting(structure: Structure):
+    """Decision vector, cost, constraints and parameter vector of the single-shooting NLP."""
+    n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
+    U = ca.SX.sym("U", CONTROL_DIM, n)
+    P = ca.SX.sym("P", 2 * STATE_DIM + 3 * n_obs)  # x0, target, (x, y, keep-out radius) per obstacle
+    x0, target = P[0:3], P[3:6]
+    obstacles = ca.reshape(P[6:], 3, n_obs)
+    Q, R = ca.diag(ca.DM(cfg.Q)), ca.diag(ca.DM(cfg.R))
+
+    state, cost, constraints = x0, 0, []
+    for k in range(n):
+        error = _stage_error(state, target)
+        cost += ca.mtimes([error.T, Q, error]) + ca.mtimes([U[:, k].T, R, U[:, k]])
+        state = euler_step(state, U[:, k], structure.dt_s, rate=rate_casadi)
+        for j in range(n_obs):
+            ox, oy, radius = obstacles[0, j], obstacles[1, j], obstacles[2, j]
+            constraints.append((state[0] - ox) ** 2 + (state[1] - oy) ** 2 - radius**2)
+    if cfg.terminal_Q is not None:
+        error = _stage_error(state, target)
+        cost += ca.mtimes([error.T, ca.diag(ca.DM(cfg.terminal_Q)), error])
+    return ca.reshape(U, -1, 1), cost, ca.vertcat(*constraints), P
+
+
+class NMPCController:
+    """A built NLP solver for one Structure; `solve` answers one OCP."""
+
+    def __init__(self, structure: Structure):
+        self.structure = structure
+        started = time.perf_counter()
+        w, cost, g, p = _single_shooting(structure)
+        options = {**_QUIET_IPOPT, **{f"ipopt.{k}": v for k, v in structure.controller.solver_options}}
+        self._solver = ca.nlpsol("nmpc", "ipopt", {"x": w, "f": cost, "g": g, "p": p}, options)
+        self._n_constraints = g.shape[0]
+        self.build_time_s = time.perf_counter() - started
+
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+    ) -> Plan:
+        """Solve the OCP from `measured`; obstacles is (n, 3): x, y, keep-out radius."""
+        n = self.structure.horizon
+        lower = np.tile([vehicle.v_min_mps, -vehicle.omega_max_radps], n)
+        upper = np.tile([vehicle.v_max_mps, vehicle.omega_max_radps], n)
+        guess = np.zeros(2 * n) if initial_guess is None else np.asarray(initial_guess).reshape(-1)
+        params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
+        started = time.perf_counter()
+        solution = self._solver(
+            x0=guess, p=params, lbx=lower, ubx=upper, lbg=0.0, ubg=np.inf if self._n_constraints else 0.0
+        )
+        elapsed = time.perf_counter() - started
+        stats = self._solver.stats()
+        status = stats["return_status"]
+        controls = np.asarray(solution["x"]).reshape(n, CONTROL_DIM)
+        return Plan(controls, status in _ACCEPTED, status, int(stats.get("iter_count", -1)), elapsed)
+
+
+_CONTROLLERS: dict[Structure, NMPCController] = {}
+
+
+def get_controller(structure: Structure) -> tuple[NMPCController, bool]:
+    """The per-process solver cache: build once per Structure, reuse for every later run.
+
+    Returns the controller and whether this call built it (so its build time is charged once)."""
+    built_now = structure not in _CONTROLLERS
+    if built_now:
+        _CONTROLLERS[structure] = NMPCController(structure)
+    return _CONTROLLERS[structure], built_now
+
+
+def shifted(controls: np.ndarray) -> np.ndarray:
+    """The previous plan moved one step forward, its last control repeated (warm start, fallback)."""
+    return np.vstack([controls[1:], controls[-1:]])

@@ -1,0 +1,375 @@
+"""Scenario files: schema, loading with precise errors, and expansion into run specs.
+
+A scenario YAML describes a study (a grid of dt x N, targets, seeds); `expand` turns it into
+frozen `RunSpec`s, one closed loop each. A `RunSpec` holds every field that changes the outcome
+of a run, and its `run_id` is a content hash of them, so a changed spec is a new run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from pathlib import Path
+from typing import Annotated, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .errors import SeaterBenchError
+
+# Bump when a change to the simulation changes results for the same spec: it is part of run_id,
+# so cached results from an older model are never reused as if they were current.
+MODEL_VERSION = "1"
+
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+Pose = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+
+
+class Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Vehicle(Frozen):
+    """Vehicle footprint and input limits.
+
+    The limits are not in the paper; they are those of the CasADi MPC tutorial that the paper's
+    weights Q = diag(1, 5, 0.1), R = diag(0.5, 0.05) come from.
+    """
+
+    diameter_m: PositiveFloat = 0.3
+    v_min_mps: FiniteFloat = -0.6
+    v_max_mps: PositiveFloat = 0.6
+    omega_max_radps: PositiveFloat = math.pi / 4  # symmetric bound: |omega| <= omega_max
+
+    @model_validator(mode="after")
+    def _v_range(self):
+        if self.v_min_mps >= self.v_max_mps:
+            raise ValueError("v_min_mps must be below v_max_mps")
+        return self
+
+    @property
+    def radius_m(self) -> float:
+        return self.diameter_m / 2
+
+
+class Controller(Frozen):
+    """The NMPC: transcription, weights, solver and its options, warm start."""
+
+    transcription: Literal["single_shooting"] = "single_shooting"
+    Q: tuple[NonNegativeFloat, NonNegativeFloat, NonNegativeFloat] = (1.0, 5.0, 0.1)
+    R: tuple[NonNegativeFloat, NonNegativeFloat] = (0.5, 0.05)
+    terminal_Q: tuple[NonNegativeFloat, NonNegativeFloat, NonNegativeFloat] | None = None
+    solver: Literal["ipopt"] = "ipopt"
+    # Written as a mapping in YAML; kept as sorted (key, value) pairs so that the model stays
+    # hashable and the same options in another order give the same run_id.
+    solver_options: tuple[tuple[str, str | int | float | bool], ...] = ()
+    warm_start: bool = True
+
+    @field_validator("solver_options", mode="before")
+    @classmethod
+    def _sorted_pairs(cls, options):
+        if isinstance(options, dict):
+            return tuple(sorted(options.items()))
+        if isinstance(options, (list, tuple)):
+            return options
+        raise ValueError("expected a mapping of solver option names to values")
+
+
+class Case(Frozen):
+    dt_s: PositiveFloat
+    horizon: Annotated[int, Field(ge=1)]
+
+
+class Grid(Frozen):
+    """Either the full product dt_s x horizon, or an explicit list of cases (or both: union)."""
+
+    dt_s: list[PositiveFloat] = Field(default_factory=list)
+    horizon: list[Annotated[int, Field(ge=1)]] = Field(default_factory=list)
+    cases: list[Case] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _not_empty(self):
+        if bool(self.dt_s) != bool(self.horizon):
+            raise ValueError("give both dt_s and horizon lists (their product is the grid), or neither")
+        if not self.dt_s and not self.cases:
+            raise ValueError("the grid is empty: give dt_s and horizon lists, or cases")
+        return self
+
+    def all_cases(self) -> list[Case]:
+        product = [Case(dt_s=dt, horizon=n) for dt in self.dt_s for n in self.horizon]
+        unique: dict[tuple[float, int], Case] = {}
+        for case in product + list(self.cases):
+            unique.setdefault((case.dt_s, case.horizon), case)
+        return list(unique.values())
+
+
+class Obstacle(Frozen):
+    x: FiniteFloat
+    y: FiniteFloat
+    diameter_m: PositiveFloat
+
+
+class Noise(Frozen):
+    """Control noise u * (1 + control_rel * N(0, 1)); localisation noise N(0, sigma^2) on x, y."""
+
+    control_rel: NonNegativeFloat = 0.0
+    localisation_sigma_m: NonNegativeFloat = 0.0
+    seeds: Annotated[int, Field(ge=1)] | list[Annotated[int, Field(ge=0)]] = 1
+
+    def seed_list(self) -> list[int]:
+        return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
+
+
+class Plant(Frozen):
+    """What the controller drives. `euler` integrates eq. (3) exactly as the controller predicts."""
+
+    integrator: Literal["euler", "rk4"] = "euler"
+
+
+class Stop(Frozen):
+    """The loop stops when the measured pose is within both tolerances, or at max_time_s."""
+
+    max_time_s: PositiveFloat = 10.0
+    goal_position_tol_m: PositiveFloat = 0.05
+    goal_rotation_tol_rad: PositiveFloat = 0.05
+
+
+class Thresholds(Frozen):
+    """Pass/fail rule of one run (see metrics.verdict)."""
+
+    position_error_m: PositiveFloat = 0.4
+    rotation_error_rad: PositiveFloat = 0.4
+    max_solve_fraction_of_dt: PositiveFloat = 1.0  # real time: max solve time < fraction * dt
+    require_goal_reached: bool = True
+    require_no_collision: bool = True
+
+
+class Scenario(Frozen):
+    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
+    description: str = ""
+    vehicle: Vehicle = Field(default_factory=Vehicle)
+    controller: Controller = Field(default_factory=Controller)
+    grid: Grid
+    start: Pose = (0.0, 0.0, 0.0)
+    targets: Annotated[list[Pose], Field(min_length=1)]
+    obstacles: list[Obstacle] = Field(default_factory=list)
+    safety_margin_m: NonNegativeFloat = 0.0
+    noise: Noise = Field(default_factory=Noise)
+    plant: Plant = Field(default_factory=Plant)
+    stop: Stop = Field(default_factory=Stop)
+    thresholds: Thresholds = Field(default_factory=Thresholds)
+
+    def expand(self) -> list[RunSpec]:
+        """Every closed loop of the study: cases x targets x seeds, in that order."""
+        return [
+            self.run_spec(case.dt_s, case.horizon, index, seed)
+            for case in self.grid.all_cases()
+            for index in range(len(self.targets))
+            for seed in self.noise.seed_list()
+        ]
+
+    def run_spec(self, dt_s: float, horizon: int, target_index: int, seed: int) -> RunSpec:
+        """One run of this scenario; dt and N need not be on the grid."""
+        if not 0 <= target_index < len(self.targets):
+            raise SeaterBenchError(
+                f"target index {target_index} is out of range: the scenario has "
+                f"{len(self.targets)} target(s), numbered from 0"
+            )
+        common = self.model_dump(exclude={"name", "description", "grid", "targets", "noise"})
+        return RunSpec(
+            scenario=self.name,
+            dt_s=dt_s,
+            horizon=horizon,
+            target_index=target_index,
+            target=self.targets[target_index],
+            control_noise_rel=self.noise.control_rel,
+            localisation_sigma_m=self.noise.localisation_sigma_m,
+            seed=seed,
+            **common,
+        )
+
+
+class RunSpec(Frozen):
+    """One closed-loop run: frozen, hashable, picklable. run_id hashes all but the label."""
+
+    scenario: str  # label only, not part of run_id
+    dt_s: PositiveFloat
+    horizon: Annotated[int, Field(ge=1)]
+    vehicle: Vehicle
+    controller: Controller
+    start: Pose
+    target_index: int
+    target: Pose
+    obstacles: tuple[Obstacle, ...]
+    safety_margin_m: float
+    control_noise_rel: float
+    localisation_sigma_m: float
+    seed: int
+    plant: Plant
+    stop: Stop
+    thresholds: Thresholds
+    model_version: str = MODEL_VERSION
+
+    @property
+    def run_id(self) -> str:
+        content = self.model_dump_json(exclude={"scenario"})
+        return hashlib.sha256(content.encode()).hexdigest()[:16]
+
+    @property
+    def max_steps(self) -> int:
+        # round() first so that 10 / 0.1 = 99.999... still gives 100 steps.
+        return math.ceil(round(self.stop.max_time_s / self.dt_s, 9))
+
+    @property
+    def keep_out_radii_m(self) -> tuple[float, ...]:
+        """Centre-to-centre distance the controller must keep from each obstacle."""
+        return tuple(self.vehicle.radius_m + o.diameter_m / 2 + self.safety_margin_m for o in self.obstacles)
+
+
+# --- loading ----------------------------------------------------------------------------------
+
+
+def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> dict[tuple, int]:
+    """Map every key path in a composed YAML tree to its 1-based line; reject duplicate keys."""
+    lines = {} if lines is None else lines
+    lines.setdefault(path, node.start_mark.line + 1)
+    if isinstance(node, yaml.MappingNode):
+        seen = set()
+        for key_node, value_node in node.value:
+            key = key_node.value
+            if key in seen:
+                raise _DuplicateKey(path + (key,), key_node.start_mark.line + 1)
+            seen.add(key)
+            lines[path + (key,)] = key_node.start_mark.line + 1
+            _key_lines(value_node, path + (key,), lines)
+    elif isinstance(node, yaml.SequenceNode):
+        for index, item in enumerate(node.value):
+            _key_lines(item, path + (index,), lines)
+    return lines
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, path, line):
+        self.path, self.line = path, line
+
+
+def format_path(path: tuple) -> str:
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text or "(top level)"
+
+
+def _line_of(path: tuple, lines: dict[tuple, int]) -> int | None:
+    # The longest known prefix: a missing key is reported at its parent mapping.
+    for end in range(len(path), -1, -1):
+        if path[:end] in lines:
+            return lines[path[:end]]
+    return None
+
+
+def _where(source: str, path: tuple, lines: dict[tuple, int]) -> str:
+    line = _line_of(path, lines)
+    return f"{source}:{line}" if line else source
+
+
+def parse_scenario(text: str, source: str = "<string>") -> Scenario:
+    """Validate scenario YAML text; raise SeaterBenchError naming source, line, key and problem."""
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        lines = _key_lines(node) if node is not None else {}
+        data = yaml.safe_load(text)
+    except _DuplicateKey as dup:
+        raise SeaterBenchError(f"{source}:{dup.line}: {format_path(dup.path)}: key given twice") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{source}:{mark.line + 1}" if mark else source
+        raise SeaterBenchError(f"{where}: not valid YAML: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(data, dict):
+        raise SeaterBenchError(f"{source}: expected a mapping of scenario fields at the top level")
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise SeaterBenchError(_describe_validation_error(exc, source, lines)) from None
+    problems = _geometry_problems(scenario)
+    if problems:
+        path, message = problems[0]
+        raise SeaterBenchError(f"{_where(source, path, lines)}: {format_path(path)}: {message}")
+    return scenario
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file (see parse_scenario)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SeaterBenchError(f"{path}: cannot read scenario file: {exc.strerror}") from None
+    return parse_scenario(text, str(path))
+
+
+def _describe_validation_error(exc: ValidationError, source: str, lines: dict) -> str:
+    # Of a union's alternatives, the one that got deepest into the input says most.
+    errors = exc.errors()
+    error = max(errors, key=lambda e: len(_yaml_path(e["loc"])))
+    loc = error["loc"]
+    if error["type"] == "extra_forbidden":
+        path = _yaml_path(loc[:-1]) + (loc[-1],)
+        message = f"unknown key (allowed here: {', '.join(_allowed_keys(path[:-1]))})"
+    elif error["type"] == "missing":
+        path, message = _yaml_path(loc), "required key is missing"
+    else:
+        path, message = _yaml_path(loc), error["msg"].removeprefix("Value error, ")
+        if "input" in error and not isinstance(error["input"], dict):
+            message += f", got {error['input']!r}"
+    chosen = _yaml_path(error["loc"])
+    others = {p for e in errors if (p := _yaml_path(e["loc"])) != chosen[: len(p)]}
+    more = f" (and problems at {len(others)} other key(s))" if others else ""
+    return f"{_where(source, path, lines)}: {format_path(path)}: {message}{more}"
+
+
+def _yaml_path(loc: tuple) -> tuple:
+    # pydantic puts union branch names ("list[...]", "int") into loc; keep only the YAML key path.
+    return tuple(p for p in loc if isinstance(p, int) or p in _FIELD_NAMES)
+
+
+def _models() -> list[type[BaseModel]]:
+    return [Scenario, Vehicle, Controller, Grid, Case, Obstacle, Noise, Plant, Stop, Thresholds]
+
+
+_FIELD_NAMES = {name for model in _models() for name in model.model_fields}
+
+
+def _allowed_keys(parent: tuple) -> list[str]:
+    model: type[BaseModel] = Scenario
+    for part in parent:
+        if isinstance(part, int):
+            continue
+        annotation = model.model_fields[part].annotation
+        candidates = [m for m in _models() if m.__name__ in repr(annotation)]
+        if not candidates:
+            return []
+        model = candidates[0]
+    return sorted(model.model_fields)
+
+
+def _geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
+    """Poses the vehicle body cannot occupy: a start or target overlapping an obstacle."""
+    problems = []
+    radius = scenario.vehicle.radius_m
+    poses = [(("start",), scenario.start)] + [(("targets", i), t) for i, t in enumerate(scenario.targets)]
+    for j, obstacle in enumerate(scenario.obstacles):
+        reach = radius + obstacle.diameter_m / 2
+        for path, pose in poses:
+            distance = math.hypot(pose[0] - obstacle.x, pose[1] - obstacle.y)
+            if distance < reach:
+                problems.append(
+                    (
+                        ("obstacles", j),
+                        f"obstacle at ({obstacle.x}, {obstacle.y}) overlaps the vehicle at "
+                        f"{format_path(path)} ({distance:.3f} m apart, expected at least {reach:.3f} m)",
+                    )
+                )
+    return problems

@@ -1,0 +1,60 @@
+import subprocess
+import sys
+
+from typer.testing import CliRunner
+
+from seater_bench.cli import app
+from tests.conftest import MINIMAL_YAML
+
+runner = CliRunner()
+
+
+def write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_validate_good_and_bad_files(tmp_path):
+    good = write(tmp_path, "good.yaml", MINIMAL_YAML)
+    result = runner.invoke(app, ["validate", str(good)])
+    assert result.exit_code == 0 and "ok:" in result.output
+    bad_cases = {
+        "unknown.yaml": (MINIMAL_YAML + "colour: red\n", "colour"),
+        "negative_dt.yaml": (MINIMAL_YAML.replace("[0.5]", "[-0.5]"), "grid.dt_s[0]"),
+        "zero_n.yaml": (MINIMAL_YAML.replace("[10]", "[0]"), "grid.horizon[0]"),
+        "covered.yaml": (MINIMAL_YAML + "obstacles: [{x: 0, y: 0, diameter_m: 0.5}]\n", "obstacles[0]"),
+    }
+    for name, (text, key) in bad_cases.items():
+        bad = write(tmp_path, name, text)
+        result = runner.invoke(app, ["validate", str(good), str(bad), str(good)])
+        assert result.exit_code == 2, name
+        lines = [line for line in result.stderr.splitlines() if line.strip()]
+        assert len(lines) == 1 and str(bad) in lines[0] and key in lines[0], result.stderr
+        assert "Traceback" not in result.output
+
+
+def test_run_prints_metrics_and_writes_plot(tmp_path):
+    config = write(tmp_path, "run.yaml", MINIMAL_YAML)
+    plot = tmp_path / "out" / "run.png"
+    result = runner.invoke(app, ["run", str(config), "--dt", "0.5", "--horizon", "10", "--plot", str(plot)])
+    assert result.exit_code == 0, result.output
+    assert "position_error_m" in result.output and "verdict: PASS" in result.output
+    assert plot.stat().st_size > 10_000 and plot.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_run_user_errors_exit_2(tmp_path):
+    config = write(tmp_path, "run.yaml", MINIMAL_YAML)
+    result = runner.invoke(app, ["run", str(config), "--target", "3"])
+    assert result.exit_code == 2 and "target index 3 is out of range" in result.stderr
+    result = runner.invoke(app, ["run", str(tmp_path / "missing.yaml")])
+    assert result.exit_code == 2 and "cannot read scenario file" in result.stderr
+
+
+def test_module_entry_point_help():
+    # A real process through `python -m`, not only the typer app object.
+    for command in ([], ["run"], ["validate"]):
+        done = subprocess.run(
+            [sys.executable, "-m", "seater_bench", *command, "--help"], capture_output=True, text=True
+        )
+        assert done.returncode == 0 and "Usage" in done.stdout

@@ -1,0 +1,81 @@
+import pytest
+
+from seater_bench import SeaterBenchError, load_scenario, parse_scenario
+from tests.conftest import MINIMAL_YAML
+
+
+def error_of(text: str) -> str:
+    with pytest.raises(SeaterBenchError) as info:
+        parse_scenario(text, "bad.yaml")
+    return str(info.value)
+
+
+def test_minimal_scenario_defaults(minimal_scenario):
+    specs = minimal_scenario.expand()
+    assert len(specs) == 1
+    spec = specs[0]
+    assert spec.vehicle.diameter_m == 0.3 and spec.controller.Q == (1.0, 5.0, 0.1)
+    assert spec.max_steps == 20
+
+
+def test_unknown_key_names_file_line_and_path():
+    message = error_of(MINIMAL_YAML + "controller:\n  horizn: 3\n")
+    assert message.startswith("bad.yaml:9: controller.horizn: unknown key")
+    assert "transcription" in message  # lists what is allowed
+
+
+def test_negative_dt():
+    message = error_of(MINIMAL_YAML.replace("[0.5]", "[0.5, -0.1]"))
+    assert message.startswith("bad.yaml:3: grid.dt_s[1]:") and "greater than 0" in message
+
+
+def test_zero_horizon():
+    message = error_of(MINIMAL_YAML.replace("[10]", "[0]"))
+    assert message.startswith("bad.yaml:4: grid.horizon[0]:") and "greater than or equal to 1" in message
+
+
+def test_obstacle_covering_start():
+    message = error_of(MINIMAL_YAML + "obstacles:\n  - {x: 0.1, y: 0.0, diameter_m: 0.2}\n")
+    assert message.startswith("bad.yaml:9: obstacles[0]:") and "overlaps the vehicle at start" in message
+
+
+def test_missing_field_is_reported_at_its_parent():
+    message = error_of("name: x\ngrid: {dt_s: [0.1], horizon: [5]}\n")
+    assert message == "bad.yaml:1: targets: required key is missing"
+
+
+def test_yaml_syntax_error_and_duplicate_key():
+    assert error_of("name: [unclosed\n").startswith("bad.yaml:2: not valid YAML")
+    assert error_of(MINIMAL_YAML + "name: again\n") == "bad.yaml:8: name: key given twice"
+
+
+def test_grid_cases_union_and_order():
+    text = MINIMAL_YAML.replace(
+        "grid:\n  dt_s: [0.5]\n  horizon: [10]\n",
+        "grid:\n  cases:\n    - {dt_s: 0.1, horizon: 15}\n    - {dt_s: 0.5, horizon: 5}\n",
+    )
+    cases = [(s.dt_s, s.horizon) for s in parse_scenario(text).expand()]
+    assert cases == [(0.1, 15), (0.5, 5)]
+
+
+def test_run_id_is_a_content_hash(minimal_scenario):
+    spec = minimal_scenario.expand()[0]
+    assert spec.run_id == minimal_scenario.expand()[0].run_id
+    assert spec.run_id == spec.model_copy(update={"scenario": "renamed"}).run_id  # label only
+    assert spec.run_id != spec.model_copy(update={"seed": 1}).run_id
+    assert spec.run_id != spec.model_copy(update={"horizon": 11}).run_id
+    options_a = parse_scenario(MINIMAL_YAML + "controller:\n  solver_options: {tol: 1.0e-6, max_iter: 50}\n")
+    options_b = parse_scenario(MINIMAL_YAML + "controller:\n  solver_options: {max_iter: 50, tol: 1.0e-6}\n")
+    assert options_a.expand()[0].run_id == options_b.expand()[0].run_id
+
+
+def test_shipped_configs_are_valid():
+    from pathlib import Path
+
+    for path in sorted(Path("configs").glob("*.yaml")):
+        assert load_scenario(path).expand(), path
+
+
+def test_missing_file():
+    with pytest.raises(SeaterBenchError, match="nope.yaml: cannot read scenario file"):
+        load_scenario("nope.yaml")
