@@ -1,5 +1,6 @@
 # Paper Table 1: obstacle-free, dt x N grid, three targets, noise as in the paper's Python runs.
 name: table1
+paper_table: 1
 description: >
   Paper Table 1 (obstacle-free). Start (0, 0, 0); targets (1.5, 1.5), (1.5, 0), (1.5, -1.5) with
   heading 0; 10 % control noise, 0.02 m localisation noise; 10 s of simulated time.

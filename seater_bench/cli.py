@@ -21,7 +21,7 @@ app = typer.Typer(
     add_completion=False,
 )
 console = Console()
-errors = Console(stderr=True)
+errors = Console(stderr=True, soft_wrap=True)
 
 
 def user_errors(command):
@@ -108,6 +108,202 @@ def run(
             console.print(f"plot: {plot_run(result, plot)}")
         except OSError as exc:
             raise SeaterBenchError(f"{plot}: cannot write plot: {exc.strerror}") from None
+
+
+@app.command()
+@user_errors
+def sweep(
+    config: ConfigArg,
+    workers: Annotated[Optional[int], typer.Option(help="Worker processes; default: CPU count.")] = None,
+    out: Annotated[
+        Optional[Path], typer.Option(help="Results folder; default: results/<scenario name>.")
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Recompute runs that already finished.")] = False,
+    dry_run: Annotated[bool, typer.Option(help="List what would run, run nothing.")] = False,
+    timeout: Annotated[Optional[float], typer.Option(help="Wall-clock limit per run [s].")] = None,
+):
+    """Run every (dt, N) x target x seed of a scenario; reuse finished runs, resume after Ctrl-C."""
+    from .executors import default_workers, local_pool
+    from .store import ResultStore
+    from .sweep import run_sweep, sweep_manifest
+
+    scenario = load_scenario(config)
+    if workers is not None and workers < 1:
+        raise SeaterBenchError("--workers must be >= 1")
+    if timeout is not None and timeout <= 0:
+        raise SeaterBenchError("--timeout must be > 0 seconds")
+    specs = scenario.expand()
+    folder = out or Path("results") / scenario.name
+    store = ResultStore(folder)
+    if dry_run:
+        _print_dry_run(specs, store, force)
+        return
+    count = workers or default_workers()
+    console.print(f"{scenario.name}: {len(specs)} runs -> {folder} ({count} workers)", highlight=False)
+    with _SweepProgress(len(specs)) as progress:
+        try:
+            report = run_sweep(
+                specs,
+                store,
+                local_pool(count),
+                max_in_flight=count,
+                force=force,
+                timeout_s=timeout,
+                on_record=progress.update,
+                manifest=sweep_manifest(scenario, str(config)),
+            )
+        except KeyboardInterrupt:
+            progress.stop()
+            errors.print(
+                f"interrupted: {progress.finished} of {len(specs)} runs are saved in {folder}; "
+                f"run the same command again to resume.",
+                highlight=False,
+            )
+            raise typer.Exit(130) from None
+    console.print(
+        f"done: {report.computed} computed, {report.reused} reused, {report.failed} failed "
+        f"-> {folder / 'runs.csv'}",
+        highlight=False,
+    )
+    for record in report.records.values():
+        if record.status != "ok":
+            errors.print(f"  {record.status}: run {record.run_id}: {record.error}", highlight=False)
+
+
+def _print_dry_run(specs, store, force: bool) -> None:
+    table = Table(title="would run")
+    for column in ("run id", "dt [s]", "N", "target", "seed", "state"):
+        table.add_column(column)
+    pending = 0
+    for spec in specs:
+        finished = store.finished(spec.run_id) is not None and not force
+        pending += not finished
+        table.add_row(
+            spec.run_id,
+            f"{spec.dt_s:g}",
+            str(spec.horizon),
+            str(spec.target_index),
+            str(spec.seed),
+            "reuse" if finished else "run",
+        )
+    console.print(table)
+    console.print(f"{pending} to run, {len(specs) - pending} to reuse", highlight=False)
+
+
+class _SweepProgress:
+    """A rich progress bar counting done / failed / remaining runs, with an ETA."""
+
+    def __init__(self, total: int):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        self.total, self.finished, self.failed = total, 0, 0
+        self._progress = Progress(
+            TextColumn("[bold]sweep"),
+            BarColumn(),
+            TextColumn(
+                "{task.completed}/{task.total} done, {task.fields[failed]} failed, {task.fields[left]} left"
+            ),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=errors,
+            transient=False,
+        )
+        self._task = self._progress.add_task("sweep", total=total, failed=0, left=total)
+
+    def update(self, record, reused: bool) -> None:
+        self.finished += record.status == "ok"
+        self.failed += record.status != "ok"
+        done = self.finished + self.failed
+        self._progress.update(self._task, completed=done, failed=self.failed, left=self.total - done)
+
+    def stop(self):
+        self._progress.stop()
+
+    def __enter__(self):
+        self._progress.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._progress.stop()
+
+
+ResultsArg = Annotated[Path, typer.Argument(help="Results folder of a sweep.", show_default=False)]
+
+
+def _paper_table_of(results: Path) -> int | None:
+    import json
+
+    try:
+        manifest = json.loads((results / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return manifest.get("config", {}).get("paper_table")
+
+
+@app.command()
+@user_errors
+def table(
+    results: ResultsArg,
+    format: Annotated[str, typer.Option("--format", "-f", help="md, csv or tex.")] = "md",
+    output: Annotated[
+        Optional[Path], typer.Option("--output", "-o", help="Write here instead of printing.")
+    ] = None,
+    paper: Annotated[
+        Optional[int],
+        typer.Option(help="Paper table (1 or 2) to compare with; default: the scenario's paper_table."),
+    ] = None,
+):
+    """Aggregate a sweep per (dt, N) in the paper's layout, with pass/fail and the paper's numbers."""
+    from .report.tables import cell_table, render
+    from .store import load_results
+
+    if format not in ("md", "csv", "tex"):
+        raise SeaterBenchError(f"--format: expected md, csv or tex, got {format!r}")
+    if paper is not None and paper not in (1, 2):
+        raise SeaterBenchError(f"--paper: expected 1 or 2 (the paper's dt x N tables), got {paper}")
+    cells = cell_table(load_results(results), paper if paper is not None else _paper_table_of(results))
+    text = render(cells, format)
+    if output is None:
+        typer.echo(text, nl=False)
+        return
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(text)
+    except OSError as exc:
+        raise SeaterBenchError(f"{output}: cannot write table: {exc.strerror}") from None
+    console.print(f"table: {output}", highlight=False)
+
+
+@app.command()
+@user_errors
+def plot(
+    results: ResultsArg,
+    out: Annotated[Optional[Path], typer.Option(help="Folder for the PNGs; default: RESULTS/plots.")] = None,
+):
+    """Draw a sweep: paths per cell, pass-rate and error heatmaps, solve-time distributions."""
+    from .report import plots
+    from .report.tables import cell_table
+    from .store import ResultStore, load_results
+
+    runs = load_results(results)
+    store = ResultStore(results)
+    folder = out or results / "plots"
+    name = str(runs["scenario"].iloc[0]) if len(runs) else results.name
+    try:
+        written = [
+            plots.plot_heatmaps(cell_table(runs), folder / "heatmaps.png", title=name),
+            plots.plot_solve_times(
+                store, runs, folder / "solve-times.png", title=f"{name}: per-step solve time"
+            ),
+        ]
+        for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True):
+            written.append(
+                plots.plot_cell_paths(store, cell, folder / f"paths-{plots.cell_label(dt, horizon)}.png")
+            )
+    except OSError as exc:
+        raise SeaterBenchError(f"{folder}: cannot write plots: {exc.strerror}") from None
+    console.print(f"{len(written)} plots in {folder}", highlight=False)
 
 
 def main():

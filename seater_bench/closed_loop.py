@@ -14,12 +14,12 @@ spec gives the same trajectory on any worker, in any order. Only the timing fiel
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .metrics import compute_metrics
-from .nmpc import Structure, get_controller, shifted
+from .nmpc import Plan, Structure, get_controller, initial_guess, shifted
 from .plant import KinematicPlant
 from .scenario import RunSpec
 from .vehicle import wrap_angle
@@ -62,8 +62,29 @@ def goal_reached(measured: np.ndarray, spec: RunSpec) -> bool:
     )
 
 
-def simulate(spec: RunSpec) -> RunResult:
-    """Run one closed loop of `spec` to the goal or the time limit and compute its metrics."""
+class RunTimeout(Exception):
+    """A run took longer in wall-clock time than the limit it was given."""
+
+
+def best_plan(controller, measured, target, obstacles, spec: RunSpec, previous_plan) -> Plan:
+    """Solve from every initial guess of the controller; keep the successful one of least cost.
+
+    Its solve time is the sum over guesses: a real controller would run them one after another."""
+    plans = [
+        controller.solve(measured, target, obstacles, spec.vehicle, initial_guess(name, previous_plan, spec))
+        for name in spec.controller.initial_guesses
+    ]
+    successful = [p for p in plans if p.success]
+    best = min(successful or plans, key=lambda p: p.cost)
+    total_time = sum(p.solve_time_s for p in plans)
+    return replace(best, solve_time_s=total_time, iterations=sum(p.iterations for p in plans))
+
+
+def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
+    """Run one closed loop of `spec` to the goal or the time limit and compute its metrics.
+
+    timeout_s bounds the wall-clock time of the loop (checked every step); the only way
+    wall-clock time can change what this returns is by raising RunTimeout."""
     controller, built_now = get_controller(Structure.of(spec))
     build_time = controller.build_time_s if built_now else 0.0
 
@@ -91,8 +112,9 @@ def simulate(spec: RunSpec) -> RunResult:
             break
         if k == spec.max_steps:
             break
-        guess = shifted(previous_plan) if (previous_plan is not None and spec.controller.warm_start) else None
-        plan = controller.solve(measured, target, obstacles, spec.vehicle, guess)
+        if timeout_s is not None and time.perf_counter() - started > timeout_s:
+            raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
+        plan = best_plan(controller, measured, target, obstacles, spec, previous_plan)
         if plan.success:
             controls = plan.controls
         elif previous_plan is not None:

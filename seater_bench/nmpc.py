@@ -17,6 +17,7 @@ every run with the same structure. Built solvers live in one per-process cache (
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 
@@ -48,6 +49,7 @@ class Structure:
 @dataclass(frozen=True)
 class Plan:
     controls: np.ndarray  # (N, 2): u_0..u_{N-1}
+    cost: float  # value of the NLP objective at the returned plan
     success: bool
     status: str
     iterations: int
@@ -116,20 +118,42 @@ class NMPCController:
         stats = self._solver.stats()
         status = stats["return_status"]
         controls = np.asarray(solution["x"]).reshape(n, CONTROL_DIM)
-        return Plan(controls, status in _ACCEPTED, status, int(stats.get("iter_count", -1)), elapsed)
+        cost = float(solution["f"])
+        return Plan(controls, cost, status in _ACCEPTED, status, int(stats.get("iter_count", -1)), elapsed)
 
 
-_CONTROLLERS: dict[Structure, NMPCController] = {}
+# The solver cache. Per thread, not only per process: a CasADi solver object must not be called
+# from two threads at once, and thread-based executors (a Dask worker's threads) would do that.
+_LOCAL = threading.local()
 
 
 def get_controller(structure: Structure) -> tuple[NMPCController, bool]:
-    """The per-process solver cache: build once per Structure, reuse for every later run.
+    """The solver cache: build once per Structure (per thread), reuse for every later run.
 
     Returns the controller and whether this call built it (so its build time is charged once)."""
-    built_now = structure not in _CONTROLLERS
+    cache = _LOCAL.__dict__.setdefault("controllers", {})
+    built_now = structure not in cache
     if built_now:
-        _CONTROLLERS[structure] = NMPCController(structure)
-    return _CONTROLLERS[structure], built_now
+        cache[structure] = NMPCController(structure)
+    return cache[structure], built_now
+
+
+def initial_guess(name: str, previous: np.ndarray | None, spec: RunSpec) -> np.ndarray:
+    """The (N, 2) initial guess called `name` (see Controller.initial_guesses)."""
+    n, dt, vehicle = spec.horizon, spec.dt_s, spec.vehicle
+    if name == "shifted" and previous is not None and spec.controller.warm_start:
+        return shifted(previous)
+    if name in ("shifted", "zero"):
+        return np.zeros((n, CONTROL_DIM))
+    turn = 1.0 if name == "reverse_left" else -1.0
+    t = np.arange(n) * dt
+    turn_time = (np.pi / 2) / vehicle.omega_max_radps
+    guess = np.zeros((n, CONTROL_DIM))
+    guess[t < 1.0, 0] = vehicle.v_min_mps
+    turning = (t >= 1.0) & (t < 1.0 + turn_time)
+    guess[turning, 1] = turn * vehicle.omega_max_radps
+    guess[t >= 1.0 + turn_time, 0] = vehicle.v_max_mps
+    return guess
 
 
 def shifted(controls: np.ndarray) -> np.ndarray:

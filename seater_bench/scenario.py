@@ -66,6 +66,13 @@ class Controller(Frozen):
     # hashable and the same options in another order give the same run_id.
     solver_options: tuple[tuple[str, str | int | float | bool], ...] = ()
     warm_start: bool = True
+    # Initial guesses tried at every step; the successful solve of least cost is applied.
+    # "shifted": the previous plan moved one step (zero at the first step, or if warm_start is
+    # off); "zero": all-zero controls; "reverse_left"/"reverse_right": back up for 1 s, turn
+    # 90 degrees at full rate, then drive at full speed (a detour around what is ahead).
+    initial_guesses: Annotated[
+        tuple[Literal["shifted", "zero", "reverse_left", "reverse_right"], ...], Field(min_length=1)
+    ] = ("shifted",)
 
     @field_validator("solver_options", mode="before")
     @classmethod
@@ -149,6 +156,8 @@ class Thresholds(Frozen):
 class Scenario(Frozen):
     name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
     description: str = ""
+    # Which of the paper's tables this study reproduces: `table` puts the paper's numbers beside ours.
+    paper_table: Literal[1, 2] | None = None
     vehicle: Vehicle = Field(default_factory=Vehicle)
     controller: Controller = Field(default_factory=Controller)
     grid: Grid
@@ -177,7 +186,7 @@ class Scenario(Frozen):
                 f"target index {target_index} is out of range: the scenario has "
                 f"{len(self.targets)} target(s), numbered from 0"
             )
-        common = self.model_dump(exclude={"name", "description", "grid", "targets", "noise"})
+        common = self.model_dump(exclude={"name", "description", "paper_table", "grid", "targets", "noise"})
         return RunSpec(
             scenario=self.name,
             dt_s=dt_s,

@@ -83,8 +83,133 @@ def plot_run(result, path: str | Path) -> Path:
         f"seed {spec.seed} — {'PASS' if m['passed'] else 'FAIL ' + m['fail_reasons']}",
         fontsize=10,
     )
+    return _save(fig, path)
+
+
+# --- sweeps: plots made from a results folder, never from live objects ------------------------
+
+
+def load_run(store, run_id: str):
+    """The spec and trajectory of a finished run in a ResultStore."""
+    from ..closed_loop import Trajectory
+
+    record = store.finished(run_id)
+    if record is None:
+        return None
+    arrays = store.load_trajectory(run_id)
+    trajectory = Trajectory(**{k: (v.item() if v.ndim == 0 else v) for k, v in arrays.items()})
+    return RunSpec.model_validate(record.spec), trajectory
+
+
+def cell_label(dt_s: float, horizon: int) -> str:
+    return f"dt{dt_s:g}-N{horizon}"
+
+
+def plot_cell_paths(store, cell_runs, path: str | Path) -> Path:
+    """Every run of one (dt, N) cell: paths over the obstacles (colour = target), v and ω."""
+    loaded = [run for run in (load_run(store, rid) for rid in cell_runs["run_id"]) if run is not None]
+    fig = plt.figure(figsize=(10, 4.6), constrained_layout=True)
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.25, 1])
+    ax_path = fig.add_subplot(grid[:, 0])
+    ax_v = fig.add_subplot(grid[0, 1])
+    ax_w = fig.add_subplot(grid[1, 1], sharex=ax_v)
+    if loaded:
+        first = loaded[0][0]
+        draw_obstacles(ax_path, first)
+        ax_path.plot(*first.start[:2], "ks", ms=6, label="start", zorder=4)
+        targets_seen = set()
+        for spec, trajectory in loaded:
+            color = f"C{spec.target_index % 10}"
+            label = None
+            if spec.target_index not in targets_seen:
+                targets_seen.add(spec.target_index)
+                label = f"target {spec.target_index}"
+                ax_path.plot(*spec.target[:2], "*", color=color, ms=12, mec="k", zorder=5)
+            draw_path(ax_path, spec, trajectory.true_states, color=color, label=label, footprints=False)
+            ax_path.add_patch(
+                Circle(trajectory.true_states[-1, :2], spec.vehicle.radius_m, fill=False, color=color, lw=0.6)
+            )
+            draw_controls(ax_v, ax_w, spec, trajectory, color=color, alpha=0.6)
+        ax_path.legend(loc="best", fontsize=8)
+    style_path_axes(ax_path)
+    dt, horizon = cell_runs["dt_s"].iloc[0], cell_runs["horizon"].iloc[0]
+    passed = int(cell_runs["passed"].fillna(False).astype(bool).sum())
+    fig.suptitle(
+        f"{cell_runs['scenario'].iloc[0]}: ΔT={dt:g} s, N={horizon} — {passed}/{len(cell_runs)} runs pass "
+        f"(circles: final footprint)",
+        fontsize=10,
+    )
+    return _save(fig, path)
+
+
+def plot_heatmaps(cells, path: str | Path, title: str = "") -> Path:
+    """Pass rate and mean position error over dt x N (a blank square: no such cell)."""
+    dts = sorted(cells["dt_s"].unique())
+    horizons = sorted(cells["horizon"].unique())
+    fig, axes = plt.subplots(1, 2, figsize=(10, 0.9 + 0.75 * len(dts)), constrained_layout=True)
+    panels = (
+        ("pass_rate", "pass rate", "RdYlGn", (0.0, 1.0), "{:.0%}"),
+        ("position_error_m", "mean position error [m]", "viridis_r", (0.0, None), "{:.3f}"),
+    )
+    for ax, (column, label, cmap, (vmin, vmax), fmt) in zip(axes, panels):
+        grid = np.full((len(dts), len(horizons)), np.nan)
+        for _, row in cells.iterrows():
+            grid[dts.index(row["dt_s"]), horizons.index(row["horizon"])] = row[column]
+        image = ax.imshow(grid, cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto")
+        for i in range(len(dts)):
+            for j in range(len(horizons)):
+                if not np.isnan(grid[i, j]):
+                    ax.text(
+                        j,
+                        i,
+                        fmt.format(grid[i, j]),
+                        ha="center",
+                        va="center",
+                        fontsize=9,
+                        color="k",
+                        bbox={"boxstyle": "round", "fc": "white", "alpha": 0.6, "lw": 0},
+                    )
+        ax.set_xticks(range(len(horizons)), [str(h) for h in horizons])
+        ax.set_yticks(range(len(dts)), [f"{d:g}" for d in dts])
+        ax.set_xlabel("horizon N [steps]")
+        ax.set_ylabel("ΔT [s]")
+        fig.colorbar(image, ax=ax, label=label)
+        ax.set_title(label)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return _save(fig, path)
+
+
+def plot_solve_times(store, runs, path: str | Path, title: str = "") -> Path:
+    """Distribution of per-step solve times per cell (log scale), with each cell's dt deadline."""
+    cells = runs.groupby(["dt_s", "horizon"], sort=True)
+    samples, labels, deadlines = [], [], []
+    for (dt, horizon), cell in cells:
+        times = []
+        for run_id in cell["run_id"]:
+            loaded = load_run(store, run_id)
+            if loaded is not None:
+                times.append(loaded[1].solve_times)
+        samples.append(np.concatenate(times) * 1e3 if times else np.array([np.nan]))
+        labels.append(f"{dt:g}/{horizon}")
+        deadlines.append(dt * 1e3)
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.45 * len(labels) + 2), 4.2), constrained_layout=True)
+    ax.boxplot(samples, whis=(0, 100), showfliers=False)
+    positions = np.arange(1, len(labels) + 1)
+    ax.scatter(positions, deadlines, marker="_", s=400, color="r", zorder=3, label="deadline ΔT")
+    ax.set_yscale("log")
+    ax.set_xticks(positions, labels, rotation=60, fontsize=8)
+    ax.set_xlabel("cell ΔT [s] / N")
+    ax.set_ylabel("solve time per step [ms]")
+    ax.grid(True, axis="y", which="both", lw=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(title or "per-step solve time (box: quartiles, whiskers: min-max)", fontsize=10)
+    return _save(fig, path)
+
+
+def _save(fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

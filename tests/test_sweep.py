@@ -1,0 +1,167 @@
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from seater_bench import parse_scenario
+from seater_bench.executors import local_pool
+from seater_bench.metrics import TIMING_METRICS
+from seater_bench.store import ResultStore, load_results
+from seater_bench.sweep import execute, run_sweep
+from tests.conftest import MINIMAL_YAML
+
+SMALL = (
+    MINIMAL_YAML.replace("dt_s: [0.5]\n  horizon: [10]", "dt_s: [0.5, 0.1]\n  horizon: [5, 10]").replace(
+        "  - [1.5, 0.0, 0.0]\n", "  - [1.5, 0.0, 0.0]\n  - [1.5, 1.5, 0.0]\n"
+    )
+    + "noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 2}\n"
+)
+
+
+def small_specs():
+    return parse_scenario(SMALL).expand()  # 2 dt x 2 N x 2 targets x 2 seeds = 16 runs
+
+
+def deterministic(frame: pd.DataFrame) -> pd.DataFrame:
+    return (
+        frame.drop(columns=[c for c in TIMING_METRICS if c in frame])
+        .sort_values("run_id")
+        .reset_index(drop=True)
+    )
+
+
+def test_one_and_two_workers_give_identical_metrics_and_trajectories(tmp_path):
+    specs = small_specs()
+    one = run_sweep(specs, ResultStore(tmp_path / "one"), local_pool(1), max_in_flight=1)
+    two = run_sweep(specs, ResultStore(tmp_path / "two"), local_pool(2), max_in_flight=2)
+    assert one.computed == two.computed == 16 and one.failed == two.failed == 0
+    pd.testing.assert_frame_equal(
+        deterministic(load_results(tmp_path / "one")), deterministic(load_results(tmp_path / "two"))
+    )
+    for spec in specs:
+        a = ResultStore(tmp_path / "one").load_trajectory(spec.run_id)
+        b = ResultStore(tmp_path / "two").load_trajectory(spec.run_id)
+        np.testing.assert_array_equal(a["true_states"], b["true_states"])
+    # runs.csv follows the scenario's order, not the order runs finished in.
+    assert list(load_results(tmp_path / "two")["run_id"]) == [s.run_id for s in specs]
+
+
+def test_rerun_reuses_and_force_recomputes(tmp_path):
+    specs = small_specs()[:4]
+    store = ResultStore(tmp_path)
+    first = run_sweep(specs, store, local_pool(2), max_in_flight=2)
+    again = run_sweep(specs, store, local_pool(2), max_in_flight=2)
+    assert (first.computed, again.computed, again.reused) == (4, 0, 4)
+    changed = [specs[0].model_copy(update={"seed": 99})] + specs[1:]
+    assert (
+        run_sweep(changed, store, local_pool(2), max_in_flight=2).computed == 1
+    )  # a changed spec is a new run
+    assert run_sweep(specs, store, local_pool(2), max_in_flight=2, force=True).computed == 4
+
+
+def test_a_run_that_raises_is_recorded_and_the_sweep_completes(tmp_path, monkeypatch):
+    import seater_bench.sweep as sweep_module
+
+    specs = small_specs()[:4]
+    bad = specs[1].run_id
+    real = sweep_module.simulate
+
+    def flaky(spec, timeout_s=None):
+        if spec.run_id == bad:
+            raise ValueError("boom in the model")
+        return real(spec, timeout_s=timeout_s)
+
+    monkeypatch.setattr(sweep_module, "simulate", flaky)
+    store = ResultStore(tmp_path)
+    report = run_sweep(specs, store, lambda: ThreadPoolExecutor(2), max_in_flight=2)
+    assert (report.computed, report.failed) == (4, 1)
+    assert report.records[bad].status == "error" and "boom in the model" in report.records[bad].error
+    assert store.finished(bad) is None  # failed runs are not cached as successes
+    monkeypatch.setattr(sweep_module, "simulate", real)
+    retry = run_sweep(specs, store, lambda: ThreadPoolExecutor(2), max_in_flight=2)
+    assert (retry.computed, retry.reused, retry.failed) == (1, 3, 0)
+
+
+def test_a_solver_that_fails_every_step_is_an_error(tmp_path):
+    # A real IPOPT failure: a 1-iteration limit makes every solve return Maximum_Iterations_Exceeded.
+    spec = parse_scenario(MINIMAL_YAML + "controller: {solver_options: {max_iter: 1}}\n").expand()[0]
+    record, trajectory = execute(spec)
+    assert record.status == "error" and "failed in all" in record.error and trajectory is None
+
+
+def _die_if_seed_1(spec, timeout_s):
+    if spec.seed == 1 and spec.target_index == 0:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return execute(spec, timeout_s)
+
+
+class KillingPool(ProcessPoolExecutor):
+    """A real process pool whose worker SIGKILLs itself on chosen runs."""
+
+    def submit(self, fn, *args, **kwargs):
+        return super().submit(_die_if_seed_1, *args, **kwargs)
+
+
+def test_a_worker_killed_with_sigkill_is_recorded_as_crashed(tmp_path):
+    specs = small_specs()[:8]  # dt 0.5: N 5 and 10, targets 0 and 1, seeds 0 and 1
+    killers = {s.run_id for s in specs if s.seed == 1 and s.target_index == 0}
+    report = run_sweep(specs, ResultStore(tmp_path), lambda: KillingPool(2), max_in_flight=2)
+    statuses = {run_id: r.status for run_id, r in report.records.items()}
+    assert {run_id for run_id, s in statuses.items() if s == "crashed"} == killers
+    assert all(s == "ok" for run_id, s in statuses.items() if run_id not in killers)
+    assert len(statuses) == 8
+
+
+def test_timeout_is_recorded(tmp_path):
+    spec = parse_scenario(MINIMAL_YAML.replace("[0.5]", "[0.01]")).expand()[0]  # 1000 steps
+    record, _ = execute(spec, timeout_s=0.05)
+    assert record.status == "timeout" and "0.05 s" in record.error
+
+
+def _sweep_cli(config: Path, out: Path, *extra):
+    return [
+        sys.executable,
+        "-m",
+        "seater_bench",
+        "sweep",
+        str(config),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        *extra,
+    ]
+
+
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL])
+def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path, how):
+    # 12 runs of 1-3 s each (dt 0.01: 1000 steps); the parent is stopped once a few have been saved.
+    config = tmp_path / "slow.yaml"
+    config.write_text(
+        MINIMAL_YAML.replace("dt_s: [0.5]\n  horizon: [10]", "dt_s: [0.01]\n  horizon: [10, 15, 20]")
+        + "noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 4}\n"
+    )
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        _sweep_cli(config, out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.time() + 60
+    while len(list((out / "runs").glob("*.json"))) < 3 and time.time() < deadline:
+        time.sleep(0.02)
+    process.send_signal(how)
+    _, stderr = process.communicate(timeout=30)
+    kept = len(list((out / "runs").glob("*.json")))
+    assert 3 <= kept < 12, "interrupt came too late to test resuming"
+    if how == signal.SIGINT:
+        assert process.returncode == 130 and "run the same command again to resume" in stderr
+    rerun = subprocess.run(_sweep_cli(config, out), capture_output=True, text=True, timeout=120)
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"done: {12 - kept} computed, {kept} reused, 0 failed" in rerun.stdout
+    assert len(load_results(out)) == 12
