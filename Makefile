@@ -4,15 +4,18 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+SB := $(BIN)/seater-bench
+WORKERS ?= 2
+EXTRAS := dev
 
-.PHONY: venv test lint clean
+.PHONY: venv test lint reproduce-tables clean
 
 venv: $(STAMP)
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/pip install --quiet -e '.[$(EXTRAS)]'
 	touch $(STAMP)
 
 test: $(STAMP)
@@ -21,6 +24,23 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check seater_bench tests
 	$(BIN)/ruff format --check seater_bench tests
+
+# The paper's Tables 1-2 (and the Fig. 1 runs), from fresh or cached sweeps, with plots.
+reproduce-tables: $(STAMP)
+	$(SB) sweep configs/table1.yaml --workers $(WORKERS)
+	$(SB) sweep configs/obstacles.yaml --workers $(WORKERS)
+	$(SB) sweep configs/obstacles-escape.yaml --workers $(WORKERS)
+	$(SB) sweep configs/obstacles-fig1.yaml --workers $(WORKERS)
+	$(SB) table results/table1 --format md --output results/table1.md
+	$(SB) table results/table1 --format csv --output results/table1.csv
+	$(SB) table results/obstacles --format md --output results/table2.md
+	$(SB) table results/obstacles --format csv --output results/table2.csv
+	$(SB) table results/obstacles-escape --format md --output results/table2-escape.md
+	$(SB) table results/obstacles-escape --format csv --output results/table2-escape.csv
+	$(SB) plot results/table1
+	$(SB) plot results/obstacles
+	$(SB) plot results/obstacles-escape
+	$(SB) plot results/obstacles-fig1
 
 clean:
 	rm -rf $(VENV) .pytest_cache
