@@ -8,7 +8,7 @@ SB := $(BIN)/seater-bench
 WORKERS ?= 2
 EXTRAS := dev
 
-.PHONY: venv test lint reproduce-tables clean
+.PHONY: venv test lint reproduce-tables regress regress-baseline clean
 
 venv: $(STAMP)
 
@@ -41,6 +41,16 @@ reproduce-tables: $(STAMP)
 	$(SB) plot results/obstacles
 	$(SB) plot results/obstacles-escape
 	$(SB) plot results/obstacles-fig1
+
+# The metrics regression gate: a fresh CI sweep (never reused from cache: the code may have
+# changed) checked against the committed baseline. Update it with `make regress-baseline`.
+regress: $(STAMP)
+	$(SB) sweep configs/ci.yaml --out results/ci --force --workers $(WORKERS)
+	$(SB) check results/ci --baseline results/baseline/ci.csv --report results/ci/regression.md
+
+regress-baseline: $(STAMP)
+	$(SB) sweep configs/ci.yaml --out results/ci --force --workers $(WORKERS)
+	$(SB) check results/ci --baseline results/baseline/ci.csv --update-baseline
 
 clean:
 	rm -rf $(VENV) .pytest_cache

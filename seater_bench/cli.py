@@ -306,5 +306,107 @@ def plot(
     console.print(f"{len(written)} plots in {folder}", highlight=False)
 
 
+@app.command()
+@user_errors
+def check(
+    results: ResultsArg,
+    baseline: Annotated[Path, typer.Option(help="Baseline CSV written by --update-baseline.")] = Path(
+        "results/baseline/ci.csv"
+    ),
+    report: Annotated[
+        Optional[Path], typer.Option(help="Also write the comparison as Markdown here.")
+    ] = None,
+    update_baseline: Annotated[
+        bool,
+        typer.Option(
+            "--update-baseline", help="Write the baseline from these results (after showing what changed)."
+        ),
+    ] = False,
+):
+    """Regression gate: compare a finished sweep with a baseline, run by run.
+
+    Exit 0: no regression; 1: a run regressed or is not comparable; 2: usage or config error."""
+    import pandas as pd
+
+    from .regression import BASELINE_COLUMNS, baseline_frame, compare, to_markdown
+    from .store import atomic_write, load_results
+
+    current = baseline_frame(load_results(results))
+    tolerances = _tolerances_for(results, baseline)
+    old = None
+    if baseline.exists():
+        try:
+            old = pd.read_csv(baseline)
+        except (OSError, ValueError) as exc:
+            raise SeaterBenchError(f"{baseline}: cannot read baseline: {exc}") from None
+        missing = [c for c in BASELINE_COLUMNS if c not in old]
+        if missing:
+            problem = f"{baseline}: not a baseline of this version (no column {', '.join(missing)})"
+            if not update_baseline:
+                raise SeaterBenchError(problem + "; rewrite it with --update-baseline")
+            errors.print(problem + "; replacing it", highlight=False)
+            old = None
+    elif not update_baseline:
+        raise SeaterBenchError(f"{baseline}: no baseline here (create one with --update-baseline)")
+    comparison = compare(current, old, tolerances) if old is not None else None
+    if comparison is not None:
+        _print_comparison(comparison)
+        if report is not None:
+            text = to_markdown(comparison, f"seater-bench check: {results} against {baseline}")
+            try:
+                report.parent.mkdir(parents=True, exist_ok=True)
+                report.write_text(text)
+            except OSError as exc:
+                raise SeaterBenchError(f"{report}: cannot write report: {exc.strerror}") from None
+    if update_baseline:
+        try:
+            baseline.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(baseline, lambda f: current.to_csv(f, index=False))
+        except OSError as exc:
+            raise SeaterBenchError(f"{baseline}: cannot write baseline: {exc.strerror}") from None
+        console.print(f"baseline written: {baseline} ({len(current)} runs)", highlight=False)
+        return
+    if comparison.failed:
+        raise typer.Exit(1)
+
+
+def _tolerances_for(results: Path, baseline: Path):
+    """The scenario's `regression` tolerances (from the results' manifest), overridden by a
+    `<baseline>.tolerances.yaml` beside the baseline if there is one."""
+    import json
+
+    import yaml
+    from pydantic import ValidationError
+
+    from .scenario import RegressionTolerances
+
+    try:
+        config = json.loads((results / "manifest.json").read_text()).get("config", {})
+    except (OSError, ValueError):
+        config = {}
+    values = dict(config.get("regression", {}))
+    override = baseline.with_suffix(".tolerances.yaml")
+    if override.exists():
+        values.update(yaml.safe_load(override.read_text()) or {})
+    try:
+        return RegressionTolerances.model_validate(values)
+    except ValidationError as exc:
+        raise SeaterBenchError(f"{override}: bad tolerances: {exc.errors()[0]['msg']}") from None
+
+
+def _print_comparison(comparison) -> None:
+    changed = comparison.rows[comparison.rows["outcome"] != "unchanged"]
+    if not changed.empty:
+        table = Table(title="runs that moved")
+        for column in ("outcome", "run", "cell", "what moved"):
+            table.add_column(column)
+        for row in changed.itertuples():
+            style = {"regressed": "red", "improved": "green"}.get(row.outcome, "yellow")
+            table.add_row(f"[{style}]{row.outcome}[/]", row.run_id, row.cell, row.changes)
+        console.print(table)
+    verdict = "[red]FAIL[/]" if comparison.failed else "[green]PASS[/]"
+    console.print(f"check: {verdict} — {comparison.summary()}")
+
+
 def main():
     app()

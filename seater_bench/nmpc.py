@@ -145,9 +145,11 @@ def initial_guess(name: str, previous: np.ndarray | None, spec: RunSpec) -> np.n
         return shifted(previous)
     if name in ("shifted", "zero"):
         return np.zeros((n, CONTROL_DIM))
+    # Back up 1 s, turn 45 degrees at full rate, then drive at full speed: of the detours tried in
+    # benchmarks/table2_local_minimum.py, the one that found a way round from every pose tried.
     turn = 1.0 if name == "reverse_left" else -1.0
     t = np.arange(n) * dt
-    turn_time = (np.pi / 2) / vehicle.omega_max_radps
+    turn_time = (np.pi / 4) / vehicle.omega_max_radps
     guess = np.zeros((n, CONTROL_DIM))
     guess[t < 1.0, 0] = vehicle.v_min_mps
     turning = (t >= 1.0) & (t < 1.0 + turn_time)

@@ -69,7 +69,7 @@ class Controller(Frozen):
     # Initial guesses tried at every step; the successful solve of least cost is applied.
     # "shifted": the previous plan moved one step (zero at the first step, or if warm_start is
     # off); "zero": all-zero controls; "reverse_left"/"reverse_right": back up for 1 s, turn
-    # 90 degrees at full rate, then drive at full speed (a detour around what is ahead).
+    # 45 degrees at full rate, then drive at full speed (a detour around what is ahead).
     initial_guesses: Annotated[
         tuple[Literal["shifted", "zero", "reverse_left", "reverse_right"], ...], Field(min_length=1)
     ] = ("shifted",)
@@ -84,9 +84,18 @@ class Controller(Frozen):
         raise ValueError("expected a mapping of solver option names to values")
 
 
+class Obstacle(Frozen):
+    x: FiniteFloat
+    y: FiniteFloat
+    diameter_m: PositiveFloat
+
+
 class Case(Frozen):
     dt_s: PositiveFloat
     horizon: Annotated[int, Field(ge=1)]
+    # Replaces the scenario's obstacles for this case ([] for none): lets one small file mix
+    # obstacle-free and obstacle cells, as configs/ci.yaml does.
+    obstacles: list[Obstacle] | None = None
 
 
 class Grid(Frozen):
@@ -106,16 +115,10 @@ class Grid(Frozen):
 
     def all_cases(self) -> list[Case]:
         product = [Case(dt_s=dt, horizon=n) for dt in self.dt_s for n in self.horizon]
-        unique: dict[tuple[float, int], Case] = {}
+        unique: dict[str, Case] = {}
         for case in product + list(self.cases):
-            unique.setdefault((case.dt_s, case.horizon), case)
+            unique.setdefault(case.model_dump_json(), case)
         return list(unique.values())
-
-
-class Obstacle(Frozen):
-    x: FiniteFloat
-    y: FiniteFloat
-    diameter_m: PositiveFloat
 
 
 class Noise(Frozen):
@@ -153,6 +156,26 @@ class Thresholds(Frozen):
     require_no_collision: bool = True
 
 
+class Tolerance(Frozen):
+    """A change of |current - baseline| <= abs + rel * |baseline| counts as unchanged."""
+
+    abs: NonNegativeFloat = 0.0
+    rel: NonNegativeFloat = 0.0
+
+
+class RegressionTolerances(Frozen):
+    """Per-metric tolerances of the regression gate (`seater-bench check`). `reached` and the
+    pass/fail verdict are compared exactly. Defaults: tight enough that a changed weight or
+    obstacle shows, loose enough for another BLAS or CPU (IPOPT's own tolerance is 1e-8)."""
+
+    position_error_m: Tolerance = Tolerance(abs=1e-3, rel=1e-3)
+    rotation_error_rad: Tolerance = Tolerance(abs=1e-3, rel=1e-3)
+    min_clearance_m: Tolerance = Tolerance(abs=1e-3)
+    min_obstacle_distance_m: Tolerance = Tolerance(abs=1e-3)
+    steps: Tolerance = Tolerance(abs=2)
+    solver_failures: Tolerance = Tolerance(abs=1)
+
+
 class Scenario(Frozen):
     name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
     description: str = ""
@@ -169,24 +192,30 @@ class Scenario(Frozen):
     plant: Plant = Field(default_factory=Plant)
     stop: Stop = Field(default_factory=Stop)
     thresholds: Thresholds = Field(default_factory=Thresholds)
+    regression: RegressionTolerances = Field(default_factory=RegressionTolerances)
 
     def expand(self) -> list[RunSpec]:
         """Every closed loop of the study: cases x targets x seeds, in that order."""
         return [
-            self.run_spec(case.dt_s, case.horizon, index, seed)
+            self.run_spec(case.dt_s, case.horizon, index, seed, case.obstacles)
             for case in self.grid.all_cases()
             for index in range(len(self.targets))
             for seed in self.noise.seed_list()
         ]
 
-    def run_spec(self, dt_s: float, horizon: int, target_index: int, seed: int) -> RunSpec:
-        """One run of this scenario; dt and N need not be on the grid."""
+    def run_spec(
+        self, dt_s: float, horizon: int, target_index: int, seed: int, obstacles: list[Obstacle] | None = None
+    ) -> RunSpec:
+        """One run of this scenario; dt and N need not be on the grid. `obstacles` replaces the
+        scenario's (see Case.obstacles)."""
         if not 0 <= target_index < len(self.targets):
             raise SeaterBenchError(
                 f"target index {target_index} is out of range: the scenario has "
                 f"{len(self.targets)} target(s), numbered from 0"
             )
-        common = self.model_dump(exclude={"name", "description", "paper_table", "grid", "targets", "noise"})
+        common = self.model_dump(
+            exclude={"name", "description", "paper_table", "grid", "targets", "noise", "regression"}
+        )
         return RunSpec(
             scenario=self.name,
             dt_s=dt_s,
@@ -196,7 +225,7 @@ class Scenario(Frozen):
             control_noise_rel=self.noise.control_rel,
             localisation_sigma_m=self.noise.localisation_sigma_m,
             seed=seed,
-            **common,
+            **{**common, **({} if obstacles is None else {"obstacles": obstacles})},
         )
 
 
@@ -224,6 +253,13 @@ class RunSpec(Frozen):
     @property
     def run_id(self) -> str:
         content = self.model_dump_json(exclude={"scenario"})
+        return hashlib.sha256(content.encode()).hexdigest()[:16]
+
+    @property
+    def case_id(self) -> str:
+        """Hash of the task alone (everything but the controller): the regression gate matches a
+        run with its baseline by this, so a changed controller is compared, a changed task is not."""
+        content = self.model_dump_json(exclude={"scenario", "controller"})
         return hashlib.sha256(content.encode()).hexdigest()[:16]
 
     @property
@@ -345,7 +381,20 @@ def _yaml_path(loc: tuple) -> tuple:
 
 
 def _models() -> list[type[BaseModel]]:
-    return [Scenario, Vehicle, Controller, Grid, Case, Obstacle, Noise, Plant, Stop, Thresholds]
+    return [
+        Scenario,
+        Vehicle,
+        Controller,
+        Grid,
+        Case,
+        Obstacle,
+        Noise,
+        Plant,
+        Stop,
+        Thresholds,
+        RegressionTolerances,
+        Tolerance,
+    ]
 
 
 _FIELD_NAMES = {name for model in _models() for name in model.model_fields}
@@ -369,14 +418,25 @@ def _geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
     problems = []
     radius = scenario.vehicle.radius_m
     poses = [(("start",), scenario.start)] + [(("targets", i), t) for i, t in enumerate(scenario.targets)]
-    for j, obstacle in enumerate(scenario.obstacles):
+    obstacle_lists = [(("obstacles",), scenario.obstacles)] + [
+        (("grid", "cases", i, "obstacles"), case.obstacles or [])
+        for i, case in enumerate(scenario.grid.cases)
+    ]
+    for where, obstacles in obstacle_lists:
+        problems += _overlaps(where, obstacles, poses, radius)
+    return problems
+
+
+def _overlaps(where: tuple, obstacles: list[Obstacle], poses, radius: float) -> list[tuple[tuple, str]]:
+    problems = []
+    for j, obstacle in enumerate(obstacles):
         reach = radius + obstacle.diameter_m / 2
         for path, pose in poses:
             distance = math.hypot(pose[0] - obstacle.x, pose[1] - obstacle.y)
             if distance < reach:
                 problems.append(
                     (
-                        ("obstacles", j),
+                        where + (j,),
                         f"obstacle at ({obstacle.x}, {obstacle.y}) overlaps the vehicle at "
                         f"{format_path(path)} ({distance:.3f} m apart, expected at least {reach:.3f} m)",
                     )

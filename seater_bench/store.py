@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import SeaterBenchError
+from .scenario import RunSpec
 
 OK, ERROR, CRASHED, TIMEOUT = "ok", "error", "crashed", "timeout"
 
@@ -41,6 +42,7 @@ class RunRecord:
         spec = self.spec
         row = {
             "run_id": self.run_id,
+            "case_id": RunSpec.model_validate(spec).case_id,
             "scenario": spec["scenario"],
             "dt_s": spec["dt_s"],
             "horizon": spec["horizon"],

@@ -18,8 +18,10 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, wait
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
+from .executors import default_workers, local_pool
 from .scenario import RunSpec
 from .store import CRASHED, ERROR, OK, TIMEOUT, ResultStore, RunRecord, machine_info
 
@@ -63,10 +65,10 @@ def _is_worker_death(exc: BaseException) -> bool:
 
 def run_sweep(
     specs: Sequence[RunSpec],
-    store: ResultStore,
-    make_executor: Callable[[], Executor],
+    store: ResultStore | str | Path,
+    make_executor: Callable[[], Executor] | None = None,
     *,
-    max_in_flight: int,
+    max_in_flight: int | None = None,
     force: bool = False,
     timeout_s: float | None = None,
     on_record: Callable[[RunRecord, bool], None] | None = None,
@@ -74,11 +76,18 @@ def run_sweep(
 ) -> SweepReport:
     """Run every spec that has no finished result in `store`; return what happened.
 
+    store: a ResultStore or the path of a results folder.
     make_executor: a zero-argument callable returning a concurrent.futures.Executor (called
-    again to replace a pool that a dying worker broke). on_record(record, reused) is called
+    again to replace a pool that a dying worker broke); default: a local process pool with one
+    worker per CPU. max_in_flight: runs submitted at once; default: the pool's worker count.
+    on_record(record, reused) is called
     for every run as it is settled. KeyboardInterrupt stops the sweep, keeps what finished and
     is re-raised after runs.csv and the manifest are written.
     """
+    if not isinstance(store, ResultStore):
+        store = ResultStore(store)
+    make_executor = make_executor or local_pool()
+    max_in_flight = max_in_flight or getattr(make_executor, "workers", default_workers())
     report = SweepReport(total=len(specs))
     unique = list({spec.run_id: spec for spec in specs}.values())
     todo = []

@@ -1,0 +1,164 @@
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from seater_bench.cli import app
+from seater_bench.regression import IMPROVED, NOT_COMPARABLE, REGRESSED, UNCHANGED, compare, compare_run
+from seater_bench.scenario import RegressionTolerances
+
+runner = CliRunner()
+TOLERANCES = RegressionTolerances()
+
+
+def _row(**changes):
+    row = {
+        "case_id": "c1",
+        "run_id": "r1",
+        "dt_s": 0.5,
+        "horizon": 20,
+        "target_index": 0,
+        "seed": 0,
+        "status": "ok",
+        "fail_reasons": "",
+        "reached": True,
+        "passed": True,
+        "position_error_m": 0.02,
+        "rotation_error_rad": 0.03,
+        "min_clearance_m": 0.05,
+        "min_obstacle_distance_m": 0.3,
+        "steps": 12,
+        "solver_failures": 0,
+    }
+    return pd.Series({**row, **changes})
+
+
+def test_compare_run_rules():
+    base = _row()
+    assert (
+        compare_run(_row(position_error_m=0.0209), base, TOLERANCES)[0] == UNCHANGED
+    )  # within 1e-3 + 1e-3*0.02
+    outcome, changes = compare_run(_row(position_error_m=0.03), base, TOLERANCES)
+    assert outcome == REGRESSED and changes == ["position_error_m 0.02 -> 0.03"]
+    assert compare_run(_row(position_error_m=0.01), base, TOLERANCES)[0] == IMPROVED
+    assert (
+        compare_run(_row(min_clearance_m=0.03), base, TOLERANCES)[0] == REGRESSED
+    )  # less clearance is worse
+    assert (
+        compare_run(_row(steps=14), base, TOLERANCES)[0] == UNCHANGED
+        and compare_run(_row(steps=15), base, TOLERANCES)[0] == REGRESSED
+    )
+    flipped = compare_run(_row(passed=False, fail_reasons="real_time"), base, TOLERANCES)
+    assert flipped == (REGRESSED, ["passed True -> False", "newly fails real_time"])
+    assert compare_run(_row(status="crashed"), base, TOLERANCES) == (REGRESSED, ["status ok -> crashed"])
+    inf = float("inf")
+    assert compare_run(_row(min_clearance_m=inf), _row(min_clearance_m=inf), TOLERANCES)[0] == UNCHANGED
+
+
+def test_unmatched_runs_are_not_comparable():
+    baseline = pd.DataFrame([_row(), _row(case_id="c2", run_id="r2")])
+    current = pd.DataFrame([_row(), _row(case_id="c3", run_id="r3")])
+    outcomes = dict(
+        zip(
+            compare(current, baseline, TOLERANCES).rows["run_id"],
+            compare(current, baseline, TOLERANCES).rows["outcome"],
+        )
+    )
+    assert outcomes == {"r1": UNCHANGED, "r3": NOT_COMPARABLE, "r2": NOT_COMPARABLE}
+
+
+# --- end to end on (a copy of) configs/ci.yaml --------------------------------------------------
+
+CI_CONFIG = Path("configs/ci.yaml")
+
+
+def _sweep(config: Path, out: Path):
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--force", "--workers", "2"])
+    assert result.exit_code == 0, result.output
+
+
+def _check(results: Path, baseline: Path, *extra):
+    return runner.invoke(app, ["check", str(results), "--baseline", str(baseline), *extra])
+
+
+@pytest.fixture(scope="module")
+def ci_baseline(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ci")
+    _sweep(CI_CONFIG, folder / "base")
+    baseline = folder / "baseline" / "ci.csv"
+    result = _check(folder / "base", baseline, "--update-baseline")
+    assert result.exit_code == 0 and "baseline written" in result.output
+    return folder, baseline
+
+
+def _variant(folder: Path, name: str, edit) -> Path:
+    config = yaml.safe_load(CI_CONFIG.read_text())
+    edit(config)
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return path
+
+
+def test_unchanged_rerun_passes(ci_baseline):
+    folder, baseline = ci_baseline
+    _sweep(CI_CONFIG, folder / "again")
+    result = _check(folder / "again", baseline, "--report", str(folder / "report.md"))
+    assert result.exit_code == 0, result.output
+    assert "0 regressed, 0 improved, 12 unchanged, 0 not comparable" in result.output
+    assert "**PASS**" in (folder / "report.md").read_text()
+
+
+@pytest.fixture(scope="module")
+def weights_results(ci_baseline):
+    """The ci sweep with heading weight 0.1 -> 0.01 and position weight 1 -> 0.5: a real controller change."""
+    folder, _ = ci_baseline
+    config = _variant(
+        folder, "weights", lambda c: c.setdefault("controller", {}).update({"Q": [0.5, 5.0, 0.01]})
+    )
+    _sweep(config, folder / "weights")
+    return folder / "weights"
+
+
+def test_changed_controller_weight_is_caught(ci_baseline, weights_results):
+    folder, baseline = ci_baseline
+    report = folder / "weights.md"
+    result = _check(weights_results, baseline, "--report", str(report))
+    assert result.exit_code == 1, result.output
+    text = report.read_text()
+    assert "**FAIL**" in text and ", 0 not comparable." in text  # compared, not skipped
+    regressed = [line for line in text.splitlines() if line.startswith("| regressed |")]
+    assert regressed and all("controller changed" in line for line in regressed)
+    assert any("rotation_error_rad" in line or "position_error_m" in line for line in regressed)
+
+
+def test_moved_obstacles_are_not_comparable(ci_baseline):
+    folder, baseline = ci_baseline
+
+    def move(config):
+        config["obstacles"][2]["x"] = 1.1
+
+    _sweep(_variant(folder, "moved", move), folder / "moved")
+    result = _check(folder / "moved", baseline)
+    assert result.exit_code == 1
+    # Obstacle-free cases keep their task (and id); the obstacle cell's 4 runs, old and new, are unmatched.
+    assert "8 unchanged, 8 not comparable" in result.output
+
+
+def test_missing_baseline_is_a_usage_error(ci_baseline, tmp_path):
+    folder, _ = ci_baseline
+    result = _check(folder / "base", tmp_path / "none.csv")
+    assert result.exit_code == 2 and "no baseline here" in result.stderr
+    result = _check(tmp_path / "nothing", tmp_path / "none.csv")
+    assert result.exit_code == 2
+
+
+def test_update_baseline_says_what_changed(ci_baseline, weights_results, tmp_path):
+    _, baseline = ci_baseline
+    copy = tmp_path / "ci.csv"
+    shutil.copy(baseline, copy)
+    result = _check(weights_results, copy, "--update-baseline")
+    assert result.exit_code == 0 and "regressed" in result.output and "baseline written" in result.output
+    assert _check(weights_results, copy).exit_code == 0
