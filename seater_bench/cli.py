@@ -52,6 +52,14 @@ def validate(
         console.print(f"ok: {path} ({len(scenario.expand())} runs)", highlight=False)
 
 
+def _write_text(path: Path, text: str, what: str) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    except OSError as exc:
+        raise SeaterBenchError(f"{path}: cannot write {what}: {exc.strerror}") from None
+
+
 def _format(value) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
@@ -267,11 +275,7 @@ def table(
     if output is None:
         typer.echo(text, nl=False)
         return
-    try:
-        output.parent.mkdir(parents=True, exist_ok=True)
-        output.write_text(text)
-    except OSError as exc:
-        raise SeaterBenchError(f"{output}: cannot write table: {exc.strerror}") from None
+    _write_text(output, text, "table")
     console.print(f"table: {output}", highlight=False)
 
 
@@ -326,26 +330,26 @@ def check(
     """Regression gate: compare a finished sweep with a baseline, run by run.
 
     Exit 0: no regression; 1: a run regressed or is not comparable; 2: usage or config error."""
-    import pandas as pd
-
-    from .regression import BASELINE_COLUMNS, baseline_frame, compare, to_markdown
+    from .regression import (
+        BaselineMismatch,
+        baseline_frame,
+        compare,
+        load_baseline,
+        load_tolerances,
+        to_markdown,
+    )
     from .store import atomic_write, load_results
 
     current = baseline_frame(load_results(results))
-    tolerances = _tolerances_for(results, baseline)
+    tolerances = load_tolerances(results / "manifest.json", baseline.with_suffix(".tolerances.yaml"))
     old = None
     if baseline.exists():
         try:
-            old = pd.read_csv(baseline)
-        except (OSError, ValueError) as exc:
-            raise SeaterBenchError(f"{baseline}: cannot read baseline: {exc}") from None
-        missing = [c for c in BASELINE_COLUMNS if c not in old]
-        if missing:
-            problem = f"{baseline}: not a baseline of this version (no column {', '.join(missing)})"
+            old = load_baseline(baseline)
+        except BaselineMismatch as exc:
             if not update_baseline:
-                raise SeaterBenchError(problem + "; rewrite it with --update-baseline")
-            errors.print(problem + "; replacing it", highlight=False)
-            old = None
+                raise SeaterBenchError(f"{exc}; rewrite it with --update-baseline") from None
+            errors.print(f"{exc}; replacing it", highlight=False)
     elif not update_baseline:
         raise SeaterBenchError(f"{baseline}: no baseline here (create one with --update-baseline)")
     comparison = compare(current, old, tolerances) if old is not None else None
@@ -353,11 +357,7 @@ def check(
         _print_comparison(comparison)
         if report is not None:
             text = to_markdown(comparison, f"seater-bench check: {results} against {baseline}")
-            try:
-                report.parent.mkdir(parents=True, exist_ok=True)
-                report.write_text(text)
-            except OSError as exc:
-                raise SeaterBenchError(f"{report}: cannot write report: {exc.strerror}") from None
+            _write_text(report, text, "report")
     if update_baseline:
         try:
             baseline.parent.mkdir(parents=True, exist_ok=True)
@@ -368,30 +368,6 @@ def check(
         return
     if comparison.failed:
         raise typer.Exit(1)
-
-
-def _tolerances_for(results: Path, baseline: Path):
-    """The scenario's `regression` tolerances (from the results' manifest), overridden by a
-    `<baseline>.tolerances.yaml` beside the baseline if there is one."""
-    import json
-
-    import yaml
-    from pydantic import ValidationError
-
-    from .scenario import RegressionTolerances
-
-    try:
-        config = json.loads((results / "manifest.json").read_text()).get("config", {})
-    except (OSError, ValueError):
-        config = {}
-    values = dict(config.get("regression", {}))
-    override = baseline.with_suffix(".tolerances.yaml")
-    if override.exists():
-        values.update(yaml.safe_load(override.read_text()) or {})
-    try:
-        return RegressionTolerances.model_validate(values)
-    except ValidationError as exc:
-        raise SeaterBenchError(f"{override}: bad tolerances: {exc.errors()[0]['msg']}") from None
 
 
 def _print_comparison(comparison) -> None:

@@ -18,11 +18,16 @@ Per matched run:
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import pandas as pd
+import yaml
+from pydantic import ValidationError
 
+from .errors import SeaterBenchError
 from .scenario import RegressionTolerances
 
 # Metric -> +1 if larger is better, -1 if smaller is better.
@@ -70,6 +75,41 @@ class Comparison:
 def baseline_frame(runs: pd.DataFrame) -> pd.DataFrame:
     """The columns of a sweep's runs.csv that a baseline keeps (no timings: they are per machine)."""
     return runs[[c for c in BASELINE_COLUMNS if c in runs]].copy()
+
+
+class BaselineMismatch(SeaterBenchError):
+    """The baseline file exists but lacks columns this version compares (an older format)."""
+
+
+def load_baseline(path: Path) -> pd.DataFrame:
+    try:
+        baseline = pd.read_csv(path)
+    except (OSError, ValueError) as exc:
+        raise SeaterBenchError(f"{path}: cannot read baseline: {exc}") from None
+    missing = [c for c in BASELINE_COLUMNS if c not in baseline]
+    if missing:
+        raise BaselineMismatch(f"{path}: not a baseline of this version (no column {', '.join(missing)})")
+    return baseline
+
+
+def load_tolerances(manifest: Path, override: Path) -> RegressionTolerances:
+    """The scenario's `regression` tolerances as recorded in the sweep's manifest, overridden per
+    metric by the YAML file `override` (e.g. ci.tolerances.yaml beside the baseline) if it exists."""
+    try:
+        values = dict(json.loads(manifest.read_text()).get("config", {}).get("regression", {}))
+    except (OSError, ValueError):
+        values = {}
+    if override.exists():
+        try:
+            values.update(yaml.safe_load(override.read_text()) or {})
+        except yaml.YAMLError as exc:
+            raise SeaterBenchError(f"{override}: not valid YAML: {exc}") from None
+    try:
+        return RegressionTolerances.model_validate(values)
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        where = ".".join(str(p) for p in error["loc"])
+        raise SeaterBenchError(f"{override}: {where}: {error['msg']}") from None
 
 
 def _moved(current: float, baseline: float, tolerance) -> bool:

@@ -162,3 +162,19 @@ def test_update_baseline_says_what_changed(ci_baseline, weights_results, tmp_pat
     result = _check(weights_results, copy, "--update-baseline")
     assert result.exit_code == 0 and "regressed" in result.output and "baseline written" in result.output
     assert _check(weights_results, copy).exit_code == 0
+
+
+def test_tolerances_from_manifest_and_override(tmp_path):
+    from seater_bench import SeaterBenchError
+    from seater_bench.regression import load_tolerances
+
+    manifest = tmp_path / "manifest.json"
+    manifest.write_text('{"config": {"regression": {"steps": {"abs": 3}}}}')
+    override = tmp_path / "ci.tolerances.yaml"
+    assert load_tolerances(manifest, override).steps.abs == 3
+    override.write_text("position_error_m: {abs: 0.05}\n")
+    tolerances = load_tolerances(manifest, override)
+    assert tolerances.position_error_m.abs == 0.05 and tolerances.steps.abs == 3
+    override.write_text("position_eror_m: {abs: 0.05}\n")
+    with pytest.raises(SeaterBenchError, match="ci.tolerances.yaml: position_eror_m: Extra inputs"):
+        load_tolerances(manifest, override)
