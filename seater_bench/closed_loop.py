@@ -1,26 +1,31 @@
 """One closed-loop run: measure -> solve -> apply -> step -> record, a pure function of a RunSpec.
 
 Each step k:
-1. measure: the true pose plus N(0, sigma^2) on x and y (localisation noise);
-2. stop if the measured pose is within both goal tolerances, or if max_time_s is used up;
-3. solve the OCP from the measured pose, warm-started from the shifted previous plan;
-   if the solver fails, apply the shifted previous plan instead (zero control if there is none);
-4. apply u_0 * (1 + control_rel * N(0, 1)) per component (control noise) to the true plant.
+1. measure: the true pose (or, with `plant.localisation: odometry`, the plant's wheel odometry)
+   plus N(0, sigma^2) on x and y (localisation noise);
+2. waypoint runs: move on past every waypoint the measured pose has reached (next_waypoint);
+3. stop if the measured pose is within both goal tolerances of the target (of a waypoint run:
+   the last waypoint, once it is the current one), or if max_time_s is used up;
+4. solve the OCP from the measured pose towards the target (current waypoint), warm-started from
+   the shifted previous plan; if the solver fails, apply the shifted previous plan instead (zero
+   control if there is none);
+5. apply u_0 * (1 + control_rel * N(0, 1)) per component (control noise) to the plant for dt.
 
 All randomness comes from two numpy Generators spawned from SeedSequence(spec.seed), so the same
-spec gives the same trajectory on any worker, in any order. Only the timing fields vary.
+spec gives the same trajectory on any worker, in any order. Only the timing fields vary. The
+plant is built fresh for every run (plant.make_plant), so no state passes between runs.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .metrics import compute_metrics
 from .nmpc import Plan, Structure, get_controller, initial_guess, shifted
-from .plant import KinematicPlant
+from .plant import make_plant
 from .scenario import RunSpec
 from .vehicle import wrap_angle
 
@@ -38,6 +43,10 @@ class Trajectory:
     iterations: np.ndarray  # (K,)
     solver_success: np.ndarray  # (K,) bool
     reached: bool
+    # The plant's odometry at every sample (the true pose on the kinematic plant), and the index
+    # of the waypoint each step steered to (0 for target runs).
+    odometry_states: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    waypoint_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
     def times(self) -> np.ndarray:
@@ -54,12 +63,28 @@ class RunResult:
     trajectory: Trajectory
 
 
-def goal_reached(measured: np.ndarray, spec: RunSpec) -> bool:
-    target = spec.target
+def within(measured: np.ndarray, pose, radius: float, heading_tol: float) -> bool:
     return (
-        np.hypot(measured[0] - target[0], measured[1] - target[1]) <= spec.stop.goal_position_tol_m
-        and abs(wrap_angle(measured[2] - target[2])) <= spec.stop.goal_rotation_tol_rad
+        np.hypot(measured[0] - pose[0], measured[1] - pose[1]) <= radius
+        and abs(wrap_angle(measured[2] - pose[2])) <= heading_tol
     )
+
+
+def goal_reached(measured: np.ndarray, spec: RunSpec) -> bool:
+    return within(measured, spec.target, spec.stop.goal_position_tol_m, spec.stop.goal_rotation_tol_rad)
+
+
+def next_waypoint(index: int, measured: np.ndarray, spec: RunSpec) -> int:
+    """The switching rule: while the current waypoint is not the last and the measured pose is
+    within acceptance_radius_m of it with its heading within heading_tol_rad, advance to the next
+    (several in one step if they are all reached). The last waypoint is the goal: it is never
+    passed, the loop stops there under the `stop` tolerances."""
+    switch, last = spec.waypoint_switch, len(spec.waypoints) - 1
+    while index < last and within(
+        measured, spec.waypoints[index], switch.acceptance_radius_m, switch.heading_tol_rad
+    ):
+        index += 1
+    return index
 
 
 class RunTimeout(Exception):
@@ -91,23 +116,29 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
     localisation_rng, control_rng = (
         np.random.default_rng(seed) for seed in np.random.SeedSequence(spec.seed).spawn(2)
     )
-    plant = KinematicPlant.of(spec.plant)
+    plant = make_plant(spec)
     target = np.asarray(spec.target, dtype=float)
+    waypoints = np.asarray(spec.waypoints, dtype=float).reshape(-1, 3)
+    use_odometry = spec.plant.localisation == "odometry"
     obstacles = np.array(
         [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
     ).reshape(-1, 3)
 
-    state = np.asarray(spec.start, dtype=float)
-    true_states, measured_states = [state.copy()], []
-    commanded, applied, solve_times, iterations, success = [], [], [], [], []
-    previous_plan, reached = None, False
+    sample = plant.reset(spec.start)
+    state = sample.true
+    true_states, measured_states, odometry_states = [state.copy()], [], [sample.odometry.copy()]
+    commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
+    previous_plan, reached, index = None, False, 0
 
     started = time.perf_counter()
     for k in range(spec.max_steps + 1):
-        measured = state.copy()
+        measured = (sample.odometry if use_odometry else state).copy()
         measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
         measured_states.append(measured)
-        if goal_reached(measured, spec):
+        if len(waypoints):
+            index = next_waypoint(index, measured, spec)
+            target = waypoints[index]
+        if (index == len(waypoints) - 1 or not len(waypoints)) and goal_reached(measured, spec):
             reached = True
             break
         if k == spec.max_steps:
@@ -123,9 +154,12 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
             controls = np.zeros_like(plan.controls)
         previous_plan = controls
         u = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
-        state = plant.step(state, u, spec.dt_s)
+        sample = plant.step(u, spec.dt_s)
+        state = sample.true
 
         true_states.append(state.copy())
+        odometry_states.append(sample.odometry.copy())
+        steered_to.append(index)
         commanded.append(controls[0])
         applied.append(u)
         solve_times.append(plan.solve_time_s)
@@ -143,5 +177,7 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
         iterations=np.array(iterations, dtype=int),
         solver_success=np.array(success, dtype=bool),
         reached=reached,
+        odometry_states=np.array(odometry_states),
+        waypoint_index=np.array(steered_to, dtype=int),
     )
     return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time), trajectory)

@@ -1,7 +1,9 @@
 """Every metric of a run and the pass/fail rule, each defined once (formulas also in README).
 
 Notation: p_k = (x_k, y_k) true position at sample k, theta_k true heading, (x^r, y^r, theta^r)
-the target, wrap(.) to (-pi, pi], t_k^solve the wall-clock time of the k-th solver call.
+the target (of a waypoint run: the last waypoint), wrap(.) to (-pi, pi], t_k^solve the wall-clock
+time of the k-th solver call, P the planned path of a waypoint run (the polyline start -> w_1 ->
+... -> w_M through the waypoints' positions), o_k the odometry position at sample k.
 """
 
 from __future__ import annotations
@@ -42,6 +44,41 @@ def polyline_distance(points: np.ndarray, centre) -> float:
     s = np.einsum("ij,ij->i", centre - a, ab) / np.where(length2 > 0, length2, 1.0)
     closest = a + np.clip(s, 0.0, 1.0)[:, None] * ab
     return float(np.min(np.linalg.norm(closest - centre, axis=1)))
+
+
+def planned_path(spec: RunSpec) -> np.ndarray:
+    """The planned path P of a waypoint run: (M+1, 2) positions of start, w_1, ..., w_M."""
+    return np.array([spec.start[:2]] + [w[:2] for w in spec.waypoints], dtype=float)
+
+
+def trajectory_errors(path: np.ndarray, planned: np.ndarray) -> np.ndarray:
+    """Trajectory error of each sample: e_k = polyline_distance(P, p_k), the distance from the true
+    position p_k to the nearest point of the planned polyline P (segments included), k = 0..K."""
+    return np.array([polyline_distance(planned, point) for point in np.asarray(path)[:, :2]])
+
+
+def waypoint_metrics(spec: RunSpec, trajectory) -> dict:
+    """Of a waypoint run: max_k e_k and (1 / (K+1)) sum_k e_k over every sample k = 0..K (the
+    paper's Maximum and Average Trajectory Error), and how many waypoints were reached (the
+    waypoints passed under the switching rule, plus the last one if the goal was reached)."""
+    errors = trajectory_errors(trajectory.true_states, planned_path(spec))
+    passed = int(trajectory.waypoint_index[-1]) if len(trajectory.waypoint_index) else 0
+    return {
+        "max_trajectory_error_m": float(np.max(errors)),
+        "avg_trajectory_error_m": float(np.mean(errors)),
+        "waypoints_reached": passed + int(bool(trajectory.reached)),
+    }
+
+
+def odometry_drift(true_states: np.ndarray, odometry_states: np.ndarray) -> dict:
+    """How far the wheel odometry has drifted from the truth: ||o_K - p_K||_2 at the end and
+    max_k ||o_k - p_k||_2 over the run; the heading drift |wrap(theta^odo_K - theta_K)| at the end."""
+    gaps = np.linalg.norm(odometry_states[:, :2] - true_states[:, :2], axis=1)
+    return {
+        "odometry_drift_final_m": float(gaps[-1]),
+        "odometry_drift_max_m": float(np.max(gaps)),
+        "odometry_heading_drift_rad": abs(wrap_angle(odometry_states[-1, 2] - true_states[-1, 2])),
+    }
 
 
 def obstacle_distances(path: np.ndarray, spec: RunSpec) -> tuple[list[float], list[float]]:
@@ -124,6 +161,12 @@ def compute_metrics(spec: RunSpec, trajectory, wall_time_s: float, build_time_s:
     for j, (centre, clearance) in enumerate(zip(centres, clearances)):
         metrics[f"obstacle_{j}_distance_m"] = centre
         metrics[f"obstacle_{j}_clearance_m"] = clearance
+    # Only where they mean something, so the metrics of target runs on the kinematic plant stay
+    # exactly as they were.
+    if spec.waypoints:
+        metrics.update(waypoint_metrics(spec, trajectory))
+    if spec.plant.type != "kinematic":
+        metrics.update(odometry_drift(trajectory.true_states, trajectory.odometry_states))
     result = verdict(metrics, spec)
     metrics["passed"] = result.passed
     metrics["fail_reasons"] = ";".join(result.reasons)

@@ -14,6 +14,7 @@ from typing import Annotated, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from .errors import SeaterBenchError
 
@@ -129,10 +130,55 @@ class Noise(Frozen):
         return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
 
 
+class MujocoParams(Frozen):
+    """The MuJoCo vehicle: a two-wheeled differential drive of the SEATER's (Python-run) size.
+
+    Not in the paper (its Gazebo model is not published); chosen for a 0.3 m robot of about 7 kg
+    and documented in the README ("The MuJoCo plant"). Inertias follow from masses and shapes
+    (solid cylinders and spheres), as MuJoCo computes them.
+    """
+
+    chassis_mass_kg: PositiveFloat = 6.0  # casters included
+    chassis_height_m: PositiveFloat = 0.10  # a cylinder of the vehicle's diameter
+    com_offset_m: FiniteFloat = -0.03  # chassis centre of mass ahead of the axle (< 0: behind)
+    wheel_radius_m: PositiveFloat = 0.05
+    wheel_width_m: PositiveFloat = 0.03
+    wheel_mass_kg: PositiveFloat = 0.3
+    track_m: PositiveFloat = 0.25  # wheel separation, centre to centre
+    caster_radius_m: PositiveFloat = 0.02  # frictionless ball casters, rear and (anti-tip) front
+    wheel_friction: PositiveFloat = 0.8  # Coulomb coefficient, rubber wheel on the floor
+    # Wheel velocity servos, as Gazebo's diff-drive plugin: torque = kv (target - speed), clamped.
+    wheel_kv_nms: PositiveFloat = 5.0  # N m s / rad
+    wheel_torque_max_nm: PositiveFloat = 0.5
+    timestep_s: PositiveFloat = 0.002  # physics step; must divide the control period dt
+    odometry_rate_hz: PositiveFloat = 50.0  # how often the wheel encoders are read
+
+
 class Plant(Frozen):
-    """What the controller drives. `euler` integrates eq. (3) exactly as the controller predicts."""
+    """What the controller drives.
+
+    type `kinematic`: the unicycle, eq. (1), integrated with `integrator` (`euler` is eq. (3),
+    exactly what the controller predicts). type `mujoco`: a physics model of a differential-drive
+    vehicle (`mujoco` parameters; `integrator` is not used). `localisation`: what the controller
+    measures before noise is added: `ground_truth` (the true pose) or `odometry` (wheel encoders
+    integrated from the start pose; drifts with slip; equal to the true pose on the kinematic plant).
+    """
 
     integrator: Literal["euler", "rk4"] = "euler"
+    type: Literal["kinematic", "mujoco"] = "kinematic"
+    localisation: Literal["ground_truth", "odometry"] = "ground_truth"
+    mujoco: MujocoParams = Field(default_factory=MujocoParams)
+
+
+class WaypointSwitch(Frozen):
+    """When a waypoint run moves on to the next waypoint (see closed_loop.next_waypoint).
+
+    The current waypoint i (not the last) is passed when the measured pose is within
+    `acceptance_radius_m` of it and its heading within `heading_tol_rad`; the last waypoint is the
+    goal and uses the `stop` tolerances."""
+
+    acceptance_radius_m: PositiveFloat = 0.2
+    heading_tol_rad: PositiveFloat = 0.3
 
 
 class Stop(Frozen):
@@ -157,12 +203,17 @@ class Scenario(Frozen):
     name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
     description: str = ""
     # Which of the paper's tables this study reproduces: `table` puts the paper's numbers beside ours.
-    paper_table: Literal[1, 2] | None = None
+    paper_table: Literal[1, 2, 3, 4] | None = None
     vehicle: Vehicle = Field(default_factory=Vehicle)
     controller: Controller = Field(default_factory=Controller)
     grid: Grid
     start: Pose = (0.0, 0.0, 0.0)
-    targets: Annotated[list[Pose], Field(min_length=1)]
+    # A scenario has either targets (one run each) or waypoints (one path, the last is the goal).
+    waypoints: Annotated[list[Pose], Field(min_length=1)] | None = None
+    waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
+    targets: Annotated[list[Pose], Field(min_length=1)] | None = Field(
+        default=None, validate_default=True
+    )
     obstacles: list[Obstacle] = Field(default_factory=list)
     safety_margin_m: NonNegativeFloat = 0.0
     noise: Noise = Field(default_factory=Noise)
@@ -170,29 +221,47 @@ class Scenario(Frozen):
     stop: Stop = Field(default_factory=Stop)
     thresholds: Thresholds = Field(default_factory=Thresholds)
 
+    @field_validator("targets")
+    @classmethod
+    def _targets_or_waypoints(cls, targets, info):
+        waypoints = info.data.get("waypoints")
+        if targets is None and waypoints is None and "waypoints" in info.data:
+            raise PydanticCustomError("missing", "Field required")
+        if targets is not None and waypoints is not None:
+            raise ValueError("give either targets or waypoints, not both")
+        return targets
+
+    @property
+    def goals(self) -> list:
+        """The targets, or for a waypoint scenario its one goal: the last waypoint."""
+        return list(self.targets) if self.targets is not None else [self.waypoints[-1]]
+
     def expand(self) -> list[RunSpec]:
         """Every closed loop of the study: cases x targets x seeds, in that order."""
         return [
             self.run_spec(case.dt_s, case.horizon, index, seed)
             for case in self.grid.all_cases()
-            for index in range(len(self.targets))
+            for index in range(len(self.goals))
             for seed in self.noise.seed_list()
         ]
 
     def run_spec(self, dt_s: float, horizon: int, target_index: int, seed: int) -> RunSpec:
         """One run of this scenario; dt and N need not be on the grid."""
-        if not 0 <= target_index < len(self.targets):
+        goals = self.goals
+        if not 0 <= target_index < len(goals):
             raise SeaterBenchError(
                 f"target index {target_index} is out of range: the scenario has "
-                f"{len(self.targets)} target(s), numbered from 0"
+                f"{len(goals)} target(s), numbered from 0"
             )
-        common = self.model_dump(exclude={"name", "description", "paper_table", "grid", "targets", "noise"})
+        exclude = {"name", "description", "paper_table", "grid", "targets", "noise", "waypoints"}
+        common = self.model_dump(exclude=exclude)
         return RunSpec(
             scenario=self.name,
             dt_s=dt_s,
             horizon=horizon,
             target_index=target_index,
-            target=self.targets[target_index],
+            target=goals[target_index],
+            waypoints=tuple(self.waypoints or ()),
             control_noise_rel=self.noise.control_rel,
             localisation_sigma_m=self.noise.localisation_sigma_m,
             seed=seed,
@@ -220,11 +289,32 @@ class RunSpec(Frozen):
     stop: Stop
     thresholds: Thresholds
     model_version: str = MODEL_VERSION
+    # Waypoint runs: the path start -> waypoints[0] -> ...; `target` is the last waypoint.
+    waypoints: tuple[Pose, ...] = ()
+    waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
 
     @property
     def run_id(self) -> str:
-        content = self.model_dump_json(exclude={"scenario"})
+        content = self.model_dump_json(exclude=self._unhashed())
         return hashlib.sha256(content.encode()).hexdigest()[:16]
+
+    def _unhashed(self) -> dict:
+        # Fields added after the first published results are left out of the hash while they
+        # cannot change the outcome (defaults, or settings of a plant that is not used), so
+        # specs that existed before them keep their run ids and cached results.
+        exclude: dict = {"scenario": True}
+        if not self.waypoints:
+            exclude.update(waypoints=True, waypoint_switch=True)
+        if self.plant.type == "kinematic":
+            unused = {"type", "mujoco"}
+            if self.plant.localisation == "ground_truth":
+                unused.add("localisation")
+            exclude["plant"] = unused
+        return exclude
+
+    @property
+    def is_waypoint_run(self) -> bool:
+        return bool(self.waypoints)
 
     @property
     def max_steps(self) -> int:
@@ -302,7 +392,7 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
         raise SeaterBenchError(_describe_validation_error(exc, source, lines)) from None
-    problems = _geometry_problems(scenario)
+    problems = _geometry_problems(scenario) + _plant_problems(scenario)
     if problems:
         path, message = problems[0]
         raise SeaterBenchError(f"{_where(source, path, lines)}: {format_path(path)}: {message}")
@@ -345,7 +435,20 @@ def _yaml_path(loc: tuple) -> tuple:
 
 
 def _models() -> list[type[BaseModel]]:
-    return [Scenario, Vehicle, Controller, Grid, Case, Obstacle, Noise, Plant, Stop, Thresholds]
+    return [
+        Scenario,
+        Vehicle,
+        Controller,
+        Grid,
+        Case,
+        Obstacle,
+        Noise,
+        Plant,
+        MujocoParams,
+        WaypointSwitch,
+        Stop,
+        Thresholds,
+    ]
 
 
 _FIELD_NAMES = {name for model in _models() for name in model.model_fields}
@@ -368,7 +471,8 @@ def _geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
     """Poses the vehicle body cannot occupy: a start or target overlapping an obstacle."""
     problems = []
     radius = scenario.vehicle.radius_m
-    poses = [(("start",), scenario.start)] + [(("targets", i), t) for i, t in enumerate(scenario.targets)]
+    key = "targets" if scenario.targets is not None else "waypoints"
+    poses = [(("start",), scenario.start)] + [((key, i), t) for i, t in enumerate(getattr(scenario, key))]
     for j, obstacle in enumerate(scenario.obstacles):
         reach = radius + obstacle.diameter_m / 2
         for path, pose in poses:
@@ -381,4 +485,34 @@ def _geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
                         f"{format_path(path)} ({distance:.3f} m apart, expected at least {reach:.3f} m)",
                     )
                 )
+    return problems
+
+
+def _plant_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
+    """A MuJoCo vehicle that does not fit its footprint, or a dt its physics step cannot divide."""
+    if scenario.plant.type != "mujoco":
+        return []
+    params, problems = scenario.plant.mujoco, []
+    where = ("plant", "mujoco")
+    if params.track_m + params.wheel_width_m > scenario.vehicle.diameter_m:
+        problems.append(
+            (
+                where + ("track_m",),
+                f"the wheels ({params.track_m} m track + {params.wheel_width_m} m wheel width) stick out of "
+                f"the vehicle's {scenario.vehicle.diameter_m} m footprint",
+            )
+        )
+    if params.caster_radius_m >= params.wheel_radius_m:
+        problems.append((where + ("caster_radius_m",), "expected a caster smaller than the wheels"))
+    for index, case in enumerate(scenario.grid.all_cases()):
+        steps = case.dt_s / params.timestep_s
+        if abs(steps - round(steps)) > 1e-6 * steps:
+            problems.append(
+                (
+                    where + ("timestep_s",),
+                    f"the physics step {params.timestep_s} s does not divide dt {case.dt_s} s "
+                    f"(grid case {index})",
+                )
+            )
+            break
     return problems
