@@ -25,12 +25,16 @@ lint: $(STAMP)
 	$(BIN)/ruff check seater_bench tests
 	$(BIN)/ruff format --check seater_bench tests
 
-# The paper's Tables 1-2 (and the Fig. 1 runs), from fresh or cached sweeps, with plots.
+# The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots.
+# Tables 3-4 on two plants: kinematic (results/table3.md) and MuJoCo (results/table3-mujoco.md).
+WAYPOINT_SWEEPS := waypoints waypoints-obstacle waypoints-mujoco waypoints-obstacle-mujoco
+
 reproduce-tables: $(STAMP)
 	$(SB) sweep configs/table1.yaml --workers $(WORKERS)
 	$(SB) sweep configs/obstacles.yaml --workers $(WORKERS)
 	$(SB) sweep configs/obstacles-escape.yaml --workers $(WORKERS)
 	$(SB) sweep configs/obstacles-fig1.yaml --workers $(WORKERS)
+	for name in $(WAYPOINT_SWEEPS); do $(SB) sweep configs/$$name.yaml --workers $(WORKERS) || exit 1; done
 	$(SB) table results/table1 --format md --output results/table1.md
 	$(SB) table results/table1 --format csv --output results/table1.csv
 	$(SB) table results/obstacles --format md --output results/table2.md
@@ -41,6 +45,15 @@ reproduce-tables: $(STAMP)
 	$(SB) plot results/obstacles
 	$(SB) plot results/obstacles-escape
 	$(SB) plot results/obstacles-fig1
+	$(SB) table results/waypoints --format md --output results/table3.md
+	$(SB) table results/waypoints --format csv --output results/table3.csv
+	$(SB) table results/waypoints-obstacle --format md --output results/table4.md
+	$(SB) table results/waypoints-obstacle --format csv --output results/table4.csv
+	$(SB) table results/waypoints-mujoco --format md --output results/table3-mujoco.md
+	$(SB) table results/waypoints-mujoco --format csv --output results/table3-mujoco.csv
+	$(SB) table results/waypoints-obstacle-mujoco --format md --output results/table4-mujoco.md
+	$(SB) table results/waypoints-obstacle-mujoco --format csv --output results/table4-mujoco.csv
+	for name in $(WAYPOINT_SWEEPS); do $(SB) plot results/$$name || exit 1; done
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -251,18 +251,32 @@ def table(
     ] = None,
     paper: Annotated[
         Optional[int],
-        typer.Option(help="Paper table (1 or 2) to compare with; default: the scenario's paper_table."),
+        typer.Option(
+            help="Paper table to compare with: 1 or 2 (dt x N), 3 or 4 (waypoint trials); "
+            "default: the scenario's paper_table."
+        ),
     ] = None,
 ):
-    """Aggregate a sweep per (dt, N) in the paper's layout, with pass/fail and the paper's numbers."""
-    from .report.tables import cell_table, render
+    """Tabulate a sweep in the paper's layout with its numbers beside ours: per (dt, N) cell
+    (Tables 1-2), or per trial for waypoint scenarios (Tables 3-4)."""
+    from .report.tables import cell_table, is_waypoint_results, render, trial_table
     from .store import load_results
 
     if format not in ("md", "csv", "tex"):
         raise SeaterBenchError(f"--format: expected md, csv or tex, got {format!r}")
-    if paper is not None and paper not in (1, 2):
-        raise SeaterBenchError(f"--paper: expected 1 or 2 (the paper's dt x N tables), got {paper}")
-    cells = cell_table(load_results(results), paper if paper is not None else _paper_table_of(results))
+    runs = load_results(results)
+    waypoint_runs = is_waypoint_results(runs)
+    allowed = (3, 4) if waypoint_runs else (1, 2)
+    kind = "waypoint trial tables" if waypoint_runs else "dt x N tables"
+    if paper is not None and paper not in allowed:
+        raise SeaterBenchError(
+            f"--paper: expected {allowed[0]} or {allowed[1]} for these results (the paper's {kind}), "
+            f"got {paper}"
+        )
+    compare = paper if paper is not None else _paper_table_of(results)
+    if compare not in allowed:
+        compare = None  # a manifest naming a table of the other kind: nothing to put beside
+    cells = (trial_table if waypoint_runs else cell_table)(runs, compare)
     text = render(cells, format)
     if output is None:
         typer.echo(text, nl=False)
@@ -281,26 +295,31 @@ def plot(
     results: ResultsArg,
     out: Annotated[Optional[Path], typer.Option(help="Folder for the PNGs; default: RESULTS/plots.")] = None,
 ):
-    """Draw a sweep: paths per cell, pass-rate and error heatmaps, solve-time distributions."""
+    """Draw a sweep: paths per cell, pass-rate and error heatmaps, solve-time distributions.
+    For waypoint scenarios: planned vs driven paths per cell (the paper's Fig. 3), solve times."""
     from .report import plots
-    from .report.tables import cell_table
+    from .report.tables import cell_table, is_waypoint_results
     from .store import ResultStore, load_results
 
     runs = load_results(results)
     store = ResultStore(results)
     folder = out or results / "plots"
     name = str(runs["scenario"].iloc[0]) if len(runs) else results.name
+    waypoint_runs = is_waypoint_results(runs)
+    draw_cell = plots.plot_waypoint_paths if waypoint_runs else plots.plot_cell_paths
     try:
-        written = [
-            plots.plot_heatmaps(cell_table(runs), folder / "heatmaps.png", title=name),
+        written = (
+            []
+            if waypoint_runs
+            else [plots.plot_heatmaps(cell_table(runs), folder / "heatmaps.png", title=name)]
+        )
+        written.append(
             plots.plot_solve_times(
                 store, runs, folder / "solve-times.png", title=f"{name}: per-step solve time"
-            ),
-        ]
-        for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True):
-            written.append(
-                plots.plot_cell_paths(store, cell, folder / f"paths-{plots.cell_label(dt, horizon)}.png")
             )
+        )
+        for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True):
+            written.append(draw_cell(store, cell, folder / f"paths-{plots.cell_label(dt, horizon)}.png"))
     except OSError as exc:
         raise SeaterBenchError(f"{folder}: cannot write plots: {exc.strerror}") from None
     console.print(f"{len(written)} plots in {folder}", highlight=False)

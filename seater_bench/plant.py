@@ -108,6 +108,7 @@ def vehicle_xml(params: MujocoParams, vehicle: Vehicle) -> str:
               condim="3" priority="1"/>
       </body>"""
 
+    wheels = wheel("left", half_track) + wheel("right", -half_track)
     return f"""
 <mujoco model="seater">
   <compiler angle="radian" autolimits="true"/>
@@ -125,7 +126,7 @@ def vehicle_xml(params: MujocoParams, vehicle: Vehicle) -> str:
       <geom name="rear_caster" type="sphere" size="{p.caster_radius_m}" pos="{-caster_x} 0 {caster_z}"
             condim="1" priority="2"/>
       <geom name="front_caster" type="sphere" size="{p.caster_radius_m}"
-            pos="{caster_x} 0 {caster_z + 0.003}" condim="1" priority="2"/>{wheel("left", half_track)}{wheel("right", -half_track)}
+            pos="{caster_x} 0 {caster_z + 0.003}" condim="1" priority="2"/>{wheels}
     </body>
   </worldbody>
   <actuator>

@@ -211,9 +211,7 @@ class Scenario(Frozen):
     # A scenario has either targets (one run each) or waypoints (one path, the last is the goal).
     waypoints: Annotated[list[Pose], Field(min_length=1)] | None = None
     waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
-    targets: Annotated[list[Pose], Field(min_length=1)] | None = Field(
-        default=None, validate_default=True
-    )
+    targets: Annotated[list[Pose], Field(min_length=1)] | None = Field(default=None, validate_default=True)
     obstacles: list[Obstacle] = Field(default_factory=list)
     safety_margin_m: NonNegativeFloat = 0.0
     noise: Noise = Field(default_factory=Noise)

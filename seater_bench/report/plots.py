@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from ..metrics import planned_path, trajectory_errors  # noqa: E402
 from ..scenario import RunSpec  # noqa: E402
 
 
@@ -30,6 +31,36 @@ def draw_path(ax, spec: RunSpec, states: np.ndarray, color="C0", label=None, foo
         for x, y, theta in states[:: max(1, len(states) // 6)].tolist() + [states[-1].tolist()]:
             ax.add_patch(Circle((x, y), radius, fill=False, color=color, lw=0.6, alpha=0.6, zorder=3))
             ax.plot([x, x + radius * np.cos(theta)], [y, y + radius * np.sin(theta)], color=color, lw=0.6)
+
+
+def draw_planned_path(ax, spec: RunSpec, arrow_length: float | None = None) -> None:
+    """The planned path of a waypoint run (start -> waypoints), the waypoints numbered, with
+    their headings as arrows."""
+    planned = planned_path(spec)
+    ax.plot(planned[:, 0], planned[:, 1], "k--", lw=1.0, label="planned path", zorder=2)
+    span = arrow_length or 0.04 * (float(np.ptp(planned, axis=0).max()) or 1.0)
+    for position, numbers in waypoint_positions(spec).items():
+        x, y = position
+        ax.plot(x, y, "o", color="k", ms=4, mfc="white", zorder=4)
+        for number in numbers:
+            theta = spec.waypoints[number - 1][2]
+            ax.annotate(
+                "",
+                (x + span * np.cos(theta), y + span * np.sin(theta)),
+                (x, y),
+                arrowprops={"arrowstyle": "->", "color": "k", "lw": 0.8},
+                zorder=4,
+            )
+        label = ",".join(str(n) for n in numbers)
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(4, -10), fontsize=7, clip_on=True)
+
+
+def waypoint_positions(spec: RunSpec) -> dict[tuple[float, float], list[int]]:
+    """Distinct waypoint positions and the numbers (from 1) of the waypoints at each."""
+    positions: dict[tuple[float, float], list[int]] = {}
+    for number, (x, y, _) in enumerate(spec.waypoints, start=1):
+        positions.setdefault((x, y), []).append(number)
+    return positions
 
 
 def draw_start_and_target(ax, spec: RunSpec) -> None:
@@ -71,6 +102,8 @@ def plot_run(result, path: str | Path) -> Path:
     ax_v = fig.add_subplot(grid[0, 1])
     ax_w = fig.add_subplot(grid[1, 1], sharex=ax_v)
     draw_obstacles(ax_path, spec)
+    if spec.waypoints:
+        draw_planned_path(ax_path, spec)
     draw_path(ax_path, spec, trajectory.true_states, label="true path")
     ax_path.plot(*trajectory.measured_states[:, :2].T, ".", color="C1", ms=2, label="measured")
     draw_start_and_target(ax_path, spec)
@@ -137,6 +170,82 @@ def plot_cell_paths(store, cell_runs, path: str | Path) -> Path:
     fig.suptitle(
         f"{cell_runs['scenario'].iloc[0]}: ΔT={dt:g} s, N={horizon} — {passed}/{len(cell_runs)} runs pass "
         f"(circles: final footprint)",
+        fontsize=10,
+    )
+    return _save(fig, path)
+
+
+ZOOM_HALF_WIDTH_M = 0.4
+MAX_ZOOMS = 6
+
+
+def plot_waypoint_paths(store, cell_runs, path: str | Path) -> Path:
+    """Every trial of one (dt, N) cell of a waypoint sweep, as the paper's Fig. 3: the planned path
+    against the driven (true) paths, with the odometry where it is not the truth; each trial's
+    trajectory error (distance to the planned path) over time; and below, zooms of 0.8 m x 0.8 m
+    around each waypoint position, where the deviations (centimetres) can be seen."""
+    loaded = [run for run in (load_run(store, rid) for rid in cell_runs["run_id"]) if run is not None]
+    loaded.sort(key=lambda run: run[0].seed)
+    any_odometry = False
+    positions = list(waypoint_positions(loaded[0][0]).items())[:MAX_ZOOMS] if loaded else []
+    fig = plt.figure(figsize=(13, 8.2), constrained_layout=True)
+    grid = fig.add_gridspec(2, 1, height_ratios=[1.6, 1])
+    top = grid[0].subgridspec(1, 2, width_ratios=[1.7, 1])
+    ax_path, ax_error = fig.add_subplot(top[0, 0]), fig.add_subplot(top[0, 1])
+    zooms = [fig.add_subplot(cell) for cell in grid[1].subgridspec(1, max(1, len(positions)))]
+    for number, (spec, trajectory) in enumerate(loaded, start=1):
+        color = f"C{(number - 1) % 10}"
+        label = f"trial {number} (seed {spec.seed})"
+        odometry = trajectory.odometry_states
+        show_odometry = len(odometry) and not np.array_equal(odometry, trajectory.true_states)
+        any_odometry |= bool(show_odometry)
+        for ax in [ax_path, *zooms]:
+            draw_path(
+                ax,
+                spec,
+                trajectory.true_states,
+                color=color,
+                footprints=False,
+                label=label if ax is ax_path else None,
+            )
+            if show_odometry:
+                ax.plot(
+                    *odometry[:, :2].T,
+                    ":",
+                    color=color,
+                    lw=1.0,
+                    label=f"trial {number} odometry" if ax is ax_path else None,
+                )
+        errors = trajectory_errors(trajectory.true_states, planned_path(spec))
+        ax_error.plot(trajectory.times, errors * 100, color=color, lw=1.0, label=label)
+    if loaded:
+        first = loaded[0][0]
+        for ax in [ax_path, *zooms]:
+            draw_obstacles(ax, first)
+            draw_planned_path(ax, first, arrow_length=None if ax is ax_path else 0.15)
+            ax.plot(*first.start[:2], "ks", ms=6, label="start" if ax is ax_path else None, zorder=4)
+            ax.plot(*first.target[:2], "r*", ms=12, label="goal" if ax is ax_path else None, zorder=5)
+        ax_path.legend(loc="best", fontsize=7)
+        ax_error.legend(loc="upper right", fontsize=7)
+    style_path_axes(ax_path)
+    for ax, ((x, y), numbers) in zip(zooms, positions):
+        ax.set_xlim(x - ZOOM_HALF_WIDTH_M, x + ZOOM_HALF_WIDTH_M)
+        ax.set_ylim(y - ZOOM_HALF_WIDTH_M, y + ZOOM_HALF_WIDTH_M)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(True, lw=0.3)
+        ax.set_title(f"waypoint {','.join(map(str, numbers))} at ({x:g}, {y:g})", fontsize=8)
+        ax.tick_params(labelsize=7)
+    ax_error.set_xlabel("time [s]")
+    ax_error.set_ylabel("distance to the planned path [cm]")
+    ax_error.grid(True, lw=0.3)
+    ax_error.set_ylim(bottom=0)
+    dt, horizon = cell_runs["dt_s"].iloc[0], cell_runs["horizon"].iloc[0]
+    passed = int(cell_runs["passed"].fillna(False).astype(bool).sum())
+    fig.suptitle(
+        f"{cell_runs['scenario'].iloc[0]}: planned vs driven path, ΔT={dt:g} s, N={horizon} — "
+        f"{passed}/{len(cell_runs)} trials pass" + (" (dotted: wheel odometry)" if any_odometry else ""),
         fontsize=10,
     )
     return _save(fig, path)

@@ -1,8 +1,14 @@
-"""Per-cell tables in the paper's layout (Tables 1-2), with pass/fail and the paper beside ours.
+"""Tables in the paper's layouts, with pass/fail and the paper's numbers beside ours.
 
-A cell is one (dt, N). Its numbers are means (and standard deviations) over its runs (targets x
-seeds) that finished ok. Its pass rate is the share of all its runs, failed ones included, that
-passed; the cell's verdict is PASS when at least half of its runs pass (CELL_PASS_RATE).
+Tables 1-2 (`cell_table`): a cell is one (dt, N). Its numbers are means (and standard deviations)
+over its runs (targets x seeds) that finished ok. Its pass rate is the share of all its runs,
+failed ones included, that passed; the cell's verdict is PASS when at least half of its runs pass
+(CELL_PASS_RATE).
+
+Tables 3-4 (`trial_table`, waypoint runs): one row per trial (seed, in order: trial 1 is the
+first seed) with the paper's trial of the same number beside it, then the average over trials and
+the minimum over trials (of the obstacle distance: the paper's "Average" row of Table 4 prints the
+minimum of its trials), and the ratio of our average to the paper's.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from collections import Counter
 import pandas as pd
 
 from .paper import paper_cells
+from .paper import paper_table as paper_numbers
 
 CELL_PASS_RATE = 0.5
 
@@ -122,7 +129,9 @@ def to_latex(table: pd.DataFrame) -> str:
 
 
 def render(table: pd.DataFrame, fmt: str) -> str:
-    """The table as 'md', 'csv' or 'tex' text."""
+    """The table (of cell_table or trial_table) as 'md', 'csv' or 'tex' text."""
+    if "trial" in table and fmt in ("md", "tex"):
+        return trial_markdown(table) if fmt == "md" else trial_latex(table)
     if fmt == "md":
         return to_markdown(table)
     if fmt == "tex":
@@ -130,3 +139,177 @@ def render(table: pd.DataFrame, fmt: str) -> str:
     if fmt == "csv":
         return table.to_csv(index=False, float_format="%.6g")
     raise ValueError(f"unknown table format {fmt!r}: expected md, csv or tex")
+
+
+# --- Tables 3-4: waypoint runs, one row per trial ---------------------------------------------
+
+# The paper's columns of Tables 3-4 and the run metric under each (see README, "Metrics").
+TRIAL_COLUMNS = {
+    "position_error_m": "Euclidean Position Error (m)",
+    "rotation_error_rad": "Rotation Error (rad)",
+    "max_trajectory_error_m": "Maximum Trajectory Error (m)",
+    "avg_trajectory_error_m": "Average Trajectory Error (m)",
+    "min_obstacle_distance_m": "Minimum Euclidean Obstacle (m)",
+}
+# Ours only: body clearance, simulated time, odometry drift (physics plants), waypoints reached.
+TRIAL_EXTRAS = {
+    "min_clearance_m": "body clearance (m)",
+    "sim_time_s": "sim time (s)",
+    "odometry_drift_final_m": "odometry drift (m)",
+    "waypoints_reached": "waypoints",
+}
+SUMMARY_ROWS = ("average", "minimum", "ours / paper")
+
+
+def is_waypoint_results(runs: pd.DataFrame) -> bool:
+    """Whether a sweep's runs are waypoint runs (they carry trajectory errors)."""
+    return "max_trajectory_error_m" in runs
+
+
+def trial_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFrame:
+    """Per (dt, N): one row per trial, then 'average' (mean over ok trials), 'minimum' (min over
+    ok trials) and, with a paper table, 'ours / paper' (our average over the paper's average)."""
+    has_obstacles = "min_obstacle_distance_m" in runs and np_isfinite(runs["min_obstacle_distance_m"]).any()
+    columns = [c for c in TRIAL_COLUMNS if c != "min_obstacle_distance_m" or has_obstacles]
+    extras = [c for c in TRIAL_EXTRAS if c in runs and (c != "min_clearance_m" or has_obstacles)]
+    paper = None
+    if paper_table is not None:
+        paper = paper_numbers(paper_table).assign(trial=lambda t: t["trial"].astype(str)).set_index("trial")
+    rows = []
+    for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True):
+        cell = cell.sort_values("seed")
+        ok = cell[cell["status"] == "ok"]
+        base = {"scenario": cell["scenario"].iloc[0], "dt_s": dt, "horizon": horizon}
+        for number, (_, run) in enumerate(cell.iterrows(), start=1):
+            row = {**base, "trial": str(number), "seed": run["seed"], "status": run["status"]}
+            for column in columns + extras:
+                row[column] = run[column] if run["status"] == "ok" else float("nan")
+            row["passed"] = bool(run["passed"]) if run["status"] == "ok" else False
+            row["fail_reasons"] = run["fail_reasons"] if run["status"] == "ok" else "run_" + run["status"]
+            rows.append(row)
+        average = {c: ok[c].mean() for c in columns + extras}
+        passed = int(ok["passed"].astype(bool).sum())
+        rows.append({**base, "trial": "average", **average, "fail_reasons": f"{passed}/{len(cell)} pass"})
+        if has_obstacles:
+            rows.append({**base, "trial": "minimum", **{c: ok[c].min() for c in columns + extras}})
+        if paper is not None:
+            ratio = {c: average[c] / paper.loc["average", c] for c in columns if c in paper}
+            if has_obstacles:  # like for like: the paper's printed value is its minimum
+                ratio["min_obstacle_distance_m"] = (
+                    ok["min_obstacle_distance_m"].min() / paper.loc["average", "min_obstacle_distance_m"]
+                )
+            rows.append({**base, "trial": "ours / paper", **ratio})
+    table = pd.DataFrame(rows)
+    if paper is not None:
+        for column in columns:
+            if column in paper:
+                table[f"paper_{column}"] = [
+                    paper.loc[t, column] if t in paper.index else float("nan") for t in table["trial"]
+                ]
+        # The paper prints the minimum of its trials' obstacle distances as their "average".
+        if "paper_min_obstacle_distance_m" in table:
+            minimum = table["trial"] == "minimum"
+            table.loc[minimum, "paper_min_obstacle_distance_m"] = paper.loc[
+                "average", "min_obstacle_distance_m"
+            ]
+    return table
+
+
+def np_isfinite(series: pd.Series) -> pd.Series:
+    return pd.to_numeric(series, errors="coerce").map(lambda v: pd.notna(v) and abs(v) != float("inf"))
+
+
+def _trial_display(cell: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    has_paper = any(c.startswith("paper_") for c in cell)
+    columns = [c for c in TRIAL_COLUMNS if c in cell]
+    extras = [c for c in TRIAL_EXTRAS if c in cell]
+    header = ["Number", "seed"]
+    header += [TRIAL_COLUMNS[c] + (" — ours (paper)" if has_paper else "") for c in columns]
+    header += [TRIAL_EXTRAS[c] for c in extras] + ["verdict"]
+    body = []
+    for _, row in cell.iterrows():
+        trial = row["trial"]
+        ratio = trial == "ours / paper"
+        label = trial.capitalize() if trial in ("average", "minimum") else trial
+        seed = "" if trial in SUMMARY_ROWS else str(int(row["seed"]))
+        cells = [label, seed]
+        for column in columns:
+            ours = row[column]
+            if trial == "minimum" and column != "min_obstacle_distance_m":
+                ours = float("nan")  # only the obstacle distance has a meaningful minimum
+            text = f"{ours:.2f}×" if ratio and pd.notna(ours) else _number(ours)
+            paper = row.get(f"paper_{column}")
+            if has_paper and not ratio and pd.notna(paper):
+                mark = "†" if column == "min_obstacle_distance_m" and trial in ("average", "minimum") else ""
+                text += f" ({paper:.3f}{mark})"
+            cells.append(text)
+        for column in extras:
+            value = row[column]
+            if trial == "minimum" and column != "min_clearance_m":
+                value = float("nan")
+            if column == "waypoints_reached":
+                cells.append("" if ratio or pd.isna(value) else f"{value:.4g}")
+            else:
+                cells.append("" if ratio else _number(value, 1 if column == "sim_time_s" else 3))
+        if ratio or trial == "minimum":
+            verdict = ""
+        elif trial in SUMMARY_ROWS:
+            verdict = row["fail_reasons"] if trial == "average" else ""
+        else:
+            verdict = "PASS" if row["passed"] else f"FAIL ({row['fail_reasons']})"
+        cells.append(verdict)
+        body.append(cells)
+    return header, body
+
+
+def trial_markdown(table: pd.DataFrame) -> str:
+    lines = []
+    for (dt, horizon), cell in table.groupby(["dt_s", "horizon"], sort=True):
+        header, body = _trial_display(cell)
+        lines.append(f"**{cell['scenario'].iloc[0]}**: ΔT = {dt:g} s, N = {horizon:g}")
+        lines.append("")
+        lines.append("| " + " | ".join(header) + " |")
+        lines.append("|" + "---|" * len(header))
+        lines += ["| " + " | ".join(cells) + " |" for cells in body]
+        lines.append("")
+    if "paper_min_obstacle_distance_m" in table:
+        lines.append(
+            '† The paper\'s "Average" of the minimum obstacle distance (0.758) is the minimum of its '
+            "three trials; compare it with our Minimum row (the ratio row does)."
+        )
+        lines.append("")
+    if any(c.startswith("paper_") for c in table):
+        lines.append(
+            "Trials are numbered by seed; the paper's trial of the same number is beside ours for "
+            "layout only (its seeds are unknown): compare the Average rows."
+        )
+    return "\n".join(lines).rstrip() + "\n"
+
+
+_TRIAL_LATEX = (
+    ("%", r"\%"),
+    ("±", r"$\pm$"),
+    ("ΔT", r"$\Delta T$"),
+    ("—", "--"),
+    ("_", r"\_"),
+    ("×", r"$\times$"),
+    ("†", r"$^\dagger$"),
+)
+
+
+def _latex_escape(text: str) -> str:
+    for plain, latex in _TRIAL_LATEX:
+        text = text.replace(plain, latex)
+    return text
+
+
+def trial_latex(table: pd.DataFrame) -> str:
+    blocks = []
+    for _, cell in table.groupby(["dt_s", "horizon"], sort=True):
+        header, body = _trial_display(cell)
+        lines = [r"\begin{tabular}{" + "l" * len(header) + "}", r"\hline"]
+        lines.append(" & ".join(_latex_escape(h) for h in header) + r" \\ \hline")
+        lines += [" & ".join(_latex_escape(c) for c in cells) + r" \\" for cells in body]
+        lines += [r"\hline", r"\end{tabular}"]
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks) + "\n"
