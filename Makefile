@@ -54,6 +54,7 @@ reproduce-tables: $(STAMP)
 	$(SB) table results/waypoints-obstacle-mujoco --format md --output results/table4-mujoco.md
 	$(SB) table results/waypoints-obstacle-mujoco --format csv --output results/table4-mujoco.csv
 	for name in $(WAYPOINT_SWEEPS); do $(SB) plot results/$$name || exit 1; done
+	$(BIN)/python benchmarks/step_response.py --output results/step-response.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -188,7 +188,7 @@ def sweep_manifest(scenario, config_path: str) -> dict:
 
     from . import __version__
 
-    return {
+    manifest = {
         "scenario": scenario.name,
         "config_path": config_path,
         "config": scenario.model_dump(mode="json"),
@@ -196,3 +196,8 @@ def sweep_manifest(scenario, config_path: str) -> dict:
         "casadi_version": casadi.__version__,
         "created_unix": time.time(),
     }
+    if scenario.plant.type == "mujoco":
+        import mujoco
+
+        manifest["mujoco_version"] = mujoco.__version__
+    return manifest
