@@ -96,7 +96,7 @@ def test_kinematic_results_of_committed_sweeps_are_unchanged():
     for spec in specs[:2]:
         metrics, row = simulate(spec).metrics, committed.loc[spec.run_id]
         for name, value in metrics.items():
-            if name in TIMING_METRICS or name == "fail_reasons":
+            if name in TIMING_METRICS or name in ("passed", "fail_reasons"):  # real_time is timing
                 continue
             assert value == row[name] or (isinstance(value, float) and math.isnan(value)), name
 
