@@ -30,11 +30,14 @@ def small_specs():
 
 
 def deterministic(frame: pd.DataFrame) -> pd.DataFrame:
-    return (
-        frame.drop(columns=[c for c in TIMING_METRICS if c in frame])
-        .sort_values("run_id")
-        .reset_index(drop=True)
+    """Everything but wall-clock timings, and the verdict without its real-time part (decided by
+    a timing, so a loaded machine may flip it)."""
+    frame = frame.drop(columns=[c for c in TIMING_METRICS if c in frame])
+    frame["fail_reasons"] = frame["fail_reasons"].map(
+        lambda reasons: ";".join(r for r in reasons.split(";") if r and r != "real_time")
     )
+    frame["passed"] = frame["fail_reasons"] == ""
+    return frame.sort_values("run_id").reset_index(drop=True)
 
 
 def test_one_and_two_workers_give_identical_metrics_and_trajectories(tmp_path):
