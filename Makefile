@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SB := $(BIN)/seater-bench
 WORKERS ?= 2
-EXTRAS := dev
+EXTRAS := dev,dask
 
 .PHONY: venv test lint reproduce-tables clean
 
