@@ -1,13 +1,18 @@
-"""Executors a sweep can fan out over. The sweep takes any factory of concurrent.futures.Executor."""
+"""Executors a sweep can fan out over. The sweep takes any factory of concurrent.futures.Executor:
+a local process pool (the default) or a Dask cluster (the optional `dask` extra, imported lazily)."""
 
 from __future__ import annotations
 
+import concurrent.futures
+import logging
 import multiprocessing
 import multiprocessing.connection
 import os
 import signal
 import threading
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+
+from .errors import SeaterBenchError
 
 
 def _init_worker() -> None:
@@ -41,3 +46,105 @@ def local_pool(workers: int | None = None):
 
     make.workers = count
     return make
+
+
+# --- Dask ----------------------------------------------------------------------------------------
+
+DASK_INSTALL_HINT = "pip install 'seater-bench[dask]'"
+
+
+def dask_cluster(address: str | None = None, workers: int | None = None):
+    """A factory of executors that run on a Dask cluster: the scheduler at `address`
+    (e.g. tcp://host:8786), or else a fresh LocalCluster of `workers` processes on loopback.
+
+    Each call connects a new Client (and starts its LocalCluster); shutting the executor down
+    closes both (a remote scheduler and its workers are left running). Raises SeaterBenchError
+    if the `dask` extra is not installed or the scheduler cannot be reached."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise SeaterBenchError(
+            f"--executor dask needs dask and distributed, which are not installed: {DASK_INSTALL_HINT}"
+        ) from None
+    count = workers or default_workers()
+
+    def make() -> Executor:
+        if address is not None:
+            try:
+                return DaskExecutor(Client(address))
+            except (OSError, ValueError) as exc:  # unreachable (a TimeoutError is an OSError), bad form
+                raise SeaterBenchError(
+                    f"--address {address}: cannot connect to a Dask scheduler there ({exc}); "
+                    "expected the address a running `dask scheduler` prints, e.g. tcp://HOST:8786"
+                ) from None
+        # One thread per worker process: a run is CPU-bound Python and CasADi holding the GIL, so
+        # more threads in one process would only take turns, each building its own solvers
+        # (nmpc's cache is per thread). Processes give real parallelism and one cache each.
+        cluster = LocalCluster(
+            n_workers=count,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",  # loopback only: nothing outside this machine can connect
+            dashboard_address=None,
+            # No dashboard; the scheduler's small HTTP endpoint (health, metrics) still listens, on
+            # a free loopback port rather than 8787, which another cluster may hold.
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.ERROR,
+            preload=[__name__],  # each worker runs dask_setup below
+        )
+        return DaskExecutor(Client(cluster), cluster)
+
+    make.workers = None if address is not None else count
+    return make
+
+
+def dask_setup(worker) -> None:
+    """Run by Dask in each worker process of our LocalCluster (as its `preload` module): as in
+    the local pool, Ctrl-C reaches the whole process group, and only the client decides."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class DaskExecutor(Executor):
+    """concurrent.futures on top of a Dask Client (and the LocalCluster it may own).
+
+    Not distributed's own Client.get_executor(): with distributed 2026.11 we saw one of its
+    futures stay pending forever (a sweep hung) when Dask gave up on a task that killed its
+    workers: its relay coroutine raised the KilledWorker instead of passing it on. Its shutdown()
+    also takes no cancel_futures. Here every outcome of a task, result or exception, is passed on."""
+
+    def __init__(self, client, cluster=None):
+        self._client, self._cluster = client, cluster
+        self._pending: dict = {}  # Dask future -> ours; holding the Dask future keeps its task alive
+        self._lock = threading.Lock()
+
+    def submit(self, fn, *args, **kwargs) -> Future:
+        ours: Future = Future()
+        ours.set_running_or_notify_cancel()  # a running future cannot be cancelled from outside
+        # pure=False: every submit is a new task with a unique key. Dask's default (pure=True)
+        # keys a call by a hash of its arguments, so rerunning a spec (--force, a retry) would get
+        # back the old result that a scheduler still holds under that key, from any of its clients.
+        task = self._client.submit(fn, *args, pure=False, **kwargs)
+        with self._lock:
+            self._pending[task] = ours
+        task.add_done_callback(self._relay)
+        return ours
+
+    def _relay(self, task) -> None:
+        # Runs in the Client's callback thread, where task.result() is a blocking gather.
+        with self._lock:
+            ours = self._pending.pop(task)
+        try:
+            ours.set_result(task.result())
+        except BaseException as exc:  # noqa: BLE001 - the run's error, KilledWorker, a cancellation
+            ours.set_exception(exc)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            tasks, ours = list(self._pending), list(self._pending.values())
+        if cancel_futures:
+            self._client.cancel(tasks)
+        elif wait:
+            concurrent.futures.wait(ours)
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()

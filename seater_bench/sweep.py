@@ -120,6 +120,8 @@ def run_sweep(
 
 
 def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record):
+    if not todo:
+        return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
     suspects: deque[RunSpec] = deque()  # in flight when a worker died: retried one at a time
     executor = make_executor()
