@@ -9,6 +9,7 @@ from typing import Annotated, Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .errors import SeaterBenchError
@@ -32,7 +33,8 @@ def user_errors(command):
         try:
             return command(*args, **kwargs)
         except SeaterBenchError as exc:
-            errors.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+            # escape(): a message is text, not markup ("seater-bench[dask]" would lose "[dask]").
+            errors.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
 
     return wrapper
@@ -114,16 +116,36 @@ def run(
 @user_errors
 def sweep(
     config: ConfigArg,
-    workers: Annotated[Optional[int], typer.Option(help="Worker processes; default: CPU count.")] = None,
+    workers: Annotated[
+        Optional[int],
+        typer.Option(
+            help="Worker processes of the local pool or of a Dask LocalCluster; default: CPU count."
+        ),
+    ] = None,
     out: Annotated[
         Optional[Path], typer.Option(help="Results folder; default: results/<scenario name>.")
     ] = None,
     force: Annotated[bool, typer.Option(help="Recompute runs that already finished.")] = False,
     dry_run: Annotated[bool, typer.Option(help="List what would run, run nothing.")] = False,
     timeout: Annotated[Optional[float], typer.Option(help="Wall-clock limit per run [s].")] = None,
+    executor: Annotated[
+        str,
+        typer.Option(
+            help="Where runs execute: 'local' (a process pool on this machine) or 'dask' (a Dask "
+            "cluster; needs the extra: pip install 'seater-bench[dask]')."
+        ),
+    ] = "local",
+    address: Annotated[
+        Optional[str],
+        typer.Option(
+            help="With --executor dask: the scheduler to submit to, e.g. tcp://HOST:8786; "
+            "default: start a LocalCluster of --workers processes on this machine.",
+            show_default=False,
+        ),
+    ] = None,
 ):
     """Run every (dt, N) x target x seed of a scenario; reuse finished runs, resume after Ctrl-C."""
-    from .executors import default_workers, local_pool
+    from .executors import dask_cluster, default_workers, local_pool
     from .store import ResultStore
     from .sweep import run_sweep, sweep_manifest
 
@@ -132,6 +154,15 @@ def sweep(
         raise SeaterBenchError("--workers must be >= 1")
     if timeout is not None and timeout <= 0:
         raise SeaterBenchError("--timeout must be > 0 seconds")
+    if executor not in ("local", "dask"):
+        raise SeaterBenchError(f"--executor: expected local or dask, got {executor!r}")
+    if address is not None and executor != "dask":
+        raise SeaterBenchError("--address is the Dask scheduler to use: it needs --executor dask")
+    if address is not None and workers is not None:
+        raise SeaterBenchError(
+            "--workers sizes a local pool or LocalCluster; with --address the "
+            "scheduler's own workers run the sweep: drop one of the two"
+        )
     specs = scenario.expand()
     folder = out or Path("results") / scenario.name
     store = ResultStore(folder)
@@ -139,14 +170,22 @@ def sweep(
         _print_dry_run(specs, store, force)
         return
     count = workers or default_workers()
-    console.print(f"{scenario.name}: {len(specs)} runs -> {folder} ({count} workers)", highlight=False)
+    if executor == "local":
+        make_executor, max_in_flight, where = local_pool(count), count, f"{count} workers"
+    else:
+        # Dask queues tasks on its scheduler and hands them to workers as threads free up (and a
+        # cluster can grow or shrink), so the whole sweep is submitted at once, longest runs first.
+        make_executor = dask_cluster(address, count)
+        max_in_flight = len(specs)
+        where = f"Dask scheduler {address}" if address else f"Dask LocalCluster, {count} workers"
+    console.print(f"{scenario.name}: {len(specs)} runs -> {folder} ({where})", highlight=False)
     with _SweepProgress(len(specs)) as progress:
         try:
             report = run_sweep(
                 specs,
                 store,
-                local_pool(count),
-                max_in_flight=count,
+                make_executor,
+                max_in_flight=max_in_flight,
                 force=force,
                 timeout_s=timeout,
                 on_record=progress.update,
