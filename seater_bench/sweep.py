@@ -6,7 +6,9 @@
   lost when the sweep is interrupted, and no shared filesystem is needed.
 - A run that raises is recorded as 'error'. A worker that dies breaks a process pool and fails
   every run in flight; those runs are retried one at a time in a fresh pool, and a run that
-  breaks the pool on its own is recorded as 'crashed'. The sweep goes on either way.
+  breaks the pool on its own is recorded as 'crashed'. The sweep goes on either way. On Dask the
+  scheduler itself reruns the tasks of a dead worker and, past its allowed-failures, gives up
+  with KilledWorker: recorded as 'crashed' too.
 """
 
 from __future__ import annotations
