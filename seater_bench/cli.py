@@ -20,6 +20,7 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    rich_markup_mode=None,  # help texts say "[s]" and ".[dask]": plain text, not markup
 )
 console = Console()
 errors = Console(stderr=True, soft_wrap=True)
