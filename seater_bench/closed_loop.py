@@ -66,12 +66,23 @@ class RunTimeout(Exception):
     """A run took longer in wall-clock time than the limit it was given."""
 
 
-def best_plan(controller, measured, target, obstacles, spec: RunSpec, previous_plan) -> Plan:
+def best_plan(
+    controller, measured, target, obstacles, spec: RunSpec, previous_plan, previous_duals=None
+) -> Plan:
     """Solve from every initial guess of the controller; keep the successful one of least cost.
 
-    Its solve time is the sum over guesses: a real controller would run them one after another."""
+    previous_duals (the last solution's multipliers, this run's own) warm-start the "shifted"
+    guess only. Its solve time is the sum over guesses: a real controller would run them one
+    after another."""
     plans = [
-        controller.solve(measured, target, obstacles, spec.vehicle, initial_guess(name, previous_plan, spec))
+        controller.solve(
+            measured,
+            target,
+            obstacles,
+            spec.vehicle,
+            initial_guess(name, previous_plan, spec),
+            previous_duals if name == "shifted" else None,
+        )
         for name in spec.controller.initial_guesses
     ]
     successful = [p for p in plans if p.success]
@@ -100,7 +111,7 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
     state = np.asarray(spec.start, dtype=float)
     true_states, measured_states = [state.copy()], []
     commanded, applied, solve_times, iterations, success = [], [], [], [], []
-    previous_plan, reached = None, False
+    previous_plan, previous_duals, reached = None, None, False
 
     started = time.perf_counter()
     for k in range(spec.max_steps + 1):
@@ -114,7 +125,9 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
             break
         if timeout_s is not None and time.perf_counter() - started > timeout_s:
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
-        plan = best_plan(controller, measured, target, obstacles, spec, previous_plan)
+        plan = best_plan(controller, measured, target, obstacles, spec, previous_plan, previous_duals)
+        if plan.success:
+            previous_duals = plan.duals
         if plan.success:
             controls = plan.controls
         elif previous_plan is not None:

@@ -1,9 +1,21 @@
 """The paper's NMPC (eq. 4-8), transcribed as an NLP and solved with CasADi.
 
-Single shooting: the decision vector is w = [u_0, ..., u_{N-1}] only; the predicted states are
-rolled out symbolically from the measured state with the Euler model (eq. 3). Stage cost
-l = ||x_k - x^r||_Q^2 + ||u_k||_R^2 summed over k = 0..N-1 (heading error wrapped), plus an
+Single shooting (the paper): the decision vector is w = [u_0, ..., u_{N-1}] only; the predicted
+states are rolled out symbolically from the measured state with the Euler model (eq. 3). Stage
+cost l = ||x_k - x^r||_Q^2 + ||u_k||_R^2 summed over k = 0..N-1 (heading error wrapped), plus an
 optional terminal cost on x_N. Obstacles are circular keep-outs on the predicted positions.
+
+Multiple shooting: w = [x_0, u_0, x_1, u_1, ..., x_N] in stage-wise order, with the dynamics
+x_{k+1} - f(x_k, u_k) = 0 and x_0 - x_measured = 0 as equality constraints, ordered stage by stage
+(dynamics of stage k, then the path constraints of stage k: x_0 = measured at k = 0, the keep-outs
+of x_k at k >= 1, the keep-outs of x_N last) - the layout FATROP's and HPIPM's structure detection
+expects. The same cost and keep-outs as single shooting, so both give the same optimum.
+
+Solvers: IPOPT (the paper's), FATROP (multiple shooting only), and a Gauss-Newton SQP whose QPs
+go to a CasADi conic plugin; with one iteration per control step it is the real-time iteration
+(RTI). The Gauss-Newton Hessian 2 J_r' J_r of the least-squares cost ||r(w)||^2 is positive
+semi-definite by construction, so every QP is convex (the exact Hessian of the Lagrangian is not:
+a full-Newton SQP diverges on the obstacle case).
 
 Two deliberate departures from a literal reading of the paper:
 - the obstacle constraint is imposed on x_1..x_N, not x_0: x_0 is the measured state, a
@@ -12,7 +24,9 @@ Two deliberate departures from a literal reading of the paper:
   and, unlike sqrt(.), differentiable where the distance is zero.
 
 Start pose, target and obstacle positions/radii are NLP parameters, so one built solver serves
-every run with the same structure. Built solvers live in one per-process cache (`get_controller`).
+every run with the same structure. Built solvers live in one per-thread cache (`get_controller`);
+they keep no state between solves: the warm start (primal guess and duals) is passed in and
+returned with each `Plan`, so a run's result never depends on what the cache solved before.
 """
 
 from __future__ import annotations
@@ -24,12 +38,30 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .codegen import compiled_function, compiled_nlp
 from .scenario import Controller, RunSpec, Vehicle
 from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi, wrap_angle_casadi
 
 # IPOPT statuses that leave a plan we apply as it is.
 _ACCEPTED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 _QUIET_IPOPT = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+_QUIET_FATROP = {"fatrop.print_level": -1, "print_time": False}
+# Quiet, non-raising options per QP plugin (merged under the scenario's solver_options).
+_QP_DEFAULTS = {
+    "qpoases": {"printLevel": "none"},
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+    "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True}},
+    "hpipm": {},
+    "daqp": {},
+    "piqp": {},
+    "proxqp": {},
+}
+# A QP solution is accepted when it is finite and violates its linearised constraints by no more
+# than this (the constraints are squared distances in m^2, the dynamics in m and rad).
+_QP_FEASIBILITY_TOL = 1e-6
+# Added to the Gauss-Newton Hessian's diagonal: states without a cost (x_N in multiple shooting
+# with no terminal cost) would otherwise make it singular, which some QP solvers reject.
+_GN_REGULARISATION = 1e-8
 
 
 @dataclass(frozen=True)
@@ -49,11 +81,14 @@ class Structure:
 @dataclass(frozen=True)
 class Plan:
     controls: np.ndarray  # (N, 2): u_0..u_{N-1}
-    cost: float  # value of the NLP objective at the returned plan
+    cost: float  # value of the NLP objective at the returned plan (sqp_gn: its Gauss-Newton model)
     success: bool
     status: str
     iterations: int
     solve_time_s: float  # wall clock of the solver call only
+    # Multipliers (of the bounds on w, of the constraints g) of this solution, in the NLP's own
+    # layout: what the next step's dual warm start starts from. None if the solver gives none.
+    duals: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def _stage_error(state, target):
@@ -84,17 +119,204 @@ def _single_shooting(structure: Structure):
     return ca.reshape(U, -1, 1), cost, ca.vertcat(*constraints), P
 
 
+@dataclass
+class OCP:
+    """One transcription: symbols and expressions, and the index maps the solvers need."""
+
+    w: ca.SX  # decision vector
+    p: ca.SX  # parameters: x0, target, (x, y, keep-out radius) per obstacle
+    cost: ca.SX
+    residual: ca.SX  # cost == ||residual||^2 (the Gauss-Newton form)
+    g: ca.SX  # constraints, lbg <= g <= ubg
+    lbg: np.ndarray
+    ubg: np.ndarray
+    equality: list[bool]  # per constraint: an equality (FATROP's structure detection needs it)
+    control_index: np.ndarray  # (N, 2) positions of u_k in w
+    shift_w: np.ndarray  # w-index of the same quantity one stage later (itself at the last stage)
+    shift_g: np.ndarray  # same for the constraints
+    guess: ca.Function  # (controls (2N), x_measured) -> w: states rolled out from the controls
+    hpipm_structure: dict | None  # N, nx, nu, ng for HPIPM (multiple shooting only)
+
+
+def _labels_to_shift(labels: list[tuple]) -> np.ndarray:
+    """Index of (kind, stage + 1, i) for each (kind, stage, i); itself when there is none."""
+    where = {label: index for index, label in enumerate(labels)}
+    return np.array(
+        [where.get((kind, stage + 1, i), index) for index, (kind, stage, i) in enumerate(labels)], dtype=int
+    )
+
+
+def _weights(cfg: Controller):
+    return ca.DM(np.sqrt(cfg.Q)), ca.DM(np.sqrt(cfg.R))
+
+
+def _keep_outs(state, obstacles, n_obs: int) -> list:
+    return [
+        (state[0] - obstacles[0, j]) ** 2 + (state[1] - obstacles[1, j]) ** 2 - obstacles[2, j] ** 2
+        for j in range(n_obs)
+    ]
+
+
+def single_shooting_ocp(structure: Structure) -> OCP:
+    n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
+    w, cost, g, P = _single_shooting(structure)
+    U = ca.reshape(w, CONTROL_DIM, n)
+    sqrt_q, sqrt_r = _weights(cfg)
+    state, residual = P[0:3], []
+    for k in range(n):
+        residual += [sqrt_q * _stage_error(state, P[3:6]), sqrt_r * U[:, k]]
+        state = euler_step(state, U[:, k], structure.dt_s, rate=rate_casadi)
+    if cfg.terminal_Q is not None:
+        residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * _stage_error(state, P[3:6]))
+    w_labels = [("u", k, i) for k in range(n) for i in range(CONTROL_DIM)]
+    g_labels = [("obs", k, j) for k in range(1, n + 1) for j in range(n_obs)]
+    controls, measured = ca.SX.sym("u", CONTROL_DIM * n), ca.SX.sym("x0", STATE_DIM)
+    return OCP(
+        w=w,
+        p=P,
+        cost=cost,
+        residual=ca.vertcat(*residual),
+        g=g,
+        lbg=np.zeros(g.shape[0]),
+        ubg=np.full(g.shape[0], np.inf),
+        equality=[False] * g.shape[0],
+        control_index=np.arange(CONTROL_DIM * n).reshape(n, CONTROL_DIM),
+        shift_w=_labels_to_shift(w_labels),
+        shift_g=_labels_to_shift(g_labels),
+        guess=ca.Function("guess", [controls, measured], [controls]),
+        hpipm_structure=None,
+    )
+
+
+def multiple_shooting_ocp(structure: Structure) -> OCP:
+    n, n_obs, cfg, dt = structure.horizon, structure.n_obstacles, structure.controller, structure.dt_s
+    P = ca.SX.sym("P", 2 * STATE_DIM + 3 * n_obs)
+    x0, target = P[0:3], P[3:6]
+    obstacles = ca.reshape(P[6:], 3, n_obs)
+    Q, R = ca.diag(ca.DM(cfg.Q)), ca.diag(ca.DM(cfg.R))
+    sqrt_q, sqrt_r = _weights(cfg)
+    X = [ca.SX.sym(f"x{k}", STATE_DIM) for k in range(n + 1)]
+    U = [ca.SX.sym(f"u{k}", CONTROL_DIM) for k in range(n)]
+
+    w, w_labels, g, g_labels, equality, ng = [], [], [], [], [], []
+    cost, residual = 0, []
+    for k in range(n):
+        w += [X[k], U[k]]
+        w_labels += [("x", k, i) for i in range(STATE_DIM)] + [("u", k, i) for i in range(CONTROL_DIM)]
+        error = _stage_error(X[k], target)
+        cost += ca.mtimes([error.T, Q, error]) + ca.mtimes([U[k].T, R, U[k]])
+        residual += [sqrt_q * error, sqrt_r * U[k]]
+        g.append(X[k + 1] - euler_step(X[k], U[k], dt, rate=rate_casadi))
+        g_labels += [("dyn", k, i) for i in range(STATE_DIM)]
+        equality += [True] * STATE_DIM
+        path = [X[0] - x0] if k == 0 else _keep_outs(X[k], obstacles, n_obs)
+        kind = "x0" if k == 0 else "obs"
+        size = STATE_DIM if k == 0 else n_obs
+        g += path
+        g_labels += [(kind, k, i) for i in range(size)]
+        equality += [k == 0] * size
+        ng.append(size)
+    w.append(X[n])
+    w_labels += [("x", n, i) for i in range(STATE_DIM)]
+    g += _keep_outs(X[n], obstacles, n_obs)
+    g_labels += [("obs", n, j) for j in range(n_obs)]
+    equality += [False] * n_obs
+    ng.append(n_obs)
+    if cfg.terminal_Q is not None:
+        error = _stage_error(X[n], target)
+        cost += ca.mtimes([error.T, ca.diag(ca.DM(cfg.terminal_Q)), error])
+        residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * error)
+    g = ca.vertcat(*g)
+    lbg = np.zeros(g.shape[0])
+    ubg = np.where(equality, 0.0, np.inf)
+
+    stride = STATE_DIM + CONTROL_DIM
+    control_index = np.array([[k * stride + STATE_DIM + i for i in range(CONTROL_DIM)] for k in range(n)])
+    controls, measured = ca.SX.sym("u", CONTROL_DIM * n), ca.SX.sym("x0", STATE_DIM)
+    state, rolled = measured, []
+    for k in range(n):
+        u = controls[CONTROL_DIM * k : CONTROL_DIM * (k + 1)]
+        rolled += [state, u]
+        state = euler_step(state, u, dt, rate=rate_casadi)
+    rolled.append(state)
+    return OCP(
+        w=ca.vertcat(*w),
+        p=P,
+        cost=cost,
+        residual=ca.vertcat(*residual),
+        g=g,
+        lbg=lbg,
+        ubg=ubg,
+        equality=equality,
+        control_index=control_index,
+        shift_w=_labels_to_shift(w_labels),
+        shift_g=_labels_to_shift(g_labels),
+        guess=ca.Function("guess", [controls, measured], [ca.vertcat(*rolled)]),
+        hpipm_structure={
+            "N": n,
+            "nx": [STATE_DIM] * (n + 1),
+            "nu": [CONTROL_DIM] * n + [0],
+            "ng": ng,
+        },
+    )
+
+
+def transcribe(structure: Structure) -> OCP:
+    if structure.controller.transcription == "multiple_shooting":
+        return multiple_shooting_ocp(structure)
+    return single_shooting_ocp(structure)
+
+
+def _nested(options) -> dict:
+    """solver_options pairs as a dict; a dotted key a.b goes to a nested dict {a: {b: value}}."""
+    result: dict = {}
+    for key, value in options:
+        head, _, rest = key.partition(".")
+        if rest:
+            result.setdefault(head, {})[rest] = value
+        else:
+            result[key] = value
+    return result
+
+
 class NMPCController:
-    """A built NLP solver for one Structure; `solve` answers one OCP."""
+    """A built solver for one Structure; `solve` answers one OCP. Keeps no state between solves."""
 
     def __init__(self, structure: Structure):
         self.structure = structure
         started = time.perf_counter()
-        w, cost, g, p = _single_shooting(structure)
-        options = {**_QUIET_IPOPT, **{f"ipopt.{k}": v for k, v in structure.controller.solver_options}}
-        self._solver = ca.nlpsol("nmpc", "ipopt", {"x": w, "f": cost, "g": g, "p": p}, options)
-        self._n_constraints = g.shape[0]
+        self.ocp = transcribe(structure)
+        self.compiled_now = False  # whether this build compiled code (False: none, or cached)
+        self._bounds: dict[Vehicle, tuple[np.ndarray, np.ndarray]] = {}
+        self._setup()
         self.build_time_s = time.perf_counter() - started
+
+    def _setup(self):
+        raise NotImplementedError
+
+    def bounds(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds on w: the input limits on every u_k, none on states."""
+        if vehicle not in self._bounds:
+            n_w = self.ocp.w.shape[0]
+            lower, upper = np.full(n_w, -np.inf), np.full(n_w, np.inf)
+            lower[self.ocp.control_index] = [vehicle.v_min_mps, -vehicle.omega_max_radps]
+            upper[self.ocp.control_index] = [vehicle.v_max_mps, vehicle.omega_max_radps]
+            self._bounds[vehicle] = (lower, upper)
+        return self._bounds[vehicle]
+
+    def _primal_guess(self, measured: np.ndarray, initial_guess: np.ndarray | None) -> np.ndarray:
+        n = self.structure.horizon
+        controls = np.zeros(2 * n) if initial_guess is None else np.asarray(initial_guess).reshape(-1)
+        if self.structure.controller.transcription == "single_shooting":
+            return controls
+        return np.asarray(self.ocp.guess(controls, measured)).reshape(-1)
+
+    def _dual_guess(self, duals):
+        """The previous solution's multipliers shifted one stage, if dual warm start is on."""
+        if duals is None or not self.structure.controller.warm_start_duals:
+            return None
+        lam_w, lam_g = duals
+        return lam_w[self.ocp.shift_w], lam_g[self.ocp.shift_g]
 
     def solve(
         self,
@@ -103,23 +325,155 @@ class NMPCController:
         obstacles: np.ndarray,
         vehicle: Vehicle,
         initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Plan:
-        """Solve the OCP from `measured`; obstacles is (n, 3): x, y, keep-out radius."""
-        n = self.structure.horizon
-        lower = np.tile([vehicle.v_min_mps, -vehicle.omega_max_radps], n)
-        upper = np.tile([vehicle.v_max_mps, vehicle.omega_max_radps], n)
-        guess = np.zeros(2 * n) if initial_guess is None else np.asarray(initial_guess).reshape(-1)
+        """Solve the OCP from `measured`; obstacles is (n, 3): x, y, keep-out radius.
+
+        initial_guess: (N, 2) controls; duals: the previous Plan's duals (used only with
+        warm_start_duals), shifted here by one stage."""
+        raise NotImplementedError
+
+
+class NLPController(NMPCController):
+    """IPOPT or FATROP on the NLP of either transcription."""
+
+    def _setup(self):
+        ocp, cfg = self.ocp, self.structure.controller
+        nlp = {"x": ocp.w, "f": ocp.cost, "g": ocp.g, "p": ocp.p}
+        own = {f"{cfg.solver}.{k}": v for k, v in cfg.solver_options}
+        if cfg.solver == "fatrop":
+            options = {
+                **_QUIET_FATROP,
+                "structure_detection": "auto",
+                "equality": ocp.equality,
+                "expand": True,
+                **own,
+            }
+        else:
+            options = {**_QUIET_IPOPT, **own}
+            if cfg.warm_start_duals:
+                options.setdefault("ipopt.warm_start_init_point", "yes")
+        if cfg.jit:
+            plain = ca.nlpsol("nmpc", cfg.solver, nlp, options)
+            library, self.compiled_now = compiled_nlp(plain, f"nmpc_{self._code_name()}")
+            self._solver = ca.nlpsol("nmpc", cfg.solver, library, options)
+        else:
+            self._solver = ca.nlpsol("nmpc", cfg.solver, nlp, options)
+        self._n_constraints = ocp.g.shape[0]
+        self._single = cfg.transcription == "single_shooting"
+
+    def _code_name(self) -> str:
+        s = self.structure
+        return f"{s.controller.transcription}_{s.controller.solver}_N{s.horizon}_obs{s.n_obstacles}"
+
+    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+        lower, upper = self.bounds(vehicle)
+        guess = self._primal_guess(measured, initial_guess)
         params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
+        if self._single:  # exactly the arguments of the paper's setup (kept bit-identical)
+            lbg, ubg = 0.0, np.inf if self._n_constraints else 0.0
+        else:
+            lbg, ubg = self.ocp.lbg, self.ocp.ubg
+        extra = {}
+        dual_guess = self._dual_guess(duals)
+        if dual_guess is not None:
+            extra = {"lam_x0": dual_guess[0], "lam_g0": dual_guess[1]}
         started = time.perf_counter()
-        solution = self._solver(
-            x0=guess, p=params, lbx=lower, ubx=upper, lbg=0.0, ubg=np.inf if self._n_constraints else 0.0
-        )
+        solution = self._solver(x0=guess, p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg, **extra)
         elapsed = time.perf_counter() - started
         stats = self._solver.stats()
-        status = stats["return_status"]
-        controls = np.asarray(solution["x"]).reshape(n, CONTROL_DIM)
-        cost = float(solution["f"])
-        return Plan(controls, cost, status in _ACCEPTED, status, int(stats.get("iter_count", -1)), elapsed)
+        status = str(stats["return_status"])
+        success = status in _ACCEPTED if self.structure.controller.solver == "ipopt" else bool(stats["success"])
+        w = np.asarray(solution["x"]).reshape(-1)
+        controls = w[self.ocp.control_index]
+        duals_out = (np.asarray(solution["lam_x"]).reshape(-1), np.asarray(solution["lam_g"]).reshape(-1))
+        iterations = int(stats.get("iter_count", -1))
+        return Plan(controls, float(solution["f"]), success, status, iterations, elapsed, duals_out)
+
+
+class GaussNewtonSQP(NMPCController):
+    """Gauss-Newton SQP: each iteration one convex QP in the step dw, solved by a conic plugin.
+
+    QP: min 0.5 dw' H dw + q' dw  s.t.  lbg - g(w) <= J_g dw <= ubg - g(w),  lbw - w <= dw <= ubw - w,
+    with H = 2 J_r' J_r (+ a tiny regularisation), q = 2 J_r' r at the current w. The whole
+    iteration (QP data, QP solve, new iterate, model cost, step size and linearised feasibility)
+    is one CasADi Function, so an iteration is one call from Python. With jit the QP data function
+    is generated as C, compiled and cached (see codegen)."""
+
+    def _setup(self):
+        ocp, cfg = self.ocp, self.structure.controller
+        w, p = ocp.w, ocp.p
+        jac_r = ca.jacobian(ocp.residual, w)
+        hessian = 2 * ca.mtimes(jac_r.T, jac_r) + _GN_REGULARISATION * ca.SX.eye(w.shape[0])
+        gradient = 2 * ca.mtimes(jac_r.T, ocp.residual)
+        jac_g = ca.jacobian(ocp.g, w)
+        data = ca.Function(
+            "qp_data",
+            [w, p],
+            [hessian, gradient, jac_g, ocp.g, ca.sumsqr(ocp.residual)],
+            ["w", "p"],
+            ["h", "q", "a", "g", "f"],
+        )
+        if cfg.jit:
+            data, self.compiled_now = compiled_function(data)
+        options = {**_QP_DEFAULTS[cfg.qp_solver], **_nested(cfg.solver_options), "error_on_fail": False}
+        if cfg.qp_solver == "hpipm":
+            options.update(ocp.hpipm_structure)
+        qp = ca.conic("qp", cfg.qp_solver, {"h": hessian.sparsity(), "a": jac_g.sparsity()}, options)
+
+        n_w, n_g = w.shape[0], ocp.g.shape[0]
+        W, Pm = ca.MX.sym("w", n_w), ca.MX.sym("p", p.shape[0])
+        LBW, UBW = ca.MX.sym("lbw", n_w), ca.MX.sym("ubw", n_w)
+        LAM_W, LAM_G = ca.MX.sym("lam_w", n_w), ca.MX.sym("lam_g", n_g)
+        h, q, a, g, f = data(W, Pm)
+        lba, uba = ca.DM(ocp.lbg) - g, ca.DM(ocp.ubg) - g
+        sol = qp(h=h, g=q, a=a, lba=lba, uba=uba, lbx=LBW - W, ubx=UBW - W, lam_x0=LAM_W, lam_a0=LAM_G)
+        step = sol["x"]
+        ax = ca.mtimes(a, step)
+        violation = ca.mmax(
+            ca.vertcat(0, lba - ax, ax - uba, (LBW - W) - step, step - (UBW - W))
+            if n_g
+            else ca.vertcat(0, (LBW - W) - step, step - (UBW - W))
+        )
+        self._iteration = ca.Function(
+            "sqp_gn_iteration",
+            [W, Pm, LBW, UBW, LAM_W, LAM_G],
+            [W + step, sol["lam_x"], sol["lam_a"], f + sol["cost"], ca.norm_inf(step), violation],
+        )
+        self._n_g = n_g
+
+    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+        cfg = self.structure.controller
+        lower, upper = self.bounds(vehicle)
+        w = self._primal_guess(measured, initial_guess)
+        params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
+        dual_guess = self._dual_guess(duals)
+        if dual_guess is None:
+            lam_w, lam_g = np.zeros(len(w)), np.zeros(self._n_g)
+        else:
+            lam_w, lam_g = dual_guess
+        iterations, success = 0, True
+        started = time.perf_counter()
+        for iterations in range(1, cfg.sqp_max_iter + 1):
+            w, lam_w, lam_g, cost, step, violation = self._iteration(w, params, lower, upper, lam_w, lam_g)
+            if not float(violation) <= _QP_FEASIBILITY_TOL:  # also catches NaN
+                success = False
+                break
+            if float(step) < cfg.sqp_tol:
+                break
+        elapsed = time.perf_counter() - started
+        w = np.asarray(w).reshape(-1)
+        success = success and bool(np.all(np.isfinite(w)))
+        status = "QP_Succeeded" if success else "QP_Failed"
+        duals_out = (np.asarray(lam_w).reshape(-1), np.asarray(lam_g).reshape(-1))
+        controls = w[self.ocp.control_index]
+        return Plan(controls, float(cost), success, status, iterations, elapsed, duals_out)
+
+
+def build_controller(structure: Structure) -> NMPCController:
+    if structure.controller.solver == "sqp_gn":
+        return GaussNewtonSQP(structure)
+    return NLPController(structure)
 
 
 # The solver cache. Per thread, not only per process: a CasADi solver object must not be called
@@ -130,11 +484,12 @@ _LOCAL = threading.local()
 def get_controller(structure: Structure) -> tuple[NMPCController, bool]:
     """The solver cache: build once per Structure (per thread), reuse for every later run.
 
-    Returns the controller and whether this call built it (so its build time is charged once)."""
+    Returns the controller and whether this call built it (so its build time is charged once).
+    Safe to share between runs: controllers keep no warm-start state (see Plan.duals)."""
     cache = _LOCAL.__dict__.setdefault("controllers", {})
     built_now = structure not in cache
     if built_now:
-        cache[structure] = NMPCController(structure)
+        cache[structure] = build_controller(structure)
     return cache[structure], built_now
 
 

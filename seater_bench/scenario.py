@@ -54,18 +54,43 @@ class Vehicle(Frozen):
         return self.diameter_m / 2
 
 
-class Controller(Frozen):
-    """The NMPC: transcription, weights, solver and its options, warm start."""
+# QP solvers CasADi ships that the Gauss-Newton SQP can use (see README, "Solvers"). hpipm needs
+# the stage-wise structure of multiple shooting.
+QP_SOLVERS = ("qpoases", "qrqp", "osqp", "hpipm", "daqp", "piqp", "proxqp")
 
-    transcription: Literal["single_shooting"] = "single_shooting"
+
+class Controller(Frozen):
+    """The NMPC: transcription, weights, solver and its options, warm start, code generation.
+
+    The paper's controller is the default: single shooting solved by IPOPT. Other variants:
+    - transcription `multiple_shooting`: states are decision variables too, stage-wise ordered
+      (x_0, u_0, x_1, ..., x_N) with the dynamics as equality constraints;
+    - solver `fatrop` (multiple shooting only), or `sqp_gn`: a Gauss-Newton SQP on the least-squares
+      cost, with the QP solver `qp_solver`; `sqp_max_iter: 1` (the default) is the real-time
+      iteration (one QP per control step), more iterations stop when the step is below `sqp_tol`.
+    """
+
+    transcription: Literal["single_shooting", "multiple_shooting"] = "single_shooting"
     Q: tuple[NonNegativeFloat, NonNegativeFloat, NonNegativeFloat] = (1.0, 5.0, 0.1)
     R: tuple[NonNegativeFloat, NonNegativeFloat] = (0.5, 0.05)
     terminal_Q: tuple[NonNegativeFloat, NonNegativeFloat, NonNegativeFloat] | None = None
-    solver: Literal["ipopt"] = "ipopt"
+    solver: Literal["ipopt", "fatrop", "sqp_gn"] = "ipopt"
+    # Only for solver sqp_gn: which CasADi conic plugin solves the QPs.
+    qp_solver: Literal[QP_SOLVERS] | None = None  # type: ignore[valid-type]
+    sqp_max_iter: Annotated[int, Field(ge=1)] = 1
+    sqp_tol: PositiveFloat = 1e-6
     # Written as a mapping in YAML; kept as sorted (key, value) pairs so that the model stays
-    # hashable and the same options in another order give the same run_id.
+    # hashable and the same options in another order give the same run_id. They go to the
+    # solver's own namespace: ipopt.<key>, fatrop.<key>, or the QP solver's options for sqp_gn
+    # (a dotted key such as osqp.eps_abs goes to a nested dict).
     solver_options: tuple[tuple[str, str | int | float | bool], ...] = ()
+    # Primal warm start: the previous plan shifted by one step (see initial_guesses "shifted").
     warm_start: bool = True
+    # Dual warm start: the previous solution's multipliers shifted by one step, per run.
+    warm_start_duals: bool = False
+    # Generate C code for the solver's functions, compile it once and cache the library
+    # (see nmpc.cache_dir); later builds in any process reuse it.
+    jit: bool = False
     # Initial guesses tried at every step; the successful solve of least cost is applied.
     # "shifted": the previous plan moved one step (zero at the first step, or if warm_start is
     # off); "zero": all-zero controls; "reverse_left"/"reverse_right": back up for 1 s, turn
@@ -82,6 +107,34 @@ class Controller(Frozen):
         if isinstance(options, (list, tuple)):
             return options
         raise ValueError("expected a mapping of solver option names to values")
+
+    @model_validator(mode="after")
+    def _combination(self):
+        if self.solver == "fatrop" and self.transcription != "multiple_shooting":
+            raise ValueError(
+                "solver fatrop needs transcription: multiple_shooting (it exploits the stage-wise "
+                "structure that single shooting does not have)"
+            )
+        if self.solver == "sqp_gn":
+            if self.qp_solver is None:
+                raise ValueError(f"solver sqp_gn needs a qp_solver (one of {', '.join(QP_SOLVERS)})")
+            if self.qp_solver == "hpipm" and self.transcription != "multiple_shooting":
+                raise ValueError("qp_solver hpipm needs transcription: multiple_shooting")
+            if not _has_plugin("conic", self.qp_solver):
+                raise ValueError(f"qp_solver {self.qp_solver}: this CasADi build has no such QP plugin")
+        elif self.qp_solver is not None:
+            raise ValueError(f"qp_solver is only used by solver sqp_gn, not by {self.solver}")
+        if self.solver == "fatrop" and self.jit:
+            raise ValueError("jit is not supported with solver fatrop (its NLP cannot be loaded from a library)")
+        if self.solver in ("ipopt", "fatrop") and not _has_plugin("nlpsol", self.solver):
+            raise ValueError(f"solver {self.solver}: this CasADi build has no such NLP plugin")
+        return self
+
+
+def _has_plugin(kind: str, name: str) -> bool:
+    import casadi
+
+    return bool(getattr(casadi, f"has_{kind}")(name))
 
 
 class Case(Frozen):
