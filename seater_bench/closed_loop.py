@@ -85,6 +85,8 @@ def best_plan(
         )
         for name in spec.controller.initial_guesses
     ]
+    if len(plans) == 1:
+        return plans[0]
     successful = [p for p in plans if p.success]
     best = min(successful or plans, key=lambda p: p.cost)
     total_time = sum(p.solve_time_s for p in plans)

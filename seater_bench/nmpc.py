@@ -435,39 +435,54 @@ class GaussNewtonSQP(NMPCController):
             if n_g
             else ca.vertcat(0, (LBW - W) - step, step - (UBW - W))
         )
-        self._iteration = ca.Function(
+        iteration = ca.Function(
             "sqp_gn_iteration",
             [W, Pm, LBW, UBW, LAM_W, LAM_G],
             [W + step, sol["lam_x"], sol["lam_a"], f + sol["cost"], ca.norm_inf(step), violation],
         )
+        # Called through a buffer: numpy arrays bound once to its inputs and outputs, so a call
+        # converts nothing (a plain call spends ~40 us per call on argument conversion).
+        self._inputs = [np.zeros(n) for n in (n_w, p.shape[0], n_w, n_w, n_w, n_g)]
+        self._outputs = [np.zeros(n) for n in (n_w, n_w, n_g, 1, 1, 1)]
+        self._buffer, self._trigger = iteration.buffer()
+        for index, array in enumerate(self._inputs):
+            self._buffer.set_arg(index, memoryview(array))
+        for index, array in enumerate(self._outputs):
+            self._buffer.set_res(index, memoryview(array))
+        self._iteration = iteration
         self._n_g = n_g
+        self._trigger()  # first call allocates the QP solver's memory: charged to the build
 
     def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
         cfg = self.structure.controller
+        w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs
+        w_out, lam_w_out, lam_g_out, cost, step, violation = self._outputs
         lower, upper = self.bounds(vehicle)
-        w = self._primal_guess(measured, initial_guess)
-        params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
+        w_in[:] = self._primal_guess(measured, initial_guess)
+        p_in[:3], p_in[3:6], p_in[6:] = measured, target, np.asarray(obstacles, float).reshape(-1)
+        lbw_in[:], ubw_in[:] = lower, upper
         dual_guess = self._dual_guess(duals)
         if dual_guess is None:
-            lam_w, lam_g = np.zeros(len(w)), np.zeros(self._n_g)
+            lam_w_in[:], lam_g_in[:] = 0.0, 0.0
         else:
-            lam_w, lam_g = dual_guess
+            lam_w_in[:], lam_g_in[:] = dual_guess
         iterations, success = 0, True
         started = time.perf_counter()
         for iterations in range(1, cfg.sqp_max_iter + 1):
-            w, lam_w, lam_g, cost, step, violation = self._iteration(w, params, lower, upper, lam_w, lam_g)
-            if not float(violation) <= _QP_FEASIBILITY_TOL:  # also catches NaN
+            self._trigger()
+            if not violation[0] <= _QP_FEASIBILITY_TOL:  # also catches NaN
                 success = False
                 break
-            if float(step) < cfg.sqp_tol:
+            if step[0] < cfg.sqp_tol or iterations == cfg.sqp_max_iter:
                 break
+            w_in[:], lam_w_in[:], lam_g_in[:] = w_out, lam_w_out, lam_g_out
         elapsed = time.perf_counter() - started
-        w = np.asarray(w).reshape(-1)
-        success = success and bool(np.all(np.isfinite(w)))
+        success = success and bool(np.all(np.isfinite(w_out)))
         status = "QP_Succeeded" if success else "QP_Failed"
-        duals_out = (np.asarray(lam_w).reshape(-1), np.asarray(lam_g).reshape(-1))
-        controls = w[self.ocp.control_index]
-        return Plan(controls, float(cost), success, status, iterations, elapsed, duals_out)
+        controls = w_out[self.ocp.control_index]
+        return Plan(
+            controls, float(cost[0]), success, status, iterations, elapsed, (lam_w_out.copy(), lam_g_out.copy())
+        )
 
 
 def build_controller(structure: Structure) -> NMPCController:
