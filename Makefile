@@ -6,9 +6,9 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SB := $(BIN)/seater-bench
 WORKERS ?= 2
-EXTRAS := dev
+EXTRAS := dev,peers
 
-.PHONY: venv test lint reproduce-tables clean
+.PHONY: venv test lint reproduce-tables bench clean
 
 venv: $(STAMP)
 
@@ -22,8 +22,8 @@ test: $(STAMP)
 	$(BIN)/pytest -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check seater_bench tests
-	$(BIN)/ruff format --check seater_bench tests
+	$(BIN)/ruff check seater_bench tests benchmarks
+	$(BIN)/ruff format --check seater_bench tests benchmarks
 
 # The paper's Tables 1-2 (and the Fig. 1 runs), from fresh or cached sweeps, with plots.
 reproduce-tables: $(STAMP)
@@ -41,6 +41,11 @@ reproduce-tables: $(STAMP)
 	$(SB) plot results/obstacles
 	$(SB) plot results/obstacles-escape
 	$(SB) plot results/obstacles-fig1
+
+# Solver variants side by side on replayed states, the do-mpc peer, sweep throughput and its
+# profile -> results/bench.md (takes several minutes; not part of `make test`).
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench.py --output results/bench.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache

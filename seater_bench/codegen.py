@@ -86,11 +86,12 @@ def compiled_nlp(solver: ca.Function, name: str) -> tuple[str, bool]:
     nlpsol(name, plugin, <library>, options) builds the same solver on the compiled functions."""
 
     def generate(folder: Path) -> Path:
-        solver.generate_dependencies(f"{name}.c", {"with_header": False})
-        # generate_dependencies writes into the working directory: move it to the scratch folder.
-        target = folder / f"{name}.c"
-        shutil.move(f"{name}.c", target)
-        return target
+        generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        generator.add(solver.oracle())  # "nlp": what nlpsol looks up in the library first
+        for function in solver.get_function():
+            generator.add(solver.get_function(function))
+        generator.generate(str(folder) + os.sep)
+        return folder / f"{name}.c"
 
     library, compiled_now = compiled_library(name, generate)
     return str(library), compiled_now

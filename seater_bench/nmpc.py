@@ -383,7 +383,9 @@ class NLPController(NMPCController):
         elapsed = time.perf_counter() - started
         stats = self._solver.stats()
         status = str(stats["return_status"])
-        success = status in _ACCEPTED if self.structure.controller.solver == "ipopt" else bool(stats["success"])
+        success = (
+            status in _ACCEPTED if self.structure.controller.solver == "ipopt" else bool(stats["success"])
+        )
         w = np.asarray(solution["x"]).reshape(-1)
         controls = w[self.ocp.control_index]
         duals_out = (np.asarray(solution["lam_x"]).reshape(-1), np.asarray(solution["lam_g"]).reshape(-1))
@@ -481,7 +483,13 @@ class GaussNewtonSQP(NMPCController):
         status = "QP_Succeeded" if success else "QP_Failed"
         controls = w_out[self.ocp.control_index]
         return Plan(
-            controls, float(cost[0]), success, status, iterations, elapsed, (lam_w_out.copy(), lam_g_out.copy())
+            controls,
+            float(cost[0]),
+            success,
+            status,
+            iterations,
+            elapsed,
+            (lam_w_out.copy(), lam_g_out.copy()),
         )
 
 

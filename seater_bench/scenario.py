@@ -125,7 +125,9 @@ class Controller(Frozen):
         elif self.qp_solver is not None:
             raise ValueError(f"qp_solver is only used by solver sqp_gn, not by {self.solver}")
         if self.solver == "fatrop" and self.jit:
-            raise ValueError("jit is not supported with solver fatrop (its NLP cannot be loaded from a library)")
+            raise ValueError(
+                "jit is not supported with solver fatrop (its NLP cannot be loaded from a library)"
+            )
         if self.solver in ("ipopt", "fatrop") and not _has_plugin("nlpsol", self.solver):
             raise ValueError(f"solver {self.solver}: this CasADi build has no such NLP plugin")
         return self

@@ -1,0 +1,481 @@
+"""`make bench`: solver variants side by side on replayed states, and sweep throughput.
+
+Part 1, per cell (dt, N, obstacles):
+- a reference closed loop (the paper-style solver, seed 0, the scenario's noise) gives a sequence
+  of measured states; every variant answers the same OCPs from those states, interleaved step by
+  step in this one process (the order of variants rotates every step), each warm-started from
+  its own previous solution shifted by one step, as in a closed loop;
+- per variant: solve time median / p95 / max, iterations, failures, median relative to the
+  paper-style solver (single shooting, IPOPT with default options, cold start) measured here;
+- and the closed-loop metrics of each variant on the same spec and seed (speed is never bought
+  with a worse result), beside the paper-style solver's.
+Part 2: runs per second of the Table 1 + Table 2 sweeps (fast and paper-style configs) with 1 and
+2 workers, and where the time goes, from cProfile of the same runs in one process.
+
+Writes results/bench.md. Timings are only comparable within one run of this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import gc
+import io
+import os
+import platform
+import pstats
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import casadi  # noqa: E402
+import peer_dompc  # noqa: E402
+
+from seater_bench import load_scenario  # noqa: E402
+from seater_bench.closed_loop import best_plan, simulate  # noqa: E402
+from seater_bench.nmpc import Structure, build_controller, shifted  # noqa: E402
+from seater_bench.scenario import Controller  # noqa: E402
+
+PAPER = "ss-ipopt-cold"
+
+# name -> controller fields over the scenario's (the paper's weights stay).
+VARIANTS: dict[str, dict] = {
+    PAPER: {"warm_start": False},
+    "ss-ipopt (project default, warm)": {},
+    "ss-ipopt-jit": {"jit": True},
+    "ms-ipopt": {"transcription": "multiple_shooting"},
+    "ms-ipopt-duals": {"transcription": "multiple_shooting", "warm_start_duals": True},
+    "ms-fatrop": {"transcription": "multiple_shooting", "solver": "fatrop"},
+    "ms-fatrop-duals": {"transcription": "multiple_shooting", "solver": "fatrop", "warm_start_duals": True},
+    "ss-sqp-daqp (GN-SQP, 20 it)": {"solver": "sqp_gn", "qp_solver": "daqp", "sqp_max_iter": 20},
+}
+for _qp in ("daqp", "qpoases", "osqp", "qrqp", "piqp", "proxqp"):
+    VARIANTS[f"ss-rti-{_qp}"] = {"solver": "sqp_gn", "qp_solver": _qp}
+for _qp in ("hpipm", "daqp", "qpoases", "osqp", "qrqp", "piqp", "proxqp"):
+    VARIANTS[f"ms-rti-{_qp}"] = {"transcription": "multiple_shooting", "solver": "sqp_gn", "qp_solver": _qp}
+VARIANTS["ss-rti-daqp-duals"] = {"solver": "sqp_gn", "qp_solver": "daqp", "warm_start_duals": True}
+VARIANTS["ss-rti-qpoases-jit"] = {"solver": "sqp_gn", "qp_solver": "qpoases", "jit": True}
+VARIANTS["ss-rti-daqp-jit"] = {"solver": "sqp_gn", "qp_solver": "daqp", "jit": True}
+VARIANTS["ms-rti-hpipm-jit"] = {
+    "transcription": "multiple_shooting",
+    "solver": "sqp_gn",
+    "qp_solver": "hpipm",
+    "jit": True,
+}
+VARIANTS["ms-rti-piqp-jit"] = {
+    "transcription": "multiple_shooting",
+    "solver": "sqp_gn",
+    "qp_solver": "piqp",
+    "jit": True,
+}
+PEER = "do-mpc (ms, ipopt)"
+
+CELLS = [(0.5, 20, True), (0.5, 25, True), (0.1, 25, False)]
+
+
+@dataclass
+class Row:
+    name: str
+    times: list[float] = field(default_factory=list)
+    iterations: list[int] = field(default_factory=list)
+    failures: int = 0
+    build_s: float = 0.0
+    closed: dict | None = None
+    note: str = ""
+
+
+def cell_spec(dt: float, horizon: int, with_obstacles: bool):
+    scenario = load_scenario(ROOT / "configs" / "obstacles.yaml")
+    if not with_obstacles:
+        scenario = scenario.model_copy(update={"obstacles": []})
+    return scenario.run_spec(dt, horizon, 0, 0)
+
+
+def with_controller(spec, fields: dict):
+    controller = Controller.model_validate({**spec.controller.model_dump(), **fields})
+    return spec.model_copy(update={"controller": controller})
+
+
+class Replayer:
+    """One variant answering the replayed OCPs with its own per-run warm start."""
+
+    def __init__(self, spec):
+        self.spec = spec
+        self.controller = build_controller(Structure.of(spec))
+        self.previous, self.duals = None, None
+
+    def solve(self, measured, target, obstacles):
+        plan = best_plan(self.controller, measured, target, obstacles, self.spec, self.previous, self.duals)
+        controls = (
+            plan.controls
+            if plan.success
+            else (shifted(self.previous) if self.previous is not None else plan.controls * 0)
+        )
+        self.previous = controls
+        if plan.success:
+            self.duals = plan.duals
+        return plan
+
+
+class PeerReplayer:
+    def __init__(self, spec):
+        self.controller = peer_dompc.DoMPCController(spec)
+
+    def solve(self, measured, target, obstacles):
+        return self.controller.solve(measured)
+
+
+def closed_loop_peer(spec) -> dict:
+    """The closed loop of closed_loop.simulate with do-mpc as the controller (same noise draws)."""
+    from seater_bench.closed_loop import Trajectory, goal_reached
+    from seater_bench.metrics import compute_metrics
+    from seater_bench.plant import KinematicPlant
+
+    controller = peer_dompc.DoMPCController(spec)
+    localisation_rng, control_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(spec.seed).spawn(2)
+    )
+    plant = KinematicPlant.of(spec.plant)
+    state = np.asarray(spec.start, float)
+    true, measured_all, commanded, applied, times, iterations, success = (
+        [state.copy()],
+        [],
+        [],
+        [],
+        [],
+        [],
+        [],
+    )
+    reached = False
+    started = time.perf_counter()
+    for k in range(spec.max_steps + 1):
+        measured = state.copy()
+        measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
+        measured_all.append(measured)
+        if goal_reached(measured, spec):
+            reached = True
+            break
+        if k == spec.max_steps:
+            break
+        plan = controller.solve(measured)
+        u = plan.controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
+        state = plant.step(state, u, spec.dt_s)
+        true.append(state.copy())
+        commanded.append(plan.controls[0])
+        applied.append(u)
+        times.append(plan.solve_time_s)
+        iterations.append(plan.iterations)
+        success.append(plan.success)
+    trajectory = Trajectory(
+        spec.dt_s,
+        np.array(true),
+        np.array(measured_all),
+        np.array(commanded).reshape(-1, 2),
+        np.array(applied).reshape(-1, 2),
+        np.array(times),
+        np.array(iterations, dtype=int),
+        np.array(success, dtype=bool),
+        reached,
+    )
+    return compute_metrics(spec, trajectory, time.perf_counter() - started, controller.build_time_s)
+
+
+def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
+    base = cell_spec(dt, horizon, with_obstacles)
+    specs = {name: with_controller(base, fields) for name, fields in variants.items()}
+    reference = simulate(specs[PAPER])
+    states = (
+        reference.trajectory.measured_states[:-1]
+        if not reference.trajectory.reached
+        else reference.trajectory.measured_states[:-1]
+    )
+    states = states[: len(reference.trajectory.solve_times)]
+    target = np.asarray(base.target, float)
+    obstacles = np.array(
+        [(o.x, o.y, r) for o, r in zip(base.obstacles, base.keep_out_radii_m)], float
+    ).reshape(-1, 3)
+
+    rows = {name: Row(name) for name in specs}
+    if peer_reason is None:
+        rows[PEER] = Row(PEER)
+    for round_index in range(rounds):
+        replayers = {}
+        for name, spec in specs.items():
+            started = time.perf_counter()
+            replayers[name] = Replayer(spec)
+            if round_index == 0:
+                rows[name].build_s = time.perf_counter() - started
+        if peer_reason is None:
+            started = time.perf_counter()
+            replayers[PEER] = PeerReplayer(base)
+            if round_index == 0:
+                rows[PEER].build_s = time.perf_counter() - started
+        names = list(replayers)
+        gc.collect()
+        for k, measured in enumerate(states):
+            offset = k % len(names)
+            for name in names[offset:] + names[:offset]:
+                plan = replayers[name].solve(measured, target, obstacles)
+                rows[name].times.append(plan.solve_time_s)
+                rows[name].iterations.append(plan.iterations)
+                rows[name].failures += not plan.success
+    for name, spec in specs.items():
+        rows[name].closed = simulate(spec).metrics
+    if peer_reason is None:
+        rows[PEER].closed = closed_loop_peer(base)
+    return base, len(states), rows
+
+
+def _ms(seconds: float) -> str:
+    return f"{seconds * 1e3:.3f}"
+
+
+def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
+    paper_median = float(np.median(rows[PAPER].times))
+    peer_median = float(np.median(rows[PEER].times)) if PEER in rows else None
+    paper_closed = rows[PAPER].closed
+    lines = [
+        f"### dt {base.dt_s:g} s, N {base.horizon}, {len(base.obstacles)} obstacles",
+        "",
+        f"{steps} replayed states x {rounds} round(s) per variant (the measured states of the "
+        f"paper-style closed loop, target {tuple(base.target)}, seed {base.seed}, noise as in "
+        "configs/obstacles.yaml). Times in ms per step; speed-up = paper-style median / variant "
+        "median. Closed loop: the variant's own closed loop on the same spec and seed.",
+        "",
+        "| variant | median | p95 | max | speed-up vs paper | vs do-mpc | iterations (mean) | failed steps | "
+        "build [s] | closed loop: position error [m] | Δ vs paper | rotation [rad] | min clearance [m] | "
+        "reached | solver failures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    ordered = sorted(rows.values(), key=lambda r: np.median(r.times))
+    for row in ordered:
+        t = np.asarray(row.times)
+        median = float(np.median(t))
+        closed = row.closed or {}
+        delta = closed.get("position_error_m", np.nan) - paper_closed["position_error_m"]
+        vs_peer = f"{peer_median / median:.1f}x" if peer_median else "—"
+        lines.append(
+            f"| {row.name} | {_ms(median)} | {_ms(np.percentile(t, 95))} | {_ms(t.max())} | "
+            f"{paper_median / median:.1f}x | {vs_peer} | {np.mean(row.iterations):.1f} | {row.failures} | "
+            f"{row.build_s:.2f} | {closed.get('position_error_m', np.nan):.4f} | {delta:+.4f} | "
+            f"{closed.get('rotation_error_rad', np.nan):.4f} | {closed.get('min_clearance_m', np.nan):.4f} | "
+            f"{'yes' if closed.get('reached') else 'no'} | {closed.get('solver_failures', '—')} |"
+        )
+    return lines + [""]
+
+
+# --- part 2: sweep throughput -------------------------------------------------------------
+
+
+def _sweep_wall(config: str, workers: int, out: Path, env) -> float:
+    started = time.perf_counter()
+    subprocess.run(
+        [
+            str(Path(sys.executable).parent / "seater-bench"),
+            "sweep",
+            config,
+            "--workers",
+            str(workers),
+            "--out",
+            str(out),
+            "--force",
+        ],
+        check=True,
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    return time.perf_counter() - started
+
+
+def _verdicts(folder: Path) -> dict:
+    from seater_bench.report.tables import cell_table
+    from seater_bench.store import load_results
+
+    table = cell_table(load_results(folder))
+    return {(row.dt_s, int(row.horizon)): row.verdict for row in table.itertuples()}
+
+
+FAST_SET = (
+    "fast: table1-fast + obstacles-fast (RTI, DAQP)",
+    "configs/table1-fast.yaml",
+    "configs/obstacles-fast.yaml",
+)
+PAPER_SET = ("paper-style: table1 + obstacles (IPOPT)", "configs/table1.yaml", "configs/obstacles.yaml")
+
+
+def throughput(paper_workers: list[int]) -> list[str]:
+    env = {**os.environ}
+    lines = [
+        "## Sweep throughput: Table 1 (300 runs) + Table 2 (40 runs), 5 seeds",
+        "",
+        "Wall clock of `seater-bench sweep CONFIG --workers W --force` (fresh results folder, so "
+        "nothing is reused; process start-up, solver builds and writing results included).",
+        "",
+        "| configs | workers | Table 1 [s] | Table 2 [s] | total [s] | runs/s |",
+        "|---|---|---|---|---|---|",
+    ]
+    verdicts = {}
+    with tempfile.TemporaryDirectory() as scratch:
+        for (label, table1, table2), worker_counts in ((FAST_SET, [1, 2]), (PAPER_SET, paper_workers)):
+            for workers in worker_counts:
+                out1 = Path(scratch) / f"{table1.split('/')[-1]}-{workers}"
+                out2 = Path(scratch) / f"{table2.split('/')[-1]}-{workers}"
+                first, second = (
+                    _sweep_wall(table1, workers, out1, env),
+                    _sweep_wall(table2, workers, out2, env),
+                )
+                total = first + second
+                lines.append(
+                    f"| {label} | {workers} | {first:.1f} | {second:.1f} | {total:.1f} | {340 / total:.1f} |"
+                )
+                table2_cells = {("Table 2",) + key: v for key, v in _verdicts(out2).items()}
+                verdicts.setdefault(label, {**_verdicts(out1), **table2_cells})
+    if PAPER_SET[0] in verdicts:
+        fast, paper = verdicts[FAST_SET[0]], verdicts[PAPER_SET[0]]
+        differ = [key for key in paper if fast.get(key) != paper[key]]
+        lines += [
+            "",
+            f"Cell verdicts (PASS/FAIL per dt x N) of the fast configs against the paper-style ones: "
+            + (f"the same in all {len(paper)} cells." if not differ else f"they differ in {differ}."),
+        ]
+    return lines + [""]
+
+
+def profile_breakdown() -> list[str]:
+    """cProfile of the fast Table 1 + 2 runs in this process (as one worker would run them)."""
+    from seater_bench import nmpc
+    from seater_bench.scenario import load_scenario as load
+    from seater_bench.store import ResultStore
+    from seater_bench.sweep import execute
+
+    specs = (
+        load(ROOT / "configs/table1-fast.yaml").expand() + load(ROOT / "configs/obstacles-fast.yaml").expand()
+    )
+    nmpc._LOCAL.__dict__.clear()  # fresh solver cache: builds are counted
+    with tempfile.TemporaryDirectory() as scratch:
+        store = ResultStore(scratch)
+        profiler = cProfile.Profile()
+        started = time.perf_counter()
+        profiler.enable()
+        solve_total = 0.0
+        for spec in specs:
+            record, trajectory = execute(spec)
+            store.save(record, trajectory)
+            solve_total += record.metrics.get("solve_time_total_s", 0.0)
+        store.write_table([s.run_id for s in specs])
+        profiler.disable()
+        wall = time.perf_counter() - started
+    stats = pstats.Stats(profiler, stream=io.StringIO())
+
+    def cumulative(module_part: str, function: str) -> float:
+        return sum(v[3] for k, v in stats.stats.items() if module_part in k[0] and k[2] == function)
+
+    build = cumulative("nmpc.py", "build_controller")
+    solve_py = cumulative("nmpc.py", "solve")
+    metrics = cumulative("metrics.py", "compute_metrics")
+    simulate_total = cumulative("closed_loop.py", "simulate")
+    io_time = cumulative("store.py", "save") + cumulative("store.py", "write_table")
+    loop = simulate_total - build - solve_py - metrics
+    rows = [
+        ("solver build (transcription, CasADi functions, QP setup)", build),
+        ("solver calls (the timed CasADi call, sum of solve_time)", solve_total),
+        ("solve(): Python around the call (guess, bounds, Plan)", solve_py - solve_total),
+        ("closed loop in Python (noise, plant, goal test, records)", loop),
+        ("metrics", metrics),
+        ("I/O: records, trajectories, runs.csv", io_time),
+        (
+            "other (spec dumps, sweep bookkeeping, profiler)",
+            wall - build - solve_py - loop - metrics - io_time,
+        ),
+    ]
+    text = io.StringIO()
+    pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(12)
+    top = "\n".join(line for line in text.getvalue().splitlines() if line.strip())[-2500:]
+    lines = [
+        "### Where the time goes (fast configs, 340 runs in one process, cProfile)",
+        "",
+        f"{len(specs)} runs in {wall:.1f} s under the profiler (which adds overhead to every Python call).",
+        "",
+        "| part | seconds | share |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {name} | {seconds:.2f} | {seconds / wall:.0%} |" for name, seconds in rows]
+    lines += ["", "Top functions by own time:", "", "```", top, "```", ""]
+    return lines
+
+
+def machine() -> list[str]:
+    model = next(
+        (
+            line.split(":", 1)[1].strip()
+            for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines()
+            if line.startswith("Model name")
+        ),
+        platform.processor(),
+    )
+    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    return [f"- CPU: {model}, {os.cpu_count()} logical cores", f"- load: `{load}`"]
+
+
+def main():
+    # do-mpc calls numpy on CasADi values; CasADi 3.8 warns about it once per process.
+    warnings.filterwarnings("ignore", category=FutureWarning)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", default=str(ROOT / "results" / "bench.md"))
+    parser.add_argument("--rounds", type=int, default=3, help="replays of each cell's state sequence")
+    parser.add_argument("--quick", action="store_true", help="one cell, one round, no throughput")
+    parser.add_argument("--paper-workers", default="1,2", help="worker counts for the paper-style sweeps")
+    args = parser.parse_args()
+
+    peer_reason = peer_dompc.available()
+    if peer_reason:
+        print(f"skipping the do-mpc peer: {peer_reason}", flush=True)
+    before = machine()
+    peer_version = peer_dompc.version() if not peer_reason else f"— ({peer_reason})"
+    lines = [
+        "# Solver benchmark (`make bench`)",
+        "",
+        f"Generated {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} by benchmarks/bench.py; CasADi "
+        f"{casadi.__version__}, do-mpc {peer_version}, Python {platform.python_version()}.",
+        "",
+        "Machine at the start:",
+        *before,
+        "",
+        "Other programs were using this machine's CPU while it ran, so single timings are noisy: "
+        "compare medians and ratios measured side by side in this run. The lead may re-run "
+        "`make bench` on a quiet machine.",
+        "",
+        "## Per-step solve time on the same replayed states",
+        "",
+    ]
+    cells = CELLS[:1] if args.quick else CELLS
+    rounds = 1 if args.quick else args.rounds
+    for dt, horizon, obstacles in cells:
+        print(f"cell dt {dt}, N {horizon}, obstacles {obstacles} ...", flush=True)
+        base, steps, rows = bench_cell(dt, horizon, obstacles, VARIANTS, peer_reason, rounds)
+        lines += cell_markdown(base, steps, rows, rounds)
+    if not args.quick:
+        print("sweep throughput ...", flush=True)
+        lines += throughput([int(w) for w in args.paper_workers.split(",") if w])
+        print("profile ...", flush=True)
+        lines += profile_breakdown()
+    lines += ["Machine at the end:", *machine(), ""]
+    Path(args.output).write_text("\n".join(lines))
+    print(f"wrote {args.output}")
+
+
+if __name__ == "__main__":
+    main()
