@@ -348,7 +348,7 @@ def throughput(paper_workers: list[int]) -> list[str]:
         differ = [key for key in paper if fast.get(key) != paper[key]]
         lines += [
             "",
-            f"Cell verdicts (PASS/FAIL per dt x N) of the fast configs against the paper-style ones: "
+            "Cell verdicts (PASS/FAIL per dt x N) of the fast configs against the paper-style ones: "
             + (f"the same in all {len(paper)} cells." if not differ else f"they differ in {differ}."),
         ]
     return lines + [""]
