@@ -21,7 +21,9 @@ import casadi as ca
 from .errors import SeaterBenchError
 
 CACHE_ENV = "SEATER_BENCH_CACHE_DIR"
-COMPILE_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
+# -O1: the generated code is long straight-line arithmetic; -O3 compiles it ~3x slower for a
+# few microseconds per call.
+COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
 
 
 def cache_dir() -> Path:
