@@ -31,6 +31,7 @@ returned with each `Plan`, so a run's result never depends on what the cache sol
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from dataclasses import dataclass
@@ -50,11 +51,12 @@ _QUIET_FATROP = {"fatrop.print_level": -1, "print_time": False}
 _QP_DEFAULTS = {
     "qpoases": {"printLevel": "none"},
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
-    "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6, "polish": True}},
+    "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6}},
     "hpipm": {},
     "daqp": {},
     "piqp": {},
-    "proxqp": {},
+    # proxqp's default eps_abs (1e-3) stops short of the feasibility we accept below.
+    "proxqp": {"proxqp": {"eps_abs": 1e-9}},
 }
 # A QP solution is accepted when it is finite and violates its linearised constraints by no more
 # than this (the constraints are squared distances in m^2, the dynamics in m and rad).
@@ -288,6 +290,7 @@ class NMPCController:
         self.ocp = transcribe(structure)
         self.compiled_now = False  # whether this build compiled code (False: none, or cached)
         self._bounds: dict[Vehicle, tuple[np.ndarray, np.ndarray]] = {}
+        self._last_vehicle: Vehicle | None = None
         self._setup()
         self.build_time_s = time.perf_counter() - started
 
@@ -296,6 +299,9 @@ class NMPCController:
 
     def bounds(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
         """Bounds on w: the input limits on every u_k, none on states."""
+        if vehicle is self._last_vehicle:  # the same run asking again: skip hashing the model
+            return self._bounds[vehicle]
+        self._last_vehicle = vehicle
         if vehicle not in self._bounds:
             n_w = self.ocp.w.shape[0]
             lower, upper = np.full(n_w, -np.inf), np.full(n_w, np.inf)
@@ -482,7 +488,7 @@ class GaussNewtonSQP(NMPCController):
                 break
             w_in[:], lam_w_in[:], lam_g_in[:] = w_out, lam_w_out, lam_g_out
         elapsed = time.perf_counter() - started
-        success = success and bool(np.all(np.isfinite(w_out)))
+        success = success and math.isfinite(w_out.sum())
         status = "QP_Succeeded" if success else "QP_Failed"
         controls = w_out[self.ocp.control_index]
         return Plan(
