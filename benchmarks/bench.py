@@ -88,6 +88,7 @@ CELLS = [(0.5, 20, True), (0.5, 25, True), (0.1, 25, False)]
 class Row:
     name: str
     times: list[float] = field(default_factory=list)
+    cpu_times: list[float] = field(default_factory=list)
     iterations: list[int] = field(default_factory=list)
     failures: int = 0
     build_s: float = 0.0
@@ -226,7 +227,9 @@ def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
         for k, measured in enumerate(states):
             offset = k % len(names)
             for name in names[offset:] + names[:offset]:
+                cpu_started = time.thread_time()
                 plan = replayers[name].solve(measured, target, obstacles)
+                rows[name].cpu_times.append(time.thread_time() - cpu_started)
                 rows[name].times.append(plan.solve_time_s)
                 rows[name].iterations.append(plan.iterations)
                 rows[name].failures += not plan.success
@@ -251,12 +254,15 @@ def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
         f"{steps} replayed states x {rounds} round(s) per variant (the measured states of the "
         f"paper-style closed loop, target {tuple(base.target)}, seed {base.seed}, noise as in "
         "configs/obstacles.yaml). Times in ms per step; speed-up = paper-style median / variant "
-        "median. Closed loop: the variant's own closed loop on the same spec and seed.",
+        "median. CPU max: the largest CPU time of this thread over one whole solve() (the timed call plus "
+        "its Python around it): a wall-clock max far above it is a step on which the process was "
+        "preempted by other programs. Closed loop: the variant's own closed loop on the same spec and seed.",
         "",
-        "| variant | median | p95 | max | speed-up vs paper | vs do-mpc | iterations (mean) | failed steps | "
+        "| variant | median | p95 | max | CPU max | speed-up vs paper | vs do-mpc | iterations (mean) | "
+        "failed steps | "
         "build [s] | closed loop: position error [m] | Δ vs paper | rotation [rad] | min clearance [m] | "
         "reached | solver failures |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     ordered = sorted(rows.values(), key=lambda r: np.median(r.times))
     for row in ordered:
@@ -267,6 +273,7 @@ def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
         vs_peer = f"{peer_median / median:.1f}x" if peer_median else "—"
         lines.append(
             f"| {row.name} | {_ms(median)} | {_ms(np.percentile(t, 95))} | {_ms(t.max())} | "
+            f"{_ms(max(row.cpu_times))} | "
             f"{paper_median / median:.1f}x | {vs_peer} | {np.mean(row.iterations):.1f} | {row.failures} | "
             f"{row.build_s:.2f} | {closed.get('position_error_m', np.nan):.4f} | {delta:+.4f} | "
             f"{closed.get('rotation_error_rad', np.nan):.4f} | {closed.get('min_clearance_m', np.nan):.4f} | "

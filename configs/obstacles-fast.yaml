@@ -1,3 +1,6 @@
+# Paper Table 2 with the fast controller: real-time iteration (one Gauss-Newton QP per step,
+# DAQP) instead of the paper's IPOPT. Not the paper's setup (configs/obstacles.yaml is); it gives
+# the same PASS/FAIL verdict in every cell (see results/bench.md) about 15x faster.
 # Paper Table 2: three static obstacles in front of the straight target.
 #
 # Which target: the paper's failing cells report position errors of 0.765-0.914 m. A robot held
@@ -9,7 +12,7 @@
 name: obstacles-fast
 paper_table: 2
 description: >
-  Paper Table 2 (static obstacles). Start (0, 0, 0), target (1.5, 0, 0); obstacles of diameter
+  Fast variant (RTI on DAQP) of paper Table 2 (static obstacles). Start (0, 0, 0), target (1.5, 0, 0); obstacles of diameter
   0.2 m at (0.8, 0.3), (0.8, -0.3), (1.0, 0.0); robot diameter 0.3 m; safety margin 0.05 m;
   10 % control noise, 0.02 m localisation noise; 10 s of simulated time.
 vehicle:

@@ -1,8 +1,11 @@
+# Paper Table 1 with the fast controller: real-time iteration (one Gauss-Newton QP per step,
+# DAQP) instead of the paper's IPOPT. Not the paper's setup (configs/table1.yaml is); it gives
+# the same PASS/FAIL verdict in every cell (see results/bench.md) about 15x faster.
 # Paper Table 1: obstacle-free, dt x N grid, three targets, noise as in the paper's Python runs.
 name: table1-fast
 paper_table: 1
 description: >
-  Paper Table 1 (obstacle-free). Start (0, 0, 0); targets (1.5, 1.5), (1.5, 0), (1.5, -1.5) with
+  Fast variant (RTI on DAQP) of paper Table 1 (obstacle-free). Start (0, 0, 0); targets (1.5, 1.5), (1.5, 0), (1.5, -1.5) with
   heading 0; 10 % control noise, 0.02 m localisation noise; 10 s of simulated time.
 vehicle:
   diameter_m: 0.3
