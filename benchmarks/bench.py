@@ -324,15 +324,19 @@ PAPER_SET = ("paper-style: table1 + obstacles (IPOPT)", "configs/table1.yaml", "
 
 
 def throughput(paper_workers: list[int]) -> list[str]:
+    from seater_bench.store import load_results
+
     env = {**os.environ}
     lines = [
         "## Sweep throughput: Table 1 (300 runs) + Table 2 (40 runs), 5 seeds",
         "",
         "Wall clock of `seater-bench sweep CONFIG --workers W --force` (fresh results folder, so "
-        "nothing is reused; process start-up, solver builds and writing results included).",
+        "nothing is reused; process start-up, solver builds and writing results included). "
+        "Σ run wall: the runs' own wall_time_s added up; with 2 workers on 2 idle cores it stays "
+        "as with 1 worker, and grows where the workers had to share the CPU with other programs.",
         "",
-        "| configs | workers | Table 1 [s] | Table 2 [s] | total [s] | runs/s |",
-        "|---|---|---|---|---|---|",
+        "| configs | workers | Table 1 [s] | Table 2 [s] | total [s] | runs/s | Σ run wall [s] |",
+        "|---|---|---|---|---|---|---|",
     ]
     verdicts = {}
     with tempfile.TemporaryDirectory() as scratch:
@@ -345,8 +349,10 @@ def throughput(paper_workers: list[int]) -> list[str]:
                     _sweep_wall(table2, workers, out2, env),
                 )
                 total = first + second
+                busy = sum(load_results(out)["wall_time_s"].sum() for out in (out1, out2))
                 lines.append(
-                    f"| {label} | {workers} | {first:.1f} | {second:.1f} | {total:.1f} | {340 / total:.1f} |"
+                    f"| {label} | {workers} | {first:.1f} | {second:.1f} | {total:.1f} | {340 / total:.1f} "
+                    f"| {busy:.1f} |"
                 )
                 table2_cells = {("Table 2",) + key: v for key, v in _verdicts(out2).items()}
                 verdicts.setdefault(label, {**_verdicts(out1), **table2_cells})
