@@ -411,19 +411,20 @@ class GaussNewtonSQP(NMPCController):
     def _setup(self):
         ocp, cfg = self.ocp, self.structure.controller
         w, p = ocp.w, ocp.p
-        # The residual, the constraints and their Jacobians are scalar (SX) expressions; the
-        # products J_r' J_r and J_r' r are matrix operations of the iteration function below
-        # (written out in SX they would be ~10x more code to evaluate and to compile).
+        # Interpreted, the products J_r' J_r and J_r' r are cheapest as matrix operations of the
+        # iteration function (written out as scalar SX operations they are ~10x more to evaluate).
+        # Compiled (jit), the scalar form is cheapest: it multiplies only the structural non-zeros
+        # of J_r, at the price of ~10x more C code to compile once.
         jac_r, jac_g = ca.jacobian(ocp.residual, w), ca.jacobian(ocp.g, w)
-        data = ca.Function(
-            "qp_data",
-            [w, p],
-            [ocp.residual, jac_r, ocp.g, jac_g],
-            ["w", "p"],
-            ["r", "jac_r", "g", "jac_g"],
-        )
         if cfg.jit:
+            hessian = 2 * ca.mtimes(jac_r.T, jac_r) + _GN_REGULARISATION * ca.SX.eye(w.shape[0])
+            products = [hessian, 2 * ca.mtimes(jac_r.T, ocp.residual), ca.sumsqr(ocp.residual)]
+            data = ca.Function(
+                "qp_data", [w, p], [*products, ocp.g, jac_g], ["w", "p"], ["h", "q", "f", "g", "a"]
+            )
             data, self.compiled_now = compiled_function(data)
+        else:
+            data = ca.Function("qp_data", [w, p], [ocp.residual, jac_r, ocp.g, jac_g])
         hessian_sparsity = ca.mtimes(jac_r.T, jac_r).sparsity() + ca.Sparsity.diag(w.shape[0])
         options = {**_QP_DEFAULTS[cfg.qp_solver], **_nested(cfg.solver_options), "error_on_fail": False}
         if cfg.qp_solver == "hpipm":
@@ -434,9 +435,12 @@ class GaussNewtonSQP(NMPCController):
         W, Pm = ca.MX.sym("w", n_w), ca.MX.sym("p", p.shape[0])
         LBW, UBW = ca.MX.sym("lbw", n_w), ca.MX.sym("ubw", n_w)
         LAM_W, LAM_G = ca.MX.sym("lam_w", n_w), ca.MX.sym("lam_g", n_g)
-        r, jr, g, a = data(W, Pm)
-        h = 2 * ca.mtimes(jr.T, jr) + _GN_REGULARISATION * ca.MX.eye(n_w)
-        q, f = 2 * ca.mtimes(jr.T, r), ca.sumsqr(r)
+        if cfg.jit:
+            h, q, f, g, a = data(W, Pm)
+        else:
+            r, jr, g, a = data(W, Pm)
+            h = 2 * ca.mtimes(jr.T, jr) + _GN_REGULARISATION * ca.MX.eye(n_w)
+            q, f = 2 * ca.mtimes(jr.T, r), ca.sumsqr(r)
         lba, uba = ca.DM(ocp.lbg) - g, ca.DM(ocp.ubg) - g
         sol = qp(h=h, g=q, a=a, lba=lba, uba=uba, lbx=LBW - W, ubx=UBW - W, lam_x0=LAM_W, lam_a0=LAM_G)
         step = sol["x"]
