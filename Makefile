@@ -6,9 +6,9 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SB := $(BIN)/seater-bench
 WORKERS ?= 2
-EXTRAS := dev,physics,dask
+EXTRAS := dev,physics,dask,peers
 
-.PHONY: venv test lint reproduce-tables regress regress-baseline clean
+.PHONY: venv test lint reproduce-tables regress regress-baseline bench clean
 
 venv: $(STAMP)
 
@@ -22,8 +22,8 @@ test: $(STAMP)
 	$(BIN)/pytest -q
 
 lint: $(STAMP)
-	$(BIN)/ruff check seater_bench tests
-	$(BIN)/ruff format --check seater_bench tests
+	$(BIN)/ruff check seater_bench tests benchmarks
+	$(BIN)/ruff format --check seater_bench tests benchmarks
 
 # The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots.
 # Tables 3-4 on two plants: kinematic (results/table3.md) and MuJoCo (results/table3-mujoco.md).
@@ -65,6 +65,11 @@ regress: $(STAMP)
 regress-baseline: $(STAMP)
 	$(SB) sweep configs/ci.yaml --out results/ci --force --workers $(WORKERS)
 	$(SB) check results/ci --baseline results/baseline/ci.csv --update-baseline
+
+# Solver variants side by side on replayed states, the do-mpc peer, sweep throughput and its
+# profile -> results/bench.md (takes several minutes; not part of `make test`).
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench.py --output results/bench.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -91,14 +91,27 @@ class RunTimeout(Exception):
     """A run took longer in wall-clock time than the limit it was given."""
 
 
-def best_plan(controller, measured, target, obstacles, spec: RunSpec, previous_plan) -> Plan:
+def best_plan(
+    controller, measured, target, obstacles, spec: RunSpec, previous_plan, previous_duals=None
+) -> Plan:
     """Solve from every initial guess of the controller; keep the successful one of least cost.
 
-    Its solve time is the sum over guesses: a real controller would run them one after another."""
+    previous_duals (the last solution's multipliers, this run's own) warm-start the "shifted"
+    guess only. Its solve time is the sum over guesses: a real controller would run them one
+    after another."""
     plans = [
-        controller.solve(measured, target, obstacles, spec.vehicle, initial_guess(name, previous_plan, spec))
+        controller.solve(
+            measured,
+            target,
+            obstacles,
+            spec.vehicle,
+            initial_guess(name, previous_plan, spec),
+            previous_duals if name == "shifted" else None,
+        )
         for name in spec.controller.initial_guesses
     ]
+    if len(plans) == 1:
+        return plans[0]
     successful = [p for p in plans if p.success]
     best = min(successful or plans, key=lambda p: p.cost)
     total_time = sum(p.solve_time_s for p in plans)
@@ -128,7 +141,7 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
     state = sample.true
     true_states, measured_states, odometry_states = [state.copy()], [], [sample.odometry.copy()]
     commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
-    previous_plan, reached, index = None, False, 0
+    previous_plan, previous_duals, reached, index = None, None, False, 0
 
     started = time.perf_counter()
     for k in range(spec.max_steps + 1):
@@ -145,7 +158,9 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
             break
         if timeout_s is not None and time.perf_counter() - started > timeout_s:
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
-        plan = best_plan(controller, measured, target, obstacles, spec, previous_plan)
+        plan = best_plan(controller, measured, target, obstacles, spec, previous_plan, previous_duals)
+        if plan.success:
+            previous_duals = plan.duals
         if plan.success:
             controls = plan.controls
         elif previous_plan is not None:

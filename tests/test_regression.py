@@ -75,6 +75,16 @@ def test_unmatched_runs_are_not_comparable():
 CI_CONFIG = Path("configs/ci.yaml")
 
 
+def _ci_config(edit=lambda config: None) -> dict:
+    """configs/ci.yaml with the real-time rule relaxed: these tests are about what the gate does
+    with deterministic metrics, and on a loaded test machine a preempted solve can miss its dt
+    (the rule itself is covered by test_compare_run_rules)."""
+    config = yaml.safe_load(CI_CONFIG.read_text())
+    config.setdefault("thresholds", {})["max_solve_fraction_of_dt"] = 1000.0
+    edit(config)
+    return config
+
+
 def _sweep(config: Path, out: Path):
     result = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--force", "--workers", "2"])
     assert result.exit_code == 0, result.output
@@ -87,7 +97,7 @@ def _check(results: Path, baseline: Path, *extra):
 @pytest.fixture(scope="module")
 def ci_baseline(tmp_path_factory):
     folder = tmp_path_factory.mktemp("ci")
-    _sweep(CI_CONFIG, folder / "base")
+    _sweep(_variant(folder, "ci", lambda config: None), folder / "base")
     baseline = folder / "baseline" / "ci.csv"
     result = _check(folder / "base", baseline, "--update-baseline")
     assert result.exit_code == 0 and "baseline written" in result.output
@@ -95,16 +105,14 @@ def ci_baseline(tmp_path_factory):
 
 
 def _variant(folder: Path, name: str, edit) -> Path:
-    config = yaml.safe_load(CI_CONFIG.read_text())
-    edit(config)
     path = folder / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(config))
+    path.write_text(yaml.safe_dump(_ci_config(edit)))
     return path
 
 
 def test_unchanged_rerun_passes(ci_baseline):
     folder, baseline = ci_baseline
-    _sweep(CI_CONFIG, folder / "again")
+    _sweep(folder / "ci.yaml", folder / "again")
     result = _check(folder / "again", baseline, "--report", str(folder / "report.md"))
     assert result.exit_code == 0, result.output
     assert "0 regressed, 0 improved, 12 unchanged, 0 not comparable" in result.output
