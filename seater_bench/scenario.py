@@ -409,7 +409,7 @@ class RunSpec(Frozen):
     def case_id(self) -> str:
         """Hash of the task alone (everything but the controller): the regression gate matches a
         run with its baseline by this, so a changed controller is compared, a changed task is not."""
-        content = self.model_dump_json(exclude={"scenario", "controller"})
+        content = self.model_dump_json(exclude={**self._unhashed(), "controller": True})
         return hashlib.sha256(content.encode()).hexdigest()[:16]
 
     @property
