@@ -6,8 +6,6 @@ import signal
 import sys
 from concurrent.futures import Executor
 
-import numpy as np
-import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
@@ -17,7 +15,7 @@ from seater_bench.executors import dask_cluster, local_pool
 from seater_bench.store import ResultStore, load_results
 from seater_bench.sweep import execute, run_sweep
 from tests.test_cli import write
-from tests.test_sweep import SMALL, deterministic, small_specs
+from tests.test_sweep import SMALL, assert_same_results, small_specs
 
 distributed = pytest.importorskip("distributed")
 
@@ -47,13 +45,7 @@ def test_cluster_gives_the_local_pools_metrics_and_trajectories(tmp_path, cluste
         specs, ResultStore(tmp_path / "dask"), dask_cluster(cluster.scheduler_address), max_in_flight=8
     )
     assert pool.computed == dask.computed == 8 and pool.failed == dask.failed == 0
-    pd.testing.assert_frame_equal(
-        deterministic(load_results(tmp_path / "pool")), deterministic(load_results(tmp_path / "dask"))
-    )
-    for spec in specs:
-        a = ResultStore(tmp_path / "pool").load_trajectory(spec.run_id)
-        b = ResultStore(tmp_path / "dask").load_trajectory(spec.run_id)
-        np.testing.assert_array_equal(a["true_states"], b["true_states"])
+    assert_same_results(tmp_path / "pool", tmp_path / "dask", specs)
 
 
 def test_resume_against_the_cluster_reuses_everything_and_force_recomputes(tmp_path, cluster):

@@ -40,18 +40,23 @@ def deterministic(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.sort_values("run_id").reset_index(drop=True)
 
 
+def assert_same_results(folder_a, folder_b, specs):
+    """Two results folders hold the same deterministic metrics and the same trajectories."""
+    pd.testing.assert_frame_equal(
+        deterministic(load_results(folder_a)), deterministic(load_results(folder_b))
+    )
+    for spec in specs:
+        a = ResultStore(folder_a).load_trajectory(spec.run_id)
+        b = ResultStore(folder_b).load_trajectory(spec.run_id)
+        np.testing.assert_array_equal(a["true_states"], b["true_states"])
+
+
 def test_one_and_two_workers_give_identical_metrics_and_trajectories(tmp_path):
     specs = small_specs()
     one = run_sweep(specs, ResultStore(tmp_path / "one"), local_pool(1), max_in_flight=1)
     two = run_sweep(specs, ResultStore(tmp_path / "two"), local_pool(2), max_in_flight=2)
     assert one.computed == two.computed == 16 and one.failed == two.failed == 0
-    pd.testing.assert_frame_equal(
-        deterministic(load_results(tmp_path / "one")), deterministic(load_results(tmp_path / "two"))
-    )
-    for spec in specs:
-        a = ResultStore(tmp_path / "one").load_trajectory(spec.run_id)
-        b = ResultStore(tmp_path / "two").load_trajectory(spec.run_id)
-        np.testing.assert_array_equal(a["true_states"], b["true_states"])
+    assert_same_results(tmp_path / "one", tmp_path / "two", specs)
     # runs.csv follows the scenario's order, not the order runs finished in.
     assert list(load_results(tmp_path / "two")["run_id"]) == [s.run_id for s in specs]
 
