@@ -38,17 +38,21 @@ class SweepReport:
     records: dict[str, RunRecord] = field(default_factory=dict)
 
 
+def failed_record(spec: RunSpec, status: str, message: str) -> RunRecord:
+    """The record of a run that produced no result (error, crashed, timeout)."""
+    return RunRecord(spec.run_id, status, spec.model_dump(mode="json"), error=message)
+
+
 def execute(spec: RunSpec, timeout_s: float | None = None) -> tuple[RunRecord, dict | None]:
     """Run one spec in a worker; never raises for a failure of the run itself."""
-    spec_data = spec.model_dump(mode="json")
     try:
         result = simulate(spec, timeout_s=timeout_s)
     except RunTimeout as exc:
-        return RunRecord(spec.run_id, TIMEOUT, spec_data, error=str(exc)), None
+        return failed_record(spec, TIMEOUT, str(exc)), None
     except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        return RunRecord(spec.run_id, ERROR, spec_data, error=detail), None
-    metrics = result.metrics
+        return failed_record(spec, ERROR, detail), None
+    metrics, spec_data = result.metrics, spec.model_dump(mode="json")
     if metrics["steps"] > 0 and metrics["solver_failures"] == metrics["steps"]:
         message = f"the solver failed in all {metrics['steps']} steps"
         return RunRecord(spec.run_id, ERROR, spec_data, metrics, message), None
@@ -166,13 +170,9 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                         lost.append(spec)  # this run or a neighbour killed the worker
                     elif _is_worker_death(exc):
                         message = f"the worker process died while running it ({type(exc).__name__})"
-                        settle(
-                            RunRecord(spec.run_id, CRASHED, spec.model_dump(mode="json"), error=message), None
-                        )
+                        settle(failed_record(spec, CRASHED, message), None)
                     else:
-                        settle(
-                            RunRecord(spec.run_id, ERROR, spec.model_dump(mode="json"), error=repr(exc)), None
-                        )
+                        settle(failed_record(spec, ERROR, repr(exc)), None)
                     continue
                 settle(record, trajectory)
             if pool_broken:
