@@ -41,8 +41,9 @@ def _compiler() -> str:
     raise SeaterBenchError("controller.jit: no C compiler found (set CC, or install gcc)")
 
 
-def compiled_library(name: str, generate) -> tuple[Path, bool]:
+def compiled_library(name: str, generate, link_flags: tuple[str, ...] = ()) -> tuple[Path, bool]:
     """The shared library of generated code; `generate(folder)` writes `<name>.c` into folder.
+    link_flags: extra compiler arguments (include and library paths, libraries).
 
     Returns the library path and whether it was compiled now (False: taken from the cache)."""
     folder = cache_dir() / f"casadi-{ca.__version__}"
@@ -52,13 +53,14 @@ def compiled_library(name: str, generate) -> tuple[Path, bool]:
         raise SeaterBenchError(f"{folder}: cannot create the code cache folder: {exc.strerror}") from None
     with tempfile.TemporaryDirectory(dir=folder) as scratch:
         source = Path(generate(Path(scratch)))
-        digest = hashlib.sha256(source.read_bytes() + " ".join(COMPILE_FLAGS).encode()).hexdigest()[:20]
+        flags = " ".join(COMPILE_FLAGS + link_flags).encode()
+        digest = hashlib.sha256(source.read_bytes() + flags).hexdigest()[:20]
         library = folder / f"{name}-{digest}.so"
         if library.exists():
             return library, False
         partial = Path(scratch) / library.name
         result = subprocess.run(
-            [_compiler(), *COMPILE_FLAGS, str(source), "-o", str(partial), "-lm"],
+            [_compiler(), *COMPILE_FLAGS, str(source), "-o", str(partial), *link_flags, "-lm"],
             capture_output=True,
             text=True,
         )

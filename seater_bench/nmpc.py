@@ -507,7 +507,12 @@ class GaussNewtonSQP(NMPCController):
 
 
 def build_controller(structure: Structure) -> NMPCController:
-    if structure.controller.solver == "sqp_gn":
+    cfg = structure.controller
+    if cfg.solver == "sqp_gn" and cfg.qp_solver == "daqp" and cfg.jit:
+        from .rti import CompiledRTI  # the whole iteration in one C call (rti.py)
+
+        return CompiledRTI(structure)
+    if cfg.solver == "sqp_gn":
         return GaussNewtonSQP(structure)
     return NLPController(structure)
 

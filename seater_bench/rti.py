@@ -1,0 +1,146 @@
+"""The Gauss-Newton SQP (real-time iteration with sqp_max_iter 1) as one compiled C call.
+
+Chosen by `solver: sqp_gn, qp_solver: daqp, jit: true`. The same method as nmpc.GaussNewtonSQP
+with DAQP, in one C function per control step instead of a CasADi Function graph around the QP
+plugin:
+- linearise + condense: one CasADi-generated function gives the dense QP data at w (single
+  shooting is the condensed form: w holds the controls only, the states are rolled out);
+- the QP goes straight to DAQP's C API (the DAQP library CasADi ships with its daqp plugin, the
+  same solver): its workspace is allocated once and updated in place, nothing is allocated per
+  step, and the working set starts from the constraints active in the previous solution shifted
+  one stage (with warm_start_duals; otherwise from none, as the plugin does);
+- the SQP loop, step norm, model cost and the linearised feasibility check are in C too.
+The generated data function and the driver (rti_driver.c) are compiled into one library, cached
+on disk by codegen like every jit build, and called through ctypes with pointers bound once.
+
+Plan.solve_time_s is the wall clock of that one C call. The C side also times its two phases:
+`last_phase_times` holds (linearisation incl. QP bounds, DAQP) of the last solve, in seconds.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .codegen import compiled_library
+from .errors import SeaterBenchError
+from .nmpc import _GN_REGULARISATION, _QP_FEASIBILITY_TOL, NMPCController, Plan
+
+DRIVER = Path(__file__).with_name("rti_driver.c")
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+
+def daqp_flags() -> tuple[str, ...]:
+    """Compiler arguments that find DAQP's headers and library inside the CasADi package."""
+    root = Path(ca.__file__).parent
+    if not (root / "include" / "daqp" / "api.h").exists() or not (root / "libdaqp.so").exists():
+        raise SeaterBenchError(
+            f"controller.jit with qp_solver daqp: this CasADi ({ca.__version__}) ships no DAQP "
+            f"headers/library under {root} (expected include/daqp/api.h and libdaqp.so)"
+        )
+    return (f"-I{root / 'include'}", f"-L{root}", "-ldaqp", f"-Wl,-rpath,{root}")
+
+
+class CompiledRTI(NMPCController):
+    """The compiled Gauss-Newton SQP on DAQP (see the module docstring)."""
+
+    def _setup(self):
+        ocp, cfg = self.ocp, self.structure.controller
+        w, p = ocp.w, ocp.p
+        n_w, n_g, n_p = w.shape[0], ocp.g.shape[0], p.shape[0]
+        jac_r, jac_g = ca.jacobian(ocp.residual, w), ca.jacobian(ocp.g, w)
+        hessian = 2 * ca.mtimes(jac_r.T, jac_r) + _GN_REGULARISATION * ca.SX.eye(n_w)
+        data = ca.Function(
+            "rti_data",
+            [w, p],
+            [
+                ca.densify(hessian),
+                ca.densify(2 * ca.mtimes(jac_r.T, ocp.residual)),
+                ca.sumsqr(ocp.residual),
+                ca.densify(ocp.g),
+                ca.densify(jac_g.T),  # column-major A' = A row by row, DAQP's layout
+            ],
+        )
+        name = f"rti_{cfg.transcription}_N{self.structure.horizon}_obs{self.structure.n_obstacles}"
+
+        def generate(folder: Path) -> Path:
+            generator = ca.CodeGenerator("rti_data.c", {"with_header": False})
+            generator.add(data)
+            generator.generate(str(folder) + os.sep)
+            source = folder / f"{name}.c"
+            sizes = f"#define NW {n_w}\n#define NG {n_g}\n#define NP {n_p}\n"
+            source.write_text((folder / "rti_data.c").read_text() + sizes + DRIVER.read_text())
+            return source
+
+        library_path, self.compiled_now = compiled_library(name, generate, daqp_flags())
+        library = ctypes.CDLL(str(library_path))
+        library.rti_new.restype = ctypes.c_void_p
+        library.rti_new.argtypes = [_DOUBLE_P, _DOUBLE_P]
+        library.rti_free.argtypes = [ctypes.c_void_p]
+        library.rti_solve.restype = ctypes.c_int
+        # Every pointer is passed as a plain integer address (bound once below): no conversion.
+        library.rti_solve.argtypes = (
+            [ctypes.c_void_p] * 7 + [ctypes.c_int, ctypes.c_double] + [ctypes.c_void_p] * 4
+        )
+        self._library = library
+        lbg, ubg = (np.ascontiguousarray(b, dtype=float) for b in (ocp.lbg, ocp.ubg))
+        self._context = library.rti_new(lbg.ctypes.data_as(_DOUBLE_P), ubg.ctypes.data_as(_DOUBLE_P))
+        if not self._context:
+            raise MemoryError("rti_new: out of memory")
+        self._free = library.rti_free  # kept: module globals may be gone when __del__ runs
+        # Inputs: w0, p, lbw, ubw, lam_w0, lam_g0; outputs: w, lam_w, lam_g, info.
+        sizes_in, sizes_out = (n_w, n_p, n_w, n_w, n_w, max(n_g, 1)), (n_w, n_w, max(n_g, 1), 9)
+        self._inputs = [np.zeros(n) for n in sizes_in]
+        self._outputs = [np.zeros(n) for n in sizes_out]
+        self._outputs[3][8] = _QP_FEASIBILITY_TOL
+        self._pointers = [a.ctypes.data for a in self._inputs + self._outputs]
+        self._call = library.rti_solve
+        self._max_iter, self._tol = cfg.sqp_max_iter, cfg.sqp_tol
+        self._n_g = n_g
+        self.last_phase_times = (0.0, 0.0)
+        self.last_qp_iterations = 0
+
+    def __del__(self):
+        context = getattr(self, "_context", None)
+        if context:
+            self._free(context)
+            self._context = None
+
+    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+        w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs
+        w_out, lam_w_out, lam_g_out, info = self._outputs
+        lower, upper = self.bounds(vehicle)
+        w_in[:] = self._primal_guess(measured, initial_guess)
+        p_in[:3], p_in[3:6], p_in[6:] = measured, target, np.asarray(obstacles, float).reshape(-1)
+        lbw_in[:], ubw_in[:] = lower, upper
+        dual_guess = self._dual_guess(duals)
+        if dual_guess is None:
+            lam_w_in[:], lam_g_in[:] = 0.0, 0.0
+        else:
+            lam_w_in[:], lam_g_in[: self._n_g] = dual_guess
+        a = self._pointers
+        started = time.perf_counter()
+        failed = self._call(
+            self._context, a[0], a[1], a[2], a[3], a[4], a[5], self._max_iter, self._tol, *a[6:]
+        )
+        elapsed = time.perf_counter() - started
+        if failed < 0:
+            raise RuntimeError("rti_data: the generated QP data function failed")
+        success = not failed and math.isfinite(w_out.sum())
+        self.last_phase_times = (float(info[6]), float(info[7]))
+        self.last_qp_iterations = int(info[4])
+        return Plan(
+            w_out[self.ocp.control_index],
+            float(info[0]),
+            success,
+            "QP_Succeeded" if success else "QP_Failed",
+            int(info[3]),
+            elapsed,
+            (lam_w_out.copy(), lam_g_out[: self._n_g].copy()),
+        )

@@ -1,0 +1,209 @@
+/* The Gauss-Newton SQP / real-time iteration of seater_bench.rti in one C call.
+ *
+ * Appended (by rti.py) to the CasADi-generated function rti_data(w, p) -> (H, q, f, g, At): the
+ * Gauss-Newton QP data at w, dense (H = 2 J_r' J_r, q = 2 J_r' r, f = ||r||^2, the constraints g
+ * and their Jacobian A stored row by row). The QP in the step dw,
+ *     min 0.5 dw' H dw + q' dw  s.t.  lbw - w <= dw <= ubw - w,  lbg - g <= A dw <= ubg - g,
+ * goes to DAQP (the library CasADi ships) through its C API: the workspace is allocated once per
+ * context and only updated afterwards, and the working set starts from the constraints the given
+ * multipliers mark as active (the caller passes the previous solution's, shifted one stage).
+ * Nothing else carries over between calls: the same inputs give the same outputs.
+ * NW, NG and NP (sizes of w, g, p) are defined in front of this file.
+ */
+#include <daqp/api.h>
+#include <daqp/auxiliary.h>
+#include <daqp/daqp.h>
+#include <daqp/utils.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define NC (NW + NG)
+#define RTI_INF 1e30
+
+typedef struct {
+  DAQPWorkspace work;
+  DAQPProblem qp;
+  DAQPResult result;
+  int ready;
+  double H[NW * NW], q[NW], A[NG > 0 ? NG * NW : 1], g[NG > 0 ? NG : 1], f;
+  double blower[NC], bupper[NC], lam[NC], dw[NW], lbg[NG > 0 ? NG : 1], ubg[NG > 0 ? NG : 1];
+  int sense[NC];
+  const casadi_real **arg;
+  casadi_real **res;
+  casadi_int *iw;
+  casadi_real *w;
+} rti_context;
+
+static double rti_now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static double rti_clamp(double value) {
+  return value > RTI_INF ? RTI_INF : (value < -RTI_INF ? -RTI_INF : value);
+}
+
+CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  rti_context *c = (rti_context *)calloc(1, sizeof(rti_context));
+  if (!c) return 0;
+  rti_data_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  c->arg = (const casadi_real **)calloc(sz_arg > 0 ? sz_arg : 1, sizeof(casadi_real *));
+  c->res = (casadi_real **)calloc(sz_res > 0 ? sz_res : 1, sizeof(casadi_real *));
+  c->iw = (casadi_int *)calloc(sz_iw > 0 ? sz_iw : 1, sizeof(casadi_int));
+  c->w = (casadi_real *)calloc(sz_w > 0 ? sz_w : 1, sizeof(casadi_real));
+  if (NG > 0) {
+    memcpy(c->lbg, lbg, NG * sizeof(double));
+    memcpy(c->ubg, ubg, NG * sizeof(double));
+  }
+  c->qp.n = NW;
+  c->qp.m = NC;
+  c->qp.ms = NW;
+  c->qp.H = c->H;
+  c->qp.f = c->q;
+  c->qp.A = c->A;
+  c->qp.blower = c->blower;
+  c->qp.bupper = c->bupper;
+  c->qp.sense = c->sense;
+  c->result.x = c->dw;
+  c->result.lam = c->lam;
+  return c;
+}
+
+CASADI_SYMBOL_EXPORT void rti_free(void *handle) {
+  rti_context *c = (rti_context *)handle;
+  if (!c) return;
+  if (c->ready) {
+    free_daqp_workspace(&c->work);
+    free_daqp_ldp(&c->work);
+  }
+  free(c->arg);
+  free(c->res);
+  free(c->iw);
+  free(c->w);
+  free(c);
+}
+
+/* Constraint states from multipliers in CasADi's sign convention (< 0: at the lower bound, > 0:
+ * at the upper bound); equality rows are always active and immutable. */
+static void rti_sense(rti_context *c, const double *lam_w, const double *lam_g) {
+  int i;
+  for (i = 0; i < NC; ++i) {
+    double lam = i < NW ? lam_w[i] : lam_g[i - NW];
+    if (c->blower[i] == c->bupper[i]) c->sense[i] = ACTIVE | IMMUTABLE;
+    else if (lam < 0 && c->blower[i] > -RTI_INF) c->sense[i] = ACTIVE | LOWER;
+    else if (lam > 0 && c->bupper[i] < RTI_INF) c->sense[i] = ACTIVE;
+    else c->sense[i] = 0;
+  }
+}
+
+/* One QP from the data in c; returns DAQP's exit flag. */
+static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
+  int flag;
+  rti_sense(c, lam_w, lam_g);
+  if (!c->ready) {
+    c->work.settings = 0;
+    flag = setup_daqp(&c->qp, &c->work, &c->result.setup_time);
+    if (flag < 0) return flag;
+    c->ready = 1;
+  } else {
+    flag = update_ldp(UPDATE_Rinv | UPDATE_M | UPDATE_v | UPDATE_d | UPDATE_sense, &c->work);
+    if (flag < 0) return flag;
+  }
+  /* Whether or not this DAQP version copies qp.sense on update, the states are the ones set here. */
+  if (c->work.sense != c->sense) memcpy(c->work.sense, c->sense, NC * sizeof(int));
+  reset_daqp_workspace(&c->work);
+  if (activate_constraints(&c->work) < 0) {
+    /* The guessed working set is linearly dependent: start from the equalities alone. */
+    int i;
+    for (i = 0; i < NC; ++i)
+      if (!(c->work.sense[i] & IMMUTABLE)) c->work.sense[i] &= ~(ACTIVE | LOWER);
+    reset_daqp_workspace(&c->work);
+    if (activate_constraints(&c->work) < 0) return EXIT_OVERDETERMINED_INITIAL;
+  }
+  daqp_solve(&c->result, &c->work);
+  return c->result.exitflag;
+}
+
+/* The SQP from w0 (max_iter iterations at most; stop when |dw|_inf < tol), as
+ * nmpc.GaussNewtonSQP.solve does it.
+ * info: [0] model cost f + QP cost, [1] |dw|_inf, [2] linearised constraint violation,
+ *       [3] SQP iterations, [4] DAQP iterations (sum), [5] last DAQP exit flag,
+ *       [6] seconds in rti_data + bounds, [7] seconds in DAQP (update, warm start, solve). */
+CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double *p, const double *lbw,
+                                   const double *ubw, const double *lam_w0, const double *lam_g0,
+                                   int max_iter, double tol, double *w_out, double *lam_w,
+                                   double *lam_g, double *info) {
+  rti_context *c = (rti_context *)handle;
+  int it, i, j, flag = 0, qp_iterations = 0, failed = 0;
+  double t_lin = 0, t_qp = 0, step = 0, violation = 0, cost = 0;
+  const double *lw = lam_w0, *lg = lam_g0;
+  if (w_out != w0) memcpy(w_out, w0, NW * sizeof(double));
+  for (it = 1; it <= max_iter; ++it) {
+    double t0 = rti_now(), t1, t2;
+    c->arg[0] = w_out;
+    c->arg[1] = p;
+    c->res[0] = c->H;
+    c->res[1] = c->q;
+    c->res[2] = &c->f;
+    c->res[3] = c->g;
+    c->res[4] = c->A;
+    if (rti_data(c->arg, c->res, c->iw, c->w, 0)) return -1;
+    for (i = 0; i < NW; ++i) {
+      c->blower[i] = rti_clamp(lbw[i] - w_out[i]);
+      c->bupper[i] = rti_clamp(ubw[i] - w_out[i]);
+    }
+    for (j = 0; j < NG; ++j) {
+      c->blower[NW + j] = rti_clamp(c->lbg[j] - c->g[j]);
+      c->bupper[NW + j] = rti_clamp(c->ubg[j] - c->g[j]);
+    }
+    t1 = rti_now();
+    flag = rti_qp(c, lw, lg);
+    t2 = rti_now();
+    t_lin += t1 - t0;
+    t_qp += t2 - t1;
+    qp_iterations += c->result.iter;
+    /* Model cost and linearised feasibility of the step (as the CasADi iteration function). */
+    cost = c->f;
+    step = 0;
+    violation = 0;
+    for (i = 0; i < NW; ++i) {
+      double hd = 0, d = c->dw[i];
+      for (j = 0; j < NW; ++j) hd += c->H[i + j * NW] * c->dw[j];
+      cost += 0.5 * d * hd + c->q[i] * d;
+      if (fabs(d) > step || d != d) step = d != d ? NAN : fabs(d);
+      if (c->blower[i] - d > violation) violation = c->blower[i] - d;
+      if (d - c->bupper[i] > violation) violation = d - c->bupper[i];
+    }
+    for (j = 0; j < NG; ++j) {
+      double ad = 0;
+      for (i = 0; i < NW; ++i) ad += c->A[j * NW + i] * c->dw[i];
+      if (c->blower[NW + j] - ad > violation) violation = c->blower[NW + j] - ad;
+      if (ad - c->bupper[NW + j] > violation) violation = ad - c->bupper[NW + j];
+    }
+    for (i = 0; i < NW; ++i) {
+      w_out[i] += c->dw[i];
+      lam_w[i] = c->lam[i];
+    }
+    for (j = 0; j < NG; ++j) lam_g[j] = c->lam[NW + j];
+    if (flag < 0 || !(violation <= info[8])) { /* info[8]: the feasibility tolerance (input) */
+      failed = 1;
+      break;
+    }
+    if (step < tol || it == max_iter) break;
+    lw = lam_w;
+    lg = lam_g;
+  }
+  info[0] = cost;
+  info[1] = step;
+  info[2] = violation;
+  info[3] = it > max_iter ? max_iter : it;
+  info[4] = qp_iterations;
+  info[5] = flag;
+  info[6] = t_lin;
+  info[7] = t_qp;
+  return failed;
+}
