@@ -1,0 +1,116 @@
+"""The compiled real-time iteration (seater_bench/rti.py: sqp_gn + daqp + jit)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seater_bench import SeaterBenchError, codegen, load_scenario
+from seater_bench.closed_loop import simulate
+from seater_bench.nmpc import GaussNewtonSQP, Structure, build_controller, shifted
+from seater_bench.rti import CompiledRTI
+from seater_bench.vehicle import euler_step
+from tests.test_nmpc import spec_with
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+COMPILED = {"solver": "sqp_gn", "qp_solver": "daqp", "jit": True}
+PLUGIN = {"solver": "sqp_gn", "qp_solver": "daqp"}  # the same method through CasADi's daqp plugin
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "rti-cache"))
+
+
+def _obstacles(spec):
+    return np.array([(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)]).reshape(-1, 3)
+
+
+def _plans(fields: dict, guess=None, duals=None, start=(0.2, -0.1, 0.3), obstacles=True):
+    specs = [
+        spec_with({**base, **fields}, obstacles=obstacles, target=(1.5, 0.0, 0.0))
+        for base in (PLUGIN, COMPILED)
+    ]
+    specs = [s.model_copy(update={"horizon": 20}) for s in specs]
+    plugin, compiled = (build_controller(Structure.of(s)) for s in specs)
+    assert isinstance(compiled, CompiledRTI) and isinstance(plugin, GaussNewtonSQP)
+    args = (np.array(start), np.array(specs[0].target), _obstacles(specs[0]), specs[0].vehicle, guess, duals)
+    return plugin.solve(*args), compiled.solve(*args), compiled
+
+
+@pytest.mark.parametrize("fields", [{}, {"sqp_max_iter": 50, "sqp_tol": 1e-10}], ids=["rti", "converged"])
+def test_same_qp_gives_the_same_plan_as_the_daqp_plugin(fields):
+    reference, plan, _ = _plans(fields)
+    assert reference.success and plan.success
+    assert plan.iterations == reference.iterations
+    np.testing.assert_allclose(plan.controls, reference.controls, rtol=0, atol=1e-9)
+    assert plan.cost == pytest.approx(reference.cost, rel=1e-9)
+    for mine, theirs in zip(plan.duals, reference.duals):  # CasADi's sign convention, same layout
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-7)
+
+
+def test_active_set_warm_start_saves_qp_iterations_and_changes_nothing_else():
+    # The next step of a closed loop: the pose after u_0, the plan and its duals shifted one stage.
+    # (Obstacle-free: with the paper's obstacles the shifted working set is often a poor start,
+    # see docs/rti.md.)
+    fields, start = {"warm_start_duals": True}, np.array([0.2, -0.1, 0.3])
+    _, first, _ = _plans(fields, start=start, obstacles=False)
+    following, guess = euler_step(start, first.controls[0], 0.5), shifted(first.controls)
+    _, cold, controller = _plans(fields, guess=guess, start=following, obstacles=False)
+    cold_iterations = controller.last_qp_iterations
+    warm_reference, warm, controller = _plans(
+        fields, guess=guess, duals=first.duals, start=following, obstacles=False
+    )
+    assert controller.last_qp_iterations < cold_iterations
+    np.testing.assert_allclose(warm.controls, cold.controls, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(warm.controls, warm_reference.controls, rtol=0, atol=1e-9)
+    lin, qp = controller.last_phase_times
+    assert 0 < lin < warm.solve_time_s and 0 < qp < warm.solve_time_s
+
+
+def test_a_solve_does_not_depend_on_what_the_controller_solved_before():
+    spec = spec_with({**COMPILED, "warm_start_duals": True}, obstacles=True).model_copy(
+        update={"horizon": 15}
+    )
+    controller = build_controller(Structure.of(spec))
+    args = (np.array(spec.target), _obstacles(spec), spec.vehicle, None)
+    first = controller.solve(np.array([0.2, -0.1, 0.3]), *args)
+    controller.solve(np.array([0.6, 0.2, -1.0]), *args)
+    again = controller.solve(np.array([0.2, -0.1, 0.3]), *args)
+    np.testing.assert_array_equal(first.controls, again.controls)
+    for a, b in zip(first.duals, again.duals):
+        np.testing.assert_array_equal(a, b)
+
+
+# Two cells of `make bench` (seed 0). Not every cell and seed is this close (at N 25 with the
+# obstacles the difference is 1.5 cm): where the robot stalls in front of the obstacles its final
+# position moves by cm with any change of the solver (even between 1, 2 and 3 SQP iterations),
+# and a run that reaches the goal stops anywhere inside the 5 cm goal tolerance (docs/rti.md).
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "config, dt, horizon, target_index, seed",
+    [("obstacles.yaml", 0.5, 20, 0, 0), ("no obstacles", 0.1, 25, 0, 0)],
+)
+def test_closed_loop_matches_paper_style_ipopt_within_a_centimetre(config, dt, horizon, target_index, seed):
+    scenario = load_scenario(CONFIGS / "obstacles.yaml")
+    if config == "no obstacles":
+        scenario = scenario.model_copy(update={"obstacles": []})
+    paper = scenario.run_spec(dt, horizon, target_index, seed)
+    fast = paper.model_copy(
+        update={"controller": paper.controller.model_copy(update={**COMPILED, "warm_start_duals": True})}
+    )
+    reference, result = simulate(paper).metrics, simulate(fast).metrics
+    assert result["solver_failures"] == 0
+    assert abs(result["position_error_m"] - reference["position_error_m"]) <= 0.01
+    assert (result["reached"], result["passed"]) == (reference["reached"], reference["passed"])
+    again = simulate(fast).trajectory
+    np.testing.assert_array_equal(simulate(fast).trajectory.true_states, again.true_states)
+
+
+def test_without_a_c_compiler_the_build_is_one_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path / "empty-cache"))
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setattr(codegen.shutil, "which", lambda name: None)
+    spec = spec_with(COMPILED).model_copy(update={"horizon": 4})
+    with pytest.raises(SeaterBenchError, match="no C compiler found"):
+        build_controller(Structure.of(spec))
