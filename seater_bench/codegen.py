@@ -41,20 +41,29 @@ def _compiler() -> str:
     raise SeaterBenchError("controller.jit: no C compiler found (set CC, or install gcc)")
 
 
-def compiled_library(name: str, generate, link_flags: tuple[str, ...] = ()) -> tuple[Path, bool]:
+def compiled_library(
+    name: str, generate, link_flags: tuple[str, ...] = (), key: str | None = None
+) -> tuple[Path, bool]:
     """The shared library of generated code; `generate(folder)` writes `<name>.c` into folder.
     link_flags: extra compiler arguments (include and library paths, libraries).
+    key: a hash of everything the generated code depends on; given, a cached library is found
+    by it without generating the code first (by default the hash of the generated source).
 
     Returns the library path and whether it was compiled now (False: taken from the cache)."""
     folder = cache_dir() / f"casadi-{ca.__version__}"
+    flags = " ".join(COMPILE_FLAGS + link_flags).encode()
+    if key is not None:
+        digest = hashlib.sha256(key.encode() + flags).hexdigest()[:20]
+        if (folder / f"{name}-{digest}.so").exists():
+            return folder / f"{name}-{digest}.so", False
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise SeaterBenchError(f"{folder}: cannot create the code cache folder: {exc.strerror}") from None
     with tempfile.TemporaryDirectory(dir=folder) as scratch:
         source = Path(generate(Path(scratch)))
-        flags = " ".join(COMPILE_FLAGS + link_flags).encode()
-        digest = hashlib.sha256(source.read_bytes() + flags).hexdigest()[:20]
+        if key is None:
+            digest = hashlib.sha256(source.read_bytes() + flags).hexdigest()[:20]
         library = folder / f"{name}-{digest}.so"
         if library.exists():
             return library, False

@@ -33,6 +33,8 @@ from .errors import SeaterBenchError
 from .nmpc import _GN_REGULARISATION, _QP_FEASIBILITY_TOL, NMPCController, Plan
 
 DRIVER = Path(__file__).with_name("rti_driver.c")
+_HERE = Path(__file__).parent
+_GENERATOR_SOURCES = (_HERE / "nmpc.py", _HERE / "vehicle.py", Path(__file__), DRIVER)
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
 
@@ -47,29 +49,34 @@ def daqp_flags() -> tuple[str, ...]:
     return (f"-I{root / 'include'}", f"-L{root}", "-ldaqp", f"-Wl,-rpath,{root}")
 
 
+def qp_data_function(ocp) -> ca.Function:
+    """rti_data(w, p) -> (H, q, f, g, A'): the Gauss-Newton QP data at w, every output dense."""
+    w = ocp.w
+    jac_r, jac_g = ca.jacobian(ocp.residual, w), ca.jacobian(ocp.g, w)
+    hessian = 2 * ca.mtimes(jac_r.T, jac_r) + _GN_REGULARISATION * ca.SX.eye(w.shape[0])
+    return ca.Function(
+        "rti_data",
+        [w, ocp.p],
+        [
+            ca.densify(hessian),
+            ca.densify(2 * ca.mtimes(jac_r.T, ocp.residual)),
+            ca.sumsqr(ocp.residual),
+            ca.densify(ocp.g),
+            ca.densify(jac_g.T),  # column-major A' = A row by row, DAQP's layout
+        ],
+    )
+
+
 class CompiledRTI(NMPCController):
     """The compiled Gauss-Newton SQP on DAQP (see the module docstring)."""
 
     def _setup(self):
-        ocp, cfg = self.ocp, self.structure.controller
-        w, p = ocp.w, ocp.p
-        n_w, n_g, n_p = w.shape[0], ocp.g.shape[0], p.shape[0]
-        jac_r, jac_g = ca.jacobian(ocp.residual, w), ca.jacobian(ocp.g, w)
-        hessian = 2 * ca.mtimes(jac_r.T, jac_r) + _GN_REGULARISATION * ca.SX.eye(n_w)
-        data = ca.Function(
-            "rti_data",
-            [w, p],
-            [
-                ca.densify(hessian),
-                ca.densify(2 * ca.mtimes(jac_r.T, ocp.residual)),
-                ca.sumsqr(ocp.residual),
-                ca.densify(ocp.g),
-                ca.densify(jac_g.T),  # column-major A' = A row by row, DAQP's layout
-            ],
-        )
-        name = f"rti_{cfg.transcription}_N{self.structure.horizon}_obs{self.structure.n_obstacles}"
+        ocp, cfg, structure = self.ocp, self.structure.controller, self.structure
+        n_w, n_g, n_p = ocp.w.shape[0], ocp.g.shape[0], ocp.p.shape[0]
+        name = f"rti_{cfg.transcription}_N{structure.horizon}_obs{structure.n_obstacles}"
 
         def generate(folder: Path) -> Path:
+            data = qp_data_function(ocp)
             generator = ca.CodeGenerator("rti_data.c", {"with_header": False})
             generator.add(data)
             generator.generate(str(folder) + os.sep)
@@ -78,7 +85,12 @@ class CompiledRTI(NMPCController):
             source.write_text((folder / "rti_data.c").read_text() + sizes + DRIVER.read_text())
             return source
 
-        library_path, self.compiled_now = compiled_library(name, generate, daqp_flags())
+        # Found in the cache by what the code is generated from (this structure and the source
+        # of the modules that write the OCP), so a cached build generates nothing.
+        shape = (cfg.transcription, cfg.Q, cfg.R, cfg.terminal_Q)
+        key = repr((structure.dt_s, structure.horizon, structure.n_obstacles, shape))
+        key += "".join(source.read_text() for source in _GENERATOR_SOURCES)
+        library_path, self.compiled_now = compiled_library(name, generate, daqp_flags(), key)
         library = ctypes.CDLL(str(library_path))
         library.rti_new.restype = ctypes.c_void_p
         library.rti_new.argtypes = [_DOUBLE_P, _DOUBLE_P]
