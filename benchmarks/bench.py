@@ -41,6 +41,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import casadi  # noqa: E402
 import peer_dompc  # noqa: E402
+import peer_rockit  # noqa: E402
 
 from seater_bench import load_scenario  # noqa: E402
 from seater_bench.closed_loop import best_plan, simulate  # noqa: E402
@@ -80,6 +81,7 @@ VARIANTS["ms-rti-piqp-jit"] = {
     "jit": True,
 }
 PEER = "do-mpc (ms, ipopt)"
+PEER_ROCKIT = "rockit (ms, fatrop)"  # the second peer (issue 14)
 
 CELLS = [(0.5, 20, True), (0.5, 25, True), (0.1, 25, False)]
 
@@ -130,8 +132,8 @@ class Replayer:
 
 
 class PeerReplayer:
-    def __init__(self, spec):
-        self.controller = peer_dompc.DoMPCController(spec)
+    def __init__(self, spec, make=None):
+        self.controller = (make or peer_dompc.DoMPCController)(spec)
 
     def solve(self, measured, target, obstacles):
         return self.controller.solve(measured)
@@ -238,6 +240,37 @@ def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
     if peer_reason is None:
         rows[PEER].closed = closed_loop_peer(base)
     return base, len(states), rows
+
+
+def bench_rockit(base, states, rows, rounds):
+    """The rockit peer on the same replayed states (after the interleaved variants) and its own
+    closed loop: the project's closed_loop.simulate with the peer in the solver cache's slot."""
+    from seater_bench import nmpc
+
+    target = np.asarray(base.target, float)
+    row = rows[PEER_ROCKIT] = Row(PEER_ROCKIT)
+    for round_index in range(rounds):
+        started = time.perf_counter()
+        replayer = PeerReplayer(base, peer_rockit.RockitController)
+        if round_index == 0:
+            row.build_s = time.perf_counter() - started
+        for measured in states:
+            cpu_started = time.thread_time()
+            plan = replayer.solve(measured, target, None)
+            row.cpu_times.append(time.thread_time() - cpu_started)
+            row.times.append(plan.solve_time_s)
+            row.iterations.append(plan.iterations)
+            row.failures += not plan.success
+    cache = nmpc._LOCAL.__dict__.setdefault("controllers", {})
+    structure = nmpc.Structure.of(base)
+    own = cache.get(structure)
+    cache[structure] = peer_rockit.RockitController(base)
+    try:
+        row.closed = simulate(base).metrics
+    finally:
+        cache.pop(structure)
+        if own is not None:
+            cache[structure] = own
 
 
 def _ms(seconds: float) -> str:
@@ -456,13 +489,17 @@ def main():
     peer_reason = peer_dompc.available()
     if peer_reason:
         print(f"skipping the do-mpc peer: {peer_reason}", flush=True)
+    rockit_reason = peer_rockit.available()
+    if rockit_reason:
+        print(f"skipping the rockit peer: {rockit_reason}", flush=True)
     before = machine()
     peer_version = peer_dompc.version() if not peer_reason else f"— ({peer_reason})"
     lines = [
         "# Solver benchmark (`make bench`)",
         "",
         f"Generated {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} by benchmarks/bench.py; CasADi "
-        f"{casadi.__version__}, do-mpc {peer_version}, Python {platform.python_version()}.",
+        f"{casadi.__version__}, do-mpc {peer_version}, Python {platform.python_version()}, rockit-meco "
+        f"{peer_rockit.version() if not rockit_reason else '— (' + rockit_reason + ')'}.",
         "",
         "Machine at the start:",
         *before,
@@ -479,12 +516,19 @@ def main():
     for dt, horizon, obstacles in cells:
         print(f"cell dt {dt}, N {horizon}, obstacles {obstacles} ...", flush=True)
         base, steps, rows = bench_cell(dt, horizon, obstacles, VARIANTS, peer_reason, rounds)
+        if rockit_reason is None:
+            reference = simulate(with_controller(base, VARIANTS[PAPER])).trajectory
+            bench_rockit(base, reference.measured_states[:steps], rows, rounds)
         lines += cell_markdown(base, steps, rows, rounds)
     if not args.quick:
         print("sweep throughput ...", flush=True)
         lines += throughput([int(w) for w in args.paper_workers.split(",") if w])
         print("profile ...", flush=True)
         lines += profile_breakdown()
+        print("scaling with N and obstacles ...", flush=True)
+        import scaling
+
+        lines += scaling.scaling_section(Path(args.output).with_name("scaling.png"))
     lines += ["Machine at the end:", *machine(), ""]
     Path(args.output).write_text("\n".join(lines))
     print(f"wrote {args.output}")
