@@ -125,6 +125,8 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
     wall-clock time can change what this returns is by raising RunTimeout."""
     controller, built_now = get_controller(Structure.of(spec))
     build_time = controller.build_time_s if built_now else 0.0
+    if getattr(controller, "can_run", None) and controller.can_run(spec):  # the loop in C (rti.py)
+        return controller.run_closed_loop(spec, timeout_s, build_time)
 
     localisation_rng, control_rng = (
         np.random.default_rng(seed) for seed in np.random.SeedSequence(spec.seed).spawn(2)

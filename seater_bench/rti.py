@@ -113,6 +113,10 @@ class CompiledRTI(NMPCController):
         self._outputs[3][8] = _QP_FEASIBILITY_TOL
         self._pointers = [a.ctypes.data for a in self._inputs + self._outputs]
         self._call = library.rti_solve
+        library.rti_closed_loop.restype = ctypes.c_int
+        library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 23
+        self._closed_loop = library.rti_closed_loop
+        self._shifts = tuple(np.ascontiguousarray(shift, np.int32) for shift in (ocp.shift_w, ocp.shift_g))
         self._max_iter, self._tol = cfg.sqp_max_iter, cfg.sqp_tol
         self._n_g = n_g
         self.last_phase_times = (0.0, 0.0)
@@ -156,3 +160,83 @@ class CompiledRTI(NMPCController):
             elapsed,
             (lam_w_out.copy(), lam_g_out[: self._n_g].copy()),
         )
+
+    def can_run(self, spec) -> bool:
+        """Whether run_closed_loop can run this spec's closed loop (else closed_loop.simulate does)."""
+        return (
+            self.structure.controller.transcription == "single_shooting"
+            and spec.plant.type == "kinematic"
+            and spec.plant.localisation == "ground_truth"
+            and not spec.waypoints
+            and spec.controller.initial_guesses == ("shifted",)
+        )
+
+    def run_closed_loop(self, spec, timeout_s: float | None, build_time_s: float):
+        """closed_loop.simulate for a spec this can run (can_run), the whole loop in one C call:
+        the same steps, noise draws and plant (see rti_driver.c), so the same trajectory."""
+        from .closed_loop import RunResult, RunTimeout, Trajectory
+        from .metrics import compute_metrics
+
+        started = time.perf_counter()
+        k_max = spec.max_steps
+        localisation_rng, control_rng = (
+            np.random.default_rng(seed) for seed in np.random.SeedSequence(spec.seed).spawn(2)
+        )
+        # Drawn in one go: the same numbers, in the same order, as two per step in the loop.
+        loc_noise = localisation_rng.normal(0.0, 1.0, (k_max + 1, 2))
+        ctrl_noise = control_rng.normal(0.0, 1.0, (max(k_max, 1), 2))
+        obstacles = np.array(
+            [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
+        ).reshape(-1)
+        lower, upper = self.bounds(spec.vehicle)
+        cfg = spec.controller
+        fp = np.array(
+            [
+                spec.localisation_sigma_m,
+                spec.control_noise_rel,
+                spec.dt_s,
+                spec.stop.goal_position_tol_m,
+                spec.stop.goal_rotation_tol_rad,
+                cfg.sqp_tol,
+                -1.0 if timeout_s is None else timeout_s,
+                _QP_FEASIBILITY_TOL,
+            ]
+        )
+        integrator = {"euler": 0, "rk4": 1}[spec.plant.integrator]
+        ip = np.array([k_max, integrator, cfg.warm_start, cfg.warm_start_duals, cfg.sqp_max_iter], np.int32)
+        n = max(k_max, 1)
+        true_states, measured = np.zeros((k_max + 1, 3)), np.zeros((k_max + 1, 3))
+        commanded, applied, phases = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+        solve_times, cpu_times = np.zeros(n), np.zeros(n)
+        sqp_iterations, qp_iterations, success = (np.zeros(n, np.int32) for _ in range(3))
+        result = np.zeros(3, np.int32)
+        arrays = [np.asarray(spec.start, float), np.asarray(spec.target, float), obstacles, lower, upper]
+        arrays += [*self._shifts, loc_noise, ctrl_noise, fp, ip, true_states, measured, commanded]
+        arrays += [applied, solve_times, cpu_times, phases, sqp_iterations, qp_iterations, success, result]
+        if self._closed_loop(self._context, *(a.ctypes.data for a in arrays)) < 0:
+            raise RuntimeError("rti_data: the generated QP data function failed")
+        steps, reached, timed_out = (int(v) for v in result)
+        if timed_out:
+            raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {steps})")
+        wall_time = time.perf_counter() - started
+        # Per step, beside the trajectory: CPU time of each solve and its two phases (C clocks).
+        self.last_run_timing = {
+            "cpu_times": cpu_times[:steps].copy(),
+            "linearisation_times": phases[:steps, 0].copy(),
+            "qp_times": phases[:steps, 1].copy(),
+            "qp_iterations": qp_iterations[:steps].copy(),
+        }
+        trajectory = Trajectory(
+            dt_s=spec.dt_s,
+            true_states=true_states[: steps + 1].copy(),
+            measured_states=measured[: steps + 1].copy(),
+            commanded=commanded[:steps].copy(),
+            applied=applied[:steps].copy(),
+            solve_times=solve_times[:steps].copy(),
+            iterations=sqp_iterations[:steps].astype(int),
+            solver_success=success[:steps].astype(bool),
+            reached=bool(reached),
+            odometry_states=true_states[: steps + 1].copy(),
+            waypoint_index=np.zeros(steps, dtype=int),
+        )
+        return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time_s), trajectory)

@@ -207,3 +207,165 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
   info[7] = t_qp;
   return failed;
 }
+
+/* ---- One closed loop of closed_loop.simulate, for what it can run here: single shooting (w
+ * holds the controls u_0..u_{N-1}), the kinematic plant, a target run, one initial guess
+ * ("shifted"). Step for step as closed_loop.simulate does it (its docstring): the same noise
+ * draws (drawn by numpy beforehand, standard normal), the same plant step and angle wrap. */
+
+#define RTI_PI 3.141592653589793
+
+/* vehicle.wrap_angle: np.mod(a + pi, 2 pi) - pi, then +2 pi where <= -pi. */
+static double rti_wrap(double angle) {
+  double b = 2.0 * RTI_PI, a = angle + RTI_PI, mod = fmod(a, b);
+  if (mod != 0) {
+    if ((b < 0) != (mod < 0)) mod += b;
+  } else {
+    mod = copysign(0.0, b);
+  }
+  mod -= RTI_PI;
+  return mod <= -RTI_PI ? mod + 2.0 * RTI_PI : mod;
+}
+
+static void rti_rate(const double *s, const double *u, double *r) {
+  r[0] = u[0] * cos(s[2]);
+  r[1] = u[0] * sin(s[2]);
+  r[2] = u[1];
+}
+
+/* plant.KinematicPlant.advance: Euler (eq. 3) or RK4, heading wrapped. */
+static void rti_advance(int rk4, const double *s, const double *u, double dt, double *out) {
+  int i;
+  double k1[3], k2[3], k3[3], k4[3], t[3];
+  rti_rate(s, u, k1);
+  if (!rk4) {
+    for (i = 0; i < 3; ++i) out[i] = s[i] + dt * k1[i];
+  } else {
+    double half = 0.5 * dt, sixth = dt / 6.0;
+    for (i = 0; i < 3; ++i) t[i] = s[i] + half * k1[i];
+    rti_rate(t, u, k2);
+    for (i = 0; i < 3; ++i) t[i] = s[i] + half * k2[i];
+    rti_rate(t, u, k3);
+    for (i = 0; i < 3; ++i) t[i] = s[i] + dt * k3[i];
+    rti_rate(t, u, k4);
+    for (i = 0; i < 3; ++i) out[i] = s[i] + sixth * (((k1[i] + 2 * k2[i]) + 2 * k3[i]) + k4[i]);
+  }
+  out[2] = rti_wrap(out[2]);
+}
+
+static double rti_cpu_now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* fp: [sigma, control_rel, dt, goal_position_tol, goal_rotation_tol, sqp_tol, timeout_s (< 0:
+ *      none), feasibility_tol];
+ * ip: [max_steps, rk4, warm_start, warm_start_duals, sqp_max_iter];
+ * loc_noise: (max_steps + 1) x 2, ctrl_noise: max_steps x 2 standard normal draws;
+ * out per step k (arrays sized for max_steps): true/measured (K+1) x 3, commanded/applied K x 2,
+ *      solve wall and CPU time, phases K x 2 (linearisation, DAQP), SQP and DAQP iterations,
+ *      success; result: [steps K, reached, timed out]. Returns < 0 if rti_data failed. */
+CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, const double *target,
+                                         const double *obstacles, const double *lbw, const double *ubw,
+                                         const int *shift_w, const int *shift_g, const double *loc_noise,
+                                         const double *ctrl_noise, const double *fp, const int *ip,
+                                         double *true_states, double *measured_states, double *commanded,
+                                         double *applied, double *solve_times, double *cpu_times,
+                                         double *phases, int *sqp_iterations, int *qp_iterations,
+                                         int *success, int *result) {
+  double sigma = fp[0], rel = fp[1], dt = fp[2], pos_tol = fp[3], rot_tol = fp[4], tol = fp[5];
+  double timeout = fp[6];
+  int max_steps = ip[0], rk4 = ip[1], warm_start = ip[2], warm_duals = ip[3], max_iter = ip[4];
+  double p[NP], guess[NW], w_out[NW], lam_w[NW], lam_g[NG > 0 ? NG : 1], info[9];
+  double prev[NW], duals_w[NW], duals_g[NG > 0 ? NG : 1], lam_w0[NW], lam_g0[NG > 0 ? NG : 1];
+  double state[3], measured[3], controls0[2], u[2];
+  int k, i, have_prev = 0, have_duals = 0, reached = 0, timed_out = 0, steps = 0;
+  double started = rti_now();
+  memcpy(state, start, 3 * sizeof(double));
+  memcpy(true_states, state, 3 * sizeof(double));
+  memcpy(p + 3, target, 3 * sizeof(double));
+  for (i = 6; i < NP; ++i) p[i] = obstacles[i - 6];
+  info[8] = fp[7];
+  for (k = 0; k <= max_steps; ++k) {
+    double t0, c0;
+    int failed, ok;
+    memcpy(measured, state, 3 * sizeof(double));
+    measured[0] += loc_noise[2 * k] * sigma;
+    measured[1] += loc_noise[2 * k + 1] * sigma;
+    memcpy(measured_states + 3 * k, measured, 3 * sizeof(double));
+    if (hypot(measured[0] - target[0], measured[1] - target[1]) <= pos_tol &&
+        fabs(rti_wrap(measured[2] - target[2])) <= rot_tol) {
+      reached = 1;
+      break;
+    }
+    if (k == max_steps) break;
+    if (timeout >= 0 && rti_now() - started > timeout) {
+      timed_out = 1;
+      break;
+    }
+    /* nmpc.initial_guess("shifted") and NMPCController._dual_guess */
+    if (have_prev && warm_start) {
+      for (i = 0; i < NW - 2; ++i) guess[i] = prev[i + 2];
+      guess[NW - 2] = prev[NW - 2];
+      guess[NW - 1] = prev[NW - 1];
+    } else {
+      for (i = 0; i < NW; ++i) guess[i] = 0;
+    }
+    if (have_duals && warm_duals) {
+      for (i = 0; i < NW; ++i) lam_w0[i] = duals_w[shift_w[i]];
+      for (i = 0; i < NG; ++i) lam_g0[i] = duals_g[shift_g[i]];
+    } else {
+      for (i = 0; i < NW; ++i) lam_w0[i] = 0;
+      for (i = 0; i < NG; ++i) lam_g0[i] = 0;
+    }
+    memcpy(p, measured, 3 * sizeof(double));
+    c0 = rti_cpu_now();
+    t0 = rti_now();
+    failed = rti_solve(handle, guess, p, lbw, ubw, lam_w0, lam_g0, max_iter, tol, w_out, lam_w, lam_g, info);
+    solve_times[k] = rti_now() - t0;
+    cpu_times[k] = rti_cpu_now() - c0;
+    if (failed < 0) return -1;
+    ok = !failed;
+    if (ok) {
+      double sum = 0;
+      for (i = 0; i < NW; ++i) sum += w_out[i];
+      ok = isfinite(sum);
+    }
+    if (ok) {
+      memcpy(duals_w, lam_w, NW * sizeof(double));
+      if (NG > 0) memcpy(duals_g, lam_g, NG * sizeof(double));
+      have_duals = 1;
+      memcpy(prev, w_out, NW * sizeof(double));
+    } else if (have_prev) {
+      /* closed_loop: apply the previous plan shifted (it becomes the previous plan) */
+      for (i = 0; i < NW - 2; ++i) guess[i] = prev[i + 2];
+      guess[NW - 2] = prev[NW - 2];
+      guess[NW - 1] = prev[NW - 1];
+      memcpy(prev, guess, NW * sizeof(double));
+    } else {
+      for (i = 0; i < NW; ++i) prev[i] = 0;
+    }
+    have_prev = 1;
+    controls0[0] = prev[0];
+    controls0[1] = prev[1];
+    u[0] = controls0[0] * (1.0 + rel * ctrl_noise[2 * k]);
+    u[1] = controls0[1] * (1.0 + rel * ctrl_noise[2 * k + 1]);
+    rti_advance(rk4, state, u, dt, state);
+    memcpy(true_states + 3 * (k + 1), state, 3 * sizeof(double));
+    commanded[2 * k] = controls0[0];
+    commanded[2 * k + 1] = controls0[1];
+    applied[2 * k] = u[0];
+    applied[2 * k + 1] = u[1];
+    phases[2 * k] = info[6];
+    phases[2 * k + 1] = info[7];
+    sqp_iterations[k] = (int)info[3];
+    qp_iterations[k] = (int)info[4];
+    success[k] = ok;
+    steps = k + 1;
+  }
+  result[0] = steps;
+  result[1] = reached;
+  result[2] = timed_out;
+  return 0;
+}

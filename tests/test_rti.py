@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from seater_bench import SeaterBenchError, codegen, load_scenario
-from seater_bench.closed_loop import simulate
+from seater_bench.closed_loop import RunTimeout, simulate
 from seater_bench.nmpc import GaussNewtonSQP, Structure, build_controller, shifted
 from seater_bench.rti import CompiledRTI
 from seater_bench.vehicle import euler_step
@@ -114,3 +114,30 @@ def test_without_a_c_compiler_the_build_is_one_clear_error(tmp_path, monkeypatch
     spec = spec_with(COMPILED).model_copy(update={"horizon": 4})
     with pytest.raises(SeaterBenchError, match="no C compiler found"):
         build_controller(Structure.of(spec))
+
+
+@pytest.mark.parametrize(
+    "config, dt, horizon, target_index",
+    [("table1.yaml", 0.1, 10, 0), ("obstacles.yaml", 0.1, 15, 0), ("table1.yaml", 0.5, 5, 2)],
+)
+def test_the_closed_loop_in_c_gives_the_python_loops_trajectory(
+    config, dt, horizon, target_index, monkeypatch
+):
+    spec = load_scenario(CONFIGS / config).run_spec(dt, horizon, target_index, 2)
+    controller = spec.controller.model_copy(update={**COMPILED, "warm_start_duals": True})
+    spec = spec.model_copy(update={"controller": controller})
+    compiled = simulate(spec)
+    assert compiled.metrics["steps"] > 5
+    monkeypatch.setattr(CompiledRTI, "can_run", lambda self, spec: False)  # closed_loop.py's loop
+    python = simulate(spec)
+    for name, array in compiled.trajectory.as_arrays().items():
+        if name != "solve_times":
+            np.testing.assert_array_equal(array, python.trajectory.as_arrays()[name], err_msg=name)
+    assert compiled.metrics["passed"] == python.metrics["passed"]
+
+
+def test_the_closed_loop_in_c_keeps_the_wall_clock_limit():
+    spec = load_scenario(CONFIGS / "table1.yaml").run_spec(0.1, 10, 0, 0)
+    spec = spec.model_copy(update={"controller": spec.controller.model_copy(update=COMPILED)})
+    with pytest.raises(RunTimeout, match=r"step 0\)"):
+        simulate(spec, timeout_s=0.0)
