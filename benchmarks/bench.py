@@ -42,10 +42,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import casadi  # noqa: E402
 import peer_dompc  # noqa: E402
 
-from seater_bench import load_scenario  # noqa: E402
+from seater_bench import load_scenario, run_spec  # noqa: E402
 from seater_bench.closed_loop import best_plan, simulate  # noqa: E402
 from seater_bench.nmpc import Structure, build_controller, shifted  # noqa: E402
-from seater_bench.scenario import Controller  # noqa: E402
+from seater_bench.schema import Controller  # noqa: E402
 
 PAPER = "ss-ipopt-cold"
 
@@ -100,7 +100,7 @@ def cell_spec(dt: float, horizon: int, with_obstacles: bool):
     scenario = load_scenario(ROOT / "configs" / "obstacles.yaml")
     if not with_obstacles:
         scenario = scenario.model_copy(update={"obstacles": []})
-    return scenario.run_spec(dt, horizon, 0, 0)
+    return run_spec(scenario, dt, horizon, 0, 0)
 
 
 def with_controller(spec, fields: dict):
@@ -369,13 +369,13 @@ def throughput(paper_workers: list[int]) -> list[str]:
 
 def profile_breakdown() -> list[str]:
     """cProfile of the fast Table 1 + 2 runs in this process (as one worker would run them)."""
-    from seater_bench import nmpc
-    from seater_bench.scenario import load_scenario as load
+    from seater_bench import expand, nmpc
+    from seater_bench import load_scenario as load
     from seater_bench.store import ResultStore
     from seater_bench.sweep import execute
 
-    specs = (
-        load(ROOT / "configs/table1-fast.yaml").expand() + load(ROOT / "configs/obstacles-fast.yaml").expand()
+    specs = expand(load(ROOT / "configs/table1-fast.yaml")) + expand(
+        load(ROOT / "configs/obstacles-fast.yaml")
     )
     nmpc._LOCAL.__dict__.clear()  # fresh solver cache: builds are counted
     with tempfile.TemporaryDirectory() as scratch:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from seater_bench.plant import MujocoPlant
-from seater_bench.scenario import MujocoParams, Vehicle
+from seater_bench.schema import MujocoParams, Vehicle
 from seater_bench.vehicle import rk4_step
 
 W = math.pi / 4

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seater_bench import load_scenario
+from seater_bench import load_scenario, run_spec
 from seater_bench.nmpc import Structure, get_controller
 from seater_bench.vehicle import euler_step
 
@@ -51,7 +51,7 @@ def study(config: str, horizons=(5, 10, 15, 20, 25)) -> list[dict]:
     scenario = load_scenario(config)
     rows = []
     for horizon in horizons:
-        spec = scenario.run_spec(0.5, horizon, 0, 0)
+        spec = run_spec(scenario, 0.5, horizon, 0, 0)
         controller, _ = get_controller(Structure.of(spec))
         obstacles = np.array([(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)])
         for pose_name, pose in POSES.items():

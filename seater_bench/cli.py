@@ -13,7 +13,8 @@ from rich.markup import escape
 from rich.table import Table
 
 from .errors import SeaterBenchError
-from .scenario import load_scenario
+from .loading import load_scenario
+from .spec import expand, run_spec
 
 app = typer.Typer(
     help="Reproduce, check and extend the SEATER single-shooting NMPC paper.",
@@ -52,7 +53,7 @@ def validate(
     """Check scenario files without running anything; exit 2 on the first bad one."""
     for path in files:
         scenario = load_scenario(path)
-        console.print(f"ok: {path} ({len(scenario.expand())} runs)", highlight=False)
+        console.print(f"ok: {path} ({len(expand(scenario))} runs)", highlight=False)
 
 
 def _write_text(path: Path, text: str, what: str) -> None:
@@ -92,7 +93,8 @@ def run(
     first = scenario.grid.all_cases()[0]
     if (dt is not None and dt <= 0) or (horizon is not None and horizon < 1):
         raise SeaterBenchError("--dt must be > 0 and --horizon must be >= 1")
-    spec = scenario.run_spec(
+    spec = run_spec(
+        scenario,
         dt if dt is not None else first.dt_s,
         horizon if horizon is not None else first.horizon,
         target,
@@ -172,7 +174,7 @@ def sweep(
             "--workers sizes a local pool or LocalCluster; with --address the "
             "scheduler's own workers run the sweep: drop one of the two"
         )
-    specs = scenario.expand()
+    specs = expand(scenario)
     folder = out or Path("results") / scenario.name
     store = ResultStore(folder)
     if dry_run:

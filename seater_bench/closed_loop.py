@@ -26,7 +26,7 @@ import numpy as np
 from .metrics import compute_metrics
 from .nmpc import Plan, Structure, get_controller, initial_guess, shifted
 from .plant import make_plant
-from .scenario import RunSpec
+from .spec import RunSpec
 from .vehicle import wrap_angle
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scenario import RunSpec
+from .spec import RunSpec
 from .vehicle import wrap_angle
 
 

@@ -40,7 +40,8 @@ import casadi as ca
 import numpy as np
 
 from .codegen import compiled_function, compiled_nlp
-from .scenario import Controller, RunSpec, Vehicle
+from .schema import Controller, Vehicle
+from .spec import RunSpec
 from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi, wrap_angle_casadi
 
 # IPOPT statuses that leave a plan we apply as it is.

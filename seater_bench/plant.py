@@ -22,7 +22,8 @@ from typing import Protocol
 
 import numpy as np
 
-from .scenario import MujocoParams, Plant, RunSpec, Vehicle
+from .schema import MujocoParams, Plant, Vehicle
+from .spec import RunSpec
 from .vehicle import INTEGRATORS, wrap_angle
 
 

@@ -28,7 +28,7 @@ import yaml
 from pydantic import ValidationError
 
 from .errors import SeaterBenchError
-from .scenario import RegressionTolerances
+from .schema import RegressionTolerances
 
 # Metric -> +1 if larger is better, -1 if smaller is better.
 DIRECTIONS = {

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import SeaterBenchError
-from .scenario import RunSpec
+from .spec import RunSpec
 
 OK, ERROR, CRASHED, TIMEOUT = "ok", "error", "crashed", "timeout"
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
 from .executors import default_workers, local_pool
-from .scenario import RunSpec
+from .spec import RunSpec
 from .store import CRASHED, ERROR, OK, TIMEOUT, ResultStore, RunRecord, machine_info
 
 

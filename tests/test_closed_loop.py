@@ -1,6 +1,6 @@
 import numpy as np
 
-from seater_bench import parse_scenario
+from seater_bench import expand, parse_scenario
 from seater_bench.closed_loop import simulate
 from tests.conftest import MINIMAL_YAML, PAPER_OBSTACLES
 
@@ -12,7 +12,7 @@ def noise_free(dt, horizon, target, obstacles=(), extra=""):
         text += "safety_margin_m: 0.05\nobstacles:\n" + "".join(
             f"  - {{x: {o['x']}, y: {o['y']}, diameter_m: {o['diameter_m']}}}\n" for o in obstacles
         )
-    return parse_scenario(text + extra).expand()[0]
+    return expand(parse_scenario(text + extra))[0]
 
 
 def test_noise_free_run_reaches_goal():

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from seater_bench import parse_scenario
+from seater_bench import expand, parse_scenario
 from seater_bench.metrics import polyline_distance, position_error, rotation_error, verdict
 from tests.conftest import MINIMAL_YAML
 
@@ -39,7 +39,7 @@ def test_segment_distance_is_symmetric_in_direction(ax, ay, bx, by, cx, cy):
 
 
 def _spec():
-    return parse_scenario(MINIMAL_YAML, "x.yaml").expand()[0]  # dt 0.5, thresholds 0.4 / 0.4
+    return expand(parse_scenario(MINIMAL_YAML, "x.yaml"))[0]  # dt 0.5, thresholds 0.4 / 0.4
 
 
 def _metrics(**changes):
@@ -73,5 +73,5 @@ def test_verdict_respects_disabled_thresholds():
     scenario = parse_scenario(
         MINIMAL_YAML + "thresholds:\n  require_goal_reached: false\n  require_no_collision: false\n"
     )
-    spec = scenario.expand()[0]
+    spec = expand(scenario)[0]
     assert verdict(_metrics(reached=False, min_clearance_m=-0.1), spec).passed

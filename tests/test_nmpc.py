@@ -1,11 +1,10 @@
 import numpy as np
 import pytest
 
-from seater_bench import SeaterBenchError, parse_scenario
-from seater_bench import scenario as scenario_module
+from seater_bench import SeaterBenchError, expand, loading, parse_scenario
 from seater_bench.closed_loop import simulate
 from seater_bench.nmpc import NMPCController, Structure, _labels_to_shift, build_controller
-from seater_bench.scenario import Controller
+from seater_bench.schema import Controller
 from tests.conftest import MINIMAL_YAML, PAPER_OBSTACLES
 
 OBSTACLES_YAML = "safety_margin_m: 0.05\nobstacles:\n" + "".join(
@@ -15,7 +14,7 @@ OBSTACLES_YAML = "safety_margin_m: 0.05\nobstacles:\n" + "".join(
 
 def spec_with(controller: dict, *, obstacles=False, target=(1.5, 1.5, 0.0), extra=""):
     text = MINIMAL_YAML.replace("[1.5, 0.0, 0.0]", str(list(target))) + (OBSTACLES_YAML if obstacles else "")
-    spec = parse_scenario(text + extra).expand()[0]
+    spec = expand(parse_scenario(text + extra))[0]
     fields = {**spec.controller.model_dump(), **controller}
     return spec.model_copy(update={"controller": Controller.model_validate(fields)})
 
@@ -129,6 +128,6 @@ def test_impossible_controller_combinations_name_the_key(controller, message):
 
 
 def test_a_missing_qp_plugin_is_a_clear_error(monkeypatch):
-    monkeypatch.setattr(scenario_module, "_has_plugin", lambda kind, name: name != "daqp")
+    monkeypatch.setattr(loading, "has_plugin", lambda kind, name: name != "daqp")
     with pytest.raises(SeaterBenchError, match="qp_solver daqp: this CasADi build has no such QP plugin"):
         parse_scenario(MINIMAL_YAML + "controller: {solver: sqp_gn, qp_solver: daqp}\n", "bad.yaml")

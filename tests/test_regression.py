@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from seater_bench.cli import app
 from seater_bench.regression import IMPROVED, NOT_COMPARABLE, REGRESSED, UNCHANGED, compare, compare_run
-from seater_bench.scenario import RegressionTolerances
+from seater_bench.schema import RegressionTolerances
 
 runner = CliRunner()
 TOLERANCES = RegressionTolerances()

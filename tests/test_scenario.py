@@ -1,6 +1,6 @@
 import pytest
 
-from seater_bench import SeaterBenchError, load_scenario, parse_scenario
+from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
 from tests.conftest import MINIMAL_YAML
 
 
@@ -11,7 +11,7 @@ def error_of(text: str) -> str:
 
 
 def test_minimal_scenario_defaults(minimal_scenario):
-    specs = minimal_scenario.expand()
+    specs = expand(minimal_scenario)
     assert len(specs) == 1
     spec = specs[0]
     assert spec.vehicle.diameter_m == 0.3 and spec.controller.Q == (1.0, 5.0, 0.1)
@@ -54,26 +54,26 @@ def test_grid_cases_union_and_order():
         "grid:\n  dt_s: [0.5]\n  horizon: [10]\n",
         "grid:\n  cases:\n    - {dt_s: 0.1, horizon: 15}\n    - {dt_s: 0.5, horizon: 5}\n",
     )
-    cases = [(s.dt_s, s.horizon) for s in parse_scenario(text).expand()]
+    cases = [(s.dt_s, s.horizon) for s in expand(parse_scenario(text))]
     assert cases == [(0.1, 15), (0.5, 5)]
 
 
 def test_run_id_is_a_content_hash(minimal_scenario):
-    spec = minimal_scenario.expand()[0]
-    assert spec.run_id == minimal_scenario.expand()[0].run_id
+    spec = expand(minimal_scenario)[0]
+    assert spec.run_id == expand(minimal_scenario)[0].run_id
     assert spec.run_id == spec.model_copy(update={"scenario": "renamed"}).run_id  # label only
     assert spec.run_id != spec.model_copy(update={"seed": 1}).run_id
     assert spec.run_id != spec.model_copy(update={"horizon": 11}).run_id
     options_a = parse_scenario(MINIMAL_YAML + "controller:\n  solver_options: {tol: 1.0e-6, max_iter: 50}\n")
     options_b = parse_scenario(MINIMAL_YAML + "controller:\n  solver_options: {max_iter: 50, tol: 1.0e-6}\n")
-    assert options_a.expand()[0].run_id == options_b.expand()[0].run_id
+    assert expand(options_a)[0].run_id == expand(options_b)[0].run_id
 
 
 def test_shipped_configs_are_valid():
     from pathlib import Path
 
     for path in sorted(Path("configs").glob("*.yaml")):
-        assert load_scenario(path).expand(), path
+        assert expand(load_scenario(path)), path
 
 
 def test_missing_file():

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from seater_bench import parse_scenario
+from seater_bench import expand, parse_scenario
 from seater_bench.executors import local_pool
 from seater_bench.metrics import TIMING_METRICS
 from seater_bench.store import ResultStore, load_results
@@ -26,7 +26,7 @@ SMALL = (
 
 
 def small_specs():
-    return parse_scenario(SMALL).expand()  # 2 dt x 2 N x 2 targets x 2 seeds = 16 runs
+    return expand(parse_scenario(SMALL))  # 2 dt x 2 N x 2 targets x 2 seeds = 16 runs
 
 
 def deterministic(frame: pd.DataFrame) -> pd.DataFrame:
@@ -99,7 +99,7 @@ def test_a_run_that_raises_is_recorded_and_the_sweep_completes(tmp_path, monkeyp
 
 def test_a_solver_that_fails_every_step_is_an_error(tmp_path):
     # A real IPOPT failure: a 1-iteration limit makes every solve return Maximum_Iterations_Exceeded.
-    spec = parse_scenario(MINIMAL_YAML + "controller: {solver_options: {max_iter: 1}}\n").expand()[0]
+    spec = expand(parse_scenario(MINIMAL_YAML + "controller: {solver_options: {max_iter: 1}}\n"))[0]
     record, trajectory = execute(spec)
     assert record.status == "error" and "failed in all" in record.error and trajectory is None
 
@@ -128,7 +128,7 @@ def test_a_worker_killed_with_sigkill_is_recorded_as_crashed(tmp_path):
 
 
 def test_timeout_is_recorded(tmp_path):
-    spec = parse_scenario(MINIMAL_YAML.replace("[0.5]", "[0.01]")).expand()[0]  # 1000 steps
+    spec = expand(parse_scenario(MINIMAL_YAML.replace("[0.5]", "[0.01]")))[0]  # 1000 steps
     record, _ = execute(spec, timeout_s=0.05)
     assert record.status == "timeout" and "0.05 s" in record.error
 

@@ -3,7 +3,7 @@ import math
 import pandas as pd
 from typer.testing import CliRunner
 
-from seater_bench import load_results, load_scenario, parse_scenario, run_sweep
+from seater_bench import expand, load_results, load_scenario, parse_scenario, run_sweep
 from seater_bench.cli import app
 from seater_bench.report.paper import paper_cells, paper_table
 from seater_bench.report.tables import cell_table, render
@@ -108,6 +108,6 @@ def test_cli_table_errors(tmp_path):
 def test_python_api(tmp_path):
     config = tmp_path / "tiny.yaml"
     config.write_text(MINIMAL_YAML)
-    report = run_sweep(load_scenario(config).expand(), tmp_path / "api")
+    report = run_sweep(expand(load_scenario(config)), tmp_path / "api")
     assert report.computed == 1 and load_results(tmp_path / "api")["passed"].tolist() == [True]
     assert parse_scenario(MINIMAL_YAML).name == "tiny"

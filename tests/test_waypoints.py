@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from seater_bench import SeaterBenchError, load_scenario, parse_scenario
+from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
 from seater_bench.cli import app
 from seater_bench.closed_loop import next_waypoint, simulate
 from seater_bench.executors import local_pool
@@ -34,7 +34,7 @@ SHORT_PATH = textwrap.dedent(
 
 
 def short_path(plant: str = "") -> list:
-    return parse_scenario(SHORT_PATH + plant, "short.yaml").expand()
+    return expand(parse_scenario(SHORT_PATH + plant, "short.yaml"))
 
 
 def test_trajectory_errors_by_hand():
@@ -91,7 +91,7 @@ def test_kinematic_results_of_committed_sweeps_are_unchanged():
     # The plant interface and waypoint support must not move a bit of an existing result: two
     # committed runs of Table 2 (dt 0.5, N 20) are simulated again and compared exactly.
     committed = pd.read_csv("results/obstacles/runs.csv").set_index("run_id")
-    specs = [s for s in load_scenario("configs/obstacles.yaml").expand() if (s.dt_s, s.horizon) == (0.5, 20)]
+    specs = [s for s in expand(load_scenario("configs/obstacles.yaml")) if (s.dt_s, s.horizon) == (0.5, 20)]
     assert all(spec.run_id in committed.index for spec in specs)  # the run ids are unchanged too
     for spec in specs[:2]:
         metrics, row = simulate(spec).metrics, committed.loc[spec.run_id]

@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 from ..metrics import planned_path, trajectory_errors  # noqa: E402
-from ..scenario import RunSpec  # noqa: E402
+from ..spec import RunSpec  # noqa: E402
 
 
 def draw_obstacles(ax, spec: RunSpec) -> None:
