@@ -1,4 +1,5 @@
-"""The `seater-bench` command line: parses arguments, calls the library, prints."""
+"""The `seater-bench` command line: parses arguments, calls one public library function per
+command, prints. Everything a command does is callable from Python (see each function called)."""
 
 from __future__ import annotations
 
@@ -10,11 +11,12 @@ from typing import Annotated, Optional
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.table import Table
 
 from .errors import SeaterBenchError
 from .loading import load_scenario
-from .spec import expand, run_spec
+from .spec import count_runs, iter_specs, run_spec
+from .status import RunStatus
+from .terminal import SweepProgress, print_comparison, print_dry_run, print_run
 
 app = typer.Typer(
     help="Reproduce, check and extend the SEATER single-shooting NMPC paper.",
@@ -43,17 +45,7 @@ def user_errors(command):
 
 
 ConfigArg = Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)]
-
-
-@app.command()
-@user_errors
-def validate(
-    files: Annotated[list[Path], typer.Argument(help="Scenario YAML files to check.", show_default=False)],
-):
-    """Check scenario files without running anything; exit 2 on the first bad one."""
-    for path in files:
-        scenario = load_scenario(path)
-        console.print(f"ok: {path} ({len(expand(scenario))} runs)", highlight=False)
+ResultsArg = Annotated[Path, typer.Argument(help="Results folder of a sweep.", show_default=False)]
 
 
 def _write_text(path: Path, text: str, what: str) -> None:
@@ -64,12 +56,14 @@ def _write_text(path: Path, text: str, what: str) -> None:
         raise SeaterBenchError(f"{path}: cannot write {what}: {exc.strerror}") from None
 
 
-def _format(value) -> str:
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return "—" if math.isnan(value) else f"{value:.4g}"
-    return str(value) if value != "" else "—"
+@app.command()
+@user_errors
+def validate(
+    files: Annotated[list[Path], typer.Argument(help="Scenario YAML files to check.", show_default=False)],
+):
+    """Check scenario files without running anything; exit 2 on the first bad one."""
+    for path in files:
+        console.print(f"ok: {path} ({count_runs(load_scenario(path))} runs)", highlight=False)
 
 
 @app.command()
@@ -91,8 +85,6 @@ def run(
 
     scenario = load_scenario(config)
     first = scenario.grid.all_cases()[0]
-    if (dt is not None and dt <= 0) or (horizon is not None and horizon < 1):
-        raise SeaterBenchError("--dt must be > 0 and --horizon must be >= 1")
     spec = run_spec(
         scenario,
         dt if dt is not None else first.dt_s,
@@ -101,19 +93,7 @@ def run(
         seed if seed is not None else scenario.noise.seed_list()[0],
     )
     result = simulate(spec)
-    table = Table(
-        title=f"{scenario.name}: ΔT={spec.dt_s:g} s, N={spec.horizon}, target {target} "
-        f"{tuple(spec.target)}, seed {spec.seed}",
-    )
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    for name, value in result.metrics.items():
-        table.add_row(name, _format(value))
-    console.print(table)
-    verdict = (
-        "[green]PASS[/]" if result.metrics["passed"] else f"[red]FAIL[/] ({result.metrics['fail_reasons']})"
-    )
-    console.print(f"verdict: {verdict}   run id {spec.run_id}")
+    print_run(console, scenario.name, result)
     if plot is not None:
         from .report.plots import plot_run
 
@@ -156,47 +136,27 @@ def sweep(
     ] = None,
 ):
     """Run every (dt, N) x target x seed of a scenario; reuse finished runs, resume after Ctrl-C."""
-    from .executors import dask_cluster, default_workers, local_pool
+    from .executors import from_options
     from .store import ResultStore
     from .sweep import run_sweep, sweep_manifest
 
     scenario = load_scenario(config)
-    if workers is not None and workers < 1:
-        raise SeaterBenchError("--workers must be >= 1")
-    if timeout is not None and timeout <= 0:
-        raise SeaterBenchError("--timeout must be > 0 seconds")
-    if executor not in ("local", "dask"):
-        raise SeaterBenchError(f"--executor: expected local or dask, got {executor!r}")
-    if address is not None and executor != "dask":
-        raise SeaterBenchError("--address is the Dask scheduler to use: it needs --executor dask")
-    if address is not None and workers is not None:
-        raise SeaterBenchError(
-            "--workers sizes a local pool or LocalCluster; with --address the "
-            "scheduler's own workers run the sweep: drop one of the two"
-        )
-    specs = expand(scenario)
+    if timeout is not None and not (timeout > 0 and math.isfinite(timeout)):
+        raise SeaterBenchError(f"--timeout: expected a finite number of seconds > 0, got {timeout}")
+    make_executor = from_options(executor, workers, address)
     folder = out or Path("results") / scenario.name
     store = ResultStore(folder)
     if dry_run:
-        _print_dry_run(specs, store, force)
+        print_dry_run(console, scenario, store, force)
         return
-    count = workers or default_workers()
-    if executor == "local":
-        make_executor, max_in_flight, where = local_pool(count), count, f"{count} workers"
-    else:
-        # Dask queues tasks on its scheduler and hands them to workers as threads free up (and a
-        # cluster can grow or shrink), so the whole sweep is submitted at once, longest runs first.
-        make_executor = dask_cluster(address, count)
-        max_in_flight = len(specs)
-        where = f"Dask scheduler {address}" if address else f"Dask LocalCluster, {count} workers"
-    console.print(f"{scenario.name}: {len(specs)} runs -> {folder} ({where})", highlight=False)
-    with _SweepProgress(len(specs)) as progress:
+    specs = list(iter_specs(scenario))
+    console.print(f"{scenario.name}: {len(specs)} runs -> {folder} ({make_executor.description})")
+    with SweepProgress(errors, len(specs)) as progress:
         try:
             report = run_sweep(
                 specs,
                 store,
                 make_executor,
-                max_in_flight=max_in_flight,
                 force=force,
                 timeout_s=timeout,
                 on_record=progress.update,
@@ -216,79 +176,8 @@ def sweep(
         highlight=False,
     )
     for record in report.records.values():
-        if record.status != "ok":
+        if record.status != RunStatus.OK:
             errors.print(f"  {record.status}: run {record.run_id}: {record.error}", highlight=False)
-
-
-def _print_dry_run(specs, store, force: bool) -> None:
-    table = Table(title="would run")
-    for column in ("run id", "dt [s]", "N", "target", "seed", "state"):
-        table.add_column(column)
-    pending = 0
-    for spec in specs:
-        finished = store.finished(spec.run_id) is not None and not force
-        pending += not finished
-        table.add_row(
-            spec.run_id,
-            f"{spec.dt_s:g}",
-            str(spec.horizon),
-            str(spec.target_index),
-            str(spec.seed),
-            "reuse" if finished else "run",
-        )
-    console.print(table)
-    console.print(f"{pending} to run, {len(specs) - pending} to reuse", highlight=False)
-
-
-class _SweepProgress:
-    """A rich progress bar counting done / failed / remaining runs, with an ETA."""
-
-    def __init__(self, total: int):
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-        self.total, self.finished, self.failed = total, 0, 0
-        self._progress = Progress(
-            TextColumn("[bold]sweep"),
-            BarColumn(),
-            TextColumn(
-                "{task.completed}/{task.total} done, {task.fields[failed]} failed, {task.fields[left]} left"
-            ),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=errors,
-            transient=False,
-        )
-        self._task = self._progress.add_task("sweep", total=total, failed=0, left=total)
-
-    def update(self, record, reused: bool) -> None:
-        self.finished += record.status == "ok"
-        self.failed += record.status != "ok"
-        done = self.finished + self.failed
-        self._progress.update(self._task, completed=done, failed=self.failed, left=self.total - done)
-
-    def stop(self):
-        self._progress.stop()
-
-    def __enter__(self):
-        self._progress.start()
-        return self
-
-    def __exit__(self, *exc):
-        self._progress.stop()
-
-
-ResultsArg = Annotated[Path, typer.Argument(help="Results folder of a sweep.", show_default=False)]
-
-
-def _paper_table_of(results: Path) -> int | None:
-    import json
-
-    try:
-        manifest = json.loads((results / "manifest.json").read_text())
-    except (OSError, ValueError):
-        return None
-    return manifest.get("config", {}).get("paper_table")
 
 
 @app.command()
@@ -309,25 +198,9 @@ def table(
 ):
     """Tabulate a sweep in the paper's layout with its numbers beside ours: per (dt, N) cell
     (Tables 1-2), or per trial for waypoint scenarios (Tables 3-4)."""
-    from .report.tables import cell_table, is_waypoint_results, render, trial_table
-    from .store import load_results
+    from .report.tables import sweep_table
 
-    if format not in ("md", "csv", "tex"):
-        raise SeaterBenchError(f"--format: expected md, csv or tex, got {format!r}")
-    runs = load_results(results)
-    waypoint_runs = is_waypoint_results(runs)
-    allowed = (3, 4) if waypoint_runs else (1, 2)
-    kind = "waypoint trial tables" if waypoint_runs else "dt x N tables"
-    if paper is not None and paper not in allowed:
-        raise SeaterBenchError(
-            f"--paper: expected {allowed[0]} or {allowed[1]} for these results (the paper's {kind}), "
-            f"got {paper}"
-        )
-    compare = paper if paper is not None else _paper_table_of(results)
-    if compare not in allowed:
-        compare = None  # a manifest naming a table of the other kind: nothing to put beside
-    cells = (trial_table if waypoint_runs else cell_table)(runs, compare)
-    text = render(cells, format)
+    text = sweep_table(results, format, paper)
     if output is None:
         typer.echo(text, nl=False)
         return
@@ -343,32 +216,10 @@ def plot(
 ):
     """Draw a sweep: paths per cell, pass-rate and error heatmaps, solve-time distributions.
     For waypoint scenarios: planned vs driven paths per cell (the paper's Fig. 3), solve times."""
-    from .report import plots
-    from .report.tables import cell_table, is_waypoint_results
-    from .store import ResultStore, load_results
+    from .report.plots import plot_sweep
 
-    runs = load_results(results)
-    store = ResultStore(results)
-    folder = out or results / "plots"
-    name = str(runs["scenario"].iloc[0]) if len(runs) else results.name
-    waypoint_runs = is_waypoint_results(runs)
-    draw_cell = plots.plot_waypoint_paths if waypoint_runs else plots.plot_cell_paths
-    try:
-        written = (
-            []
-            if waypoint_runs
-            else [plots.plot_heatmaps(cell_table(runs), folder / "heatmaps.png", title=name)]
-        )
-        written.append(
-            plots.plot_solve_times(
-                store, runs, folder / "solve-times.png", title=f"{name}: per-step solve time"
-            )
-        )
-        for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True):
-            written.append(draw_cell(store, cell, folder / f"paths-{plots.cell_label(dt, horizon)}.png"))
-    except OSError as exc:
-        raise SeaterBenchError(f"{folder}: cannot write plots: {exc.strerror}") from None
-    console.print(f"{len(written)} plots in {folder}", highlight=False)
+    written = plot_sweep(results, out)
+    console.print(f"{len(written)} plots in {out or results / 'plots'}", highlight=False)
 
 
 @app.command()
@@ -391,58 +242,21 @@ def check(
     """Regression gate: compare a finished sweep with a baseline, run by run.
 
     Exit 0: no regression; 1: a run regressed or is not comparable; 2: usage or config error."""
-    from .regression import (
-        BaselineMismatch,
-        baseline_frame,
-        compare,
-        load_baseline,
-        load_tolerances,
-        to_markdown,
-    )
-    from .store import atomic_write, load_results
+    from .regression import check as check_sweep
+    from .regression import to_markdown
 
-    current = baseline_frame(load_results(results))
-    tolerances = load_tolerances(results / "manifest.json", baseline.with_suffix(".tolerances.yaml"))
-    old = None
-    if baseline.exists():
-        try:
-            old = load_baseline(baseline)
-        except BaselineMismatch as exc:
-            if not update_baseline:
-                raise SeaterBenchError(f"{exc}; rewrite it with --update-baseline") from None
-            errors.print(f"{exc}; replacing it", highlight=False)
-    elif not update_baseline:
-        raise SeaterBenchError(f"{baseline}: no baseline here (create one with --update-baseline)")
-    comparison = compare(current, old, tolerances) if old is not None else None
-    if comparison is not None:
-        _print_comparison(comparison)
+    outcome = check_sweep(results, baseline, update=update_baseline)
+    if outcome.replaced_old_format:
+        errors.print(f"{outcome.replaced_old_format}; replacing it", highlight=False)
+    if outcome.comparison is not None:
+        print_comparison(console, outcome.comparison)
         if report is not None:
-            text = to_markdown(comparison, f"seater-bench check: {results} against {baseline}")
-            _write_text(report, text, "report")
-    if update_baseline:
-        try:
-            baseline.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write(baseline, lambda f: current.to_csv(f, index=False))
-        except OSError as exc:
-            raise SeaterBenchError(f"{baseline}: cannot write baseline: {exc.strerror}") from None
-        console.print(f"baseline written: {baseline} ({len(current)} runs)", highlight=False)
-        return
-    if comparison.failed:
+            title = f"seater-bench check: {results} against {baseline}"
+            _write_text(report, to_markdown(outcome.comparison, title), "report")
+    if outcome.baseline_written is not None:
+        console.print(f"baseline written: {baseline} ({outcome.baseline_written} runs)", highlight=False)
+    if outcome.failed:
         raise typer.Exit(1)
-
-
-def _print_comparison(comparison) -> None:
-    changed = comparison.rows[comparison.rows["outcome"] != "unchanged"]
-    if not changed.empty:
-        table = Table(title="runs that moved")
-        for column in ("outcome", "run", "cell", "what moved"):
-            table.add_column(column)
-        for row in changed.itertuples():
-            style = {"regressed": "red", "improved": "green"}.get(row.outcome, "yellow")
-            table.add_row(f"[{style}]{row.outcome}[/]", row.run_id, row.cell, row.changes)
-        console.print(table)
-    verdict = "[red]FAIL[/]" if comparison.failed else "[green]PASS[/]"
-    console.print(f"check: {verdict} — {comparison.summary()}")
 
 
 def main():

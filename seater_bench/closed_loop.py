@@ -161,7 +161,6 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
         plan = best_plan(controller, measured, target, obstacles, spec, previous_plan, previous_duals)
         if plan.success:
             previous_duals = plan.duals
-        if plan.success:
             controls = plan.controls
         elif previous_plan is not None:
             controls = shifted(previous_plan)

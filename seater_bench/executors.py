@@ -10,7 +10,9 @@ import multiprocessing.connection
 import os
 import signal
 import threading
+from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from dataclasses import dataclass
 
 from .errors import SeaterBenchError
 
@@ -34,7 +36,20 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
-def local_pool(workers: int | None = None):
+@dataclass(frozen=True)
+class ExecutorFactory:
+    """Makes the executor a sweep fans out over; called again to replace a pool that a dying
+    worker broke. max_in_flight: how many runs the sweep keeps submitted at once."""
+
+    make: Callable[[], Executor]
+    max_in_flight: int | None
+    description: str
+
+    def __call__(self) -> Executor:
+        return self.make()
+
+
+def local_pool(workers: int | None = None) -> ExecutorFactory:
     """A factory of process pools (forkserver where the platform has it, else spawn) whose
     workers ignore SIGINT. Each call builds a fresh pool, so a broken pool can be replaced."""
     methods = multiprocessing.get_all_start_methods()
@@ -44,8 +59,27 @@ def local_pool(workers: int | None = None):
     def make() -> Executor:
         return ProcessPoolExecutor(max_workers=count, mp_context=context, initializer=_init_worker)
 
-    make.workers = count
-    return make
+    return ExecutorFactory(make, count, f"{count} workers")
+
+
+def from_options(
+    executor: str = "local", workers: int | None = None, address: str | None = None
+) -> ExecutorFactory:
+    """The executor of `seater-bench sweep --executor/--workers/--address`, checked: 'local' (a
+    process pool of `workers`, default one per CPU) or 'dask' (the scheduler at `address`, or a
+    loopback LocalCluster of `workers` processes)."""
+    if workers is not None and workers < 1:
+        raise SeaterBenchError("--workers must be >= 1")
+    if executor not in ("local", "dask"):
+        raise SeaterBenchError(f"--executor: expected local or dask, got {executor!r}")
+    if address is not None and executor != "dask":
+        raise SeaterBenchError("--address is the Dask scheduler to use: it needs --executor dask")
+    if address is not None and workers is not None:
+        raise SeaterBenchError(
+            "--workers sizes a local pool or LocalCluster; with --address the "
+            "scheduler's own workers run the sweep: drop one of the two"
+        )
+    return local_pool(workers) if executor == "local" else dask_cluster(address, workers)
 
 
 # --- Dask ----------------------------------------------------------------------------------------
@@ -53,7 +87,7 @@ def local_pool(workers: int | None = None):
 DASK_INSTALL_HINT = "pip install 'seater-bench[dask]'"
 
 
-def dask_cluster(address: str | None = None, workers: int | None = None):
+def dask_cluster(address: str | None = None, workers: int | None = None) -> ExecutorFactory:
     """A factory of executors that run on a Dask cluster: the scheduler at `address`
     (e.g. tcp://host:8786), or else a fresh LocalCluster of `workers` processes on loopback.
 
@@ -97,8 +131,10 @@ def dask_cluster(address: str | None = None, workers: int | None = None):
         )
         return DaskExecutor(Client(cluster), cluster)
 
-    make.workers = None if address is not None else count
-    return make
+    # Dask queues tasks on its scheduler and hands them to workers as threads free up (and a
+    # cluster can grow or shrink), so the whole sweep is submitted at once (max_in_flight None).
+    where = f"Dask scheduler {address}" if address else f"Dask LocalCluster, {count} workers"
+    return ExecutorFactory(make, None, where)
 
 
 def dask_setup(worker) -> None:

@@ -1,4 +1,5 @@
-"""Every metric of a run and the pass/fail rule, each defined once (formulas also in README).
+"""Every metric of a run and the pass/fail rule, each defined once (formulas also in docs/metrics.md;
+name, unit, direction and tolerance of each in metric_registry.METRICS).
 
 Notation: p_k = (x_k, y_k) true position at sample k, theta_k true heading, (x^r, y^r, theta^r)
 the target (of a waypoint run: the last waypoint), wrap(.) to (-pi, pi], t_k^solve the wall-clock
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .metric_registry import METRICS, TIMING_METRICS  # noqa: F401 - re-exported: the registry
 from .spec import RunSpec
 from .vehicle import wrap_angle
 
@@ -98,17 +100,6 @@ def timing_stats(solve_times: np.ndarray) -> dict[str, float]:
         "solve_time_median_s": float(np.median(solve_times)),
         "solve_time_p95_s": float(np.percentile(solve_times, 95)),
     }
-
-
-# Metrics that depend on wall-clock time; everything else is deterministic for a spec.
-TIMING_METRICS = (
-    "wall_time_s",
-    "solve_time_total_s",
-    "solve_time_max_s",
-    "solve_time_median_s",
-    "solve_time_p95_s",
-    "solver_build_time_s",
-)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ Per matched run:
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,18 +27,15 @@ import yaml
 from pydantic import ValidationError
 
 from .errors import SeaterBenchError
+from .metric_registry import EXACT_METRICS, GATED_METRICS
+from .report.text import markdown_table
 from .schema import RegressionTolerances
+from .status import RunStatus
+from .store import ResultStore, atomic_write, load_results
 
-# Metric -> +1 if larger is better, -1 if smaller is better.
-DIRECTIONS = {
-    "position_error_m": -1,
-    "rotation_error_rad": -1,
-    "min_clearance_m": +1,
-    "min_obstacle_distance_m": +1,
-    "steps": -1,
-    "solver_failures": -1,
-}
-EXACT = {"reached": +1, "passed": +1}  # booleans: True is better
+# Metric -> +1 if larger is better, -1 if smaller is better (compared within a tolerance).
+DIRECTIONS = {metric.name: metric.direction for metric in GATED_METRICS}
+EXACT = {name: +1 for name in EXACT_METRICS}  # booleans: True is better
 BASELINE_COLUMNS = [
     "case_id",
     "run_id",
@@ -92,13 +88,10 @@ def load_baseline(path: Path) -> pd.DataFrame:
     return baseline
 
 
-def load_tolerances(manifest: Path, override: Path) -> RegressionTolerances:
+def load_tolerances(store: ResultStore, override: Path) -> RegressionTolerances:
     """The scenario's `regression` tolerances as recorded in the sweep's manifest, overridden per
     metric by the YAML file `override` (e.g. ci.tolerances.yaml beside the baseline) if it exists."""
-    try:
-        values = dict(json.loads(manifest.read_text()).get("config", {}).get("regression", {}))
-    except (OSError, ValueError):
-        values = {}
+    values = dict(store.manifest().get("config", {}).get("regression", {}))
     if override.exists():
         try:
             values.update(yaml.safe_load(override.read_text()) or {})
@@ -137,11 +130,11 @@ def _as_bool(value) -> bool:
 
 def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[str, list[str]]:
     """Outcome of one run against its baseline and the list of what moved."""
-    if current["status"] != "ok":
-        if baseline["status"] == "ok":
+    if current["status"] != RunStatus.OK:
+        if baseline["status"] == RunStatus.OK:
             return REGRESSED, [f"status ok -> {current['status']}"]
         return UNCHANGED, []
-    if baseline["status"] != "ok":
+    if baseline["status"] != RunStatus.OK:
         return IMPROVED, [f"status {baseline['status']} -> ok"]
     worse, better = [], []
     for metric, direction in DIRECTIONS.items():
@@ -187,9 +180,53 @@ def to_markdown(comparison: Comparison, title: str) -> str:
     lines = [f"## {title}", "", f"**{'FAIL' if comparison.failed else 'PASS'}**: {comparison.summary()}.", ""]
     changed = comparison.rows[comparison.rows["outcome"] != UNCHANGED]
     if not changed.empty:
-        lines += ["| outcome | run | cell | what moved |", "|---|---|---|---|"]
-        lines += [
-            f"| {r.outcome} | `{r.run_id}` | {r.cell} | {r.changes or '—'} |" for r in changed.itertuples()
-        ]
+        body = [(r.outcome, f"`{r.run_id}`", r.cell, r.changes or "—") for r in changed.itertuples()]
+        lines += markdown_table(("outcome", "run", "cell", "what moved"), body)
         lines.append("")
     return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class CheckOutcome:
+    """What `check` found: the comparison (None when there was no baseline to compare with, or
+    one of an older format being replaced) and, with update, how many runs the baseline got."""
+
+    comparison: Comparison | None
+    baseline_written: int | None = None
+    replaced_old_format: str = ""
+
+    @property
+    def failed(self) -> bool:
+        """A regression or a run that is not comparable (never after an update)."""
+        return self.baseline_written is None and self.comparison is not None and self.comparison.failed
+
+
+def check(results: str | Path, baseline: str | Path, *, update: bool = False) -> CheckOutcome:
+    """The regression gate: the sweep in `results` against the baseline CSV `baseline`.
+
+    Tolerances are the scenario's (from the manifest), overridden by `<baseline>.tolerances.yaml`
+    if present. update=True writes the baseline from these results (after comparing with the old
+    one if it is readable). Raises SeaterBenchError for a missing or malformed input."""
+    results, baseline = Path(results), Path(baseline)
+    store = ResultStore(results, create=False)
+    current = baseline_frame(load_results(results))
+    tolerances = load_tolerances(store, baseline.with_suffix(".tolerances.yaml"))
+    old, replaced = None, ""
+    if baseline.exists():
+        try:
+            old = load_baseline(baseline)
+        except BaselineMismatch as exc:
+            if not update:
+                raise SeaterBenchError(f"{exc}; rewrite it with --update-baseline") from None
+            replaced = str(exc)
+    elif not update:
+        raise SeaterBenchError(f"{baseline}: no baseline here (create one with --update-baseline)")
+    comparison = compare(current, old, tolerances) if old is not None else None
+    if not update:
+        return CheckOutcome(comparison)
+    try:
+        baseline.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(baseline, lambda f: current.to_csv(f, index=False))
+    except OSError as exc:
+        raise SeaterBenchError(f"{baseline}: cannot write baseline: {exc.strerror}") from None
+    return CheckOutcome(comparison, len(current), replaced)

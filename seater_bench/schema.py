@@ -11,8 +11,10 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 from pydantic_core import PydanticCustomError
+
+from .metric_registry import GATED_METRICS
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -246,17 +248,18 @@ class Tolerance(Frozen):
     rel: NonNegativeFloat = 0.0
 
 
-class RegressionTolerances(Frozen):
-    """Per-metric tolerances of the regression gate (`seater-bench check`). `reached` and the
-    pass/fail verdict are compared exactly. Defaults: tight enough that a changed weight or
-    obstacle shows, loose enough for another BLAS or CPU (IPOPT's own tolerance is 1e-8)."""
-
-    position_error_m: Tolerance = Tolerance(abs=1e-3, rel=1e-3)
-    rotation_error_rad: Tolerance = Tolerance(abs=1e-3, rel=1e-3)
-    min_clearance_m: Tolerance = Tolerance(abs=1e-3)
-    min_obstacle_distance_m: Tolerance = Tolerance(abs=1e-3)
-    steps: Tolerance = Tolerance(abs=2)
-    solver_failures: Tolerance = Tolerance(abs=1)
+# Per-metric tolerances of the regression gate (`seater-bench check`): one field per gated metric
+# of the registry, with its default. `reached` and the pass/fail verdict are compared exactly.
+# Defaults: tight enough that a changed weight or obstacle shows, loose enough for another BLAS or
+# CPU (IPOPT's own tolerance is 1e-8).
+RegressionTolerances = create_model(
+    "RegressionTolerances",
+    __base__=Frozen,
+    **{
+        metric.name: (Tolerance, Tolerance(abs=metric.tolerance[0], rel=metric.tolerance[1]))
+        for metric in GATED_METRICS
+    },
+)
 
 
 class Scenario(Frozen):

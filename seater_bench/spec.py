@@ -13,7 +13,7 @@ import math
 from collections.abc import Iterator
 from typing import Annotated
 
-from pydantic import Field
+from pydantic import Field, ValidationError
 
 from .errors import SeaterBenchError
 from .schema import (
@@ -54,7 +54,7 @@ class RunSpec(Frozen):
     safety_margin_m: float
     control_noise_rel: float
     localisation_sigma_m: float
-    seed: int
+    seed: Annotated[int, Field(ge=0)]
     plant: Plant
     stop: Stop
     thresholds: Thresholds
@@ -139,15 +139,20 @@ def run_spec(
             f"{len(goals)} target(s), numbered from 0"
         )
     common = scenario.model_dump(exclude=_STUDY_FIELDS)
-    return RunSpec(
-        scenario=scenario.name,
-        dt_s=dt_s,
-        horizon=horizon,
-        target_index=target_index,
-        target=goals[target_index],
-        waypoints=tuple(scenario.waypoints or ()),
-        control_noise_rel=scenario.noise.control_rel,
-        localisation_sigma_m=scenario.noise.localisation_sigma_m,
-        seed=seed,
-        **{**common, **({} if obstacles is None else {"obstacles": obstacles})},
-    )
+    try:
+        return RunSpec(
+            scenario=scenario.name,
+            dt_s=dt_s,
+            horizon=horizon,
+            target_index=target_index,
+            target=goals[target_index],
+            waypoints=tuple(scenario.waypoints or ()),
+            control_noise_rel=scenario.noise.control_rel,
+            localisation_sigma_m=scenario.noise.localisation_sigma_m,
+            seed=seed,
+            **{**common, **({} if obstacles is None else {"obstacles": obstacles})},
+        )
+    except ValidationError as exc:  # a dt, N or seed given outside the scenario file
+        error = exc.errors()[0]
+        where = ".".join(str(p) for p in error["loc"])
+        raise SeaterBenchError(f"{where}: {error['msg']}, got {error.get('input')!r}") from None

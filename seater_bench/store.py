@@ -24,16 +24,15 @@ import pandas as pd
 
 from .errors import SeaterBenchError
 from .spec import RunSpec
-
-OK, ERROR, CRASHED, TIMEOUT = "ok", "error", "crashed", "timeout"
+from .status import RunStatus
 
 
 @dataclass
 class RunRecord:
-    """What a sweep keeps of one run. Only status 'ok' counts as a finished, reusable result."""
+    """What a sweep keeps of one run. Only RunStatus.OK counts as a finished, reusable result."""
 
     run_id: str
-    status: str
+    status: RunStatus
     spec: dict
     metrics: dict = field(default_factory=dict)
     error: str = ""
@@ -85,10 +84,15 @@ def atomic_write(path: Path, write) -> None:
 class ResultStore:
     """A results folder (created on first use); see the module docstring for its layout."""
 
-    def __init__(self, folder: str | Path):
+    def __init__(self, folder: str | Path, create: bool = True):
+        """create=False opens an existing folder for reading (tables, plots, the gate)."""
         self.folder = Path(folder)
         self.runs_dir = self.folder / "runs"
         self.trajectories_dir = self.folder / "trajectories"
+        if not create:
+            if not self.folder.is_dir():
+                raise SeaterBenchError(f"{self.folder}: no results folder here")
+            return
         try:
             self.runs_dir.mkdir(parents=True, exist_ok=True)
             self.trajectories_dir.mkdir(parents=True, exist_ok=True)
@@ -128,12 +132,14 @@ class ResultStore:
         except (OSError, json.JSONDecodeError):
             return None  # unreadable: treated as missing, so the run is done again
         metrics = {k: float(v) if v in ("inf", "-inf", "nan") else v for k, v in data["metrics"].items()}
-        return RunRecord(data["run_id"], data["status"], data["spec"], metrics, data.get("error", ""))
+        return RunRecord(
+            data["run_id"], RunStatus(data["status"]), data["spec"], metrics, data.get("error", "")
+        )
 
     def finished(self, run_id: str) -> RunRecord | None:
         """The record of a run that finished ok and whose trajectory is on disk, else None."""
         record = self.load(run_id)
-        if record is None or record.status != OK or not self.trajectory_path(run_id).exists():
+        if record is None or record.status != RunStatus.OK or not self.trajectory_path(run_id).exists():
             return None
         return record
 
@@ -150,6 +156,19 @@ class ResultStore:
         path = self.folder / "runs.csv"
         atomic_write(path, lambda f: frame.to_csv(f, index=False))
         return path
+
+    def manifest(self) -> dict:
+        """The sweep's manifest.json ({} if there is none or it cannot be read)."""
+        try:
+            manifest = json.loads((self.folder / "manifest.json").read_text())
+        except (OSError, ValueError):
+            return {}
+        return manifest if isinstance(manifest, dict) else {}
+
+    @property
+    def paper_table(self) -> int | None:
+        """The paper table the swept scenario reproduces (its `paper_table`), if any."""
+        return self.manifest().get("config", {}).get("paper_table")
 
     def write_manifest(self, manifest: dict) -> Path:
         path = self.folder / "manifest.json"

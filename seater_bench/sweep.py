@@ -25,7 +25,8 @@ from pathlib import Path
 from .closed_loop import RunTimeout, simulate
 from .executors import default_workers, local_pool
 from .spec import RunSpec
-from .store import CRASHED, ERROR, OK, TIMEOUT, ResultStore, RunRecord, machine_info
+from .status import RunStatus
+from .store import ResultStore, RunRecord, machine_info
 
 
 @dataclass
@@ -38,7 +39,7 @@ class SweepReport:
     records: dict[str, RunRecord] = field(default_factory=dict)
 
 
-def failed_record(spec: RunSpec, status: str, message: str) -> RunRecord:
+def failed_record(spec: RunSpec, status: RunStatus, message: str) -> RunRecord:
     """The record of a run that produced no result (error, crashed, timeout)."""
     return RunRecord(spec.run_id, status, spec.model_dump(mode="json"), error=message)
 
@@ -48,15 +49,15 @@ def execute(spec: RunSpec, timeout_s: float | None = None) -> tuple[RunRecord, d
     try:
         result = simulate(spec, timeout_s=timeout_s)
     except RunTimeout as exc:
-        return failed_record(spec, TIMEOUT, str(exc)), None
+        return failed_record(spec, RunStatus.TIMEOUT, str(exc)), None
     except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        return failed_record(spec, ERROR, detail), None
+        return failed_record(spec, RunStatus.ERROR, detail), None
     metrics, spec_data = result.metrics, spec.model_dump(mode="json")
     if metrics["steps"] > 0 and metrics["solver_failures"] == metrics["steps"]:
         message = f"the solver failed in all {metrics['steps']} steps"
-        return RunRecord(spec.run_id, ERROR, spec_data, metrics, message), None
-    return RunRecord(spec.run_id, OK, spec_data, metrics), result.trajectory.as_arrays()
+        return RunRecord(spec.run_id, RunStatus.ERROR, spec_data, metrics, message), None
+    return RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics), result.trajectory.as_arrays()
 
 
 def cost_estimate(spec: RunSpec) -> float:
@@ -84,8 +85,9 @@ def run_sweep(
 
     store: a ResultStore or the path of a results folder.
     make_executor: a zero-argument callable returning a concurrent.futures.Executor (called
-    again to replace a pool that a dying worker broke); default: a local process pool with one
-    worker per CPU. max_in_flight: runs submitted at once; default: the pool's worker count.
+    again to replace a pool that a dying worker broke), such as an executors.ExecutorFactory;
+    default: a local process pool with one worker per CPU. max_in_flight: runs submitted at
+    once; default: the factory's max_in_flight (the pool's worker count; all runs on Dask).
     on_record(record, reused) is called
     for every run as it is settled. KeyboardInterrupt stops the sweep, keeps what finished and
     is re-raised after runs.csv and the manifest are written.
@@ -93,7 +95,9 @@ def run_sweep(
     if not isinstance(store, ResultStore):
         store = ResultStore(store)
     make_executor = make_executor or local_pool()
-    max_in_flight = max_in_flight or getattr(make_executor, "workers", default_workers())
+    if max_in_flight is None:
+        factory_limit = getattr(make_executor, "max_in_flight", default_workers())
+        max_in_flight = factory_limit or len(specs)  # None: the executor queues them all itself
     report = SweepReport(total=len(specs))
     unique = list({spec.run_id: spec for spec in specs}.values())
     todo = []
@@ -146,7 +150,7 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
         store.save(record, trajectory)
         report.records[record.run_id] = record
         report.computed += 1
-        report.failed += record.status != OK
+        report.failed += record.status != RunStatus.OK
         if on_record:
             on_record(record, False)
 
@@ -170,9 +174,9 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                         lost.append(spec)  # this run or a neighbour killed the worker
                     elif _is_worker_death(exc):
                         message = f"the worker process died while running it ({type(exc).__name__})"
-                        settle(failed_record(spec, CRASHED, message), None)
+                        settle(failed_record(spec, RunStatus.CRASHED, message), None)
                     else:
-                        settle(failed_record(spec, ERROR, repr(exc)), None)
+                        settle(failed_record(spec, RunStatus.ERROR, repr(exc)), None)
                     continue
                 settle(record, trajectory)
             if pool_broken:

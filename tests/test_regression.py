@@ -175,9 +175,10 @@ def test_update_baseline_says_what_changed(ci_baseline, weights_results, tmp_pat
 def test_tolerances_from_manifest_and_override(tmp_path):
     from seater_bench import SeaterBenchError
     from seater_bench.regression import load_tolerances
+    from seater_bench.store import ResultStore
 
-    manifest = tmp_path / "manifest.json"
-    manifest.write_text('{"config": {"regression": {"steps": {"abs": 3}}}}')
+    (tmp_path / "manifest.json").write_text('{"config": {"regression": {"steps": {"abs": 3}}}}')
+    manifest = ResultStore(tmp_path, create=False)
     override = tmp_path / "ci.tolerances.yaml"
     assert load_tolerances(manifest, override).steps.abs == 3
     override.write_text("position_error_m: {abs: 0.05}\n")

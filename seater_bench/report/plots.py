@@ -322,3 +322,33 @@ def _save(fig, path: str | Path) -> Path:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def plot_sweep(results: str | Path, out: str | Path | None = None) -> list[Path]:
+    """Every plot of a sweep's results folder, into `out` (default RESULTS/plots): per (dt, N)
+    cell its paths (Fig. 1 style; for waypoint runs planned vs driven, Fig. 3), the pass-rate and
+    error heatmaps over dt x N (not for waypoint runs), and the per-step solve-time distributions.
+    Returns the files written; raises SeaterBenchError if the folder cannot be written."""
+    from ..errors import SeaterBenchError
+    from ..store import ResultStore, load_results
+    from .tables import cell_table, is_waypoint_results
+
+    results = Path(results)
+    runs = load_results(results)
+    store = ResultStore(results, create=False)
+    folder = Path(out) if out is not None else results / "plots"
+    name = str(runs["scenario"].iloc[0]) if len(runs) else results.name
+    waypoint_runs = is_waypoint_results(runs)
+    draw_cell = plot_waypoint_paths if waypoint_runs else plot_cell_paths
+    try:
+        written = (
+            [] if waypoint_runs else [plot_heatmaps(cell_table(runs), folder / "heatmaps.png", title=name)]
+        )
+        written.append(
+            plot_solve_times(store, runs, folder / "solve-times.png", title=f"{name}: per-step solve time")
+        )
+        for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True):
+            written.append(draw_cell(store, cell, folder / f"paths-{cell_label(dt, horizon)}.png"))
+    except OSError as exc:
+        raise SeaterBenchError(f"{folder}: cannot write plots: {exc.strerror}") from None
+    return written

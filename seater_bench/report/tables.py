@@ -17,17 +17,19 @@ from collections import Counter
 
 import pandas as pd
 
+from ..metric_registry import BY_NAME
+from ..status import RunStatus
 from .paper import paper_cells
 from .paper import paper_table as paper_numbers
+from .text import latex_table, markdown_table
 
 CELL_PASS_RATE = 0.5
 
-# The paper's columns and the run metric we report under each (see README, "Metrics").
+# The paper's columns of Tables 1-2: column of the paper's CSV -> (its label, the run metric we
+# report under it), from the metric registry.
 PAPER_COLUMNS = {
-    "total_time_s": ("Total Time Iteration (s)", "wall_time_s"),
-    "max_time_s": ("Max Time Iteration (s)", "solve_time_max_s"),
-    "position_error_m": ("Euclidean Position Error (m)", "position_error_m"),
-    "rotation_error_rad": ("Rotation Error (rad)", "rotation_error_rad"),
+    BY_NAME[name].paper_key: (BY_NAME[name].paper_column, name)
+    for name in ("wall_time_s", "solve_time_max_s", "position_error_m", "rotation_error_rad")
 }
 
 
@@ -40,7 +42,7 @@ def cell_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFra
     """One row per (dt_s, horizon): our aggregates, pass rate, verdict; the paper's if given."""
     rows = []
     for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True):
-        ok = cell[cell["status"] == "ok"]
+        ok = cell[cell["status"] == RunStatus.OK]
         passed = ok["passed"].astype(bool)
         row = {"dt_s": dt, "horizon": horizon, "runs": len(cell), "failed_runs": len(cell) - len(ok)}
         for column, (_, metric) in PAPER_COLUMNS.items():
@@ -52,7 +54,7 @@ def cell_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFra
         row["pass_rate"] = passed.sum() / len(cell)
         row["verdict"] = "PASS" if row["pass_rate"] >= CELL_PASS_RATE else "FAIL"
         failures = list(ok.loc[~passed, "fail_reasons"]) + [
-            "run_" + s for s in cell.loc[cell["status"] != "ok", "status"]
+            "run_" + s for s in cell.loc[cell["status"] != RunStatus.OK, "status"]
         ]
         row["failed_thresholds"] = _reason_counts(pd.Series(failures, dtype=str)) if failures else ""
         rows.append(row)
@@ -103,9 +105,7 @@ def _display_rows(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
 
 
 def to_markdown(table: pd.DataFrame) -> str:
-    header, body = _display_rows(table)
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(cells) + " |" for cells in body]
+    lines = markdown_table(*_display_rows(table))
     if "verdicts_agree" in table:
         known = table["verdicts_agree"].dropna()
         lines.append("")
@@ -114,18 +114,7 @@ def to_markdown(table: pd.DataFrame) -> str:
 
 
 def to_latex(table: pd.DataFrame) -> str:
-    header, body = _display_rows(table)
-
-    def escape(text: str) -> str:
-        for plain, latex in (("%", r"\%"), ("±", r"$\pm$"), ("ΔT", r"$\Delta T$"), ("—", "--"), ("_", r"\_")):
-            text = text.replace(plain, latex)
-        return text
-
-    lines = [r"\begin{tabular}{" + "l" * len(header) + "}", r"\hline"]
-    lines.append(" & ".join(escape(h) for h in header) + r" \\ \hline")
-    lines += [" & ".join(escape(c) for c in cells) + r" \\" for cells in body]
-    lines += [r"\hline", r"\end{tabular}"]
-    return "\n".join(lines) + "\n"
+    return latex_table(*_display_rows(table)) + "\n"
 
 
 def render(table: pd.DataFrame, fmt: str) -> str:
@@ -145,11 +134,14 @@ def render(table: pd.DataFrame, fmt: str) -> str:
 
 # The paper's columns of Tables 3-4 and the run metric under each (see README, "Metrics").
 TRIAL_COLUMNS = {
-    "position_error_m": "Euclidean Position Error (m)",
-    "rotation_error_rad": "Rotation Error (rad)",
-    "max_trajectory_error_m": "Maximum Trajectory Error (m)",
-    "avg_trajectory_error_m": "Average Trajectory Error (m)",
-    "min_obstacle_distance_m": "Minimum Euclidean Obstacle (m)",
+    name: BY_NAME[name].paper_column
+    for name in (
+        "position_error_m",
+        "rotation_error_rad",
+        "max_trajectory_error_m",
+        "avg_trajectory_error_m",
+        "min_obstacle_distance_m",
+    )
 }
 # Ours only: body clearance, simulated time, odometry drift (physics plants), waypoints reached.
 TRIAL_EXTRAS = {
@@ -169,7 +161,10 @@ def is_waypoint_results(runs: pd.DataFrame) -> bool:
 def trial_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFrame:
     """Per (dt, N): one row per trial, then 'average' (mean over ok trials), 'minimum' (min over
     ok trials) and, with a paper table, 'ours / paper' (our average over the paper's average)."""
-    has_obstacles = "min_obstacle_distance_m" in runs and np_isfinite(runs["min_obstacle_distance_m"]).any()
+    has_obstacles = (
+        "min_obstacle_distance_m" in runs
+        and (pd.to_numeric(runs["min_obstacle_distance_m"], errors="coerce").abs() < float("inf")).any()
+    )
     columns = [c for c in TRIAL_COLUMNS if c != "min_obstacle_distance_m" or has_obstacles]
     extras = [c for c in TRIAL_EXTRAS if c in runs and (c != "min_clearance_m" or has_obstacles)]
     paper = None
@@ -178,14 +173,16 @@ def trial_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFr
     rows = []
     for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True):
         cell = cell.sort_values("seed")
-        ok = cell[cell["status"] == "ok"]
+        ok = cell[cell["status"] == RunStatus.OK]
         base = {"scenario": cell["scenario"].iloc[0], "dt_s": dt, "horizon": horizon}
         for number, (_, run) in enumerate(cell.iterrows(), start=1):
             row = {**base, "trial": str(number), "seed": run["seed"], "status": run["status"]}
             for column in columns + extras:
-                row[column] = run[column] if run["status"] == "ok" else float("nan")
-            row["passed"] = bool(run["passed"]) if run["status"] == "ok" else False
-            row["fail_reasons"] = run["fail_reasons"] if run["status"] == "ok" else "run_" + run["status"]
+                row[column] = run[column] if run["status"] == RunStatus.OK else float("nan")
+            row["passed"] = bool(run["passed"]) if run["status"] == RunStatus.OK else False
+            row["fail_reasons"] = (
+                run["fail_reasons"] if run["status"] == RunStatus.OK else "run_" + run["status"]
+            )
             rows.append(row)
         average = {c: ok[c].mean() for c in columns + extras}
         passed = int(ok["passed"].astype(bool).sum())
@@ -213,10 +210,6 @@ def trial_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFr
                 "average", "min_obstacle_distance_m"
             ]
     return table
-
-
-def np_isfinite(series: pd.Series) -> pd.Series:
-    return pd.to_numeric(series, errors="coerce").map(lambda v: pd.notna(v) and abs(v) != float("inf"))
 
 
 def _trial_display(cell: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
@@ -268,9 +261,7 @@ def trial_markdown(table: pd.DataFrame) -> str:
         header, body = _trial_display(cell)
         lines.append(f"**{cell['scenario'].iloc[0]}**: ΔT = {dt:g} s, N = {horizon:g}")
         lines.append("")
-        lines.append("| " + " | ".join(header) + " |")
-        lines.append("|" + "---|" * len(header))
-        lines += ["| " + " | ".join(cells) + " |" for cells in body]
+        lines += markdown_table(header, body)
         lines.append("")
     if "paper_min_obstacle_distance_m" in table:
         lines.append(
@@ -286,30 +277,32 @@ def trial_markdown(table: pd.DataFrame) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-_TRIAL_LATEX = (
-    ("%", r"\%"),
-    ("±", r"$\pm$"),
-    ("ΔT", r"$\Delta T$"),
-    ("—", "--"),
-    ("_", r"\_"),
-    ("×", r"$\times$"),
-    ("†", r"$^\dagger$"),
-)
-
-
-def _latex_escape(text: str) -> str:
-    for plain, latex in _TRIAL_LATEX:
-        text = text.replace(plain, latex)
-    return text
-
-
 def trial_latex(table: pd.DataFrame) -> str:
     blocks = []
     for _, cell in table.groupby(["dt_s", "horizon"], sort=True):
-        header, body = _trial_display(cell)
-        lines = [r"\begin{tabular}{" + "l" * len(header) + "}", r"\hline"]
-        lines.append(" & ".join(_latex_escape(h) for h in header) + r" \\ \hline")
-        lines += [" & ".join(_latex_escape(c) for c in cells) + r" \\" for cells in body]
-        lines += [r"\hline", r"\end{tabular}"]
-        blocks.append("\n".join(lines))
+        blocks.append(latex_table(*_trial_display(cell)))
     return "\n\n".join(blocks) + "\n"
+
+
+def sweep_table(results, fmt: str = "md", paper: int | None = None) -> str:
+    """The table of a sweep's results folder as text ('md', 'csv' or 'tex'): per (dt, N) cell
+    (Tables 1-2) or per trial for waypoint runs (Tables 3-4), with the paper's numbers beside ours
+    for `paper` (default: the scenario's paper_table, if it is a table of the same kind)."""
+    from ..errors import SeaterBenchError
+    from ..store import ResultStore, load_results
+
+    if fmt not in ("md", "csv", "tex"):
+        raise SeaterBenchError(f"--format: expected md, csv or tex, got {fmt!r}")
+    runs = load_results(results)
+    waypoint_runs = is_waypoint_results(runs)
+    allowed = (3, 4) if waypoint_runs else (1, 2)
+    if paper is not None and paper not in allowed:
+        kind = "waypoint trial tables" if waypoint_runs else "dt x N tables"
+        raise SeaterBenchError(
+            f"--paper: expected {allowed[0]} or {allowed[1]} for these results (the paper's {kind}), "
+            f"got {paper}"
+        )
+    compare = paper if paper is not None else ResultStore(results, create=False).paper_table
+    if compare not in allowed:
+        compare = None  # a manifest naming a table of the other kind: nothing to put beside
+    return render((trial_table if waypoint_runs else cell_table)(runs, compare), fmt)

@@ -1,0 +1,123 @@
+"""What each run metric is: name, unit, meaning, which way is better, the regression gate's
+default tolerance, and the paper's column it is reported under.
+
+Data only, at the bottom of the import graph, so the schema (the gate's default tolerances), the
+gate itself, the tables and the docs all read this one list. How each metric is computed lives in
+metrics.py; its formula is in that function's docstring and in docs/metrics.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SMALLER_IS_BETTER, NEITHER, LARGER_IS_BETTER = -1, 0, +1
+
+
+@dataclass(frozen=True)
+class Metric:
+    name: str
+    unit: str
+    meaning: str
+    direction: int = NEITHER
+    # (abs, rel): the regression gate's default; a metric without one is not compared by value.
+    tolerance: tuple[float, float] | None = None
+    # Compared exactly by the gate (booleans: True is better).
+    exact: bool = False
+    # The paper's column label and the column of the shipped paper_data CSV, where it has one.
+    paper_column: str | None = None
+    paper_key: str | None = None
+    # Depends on wall-clock time: varies between identical runs (never gated by value).
+    timing: bool = False
+
+
+METRICS: tuple[Metric, ...] = (
+    Metric(
+        "position_error_m",
+        "m",
+        "distance of the true final position to the target",
+        SMALLER_IS_BETTER,
+        (1e-3, 1e-3),
+        paper_column="Euclidean Position Error (m)",
+        paper_key="position_error_m",
+    ),
+    Metric(
+        "rotation_error_rad",
+        "rad",
+        "wrapped heading error of the true final pose",
+        SMALLER_IS_BETTER,
+        (1e-3, 1e-3),
+        paper_column="Rotation Error (rad)",
+        paper_key="rotation_error_rad",
+    ),
+    Metric("reached", "", "the goal tolerances were met before max_time_s", LARGER_IS_BETTER, exact=True),
+    Metric("steps", "", "control steps taken (solver calls)", SMALLER_IS_BETTER, (2, 0)),
+    Metric("sim_time_s", "s", "simulated time: steps x dt"),
+    Metric("time_to_goal_s", "s", "simulated time until the goal was reached (NaN if never)"),
+    Metric("solver_failures", "", "steps whose solve did not succeed", SMALLER_IS_BETTER, (1, 0)),
+    Metric("solver_iterations_total", "", "solver iterations summed over the run"),
+    Metric(
+        "min_clearance_m",
+        "m",
+        "least body clearance to any obstacle along the continuous path (< 0: collision)",
+        LARGER_IS_BETTER,
+        (1e-3, 0),
+    ),
+    Metric(
+        "min_obstacle_distance_m",
+        "m",
+        "least centre-to-centre distance to any obstacle along the path",
+        LARGER_IS_BETTER,
+        (1e-3, 0),
+        paper_column="Minimum Euclidean Obstacle (m)",
+        paper_key="min_obstacle_distance_m",
+    ),
+    Metric(
+        "wall_time_s",
+        "s",
+        "wall-clock time of the whole closed loop",
+        paper_column="Total Time Iteration (s)",
+        paper_key="total_time_s",
+        timing=True,
+    ),
+    Metric("solve_time_total_s", "s", "solve times summed over the run", timing=True),
+    Metric(
+        "solve_time_max_s",
+        "s",
+        "slowest solve (wall clock)",
+        paper_column="Max Time Iteration (s)",
+        paper_key="max_time_s",
+        timing=True,
+    ),
+    Metric("solve_time_median_s", "s", "median solve time (wall clock)", timing=True),
+    Metric("solve_time_p95_s", "s", "95th percentile of the solve times (wall clock)", timing=True),
+    Metric("solver_build_time_s", "s", "time to build the solver, if this run built it", timing=True),
+    Metric(
+        "max_trajectory_error_m",
+        "m",
+        "largest distance of a true sample to the planned path (waypoint runs)",
+        SMALLER_IS_BETTER,
+        paper_column="Maximum Trajectory Error (m)",
+        paper_key="max_trajectory_error_m",
+    ),
+    Metric(
+        "avg_trajectory_error_m",
+        "m",
+        "mean distance of the true samples to the planned path (waypoint runs)",
+        SMALLER_IS_BETTER,
+        paper_column="Average Trajectory Error (m)",
+        paper_key="avg_trajectory_error_m",
+    ),
+    Metric("waypoints_reached", "", "waypoints passed, plus the goal if reached (waypoint runs)"),
+    Metric("odometry_drift_final_m", "m", "odometry-to-true position distance at the end (physics plants)"),
+    Metric("odometry_drift_max_m", "m", "largest odometry position drift over the run (physics plants)"),
+    Metric("odometry_heading_drift_rad", "rad", "odometry heading drift at the end (physics plants)"),
+    Metric("passed", "", "every enabled threshold holds (metrics.verdict)", LARGER_IS_BETTER, exact=True),
+    Metric("fail_reasons", "", "the thresholds that failed, ';'-separated"),
+)
+
+BY_NAME: dict[str, Metric] = {metric.name: metric for metric in METRICS}
+# Metrics that depend on wall-clock time; everything else is deterministic for a spec.
+TIMING_METRICS: tuple[str, ...] = tuple(m.name for m in METRICS if m.timing)
+# Compared by value in the regression gate, with a default tolerance each.
+GATED_METRICS: tuple[Metric, ...] = tuple(m for m in METRICS if m.tolerance is not None)
+EXACT_METRICS: tuple[str, ...] = tuple(m.name for m in METRICS if m.exact)
