@@ -15,11 +15,31 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from .errors import SeaterBenchError
-from .schema import Obstacle, Scenario
+from .schema import MAX_RUNS, MAX_STEPS, Obstacle, Scenario
+from .spec import count_runs
+
+# A scenario is a few hundred values; aliases could make a small file expand to billions.
+MAX_YAML_VALUES = 100_000
+MAX_FILE_BYTES = 10_000_000
+
+
+def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
+    """How many values the node stands for once its aliases are expanded (memoised: linear time)."""
+    if id(node) not in sizes:
+        sizes[id(node)] = 1  # guards against a recursive alias
+        if isinstance(node, yaml.MappingNode):
+            children = [child for pair in node.value for child in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = node.value
+        else:
+            children = []
+        sizes[id(node)] = 1 + sum(_expanded_size(child, sizes) for child in children)
+    return sizes[id(node)]
 
 
 def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> dict[tuple, int]:
-    """Map every key path in a composed YAML tree to its 1-based line; reject duplicate keys."""
+    """Map every key path in a composed YAML tree to its 1-based line; reject duplicate keys.
+    Call only on a tree whose expanded size is bounded (_expanded_size)."""
     lines = {} if lines is None else lines
     lines.setdefault(path, node.start_mark.line + 1)
     if isinstance(node, yaml.MappingNode):
@@ -29,7 +49,11 @@ def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> 
             if key in seen:
                 raise _DuplicateKey(path + (key,), key_node.start_mark.line + 1)
             seen.add(key)
-            lines[path + (key,)] = key_node.start_mark.line + 1
+            line = key_node.start_mark.line + 1
+            lines[path + (key,)] = line
+            if key_node.tag.endswith((":int", ":float", ":bool")):
+                # pydantic names such a key by its value (1, not "1"): map that path too.
+                lines.setdefault(path + (yaml.safe_load(key),), line)
             _key_lines(value_node, path + (key,), lines)
     elif isinstance(node, yaml.SequenceNode):
         for index, item in enumerate(node.value):
@@ -66,6 +90,11 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     """Validate scenario YAML text; raise SeaterBenchError naming source, line, key and problem."""
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
+        if node is not None and _expanded_size(node, {}) > MAX_YAML_VALUES:
+            raise SeaterBenchError(
+                f"{source}: expands to more than {MAX_YAML_VALUES} values through YAML aliases; "
+                "expected a scenario of plain values"
+            )
         lines = _key_lines(node) if node is not None else {}
         data = yaml.safe_load(text)
     except _DuplicateKey as dup:
@@ -80,10 +109,12 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
         raise SeaterBenchError(_describe_validation_error(exc, source, lines)) from None
-    problems = _geometry_problems(scenario) + _plant_problems(scenario) + _solver_problems(scenario)
-    if problems:
-        path, message = problems[0]
-        raise SeaterBenchError(f"{_where(source, path, lines)}: {format_path(path)}: {message}")
+    # In this order, each only once the ones before it pass: the size check bounds the others.
+    for find_problems in (_size_problems, _geometry_problems, _plant_problems, _solver_problems):
+        problems = find_problems(scenario)
+        if problems:
+            path, message = problems[0]
+            raise SeaterBenchError(f"{_where(source, path, lines)}: {format_path(path)}: {message}")
     return scenario
 
 
@@ -91,9 +122,21 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file (see parse_scenario)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        with path.open("rb") as handle:
+            raw = handle.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise SeaterBenchError(f"{path}: cannot read scenario file: {exc.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise SeaterBenchError(
+            f"{path}: larger than {MAX_FILE_BYTES // 1_000_000} MB; expected a scenario file"
+        )
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise SeaterBenchError(
+            f"{path}:{line}: not UTF-8 text (byte {exc.start}); expected a YAML file"
+        ) from None
     return parse_scenario(text, str(path))
 
 
@@ -152,6 +195,22 @@ def _allowed_keys(parent: tuple) -> list[str]:
             return []
         model = candidates[0]
     return sorted(model.model_fields)
+
+
+def _size_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
+    """A study too large to run, or a run too long to finish (see schema.MAX_RUNS, MAX_STEPS)."""
+    runs = count_runs(scenario)
+    if runs > MAX_RUNS:
+        return [(("grid",), f"expands to {runs} runs; expected at most {MAX_RUNS} per scenario (split it)")]
+    shortest = min([*scenario.grid.dt_s, *(case.dt_s for case in scenario.grid.cases)])
+    steps = scenario.stop.max_time_s / shortest
+    if steps > MAX_STEPS:
+        message = (
+            f"max_time_s {scenario.stop.max_time_s:g} s at dt {shortest:g} s is {steps:.3g} control "
+            f"steps; expected at most {MAX_STEPS} (a longer dt or a shorter max_time_s)"
+        )
+        return [(("stop", "max_time_s"), message)]
+    return []
 
 
 def _geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
@@ -236,4 +295,7 @@ def _solver_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
                 f"qp_solver {controller.qp_solver}: this CasADi build has no such QP plugin",
             )
         ]
-    return []
+    from .nmpc import solver_option_problem  # CasADi is needed here, not in the schema
+
+    problem = solver_option_problem(controller)
+    return [(where + ("solver_options",), problem)] if problem else []

@@ -31,7 +31,10 @@ returned with each `Plan`, so a run's result never depends on what the cache sol
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -280,6 +283,57 @@ def _nested(options) -> dict:
         else:
             result[key] = value
     return result
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Send C-level stdout to /dev/null: IPOPT prints option errors there whatever print_level."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _probe_solver(cfg: Controller, pairs: tuple) -> str | None:
+    """Build (and for IPOPT and the QP solvers, run) `cfg`'s solver with the option pairs on a
+    one-variable problem, mapped as the real build maps them; the solver's complaint, or None."""
+    x = ca.MX.sym("x")
+    try:
+        with _quiet_stdout():
+            if cfg.solver == "sqp_gn":
+                options = {**_QP_DEFAULTS[cfg.qp_solver], **_nested(pairs)}
+                structure = {"h": ca.Sparsity.dense(1, 1), "a": ca.Sparsity(0, 1)}
+                ca.conic("probe", cfg.qp_solver, structure, options)(h=1.0, g=1.0)
+            else:
+                quiet = _QUIET_IPOPT if cfg.solver == "ipopt" else _QUIET_FATROP
+                own = {f"{cfg.solver}.{k}": v for k, v in pairs}
+                solver = ca.nlpsol("probe", cfg.solver, {"x": x, "f": x**2}, {**quiet, **own})
+                if cfg.solver == "ipopt":
+                    solver(x0=1.0)
+    except RuntimeError as exc:
+        return str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
+    return None
+
+
+def solver_option_problem(cfg: Controller) -> str | None:
+    """Why the solver rejects `cfg.solver_options` (naming the first bad option), or None.
+    A few milliseconds; hpipm's options need the OCP's stage structure and are checked at build."""
+    if not cfg.solver_options or cfg.qp_solver == "hpipm":
+        return None
+    problem = _probe_solver(cfg, cfg.solver_options)
+    if problem is None:
+        return None
+    solver = cfg.qp_solver if cfg.solver == "sqp_gn" else cfg.solver
+    for key, value in cfg.solver_options:
+        alone = _probe_solver(cfg, ((key, value),))
+        if alone is not None:
+            return f"{solver} rejects {key}: {value!r} ({alone})"
+    return f"{solver} rejects these options together ({problem})"
 
 
 class NMPCController:

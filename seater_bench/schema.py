@@ -9,21 +9,53 @@ solver plugins this CasADi build has is checked at load time (loading.py).
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    create_model,
+    field_validator,
+    model_validator,
+)
 from pydantic_core import PydanticCustomError
 
 from .metric_registry import GATED_METRICS
 
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+# PyYAML reads YAML 1.1, where 1e-3 (no dot) is a string, not a float: such strings are numbers.
+_EXPONENT_FORM = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
+def _plain_number(value):
+    # pydantic's lax mode reads `true` as 1 and "0.5" as 0.5; a scenario must say what it means.
+    if isinstance(value, bool) or (isinstance(value, str) and not _EXPONENT_FORM.fullmatch(value)):
+        raise ValueError("expected a number")
+    return value
+
+
+PlainNumber = BeforeValidator(_plain_number)
+PositiveFloat = Annotated[float, PlainNumber, Field(gt=0, allow_inf_nan=False)]
+NonNegativeFloat = Annotated[float, PlainNumber, Field(ge=0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, PlainNumber, Field(allow_inf_nan=False)]
 Pose = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+
+# Bounds that keep one run finite: a horizon of at most MAX_HORIZON steps (the NLP grows with N),
+# at most MAX_STEPS control steps per run (stop.max_time_s / dt: this bounds dt from below), and
+# at most MAX_RUNS runs per scenario (both checked in loading.py).
+MAX_HORIZON = 500
+MAX_STEPS = 100_000
+MAX_RUNS = 100_000
+Horizon = Annotated[int, Strict(), Field(ge=1, le=MAX_HORIZON)]
 
 
 class Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # A string right below a field is its description (docs/scenario-reference.md is made from it).
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
 
 
 class Vehicle(Frozen):
@@ -34,9 +66,13 @@ class Vehicle(Frozen):
     """
 
     diameter_m: PositiveFloat = 0.3
+    """Footprint diameter [m]; the body is a disc of this size."""
     v_min_mps: FiniteFloat = -0.6
+    """Lowest linear speed command [m/s] (negative: reversing is allowed)."""
     v_max_mps: PositiveFloat = 0.6
-    omega_max_radps: PositiveFloat = math.pi / 4  # symmetric bound: |omega| <= omega_max
+    """Highest linear speed command [m/s]."""
+    omega_max_radps: PositiveFloat = math.pi / 4
+    """Bound on the turn rate [rad/s], symmetric: |omega| <= omega_max."""
 
     @model_validator(mode="after")
     def _v_range(self):
@@ -66,33 +102,40 @@ class Controller(Frozen):
     """
 
     transcription: Literal["single_shooting", "multiple_shooting"] = "single_shooting"
+    """single_shooting (the paper: controls are the only decision variables) or multiple_shooting
+    (states too, stage-wise ordered, dynamics as equality constraints)."""
     Q: tuple[NonNegativeFloat, NonNegativeFloat, NonNegativeFloat] = (1.0, 5.0, 0.1)
+    """State weights diag(Q) on (x, y, theta) errors, the paper's eq. (5)."""
     R: tuple[NonNegativeFloat, NonNegativeFloat] = (0.5, 0.05)
+    """Control weights diag(R) on (v, omega)."""
     terminal_Q: tuple[NonNegativeFloat, NonNegativeFloat, NonNegativeFloat] | None = None
+    """Weights of a terminal cost on x_N; none (the paper) when omitted."""
     solver: Literal["ipopt", "fatrop", "sqp_gn"] = "ipopt"
-    # Only for solver sqp_gn: which CasADi conic plugin solves the QPs.
+    """ipopt (the paper), fatrop (multiple shooting only) or sqp_gn (Gauss-Newton SQP on qp_solver)."""
     qp_solver: Literal[QP_SOLVERS] | None = None  # type: ignore[valid-type]
-    sqp_max_iter: Annotated[int, Field(ge=1)] = 1
+    """Only for solver sqp_gn: which CasADi QP plugin solves the QPs."""
+    sqp_max_iter: Annotated[int, Strict(), Field(ge=1)] = 1
+    """SQP iterations per control step; 1 is the real-time iteration."""
     sqp_tol: PositiveFloat = 1e-6
-    # Written as a mapping in YAML; kept as sorted (key, value) pairs so that the model stays
-    # hashable and the same options in another order give the same run_id. They go to the
-    # solver's own namespace: ipopt.<key>, fatrop.<key>, or the QP solver's options for sqp_gn
-    # (a dotted key such as osqp.eps_abs goes to a nested dict).
+    """With sqp_max_iter > 1: stop when the step's infinity norm is below this."""
     solver_options: tuple[tuple[str, str | int | float | bool], ...] = ()
-    # Primal warm start: the previous plan shifted by one step (see initial_guesses "shifted").
+    """Options for the solver's own namespace (ipopt.<key>, fatrop.<key>, or the QP solver's for
+    sqp_gn; a dotted key such as osqp.eps_abs goes to a nested dict). Written as a mapping; kept
+    as sorted pairs, so the same options in another order give the same run id."""
     warm_start: bool = True
-    # Dual warm start: the previous solution's multipliers shifted by one step, per run.
+    """Primal warm start: the previous plan shifted by one step (initial guess "shifted")."""
     warm_start_duals: bool = False
-    # Generate C code for the solver's functions, compile it once and cache the library
-    # (see nmpc.cache_dir); later builds in any process reuse it.
+    """Dual warm start: the previous solution's multipliers shifted by one step, per run."""
     jit: bool = False
-    # Initial guesses tried at every step; the successful solve of least cost is applied.
-    # "shifted": the previous plan moved one step (zero at the first step, or if warm_start is
-    # off); "zero": all-zero controls; "reverse_left"/"reverse_right": back up for 1 s, turn
-    # 45 degrees at full rate, then drive at full speed (a detour around what is ahead).
+    """Generate C code for the solver's functions, compile it once and cache the library outside
+    the working directory; later builds in any process reuse it."""
     initial_guesses: Annotated[
         tuple[Literal["shifted", "zero", "reverse_left", "reverse_right"], ...], Field(min_length=1)
     ] = ("shifted",)
+    """Initial guesses tried at every step; the successful solve of least cost is applied.
+    shifted: the previous plan moved one step (zero at the first step, or without warm_start);
+    zero: all-zero controls; reverse_left / reverse_right: back up 1 s, turn 45 degrees at full
+    rate, then drive at full speed (a detour around what is ahead)."""
 
     @field_validator("solver_options", mode="before")
     @classmethod
@@ -125,25 +168,45 @@ class Controller(Frozen):
 
 
 class Obstacle(Frozen):
+    """A circular obstacle."""
+
     x: FiniteFloat
+    """Centre x [m]."""
     y: FiniteFloat
+    """Centre y [m]."""
     diameter_m: PositiveFloat
+    """Diameter [m]."""
 
 
 class Case(Frozen):
+    """One (dt, N) cell of the grid, optionally with its own obstacles."""
+
     dt_s: PositiveFloat
-    horizon: Annotated[int, Field(ge=1)]
-    # Replaces the scenario's obstacles for this case ([] for none): lets one small file mix
-    # obstacle-free and obstacle cells, as configs/ci.yaml does.
+    """Sampling time ΔT [s]."""
+    horizon: Horizon
+    """Prediction horizon N (steps), between 1 and 500."""
     obstacles: list[Obstacle] | None = None
+    """Replaces the scenario's obstacles for this case ([] for none): one small file can mix
+    obstacle-free and obstacle cells, as configs/ci.yaml does."""
 
 
 class Grid(Frozen):
     """Either the full product dt_s x horizon, or an explicit list of cases (or both: union)."""
 
     dt_s: list[PositiveFloat] = Field(default_factory=list)
-    horizon: list[Annotated[int, Field(ge=1)]] = Field(default_factory=list)
+    """Sampling times ΔT [s] of the product grid."""
+    horizon: list[Horizon] = Field(default_factory=list)
+    """Horizons N of the product grid, each between 1 and 500."""
     cases: list[Case] = Field(default_factory=list)
+    """Extra (dt, N) cells beyond the product (duplicates are run once)."""
+
+    @field_validator("dt_s", "horizon")
+    @classmethod
+    def _distinct_values(cls, values):
+        repeated = sorted({v for v in values if values.count(v) > 1})
+        if repeated:
+            raise ValueError(f"expected distinct values ({repeated} given more than once)")
+        return values
 
     @model_validator(mode="after")
     def _not_empty(self):
@@ -152,6 +215,16 @@ class Grid(Frozen):
         if not self.dt_s and not self.cases:
             raise ValueError("the grid is empty: give dt_s and horizon lists, or cases")
         return self
+
+    def case_count(self) -> int:
+        """len(all_cases()) without building the product (dt_s and horizon values are distinct)."""
+        on_product = {(dt, n) for dt in self.dt_s for n in self.horizon} if len(self.cases) else set()
+        extra = {
+            case.model_dump_json()
+            for case in self.cases
+            if case.obstacles is not None or (case.dt_s, case.horizon) not in on_product
+        }
+        return len(self.dt_s) * len(self.horizon) + len(extra)
 
     def all_cases(self) -> list[Case]:
         product = [Case(dt_s=dt, horizon=n) for dt in self.dt_s for n in self.horizon]
@@ -165,8 +238,22 @@ class Noise(Frozen):
     """Control noise u * (1 + control_rel * N(0, 1)); localisation noise N(0, sigma^2) on x, y."""
 
     control_rel: NonNegativeFloat = 0.0
+    """Relative control noise: each applied control is u * (1 + control_rel * N(0, 1))."""
     localisation_sigma_m: NonNegativeFloat = 0.0
-    seeds: Annotated[int, Field(ge=1)] | list[Annotated[int, Field(ge=0)]] = 1
+    """Standard deviation [m] of the noise added to the measured x and y."""
+    seeds: Annotated[int, Strict(), Field(ge=1)] | list[Annotated[int, Strict(), Field(ge=0)]] = 1
+    """A count n (seeds 0 .. n-1) or a list of distinct seeds; one run per seed."""
+
+    @field_validator("seeds")
+    @classmethod
+    def _distinct(cls, seeds):
+        if isinstance(seeds, list) and len(set(seeds)) != len(seeds):
+            repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+            raise ValueError(f"expected distinct seeds ({repeated} given more than once)")
+        return seeds
+
+    def seed_count(self) -> int:
+        return self.seeds if isinstance(self.seeds, int) else len(self.seeds)
 
     def seed_list(self) -> list[int]:
         return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
@@ -180,20 +267,33 @@ class MujocoParams(Frozen):
     (solid cylinders and spheres), as MuJoCo computes them.
     """
 
-    chassis_mass_kg: PositiveFloat = 6.0  # casters included
-    chassis_height_m: PositiveFloat = 0.10  # a cylinder of the vehicle's diameter
-    com_offset_m: FiniteFloat = -0.03  # chassis centre of mass ahead of the axle (< 0: behind)
+    chassis_mass_kg: PositiveFloat = 6.0
+    """Chassis mass [kg], casters included."""
+    chassis_height_m: PositiveFloat = 0.10
+    """Height [m] of the chassis, a cylinder of the vehicle's diameter."""
+    com_offset_m: FiniteFloat = -0.03
+    """Chassis centre of mass ahead of the axle [m] (< 0: behind)."""
     wheel_radius_m: PositiveFloat = 0.05
+    """Drive wheel radius [m]."""
     wheel_width_m: PositiveFloat = 0.03
+    """Drive wheel width [m]."""
     wheel_mass_kg: PositiveFloat = 0.3
-    track_m: PositiveFloat = 0.25  # wheel separation, centre to centre
-    caster_radius_m: PositiveFloat = 0.02  # frictionless ball casters, rear and (anti-tip) front
-    wheel_friction: PositiveFloat = 0.8  # Coulomb coefficient, rubber wheel on the floor
-    # Wheel velocity servos, as Gazebo's diff-drive plugin: torque = kv (target - speed), clamped.
-    wheel_kv_nms: PositiveFloat = 5.0  # N m s / rad
+    """Mass of each drive wheel [kg]."""
+    track_m: PositiveFloat = 0.25
+    """Wheel separation, centre to centre [m]."""
+    caster_radius_m: PositiveFloat = 0.02
+    """Radius [m] of the frictionless ball casters, rear and (anti-tip) front."""
+    wheel_friction: PositiveFloat = 0.8
+    """Coulomb friction coefficient, rubber wheel on the floor."""
+    wheel_kv_nms: PositiveFloat = 5.0
+    """Gain of the wheel velocity servos [N m s/rad], as in Gazebo's diff-drive plugin:
+    torque = kv (target - speed), clamped to wheel_torque_max_nm."""
     wheel_torque_max_nm: PositiveFloat = 0.5
-    timestep_s: PositiveFloat = 0.002  # physics step; must divide the control period dt
-    odometry_rate_hz: PositiveFloat = 50.0  # how often the wheel encoders are read
+    """Torque limit of each wheel servo [N m]."""
+    timestep_s: PositiveFloat = 0.002
+    """Physics step [s]; must divide the control period dt."""
+    odometry_rate_hz: PositiveFloat = 50.0
+    """How often the wheel encoders are read [Hz]."""
 
 
 class Plant(Frozen):
@@ -207,9 +307,13 @@ class Plant(Frozen):
     """
 
     integrator: Literal["euler", "rk4"] = "euler"
+    """Integrator of the kinematic plant: euler (eq. 3, what the controller predicts) or rk4."""
     type: Literal["kinematic", "mujoco"] = "kinematic"
+    """kinematic (the unicycle, eq. 1) or mujoco (a differential-drive physics model)."""
     localisation: Literal["ground_truth", "odometry"] = "ground_truth"
+    """What the controller measures before noise: the true pose, or wheel odometry."""
     mujoco: MujocoParams = Field(default_factory=MujocoParams)
+    """The MuJoCo vehicle (type mujoco only)."""
 
 
 class WaypointSwitch(Frozen):
@@ -220,32 +324,44 @@ class WaypointSwitch(Frozen):
     goal and uses the `stop` tolerances."""
 
     acceptance_radius_m: PositiveFloat = 0.2
+    """A waypoint is passed within this distance [m] ..."""
     heading_tol_rad: PositiveFloat = 0.3
+    """... and with its heading within this [rad]."""
 
 
 class Stop(Frozen):
     """The loop stops when the measured pose is within both tolerances, or at max_time_s."""
 
     max_time_s: PositiveFloat = 10.0
+    """Simulated time limit [s]; max_time_s / dt may be at most 100000 steps."""
     goal_position_tol_m: PositiveFloat = 0.05
+    """Goal reached within this distance [m] of the target ..."""
     goal_rotation_tol_rad: PositiveFloat = 0.05
+    """... and this heading error [rad]."""
 
 
 class Thresholds(Frozen):
     """Pass/fail rule of one run (see metrics.verdict)."""
 
     position_error_m: PositiveFloat = 0.4
+    """Pass needs a final position error at most this [m]."""
     rotation_error_rad: PositiveFloat = 0.4
-    max_solve_fraction_of_dt: PositiveFloat = 1.0  # real time: max solve time < fraction * dt
+    """Pass needs a final rotation error at most this [rad]."""
+    max_solve_fraction_of_dt: PositiveFloat = 1.0
+    """Real time: pass needs the slowest solve below this fraction of dt."""
     require_goal_reached: bool = True
+    """Pass needs the goal reached before max_time_s."""
     require_no_collision: bool = True
+    """Pass needs a body clearance >= 0 along the whole continuous path."""
 
 
 class Tolerance(Frozen):
     """A change of |current - baseline| <= abs + rel * |baseline| counts as unchanged."""
 
     abs: NonNegativeFloat = 0.0
+    """Absolute part of the tolerance, in the metric's unit."""
     rel: NonNegativeFloat = 0.0
+    """Relative part, a fraction of |baseline|."""
 
 
 # Per-metric tolerances of the regression gate (`seater-bench check`): one field per gated metric
@@ -263,25 +379,42 @@ RegressionTolerances = create_model(
 
 
 class Scenario(Frozen):
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
+    """A study: a grid of dt x N, targets (or one waypoint path), seeds, and what each run is."""
+
+    name: Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$")]
+    """Names the results folder results/<name>: letters, digits, '_', '-', '.'; not starting with '.'."""
     description: str = ""
-    # Which of the paper's tables this study reproduces: `table` puts the paper's numbers beside ours.
+    """Free text, kept in the manifest."""
     paper_table: Literal[1, 2, 3, 4] | None = None
+    """The paper's table this study reproduces: `table` puts the paper's numbers beside ours."""
     vehicle: Vehicle = Field(default_factory=Vehicle)
+    """Footprint and input limits."""
     controller: Controller = Field(default_factory=Controller)
+    """The NMPC (default: the paper's single shooting on IPOPT)."""
     grid: Grid
+    """The (dt, N) cells to sweep."""
     start: Pose = (0.0, 0.0, 0.0)
-    # A scenario has either targets (one run each) or waypoints (one path, the last is the goal).
+    """Start pose (x [m], y [m], theta [rad])."""
     waypoints: Annotated[list[Pose], Field(min_length=1)] | None = None
+    """A path of poses; one run per seed follows it and the last is the goal (instead of targets)."""
     waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
+    """When a waypoint run moves on to the next waypoint."""
     targets: Annotated[list[Pose], Field(min_length=1)] | None = Field(default=None, validate_default=True)
+    """Goal poses, one run each (instead of waypoints)."""
     obstacles: list[Obstacle] = Field(default_factory=list)
+    """Circular obstacles the controller keeps out of."""
     safety_margin_m: NonNegativeFloat = 0.0
+    """Added to each keep-out radius (vehicle radius + obstacle radius) [m]."""
     noise: Noise = Field(default_factory=Noise)
+    """Control and localisation noise, and the seeds."""
     plant: Plant = Field(default_factory=Plant)
+    """What the controller drives."""
     stop: Stop = Field(default_factory=Stop)
+    """When a run stops."""
     thresholds: Thresholds = Field(default_factory=Thresholds)
+    """The pass/fail rule of a run."""
     regression: RegressionTolerances = Field(default_factory=RegressionTolerances)
+    """Per-metric tolerances of the regression gate."""
 
     @field_validator("targets")
     @classmethod

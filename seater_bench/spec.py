@@ -106,7 +106,7 @@ class RunSpec(Frozen):
 
 def count_runs(scenario: Scenario) -> int:
     """How many runs expand() gives, without building them."""
-    return len(scenario.grid.all_cases()) * len(scenario.goals) * len(scenario.noise.seed_list())
+    return scenario.grid.case_count() * len(scenario.goals) * scenario.noise.seed_count()
 
 
 def iter_specs(scenario: Scenario) -> Iterator[RunSpec]:
