@@ -1,0 +1,136 @@
+"""The README and docs/: every relative link resolves, the README stays a short front door.
+
+No CasADi here: these read files only, in well under a second.
+"""
+
+import importlib.util
+import re
+import sys
+import unicodedata
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+PAGES = [README, *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "results").glob("*.md"))]
+
+# Linked before they exist: generated from the schema by their own change. Each entry must go as
+# soon as its file is committed (test_pending_links_are_still_pending fails then).
+PENDING = {"docs/scenario-reference.md"}
+
+LINK = re.compile(r"!?\[(?:[^\[\]]|\[[^\]]*\])*\]\(([^()\s]+)(?:\s+\"[^\"]*\")?\)")
+FENCE = re.compile(r"^(```|~~~).*?^\1", re.MULTILINE | re.DOTALL)
+HEADING = re.compile(r"^#{1,6}\s+(.+?)\s*#*\s*$", re.MULTILINE)
+
+
+def prose(text: str) -> str:
+    """The text without fenced code blocks (a link there is an example, not a link)."""
+    return FENCE.sub("", text)
+
+
+def links(page: Path) -> list[str]:
+    return LINK.findall(prose(page.read_text(encoding="utf-8")))
+
+
+def slug(heading: str) -> str:
+    """GitHub's anchor for a heading: lower case, punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", heading)  # a link in a heading keeps its text
+    text = text.lower().replace("`", "")
+    kept = "".join(c for c in text if c in " -_" or unicodedata.category(c)[0] in "LN")
+    return kept.replace(" ", "-")
+
+
+def anchors(page: Path) -> set[str]:
+    seen: dict[str, int] = {}
+    result = set()
+    for heading in HEADING.findall(prose(page.read_text(encoding="utf-8"))):
+        base = slug(heading)
+        count = seen.get(base, 0)
+        seen[base] = count + 1
+        result.add(base if count == 0 else f"{base}-{count}")
+    return result
+
+
+def broken_links(page: Path) -> list[str]:
+    problems = []
+    for target in links(page):
+        if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # https:, mailto: ... not checked here
+            continue
+        path_part, _, fragment = target.partition("#")
+        resolved = (page.parent / path_part).resolve() if path_part else page
+        relative = resolved.relative_to(ROOT).as_posix() if resolved.is_relative_to(ROOT) else str(resolved)
+        if relative in PENDING:
+            continue
+        if not resolved.exists():
+            problems.append(f"{page.relative_to(ROOT)}: {target} -> {relative} does not exist")
+        elif fragment and resolved.suffix == ".md" and fragment not in anchors(resolved):
+            problems.append(f"{page.relative_to(ROOT)}: {target}: no heading #{fragment} in {relative}")
+    return problems
+
+
+def test_slug_follows_github():
+    assert slug("Table 2 at dt 0.5, N 20 and 25") == "table-2-at-dt-05-n-20-and-25"
+    assert (
+        slug('"Total Time Iteration" is ambiguous in the paper')
+        == "total-time-iteration-is-ambiguous-in-the-paper"
+    )
+    assert slug("`make bench`") == "make-bench"
+    assert slug("The controller (paper eq. 4–8)") == "the-controller-paper-eq-48"
+
+
+def test_link_checker_catches_a_broken_link(tmp_path, monkeypatch):
+    monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
+    (tmp_path / "there.md").write_text("# A heading\n")
+    page = tmp_path / "page.md"
+    page.write_text(
+        "[ok](there.md) [ok](there.md#a-heading) [gone](missing.md) [bad anchor](there.md#nope)\n"
+        "```\n[in code](ignored.md)\n```\n[web](https://example.org/x)\n"
+    )
+    assert broken_links(page) == [
+        "page.md: missing.md -> missing.md does not exist",
+        "page.md: there.md#nope: no heading #nope in there.md",
+    ]
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_relative_links_resolve(page):
+    assert broken_links(page) == []
+
+
+def test_every_docs_page_is_linked_from_the_readme():
+    linked = {(README.parent / t.partition("#")[0]).resolve() for t in links(README)}
+    unlinked = [p.name for p in sorted((ROOT / "docs").glob("*.md")) if p.resolve() not in linked]
+    assert unlinked == [], f"docs pages the README does not link: {unlinked}"
+
+
+def test_pending_links_are_still_pending():
+    done = sorted(name for name in PENDING if (ROOT / name).exists())
+    assert done == [], f"{done} exist now: remove them from PENDING so their links are checked"
+
+
+def test_readme_is_a_short_front_door():
+    text = README.read_text(encoding="utf-8")
+    assert len(text.encode("utf-8")) < 15_000
+    code = "".join(m.group(0) for m in FENCE.finditer(text))  # shown as commands, not prose
+    for command in ("make reproduce-tables", "make test"):
+        assert re.search(rf"^{re.escape(command)}(\s|$)", code, re.MULTILINE), f"README shows no `{command}`"
+
+
+def test_package_imports_point_one_way():
+    spec = importlib.util.spec_from_file_location(
+        "architecture_diagram", ROOT / "docs" / "architecture_diagram.py"
+    )
+    diagram = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(diagram)
+    graph = diagram.import_graph()
+    assert {"cli", "closed_loop", "spec", "schema", "loading"} <= graph.keys()
+    assert "nmpc" in graph["closed_loop"]
+    # __init__ re-exports the API and sweep reads the package version from it: not a layer.
+    graph = {
+        name: deps - {"__init__"} for name, deps in graph.items() if name not in ("__init__", "__main__")
+    }
+    depth = diagram.layers(graph)  # raises on an import cycle
+    assert (
+        depth["cli"] > depth["sweep"] > depth["closed_loop"] > depth["nmpc"] > depth["spec"] > depth["schema"]
+    )
