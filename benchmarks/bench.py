@@ -468,8 +468,7 @@ def main():
         *before,
         "",
         "Other programs were using this machine's CPU while it ran, so single timings are noisy: "
-        "compare medians and ratios measured side by side in this run. The lead may re-run "
-        "`make bench` on a quiet machine.",
+        "compare medians and ratios measured side by side in this run, not single numbers.",
         "",
         "## Per-step solve time on the same replayed states",
         "",

@@ -18,7 +18,7 @@ controller:
   solver: ipopt
   warm_start: true
   # Not the paper: a terminal cost on x_N (50 x Q) and four initial guesses per step, the
-  # least-cost successful solve applied. See README, "Table 2 at dt 0.5, N 20 and 25".
+  # least-cost successful solve applied. See docs/results.md, "Table 2 at dt 0.5, N 20 and 25".
   terminal_Q: [50.0, 250.0, 5.0]
   initial_guesses: [shifted, zero, reverse_left, reverse_right]
 grid:

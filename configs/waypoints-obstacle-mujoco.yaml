@@ -3,7 +3,7 @@
 # controller measures the vehicle's wheel odometry, as the paper's Gazebo runs did ("using odometry
 # data as localization feedback"), plus the same 0.04 m noise; the metrics use the true pose read
 # from the physics engine. Vehicle parameters: the defaults of `plant.mujoco`, written out here
-# (see README, "The MuJoCo plant").
+# (see docs/mujoco-plant.md).
 name: waypoints-obstacle-mujoco
 paper_table: 4
 description: >
