@@ -134,3 +134,13 @@ def test_package_imports_point_one_way():
     assert (
         depth["cli"] > depth["sweep"] > depth["closed_loop"] > depth["nmpc"] > depth["spec"] > depth["schema"]
     )
+
+
+def test_every_registered_metric_has_its_formula_in_docs():
+    from seater_bench.metric_registry import METRICS
+
+    table = "\n".join(
+        line for line in (ROOT / "docs" / "metrics.md").read_text().splitlines() if line.startswith("| `")
+    )
+    missing = [m.name for m in METRICS if f"`{m.name}`" not in table]
+    assert missing == [], f"metrics without a row in docs/metrics.md: {missing}"
