@@ -126,7 +126,7 @@ def dask_cluster(address: str | None = None, workers: int | None = None) -> Exec
             silence_logs=logging.ERROR,
             preload=[__name__],  # each worker runs dask_setup below
             # Dask's statistical profiler samples the running task's stack every 10 ms; measured
-            # on the Table 1 runs it made the solves ~1.5x slower (README, "Sweeps on a Dask cluster").
+            # on the Table 1 runs it made the solves ~1.5x slower (docs/dask.md).
             config={"distributed.worker.profile.enabled": False},
         )
         return DaskExecutor(Client(cluster), cluster)

@@ -129,7 +129,7 @@ def verdict(metrics: dict, spec: RunSpec) -> Verdict:
 
 
 def compute_metrics(spec: RunSpec, trajectory, wall_time_s: float, build_time_s: float) -> dict:
-    """All metrics of one finished closed loop (see the README for each definition)."""
+    """All metrics of one finished closed loop (docs/metrics.md has each definition)."""
     final = trajectory.true_states[-1]
     centres, clearances = obstacle_distances(trajectory.true_states, spec)
     steps = len(trajectory.solve_times)

@@ -49,7 +49,7 @@ class Vehicle(Frozen):
         return self.diameter_m / 2
 
 
-# QP solvers CasADi ships that the Gauss-Newton SQP can use (see README, "Solvers"). hpipm needs
+# QP solvers CasADi ships that the Gauss-Newton SQP can use (see docs/solvers-and-bench.md). hpipm needs
 # the stage-wise structure of multiple shooting.
 QP_SOLVERS = ("qpoases", "qrqp", "osqp", "hpipm", "daqp", "piqp", "proxqp")
 
@@ -176,7 +176,7 @@ class MujocoParams(Frozen):
     """The MuJoCo vehicle: a two-wheeled differential drive of the SEATER's (Python-run) size.
 
     Not in the paper (its Gazebo model is not published); chosen for a 0.3 m robot of about 7 kg
-    and documented in the README ("The MuJoCo plant"). Inertias follow from masses and shapes
+    and documented in docs/mujoco-plant.md. Inertias follow from masses and shapes
     (solid cylinders and spheres), as MuJoCo computes them.
     """
 

@@ -132,7 +132,7 @@ def render(table: pd.DataFrame, fmt: str) -> str:
 
 # --- Tables 3-4: waypoint runs, one row per trial ---------------------------------------------
 
-# The paper's columns of Tables 3-4 and the run metric under each (see README, "Metrics").
+# The paper's columns of Tables 3-4 and the run metric under each (see docs/metrics.md).
 TRIAL_COLUMNS = {
     name: BY_NAME[name].paper_column
     for name in (
