@@ -8,7 +8,7 @@ SB := $(BIN)/seater-bench
 WORKERS ?= 2
 EXTRAS := dev,physics,dask,peers
 
-.PHONY: venv test lint reproduce-tables regress regress-baseline bench clean
+.PHONY: venv test lint docs reproduce-tables regress regress-baseline bench clean
 
 venv: $(STAMP)
 
@@ -24,6 +24,10 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check seater_bench tests benchmarks
 	$(BIN)/ruff format --check seater_bench tests benchmarks
+
+# docs/scenario-reference.md from the schema (a test fails when it is stale).
+docs: $(STAMP)
+	$(BIN)/python -c "from seater_bench.schema_reference import scenario_reference as r; print(r(), end='')" > docs/scenario-reference.md
 
 # The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots.
 # Tables 3-4 on two plants: kinematic (results/table3.md) and MuJoCo (results/table3-mujoco.md).

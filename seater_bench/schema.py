@@ -26,7 +26,6 @@ from pydantic_core import PydanticCustomError
 
 from .metric_registry import GATED_METRICS
 
-
 # PyYAML reads YAML 1.1, where 1e-3 (no dot) is a string, not a float: such strings are numbers.
 _EXPONENT_FORM = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 

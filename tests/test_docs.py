@@ -17,7 +17,7 @@ PAGES = [README, *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "results
 
 # Linked before they exist: generated from the schema by their own change. Each entry must go as
 # soon as its file is committed (test_pending_links_are_still_pending fails then).
-PENDING = {"docs/scenario-reference.md"}
+PENDING: set[str] = set()
 
 LINK = re.compile(r"!?\[(?:[^\[\]]|\[[^\]]*\])*\]\(([^()\s]+)(?:\s+\"[^\"]*\")?\)")
 FENCE = re.compile(r"^(```|~~~).*?^\1", re.MULTILINE | re.DOTALL)
@@ -144,3 +144,11 @@ def test_every_registered_metric_has_its_formula_in_docs():
     )
     missing = [m.name for m in METRICS if f"`{m.name}`" not in table]
     assert missing == [], f"metrics without a row in docs/metrics.md: {missing}"
+
+
+def test_scenario_reference_is_generated_from_the_schema():
+    from seater_bench.schema_reference import scenario_reference
+
+    committed = (ROOT / "docs" / "scenario-reference.md").read_text()
+    assert committed == scenario_reference(), "docs/scenario-reference.md is stale: run `make docs`"
+    assert "`horizon` | integer (>= 1, <= 500)" in committed and "Sampling time ΔT [s]." in committed
