@@ -16,7 +16,7 @@ from .errors import SeaterBenchError
 from .loading import load_scenario
 from .spec import count_runs, iter_specs, run_spec
 from .status import RunStatus
-from .terminal import SweepProgress, print_comparison, print_dry_run, print_run
+from .terminal import SweepProgress, print_comparison, print_dry_run, print_run, print_warnings
 
 app = typer.Typer(
     help="Reproduce, check and extend the SEATER single-shooting NMPC paper.",
@@ -145,10 +145,10 @@ def sweep(
         raise SeaterBenchError(f"--timeout: expected a finite number of seconds > 0, got {timeout}")
     make_executor = from_options(executor, workers, address)
     folder = out or Path("results") / scenario.name
-    store = ResultStore(folder)
     if dry_run:
-        print_dry_run(console, scenario, store, force)
+        print_dry_run(console, scenario, ResultStore(folder, create=False), force)
         return
+    store = ResultStore(folder)
     specs = list(iter_specs(scenario))
     console.print(f"{scenario.name}: {len(specs)} runs -> {folder} ({make_executor.description})")
     with SweepProgress(errors, len(specs)) as progress:
@@ -170,6 +170,7 @@ def sweep(
                 highlight=False,
             )
             raise typer.Exit(130) from None
+    print_warnings(errors, report.warnings)
     console.print(
         f"done: {report.computed} computed, {report.reused} reused, {report.failed} failed "
         f"-> {folder / 'runs.csv'}",

@@ -31,7 +31,7 @@ from .metric_registry import EXACT_METRICS, GATED_METRICS
 from .report.text import markdown_table
 from .schema import RegressionTolerances
 from .status import RunStatus
-from .store import ResultStore, atomic_write, load_results
+from .store import ResultStore, atomic_write, read_runs_csv
 
 # Metric -> +1 if larger is better, -1 if smaller is better (compared within a tolerance).
 DIRECTIONS = {metric.name: metric.direction for metric in GATED_METRICS}
@@ -77,15 +77,57 @@ class BaselineMismatch(SeaterBenchError):
     """The baseline file exists but lacks columns this version compares (an older format)."""
 
 
+def checked_runs(frame: pd.DataFrame, path: Path) -> pd.DataFrame:
+    """`frame` (a runs.csv or a baseline read from `path`) if the gate can compare it: one row
+    per case_id, a known status in every row, numbers in the metric columns of ok rows. Raises
+    SeaterBenchError naming the file, the row (1-based, header = row 1) and the column."""
+
+    def row_of(index) -> int:
+        return int(index) + 2  # the header is the file's first row
+
+    for column in ("case_id", "run_id", "status"):
+        if column not in frame:
+            raise SeaterBenchError(
+                f"{path}: no column {column} (expected the runs.csv of a sweep or a baseline)"
+            )
+    missing_id = frame["case_id"].isna()
+    if missing_id.any():
+        raise SeaterBenchError(f"{path}: row {row_of(frame.index[missing_id][0])}: case_id is empty")
+    repeated = frame[frame["case_id"].duplicated(keep=False)]
+    if not repeated.empty:
+        rows = ", ".join(str(row_of(i)) for i in repeated.index[:5])
+        raise SeaterBenchError(
+            f"{path}: rows {rows}: case_id {repeated['case_id'].iloc[0]} appears more than once "
+            "(expected one row per run)"
+        )
+    known = frame["status"].isin(tuple(RunStatus))
+    if not known.all():
+        index = frame.index[~known][0]
+        raise SeaterBenchError(
+            f"{path}: row {row_of(index)}: status {frame.loc[index, 'status']!r}; "
+            f"expected one of {', '.join(RunStatus)}"
+        )
+    ok = frame[frame["status"] == RunStatus.OK]
+    for column in [c for c in DIRECTIONS if c in frame]:
+        numbers = pd.to_numeric(ok[column], errors="coerce")
+        bad = numbers.isna() & ok[column].notna()
+        if bad.any():
+            index = ok.index[bad][0]
+            raise SeaterBenchError(
+                f"{path}: row {row_of(index)}: {column} is {ok.loc[index, column]!r}; expected a number"
+            )
+    frame = frame.copy()
+    for column in [c for c in DIRECTIONS if c in frame]:
+        frame[column] = pd.to_numeric(frame[column], errors="coerce")
+    return frame
+
+
 def load_baseline(path: Path) -> pd.DataFrame:
-    try:
-        baseline = pd.read_csv(path)
-    except (OSError, ValueError) as exc:
-        raise SeaterBenchError(f"{path}: cannot read baseline: {exc}") from None
+    baseline = read_runs_csv(path, "baseline")
     missing = [c for c in BASELINE_COLUMNS if c not in baseline]
     if missing:
         raise BaselineMismatch(f"{path}: not a baseline of this version (no column {', '.join(missing)})")
-    return baseline
+    return checked_runs(baseline, path)
 
 
 def load_tolerances(store: ResultStore, override: Path) -> RegressionTolerances:
@@ -209,7 +251,10 @@ def check(results: str | Path, baseline: str | Path, *, update: bool = False) ->
     one if it is readable). Raises SeaterBenchError for a missing or malformed input."""
     results, baseline = Path(results), Path(baseline)
     store = ResultStore(results, create=False)
-    current = baseline_frame(load_results(results))
+    runs_csv = results / "runs.csv"
+    current = baseline_frame(
+        checked_runs(read_runs_csv(runs_csv, "results (the runs.csv of a sweep)"), runs_csv)
+    )
     tolerances = load_tolerances(store, baseline.with_suffix(".tolerances.yaml"))
     old, replaced = None, ""
     if baseline.exists():

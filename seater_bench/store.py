@@ -11,11 +11,15 @@ interrupted sweep never leaves a half-written record that a rerun would trust.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import math
 import os
 import platform
 import tempfile
+import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,6 +29,9 @@ import pandas as pd
 from .errors import SeaterBenchError
 from .spec import RunSpec
 from .status import RunStatus
+
+# A finished record without these was not written by a sweep: it is not reused.
+REQUIRED_METRICS = ("position_error_m", "rotation_error_rad", "reached", "steps", "passed")
 
 
 @dataclass
@@ -36,12 +43,13 @@ class RunRecord:
     spec: dict
     metrics: dict = field(default_factory=dict)
     error: str = ""
+    case_id: str = ""  # of the spec; filled in when known, else computed by row()
 
     def row(self) -> dict:
         spec = self.spec
         row = {
             "run_id": self.run_id,
-            "case_id": RunSpec.model_validate(spec).case_id,
+            "case_id": self.case_id or RunSpec.model_validate(spec).case_id,
             "scenario": spec["scenario"],
             "dt_s": spec["dt_s"],
             "horizon": spec["horizon"],
@@ -69,10 +77,20 @@ def _clean(value):
     return value
 
 
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+
+
 def atomic_write(path: Path, write) -> None:
     """Call write(file_object) on a temporary file beside `path`, then rename it over `path`."""
     descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(descriptor, 0o666 & ~_UMASK)  # as open() would: mkstemp makes it 0600
         with os.fdopen(descriptor, "wb") as handle:
             write(handle)
         os.replace(temporary, path)
@@ -85,13 +103,11 @@ class ResultStore:
     """A results folder (created on first use); see the module docstring for its layout."""
 
     def __init__(self, folder: str | Path, create: bool = True):
-        """create=False opens an existing folder for reading (tables, plots, the gate)."""
+        """create=False only reads (tables, plots, the gate, a dry run): nothing is created."""
         self.folder = Path(folder)
         self.runs_dir = self.folder / "runs"
         self.trajectories_dir = self.folder / "trajectories"
         if not create:
-            if not self.folder.is_dir():
-                raise SeaterBenchError(f"{self.folder}: no results folder here")
             return
         try:
             self.runs_dir.mkdir(parents=True, exist_ok=True)
@@ -100,6 +116,29 @@ class ResultStore:
             raise SeaterBenchError(f"{self.folder}: cannot create results folder: {exc.strerror}") from None
         if not os.access(self.folder, os.W_OK):
             raise SeaterBenchError(f"{self.folder}: results folder is not writable")
+
+    @contextlib.contextmanager
+    def lock(self) -> Iterator[None]:
+        """Held by a sweep while it writes here: a second sweep on the same folder refuses."""
+        path = self.folder / ".lock"
+        with open(path, "a+") as handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.seek(0)
+                holder = handle.read().strip() or "another process"
+                raise SeaterBenchError(
+                    f"{self.folder}: another sweep ({holder}) is writing to this results folder; "
+                    "wait for it to finish or use another --out"
+                ) from None
+            handle.seek(0)
+            handle.truncate()
+            handle.write(f"pid {os.getpid()}")
+            handle.flush()
+            try:
+                yield
+            finally:
+                fcntl.flock(handle, fcntl.LOCK_UN)
 
     # --- per run ---------------------------------------------------------------------------
 
@@ -123,28 +162,73 @@ class ResultStore:
         text = json.dumps(data, indent=1, default=_json_default).encode()
         atomic_write(self.record_path(record.run_id), lambda f: f.write(text))
 
-    def load(self, run_id: str) -> RunRecord | None:
+    def read(self, run_id: str) -> tuple[RunRecord | None, str]:
+        """The run's record and "", or None and why there is none to trust ("" if it is missing).
+
+        A record is trusted only if it is UTF-8 JSON of the expected shape, names this run id,
+        and its spec hashes to it (a file copied or renamed from another run is not)."""
         path = self.record_path(run_id)
         try:
-            data = json.loads(path.read_text())
+            data = json.loads(path.read_bytes().decode("utf-8"))
         except FileNotFoundError:
-            return None
-        except (OSError, json.JSONDecodeError):
-            return None  # unreadable: treated as missing, so the run is done again
+            return None, ""
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            return None, f"unreadable ({type(exc).__name__})"
+        if not isinstance(data, dict):
+            return None, "not a run record (expected a JSON object)"
+        shape = {"run_id": str, "status": str, "spec": dict, "metrics": dict, "error": str}
+        wrong = [
+            key
+            for key, kind in shape.items()
+            if not isinstance(data.get(key, "" if key == "error" else None), kind)
+        ]
+        if wrong:
+            return None, f"not a run record (missing or mistyped: {', '.join(wrong)})"
+        if data["run_id"] != run_id:
+            return None, f"belongs to run {data['run_id']}, not {run_id}"
+        if data["status"] not in tuple(RunStatus):
+            return None, f"unknown status {data['status']!r}"
+        try:
+            spec = RunSpec.model_validate(data["spec"])
+        except ValueError:
+            return None, "its spec is not a valid run spec"
+        if spec.run_id != run_id:
+            return None, f"its spec is that of run {spec.run_id}, not {run_id}"
         metrics = {k: float(v) if v in ("inf", "-inf", "nan") else v for k, v in data["metrics"].items()}
-        return RunRecord(
-            data["run_id"], RunStatus(data["status"]), data["spec"], metrics, data.get("error", "")
-        )
+        record = RunRecord(run_id, RunStatus(data["status"]), data["spec"], metrics, data.get("error", ""))
+        record.case_id = spec.case_id
+        return record, ""
+
+    def load(self, run_id: str) -> RunRecord | None:
+        """The run's record if it is there and can be trusted (see read), else None."""
+        return self.read(run_id)[0]
+
+    def check_finished(self, run_id: str) -> tuple[RunRecord | None, str]:
+        """The record of a run that finished ok and whose trajectory loads, and "", or None and
+        why it cannot be reused ("" if it never finished: missing, or a failed run)."""
+        record, problem = self.read(run_id)
+        if record is None or record.status != RunStatus.OK:
+            return None, problem
+        missing = [m for m in REQUIRED_METRICS if m not in record.metrics]
+        if missing:
+            return None, f"its metrics lack {', '.join(missing)}"
+        try:
+            arrays = self.load_trajectory(run_id)
+        except FileNotFoundError:
+            return None, f"its trajectory {self.trajectory_path(run_id)} is missing"
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            return None, f"its trajectory {self.trajectory_path(run_id)} is damaged ({type(exc).__name__})"
+        if "true_states" not in arrays:
+            return None, f"its trajectory {self.trajectory_path(run_id)} has no true_states"
+        return record, ""
 
     def finished(self, run_id: str) -> RunRecord | None:
-        """The record of a run that finished ok and whose trajectory is on disk, else None."""
-        record = self.load(run_id)
-        if record is None or record.status != RunStatus.OK or not self.trajectory_path(run_id).exists():
-            return None
-        return record
+        """The record of a run that finished ok and whose trajectory loads, else None."""
+        return self.check_finished(run_id)[0]
 
     def load_trajectory(self, run_id: str) -> dict[str, np.ndarray]:
-        with np.load(self.trajectory_path(run_id)) as data:
+        # allow_pickle=False: a results folder from elsewhere must not run code when read.
+        with np.load(self.trajectory_path(run_id), allow_pickle=False) as data:
             return {name: data[name] for name in data.files}
 
     # --- whole folder ----------------------------------------------------------------------
@@ -189,10 +273,22 @@ def machine_info() -> dict:
 def load_results(folder: str | Path) -> pd.DataFrame:
     """The runs.csv of a finished (or interrupted) sweep as a DataFrame."""
     path = Path(folder) / "runs.csv"
-    if not path.exists():
-        raise SeaterBenchError(f"{path}: no results here (expected the runs.csv of a sweep)")
-    frame = pd.read_csv(path)
+    frame = read_runs_csv(path, "results", " (expected the runs.csv of a sweep)")
+    missing = [c for c in ("run_id", "scenario", "dt_s", "horizon", "status") if c not in frame]
+    if missing:
+        raise SeaterBenchError(f"{path}: no column {', '.join(missing)} (expected the runs.csv of a sweep)")
     for text_column in ("error", "fail_reasons"):
         if text_column in frame:
             frame[text_column] = frame[text_column].astype(object).fillna("").astype(str)
     return frame
+
+
+def read_runs_csv(path: Path, what: str, hint: str = "") -> pd.DataFrame:
+    """A CSV of runs, or SeaterBenchError in one line if it is missing or cannot be parsed."""
+    try:
+        return pd.read_csv(path)
+    except FileNotFoundError:
+        raise SeaterBenchError(f"{path}: no {what} here{hint}") from None
+    except (OSError, ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise SeaterBenchError(f"{path}: cannot read {what}: {detail}") from None

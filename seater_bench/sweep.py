@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 import traceback
 from collections import deque
@@ -23,6 +24,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
+from .errors import SeaterBenchError
 from .executors import default_workers, local_pool
 from .spec import RunSpec
 from .status import RunStatus
@@ -37,6 +39,8 @@ class SweepReport:
     failed: int = 0
     interrupted: bool = False
     records: dict[str, RunRecord] = field(default_factory=dict)
+    # Cached records that could not be trusted (damaged, another run's): run again, one line each.
+    warnings: list[str] = field(default_factory=list)
 
 
 def failed_record(spec: RunSpec, status: RunStatus, message: str) -> RunRecord:
@@ -98,27 +102,42 @@ def run_sweep(
     if max_in_flight is None:
         factory_limit = getattr(make_executor, "max_in_flight", default_workers())
         max_in_flight = factory_limit or len(specs)  # None: the executor queues them all itself
-    report = SweepReport(total=len(specs))
-    unique = list({spec.run_id: spec for spec in specs}.values())
-    todo = []
-    for spec in unique:
-        cached = None if force else store.finished(spec.run_id)
-        if cached is not None:
-            report.reused += 1
-            report.records[spec.run_id] = cached
-            if on_record:
-                on_record(cached, True)
-        else:
-            todo.append(spec)
-    todo.sort(key=cost_estimate, reverse=True)
+    with store.lock():
+        report = SweepReport(total=len(specs))
+        todo = _reuse_finished(specs, store, force, report, on_record)
+        started = datetime.now(UTC)
+        try:
+            _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record)
+        except KeyboardInterrupt:
+            report.interrupted = True
+            raise
+        finally:
+            _write_summary(store, specs, report, manifest, started)
+    return report
 
-    started = datetime.now(UTC)
+
+def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport, on_record) -> list[RunSpec]:
+    """Settle every spec whose finished result can be reused; the rest, longest first."""
+    todo = []
+    for spec in {spec.run_id: spec for spec in specs}.values():
+        cached, problem = (None, "") if force else store.check_finished(spec.run_id)
+        if problem:
+            report.warnings.append(f"{store.record_path(spec.run_id)}: {problem}; running it again")
+        if cached is None:
+            todo.append(spec)
+            continue
+        report.reused += 1
+        report.records[spec.run_id] = cached
+        if on_record:
+            on_record(cached, True)
+    return sorted(todo, key=cost_estimate, reverse=True)
+
+
+def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dict | None, started) -> None:
+    """runs.csv and manifest.json, also after Ctrl-C or a failed write (then a second failure
+    stays silent: the first one's error says what happened)."""
+    failing = sys.exc_info()[0] is not None
     try:
-        _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record)
-    except KeyboardInterrupt:
-        report.interrupted = True
-        raise
-    finally:
         store.write_table([spec.run_id for spec in specs])
         store.write_manifest(
             {
@@ -135,7 +154,11 @@ def run_sweep(
                 "machine": machine_info(),
             }
         )
-    return report
+    except OSError as exc:
+        if not failing:
+            raise SeaterBenchError(
+                f"{store.folder}: cannot write runs.csv or the manifest: {exc.strerror}"
+            ) from None
 
 
 def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record):
@@ -147,7 +170,15 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
     in_flight: dict[Future, RunSpec] = {}
 
     def settle(record: RunRecord, trajectory):
-        store.save(record, trajectory)
+        try:
+            store.save(record, trajectory)
+        except OSError as exc:  # a full disk, a folder made read-only: stop, keep what is saved
+            _terminate_workers(executor)
+            executor.shutdown(wait=False, cancel_futures=True)
+            raise SeaterBenchError(
+                f"{store.folder}: cannot save run {record.run_id}: {exc.strerror}; the "
+                f"{report.computed} runs finished before it are saved: run the same command again to resume"
+            ) from None
         report.records[record.run_id] = record
         report.computed += 1
         report.failed += record.status != RunStatus.OK

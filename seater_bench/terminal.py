@@ -118,3 +118,11 @@ def print_run(console: Console, name: str, result) -> None:
         "[green]PASS[/]" if result.metrics["passed"] else f"[red]FAIL[/] ({result.metrics['fail_reasons']})"
     )
     console.print(f"verdict: {verdict}   run id {spec.run_id}")
+
+
+def print_warnings(console: Console, warnings: list[str], most: int = 10) -> None:
+    """One line per warning, at most `most` of them, then how many more."""
+    for warning in warnings[:most]:
+        console.print(f"[yellow]warning:[/] {escape(warning)}", highlight=False)
+    if len(warnings) > most:
+        console.print(f"[yellow]warning:[/] ... and {len(warnings) - most} more like these", highlight=False)

@@ -4,15 +4,9 @@ import sys
 from typer.testing import CliRunner
 
 from seater_bench.cli import app
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML, write
 
 runner = CliRunner()
-
-
-def write(tmp_path, name, text):
-    path = tmp_path / name
-    path.write_text(text)
-    return path
 
 
 def test_validate_good_and_bad_files(tmp_path):

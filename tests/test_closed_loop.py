@@ -2,7 +2,7 @@ import numpy as np
 
 from seater_bench import expand, parse_scenario
 from seater_bench.closed_loop import simulate
-from tests.conftest import MINIMAL_YAML, PAPER_OBSTACLES
+from tests.helpers import MINIMAL_YAML, PAPER_OBSTACLES
 
 
 def noise_free(dt, horizon, target, obstacles=(), extra=""):

@@ -14,8 +14,7 @@ from seater_bench.errors import SeaterBenchError
 from seater_bench.executors import dask_cluster, local_pool
 from seater_bench.store import ResultStore, load_results
 from seater_bench.sweep import execute, run_sweep
-from tests.test_cli import write
-from tests.test_sweep import SMALL, assert_same_results, small_specs
+from tests.helpers import SMALL, assert_same_results, small_specs, write
 
 distributed = pytest.importorskip("distributed")
 

@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 from seater_bench import expand, parse_scenario
 from seater_bench.metrics import polyline_distance, position_error, rotation_error, verdict
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML
 
 
 def test_errors_by_hand():

@@ -5,7 +5,7 @@ from seater_bench import SeaterBenchError, expand, loading, parse_scenario
 from seater_bench.closed_loop import simulate
 from seater_bench.nmpc import NMPCController, Structure, _labels_to_shift, build_controller
 from seater_bench.schema import Controller
-from tests.conftest import MINIMAL_YAML, PAPER_OBSTACLES
+from tests.helpers import MINIMAL_YAML, PAPER_OBSTACLES
 
 OBSTACLES_YAML = "safety_margin_m: 0.05\nobstacles:\n" + "".join(
     f"  - {{x: {o['x']}, y: {o['y']}, diameter_m: {o['diameter_m']}}}\n" for o in PAPER_OBSTACLES

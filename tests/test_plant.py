@@ -7,7 +7,7 @@ from seater_bench import SeaterBenchError, parse_scenario
 from seater_bench.plant import KinematicPlant, MujocoPlant
 from seater_bench.schema import MujocoParams, Vehicle
 from seater_bench.vehicle import euler_step, rk4_step
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML
 
 W_MAX = math.pi / 4
 

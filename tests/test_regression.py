@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 from seater_bench.cli import app
 from seater_bench.regression import IMPROVED, NOT_COMPARABLE, REGRESSED, UNCHANGED, compare, compare_run
 from seater_bench.schema import RegressionTolerances
+from tests.helpers import CONFIGS
 
 runner = CliRunner()
 TOLERANCES = RegressionTolerances()
@@ -72,7 +73,7 @@ def test_unmatched_runs_are_not_comparable():
 
 # --- end to end on (a copy of) configs/ci.yaml --------------------------------------------------
 
-CI_CONFIG = Path("configs/ci.yaml")
+CI_CONFIG = CONFIGS / "ci.yaml"
 
 
 def _ci_config(edit=lambda config: None) -> dict:

@@ -1,7 +1,7 @@
 import pytest
 
 from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import CONFIGS, MINIMAL_YAML
 
 
 def error_of(text: str) -> str:
@@ -70,9 +70,10 @@ def test_run_id_is_a_content_hash(minimal_scenario):
 
 
 def test_shipped_configs_are_valid():
-    from pathlib import Path
 
-    for path in sorted(Path("configs").glob("*.yaml")):
+    paths = sorted(CONFIGS.glob("*.yaml"))
+    assert len(paths) >= 10  # found from this file, whatever the working directory
+    for path in paths:
         assert expand(load_scenario(path)), path
 
 

@@ -6,49 +6,13 @@ import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
 import pytest
 
 from seater_bench import expand, parse_scenario
 from seater_bench.executors import local_pool
-from seater_bench.metrics import TIMING_METRICS
 from seater_bench.store import ResultStore, load_results
 from seater_bench.sweep import execute, run_sweep
-from tests.conftest import MINIMAL_YAML
-
-SMALL = (
-    MINIMAL_YAML.replace("dt_s: [0.5]\n  horizon: [10]", "dt_s: [0.5, 0.1]\n  horizon: [5, 10]").replace(
-        "  - [1.5, 0.0, 0.0]\n", "  - [1.5, 0.0, 0.0]\n  - [1.5, 1.5, 0.0]\n"
-    )
-    + "noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 2}\n"
-)
-
-
-def small_specs():
-    return expand(parse_scenario(SMALL))  # 2 dt x 2 N x 2 targets x 2 seeds = 16 runs
-
-
-def deterministic(frame: pd.DataFrame) -> pd.DataFrame:
-    """Everything but wall-clock timings, and the verdict without its real-time part (decided by
-    a timing, so a loaded machine may flip it)."""
-    frame = frame.drop(columns=[c for c in TIMING_METRICS if c in frame])
-    frame["fail_reasons"] = frame["fail_reasons"].map(
-        lambda reasons: ";".join(r for r in reasons.split(";") if r and r != "real_time")
-    )
-    frame["passed"] = frame["fail_reasons"] == ""
-    return frame.sort_values("run_id").reset_index(drop=True)
-
-
-def assert_same_results(folder_a, folder_b, specs):
-    """Two results folders hold the same deterministic metrics and the same trajectories."""
-    pd.testing.assert_frame_equal(
-        deterministic(load_results(folder_a)), deterministic(load_results(folder_b))
-    )
-    for spec in specs:
-        a = ResultStore(folder_a).load_trajectory(spec.run_id)
-        b = ResultStore(folder_b).load_trajectory(spec.run_id)
-        np.testing.assert_array_equal(a["true_states"], b["true_states"])
+from tests.helpers import MINIMAL_YAML, assert_same_results, small_specs
 
 
 def test_one_and_two_workers_give_identical_metrics_and_trajectories(tmp_path):

@@ -7,7 +7,7 @@ from seater_bench import expand, load_results, load_scenario, parse_scenario, ru
 from seater_bench.cli import app
 from seater_bench.report.paper import paper_cells, paper_table
 from seater_bench.report.tables import cell_table, render
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML
 
 
 def _run(dt, n, seed, passed, position, status="ok", reasons=""):

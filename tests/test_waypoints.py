@@ -13,7 +13,7 @@ from seater_bench.executors import local_pool
 from seater_bench.metrics import TIMING_METRICS, planned_path, trajectory_errors
 from seater_bench.store import ResultStore
 from seater_bench.sweep import run_sweep
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import CONFIGS, MINIMAL_YAML, ROOT
 
 # A short L-shaped path with a quarter turn on the spot: about 10 s of simulated time.
 SHORT_PATH = textwrap.dedent(
@@ -90,8 +90,8 @@ def test_a_waypoint_run_completes_on_each_plant(plant):
 def test_kinematic_results_of_committed_sweeps_are_unchanged():
     # The plant interface and waypoint support must not move a bit of an existing result: two
     # committed runs of Table 2 (dt 0.5, N 20) are simulated again and compared exactly.
-    committed = pd.read_csv("results/obstacles/runs.csv").set_index("run_id")
-    specs = [s for s in expand(load_scenario("configs/obstacles.yaml")) if (s.dt_s, s.horizon) == (0.5, 20)]
+    committed = pd.read_csv(ROOT / "results/obstacles/runs.csv").set_index("run_id")
+    specs = [s for s in expand(load_scenario(CONFIGS / "obstacles.yaml")) if (s.dt_s, s.horizon) == (0.5, 20)]
     assert all(spec.run_id in committed.index for spec in specs)  # the run ids are unchanged too
     for spec in specs[:2]:
         metrics, row = simulate(spec).metrics, committed.loc[spec.run_id]
