@@ -13,6 +13,7 @@ import threading
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 
 from .errors import SeaterBenchError
+from .provenance import check_workers, checked, fingerprint
 
 
 def _init_worker() -> None:
@@ -41,11 +42,18 @@ def local_pool(workers: int | None = None):
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     count = workers or default_workers()
 
-    def make() -> Executor:
-        return ProcessPoolExecutor(max_workers=count, mp_context=context, initializer=_init_worker)
+    def make(runs: int | None = None) -> Executor:
+        return ProcessPoolExecutor(
+            max_workers=_at_most(count, runs), mp_context=context, initializer=_init_worker
+        )
 
-    make.workers = count
+    make.workers, make.takes_runs = count, True
     return make
+
+
+def _at_most(count: int, runs: int | None) -> int:
+    # A factory given the number of runs left (run_sweep passes it) starts no more workers than that.
+    return count if runs is None else max(1, min(count, runs))
 
 
 # --- Dask ----------------------------------------------------------------------------------------
@@ -68,20 +76,21 @@ def dask_cluster(address: str | None = None, workers: int | None = None):
         ) from None
     count = workers or default_workers()
 
-    def make() -> Executor:
+    def make(runs: int | None = None) -> Executor:
         if address is not None:
             try:
-                return DaskExecutor(Client(address))
+                client = Client(address)
             except (OSError, ValueError) as exc:  # unreachable (a TimeoutError is an OSError), bad form
                 raise SeaterBenchError(
                     f"--address {address}: cannot connect to a Dask scheduler there ({exc}); "
                     "expected the address a running `dask scheduler` prints, e.g. tcp://HOST:8786"
                 ) from None
+            return DaskExecutor.checked(client)
         # One thread per worker process: a run is CPU-bound Python and CasADi holding the GIL, so
         # more threads in one process would only take turns, each building its own solvers
         # (nmpc's cache is per thread). Processes give real parallelism and one cache each.
         cluster = LocalCluster(
-            n_workers=count,
+            n_workers=_at_most(count, runs),
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",  # loopback only: nothing outside this machine can connect
@@ -95,9 +104,9 @@ def dask_cluster(address: str | None = None, workers: int | None = None):
             # on the Table 1 runs it made the solves ~1.5x slower (README, "Sweeps on a Dask cluster").
             config={"distributed.worker.profile.enabled": False},
         )
-        return DaskExecutor(Client(cluster), cluster)
+        return DaskExecutor.checked(Client(cluster), cluster)
 
-    make.workers = None if address is not None else count
+    make.workers, make.takes_runs = (None if address is not None else count), True
     return make
 
 
@@ -117,8 +126,20 @@ class DaskExecutor(Executor):
 
     def __init__(self, client, cluster=None):
         self._client, self._cluster = client, cluster
+        self._expected = fingerprint()  # every task checks its worker runs the same code as we do
         self._pending: dict = {}  # Dask future -> ours; holding the Dask future keeps its task alive
         self._lock = threading.Lock()
+
+    @classmethod
+    def checked(cls, client, cluster=None) -> DaskExecutor:
+        """An executor on `client`, once every connected worker runs our version and code hash."""
+        executor = cls(client, cluster)
+        try:
+            check_workers(client)
+        except BaseException:
+            executor.shutdown(wait=False)
+            raise
+        return executor
 
     def submit(self, fn, *args, **kwargs) -> Future:
         ours: Future = Future()
@@ -126,7 +147,7 @@ class DaskExecutor(Executor):
         # pure=False: every submit is a new task with a unique key. Dask's default (pure=True)
         # keys a call by a hash of its arguments, so rerunning a spec (--force, a retry) would get
         # back the old result that a scheduler still holds under that key, from any of its clients.
-        task = self._client.submit(fn, *args, pure=False, **kwargs)
+        task = self._client.submit(checked, self._expected, fn, *args, pure=False, **kwargs)
         with self._lock:
             self._pending[task] = ours
         task.add_done_callback(self._relay)

@@ -139,7 +139,7 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
     suspects: deque[RunSpec] = deque()  # in flight when a worker died: retried one at a time
-    executor = make_executor()
+    executor = _start(make_executor, len(queue))
     in_flight: dict[Future, RunSpec] = {}
 
     def settle(record: RunRecord, trajectory):
@@ -180,12 +180,17 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                 suspects.extend(lost + list(in_flight.values()))
                 in_flight.clear()
                 executor.shutdown(wait=False, cancel_futures=True)
-                executor = make_executor()
+                executor = _start(make_executor, len(suspects) + len(queue))
     except KeyboardInterrupt:
         _terminate_workers(executor)
         executor.shutdown(wait=False, cancel_futures=True)
         raise
     executor.shutdown(wait=True)
+
+
+def _start(make_executor, runs: int) -> Executor:
+    # Our factories (local_pool, dask_cluster) start no more workers than there are runs left.
+    return make_executor(runs=runs) if getattr(make_executor, "takes_runs", False) else make_executor()
 
 
 def _terminate_workers(executor: Executor) -> None:

@@ -1,0 +1,73 @@
+"""What every process computing results must share with the one that stores them: the
+seater-bench version and a hash of the code that decides results (a Dask worker may run another
+install than its client)."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from pathlib import Path
+
+from .errors import SeaterBenchError
+
+# The modules whose source decides a run's trajectory and metrics. Another edit elsewhere (the
+# CLI, reports, the store) cannot change a result and does not change the hash.
+RESULT_MODULES = ("closed_loop", "codegen", "metrics", "nmpc", "plant", "schema", "spec", "vehicle")
+
+
+@functools.cache
+def code_hash() -> str:
+    """The first 16 hex digits of a SHA-256 over the source of RESULT_MODULES, as installed here."""
+    digest = hashlib.sha256()
+    for name in RESULT_MODULES:
+        digest.update(name.encode() + b"\0")
+        digest.update((Path(__file__).parent / f"{name}.py").read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def fingerprint() -> dict[str, str]:
+    """This process's seater-bench version and code hash."""
+    from . import __version__  # here, not at import: the package sets it after importing us
+
+    return {"version": __version__, "code_hash": code_hash()}
+
+
+def describe(info: dict[str, str]) -> str:
+    return f"seater-bench {info['version']} (code hash {info['code_hash']})"
+
+
+def mismatch(worker: str, theirs: dict[str, str], ours: dict[str, str]) -> str:
+    return (
+        f"Dask worker {worker} runs {describe(theirs)}, this client {describe(ours)}: "
+        "install the same seater-bench on every worker and on the client"
+    )
+
+
+def check_workers(client) -> None:
+    """Ask every worker connected to a Dask `client` for its fingerprint; raise SeaterBenchError
+    (one line: the worker, both versions and both hashes) at the first that differs from ours."""
+    ours = fingerprint()
+    # on_error="return": a worker without seater-bench (or too old to have this module) cannot
+    # even load the function; its exception comes back instead of being raised here.
+    answers = client.run(fingerprint, on_error="return")
+    for worker, theirs in sorted(answers.items()):
+        if isinstance(theirs, BaseException):
+            raise SeaterBenchError(
+                f"Dask worker {worker} cannot report its seater-bench version and code hash "
+                f"({type(theirs).__name__}: {theirs}); this client runs {describe(ours)}: "
+                "install the same seater-bench on every worker"
+            )
+        if theirs != ours:
+            raise SeaterBenchError(mismatch(worker, theirs, ours))
+
+
+def checked(expected: dict[str, str], fn, *args, **kwargs):
+    """In a Dask worker: run fn(*args, **kwargs) only if this process has the `expected`
+    fingerprint. A worker that joins after the client checked the cluster is caught by the first
+    task it is given (that run is recorded as an error, and run again by the next sweep)."""
+    ours = fingerprint()
+    if ours != expected:
+        from distributed import get_worker
+
+        raise SeaterBenchError(mismatch(get_worker().address, ours, expected))
+    return fn(*args, **kwargs)
