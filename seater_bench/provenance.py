@@ -52,9 +52,11 @@ def check_workers(client) -> None:
     answers = client.run(fingerprint, on_error="return")
     for worker, theirs in sorted(answers.items()):
         if isinstance(theirs, BaseException):
+            # Dask wraps an error it met loading the function (e.g. a SyntaxError) in an Exception.
+            detail = str(theirs) if type(theirs) is Exception else f"{type(theirs).__name__}: {theirs}"
             raise SeaterBenchError(
                 f"Dask worker {worker} cannot report its seater-bench version and code hash "
-                f"({type(theirs).__name__}: {theirs}); this client runs {describe(ours)}: "
+                f"({detail}); this client runs {describe(ours)}: "
                 "install the same seater-bench on every worker"
             )
         if theirs != ours:

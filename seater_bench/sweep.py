@@ -209,12 +209,14 @@ def sweep_manifest(scenario, config_path: str) -> dict:
     import casadi
 
     from . import __version__
+    from .provenance import code_hash
 
     manifest = {
         "scenario": scenario.name,
         "config_path": config_path,
         "config": scenario.model_dump(mode="json"),
         "seater_bench_version": __version__,
+        "code_hash": code_hash(),  # of the modules that decide results (provenance.RESULT_MODULES)
         "casadi_version": casadi.__version__,
         "created_unix": time.time(),
     }

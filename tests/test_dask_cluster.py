@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from seater_bench import __version__, expand, parse_scenario
-from seater_bench.executors import DaskExecutor, dask_cluster, local_pool
+from seater_bench.executors import DaskExecutor, from_options, local_pool
 from seater_bench.provenance import fingerprint
 from seater_bench.store import ResultStore, load_results
 from seater_bench.sweep import execute, run_sweep
@@ -181,6 +181,7 @@ def test_sweep_on_a_command_line_cluster_survives_a_worker_killed_mid_sweep(tmp_
     assert sorted(p.stem for p in (out / "runs").glob("*.json")) == sorted(s.run_id for s in specs)
     frame = load_results(out)
     assert sorted(frame["run_id"]) == sorted(s.run_id for s in specs) and set(frame["status"]) == {"ok"}
+    assert json.loads((out / "manifest.json").read_text())["code_hash"] == fingerprint()["code_hash"]
     for folder in folders:
         assert not [p for p in folder.rglob("*") if p.suffix in (".json", ".npz", ".csv")], folder
     # ... and the same metrics and trajectories as the local pool gives.
@@ -188,68 +189,86 @@ def test_sweep_on_a_command_line_cluster_survives_a_worker_killed_mid_sweep(tmp_
     assert_same_results(tmp_path / "pool", out, specs)
 
 
-def modified_install(folder: Path, version: str) -> Path:
-    """A copy of the package with an edited controller, installed as `version`: what a worker
-    with another checkout or an older release has on its path."""
+def other_install(folder: Path, version: str | None = None, edit: str = "") -> dict:
+    """A copy of the package with `edit` appended to nmpc.py, installed as `version` if given:
+    what a worker with another checkout or release has on its path. Returns the environment of a
+    process that imports it ahead of the installed package."""
     shutil.copytree(PACKAGE, folder / "seater_bench", ignore=shutil.ignore_patterns("__pycache__"))
     nmpc = folder / "seater_bench" / "nmpc.py"
-    nmpc.write_text(nmpc.read_text() + "\n# edited on this worker only\n")
-    info = folder / f"seater_bench-{version}.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: seater-bench\nVersion: {version}\n")
-    return folder
+    nmpc.write_text(nmpc.read_text() + edit)
+    if version:
+        info = folder / f"seater_bench-{version}.dist-info"
+        info.mkdir()
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: seater-bench\nVersion: {version}\n")
+    return {"PYTHONPATH": str(folder)}
 
 
-def test_a_worker_with_other_code_is_refused_at_connect_and_by_each_task(tmp_path, processes):
-    other = modified_install(tmp_path / "other", "0.1.9")
-    env = {"PYTHONPATH": str(other)}  # ahead of the installed package, as on a worker's own path
-    address = start_scheduler(processes, tmp_path / "scheduler")
-    worker = start_worker(processes, "worker", address, tmp_path / "worker", env=env)
-    config = tmp_path / "small.yaml"
-    config.write_text(SMALL)
-    # What the worker's install reports, asked the same way outside Dask.
-    theirs = json.loads(
+def fingerprint_of(env: dict, cwd: Path) -> dict:
+    """What an install reports, asked outside Dask."""
+    code = "import json, seater_bench.provenance as p; print(json.dumps(p.fingerprint()))"
+    return json.loads(
         subprocess.run(
-            [
-                sys.executable,
-                "-c",
-                "import json, seater_bench.provenance as p; print(json.dumps(p.fingerprint()))",
-            ],
+            [sys.executable, "-c", code],
             env={**os.environ, **env},
-            cwd=tmp_path,
+            cwd=cwd,
             capture_output=True,
             text=True,
             timeout=60,
             check=True,
         ).stdout
     )
-    ours = fingerprint()
+
+
+def refused(config: Path, address: str, out: Path) -> str:
+    """Run the sweep CLI against `address`; it must exit 2 with one error line and run nothing."""
+    result = subprocess.run(sweep_command(config, address, out), capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "Traceback" not in result.stdout + result.stderr
+    assert not list((out / "runs").glob("*.json"))  # nothing ran
+    # One error line (the progress bar's last state may stand above it).
+    (line,) = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    return line
+
+
+def test_a_worker_with_other_code_is_refused_at_connect_and_by_each_task(tmp_path, processes):
+    config = tmp_path / "small.yaml"
+    config.write_text(SMALL)
+    edited = other_install(tmp_path / "edited", "0.1.9", edit="\n# edited on this worker only\n")
+    theirs, ours = fingerprint_of(edited, tmp_path), fingerprint()
     assert theirs["version"] == "0.1.9" and ours["version"] == __version__
     assert theirs["code_hash"] != ours["code_hash"]
+    address = start_scheduler(processes, tmp_path / "scheduler")
+    worker = start_worker(processes, "edited", address, tmp_path / "edited-worker", env=edited)
     with distributed.Client(address, timeout=START_TIMEOUT_S) as observer:
         observer.wait_for_workers(1, timeout=START_TIMEOUT_S)
         (worker_address,) = observer.scheduler_info()["workers"]
-        result = subprocess.run(
-            sweep_command(config, address, tmp_path / "out"), capture_output=True, text=True, timeout=120
+        line = refused(config, address, tmp_path / "out")
+        assert line == (
+            f"error: Dask worker {worker_address} runs seater-bench 0.1.9 (code hash "
+            f"{theirs['code_hash']}), this client seater-bench {__version__} (code hash "
+            f"{ours['code_hash']}): install the same seater-bench on every worker and on the client"
         )
-        # A worker that joined after the check is caught by the first task it runs.
+        assert worker.poll() is None  # refusing a worker does not stop it
+        # A worker that joins after the check is caught by the first task it runs.
         executor = DaskExecutor(distributed.Client(address, timeout=START_TIMEOUT_S))
         try:
             error = executor.submit(execute, expand(parse_scenario(SMALL))[0], None).exception(timeout=60)
         finally:
             executor.shutdown()
-    assert result.returncode == 2, result.stdout + result.stderr
-    # One error line (the progress bar's last state may stand above it).
-    (line,) = [line for line in result.stderr.splitlines() if line.startswith("error:")]
-    for text in (worker_address, f"seater-bench 0.1.9 (code hash {theirs['code_hash']})"):
-        assert text in line
-    assert f"this client seater-bench {__version__} (code hash {ours['code_hash']})" in line
-    assert "Traceback" not in result.stdout + result.stderr
-    assert not list((tmp_path / "out" / "runs").glob("*.json"))  # nothing ran
-    assert type(error).__name__ == "SeaterBenchError" and str(error).startswith(
-        f"Dask worker {worker_address}"
-    )
-    assert worker.poll() is None  # refusing a worker does not stop it
+        assert type(error).__name__ == "SeaterBenchError"
+        assert str(error) == line.removeprefix("error: ")
+        # A worker whose checkout is broken (here a syntax error) cannot even answer.
+        worker.terminate()
+        worker.wait(timeout=30)
+        broken = other_install(tmp_path / "broken", edit="\ndef half_edited(:\n")
+        start_worker(processes, "broken", address, tmp_path / "broken-worker", env=broken)
+        wait_for(
+            lambda: list(observer.scheduler_info()["workers"]) not in ([], [worker_address]),
+            "the broken worker alone",
+        )
+        line = refused(config, address, tmp_path / "out")
+    assert "cannot report its seater-bench version and code hash (SyntaxError" in line, line
+    assert f"this client runs seater-bench {__version__} (code hash {ours['code_hash']})" in line
 
 
 def test_workers_are_bounded_by_the_runs_left_to_compute(tmp_path):
@@ -260,11 +279,11 @@ def test_workers_are_bounded_by_the_runs_left_to_compute(tmp_path):
         # Reused runs are settled before any cluster starts; computed ones while it runs.
         seen.append(None if reused else len(distributed.default_client().scheduler_info()["workers"]))
 
-    make = dask_cluster(workers=6)
+    make = from_options("dask", workers=6)  # what `--executor dask --workers 6` uses
     run_sweep(specs[:1], ResultStore(tmp_path), make, on_record=count_workers)
     run_sweep(specs, ResultStore(tmp_path), make, on_record=count_workers)  # 1 reused, 2 to compute
     assert seen == [1, None, 2, 2]
-    pool = local_pool(6)(runs=2)
+    pool = from_options("local", workers=6)(runs=2)
     try:
         assert pool._max_workers == 2
     finally:
