@@ -162,21 +162,22 @@ def test_sweep_on_a_command_line_cluster_survives_a_worker_killed_mid_sweep(tmp_
         def busy_worker_once_a_run_is_saved():
             if not list((out / "runs").glob("*.json")):
                 return None
-            busy = [(a, keys[0]) for a, keys in observer.processing().items() if keys]
+            busy = [(a, keys) for a, keys in observer.processing().items() if keys]
             return busy[0] if busy else None
 
-        victim, key = wait_for(busy_worker_once_a_run_is_saved, "a saved run and a busy worker")
+        victim, keys = wait_for(busy_worker_once_a_run_is_saved, "a saved run and a busy worker")
         os.kill(pid_of[victim], signal.SIGKILL)
         sweep.wait(timeout=120)
         left = list(observer.scheduler_info()["workers"])
-        story = [event for event in observer.story(key) if event[2] == "processing"]
+        # Per run the victim held: how often the scheduler gave it to a worker.
+        given = [sum(event[2] == "processing" for event in observer.story(key)) for key in keys]
     log = processes.log("sweep")
     assert sweep.returncode == 0, log
     assert "done: 16 computed, 0 reused, 0 failed" in " ".join(log.split())
     (killed,) = [w for w in workers if w.pid == pid_of[victim]]
     assert killed.wait(timeout=10) == -signal.SIGKILL
     assert left == [a for a in pid_of if a != victim]  # the sweep finished on the other worker
-    assert len(story) >= 2  # the killed worker's run went back to processing: Dask ran it again
+    assert max(given) >= 2  # a run of the killed worker went back to processing: Dask ran it again
     # Every run has exactly one record, in the client's folder and nowhere else.
     assert sorted(p.stem for p in (out / "runs").glob("*.json")) == sorted(s.run_id for s in specs)
     frame = load_results(out)
