@@ -23,6 +23,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
+from .errors import SeaterBenchError
 from .executors import ExecutorFactory, default_workers, local_pool
 from .spec import RunSpec
 from .status import RunStatus
@@ -168,6 +169,8 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                 spec = in_flight.pop(future)
                 try:
                     record, trajectory = future.result()
+                except SeaterBenchError:
+                    raise  # not from the run (execute records those): a worker with other code
                 except Exception as exc:  # noqa: BLE001
                     pool_broken |= isinstance(exc, BrokenExecutor)
                     if isinstance(exc, BrokenExecutor) and limit > 1:
@@ -188,6 +191,9 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
     except KeyboardInterrupt:
         _terminate_workers(executor)
         executor.shutdown(wait=False, cancel_futures=True)
+        raise
+    except SeaterBenchError:
+        executor.shutdown(wait=False, cancel_futures=True)  # what finished is saved; stop the rest
         raise
     executor.shutdown(wait=True)
 

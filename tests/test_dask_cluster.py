@@ -14,10 +14,11 @@ from pathlib import Path
 import pytest
 
 from seater_bench import __version__, expand, parse_scenario
+from seater_bench.errors import SeaterBenchError
 from seater_bench.executors import DaskExecutor, from_options, local_pool
 from seater_bench.provenance import fingerprint
 from seater_bench.store import ResultStore, load_results
-from seater_bench.sweep import execute, run_sweep
+from seater_bench.sweep import run_sweep
 from tests.test_sweep import SMALL, assert_same_results
 
 distributed = pytest.importorskip("distributed")
@@ -250,14 +251,16 @@ def test_a_worker_with_other_code_is_refused_at_connect_and_by_each_task(tmp_pat
             f"{ours['code_hash']}): install the same seater-bench on every worker and on the client"
         )
         assert worker.poll() is None  # refusing a worker does not stop it
-        # A worker that joins after the check is caught by the first task it runs.
-        executor = DaskExecutor(distributed.Client(address, timeout=START_TIMEOUT_S))
-        try:
-            error = executor.submit(execute, expand(parse_scenario(SMALL))[0], None).exception(timeout=60)
-        finally:
-            executor.shutdown()
-        assert type(error).__name__ == "SeaterBenchError"
-        assert str(error) == line.removeprefix("error: ")
+
+        # A worker that joins after the client checked (here: a client that skips the check) is
+        # caught by the first task it runs, and the sweep stops with the same line.
+        def unchecked():
+            return DaskExecutor(distributed.Client(address, timeout=START_TIMEOUT_S))
+
+        with pytest.raises(SeaterBenchError) as caught:
+            run_sweep(expand(parse_scenario(SMALL))[:2], ResultStore(tmp_path / "late"), unchecked)
+        assert str(caught.value) == line.removeprefix("error: ")
+        assert not list((tmp_path / "late" / "runs").glob("*.json"))
         # A worker whose checkout is broken (here a syntax error) cannot even answer.
         worker.terminate()
         worker.wait(timeout=30)
