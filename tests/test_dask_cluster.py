@@ -174,6 +174,7 @@ def test_sweep_on_a_command_line_cluster_survives_a_worker_killed_mid_sweep(tmp_
         given = [sum(event[2] == "processing" for event in observer.story(key)) for key in keys]
     log = processes.log("sweep")
     assert sweep.returncode == 0, log
+    # 16 computed: each run settled once (a run saved twice would count twice).
     assert "done: 16 computed, 0 reused, 0 failed" in " ".join(log.split())
     (killed,) = [w for w in workers if w.pid == pid_of[victim]]
     assert killed.wait(timeout=10) == -signal.SIGKILL
