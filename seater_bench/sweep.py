@@ -25,7 +25,7 @@ from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
 from .errors import SeaterBenchError
-from .executors import default_workers, local_pool
+from .executors import ExecutorFactory, default_workers, local_pool
 from .spec import RunSpec
 from .status import RunStatus
 from .store import ResultStore, RunRecord, machine_info
@@ -166,7 +166,7 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
     suspects: deque[RunSpec] = deque()  # in flight when a worker died: retried one at a time
-    executor = make_executor()
+    executor = _start(make_executor, len(queue))
     in_flight: dict[Future, RunSpec] = {}
 
     def settle(record: RunRecord, trajectory):
@@ -199,6 +199,8 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                 spec = in_flight.pop(future)
                 try:
                     record, trajectory = future.result()
+                except SeaterBenchError:
+                    raise  # not from the run (execute records those): a worker with other code
                 except Exception as exc:  # noqa: BLE001
                     pool_broken |= isinstance(exc, BrokenExecutor)
                     if isinstance(exc, BrokenExecutor) and limit > 1:
@@ -215,12 +217,20 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                 suspects.extend(lost + list(in_flight.values()))
                 in_flight.clear()
                 executor.shutdown(wait=False, cancel_futures=True)
-                executor = make_executor()
+                executor = _start(make_executor, len(suspects) + len(queue))
     except KeyboardInterrupt:
         _terminate_workers(executor)
         executor.shutdown(wait=False, cancel_futures=True)
         raise
+    except SeaterBenchError:
+        executor.shutdown(wait=False, cancel_futures=True)  # what finished is saved; stop the rest
+        raise
     executor.shutdown(wait=True)
+
+
+def _start(make_executor, runs: int) -> Executor:
+    # An ExecutorFactory (local_pool, dask_cluster) starts no more workers than there are runs left.
+    return make_executor(runs) if isinstance(make_executor, ExecutorFactory) else make_executor()
 
 
 def _terminate_workers(executor: Executor) -> None:
@@ -235,12 +245,14 @@ def sweep_manifest(scenario, config_path: str) -> dict:
     import casadi
 
     from . import __version__
+    from .provenance import code_hash
 
     manifest = {
         "scenario": scenario.name,
         "config_path": config_path,
         "config": scenario.model_dump(mode="json"),
         "seater_bench_version": __version__,
+        "code_hash": code_hash(),  # of the modules that decide results (provenance.RESULT_MODULES)
         "casadi_version": casadi.__version__,
         "created_unix": time.time(),
     }
