@@ -26,7 +26,7 @@ import numpy as np
 from .metrics import compute_metrics
 from .nmpc import Plan, Structure, get_controller, initial_guess, shifted
 from .plant import make_plant
-from .scenario import RunSpec
+from .spec import RunSpec
 from .vehicle import wrap_angle
 
 
@@ -163,7 +163,6 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
         plan = best_plan(controller, measured, target, obstacles, spec, previous_plan, previous_duals)
         if plan.success:
             previous_duals = plan.duals
-        if plan.success:
             controls = plan.controls
         elif previous_plan is not None:
             controls = shifted(previous_plan)

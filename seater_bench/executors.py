@@ -10,9 +10,12 @@ import multiprocessing.connection
 import os
 import signal
 import threading
+from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from dataclasses import dataclass
 
 from .errors import SeaterBenchError
+from .provenance import check_workers, checked, fingerprint
 
 
 def _init_worker() -> None:
@@ -34,18 +37,58 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
-def local_pool(workers: int | None = None):
+@dataclass(frozen=True)
+class ExecutorFactory:
+    """Makes the executor a sweep fans out over; called again to replace a pool that a dying
+    worker broke. max_in_flight: how many runs the sweep keeps submitted at once. Given `runs`
+    (run_sweep passes how many are left), it starts no more workers than that."""
+
+    make: Callable[[int | None], Executor]
+    max_in_flight: int | None
+    description: str
+
+    def __call__(self, runs: int | None = None) -> Executor:
+        return self.make(runs)
+
+
+def local_pool(workers: int | None = None) -> ExecutorFactory:
     """A factory of process pools (forkserver where the platform has it, else spawn) whose
     workers ignore SIGINT. Each call builds a fresh pool, so a broken pool can be replaced."""
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     count = workers or default_workers()
 
-    def make() -> Executor:
-        return ProcessPoolExecutor(max_workers=count, mp_context=context, initializer=_init_worker)
+    def make(runs: int | None = None) -> Executor:
+        return ProcessPoolExecutor(
+            max_workers=_at_most(count, runs), mp_context=context, initializer=_init_worker
+        )
 
-    make.workers = count
-    return make
+    return ExecutorFactory(make, count, f"{count} workers")
+
+
+def from_options(
+    executor: str = "local", workers: int | None = None, address: str | None = None
+) -> ExecutorFactory:
+    """The executor of `seater-bench sweep --executor/--workers/--address`, checked: 'local' (a
+    process pool of `workers`, default one per CPU) or 'dask' (the scheduler at `address`, or a
+    loopback LocalCluster of `workers` processes)."""
+    if workers is not None and workers < 1:
+        raise SeaterBenchError("--workers must be >= 1")
+    if executor not in ("local", "dask"):
+        raise SeaterBenchError(f"--executor: expected local or dask, got {executor!r}")
+    if address is not None and executor != "dask":
+        raise SeaterBenchError("--address is the Dask scheduler to use: it needs --executor dask")
+    if address is not None and workers is not None:
+        raise SeaterBenchError(
+            "--workers sizes a local pool or LocalCluster; with --address the "
+            "scheduler's own workers run the sweep: drop one of the two"
+        )
+    return local_pool(workers) if executor == "local" else dask_cluster(address, workers)
+
+
+def _at_most(count: int, runs: int | None) -> int:
+    # No more workers than runs to compute: a worker without a run only costs its start-up.
+    return count if runs is None else max(1, min(count, runs))
 
 
 # --- Dask ----------------------------------------------------------------------------------------
@@ -53,7 +96,7 @@ def local_pool(workers: int | None = None):
 DASK_INSTALL_HINT = "pip install 'seater-bench[dask]'"
 
 
-def dask_cluster(address: str | None = None, workers: int | None = None):
+def dask_cluster(address: str | None = None, workers: int | None = None) -> ExecutorFactory:
     """A factory of executors that run on a Dask cluster: the scheduler at `address`
     (e.g. tcp://host:8786), or else a fresh LocalCluster of `workers` processes on loopback.
 
@@ -68,20 +111,21 @@ def dask_cluster(address: str | None = None, workers: int | None = None):
         ) from None
     count = workers or default_workers()
 
-    def make() -> Executor:
+    def make(runs: int | None = None) -> Executor:
         if address is not None:
             try:
-                return DaskExecutor(Client(address))
+                client = Client(address)
             except (OSError, ValueError) as exc:  # unreachable (a TimeoutError is an OSError), bad form
                 raise SeaterBenchError(
                     f"--address {address}: cannot connect to a Dask scheduler there ({exc}); "
                     "expected the address a running `dask scheduler` prints, e.g. tcp://HOST:8786"
                 ) from None
+            return DaskExecutor.checked(client)
         # One thread per worker process: a run is CPU-bound Python and CasADi holding the GIL, so
         # more threads in one process would only take turns, each building its own solvers
         # (nmpc's cache is per thread). Processes give real parallelism and one cache each.
         cluster = LocalCluster(
-            n_workers=count,
+            n_workers=_at_most(count, runs),
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",  # loopback only: nothing outside this machine can connect
@@ -92,13 +136,15 @@ def dask_cluster(address: str | None = None, workers: int | None = None):
             silence_logs=logging.ERROR,
             preload=[__name__],  # each worker runs dask_setup below
             # Dask's statistical profiler samples the running task's stack every 10 ms; measured
-            # on the Table 1 runs it made the solves ~1.5x slower (README, "Sweeps on a Dask cluster").
+            # on the Table 1 runs it made the solves ~1.5x slower (docs/dask.md).
             config={"distributed.worker.profile.enabled": False},
         )
-        return DaskExecutor(Client(cluster), cluster)
+        return DaskExecutor.checked(Client(cluster), cluster)
 
-    make.workers = None if address is not None else count
-    return make
+    # Dask queues tasks on its scheduler and hands them to workers as threads free up (and a
+    # cluster can grow or shrink), so the whole sweep is submitted at once (max_in_flight None).
+    where = f"Dask scheduler {address}" if address else f"Dask LocalCluster, {count} workers"
+    return ExecutorFactory(make, None, where)
 
 
 def dask_setup(worker) -> None:
@@ -117,8 +163,20 @@ class DaskExecutor(Executor):
 
     def __init__(self, client, cluster=None):
         self._client, self._cluster = client, cluster
+        self._expected = fingerprint()  # every task checks its worker runs the same code as we do
         self._pending: dict = {}  # Dask future -> ours; holding the Dask future keeps its task alive
         self._lock = threading.Lock()
+
+    @classmethod
+    def checked(cls, client, cluster=None) -> DaskExecutor:
+        """An executor on `client`, once every connected worker runs our version and code hash."""
+        executor = cls(client, cluster)
+        try:
+            check_workers(client)
+        except BaseException:
+            executor.shutdown(wait=False)
+            raise
+        return executor
 
     def submit(self, fn, *args, **kwargs) -> Future:
         ours: Future = Future()
@@ -126,7 +184,7 @@ class DaskExecutor(Executor):
         # pure=False: every submit is a new task with a unique key. Dask's default (pure=True)
         # keys a call by a hash of its arguments, so rerunning a spec (--force, a retry) would get
         # back the old result that a scheduler still holds under that key, from any of its clients.
-        task = self._client.submit(fn, *args, pure=False, **kwargs)
+        task = self._client.submit(checked, self._expected, fn, *args, pure=False, **kwargs)
         with self._lock:
             self._pending[task] = ours
         task.add_done_callback(self._relay)

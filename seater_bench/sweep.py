@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 import traceback
 from collections import deque
@@ -23,9 +24,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
-from .executors import default_workers, local_pool
-from .scenario import RunSpec
-from .store import CRASHED, ERROR, OK, TIMEOUT, ResultStore, RunRecord, machine_info
+from .errors import SeaterBenchError
+from .executors import ExecutorFactory, default_workers, local_pool
+from .spec import RunSpec
+from .status import RunStatus
+from .store import ResultStore, RunRecord, machine_info
 
 
 @dataclass
@@ -36,9 +39,11 @@ class SweepReport:
     failed: int = 0
     interrupted: bool = False
     records: dict[str, RunRecord] = field(default_factory=dict)
+    # Cached records that could not be trusted (damaged, another run's): run again, one line each.
+    warnings: list[str] = field(default_factory=list)
 
 
-def failed_record(spec: RunSpec, status: str, message: str) -> RunRecord:
+def failed_record(spec: RunSpec, status: RunStatus, message: str) -> RunRecord:
     """The record of a run that produced no result (error, crashed, timeout)."""
     return RunRecord(spec.run_id, status, spec.model_dump(mode="json"), error=message)
 
@@ -48,15 +53,15 @@ def execute(spec: RunSpec, timeout_s: float | None = None) -> tuple[RunRecord, d
     try:
         result = simulate(spec, timeout_s=timeout_s)
     except RunTimeout as exc:
-        return failed_record(spec, TIMEOUT, str(exc)), None
+        return failed_record(spec, RunStatus.TIMEOUT, str(exc)), None
     except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        return failed_record(spec, ERROR, detail), None
+        return failed_record(spec, RunStatus.ERROR, detail), None
     metrics, spec_data = result.metrics, spec.model_dump(mode="json")
     if metrics["steps"] > 0 and metrics["solver_failures"] == metrics["steps"]:
         message = f"the solver failed in all {metrics['steps']} steps"
-        return RunRecord(spec.run_id, ERROR, spec_data, metrics, message), None
-    return RunRecord(spec.run_id, OK, spec_data, metrics), result.trajectory.as_arrays()
+        return RunRecord(spec.run_id, RunStatus.ERROR, spec_data, metrics, message), None
+    return RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics), result.trajectory.as_arrays()
 
 
 def cost_estimate(spec: RunSpec) -> float:
@@ -84,8 +89,9 @@ def run_sweep(
 
     store: a ResultStore or the path of a results folder.
     make_executor: a zero-argument callable returning a concurrent.futures.Executor (called
-    again to replace a pool that a dying worker broke); default: a local process pool with one
-    worker per CPU. max_in_flight: runs submitted at once; default: the pool's worker count.
+    again to replace a pool that a dying worker broke), such as an executors.ExecutorFactory;
+    default: a local process pool with one worker per CPU. max_in_flight: runs submitted at
+    once; default: the factory's max_in_flight (the pool's worker count; all runs on Dask).
     on_record(record, reused) is called
     for every run as it is settled. KeyboardInterrupt stops the sweep, keeps what finished and
     is re-raised after runs.csv and the manifest are written.
@@ -93,28 +99,45 @@ def run_sweep(
     if not isinstance(store, ResultStore):
         store = ResultStore(store)
     make_executor = make_executor or local_pool()
-    max_in_flight = max_in_flight or getattr(make_executor, "workers", default_workers())
-    report = SweepReport(total=len(specs))
-    unique = list({spec.run_id: spec for spec in specs}.values())
-    todo = []
-    for spec in unique:
-        cached = None if force else store.finished(spec.run_id)
-        if cached is not None:
-            report.reused += 1
-            report.records[spec.run_id] = cached
-            if on_record:
-                on_record(cached, True)
-        else:
-            todo.append(spec)
-    todo.sort(key=cost_estimate, reverse=True)
+    if max_in_flight is None:
+        factory_limit = getattr(make_executor, "max_in_flight", default_workers())
+        max_in_flight = factory_limit or len(specs)  # None: the executor queues them all itself
+    with store.lock():
+        report = SweepReport(total=len(specs))
+        todo = _reuse_finished(specs, store, force, report, on_record)
+        started = datetime.now(UTC)
+        try:
+            _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record)
+        except KeyboardInterrupt:
+            report.interrupted = True
+            raise
+        finally:
+            _write_summary(store, specs, report, manifest, started)
+    return report
 
-    started = datetime.now(UTC)
+
+def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport, on_record) -> list[RunSpec]:
+    """Settle every spec whose finished result can be reused; the rest, longest first."""
+    todo = []
+    for spec in {spec.run_id: spec for spec in specs}.values():
+        cached, problem = (None, "") if force else store.check_finished(spec.run_id)
+        if problem:
+            report.warnings.append(f"{store.record_path(spec.run_id)}: {problem}; running it again")
+        if cached is None:
+            todo.append(spec)
+            continue
+        report.reused += 1
+        report.records[spec.run_id] = cached
+        if on_record:
+            on_record(cached, True)
+    return sorted(todo, key=cost_estimate, reverse=True)
+
+
+def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dict | None, started) -> None:
+    """runs.csv and manifest.json, also after Ctrl-C or a failed write (then a second failure
+    stays silent: the first one's error says what happened)."""
+    failing = sys.exc_info()[0] is not None
     try:
-        _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record)
-    except KeyboardInterrupt:
-        report.interrupted = True
-        raise
-    finally:
         store.write_table([spec.run_id for spec in specs])
         store.write_manifest(
             {
@@ -131,7 +154,11 @@ def run_sweep(
                 "machine": machine_info(),
             }
         )
-    return report
+    except OSError as exc:
+        if not failing:
+            raise SeaterBenchError(
+                f"{store.folder}: cannot write runs.csv or the manifest: {exc.strerror}"
+            ) from None
 
 
 def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record):
@@ -139,14 +166,22 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
     suspects: deque[RunSpec] = deque()  # in flight when a worker died: retried one at a time
-    executor = make_executor()
+    executor = _start(make_executor, len(queue))
     in_flight: dict[Future, RunSpec] = {}
 
     def settle(record: RunRecord, trajectory):
-        store.save(record, trajectory)
+        try:
+            store.save(record, trajectory)
+        except OSError as exc:  # a full disk, a folder made read-only: stop, keep what is saved
+            _terminate_workers(executor)
+            executor.shutdown(wait=False, cancel_futures=True)
+            raise SeaterBenchError(
+                f"{store.folder}: cannot save run {record.run_id}: {exc.strerror}; the "
+                f"{report.computed} runs finished before it are saved: run the same command again to resume"
+            ) from None
         report.records[record.run_id] = record
         report.computed += 1
-        report.failed += record.status != OK
+        report.failed += record.status != RunStatus.OK
         if on_record:
             on_record(record, False)
 
@@ -164,15 +199,17 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                 spec = in_flight.pop(future)
                 try:
                     record, trajectory = future.result()
+                except SeaterBenchError:
+                    raise  # not from the run (execute records those): a worker with other code
                 except Exception as exc:  # noqa: BLE001
                     pool_broken |= isinstance(exc, BrokenExecutor)
                     if isinstance(exc, BrokenExecutor) and limit > 1:
                         lost.append(spec)  # this run or a neighbour killed the worker
                     elif _is_worker_death(exc):
                         message = f"the worker process died while running it ({type(exc).__name__})"
-                        settle(failed_record(spec, CRASHED, message), None)
+                        settle(failed_record(spec, RunStatus.CRASHED, message), None)
                     else:
-                        settle(failed_record(spec, ERROR, repr(exc)), None)
+                        settle(failed_record(spec, RunStatus.ERROR, repr(exc)), None)
                     continue
                 settle(record, trajectory)
             if pool_broken:
@@ -180,12 +217,20 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                 suspects.extend(lost + list(in_flight.values()))
                 in_flight.clear()
                 executor.shutdown(wait=False, cancel_futures=True)
-                executor = make_executor()
+                executor = _start(make_executor, len(suspects) + len(queue))
     except KeyboardInterrupt:
         _terminate_workers(executor)
         executor.shutdown(wait=False, cancel_futures=True)
         raise
+    except SeaterBenchError:
+        executor.shutdown(wait=False, cancel_futures=True)  # what finished is saved; stop the rest
+        raise
     executor.shutdown(wait=True)
+
+
+def _start(make_executor, runs: int) -> Executor:
+    # An ExecutorFactory (local_pool, dask_cluster) starts no more workers than there are runs left.
+    return make_executor(runs) if isinstance(make_executor, ExecutorFactory) else make_executor()
 
 
 def _terminate_workers(executor: Executor) -> None:
@@ -200,12 +245,14 @@ def sweep_manifest(scenario, config_path: str) -> dict:
     import casadi
 
     from . import __version__
+    from .provenance import code_hash
 
     manifest = {
         "scenario": scenario.name,
         "config_path": config_path,
         "config": scenario.model_dump(mode="json"),
         "seater_bench_version": __version__,
+        "code_hash": code_hash(),  # of the modules that decide results (provenance.RESULT_MODULES)
         "casadi_version": casadi.__version__,
         "created_unix": time.time(),
     }
