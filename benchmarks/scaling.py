@@ -24,9 +24,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from seater_bench import load_scenario  # noqa: E402
+from seater_bench import load_scenario, run_spec  # noqa: E402
 from seater_bench.closed_loop import simulate  # noqa: E402
-from seater_bench.scenario import Controller, Obstacle  # noqa: E402
+from seater_bench.schema import Controller, Obstacle  # noqa: E402
 
 VARIANTS = {
     "single shooting, condensed (RTI, DAQP, compiled)": {
@@ -55,7 +55,7 @@ def point(n: int, n_obstacles: int, fields: dict, max_time_s: float) -> float:
     obstacles = [Obstacle(x=x, y=y, diameter_m=0.2) for x, y in OBSTACLES[:n_obstacles]]
     stop = scenario.stop.model_copy(update={"max_time_s": max_time_s})
     scenario = scenario.model_copy(update={"obstacles": obstacles, "stop": stop})
-    spec = scenario.run_spec(0.1, n, 0, 0)
+    spec = run_spec(scenario, 0.1, n, 0, 0)
     controller = Controller.model_validate({**spec.controller.model_dump(), **fields})
     trajectory = simulate(spec.model_copy(update={"controller": controller})).trajectory
     return float(np.median(trajectory.solve_times))

@@ -114,7 +114,7 @@ class CompiledRTI(NMPCController):
         self._pointers = [a.ctypes.data for a in self._inputs + self._outputs]
         self._call = library.rti_solve
         library.rti_closed_loop.restype = ctypes.c_int
-        library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 23
+        library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 24
         self._closed_loop = library.rti_closed_loop
         self._shifts = tuple(np.ascontiguousarray(shift, np.int32) for shift in (ocp.shift_w, ocp.shift_g))
         self._max_iter, self._tol = cfg.sqp_max_iter, cfg.sqp_tol
@@ -207,20 +207,23 @@ class CompiledRTI(NMPCController):
         n = max(k_max, 1)
         true_states, measured = np.zeros((k_max + 1, 3)), np.zeros((k_max + 1, 3))
         commanded, applied, phases = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
-        solve_times, cpu_times = np.zeros(n), np.zeros(n)
+        solve_times, cpu_times, step_times = np.zeros(n), np.zeros(n), np.zeros(n)
         sqp_iterations, qp_iterations, success = (np.zeros(n, np.int32) for _ in range(3))
         result = np.zeros(3, np.int32)
         arrays = [np.asarray(spec.start, float), np.asarray(spec.target, float), obstacles, lower, upper]
         arrays += [*self._shifts, loc_noise, ctrl_noise, fp, ip, true_states, measured, commanded]
-        arrays += [applied, solve_times, cpu_times, phases, sqp_iterations, qp_iterations, success, result]
+        arrays += [applied, solve_times, cpu_times, phases, sqp_iterations, qp_iterations, success]
+        arrays += [step_times, result]
         if self._closed_loop(self._context, *(a.ctypes.data for a in arrays)) < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
         steps, reached, timed_out = (int(v) for v in result)
         if timed_out:
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {steps})")
         wall_time = time.perf_counter() - started
-        # Per step, beside the trajectory: CPU time of each solve and its two phases (C clocks).
+        # Per step, beside the trajectory: CPU time of each solve, its two phases and the wall
+        # time of the whole step (C clocks).
         self.last_run_timing = {
+            "step_times": step_times[:steps].copy(),
             "cpu_times": cpu_times[:steps].copy(),
             "linearisation_times": phases[:steps, 0].copy(),
             "qp_times": phases[:steps, 1].copy(),

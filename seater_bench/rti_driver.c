@@ -265,7 +265,8 @@ static double rti_cpu_now(void) {
  * loc_noise: (max_steps + 1) x 2, ctrl_noise: max_steps x 2 standard normal draws;
  * out per step k (arrays sized for max_steps): true/measured (K+1) x 3, commanded/applied K x 2,
  *      solve wall and CPU time, phases K x 2 (linearisation, DAQP), SQP and DAQP iterations,
- *      success; result: [steps K, reached, timed out]. Returns < 0 if rti_data failed. */
+ *      success, wall time of the whole step (measure, solve, plant step, record); result:
+ *      [steps K, reached, timed out]. Returns < 0 if rti_data failed. */
 CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, const double *target,
                                          const double *obstacles, const double *lbw, const double *ubw,
                                          const int *shift_w, const int *shift_g, const double *loc_noise,
@@ -273,7 +274,7 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
                                          double *true_states, double *measured_states, double *commanded,
                                          double *applied, double *solve_times, double *cpu_times,
                                          double *phases, int *sqp_iterations, int *qp_iterations,
-                                         int *success, int *result) {
+                                         int *success, double *step_times, int *result) {
   double sigma = fp[0], rel = fp[1], dt = fp[2], pos_tol = fp[3], rot_tol = fp[4], tol = fp[5];
   double timeout = fp[6];
   int max_steps = ip[0], rk4 = ip[1], warm_start = ip[2], warm_duals = ip[3], max_iter = ip[4];
@@ -288,7 +289,7 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
   for (i = 6; i < NP; ++i) p[i] = obstacles[i - 6];
   info[8] = fp[7];
   for (k = 0; k <= max_steps; ++k) {
-    double t0, c0;
+    double t0, c0, step_started = rti_now();
     int failed, ok;
     memcpy(measured, state, 3 * sizeof(double));
     measured[0] += loc_noise[2 * k] * sigma;
@@ -363,6 +364,7 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
     qp_iterations[k] = (int)info[4];
     success[k] = ok;
     steps = k + 1;
+    step_times[k] = rti_now() - step_started;
   }
   result[0] = steps;
   result[1] = reached;

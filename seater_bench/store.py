@@ -22,12 +22,15 @@ import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from .errors import SeaterBenchError
 from .spec import RunSpec
+
+if TYPE_CHECKING:  # pandas is imported where it is used: sweep workers never need it
+    import pandas as pd
 from .status import RunStatus
 
 # A finished record without these was not written by a sweep: it is not reused.
@@ -235,6 +238,8 @@ class ResultStore:
 
     def write_table(self, run_ids: list[str]) -> Path:
         """runs.csv: one row per run id that has a record, in the given order."""
+        import pandas as pd
+
         records = [r for r in (self.load(run_id) for run_id in run_ids) if r is not None]
         frame = pd.DataFrame([r.row() for r in records])
         path = self.folder / "runs.csv"
@@ -285,6 +290,8 @@ def load_results(folder: str | Path) -> pd.DataFrame:
 
 def read_runs_csv(path: Path, what: str, hint: str = "") -> pd.DataFrame:
     """A CSV of runs, or SeaterBenchError in one line if it is missing or cannot be parsed."""
+    import pandas as pd
+
     try:
         return pd.read_csv(path)
     except FileNotFoundError:

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seater_bench import SeaterBenchError, codegen, load_scenario
+from seater_bench import SeaterBenchError, codegen, load_scenario, run_spec
 from seater_bench.closed_loop import RunTimeout, simulate
 from seater_bench.nmpc import GaussNewtonSQP, Structure, build_controller, shifted
 from seater_bench.rti import CompiledRTI
@@ -95,7 +95,7 @@ def test_closed_loop_matches_paper_style_ipopt_within_a_centimetre(config, dt, h
     scenario = load_scenario(CONFIGS / "obstacles.yaml")
     if config == "no obstacles":
         scenario = scenario.model_copy(update={"obstacles": []})
-    paper = scenario.run_spec(dt, horizon, target_index, seed)
+    paper = run_spec(scenario, dt, horizon, target_index, seed)
     fast = paper.model_copy(
         update={"controller": paper.controller.model_copy(update={**COMPILED, "warm_start_duals": True})}
     )
@@ -123,7 +123,7 @@ def test_without_a_c_compiler_the_build_is_one_clear_error(tmp_path, monkeypatch
 def test_the_closed_loop_in_c_gives_the_python_loops_trajectory(
     config, dt, horizon, target_index, monkeypatch
 ):
-    spec = load_scenario(CONFIGS / config).run_spec(dt, horizon, target_index, 2)
+    spec = run_spec(load_scenario(CONFIGS / config), dt, horizon, target_index, 2)
     controller = spec.controller.model_copy(update={**COMPILED, "warm_start_duals": True})
     spec = spec.model_copy(update={"controller": controller})
     compiled = simulate(spec)
@@ -137,7 +137,7 @@ def test_the_closed_loop_in_c_gives_the_python_loops_trajectory(
 
 
 def test_the_closed_loop_in_c_keeps_the_wall_clock_limit():
-    spec = load_scenario(CONFIGS / "table1.yaml").run_spec(0.1, 10, 0, 0)
+    spec = run_spec(load_scenario(CONFIGS / "table1.yaml"), 0.1, 10, 0, 0)
     spec = spec.model_copy(update={"controller": spec.controller.model_copy(update=COMPILED)})
     with pytest.raises(RunTimeout, match=r"step 0\)"):
         simulate(spec, timeout_s=0.0)
