@@ -163,6 +163,14 @@ def _keep_outs(state, obstacles, n_obs: int) -> list:
     ]
 
 
+def single_shooting_layout(n: int, n_obs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """control_index, shift_w and shift_g of single shooting (no symbols needed)."""
+    w_labels = [("u", k, i) for k in range(n) for i in range(CONTROL_DIM)]
+    g_labels = [("obs", k, j) for k in range(1, n + 1) for j in range(n_obs)]
+    control_index = np.arange(CONTROL_DIM * n).reshape(n, CONTROL_DIM)
+    return control_index, _labels_to_shift(w_labels), _labels_to_shift(g_labels)
+
+
 def single_shooting_ocp(structure: Structure) -> OCP:
     n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
     w, cost, g, P = _single_shooting(structure)
@@ -174,8 +182,7 @@ def single_shooting_ocp(structure: Structure) -> OCP:
         state = euler_step(state, U[:, k], structure.dt_s, rate=rate_casadi)
     if cfg.terminal_Q is not None:
         residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * _stage_error(state, P[3:6]))
-    w_labels = [("u", k, i) for k in range(n) for i in range(CONTROL_DIM)]
-    g_labels = [("obs", k, j) for k in range(1, n + 1) for j in range(n_obs)]
+    control_index, shift_w, shift_g = single_shooting_layout(n, n_obs)
     controls, measured = ca.SX.sym("u", CONTROL_DIM * n), ca.SX.sym("x0", STATE_DIM)
     return OCP(
         w=w,
@@ -186,9 +193,9 @@ def single_shooting_ocp(structure: Structure) -> OCP:
         lbg=np.zeros(g.shape[0]),
         ubg=np.full(g.shape[0], np.inf),
         equality=[False] * g.shape[0],
-        control_index=np.arange(CONTROL_DIM * n).reshape(n, CONTROL_DIM),
-        shift_w=_labels_to_shift(w_labels),
-        shift_g=_labels_to_shift(g_labels),
+        control_index=control_index,
+        shift_w=shift_w,
+        shift_g=shift_g,
         guess=ca.Function("guess", [controls, measured], [controls]),
         hpipm_structure=None,
     )
@@ -342,12 +349,15 @@ class NMPCController:
     def __init__(self, structure: Structure):
         self.structure = structure
         started = time.perf_counter()
-        self.ocp = transcribe(structure)
+        self.ocp = self._transcribe()
         self.compiled_now = False  # whether this build compiled code (False: none, or cached)
         self._bounds: dict[Vehicle, tuple[np.ndarray, np.ndarray]] = {}
         self._last_vehicle: Vehicle | None = None
         self._setup()
         self.build_time_s = time.perf_counter() - started
+
+    def _transcribe(self) -> OCP:
+        return transcribe(self.structure)
 
     def _setup(self):
         raise NotImplementedError
@@ -358,7 +368,7 @@ class NMPCController:
             return self._bounds[vehicle]
         self._last_vehicle = vehicle
         if vehicle not in self._bounds:
-            n_w = self.ocp.w.shape[0]
+            n_w = len(self.ocp.shift_w)  # one entry per element of w
             lower, upper = np.full(n_w, -np.inf), np.full(n_w, np.inf)
             lower[self.ocp.control_index] = [vehicle.v_min_mps, -vehicle.omega_max_radps]
             upper[self.ocp.control_index] = [vehicle.v_max_mps, vehicle.omega_max_radps]

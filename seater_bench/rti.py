@@ -30,7 +30,15 @@ import numpy as np
 
 from .codegen import compiled_library
 from .errors import SeaterBenchError
-from .nmpc import _GN_REGULARISATION, _QP_FEASIBILITY_TOL, NMPCController, Plan
+from .nmpc import (
+    _GN_REGULARISATION,
+    _QP_FEASIBILITY_TOL,
+    OCP,
+    NMPCController,
+    Plan,
+    single_shooting_layout,
+    transcribe,
+)
 
 DRIVER = Path(__file__).with_name("rti_driver.c")
 _HERE = Path(__file__).parent
@@ -67,12 +75,34 @@ def qp_data_function(ocp) -> ca.Function:
     )
 
 
+class _SingleShootingLayout:
+    """What a cached build of single shooting needs of its OCP, without building its symbols:
+    the index maps and constraint bounds. The rest (w, p, g, ...) is transcribed on first use,
+    which only generating the code does."""
+
+    def __init__(self, structure):
+        n, n_obs = structure.horizon, structure.n_obstacles
+        self.control_index, self.shift_w, self.shift_g = single_shooting_layout(n, n_obs)
+        self.lbg, self.ubg = np.zeros(n * n_obs), np.full(n * n_obs, np.inf)
+        self._structure = structure
+
+    def __getattr__(self, name):  # only for what __init__ did not set
+        if "_ocp" not in self.__dict__:
+            self.__dict__["_ocp"] = transcribe(self._structure)
+        return getattr(self.__dict__["_ocp"], name)
+
+
 class CompiledRTI(NMPCController):
     """The compiled Gauss-Newton SQP on DAQP (see the module docstring)."""
 
+    def _transcribe(self) -> OCP:
+        if self.structure.controller.transcription == "single_shooting":
+            return _SingleShootingLayout(self.structure)  # type: ignore[return-value]
+        return transcribe(self.structure)
+
     def _setup(self):
         ocp, cfg, structure = self.ocp, self.structure.controller, self.structure
-        n_w, n_g, n_p = ocp.w.shape[0], ocp.g.shape[0], ocp.p.shape[0]
+        n_w, n_g, n_p = len(ocp.shift_w), len(ocp.shift_g), 6 + 3 * structure.n_obstacles
         name = f"rti_{cfg.transcription}_N{structure.horizon}_obs{structure.n_obstacles}"
 
         def generate(folder: Path) -> Path:

@@ -7,7 +7,7 @@ import pytest
 
 from seater_bench import SeaterBenchError, codegen, load_scenario, run_spec
 from seater_bench.closed_loop import RunTimeout, simulate
-from seater_bench.nmpc import GaussNewtonSQP, Structure, build_controller, shifted
+from seater_bench.nmpc import GaussNewtonSQP, Structure, build_controller, shifted, transcribe
 from seater_bench.rti import CompiledRTI
 from seater_bench.vehicle import euler_step
 from tests.test_nmpc import spec_with
@@ -141,3 +141,12 @@ def test_the_closed_loop_in_c_keeps_the_wall_clock_limit():
     spec = spec.model_copy(update={"controller": spec.controller.model_copy(update=COMPILED)})
     with pytest.raises(RunTimeout, match=r"step 0\)"):
         simulate(spec, timeout_s=0.0)
+
+
+def test_a_cached_build_knows_the_layout_of_the_transcribed_ocp():
+    spec = spec_with({**COMPILED, "warm_start_duals": True}, obstacles=True).model_copy(update={"horizon": 7})
+    controller = build_controller(Structure.of(spec))  # compiled or cached: no symbols either way
+    layout, ocp = controller.ocp, transcribe(Structure.of(spec))
+    for name in ("control_index", "shift_w", "shift_g", "lbg", "ubg"):
+        np.testing.assert_array_equal(getattr(layout, name), getattr(ocp, name), err_msg=name)
+    assert layout.w.shape == ocp.w.shape  # the symbols, transcribed on first use
