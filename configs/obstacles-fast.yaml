@@ -30,6 +30,7 @@ controller:
   warm_start: true
   # The compiled real-time iteration (seater_bench/rti.py): generated QP data + DAQP's C API,
   # the whole closed loop in one C call; the working set starts from the shifted solution's.
+  # Same verdict as configs/obstacles.yaml in all 8 cells (docs/rti.md).
   jit: true
   warm_start_duals: true
 grid:
