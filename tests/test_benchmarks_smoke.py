@@ -1,0 +1,53 @@
+"""The issue-14 benchmarks stay runnable: the scaling study in its smoke mode, the rockit peer."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seater_bench import load_scenario, run_spec
+from seater_bench.nmpc import Structure, build_controller
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+
+@pytest.mark.slow
+def test_scaling_smoke_writes_the_plot_and_both_tables(tmp_path):
+    output = tmp_path / "scaling.md"
+    subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--smoke", "--output", str(output)],
+        check=True,
+        timeout=600,
+        capture_output=True,
+        env={
+            "SEATER_BENCH_CACHE_DIR": str(tmp_path / "cache"),
+            "PATH": "/usr/bin:/bin",
+            "HOME": str(tmp_path),
+        },
+    )
+    text = output.read_text()
+    assert output.with_suffix(".png").stat().st_size > 10_000
+    rows = [line for line in text.splitlines() if line.startswith(("| 5 |", "| 10 |", "| 0 |", "| 2 |"))]
+    assert len(rows) == 4
+    for row in rows:  # three variants, each a positive time in ms
+        times = [float(cell) for cell in row.strip("|").split("|")[1:]]
+        assert len(times) == 3 and all(t > 0 for t in times)
+
+
+def test_rockit_peer_finds_our_optimum():
+    peer_rockit = pytest.importorskip("peer_rockit")
+    if peer_rockit.available():
+        pytest.skip(peer_rockit.available())
+    spec = run_spec(load_scenario(ROOT / "configs" / "obstacles.yaml"), 0.5, 10, 0, 0)
+    start = np.array([0.2, -0.1, 0.3])
+    plan = peer_rockit.RockitController(spec).solve(start)
+    obstacles = np.array([(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)])
+    ours = build_controller(Structure.of(spec)).solve(
+        start, np.array(spec.target), obstacles, spec.vehicle, None
+    )
+    assert plan.success and ours.success
+    assert plan.cost == pytest.approx(ours.cost, rel=1e-5)
+    np.testing.assert_allclose(plan.controls, ours.controls, atol=1e-4)
