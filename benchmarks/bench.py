@@ -45,7 +45,7 @@ import peer_rockit  # noqa: E402
 
 from seater_bench import load_scenario, run_spec  # noqa: E402
 from seater_bench.closed_loop import best_plan, simulate  # noqa: E402
-from seater_bench.nmpc import Structure, build_controller, shifted  # noqa: E402
+from seater_bench.nmpc import Structure, build_controller, get_controller, shifted  # noqa: E402
 from seater_bench.schema import Controller  # noqa: E402
 
 PAPER = "ss-ipopt-cold"
@@ -67,7 +67,14 @@ for _qp in ("hpipm", "daqp", "qpoases", "osqp", "qrqp", "piqp", "proxqp"):
     VARIANTS[f"ms-rti-{_qp}"] = {"transcription": "multiple_shooting", "solver": "sqp_gn", "qp_solver": _qp}
 VARIANTS["ss-rti-daqp-duals"] = {"solver": "sqp_gn", "qp_solver": "daqp", "warm_start_duals": True}
 VARIANTS["ss-rti-qpoases-jit"] = {"solver": "sqp_gn", "qp_solver": "qpoases", "jit": True}
+# jit with daqp: the compiled real-time iteration (seater_bench/rti.py), its whole closed loop in C.
 VARIANTS["ss-rti-daqp-jit"] = {"solver": "sqp_gn", "qp_solver": "daqp", "jit": True}
+VARIANTS["ss-rti-daqp-jit-duals"] = {
+    "solver": "sqp_gn",
+    "qp_solver": "daqp",
+    "jit": True,
+    "warm_start_duals": True,
+}
 VARIANTS["ms-rti-hpipm-jit"] = {
     "transcription": "multiple_shooting",
     "solver": "sqp_gn",
@@ -237,6 +244,10 @@ def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
                 rows[name].failures += not plan.success
     for name, spec in specs.items():
         rows[name].closed = simulate(spec).metrics
+        timing = getattr(get_controller(Structure.of(spec))[0], "last_run_timing", None)
+        if timing is not None:  # the closed loop ran in C: its own clock per whole step
+            step = timing["step_times"]
+            rows[name].note = f"{_ms(np.median(step))} / {_ms(np.percentile(step, 99))} / {_ms(step.max())}"
     if peer_reason is None:
         rows[PEER].closed = closed_loop_peer(base)
     return base, len(states), rows
@@ -312,6 +323,15 @@ def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
             f"{closed.get('rotation_error_rad', np.nan):.4f} | {closed.get('min_clearance_m', np.nan):.4f} | "
             f"{'yes' if closed.get('reached') else 'no'} | {closed.get('solver_failures', '—')} |"
         )
+    step_lines = [f"- {row.name}: {row.note}" for row in ordered if row.note]
+    if step_lines:
+        lines += [
+            "",
+            "Whole closed-loop step (measure, solve, plant step, record), median / p99 / max [ms], timed "
+            "per step by the C loop of the variant's own closed loop:",
+            "",
+            *step_lines,
+        ]
     return lines + [""]
 
 
