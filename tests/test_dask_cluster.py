@@ -19,7 +19,7 @@ from seater_bench.executors import DaskExecutor, from_options, local_pool
 from seater_bench.provenance import fingerprint
 from seater_bench.store import ResultStore, load_results
 from seater_bench.sweep import run_sweep
-from tests.test_sweep import SMALL, assert_same_results
+from tests.helpers import SMALL, assert_same_results
 
 distributed = pytest.importorskip("distributed")
 pytestmark = pytest.mark.dask
