@@ -1,9 +1,10 @@
 """Tables in the paper's layouts, with pass/fail and the paper's numbers beside ours.
 
 Tables 1-2 (`cell_table`): a cell is one (dt, N). Its numbers are means (and standard deviations)
-over its runs (targets x seeds) that finished ok. Its pass rate is the share of all its runs,
-failed ones included, that passed; the cell's verdict is PASS when at least half of its runs pass
-(CELL_PASS_RATE).
+over its runs (targets x seeds) that finished ok, each with a 95 % Student's t interval of the
+mean (`<column>_ci_low`, `<column>_ci_high`). Its pass rate is the share of all its runs, failed
+ones included, that passed, with a 95 % Wilson interval (`pass_rate_ci_low`, `pass_rate_ci_high`);
+the cell's verdict is PASS when at least half of its runs pass (CELL_PASS_RATE).
 
 Tables 3-4 (`trial_table`, waypoint runs): one row per trial (seed, in order: trial 1 is the
 first seed) with the paper's trial of the same number beside it, then the average over trials and
@@ -17,6 +18,7 @@ from collections import Counter
 
 import pandas as pd
 
+from ..stats import mean_ci, wilson_interval
 from .paper import paper_cells
 from .paper import paper_table as paper_numbers
 
@@ -46,10 +48,12 @@ def cell_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFra
         for column, (_, metric) in PAPER_COLUMNS.items():
             row[column] = ok[metric].mean()
             row[f"{column}_std"] = ok[metric].std(ddof=0)
+            row[f"{column}_ci_low"], row[f"{column}_ci_high"] = mean_ci(ok[metric])
         row["sim_time_s"] = ok["sim_time_s"].mean()
         row["solve_time_total_s"] = ok["solve_time_total_s"].mean()
         row["solve_time_max_s_worst"] = ok["solve_time_max_s"].max()
         row["pass_rate"] = passed.sum() / len(cell)
+        row["pass_rate_ci_low"], row["pass_rate_ci_high"] = wilson_interval(int(passed.sum()), len(cell))
         row["verdict"] = "PASS" if row["pass_rate"] >= CELL_PASS_RATE else "FAIL"
         failures = list(ok.loc[~passed, "fail_reasons"]) + [
             "run_" + s for s in cell.loc[cell["status"] != "ok", "status"]
@@ -78,12 +82,35 @@ def _number(value, digits=3) -> str:
     return "—" if pd.isna(value) else f"{value:.{digits}f}"
 
 
+CI_HEADER = "95 % CI (t)"
+PASS_CI_HEADER = "pass rate 95 % CI (Wilson)"
+
+
+def ci_text(row, column: str, digits: int = 3) -> str:
+    """'low–high' of a column's t interval; '—' where it is undefined (fewer than 2 runs)."""
+    low, high = row.get(f"{column}_ci_low"), row.get(f"{column}_ci_high")
+    if low is None or pd.isna(low):
+        return "—"
+    return f"{low:.{digits}f}–{high:.{digits}f}"
+
+
+def pass_ci_text(row) -> str:
+    low, high = row.get("pass_rate_ci_low"), row.get("pass_rate_ci_high")
+    return "—" if low is None or pd.isna(low) else f"{low:.0%}–{high:.0%}"
+
+
 def _display_rows(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     has_paper = "paper_verdict" in table
     header = ["ΔT (s)", "N"]
     for title, _ in PAPER_COLUMNS.values():
         header.append(title + (" — ours (paper)" if has_paper else ""))
-    header += ["pass rate", "verdict" + (" (paper)" if has_paper else ""), "failed thresholds"]
+        header.append(CI_HEADER)
+    header += [
+        "pass rate",
+        PASS_CI_HEADER,
+        "verdict" + (" (paper)" if has_paper else ""),
+        "failed thresholds",
+    ]
     body = []
     for _, row in table.iterrows():
         cells = [f"{row['dt_s']:g}", str(int(row["horizon"]))]
@@ -92,7 +119,9 @@ def _display_rows(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
             if has_paper:
                 text += f" ({_number(row[f'paper_{column}'])})"
             cells.append(text)
+            cells.append(ci_text(row, column))
         cells.append(f"{row['pass_rate']:.0%}")
+        cells.append(pass_ci_text(row))
         verdict = row["verdict"]
         if has_paper and not pd.isna(row["paper_verdict"]):
             verdict += f" ({row['paper_verdict']}{'' if row['verdicts_agree'] else ', differs'})"
