@@ -443,5 +443,10 @@ def _print_comparison(comparison) -> None:
     console.print(f"check: {verdict} — {comparison.summary()}")
 
 
+from .cli_report import register  # noqa: E402  (report, compare)
+
+register(app)
+
+
 def main():
     app()

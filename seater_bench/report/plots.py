@@ -316,7 +316,13 @@ def plot_solve_times(store, runs, path: str | Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def _save(fig, path: str | Path) -> Path:
+def _save(fig, path):
+    """Write the figure as PNG to a path, or to a binary file object (the HTML report renders
+    plots to memory: io.BytesIO)."""
+    if hasattr(path, "write"):
+        fig.savefig(path, dpi=100, format="png")
+        plt.close(fig)
+        return path
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)

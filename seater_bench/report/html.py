@@ -1,0 +1,641 @@
+# ruff: noqa: E501  (HTML and CSS templates: long lines read better unbroken)
+"""One self-contained HTML page for one or more results folders (`seater-bench report`).
+
+Everything is inline: CSS in a <style> element, plots as base64 PNG data URIs rendered in memory by
+report.plots; no script, no font or stylesheet from the network, so the page opens offline from
+disk or from a CI artifact. A thumbnail opens full size through a CSS :target overlay (no JS).
+
+Sections: summary (per sweep: runs, pass rate with its Wilson interval, verdict agreement with the
+paper), findings in words (cells whose verdict differs from the paper's, and for Table 2 the cost
+comparison of results/table2-investigation.md when it is beside the folders), each table with ours
+beside the paper's (cells coloured by whether the paper's number is inside our 95 % t interval,
+verdicts by agreement), plots, failed / crashed / timed-out runs with the command that reruns each,
+a comparison when exactly two folders are given, and each sweep's manifest.
+
+A folder without trajectories/ (e.g. the committed results, which keep only runs.csv, the manifest
+and a few PNGs) still gets its tables and heatmaps (made from runs.csv); its path and solve-time
+plots are the PNGs under <folder>/plots when there are any, and the page says which are missing.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime
+import html
+import io
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from ..errors import SeaterBenchError
+from ..stats import wilson_interval
+from . import plots
+from .tables import (
+    CELL_PASS_RATE,
+    PAPER_COLUMNS,
+    _number,
+    _trial_display,
+    cell_table,
+    ci_text,
+    is_waypoint_results,
+    pass_ci_text,
+    trial_table,
+)
+
+FAILED_STATUSES = ("error", "crashed", "timeout")
+
+
+def _e(text) -> str:
+    return html.escape(str(text), quote=True)
+
+
+@dataclass
+class Figure:
+    caption: str
+    png: bytes
+    thumbnail: bool = False  # path plots: a grid of small images that open full size
+
+
+@dataclass
+class Sweep:
+    """One results folder, loaded: its runs, manifest, table and plots."""
+
+    folder: Path
+    runs: pd.DataFrame
+    manifest: dict
+    name: str
+    paper: int | None
+    waypoints: bool
+    table: pd.DataFrame
+    figures: list[Figure] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def _manifest(folder: Path) -> dict:
+    try:
+        return json.loads((folder / "manifest.json").read_text())
+    except FileNotFoundError:
+        return {}
+    except (OSError, ValueError) as exc:
+        raise SeaterBenchError(f"{folder / 'manifest.json'}: unreadable manifest: {exc}") from None
+
+
+def _png(draw) -> bytes:
+    buffer = io.BytesIO()
+    draw(buffer)
+    return buffer.getvalue()
+
+
+def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
+    ok = runs.loc[runs["status"] == "ok", "run_id"]
+    directory = folder / "trajectories"
+    return directory.is_dir() and len(ok) > 0 and all((directory / f"{r}.npz").exists() for r in ok)
+
+
+def load_sweep(folder: str | Path) -> Sweep:
+    from ..store import load_results
+
+    folder = Path(folder)
+    runs = load_results(folder)
+    manifest = _manifest(folder)
+    name = str(runs["scenario"].iloc[0]) if len(runs) else folder.name
+    waypoints = is_waypoint_results(runs)
+    paper = manifest.get("config", {}).get("paper_table")
+    if paper not in ((3, 4) if waypoints else (1, 2)):
+        paper = None
+    table = (trial_table if waypoints else cell_table)(runs, paper)
+    sweep = Sweep(folder, runs, manifest, name, paper, waypoints, table)
+    _add_figures(sweep)
+    return sweep
+
+
+def _add_figures(sweep: Sweep) -> None:
+    runs, folder = sweep.runs, sweep.folder
+    if not sweep.waypoints and len(sweep.table):
+        sweep.figures.append(
+            Figure(
+                "pass rate and mean position error over ΔT × N",
+                _png(lambda f: plots.plot_heatmaps(sweep.table, f, title=sweep.name)),
+            )
+        )
+    cells = list(runs.groupby(["dt_s", "horizon"], sort=True))
+    if _has_trajectories(folder, runs):
+        from ..store import ResultStore
+
+        store = ResultStore(folder)
+        sweep.figures.append(
+            Figure(
+                "per-step solve time per cell, with each cell's deadline ΔT (red)",
+                _png(
+                    lambda f: plots.plot_solve_times(
+                        store, runs, f, title=f"{sweep.name}: per-step solve time"
+                    )
+                ),
+            )
+        )
+        draw = plots.plot_waypoint_paths if sweep.waypoints else plots.plot_cell_paths
+        for (dt, horizon), cell in cells:
+            sweep.figures.append(
+                Figure(
+                    f"paths, ΔT = {dt:g} s, N = {horizon}", _png(lambda f, c=cell: draw(store, c, f)), True
+                )
+            )
+        return
+    # No trajectories: the PNGs a `seater-bench plot` left in <folder>/plots, if any.
+    committed = folder / "plots"
+    solve_times = committed / "solve-times.png"
+    if solve_times.exists():
+        sweep.figures.append(
+            Figure("per-step solve time per cell (from plots/solve-times.png)", solve_times.read_bytes())
+        )
+    else:
+        sweep.notes.append("no solve-time plot: trajectories/ is missing and plots/solve-times.png too")
+    missing = []
+    for (dt, horizon), _ in cells:
+        png = committed / f"paths-{plots.cell_label(dt, horizon)}.png"
+        if png.exists():
+            sweep.figures.append(
+                Figure(f"paths, ΔT = {dt:g} s, N = {horizon} (from plots/)", png.read_bytes(), True)
+            )
+        else:
+            missing.append(f"{dt:g}/{horizon}")
+    if missing:
+        sweep.notes.append(
+            f"trajectories/ is missing (results committed without them): no path plot for "
+            f"{len(missing)} of {len(cells)} cells (ΔT/N {', '.join(missing)}); rerun the sweep to draw them"
+        )
+
+
+# --- HTML pieces ------------------------------------------------------------------------------
+
+CSS = """
+body{font:14px/1.45 system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:0;color:#1d2330;background:#f6f7f9}
+main{max-width:1280px;margin:0 auto;padding:16px 28px 48px}
+h1{font-size:24px;margin:18px 0 4px}h2{font-size:19px;margin:34px 0 8px;border-bottom:2px solid #d5dae3;padding-bottom:4px}
+h3{font-size:16px;margin:22px 0 6px}.muted{color:#5b6475}code,pre{font:12px/1.4 ui-monospace,Menlo,Consolas,monospace}
+nav{background:#fff;border:1px solid #d5dae3;border-radius:6px;padding:8px 14px;margin:10px 0}nav a{margin-right:14px}
+table{border-collapse:collapse;background:#fff;margin:8px 0 14px;font-size:12.5px}
+th,td{border:1px solid #d5dae3;padding:3px 7px;text-align:right;vertical-align:top}
+th{background:#eef1f5;text-align:center;font-weight:600}td.l,th.l{text-align:left}
+.wrap{overflow-x:auto}
+.in{background:#dcf3e1}.out{background:#fde7c8}.agree{background:#c9ecd2;font-weight:600}
+.differ{background:#f7c6c6;font-weight:700}.pass{color:#17692f;font-weight:600}.fail{color:#a31f1f;font-weight:600}
+.na{color:#8a93a3}.sig{font-weight:700}.legend span{display:inline-block;padding:1px 8px;margin-right:8px;border:1px solid #d5dae3}
+.cards{display:flex;flex-wrap:wrap;gap:10px}.card{background:#fff;border:1px solid #d5dae3;border-radius:6px;padding:8px 12px;min-width:230px}
+.card b{font-size:15px}.note{background:#fff8e1;border-left:4px solid #f0b429;padding:6px 10px;margin:6px 0}
+.finding{background:#fff;border-left:4px solid #3d6fb6;padding:6px 12px;margin:8px 0}
+figure.zoom{margin:8px 0;display:inline-block;vertical-align:top}
+figure.zoom img{max-width:100%;border:1px solid #d5dae3;background:#fff}
+figure.big img{width:900px}.thumbs figure.zoom img{width:300px}
+figure.zoom figcaption{font-size:12px;color:#5b6475;max-width:900px}.thumbs figure.zoom figcaption{max-width:300px}
+figure.zoom a.close{display:none}
+figure.zoom:target{position:fixed;inset:0;margin:0;background:rgba(20,24,32,.88);z-index:10;display:flex;
+ flex-direction:column;align-items:center;justify-content:center}
+figure.zoom:target img{width:auto;max-width:96vw;max-height:88vh}
+figure.zoom:target figcaption{color:#fff;max-width:none;font-size:14px}
+figure.zoom:target a.close{display:block;position:absolute;top:10px;right:22px;color:#fff;font-size:30px;text-decoration:none}
+details{margin:6px 0}pre{background:#fff;border:1px solid #d5dae3;padding:8px;overflow-x:auto;max-height:420px}
+"""
+
+
+class _Ids:
+    def __init__(self):
+        self.count = 0
+
+    def __call__(self, prefix: str) -> str:
+        self.count += 1
+        return f"{prefix}-{self.count}"
+
+
+def _figure(figure: Figure, ids: _Ids) -> str:
+    anchor = ids("fig")
+    data = base64.b64encode(figure.png).decode()
+    kind = "" if figure.thumbnail else " big"
+    return (
+        f'<figure class="zoom{kind}" id="{anchor}"><a href="#{anchor}" title="open full size">'
+        f'<img src="data:image/png;base64,{data}" alt="{_e(figure.caption)}"></a>'
+        f'<a class="close" href="#_" title="close">×</a><figcaption>{_e(figure.caption)}</figcaption></figure>'
+    )
+
+
+def _verdict_html(verdict: str) -> str:
+    return f'<span class="{"pass" if verdict == "PASS" else "fail"}">{verdict}</span>'
+
+
+def _cell_table_html(table: pd.DataFrame) -> str:
+    has_paper = "paper_verdict" in table
+    head = ['<th rowspan="2">ΔT (s)</th><th rowspan="2">N</th><th rowspan="2">runs</th>']
+    sub = []
+    for title, _ in PAPER_COLUMNS.values():
+        head.append(f'<th colspan="{3 if has_paper else 2}">{_e(title)}</th>')
+        sub += ["mean ± std", "95 % CI (t)"] + (["paper"] if has_paper else [])
+    head.append('<th colspan="2">pass rate</th>')
+    sub += ["ours", "95 % CI (Wilson)"]
+    head.append(
+        f'<th rowspan="2">verdict{" (paper)" if has_paper else ""}</th><th rowspan="2" class="l">failed thresholds</th>'
+    )
+    rows = [f"<tr>{''.join(head)}</tr>", "<tr>" + "".join(f"<th>{_e(s)}</th>" for s in sub) + "</tr>"]
+    for _, row in table.iterrows():
+        cells = [f"<td>{row['dt_s']:g}</td><td>{int(row['horizon'])}</td><td>{int(row['runs'])}</td>"]
+        for column in PAPER_COLUMNS:
+            low, high = row[f"{column}_ci_low"], row[f"{column}_ci_high"]
+            klass = ""
+            if has_paper and pd.notna(row[f"paper_{column}"]) and pd.notna(low):
+                klass = "in" if low <= row[f"paper_{column}"] <= high else "out"
+            mean = f"{_number(row[column])} ± {_number(row[f'{column}_std'])}"
+            cells.append(f'<td class="{klass}">{mean}</td><td class="{klass}">{ci_text(row, column)}</td>')
+            if has_paper:
+                cells.append(f'<td class="{klass}">{_number(row[f"paper_{column}"])}</td>')
+        cells.append(f"<td>{row['pass_rate']:.0%}</td><td>{pass_ci_text(row)}</td>")
+        verdict = _verdict_html(row["verdict"])
+        klass = ""
+        if has_paper and pd.notna(row["paper_verdict"]):
+            klass = "agree" if row["verdicts_agree"] else "differ"
+            verdict += (
+                f" ({_verdict_html(row['paper_verdict'])}{'' if row['verdicts_agree'] else ', differs'})"
+            )
+        cells.append(
+            f'<td class="{klass}">{verdict}</td><td class="l">{_e(row["failed_thresholds"] or "—")}</td>'
+        )
+        rows.append(f"<tr>{''.join(cells)}</tr>")
+    legend = (
+        '<p class="legend muted"><span class="in">paper inside our 95 % CI</span>'
+        '<span class="out">paper outside our 95 % CI</span><span class="agree">verdicts agree</span>'
+        '<span class="differ">verdicts differ</span> Timing columns depend on the machine and its load; '
+        "the paper's ran on an i7 with ROS in the loop.</p>"
+        if has_paper
+        else ""
+    )
+    return f'{legend}<div class="wrap"><table>{"".join(rows)}</table></div>'
+
+
+def _trial_table_html(table: pd.DataFrame) -> str:
+    blocks = []
+    for (dt, horizon), cell in table.groupby(["dt_s", "horizon"], sort=True):
+        header, body = _trial_display(cell)
+        rows = ["<tr>" + "".join(f"<th>{_e(h)}</th>" for h in header) + "</tr>"]
+        for cells in body:
+            tds = [f'<td class="l">{_e(cells[0])}</td>'] + [f"<td>{_e(c)}</td>" for c in cells[1:-1]]
+            verdict = cells[-1]
+            klass = "pass" if verdict.startswith("PASS") else "fail" if verdict.startswith("FAIL") else ""
+            tds.append(f'<td class="l {klass}">{_e(verdict)}</td>')
+            rows.append(f"<tr>{''.join(tds)}</tr>")
+        blocks.append(
+            f'<h4>ΔT = {dt:g} s, N = {horizon:g}</h4><div class="wrap"><table>{"".join(rows)}</table></div>'
+        )
+    note = (
+        '<p class="muted">Trials are numbered by seed; the paper\'s trial of the same number is beside '
+        "ours (in brackets) for layout only: compare the Average rows.</p>"
+        if any(c.startswith("paper_") for c in table)
+        else ""
+    )
+    return note + "".join(blocks)
+
+
+def _rerun_commands(sweep: Sweep, run) -> str:
+    config = sweep.manifest.get("config_path") or f"configs/{sweep.name}.yaml"
+    return (
+        f"seater-bench run {config} --dt {run['dt_s']:g} --horizon {int(run['horizon'])} "
+        f"--target {int(run['target_index'])} --seed {int(run['seed'])}"
+    )
+
+
+def _failed_html(sweep: Sweep) -> str:
+    failed = sweep.runs[sweep.runs["status"].isin(FAILED_STATUSES)]
+    if failed.empty:
+        return f'<p class="muted">No run of {_e(sweep.name)} failed, crashed or timed out.</p>'
+    config = sweep.manifest.get("config_path") or f"configs/{sweep.name}.yaml"
+    rows = [
+        '<tr><th>status</th><th>ΔT</th><th>N</th><th>target</th><th>seed</th><th class="l">error</th>'
+        '<th class="l">rerun this run</th></tr>'
+    ]
+    for _, run in failed.iterrows():
+        rows.append(
+            f'<tr><td class="fail">{_e(run["status"])}</td><td>{run["dt_s"]:g}</td><td>{int(run["horizon"])}</td>'
+            f"<td>{int(run['target_index'])}</td><td>{int(run['seed'])}</td>"
+            f'<td class="l"><code>{_e(run["error"] or "—")}</code></td>'
+            f'<td class="l"><code>{_e(_rerun_commands(sweep, run))}</code></td></tr>'
+        )
+    return (
+        f"<p>{len(failed)} of {len(sweep.runs)} runs did not finish. Rerunning the sweep "
+        f"(<code>seater-bench sweep {_e(config)} --out {_e(sweep.folder)}</code>) redoes exactly these: "
+        f'finished runs are reused.</p><div class="wrap"><table>{"".join(rows)}</table></div>'
+    )
+
+
+def _pass_counts(runs: pd.DataFrame) -> tuple[int, int]:
+    passed = (runs["status"] == "ok") & runs["passed"].fillna(False).astype(bool)
+    return int(passed.sum()), len(runs)
+
+
+def _summary_card(sweep: Sweep, anchor: str) -> str:
+    passed, total = _pass_counts(sweep.runs)
+    low, high = wilson_interval(passed, total)
+    unfinished = int(sweep.runs["status"].isin(FAILED_STATUSES).sum())
+    lines = [
+        f'<b><a href="#{anchor}">{_e(sweep.name)}</a></b>'
+        + (f" — paper Table {sweep.paper}" if sweep.paper else ""),
+        f"{total} runs, {unfinished} failed/crashed/timed out",
+        f"{passed}/{total} runs pass ({passed / total:.0%}; 95 % CI {low:.0%}–{high:.0%})"
+        if total
+        else "no runs",
+    ]
+    if "verdicts_agree" in sweep.table:
+        known = sweep.table["verdicts_agree"].dropna()
+        klass = "pass" if known.all() else "fail"
+        lines.append(
+            f'<span class="{klass}">verdicts agree with the paper in {int(known.sum())} of {len(known)} cells</span>'
+        )
+    elif not sweep.waypoints and len(sweep.table):
+        lines.append(f"{int((sweep.table['verdict'] == 'PASS').sum())} of {len(sweep.table)} cells pass")
+    return '<div class="card">' + "<br>".join(lines) + "</div>"
+
+
+def _differing_cells(sweep: Sweep) -> list[str]:
+    """Sentences, one per cell whose verdict differs from the paper's, from the numbers."""
+    if "verdicts_agree" not in sweep.table:
+        return []
+    sentences = []
+    for _, row in sweep.table[sweep.table["verdicts_agree"] == False].iterrows():  # noqa: E712 (None: no paper cell)
+        low, high = row["position_error_m_ci_low"], row["position_error_m_ci_high"]
+        paper = row["paper_position_error_m"]
+        inside = pd.notna(low) and low <= paper <= high
+        sentences.append(
+            f"ΔT {row['dt_s']:g} s, N {int(row['horizon'])}: ours {row['verdict']} (pass rate "
+            f"{row['pass_rate']:.0%}, 95 % CI {pass_ci_text(row)}), the paper's {row['paper_verdict']}. "
+            f"Mean position error {row['position_error_m']:.3f} m (95 % CI {ci_text(row, 'position_error_m')}) "
+            f"against the paper's {paper:.3f} m: {'inside' if inside else 'outside'} our interval. "
+            f"Failed thresholds: {row['failed_thresholds'] or 'none'}."
+        )
+    return sentences
+
+
+def _investigation(folders: list[Path]) -> list[dict] | None:
+    """The rows of table2-investigation.md (written by benchmarks/table2_local_minimum.py) if it is
+    beside one of the folders: N, pose, stay cost, detour cost, optimum."""
+    for folder in folders:
+        path = folder.parent / "table2-investigation.md"
+        if not path.exists():
+            continue
+        rows = []
+        for line in path.read_text().splitlines():
+            parts = [p.strip() for p in line.strip().strip("|").split("|")]
+            if len(parts) == 7 and parts[0].isdigit():
+                rows.append(
+                    {
+                        "N": int(parts[0]),
+                        "pose": parts[1],
+                        "stay": _float(parts[2]),
+                        "detour": _float(parts[3]),
+                        "optimum": parts[6],
+                    }
+                )
+        return rows or None
+    return None
+
+
+def _float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def _table2_finding(sweeps: list[Sweep]) -> str:
+    table2 = [s for s in sweeps if s.paper == 2 and not s.waypoints]
+    if not table2:
+        return ""
+    parts = []
+    for sweep in table2:
+        differing = _differing_cells(sweep)
+        controller = sweep.manifest.get("config", {}).get("controller", {})
+        variant = []
+        if controller.get("terminal_Q"):
+            variant.append(f"a terminal cost Q_N = {controller['terminal_Q']}")
+        if len(controller.get("initial_guesses", [])) > 1:
+            variant.append(f"{len(controller['initial_guesses'])} initial guesses per step")
+        setup = (
+            "with " + " and ".join(variant) + " (not the paper's controller)"
+            if variant
+            else "the paper's controller"
+        )
+        if differing:
+            parts.append(
+                f"<p><b>{_e(sweep.name)}</b> ({_e(setup)}): {len(differing)} cell(s) differ from the paper:</p><ul>"
+                + "".join(f"<li>{_e(s)}</li>" for s in differing)
+                + "</ul>"
+            )
+        else:
+            parts.append(
+                f"<p><b>{_e(sweep.name)}</b> ({_e(setup)}): every verdict agrees with the paper.</p>"
+            )
+    rows = _investigation([s.folder for s in table2])
+    if rows:
+        stays = sorted(
+            {r["N"] for r in rows if r["optimum"] == "stay"}
+            - {r["N"] for r in rows if r["optimum"] == "detour"}
+        )
+        detours = [r for r in rows if r["optimum"] == "detour"]
+        text = (
+            "Why, from the OCP's own costs (results/table2-investigation.md, made by "
+            "benchmarks/table2_local_minimum.py from 13 initial guesses): with the paper's stage-only cost, "
+            f"holding still in front of the obstacles is the optimum over the horizon at every pose tried for "
+            f"N = {', '.join(map(str, stays))}"
+        )
+        for r in detours:
+            pocket = [p for p in rows if p["N"] == r["N"] and p["optimum"] == "stay"]
+            text += (
+                f"; at N = {r['N']} the detour is the optimum from the {r['pose'].split(' ')[0]} "
+                f"(cost {r['detour']:.3f} against {r['stay']:.3f} for staying)"
+            )
+            for p in pocket:
+                text += f", but from the {p['pose'].split(' ')[0]} staying is ({p['stay']:.3f} against {p['detour']:.3f})"
+        text += (
+            ". A better NLP solver alone cannot give the paper's result there: the cost has to change "
+            "(a terminal cost makes the detour the optimum)."
+        )
+        parts.append(f'<p class="finding">{_e(text)}</p>')
+    return "".join(parts)
+
+
+def _manifest_html(sweep: Sweep) -> str:
+    if not sweep.manifest:
+        return f'<p class="note">{_e(sweep.folder)}: no manifest.json</p>'
+    rows = []
+
+    def add(key, value):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                add(f"{key}.{k}" if key else k, v)
+        else:
+            rows.append(f'<tr><th class="l">{_e(key)}</th><td class="l">{_e(value)}</td></tr>')
+
+    add("", {k: v for k, v in sweep.manifest.items() if k != "config"})
+    recorded = " ".join(sweep.manifest)
+    missing = [w for w in ("git", "load") if w not in recorded]
+    note = (
+        f'<p class="muted">Not recorded in this manifest: {", ".join(missing)} (written by an older seater-bench).</p>'
+        if missing
+        else ""
+    )
+    config = json.dumps(sweep.manifest.get("config", {}), indent=1)
+    return (
+        f'{note}<div class="wrap"><table>{"".join(rows)}</table></div>'
+        f"<details><summary>scenario as run</summary><pre>{_e(config)}</pre></details>"
+    )
+
+
+def _compare_html(a: Sweep, b: Sweep, seed: int) -> str:
+    from ..compare import compare, metric_text
+
+    try:
+        result = compare(a.runs, b.runs, seed=seed)
+    except SeaterBenchError as exc:
+        return f'<p class="note">No comparison: {_e(exc)}</p>'
+    rows = [
+        "<tr><th>ΔT (s)</th><th>N</th><th>matched</th><th>pass rate A → B</th><th>verdict A → B</th>"
+        "<th>runs changed</th></tr>"
+    ]
+    for r in result.cells.itertuples():
+        klass = "agree" if r.verdicts_agree else "differ"
+        rows.append(
+            f"<tr><td>{r.dt_s:g}</td><td>{r.horizon}</td><td>{r.matched}</td>"
+            f'<td>{r.pass_rate_a:.0%} → {r.pass_rate_b:.0%}</td><td class="{klass}">{r.verdict_a} → {r.verdict_b}</td>'
+            f"<td>{r.runs_changed}</td></tr>"
+        )
+    metrics = result.metrics
+    names = list(dict.fromkeys(metrics["metric"]))
+    head = (
+        "<tr><th>ΔT (s)</th><th>N</th>"
+        + "".join(
+            f"<th>{_e(n)}{' (timing)' if n in set(metrics.loc[metrics['timing'], 'metric']) else ''}</th>"
+            for n in names
+        )
+        + "</tr>"
+    )
+    body = []
+    for (dt, horizon), cell in metrics.groupby(["dt_s", "horizon"], sort=True):
+        by_name = {r["metric"]: r for _, r in cell.iterrows()}
+        tds = []
+        for n in names:
+            r = by_name.get(n)
+            if r is None:
+                tds.append('<td class="na">—</td>')
+            else:
+                tds.append(f'<td class="{"sig" if r["significant"] else "na"}">{_e(metric_text(r))}</td>')
+        body.append(f"<tr><td>{dt:g}</td><td>{horizon}</td>{''.join(tds)}</tr>")
+    changed = ""
+    if len(result.changed):
+        lines = "".join(
+            f"<tr><td>{r.dt_s:g}</td><td>{r.horizon}</td><td>{r.target_index}</td><td>{r.seed}</td>"
+            f'<td class="l">{_e(r.change)}</td></tr>'
+            for r in result.changed.itertuples()
+        )
+        changed = (
+            '<h3>Runs that changed verdict</h3><div class="wrap"><table><tr><th>ΔT (s)</th><th>N</th>'
+            f'<th>target</th><th>seed</th><th class="l">A → B</th></tr>{lines}</table></div>'
+        )
+    return (
+        f"<p>A = <b>{_e(result.label_a)}</b>, B = <b>{_e(result.label_b)}</b>. {_e(result.summary())}.</p>"
+        f'<div class="wrap"><table>{"".join(rows)}</table></div>'
+        "<h3>B − A per metric: mean difference over matched runs [95 % paired bootstrap CI]</h3>"
+        '<p class="muted">Bold: the interval excludes 0 (a change beyond resampling noise); grey: inside it.</p>'
+        f'<div class="wrap"><table>{head}{"".join(body)}</table></div>{changed}'
+    )
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "sweep"
+
+
+def build_report(results_folders, compare_seed: int = 0) -> str:
+    """The page as HTML text; see the module docstring."""
+    from .. import __version__
+
+    folders = [Path(f) for f in results_folders]
+    if not folders:
+        raise SeaterBenchError("report: give at least one results folder")
+    sweeps = [load_sweep(f) for f in folders]
+    ids = _Ids()
+    anchors = [f"sweep-{i}-{_slug(s.name)}" for i, s in enumerate(sweeps)]
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    nav = ['<a href="#summary">Summary</a>', '<a href="#findings">Findings</a>']
+    nav += [f'<a href="#{a}">{_e(s.name)}</a>' for a, s in zip(anchors, sweeps)]
+    nav += ['<a href="#failed">Failed runs</a>'] + (
+        ['<a href="#compare">Comparison</a>'] if len(sweeps) == 2 else []
+    )
+    nav.append('<a href="#manifest">Manifest</a>')
+    out = [
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>seater-bench report: {_e(', '.join(s.name for s in sweeps))}</title><style>{CSS}</style></head><body><main>",
+        f'<h1>seater-bench report</h1><p class="muted">{len(sweeps)} sweep(s): '
+        f"{_e(', '.join(str(f) for f in folders))}. Generated {now} by seater-bench {__version__}. "
+        "Our numbers are means over a cell's runs that finished ok, with a 95 % Student's t interval of "
+        f"the mean; pass rates have a 95 % Wilson interval; a cell passes when at least {CELL_PASS_RATE:.0%} "
+        "of its runs pass. The paper's verdicts are derived from its own numbers under its stated thresholds.</p>",
+        f"<nav>{''.join(nav)}</nav>",
+        '<h2 id="summary">Summary</h2><div class="cards">',
+        *[_summary_card(s, a) for s, a in zip(sweeps, anchors)],
+        "</div>",
+        '<h2 id="findings">Findings</h2>',
+    ]
+    table2 = _table2_finding(sweeps)
+    out.append(f"<h3>Table 2</h3>{table2}" if table2 else "")
+    for sweep in sweeps:
+        if sweep.paper == 2:
+            continue
+        differing = _differing_cells(sweep)
+        if differing:
+            out.append(
+                f"<p><b>{_e(sweep.name)}</b>: {len(differing)} cell(s) differ from the paper:</p><ul>"
+                + "".join(f"<li>{_e(t)}</li>" for t in differing)
+                + "</ul>"
+            )
+        elif "verdicts_agree" in sweep.table:
+            out.append(f"<p><b>{_e(sweep.name)}</b>: every verdict agrees with the paper.</p>")
+    if not table2 and not any("verdicts_agree" in s.table for s in sweeps):
+        out.append('<p class="muted">No sweep here is compared with a paper table of verdicts.</p>')
+    for sweep, anchor in zip(sweeps, anchors):
+        title = f"{sweep.name}" + (f" — paper Table {sweep.paper}" if sweep.paper else "")
+        description = sweep.manifest.get("config", {}).get("description", "")
+        out.append(f'<h2 id="{anchor}">{_e(title)}</h2><p class="muted">{_e(description)}</p>')
+        out.append(_trial_table_html(sweep.table) if sweep.waypoints else _cell_table_html(sweep.table))
+        out += [f'<p class="note">{_e(n)}</p>' for n in sweep.notes]
+        big = [f for f in sweep.figures if not f.thumbnail]
+        thumbs = [f for f in sweep.figures if f.thumbnail]
+        out += [_figure(f, ids) for f in big]
+        if thumbs:
+            out.append('<h3>Paths per cell (click a plot to open it full size)</h3><div class="thumbs">')
+            out += [_figure(f, ids) for f in thumbs]
+            out.append("</div>")
+    out.append('<h2 id="failed">Failed, crashed and timed-out runs</h2>')
+    out += [f"<h3>{_e(s.name)}</h3>{_failed_html(s)}" for s in sweeps]
+    if len(sweeps) == 2:
+        out.append(f'<h2 id="compare">Comparison: {_e(sweeps[1].name)} against {_e(sweeps[0].name)}</h2>')
+        out.append(_compare_html(sweeps[0], sweeps[1], compare_seed))
+    out.append('<h2 id="manifest">Manifest</h2>')
+    out += [
+        f'<h3>{_e(s.name)} <span class="muted">({_e(s.folder)})</span></h3>{_manifest_html(s)}'
+        for s in sweeps
+    ]
+    out.append("</main></body></html>")
+    return "\n".join(out)
+
+
+def write_report(results_folders, output: str | Path, compare_seed: int = 0) -> tuple[Path, int]:
+    """Write the page to `output` (atomically); returns its path and size in bytes."""
+    from ..store import atomic_write
+
+    text = build_report(results_folders, compare_seed).encode()
+    output = Path(output)
+    try:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(output, lambda f: f.write(text))
+    except OSError as exc:
+        raise SeaterBenchError(f"{output}: cannot write the report: {exc.strerror}") from None
+    return output, len(text)
