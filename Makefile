@@ -55,6 +55,7 @@ reproduce-tables: $(STAMP)
 	$(SB) table results/waypoints-obstacle-mujoco --format csv --output results/table4-mujoco.csv
 	for name in $(WAYPOINT_SWEEPS); do $(SB) plot results/$$name || exit 1; done
 	$(BIN)/python benchmarks/step_response.py --output results/step-response.md
+	$(SB) report results/table1 results/obstacles results/obstacles-escape results/obstacles-fig1 $(addprefix results/,$(WAYPOINT_SWEEPS)) --output results/index.html
 
 # The metrics regression gate: a fresh CI sweep (never reused from cache: the code may have
 # changed) checked against the committed baseline. Update it with `make regress-baseline`.
@@ -73,3 +74,9 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .pytest_cache
+
+# --- report: the browser the HTML report's test renders in (Debian's chromium + its driver) ---
+.PHONY: browser-deps
+browser-deps:
+	command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
+		{ apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium chromium-driver fonts-dejavu-core; }

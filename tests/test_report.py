@@ -163,3 +163,97 @@ def test_compare_errors(tmp_path):
         compare(a.assign(case_id="c0"), a)
     result = runner.invoke(app, ["compare", str(tmp_path), str(tmp_path)])
     assert result.exit_code == 2 and "no results here" in result.stderr
+
+
+# --- in a real browser: Debian's chromium driven by selenium -----------------------------------
+
+CHROMIUM_FLAGS = (
+    "--headless=new",
+    "--no-sandbox",  # we run as root in CI
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--window-size=1400,1000",
+)
+
+
+def _chromium():
+    """(webdriver module, chromium binary, chromedriver) or skip; under CI=true a missing piece fails."""
+    import os
+
+    missing = []
+    try:
+        from selenium import webdriver
+    except ImportError:
+        webdriver = None
+        missing.append("selenium (pip install -e '.[dev]')")
+    binary = shutil.which("chromium") and "/usr/lib/chromium/chromium"
+    binary = binary if binary and Path(binary).exists() else shutil.which("chromium")
+    driver = shutil.which("chromedriver")
+    if not binary:
+        missing.append("chromium (apt-get install chromium)")
+    if not driver:
+        missing.append("chromedriver (apt-get install chromium-driver)")
+    if missing:
+        message = "browser test needs " + ", ".join(missing) + " (make browser-deps)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+    return webdriver, binary, driver
+
+
+@pytest.fixture
+def browser(tmp_path):
+    webdriver, binary, driver_path = _chromium()
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = binary
+    for flag in CHROMIUM_FLAGS:
+        options.add_argument(flag)
+    options.add_argument(f"--user-data-dir={tmp_path / 'profile'}")
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(options=options, service=Service(executable_path=driver_path))
+    driver.set_page_load_timeout(60)
+    driver.set_script_timeout(30)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+
+
+@pytest.mark.browser
+def test_report_renders_in_chromium(sweeps, tmp_path, browser):
+    import io
+
+    import matplotlib.pyplot as plt
+    from selenium.webdriver.common.by import By
+
+    paper, fast = sweeps
+    path, _ = write_report([paper, fast], tmp_path / "report.html")
+    browser.get(path.resolve().as_uri())
+    assert browser.execute_script("return document.readyState") == "complete"
+    images = browser.execute_script(
+        "return Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.naturalHeight])"
+    )
+    assert len(images) == 5 + 4  # heatmaps, solve times and a path plot per cell: 3 cells, then 2
+    assert all(done and width > 0 and height > 0 for done, width, height in images), images
+    tables = browser.find_elements(By.TAG_NAME, "table")
+    assert len(tables) >= 6 and "Euclidean Position Error (m)" in tables[0].text
+    # A thumbnail opens full size (CSS :target), and closes again.
+    thumbnail = browser.find_element(By.CSS_SELECTOR, ".thumbs figure.zoom")
+    thumbnail.find_element(By.TAG_NAME, "a").click()
+    position = "return getComputedStyle(document.getElementById(arguments[0])).position"
+    assert browser.execute_script(position, thumbnail.get_attribute("id")) == "fixed"
+    thumbnail.find_element(By.CSS_SELECTOR, "a.close").click()
+    assert browser.execute_script(position, thumbnail.get_attribute("id")) == "static"
+    errors = [entry for entry in browser.get_log("browser") if entry["level"] in ("SEVERE", "ERROR")]
+    assert errors == []
+    browser.execute_script("window.scrollTo(0, 0)")
+    pixels = plt.imread(io.BytesIO(browser.get_screenshot_as_png()))
+    assert pixels.shape[0] > 500 and pixels.shape[1] > 1000
+    # Not blank: text, tables and plots give many distinct grey levels and a clear spread.
+    grey = pixels[..., :3].mean(axis=2)
+    assert grey.std() > 0.05 and len(set((grey * 255).astype(int).ravel().tolist())) > 50

@@ -572,6 +572,7 @@ def build_report(results_folders, compare_seed: int = 0) -> str:
     out = [
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        '<link rel="icon" href="data:,">',  # no favicon request: nothing leaves the page
         f"<title>seater-bench report: {_e(', '.join(s.name for s in sweeps))}</title><style>{CSS}</style></head><body><main>",
         f'<h1>seater-bench report</h1><p class="muted">{len(sweeps)} sweep(s): '
         f"{_e(', '.join(str(f) for f in folders))}. Generated {now} by seater-bench {__version__}. "
