@@ -100,18 +100,27 @@ def refresh_case_ids(runs: pd.DataFrame, manifest_path: Path) -> pd.DataFrame:
     Why: a case_id is a hash, and its formula has changed once (unused fields left out); a folder
     written before that carries the old ids and would match nothing. A run whose run_id no longer
     matches (another model version, another spec) keeps its stored case_id."""
-    from . import Scenario
+    from .schema import Scenario
+    from .spec import run_spec
 
     try:
         config = json.loads(manifest_path.read_text())["config"]
         scenario = Scenario.model_validate(config)
-    except (OSError, ValueError, KeyError, ValidationError):
+        cases = {(c.dt_s, c.horizon): c.obstacles for c in scenario.grid.all_cases()}
+    except (OSError, ValueError, KeyError, AttributeError, ValidationError):
         return runs  # no usable manifest: the stored ids are all there is
     fresh = []
     for row in runs.itertuples():
         try:
-            spec = scenario.run_spec(row.dt_s, int(row.horizon), int(row.target_index), int(row.seed))
-        except (ValueError, IndexError, ValidationError):
+            spec = run_spec(
+                scenario,
+                row.dt_s,
+                int(row.horizon),
+                int(row.target_index),
+                int(row.seed),
+                cases.get((row.dt_s, int(row.horizon))),
+            )
+        except (SeaterBenchError, ValueError, ValidationError):
             fresh.append(row.case_id)
             continue
         fresh.append(spec.case_id if spec.run_id == row.run_id else row.case_id)
