@@ -74,4 +74,4 @@ def test_cell_table_has_t_and_wilson_columns():
     assert cell["pass_rate_ci_high"] == pytest.approx(0.849961, abs=1e-6)
     text = render(cell_table(runs, paper_table=2), "md")
     assert "95 % CI (t)" in text and "pass rate 95 % CI (Wilson)" in text
-    assert f"{0.22 - half:.3f}–{0.22 + half:.3f}" in text and "15%–85%" in text
+    assert f"[{0.22 - half:.3f}, {0.22 + half:.3f}]" in text and "15%–85%" in text

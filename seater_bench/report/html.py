@@ -174,13 +174,14 @@ def _add_figures(sweep: Sweep) -> None:
 
 CSS = """
 body{font:14px/1.45 system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:0;color:#1d2330;background:#f6f7f9}
-main{max-width:1280px;margin:0 auto;padding:16px 28px 48px}
+main{max-width:1400px;margin:0 auto;padding:16px 28px 48px}
 h1{font-size:24px;margin:18px 0 4px}h2{font-size:19px;margin:34px 0 8px;border-bottom:2px solid #d5dae3;padding-bottom:4px}
 h3{font-size:16px;margin:22px 0 6px}.muted{color:#5b6475}code,pre{font:12px/1.4 ui-monospace,Menlo,Consolas,monospace}
 nav{background:#fff;border:1px solid #d5dae3;border-radius:6px;padding:8px 14px;margin:10px 0}nav a{margin-right:14px}
 table{border-collapse:collapse;background:#fff;margin:8px 0 14px;font-size:12.5px}
-th,td{border:1px solid #d5dae3;padding:3px 7px;text-align:right;vertical-align:top}
-th{background:#eef1f5;text-align:center;font-weight:600}td.l,th.l{text-align:left}
+th,td{border:1px solid #d5dae3;padding:3px 7px;text-align:right;vertical-align:top;white-space:nowrap}
+td.l{white-space:normal;min-width:160px}td small{color:#4a5363}
+th{background:#eef1f5;text-align:center;font-weight:600;white-space:normal}td.l,th.l{text-align:left}
 .wrap{overflow-x:auto}
 .in{background:#dcf3e1}.out{background:#fde7c8}.agree{background:#c9ecd2;font-weight:600}
 .differ{background:#f7c6c6;font-weight:700}.pass{color:#17692f;font-weight:600}.fail{color:#a31f1f;font-weight:600}
@@ -190,7 +191,7 @@ th{background:#eef1f5;text-align:center;font-weight:600}td.l,th.l{text-align:lef
 .finding{background:#fff;border-left:4px solid #3d6fb6;padding:6px 12px;margin:8px 0}
 figure.zoom{margin:8px 0;display:inline-block;vertical-align:top}
 figure.zoom img{max-width:100%;border:1px solid #d5dae3;background:#fff}
-figure.big img{width:900px}.thumbs figure.zoom img{width:300px}
+figure.big img{max-width:min(100%,1000px)}.thumbs figure.zoom img{width:300px}
 figure.zoom figcaption{font-size:12px;color:#5b6475;max-width:900px}.thumbs figure.zoom figcaption{max-width:300px}
 figure.zoom a.close{display:none}
 figure.zoom:target{position:fixed;inset:0;margin:0;background:rgba(20,24,32,.88);z-index:10;display:flex;
@@ -231,8 +232,8 @@ def _cell_table_html(table: pd.DataFrame) -> str:
     head = ['<th rowspan="2">ΔT (s)</th><th rowspan="2">N</th><th rowspan="2">runs</th>']
     sub = []
     for title, _ in PAPER_COLUMNS.values():
-        head.append(f'<th colspan="{3 if has_paper else 2}">{_e(title)}</th>')
-        sub += ["mean ± std", "95 % CI (t)"] + (["paper"] if has_paper else [])
+        head.append(f'<th colspan="{2 if has_paper else 1}">{_e(title)}</th>')
+        sub += ["ours: mean ± std [95 % CI, t]"] + (["paper"] if has_paper else [])
     head.append('<th colspan="2">pass rate</th>')
     sub += ["ours", "95 % CI (Wilson)"]
     head.append(
@@ -247,7 +248,7 @@ def _cell_table_html(table: pd.DataFrame) -> str:
             if has_paper and pd.notna(row[f"paper_{column}"]) and pd.notna(low):
                 klass = "in" if low <= row[f"paper_{column}"] <= high else "out"
             mean = f"{_number(row[column])} ± {_number(row[f'{column}_std'])}"
-            cells.append(f'<td class="{klass}">{mean}</td><td class="{klass}">{ci_text(row, column)}</td>')
+            cells.append(f'<td class="{klass}">{mean}<br><small>{ci_text(row, column)}</small></td>')
             if has_paper:
                 cells.append(f'<td class="{klass}">{_number(row[f"paper_{column}"])}</td>')
         cells.append(f"<td>{row['pass_rate']:.0%}</td><td>{pass_ci_text(row)}</td>")
@@ -455,8 +456,8 @@ def _table2_finding(sweeps: list[Sweep]) -> str:
             for p in pocket:
                 text += f", but from the {p['pose'].split(' ')[0]} staying is ({p['stay']:.3f} against {p['detour']:.3f})"
         text += (
-            ". A better NLP solver alone cannot give the paper's result there: the cost has to change "
-            "(a terminal cost makes the detour the optimum)."
+            ". Where staying is the optimum, no NLP solver can give the paper's result: the cost itself "
+            "has to change; where the detour is, the solver has to be started near it."
         )
         parts.append(f'<p class="finding">{_e(text)}</p>')
     return "".join(parts)
@@ -637,6 +638,7 @@ def write_report(results_folders, output: str | Path, compare_seed: int = 0) -> 
     try:
         output.parent.mkdir(parents=True, exist_ok=True)
         atomic_write(output, lambda f: f.write(text))
+        output.chmod(0o644)  # a page to share (CI artifact, web server), not a private temp file
     except OSError as exc:
         raise SeaterBenchError(f"{output}: cannot write the report: {exc.strerror}") from None
     return output, len(text)

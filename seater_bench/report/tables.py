@@ -87,11 +87,12 @@ PASS_CI_HEADER = "pass rate 95 % CI (Wilson)"
 
 
 def ci_text(row, column: str, digits: int = 3) -> str:
-    """'low–high' of a column's t interval; '—' where it is undefined (fewer than 2 runs)."""
+    """'[low, high]' of a column's t interval; '—' where it is undefined (fewer than 2 runs).
+    (A t interval of a non-negative metric can reach below 0 when the runs spread widely.)"""
     low, high = row.get(f"{column}_ci_low"), row.get(f"{column}_ci_high")
     if low is None or pd.isna(low):
         return "—"
-    return f"{low:.{digits}f}–{high:.{digits}f}"
+    return f"[{low:.{digits}f}, {high:.{digits}f}]"
 
 
 def pass_ci_text(row) -> str:
