@@ -37,6 +37,8 @@ from . import plots
 from .tables import (
     CELL_PASS_RATE,
     PAPER_COLUMNS,
+    TRIAL_COLUMNS,
+    TRIAL_EXTRAS,
     _number,
     _trial_display,
     cell_table,
@@ -279,12 +281,22 @@ def _trial_table_html(table: pd.DataFrame) -> str:
     for (dt, horizon), cell in table.groupby(["dt_s", "horizon"], sort=True):
         header, body = _trial_display(cell)
         rows = ["<tr>" + "".join(f"<th>{_e(h)}</th>" for h in header) + "</tr>"]
-        for cells in body:
+        average = cell[cell["trial"] == "average"]
+        shown = [c for c in TRIAL_COLUMNS if c in cell] + [c for c in TRIAL_EXTRAS if c in cell]
+        for cells, trial in zip(body, cell["trial"]):
             tds = [f'<td class="l">{_e(cells[0])}</td>'] + [f"<td>{_e(c)}</td>" for c in cells[1:-1]]
             verdict = cells[-1]
             klass = "pass" if verdict.startswith("PASS") else "fail" if verdict.startswith("FAIL") else ""
             tds.append(f'<td class="l {klass}">{_e(verdict)}</td>')
             rows.append(f"<tr>{''.join(tds)}</tr>")
+            if trial == "average" and len(average):
+                row = average.iloc[0]
+                intervals = [ci_text(row, c) if f"{c}_ci_low" in cell else "" for c in shown]
+                rows.append(
+                    '<tr><td class="l">95 % CI of the average (t)</td><td></td>'
+                    + "".join(f"<td><small>{_e(t)}</small></td>" for t in intervals)
+                    + "<td></td></tr>"
+                )
         blocks.append(
             f'<h4>ΔT = {dt:g} s, N = {horizon:g}</h4><div class="wrap"><table>{"".join(rows)}</table></div>'
         )

@@ -218,8 +218,13 @@ def trial_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFr
             row["fail_reasons"] = run["fail_reasons"] if run["status"] == "ok" else "run_" + run["status"]
             rows.append(row)
         average = {c: ok[c].mean() for c in columns + extras}
+        intervals = {}
+        for c in columns:  # a 95 % t interval of each paper column's average over trials
+            intervals[f"{c}_ci_low"], intervals[f"{c}_ci_high"] = mean_ci(ok[c])
         passed = int(ok["passed"].astype(bool).sum())
-        rows.append({**base, "trial": "average", **average, "fail_reasons": f"{passed}/{len(cell)} pass"})
+        rows.append(
+            {**base, "trial": "average", **average, **intervals, "fail_reasons": f"{passed}/{len(cell)} pass"}
+        )
         if has_obstacles:
             rows.append({**base, "trial": "minimum", **{c: ok[c].min() for c in columns + extras}})
         if paper is not None:
