@@ -88,7 +88,9 @@ def _print_compare(console, result) -> None:
     for column in ("ΔT [s]", "N", "metric", "mean A", "mean B", "B − A [95 % CI]"):
         metrics.add_column(column)
     for _, row in result.metrics.iterrows():
-        style = "[bold]" if row["significant"] else "[dim]"
+        style = {"better": "[bold green]", "worse": "[bold red]", "changed": "[bold]"}.get(
+            row["change"], "[dim]"
+        )
         name = row["metric"] + (" (timing)" if row["timing"] else "")
         metrics.add_row(
             f"{row['dt_s']:g}",

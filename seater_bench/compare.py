@@ -26,9 +26,10 @@ import pandas as pd
 from pydantic import ValidationError
 
 from .errors import SeaterBenchError
-from .metrics import TIMING_METRICS
+from .metric_registry import BY_NAME, TIMING_METRICS
 from .report.tables import CELL_PASS_RATE
 from .stats import BOOTSTRAP_RESAMPLES, bootstrap_mean_ci
+from .status import RunStatus
 from .store import load_results
 
 # Compared where both folders have them and some value is finite (clearance is inf without obstacles).
@@ -132,7 +133,7 @@ def _verdict(passed: pd.Series) -> str:
 
 
 def _passed(frame: pd.DataFrame) -> pd.Series:
-    return (frame["status"] == "ok") & frame["passed"].fillna(False).astype(bool)
+    return (frame["status"] == RunStatus.OK) & frame["passed"].fillna(False).astype(bool)
 
 
 def compare(a, b, seed: int = 0, resamples: int = BOOTSTRAP_RESAMPLES) -> Comparison:
@@ -175,7 +176,7 @@ def compare(a, b, seed: int = 0, resamples: int = BOOTSTRAP_RESAMPLES) -> Compar
                 "runs_changed": int((pass_a != pass_b).sum()),
             }
         )
-        both_ok = cell[(cell["status_a"] == "ok") & (cell["status_b"] == "ok")]
+        both_ok = cell[(cell["status_a"] == RunStatus.OK) & (cell["status_b"] == RunStatus.OK)]
         for number, metric in enumerate(metrics):
             a_values = pd.to_numeric(both_ok[f"{metric}_a"], errors="coerce").astype(float).to_numpy()
             b_values = pd.to_numeric(both_ok[f"{metric}_b"], errors="coerce").astype(float).to_numpy()
@@ -200,6 +201,7 @@ def compare(a, b, seed: int = 0, resamples: int = BOOTSTRAP_RESAMPLES) -> Compar
                     # The interval excludes 0: B's mean differs from A's beyond resampling noise.
                     "significant": bool(low > 0 or high < 0),
                     "timing": metric in TIMING_METRICS,
+                    "change": _direction(metric, low, high),
                 }
             )
     changed = pairs[
@@ -225,8 +227,19 @@ def compare(a, b, seed: int = 0, resamples: int = BOOTSTRAP_RESAMPLES) -> Compar
     )
 
 
+def _direction(metric: str, low: float, high: float) -> str:
+    """'better' / 'worse' when the interval excludes 0 and the registry says which way is better;
+    'changed' when it excludes 0 and neither way is; '' inside the noise."""
+    if not (low > 0 or high < 0):
+        return ""
+    direction = BY_NAME[metric].direction if metric in BY_NAME else 0
+    if direction == 0:
+        return "changed"
+    return "better" if (low > 0) == (direction > 0) else "worse"
+
+
 def _run_verdict(status, passed, reasons) -> str:
-    if status != "ok":
+    if status != RunStatus.OK:
         return f"run {status}"
     return "PASS" if bool(passed) else f"FAIL ({reasons})" if reasons else "FAIL"
 
@@ -259,14 +272,14 @@ def to_markdown(comparison: Comparison) -> str:
         )
     lines += [
         "",
-        "| ΔT (s) | N | metric | mean A | mean B | B − A [95 % CI] | beyond noise |",
+        "| ΔT (s) | N | metric | mean A | mean B | B − A [95 % CI] | beyond noise (B is) |",
         "|---|---|---|---|---|---|---|",
     ]
     for _, row in comparison.metrics.iterrows():
         timing = " (timing)" if row["timing"] else ""
         lines.append(
             f"| {row['dt_s']:g} | {row['horizon']} | {row['metric']}{timing} | {row['mean_a']:.4g} | "
-            f"{row['mean_b']:.4g} | {metric_text(row)} | {'yes' if row['significant'] else 'no'} |"
+            f"{row['mean_b']:.4g} | {metric_text(row)} | {row['change'] or 'no'} |"
         )
     if len(comparison.changed):
         lines += [

@@ -33,6 +33,7 @@ import pandas as pd
 
 from ..errors import SeaterBenchError
 from ..stats import wilson_interval
+from ..status import RunStatus
 from . import plots
 from .tables import (
     CELL_PASS_RATE,
@@ -48,7 +49,7 @@ from .tables import (
     trial_table,
 )
 
-FAILED_STATUSES = ("error", "crashed", "timeout")
+FAILED_STATUSES = (RunStatus.ERROR, RunStatus.CRASHED, RunStatus.TIMEOUT)
 
 
 def _e(text) -> str:
@@ -77,15 +78,6 @@ class Sweep:
     notes: list[str] = field(default_factory=list)
 
 
-def _manifest(folder: Path) -> dict:
-    try:
-        return json.loads((folder / "manifest.json").read_text())
-    except FileNotFoundError:
-        return {}
-    except (OSError, ValueError) as exc:
-        raise SeaterBenchError(f"{folder / 'manifest.json'}: unreadable manifest: {exc}") from None
-
-
 def _png(draw) -> bytes:
     buffer = io.BytesIO()
     draw(buffer)
@@ -93,17 +85,17 @@ def _png(draw) -> bytes:
 
 
 def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
-    ok = runs.loc[runs["status"] == "ok", "run_id"]
+    ok = runs.loc[runs["status"] == RunStatus.OK, "run_id"]
     directory = folder / "trajectories"
     return directory.is_dir() and len(ok) > 0 and all((directory / f"{r}.npz").exists() for r in ok)
 
 
 def load_sweep(folder: str | Path) -> Sweep:
-    from ..store import load_results
+    from ..store import ResultStore, load_results
 
     folder = Path(folder)
     runs = load_results(folder)
-    manifest = _manifest(folder)
+    manifest = ResultStore(folder, create=False).manifest()
     name = str(runs["scenario"].iloc[0]) if len(runs) else folder.name
     waypoints = is_waypoint_results(runs)
     paper = manifest.get("config", {}).get("paper_table")
@@ -128,7 +120,7 @@ def _add_figures(sweep: Sweep) -> None:
     if _has_trajectories(folder, runs):
         from ..store import ResultStore
 
-        store = ResultStore(folder)
+        store = ResultStore(folder, create=False)
         sweep.figures.append(
             Figure(
                 "per-step solve time per cell, with each cell's deadline ΔT (red)",
@@ -341,7 +333,7 @@ def _failed_html(sweep: Sweep) -> str:
 
 
 def _pass_counts(runs: pd.DataFrame) -> tuple[int, int]:
-    passed = (runs["status"] == "ok") & runs["passed"].fillna(False).astype(bool)
+    passed = (runs["status"] == RunStatus.OK) & runs["passed"].fillna(False).astype(bool)
     return int(passed.sum()), len(runs)
 
 
@@ -539,7 +531,8 @@ def _compare_html(a: Sweep, b: Sweep, seed: int) -> str:
             if r is None:
                 tds.append('<td class="na">—</td>')
             else:
-                tds.append(f'<td class="{"sig" if r["significant"] else "na"}">{_e(metric_text(r))}</td>')
+                klass = {"better": "sig in", "worse": "sig out", "changed": "sig"}.get(r["change"], "na")
+                tds.append(f'<td class="{klass}">{_e(metric_text(r))}</td>')
         body.append(f"<tr><td>{dt:g}</td><td>{horizon}</td>{''.join(tds)}</tr>")
     changed = ""
     if len(result.changed):
@@ -556,7 +549,8 @@ def _compare_html(a: Sweep, b: Sweep, seed: int) -> str:
         f"<p>A = <b>{_e(result.label_a)}</b>, B = <b>{_e(result.label_b)}</b>. {_e(result.summary())}.</p>"
         f'<div class="wrap"><table>{"".join(rows)}</table></div>'
         "<h3>B − A per metric: mean difference over matched runs [95 % paired bootstrap CI]</h3>"
-        '<p class="muted">Bold: the interval excludes 0 (a change beyond resampling noise); grey: inside it.</p>'
+        '<p class="legend muted">Bold: the interval excludes 0 (a change beyond resampling noise), '
+        '<span class="in">B better</span><span class="out">B worse</span>; grey: inside the noise.</p>'
         f'<div class="wrap"><table>{head}{"".join(body)}</table></div>{changed}'
     )
 
