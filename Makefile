@@ -55,7 +55,7 @@ reproduce-tables: $(STAMP)
 	$(SB) table results/waypoints-obstacle-mujoco --format csv --output results/table4-mujoco.csv
 	for name in $(WAYPOINT_SWEEPS); do $(SB) plot results/$$name || exit 1; done
 	$(BIN)/python benchmarks/step_response.py --output results/step-response.md
-	$(SB) report results/table1 results/obstacles results/obstacles-escape results/obstacles-fig1 $(addprefix results/,$(WAYPOINT_SWEEPS)) --output results/index.html
+	$(SB) report results/table1 results/obstacles results/obstacles-escape results/obstacles-fig1 $(addprefix results/,$(WAYPOINT_SWEEPS)) --compare results/obstacles:results/obstacles-escape --output results/index.html
 
 # The metrics regression gate: a fresh CI sweep (never reused from cache: the code may have
 # changed) checked against the committed baseline. Update it with `make regress-baseline`.

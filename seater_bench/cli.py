@@ -56,6 +56,15 @@ def _write_text(path: Path, text: str, what: str) -> None:
         raise SeaterBenchError(f"{path}: cannot write {what}: {exc.strerror}") from None
 
 
+def _emit(text: str, output: Path | None, what: str) -> None:
+    """Print `text`, or write it to `output` and say where."""
+    if output is None:
+        typer.echo(text, nl=False)
+        return
+    _write_text(output, text, what)
+    console.print(f"{what}: {output}", highlight=False)
+
+
 @app.command()
 @user_errors
 def validate(
@@ -200,12 +209,7 @@ def table(
     (Tables 1-2), or per trial for waypoint scenarios (Tables 3-4)."""
     from .report.tables import sweep_table
 
-    text = sweep_table(results, format, paper)
-    if output is None:
-        typer.echo(text, nl=False)
-        return
-    _write_text(output, text, "table")
-    console.print(f"table: {output}", highlight=False)
+    _emit(sweep_table(results, format, paper), output, "table")
 
 
 @app.command()

@@ -11,7 +11,7 @@ from .errors import SeaterBenchError
 
 
 def register(app: typer.Typer) -> None:
-    from .cli import _write_text, console, user_errors
+    from .cli import _emit, console, user_errors
 
     @app.command()
     @user_errors
@@ -39,11 +39,7 @@ def register(app: typer.Typer) -> None:
             _print_compare(console, result)
             return
         text = comparing.to_markdown(result) if format == "md" else comparing.to_csv(result)
-        if output is None:
-            typer.echo(text, nl=False)
-            return
-        _write_text(output, text, "comparison")
-        console.print(f"comparison: {output}", highlight=False)
+        _emit(text, output, "comparison")
 
     @app.command()
     @user_errors
@@ -55,13 +51,30 @@ def register(app: typer.Typer) -> None:
         output: Annotated[
             Optional[Path], typer.Option("--output", "-o", help="HTML file; default: RESULTS/report.html.")
         ] = None,
+        compare: Annotated[
+            Optional[list[str]],
+            typer.Option(
+                "--compare",
+                help="A:B, two of the RESULTS folders to compare (B against A); repeatable. "
+                "Default: the two folders when exactly two are given.",
+                show_default=False,
+            ),
+        ] = None,
     ):
         """One self-contained HTML page (no network needed to open it): summary, tables beside the
         paper's with confidence intervals, plots, failed runs and how to rerun them, the manifest."""
         from .report.html import write_report
 
         target = output or (results[0] / "report.html" if len(results) == 1 else Path("results/index.html"))
-        path, size = write_report(results, target)
+        pairs = None
+        if compare:
+            pairs = []
+            for text in compare:
+                a, sep, b = text.partition(":")
+                if not sep or not a or not b:
+                    raise SeaterBenchError(f"--compare: expected A:B (two results folders), got {text!r}")
+                pairs.append((Path(a), Path(b)))
+        path, size = write_report(results, target, compare_pairs=pairs)
         console.print(f"report: {path} ({size / 1e6:.2f} MB)", highlight=False)
 
 

@@ -97,6 +97,20 @@ def test_report_of_two_folders_compares_them(sweeps, tmp_path):
     page = out.read_text()
     assert 'id="compare"' in page and "4 matched runs in 2 cells" in page
     assert "unmatched runs: 2 in A, 0 in B" in page  # the timed-out N 15 runs have no partner
+    # More folders: only the pairs asked for; a pair must be among the folders.
+    copy = tmp_path / "copy"
+    shutil.copytree(paper, copy)
+    pair = f"{fast}:{paper}"
+    result = runner.invoke(
+        app, ["report", str(paper), str(fast), str(copy), "-o", str(out), "--compare", pair]
+    )
+    assert result.exit_code == 0, result.output
+    page = out.read_text()
+    assert page.count('<h2 id="compare">Comparison: ') == 1 and "unmatched runs: 0 in A, 2 in B" in page
+    result = runner.invoke(app, ["report", str(paper), str(copy), "--compare", f"{paper}:{fast}"])
+    assert result.exit_code == 2 and "must be among the report's results folders" in result.stderr
+    result = runner.invoke(app, ["report", str(paper), "--compare", "nocolon"])
+    assert result.exit_code == 2 and "expected A:B" in result.stderr
 
 
 def test_compare_real_folders_and_formats(sweeps):

@@ -498,7 +498,7 @@ def _compare_html(a: Sweep, b: Sweep, seed: int) -> str:
     from ..compare import compare, metric_text
 
     try:
-        result = compare(a.runs, b.runs, seed=seed)
+        result = compare(a.folder, b.folder, seed=seed)
     except SeaterBenchError as exc:
         return f'<p class="note">No comparison: {_e(exc)}</p>'
     rows = [
@@ -559,22 +559,38 @@ def _slug(text: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "sweep"
 
 
-def build_report(results_folders, compare_seed: int = 0) -> str:
-    """The page as HTML text; see the module docstring."""
+def _pairs(folders: list[Path], compare_pairs) -> list[tuple[int, int]]:
+    """Indices (A, B) of the folders to compare: the given pairs, or both of exactly two folders."""
+    if compare_pairs is None:
+        return [(0, 1)] if len(folders) == 2 else []
+    resolved = [f.resolve() for f in folders]
+    pairs = []
+    for a, b in compare_pairs:
+        try:
+            pairs.append((resolved.index(Path(a).resolve()), resolved.index(Path(b).resolve())))
+        except ValueError:
+            raise SeaterBenchError(
+                f"--compare {a}:{b}: both folders must be among the report's results folders"
+            ) from None
+    return pairs
+
+
+def build_report(results_folders, compare_seed: int = 0, compare_pairs=None) -> str:
+    """The page as HTML text; see the module docstring. compare_pairs: (folder A, folder B) pairs
+    to compare, each among results_folders; default: the two folders when there are exactly two."""
     from .. import __version__
 
     folders = [Path(f) for f in results_folders]
     if not folders:
         raise SeaterBenchError("report: give at least one results folder")
+    pairs = _pairs(folders, compare_pairs)
     sweeps = [load_sweep(f) for f in folders]
     ids = _Ids()
     anchors = [f"sweep-{i}-{_slug(s.name)}" for i, s in enumerate(sweeps)]
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     nav = ['<a href="#summary">Summary</a>', '<a href="#findings">Findings</a>']
     nav += [f'<a href="#{a}">{_e(s.name)}</a>' for a, s in zip(anchors, sweeps)]
-    nav += ['<a href="#failed">Failed runs</a>'] + (
-        ['<a href="#compare">Comparison</a>'] if len(sweeps) == 2 else []
-    )
+    nav += ['<a href="#failed">Failed runs</a>'] + (['<a href="#compare">Comparison</a>'] if pairs else [])
     nav.append('<a href="#manifest">Manifest</a>')
     out = [
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
@@ -623,9 +639,10 @@ def build_report(results_folders, compare_seed: int = 0) -> str:
             out.append("</div>")
     out.append('<h2 id="failed">Failed, crashed and timed-out runs</h2>')
     out += [f"<h3>{_e(s.name)}</h3>{_failed_html(s)}" for s in sweeps]
-    if len(sweeps) == 2:
-        out.append(f'<h2 id="compare">Comparison: {_e(sweeps[1].name)} against {_e(sweeps[0].name)}</h2>')
-        out.append(_compare_html(sweeps[0], sweeps[1], compare_seed))
+    for number, (a, b) in enumerate(pairs):
+        anchor = ' id="compare"' if number == 0 else ""
+        out.append(f"<h2{anchor}>Comparison: {_e(sweeps[b].name)} against {_e(sweeps[a].name)}</h2>")
+        out.append(_compare_html(sweeps[a], sweeps[b], compare_seed))
     out.append('<h2 id="manifest">Manifest</h2>')
     out += [
         f'<h3>{_e(s.name)} <span class="muted">({_e(s.folder)})</span></h3>{_manifest_html(s)}'
@@ -635,11 +652,13 @@ def build_report(results_folders, compare_seed: int = 0) -> str:
     return "\n".join(out)
 
 
-def write_report(results_folders, output: str | Path, compare_seed: int = 0) -> tuple[Path, int]:
+def write_report(
+    results_folders, output: str | Path, compare_seed: int = 0, compare_pairs=None
+) -> tuple[Path, int]:
     """Write the page to `output` (atomically); returns its path and size in bytes."""
     from ..store import atomic_write
 
-    text = build_report(results_folders, compare_seed).encode()
+    text = build_report(results_folders, compare_seed, compare_pairs).encode()
     output = Path(output)
     try:
         output.parent.mkdir(parents=True, exist_ok=True)
