@@ -248,7 +248,7 @@ def _run_verdict(status, passed, reasons) -> str:
 
 
 def _signed(value: float) -> str:
-    return f"{value:+.4g}"
+    return f"{value:+.3g}"
 
 
 def metric_text(row) -> str:

@@ -470,23 +470,20 @@ def _table2_finding(sweeps: list[Sweep]) -> str:
 def _manifest_html(sweep: Sweep) -> str:
     if not sweep.manifest:
         return f'<p class="note">{_e(sweep.folder)}: no manifest.json</p>'
-    rows = []
+    rows, keys = [], []
 
     def add(key, value):
         if isinstance(value, dict):
             for k, v in value.items():
                 add(f"{key}.{k}" if key else k, v)
         else:
+            keys.append(key)
             rows.append(f'<tr><th class="l">{_e(key)}</th><td class="l">{_e(value)}</td></tr>')
 
     add("", {k: v for k, v in sweep.manifest.items() if k != "config"})
-    recorded = " ".join(sweep.manifest)
-    missing = [w for w in ("git", "load") if w not in recorded]
-    note = (
-        f'<p class="muted">Not recorded in this manifest: {", ".join(missing)} (written by an older seater-bench).</p>'
-        if missing
-        else ""
-    )
+    recorded = " ".join(keys)  # dotted key names, e.g. machine.load_1min
+    missing = [w for w, key in (("git commit", "git"), ("machine load", "load")) if key not in recorded]
+    note = f'<p class="muted">Not recorded in this manifest: {", ".join(missing)}.</p>' if missing else ""
     config = json.dumps(sweep.manifest.get("config", {}), indent=1)
     return (
         f'{note}<div class="wrap"><table>{"".join(rows)}</table></div>'
