@@ -203,8 +203,10 @@ def _chromium():
     except ImportError:
         webdriver = None
         missing.append("selenium (pip install -e '.[dev]')")
-    binary = shutil.which("chromium") and "/usr/lib/chromium/chromium"
-    binary = binary if binary and Path(binary).exists() else shutil.which("chromium")
+    binary = shutil.which("chromium")
+    # Debian's /usr/bin/chromium is a shell wrapper; the driver starts the real binary beside it.
+    if binary and Path("/usr/lib/chromium/chromium").exists():
+        binary = "/usr/lib/chromium/chromium"
     driver = shutil.which("chromedriver")
     if not binary:
         missing.append("chromium (apt-get install chromium)")
@@ -219,8 +221,9 @@ def _chromium():
 
 
 @pytest.fixture
-def browser(tmp_path):
+def browser(tmp_path, monkeypatch):
     webdriver, binary, driver_path = _chromium()
+    monkeypatch.setenv("SE_OFFLINE", "true")  # selenium must not look for drivers on the network
     from selenium.webdriver.chrome.service import Service
 
     options = webdriver.ChromeOptions()
