@@ -265,7 +265,7 @@ def check(
 
 from .cli_report import register  # noqa: E402  (report, compare)
 
-register(app)
+register(app, user_errors, console, _emit)
 
 
 def main():

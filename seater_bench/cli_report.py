@@ -10,8 +10,9 @@ import typer
 from .errors import SeaterBenchError
 
 
-def register(app: typer.Typer) -> None:
-    from .cli import _emit, console, user_errors
+def register(app: typer.Typer, user_errors, console, _emit) -> None:
+    """Add the commands to `app`, with the CLI's error wrapper, console and print-or-write helper
+    (passed in, so this module does not import cli: imports point one way)."""
 
     @app.command()
     @user_errors
