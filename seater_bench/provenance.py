@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import subprocess
+from importlib import metadata
 from pathlib import Path
 
 from .errors import SeaterBenchError
@@ -13,6 +15,8 @@ from .errors import SeaterBenchError
 # The modules whose source decides a run's trajectory and metrics. Another edit elsewhere (the
 # CLI, reports, the store) cannot change a result and does not change the hash.
 RESULT_MODULES = ("closed_loop", "codegen", "metrics", "nmpc", "plant", "schema", "spec", "vehicle")
+# The packages whose versions can change a result or a timing (recorded in every manifest).
+SOLVER_STACK = ("casadi", "numpy", "scipy", "pandas", "pydantic", "mujoco", "daqp", "dask", "distributed")
 
 
 @functools.cache
@@ -73,3 +77,36 @@ def checked(expected: dict[str, str], fn, *args, **kwargs):
 
         raise SeaterBenchError(mismatch(get_worker().address, ours, expected))
     return fn(*args, **kwargs)
+
+
+@functools.cache
+def git_state() -> dict[str, str | bool | None]:
+    """The git commit of the source tree this package runs from and whether it has uncommitted
+    changes (None for both outside a git checkout, e.g. an installed wheel)."""
+    source = Path(__file__).resolve().parent
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(
+                ["git", *args], cwd=source, capture_output=True, text=True, timeout=10, check=True
+            )
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout.strip()
+
+    commit = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain", "--untracked-files=no") if commit else None
+    return {"git_commit": commit, "git_dirty": None if status is None else bool(status)}
+
+
+def software() -> dict:
+    """Versions of seater-bench, its code hash, its git state and the solver stack."""
+    from . import __version__
+
+    versions = {}
+    for name in SOLVER_STACK:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return {"seater_bench": __version__, "code_hash": code_hash(), **git_state(), "packages": versions}

@@ -44,6 +44,8 @@ class RunRecord:
     metrics: dict = field(default_factory=dict)
     error: str = ""
     case_id: str = ""  # of the spec; filled in when known, else computed by row()
+    # The code that computed it: {"code_hash": ..., "git_commit": ...} (provenance.py).
+    computed_with: dict = field(default_factory=dict)
 
     def row(self) -> dict:
         spec = self.spec
@@ -158,6 +160,7 @@ class ResultStore:
             "error": record.error,
             "spec": record.spec,
             "metrics": {k: _clean(v) for k, v in record.metrics.items()},
+            "computed_with": record.computed_with,
         }
         text = json.dumps(data, indent=1, default=_json_default).encode()
         atomic_write(self.record_path(record.run_id), lambda f: f.write(text))
@@ -195,8 +198,16 @@ class ResultStore:
         if spec.run_id != run_id:
             return None, f"its spec is that of run {spec.run_id}, not {run_id}"
         metrics = {k: float(v) if v in ("inf", "-inf", "nan") else v for k, v in data["metrics"].items()}
-        record = RunRecord(run_id, RunStatus(data["status"]), data["spec"], metrics, data.get("error", ""))
-        record.case_id = spec.case_id
+        computed_with = data.get("computed_with")
+        record = RunRecord(
+            run_id,
+            RunStatus(data["status"]),
+            data["spec"],
+            metrics,
+            data.get("error", ""),
+            case_id=spec.case_id,
+            computed_with=computed_with if isinstance(computed_with, dict) else {},
+        )
         return record, ""
 
     def load(self, run_id: str) -> RunRecord | None:

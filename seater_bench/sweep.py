@@ -26,6 +26,7 @@ from pathlib import Path
 from .closed_loop import RunTimeout, simulate
 from .errors import SeaterBenchError
 from .executors import ExecutorFactory, default_workers, local_pool
+from .provenance import code_hash, git_state, software
 from .spec import RunSpec
 from .status import RunStatus
 from .store import ResultStore, RunRecord, machine_info
@@ -39,6 +40,7 @@ class SweepReport:
     failed: int = 0
     interrupted: bool = False
     records: dict[str, RunRecord] = field(default_factory=dict)
+    reused_from_other_code: int = 0  # reused runs whose record names another code hash
     # Cached records that could not be trusted (damaged, another run's): run again, one line each.
     warnings: list[str] = field(default_factory=list)
 
@@ -58,10 +60,19 @@ def execute(spec: RunSpec, timeout_s: float | None = None) -> tuple[RunRecord, d
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
         return failed_record(spec, RunStatus.ERROR, detail), None
     metrics, spec_data = result.metrics, spec.model_dump(mode="json")
+    origin = computed_with()
     if metrics["steps"] > 0 and metrics["solver_failures"] == metrics["steps"]:
         message = f"the solver failed in all {metrics['steps']} steps"
-        return RunRecord(spec.run_id, RunStatus.ERROR, spec_data, metrics, message), None
-    return RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics), result.trajectory.as_arrays()
+        return RunRecord(
+            spec.run_id, RunStatus.ERROR, spec_data, metrics, message, computed_with=origin
+        ), None
+    record = RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics, computed_with=origin)
+    return record, result.trajectory.as_arrays()
+
+
+def computed_with() -> dict:
+    """What a run record keeps of the code that computed it."""
+    return {"code_hash": code_hash(), "git_commit": git_state()["git_commit"]}
 
 
 def cost_estimate(spec: RunSpec) -> float:
@@ -118,7 +129,7 @@ def run_sweep(
 
 def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport, on_record) -> list[RunSpec]:
     """Settle every spec whose finished result can be reused; the rest, longest first."""
-    todo = []
+    todo, current = [], computed_with()
     for spec in {spec.run_id: spec for spec in specs}.values():
         cached, problem = (None, "") if force else store.check_finished(spec.run_id)
         if problem:
@@ -128,8 +139,16 @@ def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport,
             continue
         report.reused += 1
         report.records[spec.run_id] = cached
+        if cached.computed_with.get("code_hash") != current["code_hash"]:
+            report.reused_from_other_code += 1
         if on_record:
             on_record(cached, True)
+    if report.reused_from_other_code:
+        report.warnings.append(
+            f"{report.reused_from_other_code} reused runs were computed by other code than this "
+            f"(code hash {current['code_hash']}, commit {current['git_commit'] or 'unknown'}): "
+            "rerun with --force to recompute them"
+        )
     return sorted(todo, key=cost_estimate, reverse=True)
 
 
@@ -149,6 +168,7 @@ def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dic
                     "total": report.total,
                     "computed": report.computed,
                     "reused": report.reused,
+                    "reused_from_other_code": report.reused_from_other_code,
                     "failed": report.failed,
                 },
                 "machine": machine_info(),
@@ -242,22 +262,17 @@ def _terminate_workers(executor: Executor) -> None:
 
 
 def sweep_manifest(scenario, config_path: str) -> dict:
-    import casadi
-
-    from . import __version__
-    from .provenance import code_hash
-
-    manifest = {
+    """What a sweep's manifest.json records besides its counts and times: the scenario, and the
+    software that computed it (provenance.software)."""
+    stack = software()
+    return {
         "scenario": scenario.name,
         "config_path": config_path,
         "config": scenario.model_dump(mode="json"),
-        "seater_bench_version": __version__,
-        "code_hash": code_hash(),  # of the modules that decide results (provenance.RESULT_MODULES)
-        "casadi_version": casadi.__version__,
+        # Kept under their earlier names too, which readers of older manifests use.
+        "seater_bench_version": stack["seater_bench"],
+        "code_hash": stack["code_hash"],
+        "casadi_version": stack["packages"]["casadi"],
+        "software": stack,
         "created_unix": time.time(),
     }
-    if scenario.plant.type == "mujoco":
-        import mujoco
-
-        manifest["mujoco_version"] = mujoco.__version__
-    return manifest

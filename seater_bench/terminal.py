@@ -56,7 +56,7 @@ class SweepProgress:
             TextColumn("ETA"),
             TimeRemainingColumn(),
             console=console,
-            transient=False,
+            transient=True,  # gone when the sweep ends: the summary line (or the error) says the rest
         )
         self._task = self._progress.add_task("sweep", total=total, failed=0, left=total)
 

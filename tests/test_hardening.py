@@ -1,0 +1,314 @@
+"""Bad input, damaged results and faults: one line, exit 2, bounded, nothing computed is lost."""
+
+import errno
+import json
+import os
+import resource
+import stat
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from seater_bench import expand, parse_scenario
+from seater_bench.cli import app
+from seater_bench.store import ResultStore
+from seater_bench.sweep import run_sweep
+from tests.helpers import MINIMAL_YAML, write
+
+runner = CliRunner()
+TWO_SEEDS = MINIMAL_YAML + "noise: {seeds: 2}\n"
+
+
+def one_error_line(result, *fragments):
+    """The command exited 2 with exactly one line on stderr, naming every fragment."""
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.exit_code == 2, (result.exit_code, result.output)
+    assert len(lines) == 1 and "Traceback" not in result.output, result.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+    return lines[0]
+
+
+# --- 1. a damaged or misplaced record is never trusted ------------------------------------------
+
+
+@pytest.fixture
+def swept(tmp_path):
+    config = write(tmp_path, "two.yaml", TWO_SEEDS)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    specs = expand(parse_scenario(TWO_SEEDS))
+    return config, out, specs
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["non_utf8", "empty_object", "no_metrics", "other_run", "truncated_trajectory", "unknown_status"],
+)
+def test_a_damaged_record_is_recomputed_with_a_warning(swept, damage):
+    config, out, specs = swept
+    victim, other = specs[0].run_id, specs[1].run_id
+    record = out / "runs" / f"{victim}.json"
+    if damage == "non_utf8":
+        record.write_bytes(b'{"run_id": "\xff\xfe"}')
+    elif damage == "empty_object":
+        record.write_text("{}")
+    elif damage == "no_metrics":
+        data = json.loads(record.read_text())
+        del data["metrics"]
+        record.write_text(json.dumps(data))
+    elif damage == "other_run":
+        record.write_text((out / "runs" / f"{other}.json").read_text())
+    elif damage == "unknown_status":
+        record.write_text(record.read_text().replace('"status": "ok"', '"status": "fine"'))
+    else:
+        trajectory = out / "trajectories" / f"{victim}.npz"
+        trajectory.write_bytes(trajectory.read_bytes()[:100])
+    dry = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--dry-run"])
+    assert dry.exit_code == 0 and "1 to run, 1 to reuse" in dry.output, dry.output
+    again = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
+    assert again.exit_code == 0, again.output
+    assert "1 computed, 1 reused" in again.output
+    warnings = [line for line in again.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and f"{victim}.json" in warnings[0] and "running it again" in warnings[0]
+    assert ResultStore(out).finished(victim) is not None  # rewritten whole
+    assert runner.invoke(app, ["plot", str(out)]).exit_code == 0
+
+
+# --- 2. the gate says exit 2, never "regression", for malformed input ---------------------------
+
+
+@pytest.fixture
+def gate_inputs(swept, tmp_path):
+    _, out, _ = swept
+    baseline = tmp_path / "baseline.csv"
+    assert (
+        runner.invoke(app, ["check", str(out), "--baseline", str(baseline), "--update-baseline"]).exit_code
+        == 0
+    )
+    return out, baseline
+
+
+def _check(out, baseline):
+    return runner.invoke(app, ["check", str(out), "--baseline", str(baseline)])
+
+
+def test_gate_rejects_a_baseline_with_a_repeated_case(gate_inputs):
+    out, baseline = gate_inputs
+    frame = pd.read_csv(baseline)
+    pd.concat([frame, frame.iloc[[0]]]).to_csv(baseline, index=False)
+    one_error_line(_check(out, baseline), str(baseline), "rows 2, 4", "more than once")
+
+
+def test_gate_rejects_text_in_a_metric_and_a_missing_status(gate_inputs):
+    out, baseline = gate_inputs
+    frame = pd.read_csv(baseline)
+    frame["position_error_m"] = frame["position_error_m"].astype(object)
+    frame.loc[1, "position_error_m"] = "far"
+    frame.to_csv(baseline, index=False)
+    one_error_line(_check(out, baseline), str(baseline), "row 3", "position_error_m", "expected a number")
+    frame = pd.read_csv(baseline)
+    frame["position_error_m"] = 0.01
+    frame.loc[0, "status"] = None
+    frame.to_csv(baseline, index=False)
+    one_error_line(_check(out, baseline), str(baseline), "row 2", "status")
+
+
+@pytest.mark.parametrize("content", ["", 'garbage,\n\x00\x01\n"unclosed', "run_id,status\nabc,ok\n"])
+def test_gate_rejects_garbage_results(gate_inputs, content):
+    out, baseline = gate_inputs
+    (out / "runs.csv").write_text(content)
+    one_error_line(_check(out, baseline), str(out / "runs.csv"))
+
+
+def test_duplicate_seeds_are_rejected_at_load(tmp_path):
+    config = write(tmp_path, "dup.yaml", MINIMAL_YAML + "noise: {seeds: [0, 0]}\n")
+    one_error_line(runner.invoke(app, ["validate", str(config)]), f"{config}:8", "noise.seeds", "distinct")
+
+
+# --- 3. a scenario name cannot leave the results folder -----------------------------------------
+
+
+@pytest.mark.parametrize("name", ["..", ".hidden", "a/b"])
+def test_a_name_cannot_escape_the_results_folder(tmp_path, name):
+    config = write(tmp_path, "escape.yaml", MINIMAL_YAML.replace("name: tiny", f"name: '{name}'"))
+    one_error_line(runner.invoke(app, ["validate", str(config)]), f"{config}:1", "name")
+
+
+# --- 4. bounded resources -------------------------------------------------------------------------
+
+
+def _bounded(tmp_path, text, *command):
+    """Run a CLI command in a real process; its peak memory (ru_maxrss) and the one error line."""
+    config = write(tmp_path, "bounded.yaml", text)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    started = time.perf_counter()
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "seater_bench",
+            *command,
+            str(config),
+            *(["--out", str(tmp_path / "o")] if command == ("sweep", "--dry-run") else []),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    elapsed = time.perf_counter() - started
+    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    assert peak_mb < 500 or before / 1024 >= 500, peak_mb  # ru_maxrss is the largest child so far
+    return done, elapsed, config
+
+
+def test_billion_laughs_is_refused_quickly(tmp_path):
+    lines = [MINIMAL_YAML.rstrip(), "a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]" for i in range(1, 12)]
+    done, _, config = _bounded(tmp_path, "\n".join(lines) + "\n", "validate")
+    assert done.returncode == 2 and "through YAML aliases" in done.stderr and str(config) in done.stderr
+
+
+def test_huge_grids_are_counted_not_built(tmp_path):
+    grid = (
+        "grid:\n  dt_s: ["
+        + ", ".join(f"0.{i:03d}1" for i in range(1, 101))
+        + "]\n  horizon: ["
+        + ", ".join(str(n) for n in range(1, 101))
+        + "]\n"
+    )
+    text = MINIMAL_YAML.replace("grid:\n  dt_s: [0.5]\n  horizon: [10]\n", grid).replace(
+        "start: [0.0, 0.0, 0.0]\n", "start: [0.0, 0.0, 0.0]\nstop: {max_time_s: 1.0}\n"
+    )
+    ok, _, _ = _bounded(tmp_path, text + "noise: {seeds: 10}\n", "validate")
+    assert ok.returncode == 0 and "(100000 runs)" in ok.stdout, ok.stderr
+    dry, _, _ = _bounded(tmp_path, text + "noise: {seeds: 10}\n", "sweep", "--dry-run")
+    assert dry.returncode == 0 and "first 20 of 100000" in dry.stdout and "100000 runs to run" in dry.stdout
+    too_many, _, config = _bounded(tmp_path, text + "noise: {seeds: 10000}\n", "validate")
+    assert (
+        too_many.returncode == 2
+        and "expected at most 100000" in too_many.stderr
+        and str(config) in too_many.stderr
+    )
+
+
+@pytest.mark.parametrize(
+    "change, fragment",
+    [("[10]", "less than or equal to 500"), ("[0.5]", "control steps; expected at most 100000")],
+)
+def test_runs_that_would_never_end_are_refused(tmp_path, change, fragment):
+    text = (
+        MINIMAL_YAML.replace("[10]", "[100000]")
+        if change == "[10]"
+        else MINIMAL_YAML.replace("[0.5]", "[1.0e-9]")
+    )
+    config = write(tmp_path, "long.yaml", text)
+    one_error_line(runner.invoke(app, ["validate", str(config)]), str(config), fragment)
+
+
+# --- 5. one line, not a traceback ---------------------------------------------------------------
+
+
+def test_a_config_that_is_not_utf8(tmp_path):
+    config = tmp_path / "latin1.yaml"
+    config.write_bytes(MINIMAL_YAML.encode() + b"description: caf\xe9\n")
+    one_error_line(runner.invoke(app, ["validate", str(config)]), f"{config}:8", "not UTF-8")
+
+
+@pytest.mark.parametrize(
+    "options, fragment",
+    [
+        (["--dt", "nan"], "dt_s"),
+        (["--dt", "inf"], "dt_s"),
+        (["--dt", "-1"], "dt_s"),
+        (["--horizon", "0"], "horizon"),
+        (["--seed", "-1"], "seed"),
+    ],
+)
+def test_bad_run_options(tmp_path, options, fragment):
+    config = write(tmp_path, "run.yaml", MINIMAL_YAML)
+    one_error_line(runner.invoke(app, ["run", str(config), *options]), fragment)
+
+
+def test_bad_sweep_timeout(tmp_path):
+    config = write(tmp_path, "run.yaml", MINIMAL_YAML)
+    for value in ("nan", "0", "-3"):
+        one_error_line(runner.invoke(app, ["sweep", str(config), "--timeout", value]), "--timeout")
+
+
+def test_invalid_solver_options_are_named_at_load_time(tmp_path):
+    config = write(
+        tmp_path, "opts.yaml", MINIMAL_YAML + "controller:\n  solver_options: {tol: -1, max_iter: 5}\n"
+    )
+    one_error_line(runner.invoke(app, ["validate", str(config)]), f"{config}:9", "ipopt rejects tol: -1")
+    config = write(
+        tmp_path, "opts.yaml", MINIMAL_YAML + "controller:\n  solver_options: {no_such_option: 1}\n"
+    )
+    one_error_line(runner.invoke(app, ["run", str(config)]), "no_such_option", "No such IPOPT option")
+
+
+def test_a_full_disk_mid_sweep_keeps_the_finished_runs(tmp_path, monkeypatch):
+    import seater_bench.store as store_module
+
+    config = write(tmp_path, "three.yaml", MINIMAL_YAML + "noise: {seeds: 3}\n")
+    out = tmp_path / "out"
+    real, saved = store_module.ResultStore.save, []
+
+    def save_until_full(self, record, trajectory=None):
+        if len(saved) == 1:  # the second run finds the disk full
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(self, record, trajectory)
+        saved.append(record.run_id)
+
+    monkeypatch.setattr(store_module.ResultStore, "save", save_until_full)
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
+    line = one_error_line(result, str(out), "No space left on device", "1 runs finished before it are saved")
+    assert "resume" in line
+    monkeypatch.setattr(store_module.ResultStore, "save", real)
+    assert ResultStore(out).finished(saved[0]) is not None
+    resumed = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
+    assert resumed.exit_code == 0 and "2 computed, 1 reused" in resumed.output
+
+
+# --- 6. smaller points ------------------------------------------------------------------------------
+
+
+def test_numbers_are_numbers(tmp_path):
+    for text, key in (
+        (MINIMAL_YAML.replace("[10]", "[true]"), "grid.horizon[0]"),
+        (MINIMAL_YAML.replace("[0.5]", "['0.5']"), "grid.dt_s[0]"),
+        (MINIMAL_YAML + "noise: {seeds: true}\n", "noise.seeds"),
+    ):
+        config = write(tmp_path, "types.yaml", text)
+        one_error_line(runner.invoke(app, ["validate", str(config)]), key)
+    exponent = write(tmp_path, "exponent.yaml", MINIMAL_YAML.replace("[0.5]", "[5e-1]"))
+    assert runner.invoke(app, ["validate", str(exponent)]).exit_code == 0  # YAML 1.1 reads 5e-1 as text
+
+
+def test_an_integer_key_is_reported_at_its_own_line(tmp_path):
+    config = write(tmp_path, "intkey.yaml", MINIMAL_YAML + "\n\n7: seven\n")
+    one_error_line(runner.invoke(app, ["validate", str(config)]), f"{config}:10")
+
+
+def test_results_files_are_as_readable_as_the_folder(swept):
+    _, out, specs = swept
+    umask = os.umask(0)
+    os.umask(umask)
+    expected = 0o666 & ~umask
+    for path in (out / "runs.csv", out / "manifest.json", out / "runs" / f"{specs[0].run_id}.json"):
+        assert stat.S_IMODE(path.stat().st_mode) == expected, path
+
+
+def test_a_second_sweep_on_the_same_folder_refuses(tmp_path):
+    config = write(tmp_path, "lock.yaml", MINIMAL_YAML)
+    out = tmp_path / "out"
+    store = ResultStore(out)
+    with store.lock():
+        result = runner.invoke(app, ["sweep", str(config), "--out", str(out)])
+        one_error_line(result, str(out), "another sweep", f"pid {os.getpid()}")
+    assert run_sweep(expand(parse_scenario(MINIMAL_YAML)), out).computed == 1  # free again
