@@ -8,58 +8,60 @@ SB := $(BIN)/seater-bench
 WORKERS ?= 2
 EXTRAS := dev,physics,dask,peers
 
-.PHONY: venv test lint docs reproduce-tables regress regress-baseline bench clean
+.PHONY: venv test test-fast lint lock docs reproduce-tables regress regress-baseline bench clean
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml
+# requirements.lock pins every package the extras pull in (refresh it with `make lock`), so a
+# fresh clone gets the versions the results and tests were made with.
+$(STAMP): pyproject.toml requirements.lock
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[$(EXTRAS)]'
+	$(BIN)/pip install --quiet -c requirements.lock -e '.[$(EXTRAS)]'
 	touch $(STAMP)
+
+lock:
+	$(PYTHON) -m venv .venv-lock
+	.venv-lock/bin/pip install --quiet pip-tools
+	.venv-lock/bin/pip-compile --quiet --all-extras --strip-extras --no-emit-index-url \
+		--no-emit-find-links --output-file requirements.lock pyproject.toml
+	rm -rf .venv-lock
 
 test: $(STAMP)
 	$(BIN)/pytest -q
 
+# The quick loop while editing (< 1 min): no slow, Dask, ROS or browser tests.
+test-fast: $(STAMP)
+	$(BIN)/pytest -q -m "not slow and not dask and not ros and not browser"
+
 lint: $(STAMP)
-	$(BIN)/ruff check seater_bench tests benchmarks
-	$(BIN)/ruff format --check seater_bench tests benchmarks
+	$(BIN)/ruff check seater_bench tests benchmarks docs/*.py
+	$(BIN)/ruff format --check seater_bench tests benchmarks docs/*.py
 
 # docs/scenario-reference.md from the schema (a test fails when it is stale).
 docs: $(STAMP)
 	$(BIN)/python -c "from seater_bench.schema_reference import scenario_reference as r; print(r(), end='')" > docs/scenario-reference.md
 
-# The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots.
+# The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots,
+# the MuJoCo step response and one HTML page of it all (results/index.html).
 # Tables 3-4 on two plants: kinematic (results/table3.md) and MuJoCo (results/table3-mujoco.md).
 WAYPOINT_SWEEPS := waypoints waypoints-obstacle waypoints-mujoco waypoints-obstacle-mujoco
+SWEEPS := table1 obstacles obstacles-escape obstacles-fig1 $(WAYPOINT_SWEEPS)
+# sweep:table -> results/<table>.md and .csv (obstacles-fig1 is the Fig. 1 paths only: no table)
+TABLES := table1:table1 obstacles:table2 obstacles-escape:table2-escape waypoints:table3 \
+	waypoints-obstacle:table4 waypoints-mujoco:table3-mujoco waypoints-obstacle-mujoco:table4-mujoco
 
 reproduce-tables: $(STAMP)
-	$(SB) sweep configs/table1.yaml --workers $(WORKERS)
-	$(SB) sweep configs/obstacles.yaml --workers $(WORKERS)
-	$(SB) sweep configs/obstacles-escape.yaml --workers $(WORKERS)
-	$(SB) sweep configs/obstacles-fig1.yaml --workers $(WORKERS)
-	for name in $(WAYPOINT_SWEEPS); do $(SB) sweep configs/$$name.yaml --workers $(WORKERS) || exit 1; done
-	$(SB) table results/table1 --format md --output results/table1.md
-	$(SB) table results/table1 --format csv --output results/table1.csv
-	$(SB) table results/obstacles --format md --output results/table2.md
-	$(SB) table results/obstacles --format csv --output results/table2.csv
-	$(SB) table results/obstacles-escape --format md --output results/table2-escape.md
-	$(SB) table results/obstacles-escape --format csv --output results/table2-escape.csv
-	$(SB) plot results/table1
-	$(SB) plot results/obstacles
-	$(SB) plot results/obstacles-escape
-	$(SB) plot results/obstacles-fig1
-	$(SB) table results/waypoints --format md --output results/table3.md
-	$(SB) table results/waypoints --format csv --output results/table3.csv
-	$(SB) table results/waypoints-obstacle --format md --output results/table4.md
-	$(SB) table results/waypoints-obstacle --format csv --output results/table4.csv
-	$(SB) table results/waypoints-mujoco --format md --output results/table3-mujoco.md
-	$(SB) table results/waypoints-mujoco --format csv --output results/table3-mujoco.csv
-	$(SB) table results/waypoints-obstacle-mujoco --format md --output results/table4-mujoco.md
-	$(SB) table results/waypoints-obstacle-mujoco --format csv --output results/table4-mujoco.csv
-	for name in $(WAYPOINT_SWEEPS); do $(SB) plot results/$$name || exit 1; done
+	for sweep in $(SWEEPS); do $(SB) sweep configs/$$sweep.yaml --workers $(WORKERS) || exit 1; done
+	for pair in $(TABLES); do \
+		for format in md csv; do \
+			$(SB) table results/$${pair%%:*} --format $$format --output results/$${pair#*:}.$$format || exit 1; \
+		done; \
+	done
+	for sweep in $(SWEEPS); do $(SB) plot results/$$sweep || exit 1; done
 	$(BIN)/python benchmarks/step_response.py --output results/step-response.md
-	$(SB) report results/table1 results/obstacles results/obstacles-escape results/obstacles-fig1 $(addprefix results/,$(WAYPOINT_SWEEPS)) --compare results/obstacles:results/obstacles-escape --output results/index.html
+	$(SB) report $(addprefix results/,$(SWEEPS)) --compare results/obstacles:results/obstacles-escape \
+		--output results/index.html
 
 # The metrics regression gate: a fresh CI sweep (never reused from cache: the code may have
 # changed) checked against the committed baseline. Update it with `make regress-baseline`.

@@ -17,6 +17,7 @@ from seater_bench.sweep import execute, run_sweep
 from tests.helpers import SMALL, assert_same_results, small_specs, write
 
 distributed = pytest.importorskip("distributed")
+pytestmark = [pytest.mark.dask, pytest.mark.slow]
 
 
 def local_cluster(**scheduler_kwargs):

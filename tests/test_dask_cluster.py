@@ -22,7 +22,7 @@ from seater_bench.sweep import run_sweep
 from tests.helpers import SMALL, assert_same_results
 
 distributed = pytest.importorskip("distributed")
-pytestmark = pytest.mark.dask
+pytestmark = [pytest.mark.dask, pytest.mark.slow]
 
 BIN = Path(sys.executable).parent  # the venv's entry points
 PACKAGE = Path(__file__).resolve().parents[1] / "seater_bench"

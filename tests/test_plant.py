@@ -45,6 +45,7 @@ def test_wheel_speed_targets_by_hand():
     np.testing.assert_allclose(plant.wheel_targets(np.array([0.5, 0.4])), [9.0, 11.0])
 
 
+@pytest.mark.mujoco
 def test_low_speed_response_is_close_to_the_kinematic_model():
     sample, exact, _ = drive([(0.1, 0.1)] * 10)  # 5 s on an arc of radius 1 m
     position, heading = departure(sample, exact)
@@ -52,6 +53,7 @@ def test_low_speed_response_is_close_to_the_kinematic_model():
     assert math.hypot(*(sample.odometry[:2] - sample.true[:2])) < 0.001
 
 
+@pytest.mark.mujoco
 def test_at_the_limits_the_plant_lags_the_kinematic_model():
     sample, exact, plant = drive([(0.6, W_MAX)] * 10)
     position, heading = departure(sample, exact)
@@ -65,6 +67,7 @@ def test_at_the_limits_the_plant_lags_the_kinematic_model():
     assert 0.05 < fresh.body_velocity()[0] < 0.6 * 0.8
 
 
+@pytest.mark.mujoco
 def test_wheels_slip_at_the_friction_limit_and_odometry_drifts():
     nominal, _, _ = drive([(0.6, W_MAX), (-0.6, -W_MAX)] * 3)
     slippery, exact, _ = drive([(0.6, W_MAX), (-0.6, -W_MAX)] * 3, wheel_friction=0.2)
@@ -73,6 +76,7 @@ def test_wheels_slip_at_the_friction_limit_and_odometry_drifts():
     assert math.hypot(*(nominal.odometry[:2] - nominal.true[:2])) < 0.01
 
 
+@pytest.mark.mujoco
 def test_the_plant_is_deterministic_and_keeps_no_state_between_runs():
     controls = [(0.5, 0.3), (-0.2, -0.5), (0.6, W_MAX)]
     first, _, _ = drive(controls)
@@ -88,6 +92,7 @@ def test_the_plant_is_deterministic_and_keeps_no_state_between_runs():
         np.testing.assert_array_equal(sample.true, first.true)
 
 
+@pytest.mark.mujoco
 def test_mujoco_plant_options_are_checked():
     mujoco = MINIMAL_YAML.replace("[0.5]", "[0.005]") + "plant: {type: mujoco}\n"
     with pytest.raises(SeaterBenchError, match=r"x.yaml:\d+: plant.mujoco.timestep_s: .* does not divide"):

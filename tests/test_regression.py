@@ -111,6 +111,7 @@ def _variant(folder: Path, name: str, edit) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_unchanged_rerun_passes(ci_baseline):
     folder, baseline = ci_baseline
     _sweep(folder / "ci.yaml", folder / "again")
@@ -131,6 +132,7 @@ def weights_results(ci_baseline):
     return folder / "weights"
 
 
+@pytest.mark.slow
 def test_changed_controller_weight_is_caught(ci_baseline, weights_results):
     folder, baseline = ci_baseline
     report = folder / "weights.md"
@@ -143,6 +145,7 @@ def test_changed_controller_weight_is_caught(ci_baseline, weights_results):
     assert any("rotation_error_rad" in line or "position_error_m" in line for line in regressed)
 
 
+@pytest.mark.slow
 def test_moved_obstacles_are_not_comparable(ci_baseline):
     folder, baseline = ci_baseline
 
@@ -156,6 +159,7 @@ def test_moved_obstacles_are_not_comparable(ci_baseline):
     assert "8 unchanged, 8 not comparable" in result.output
 
 
+@pytest.mark.slow
 def test_missing_baseline_is_a_usage_error(ci_baseline, tmp_path):
     folder, _ = ci_baseline
     result = _check(folder / "base", tmp_path / "none.csv")
@@ -164,6 +168,7 @@ def test_missing_baseline_is_a_usage_error(ci_baseline, tmp_path):
     assert result.exit_code == 2
 
 
+@pytest.mark.slow
 def test_update_baseline_says_what_changed(ci_baseline, weights_results, tmp_path):
     _, baseline = ci_baseline
     copy = tmp_path / "ci.csv"

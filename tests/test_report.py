@@ -242,6 +242,7 @@ def browser(tmp_path, monkeypatch):
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_report_renders_in_chromium(sweeps, tmp_path, browser):
     import io
 

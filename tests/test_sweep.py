@@ -15,6 +15,7 @@ from seater_bench.sweep import execute, run_sweep
 from tests.helpers import MINIMAL_YAML, assert_same_results, small_specs
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_give_identical_metrics_and_trajectories(tmp_path):
     specs = small_specs()
     one = run_sweep(specs, ResultStore(tmp_path / "one"), local_pool(1), max_in_flight=1)
@@ -25,6 +26,7 @@ def test_one_and_two_workers_give_identical_metrics_and_trajectories(tmp_path):
     assert list(load_results(tmp_path / "two")["run_id"]) == [s.run_id for s in specs]
 
 
+@pytest.mark.slow
 def test_rerun_reuses_and_force_recomputes(tmp_path):
     specs = small_specs()[:4]
     store = ResultStore(tmp_path)
@@ -112,6 +114,7 @@ def _sweep_cli(config: Path, out: Path, *extra):
     ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL])
 def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path, how):
     # 12 runs of 1-3 s each (dt 0.01: 1000 steps); the parent is stopped once a few have been saved.

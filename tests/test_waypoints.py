@@ -101,6 +101,7 @@ def test_kinematic_results_of_committed_sweeps_are_unchanged():
             assert value == row[name] or (isinstance(value, float) and math.isnan(value)), name
 
 
+@pytest.mark.mujoco
 def test_mujoco_sweeps_are_identical_on_one_and_two_workers(tmp_path):
     specs = short_path("plant: {type: mujoco, localisation: odometry}\n")
     for workers in (1, 2):
