@@ -102,29 +102,6 @@ def _stage_error(state, target):
     return ca.vertcat(error[0], error[1], wrap_angle_casadi(error[2]))
 
 
-def _single_shooting(structure: Structure):
-    """Decision vector, cost, constraints and parameter vector of the single-shooting NLP."""
-    n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
-    U = ca.SX.sym("U", CONTROL_DIM, n)
-    P = ca.SX.sym("P", 2 * STATE_DIM + 3 * n_obs)  # x0, target, (x, y, keep-out radius) per obstacle
-    x0, target = P[0:3], P[3:6]
-    obstacles = ca.reshape(P[6:], 3, n_obs)
-    Q, R = ca.diag(ca.DM(cfg.Q)), ca.diag(ca.DM(cfg.R))
-
-    state, cost, constraints = x0, 0, []
-    for k in range(n):
-        error = _stage_error(state, target)
-        cost += ca.mtimes([error.T, Q, error]) + ca.mtimes([U[:, k].T, R, U[:, k]])
-        state = euler_step(state, U[:, k], structure.dt_s, rate=rate_casadi)
-        for j in range(n_obs):
-            ox, oy, radius = obstacles[0, j], obstacles[1, j], obstacles[2, j]
-            constraints.append((state[0] - ox) ** 2 + (state[1] - oy) ** 2 - radius**2)
-    if cfg.terminal_Q is not None:
-        error = _stage_error(state, target)
-        cost += ca.mtimes([error.T, ca.diag(ca.DM(cfg.terminal_Q)), error])
-    return ca.reshape(U, -1, 1), cost, ca.vertcat(*constraints), P
-
-
 @dataclass
 class OCP:
     """One transcription: symbols and expressions, and the index maps the solvers need."""
@@ -164,16 +141,28 @@ def _keep_outs(state, obstacles, n_obs: int) -> list:
 
 
 def single_shooting_ocp(structure: Structure) -> OCP:
+    """The paper's NLP: controls are the decision vector; the states are rolled out once from the
+    measured state (eq. 3), giving the cost (eq. 5), its least-squares residual and the keep-outs."""
     n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
-    w, cost, g, P = _single_shooting(structure)
-    U = ca.reshape(w, CONTROL_DIM, n)
+    U = ca.SX.sym("U", CONTROL_DIM, n)
+    P = ca.SX.sym("P", 2 * STATE_DIM + 3 * n_obs)  # x0, target, (x, y, keep-out radius) per obstacle
+    x0, target = P[0:3], P[3:6]
+    obstacles = ca.reshape(P[6:], 3, n_obs)
+    Q, R = ca.diag(ca.DM(cfg.Q)), ca.diag(ca.DM(cfg.R))
     sqrt_q, sqrt_r = _weights(cfg)
-    state, residual = P[0:3], []
+
+    state, cost, constraints, residual = x0, 0, [], []
     for k in range(n):
-        residual += [sqrt_q * _stage_error(state, P[3:6]), sqrt_r * U[:, k]]
+        error = _stage_error(state, target)
+        cost += ca.mtimes([error.T, Q, error]) + ca.mtimes([U[:, k].T, R, U[:, k]])
+        residual += [sqrt_q * error, sqrt_r * U[:, k]]
         state = euler_step(state, U[:, k], structure.dt_s, rate=rate_casadi)
+        constraints += _keep_outs(state, obstacles, n_obs)
     if cfg.terminal_Q is not None:
-        residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * _stage_error(state, P[3:6]))
+        error = _stage_error(state, target)
+        cost += ca.mtimes([error.T, ca.diag(ca.DM(cfg.terminal_Q)), error])
+        residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * error)
+    w, g = ca.reshape(U, -1, 1), ca.vertcat(*constraints)
     w_labels = [("u", k, i) for k in range(n) for i in range(CONTROL_DIM)]
     g_labels = [("obs", k, j) for k in range(1, n + 1) for j in range(n_obs)]
     controls, measured = ca.SX.sym("u", CONTROL_DIM * n), ca.SX.sym("x0", STATE_DIM)
