@@ -11,6 +11,7 @@ x_1..x_N, as ours does (the measured x_0 is a constant and may sit inside a keep
 
 from __future__ import annotations
 
+import importlib
 import time
 import warnings
 
@@ -19,15 +20,19 @@ import numpy as np
 from seater_bench.nmpc import Plan
 
 
-def available() -> str | None:
-    """None if do-mpc imports, else why not (the bench prints it and skips the peer)."""
+def import_failure(module: str, package: str) -> str | None:
+    """None if `module` imports, else why not (the bench prints it and skips that peer)."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            import do_mpc  # noqa: F401
+            importlib.import_module(module)
     except Exception as exc:  # noqa: BLE001 - any import failure means: skip the peer
-        return f"do-mpc is not installed ({type(exc).__name__}: {exc}); install the [peers] extra"
+        return f"{package} is not installed ({type(exc).__name__}: {exc}); install the [peers] extra"
     return None
+
+
+def available() -> str | None:
+    return import_failure("do_mpc", "do-mpc")
 
 
 def version() -> str:

@@ -15,19 +15,13 @@ import time
 import warnings
 
 import numpy as np
+from peer_dompc import import_failure
 
 from seater_bench.nmpc import Plan
 
 
 def available() -> str | None:
-    """None if rockit imports, else why not (the bench prints it and skips the peer)."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            import rockit  # noqa: F401
-    except Exception as exc:  # noqa: BLE001 - any import failure means: skip the peer
-        return f"rockit is not installed ({type(exc).__name__}: {exc}); install the [peers] extra"
-    return None
+    return import_failure("rockit", "rockit-meco")
 
 
 def version() -> str:

@@ -371,6 +371,19 @@ class NMPCController:
             return controls
         return np.asarray(self.ocp.guess(controls, measured)).reshape(-1)
 
+    def _load_inputs(self, inputs, measured, target, obstacles, vehicle, initial_guess, duals) -> None:
+        """One solve's arguments into bound arrays: w (the primal guess), p, lbw, ubw, lam_w, lam_g."""
+        w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = inputs
+        lower, upper = self.bounds(vehicle)
+        w_in[:] = self._primal_guess(measured, initial_guess)
+        p_in[:3], p_in[3:6], p_in[6:] = measured, target, np.asarray(obstacles, float).reshape(-1)
+        lbw_in[:], ubw_in[:] = lower, upper
+        dual_guess = self._dual_guess(duals)
+        if dual_guess is None:
+            lam_w_in[:], lam_g_in[:] = 0.0, 0.0
+        else:
+            lam_w_in[:], lam_g_in[:] = dual_guess
+
     def _dual_guess(self, duals):
         """The previous solution's multipliers shifted one stage, if dual warm start is on."""
         if duals is None or not self.structure.controller.warm_start_duals:
@@ -524,17 +537,9 @@ class GaussNewtonSQP(NMPCController):
 
     def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
         cfg = self.structure.controller
-        w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs
+        w_in, lam_w_in, lam_g_in = self._inputs[0], self._inputs[4], self._inputs[5]
         w_out, lam_w_out, lam_g_out, cost, step, violation = self._outputs
-        lower, upper = self.bounds(vehicle)
-        w_in[:] = self._primal_guess(measured, initial_guess)
-        p_in[:3], p_in[3:6], p_in[6:] = measured, target, np.asarray(obstacles, float).reshape(-1)
-        lbw_in[:], ubw_in[:] = lower, upper
-        dual_guess = self._dual_guess(duals)
-        if dual_guess is None:
-            lam_w_in[:], lam_g_in[:] = 0.0, 0.0
-        else:
-            lam_w_in[:], lam_g_in[:] = dual_guess
+        self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
         iterations, success = 0, True
         started = time.perf_counter()
         for iterations in range(1, cfg.sqp_max_iter + 1):

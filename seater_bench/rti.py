@@ -137,7 +137,7 @@ class CompiledRTI(NMPCController):
             raise MemoryError("rti_new: out of memory")
         self._free = library.rti_free  # kept: module globals may be gone when __del__ runs
         # Inputs: w0, p, lbw, ubw, lam_w0, lam_g0; outputs: w, lam_w, lam_g, info.
-        sizes_in, sizes_out = (n_w, n_p, n_w, n_w, n_w, max(n_g, 1)), (n_w, n_w, max(n_g, 1), 9)
+        sizes_in, sizes_out = (n_w, n_p, n_w, n_w, n_w, n_g), (n_w, n_w, n_g, 9)
         self._inputs = [np.zeros(n) for n in sizes_in]
         self._outputs = [np.zeros(n) for n in sizes_out]
         self._outputs[3][8] = _QP_FEASIBILITY_TOL
@@ -159,17 +159,8 @@ class CompiledRTI(NMPCController):
             self._context = None
 
     def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
-        w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs
         w_out, lam_w_out, lam_g_out, info = self._outputs
-        lower, upper = self.bounds(vehicle)
-        w_in[:] = self._primal_guess(measured, initial_guess)
-        p_in[:3], p_in[3:6], p_in[6:] = measured, target, np.asarray(obstacles, float).reshape(-1)
-        lbw_in[:], ubw_in[:] = lower, upper
-        dual_guess = self._dual_guess(duals)
-        if dual_guess is None:
-            lam_w_in[:], lam_g_in[:] = 0.0, 0.0
-        else:
-            lam_w_in[:], lam_g_in[: self._n_g] = dual_guess
+        self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
         a = self._pointers
         started = time.perf_counter()
         failed = self._call(
@@ -188,7 +179,7 @@ class CompiledRTI(NMPCController):
             "QP_Succeeded" if success else "QP_Failed",
             int(info[3]),
             elapsed,
-            (lam_w_out.copy(), lam_g_out[: self._n_g].copy()),
+            (lam_w_out.copy(), lam_g_out.copy()),
         )
 
     def can_run(self, spec) -> bool:
