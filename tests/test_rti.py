@@ -150,3 +150,14 @@ def test_a_cached_build_knows_the_layout_of_the_transcribed_ocp():
     for name in ("control_index", "shift_w", "shift_g", "lbg", "ubg"):
         np.testing.assert_array_equal(getattr(layout, name), getattr(ocp, name), err_msg=name)
     assert layout.w.shape == ocp.w.shape  # the symbols, transcribed on first use
+
+
+def test_a_casadi_without_daqp_is_one_clear_error(monkeypatch, tmp_path):
+    from types import SimpleNamespace
+
+    from seater_bench import rti
+
+    fake = SimpleNamespace(__file__=str(tmp_path / "casadi" / "__init__.py"), __version__="0.0")
+    monkeypatch.setattr(rti, "ca", fake)
+    with pytest.raises(SeaterBenchError, match="ships no DAQP headers/library"):
+        rti.daqp_flags()
