@@ -9,8 +9,12 @@ Part 1, per cell (dt, N, obstacles):
   paper-style solver (single shooting, IPOPT with default options, cold start) measured here;
 - and the closed-loop metrics of each variant on the same spec and seed (speed is never bought
   with a worse result), beside the paper-style solver's.
+- the second peer, rockit (FATROP), answers the same states after the interleaved variants
+  (peer_rockit.py) and runs its own closed loop through closed_loop.simulate.
 Part 2: runs per second of the Table 1 + Table 2 sweeps (fast and paper-style configs) with 1 and
 2 workers, and where the time goes, from cProfile of the same runs in one process.
+Part 3: solve time against N and the number of obstacles, condensed single shooting against the
+structured multiple-shooting paths (benchmarks/scaling.py, results/scaling.png).
 
 Writes results/bench.md. Timings are only comparable within one run of this script.
 """
