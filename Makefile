@@ -86,3 +86,8 @@ clean:
 browser-deps:
 	command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
 		{ apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium chromium-driver fonts-dejavu-core; }
+
+# --- issue 14: the scaling study alone (also part of `make bench`) -> results/scaling.md + .png
+.PHONY: bench-scaling
+bench-scaling: $(STAMP)
+	$(BIN)/python benchmarks/scaling.py --output results/scaling.md
