@@ -18,6 +18,7 @@ plant is built fresh for every run (plant.make_plant), so no state passes betwee
 
 from __future__ import annotations
 
+import heapq
 import time
 from dataclasses import dataclass, field, replace
 
@@ -39,7 +40,7 @@ class Trajectory:
     measured_states: np.ndarray  # (K+1, 3)
     commanded: np.ndarray  # (K, 2) u_0 of the plan that was applied
     applied: np.ndarray  # (K, 2) after control noise
-    solve_times: np.ndarray  # (K,)
+    solve_times: np.ndarray  # (K,) wall clock of each step's solver call(s)
     iterations: np.ndarray  # (K,)
     solver_success: np.ndarray  # (K,) bool
     reached: bool
@@ -47,6 +48,14 @@ class Trajectory:
     # of the waypoint each step steered to (0 for target runs).
     odometry_states: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     waypoint_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    # This thread's CPU time over the same solver call(s) (NaN where the controller does not
+    # measure it); sqp_gn: (K, 3) wall seconds in linearisation, QP, Python around (else (0, 3)).
+    cpu_solve_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    phase_times: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    # The K slowest steps re-solved after the run (see replay_slowest): step index and the
+    # minimum wall time over the repeats, per replayed step.
+    replay_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    replay_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def times(self) -> np.ndarray:
@@ -54,6 +63,10 @@ class Trajectory:
 
     def as_arrays(self) -> dict[str, np.ndarray]:
         return {name: np.asarray(getattr(self, name)) for name in self.__dataclass_fields__}
+
+
+# Trajectory arrays that hold measured times (or depend on them): they vary between identical runs.
+TIMING_ARRAYS = ("solve_times", "cpu_solve_times", "phase_times", "replay_steps", "replay_times")
 
 
 @dataclass(frozen=True)
@@ -115,16 +128,70 @@ def best_plan(
     successful = [p for p in plans if p.success]
     best = min(successful or plans, key=lambda p: p.cost)
     total_time = sum(p.solve_time_s for p in plans)
-    return replace(best, solve_time_s=total_time, iterations=sum(p.iterations for p in plans))
+    return replace(
+        best,
+        solve_time_s=total_time,
+        cpu_time_s=sum(p.cpu_time_s for p in plans),
+        iterations=sum(p.iterations for p in plans),
+        phases=None if best.phases is None else tuple(np.sum([p.phases for p in plans], axis=0)),
+    )
 
 
-def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
+@dataclass(order=True)
+class _SlowStep:
+    """What re-solving step k needs: its inputs and warm start (references, no copies)."""
+
+    solve_time_s: float
+    k: int
+    measured: np.ndarray = field(compare=False)
+    target: np.ndarray = field(compare=False)
+    previous_plan: np.ndarray | None = field(compare=False)
+    previous_duals: tuple | None = field(compare=False)
+
+
+def keep_slowest(heap: list[_SlowStep], size: int, step: _SlowStep) -> None:
+    """Keep the `size` slowest steps seen so far in a min-heap (O(log size) per step)."""
+    if size <= 0:
+        return
+    if len(heap) < size:
+        heapq.heappush(heap, step)
+    elif step.solve_time_s > heap[0].solve_time_s:
+        heapq.heapreplace(heap, step)
+
+
+def replay_slowest(
+    controller, heap: list[_SlowStep], obstacles, spec: RunSpec, repeats: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Re-solve each kept step `repeats` times from the same inputs and warm start; per step the
+    minimum wall time: what the step costs on this machine when no other program preempts it."""
+    slow = sorted(heap, key=lambda s: s.k)
+    minima = [
+        min(
+            best_plan(controller, s.measured, s.target, obstacles, spec, s.previous_plan, s.previous_duals)
+            .solve_time_s
+            for _ in range(repeats)
+        )
+        for s in slow
+    ]
+    return np.array([s.k for s in slow], dtype=int), np.array(minima, dtype=float)
+
+
+def simulate(spec: RunSpec, timeout_s: float | None = None, controller=None) -> RunResult:
     """Run one closed loop of `spec` to the goal or the time limit and compute its metrics.
 
+    controller: any object with the NMPC controllers' `solve(measured, target, obstacles,
+    vehicle, initial_guess, duals) -> Plan` and a `build_time_s` (a peer such as do-mpc; it is
+    charged its build time); default the cached NMPC of the spec's structure. A controller with
+    `replayable = False` (it keeps its own warm start) is not re-solved after the run.
+
     timeout_s bounds the wall-clock time of the loop (checked every step); the only way
-    wall-clock time can change what this returns is by raising RunTimeout."""
-    controller, built_now = get_controller(Structure.of(spec))
-    build_time = controller.build_time_s if built_now else 0.0
+    wall-clock time can change the trajectory is by raising RunTimeout. Timing metrics, and with
+    them the real-time verdict, are measured (see docs/timing.md)."""
+    if controller is None:
+        controller, built_now = get_controller(Structure.of(spec))
+        build_time = controller.build_time_s if built_now else 0.0
+    else:
+        build_time = controller.build_time_s
 
     localisation_rng, control_rng = (
         np.random.default_rng(seed) for seed in np.random.SeedSequence(spec.seed).spawn(2)
@@ -141,6 +208,8 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
     state = sample.true
     true_states, measured_states, odometry_states = [state.copy()], [], [sample.odometry.copy()]
     commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
+    cpu_times, phase_times, slowest = [], [], []
+    replay_size = spec.thresholds.replay_steps if getattr(controller, "replayable", True) else 0
     previous_plan, previous_duals, reached, index = None, None, False, 0
 
     started = time.perf_counter()
@@ -159,6 +228,9 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
         if timeout_s is not None and time.perf_counter() - started > timeout_s:
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
         plan = best_plan(controller, measured, target, obstacles, spec, previous_plan, previous_duals)
+        keep_slowest(
+            slowest, replay_size, _SlowStep(plan.solve_time_s, k, measured, target, previous_plan, previous_duals)
+        )
         if plan.success:
             previous_duals = plan.duals
         if plan.success:
@@ -178,9 +250,15 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
         commanded.append(controls[0])
         applied.append(u)
         solve_times.append(plan.solve_time_s)
+        cpu_times.append(plan.cpu_time_s)
+        if plan.phases is not None:
+            phase_times.append(plan.phases)
         iterations.append(plan.iterations)
         success.append(plan.success)
     wall_time = time.perf_counter() - started
+    replay_steps, replay_times = replay_slowest(
+        controller, slowest, obstacles, spec, spec.thresholds.replay_repeats
+    )
 
     trajectory = Trajectory(
         dt_s=spec.dt_s,
@@ -194,5 +272,9 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
         reached=reached,
         odometry_states=np.array(odometry_states),
         waypoint_index=np.array(steered_to, dtype=int),
+        cpu_solve_times=np.array(cpu_times, dtype=float),
+        phase_times=np.array(phase_times, dtype=float).reshape(-1, 3),
+        replay_steps=replay_steps,
+        replay_times=replay_times,
     )
     return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time), trajectory)

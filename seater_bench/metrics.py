@@ -89,18 +89,43 @@ def obstacle_distances(path: np.ndarray, spec: RunSpec) -> tuple[list[float], li
     return centres, clearances
 
 
-def timing_stats(solve_times: np.ndarray) -> dict[str, float]:
-    """max, median and 95th percentile (numpy 'linear') of the per-step solve times t_k^solve."""
-    if len(solve_times) == 0:
-        return {"solve_time_max_s": 0.0, "solve_time_median_s": 0.0, "solve_time_p95_s": 0.0}
+def timing_stats(solve_times: np.ndarray, prefix: str = "solve_time") -> dict[str, float]:
+    """max, median and 95th percentile (numpy 'linear') of the per-step solve times t_k^solve
+    (prefix solve_time: wall clock; solve_cpu_time: the thread's CPU time over the same calls)."""
+    times = np.asarray(solve_times, dtype=float)
+    if len(times) == 0:
+        return {f"{prefix}_max_s": 0.0, f"{prefix}_median_s": 0.0, f"{prefix}_p95_s": 0.0}
     return {
-        "solve_time_max_s": float(np.max(solve_times)),
-        "solve_time_median_s": float(np.median(solve_times)),
-        "solve_time_p95_s": float(np.percentile(solve_times, 95)),
+        f"{prefix}_max_s": float(np.max(times)),
+        f"{prefix}_median_s": float(np.median(times)),
+        f"{prefix}_p95_s": float(np.percentile(times, 95)),
     }
 
 
-# Metrics that depend on wall-clock time; everything else is deterministic for a spec.
+def replay_max(solve_times: np.ndarray, replay_steps: np.ndarray, replay_times: np.ndarray) -> float:
+    """max_k t_k^replay, where t_k^replay = min(t_k^solve, the minimum wall time of the step's
+    re-solves) for the replayed steps (the K slowest) and t_k^solve for every other step, so a
+    step that was not replayed still counts at its own wall time."""
+    times = np.asarray(solve_times, dtype=float).copy()
+    if len(times) == 0:
+        return 0.0
+    steps = np.asarray(replay_steps, dtype=int)
+    times[steps] = np.minimum(times[steps], replay_times)
+    return float(np.max(times))
+
+
+def sqp_phase_totals(phase_times: np.ndarray) -> dict[str, float]:
+    """sqp_gn: sums over the run of each step's wall seconds in linearisation (QP data at the
+    iterate), in the QP solves, and in Python around them inside solve()."""
+    totals = np.sum(np.asarray(phase_times, dtype=float).reshape(-1, 3), axis=0)
+    return {
+        "sqp_linearise_time_total_s": float(totals[0]),
+        "sqp_qp_time_total_s": float(totals[1]),
+        "sqp_python_time_total_s": float(totals[2]),
+    }
+
+
+# Metrics that depend on wall-clock or CPU time; everything else is deterministic for a spec.
 TIMING_METRICS = (
     "wall_time_s",
     "solve_time_total_s",
@@ -108,33 +133,81 @@ TIMING_METRICS = (
     "solve_time_median_s",
     "solve_time_p95_s",
     "solver_build_time_s",
+    "solve_cpu_time_max_s",
+    "solve_cpu_time_median_s",
+    "solve_cpu_time_p95_s",
+    "solve_time_replay_max_s",
+    "real_time_max_s",
+    "deadline_misses_wall",
+    "deadline_misses_cpu",
+    "sqp_linearise_time_total_s",
+    "sqp_qp_time_total_s",
+    "sqp_python_time_total_s",
 )
+
+# The metric each real-time clock's rule tests (thresholds.real_time_clock).
+REAL_TIME_METRIC = {
+    "wall": "solve_time_max_s",
+    "cpu": "solve_cpu_time_max_s",
+    "replay": "solve_time_replay_max_s",
+}
 
 
 @dataclass(frozen=True)
 class Verdict:
     passed: bool
     reasons: tuple[str, ...]  # the thresholds that failed, empty when passed
+    clock: str = "wall"  # the clock whose max solve time the real-time rule tested
+
+
+def real_time_deadline_s(spec: RunSpec) -> float:
+    return spec.thresholds.max_solve_fraction_of_dt * spec.dt_s
 
 
 def verdict(metrics: dict, spec: RunSpec) -> Verdict:
     """Pass iff every enabled threshold holds:
     position_error_m <= position threshold, rotation_error_rad <= rotation threshold,
-    solve_time_max_s < fraction * dt (real time), goal reached before max_time_s,
-    no collision (min body clearance >= 0, measured continuously)."""
+    max solve time < fraction * dt on the clock thresholds.real_time_clock names (real time:
+    REAL_TIME_METRIC), goal reached before max_time_s, no collision (min body clearance >= 0,
+    measured continuously)."""
     t = spec.thresholds
     reasons = []
     if not metrics["position_error_m"] <= t.position_error_m:
         reasons.append("position")
     if not metrics["rotation_error_rad"] <= t.rotation_error_rad:
         reasons.append("rotation")
-    if not metrics["solve_time_max_s"] < t.max_solve_fraction_of_dt * spec.dt_s:
+    if not metrics[REAL_TIME_METRIC[t.real_time_clock]] < real_time_deadline_s(spec):
         reasons.append("real_time")
     if t.require_goal_reached and not metrics["reached"]:
         reasons.append("not_reached")
     if t.require_no_collision and metrics["min_clearance_m"] < 0:
         reasons.append("collision")
-    return Verdict(not reasons, tuple(reasons))
+    return Verdict(not reasons, tuple(reasons), t.real_time_clock)
+
+
+def timing_metrics(spec: RunSpec, trajectory) -> dict:
+    """The measured-time metrics of a run: both clocks' statistics, deadline misses on each
+    (steps whose time is >= fraction * dt), the replay max, and the max the real-time rule tests."""
+    wall = np.asarray(trajectory.solve_times, dtype=float)
+    cpu = np.asarray(getattr(trajectory, "cpu_solve_times", ()), dtype=float)
+    if len(cpu) != len(wall):
+        cpu = np.full(len(wall), math.nan)
+    deadline = real_time_deadline_s(spec)
+    metrics = {
+        **timing_stats(wall),
+        **timing_stats(cpu, "solve_cpu_time"),
+        "solve_time_replay_max_s": replay_max(
+            wall, getattr(trajectory, "replay_steps", ()), getattr(trajectory, "replay_times", ())
+        ),
+        "deadline_misses_wall": int(np.sum(wall >= deadline)),
+        "deadline_misses_cpu": int(np.sum(~(cpu < deadline))),  # NaN counts as a miss
+    }
+    metrics["real_time_max_s"] = metrics[REAL_TIME_METRIC[spec.thresholds.real_time_clock]]
+    metrics["real_time_clock"] = spec.thresholds.real_time_clock
+    phases = getattr(trajectory, "phase_times", None)
+    if phases is not None and len(phases) and len(phases) == len(wall):
+        metrics.update(sqp_phase_totals(phases))
+    return metrics
 
 
 def compute_metrics(spec: RunSpec, trajectory, wall_time_s: float, build_time_s: float) -> dict:
@@ -156,7 +229,7 @@ def compute_metrics(spec: RunSpec, trajectory, wall_time_s: float, build_time_s:
         "wall_time_s": wall_time_s,
         "solve_time_total_s": float(np.sum(trajectory.solve_times)),
         "solver_build_time_s": build_time_s,
-        **timing_stats(trajectory.solve_times),
+        **timing_metrics(spec, trajectory),
     }
     for j, (centre, clearance) in enumerate(zip(centres, clearances)):
         metrics[f"obstacle_{j}_distance_m"] = centre

@@ -92,6 +92,12 @@ class Plan:
     # Multipliers (of the bounds on w, of the constraints g) of this solution, in the NLP's own
     # layout: what the next step's dual warm start starts from. None if the solver gives none.
     duals: tuple[np.ndarray, np.ndarray] | None = None
+    # This thread's CPU time over the same solver call (time.thread_time_ns): what preemption by
+    # other programs does not inflate. NaN from a controller that does not measure it.
+    cpu_time_s: float = math.nan
+    # sqp_gn only: wall seconds in linearisation (QP data), in the QP solves, and in Python
+    # around them within solve() (guess, copies, convergence tests). None for other solvers.
+    phases: tuple[float, float, float] | None = None
 
 
 def _stage_error(state, target):
@@ -385,9 +391,10 @@ class NLPController(NMPCController):
         dual_guess = self._dual_guess(duals)
         if dual_guess is not None:
             extra = {"lam_x0": dual_guess[0], "lam_g0": dual_guess[1]}
-        started = time.perf_counter()
+        cpu_started, started = time.thread_time_ns(), time.perf_counter()
         solution = self._solver(x0=guess, p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg, **extra)
         elapsed = time.perf_counter() - started
+        cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         stats = self._solver.stats()
         status = str(stats["return_status"])
         success = (
@@ -397,7 +404,7 @@ class NLPController(NMPCController):
         controls = w[self.ocp.control_index]
         duals_out = (np.asarray(solution["lam_x"]).reshape(-1), np.asarray(solution["lam_g"]).reshape(-1))
         iterations = int(stats.get("iter_count", -1))
-        return Plan(controls, float(solution["f"]), success, status, iterations, elapsed, duals_out)
+        return Plan(controls, float(solution["f"]), success, status, iterations, elapsed, duals_out, cpu)
 
 
 class GaussNewtonSQP(NMPCController):
@@ -437,39 +444,55 @@ class GaussNewtonSQP(NMPCController):
         LBW, UBW = ca.MX.sym("lbw", n_w), ca.MX.sym("ubw", n_w)
         LAM_W, LAM_G = ca.MX.sym("lam_w", n_w), ca.MX.sym("lam_g", n_g)
         if cfg.jit:
-            h, q, f, g, a = data(W, Pm)
+            lin_out = data(W, Pm)
         else:
             r, jr, g, a = data(W, Pm)
             h = 2 * ca.mtimes(jr.T, jr) + _GN_REGULARISATION * ca.MX.eye(n_w)
-            q, f = 2 * ca.mtimes(jr.T, r), ca.sumsqr(r)
-        lba, uba = ca.DM(ocp.lbg) - g, ca.DM(ocp.ubg) - g
-        sol = qp(h=h, g=q, a=a, lba=lba, uba=uba, lbx=LBW - W, ubx=UBW - W, lam_x0=LAM_W, lam_a0=LAM_G)
+            lin_out = [h, 2 * ca.mtimes(jr.T, r), ca.sumsqr(r), g, a]
+        # An iteration is two calls, so its phases can be timed apart (as acados' time_lin and
+        # time_qp): linearisation (QP data at w) and the QP with the new iterate. The QP data
+        # pass between them through numpy buffers unchanged, so the arithmetic is the same.
+        linearise = ca.Function("sqp_gn_linearise", [W, Pm], lin_out)
+        H, Q, F, G, A = (ca.MX.sym(name, linearise.sparsity_out(i)) for i, name in enumerate("hqfga"))
+        lba, uba = ca.DM(ocp.lbg) - G, ca.DM(ocp.ubg) - G
+        sol = qp(h=H, g=Q, a=A, lba=lba, uba=uba, lbx=LBW - W, ubx=UBW - W, lam_x0=LAM_W, lam_a0=LAM_G)
         step = sol["x"]
-        ax = ca.mtimes(a, step)
+        ax = ca.mtimes(A, step)
         violation = ca.mmax(
             ca.vertcat(0, lba - ax, ax - uba, (LBW - W) - step, step - (UBW - W))
             if n_g
             else ca.vertcat(0, (LBW - W) - step, step - (UBW - W))
         )
-        iteration = ca.Function(
-            "sqp_gn_iteration",
-            [W, Pm, LBW, UBW, LAM_W, LAM_G],
-            [W + step, sol["lam_x"], sol["lam_a"], f + sol["cost"], ca.norm_inf(step), violation],
+        qp_step = ca.Function(
+            "sqp_gn_qp_step",
+            [W, LBW, UBW, LAM_W, LAM_G, H, Q, F, G, A],
+            [W + step, sol["lam_x"], sol["lam_a"], F + sol["cost"], ca.norm_inf(step), violation],
         )
-        # Called through a buffer: numpy arrays bound once to its inputs and outputs, so a call
+        # Called through buffers: numpy arrays bound once to their inputs and outputs, so a call
         # converts nothing (a plain call spends ~40 us per call on argument conversion).
         self._inputs = [np.zeros(n) for n in (n_w, p.shape[0], n_w, n_w, n_w, n_g)]
         self._outputs = [np.zeros(n) for n in (n_w, n_w, n_g, 1, 1, 1)]
-        self._buffer, self._trigger = iteration.buffer()
-        for index, array in enumerate(self._inputs):
-            self._buffer.set_arg(index, memoryview(array))
-        for index, array in enumerate(self._outputs):
-            self._buffer.set_res(index, memoryview(array))
-        self._iteration = iteration
+        self._qp_data = [np.zeros(linearise.nnz_out(i)) for i in range(5)]
+        w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs
+        self._lin_buffer, self._linearise = self._bind(linearise, [w_in, p_in], self._qp_data)
+        qp_args = [w_in, lbw_in, ubw_in, lam_w_in, lam_g_in, *self._qp_data]
+        self._qp_buffer, self._qp_step = self._bind(qp_step, qp_args, self._outputs)
         self._n_g = n_g
-        self._trigger()  # first call allocates the QP solver's memory: charged to the build
+        # First calls allocate the QP solver's memory: charged to the build.
+        self._linearise()
+        self._qp_step()
+
+    @staticmethod
+    def _bind(function: ca.Function, inputs: list[np.ndarray], outputs: list[np.ndarray]):
+        buffer, trigger = function.buffer()
+        for index, array in enumerate(inputs):
+            buffer.set_arg(index, memoryview(array))
+        for index, array in enumerate(outputs):
+            buffer.set_res(index, memoryview(array))
+        return buffer, trigger
 
     def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+        entered = time.perf_counter_ns()
         cfg = self.structure.controller
         w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs
         w_out, lam_w_out, lam_g_out, cost, step, violation = self._outputs
@@ -482,29 +505,31 @@ class GaussNewtonSQP(NMPCController):
             lam_w_in[:], lam_g_in[:] = 0.0, 0.0
         else:
             lam_w_in[:], lam_g_in[:] = dual_guess
-        iterations, success = 0, True
-        started = time.perf_counter()
+        iterations, success, lin_ns, qp_ns = 0, True, 0, 0
+        linearise, qp_step, clock = self._linearise, self._qp_step, time.perf_counter_ns
+        cpu_started, started = time.thread_time_ns(), clock()
         for iterations in range(1, cfg.sqp_max_iter + 1):
-            self._trigger()
+            t0 = clock()
+            linearise()
+            t1 = clock()
+            qp_step()
+            lin_ns, qp_ns = lin_ns + (t1 - t0), qp_ns + (clock() - t1)
             if not violation[0] <= _QP_FEASIBILITY_TOL:  # also catches NaN
                 success = False
                 break
             if step[0] < cfg.sqp_tol or iterations == cfg.sqp_max_iter:
                 break
             w_in[:], lam_w_in[:], lam_g_in[:] = w_out, lam_w_out, lam_g_out
-        elapsed = time.perf_counter() - started
+        finished = clock()
+        cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         success = success and math.isfinite(w_out.sum())
         status = "QP_Succeeded" if success else "QP_Failed"
         controls = w_out[self.ocp.control_index]
-        return Plan(
-            controls,
-            float(cost[0]),
-            success,
-            status,
-            iterations,
-            elapsed,
-            (lam_w_out.copy(), lam_g_out.copy()),
-        )
+        duals_out = (lam_w_out.copy(), lam_g_out.copy())
+        python_ns = time.perf_counter_ns() - entered - lin_ns - qp_ns
+        phases = (lin_ns * 1e-9, qp_ns * 1e-9, python_ns * 1e-9)
+        elapsed = (finished - started) * 1e-9
+        return Plan(controls, float(cost[0]), success, status, iterations, elapsed, duals_out, cpu, phases)
 
 
 def build_controller(structure: Structure) -> NMPCController:

@@ -237,6 +237,22 @@ class Thresholds(Frozen):
     max_solve_fraction_of_dt: PositiveFloat = 1.0  # real time: max solve time < fraction * dt
     require_goal_reached: bool = True
     require_no_collision: bool = True
+    real_time_clock: Literal["cpu", "wall", "replay"] = Field(
+        "wall",
+        description=(
+            "Which clock's max solve time the real-time rule tests: `wall` (each solver call's "
+            "wall clock as it ran, the paper's), `cpu` (this thread's CPU time over the same "
+            "call: preemption by other programs does not count), `replay` (the replay_steps "
+            "slowest steps re-solved replay_repeats times each after the run from the same "
+            "inputs and warm start, each step's minimum wall time). See docs/timing.md."
+        ),
+    )
+    replay_steps: Annotated[int, Field(ge=0, le=100)] = Field(
+        5, description="How many of a run's slowest steps (by wall clock) are re-solved after it."
+    )
+    replay_repeats: Annotated[int, Field(ge=1, le=100)] = Field(
+        3, description="How often each of those steps is re-solved; its minimum counts."
+    )
 
 
 class Tolerance(Frozen):

@@ -80,6 +80,14 @@ class RunSpec(Frozen):
             if self.plant.localisation == "ground_truth":
                 unused.add("localisation")
             exclude["plant"] = unused
+        # The real-time clock and replay settings: left out while they give the rule of the
+        # first results (the wall clock; replay settings matter only under `replay`).
+        t = self.thresholds
+        unhashed = {"replay_steps", "replay_repeats"} if t.real_time_clock != "replay" else set()
+        if t.real_time_clock == "wall":
+            unhashed.add("real_time_clock")
+        if unhashed:
+            exclude["thresholds"] = unhashed
         return exclude
 
     @property

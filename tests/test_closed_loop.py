@@ -1,7 +1,7 @@
 import numpy as np
 
 from seater_bench import expand, parse_scenario
-from seater_bench.closed_loop import simulate
+from seater_bench.closed_loop import TIMING_ARRAYS, simulate
 from tests.conftest import MINIMAL_YAML, PAPER_OBSTACLES
 
 
@@ -30,7 +30,7 @@ def test_same_spec_and_seed_gives_identical_trajectories():
     )
     first, second = simulate(spec), simulate(spec)
     for name, array in first.trajectory.as_arrays().items():
-        if name != "solve_times":
+        if name not in TIMING_ARRAYS:
             np.testing.assert_array_equal(array, second.trajectory.as_arrays()[name], err_msg=name)
     other_seed = simulate(spec.model_copy(update={"seed": 1}))
     assert not np.array_equal(first.trajectory.true_states[:5], other_seed.trajectory.true_states[:5])

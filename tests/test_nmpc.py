@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from seater_bench import SeaterBenchError, expand, loading, parse_scenario
-from seater_bench.closed_loop import simulate
+from seater_bench.closed_loop import TIMING_ARRAYS, simulate
 from seater_bench.nmpc import NMPCController, Structure, _labels_to_shift, build_controller
 from seater_bench.schema import Controller
 from tests.conftest import MINIMAL_YAML, PAPER_OBSTACLES
@@ -85,7 +85,7 @@ def test_shared_solver_cache_leaks_no_warm_start_between_runs():
     simulate(spec_with(variant, obstacles=True, target=(1.5, -1.5, 0.0), extra=noise))
     again = simulate(spec_with(variant, obstacles=True, extra=noise))
     for name, array in first.trajectory.as_arrays().items():
-        if name != "solve_times":
+        if name not in TIMING_ARRAYS:
             np.testing.assert_array_equal(array, again.trajectory.as_arrays()[name], err_msg=name)
 
 
