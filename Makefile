@@ -73,3 +73,10 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .pytest_cache
+
+# --- timing (issue 12) ---
+# CI smoke test of `make bench`: one cell, two variants and the do-mpc peer, one round (< 60 s);
+# keeps the benchmark working when the plant or controller interface changes.
+.PHONY: bench-smoke
+bench-smoke: $(STAMP)
+	$(BIN)/python benchmarks/bench.py --smoke --output $(or $(TMPDIR),/tmp)/seater-bench-smoke.md

@@ -80,6 +80,8 @@ VARIANTS["ms-rti-piqp-jit"] = {
     "jit": True,
 }
 PEER = "do-mpc (ms, ipopt)"
+# `make bench-smoke` (CI): the paper-style solver and the fastest family, beside the peer.
+SMOKE_VARIANTS = (PAPER, "ss-rti-daqp")
 
 CELLS = [(0.5, 20, True), (0.5, 25, True), (0.1, 25, False)]
 
@@ -90,6 +92,7 @@ class Row:
     times: list[float] = field(default_factory=list)
     cpu_times: list[float] = field(default_factory=list)
     iterations: list[int] = field(default_factory=list)
+    phases: list[tuple[float, float, float]] = field(default_factory=list)  # sqp_gn only
     failures: int = 0
     build_s: float = 0.0
     closed: dict | None = None
@@ -139,57 +142,7 @@ class PeerReplayer:
 
 def closed_loop_peer(spec) -> dict:
     """The closed loop of closed_loop.simulate with do-mpc as the controller (same noise draws)."""
-    from seater_bench.closed_loop import Trajectory, goal_reached
-    from seater_bench.metrics import compute_metrics
-    from seater_bench.plant import KinematicPlant
-
-    controller = peer_dompc.DoMPCController(spec)
-    localisation_rng, control_rng = (
-        np.random.default_rng(s) for s in np.random.SeedSequence(spec.seed).spawn(2)
-    )
-    plant = KinematicPlant.of(spec.plant)
-    state = np.asarray(spec.start, float)
-    true, measured_all, commanded, applied, times, iterations, success = (
-        [state.copy()],
-        [],
-        [],
-        [],
-        [],
-        [],
-        [],
-    )
-    reached = False
-    started = time.perf_counter()
-    for k in range(spec.max_steps + 1):
-        measured = state.copy()
-        measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
-        measured_all.append(measured)
-        if goal_reached(measured, spec):
-            reached = True
-            break
-        if k == spec.max_steps:
-            break
-        plan = controller.solve(measured)
-        u = plan.controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
-        state = plant.step(state, u, spec.dt_s)
-        true.append(state.copy())
-        commanded.append(plan.controls[0])
-        applied.append(u)
-        times.append(plan.solve_time_s)
-        iterations.append(plan.iterations)
-        success.append(plan.success)
-    trajectory = Trajectory(
-        spec.dt_s,
-        np.array(true),
-        np.array(measured_all),
-        np.array(commanded).reshape(-1, 2),
-        np.array(applied).reshape(-1, 2),
-        np.array(times),
-        np.array(iterations, dtype=int),
-        np.array(success, dtype=bool),
-        reached,
-    )
-    return compute_metrics(spec, trajectory, time.perf_counter() - started, controller.build_time_s)
+    return simulate(spec, controller=peer_dompc.DoMPCController(spec)).metrics
 
 
 def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
@@ -232,6 +185,8 @@ def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
                 rows[name].cpu_times.append(time.thread_time() - cpu_started)
                 rows[name].times.append(plan.solve_time_s)
                 rows[name].iterations.append(plan.iterations)
+                if plan.phases is not None:
+                    rows[name].phases.append(plan.phases)
                 rows[name].failures += not plan.success
     for name, spec in specs.items():
         rows[name].closed = simulate(spec).metrics
@@ -278,6 +233,30 @@ def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
             f"{row.build_s:.2f} | {closed.get('position_error_m', np.nan):.4f} | {delta:+.4f} | "
             f"{closed.get('rotation_error_rad', np.nan):.4f} | {closed.get('min_clearance_m', np.nan):.4f} | "
             f"{'yes' if closed.get('reached') else 'no'} | {closed.get('solver_failures', '—')} |"
+        )
+    return lines + phase_markdown(ordered)
+
+
+def phase_markdown(rows: list[Row]) -> list[str]:
+    """Per sqp_gn variant: where a solve's time goes (median per step, as acados' time_lin /
+    time_qp): linearisation (QP data), the QP solves, and Python around them inside solve()."""
+    with_phases = [row for row in rows if row.phases]
+    if not with_phases:
+        return [""]
+    lines = [
+        "",
+        "Per-phase breakdown of the Gauss-Newton SQP / RTI variants (median per step, ms; share of "
+        "the median total):",
+        "",
+        "| variant | linearisation | QP solve | Python around | total |",
+        "|---|---|---|---|---|",
+    ]
+    for row in with_phases:
+        lin, qp, python = np.median(np.asarray(row.phases), axis=0)
+        total = lin + qp + python
+        lines.append(
+            f"| {row.name} | {_ms(lin)} ({lin / total:.0%}) | {_ms(qp)} ({qp / total:.0%}) | "
+            f"{_ms(python)} ({python / total:.0%}) | {_ms(total)} |"
         )
     return lines + [""]
 
@@ -450,6 +429,11 @@ def main():
     parser.add_argument("--output", default=str(ROOT / "results" / "bench.md"))
     parser.add_argument("--rounds", type=int, default=3, help="replays of each cell's state sequence")
     parser.add_argument("--quick", action="store_true", help="one cell, one round, no throughput")
+    parser.add_argument(
+        "--smoke",
+        action="store_true",
+        help=f"CI smoke test: one cell, {', '.join(SMOKE_VARIANTS)} and the peer, one round, no throughput",
+    )
     parser.add_argument("--paper-workers", default="1,2", help="worker counts for the paper-style sweeps")
     args = parser.parse_args()
 
@@ -474,11 +458,13 @@ def main():
         "## Per-step solve time on the same replayed states",
         "",
     ]
+    args.quick |= args.smoke
     cells = CELLS[:1] if args.quick else CELLS
     rounds = 1 if args.quick else args.rounds
+    variants = {name: VARIANTS[name] for name in SMOKE_VARIANTS} if args.smoke else VARIANTS
     for dt, horizon, obstacles in cells:
         print(f"cell dt {dt}, N {horizon}, obstacles {obstacles} ...", flush=True)
-        base, steps, rows = bench_cell(dt, horizon, obstacles, VARIANTS, peer_reason, rounds)
+        base, steps, rows = bench_cell(dt, horizon, obstacles, variants, peer_reason, rounds)
         lines += cell_markdown(base, steps, rows, rounds)
     if not args.quick:
         print("sweep throughput ...", flush=True)

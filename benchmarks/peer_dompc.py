@@ -38,7 +38,13 @@ def version() -> str:
 
 
 class DoMPCController:
-    """A do-mpc MPC for one spec (target and obstacles are fixed numbers in its model)."""
+    """A do-mpc MPC for one spec (target and obstacles are fixed numbers in its model).
+
+    Behind the interface of nmpc's controllers, so closed_loop.simulate drives it like any other.
+    It keeps its own warm start between make_step calls, so it cannot be re-solved from a past
+    step's warm start: replayable = False (the replay rule then uses its wall times as they are)."""
+
+    replayable = False
 
     def __init__(self, spec):
         with warnings.catch_warnings():
@@ -91,11 +97,13 @@ class DoMPCController:
             self._mpc.x0 = x0
             self._mpc.set_initial_guess()
             self._started = True
-        started = time.perf_counter()
+        cpu_started, started = time.thread_time_ns(), time.perf_counter()
         u0 = self._mpc.make_step(x0)
         elapsed = time.perf_counter() - started
+        cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         stats = self._mpc.solver_stats
         status = str(stats["return_status"])
         success = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         controls = np.tile(np.asarray(u0, float).reshape(1, 2), (self.horizon, 1))
-        return Plan(controls, float("nan"), success, status, int(stats.get("iter_count", -1)), elapsed)
+        iterations = int(stats.get("iter_count", -1))
+        return Plan(controls, float("nan"), success, status, iterations, elapsed, cpu_time_s=cpu)

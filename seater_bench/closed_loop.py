@@ -167,8 +167,9 @@ def replay_slowest(
     slow = sorted(heap, key=lambda s: s.k)
     minima = [
         min(
-            best_plan(controller, s.measured, s.target, obstacles, spec, s.previous_plan, s.previous_duals)
-            .solve_time_s
+            best_plan(
+                controller, s.measured, s.target, obstacles, spec, s.previous_plan, s.previous_duals
+            ).solve_time_s
             for _ in range(repeats)
         )
         for s in slow
@@ -229,7 +230,9 @@ def simulate(spec: RunSpec, timeout_s: float | None = None, controller=None) -> 
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
         plan = best_plan(controller, measured, target, obstacles, spec, previous_plan, previous_duals)
         keep_slowest(
-            slowest, replay_size, _SlowStep(plan.solve_time_s, k, measured, target, previous_plan, previous_duals)
+            slowest,
+            replay_size,
+            _SlowStep(plan.solve_time_s, k, measured, target, previous_plan, previous_duals),
         )
         if plan.success:
             previous_duals = plan.duals
