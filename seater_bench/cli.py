@@ -309,7 +309,7 @@ def table(
 ):
     """Tabulate a sweep in the paper's layout with its numbers beside ours: per (dt, N) cell
     (Tables 1-2), or per trial for waypoint scenarios (Tables 3-4)."""
-    from .report.tables import cell_table, is_waypoint_results, render, trial_table
+    from .report.tables import cell_table, is_waypoint_results, machine_note, render, trial_table
     from .store import load_results
 
     if format not in ("md", "csv", "tex"):
@@ -328,6 +328,11 @@ def table(
         compare = None  # a manifest naming a table of the other kind: nothing to put beside
     cells = (trial_table if waypoint_runs else cell_table)(runs, compare)
     text = render(cells, format)
+    note = machine_note(results)  # a sweep on a loaded machine: one line below the table
+    if note and format == "md":
+        text += f"\n{note}\n"
+    elif note:
+        typer.echo(note, err=True)
     if output is None:
         typer.echo(text, nl=False)
         return

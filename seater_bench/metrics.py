@@ -143,6 +143,7 @@ TIMING_METRICS = (
     "sqp_linearise_time_total_s",
     "sqp_qp_time_total_s",
     "sqp_python_time_total_s",
+    "solve_time_ratio",  # added by the sweep: real_time_max_s / the job's reference solve
 )
 
 # The metric each real-time clock's rule tests (thresholds.real_time_clock).

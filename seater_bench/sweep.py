@@ -24,6 +24,7 @@ from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
 from .executors import default_workers, local_pool
+from .machine import machine_state, reference_solve, reference_time
 from .spec import RunSpec
 from .store import CRASHED, ERROR, OK, TIMEOUT, ResultStore, RunRecord, machine_info
 
@@ -109,8 +110,12 @@ def run_sweep(
     todo.sort(key=cost_estimate, reverse=True)
 
     started = datetime.now(UTC)
+    # Machine state, and a reference solve timed in this job (the gate's yardstick): only when
+    # runs are computed here, so the reference belongs to the job that timed them.
+    machine_start = machine_state()
+    reference = reference_solve() if todo else None
     try:
-        _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record)
+        _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record, reference)
     except KeyboardInterrupt:
         report.interrupted = True
         raise
@@ -128,13 +133,24 @@ def run_sweep(
                     "reused": report.reused,
                     "failed": report.failed,
                 },
-                "machine": machine_info(),
+                "machine": {**machine_info(), "start": machine_start, "end": machine_state()},
+                "reference_solve": reference,
             }
         )
     return report
 
 
-def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record):
+def with_time_ratio(record: RunRecord, reference: dict | None) -> RunRecord:
+    """Add solve_time_ratio = the run's real-time max / this job's reference solve (same clock):
+    how the controller's worst step compares with a fixed NLP on the same machine at the time."""
+    metrics = record.metrics
+    ref = reference_time(reference, metrics.get("real_time_clock", "wall"))
+    if record.status == OK and ref and "real_time_max_s" in metrics:
+        metrics["solve_time_ratio"] = metrics["real_time_max_s"] / ref
+    return record
+
+
+def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record, reference=None):
     if not todo:
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
@@ -143,6 +159,7 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
     in_flight: dict[Future, RunSpec] = {}
 
     def settle(record: RunRecord, trajectory):
+        record = with_time_ratio(record, reference)
         store.save(record, trajectory)
         report.records[record.run_id] = record
         report.computed += 1

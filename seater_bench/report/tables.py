@@ -313,3 +313,17 @@ def trial_latex(table: pd.DataFrame) -> str:
         lines += [r"\hline", r"\end{tabular}"]
         blocks.append("\n".join(lines))
     return "\n\n".join(blocks) + "\n"
+
+
+def machine_note(folder) -> str | None:
+    """The overload note of a results folder's manifest (machine.overload_note), if any."""
+    import json
+    from pathlib import Path
+
+    from ..machine import overload_note
+
+    try:
+        manifest = json.loads((Path(folder) / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return overload_note(manifest) if isinstance(manifest, dict) else None
