@@ -11,8 +11,12 @@ Per matched run:
   abs + rel * |baseline|; a move in the worse direction is a regression, in the better one an
   improvement;
 - `reached` and the verdict `passed` are compared exactly; pass -> fail is always a regression;
-- timing is never compared with numbers from another machine: it enters only through the
-  verdict's real-time rule (max solve time < dt, measured in this job);
+- timing is never compared with numbers from another machine: it enters through the verdict's
+  real-time rule (max solve time < dt on thresholds.real_time_clock, measured in this job) and
+  through solve_time_ratio, the run's real-time max divided by a fixed reference NLP timed in the
+  same job (machine.reference_solve): a 2x slower controller doubles it, a 2x slower machine
+  does not move it (compared with RegressionTolerances.solve_time_ratio; skipped, with a note,
+  where either side has no ratio);
 - a run that is no longer 'ok' (error, crashed, timeout) is a regression.
 """
 
@@ -39,6 +43,8 @@ DIRECTIONS = {
     "steps": -1,
     "solver_failures": -1,
 }
+# Measured, so compared only where both sides measured it (see the module docstring).
+RATIOS = {"solve_time_ratio": -1}
 EXACT = {"reached": +1, "passed": +1}  # booleans: True is better
 BASELINE_COLUMNS = [
     "case_id",
@@ -52,6 +58,7 @@ BASELINE_COLUMNS = [
     "fail_reasons",
     *EXACT,
     *DIRECTIONS,
+    *RATIOS,
 ]
 
 REGRESSED, IMPROVED, UNCHANGED, NOT_COMPARABLE = "regressed", "improved", "unchanged", "not comparable"
@@ -148,6 +155,13 @@ def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[st
         now, then = float(current[metric]), float(baseline[metric])
         if _moved(now, then, getattr(tolerances, metric)):
             (better if (now - then) * direction > 0 else worse).append(f"{metric} {then:.6g} -> {now:.6g}")
+    notes = []
+    for metric, direction in RATIOS.items():
+        now, then = float(current.get(metric, math.nan)), float(baseline.get(metric, math.nan))
+        if not (math.isfinite(now) and math.isfinite(then)):
+            notes.append(f"{metric} not compared (not measured)")
+        elif _moved(now, then, getattr(tolerances, metric)):
+            (better if (now - then) * direction > 0 else worse).append(f"{metric} {then:.3g} -> {now:.3g}")
     for metric in EXACT:
         now, then = _as_bool(current[metric]), _as_bool(baseline[metric])
         if now != then:
@@ -156,8 +170,8 @@ def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[st
     if new_reasons:
         worse.append("newly fails " + ", ".join(sorted(new_reasons)))
     if worse:
-        return REGRESSED, worse + better
-    return (IMPROVED, better) if better else (UNCHANGED, [])
+        return REGRESSED, worse + better + notes
+    return (IMPROVED, better + notes) if better else (UNCHANGED, notes)
 
 
 def compare(current: pd.DataFrame, baseline: pd.DataFrame, tolerances: RegressionTolerances) -> Comparison:

@@ -273,6 +273,9 @@ class RegressionTolerances(Frozen):
     min_obstacle_distance_m: Tolerance = Tolerance(abs=1e-3)
     steps: Tolerance = Tolerance(abs=2)
     solver_failures: Tolerance = Tolerance(abs=1)
+    # The run's real-time max / the job's reference solve: measured, so loose (a 2x slower
+    # controller moves it by +100 %; load and cache effects on one run's max by far less).
+    solve_time_ratio: Tolerance = Tolerance(rel=0.6)
 
 
 class Scenario(Frozen):

@@ -1,0 +1,202 @@
+"""Two clocks per solve, the real-time rule's clock choice, replay, per-phase times, the manifest's
+machine state and the gate's reference ratio (issue 12; see docs/timing.md)."""
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from seater_bench import SeaterBenchError, expand, parse_scenario
+from seater_bench.closed_loop import _SlowStep, keep_slowest, simulate
+from seater_bench.machine import overload_note, reference_time
+from seater_bench.metrics import replay_max, verdict
+from seater_bench.nmpc import Structure, build_controller, get_controller
+from seater_bench.regression import REGRESSED, UNCHANGED, compare_run
+from seater_bench.schema import RegressionTolerances
+from seater_bench.store import ResultStore, load_results
+from seater_bench.sweep import run_sweep
+from tests.conftest import MINIMAL_YAML
+
+ROOT = Path(__file__).resolve().parent.parent
+SLEEP_S = 0.15
+
+
+def spec_at(dt=0.1, horizon=10, extra=""):
+    text = MINIMAL_YAML.replace("[0.5]", f"[{dt}]").replace("[10]", f"[{horizon}]")
+    return expand(parse_scenario(text + extra))[0]
+
+
+def with_clock(spec, clock: str):
+    return spec.model_copy(
+        update={"thresholds": spec.thresholds.model_copy(update={"real_time_clock": clock})}
+    )
+
+
+def test_thread_cpu_time_excludes_a_sleep():
+    cpu, wall = time.thread_time_ns(), time.perf_counter()
+    time.sleep(SLEEP_S)
+    assert time.perf_counter() - wall >= SLEEP_S
+    assert (time.thread_time_ns() - cpu) * 1e-9 < SLEEP_S / 5
+
+
+@pytest.fixture
+def sleepy_solver(monkeypatch):
+    """The cached IPOPT of spec_at() with a sleep inside its 4th solver call (inside the timed
+    region: the wall clock sees it, this thread's CPU time does not; a replay does not repeat it)."""
+    spec = spec_at()
+    controller, _ = get_controller(Structure.of(spec))
+    inner, calls = controller._solver, []
+
+    def solver(**kwargs):
+        calls.append(1)
+        if len(calls) == 4:
+            time.sleep(SLEEP_S)
+        return inner(**kwargs)
+
+    solver.stats = inner.stats
+    monkeypatch.setattr(controller, "_solver", solver)
+    return spec
+
+
+def test_a_sleep_in_one_solve_fails_the_wall_rule_only(sleepy_solver):
+    spec = with_clock(sleepy_solver, "replay")
+    result = simulate(spec)
+    m, trajectory = result.metrics, result.trajectory
+    assert m["solve_time_max_s"] >= SLEEP_S > spec.dt_s  # the sleep, on the wall clock
+    assert m["solve_cpu_time_max_s"] < spec.dt_s
+    assert m["solve_time_replay_max_s"] < spec.dt_s
+    assert 3 in trajectory.replay_steps  # the slept step (index 3) was among the replayed ones
+    assert m["deadline_misses_wall"] == 1 and m["deadline_misses_cpu"] == 0
+    # This run was judged on the replay clock, and says so.
+    assert m["real_time_clock"] == "replay" and "real_time" not in m["fail_reasons"].split(";")
+    # The same measured run under each rule.
+    assert verdict(m, with_clock(spec, "wall")).reasons == ("real_time",)
+    assert verdict(m, with_clock(spec, "cpu")).clock == "cpu"
+    assert "real_time" not in verdict(m, with_clock(spec, "cpu")).reasons
+    assert "real_time" not in verdict(m, with_clock(spec, "replay")).reasons
+
+
+def test_replay_max_counts_steps_that_were_not_replayed():
+    wall = np.array([1.0, 9.0, 2.0, 8.0, 3.0])
+    # Steps 1 and 3 replayed at 1.5 and 8.5 (min with their own 8.0): 8.0; the rest as measured.
+    assert replay_max(wall, np.array([1, 3]), np.array([1.5, 8.5])) == 8.0
+    assert replay_max(wall, np.array([1, 3]), np.array([1.5, 0.5])) == 3.0  # step 4, not replayed
+    assert replay_max(wall, np.array([], dtype=int), np.array([])) == 9.0
+    assert replay_max(np.array([]), np.array([], dtype=int), np.array([])) == 0.0
+
+
+def test_keep_slowest_holds_the_k_slowest_steps():
+    heap = []
+    times = [0.3, 0.1, 0.9, 0.5, 0.2, 0.8, 0.4]
+    for k, t in enumerate(times):
+        keep_slowest(heap, 3, _SlowStep(t, k, None, None, None, None))
+    assert sorted(s.k for s in heap) == [2, 3, 5]
+    keep_slowest(heap, 0, _SlowStep(1.0, 9, None, None, None, None))
+    assert len(heap) == 3
+
+
+def test_clock_field_keeps_existing_run_ids_under_wall():
+    spec = spec_at()
+    assert spec.thresholds.real_time_clock == "wall"
+    assert '"real_time_clock"' not in spec.model_dump_json(exclude=spec._unhashed())
+    cpu, replay = with_clock(spec, "cpu"), with_clock(spec, "replay")
+    assert len({spec.run_id, cpu.run_id, replay.run_id}) == 3
+    more = replay.model_copy(update={"thresholds": replay.thresholds.model_copy(update={"replay_steps": 7})})
+    assert more.run_id != replay.run_id
+    with pytest.raises(SeaterBenchError, match="real_time_clock"):
+        parse_scenario(MINIMAL_YAML + "thresholds: {real_time_clock: sundial}\n")
+
+
+def test_sqp_phases_add_up_to_the_solve():
+    spec = spec_at(extra="controller: {solver: sqp_gn, qp_solver: daqp, sqp_max_iter: 3}\n")
+    result = simulate(spec)
+    phases, m = result.trajectory.phase_times, result.metrics
+    assert phases.shape == (m["steps"], 3) and (phases > 0).all()
+    # Linearisation + QP lie inside the timed solver loop, which lies inside solve().
+    assert (phases[:, 0] + phases[:, 1] <= result.trajectory.solve_times + 1e-9).all()
+    assert m["sqp_linearise_time_total_s"] + m["sqp_qp_time_total_s"] <= m["solve_time_total_s"] + 1e-9
+    assert m["sqp_python_time_total_s"] > 0
+    assert "sqp_qp_time_total_s" not in simulate(spec_at()).metrics  # IPOPT: no phases
+
+
+def test_simulate_takes_a_controller_object():
+    spec = spec_at()
+    own = build_controller(Structure.of(spec))
+    given, cached = simulate(spec, controller=own), simulate(spec)
+    assert np.array_equal(given.trajectory.true_states, cached.trajectory.true_states)
+    assert given.metrics["solver_build_time_s"] == own.build_time_s
+
+
+def test_manifest_carries_the_machine_state_and_a_reference_solve(tmp_path):
+    specs = [spec_at(0.5, 5)]
+    run_sweep(specs, ResultStore(tmp_path), max_in_flight=1)
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    for when in ("start", "end"):
+        state = manifest["machine"][when]
+        assert len(state["load_average"]) == 3 and state["cpu_count"] >= 1
+        assert "frequency_governor" in state and state["cpu_model"]
+    reference = manifest["reference_solve"]
+    assert 0 < reference["cpu_min_s"] and 0 < reference["wall_min_s"] < 1.0
+    runs = load_results(tmp_path)
+    expected = runs.loc[0, "real_time_max_s"] / reference_time(reference, "wall")
+    assert runs.loc[0, "solve_time_ratio"] == pytest.approx(expected)
+
+
+def test_overload_note():
+    machine = {"cpu_count": 2, "usable_cores": 2, "start": {"load_average": [1.5, 1, 1]}}
+    assert overload_note({"machine": {**machine, "end": {"load_average": [1.9, 1, 1]}}}) is None
+    note = overload_note({"machine": {**machine, "end": {"load_average": [3.5, 2, 1]}}})
+    assert "3.5 at the end" in note and "2 cores" in note
+    assert overload_note({}) is None
+
+
+def test_gate_compares_the_reference_ratio():
+    base = pd.Series(
+        {
+            "status": "ok",
+            "fail_reasons": "",
+            "reached": True,
+            "passed": True,
+            "position_error_m": 0.02,
+            "rotation_error_rad": 0.03,
+            "min_clearance_m": 0.05,
+            "min_obstacle_distance_m": 0.3,
+            "steps": 12,
+            "solver_failures": 0,
+            "solve_time_ratio": 1.5,
+        }
+    )
+    tolerances = RegressionTolerances()
+    slower = base.copy()
+    slower["solve_time_ratio"] = 3.0  # a 2x slower controller
+    assert compare_run(slower, base, tolerances) == (REGRESSED, ["solve_time_ratio 1.5 -> 3"])
+    noisy = base.copy()
+    noisy["solve_time_ratio"] = 1.9
+    assert compare_run(noisy, base, tolerances)[0] == UNCHANGED
+    unmeasured = base.copy()
+    unmeasured["solve_time_ratio"] = float("nan")
+    assert compare_run(unmeasured, base, tolerances) == (
+        UNCHANGED,
+        ["solve_time_ratio not compared (not measured)"],
+    )
+
+
+@pytest.mark.slow
+def test_bench_smoke_runs_the_variants_and_the_peer(tmp_path):
+    out = tmp_path / "smoke.md"
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "bench.py"), "--smoke", "--output", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    text = out.read_text()
+    for row in ("| ss-ipopt-cold |", "| ss-rti-daqp |", "| do-mpc (ms, ipopt) |"):
+        assert row in text
+    assert "Per-phase breakdown" in text
