@@ -236,7 +236,6 @@ def simulate(spec: RunSpec, timeout_s: float | None = None, controller=None) -> 
         )
         if plan.success:
             previous_duals = plan.duals
-        if plan.success:
             controls = plan.controls
         elif previous_plan is not None:
             controls = shifted(previous_plan)

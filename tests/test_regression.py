@@ -32,6 +32,7 @@ def _row(**changes):
         "min_obstacle_distance_m": 0.3,
         "steps": 12,
         "solver_failures": 0,
+        "solve_time_ratio": 1.5,
     }
     return pd.Series({**row, **changes})
 
@@ -81,6 +82,10 @@ def _ci_config(edit=lambda config: None) -> dict:
     (the rule itself is covered by test_compare_run_rules)."""
     config = yaml.safe_load(CI_CONFIG.read_text())
     config.setdefault("thresholds", {})["max_solve_fraction_of_dt"] = 1000.0
+    # Likewise the measured solve-time ratio (covered by tests/test_timing.py), and the dt 0.01
+    # cell, which is there for the real-time rule and would only make these sweeps slower.
+    config.setdefault("regression", {})["solve_time_ratio"] = {"rel": 1000.0}
+    config["grid"]["cases"] = [case for case in config["grid"]["cases"] if case["dt_s"] != 0.01]
     edit(config)
     return config
 
@@ -175,9 +180,10 @@ def test_update_baseline_says_what_changed(ci_baseline, weights_results, tmp_pat
 def test_tolerances_from_manifest_and_override(tmp_path):
     from seater_bench import SeaterBenchError
     from seater_bench.regression import load_tolerances
+    from seater_bench.store import ResultStore
 
-    manifest = tmp_path / "manifest.json"
-    manifest.write_text('{"config": {"regression": {"steps": {"abs": 3}}}}')
+    (tmp_path / "manifest.json").write_text('{"config": {"regression": {"steps": {"abs": 3}}}}')
+    manifest = ResultStore(tmp_path, create=False)
     override = tmp_path / "ci.tolerances.yaml"
     assert load_tolerances(manifest, override).steps.abs == 3
     override.write_text("position_error_m: {abs: 0.05}\n")
