@@ -240,13 +240,14 @@ class Thresholds(Frozen):
     require_goal_reached: bool = True
     require_no_collision: bool = True
     real_time_clock: Literal["cpu", "wall", "replay"] = Field(
-        "wall",
+        "cpu",
         description=(
-            "Which clock's max solve time the real-time rule tests: `wall` (each solver call's "
-            "wall clock as it ran, the paper's), `cpu` (this thread's CPU time over the same "
-            "call: preemption by other programs does not count), `replay` (the replay_steps "
-            "slowest steps re-solved replay_repeats times each after the run from the same "
-            "inputs and warm start, each step's minimum wall time). See docs/timing.md."
+            "Which clock's max solve time the real-time rule tests: `cpu` (default: this "
+            "thread's CPU time over each solver call, so preemption by other programs does not "
+            "count), `wall` (each solver call's wall clock as it ran, the paper's rule), "
+            "`replay` (the replay_steps slowest steps re-solved replay_repeats times each after "
+            "the run from the same inputs and warm start, each step's minimum wall time). The "
+            "default was chosen from benchmarks/realtime_agreement.py; see docs/timing.md."
         ),
     )
     replay_steps: Annotated[int, Field(ge=0, le=100)] = Field(

@@ -32,7 +32,9 @@ from .schema import (
 
 # Bump when a change to the simulation changes results for the same spec: it is part of run_id,
 # so cached results from an older model are never reused as if they were current.
-MODEL_VERSION = "1"
+# 2: the real-time rule's default clock became this thread's CPU time (thresholds.real_time_clock;
+# it was the wall clock), which changes verdicts of runs on a loaded machine.
+MODEL_VERSION = "2"
 
 # Scenario fields that describe the study, not one run (the grid, targets and seeds are spread
 # over the runs; the rest labels or configures the gate).
@@ -80,14 +82,9 @@ class RunSpec(Frozen):
             if self.plant.localisation == "ground_truth":
                 unused.add("localisation")
             exclude["plant"] = unused
-        # The real-time clock and replay settings: left out while they give the rule of the
-        # first results (the wall clock; replay settings matter only under `replay`).
-        t = self.thresholds
-        unhashed = {"replay_steps", "replay_repeats"} if t.real_time_clock != "replay" else set()
-        if t.real_time_clock == "wall":
-            unhashed.add("real_time_clock")
-        if unhashed:
-            exclude["thresholds"] = unhashed
+        # The replay settings change the verdict only under the replay clock.
+        if self.thresholds.real_time_clock != "replay":
+            exclude["thresholds"] = {"replay_steps", "replay_repeats"}
         return exclude
 
     @property

@@ -47,6 +47,8 @@ def _metrics(**changes):
         "position_error_m": 0.1,
         "rotation_error_rad": 0.1,
         "solve_time_max_s": 0.01,
+        "solve_cpu_time_max_s": 0.01,
+        "solve_time_replay_max_s": 0.01,
         "reached": True,
         "min_clearance_m": 0.2,
     }
@@ -59,8 +61,10 @@ def test_verdict_edges():
     assert verdict(_metrics(position_error_m=0.4), spec).passed  # threshold itself passes
     assert verdict(_metrics(position_error_m=0.4000001), spec).reasons == ("position",)
     assert verdict(_metrics(rotation_error_rad=0.41), spec).reasons == ("rotation",)
-    assert verdict(_metrics(solve_time_max_s=0.5), spec).reasons == ("real_time",)  # strictly < dt
-    assert verdict(_metrics(solve_time_max_s=0.4999), spec).passed
+    # Real time on the default clock (this thread's CPU time): strictly < dt.
+    assert verdict(_metrics(solve_cpu_time_max_s=0.5), spec).reasons == ("real_time",)
+    assert verdict(_metrics(solve_cpu_time_max_s=0.4999), spec).passed
+    assert verdict(_metrics(solve_time_max_s=0.5), spec).passed  # a preempted wall clock: not tested
     assert verdict(_metrics(reached=False), spec).reasons == ("not_reached",)
     assert verdict(_metrics(min_clearance_m=0.0), spec).passed  # touching is not overlapping
     assert verdict(_metrics(min_clearance_m=-1e-6), spec).reasons == ("collision",)

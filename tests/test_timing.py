@@ -23,7 +23,8 @@ from seater_bench.sweep import run_sweep
 from tests.conftest import MINIMAL_YAML
 
 ROOT = Path(__file__).resolve().parent.parent
-SLEEP_S = 0.15
+# Longer than dt 0.5 s; other steps stay far below dt even on a heavily loaded test machine.
+SLEEP_S = 0.6
 
 
 def spec_at(dt=0.1, horizon=10, extra=""):
@@ -39,16 +40,16 @@ def with_clock(spec, clock: str):
 
 def test_thread_cpu_time_excludes_a_sleep():
     cpu, wall = time.thread_time_ns(), time.perf_counter()
-    time.sleep(SLEEP_S)
-    assert time.perf_counter() - wall >= SLEEP_S
-    assert (time.thread_time_ns() - cpu) * 1e-9 < SLEEP_S / 5
+    time.sleep(0.2)
+    assert time.perf_counter() - wall >= 0.2
+    assert (time.thread_time_ns() - cpu) * 1e-9 < 0.02
 
 
 @pytest.fixture
 def sleepy_solver(monkeypatch):
     """The cached IPOPT of spec_at() with a sleep inside its 4th solver call (inside the timed
     region: the wall clock sees it, this thread's CPU time does not; a replay does not repeat it)."""
-    spec = spec_at()
+    spec = spec_at(dt=0.5)
     controller, _ = get_controller(Structure.of(spec))
     inner, calls = controller._solver, []
 
@@ -68,8 +69,8 @@ def test_a_sleep_in_one_solve_fails_the_wall_rule_only(sleepy_solver):
     result = simulate(spec)
     m, trajectory = result.metrics, result.trajectory
     assert m["solve_time_max_s"] >= SLEEP_S > spec.dt_s  # the sleep, on the wall clock
-    assert m["solve_cpu_time_max_s"] < spec.dt_s
-    assert m["solve_time_replay_max_s"] < spec.dt_s
+    assert m["solve_cpu_time_max_s"] < spec.dt_s, trajectory.cpu_solve_times
+    assert m["solve_time_replay_max_s"] < spec.dt_s, (trajectory.solve_times, trajectory.replay_times)
     assert 3 in trajectory.replay_steps  # the slept step (index 3) was among the replayed ones
     assert m["deadline_misses_wall"] == 1 and m["deadline_misses_cpu"] == 0
     # This run was judged on the replay clock, and says so.
@@ -100,14 +101,18 @@ def test_keep_slowest_holds_the_k_slowest_steps():
     assert len(heap) == 3
 
 
-def test_clock_field_keeps_existing_run_ids_under_wall():
+def test_clock_field_default_and_run_ids():
     spec = spec_at()
-    assert spec.thresholds.real_time_clock == "wall"
-    assert '"real_time_clock"' not in spec.model_dump_json(exclude=spec._unhashed())
-    cpu, replay = with_clock(spec, "cpu"), with_clock(spec, "replay")
-    assert len({spec.run_id, cpu.run_id, replay.run_id}) == 3
-    more = replay.model_copy(update={"thresholds": replay.thresholds.model_copy(update={"replay_steps": 7})})
-    assert more.run_id != replay.run_id
+    assert spec.thresholds.real_time_clock == "cpu" and spec.model_version == "2"
+    wall, replay = with_clock(spec, "wall"), with_clock(spec, "replay")
+    assert len({spec.run_id, wall.run_id, replay.run_id}) == 3
+    assert len({spec.case_id, wall.case_id, replay.case_id}) == 3  # the rule is part of the task
+
+    def steps(s, k):
+        return s.model_copy(update={"thresholds": s.thresholds.model_copy(update={"replay_steps": k})})
+
+    assert steps(replay, 7).run_id != replay.run_id  # replay settings count under replay only
+    assert steps(spec, 7).run_id == spec.run_id
     with pytest.raises(SeaterBenchError, match="real_time_clock"):
         parse_scenario(MINIMAL_YAML + "thresholds: {real_time_clock: sundial}\n")
 
@@ -143,7 +148,9 @@ def test_manifest_carries_the_machine_state_and_a_reference_solve(tmp_path):
     reference = manifest["reference_solve"]
     assert 0 < reference["cpu_min_s"] and 0 < reference["wall_min_s"] < 1.0
     runs = load_results(tmp_path)
-    expected = runs.loc[0, "real_time_max_s"] / reference_time(reference, "wall")
+    clock = runs.loc[0, "real_time_clock"]
+    assert clock == "cpu" and runs.loc[0, "real_time_max_s"] == runs.loc[0, "solve_cpu_time_max_s"]
+    expected = runs.loc[0, "real_time_max_s"] / reference_time(reference, clock)
     assert runs.loc[0, "solve_time_ratio"] == pytest.approx(expected)
 
 
