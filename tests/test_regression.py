@@ -59,6 +59,16 @@ def test_compare_run_rules():
     assert compare_run(_row(min_clearance_m=inf), _row(min_clearance_m=inf), TOLERANCES)[0] == UNCHANGED
 
 
+def test_gate_compares_the_reference_ratio():
+    # solve_time_ratio = the run's real-time max / a reference NLP timed in the same job.
+    base = _row()
+    slower = compare_run(_row(solve_time_ratio=3.0), base, TOLERANCES)  # a 2x slower controller
+    assert slower == (REGRESSED, ["solve_time_ratio 1.5 -> 3"])
+    assert compare_run(_row(solve_time_ratio=1.9), base, TOLERANCES)[0] == UNCHANGED  # noise
+    unmeasured = compare_run(_row(solve_time_ratio=float("nan")), base, TOLERANCES)
+    assert unmeasured == (UNCHANGED, ["solve_time_ratio not compared (not measured)"])
+
+
 def test_unmatched_runs_are_not_comparable():
     baseline = pd.DataFrame([_row(), _row(case_id="c2", run_id="r2")])
     current = pd.DataFrame([_row(), _row(case_id="c3", run_id="r3")])

@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from seater_bench import SeaterBenchError, expand, parse_scenario
@@ -16,8 +15,6 @@ from seater_bench.closed_loop import _SlowStep, keep_slowest, simulate
 from seater_bench.machine import overload_note, reference_time
 from seater_bench.metrics import replay_max, verdict
 from seater_bench.nmpc import Structure, build_controller, get_controller
-from seater_bench.regression import REGRESSED, UNCHANGED, compare_run
-from seater_bench.schema import RegressionTolerances
 from seater_bench.store import ResultStore, load_results
 from seater_bench.sweep import run_sweep
 from tests.conftest import MINIMAL_YAML
@@ -160,37 +157,6 @@ def test_overload_note():
     note = overload_note({"machine": {**machine, "end": {"load_average": [3.5, 2, 1]}}})
     assert "3.5 at the end" in note and "2 cores" in note
     assert overload_note({}) is None
-
-
-def test_gate_compares_the_reference_ratio():
-    base = pd.Series(
-        {
-            "status": "ok",
-            "fail_reasons": "",
-            "reached": True,
-            "passed": True,
-            "position_error_m": 0.02,
-            "rotation_error_rad": 0.03,
-            "min_clearance_m": 0.05,
-            "min_obstacle_distance_m": 0.3,
-            "steps": 12,
-            "solver_failures": 0,
-            "solve_time_ratio": 1.5,
-        }
-    )
-    tolerances = RegressionTolerances()
-    slower = base.copy()
-    slower["solve_time_ratio"] = 3.0  # a 2x slower controller
-    assert compare_run(slower, base, tolerances) == (REGRESSED, ["solve_time_ratio 1.5 -> 3"])
-    noisy = base.copy()
-    noisy["solve_time_ratio"] = 1.9
-    assert compare_run(noisy, base, tolerances)[0] == UNCHANGED
-    unmeasured = base.copy()
-    unmeasured["solve_time_ratio"] = float("nan")
-    assert compare_run(unmeasured, base, tolerances) == (
-        UNCHANGED,
-        ["solve_time_ratio not compared (not measured)"],
-    )
 
 
 @pytest.mark.slow
