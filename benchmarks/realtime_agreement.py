@@ -117,6 +117,16 @@ def report(quiet: dict, loaded: dict, table: pd.DataFrame, args, busy: int) -> s
         f"| as is | {quiet['load_start']} | {quiet['load_end']} | {quiet['seconds']:.0f} |",
         f"| + {busy} busy loops | {loaded['load_start']} | {loaded['load_end']} | {loaded['seconds']:.0f} |",
         "",
+        *(
+            [
+                f"**The machine was shared**: the load at the start of the 'as is' sweep "
+                f"({quiet['load_start'][0]}) exceeded its {state['cpu_count']} cores, so 'as is' was not "
+                "quiet. Re-run this script on a quiet machine for the headline figures.",
+                "",
+            ]
+            if quiet["load_start"] and quiet["load_start"][0] > (state["cpu_count"] or 1)
+            else []
+        ),
         "Per run, the real-time verdict (max solve time < dt) under each clock; agreement = runs "
         "whose verdict is the same in both sweeps.",
         "",

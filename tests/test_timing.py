@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from seater_bench import SeaterBenchError, expand, parse_scenario
@@ -173,3 +174,34 @@ def test_bench_smoke_runs_the_variants_and_the_peer(tmp_path):
     for row in ("| ss-ipopt-cold |", "| ss-rti-daqp |", "| do-mpc (ms, ipopt) |"):
         assert row in text
     assert "Per-phase breakdown" in text
+
+
+def test_realtime_agreement_counts_per_rule():
+    import importlib.util
+
+    path = ROOT / "benchmarks" / "realtime_agreement.py"
+    module_spec = importlib.util.spec_from_file_location("realtime_agreement", path)
+    agreement = importlib.util.module_from_spec(module_spec)
+    module_spec.loader.exec_module(agreement)
+
+    def runs(wall, cpu, replay):
+        return agreement.rule_verdicts(
+            pd.DataFrame(
+                {
+                    "run_id": ["a", "b", "c"],
+                    "status": ["ok"] * 3,
+                    "dt_s": [0.01] * 3,
+                    "solve_time_max_s": wall,
+                    "solve_cpu_time_max_s": cpu,
+                    "solve_time_replay_max_s": replay,
+                }
+            )
+        )
+
+    quiet = runs([0.005, 0.009, 0.02], [0.004, 0.004, 0.004], [0.005, 0.009, 0.009])
+    loaded = runs([0.03, 0.009, 0.05], [0.005, 0.005, 0.005], [0.005, 0.012, 0.009])
+    table = agreement.agreement(quiet, loaded).set_index("rule")
+    assert table.loc["wall", "agree"] == 2 and table.loc["wall", "real_time failures (loaded)"] == 2
+    assert table.loc["cpu", "agreement"] == 1.0 and table.loc["cpu", "real_time failures (quiet)"] == 0
+    assert table.loc["replay", "agree"] == 2 and table.loc["replay", "runs"] == 3
+    assert agreement.row_specs(1)[0].dt_s == 0.01 and len(agreement.row_specs(1)) == 15
