@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 import traceback
 from collections import deque
@@ -23,7 +24,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
-from .executors import default_workers, local_pool
+from .errors import SeaterBenchError
+from .executors import ExecutorFactory, default_workers, local_pool
 from .machine import machine_state, reference_solve, reference_time
 from .spec import RunSpec
 from .status import RunStatus
@@ -38,6 +40,8 @@ class SweepReport:
     failed: int = 0
     interrupted: bool = False
     records: dict[str, RunRecord] = field(default_factory=dict)
+    # Cached records that could not be trusted (damaged, another run's): run again, one line each.
+    warnings: list[str] = field(default_factory=list)
 
 
 def failed_record(spec: RunSpec, status: RunStatus, message: str) -> RunRecord:
@@ -99,31 +103,56 @@ def run_sweep(
     if max_in_flight is None:
         factory_limit = getattr(make_executor, "max_in_flight", default_workers())
         max_in_flight = factory_limit or len(specs)  # None: the executor queues them all itself
-    report = SweepReport(total=len(specs))
-    unique = list({spec.run_id: spec for spec in specs}.values())
-    todo = []
-    for spec in unique:
-        cached = None if force else store.finished(spec.run_id)
-        if cached is not None:
-            report.reused += 1
-            report.records[spec.run_id] = cached
-            if on_record:
-                on_record(cached, True)
-        else:
-            todo.append(spec)
-    todo.sort(key=cost_estimate, reverse=True)
+    with store.lock():
+        report = SweepReport(total=len(specs))
+        todo = _reuse_finished(specs, store, force, report, on_record)
+        started = datetime.now(UTC)
+        # Machine state, and a reference solve timed in this job (the gate's yardstick): only when
+        # runs are computed here, so the reference belongs to the job that timed them.
+        timing = {"machine_start": machine_state(), "reference_solve": reference_solve() if todo else None}
+        try:
+            _run_all(
+                todo,
+                store,
+                make_executor,
+                max_in_flight,
+                timeout_s,
+                report,
+                on_record,
+                timing["reference_solve"],
+            )
+        except KeyboardInterrupt:
+            report.interrupted = True
+            raise
+        finally:
+            _write_summary(store, specs, report, manifest, started, timing)
+    return report
 
-    started = datetime.now(UTC)
-    # Machine state, and a reference solve timed in this job (the gate's yardstick): only when
-    # runs are computed here, so the reference belongs to the job that timed them.
-    machine_start = machine_state()
-    reference = reference_solve() if todo else None
+
+def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport, on_record) -> list[RunSpec]:
+    """Settle every spec whose finished result can be reused; the rest, longest first."""
+    todo = []
+    for spec in {spec.run_id: spec for spec in specs}.values():
+        cached, problem = (None, "") if force else store.check_finished(spec.run_id)
+        if problem:
+            report.warnings.append(f"{store.record_path(spec.run_id)}: {problem}; running it again")
+        if cached is None:
+            todo.append(spec)
+            continue
+        report.reused += 1
+        report.records[spec.run_id] = cached
+        if on_record:
+            on_record(cached, True)
+    return sorted(todo, key=cost_estimate, reverse=True)
+
+
+def _write_summary(
+    store: ResultStore, specs, report: SweepReport, manifest: dict | None, started, timing: dict
+) -> None:
+    """runs.csv and manifest.json, also after Ctrl-C or a failed write (then a second failure
+    stays silent: the first one's error says what happened)."""
+    failing = sys.exc_info()[0] is not None
     try:
-        _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record, reference)
-    except KeyboardInterrupt:
-        report.interrupted = True
-        raise
-    finally:
         store.write_table([spec.run_id for spec in specs])
         store.write_manifest(
             {
@@ -137,11 +166,15 @@ def run_sweep(
                     "reused": report.reused,
                     "failed": report.failed,
                 },
-                "machine": {**machine_info(), "start": machine_start, "end": machine_state()},
-                "reference_solve": reference,
+                "machine": {**machine_info(), "start": timing["machine_start"], "end": machine_state()},
+                "reference_solve": timing["reference_solve"],
             }
         )
-    return report
+    except OSError as exc:
+        if not failing:
+            raise SeaterBenchError(
+                f"{store.folder}: cannot write runs.csv or the manifest: {exc.strerror}"
+            ) from None
 
 
 def with_time_ratio(record: RunRecord, reference: dict | None) -> RunRecord:
@@ -159,12 +192,20 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
     suspects: deque[RunSpec] = deque()  # in flight when a worker died: retried one at a time
-    executor = make_executor()
+    executor = _start(make_executor, len(queue))
     in_flight: dict[Future, RunSpec] = {}
 
     def settle(record: RunRecord, trajectory):
         record = with_time_ratio(record, reference)
-        store.save(record, trajectory)
+        try:
+            store.save(record, trajectory)
+        except OSError as exc:  # a full disk, a folder made read-only: stop, keep what is saved
+            _terminate_workers(executor)
+            executor.shutdown(wait=False, cancel_futures=True)
+            raise SeaterBenchError(
+                f"{store.folder}: cannot save run {record.run_id}: {exc.strerror}; the "
+                f"{report.computed} runs finished before it are saved: run the same command again to resume"
+            ) from None
         report.records[record.run_id] = record
         report.computed += 1
         report.failed += record.status != RunStatus.OK
@@ -185,6 +226,8 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                 spec = in_flight.pop(future)
                 try:
                     record, trajectory = future.result()
+                except SeaterBenchError:
+                    raise  # not from the run (execute records those): a worker with other code
                 except Exception as exc:  # noqa: BLE001
                     pool_broken |= isinstance(exc, BrokenExecutor)
                     if isinstance(exc, BrokenExecutor) and limit > 1:
@@ -201,12 +244,20 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
                 suspects.extend(lost + list(in_flight.values()))
                 in_flight.clear()
                 executor.shutdown(wait=False, cancel_futures=True)
-                executor = make_executor()
+                executor = _start(make_executor, len(suspects) + len(queue))
     except KeyboardInterrupt:
         _terminate_workers(executor)
         executor.shutdown(wait=False, cancel_futures=True)
         raise
+    except SeaterBenchError:
+        executor.shutdown(wait=False, cancel_futures=True)  # what finished is saved; stop the rest
+        raise
     executor.shutdown(wait=True)
+
+
+def _start(make_executor, runs: int) -> Executor:
+    # An ExecutorFactory (local_pool, dask_cluster) starts no more workers than there are runs left.
+    return make_executor(runs) if isinstance(make_executor, ExecutorFactory) else make_executor()
 
 
 def _terminate_workers(executor: Executor) -> None:
@@ -221,12 +272,14 @@ def sweep_manifest(scenario, config_path: str) -> dict:
     import casadi
 
     from . import __version__
+    from .provenance import code_hash
 
     manifest = {
         "scenario": scenario.name,
         "config_path": config_path,
         "config": scenario.model_dump(mode="json"),
         "seater_bench_version": __version__,
+        "code_hash": code_hash(),  # of the modules that decide results (provenance.RESULT_MODULES)
         "casadi_version": casadi.__version__,
         "created_unix": time.time(),
     }

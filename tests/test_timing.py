@@ -18,7 +18,7 @@ from seater_bench.metrics import replay_max, verdict
 from seater_bench.nmpc import Structure, build_controller, get_controller
 from seater_bench.store import ResultStore, load_results
 from seater_bench.sweep import run_sweep
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML
 
 ROOT = Path(__file__).resolve().parent.parent
 # Longer than dt 0.5 s; other steps stay far below dt even on a heavily loaded test machine.
