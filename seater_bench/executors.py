@@ -15,6 +15,7 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass
 
 from .errors import SeaterBenchError
+from .provenance import check_workers, checked, fingerprint
 
 
 def _init_worker() -> None:
@@ -39,14 +40,15 @@ def default_workers() -> int:
 @dataclass(frozen=True)
 class ExecutorFactory:
     """Makes the executor a sweep fans out over; called again to replace a pool that a dying
-    worker broke. max_in_flight: how many runs the sweep keeps submitted at once."""
+    worker broke. max_in_flight: how many runs the sweep keeps submitted at once. Given `runs`
+    (run_sweep passes how many are left), it starts no more workers than that."""
 
-    make: Callable[[], Executor]
+    make: Callable[[int | None], Executor]
     max_in_flight: int | None
     description: str
 
-    def __call__(self) -> Executor:
-        return self.make()
+    def __call__(self, runs: int | None = None) -> Executor:
+        return self.make(runs)
 
 
 def local_pool(workers: int | None = None) -> ExecutorFactory:
@@ -56,8 +58,10 @@ def local_pool(workers: int | None = None) -> ExecutorFactory:
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     count = workers or default_workers()
 
-    def make() -> Executor:
-        return ProcessPoolExecutor(max_workers=count, mp_context=context, initializer=_init_worker)
+    def make(runs: int | None = None) -> Executor:
+        return ProcessPoolExecutor(
+            max_workers=_at_most(count, runs), mp_context=context, initializer=_init_worker
+        )
 
     return ExecutorFactory(make, count, f"{count} workers")
 
@@ -82,6 +86,11 @@ def from_options(
     return local_pool(workers) if executor == "local" else dask_cluster(address, workers)
 
 
+def _at_most(count: int, runs: int | None) -> int:
+    # No more workers than runs to compute: a worker without a run only costs its start-up.
+    return count if runs is None else max(1, min(count, runs))
+
+
 # --- Dask ----------------------------------------------------------------------------------------
 
 DASK_INSTALL_HINT = "pip install 'seater-bench[dask]'"
@@ -102,20 +111,21 @@ def dask_cluster(address: str | None = None, workers: int | None = None) -> Exec
         ) from None
     count = workers or default_workers()
 
-    def make() -> Executor:
+    def make(runs: int | None = None) -> Executor:
         if address is not None:
             try:
-                return DaskExecutor(Client(address))
+                client = Client(address)
             except (OSError, ValueError) as exc:  # unreachable (a TimeoutError is an OSError), bad form
                 raise SeaterBenchError(
                     f"--address {address}: cannot connect to a Dask scheduler there ({exc}); "
                     "expected the address a running `dask scheduler` prints, e.g. tcp://HOST:8786"
                 ) from None
+            return DaskExecutor.checked(client)
         # One thread per worker process: a run is CPU-bound Python and CasADi holding the GIL, so
         # more threads in one process would only take turns, each building its own solvers
         # (nmpc's cache is per thread). Processes give real parallelism and one cache each.
         cluster = LocalCluster(
-            n_workers=count,
+            n_workers=_at_most(count, runs),
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",  # loopback only: nothing outside this machine can connect
@@ -129,7 +139,7 @@ def dask_cluster(address: str | None = None, workers: int | None = None) -> Exec
             # on the Table 1 runs it made the solves ~1.5x slower (docs/dask.md).
             config={"distributed.worker.profile.enabled": False},
         )
-        return DaskExecutor(Client(cluster), cluster)
+        return DaskExecutor.checked(Client(cluster), cluster)
 
     # Dask queues tasks on its scheduler and hands them to workers as threads free up (and a
     # cluster can grow or shrink), so the whole sweep is submitted at once (max_in_flight None).
@@ -153,8 +163,20 @@ class DaskExecutor(Executor):
 
     def __init__(self, client, cluster=None):
         self._client, self._cluster = client, cluster
+        self._expected = fingerprint()  # every task checks its worker runs the same code as we do
         self._pending: dict = {}  # Dask future -> ours; holding the Dask future keeps its task alive
         self._lock = threading.Lock()
+
+    @classmethod
+    def checked(cls, client, cluster=None) -> DaskExecutor:
+        """An executor on `client`, once every connected worker runs our version and code hash."""
+        executor = cls(client, cluster)
+        try:
+            check_workers(client)
+        except BaseException:
+            executor.shutdown(wait=False)
+            raise
+        return executor
 
     def submit(self, fn, *args, **kwargs) -> Future:
         ours: Future = Future()
@@ -162,7 +184,7 @@ class DaskExecutor(Executor):
         # pure=False: every submit is a new task with a unique key. Dask's default (pure=True)
         # keys a call by a hash of its arguments, so rerunning a spec (--force, a retry) would get
         # back the old result that a scheduler still holds under that key, from any of its clients.
-        task = self._client.submit(fn, *args, pure=False, **kwargs)
+        task = self._client.submit(checked, self._expected, fn, *args, pure=False, **kwargs)
         with self._lock:
             self._pending[task] = ours
         task.add_done_callback(self._relay)
