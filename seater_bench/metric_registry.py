@@ -112,8 +112,8 @@ METRICS: tuple[Metric, ...] = (
     Metric(
         "solve_time_ratio",
         "",
-        "real_time_max_s / the minimum time of a fixed reference NLP solved at the start of the same "
-        "job (same clock); gated loosely: a 2x slower controller doubles it, a slower machine does not",
+        "solve_cpu_time_p95_s / the minimum CPU time of a fixed reference NLP solved at the start of "
+        "the same job; gated loosely: a 2x slower controller doubles it, a slower machine does not",
         SMALLER_IS_BETTER,
         (0.0, 0.6),
         timing=True,

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 import traceback
@@ -178,12 +179,15 @@ def _write_summary(
 
 
 def with_time_ratio(record: RunRecord, reference: dict | None) -> RunRecord:
-    """Add solve_time_ratio = the run's real-time max / this job's reference solve (same clock):
-    how the controller's worst step compares with a fixed NLP on the same machine at the time."""
+    """Add solve_time_ratio = the run's 95th-percentile thread-CPU solve time / this job's
+    reference solve (its CPU minimum): how fast the controller is against a fixed NLP on the
+    same machine at the time. The p95 of CPU time, not the max: one step slowed by a cold cache
+    or the hypervisor does not move it, a 2x slower controller doubles it."""
     metrics = record.metrics
-    ref = reference_time(reference, metrics.get("real_time_clock", "wall"))
-    if record.status == RunStatus.OK and ref and "real_time_max_s" in metrics:
-        metrics["solve_time_ratio"] = metrics["real_time_max_s"] / ref
+    ref = reference_time(reference, "cpu")
+    p95 = metrics.get("solve_cpu_time_p95_s")
+    if record.status == RunStatus.OK and ref and isinstance(p95, float) and math.isfinite(p95):
+        metrics["solve_time_ratio"] = p95 / ref
     return record
 
 

@@ -146,9 +146,9 @@ def test_manifest_carries_the_machine_state_and_a_reference_solve(tmp_path):
     reference = manifest["reference_solve"]
     assert 0 < reference["cpu_min_s"] and 0 < reference["wall_min_s"] < 1.0
     runs = load_results(tmp_path)
-    clock = runs.loc[0, "real_time_clock"]
-    assert clock == "cpu" and runs.loc[0, "real_time_max_s"] == runs.loc[0, "solve_cpu_time_max_s"]
-    expected = runs.loc[0, "real_time_max_s"] / reference_time(reference, clock)
+    assert runs.loc[0, "real_time_clock"] == "cpu"
+    assert runs.loc[0, "real_time_max_s"] == runs.loc[0, "solve_cpu_time_max_s"]
+    expected = runs.loc[0, "solve_cpu_time_p95_s"] / reference_time(reference, "cpu")
     assert runs.loc[0, "solve_time_ratio"] == pytest.approx(expected)
 
 
