@@ -205,3 +205,33 @@ def test_realtime_agreement_counts_per_rule():
     assert table.loc["cpu", "agreement"] == 1.0 and table.loc["cpu", "real_time failures (quiet)"] == 0
     assert table.loc["replay", "agree"] == 2 and table.loc["replay", "runs"] == 3
     assert agreement.row_specs(1)[0].dt_s == 0.01 and len(agreement.row_specs(1)) == 15
+
+
+def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
+    from seater_bench.machine import reference_solve
+    from seater_bench.regression import REGRESSED, compare_run
+    from seater_bench.schema import RegressionTolerances
+    from seater_bench.sweep import execute, with_time_ratio
+
+    spec = spec_at(dt=0.1, horizon=15)
+    reference = reference_solve()
+    execute(spec)  # build and warm the cached solver
+    normal, _ = execute(spec)
+    controller, _ = get_controller(Structure.of(spec))
+    inner = controller._solver
+
+    def twice_as_slow(**kwargs):  # spins for as long as the solve took: 2x the CPU time
+        started = time.thread_time()
+        solution = inner(**kwargs)
+        spent = time.thread_time() - started
+        while time.thread_time() - started < 2 * spent:
+            pass
+        return solution
+
+    twice_as_slow.stats = inner.stats
+    monkeypatch.setattr(controller, "_solver", twice_as_slow)
+    slow, _ = execute(spec)
+    rows = [pd.Series(with_time_ratio(record, reference).row()) for record in (normal, slow)]
+    assert rows[1]["solve_time_ratio"] > 1.6 * rows[0]["solve_time_ratio"]
+    outcome, changes = compare_run(rows[1], rows[0], RegressionTolerances())
+    assert outcome == REGRESSED and changes[0].startswith("solve_time_ratio")
