@@ -82,9 +82,14 @@ class RunSpec(Frozen):
             if self.plant.localisation == "ground_truth":
                 unused.add("localisation")
             exclude["plant"] = unused
-        # The replay settings change the verdict only under the replay clock.
-        if self.thresholds.real_time_clock != "replay":
-            exclude["thresholds"] = {"replay_steps", "replay_repeats"}
+        # The replay settings change the verdict only under the replay clock; the wall clock was
+        # the only rule before real_time_clock existed (so a version-1 spec keeps its id).
+        t = self.thresholds
+        unhashed = {"replay_steps", "replay_repeats"} if t.real_time_clock != "replay" else set()
+        if t.real_time_clock == "wall":
+            unhashed.add("real_time_clock")
+        if unhashed:
+            exclude["thresholds"] = unhashed
         return exclude
 
     @property
