@@ -11,25 +11,30 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .metric_registry import METRICS, TIMING_METRICS  # noqa: F401 - re-exported: the registry
+from .schema import Pose
 from .spec import RunSpec
 from .vehicle import wrap_angle
 
+if TYPE_CHECKING:  # closed_loop imports this module
+    from .closed_loop import Trajectory
 
-def position_error(state: np.ndarray, target) -> float:
+
+def position_error(state: np.ndarray, target: Pose) -> float:
     """Euclidean position error: || p_final - (x^r, y^r) ||_2 on the true final state."""
     return float(math.hypot(state[0] - target[0], state[1] - target[1]))
 
 
-def rotation_error(state: np.ndarray, target) -> float:
+def rotation_error(state: np.ndarray, target: Pose) -> float:
     """Rotation error: | wrap(theta_final - theta^r) |, in [0, pi]."""
     return abs(wrap_angle(state[2] - target[2]))
 
 
-def polyline_distance(points: np.ndarray, centre) -> float:
+def polyline_distance(points: np.ndarray, centre: tuple[float, float] | np.ndarray) -> float:
     """Minimum distance from `centre` to the polyline through `points` (K, 2), segments included.
 
     For segment a->b the closest point is a + s (b - a) with s = clip(((c - a).(b - a)) / |b - a|^2, 0, 1).
@@ -59,7 +64,7 @@ def trajectory_errors(path: np.ndarray, planned: np.ndarray) -> np.ndarray:
     return np.array([polyline_distance(planned, point) for point in np.asarray(path)[:, :2]])
 
 
-def waypoint_metrics(spec: RunSpec, trajectory) -> dict:
+def waypoint_metrics(spec: RunSpec, trajectory: Trajectory) -> dict[str, float]:
     """Of a waypoint run: max_k e_k and (1 / (K+1)) sum_k e_k over every sample k = 0..K (the
     paper's Maximum and Average Trajectory Error), and how many waypoints were reached (the
     waypoints passed under the switching rule, plus the last one if the goal was reached)."""
@@ -72,7 +77,7 @@ def waypoint_metrics(spec: RunSpec, trajectory) -> dict:
     }
 
 
-def odometry_drift(true_states: np.ndarray, odometry_states: np.ndarray) -> dict:
+def odometry_drift(true_states: np.ndarray, odometry_states: np.ndarray) -> dict[str, float]:
     """How far the wheel odometry has drifted from the truth: ||o_K - p_K||_2 at the end and
     max_k ||o_k - p_k||_2 over the run; the heading drift |wrap(theta^odo_K - theta_K)| at the end."""
     gaps = np.linalg.norm(odometry_states[:, :2] - true_states[:, :2], axis=1)
@@ -128,12 +133,14 @@ def verdict(metrics: dict, spec: RunSpec) -> Verdict:
     return Verdict(not reasons, tuple(reasons))
 
 
-def compute_metrics(spec: RunSpec, trajectory, wall_time_s: float, build_time_s: float) -> dict:
+def compute_metrics(
+    spec: RunSpec, trajectory: Trajectory, wall_time_s: float, build_time_s: float
+) -> dict[str, float | str]:
     """All metrics of one finished closed loop (see the README for each definition)."""
     final = trajectory.true_states[-1]
     centres, clearances = obstacle_distances(trajectory.true_states, spec)
     steps = len(trajectory.solve_times)
-    metrics = {
+    metrics: dict[str, float | str] = {
         "position_error_m": position_error(final, spec.target),
         "rotation_error_rad": rotation_error(final, spec.target),
         "reached": bool(trajectory.reached),

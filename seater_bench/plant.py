@@ -22,7 +22,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .schema import MujocoParams, Plant, Vehicle
+from .schema import MujocoParams, Plant, Pose, Vehicle
 from .spec import RunSpec
 from .vehicle import INTEGRATORS, wrap_angle
 
@@ -34,7 +34,7 @@ class PlantSample:
 
 
 class PlantModel(Protocol):
-    def reset(self, start) -> PlantSample: ...
+    def reset(self, start: Pose) -> PlantSample: ...
 
     def step(self, control: np.ndarray, dt: float) -> PlantSample: ...
 
@@ -50,7 +50,7 @@ class KinematicPlant:
     def of(cls, config: Plant) -> KinematicPlant:
         return cls(config.integrator)
 
-    def reset(self, start) -> PlantSample:
+    def reset(self, start: Pose) -> PlantSample:
         self._state = np.asarray(start, dtype=float).copy()
         return PlantSample(self._state.copy(), self._state.copy())
 
@@ -200,7 +200,7 @@ class MujocoPlant:
 
     # --- interface --------------------------------------------------------------------------
 
-    def reset(self, start) -> PlantSample:
+    def reset(self, start: Pose) -> PlantSample:
         mujoco = self._mujoco
         mujoco.mj_resetData(self.model, self.data)
         x, y, theta = (float(v) for v in start)

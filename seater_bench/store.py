@@ -16,8 +16,10 @@ import math
 import os
 import platform
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import pandas as pd
@@ -56,20 +58,20 @@ class RunRecord:
         return {**row, **self.metrics}
 
 
-def _json_default(value):
+def _json_default(value: object) -> bool | int | float:
     if isinstance(value, (np.floating, np.integer, np.bool_)):
         return value.item()
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def _clean(value):
+def _clean(value: object) -> object:
     # JSON has no inf/nan: store them as strings that pandas and json both read back.
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     return value
 
 
-def atomic_write(path: Path, write) -> None:
+def atomic_write(path: Path, write: Callable[[IO[bytes]], object]) -> None:
     """Call write(file_object) on a temporary file beside `path`, then rename it over `path`."""
     descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -112,7 +114,7 @@ class ResultStore:
     def save(self, record: RunRecord, trajectory: dict[str, np.ndarray] | None = None) -> None:
         """Write one run: the trajectory first, so a record marked ok always has its arrays."""
         if trajectory is not None:
-            atomic_write(self.trajectory_path(record.run_id), lambda f: np.savez_compressed(f, **trajectory))
+            atomic_write(self.trajectory_path(record.run_id), lambda f: np.savez_compressed(f, **trajectory))  # type: ignore[arg-type]
         data = {
             "run_id": record.run_id,
             "status": record.status,
