@@ -13,8 +13,15 @@ import threading
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 from .errors import SeaterBenchError
+
+if TYPE_CHECKING:  # the optional `dask` extra
+    import distributed
+
+_P = ParamSpec("_P")
+_T = TypeVar("_T")
 
 
 def _init_worker() -> None:
@@ -137,7 +144,7 @@ def dask_cluster(address: str | None = None, workers: int | None = None) -> Exec
     return ExecutorFactory(make, None, where)
 
 
-def dask_setup(worker) -> None:
+def dask_setup(worker: distributed.Worker) -> None:
     """Run by Dask in each worker process of our LocalCluster (as its `preload` module): as in
     the local pool, Ctrl-C reaches the whole process group, and only the client decides."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -151,13 +158,14 @@ class DaskExecutor(Executor):
     workers: its relay coroutine raised the KilledWorker instead of passing it on. Its shutdown()
     also takes no cancel_futures. Here every outcome of a task, result or exception, is passed on."""
 
-    def __init__(self, client, cluster=None):
+    def __init__(self, client: distributed.Client, cluster: distributed.LocalCluster | None = None):
         self._client, self._cluster = client, cluster
-        self._pending: dict = {}  # Dask future -> ours; holding the Dask future keeps its task alive
+        # Dask future -> ours; holding the Dask future keeps its task alive
+        self._pending: dict[distributed.Future, Future] = {}
         self._lock = threading.Lock()
 
-    def submit(self, fn, *args, **kwargs) -> Future:
-        ours: Future = Future()
+    def submit(self, fn: Callable[_P, _T], /, *args: _P.args, **kwargs: _P.kwargs) -> Future[_T]:
+        ours: Future[_T] = Future()
         ours.set_running_or_notify_cancel()  # a running future cannot be cancelled from outside
         # pure=False: every submit is a new task with a unique key. Dask's default (pure=True)
         # keys a call by a hash of its arguments, so rerunning a spec (--force, a retry) would get
@@ -168,7 +176,7 @@ class DaskExecutor(Executor):
         task.add_done_callback(self._relay)
         return ours
 
-    def _relay(self, task) -> None:
+    def _relay(self, task: distributed.Future) -> None:
         # Runs in the Client's callback thread, where task.result() is a blocking gather.
         with self._lock:
             ours = self._pending.pop(task)

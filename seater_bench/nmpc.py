@@ -34,7 +34,9 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -46,10 +48,10 @@ from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi, wrap_angle
 
 # IPOPT statuses that leave a plan we apply as it is.
 _ACCEPTED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-_QUIET_IPOPT = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
-_QUIET_FATROP = {"fatrop.print_level": -1, "print_time": False}
+_QUIET_IPOPT: dict[str, object] = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+_QUIET_FATROP: dict[str, object] = {"fatrop.print_level": -1, "print_time": False}
 # Quiet, non-raising options per QP plugin (merged under the scenario's solver_options).
-_QP_DEFAULTS = {
+_QP_DEFAULTS: dict[str, dict[str, object]] = {
     "qpoases": {"printLevel": "none"},
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
     "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6}},
@@ -94,12 +96,12 @@ class Plan:
     duals: tuple[np.ndarray, np.ndarray] | None = None
 
 
-def _stage_error(state, target):
+def _stage_error(state: ca.SX, target: ca.SX) -> ca.SX:
     error = state - target
     return ca.vertcat(error[0], error[1], wrap_angle_casadi(error[2]))
 
 
-def _single_shooting(structure: Structure):
+def _single_shooting(structure: Structure) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     """Decision vector, cost, constraints and parameter vector of the single-shooting NLP."""
     n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
     U = ca.SX.sym("U", CONTROL_DIM, n)
@@ -149,11 +151,11 @@ def _labels_to_shift(labels: list[tuple]) -> np.ndarray:
     )
 
 
-def _weights(cfg: Controller):
+def _weights(cfg: Controller) -> tuple[ca.DM, ca.DM]:
     return ca.DM(np.sqrt(cfg.Q)), ca.DM(np.sqrt(cfg.R))
 
 
-def _keep_outs(state, obstacles, n_obs: int) -> list:
+def _keep_outs(state: ca.SX, obstacles: ca.SX, n_obs: int) -> list[ca.SX]:
     return [
         (state[0] - obstacles[0, j]) ** 2 + (state[1] - obstacles[1, j]) ** 2 - obstacles[2, j] ** 2
         for j in range(n_obs)
@@ -270,9 +272,9 @@ def transcribe(structure: Structure) -> OCP:
     return single_shooting_ocp(structure)
 
 
-def _nested(options) -> dict:
+def _nested(options: Sequence[tuple[str, object]]) -> dict[str, Any]:
     """solver_options pairs as a dict; a dotted key a.b goes to a nested dict {a: {b: value}}."""
-    result: dict = {}
+    result: dict[str, Any] = {}  # values, or {option: value} under a plugin name
     for key, value in options:
         head, _, rest = key.partition(".")
         if rest:
@@ -295,7 +297,7 @@ class NMPCController:
         self._setup()
         self.build_time_s = time.perf_counter() - started
 
-    def _setup(self):
+    def _setup(self) -> None:
         raise NotImplementedError
 
     def bounds(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
@@ -318,7 +320,9 @@ class NMPCController:
             return controls
         return np.asarray(self.ocp.guess(controls, measured)).reshape(-1)
 
-    def _dual_guess(self, duals):
+    def _dual_guess(
+        self, duals: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray] | None:
         """The previous solution's multipliers shifted one stage, if dual warm start is on."""
         if duals is None or not self.structure.controller.warm_start_duals:
             return None
@@ -344,12 +348,12 @@ class NMPCController:
 class NLPController(NMPCController):
     """IPOPT or FATROP on the NLP of either transcription."""
 
-    def _setup(self):
+    def _setup(self) -> None:
         ocp, cfg = self.ocp, self.structure.controller
         nlp = {"x": ocp.w, "f": ocp.cost, "g": ocp.g, "p": ocp.p}
         own = {f"{cfg.solver}.{k}": v for k, v in cfg.solver_options}
         if cfg.solver == "fatrop":
-            options = {
+            options: dict[str, object] = {
                 **_QUIET_FATROP,
                 "structure_detection": "auto",
                 "equality": ocp.equality,
@@ -373,11 +377,21 @@ class NLPController(NMPCController):
         s = self.structure
         return f"{s.controller.transcription}_{s.controller.solver}_N{s.horizon}_obs{s.n_obstacles}"
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan:
         lower, upper = self.bounds(vehicle)
         guess = self._primal_guess(measured, initial_guess)
         params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
         if self._single:  # exactly the arguments of the paper's setup (kept bit-identical)
+            lbg: float | np.ndarray
+            ubg: float | np.ndarray
             lbg, ubg = 0.0, np.inf if self._n_constraints else 0.0
         else:
             lbg, ubg = self.ocp.lbg, self.ocp.ubg
@@ -409,7 +423,7 @@ class GaussNewtonSQP(NMPCController):
     is one CasADi Function, so an iteration is one call from Python. With jit the QP data function
     is generated as C, compiled and cached (see codegen)."""
 
-    def _setup(self):
+    def _setup(self) -> None:
         ocp, cfg = self.ocp, self.structure.controller
         w, p = ocp.w, ocp.p
         # Interpreted, the products J_r' J_r and J_r' r are cheapest as matrix operations of the
@@ -427,8 +441,10 @@ class GaussNewtonSQP(NMPCController):
         else:
             data = ca.Function("qp_data", [w, p], [ocp.residual, jac_r, ocp.g, jac_g])
         hessian_sparsity = ca.mtimes(jac_r.T, jac_r).sparsity() + ca.Sparsity.diag(w.shape[0])
+        assert cfg.qp_solver is not None  # the schema requires one for sqp_gn
         options = {**_QP_DEFAULTS[cfg.qp_solver], **_nested(cfg.solver_options), "error_on_fail": False}
         if cfg.qp_solver == "hpipm":
+            assert ocp.hpipm_structure is not None  # hpipm needs multiple shooting, which sets it
             options.update(ocp.hpipm_structure)
         qp = ca.conic("qp", cfg.qp_solver, {"h": hessian_sparsity, "a": jac_g.sparsity()}, options)
 
@@ -462,14 +478,22 @@ class GaussNewtonSQP(NMPCController):
         self._outputs = [np.zeros(n) for n in (n_w, n_w, n_g, 1, 1, 1)]
         self._buffer, self._trigger = iteration.buffer()
         for index, array in enumerate(self._inputs):
-            self._buffer.set_arg(index, memoryview(array))
+            self._buffer.set_arg(index, memoryview(array))  # type: ignore[arg-type]
         for index, array in enumerate(self._outputs):
-            self._buffer.set_res(index, memoryview(array))
+            self._buffer.set_res(index, memoryview(array))  # type: ignore[arg-type]
         self._iteration = iteration
         self._n_g = n_g
         self._trigger()  # first call allocates the QP solver's memory: charged to the build
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan:
         cfg = self.structure.controller
         w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs
         w_out, lam_w_out, lam_g_out, cost, step, violation = self._outputs
