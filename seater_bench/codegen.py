@@ -14,6 +14,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -41,7 +42,7 @@ def _compiler() -> str:
     raise SeaterBenchError("controller.jit: no C compiler found (set CC, or install gcc)")
 
 
-def compiled_library(name: str, generate) -> tuple[Path, bool]:
+def compiled_library(name: str, generate: Callable[[Path], Path]) -> tuple[Path, bool]:
     """The shared library of generated code; `generate(folder)` writes `<name>.c` into folder.
 
     Returns the library path and whether it was compiled now (False: taken from the cache)."""

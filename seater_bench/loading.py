@@ -15,7 +15,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from .errors import SeaterBenchError
-from .schema import Obstacle, Scenario
+from .schema import Obstacle, Pose, Scenario
 
 
 def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> dict[tuple, int]:
@@ -38,7 +38,7 @@ def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> 
 
 
 class _DuplicateKey(Exception):
-    def __init__(self, path, line):
+    def __init__(self, path: tuple, line: int) -> None:
         self.path, self.line = path, line
 
 
@@ -122,7 +122,7 @@ def _yaml_path(loc: tuple) -> tuple:
     return tuple(p for p in loc if isinstance(p, int) or p in _FIELD_NAMES)
 
 
-def _nested_models(annotation) -> list[type[BaseModel]]:
+def _nested_models(annotation: object) -> list[type[BaseModel]]:
     """The pydantic models an annotation refers to, however deeply wrapped (list[X], X | None, ...)."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return [annotation]
@@ -169,7 +169,9 @@ def _geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
     return problems
 
 
-def _overlaps(where: tuple, obstacles: list[Obstacle], poses, radius: float) -> list[tuple[tuple, str]]:
+def _overlaps(
+    where: tuple, obstacles: list[Obstacle], poses: list[tuple[tuple, Pose]], radius: float
+) -> list[tuple[tuple, str]]:
     problems = []
     for j, obstacle in enumerate(obstacles):
         reach = radius + obstacle.diameter_m / 2

@@ -9,9 +9,17 @@ solver plugins this CasADi build has is checked at load time (loading.py).
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
 from pydantic_core import PydanticCustomError
 
 from .metric_registry import GATED_METRICS
@@ -39,7 +47,7 @@ class Vehicle(Frozen):
     omega_max_radps: PositiveFloat = math.pi / 4  # symmetric bound: |omega| <= omega_max
 
     @model_validator(mode="after")
-    def _v_range(self):
+    def _v_range(self) -> Self:
         if self.v_min_mps >= self.v_max_mps:
             raise ValueError("v_min_mps must be below v_max_mps")
         return self
@@ -96,7 +104,7 @@ class Controller(Frozen):
 
     @field_validator("solver_options", mode="before")
     @classmethod
-    def _sorted_pairs(cls, options):
+    def _sorted_pairs(cls, options: object) -> object:
         if isinstance(options, dict):
             return tuple(sorted(options.items()))
         if isinstance(options, (list, tuple)):
@@ -104,7 +112,7 @@ class Controller(Frozen):
         raise ValueError("expected a mapping of solver option names to values")
 
     @model_validator(mode="after")
-    def _combination(self):
+    def _combination(self) -> Self:
         if self.solver == "fatrop" and self.transcription != "multiple_shooting":
             raise ValueError(
                 "solver fatrop needs transcription: multiple_shooting (it exploits the stage-wise "
@@ -146,7 +154,7 @@ class Grid(Frozen):
     cases: list[Case] = Field(default_factory=list)
 
     @model_validator(mode="after")
-    def _not_empty(self):
+    def _not_empty(self) -> Self:
         if bool(self.dt_s) != bool(self.horizon):
             raise ValueError("give both dt_s and horizon lists (their product is the grid), or neither")
         if not self.dt_s and not self.cases:
@@ -252,14 +260,20 @@ class Tolerance(Frozen):
 # of the registry, with its default. `reached` and the pass/fail verdict are compared exactly.
 # Defaults: tight enough that a changed weight or obstacle shows, loose enough for another BLAS or
 # CPU (IPOPT's own tolerance is 1e-8).
-RegressionTolerances = create_model(
-    "RegressionTolerances",
-    __base__=Frozen,
-    **{
-        metric.name: (Tolerance, Tolerance(abs=metric.tolerance[0], rel=metric.tolerance[1]))
-        for metric in GATED_METRICS
-    },
-)
+if TYPE_CHECKING:  # what a type checker sees of the generated model
+
+    class RegressionTolerances(Frozen):
+        def __getattr__(self, metric: str) -> Tolerance: ...
+
+else:
+    RegressionTolerances = create_model(
+        "RegressionTolerances",
+        __base__=Frozen,
+        **{
+            metric.name: (Tolerance, Tolerance(abs=metric.tolerance[0], rel=metric.tolerance[1]))
+            for metric in GATED_METRICS
+        },
+    )
 
 
 class Scenario(Frozen):
@@ -285,7 +299,7 @@ class Scenario(Frozen):
 
     @field_validator("targets")
     @classmethod
-    def _targets_or_waypoints(cls, targets, info):
+    def _targets_or_waypoints(cls, targets: list[Pose] | None, info: ValidationInfo) -> list[Pose] | None:
         waypoints = info.data.get("waypoints")
         if targets is None and waypoints is None and "waypoints" in info.data:
             raise PydanticCustomError("missing", "Field required")
@@ -294,6 +308,7 @@ class Scenario(Frozen):
         return targets
 
     @property
-    def goals(self) -> list:
+    def goals(self) -> list[Pose]:
         """The targets, or for a waypoint scenario its one goal: the last waypoint."""
-        return list(self.targets) if self.targets is not None else [self.waypoints[-1]]
+        # The validator guarantees waypoints when there are no targets.
+        return list(self.targets) if self.targets is not None else [self.waypoints[-1]]  # type: ignore[index]

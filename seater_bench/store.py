@@ -114,7 +114,11 @@ class ResultStore:
     def save(self, record: RunRecord, trajectory: dict[str, np.ndarray] | None = None) -> None:
         """Write one run: the trajectory first, so a record marked ok always has its arrays."""
         if trajectory is not None:
-            atomic_write(self.trajectory_path(record.run_id), lambda f: np.savez_compressed(f, **trajectory))  # type: ignore[arg-type]
+            # numpy's stub would let **trajectory fill savez_compressed's `allow_pickle: bool`.
+            atomic_write(
+                self.trajectory_path(record.run_id),
+                lambda f: np.savez_compressed(f, **trajectory),  # type: ignore[arg-type]
+            )
         data = {
             "run_id": record.run_id,
             "status": record.status,

@@ -24,7 +24,7 @@ def paper_table(number: int) -> pd.DataFrame:
         return pd.read_csv(handle)
 
 
-def paper_fail_reasons(row) -> list[str]:
+def paper_fail_reasons(row: pd.Series) -> list[str]:
     """Thresholds a row of Table 1 or 2 fails, judged from the paper's own numbers."""
     reasons = []
     if row["position_error_m"] > PAPER_THRESHOLDS["position_error_m"]:
