@@ -29,7 +29,7 @@ from pydantic import ValidationError
 from .errors import SeaterBenchError
 from .metric_registry import EXACT_METRICS, GATED_METRICS
 from .report.text import markdown_table
-from .schema import RegressionTolerances
+from .schema import RegressionTolerances, Tolerance
 from .status import RunStatus
 from .store import ResultStore, atomic_write, load_results
 
@@ -105,7 +105,7 @@ def load_tolerances(store: ResultStore, override: Path) -> RegressionTolerances:
         raise SeaterBenchError(f"{override}: {where}: {error['msg']}") from None
 
 
-def _moved(current: float, baseline: float, tolerance) -> bool:
+def _moved(current: float, baseline: float, tolerance: Tolerance) -> bool:
     if pd.isna(current) and pd.isna(baseline):
         return False
     if pd.isna(current) or pd.isna(baseline):
@@ -115,20 +115,22 @@ def _moved(current: float, baseline: float, tolerance) -> bool:
     return abs(current - baseline) > tolerance.abs + tolerance.rel * abs(baseline)
 
 
-def _cell(row) -> str:
+def _cell(row: pd.Series) -> str:
     dt, horizon, target, seed = row["dt_s"], int(row["horizon"]), int(row["target_index"]), int(row["seed"])
     return f"dt {dt:g} N {horizon} target {target} seed {seed}"
 
 
-def _reasons(text) -> set[str]:
+def _reasons(text: object) -> set[str]:
     return {r for r in str(text if not pd.isna(text) else "").split(";") if r}
 
 
-def _as_bool(value) -> bool:
+def _as_bool(value: object) -> bool:
     return str(value).strip().lower() in ("true", "1", "1.0")
 
 
-def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[str, list[str]]:
+def compare_run(
+    current: pd.Series, baseline: pd.Series, tolerances: RegressionTolerances
+) -> tuple[str, list[str]]:
     """Outcome of one run against its baseline and the list of what moved."""
     if current["status"] != RunStatus.OK:
         if baseline["status"] == RunStatus.OK:
@@ -136,7 +138,8 @@ def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[st
         return UNCHANGED, []
     if baseline["status"] != RunStatus.OK:
         return IMPROVED, [f"status {baseline['status']} -> ok"]
-    worse, better = [], []
+    worse: list[str] = []
+    better: list[str] = []
     for metric, direction in DIRECTIONS.items():
         now, then = float(current[metric]), float(baseline[metric])
         if _moved(now, then, getattr(tolerances, metric)):

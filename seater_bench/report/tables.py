@@ -14,6 +14,7 @@ minimum of its trials), and the ratio of our average to the paper's.
 from __future__ import annotations
 
 from collections import Counter
+from pathlib import Path
 
 import pandas as pd
 
@@ -25,10 +26,19 @@ from .text import latex_table, markdown_table
 
 CELL_PASS_RATE = 0.5
 
+
+def _in_paper(name: str) -> tuple[str, str]:
+    """(its column in the shipped paper CSVs, the paper's label) of a metric the paper reports."""
+    metric = BY_NAME[name]
+    if metric.paper_key is None or metric.paper_column is None:
+        raise ValueError(f"the paper reports no metric {name}")
+    return metric.paper_key, metric.paper_column
+
+
 # The paper's columns of Tables 1-2: column of the paper's CSV -> (its label, the run metric we
 # report under it), from the metric registry.
 PAPER_COLUMNS = {
-    BY_NAME[name].paper_key: (BY_NAME[name].paper_column, name)
+    _in_paper(name)[0]: (_in_paper(name)[1], name)
     for name in ("wall_time_s", "solve_time_max_s", "position_error_m", "rotation_error_rad")
 }
 
@@ -76,7 +86,7 @@ def cell_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFra
 # --- rendering --------------------------------------------------------------------------------
 
 
-def _number(value, digits=3) -> str:
+def _number(value: float, digits: int = 3) -> str:
     return "—" if pd.isna(value) else f"{value:.{digits}f}"
 
 
@@ -134,7 +144,7 @@ def render(table: pd.DataFrame, fmt: str) -> str:
 
 # The paper's columns of Tables 3-4 and the run metric under each (see README, "Metrics").
 TRIAL_COLUMNS = {
-    name: BY_NAME[name].paper_column
+    name: _in_paper(name)[1]
     for name in (
         "position_error_m",
         "rotation_error_rad",
@@ -284,7 +294,7 @@ def trial_latex(table: pd.DataFrame) -> str:
     return "\n\n".join(blocks) + "\n"
 
 
-def sweep_table(results, fmt: str = "md", paper: int | None = None) -> str:
+def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) -> str:
     """The table of a sweep's results folder as text ('md', 'csv' or 'tex'): per (dt, N) cell
     (Tables 1-2) or per trial for waypoint runs (Tables 3-4), with the paper's numbers beside ours
     for `paper` (default: the scenario's paper_table, if it is a table of the same kind)."""
