@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -14,8 +15,16 @@ from matplotlib.patches import Circle  # noqa: E402
 from ..metrics import planned_path, trajectory_errors  # noqa: E402
 from ..spec import RunSpec  # noqa: E402
 
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
-def draw_obstacles(ax, spec: RunSpec) -> None:
+    from ..closed_loop import RunResult, Trajectory
+    from ..store import ResultStore
+
+
+def draw_obstacles(ax: Axes, spec: RunSpec) -> None:
     """Obstacle bodies (filled) and the controller's keep-out circles (dashed)."""
     for obstacle, keep_out in zip(spec.obstacles, spec.keep_out_radii_m):
         centre = (obstacle.x, obstacle.y)
@@ -23,7 +32,14 @@ def draw_obstacles(ax, spec: RunSpec) -> None:
         ax.add_patch(Circle(centre, keep_out, fill=False, ls="--", color="0.35", lw=0.8, zorder=2))
 
 
-def draw_path(ax, spec: RunSpec, states: np.ndarray, color="C0", label=None, footprints=True):
+def draw_path(
+    ax: Axes,
+    spec: RunSpec,
+    states: np.ndarray,
+    color: str = "C0",
+    label: str | None = None,
+    footprints: bool = True,
+) -> None:
     """Driven path, with the robot's footprint at a few poses and its heading."""
     ax.plot(states[:, 0], states[:, 1], color=color, lw=1.4, label=label, zorder=3)
     if footprints:
@@ -33,7 +49,7 @@ def draw_path(ax, spec: RunSpec, states: np.ndarray, color="C0", label=None, foo
             ax.plot([x, x + radius * np.cos(theta)], [y, y + radius * np.sin(theta)], color=color, lw=0.6)
 
 
-def draw_planned_path(ax, spec: RunSpec, arrow_length: float | None = None) -> None:
+def draw_planned_path(ax: Axes, spec: RunSpec, arrow_length: float | None = None) -> None:
     """The planned path of a waypoint run (start -> waypoints), the waypoints numbered, with
     their headings as arrows."""
     planned = planned_path(spec)
@@ -63,19 +79,21 @@ def waypoint_positions(spec: RunSpec) -> dict[tuple[float, float], list[int]]:
     return positions
 
 
-def draw_start_and_target(ax, spec: RunSpec) -> None:
+def draw_start_and_target(ax: Axes, spec: RunSpec) -> None:
     ax.plot(*spec.start[:2], "ks", ms=6, label="start", zorder=4)
     ax.plot(*spec.target[:2], "r*", ms=12, label="target", zorder=4)
 
 
-def style_path_axes(ax) -> None:
+def style_path_axes(ax: Axes) -> None:
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, lw=0.3)
 
 
-def draw_controls(ax_v, ax_w, spec: RunSpec, trajectory, color="C0", alpha=1.0) -> None:
+def draw_controls(
+    ax_v: Axes, ax_w: Axes, spec: RunSpec, trajectory: Trajectory, color: str = "C0", alpha: float = 1.0
+) -> None:
     """v and omega applied against time (steps), with the input bounds."""
     t = np.arange(len(trajectory.applied)) * spec.dt_s
     ax_v.step(t, trajectory.applied[:, 0], where="post", color=color, lw=1.0, alpha=alpha)
@@ -93,7 +111,7 @@ def draw_controls(ax_v, ax_w, spec: RunSpec, trajectory, color="C0", alpha=1.0) 
     ax_w.set_xlabel("time [s]")
 
 
-def plot_run(result, path: str | Path) -> Path:
+def plot_run(result: RunResult, path: str | Path) -> Path:
     """One run in the style of the paper's Fig. 1: path over obstacles; v and omega over time."""
     spec, trajectory = result.spec, result.trajectory
     fig = plt.figure(figsize=(10, 4.6), constrained_layout=True)
@@ -122,7 +140,7 @@ def plot_run(result, path: str | Path) -> Path:
 # --- sweeps: plots made from a results folder, never from live objects ------------------------
 
 
-def load_run(store, run_id: str):
+def load_run(store: ResultStore, run_id: str) -> tuple[RunSpec, Trajectory] | None:
     """The spec and trajectory of a finished run in a ResultStore."""
     from ..closed_loop import Trajectory
 
@@ -130,7 +148,8 @@ def load_run(store, run_id: str):
     if record is None:
         return None
     arrays = store.load_trajectory(run_id)
-    trajectory = Trajectory(**{k: (v.item() if v.ndim == 0 else v) for k, v in arrays.items()})
+    # The arrays of Trajectory.as_arrays(); its scalar fields (dt_s, reached) come back 0-d.
+    trajectory = Trajectory(**{k: (v.item() if v.ndim == 0 else v) for k, v in arrays.items()})  # type: ignore[arg-type]
     return RunSpec.model_validate(record.spec), trajectory
 
 
@@ -138,7 +157,7 @@ def cell_label(dt_s: float, horizon: int) -> str:
     return f"dt{dt_s:g}-N{horizon}"
 
 
-def plot_cell_paths(store, cell_runs, path: str | Path) -> Path:
+def plot_cell_paths(store: ResultStore, cell_runs: pd.DataFrame, path: str | Path) -> Path:
     """Every run of one (dt, N) cell: paths over the obstacles (colour = target), v and ω."""
     loaded = [run for run in (load_run(store, rid) for rid in cell_runs["run_id"]) if run is not None]
     fig = plt.figure(figsize=(10, 4.6), constrained_layout=True)
@@ -159,8 +178,9 @@ def plot_cell_paths(store, cell_runs, path: str | Path) -> Path:
                 label = f"target {spec.target_index}"
                 ax_path.plot(*spec.target[:2], "*", color=color, ms=12, mec="k", zorder=5)
             draw_path(ax_path, spec, trajectory.true_states, color=color, label=label, footprints=False)
+            # Circle takes any (x, y) sequence, though its stub asks for a tuple.
             ax_path.add_patch(
-                Circle(trajectory.true_states[-1, :2], spec.vehicle.radius_m, fill=False, color=color, lw=0.6)
+                Circle(trajectory.true_states[-1, :2], spec.vehicle.radius_m, fill=False, color=color, lw=0.6)  # type: ignore[arg-type]
             )
             draw_controls(ax_v, ax_w, spec, trajectory, color=color, alpha=0.6)
         ax_path.legend(loc="best", fontsize=8)
@@ -179,7 +199,7 @@ ZOOM_HALF_WIDTH_M = 0.4
 MAX_ZOOMS = 6
 
 
-def plot_waypoint_paths(store, cell_runs, path: str | Path) -> Path:
+def plot_waypoint_paths(store: ResultStore, cell_runs: pd.DataFrame, path: str | Path) -> Path:
     """Every trial of one (dt, N) cell of a waypoint sweep, as the paper's Fig. 3: the planned path
     against the driven (true) paths, with the odometry where it is not the truth; each trial's
     trajectory error (distance to the planned path) over time; and below, zooms of 0.8 m x 0.8 m
@@ -192,7 +212,8 @@ def plot_waypoint_paths(store, cell_runs, path: str | Path) -> Path:
     grid = fig.add_gridspec(2, 1, height_ratios=[1.6, 1])
     top = grid[0].subgridspec(1, 2, width_ratios=[1.7, 1])
     ax_path, ax_error = fig.add_subplot(top[0, 0]), fig.add_subplot(top[0, 1])
-    zooms = [fig.add_subplot(cell) for cell in grid[1].subgridspec(1, max(1, len(positions)))]
+    # A grid spec iterates through __getitem__, which matplotlib's stubs do not declare.
+    zooms = [fig.add_subplot(cell) for cell in grid[1].subgridspec(1, max(1, len(positions)))]  # type: ignore[attr-defined]
     for number, (spec, trajectory) in enumerate(loaded, start=1):
         color = f"C{(number - 1) % 10}"
         label = f"trial {number} (seed {spec.seed})"
@@ -251,7 +272,7 @@ def plot_waypoint_paths(store, cell_runs, path: str | Path) -> Path:
     return _save(fig, path)
 
 
-def plot_heatmaps(cells, path: str | Path, title: str = "") -> Path:
+def plot_heatmaps(cells: pd.DataFrame, path: str | Path, title: str = "") -> Path:
     """Pass rate and mean position error over dt x N (a blank square: no such cell)."""
     dts = sorted(cells["dt_s"].unique())
     horizons = sorted(cells["horizon"].unique())
@@ -289,7 +310,7 @@ def plot_heatmaps(cells, path: str | Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def plot_solve_times(store, runs, path: str | Path, title: str = "") -> Path:
+def plot_solve_times(store: ResultStore, runs: pd.DataFrame, path: str | Path, title: str = "") -> Path:
     """Distribution of per-step solve times per cell (log scale), with each cell's dt deadline."""
     cells = runs.groupby(["dt_s", "horizon"], sort=True)
     samples, labels, deadlines = [], [], []
@@ -316,7 +337,7 @@ def plot_solve_times(store, runs, path: str | Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def _save(fig, path: str | Path) -> Path:
+def _save(fig: Figure, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
