@@ -24,8 +24,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .metrics import compute_metrics
-from .nmpc import Plan, Structure, get_controller, initial_guess, shifted
+from .nmpc import NMPCController, Plan, Structure, get_controller, initial_guess, shifted
 from .plant import make_plant
+from .schema import Pose
 from .spec import RunSpec
 from .vehicle import wrap_angle
 
@@ -63,7 +64,7 @@ class RunResult:
     trajectory: Trajectory
 
 
-def within(measured: np.ndarray, pose, radius: float, heading_tol: float) -> bool:
+def within(measured: np.ndarray, pose: Pose, radius: float, heading_tol: float) -> bool:
     return (
         np.hypot(measured[0] - pose[0], measured[1] - pose[1]) <= radius
         and abs(wrap_angle(measured[2] - pose[2])) <= heading_tol
@@ -92,7 +93,13 @@ class RunTimeout(Exception):
 
 
 def best_plan(
-    controller, measured, target, obstacles, spec: RunSpec, previous_plan, previous_duals=None
+    controller: NMPCController,
+    measured: np.ndarray,
+    target: np.ndarray,
+    obstacles: np.ndarray,
+    spec: RunSpec,
+    previous_plan: np.ndarray | None,
+    previous_duals: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Plan:
     """Solve from every initial guess of the controller; keep the successful one of least cost.
 

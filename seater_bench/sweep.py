@@ -24,6 +24,7 @@ from pathlib import Path
 
 from .closed_loop import RunTimeout, simulate
 from .executors import default_workers, local_pool
+from .schema import Scenario
 from .spec import RunSpec
 from .status import RunStatus
 from .store import ResultStore, RunRecord, machine_info
@@ -138,7 +139,15 @@ def run_sweep(
     return report
 
 
-def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record):
+def _run_all(
+    todo: list[RunSpec],
+    store: ResultStore,
+    make_executor: Callable[[], Executor],
+    max_in_flight: int,
+    timeout_s: float | None,
+    report: SweepReport,
+    on_record: Callable[[RunRecord, bool], None] | None,
+) -> None:
     if not todo:
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
@@ -146,7 +155,7 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
     executor = make_executor()
     in_flight: dict[Future, RunSpec] = {}
 
-    def settle(record: RunRecord, trajectory):
+    def settle(record: RunRecord, trajectory: dict | None) -> None:
         store.save(record, trajectory)
         report.records[record.run_id] = record
         report.computed += 1
@@ -200,7 +209,7 @@ def _terminate_workers(executor: Executor) -> None:
             process.terminate()
 
 
-def sweep_manifest(scenario, config_path: str) -> dict:
+def sweep_manifest(scenario: Scenario, config_path: str) -> dict:
     import casadi
 
     from . import __version__
