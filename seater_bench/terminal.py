@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import TYPE_CHECKING, Self
 
 from rich.console import Console
 from rich.markup import escape
@@ -13,12 +14,18 @@ from rich.table import Table
 from .spec import count_runs, iter_specs
 from .status import RunStatus
 
+if TYPE_CHECKING:  # for annotations only: this module imports them where used, if at all
+    from .closed_loop import RunResult
+    from .regression import Comparison
+    from .schema import Scenario
+    from .store import ResultStore, RunRecord
+
 # Runs a dry run lists one by one; beyond DRY_RUN_CACHE_CHECK runs it only counts them.
 DRY_RUN_PREVIEW = 20
 DRY_RUN_CACHE_CHECK = 10_000
 
 
-def print_dry_run(console: Console, scenario, store, force: bool) -> None:
+def print_dry_run(console: Console, scenario: Scenario, store: ResultStore, force: bool) -> None:
     """What `sweep --dry-run` shows: the first runs, their cache state, and the count."""
     total = count_runs(scenario)
     table = Table(
@@ -60,24 +67,24 @@ class SweepProgress:
         )
         self._task = self._progress.add_task("sweep", total=total, failed=0, left=total)
 
-    def update(self, record, reused: bool) -> None:
+    def update(self, record: RunRecord, reused: bool) -> None:
         self.finished += record.status == RunStatus.OK
         self.failed += record.status != RunStatus.OK
         done = self.finished + self.failed
         self._progress.update(self._task, completed=done, failed=self.failed, left=self.total - done)
 
-    def stop(self):
+    def stop(self) -> None:
         self._progress.stop()
 
-    def __enter__(self):
+    def __enter__(self) -> Self:
         self._progress.start()
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self._progress.stop()
 
 
-def print_comparison(console: Console, comparison) -> None:
+def print_comparison(console: Console, comparison: Comparison) -> None:
     """The regression gate's outcome: the runs that moved, then PASS/FAIL with the counts."""
     from .regression import IMPROVED, REGRESSED, UNCHANGED
 
@@ -94,7 +101,7 @@ def print_comparison(console: Console, comparison) -> None:
     console.print(f"check: {verdict} — {comparison.summary()}")
 
 
-def _format(value) -> str:
+def _format(value: object) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
@@ -102,7 +109,7 @@ def _format(value) -> str:
     return str(value) if value != "" else "—"
 
 
-def print_run(console: Console, name: str, result) -> None:
+def print_run(console: Console, name: str, result: RunResult) -> None:
     """One run's metrics as a table, then its verdict and run id."""
     spec = result.spec
     table = Table(
