@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Optional, ParamSpec, TypeVar
 
 import typer
 from rich.console import Console
@@ -28,12 +29,15 @@ app = typer.Typer(
 console = Console()
 errors = Console(stderr=True, soft_wrap=True)
 
+_P = ParamSpec("_P")
+_T = TypeVar("_T")
 
-def user_errors(command):
+
+def user_errors(command: Callable[_P, _T]) -> Callable[_P, _T]:
     """Print a user error in one line and exit 2 instead of showing a traceback."""
 
     @functools.wraps(command)
-    def wrapper(*args, **kwargs):
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _T:
         try:
             return command(*args, **kwargs)
         except SeaterBenchError as exc:
@@ -60,7 +64,7 @@ def _write_text(path: Path, text: str, what: str) -> None:
 @user_errors
 def validate(
     files: Annotated[list[Path], typer.Argument(help="Scenario YAML files to check.", show_default=False)],
-):
+) -> None:
     """Check scenario files without running anything; exit 2 on the first bad one."""
     for path in files:
         console.print(f"ok: {path} ({count_runs(load_scenario(path))} runs)", highlight=False)
@@ -79,7 +83,7 @@ def run(
     target: Annotated[int, typer.Option(help="Index of the scenario's target, from 0.")] = 0,
     seed: Annotated[Optional[int], typer.Option(help="Noise seed; default: the scenario's first.")] = None,
     plot: Annotated[Optional[Path], typer.Option(help="Write a Fig. 1-style plot to this PNG.")] = None,
-):
+) -> None:
     """Run one closed-loop NMPC simulation and print its metrics."""
     from .closed_loop import simulate
 
@@ -134,7 +138,7 @@ def sweep(
             show_default=False,
         ),
     ] = None,
-):
+) -> None:
     """Run every (dt, N) x target x seed of a scenario; reuse finished runs, resume after Ctrl-C."""
     from .executors import from_options
     from .store import ResultStore
@@ -195,7 +199,7 @@ def table(
             "default: the scenario's paper_table."
         ),
     ] = None,
-):
+) -> None:
     """Tabulate a sweep in the paper's layout with its numbers beside ours: per (dt, N) cell
     (Tables 1-2), or per trial for waypoint scenarios (Tables 3-4)."""
     from .report.tables import sweep_table
@@ -213,7 +217,7 @@ def table(
 def plot(
     results: ResultsArg,
     out: Annotated[Optional[Path], typer.Option(help="Folder for the PNGs; default: RESULTS/plots.")] = None,
-):
+) -> None:
     """Draw a sweep: paths per cell, pass-rate and error heatmaps, solve-time distributions.
     For waypoint scenarios: planned vs driven paths per cell (the paper's Fig. 3), solve times."""
     from .report.plots import plot_sweep
@@ -238,7 +242,7 @@ def check(
             "--update-baseline", help="Write the baseline from these results (after showing what changed)."
         ),
     ] = False,
-):
+) -> None:
     """Regression gate: compare a finished sweep with a baseline, run by run.
 
     Exit 0: no regression; 1: a run regressed or is not comparable; 2: usage or config error."""
@@ -259,5 +263,5 @@ def check(
         raise typer.Exit(1)
 
 
-def main():
+def main() -> None:
     app()
