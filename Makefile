@@ -8,7 +8,7 @@ SB := $(BIN)/seater-bench
 WORKERS ?= 2
 EXTRAS := dev,physics,dask,peers
 
-.PHONY: venv test lint reproduce-tables regress regress-baseline bench clean
+.PHONY: venv test lint typecheck reproduce-tables regress regress-baseline bench clean
 
 venv: $(STAMP)
 
@@ -24,6 +24,10 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check seater_bench tests benchmarks
 	$(BIN)/ruff format --check seater_bench tests benchmarks
+
+# Static types (mypy, configured in pyproject.toml): every function of seater_bench is annotated.
+typecheck: $(STAMP)
+	$(BIN)/mypy seater_bench
 
 # The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots.
 # Tables 3-4 on two plants: kinematic (results/table3.md) and MuJoCo (results/table3-mujoco.md).
