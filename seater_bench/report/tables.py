@@ -142,7 +142,7 @@ def render(table: pd.DataFrame, fmt: str) -> str:
 
 # --- Tables 3-4: waypoint runs, one row per trial ---------------------------------------------
 
-# The paper's columns of Tables 3-4 and the run metric under each (see README, "Metrics").
+# The paper's columns of Tables 3-4 and the run metric under each (see docs/metrics.md).
 TRIAL_COLUMNS = {
     name: _in_paper(name)[1]
     for name in (
