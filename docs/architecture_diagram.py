@@ -31,8 +31,18 @@ def import_graph(package: Path = PACKAGE) -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {name: set() for name in modules}
     for name, path in modules.items():
         package_parts = list(path.parent.relative_to(package).parts)
-        for node in ast.walk(ast.parse(path.read_text())):
-            if not isinstance(node, ast.ImportFrom) or node.level == 0:
+        tree = ast.parse(path.read_text())
+        # Imports for annotations only (under `if TYPE_CHECKING:`) never run: not drawn.
+        typing_only = {
+            id(inner)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.If)
+            and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING")
+            for statement in node.body
+            for inner in ast.walk(statement)
+        }
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.ImportFrom) or node.level == 0 or id(node) in typing_only:
                 continue
             base = package_parts[: len(package_parts) - (node.level - 1)]
             target = ".".join([*base, *(node.module.split(".") if node.module else [])])
