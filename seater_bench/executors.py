@@ -176,7 +176,9 @@ class DaskExecutor(Executor):
         self._lock = threading.Lock()
 
     @classmethod
-    def checked(cls, client, cluster=None) -> DaskExecutor:
+    def checked(
+        cls, client: distributed.Client, cluster: distributed.LocalCluster | None = None
+    ) -> DaskExecutor:
         """An executor on `client`, once every connected worker runs our version and code hash."""
         executor = cls(client, cluster)
         try:

@@ -6,9 +6,17 @@ from __future__ import annotations
 
 import functools
 import hashlib
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 from .errors import SeaterBenchError
+
+if TYPE_CHECKING:  # the optional `dask` extra
+    import distributed
+
+_P = ParamSpec("_P")
+_T = TypeVar("_T")
 
 # The modules whose source decides a run's trajectory and metrics. Another edit elsewhere (the
 # CLI, reports, the store) cannot change a result and does not change the hash.
@@ -43,7 +51,7 @@ def mismatch(worker: str, theirs: dict[str, str], ours: dict[str, str]) -> str:
     )
 
 
-def check_workers(client) -> None:
+def check_workers(client: distributed.Client) -> None:
     """Ask every worker connected to a Dask `client` for its fingerprint; raise SeaterBenchError
     (one line: the worker, both versions and both hashes) at the first that differs from ours."""
     ours = fingerprint()
@@ -63,7 +71,7 @@ def check_workers(client) -> None:
             raise SeaterBenchError(mismatch(worker, theirs, ours))
 
 
-def checked(expected: dict[str, str], fn, *args, **kwargs):
+def checked(expected: dict[str, str], fn: Callable[_P, _T], *args: _P.args, **kwargs: _P.kwargs) -> _T:
     """In a Dask worker: run fn(*args, **kwargs) only if this process has the `expected`
     fingerprint. A worker that joins after the client checked the cluster is caught by the first
     task it is given (that run is recorded as an error, and run again by the next sweep)."""

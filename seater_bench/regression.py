@@ -82,7 +82,7 @@ def checked_runs(frame: pd.DataFrame, path: Path) -> pd.DataFrame:
     per case_id, a known status in every row, numbers in the metric columns of ok rows. Raises
     SeaterBenchError naming the file, the row (1-based, header = row 1) and the column."""
 
-    def row_of(index) -> int:
+    def row_of(index: int) -> int:
         return int(index) + 2  # the header is the file's first row
 
     for column in ("case_id", "run_id", "status"):

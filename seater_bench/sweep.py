@@ -117,7 +117,13 @@ def run_sweep(
     return report
 
 
-def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport, on_record) -> list[RunSpec]:
+def _reuse_finished(
+    specs: Sequence[RunSpec],
+    store: ResultStore,
+    force: bool,
+    report: SweepReport,
+    on_record: Callable[[RunRecord, bool], None] | None,
+) -> list[RunSpec]:
     """Settle every spec whose finished result can be reused; the rest, longest first."""
     todo = []
     for spec in {spec.run_id: spec for spec in specs}.values():
@@ -134,7 +140,13 @@ def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport,
     return sorted(todo, key=cost_estimate, reverse=True)
 
 
-def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dict | None, started) -> None:
+def _write_summary(
+    store: ResultStore,
+    specs: Sequence[RunSpec],
+    report: SweepReport,
+    manifest: dict | None,
+    started: datetime,
+) -> None:
     """runs.csv and manifest.json, also after Ctrl-C or a failed write (then a second failure
     stays silent: the first one's error says what happened)."""
     failing = sys.exc_info()[0] is not None
@@ -237,7 +249,7 @@ def _run_all(
     executor.shutdown(wait=True)
 
 
-def _start(make_executor, runs: int) -> Executor:
+def _start(make_executor: Callable[[], Executor], runs: int) -> Executor:
     # An ExecutorFactory (local_pool, dask_cluster) starts no more workers than there are runs left.
     return make_executor(runs) if isinstance(make_executor, ExecutorFactory) else make_executor()
 
