@@ -338,6 +338,12 @@ def plot_solve_times(store: ResultStore, runs: pd.DataFrame, path: str | Path, t
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
+    """Write the figure as PNG to a path, or to a binary file object (the HTML report renders
+    plots to memory: io.BytesIO)."""
+    if hasattr(path, "write"):
+        fig.savefig(path, dpi=100, format="png")
+        plt.close(fig)
+        return path
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
