@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import TYPE_CHECKING, Annotated, Optional
 
 import typer
 
 from .errors import SeaterBenchError
 
+if TYPE_CHECKING:
+    from rich.console import Console
 
-def register(app: typer.Typer, user_errors, console, _emit) -> None:
+    from .compare import Comparison
+
+
+def register(
+    app: typer.Typer,
+    user_errors: Callable[[Callable[..., None]], Callable[..., None]],
+    console: Console,
+    _emit: Callable[[str, Path | None, str], None],
+) -> None:
     """Add the commands to `app`, with the CLI's error wrapper, console and print-or-write helper
     (passed in, so this module does not import cli: imports point one way)."""
 
@@ -26,7 +37,7 @@ def register(app: typer.Typer, user_errors, console, _emit) -> None:
             Optional[Path], typer.Option("--output", "-o", help="Write md/csv here instead of printing.")
         ] = None,
         seed: Annotated[int, typer.Option(help="Seed of the bootstrap's random generator.")] = 0,
-    ):
+    ) -> None:
         """Two sweeps side by side, runs matched by case id: per (dt, N) cell the difference of each
         metric's mean (B - A) with a 95 % paired bootstrap CI, the verdicts, the runs that changed."""
         from . import compare as comparing
@@ -61,7 +72,7 @@ def register(app: typer.Typer, user_errors, console, _emit) -> None:
                 show_default=False,
             ),
         ] = None,
-    ):
+    ) -> None:
         """One self-contained HTML page (no network needed to open it): summary, tables beside the
         paper's with confidence intervals, plots, failed runs and how to rerun them, the manifest."""
         from .report.html import write_report
@@ -79,7 +90,7 @@ def register(app: typer.Typer, user_errors, console, _emit) -> None:
         console.print(f"report: {path} ({size / 1e6:.2f} MB)", highlight=False)
 
 
-def _print_compare(console, result) -> None:
+def _print_compare(console: Console, result: Comparison) -> None:
     from rich.table import Table
 
     from .compare import metric_text

@@ -76,7 +76,7 @@ class Comparison:
         return text
 
 
-def _frame(source) -> tuple[pd.DataFrame, str]:
+def _frame(source: str | Path | pd.DataFrame) -> tuple[pd.DataFrame, str]:
     if isinstance(source, pd.DataFrame):
         runs = source
         label = str(runs["scenario"].iloc[0]) if len(runs) else "runs"
@@ -136,7 +136,12 @@ def _passed(frame: pd.DataFrame) -> pd.Series:
     return (frame["status"] == RunStatus.OK) & frame["passed"].fillna(False).astype(bool)
 
 
-def compare(a, b, seed: int = 0, resamples: int = BOOTSTRAP_RESAMPLES) -> Comparison:
+def compare(
+    a: str | Path | pd.DataFrame,
+    b: str | Path | pd.DataFrame,
+    seed: int = 0,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+) -> Comparison:
     """Compare results B against A (folders or runs frames), matched by case_id; see the module."""
     runs_a, label_a = _frame(a)
     runs_b, label_b = _frame(b)
@@ -238,7 +243,7 @@ def _direction(metric: str, low: float, high: float) -> str:
     return "better" if (low > 0) == (direction > 0) else "worse"
 
 
-def _run_verdict(status, passed, reasons) -> str:
+def _run_verdict(status: str, passed: object, reasons: str) -> str:
     if status != RunStatus.OK:
         return f"run {status}"
     return "PASS" if bool(passed) else f"FAIL ({reasons})" if reasons else "FAIL"
@@ -251,7 +256,7 @@ def _signed(value: float) -> str:
     return f"{value:+.3g}"
 
 
-def metric_text(row) -> str:
+def metric_text(row: pd.Series) -> str:
     """'diff [low, high]' of one metric row, e.g. '-0.012 [-0.02, -0.004]'."""
     return f"{_signed(row['diff'])} [{_signed(row['ci_low'])}, {_signed(row['ci_high'])}]"
 

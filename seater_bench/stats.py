@@ -15,9 +15,11 @@ regularised incomplete beta function (continued fraction, Numerical Recipes' bet
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from statistics import NormalDist
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 LEVEL = 0.95
 Z_95 = NormalDist().inv_cdf(0.5 + LEVEL / 2)  # 1.959964...
@@ -83,7 +85,7 @@ def t_quantile(p: float, df: float) -> float:
     return 0.5 * (low + high)
 
 
-def mean_ci(values, level: float = LEVEL) -> tuple[float, float]:
+def mean_ci(values: ArrayLike, level: float = LEVEL) -> tuple[float, float]:
     """Student's t interval of the mean of `values` (NaNs dropped); (nan, nan) for fewer than 2."""
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
@@ -109,7 +111,10 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
 
 
 def bootstrap_mean_ci(
-    differences, seed, resamples: int = BOOTSTRAP_RESAMPLES, level: float = LEVEL
+    differences: ArrayLike,
+    seed: int | Sequence[int],
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    level: float = LEVEL,
 ) -> tuple[float, float]:
     """Percentile bootstrap interval of the mean of `differences` (NaNs dropped): `resamples`
     resamples with replacement from numpy's default_rng(seed); (nan, nan) when empty. One value

@@ -26,6 +26,7 @@ import io
 import json
 import math
 import re
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,9 +51,11 @@ from .tables import (
 )
 
 FAILED_STATUSES = (RunStatus.ERROR, RunStatus.CRASHED, RunStatus.TIMEOUT)
+# (folder A, folder B) pairs to compare.
+FolderPairs = Sequence[tuple[str | Path, str | Path]]
 
 
-def _e(text) -> str:
+def _e(text: object) -> str:
     return html.escape(str(text), quote=True)
 
 
@@ -78,7 +81,9 @@ class Sweep:
     notes: list[str] = field(default_factory=list)
 
 
-def _png(draw) -> bytes:
+def _png(draw: Callable[..., object]) -> bytes:
+    # draw(buffer) gets an io.BytesIO: the plot functions write to any binary file, though they
+    # are annotated for their public use, a file path (typing both takes overloads on each).
     buffer = io.BytesIO()
     draw(buffer)
     return buffer.getvalue()
@@ -198,7 +203,7 @@ details{margin:6px 0}pre{background:#fff;border:1px solid #d5dae3;padding:8px;ov
 
 
 class _Ids:
-    def __init__(self):
+    def __init__(self) -> None:
         self.count = 0
 
     def __call__(self, prefix: str) -> str:
@@ -301,7 +306,7 @@ def _trial_table_html(table: pd.DataFrame) -> str:
     return note + "".join(blocks)
 
 
-def _rerun_commands(sweep: Sweep, run) -> str:
+def _rerun_commands(sweep: Sweep, run: pd.Series) -> str:
     config = sweep.manifest.get("config_path") or f"configs/{sweep.name}.yaml"
     return (
         f"seater-bench run {config} --dt {run['dt_s']:g} --horizon {int(run['horizon'])} "
@@ -472,7 +477,7 @@ def _manifest_html(sweep: Sweep) -> str:
         return f'<p class="note">{_e(sweep.folder)}: no manifest.json</p>'
     rows, keys = [], []
 
-    def add(key, value):
+    def add(key: str, value: object) -> None:
         if isinstance(value, dict):
             for k, v in value.items():
                 add(f"{key}.{k}" if key else k, v)
@@ -556,7 +561,7 @@ def _slug(text: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "sweep"
 
 
-def _pairs(folders: list[Path], compare_pairs) -> list[tuple[int, int]]:
+def _pairs(folders: list[Path], compare_pairs: FolderPairs | None) -> list[tuple[int, int]]:
     """Indices (A, B) of the folders to compare: the given pairs, or both of exactly two folders."""
     if compare_pairs is None:
         return [(0, 1)] if len(folders) == 2 else []
@@ -572,7 +577,9 @@ def _pairs(folders: list[Path], compare_pairs) -> list[tuple[int, int]]:
     return pairs
 
 
-def build_report(results_folders, compare_seed: int = 0, compare_pairs=None) -> str:
+def build_report(
+    results_folders: Sequence[str | Path], compare_seed: int = 0, compare_pairs: FolderPairs | None = None
+) -> str:
     """The page as HTML text; see the module docstring. compare_pairs: (folder A, folder B) pairs
     to compare, each among results_folders; default: the two folders when there are exactly two."""
     from .. import __version__
@@ -650,7 +657,10 @@ def build_report(results_folders, compare_seed: int = 0, compare_pairs=None) -> 
 
 
 def write_report(
-    results_folders, output: str | Path, compare_seed: int = 0, compare_pairs=None
+    results_folders: Sequence[str | Path],
+    output: str | Path,
+    compare_seed: int = 0,
+    compare_pairs: FolderPairs | None = None,
 ) -> tuple[Path, int]:
     """Write the page to `output` (atomically); returns its path and size in bytes."""
     from ..store import atomic_write

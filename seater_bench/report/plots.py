@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import IO, TYPE_CHECKING, cast, overload
 
 import matplotlib
 
@@ -337,13 +337,17 @@ def plot_solve_times(store: ResultStore, runs: pd.DataFrame, path: str | Path, t
     return _save(fig, path)
 
 
-def _save(fig: Figure, path: str | Path) -> Path:
+@overload
+def _save(fig: Figure, path: str | Path) -> Path: ...
+@overload
+def _save(fig: Figure, path: IO[bytes]) -> IO[bytes]: ...
+def _save(fig: Figure, path: str | Path | IO[bytes]) -> Path | IO[bytes]:
     """Write the figure as PNG to a path, or to a binary file object (the HTML report renders
     plots to memory: io.BytesIO)."""
     if hasattr(path, "write"):
         fig.savefig(path, dpi=100, format="png")
         plt.close(fig)
-        return path
+        return cast("IO[bytes]", path)  # hasattr() does not narrow the union for mypy
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)

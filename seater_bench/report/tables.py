@@ -98,7 +98,7 @@ CI_HEADER = "95 % CI (t)"
 PASS_CI_HEADER = "pass rate 95 % CI (Wilson)"
 
 
-def ci_text(row, column: str, digits: int = 3) -> str:
+def ci_text(row: pd.Series, column: str, digits: int = 3) -> str:
     """'[low, high]' of a column's t interval; '—' where it is undefined (fewer than 2 runs).
     (A t interval of a non-negative metric can reach below 0 when the runs spread widely.)"""
     low, high = row.get(f"{column}_ci_low"), row.get(f"{column}_ci_high")
@@ -107,7 +107,7 @@ def ci_text(row, column: str, digits: int = 3) -> str:
     return f"[{low:.{digits}f}, {high:.{digits}f}]"
 
 
-def pass_ci_text(row) -> str:
+def pass_ci_text(row: pd.Series) -> str:
     low, high = row.get("pass_rate_ci_low"), row.get("pass_rate_ci_high")
     return "—" if low is None or pd.isna(low) else f"{low:.0%}–{high:.0%}"
 
