@@ -111,7 +111,7 @@ def software() -> dict:
     """Versions of seater-bench, its code hash, its git state and the solver stack."""
     from . import __version__
 
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in SOLVER_STACK:
         try:
             versions[name] = metadata.version(name)
