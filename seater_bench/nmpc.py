@@ -532,6 +532,7 @@ class GaussNewtonSQP(NMPCController):
         self._inputs = [np.zeros(n) for n in (n_w, p.shape[0], n_w, n_w, n_w, n_g)]
         self._outputs = [np.zeros(n) for n in (n_w, n_w, n_g, 1, 1, 1)]
         self._buffer, self._trigger = iteration.buffer()
+        # (ignore: numpy's stubs declare the buffer protocol, __buffer__, from Python 3.12 only)
         for index, array in enumerate(self._inputs):
             self._buffer.set_arg(index, memoryview(array))  # type: ignore[arg-type]
         for index, array in enumerate(self._outputs):
