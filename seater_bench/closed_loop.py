@@ -21,12 +21,14 @@ from __future__ import annotations
 import heapq
 import time
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 
 from .metrics import compute_metrics
 from .nmpc import Plan, Structure, get_controller, initial_guess, shifted
 from .plant import make_plant
+from .schema import Pose, Vehicle
 from .spec import RunSpec
 from .vehicle import wrap_angle
 
@@ -76,7 +78,7 @@ class RunResult:
     trajectory: Trajectory
 
 
-def within(measured: np.ndarray, pose, radius: float, heading_tol: float) -> bool:
+def within(measured: np.ndarray, pose: Pose, radius: float, heading_tol: float) -> bool:
     return (
         np.hypot(measured[0] - pose[0], measured[1] - pose[1]) <= radius
         and abs(wrap_angle(measured[2] - pose[2])) <= heading_tol
@@ -104,8 +106,31 @@ class RunTimeout(Exception):
     """A run took longer in wall-clock time than the limit it was given."""
 
 
+class OCPController(Protocol):
+    """What simulate drives: the NMPC controllers of nmpc.py, or a peer behind their interface
+    (benchmarks/peer_dompc.py). A peer that keeps its own warm start sets replayable = False."""
+
+    build_time_s: float
+
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan: ...
+
+
 def best_plan(
-    controller, measured, target, obstacles, spec: RunSpec, previous_plan, previous_duals=None
+    controller: OCPController,
+    measured: np.ndarray,
+    target: np.ndarray,
+    obstacles: np.ndarray,
+    spec: RunSpec,
+    previous_plan: np.ndarray | None,
+    previous_duals: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Plan:
     """Solve from every initial guess of the controller; keep the successful one of least cost.
 
@@ -133,8 +158,13 @@ def best_plan(
         solve_time_s=total_time,
         cpu_time_s=sum(p.cpu_time_s for p in plans),
         iterations=sum(p.iterations for p in plans),
-        phases=None if best.phases is None else tuple(np.sum([p.phases for p in plans], axis=0)),
+        phases=None if best.phases is None else _summed([p.phases for p in plans if p.phases]),
     )
+
+
+def _summed(phases: list[tuple[float, float, float]]) -> tuple[float, float, float]:
+    lin, qp, python = (sum(values) for values in zip(*phases))
+    return lin, qp, python
 
 
 @dataclass(order=True)
@@ -146,7 +176,7 @@ class _SlowStep:
     measured: np.ndarray = field(compare=False)
     target: np.ndarray = field(compare=False)
     previous_plan: np.ndarray | None = field(compare=False)
-    previous_duals: tuple | None = field(compare=False)
+    previous_duals: tuple[np.ndarray, np.ndarray] | None = field(compare=False)
 
 
 def keep_slowest(heap: list[_SlowStep], size: int, step: _SlowStep) -> None:
@@ -160,7 +190,7 @@ def keep_slowest(heap: list[_SlowStep], size: int, step: _SlowStep) -> None:
 
 
 def replay_slowest(
-    controller, heap: list[_SlowStep], obstacles, spec: RunSpec, repeats: int
+    controller: OCPController, heap: list[_SlowStep], obstacles: np.ndarray, spec: RunSpec, repeats: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Re-solve each kept step `repeats` times from the same inputs and warm start; per step the
     minimum wall time: what the step costs on this machine when no other program preempts it."""
@@ -177,7 +207,9 @@ def replay_slowest(
     return np.array([s.k for s in slow], dtype=int), np.array(minima, dtype=float)
 
 
-def simulate(spec: RunSpec, timeout_s: float | None = None, controller=None) -> RunResult:
+def simulate(
+    spec: RunSpec, timeout_s: float | None = None, controller: OCPController | None = None
+) -> RunResult:
     """Run one closed loop of `spec` to the goal or the time limit and compute its metrics.
 
     controller: any object with the NMPC controllers' `solve(measured, target, obstacles,
@@ -209,7 +241,9 @@ def simulate(spec: RunSpec, timeout_s: float | None = None, controller=None) -> 
     state = sample.true
     true_states, measured_states, odometry_states = [state.copy()], [], [sample.odometry.copy()]
     commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
-    cpu_times, phase_times, slowest = [], [], []
+    cpu_times: list[float] = []
+    phase_times: list[tuple[float, float, float]] = []
+    slowest: list[_SlowStep] = []
     replay_size = spec.thresholds.replay_steps if getattr(controller, "replayable", True) else 0
     previous_plan, previous_duals, reached, index = None, None, False, 0
 

@@ -45,6 +45,7 @@ def cpu_model() -> str | None:
 def machine_state() -> dict:
     """What may explain a sweep's timings: load (1, 5, 15 min), CPU, cores usable by this
     process, and cpu0's frequency governor (None where unreadable, e.g. in most containers)."""
+    usable: int | None
     try:
         usable = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):

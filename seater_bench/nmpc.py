@@ -37,7 +37,9 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -49,10 +51,10 @@ from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi, wrap_angle
 
 # IPOPT statuses that leave a plan we apply as it is.
 _ACCEPTED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-_QUIET_IPOPT = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
-_QUIET_FATROP = {"fatrop.print_level": -1, "print_time": False}
+_QUIET_IPOPT: dict[str, object] = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+_QUIET_FATROP: dict[str, object] = {"fatrop.print_level": -1, "print_time": False}
 # Quiet, non-raising options per QP plugin (merged under the scenario's solver_options).
-_QP_DEFAULTS = {
+_QP_DEFAULTS: dict[str, dict[str, object]] = {
     "qpoases": {"printLevel": "none"},
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
     "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6}},
@@ -103,32 +105,9 @@ class Plan:
     phases: tuple[float, float, float] | None = None
 
 
-def _stage_error(state, target):
+def _stage_error(state: ca.SX, target: ca.SX) -> ca.SX:
     error = state - target
     return ca.vertcat(error[0], error[1], wrap_angle_casadi(error[2]))
-
-
-def _single_shooting(structure: Structure):
-    """Decision vector, cost, constraints and parameter vector of the single-shooting NLP."""
-    n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
-    U = ca.SX.sym("U", CONTROL_DIM, n)
-    P = ca.SX.sym("P", 2 * STATE_DIM + 3 * n_obs)  # x0, target, (x, y, keep-out radius) per obstacle
-    x0, target = P[0:3], P[3:6]
-    obstacles = ca.reshape(P[6:], 3, n_obs)
-    Q, R = ca.diag(ca.DM(cfg.Q)), ca.diag(ca.DM(cfg.R))
-
-    state, cost, constraints = x0, 0, []
-    for k in range(n):
-        error = _stage_error(state, target)
-        cost += ca.mtimes([error.T, Q, error]) + ca.mtimes([U[:, k].T, R, U[:, k]])
-        state = euler_step(state, U[:, k], structure.dt_s, rate=rate_casadi)
-        for j in range(n_obs):
-            ox, oy, radius = obstacles[0, j], obstacles[1, j], obstacles[2, j]
-            constraints.append((state[0] - ox) ** 2 + (state[1] - oy) ** 2 - radius**2)
-    if cfg.terminal_Q is not None:
-        error = _stage_error(state, target)
-        cost += ca.mtimes([error.T, ca.diag(ca.DM(cfg.terminal_Q)), error])
-    return ca.reshape(U, -1, 1), cost, ca.vertcat(*constraints), P
 
 
 @dataclass
@@ -158,11 +137,11 @@ def _labels_to_shift(labels: list[tuple]) -> np.ndarray:
     )
 
 
-def _weights(cfg: Controller):
+def _weights(cfg: Controller) -> tuple[ca.DM, ca.DM]:
     return ca.DM(np.sqrt(cfg.Q)), ca.DM(np.sqrt(cfg.R))
 
 
-def _keep_outs(state, obstacles, n_obs: int) -> list:
+def _keep_outs(state: ca.SX, obstacles: ca.SX, n_obs: int) -> list[ca.SX]:
     return [
         (state[0] - obstacles[0, j]) ** 2 + (state[1] - obstacles[1, j]) ** 2 - obstacles[2, j] ** 2
         for j in range(n_obs)
@@ -170,16 +149,28 @@ def _keep_outs(state, obstacles, n_obs: int) -> list:
 
 
 def single_shooting_ocp(structure: Structure) -> OCP:
+    """The paper's NLP: controls are the decision vector; the states are rolled out once from the
+    measured state (eq. 3), giving the cost (eq. 5), its least-squares residual and the keep-outs."""
     n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
-    w, cost, g, P = _single_shooting(structure)
-    U = ca.reshape(w, CONTROL_DIM, n)
+    U = ca.SX.sym("U", CONTROL_DIM, n)
+    P = ca.SX.sym("P", 2 * STATE_DIM + 3 * n_obs)  # x0, target, (x, y, keep-out radius) per obstacle
+    x0, target = P[0:3], P[3:6]
+    obstacles = ca.reshape(P[6:], 3, n_obs)
+    Q, R = ca.diag(ca.DM(cfg.Q)), ca.diag(ca.DM(cfg.R))
     sqrt_q, sqrt_r = _weights(cfg)
-    state, residual = P[0:3], []
+
+    state, cost, constraints, residual = x0, 0, [], []
     for k in range(n):
-        residual += [sqrt_q * _stage_error(state, P[3:6]), sqrt_r * U[:, k]]
+        error = _stage_error(state, target)
+        cost += ca.mtimes([error.T, Q, error]) + ca.mtimes([U[:, k].T, R, U[:, k]])
+        residual += [sqrt_q * error, sqrt_r * U[:, k]]
         state = euler_step(state, U[:, k], structure.dt_s, rate=rate_casadi)
+        constraints += _keep_outs(state, obstacles, n_obs)
     if cfg.terminal_Q is not None:
-        residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * _stage_error(state, P[3:6]))
+        error = _stage_error(state, target)
+        cost += ca.mtimes([error.T, ca.diag(ca.DM(cfg.terminal_Q)), error])
+        residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * error)
+    w, g = ca.reshape(U, -1, 1), ca.vertcat(*constraints)
     w_labels = [("u", k, i) for k in range(n) for i in range(CONTROL_DIM)]
     g_labels = [("obs", k, j) for k in range(1, n + 1) for j in range(n_obs)]
     controls, measured = ca.SX.sym("u", CONTROL_DIM * n), ca.SX.sym("x0", STATE_DIM)
@@ -279,9 +270,9 @@ def transcribe(structure: Structure) -> OCP:
     return single_shooting_ocp(structure)
 
 
-def _nested(options) -> dict:
+def _nested(options: Sequence[tuple[str, object]]) -> dict[str, Any]:
     """solver_options pairs as a dict; a dotted key a.b goes to a nested dict {a: {b: value}}."""
-    result: dict = {}
+    result: dict[str, Any] = {}  # values, or {option: value} under a plugin name
     for key, value in options:
         head, _, rest = key.partition(".")
         if rest:
@@ -292,7 +283,7 @@ def _nested(options) -> dict:
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
+def _quiet_stdout() -> Iterator[None]:
     """Send C-level stdout to /dev/null: IPOPT prints option errors there whatever print_level."""
     sys.stdout.flush()
     saved = os.dup(1)
@@ -312,6 +303,7 @@ def _probe_solver(cfg: Controller, pairs: tuple) -> str | None:
     try:
         with _quiet_stdout():
             if cfg.solver == "sqp_gn":
+                assert cfg.qp_solver is not None  # the schema requires one for sqp_gn
                 options = {**_QP_DEFAULTS[cfg.qp_solver], **_nested(pairs)}
                 structure = {"h": ca.Sparsity.dense(1, 1), "a": ca.Sparsity(0, 1)}
                 ca.conic("probe", cfg.qp_solver, structure, options)(h=1.0, g=1.0)
@@ -355,7 +347,7 @@ class NMPCController:
         self._setup()
         self.build_time_s = time.perf_counter() - started
 
-    def _setup(self):
+    def _setup(self) -> None:
         raise NotImplementedError
 
     def bounds(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
@@ -378,7 +370,9 @@ class NMPCController:
             return controls
         return np.asarray(self.ocp.guess(controls, measured)).reshape(-1)
 
-    def _dual_guess(self, duals):
+    def _dual_guess(
+        self, duals: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray] | None:
         """The previous solution's multipliers shifted one stage, if dual warm start is on."""
         if duals is None or not self.structure.controller.warm_start_duals:
             return None
@@ -404,12 +398,12 @@ class NMPCController:
 class NLPController(NMPCController):
     """IPOPT or FATROP on the NLP of either transcription."""
 
-    def _setup(self):
+    def _setup(self) -> None:
         ocp, cfg = self.ocp, self.structure.controller
         nlp = {"x": ocp.w, "f": ocp.cost, "g": ocp.g, "p": ocp.p}
         own = {f"{cfg.solver}.{k}": v for k, v in cfg.solver_options}
         if cfg.solver == "fatrop":
-            options = {
+            options: dict[str, object] = {
                 **_QUIET_FATROP,
                 "structure_detection": "auto",
                 "equality": ocp.equality,
@@ -433,11 +427,21 @@ class NLPController(NMPCController):
         s = self.structure
         return f"{s.controller.transcription}_{s.controller.solver}_N{s.horizon}_obs{s.n_obstacles}"
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan:
         lower, upper = self.bounds(vehicle)
         guess = self._primal_guess(measured, initial_guess)
         params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
         if self._single:  # exactly the arguments of the paper's setup (kept bit-identical)
+            lbg: float | np.ndarray
+            ubg: float | np.ndarray
             lbg, ubg = 0.0, np.inf if self._n_constraints else 0.0
         else:
             lbg, ubg = self.ocp.lbg, self.ocp.ubg
@@ -470,7 +474,7 @@ class GaussNewtonSQP(NMPCController):
     is one CasADi Function, so an iteration is one call from Python. With jit the QP data function
     is generated as C, compiled and cached (see codegen)."""
 
-    def _setup(self):
+    def _setup(self) -> None:
         ocp, cfg = self.ocp, self.structure.controller
         w, p = ocp.w, ocp.p
         # Interpreted, the products J_r' J_r and J_r' r are cheapest as matrix operations of the
@@ -488,8 +492,10 @@ class GaussNewtonSQP(NMPCController):
         else:
             data = ca.Function("qp_data", [w, p], [ocp.residual, jac_r, ocp.g, jac_g])
         hessian_sparsity = ca.mtimes(jac_r.T, jac_r).sparsity() + ca.Sparsity.diag(w.shape[0])
+        assert cfg.qp_solver is not None  # the schema requires one for sqp_gn
         options = {**_QP_DEFAULTS[cfg.qp_solver], **_nested(cfg.solver_options), "error_on_fail": False}
         if cfg.qp_solver == "hpipm":
+            assert ocp.hpipm_structure is not None  # hpipm needs multiple shooting, which sets it
             options.update(ocp.hpipm_structure)
         qp = ca.conic("qp", cfg.qp_solver, {"h": hessian_sparsity, "a": jac_g.sparsity()}, options)
 
@@ -537,15 +543,26 @@ class GaussNewtonSQP(NMPCController):
         self._qp_step()
 
     @staticmethod
-    def _bind(function: ca.Function, inputs: list[np.ndarray], outputs: list[np.ndarray]):
+    def _bind(
+        function: ca.Function, inputs: list[np.ndarray], outputs: list[np.ndarray]
+    ) -> tuple[ca.FunctionBuffer, Callable[[], None]]:
         buffer, trigger = function.buffer()
+        # (ignore: numpy's stubs declare the buffer protocol, __buffer__, from Python 3.12 only)
         for index, array in enumerate(inputs):
-            buffer.set_arg(index, memoryview(array))
+            buffer.set_arg(index, memoryview(array))  # type: ignore[arg-type]
         for index, array in enumerate(outputs):
-            buffer.set_res(index, memoryview(array))
+            buffer.set_res(index, memoryview(array))  # type: ignore[arg-type]
         return buffer, trigger
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan:
         entered = time.perf_counter_ns()
         cfg = self.structure.controller
         w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs

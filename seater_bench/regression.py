@@ -33,7 +33,7 @@ from pydantic import ValidationError
 from .errors import SeaterBenchError
 from .metric_registry import EXACT_METRICS, GATED_METRICS
 from .report.text import markdown_table
-from .schema import RegressionTolerances
+from .schema import RegressionTolerances, Tolerance
 from .status import RunStatus
 from .store import ResultStore, atomic_write, read_runs_csv
 
@@ -89,7 +89,7 @@ def checked_runs(frame: pd.DataFrame, path: Path) -> pd.DataFrame:
     per case_id, a known status in every row, numbers in the metric columns of ok rows. Raises
     SeaterBenchError naming the file, the row (1-based, header = row 1) and the column."""
 
-    def row_of(index) -> int:
+    def row_of(index: int) -> int:
         return int(index) + 2  # the header is the file's first row
 
     for column in ("case_id", "run_id", "status"):
@@ -154,7 +154,7 @@ def load_tolerances(store: ResultStore, override: Path) -> RegressionTolerances:
         raise SeaterBenchError(f"{override}: {where}: {error['msg']}") from None
 
 
-def _moved(current: float, baseline: float, tolerance) -> bool:
+def _moved(current: float, baseline: float, tolerance: Tolerance) -> bool:
     if pd.isna(current) and pd.isna(baseline):
         return False
     if pd.isna(current) or pd.isna(baseline):
@@ -164,20 +164,22 @@ def _moved(current: float, baseline: float, tolerance) -> bool:
     return abs(current - baseline) > tolerance.abs + tolerance.rel * abs(baseline)
 
 
-def _cell(row) -> str:
+def _cell(row: pd.Series) -> str:
     dt, horizon, target, seed = row["dt_s"], int(row["horizon"]), int(row["target_index"]), int(row["seed"])
     return f"dt {dt:g} N {horizon} target {target} seed {seed}"
 
 
-def _reasons(text) -> set[str]:
+def _reasons(text: object) -> set[str]:
     return {r for r in str(text if not pd.isna(text) else "").split(";") if r}
 
 
-def _as_bool(value) -> bool:
+def _as_bool(value: object) -> bool:
     return str(value).strip().lower() in ("true", "1", "1.0")
 
 
-def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[str, list[str]]:
+def compare_run(
+    current: pd.Series, baseline: pd.Series, tolerances: RegressionTolerances
+) -> tuple[str, list[str]]:
     """Outcome of one run against its baseline and the list of what moved."""
     if current["status"] != RunStatus.OK:
         if baseline["status"] == RunStatus.OK:
@@ -185,7 +187,8 @@ def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[st
         return UNCHANGED, []
     if baseline["status"] != RunStatus.OK:
         return IMPROVED, [f"status {baseline['status']} -> ok"]
-    worse, better = [], []
+    worse: list[str] = []
+    better: list[str] = []
     for metric, direction in DIRECTIONS.items():
         now, then = float(current[metric]), float(baseline[metric])
         if _moved(now, then, getattr(tolerances, metric)):

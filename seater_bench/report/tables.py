@@ -15,6 +15,7 @@ minimum of its trials), and the ratio of our average to the paper's.
 from __future__ import annotations
 
 from collections import Counter
+from pathlib import Path
 
 import pandas as pd
 
@@ -27,10 +28,19 @@ from .text import latex_table, markdown_table
 
 CELL_PASS_RATE = 0.5
 
+
+def _in_paper(name: str) -> tuple[str, str]:
+    """(its column in the shipped paper CSVs, the paper's label) of a metric the paper reports."""
+    metric = BY_NAME[name]
+    if metric.paper_key is None or metric.paper_column is None:
+        raise ValueError(f"the paper reports no metric {name}")
+    return metric.paper_key, metric.paper_column
+
+
 # The paper's columns of Tables 1-2: column of the paper's CSV -> (its label, the run metric we
 # report under it), from the metric registry.
 PAPER_COLUMNS = {
-    BY_NAME[name].paper_key: (BY_NAME[name].paper_column, name)
+    _in_paper(name)[0]: (_in_paper(name)[1], name)
     for name in ("wall_time_s", "solve_time_max_s", "position_error_m", "rotation_error_rad")
 }
 
@@ -80,7 +90,7 @@ def cell_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFra
 # --- rendering --------------------------------------------------------------------------------
 
 
-def _number(value, digits=3) -> str:
+def _number(value: float, digits: int = 3) -> str:
     return "—" if pd.isna(value) else f"{value:.{digits}f}"
 
 
@@ -88,7 +98,7 @@ CI_HEADER = "95 % CI (t)"
 PASS_CI_HEADER = "pass rate 95 % CI (Wilson)"
 
 
-def ci_text(row, column: str, digits: int = 3) -> str:
+def ci_text(row: pd.Series, column: str, digits: int = 3) -> str:
     """'[low, high]' of a column's t interval; '—' where it is undefined (fewer than 2 runs).
     (A t interval of a non-negative metric can reach below 0 when the runs spread widely.)"""
     low, high = row.get(f"{column}_ci_low"), row.get(f"{column}_ci_high")
@@ -97,7 +107,7 @@ def ci_text(row, column: str, digits: int = 3) -> str:
     return f"[{low:.{digits}f}, {high:.{digits}f}]"
 
 
-def pass_ci_text(row) -> str:
+def pass_ci_text(row: pd.Series) -> str:
     low, high = row.get("pass_rate_ci_low"), row.get("pass_rate_ci_high")
     return "—" if low is None or pd.isna(low) else f"{low:.0%}–{high:.0%}"
 
@@ -164,7 +174,7 @@ def render(table: pd.DataFrame, fmt: str) -> str:
 
 # The paper's columns of Tables 3-4 and the run metric under each (see docs/metrics.md).
 TRIAL_COLUMNS = {
-    name: BY_NAME[name].paper_column
+    name: _in_paper(name)[1]
     for name in (
         "position_error_m",
         "rotation_error_rad",
@@ -319,7 +329,7 @@ def trial_latex(table: pd.DataFrame) -> str:
     return "\n\n".join(blocks) + "\n"
 
 
-def sweep_table(results, fmt: str = "md", paper: int | None = None) -> str:
+def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) -> str:
     """The table of a sweep's results folder as text ('md', 'csv' or 'tex'): per (dt, N) cell
     (Tables 1-2) or per trial for waypoint runs (Tables 3-4), with the paper's numbers beside ours
     for `paper` (default: the scenario's paper_table, if it is a table of the same kind)."""
