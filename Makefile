@@ -8,7 +8,7 @@ SB := $(BIN)/seater-bench
 WORKERS ?= 2
 EXTRAS := dev,physics,dask,peers
 
-.PHONY: venv test test-fast lint lock docs reproduce-tables regress regress-baseline bench clean
+.PHONY: venv test test-fast lint typecheck lock docs reproduce-tables regress regress-baseline bench clean
 
 venv: $(STAMP)
 
@@ -37,6 +37,10 @@ test-fast: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check seater_bench tests benchmarks docs/*.py
 	$(BIN)/ruff format --check seater_bench tests benchmarks docs/*.py
+
+# Static types (mypy, configured in pyproject.toml): every function of seater_bench is annotated.
+typecheck: $(STAMP)
+	$(BIN)/mypy seater_bench
 
 # docs/scenario-reference.md from the schema (a test fails when it is stale).
 docs: $(STAMP)
@@ -91,3 +95,10 @@ browser-deps:
 .PHONY: bench-scaling
 bench-scaling: $(STAMP)
 	$(BIN)/python benchmarks/scaling.py --output results/scaling.md
+
+# --- timing (issue 12) ---
+# CI smoke test of `make bench`: one cell, two variants and the do-mpc peer, one round (< 60 s);
+# keeps the benchmark working when the plant or controller interface changes.
+.PHONY: bench-smoke
+bench-smoke: $(STAMP)
+	$(BIN)/python benchmarks/bench.py --smoke --output $(or $(TMPDIR),/tmp)/seater-bench-smoke.md

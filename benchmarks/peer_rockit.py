@@ -31,7 +31,12 @@ def version() -> str:
 
 
 class RockitController:
-    """A rockit OCP for one spec (target and obstacles fixed, the measured pose a parameter)."""
+    """A rockit OCP for one spec (target and obstacles fixed, the measured pose a parameter).
+
+    It keeps its own warm start (the previous solution), so it cannot be re-solved from a past
+    step's: replayable = False, as the do-mpc peer."""
+
+    replayable = False
 
     def __init__(self, spec, solver: str = "fatrop"):
         with warnings.catch_warnings():
@@ -81,13 +86,14 @@ class RockitController:
         ocp.set_value(self._measured, np.asarray(measured, float))
         if self._first:
             ocp.set_initial(self._pose, np.asarray(measured, float))
-        started = time.perf_counter()
+        cpu_started, started = time.thread_time_ns(), time.perf_counter()
         try:
             solution = ocp.solve()
             success, status = True, "Solve_Succeeded"
         except RuntimeError as exc:  # rockit raises when the solver reports failure
             solution, success, status = ocp.non_converged_solution, False, str(exc).splitlines()[-1][:80]
         elapsed = time.perf_counter() - started
+        cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         _, controls = solution.sample(self._u, grid="control")
         controls = np.asarray(controls, float).reshape(-1, 2)[: self.horizon]
         # Warm start of the next solve: this solution (rockit does not shift it).
@@ -96,4 +102,5 @@ class RockitController:
         self._first = False
         stats = solution.stats
         iterations = int(stats.get("iter_count", stats.get("iterations", {}).get("iter", -1)) or -1)
-        return Plan(controls, float(solution.value(ocp.objective)), success, status, iterations, elapsed)
+        cost = float(solution.value(ocp.objective))
+        return Plan(controls, cost, success, status, iterations, elapsed, cpu_time_s=cpu)

@@ -14,6 +14,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -42,7 +43,7 @@ def _compiler() -> str:
 
 
 def compiled_library(
-    name: str, generate, link_flags: tuple[str, ...] = (), key: str | None = None
+    name: str, generate: Callable[[Path], Path], link_flags: tuple[str, ...] = (), key: str | None = None
 ) -> tuple[Path, bool]:
     """The shared library of generated code; `generate(folder)` writes `<name>.c` into folder.
     link_flags: extra compiler arguments (include and library paths, libraries).

@@ -26,7 +26,8 @@ class Metric:
     # The paper's column label and the column of the shipped paper_data CSV, where it has one.
     paper_column: str | None = None
     paper_key: str | None = None
-    # Depends on wall-clock time: varies between identical runs (never gated by value).
+    # Depends on measured (wall-clock or CPU) time: varies between identical runs; gated by value
+    # only where it is a ratio to a reference timed in the same job (solve_time_ratio).
     timing: bool = False
 
 
@@ -91,6 +92,32 @@ METRICS: tuple[Metric, ...] = (
     Metric("solve_time_median_s", "s", "median solve time (wall clock)", timing=True),
     Metric("solve_time_p95_s", "s", "95th percentile of the solve times (wall clock)", timing=True),
     Metric("solver_build_time_s", "s", "time to build the solver, if this run built it", timing=True),
+    # --- timing (issue 12; docs/timing.md) ---
+    Metric("solve_cpu_time_max_s", "s", "slowest solve (this thread's CPU time)", timing=True),
+    Metric("solve_cpu_time_median_s", "s", "median solve time (thread CPU time)", timing=True),
+    Metric("solve_cpu_time_p95_s", "s", "95th percentile of the solve times (thread CPU time)", timing=True),
+    Metric(
+        "solve_time_replay_max_s",
+        "s",
+        "slowest solve with the K slowest steps' times replaced by their replayed minimum",
+        timing=True,
+    ),
+    Metric("real_time_max_s", "s", "the max solve time the real-time rule tested", timing=True),
+    Metric("real_time_clock", "", "the clock the real-time rule used: wall, cpu or replay"),
+    Metric("deadline_misses_wall", "", "steps whose wall solve time was >= fraction * dt", timing=True),
+    Metric("deadline_misses_cpu", "", "steps whose CPU solve time was >= fraction * dt", timing=True),
+    Metric("sqp_linearise_time_total_s", "s", "sqp_gn: wall time in linearisation (QP data)", timing=True),
+    Metric("sqp_qp_time_total_s", "s", "sqp_gn: wall time in the QP solves", timing=True),
+    Metric("sqp_python_time_total_s", "s", "sqp_gn: wall time in Python around them in solve()", timing=True),
+    Metric(
+        "solve_time_ratio",
+        "",
+        "solve_cpu_time_p95_s / the minimum CPU time of a fixed reference NLP solved at the start of "
+        "the same job; gated loosely: a 2x slower controller doubles it, a slower machine does not",
+        SMALLER_IS_BETTER,
+        (0.0, 0.6),
+        timing=True,
+    ),
     Metric(
         "max_trajectory_error_m",
         "m",

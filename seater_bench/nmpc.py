@@ -37,7 +37,9 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -49,10 +51,10 @@ from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi, wrap_angle
 
 # IPOPT statuses that leave a plan we apply as it is.
 _ACCEPTED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-_QUIET_IPOPT = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
-_QUIET_FATROP = {"fatrop.print_level": -1, "print_time": False}
+_QUIET_IPOPT: dict[str, object] = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+_QUIET_FATROP: dict[str, object] = {"fatrop.print_level": -1, "print_time": False}
 # Quiet, non-raising options per QP plugin (merged under the scenario's solver_options).
-_QP_DEFAULTS = {
+_QP_DEFAULTS: dict[str, dict[str, object]] = {
     "qpoases": {"printLevel": "none"},
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
     "osqp": {"osqp": {"verbose": False, "eps_abs": 1e-6, "eps_rel": 1e-6}},
@@ -95,9 +97,15 @@ class Plan:
     # Multipliers (of the bounds on w, of the constraints g) of this solution, in the NLP's own
     # layout: what the next step's dual warm start starts from. None if the solver gives none.
     duals: tuple[np.ndarray, np.ndarray] | None = None
+    # This thread's CPU time over the same solver call (time.thread_time_ns): what preemption by
+    # other programs does not inflate. NaN from a controller that does not measure it.
+    cpu_time_s: float = math.nan
+    # sqp_gn only: wall seconds in linearisation (QP data), in the QP solves, and in Python
+    # around them within solve() (guess, copies, convergence tests). None for other solvers.
+    phases: tuple[float, float, float] | None = None
 
 
-def _stage_error(state, target):
+def _stage_error(state: ca.SX, target: ca.SX) -> ca.SX:
     error = state - target
     return ca.vertcat(error[0], error[1], wrap_angle_casadi(error[2]))
 
@@ -129,11 +137,11 @@ def _labels_to_shift(labels: list[tuple]) -> np.ndarray:
     )
 
 
-def _weights(cfg: Controller):
+def _weights(cfg: Controller) -> tuple[ca.DM, ca.DM]:
     return ca.DM(np.sqrt(cfg.Q)), ca.DM(np.sqrt(cfg.R))
 
 
-def _keep_outs(state, obstacles, n_obs: int) -> list:
+def _keep_outs(state: ca.SX, obstacles: ca.SX, n_obs: int) -> list[ca.SX]:
     return [
         (state[0] - obstacles[0, j]) ** 2 + (state[1] - obstacles[1, j]) ** 2 - obstacles[2, j] ** 2
         for j in range(n_obs)
@@ -269,9 +277,9 @@ def transcribe(structure: Structure) -> OCP:
     return single_shooting_ocp(structure)
 
 
-def _nested(options) -> dict:
+def _nested(options: Sequence[tuple[str, object]]) -> dict[str, Any]:
     """solver_options pairs as a dict; a dotted key a.b goes to a nested dict {a: {b: value}}."""
-    result: dict = {}
+    result: dict[str, Any] = {}  # values, or {option: value} under a plugin name
     for key, value in options:
         head, _, rest = key.partition(".")
         if rest:
@@ -282,7 +290,7 @@ def _nested(options) -> dict:
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
+def _quiet_stdout() -> Iterator[None]:
     """Send C-level stdout to /dev/null: IPOPT prints option errors there whatever print_level."""
     sys.stdout.flush()
     saved = os.dup(1)
@@ -302,6 +310,7 @@ def _probe_solver(cfg: Controller, pairs: tuple) -> str | None:
     try:
         with _quiet_stdout():
             if cfg.solver == "sqp_gn":
+                assert cfg.qp_solver is not None  # the schema requires one for sqp_gn
                 options = {**_QP_DEFAULTS[cfg.qp_solver], **_nested(pairs)}
                 structure = {"h": ca.Sparsity.dense(1, 1), "a": ca.Sparsity(0, 1)}
                 ca.conic("probe", cfg.qp_solver, structure, options)(h=1.0, g=1.0)
@@ -348,7 +357,7 @@ class NMPCController:
     def _transcribe(self) -> OCP:
         return transcribe(self.structure)
 
-    def _setup(self):
+    def _setup(self) -> None:
         raise NotImplementedError
 
     def bounds(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
@@ -384,7 +393,9 @@ class NMPCController:
         else:
             lam_w_in[:], lam_g_in[:] = dual_guess
 
-    def _dual_guess(self, duals):
+    def _dual_guess(
+        self, duals: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray] | None:
         """The previous solution's multipliers shifted one stage, if dual warm start is on."""
         if duals is None or not self.structure.controller.warm_start_duals:
             return None
@@ -410,12 +421,12 @@ class NMPCController:
 class NLPController(NMPCController):
     """IPOPT or FATROP on the NLP of either transcription."""
 
-    def _setup(self):
+    def _setup(self) -> None:
         ocp, cfg = self.ocp, self.structure.controller
         nlp = {"x": ocp.w, "f": ocp.cost, "g": ocp.g, "p": ocp.p}
         own = {f"{cfg.solver}.{k}": v for k, v in cfg.solver_options}
         if cfg.solver == "fatrop":
-            options = {
+            options: dict[str, object] = {
                 **_QUIET_FATROP,
                 "structure_detection": "auto",
                 "equality": ocp.equality,
@@ -439,11 +450,21 @@ class NLPController(NMPCController):
         s = self.structure
         return f"{s.controller.transcription}_{s.controller.solver}_N{s.horizon}_obs{s.n_obstacles}"
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan:
         lower, upper = self.bounds(vehicle)
         guess = self._primal_guess(measured, initial_guess)
         params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
         if self._single:  # exactly the arguments of the paper's setup (kept bit-identical)
+            lbg: float | np.ndarray
+            ubg: float | np.ndarray
             lbg, ubg = 0.0, np.inf if self._n_constraints else 0.0
         else:
             lbg, ubg = self.ocp.lbg, self.ocp.ubg
@@ -451,9 +472,10 @@ class NLPController(NMPCController):
         dual_guess = self._dual_guess(duals)
         if dual_guess is not None:
             extra = {"lam_x0": dual_guess[0], "lam_g0": dual_guess[1]}
-        started = time.perf_counter()
+        cpu_started, started = time.thread_time_ns(), time.perf_counter()
         solution = self._solver(x0=guess, p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg, **extra)
         elapsed = time.perf_counter() - started
+        cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         stats = self._solver.stats()
         status = str(stats["return_status"])
         success = (
@@ -463,7 +485,7 @@ class NLPController(NMPCController):
         controls = w[self.ocp.control_index]
         duals_out = (np.asarray(solution["lam_x"]).reshape(-1), np.asarray(solution["lam_g"]).reshape(-1))
         iterations = int(stats.get("iter_count", -1))
-        return Plan(controls, float(solution["f"]), success, status, iterations, elapsed, duals_out)
+        return Plan(controls, float(solution["f"]), success, status, iterations, elapsed, duals_out, cpu)
 
 
 class GaussNewtonSQP(NMPCController):
@@ -475,7 +497,7 @@ class GaussNewtonSQP(NMPCController):
     is one CasADi Function, so an iteration is one call from Python. With jit the QP data function
     is generated as C, compiled and cached (see codegen)."""
 
-    def _setup(self):
+    def _setup(self) -> None:
         ocp, cfg = self.ocp, self.structure.controller
         w, p = ocp.w, ocp.p
         # Interpreted, the products J_r' J_r and J_r' r are cheapest as matrix operations of the
@@ -493,8 +515,10 @@ class GaussNewtonSQP(NMPCController):
         else:
             data = ca.Function("qp_data", [w, p], [ocp.residual, jac_r, ocp.g, jac_g])
         hessian_sparsity = ca.mtimes(jac_r.T, jac_r).sparsity() + ca.Sparsity.diag(w.shape[0])
+        assert cfg.qp_solver is not None  # the schema requires one for sqp_gn
         options = {**_QP_DEFAULTS[cfg.qp_solver], **_nested(cfg.solver_options), "error_on_fail": False}
         if cfg.qp_solver == "hpipm":
+            assert ocp.hpipm_structure is not None  # hpipm needs multiple shooting, which sets it
             options.update(ocp.hpipm_structure)
         qp = ca.conic("qp", cfg.qp_solver, {"h": hessian_sparsity, "a": jac_g.sparsity()}, options)
 
@@ -503,66 +527,95 @@ class GaussNewtonSQP(NMPCController):
         LBW, UBW = ca.MX.sym("lbw", n_w), ca.MX.sym("ubw", n_w)
         LAM_W, LAM_G = ca.MX.sym("lam_w", n_w), ca.MX.sym("lam_g", n_g)
         if cfg.jit:
-            h, q, f, g, a = data(W, Pm)
+            lin_out = data(W, Pm)
         else:
             r, jr, g, a = data(W, Pm)
             h = 2 * ca.mtimes(jr.T, jr) + _GN_REGULARISATION * ca.MX.eye(n_w)
-            q, f = 2 * ca.mtimes(jr.T, r), ca.sumsqr(r)
-        lba, uba = ca.DM(ocp.lbg) - g, ca.DM(ocp.ubg) - g
-        sol = qp(h=h, g=q, a=a, lba=lba, uba=uba, lbx=LBW - W, ubx=UBW - W, lam_x0=LAM_W, lam_a0=LAM_G)
+            lin_out = [h, 2 * ca.mtimes(jr.T, r), ca.sumsqr(r), g, a]
+        # An iteration is two calls, so its phases can be timed apart (as acados' time_lin and
+        # time_qp): linearisation (QP data at w) and the QP with the new iterate. The QP data
+        # pass between them through numpy buffers unchanged, so the arithmetic is the same.
+        linearise = ca.Function("sqp_gn_linearise", [W, Pm], lin_out)
+        H, Q, F, G, A = (ca.MX.sym(name, linearise.sparsity_out(i)) for i, name in enumerate("hqfga"))
+        lba, uba = ca.DM(ocp.lbg) - G, ca.DM(ocp.ubg) - G
+        sol = qp(h=H, g=Q, a=A, lba=lba, uba=uba, lbx=LBW - W, ubx=UBW - W, lam_x0=LAM_W, lam_a0=LAM_G)
         step = sol["x"]
-        ax = ca.mtimes(a, step)
+        ax = ca.mtimes(A, step)
         violation = ca.mmax(
             ca.vertcat(0, lba - ax, ax - uba, (LBW - W) - step, step - (UBW - W))
             if n_g
             else ca.vertcat(0, (LBW - W) - step, step - (UBW - W))
         )
-        iteration = ca.Function(
-            "sqp_gn_iteration",
-            [W, Pm, LBW, UBW, LAM_W, LAM_G],
-            [W + step, sol["lam_x"], sol["lam_a"], f + sol["cost"], ca.norm_inf(step), violation],
+        qp_step = ca.Function(
+            "sqp_gn_qp_step",
+            [W, LBW, UBW, LAM_W, LAM_G, H, Q, F, G, A],
+            [W + step, sol["lam_x"], sol["lam_a"], F + sol["cost"], ca.norm_inf(step), violation],
         )
-        # Called through a buffer: numpy arrays bound once to its inputs and outputs, so a call
+        # Called through buffers: numpy arrays bound once to their inputs and outputs, so a call
         # converts nothing (a plain call spends ~40 us per call on argument conversion).
         self._inputs = [np.zeros(n) for n in (n_w, p.shape[0], n_w, n_w, n_w, n_g)]
         self._outputs = [np.zeros(n) for n in (n_w, n_w, n_g, 1, 1, 1)]
-        self._buffer, self._trigger = iteration.buffer()
-        for index, array in enumerate(self._inputs):
-            self._buffer.set_arg(index, memoryview(array))
-        for index, array in enumerate(self._outputs):
-            self._buffer.set_res(index, memoryview(array))
-        self._iteration = iteration
+        self._qp_data = [np.zeros(linearise.nnz_out(i)) for i in range(5)]
+        w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = self._inputs
+        self._lin_buffer, self._linearise = self._bind(linearise, [w_in, p_in], self._qp_data)
+        qp_args = [w_in, lbw_in, ubw_in, lam_w_in, lam_g_in, *self._qp_data]
+        self._qp_buffer, self._qp_step = self._bind(qp_step, qp_args, self._outputs)
         self._n_g = n_g
-        self._trigger()  # first call allocates the QP solver's memory: charged to the build
+        # First calls allocate the QP solver's memory: charged to the build.
+        self._linearise()
+        self._qp_step()
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+    @staticmethod
+    def _bind(
+        function: ca.Function, inputs: list[np.ndarray], outputs: list[np.ndarray]
+    ) -> tuple[ca.FunctionBuffer, Callable[[], None]]:
+        buffer, trigger = function.buffer()
+        # (ignore: numpy's stubs declare the buffer protocol, __buffer__, from Python 3.12 only)
+        for index, array in enumerate(inputs):
+            buffer.set_arg(index, memoryview(array))  # type: ignore[arg-type]
+        for index, array in enumerate(outputs):
+            buffer.set_res(index, memoryview(array))  # type: ignore[arg-type]
+        return buffer, trigger
+
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan:
+        entered = time.perf_counter_ns()
         cfg = self.structure.controller
         w_in, lam_w_in, lam_g_in = self._inputs[0], self._inputs[4], self._inputs[5]
         w_out, lam_w_out, lam_g_out, cost, step, violation = self._outputs
         self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
-        iterations, success = 0, True
-        started = time.perf_counter()
+        iterations, success, lin_ns, qp_ns = 0, True, 0, 0
+        linearise, qp_step, clock = self._linearise, self._qp_step, time.perf_counter_ns
+        cpu_started, started = time.thread_time_ns(), clock()
         for iterations in range(1, cfg.sqp_max_iter + 1):
-            self._trigger()
+            t0 = clock()
+            linearise()
+            t1 = clock()
+            qp_step()
+            lin_ns, qp_ns = lin_ns + (t1 - t0), qp_ns + (clock() - t1)
             if not violation[0] <= _QP_FEASIBILITY_TOL:  # also catches NaN
                 success = False
                 break
             if step[0] < cfg.sqp_tol or iterations == cfg.sqp_max_iter:
                 break
             w_in[:], lam_w_in[:], lam_g_in[:] = w_out, lam_w_out, lam_g_out
-        elapsed = time.perf_counter() - started
+        finished = clock()
+        cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         success = success and math.isfinite(w_out.sum())
         status = "QP_Succeeded" if success else "QP_Failed"
         controls = w_out[self.ocp.control_index]
-        return Plan(
-            controls,
-            float(cost[0]),
-            success,
-            status,
-            iterations,
-            elapsed,
-            (lam_w_out.copy(), lam_g_out.copy()),
-        )
+        duals_out = (lam_w_out.copy(), lam_g_out.copy())
+        python_ns = time.perf_counter_ns() - entered - lin_ns - qp_ns
+        phases = (lin_ns * 1e-9, qp_ns * 1e-9, python_ns * 1e-9)
+        elapsed = (finished - started) * 1e-9
+        return Plan(controls, float(cost[0]), success, status, iterations, elapsed, duals_out, cpu, phases)
 
 
 def build_controller(structure: Structure) -> NMPCController:

@@ -11,8 +11,12 @@ Per matched run:
   abs + rel * |baseline|; a move in the worse direction is a regression, in the better one an
   improvement;
 - `reached` and the verdict `passed` are compared exactly; pass -> fail is always a regression;
-- timing is never compared with numbers from another machine: it enters only through the
-  verdict's real-time rule (max solve time < dt, measured in this job);
+- timing is never compared with numbers from another machine: it enters through the verdict's
+  real-time rule (max solve time < dt on thresholds.real_time_clock, measured in this job) and
+  through solve_time_ratio, the run's real-time max divided by a fixed reference NLP timed in the
+  same job (machine.reference_solve): a 2x slower controller doubles it, a 2x slower machine
+  does not move it (compared with RegressionTolerances.solve_time_ratio; skipped, with a note,
+  where either side has no ratio);
 - a run that is no longer 'ok' (error, crashed, timeout) is a regression.
 """
 
@@ -29,12 +33,14 @@ from pydantic import ValidationError
 from .errors import SeaterBenchError
 from .metric_registry import EXACT_METRICS, GATED_METRICS
 from .report.text import markdown_table
-from .schema import RegressionTolerances
+from .schema import RegressionTolerances, Tolerance
 from .status import RunStatus
 from .store import ResultStore, atomic_write, read_runs_csv
 
 # Metric -> +1 if larger is better, -1 if smaller is better (compared within a tolerance).
-DIRECTIONS = {metric.name: metric.direction for metric in GATED_METRICS}
+DIRECTIONS = {metric.name: metric.direction for metric in GATED_METRICS if not metric.timing}
+# Measured (solve_time_ratio), so compared only where both sides measured it (module docstring).
+RATIOS = {metric.name: metric.direction for metric in GATED_METRICS if metric.timing}
 EXACT = {name: +1 for name in EXACT_METRICS}  # booleans: True is better
 BASELINE_COLUMNS = [
     "case_id",
@@ -48,6 +54,7 @@ BASELINE_COLUMNS = [
     "fail_reasons",
     *EXACT,
     *DIRECTIONS,
+    *RATIOS,
 ]
 
 REGRESSED, IMPROVED, UNCHANGED, NOT_COMPARABLE = "regressed", "improved", "unchanged", "not comparable"
@@ -82,7 +89,7 @@ def checked_runs(frame: pd.DataFrame, path: Path) -> pd.DataFrame:
     per case_id, a known status in every row, numbers in the metric columns of ok rows. Raises
     SeaterBenchError naming the file, the row (1-based, header = row 1) and the column."""
 
-    def row_of(index) -> int:
+    def row_of(index: int) -> int:
         return int(index) + 2  # the header is the file's first row
 
     for column in ("case_id", "run_id", "status"):
@@ -147,7 +154,7 @@ def load_tolerances(store: ResultStore, override: Path) -> RegressionTolerances:
         raise SeaterBenchError(f"{override}: {where}: {error['msg']}") from None
 
 
-def _moved(current: float, baseline: float, tolerance) -> bool:
+def _moved(current: float, baseline: float, tolerance: Tolerance) -> bool:
     if pd.isna(current) and pd.isna(baseline):
         return False
     if pd.isna(current) or pd.isna(baseline):
@@ -157,20 +164,22 @@ def _moved(current: float, baseline: float, tolerance) -> bool:
     return abs(current - baseline) > tolerance.abs + tolerance.rel * abs(baseline)
 
 
-def _cell(row) -> str:
+def _cell(row: pd.Series) -> str:
     dt, horizon, target, seed = row["dt_s"], int(row["horizon"]), int(row["target_index"]), int(row["seed"])
     return f"dt {dt:g} N {horizon} target {target} seed {seed}"
 
 
-def _reasons(text) -> set[str]:
+def _reasons(text: object) -> set[str]:
     return {r for r in str(text if not pd.isna(text) else "").split(";") if r}
 
 
-def _as_bool(value) -> bool:
+def _as_bool(value: object) -> bool:
     return str(value).strip().lower() in ("true", "1", "1.0")
 
 
-def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[str, list[str]]:
+def compare_run(
+    current: pd.Series, baseline: pd.Series, tolerances: RegressionTolerances
+) -> tuple[str, list[str]]:
     """Outcome of one run against its baseline and the list of what moved."""
     if current["status"] != RunStatus.OK:
         if baseline["status"] == RunStatus.OK:
@@ -178,11 +187,19 @@ def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[st
         return UNCHANGED, []
     if baseline["status"] != RunStatus.OK:
         return IMPROVED, [f"status {baseline['status']} -> ok"]
-    worse, better = [], []
+    worse: list[str] = []
+    better: list[str] = []
     for metric, direction in DIRECTIONS.items():
         now, then = float(current[metric]), float(baseline[metric])
         if _moved(now, then, getattr(tolerances, metric)):
             (better if (now - then) * direction > 0 else worse).append(f"{metric} {then:.6g} -> {now:.6g}")
+    notes = []
+    for metric, direction in RATIOS.items():
+        now, then = float(current.get(metric, math.nan)), float(baseline.get(metric, math.nan))
+        if not (math.isfinite(now) and math.isfinite(then)):
+            notes.append(f"{metric} not compared (not measured)")
+        elif _moved(now, then, getattr(tolerances, metric)):
+            (better if (now - then) * direction > 0 else worse).append(f"{metric} {then:.3g} -> {now:.3g}")
     for metric in EXACT:
         now, then = _as_bool(current[metric]), _as_bool(baseline[metric])
         if now != then:
@@ -191,8 +208,8 @@ def compare_run(current, baseline, tolerances: RegressionTolerances) -> tuple[st
     if new_reasons:
         worse.append("newly fails " + ", ".join(sorted(new_reasons)))
     if worse:
-        return REGRESSED, worse + better
-    return (IMPROVED, better) if better else (UNCHANGED, [])
+        return REGRESSED, worse + better + notes
+    return (IMPROVED, better + notes) if better else (UNCHANGED, notes)
 
 
 def compare(current: pd.DataFrame, baseline: pd.DataFrame, tolerances: RegressionTolerances) -> Comparison:

@@ -144,7 +144,7 @@ class CompiledRTI(NMPCController):
         self._pointers = [a.ctypes.data for a in self._inputs + self._outputs]
         self._call = library.rti_solve
         library.rti_closed_loop.restype = ctypes.c_int
-        library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 24
+        library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 27
         self._closed_loop = library.rti_closed_loop
         self._shifts = tuple(np.ascontiguousarray(shift, np.int32) for shift in (ocp.shift_w, ocp.shift_g))
         self._max_iter, self._tol = cfg.sqp_max_iter, cfg.sqp_tol
@@ -159,14 +159,16 @@ class CompiledRTI(NMPCController):
             self._context = None
 
     def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+        entered = time.perf_counter()
         w_out, lam_w_out, lam_g_out, info = self._outputs
         self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
         a = self._pointers
-        started = time.perf_counter()
+        cpu_started, started = time.thread_time_ns(), time.perf_counter()
         failed = self._call(
             self._context, a[0], a[1], a[2], a[3], a[4], a[5], self._max_iter, self._tol, *a[6:]
         )
         elapsed = time.perf_counter() - started
+        cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         if failed < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
         success = not failed and math.isfinite(w_out.sum())
@@ -180,6 +182,10 @@ class CompiledRTI(NMPCController):
             int(info[3]),
             elapsed,
             (lam_w_out.copy(), lam_g_out.copy()),
+            cpu,
+            # As GaussNewtonSQP's: the third phase is the rest of solve() (Python, the ctypes call
+            # and the SQP bookkeeping in C).
+            (*self.last_phase_times, time.perf_counter() - entered - sum(self.last_phase_times)),
         )
 
     def can_run(self, spec) -> bool:
@@ -191,6 +197,26 @@ class CompiledRTI(NMPCController):
             and not spec.waypoints
             and spec.controller.initial_guesses == ("shifted",)
         )
+
+    def _replay(self, spec, measured, solve_times, prev_plans, prev_duals, prev_flags, obstacles):
+        """closed_loop.replay_slowest for the C loop: the thresholds.replay_steps slowest steps
+        re-solved (through solve()) from their recorded inputs and warm start."""
+        from .closed_loop import best_plan
+
+        size, n_w = spec.thresholds.replay_steps, len(self.ocp.shift_w)
+        slowest = np.sort(np.argsort(solve_times, kind="stable")[::-1][:size]) if size else []
+        target, obstacles = np.asarray(spec.target, float), obstacles.reshape(-1, 3)
+        minima = []
+        for k in slowest:
+            plan = prev_plans[k].reshape(-1, 2).copy() if prev_flags[k] & 1 else None
+            duals = (prev_duals[k, :n_w].copy(), prev_duals[k, n_w:].copy()) if prev_flags[k] & 2 else None
+            minima.append(
+                min(
+                    best_plan(self, measured[k], target, obstacles, spec, plan, duals).solve_time_s
+                    for _ in range(spec.thresholds.replay_repeats)
+                )
+            )
+        return np.array(slowest, dtype=int), np.array(minima, dtype=float)
 
     def run_closed_loop(self, spec, timeout_s: float | None, build_time_s: float):
         """closed_loop.simulate for a spec this can run (can_run), the whole loop in one C call:
@@ -231,16 +257,22 @@ class CompiledRTI(NMPCController):
         solve_times, cpu_times, step_times = np.zeros(n), np.zeros(n), np.zeros(n)
         sqp_iterations, qp_iterations, success = (np.zeros(n, np.int32) for _ in range(3))
         result = np.zeros(3, np.int32)
+        n_w, n_g = len(self.ocp.shift_w), self._n_g
+        prev_plans, prev_duals = np.zeros((n, n_w)), np.zeros((n, n_w + n_g))
+        prev_flags = np.zeros(n, np.int32)
         arrays = [np.asarray(spec.start, float), np.asarray(spec.target, float), obstacles, lower, upper]
         arrays += [*self._shifts, loc_noise, ctrl_noise, fp, ip, true_states, measured, commanded]
         arrays += [applied, solve_times, cpu_times, phases, sqp_iterations, qp_iterations, success]
-        arrays += [step_times, result]
+        arrays += [step_times, prev_plans, prev_duals, prev_flags, result]
         if self._closed_loop(self._context, *(a.ctypes.data for a in arrays)) < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
         steps, reached, timed_out = (int(v) for v in result)
         if timed_out:
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {steps})")
         wall_time = time.perf_counter() - started
+        replay_steps, replay_times = self._replay(
+            spec, measured, solve_times[:steps], prev_plans, prev_duals, prev_flags, obstacles
+        )
         # Per step, beside the trajectory: CPU time of each solve, its two phases and the wall
         # time of the whole step (C clocks).
         self.last_run_timing = {
@@ -262,5 +294,10 @@ class CompiledRTI(NMPCController):
             reached=bool(reached),
             odometry_states=true_states[: steps + 1].copy(),
             waypoint_index=np.zeros(steps, dtype=int),
+            cpu_solve_times=cpu_times[:steps].copy(),
+            # (linearisation, QP, the rest of the timed call): the C loop has no Python around
+            phase_times=np.column_stack([phases[:steps], solve_times[:steps] - phases[:steps].sum(axis=1)]),
+            replay_steps=replay_steps,
+            replay_times=replay_times,
         )
         return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time_s), trajectory)

@@ -265,7 +265,9 @@ static double rti_cpu_now(void) {
  * loc_noise: (max_steps + 1) x 2, ctrl_noise: max_steps x 2 standard normal draws;
  * out per step k (arrays sized for max_steps): true/measured (K+1) x 3, commanded/applied K x 2,
  *      solve wall and CPU time, phases K x 2 (linearisation, DAQP), SQP and DAQP iterations,
- *      success, wall time of the whole step (measure, solve, plant step, record); result:
+ *      success, wall time of the whole step (measure, solve, plant step, record), the previous
+ *      plan K x NW and previous duals K x (NW + NG) each solve was warm-started from (flags: bit 0
+ *      a previous plan, bit 1 previous duals; what a replay of the step needs); result:
  *      [steps K, reached, timed out]. Returns < 0 if rti_data failed. */
 CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, const double *target,
                                          const double *obstacles, const double *lbw, const double *ubw,
@@ -274,7 +276,8 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
                                          double *true_states, double *measured_states, double *commanded,
                                          double *applied, double *solve_times, double *cpu_times,
                                          double *phases, int *sqp_iterations, int *qp_iterations,
-                                         int *success, double *step_times, int *result) {
+                                         int *success, double *step_times, double *prev_plans,
+                                         double *prev_duals, int *prev_flags, int *result) {
   double sigma = fp[0], rel = fp[1], dt = fp[2], pos_tol = fp[3], rot_tol = fp[4], tol = fp[5];
   double timeout = fp[6];
   int max_steps = ip[0], rk4 = ip[1], warm_start = ip[2], warm_duals = ip[3], max_iter = ip[4];
@@ -321,6 +324,12 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
       for (i = 0; i < NG; ++i) lam_g0[i] = 0;
     }
     memcpy(p, measured, 3 * sizeof(double));
+    prev_flags[k] = (have_prev ? 1 : 0) | (have_duals ? 2 : 0);
+    if (have_prev) memcpy(prev_plans + (size_t)k * NW, prev, NW * sizeof(double));
+    if (have_duals) {
+      memcpy(prev_duals + (size_t)k * NC, duals_w, NW * sizeof(double));
+      if (NG > 0) memcpy(prev_duals + (size_t)k * NC + NW, duals_g, NG * sizeof(double));
+    }
     c0 = rti_cpu_now();
     t0 = rti_now();
     failed = rti_solve(handle, guess, p, lbw, ubw, lam_w0, lam_g0, max_iter, tol, w_out, lam_w, lam_g, info);

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal, Self
 
 from pydantic import (
     BaseModel,
@@ -18,6 +18,7 @@ from pydantic import (
     ConfigDict,
     Field,
     Strict,
+    ValidationInfo,
     create_model,
     field_validator,
     model_validator,
@@ -30,7 +31,7 @@ from .metric_registry import GATED_METRICS
 _EXPONENT_FORM = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 
 
-def _plain_number(value):
+def _plain_number(value: object) -> object:
     # pydantic's lax mode reads `true` as 1 and "0.5" as 0.5; a scenario must say what it means.
     if isinstance(value, bool) or (isinstance(value, str) and not _EXPONENT_FORM.fullmatch(value)):
         raise ValueError("expected a number")
@@ -74,7 +75,7 @@ class Vehicle(Frozen):
     """Bound on the turn rate [rad/s], symmetric: |omega| <= omega_max."""
 
     @model_validator(mode="after")
-    def _v_range(self):
+    def _v_range(self) -> Self:
         if self.v_min_mps >= self.v_max_mps:
             raise ValueError("v_min_mps must be below v_max_mps")
         return self
@@ -138,7 +139,7 @@ class Controller(Frozen):
 
     @field_validator("solver_options", mode="before")
     @classmethod
-    def _sorted_pairs(cls, options):
+    def _sorted_pairs(cls, options: object) -> object:
         if isinstance(options, dict):
             return tuple(sorted(options.items()))
         if isinstance(options, (list, tuple)):
@@ -146,7 +147,7 @@ class Controller(Frozen):
         raise ValueError("expected a mapping of solver option names to values")
 
     @model_validator(mode="after")
-    def _combination(self):
+    def _combination(self) -> Self:
         if self.solver == "fatrop" and self.transcription != "multiple_shooting":
             raise ValueError(
                 "solver fatrop needs transcription: multiple_shooting (it exploits the stage-wise "
@@ -201,14 +202,14 @@ class Grid(Frozen):
 
     @field_validator("dt_s", "horizon")
     @classmethod
-    def _distinct_values(cls, values):
+    def _distinct_values(cls, values: list[float]) -> list[float]:
         repeated = sorted({v for v in values if values.count(v) > 1})
         if repeated:
             raise ValueError(f"expected distinct values ({repeated} given more than once)")
         return values
 
     @model_validator(mode="after")
-    def _not_empty(self):
+    def _not_empty(self) -> Self:
         if bool(self.dt_s) != bool(self.horizon):
             raise ValueError("give both dt_s and horizon lists (their product is the grid), or neither")
         if not self.dt_s and not self.cases:
@@ -245,7 +246,7 @@ class Noise(Frozen):
 
     @field_validator("seeds")
     @classmethod
-    def _distinct(cls, seeds):
+    def _distinct(cls, seeds: int | list[int]) -> int | list[int]:
         if isinstance(seeds, list) and len(set(seeds)) != len(seeds):
             repeated = sorted({s for s in seeds if seeds.count(s) > 1})
             raise ValueError(f"expected distinct seeds ({repeated} given more than once)")
@@ -352,6 +353,17 @@ class Thresholds(Frozen):
     """Pass needs the goal reached before max_time_s."""
     require_no_collision: bool = True
     """Pass needs a body clearance >= 0 along the whole continuous path."""
+    real_time_clock: Literal["cpu", "wall", "replay"] = "cpu"
+    """Which clock's max solve time the real-time rule tests: `cpu` (default: this thread's CPU
+    time over each solver call, so preemption by other programs does not count), `wall` (each
+    solver call's wall clock as it ran: the paper's rule), `replay` (the replay_steps slowest
+    steps re-solved replay_repeats times each after the run from the same inputs and warm start;
+    each step's minimum wall time). Default chosen with benchmarks/realtime_agreement.py; see
+    docs/timing.md."""
+    replay_steps: Annotated[int, Field(ge=0, le=100)] = 5
+    """How many of a run's slowest steps (by wall clock) are re-solved after it (replay clock)."""
+    replay_repeats: Annotated[int, Field(ge=1, le=100)] = 3
+    """How often each of those steps is re-solved; its minimum time counts."""
 
 
 class Tolerance(Frozen):
@@ -367,14 +379,20 @@ class Tolerance(Frozen):
 # of the registry, with its default. `reached` and the pass/fail verdict are compared exactly.
 # Defaults: tight enough that a changed weight or obstacle shows, loose enough for another BLAS or
 # CPU (IPOPT's own tolerance is 1e-8).
-RegressionTolerances = create_model(
-    "RegressionTolerances",
-    __base__=Frozen,
-    **{
-        metric.name: (Tolerance, Tolerance(abs=metric.tolerance[0], rel=metric.tolerance[1]))
-        for metric in GATED_METRICS
-    },
-)
+if TYPE_CHECKING:  # what a type checker sees of the generated model
+
+    class RegressionTolerances(Frozen):
+        def __getattr__(self, metric: str) -> Tolerance: ...
+
+else:
+    RegressionTolerances = create_model(
+        "RegressionTolerances",
+        __base__=Frozen,
+        **{
+            metric.name: (Tolerance, Tolerance(abs=metric.tolerance[0], rel=metric.tolerance[1]))
+            for metric in GATED_METRICS
+        },
+    )
 
 
 class Scenario(Frozen):
@@ -417,7 +435,7 @@ class Scenario(Frozen):
 
     @field_validator("targets")
     @classmethod
-    def _targets_or_waypoints(cls, targets, info):
+    def _targets_or_waypoints(cls, targets: list[Pose] | None, info: ValidationInfo) -> list[Pose] | None:
         waypoints = info.data.get("waypoints")
         if targets is None and waypoints is None and "waypoints" in info.data:
             raise PydanticCustomError("missing", "Field required")
@@ -426,6 +444,7 @@ class Scenario(Frozen):
         return targets
 
     @property
-    def goals(self) -> list:
+    def goals(self) -> list[Pose]:
         """The targets, or for a waypoint scenario its one goal: the last waypoint."""
-        return list(self.targets) if self.targets is not None else [self.waypoints[-1]]
+        # The validator guarantees waypoints when there are no targets.
+        return list(self.targets) if self.targets is not None else [self.waypoints[-1]]  # type: ignore[index]

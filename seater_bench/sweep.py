@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 import traceback
@@ -26,7 +27,9 @@ from pathlib import Path
 from .closed_loop import RunTimeout, simulate
 from .errors import SeaterBenchError
 from .executors import ExecutorFactory, default_workers, local_pool
+from .machine import machine_state, reference_solve, reference_time
 from .provenance import code_hash, git_state, software
+from .schema import Scenario
 from .spec import RunSpec
 from .status import RunStatus
 from .store import ResultStore, RunRecord, machine_info
@@ -117,17 +120,35 @@ def run_sweep(
         report = SweepReport(total=len(specs))
         todo = _reuse_finished(specs, store, force, report, on_record)
         started = datetime.now(UTC)
+        # Machine state, and a reference solve timed in this job (the gate's yardstick): only when
+        # runs are computed here, so the reference belongs to the job that timed them.
+        timing = {"machine_start": machine_state(), "reference_solve": reference_solve() if todo else None}
         try:
-            _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record)
+            _run_all(
+                todo,
+                store,
+                make_executor,
+                max_in_flight,
+                timeout_s,
+                report,
+                on_record,
+                timing["reference_solve"],
+            )
         except KeyboardInterrupt:
             report.interrupted = True
             raise
         finally:
-            _write_summary(store, specs, report, manifest, started)
+            _write_summary(store, specs, report, manifest, started, timing)
     return report
 
 
-def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport, on_record) -> list[RunSpec]:
+def _reuse_finished(
+    specs: Sequence[RunSpec],
+    store: ResultStore,
+    force: bool,
+    report: SweepReport,
+    on_record: Callable[[RunRecord, bool], None] | None,
+) -> list[RunSpec]:
     """Settle every spec whose finished result can be reused; the rest, longest first."""
     todo, current = [], computed_with()
     for spec in {spec.run_id: spec for spec in specs}.values():
@@ -152,7 +173,14 @@ def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport,
     return sorted(todo, key=cost_estimate, reverse=True)
 
 
-def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dict | None, started) -> None:
+def _write_summary(
+    store: ResultStore,
+    specs: Sequence[RunSpec],
+    report: SweepReport,
+    manifest: dict | None,
+    started: datetime,
+    timing: dict,
+) -> None:
     """runs.csv and manifest.json, also after Ctrl-C or a failed write (then a second failure
     stays silent: the first one's error says what happened)."""
     failing = sys.exc_info()[0] is not None
@@ -171,7 +199,8 @@ def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dic
                     "reused_from_other_code": report.reused_from_other_code,
                     "failed": report.failed,
                 },
-                "machine": machine_info(),
+                "machine": {**machine_info(), "start": timing["machine_start"], "end": machine_state()},
+                "reference_solve": timing["reference_solve"],
             }
         )
     except OSError as exc:
@@ -181,7 +210,29 @@ def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dic
             ) from None
 
 
-def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record):
+def with_time_ratio(record: RunRecord, reference: dict | None) -> RunRecord:
+    """Add solve_time_ratio = the run's 95th-percentile thread-CPU solve time / this job's
+    reference solve (its CPU minimum): how fast the controller is against a fixed NLP on the
+    same machine at the time. The p95 of CPU time, not the max: one step slowed by a cold cache
+    or the hypervisor does not move it, a 2x slower controller doubles it."""
+    metrics = record.metrics
+    ref = reference_time(reference, "cpu")
+    p95 = metrics.get("solve_cpu_time_p95_s")
+    if record.status == RunStatus.OK and ref and isinstance(p95, float) and math.isfinite(p95):
+        metrics["solve_time_ratio"] = p95 / ref
+    return record
+
+
+def _run_all(
+    todo: list[RunSpec],
+    store: ResultStore,
+    make_executor: Callable[[], Executor],
+    max_in_flight: int,
+    timeout_s: float | None,
+    report: SweepReport,
+    on_record: Callable[[RunRecord, bool], None] | None,
+    reference: dict | None = None,
+) -> None:
     if not todo:
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
@@ -189,7 +240,8 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
     executor = _start(make_executor, len(queue))
     in_flight: dict[Future, RunSpec] = {}
 
-    def settle(record: RunRecord, trajectory):
+    def settle(record: RunRecord, trajectory: dict | None) -> None:
+        record = with_time_ratio(record, reference)
         try:
             store.save(record, trajectory)
         except OSError as exc:  # a full disk, a folder made read-only: stop, keep what is saved
@@ -248,7 +300,7 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
     executor.shutdown(wait=True)
 
 
-def _start(make_executor, runs: int) -> Executor:
+def _start(make_executor: Callable[[], Executor], runs: int) -> Executor:
     # An ExecutorFactory (local_pool, dask_cluster) starts no more workers than there are runs left.
     return make_executor(runs) if isinstance(make_executor, ExecutorFactory) else make_executor()
 
@@ -261,7 +313,7 @@ def _terminate_workers(executor: Executor) -> None:
             process.terminate()
 
 
-def sweep_manifest(scenario, config_path: str) -> dict:
+def sweep_manifest(scenario: Scenario, config_path: str) -> dict:
     """What a sweep's manifest.json records besides its counts and times: the scenario, and the
     software that computed it (provenance.software)."""
     stack = software()

@@ -130,9 +130,12 @@ def test_the_closed_loop_in_c_gives_the_python_loops_trajectory(
     assert compiled.metrics["steps"] > 5
     monkeypatch.setattr(CompiledRTI, "can_run", lambda self, spec: False)  # closed_loop.py's loop
     python = simulate(spec)
+    timings = {"solve_times", "cpu_solve_times", "phase_times", "replay_steps", "replay_times"}
     for name, array in compiled.trajectory.as_arrays().items():
-        if name != "solve_times":
+        if name not in timings:
             np.testing.assert_array_equal(array, python.trajectory.as_arrays()[name], err_msg=name)
+        else:
+            assert array.shape == python.trajectory.as_arrays()[name].shape, name
     assert compiled.metrics["passed"] == python.metrics["passed"]
 
 
