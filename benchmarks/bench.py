@@ -94,7 +94,7 @@ VARIANTS["ms-rti-piqp-jit"] = {
 PEER = "do-mpc (ms, ipopt)"
 PEER_ROCKIT = "rockit (ms, fatrop)"  # the second peer (issue 14)
 # `make bench-smoke` (CI): the paper-style solver and the fastest family, beside the peer.
-SMOKE_VARIANTS = (PAPER, "ss-rti-daqp")
+SMOKE_VARIANTS = (PAPER, "ss-rti-daqp", "ss-rti-daqp-jit-duals")
 
 CELLS = [(0.5, 20, True), (0.5, 25, True), (0.1, 25, False)]
 
