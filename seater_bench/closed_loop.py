@@ -225,8 +225,9 @@ def simulate(
         build_time = controller.build_time_s if built_now else 0.0
     else:
         build_time = controller.build_time_s
-    if getattr(controller, "can_run", None) and controller.can_run(spec):  # the loop in C (rti.py)
-        return controller.run_closed_loop(spec, timeout_s, build_time)
+    can_run = getattr(controller, "can_run", None)  # the loop in C (rti.py)
+    if can_run is not None and can_run(spec):
+        return getattr(controller, "run_closed_loop")(spec, timeout_s, build_time)  # noqa: B009
 
     localisation_rng, control_rng = (
         np.random.default_rng(seed) for seed in np.random.SeedSequence(spec.seed).spawn(2)

@@ -380,7 +380,16 @@ class NMPCController:
             return controls
         return np.asarray(self.ocp.guess(controls, measured)).reshape(-1)
 
-    def _load_inputs(self, inputs, measured, target, obstacles, vehicle, initial_guess, duals) -> None:
+    def _load_inputs(
+        self,
+        inputs: list[np.ndarray],
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None,
+    ) -> None:
         """One solve's arguments into bound arrays: w (the primal guess), p, lbw, ubw, lam_w, lam_g."""
         w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = inputs
         lower, upper = self.bounds(vehicle)

@@ -24,6 +24,7 @@ import math
 import os
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -36,9 +37,15 @@ from .nmpc import (
     OCP,
     NMPCController,
     Plan,
+    Structure,
     single_shooting_layout,
     transcribe,
 )
+from .schema import Vehicle
+from .spec import RunSpec
+
+if TYPE_CHECKING:
+    from .closed_loop import RunResult
 
 DRIVER = Path(__file__).with_name("rti_driver.c")
 _HERE = Path(__file__).parent
@@ -57,7 +64,7 @@ def daqp_flags() -> tuple[str, ...]:
     return (f"-I{root / 'include'}", f"-L{root}", "-ldaqp", f"-Wl,-rpath,{root}")
 
 
-def qp_data_function(ocp) -> ca.Function:
+def qp_data_function(ocp: OCP) -> ca.Function:
     """rti_data(w, p) -> (H, q, f, g, A'): the Gauss-Newton QP data at w, every output dense."""
     w = ocp.w
     jac_r, jac_g = ca.jacobian(ocp.residual, w), ca.jacobian(ocp.g, w)
@@ -80,13 +87,13 @@ class _SingleShootingLayout:
     the index maps and constraint bounds. The rest (w, p, g, ...) is transcribed on first use,
     which only generating the code does."""
 
-    def __init__(self, structure):
+    def __init__(self, structure: Structure):
         n, n_obs = structure.horizon, structure.n_obstacles
         self.control_index, self.shift_w, self.shift_g = single_shooting_layout(n, n_obs)
         self.lbg, self.ubg = np.zeros(n * n_obs), np.full(n * n_obs, np.inf)
         self._structure = structure
 
-    def __getattr__(self, name):  # only for what __init__ did not set
+    def __getattr__(self, name: str) -> Any:  # only for what __init__ did not set
         if "_ocp" not in self.__dict__:
             self.__dict__["_ocp"] = transcribe(self._structure)
         return getattr(self.__dict__["_ocp"], name)
@@ -100,7 +107,7 @@ class CompiledRTI(NMPCController):
             return _SingleShootingLayout(self.structure)  # type: ignore[return-value]
         return transcribe(self.structure)
 
-    def _setup(self):
+    def _setup(self) -> None:
         ocp, cfg, structure = self.ocp, self.structure.controller, self.structure
         n_w, n_g, n_p = len(ocp.shift_w), len(ocp.shift_g), 6 + 3 * structure.n_obstacles
         name = f"rti_{cfg.transcription}_N{structure.horizon}_obs{structure.n_obstacles}"
@@ -127,9 +134,8 @@ class CompiledRTI(NMPCController):
         library.rti_free.argtypes = [ctypes.c_void_p]
         library.rti_solve.restype = ctypes.c_int
         # Every pointer is passed as a plain integer address (bound once below): no conversion.
-        library.rti_solve.argtypes = (
-            [ctypes.c_void_p] * 7 + [ctypes.c_int, ctypes.c_double] + [ctypes.c_void_p] * 4
-        )
+        pointers: list[Any] = [ctypes.c_void_p] * 7
+        library.rti_solve.argtypes = [*pointers, ctypes.c_int, ctypes.c_double, *pointers[:4]]
         self._library = library
         lbg, ubg = (np.ascontiguousarray(b, dtype=float) for b in (ocp.lbg, ocp.ubg))
         self._context = library.rti_new(lbg.ctypes.data_as(_DOUBLE_P), ubg.ctypes.data_as(_DOUBLE_P))
@@ -152,13 +158,21 @@ class CompiledRTI(NMPCController):
         self.last_phase_times = (0.0, 0.0)
         self.last_qp_iterations = 0
 
-    def __del__(self):
+    def __del__(self) -> None:
         context = getattr(self, "_context", None)
         if context:
             self._free(context)
             self._context = None
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None) -> Plan:
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan:
         entered = time.perf_counter()
         w_out, lam_w_out, lam_g_out, info = self._outputs
         self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
@@ -188,7 +202,7 @@ class CompiledRTI(NMPCController):
             (*self.last_phase_times, time.perf_counter() - entered - sum(self.last_phase_times)),
         )
 
-    def can_run(self, spec) -> bool:
+    def can_run(self, spec: RunSpec) -> bool:
         """Whether run_closed_loop can run this spec's closed loop (else closed_loop.simulate does)."""
         return (
             self.structure.controller.transcription == "single_shooting"
@@ -198,13 +212,22 @@ class CompiledRTI(NMPCController):
             and spec.controller.initial_guesses == ("shifted",)
         )
 
-    def _replay(self, spec, measured, solve_times, prev_plans, prev_duals, prev_flags, obstacles):
+    def _replay(
+        self,
+        spec: RunSpec,
+        measured: np.ndarray,
+        solve_times: np.ndarray,
+        prev_plans: np.ndarray,
+        prev_duals: np.ndarray,
+        prev_flags: np.ndarray,
+        obstacles: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """closed_loop.replay_slowest for the C loop: the thresholds.replay_steps slowest steps
         re-solved (through solve()) from their recorded inputs and warm start."""
         from .closed_loop import best_plan
 
         size, n_w = spec.thresholds.replay_steps, len(self.ocp.shift_w)
-        slowest = np.sort(np.argsort(solve_times, kind="stable")[::-1][:size]) if size else []
+        slowest: np.ndarray = np.sort(np.argsort(solve_times, kind="stable")[::-1][:size])
         target, obstacles = np.asarray(spec.target, float), obstacles.reshape(-1, 3)
         minima = []
         for k in slowest:
@@ -218,10 +241,10 @@ class CompiledRTI(NMPCController):
             )
         return np.array(slowest, dtype=int), np.array(minima, dtype=float)
 
-    def run_closed_loop(self, spec, timeout_s: float | None, build_time_s: float):
+    def run_closed_loop(self, spec: RunSpec, timeout_s: float | None, build_time_s: float) -> RunResult:
         """closed_loop.simulate for a spec this can run (can_run), the whole loop in one C call:
         the same steps, noise draws and plant (see rti_driver.c), so the same trajectory."""
-        from .closed_loop import RunResult, RunTimeout, Trajectory
+        from .closed_loop import RunResult, RunTimeout, Trajectory  # noqa: F811 (closed_loop imports rti)
         from .metrics import compute_metrics
 
         started = time.perf_counter()
