@@ -244,7 +244,7 @@ class CompiledRTI(NMPCController):
     def run_closed_loop(self, spec: RunSpec, timeout_s: float | None, build_time_s: float) -> RunResult:
         """closed_loop.simulate for a spec this can run (can_run), the whole loop in one C call:
         the same steps, noise draws and plant (see rti_driver.c), so the same trajectory."""
-        from .closed_loop import RunResult, RunTimeout, Trajectory  # noqa: F811 (closed_loop imports rti)
+        from .closed_loop import RunResult, RunTimeout, Trajectory  # noqa: F811 (RunResult: also imported for typing)
         from .metrics import compute_metrics
 
         started = time.perf_counter()
