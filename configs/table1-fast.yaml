@@ -20,6 +20,11 @@ controller:
   qp_solver: daqp
   sqp_max_iter: 1
   warm_start: true
+  # The compiled real-time iteration (seater_bench/rti.py): generated QP data + DAQP's C API,
+  # the whole closed loop in one C call; the working set starts from the shifted solution's.
+  # Same verdict as configs/table1.yaml in all 20 cells (docs/rti.md).
+  jit: true
+  warm_start_duals: true
 grid:
   dt_s: [0.01, 0.05, 0.1, 0.5]
   horizon: [5, 10, 15, 20, 25]
