@@ -118,6 +118,60 @@ def best_plan(
     return replace(best, solve_time_s=total_time, iterations=sum(p.iterations for p in plans))
 
 
+class Steering:
+    """The controller's side of the closed loop, one measurement at a time: the waypoint switch,
+    the goal test and the solve with its warm start (the shifted previous plan and this run's
+    own duals). simulate() and the ROS controller node (seater_bench.ros) both drive one, so a
+    ROS run steers exactly as an in-process run of the same spec."""
+
+    def __init__(self, spec: RunSpec, controller):
+        self.spec, self.controller = spec, controller
+        self.target = np.asarray(spec.target, dtype=float)
+        self.waypoints = np.asarray(spec.waypoints, dtype=float).reshape(-1, 3)
+        self.obstacles = np.array(
+            [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
+        ).reshape(-1, 3)
+        self.previous_plan, self.previous_duals, self.index = None, None, 0
+
+    def observe(self, measured: np.ndarray) -> bool:
+        """Move on past reached waypoints; True if the goal is reached (the loop stops)."""
+        waypoints = self.waypoints
+        if len(waypoints):
+            self.index = next_waypoint(self.index, measured, self.spec)
+            self.target = waypoints[self.index]
+        return (self.index == len(waypoints) - 1 or not len(waypoints)) and goal_reached(measured, self.spec)
+
+    def solve(self, measured: np.ndarray) -> tuple[Plan, np.ndarray]:
+        """The plan of this step and the controls applied (its own, or on failure the shifted
+        previous plan, or zero); controls[0] is the command."""
+        plan = best_plan(
+            self.controller,
+            measured,
+            self.target,
+            self.obstacles,
+            self.spec,
+            self.previous_plan,
+            self.previous_duals,
+        )
+        if plan.success:
+            self.previous_duals = plan.duals
+            controls = plan.controls
+        elif self.previous_plan is not None:
+            controls = shifted(self.previous_plan)
+        else:
+            controls = np.zeros_like(plan.controls)
+        self.previous_plan = controls
+        return plan, controls
+
+
+def noise_generators(spec: RunSpec) -> tuple[np.random.Generator, np.random.Generator]:
+    """(localisation, control): the run's two random streams, spawned in this order from
+    SeedSequence(spec.seed). One localisation draw of 2 per measurement, one control draw of 2
+    per applied command, so any driver that keeps this order reproduces simulate()."""
+    localisation, control = (np.random.default_rng(s) for s in np.random.SeedSequence(spec.seed).spawn(2))
+    return localisation, control
+
+
 def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
     """Run one closed loop of `spec` to the goal or the time limit and compute its metrics.
 
@@ -126,55 +180,37 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
     controller, built_now = get_controller(Structure.of(spec))
     build_time = controller.build_time_s if built_now else 0.0
 
-    localisation_rng, control_rng = (
-        np.random.default_rng(seed) for seed in np.random.SeedSequence(spec.seed).spawn(2)
-    )
+    localisation_rng, control_rng = noise_generators(spec)
     plant = make_plant(spec)
-    target = np.asarray(spec.target, dtype=float)
-    waypoints = np.asarray(spec.waypoints, dtype=float).reshape(-1, 3)
+    steering = Steering(spec, controller)
     use_odometry = spec.plant.localisation == "odometry"
-    obstacles = np.array(
-        [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
-    ).reshape(-1, 3)
 
     sample = plant.reset(spec.start)
     state = sample.true
     true_states, measured_states, odometry_states = [state.copy()], [], [sample.odometry.copy()]
     commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
-    previous_plan, previous_duals, reached, index = None, None, False, 0
+    reached = False
 
     started = time.perf_counter()
     for k in range(spec.max_steps + 1):
         measured = (sample.odometry if use_odometry else state).copy()
         measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
         measured_states.append(measured)
-        if len(waypoints):
-            index = next_waypoint(index, measured, spec)
-            target = waypoints[index]
-        if (index == len(waypoints) - 1 or not len(waypoints)) and goal_reached(measured, spec):
+        if steering.observe(measured):
             reached = True
             break
         if k == spec.max_steps:
             break
         if timeout_s is not None and time.perf_counter() - started > timeout_s:
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
-        plan = best_plan(controller, measured, target, obstacles, spec, previous_plan, previous_duals)
-        if plan.success:
-            previous_duals = plan.duals
-        if plan.success:
-            controls = plan.controls
-        elif previous_plan is not None:
-            controls = shifted(previous_plan)
-        else:
-            controls = np.zeros_like(plan.controls)
-        previous_plan = controls
+        plan, controls = steering.solve(measured)
         u = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
         sample = plant.step(u, spec.dt_s)
         state = sample.true
 
         true_states.append(state.copy())
         odometry_states.append(sample.odometry.copy())
-        steered_to.append(index)
+        steered_to.append(steering.index)
         commanded.append(controls[0])
         applied.append(u)
         solve_times.append(plan.solve_time_s)

@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from pydantic_core import PydanticCustomError
 
 from .errors import SeaterBenchError
+from .ros.options import RosOptions
 
 # Bump when a change to the simulation changes results for the same spec: it is part of run_id,
 # so cached results from an older model are never reused as if they were current.
@@ -297,6 +298,9 @@ class Scenario(Frozen):
     stop: Stop = Field(default_factory=Stop)
     thresholds: Thresholds = Field(default_factory=Thresholds)
     regression: RegressionTolerances = Field(default_factory=RegressionTolerances)
+    # `ros`: each run on its own rosmaster, simulator and controller as ROS nodes (seater_bench.ros).
+    transport: Literal["inprocess", "ros"] = "inprocess"
+    ros: RosOptions = Field(default_factory=RosOptions)
 
     @field_validator("targets")
     @classmethod
@@ -381,6 +385,8 @@ class RunSpec(Frozen):
     # Waypoint runs: the path start -> waypoints[0] -> ...; `target` is the last waypoint.
     waypoints: tuple[Pose, ...] = ()
     waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
+    transport: Literal["inprocess", "ros"] = "inprocess"
+    ros: RosOptions = Field(default_factory=RosOptions)
 
     @property
     def run_id(self) -> str:
@@ -399,6 +405,8 @@ class RunSpec(Frozen):
             if self.plant.localisation == "ground_truth":
                 unused.add("localisation")
             exclude["plant"] = unused
+        if self.transport == "inprocess":
+            exclude.update(transport=True, ros=True)
         return exclude
 
     @property
@@ -546,6 +554,7 @@ def _models() -> list[type[BaseModel]]:
         Thresholds,
         RegressionTolerances,
         Tolerance,
+        RosOptions,
     ]
 
 

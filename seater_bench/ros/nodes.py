@@ -1,0 +1,441 @@
+"""The two ROS 1 nodes: the NMPC controller and a simulator around the project's plants.
+
+Graph (topic names are relative, so `name:=/other` remaps them the ROS way):
+
+    sim  --odom (nav_msgs/Odometry, measured: + localisation noise)-->  controller
+    sim  <--cmd_vel (geometry_msgs/Twist)--  controller
+    sim  --ground_truth/odom, wheel_odom, cmd_vel_applied, /tf (odom -> base_link), /clock
+    controller --plan (nav_msgs/Path), seater_bench/step (timing), seater_bench/done (latched)
+    controller <--move_base_simple/goal (geometry_msgs/PoseStamped, RViz's 2D Nav Goal)
+
+seater_bench/step is a std_msgs/Float64MultiArray per control step, fields STEP_FIELDS.
+
+Clocking (RosOptions.mode): in `lockstep` the simulator publishes /clock and the odometry of
+period k, waits for that period's cmd_vel, applies it for dt; the controller steps once per
+odometry message (the sim's clock is its timer). In `realtime` the controller's rospy.Timer fires
+every dt on wall-clock time and uses the newest odometry; the sim integrates the last cmd_vel at
+odom_rate_hz. The random draws are those of closed_loop.simulate (noise_generators): the sim
+draws localisation noise once per odometry message and control noise once per cmd_vel it applies.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+
+import numpy as np
+
+from ..closed_loop import Steering, noise_generators
+from ..nmpc import Structure, get_controller
+from ..plant import MujocoPlant, make_plant
+from ..scenario import RunSpec
+
+STEP_FIELDS = (
+    "k",
+    "solve_time_s",
+    "iterations",
+    "success",
+    "waypoint_index",
+    "latency_s",
+    "deadline_miss",
+    "odom_stamp_s",
+    "odom_gaps",
+    "v",
+    "omega",
+)
+STEP_TOPIC = "seater_bench/step"
+DONE_TOPIC = "seater_bench/done"
+WAIT_S = 30.0  # wall-clock limit on waiting for the other nodes' connections
+
+
+def yaw_quaternion(theta: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation by theta about z."""
+    return 0.0, 0.0, math.sin(theta / 2), math.cos(theta / 2)
+
+
+def quaternion_yaw(x: float, y: float, z: float, w: float) -> float:
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def pose_of(msg) -> np.ndarray:
+    """(x, y, theta) of a nav_msgs/Odometry or geometry_msgs/PoseStamped."""
+    pose = msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose
+    q = pose.orientation
+    return np.array([pose.position.x, pose.position.y, quaternion_yaw(q.x, q.y, q.z, q.w)])
+
+
+def _wait_connections(publishers: list, counts: list[int], what: str) -> None:
+    import rospy
+
+    deadline = time.monotonic() + WAIT_S
+    while any(p.get_num_connections() < n for p, n in zip(publishers, counts)):
+        if rospy.is_shutdown() or time.monotonic() > deadline:
+            raise RuntimeError(f"{what}: the other nodes did not connect within {WAIT_S:g} s")
+        time.sleep(0.01)  # wall clock: under use_sim_time rospy.sleep would wait for /clock
+
+
+def _init_node(name: str, argv: list[str] | None) -> None:
+    import rospy
+
+    rospy.init_node(name, argv=argv, anonymous=False, disable_signals=False)
+
+
+class ControllerNode:
+    """Subscribes odom, publishes cmd_vel once per dt; see the module docstring.
+
+    Safety: odometry with NaN or inf is dropped with a warning (never reaches the solver);
+    odometry older than 2 dt (realtime) gives a zero twist and a warning; on shutdown a zero
+    twist is published. `peers`: how many subscribers cmd_vel must have before the first command
+    (lockstep; 0: don't wait)."""
+
+    def __init__(self, spec: RunSpec, argv: list[str] | None = None, peers: int = 0):
+        import rospy
+        from geometry_msgs.msg import PoseStamped, Twist
+        from nav_msgs.msg import Odometry, Path
+        from std_msgs.msg import Bool, Float64MultiArray
+
+        self.spec, self.peers = spec, peers
+        self.lockstep = spec.ros.mode == "lockstep"
+        controller, built_now = get_controller(Structure.of(spec))  # build before the graph waits on us
+        self.steering = Steering(spec, controller)
+        _init_node("seater_controller", argv)
+        rospy.set_param("~build_time_s", controller.build_time_s if built_now else 0.0)
+        self._twist, self._multi, self._path, self._pose = Twist, Float64MultiArray, Path, PoseStamped
+        self.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=10)
+        self.plan_pub = rospy.Publisher("plan", Path, queue_size=10)
+        self.step_pub = rospy.Publisher(STEP_TOPIC, Float64MultiArray, queue_size=100)
+        self.done_pub = rospy.Publisher(DONE_TOPIC, Bool, queue_size=1, latch=True)
+        self._bool = Bool
+        self.k, self.done, self.gaps, self._last_seq = 0, False, 0, None
+        self._latest = None  # (pose, stamp_s, received_wall)
+        self._lock = threading.Lock()
+        rospy.on_shutdown(self.stop_vehicle)
+        rospy.Subscriber("move_base_simple/goal", PoseStamped, self.on_goal, queue_size=1)
+        rospy.Subscriber("odom", Odometry, self.on_odom, queue_size=100 if self.lockstep else 1)
+        if not self.lockstep:
+            self.timer = rospy.Timer(rospy.Duration.from_sec(spec.dt_s), self.on_timer)
+
+    # --- inputs -----------------------------------------------------------------------------
+
+    def on_odom(self, msg) -> None:
+        import rospy
+
+        pose = pose_of(msg)
+        if not np.all(np.isfinite(pose)):
+            rospy.logwarn_throttle(1.0, "odom with NaN or inf dropped: %s" % (pose,))
+            return
+        if self._last_seq is not None and msg.header.seq > self._last_seq + 1:
+            self.gaps += msg.header.seq - self._last_seq - 1
+        self._last_seq = msg.header.seq
+        received = time.time()
+        with self._lock:
+            self._latest = (pose, msg.header.stamp.to_sec(), received)
+        if self.lockstep:
+            self.control(pose, msg.header.stamp.to_sec(), received)
+
+    def on_goal(self, msg) -> None:
+        """A new goal (RViz's 2D Nav Goal): steer to it; the warm start carries over."""
+        import rospy
+
+        goal = pose_of(msg)
+        if not np.all(np.isfinite(goal)):
+            rospy.logwarn("goal with NaN or inf ignored")
+            return
+        with self._lock:
+            old = self.steering
+            spec = self.spec.model_copy(update={"target": tuple(goal), "waypoints": ()})
+            self.steering = Steering(spec, old.controller)
+            self.steering.previous_plan, self.steering.previous_duals = old.previous_plan, old.previous_duals
+            self.spec, self.done = spec, False
+        rospy.loginfo("new goal %s", goal)
+
+    def on_timer(self, event) -> None:
+        import rospy
+
+        with self._lock:
+            latest = self._latest
+        if latest is None:
+            return
+        pose, stamp, _received = latest
+        age = rospy.Time.now().to_sec() - stamp
+        if age > 2 * self.spec.dt_s:
+            rospy.logwarn_throttle(1.0, "odom is %.3f s old (> 2 dt): zero twist" % age)
+            self.cmd_pub.publish(self._twist())
+            return
+        self.control(pose, stamp, event.current_expected.to_sec())
+
+    # --- one control step -------------------------------------------------------------------
+
+    def control(self, measured: np.ndarray, stamp: float, started_wall: float) -> None:
+        """closed_loop.simulate's step k: goal test, stop at max_steps, solve, command."""
+        if self.done:
+            return
+        steering = self.steering
+        reached = steering.observe(measured)
+        if reached or self.k >= self.spec.max_steps:
+            self.finish(bool(reached))
+            return
+        if self.k == 0 and self.peers:
+            recorded = [self.step_pub, self.plan_pub] if self.peers > 1 else []
+            _wait_connections(
+                [self.cmd_pub, self.done_pub] + recorded, [self.peers] * 2 + [1] * len(recorded), "controller"
+            )
+            started_wall = max(started_wall, time.time())  # latency: not the graph's start-up
+        plan, controls = steering.solve(measured)
+        u = np.asarray(controls[0], dtype=float)
+        if not np.all(np.isfinite(u)):  # never command NaN, whatever the solver returned
+            u = np.zeros(2)
+        twist = self._twist()
+        twist.linear.x, twist.angular.z = float(u[0]), float(u[1])
+        self.cmd_pub.publish(twist)
+        latency = time.time() - started_wall
+        step = self._multi()
+        step.data = [
+            self.k,
+            plan.solve_time_s,
+            plan.iterations,
+            float(plan.success),
+            steering.index,
+            latency,
+            float(latency > self.spec.dt_s),
+            stamp,
+            self.gaps,
+            float(u[0]),
+            float(u[1]),
+        ]
+        self.step_pub.publish(step)
+        self.publish_plan(measured, controls, stamp)
+        self.k += 1
+
+    def publish_plan(self, measured, controls, stamp: float) -> None:
+        """The predicted path: the controller's own model (Euler) rolled out over the plan."""
+        import rospy
+
+        from ..vehicle import INTEGRATORS
+
+        path = self._path()
+        path.header.frame_id = "odom"
+        path.header.stamp = rospy.Time.from_sec(stamp)
+        state = np.asarray(measured, dtype=float)
+        for u in [np.zeros(2)] + list(controls):
+            if len(path.poses):
+                state = INTEGRATORS["euler"](state, u, self.spec.dt_s)
+            pose = self._pose()
+            pose.header = path.header
+            pose.pose.position.x, pose.pose.position.y = float(state[0]), float(state[1])
+            qx, qy, qz, qw = yaw_quaternion(float(state[2]))
+            o = pose.pose.orientation
+            o.x, o.y, o.z, o.w = qx, qy, qz, qw
+            path.poses.append(pose)
+        self.plan_pub.publish(path)
+
+    def finish(self, reached: bool) -> None:
+        import rospy
+
+        self.done = True
+        if self.peers:
+            _wait_connections([self.done_pub], [self.peers], "controller")
+        self.done_pub.publish(self._bool(data=reached))
+        if not self.lockstep:
+            self.cmd_pub.publish(self._twist())
+        rospy.loginfo("done after %d steps (goal reached: %s)", self.k, reached)
+
+    def stop_vehicle(self) -> None:
+        self.cmd_pub.publish(self._twist())
+        time.sleep(0.1)  # let the zero twist leave before the node's connections close
+
+
+class SimNode:
+    """cmd_vel in, control noise, the plant, odom (+ localisation noise) and TF out; a watchdog
+    zeroes the command when no cmd_vel came for watchdog_s. `peers`: subscribers odom must have
+    before the first message (0: don't wait)."""
+
+    def __init__(self, spec: RunSpec, argv: list[str] | None = None, peers: int = 0):
+        import rospy
+        import tf2_ros
+        from geometry_msgs.msg import TransformStamped, Twist, TwistStamped
+        from nav_msgs.msg import Odometry
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Bool
+
+        self.spec, self.peers = spec, peers
+        self.lockstep = spec.ros.mode == "lockstep"
+        self.localisation_rng, self.control_rng = noise_generators(spec)
+        self.plant = make_plant(spec)
+        self.sample = self.plant.reset(spec.start)
+        _init_node("seater_sim", argv)
+        self._odom, self._tf, self._twist_stamped, self._clock = (
+            Odometry,
+            TransformStamped,
+            TwistStamped,
+            Clock,
+        )
+        self.odom_pub = rospy.Publisher("odom", Odometry, queue_size=100)
+        self.truth_pub = rospy.Publisher("ground_truth/odom", Odometry, queue_size=100)
+        self.wheel_pub = rospy.Publisher("wheel_odom", Odometry, queue_size=100)
+        self.applied_pub = rospy.Publisher("cmd_vel_applied", TwistStamped, queue_size=100)
+        self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10) if self.lockstep else None
+        self.tf = tf2_ros.TransformBroadcaster()
+        self.commands: queue.Queue = queue.Queue()
+        self.finished = threading.Event()
+        self.velocity = np.zeros(2)  # the control being applied (after noise)
+        rospy.Subscriber("cmd_vel", Twist, self.on_cmd, queue_size=100)
+        rospy.Subscriber(DONE_TOPIC, Bool, self.on_done, queue_size=1)
+
+    def on_cmd(self, msg) -> None:
+        self.commands.put((np.array([msg.linear.x, msg.angular.z], dtype=float), time.monotonic()))
+
+    def on_done(self, _msg) -> None:
+        self.finished.set()
+        self.commands.put(None)
+
+    def noisy(self, command: np.ndarray) -> np.ndarray:
+        if not np.all(np.isfinite(command)):
+            return np.zeros(2)
+        return command * (1.0 + self.spec.control_noise_rel * self.control_rng.normal(0.0, 1.0, 2))
+
+    # --- outputs ----------------------------------------------------------------------------
+
+    def publish_state(self, t: float) -> None:
+        """odom (what the controller measures), ground truth, wheel odometry and the TF at t."""
+        import rospy
+
+        spec, sample = self.spec, self.sample
+        measured = (sample.odometry if spec.plant.localisation == "odometry" else sample.true).copy()
+        measured[:2] += self.localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
+        stamp = rospy.Time.from_sec(t)
+        if self.clock_pub is not None:
+            self.clock_pub.publish(self._clock(clock=stamp))
+        velocity = self.plant.body_velocity() if isinstance(self.plant, MujocoPlant) else self.velocity
+        for publisher, pose in (
+            (self.odom_pub, measured),
+            (self.truth_pub, sample.true),
+            (self.wheel_pub, sample.odometry),
+        ):
+            publisher.publish(self.odometry(pose, velocity, stamp))
+        transform = self._tf()
+        transform.header.stamp, transform.header.frame_id = stamp, "odom"
+        transform.child_frame_id = "base_link"
+        transform.transform.translation.x, transform.transform.translation.y = measured[0], measured[1]
+        r = transform.transform.rotation
+        r.x, r.y, r.z, r.w = yaw_quaternion(float(measured[2]))
+        self.tf.sendTransform(transform)
+
+    def odometry(self, pose, velocity, stamp):
+        msg = self._odom()
+        msg.header.stamp, msg.header.frame_id, msg.child_frame_id = stamp, "odom", "base_link"
+        msg.pose.pose.position.x, msg.pose.pose.position.y = float(pose[0]), float(pose[1])
+        o = msg.pose.pose.orientation
+        o.x, o.y, o.z, o.w = yaw_quaternion(float(pose[2]))
+        msg.twist.twist.linear.x, msg.twist.twist.angular.z = float(velocity[0]), float(velocity[1])
+        return msg
+
+    def publish_applied(self, u: np.ndarray, t: float, source: str = "cmd_vel") -> None:
+        """What the plant gets from now on; frame_id says why (a cmd_vel, or the watchdog)."""
+        import rospy
+
+        msg = self._twist_stamped()
+        msg.header.stamp, msg.header.frame_id = rospy.Time.from_sec(t), source
+        msg.twist.linear.x, msg.twist.angular.z = float(u[0]), float(u[1])
+        self.applied_pub.publish(msg)
+
+    # --- loops ------------------------------------------------------------------------------
+
+    def run(self) -> bool:
+        """Until the controller says done (True) or the node is shut down / times out (False)."""
+        if self.peers:
+            # peers > 1: a recorder listens too, and must not miss the first message of any topic.
+            recorded = [self.truth_pub, self.wheel_pub, self.applied_pub] if self.peers > 1 else []
+            _wait_connections([self.odom_pub] + recorded, [self.peers] + [1] * len(recorded), "sim")
+        return self.run_lockstep() if self.lockstep else self.run_realtime()
+
+    def run_lockstep(self) -> bool:
+        import rospy
+
+        dt, k = self.spec.dt_s, 0
+        while not rospy.is_shutdown():
+            self.publish_state(k * dt)
+            try:
+                item = self.commands.get(timeout=self.spec.ros.lockstep_timeout_s)
+            except queue.Empty:
+                rospy.logerr("no cmd_vel for %.1f s in lockstep: stopping", self.spec.ros.lockstep_timeout_s)
+                return False
+            if item is None:
+                return True
+            u = self.noisy(item[0])
+            self.velocity = u
+            self.publish_applied(u, k * dt)
+            self.sample = self.plant.step(u, dt)
+            k += 1
+        return False
+
+    def run_realtime(self) -> bool:
+        import rospy
+
+        period = 1.0 / self.spec.ros.odom_rate_hz
+        if isinstance(self.plant, MujocoPlant):  # whole physics steps per odometry period
+            steps = max(1, round(period / self.plant.params.timestep_s))
+            period = steps * self.plant.params.timestep_s
+        rate = rospy.Rate(1.0 / period)
+        last_command, stopped = time.monotonic(), False
+        self.publish_state(time.time())
+        while not rospy.is_shutdown() and not self.finished.is_set():
+            while True:
+                try:
+                    item = self.commands.get_nowait()
+                except queue.Empty:
+                    break
+                if item is None:
+                    return True
+                self.velocity = self.noisy(item[0])
+                self.publish_applied(self.velocity, time.time())
+                last_command, stopped = item[1], False
+            if not stopped and time.monotonic() - last_command > self.spec.ros.watchdog_s:
+                rospy.logwarn("no cmd_vel for %.2f s: watchdog stops the vehicle", self.spec.ros.watchdog_s)
+                self.velocity, stopped = np.zeros(2), True
+                self.publish_applied(self.velocity, time.time(), "watchdog")
+            self.sample = self.plant.step(self.velocity, period)
+            self.publish_state(time.time())
+            try:
+                rate.sleep()
+            except rospy.ROSInterruptException:
+                break
+        return self.finished.is_set()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m seater_bench.ros.nodes {controller,sim} SPEC.json [--peers N] [remaps...]`:
+    the node processes a ROS run starts (the CLI's `seater-bench ros ...` builds the spec from a
+    scenario file instead)."""
+    import sys
+    from pathlib import Path
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    role, spec_path = args[0], args[1]
+    rest = args[2:]
+    peers = 0
+    if "--peers" in rest:
+        i = rest.index("--peers")
+        peers = int(rest[i + 1])
+        rest = rest[:i] + rest[i + 2 :]
+    spec = RunSpec.model_validate_json(Path(spec_path).read_text())
+    return run_node(role, spec, rest, peers)
+
+
+def run_node(role: str, spec: RunSpec, ros_args: list[str], peers: int = 0) -> int:
+    """Run the controller or the sim node until it is done or shut down; 0 if done."""
+    import rospy
+
+    argv = ["seater_" + role] + ros_args
+    if role == "controller":
+        ControllerNode(spec, argv, peers)
+        rospy.spin()
+        return 0
+    ok = SimNode(spec, argv, peers).run()
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

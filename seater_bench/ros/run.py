@@ -1,0 +1,121 @@
+"""One closed loop over a real ROS graph (scenario `transport: ros`), the ROS twin of
+closed_loop.simulate: its own rosmaster on a free loopback port, the sim and controller nodes as
+separate processes, `rosbag record` of every topic the metrics need; the metrics come from the
+bag (bags.py), so they are what happened on the graph.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import xmlrpc.client
+from pathlib import Path
+
+from ..closed_loop import RunResult, RunTimeout
+from ..scenario import RunSpec
+from .env import private_master, stop_process
+
+RECORDED = (
+    "odom",
+    "ground_truth/odom",
+    "wheel_odom",
+    "cmd_vel",
+    "cmd_vel_applied",
+    "plan",
+    "seater_bench/step",
+    "seater_bench/done",
+    "tf",
+)
+# Bags of runs in a sweep go to <results>/bags/<run_id>.bag: the sweep sets this for its workers.
+BAG_DIR_ENV = "SEATER_BENCH_BAG_DIR"
+
+
+def node_command(role: str, spec_path: Path, peers: int, ros_args: list[str] = ()) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "seater_bench.ros.nodes",
+        role,
+        str(spec_path),
+        "--peers",
+        str(peers),
+        *ros_args,
+    ]
+
+
+def simulate_ros(
+    spec: RunSpec, timeout_s: float | None = None, bag_path: str | Path | None = None
+) -> RunResult:
+    """Run `spec` over ROS; the bag is kept at bag_path (default: $SEATER_BENCH_BAG_DIR/<run_id>.bag,
+    else a temporary file removed afterwards). Raises RunTimeout past timeout_s of wall-clock time."""
+    from ..bags import bag_metrics, read_bag, trajectory_from_bag
+    from ..metrics import compute_metrics
+
+    if bag_path is None and os.environ.get(BAG_DIR_ENV):
+        bag_path = Path(os.environ[BAG_DIR_ENV]) / f"{spec.run_id}.bag"
+    keep = bag_path is not None
+    scratch = Path(tempfile.mkdtemp(prefix="seater-run-"))
+    bag = Path(bag_path) if keep else scratch / "run.bag"
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    spec_path = scratch / "spec.json"
+    spec_path.write_text(spec.model_dump_json())
+    processes: list[subprocess.Popen] = []
+    try:
+        with private_master() as master:
+            logs = master.home
+
+            def start(command, name):
+                log = open(logs / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
+                process = subprocess.Popen(
+                    command,
+                    env=master.env,
+                    cwd=logs,
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )
+                processes.append(process)
+                return process
+
+            recorder = start(["rosbag", "record", "--quiet", "-O", str(bag), *RECORDED], "rosbag")
+            controller = start(node_command("controller", spec_path, peers=2), "controller")
+            started = time.perf_counter()
+            sim = start(node_command("sim", spec_path, peers=2), "sim")
+            limit = None if timeout_s is None else timeout_s + 60.0  # node start-up and the solver build
+            try:
+                code = sim.wait(limit)
+            except subprocess.TimeoutExpired:
+                raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time over ROS") from None
+            wall_time = time.perf_counter() - started
+            build_time = _param(master.uri, "/seater_controller/build_time_s", 0.0)
+            if code != 0:
+                tail = (logs / "sim.log").read_text(errors="replace").strip().splitlines()[-3:]
+                ctail = (logs / "controller.log").read_text(errors="replace").strip().splitlines()[-3:]
+                raise RuntimeError(f"the sim node exited with {code}: {' | '.join(tail + ctail)}")
+            stop_process(controller)
+            stop_process(recorder)
+            processes.clear()
+        data = read_bag(bag)
+        trajectory = trajectory_from_bag(data, spec)
+        receipt = data.receipt_s
+        if len(receipt.get("odom", ())) and len(receipt.get("seater_bench/done", ())):
+            # The loop's own wall time, first odometry to done, as simulate() times its loop.
+            wall_time = float(receipt["seater_bench/done"][0] - receipt["odom"][0])
+        metrics = compute_metrics(spec, trajectory, wall_time, build_time)
+        extra = bag_metrics(bag, spec)
+        metrics.update({k: v for k, v in extra.items() if k.startswith(("ros_", "cmd_"))})
+        metrics["bag"] = str(bag) if keep else ""
+        return RunResult(spec, metrics, trajectory)
+    finally:
+        for process in processes:
+            stop_process(process)
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _param(uri: str, name: str, default):
+    code, _, value = xmlrpc.client.ServerProxy(uri).getParam("/seater_bench_run", name)
+    return value if code == 1 else default
