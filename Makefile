@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SB := $(BIN)/seater-bench
 WORKERS ?= 2
-EXTRAS := dev,physics,dask,peers
+EXTRAS := dev,physics,dask,peers,ros
 
 .PHONY: venv test lint reproduce-tables regress regress-baseline bench clean
 
@@ -73,3 +73,25 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .pytest_cache
+
+# --- ROS 1 (issue 13) ---------------------------------------------------------------------------
+# Debian bookworm's own ROS 1 packages (root on Debian; elsewhere it prints what to install), and
+# a .pth file that appends Debian's dist-packages at the END of the venv's sys.path: rospy and the
+# messages come from Debian, everything the venv has itself (numpy, yaml, ...) still wins.
+ROS_DEBS := ros-core python3-rospy python3-rosbag python3-geometry-msgs python3-nav-msgs \
+	python3-std-msgs python3-rosgraph-msgs python3-tf2-ros python3-tf2-msgs python3-roslaunch
+ROS_PTH = $(shell $(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/zz_debian_ros.pth
+
+.PHONY: ros-deps ros-overhead
+ros-deps: $(STAMP)
+	@if command -v rosmaster >/dev/null && command -v rosbag >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && grep -q bookworm /etc/os-release; then \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(ROS_DEBS) \
+		|| { apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(ROS_DEBS); }; \
+	else echo "ROS 1 is missing: on Debian bookworm, as root: apt-get install $(ROS_DEBS)"; exit 1; fi
+	echo /usr/lib/python3/dist-packages > $(ROS_PTH)
+	$(BIN)/python -c 'import rospy, rosbag, nav_msgs.msg, numpy; assert "dist-packages" not in numpy.__file__'
+
+# The ROS overhead benchmark (not a test; run it on a quiet machine) -> results/ros-overhead.md
+ros-overhead: ros-deps
+	$(BIN)/python benchmarks/ros_overhead.py --output results/ros-overhead.md

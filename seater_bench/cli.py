@@ -443,5 +443,11 @@ def _print_comparison(comparison) -> None:
     console.print(f"check: {verdict} — {comparison.summary()}")
 
 
+# ROS nodes and bag-metrics (seater_bench/ros/cli.py).
+from .ros.cli import register  # noqa: E402
+
+register(app)
+
+
 def main():
     app()

@@ -43,10 +43,19 @@ def failed_record(spec: RunSpec, status: str, message: str) -> RunRecord:
     return RunRecord(spec.run_id, status, spec.model_dump(mode="json"), error=message)
 
 
-def execute(spec: RunSpec, timeout_s: float | None = None) -> tuple[RunRecord, dict | None]:
-    """Run one spec in a worker; never raises for a failure of the run itself."""
+def execute(
+    spec: RunSpec, timeout_s: float | None = None, bag_dir: str | None = None
+) -> tuple[RunRecord, dict | None]:
+    """Run one spec in a worker; never raises for a failure of the run itself. A `transport: ros`
+    run goes over its own ROS graph and leaves its bag in bag_dir (seater_bench.ros.run)."""
     try:
-        result = simulate(spec, timeout_s=timeout_s)
+        if spec.transport == "ros":
+            from .ros.run import simulate_ros
+
+            bag = None if bag_dir is None else Path(bag_dir) / f"{spec.run_id}.bag"
+            result = simulate_ros(spec, timeout_s=timeout_s, bag_path=bag)
+        else:
+            result = simulate(spec, timeout_s=timeout_s)
     except RunTimeout as exc:
         return failed_record(spec, TIMEOUT, str(exc)), None
     except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
@@ -157,7 +166,8 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
             source = suspects if suspects else queue
             while source and len(in_flight) < limit:
                 spec = source.popleft()
-                in_flight[executor.submit(execute, spec, timeout_s)] = spec
+                bags = str(store.folder / "bags") if spec.transport == "ros" else None
+                in_flight[executor.submit(execute, spec, timeout_s, bags)] = spec
             done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             pool_broken, lost = False, []
             for future in done:

@@ -6,7 +6,6 @@ bag (bags.py), so they are what happened on the graph.
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import sys
@@ -30,8 +29,6 @@ RECORDED = (
     "seater_bench/done",
     "tf",
 )
-# Bags of runs in a sweep go to <results>/bags/<run_id>.bag: the sweep sets this for its workers.
-BAG_DIR_ENV = "SEATER_BENCH_BAG_DIR"
 
 
 def node_command(role: str, spec_path: Path, peers: int, ros_args: list[str] = ()) -> list[str]:
@@ -50,13 +47,12 @@ def node_command(role: str, spec_path: Path, peers: int, ros_args: list[str] = (
 def simulate_ros(
     spec: RunSpec, timeout_s: float | None = None, bag_path: str | Path | None = None
 ) -> RunResult:
-    """Run `spec` over ROS; the bag is kept at bag_path (default: $SEATER_BENCH_BAG_DIR/<run_id>.bag,
-    else a temporary file removed afterwards). Raises RunTimeout past timeout_s of wall-clock time."""
+    """Run `spec` over ROS; the bag is kept at bag_path (a sweep: <results>/bags/<run_id>.bag),
+    else recorded to a temporary file and removed. Raises RunTimeout past timeout_s (+60 s for
+    the nodes' start-up) of wall-clock time."""
     from ..bags import bag_metrics, read_bag, trajectory_from_bag
     from ..metrics import compute_metrics
 
-    if bag_path is None and os.environ.get(BAG_DIR_ENV):
-        bag_path = Path(os.environ[BAG_DIR_ENV]) / f"{spec.run_id}.bag"
     keep = bag_path is not None
     scratch = Path(tempfile.mkdtemp(prefix="seater-run-"))
     bag = Path(bag_path) if keep else scratch / "run.bag"
@@ -108,7 +104,6 @@ def simulate_ros(
         metrics = compute_metrics(spec, trajectory, wall_time, build_time)
         extra = bag_metrics(bag, spec)
         metrics.update({k: v for k, v in extra.items() if k.startswith(("ros_", "cmd_"))})
-        metrics["bag"] = str(bag) if keep else ""
         return RunResult(spec, metrics, trajectory)
     finally:
         for process in processes:

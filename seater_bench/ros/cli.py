@@ -1,0 +1,109 @@
+"""`seater-bench ros controller|sim CONFIG` and `seater-bench bag-metrics BAG` (registered by
+cli.py with one line: `register(app)`)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..cli import ConfigArg, console, user_errors
+
+ros_app = typer.Typer(
+    help="The controller and a simulator as ROS 1 nodes (needs `make ros-deps`).",
+    no_args_is_help=True,
+    rich_markup_mode=None,
+)
+NODE_CONTEXT = {"allow_extra_args": True, "ignore_unknown_options": True}
+Dt = Annotated[Optional[float], typer.Option(help="Sampling time ΔT [s]; default: first grid case.")]
+Horizon = Annotated[Optional[int], typer.Option(help="Prediction horizon N; default: first grid case.")]
+Target = Annotated[int, typer.Option(help="Index of the scenario's target, from 0.")]
+Seed = Annotated[Optional[int], typer.Option(help="Noise seed (sim); default: the scenario's first.")]
+Mode = Annotated[Optional[str], typer.Option(help="lockstep or realtime; default: the scenario's ros.mode.")]
+Peers = Annotated[int, typer.Option(help="Wait for this many subscribers before the first message.")]
+
+
+def _node(role: str, ctx: typer.Context, config, dt, horizon, target, seed, mode, peers) -> None:
+    from .env import require
+    from .launch import node_spec
+    from .nodes import run_node
+
+    require()
+    spec = node_spec(config, dt, horizon, target, seed, mode)
+    raise typer.Exit(run_node(role, spec, list(ctx.args), peers))
+
+
+@ros_app.command(context_settings=NODE_CONTEXT)
+@user_errors
+def controller(
+    ctx: typer.Context,
+    config: ConfigArg,
+    dt: Dt = None,
+    horizon: Horizon = None,
+    target: Target = 0,
+    seed: Seed = None,
+    mode: Mode = None,
+    peers: Peers = 0,
+):
+    """The NMPC node: odom in, cmd_vel out once per ΔT. Extra arguments are ROS remappings
+    (cmd_vel:=/base/cmd_vel) and private parameters (_name:=value)."""
+    _node("controller", ctx, config, dt, horizon, target, seed, mode, peers)
+
+
+@ros_app.command(context_settings=NODE_CONTEXT)
+@user_errors
+def sim(
+    ctx: typer.Context,
+    config: ConfigArg,
+    dt: Dt = None,
+    horizon: Horizon = None,
+    target: Target = 0,
+    seed: Seed = None,
+    mode: Mode = None,
+    peers: Peers = 0,
+):
+    """The simulator node: cmd_vel in (control noise, watchdog), odom + TF out (+ /clock in
+    lockstep). Extra arguments are ROS remappings."""
+    _node("sim", ctx, config, dt, horizon, target, seed, mode, peers)
+
+
+def _value(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else str(value)
+    return value
+
+
+@user_errors
+def bag_metrics_command(
+    bag: Annotated[Path, typer.Argument(help="A ROS 1 .bag, or a ROS 2 bag (.db3/.mcap or its folder).")],
+    scenario: Annotated[Path, typer.Option(help="Scenario YAML: target, waypoints, obstacles.")],
+    odom_topic: Annotated[
+        Optional[str], typer.Option(help="Odometry topic of the path; default ground_truth/odom, else odom.")
+    ] = None,
+    cmd_topic: Annotated[str, typer.Option(help="Command topic (Twist or TwistStamped).")] = "cmd_vel",
+    target: Target = 0,
+    dt: Dt = None,
+    horizon: Horizon = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
+):
+    """The paper's metrics from a recorded bag, as seater-bench scores its own runs."""
+    from ..bags import bag_metrics
+    from .launch import node_spec
+
+    spec = node_spec(scenario, dt, horizon, target, None, None)
+    metrics = bag_metrics(bag, spec, odom_topic, cmd_topic)
+    if as_json:
+        console.print_json(json.dumps({k: _value(v) for k, v in metrics.items()}))
+        return
+    for name, value in metrics.items():
+        console.print(
+            f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}", highlight=False
+        )
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(ros_app, name="ros")
+    app.command("bag-metrics")(bag_metrics_command)
