@@ -124,7 +124,7 @@ class ControllerNode:
 
         pose = pose_of(msg)
         if not np.all(np.isfinite(pose)):
-            rospy.logwarn_throttle(1.0, "odom with NaN or inf dropped: %s" % (pose,))
+            rospy.logwarn_throttle(1.0, f"odom with NaN or inf dropped: {pose}")
             return
         if self._last_seq is not None and msg.header.seq > self._last_seq + 1:
             self.gaps += msg.header.seq - self._last_seq - 1
@@ -161,7 +161,7 @@ class ControllerNode:
         pose, stamp, _received = latest
         age = rospy.Time.now().to_sec() - stamp
         if age > 2 * self.spec.dt_s:
-            rospy.logwarn_throttle(1.0, "odom is %.3f s old (> 2 dt): zero twist" % age)
+            rospy.logwarn_throttle(1.0, f"odom is {age:.3f} s old (> 2 dt): zero twist")
             self.cmd_pub.publish(self._twist())
             return
         self.control(pose, stamp, event.current_expected.to_sec())
