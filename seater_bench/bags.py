@@ -22,7 +22,7 @@ import numpy as np
 from .closed_loop import Trajectory, goal_reached, next_waypoint
 from .errors import SeaterBenchError
 from .metrics import compute_metrics
-from .scenario import RunSpec
+from .spec import RunSpec
 
 INSTALL_HINT = "reading bags needs the rosbags package: pip install 'seater-bench[ros]'"
 STEP_TOPIC, DONE_TOPIC = "seater_bench/step", "seater_bench/done"

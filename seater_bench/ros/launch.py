@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from ..errors import SeaterBenchError
-from ..scenario import RunSpec, load_scenario
+from ..loading import load_scenario
+from ..spec import RunSpec, run_spec
 
 
 def node_spec(config, dt=None, horizon=None, target=0, seed=None, mode=None) -> RunSpec:
@@ -15,7 +16,8 @@ def node_spec(config, dt=None, horizon=None, target=0, seed=None, mode=None) -> 
         raise SeaterBenchError("--dt must be > 0 and --horizon must be >= 1")
     if mode not in (None, "lockstep", "realtime"):
         raise SeaterBenchError(f"--mode {mode}: expected lockstep or realtime")
-    spec = scenario.run_spec(
+    spec = run_spec(
+        scenario,
         dt if dt is not None else first.dt_s,
         horizon if horizon is not None else first.horizon,
         target,

@@ -30,7 +30,7 @@ import numpy as np
 from ..closed_loop import Steering, noise_generators
 from ..nmpc import Structure, get_controller
 from ..plant import MujocoPlant, make_plant
-from ..scenario import RunSpec
+from ..spec import RunSpec
 
 STEP_FIELDS = (
     "k",

@@ -15,7 +15,7 @@ import xmlrpc.client
 from pathlib import Path
 
 from ..closed_loop import RunResult, RunTimeout
-from ..scenario import RunSpec
+from ..spec import RunSpec
 from .env import private_master, stop_process
 
 RECORDED = (
