@@ -1,0 +1,291 @@
+"""The controller on a real ROS 1 graph: each test starts its own rosmaster on a free loopback
+port (seater_bench.ros.env.private_master), its nodes as processes, and stops them all; every
+wait is bounded. Without ROS the tests skip with the install line, except under CI=true, where
+a missing ROS fails them (CI installs it: `make ros-deps`)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seater_bench import parse_scenario
+from seater_bench.bags import read_bag
+from seater_bench.closed_loop import simulate
+from seater_bench.executors import local_pool
+from seater_bench.metrics import TIMING_METRICS
+from seater_bench.ros import env
+from seater_bench.ros.run import RECORDED, node_command
+from seater_bench.spec import expand
+from seater_bench.store import ResultStore
+from seater_bench.sweep import run_sweep
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[1]
+SB = [sys.executable, "-m", "seater_bench"]
+
+
+@pytest.fixture(autouse=True)
+def ros_installed():
+    reason = env.missing()
+    if reason and os.environ.get("CI") == "true":
+        pytest.fail(f"CI must run the ROS tests: {reason}")
+    if reason:
+        pytest.skip(reason)
+
+
+def scenario(extra: str = "", mode: str = "lockstep"):
+    return parse_scenario(
+        f"""
+name: ros-test
+grid: {{cases: [{{dt_s: 0.5, horizon: 10}}]}}
+start: [0.0, 0.0, 0.0]
+waypoints: [[1.0, 0.0, 0.0], [1.0, 0.0, 1.2], [1.2, 0.8, 1.5]]
+obstacles: [{{x: 0.5, y: 0.45, diameter_m: 0.2}}]
+noise: {{control_rel: 0.1, localisation_sigma_m: 0.02, seeds: [0, 1]}}
+stop: {{max_time_s: 30.0, goal_position_tol_m: 0.08, goal_rotation_tol_rad: 0.1}}
+transport: ros
+ros: {{mode: {mode}}}
+{extra}""",
+        "ros-test.yaml",
+    )
+
+
+DETERMINISTIC_SKIP = set(TIMING_METRICS)
+
+
+def assert_same_metrics(ros: dict, inprocess: dict) -> None:
+    for name, expected in inprocess.items():
+        if name in DETERMINISTIC_SKIP:
+            continue
+        got = ros[name]
+        if isinstance(expected, float):
+            assert got == pytest.approx(expected, abs=1e-6, nan_ok=True), name
+        else:
+            assert got == expected, name
+
+
+def test_lockstep_runs_in_parallel_reach_the_goal_and_equal_the_inprocess_runs(tmp_path):
+    """Two seeds on 2 workers at once: each run has its own master, and each equals the
+    in-process run of its spec within 1e-6 m (a run that saw the other's odom or cmd_vel would
+    not). The bag of each run gives its metrics again through `seater-bench bag-metrics`."""
+    specs = expand(scenario())
+    assert len(specs) == 2
+    store = ResultStore(tmp_path)
+    report = run_sweep(specs, store, local_pool(2), timeout_s=120)
+    assert report.failed == 0, [r.error for r in report.records.values()]
+    for spec in specs:
+        record = store.load(spec.run_id)
+        inprocess = simulate(spec.model_copy(update={"transport": "inprocess"})).metrics
+        assert record.metrics["reached"] and inprocess["reached"]
+        assert record.metrics["waypoints_reached"] == 3
+        assert_same_metrics(record.metrics, inprocess)
+        assert record.metrics["ros_dropped_messages"] == 0
+        bag = tmp_path / "bags" / f"{spec.run_id}.bag"
+        data = read_bag(bag)
+        assert len(data.steps) == record.metrics["steps"]
+        config = tmp_path / "ros-test.yaml"
+        config.write_text(scenario_text())
+        out = subprocess.run(
+            SB + ["bag-metrics", str(bag), "--scenario", str(config), "--json"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert out.returncode == 0, out.stderr
+        from_bag = json.loads(out.stdout)
+        for name, value in record.metrics.items():
+            if name in from_bag and name not in DETERMINISTIC_SKIP:
+                if isinstance(value, float):
+                    assert from_bag[name] == pytest.approx(value, abs=1e-9), name
+                else:
+                    assert from_bag[name] == value, name
+
+
+def scenario_text() -> str:
+    # The same scenario as a file, for the CLI (one seed: bag-metrics needs no seed).
+    return """
+name: ros-test
+grid: {cases: [{dt_s: 0.5, horizon: 10}]}
+start: [0.0, 0.0, 0.0]
+waypoints: [[1.0, 0.0, 0.0], [1.0, 0.0, 1.2], [1.2, 0.8, 1.5]]
+obstacles: [{x: 0.5, y: 0.45, diameter_m: 0.2}]
+noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: [0, 1]}
+stop: {max_time_s: 30.0, goal_position_tol_m: 0.08, goal_rotation_tol_rad: 0.1}
+transport: ros
+ros: {mode: lockstep}
+"""
+
+
+@pytest.mark.mujoco
+def test_lockstep_mujoco_with_wheel_odometry_equals_inprocess(tmp_path):
+    pytest.importorskip("mujoco")
+    from seater_bench.ros.run import simulate_ros
+
+    spec = expand(scenario("plant: {type: mujoco, localisation: odometry}"))[0]
+    ros = simulate_ros(spec, timeout_s=120, bag_path=tmp_path / "run.bag")
+    inprocess = simulate(spec.model_copy(update={"transport": "inprocess"}))
+    assert ros.metrics["reached"]
+    assert_same_metrics(ros.metrics, inprocess.metrics)
+    assert "odometry_drift_max_m" in ros.metrics
+
+
+class Graph:
+    """A private master and the processes a test starts on it, all stopped at the end."""
+
+    def __init__(self, master, folder: Path):
+        self.master, self.folder, self.processes = master, folder, []
+
+    def start(self, command, name):
+        log = open(self.folder / f"{name}.log", "wb")  # noqa: SIM115 - closed when the test ends
+        process = subprocess.Popen(
+            command, env=self.master.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+        self.processes.append(process)
+        return process
+
+    def log(self, name) -> str:
+        return (self.folder / f"{name}.log").read_text(errors="replace")
+
+    def stop(self):
+        for process in reversed(self.processes):
+            env.stop_process(process)
+
+
+@pytest.fixture
+def graph(tmp_path):
+    with env.private_master() as master:
+        g = Graph(master, tmp_path)
+        try:
+            yield g
+        finally:
+            g.stop()
+
+
+def wait_for(predicate, timeout_s: float, what: str):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def spec_file(tmp_path, spec) -> Path:
+    path = tmp_path / "spec.json"
+    path.write_text(spec.model_dump_json())
+    return path
+
+
+def test_killed_controller_the_sim_watchdog_stops_the_vehicle_within_half_a_second(tmp_path, graph):
+    spec = expand(
+        parse_scenario(
+            """
+name: far
+grid: {cases: [{dt_s: 0.2, horizon: 10}]}
+targets: [[20.0, 0.0, 0.0]]
+stop: {max_time_s: 60.0}
+transport: ros
+ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}
+"""
+        )
+    )[0]
+    path = spec_file(tmp_path, spec)
+    bag = tmp_path / "watchdog.bag"
+    recorder = graph.start(["rosbag", "record", "--quiet", "-O", str(bag), *RECORDED], "rosbag")
+    controller = graph.start(node_command("controller", path, peers=0), "controller")
+    graph.start(node_command("sim", path, peers=0), "sim")
+    wait_for(
+        lambda: (
+            "seater_bench/step"
+            in subprocess.run(
+                ["rostopic", "list"], env=graph.master.env, capture_output=True, text=True, timeout=20
+            ).stdout
+        ),
+        60,
+        "the controller to advertise its topics",
+    )
+    time.sleep(2.0)  # let it drive a while
+    controller.kill()  # SIGKILL: no shutdown hook, no zero twist: only the watchdog can stop it
+    controller.wait(10)
+    time.sleep(1.5)
+    env.stop_process(recorder)
+    data = read_bag(bag, "ground_truth/odom")
+    assert len(data.commands) >= 5, graph.log("controller")
+    last_cmd = data.receipt_s["cmd_vel"][-1]
+    assert np.max(np.abs(data.commands[:, 0])) > 0.1  # it was driving
+    truth = read_truth_speeds(bag)
+    moving_after = [t for t, v in truth if t > last_cmd + 0.5 + 0.05 and abs(v) > 0]
+    assert not moving_after, f"still moving {moving_after[-1] - last_cmd:.2f} s after the last cmd_vel"
+    assert any(t > last_cmd + 1.0 for t, _ in truth)  # the sim kept publishing: it was checked
+    stops = [a for a in data.applied if a[0] == "watchdog"]
+    assert stops and stops[0][1:] == (0.0, 0.0)
+    assert "watchdog stops the vehicle" in graph.log("sim")
+
+
+def read_truth_speeds(bag: Path) -> list[tuple[float, float]]:
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/ground_truth/odom"]
+        out = []
+        for c, _t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, c.msgtype)
+            out.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.twist.twist.linear.x))
+    return out
+
+
+def test_nan_odometry_never_reaches_cmd_vel_and_stale_odometry_gives_zero_twist(tmp_path, graph):
+    spec = expand(
+        parse_scenario(
+            """
+name: probe
+grid: {cases: [{dt_s: 0.2, horizon: 8}]}
+targets: [[3.0, 1.0, 0.0]]
+stop: {max_time_s: 60.0}
+transport: ros
+ros: {mode: realtime}
+"""
+        )
+    )[0]
+    path = spec_file(tmp_path, spec)
+    bag = tmp_path / "probe.bag"
+    recorder = graph.start(["rosbag", "record", "--quiet", "-O", str(bag), "cmd_vel", "odom"], "rosbag")
+    controller = graph.start(node_command("controller", path, peers=0), "controller")
+    good = "{header: {stamp: now, frame_id: odom}, pose: {pose: {orientation: {w: 1.0}}}}"
+    bad = "{header: {stamp: now, frame_id: odom}, pose: {pose: {position: {x: .nan}, orientation: {w: 1.0}}}}"
+    publish = ["rostopic", "pub", "-s", "-r", "10", "odom", "nav_msgs/Odometry"]
+    good_pub = graph.start(publish + [good], "good")
+    bad_pub = graph.start(publish + [bad], "bad")
+    time.sleep(4.0)
+    good_pub.kill()
+    bad_pub.kill()
+    stopped = time.time()
+    time.sleep(2.0)
+    env.stop_process(controller)  # SIGINT: its shutdown hook publishes a zero twist
+    time.sleep(0.5)
+    env.stop_process(recorder)
+    data = read_bag(bag, "odom")
+    assert np.any(~np.isfinite(data.poses)), "the NaN odometry was not on the graph"
+    assert len(data.commands) >= 5, graph.log("controller")
+    assert np.all(np.isfinite(data.commands)), "NaN reached cmd_vel"
+    assert np.max(np.abs(data.commands)) > 0.05, "the valid odometry was not used"
+    times = data.receipt_s["cmd_vel"]
+    stale = data.commands[times > stopped + 2 * spec.dt_s + 0.1]
+    assert len(stale) >= 3 and np.all(stale == 0.0), "stale odometry did not give zero twist"
+    assert np.all(data.commands[-1] == 0.0)
+    log = graph.log("controller")
+    assert "NaN or inf dropped" in log and "old (> 2 dt): zero twist" in log
+
+
+def test_spec_keys_leave_inprocess_run_ids_alone():
+    inprocess = expand(scenario().model_copy(update={"transport": "inprocess"}))[0]
+    plain = expand(parse_scenario(scenario_text().replace("transport: ros\nros: {mode: lockstep}\n", "")))[0]
+    assert inprocess.run_id == plain.run_id
+    assert expand(scenario())[0].run_id != plain.run_id
