@@ -215,30 +215,22 @@ ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}
     controller.kill()  # SIGKILL: no shutdown hook, no zero twist: only the watchdog can stop it
     controller.wait(10)
     time.sleep(1.5)
-    env.stop_process(recorder)
+    env.stop_recorder(recorder, bag)
     data = read_bag(bag, "ground_truth/odom")
     assert len(data.commands) >= 5, graph.log("controller")
     last_cmd = data.receipt_s["cmd_vel"][-1]
     assert np.max(np.abs(data.commands[:, 0])) > 0.1  # it was driving
-    truth = read_truth_speeds(bag)
-    moving_after = [t for t, v in truth if t > last_cmd + 0.5 + 0.05 and abs(v) > 0]
-    assert not moving_after, f"still moving {moving_after[-1] - last_cmd:.2f} s after the last cmd_vel"
-    assert any(t > last_cmd + 1.0 for t, _ in truth)  # the sim kept publishing: it was checked
+    # The true pose (stamped by the sim on wall-clock time) does not move from 0.5 s after the
+    # last cmd_vel on (+ one 50 Hz odometry period), and the sim kept publishing it.
+    after = data.pose_stamps > last_cmd + 0.5 + 0.02
+    assert np.sum(after) > 25, "the sim stopped publishing"
+    still = data.poses[after]
+    assert np.max(np.abs(still - still[0])) == 0.0, "the vehicle still moved after the watchdog time"
+    before = (data.pose_stamps > last_cmd - 0.5) & (data.pose_stamps < last_cmd)
+    assert np.ptp(data.poses[before][:, 0]) > 0.05  # it was moving until the controller died
     stops = [a for a in data.applied if a[0] == "watchdog"]
     assert stops and stops[0][1:] == (0.0, 0.0)
     assert "watchdog stops the vehicle" in graph.log("sim")
-
-
-def read_truth_speeds(bag: Path) -> list[tuple[float, float]]:
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == "/ground_truth/odom"]
-        out = []
-        for c, _t, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, c.msgtype)
-            out.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.twist.twist.linear.x))
-    return out
 
 
 def test_nan_odometry_never_reaches_cmd_vel_and_stale_odometry_gives_zero_twist(tmp_path, graph):
@@ -270,7 +262,7 @@ ros: {mode: realtime}
     time.sleep(2.0)
     env.stop_process(controller)  # SIGINT: its shutdown hook publishes a zero twist
     time.sleep(0.5)
-    env.stop_process(recorder)
+    env.stop_recorder(recorder, bag)
     data = read_bag(bag, "odom")
     assert np.any(~np.isfinite(data.poses)), "the NaN odometry was not on the graph"
     assert len(data.commands) >= 5, graph.log("controller")

@@ -128,11 +128,33 @@ def _wait_master(uri: str, process: subprocess.Popen, timeout_s: float) -> bool:
 
 
 def stop_process(process: subprocess.Popen, signal_first: int = 2, grace_s: float = 5.0) -> None:
-    """SIGINT (ROS nodes and rosbag shut down cleanly on it), then SIGKILL after grace_s."""
-    if process.poll() is None:
+    """SIGINT (ROS nodes and rosbag shut down cleanly on it), then SIGKILL after grace_s. To the
+    process group when the process leads one (started with start_new_session): `rosbag record`
+    is a wrapper around a child that writes the bag."""
+    if process.poll() is not None:
+        return
+    group = os.getpgid(process.pid) == process.pid
+
+    def send(sig):
         try:
-            process.send_signal(signal_first)
-            process.wait(grace_s)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(5)
+            os.killpg(process.pid, sig) if group else process.send_signal(sig)
+        except ProcessLookupError:
+            pass
+
+    send(signal_first)
+    try:
+        process.wait(grace_s)
+    except subprocess.TimeoutExpired:
+        send(9)
+        process.wait(5)
+
+
+def stop_recorder(process: subprocess.Popen, bag: Path, timeout_s: float = 15.0) -> None:
+    """Stop `rosbag record` and wait until it has closed the bag (renamed from .bag.active)."""
+    stop_process(process, grace_s=timeout_s)
+    active = bag.with_name(bag.name + ".active")
+    deadline = time.monotonic() + timeout_s
+    while (active.exists() or not bag.exists()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if not bag.exists():
+        raise RuntimeError(f"rosbag record did not close {bag}")

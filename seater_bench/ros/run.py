@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ..closed_loop import RunResult, RunTimeout
 from ..spec import RunSpec
-from .env import private_master, stop_process
+from .env import private_master, stop_process, stop_recorder
 
 RECORDED = (
     "odom",
@@ -93,7 +93,7 @@ def simulate_ros(
                 ctail = (logs / "controller.log").read_text(errors="replace").strip().splitlines()[-3:]
                 raise RuntimeError(f"the sim node exited with {code}: {' | '.join(tail + ctail)}")
             stop_process(controller)
-            stop_process(recorder)
+            stop_recorder(recorder, bag)
             processes.clear()
         data = read_bag(bag)
         trajectory = trajectory_from_bag(data, spec)
