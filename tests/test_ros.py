@@ -281,3 +281,63 @@ def test_spec_keys_leave_inprocess_run_ids_alone():
     plain = expand(parse_scenario(scenario_text().replace("transport: ros\nros: {mode: lockstep}\n", "")))[0]
     assert inprocess.run_id == plain.run_id
     assert expand(scenario())[0].run_id != plain.run_id
+
+
+def test_launch_file_with_remapped_topics_drives_to_a_goal_sent_on_move_base_simple(tmp_path, graph):
+    """ros/seater_bench.launch as a user runs it (roslaunch, topics remapped under /robot); a
+    goal published as RViz does replaces the scenario's far target and is reached."""
+    config = tmp_path / "far.yaml"
+    config.write_text(
+        """
+name: launch-test
+grid: {cases: [{dt_s: 0.2, horizon: 10}]}
+targets: [[6.0, 0.0, 0.0]]
+stop: {max_time_s: 60.0, goal_position_tol_m: 0.05, goal_rotation_tol_rad: 0.1}
+"""
+    )
+    run_env = dict(
+        graph.master.env,
+        ROS_PACKAGE_PATH=str(ROOT / "ros"),
+        SEATER_BENCH=str(Path(sys.executable).parent / "seater-bench"),
+    )
+    graph.master.env = run_env
+    bag = tmp_path / "launch.bag"
+    recorder = graph.start(
+        ["rosbag", "record", "--quiet", "-O", str(bag), "ground_truth/odom", "robot/cmd_vel"], "rosbag"
+    )
+    launch = [
+        "roslaunch",
+        str(ROOT / "ros" / "seater_bench.launch"),
+        f"config:={config}",
+        "odom:=/robot/odom",
+        "cmd_vel:=/robot/cmd_vel",
+    ]
+    graph.start(launch, "roslaunch")
+
+    def topics():
+        return subprocess.run(
+            ["rostopic", "list"], env=run_env, capture_output=True, text=True, timeout=20
+        ).stdout
+
+    wait_for(lambda: "/seater_bench/step" in topics() and "/robot/odom" in topics(), 90, "the launched nodes")
+    goal = "{header: {frame_id: odom}, pose: {position: {x: 0.6, y: 0.4}, orientation: {z: 0.0, w: 1.0}}}"
+    subprocess.run(
+        ["rostopic", "pub", "-1", "move_base_simple/goal", "geometry_msgs/PoseStamped", goal],
+        env=run_env,
+        capture_output=True,
+        timeout=30,
+    )
+    done = subprocess.run(
+        ["rostopic", "echo", "-n", "1", "seater_bench/done"],
+        env=run_env,
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
+    assert "data: True" in done.stdout, graph.log("roslaunch")[-2000:]
+    time.sleep(0.5)
+    env.stop_recorder(recorder, bag)
+    data = read_bag(bag, "ground_truth/odom", "robot/cmd_vel")
+    assert len(data.commands) > 3
+    assert np.hypot(data.poses[-1, 0] - 0.6, data.poses[-1, 1] - 0.4) < 0.1
+    assert data.poses[:, 0].max() < 3.0  # it turned back long before the scenario's (6, 0)

@@ -30,9 +30,11 @@ def _node(role: str, ctx: typer.Context, config, dt, horizon, target, seed, mode
     from .env import require
     from .launch import node_spec
     from .nodes import run_node
+    from .run import check_watchdog
 
     require()
     spec = node_spec(config, dt, horizon, target, seed, mode)
+    check_watchdog(spec)
     raise typer.Exit(run_node(role, spec, list(ctx.args), peers))
 
 

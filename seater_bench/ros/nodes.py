@@ -47,7 +47,7 @@ STEP_FIELDS = (
 )
 STEP_TOPIC = "seater_bench/step"
 DONE_TOPIC = "seater_bench/done"
-WAIT_S = 30.0  # wall-clock limit on waiting for the other nodes' connections
+WAIT_S = 120.0  # wall-clock limit on waiting for the other nodes (the solver build included)
 
 
 def yaw_quaternion(theta: float) -> tuple[float, float, float, float]:
@@ -116,6 +116,7 @@ class ControllerNode:
         rospy.Subscriber("odom", Odometry, self.on_odom, queue_size=100 if self.lockstep else 1)
         if not self.lockstep:
             self.timer = rospy.Timer(rospy.Duration.from_sec(spec.dt_s), self.on_timer)
+        rospy.loginfo("controller ready: dt %g s, N %d, %s", spec.dt_s, spec.horizon, spec.ros.mode)
 
     # --- inputs -----------------------------------------------------------------------------
 

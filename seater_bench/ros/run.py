@@ -15,6 +15,7 @@ import xmlrpc.client
 from pathlib import Path
 
 from ..closed_loop import RunResult, RunTimeout
+from ..errors import SeaterBenchError
 from ..spec import RunSpec
 from .env import private_master, stop_process, stop_recorder
 
@@ -29,6 +30,16 @@ RECORDED = (
     "seater_bench/done",
     "tf",
 )
+
+
+def check_watchdog(spec: RunSpec) -> None:
+    """In realtime a cmd_vel comes every dt: a watchdog no longer than dt would stop the vehicle
+    between any two of them."""
+    if spec.ros.mode == "realtime" and spec.ros.watchdog_s <= spec.dt_s:
+        raise SeaterBenchError(
+            f"ros.watchdog_s {spec.ros.watchdog_s:g} s must exceed dt {spec.dt_s:g} s in realtime mode "
+            "(a cmd_vel comes once per dt); e.g. 2 dt"
+        )
 
 
 def node_command(role: str, spec_path: Path, peers: int, ros_args: list[str] = ()) -> list[str]:
@@ -52,6 +63,8 @@ def simulate_ros(
     the nodes' start-up) of wall-clock time."""
     from ..bags import bag_metrics, read_bag, trajectory_from_bag
     from ..metrics import compute_metrics
+
+    check_watchdog(spec)
 
     keep = bag_path is not None
     scratch = Path(tempfile.mkdtemp(prefix="seater-run-"))
@@ -89,9 +102,9 @@ def simulate_ros(
             wall_time = time.perf_counter() - started
             build_time = _param(master.uri, "/seater_controller/build_time_s", 0.0)
             if code != 0:
-                tail = (logs / "sim.log").read_text(errors="replace").strip().splitlines()[-3:]
-                ctail = (logs / "controller.log").read_text(errors="replace").strip().splitlines()[-3:]
-                raise RuntimeError(f"the sim node exited with {code}: {' | '.join(tail + ctail)}")
+                tails = {name: _tail(logs / f"{name}.log") for name in ("sim", "controller", "rosbag")}
+                detail = " || ".join(f"{name}: {tail}" for name, tail in tails.items())
+                raise RuntimeError(f"the sim node exited with {code}: {detail}")
             stop_process(controller)
             stop_recorder(recorder, bag)
             processes.clear()
@@ -114,3 +127,8 @@ def simulate_ros(
 def _param(uri: str, name: str, default):
     code, _, value = xmlrpc.client.ServerProxy(uri).getParam("/seater_bench_run", name)
     return value if code == 1 else default
+
+
+def _tail(path: Path, lines: int = 2) -> str:
+    text = path.read_text(errors="replace").strip().splitlines() if path.exists() else []
+    return " | ".join(text[-lines:]) or "(no output)"
