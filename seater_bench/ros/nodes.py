@@ -134,7 +134,7 @@ class ControllerNode:
         with self._lock:
             self._latest = (pose, msg.header.stamp.to_sec(), received)
         if self.lockstep:
-            self.control(pose, msg.header.stamp.to_sec(), received)
+            self.control(pose, msg.header.stamp.to_sec(), received, received)
 
     def on_goal(self, msg) -> None:
         """A new goal (RViz's 2D Nav Goal): steer to it; the warm start carries over."""
@@ -165,12 +165,18 @@ class ControllerNode:
             rospy.logwarn_throttle(1.0, f"odom is {age:.3f} s old (> 2 dt): zero twist")
             self.cmd_pub.publish(self._twist())
             return
-        self.control(pose, stamp, event.current_expected.to_sec())
+        # Realtime odometry is stamped on wall-clock time when the sim measured it.
+        self.control(pose, stamp, stamp, event.current_expected.to_sec())
 
     # --- one control step -------------------------------------------------------------------
 
-    def control(self, measured: np.ndarray, stamp: float, started_wall: float) -> None:
-        """closed_loop.simulate's step k: goal test, stop at max_steps, solve, command."""
+    def control(self, measured: np.ndarray, stamp: float, measured_wall: float, due_wall: float) -> None:
+        """closed_loop.simulate's step k: goal test, stop at max_steps, solve, command.
+
+        Latency: wall-clock time from the measurement (realtime: the odometry's stamp; lockstep:
+        its receipt, its stamp being sim time) to the cmd_vel's publication. Deadline miss: the
+        command left more than dt after the step was due (the timer's expected time; lockstep:
+        the receipt)."""
         if self.done:
             return
         steering = self.steering
@@ -183,7 +189,8 @@ class ControllerNode:
             _wait_connections(
                 [self.cmd_pub, self.done_pub] + recorded, [self.peers] * 2 + [1] * len(recorded), "controller"
             )
-            started_wall = max(started_wall, time.time())  # latency: not the graph's start-up
+            now = time.time()  # latency: not the graph's start-up
+            measured_wall, due_wall = max(measured_wall, now), max(due_wall, now)
         plan, controls = steering.solve(measured)
         u = np.asarray(controls[0], dtype=float)
         if not np.all(np.isfinite(u)):  # never command NaN, whatever the solver returned
@@ -191,7 +198,8 @@ class ControllerNode:
         twist = self._twist()
         twist.linear.x, twist.angular.z = float(u[0]), float(u[1])
         self.cmd_pub.publish(twist)
-        latency = time.time() - started_wall
+        published = time.time()
+        latency = published - measured_wall
         step = self._multi()
         step.data = [
             self.k,
@@ -200,7 +208,7 @@ class ControllerNode:
             float(plan.success),
             steering.index,
             latency,
-            float(latency > self.spec.dt_s),
+            float(published - due_wall > self.spec.dt_s),
             stamp,
             self.gaps,
             float(u[0]),

@@ -1,0 +1,144 @@
+"""What a real ROS 1 graph costs the controller: odom -> cmd_vel latency, deadline misses, and how
+far a realtime run departs from the in-process run of the same spec.
+
+For ΔT 0.5 and 0.1 s and two controllers (the paper's single-shooting IPOPT, and the fast RTI on
+DAQP of configs/table1-fast.yaml), one waypoint-and-obstacle run (configs/waypoints-obstacle-ros.yaml,
+MuJoCo plant, wheel odometry, seed 0) three ways:
+- in-process (closed_loop.simulate): the reference, and its wall time;
+- ROS lockstep (sim-time, the sim waits for each period's cmd_vel): must equal the reference;
+- ROS realtime (wall clock, the controller's ROS timer every ΔT, odometry at 50 Hz): latency
+  (the odometry's stamp -> cmd_vel publish: median / p95 / max), deadline misses (a cmd_vel
+  that left more than ΔT after its timer was due), messages dropped, and its departure from the reference
+  (final position error, time to goal).
+
+Run it on a quiet machine (it takes a few minutes; every run is real time):
+
+    python benchmarks/ros_overhead.py --output results/ros-overhead.md
+    python benchmarks/ros_overhead.py --quick --output /tmp/ros-overhead.md   # a tiny check
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+from pathlib import Path
+
+from seater_bench.closed_loop import simulate
+from seater_bench.loading import load_scenario, parse_scenario
+from seater_bench.ros.run import simulate_ros
+from seater_bench.spec import run_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+FAST = {"solver": "sqp_gn", "qp_solver": "daqp", "sqp_max_iter": 1}
+QUICK = """
+name: ros-overhead-quick
+grid: {cases: [{dt_s: 0.5, horizon: 10}]}
+targets: [[1.0, 0.5, 0.0]]
+noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: [0]}
+stop: {max_time_s: 20.0}
+transport: ros
+"""
+
+
+def specs(quick: bool):
+    if quick:
+        scenario = parse_scenario(QUICK, "quick")
+        cases = [(0.5, 10)]
+    else:
+        scenario = load_scenario(ROOT / "configs" / "waypoints-obstacle-ros.yaml")
+        cases = [(0.5, 20), (0.1, 20)]
+    for controller_name, options in (("paper (IPOPT)", {}), ("fast (RTI, DAQP)", FAST)):
+        for dt, horizon in cases:
+            spec = run_spec(scenario, dt, horizon, 0, scenario.noise.seed_list()[0])
+            controller = spec.controller.model_copy(update=options)
+            ros = spec.ros.model_copy(update={"watchdog_s": max(spec.ros.watchdog_s, 2 * dt)})
+            yield controller_name, spec.model_copy(update={"controller": controller, "ros": ros})
+
+
+def with_mode(spec, mode: str):
+    return spec.model_copy(update={"ros": spec.ros.model_copy(update={"mode": mode})})
+
+
+def row(controller_name, spec) -> list[str]:
+    inprocess = simulate(spec.model_copy(update={"transport": "inprocess"})).metrics
+    started = time.perf_counter()
+    lockstep = simulate_ros(with_mode(spec, "lockstep"), timeout_s=900).metrics
+    lockstep_wall = time.perf_counter() - started
+    started = time.perf_counter()
+    realtime = simulate_ros(with_mode(spec, "realtime"), timeout_s=900).metrics
+    realtime_wall = time.perf_counter() - started
+    same = abs(lockstep["position_error_m"] - inprocess["position_error_m"]) <= 1e-6 and (
+        lockstep["steps"] == inprocess["steps"]
+    )
+    ms = 1000.0
+    ttg = realtime["time_to_goal_s"]
+    return [
+        controller_name,
+        f"{spec.dt_s:g}",
+        str(spec.horizon),
+        f"{realtime['ros_latency_median_s'] * ms:.1f} / {realtime['ros_latency_p95_s'] * ms:.1f} / "
+        f"{realtime['ros_latency_max_s'] * ms:.1f}",
+        f"{realtime['ros_deadline_misses']} / {realtime['steps']}",
+        str(realtime["ros_dropped_messages"]),
+        f"{lockstep['ros_latency_median_s'] * ms:.1f} / {lockstep['ros_latency_max_s'] * ms:.1f}",
+        "yes" if same else "NO",
+        f"{inprocess['wall_time_s']:.3f}",
+        f"{lockstep['wall_time_s']:.3f} ({lockstep_wall:.1f})",
+        f"{realtime_wall:.1f}",
+        f"{inprocess['position_error_m']:.3f} / {realtime['position_error_m']:.3f}",
+        f"{inprocess['time_to_goal_s']:.1f} / " + ("—" if math.isnan(ttg) else f"{ttg:.1f}"),
+        "yes" if realtime["reached"] else "no",
+    ]
+
+
+HEADER = [
+    "controller",
+    "ΔT (s)",
+    "N",
+    "realtime latency median / p95 / max (ms)",
+    "deadline misses / steps",
+    "dropped",
+    "lockstep latency median / max (ms)",
+    "lockstep = in-process",
+    "in-process loop wall (s)",
+    "lockstep loop wall (s) (with start-up)",
+    "realtime run wall (s)",
+    "position error in-process / realtime (m)",
+    "time to goal in-process / realtime (s)",
+    "realtime reached",
+]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=ROOT / "results" / "ros-overhead.md")
+    parser.add_argument("--quick", action="store_true", help="one tiny run per controller (a check)")
+    args = parser.parse_args()
+    rows = [row(name, spec) for name, spec in specs(args.quick)]
+    load = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else ["?"]
+    lines = [
+        "# ROS overhead: the controller over a real ROS 1 graph",
+        "",
+        f"`python benchmarks/ros_overhead.py{' --quick' if args.quick else ''}` on {os.cpu_count()} cores, "
+        f"load average {' '.join(load)} at the end. Task: "
+        + ("a tiny target run (--quick)." if args.quick else "configs/waypoints-obstacle-ros.yaml, seed 0.")
+        + " Latency: from the measurement (realtime: the odometry's stamp, so the wait for the 50 Hz"
+        " odometry and for the timer count too; lockstep: its receipt) to the cmd_vel's publication,"
+        " the solve included. A deadline miss: a cmd_vel that left more than ΔT after it was due."
+        " Lockstep wall: the loop (first odometry to done) and, in brackets, the whole run with"
+        " master and node start-up.",
+        "",
+        "| " + " | ".join(HEADER) + " |",
+        "|" + "---|" * len(HEADER),
+        *("| " + " | ".join(r) + " |" for r in rows),
+        "",
+    ]
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text("\n".join(lines))
+    print(args.output)
+
+
+if __name__ == "__main__":
+    main()
