@@ -92,6 +92,17 @@ ros-deps: $(STAMP)
 	echo /usr/lib/python3/dist-packages > $(ROS_PTH)
 	$(BIN)/python -c 'import rospy, rosbag, nav_msgs.msg, numpy; assert "dist-packages" not in numpy.__file__'
 
+# Paper Tables 3-4 over ROS (realtime, MuJoCo plant, wheel odometry), beside the in-process tables.
+ROS_SWEEPS := waypoints-ros waypoints-obstacle-ros
+
+.PHONY: reproduce-ros-tables
+reproduce-ros-tables: ros-deps
+	for name in $(ROS_SWEEPS); do $(SB) sweep configs/$$name.yaml --workers $(WORKERS) || exit 1; done
+	$(SB) table results/waypoints-ros --format md --output results/table3-ros.md
+	$(SB) table results/waypoints-ros --format csv --output results/table3-ros.csv
+	$(SB) table results/waypoints-obstacle-ros --format md --output results/table4-ros.md
+	$(SB) table results/waypoints-obstacle-ros --format csv --output results/table4-ros.csv
+
 # The ROS overhead benchmark (not a test; run it on a quiet machine) -> results/ros-overhead.md
 ros-overhead: ros-deps
 	$(BIN)/python benchmarks/ros_overhead.py --output results/ros-overhead.md
