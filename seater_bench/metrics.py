@@ -1,4 +1,5 @@
-"""Every metric of a run and the pass/fail rule, each defined once (formulas also in README).
+"""Every metric of a run and the pass/fail rule, each defined once (formulas also in docs/metrics.md;
+name, unit, direction and tolerance of each in metric_registry.METRICS).
 
 Notation: p_k = (x_k, y_k) true position at sample k, theta_k true heading, (x^r, y^r, theta^r)
 the target (of a waypoint run: the last waypoint), wrap(.) to (-pi, pi], t_k^solve the wall-clock
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .metric_registry import METRICS, TIMING_METRICS  # noqa: F401 - re-exported: the registry
 from .spec import RunSpec
 from .vehicle import wrap_angle
 
@@ -100,17 +102,6 @@ def timing_stats(solve_times: np.ndarray) -> dict[str, float]:
     }
 
 
-# Metrics that depend on wall-clock time; everything else is deterministic for a spec.
-TIMING_METRICS = (
-    "wall_time_s",
-    "solve_time_total_s",
-    "solve_time_max_s",
-    "solve_time_median_s",
-    "solve_time_p95_s",
-    "solver_build_time_s",
-)
-
-
 @dataclass(frozen=True)
 class Verdict:
     passed: bool
@@ -138,7 +129,7 @@ def verdict(metrics: dict, spec: RunSpec) -> Verdict:
 
 
 def compute_metrics(spec: RunSpec, trajectory, wall_time_s: float, build_time_s: float) -> dict:
-    """All metrics of one finished closed loop (see the README for each definition)."""
+    """All metrics of one finished closed loop (docs/metrics.md has each definition)."""
     final = trajectory.true_states[-1]
     centres, clearances = obstacle_distances(trajectory.true_states, spec)
     steps = len(trajectory.solve_times)

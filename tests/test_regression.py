@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 from seater_bench.cli import app
 from seater_bench.regression import IMPROVED, NOT_COMPARABLE, REGRESSED, UNCHANGED, compare, compare_run
 from seater_bench.schema import RegressionTolerances
+from tests.helpers import CONFIGS
 
 runner = CliRunner()
 TOLERANCES = RegressionTolerances()
@@ -72,7 +73,7 @@ def test_unmatched_runs_are_not_comparable():
 
 # --- end to end on (a copy of) configs/ci.yaml --------------------------------------------------
 
-CI_CONFIG = Path("configs/ci.yaml")
+CI_CONFIG = CONFIGS / "ci.yaml"
 
 
 def _ci_config(edit=lambda config: None) -> dict:
@@ -175,9 +176,10 @@ def test_update_baseline_says_what_changed(ci_baseline, weights_results, tmp_pat
 def test_tolerances_from_manifest_and_override(tmp_path):
     from seater_bench import SeaterBenchError
     from seater_bench.regression import load_tolerances
+    from seater_bench.store import ResultStore
 
-    manifest = tmp_path / "manifest.json"
-    manifest.write_text('{"config": {"regression": {"steps": {"abs": 3}}}}')
+    (tmp_path / "manifest.json").write_text('{"config": {"regression": {"steps": {"abs": 3}}}}')
+    manifest = ResultStore(tmp_path, create=False)
     override = tmp_path / "ci.tolerances.yaml"
     assert load_tolerances(manifest, override).steps.abs == 3
     override.write_text("position_error_m: {abs: 0.05}\n")
