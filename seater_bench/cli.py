@@ -14,7 +14,7 @@ from rich.markup import escape
 
 from .errors import SeaterBenchError
 from .loading import load_scenario
-from .spec import count_runs, iter_specs, run_spec
+from .spec import count_runs, first_run_spec, iter_specs
 from .status import RunStatus
 from .terminal import SweepProgress, print_comparison, print_dry_run, print_run, print_warnings
 
@@ -84,14 +84,7 @@ def run(
     from .closed_loop import simulate
 
     scenario = load_scenario(config)
-    first = scenario.grid.all_cases()[0]
-    spec = run_spec(
-        scenario,
-        dt if dt is not None else first.dt_s,
-        horizon if horizon is not None else first.horizon,
-        target,
-        seed if seed is not None else scenario.noise.seed_list()[0],
-    )
+    spec = first_run_spec(scenario, dt, horizon, target, seed)
     result = simulate(spec)
     print_run(console, scenario.name, result)
     if plot is not None:

@@ -161,3 +161,21 @@ def run_spec(
         error = exc.errors()[0]
         where = ".".join(str(p) for p in error["loc"])
         raise SeaterBenchError(f"{where}: {error['msg']}, got {error.get('input')!r}") from None
+
+
+def first_run_spec(
+    scenario: Scenario,
+    dt_s: float | None = None,
+    horizon: int | None = None,
+    target_index: int = 0,
+    seed: int | None = None,
+) -> RunSpec:
+    """One run of the scenario, each of dt, N and seed defaulting to its first grid case / seed."""
+    first = scenario.grid.all_cases()[0]
+    return run_spec(
+        scenario,
+        dt_s if dt_s is not None else first.dt_s,
+        horizon if horizon is not None else first.horizon,
+        target_index,
+        seed if seed is not None else scenario.noise.seed_list()[0],
+    )

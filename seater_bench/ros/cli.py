@@ -38,38 +38,33 @@ def _node(role: str, ctx: typer.Context, config, dt, horizon, target, seed, mode
     raise typer.Exit(run_node(role, spec, list(ctx.args), peers))
 
 
-@ros_app.command(context_settings=NODE_CONTEXT)
-@user_errors
-def controller(
-    ctx: typer.Context,
-    config: ConfigArg,
-    dt: Dt = None,
-    horizon: Horizon = None,
-    target: Target = 0,
-    seed: Seed = None,
-    mode: Mode = None,
-    peers: Peers = 0,
-):
+def _node_command(role: str, doc: str):
+    def command(
+        ctx: typer.Context,
+        config: ConfigArg,
+        dt: Dt = None,
+        horizon: Horizon = None,
+        target: Target = 0,
+        seed: Seed = None,
+        mode: Mode = None,
+        peers: Peers = 0,
+    ):
+        _node(role, ctx, config, dt, horizon, target, seed, mode, peers)
+
+    command.__doc__ = doc
+    ros_app.command(role, context_settings=NODE_CONTEXT)(user_errors(command))
+
+
+_node_command(
+    "controller",
     """The NMPC node: odom in, cmd_vel out once per ΔT. Extra arguments are ROS remappings
-    (cmd_vel:=/base/cmd_vel) and private parameters (_name:=value)."""
-    _node("controller", ctx, config, dt, horizon, target, seed, mode, peers)
-
-
-@ros_app.command(context_settings=NODE_CONTEXT)
-@user_errors
-def sim(
-    ctx: typer.Context,
-    config: ConfigArg,
-    dt: Dt = None,
-    horizon: Horizon = None,
-    target: Target = 0,
-    seed: Seed = None,
-    mode: Mode = None,
-    peers: Peers = 0,
-):
+    (cmd_vel:=/base/cmd_vel) and private parameters (_name:=value).""",
+)
+_node_command(
+    "sim",
     """The simulator node: cmd_vel in (control noise, watchdog), odom + TF out (+ /clock in
-    lockstep). Extra arguments are ROS remappings."""
-    _node("sim", ctx, config, dt, horizon, target, seed, mode, peers)
+    lockstep). Extra arguments are ROS remappings.""",
+)
 
 
 def _value(value):

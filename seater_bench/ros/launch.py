@@ -4,25 +4,17 @@ from __future__ import annotations
 
 from ..errors import SeaterBenchError
 from ..loading import load_scenario
-from ..spec import RunSpec, run_spec
+from ..spec import RunSpec, first_run_spec
 
 
 def node_spec(config, dt=None, horizon=None, target=0, seed=None, mode=None) -> RunSpec:
     """The scenario's run at (dt, N, target, seed), by default its first grid case and seed;
     mode overrides ros.mode (lockstep or realtime)."""
-    scenario = load_scenario(config)
-    first = scenario.grid.all_cases()[0]
     if (dt is not None and dt <= 0) or (horizon is not None and horizon < 1):
         raise SeaterBenchError("--dt must be > 0 and --horizon must be >= 1")
     if mode not in (None, "lockstep", "realtime"):
         raise SeaterBenchError(f"--mode {mode}: expected lockstep or realtime")
-    spec = run_spec(
-        scenario,
-        dt if dt is not None else first.dt_s,
-        horizon if horizon is not None else first.horizon,
-        target,
-        seed if seed is not None else scenario.noise.seed_list()[0],
-    )
+    spec = first_run_spec(load_scenario(config), dt, horizon, target, seed)
     if mode is not None:
         spec = spec.model_copy(update={"ros": spec.ros.model_copy(update={"mode": mode})})
     return spec
