@@ -264,7 +264,7 @@ register(app, user_errors, console, _emit)
 # ROS nodes and bag-metrics (seater_bench/ros/cli.py).
 from .ros.cli import register as register_ros  # noqa: E402
 
-register_ros(app)
+register_ros(app, user_errors, console)
 
 
 def main():

@@ -25,7 +25,6 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from .metric_registry import GATED_METRICS
-from .ros.options import RosOptions
 
 # PyYAML reads YAML 1.1, where 1e-3 (no dot) is a string, not a float: such strings are numbers.
 _EXPONENT_FORM = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
@@ -376,6 +375,26 @@ RegressionTolerances = create_model(
         for metric in GATED_METRICS
     },
 )
+
+
+class RosOptions(Frozen):
+    """How a run over ROS is clocked (used when `transport: ros`; see docs/ros.md).
+
+    mode `lockstep`: the simulator node publishes /clock and the odometry of period k, then waits
+    for that period's cmd_vel before it advances the plant by dt, so a run reproduces the
+    in-process run of the same spec. mode `realtime`: wall-clock time; the simulator integrates
+    the last cmd_vel at `odom_rate_hz` and the controller's ROS timer fires every dt, whatever the
+    odometry is doing (a real robot's graph).
+    """
+
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    """`lockstep` (reproduces the in-process run) or `realtime` (wall clock, as on a robot)."""
+    odom_rate_hz: PositiveFloat = 50.0
+    """Realtime: rate of odom, ground truth, wheel odometry and the odom -> base_link TF [Hz]."""
+    watchdog_s: PositiveFloat = 0.5
+    """No cmd_vel for this long: the simulator stops the vehicle [s] (realtime: must exceed dt)."""
+    lockstep_timeout_s: PositiveFloat = 30.0
+    """Lockstep: wall-clock time the simulator waits for one period's cmd_vel before it gives up [s]."""
 
 
 class Scenario(Frozen):

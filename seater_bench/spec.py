@@ -16,7 +16,6 @@ from typing import Annotated, Literal
 from pydantic import Field, ValidationError
 
 from .errors import SeaterBenchError
-from .ros.options import RosOptions
 from .schema import (
     Controller,
     Frozen,
@@ -24,6 +23,7 @@ from .schema import (
     Plant,
     Pose,
     PositiveFloat,
+    RosOptions,
     Scenario,
     Stop,
     Thresholds,
