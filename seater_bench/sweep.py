@@ -201,8 +201,9 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
             source = suspects if suspects else queue
             while source and len(in_flight) < limit:
                 spec = source.popleft()
-                bags = str(store.folder / "bags") if spec.transport == "ros" else None
-                in_flight[executor.submit(execute, spec, timeout_s, bags)] = spec
+                # A ROS run's bag goes to <results>/bags (only then the extra argument).
+                ros = (str(store.folder / "bags"),) if spec.transport == "ros" else ()
+                in_flight[executor.submit(execute, spec, timeout_s, *ros)] = spec
             done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             pool_broken, lost = False, []
             for future in done:
