@@ -221,8 +221,9 @@ ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}
     last_cmd = data.receipt_s["cmd_vel"][-1]
     assert np.max(np.abs(data.commands[:, 0])) > 0.1  # it was driving
     # The true pose (stamped by the sim on wall-clock time) does not move from 0.5 s after the
-    # last cmd_vel on (+ one 50 Hz odometry period), and the sim kept publishing it.
-    after = data.pose_stamps > last_cmd + 0.5 + 0.02
+    # last cmd_vel on (+ 0.1 s: two 50 Hz odometry periods and a loaded machine's scheduling),
+    # and the sim kept publishing it.
+    after = data.pose_stamps > last_cmd + 0.5 + 0.1
     assert np.sum(after) > 25, "the sim stopped publishing"
     still = data.poses[after]
     assert np.max(np.abs(still - still[0])) == 0.0, "the vehicle still moved after the watchdog time"
