@@ -342,3 +342,18 @@ stop: {max_time_s: 60.0, goal_position_tol_m: 0.05, goal_rotation_tol_rad: 0.1}
     assert len(data.commands) > 3
     assert np.hypot(data.poses[-1, 0] - 0.6, data.poses[-1, 1] - 0.4) < 0.1
     assert data.poses[:, 0].max() < 3.0  # it turned back long before the scenario's (6, 0)
+
+
+def test_cli_nodes_started_by_hand_in_lockstep_find_each_other_and_reach_the_goal(tmp_path, graph):
+    """`seater-bench ros controller|sim CONFIG --mode lockstep` without --peers: neither node may
+    send its first message before the other listens (the sim would wait for an answer in vain)."""
+    config = tmp_path / "target.yaml"
+    config.write_text(
+        "name: by-hand\ngrid: {cases: [{dt_s: 0.2, horizon: 10}]}\ntargets: [[1.0, 0.5, 0.0]]\n"
+        "stop: {max_time_s: 30.0, goal_position_tol_m: 0.05, goal_rotation_tol_rad: 0.1}\n"
+    )
+    sb = [str(Path(sys.executable).parent / "seater-bench"), "ros"]
+    graph.start(sb + ["controller", str(config), "--mode", "lockstep"], "controller")
+    sim = graph.start(sb + ["sim", str(config), "--mode", "lockstep"], "sim")
+    assert sim.wait(120) == 0, graph.log("sim")[-1000:]
+    wait_for(lambda: "goal reached: True" in graph.log("controller"), 10, "the controller's done line")

@@ -96,8 +96,10 @@ class ControllerNode:
         from nav_msgs.msg import Odometry, Path
         from std_msgs.msg import Bool, Float64MultiArray
 
-        self.spec, self.peers = spec, peers
         self.lockstep = spec.ros.mode == "lockstep"
+        # Lockstep waits for its counterpart whatever it was told: a first message sent before the
+        # other node subscribed would be lost, and the sim would wait for its answer in vain.
+        self.spec, self.peers = spec, max(peers, 1) if self.lockstep else peers
         controller, built_now = get_controller(Structure.of(spec))  # build before the graph waits on us
         self.steering = Steering(spec, controller)
         _init_node("seater_controller", argv)
@@ -269,8 +271,8 @@ class SimNode:
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Bool
 
-        self.spec, self.peers = spec, peers
         self.lockstep = spec.ros.mode == "lockstep"
+        self.spec, self.peers = spec, max(peers, 1) if self.lockstep else peers  # see ControllerNode
         self.localisation_rng, self.control_rng = noise_generators(spec)
         self.plant = make_plant(spec)
         self.sample = self.plant.reset(spec.start)
