@@ -19,9 +19,10 @@ import os
 import platform
 import tempfile
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import pandas as pd
@@ -44,6 +45,8 @@ class RunRecord:
     metrics: dict = field(default_factory=dict)
     error: str = ""
     case_id: str = ""  # of the spec; filled in when known, else computed by row()
+    # The code that computed it: {"code_hash": ..., "git_commit": ...} (provenance.py).
+    computed_with: dict = field(default_factory=dict)
 
     def row(self) -> dict:
         spec = self.spec
@@ -64,13 +67,13 @@ class RunRecord:
         return {**row, **self.metrics}
 
 
-def _json_default(value):
+def _json_default(value: object) -> bool | int | float:
     if isinstance(value, (np.floating, np.integer, np.bool_)):
         return value.item()
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def _clean(value):
+def _clean(value: object) -> object:
     # JSON has no inf/nan: store them as strings that pandas and json both read back.
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
@@ -86,7 +89,7 @@ def _current_umask() -> int:
 _UMASK = _current_umask()
 
 
-def atomic_write(path: Path, write) -> None:
+def atomic_write(path: Path, write: Callable[[IO[bytes]], object]) -> None:
     """Call write(file_object) on a temporary file beside `path`, then rename it over `path`."""
     descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -151,13 +154,18 @@ class ResultStore:
     def save(self, record: RunRecord, trajectory: dict[str, np.ndarray] | None = None) -> None:
         """Write one run: the trajectory first, so a record marked ok always has its arrays."""
         if trajectory is not None:
-            atomic_write(self.trajectory_path(record.run_id), lambda f: np.savez_compressed(f, **trajectory))
+            # numpy's stub would let **trajectory fill savez_compressed's `allow_pickle: bool`.
+            atomic_write(
+                self.trajectory_path(record.run_id),
+                lambda f: np.savez_compressed(f, **trajectory),  # type: ignore[arg-type]
+            )
         data = {
             "run_id": record.run_id,
             "status": record.status,
             "error": record.error,
             "spec": record.spec,
             "metrics": {k: _clean(v) for k, v in record.metrics.items()},
+            "computed_with": record.computed_with,
         }
         text = json.dumps(data, indent=1, default=_json_default).encode()
         atomic_write(self.record_path(record.run_id), lambda f: f.write(text))
@@ -195,8 +203,16 @@ class ResultStore:
         if spec.run_id != run_id:
             return None, f"its spec is that of run {spec.run_id}, not {run_id}"
         metrics = {k: float(v) if v in ("inf", "-inf", "nan") else v for k, v in data["metrics"].items()}
-        record = RunRecord(run_id, RunStatus(data["status"]), data["spec"], metrics, data.get("error", ""))
-        record.case_id = spec.case_id
+        computed_with = data.get("computed_with")
+        record = RunRecord(
+            run_id,
+            RunStatus(data["status"]),
+            data["spec"],
+            metrics,
+            data.get("error", ""),
+            case_id=spec.case_id,
+            computed_with=computed_with if isinstance(computed_with, dict) else {},
+        )
         return record, ""
 
     def load(self, run_id: str) -> RunRecord | None:

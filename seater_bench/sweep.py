@@ -26,6 +26,8 @@ from pathlib import Path
 from .closed_loop import RunTimeout, simulate
 from .errors import SeaterBenchError
 from .executors import ExecutorFactory, default_workers, local_pool
+from .provenance import code_hash, git_state, software
+from .schema import Scenario
 from .spec import RunSpec
 from .status import RunStatus
 from .store import ResultStore, RunRecord, machine_info
@@ -39,6 +41,7 @@ class SweepReport:
     failed: int = 0
     interrupted: bool = False
     records: dict[str, RunRecord] = field(default_factory=dict)
+    reused_from_other_code: int = 0  # reused runs whose record names another code hash
     # Cached records that could not be trusted (damaged, another run's): run again, one line each.
     warnings: list[str] = field(default_factory=list)
 
@@ -67,10 +70,19 @@ def execute(
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
         return failed_record(spec, RunStatus.ERROR, detail), None
     metrics, spec_data = result.metrics, spec.model_dump(mode="json")
+    origin = computed_with()
     if metrics["steps"] > 0 and metrics["solver_failures"] == metrics["steps"]:
         message = f"the solver failed in all {metrics['steps']} steps"
-        return RunRecord(spec.run_id, RunStatus.ERROR, spec_data, metrics, message), None
-    return RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics), result.trajectory.as_arrays()
+        return RunRecord(
+            spec.run_id, RunStatus.ERROR, spec_data, metrics, message, computed_with=origin
+        ), None
+    record = RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics, computed_with=origin)
+    return record, result.trajectory.as_arrays()
+
+
+def computed_with() -> dict:
+    """What a run record keeps of the code that computed it."""
+    return {"code_hash": code_hash(), "git_commit": git_state()["git_commit"]}
 
 
 def cost_estimate(spec: RunSpec) -> float:
@@ -125,9 +137,15 @@ def run_sweep(
     return report
 
 
-def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport, on_record) -> list[RunSpec]:
+def _reuse_finished(
+    specs: Sequence[RunSpec],
+    store: ResultStore,
+    force: bool,
+    report: SweepReport,
+    on_record: Callable[[RunRecord, bool], None] | None,
+) -> list[RunSpec]:
     """Settle every spec whose finished result can be reused; the rest, longest first."""
-    todo = []
+    todo, current = [], computed_with()
     for spec in {spec.run_id: spec for spec in specs}.values():
         cached, problem = (None, "") if force else store.check_finished(spec.run_id)
         if problem:
@@ -137,12 +155,26 @@ def _reuse_finished(specs, store: ResultStore, force: bool, report: SweepReport,
             continue
         report.reused += 1
         report.records[spec.run_id] = cached
+        if cached.computed_with.get("code_hash") != current["code_hash"]:
+            report.reused_from_other_code += 1
         if on_record:
             on_record(cached, True)
+    if report.reused_from_other_code:
+        report.warnings.append(
+            f"{report.reused_from_other_code} reused runs were computed by other code than this "
+            f"(code hash {current['code_hash']}, commit {current['git_commit'] or 'unknown'}): "
+            "rerun with --force to recompute them"
+        )
     return sorted(todo, key=cost_estimate, reverse=True)
 
 
-def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dict | None, started) -> None:
+def _write_summary(
+    store: ResultStore,
+    specs: Sequence[RunSpec],
+    report: SweepReport,
+    manifest: dict | None,
+    started: datetime,
+) -> None:
     """runs.csv and manifest.json, also after Ctrl-C or a failed write (then a second failure
     stays silent: the first one's error says what happened)."""
     failing = sys.exc_info()[0] is not None
@@ -158,6 +190,7 @@ def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dic
                     "total": report.total,
                     "computed": report.computed,
                     "reused": report.reused,
+                    "reused_from_other_code": report.reused_from_other_code,
                     "failed": report.failed,
                 },
                 "machine": machine_info(),
@@ -170,7 +203,15 @@ def _write_summary(store: ResultStore, specs, report: SweepReport, manifest: dic
             ) from None
 
 
-def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record):
+def _run_all(
+    todo: list[RunSpec],
+    store: ResultStore,
+    make_executor: Callable[[], Executor],
+    max_in_flight: int,
+    timeout_s: float | None,
+    report: SweepReport,
+    on_record: Callable[[RunRecord, bool], None] | None,
+) -> None:
     if not todo:
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
@@ -178,7 +219,7 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
     executor = _start(make_executor, len(queue))
     in_flight: dict[Future, RunSpec] = {}
 
-    def settle(record: RunRecord, trajectory):
+    def settle(record: RunRecord, trajectory: dict | None) -> None:
         try:
             store.save(record, trajectory)
         except OSError as exc:  # a full disk, a folder made read-only: stop, keep what is saved
@@ -239,7 +280,7 @@ def _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_re
     executor.shutdown(wait=True)
 
 
-def _start(make_executor, runs: int) -> Executor:
+def _start(make_executor: Callable[[], Executor], runs: int) -> Executor:
     # An ExecutorFactory (local_pool, dask_cluster) starts no more workers than there are runs left.
     return make_executor(runs) if isinstance(make_executor, ExecutorFactory) else make_executor()
 
@@ -252,23 +293,18 @@ def _terminate_workers(executor: Executor) -> None:
             process.terminate()
 
 
-def sweep_manifest(scenario, config_path: str) -> dict:
-    import casadi
-
-    from . import __version__
-    from .provenance import code_hash
-
-    manifest = {
+def sweep_manifest(scenario: Scenario, config_path: str) -> dict:
+    """What a sweep's manifest.json records besides its counts and times: the scenario, and the
+    software that computed it (provenance.software)."""
+    stack = software()
+    return {
         "scenario": scenario.name,
         "config_path": config_path,
         "config": scenario.model_dump(mode="json"),
-        "seater_bench_version": __version__,
-        "code_hash": code_hash(),  # of the modules that decide results (provenance.RESULT_MODULES)
-        "casadi_version": casadi.__version__,
+        # Kept under their earlier names too, which readers of older manifests use.
+        "seater_bench_version": stack["seater_bench"],
+        "code_hash": stack["code_hash"],
+        "casadi_version": stack["packages"]["casadi"],
+        "software": stack,
         "created_unix": time.time(),
     }
-    if scenario.plant.type == "mujoco":
-        import mujoco
-
-        manifest["mujoco_version"] = mujoco.__version__
-    return manifest
