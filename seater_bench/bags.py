@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -29,11 +30,11 @@ STEP_TOPIC, DONE_TOPIC = "seater_bench/step", "seater_bench/done"
 TRUTH_TOPIC = "ground_truth/odom"
 
 
-def _yaw(q) -> float:
+def _yaw(q: Any) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-def _stamp(msg, fallback_ns: int) -> float:
+def _stamp(msg: Any, fallback_ns: int) -> float:
     header = getattr(msg, "header", None)
     if header is None:
         return fallback_ns * 1e-9
@@ -103,7 +104,7 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
     finally:
         reader.close()
 
-    def poses(topic):
+    def poses(topic: str) -> tuple[np.ndarray, np.ndarray]:
         items = messages[topic]
         arr = np.array(
             [
@@ -113,7 +114,7 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
         )
         return arr.reshape(-1, 3), np.array([_stamp(m, t) for m, t in items])
 
-    def twist(msg):
+    def twist(msg: Any) -> tuple[float, float]:
         t = getattr(msg, "twist", msg)
         return t.linear.x, t.angular.z
 

@@ -131,14 +131,16 @@ class Steering:
     own duals). simulate() and the ROS controller node (seater_bench.ros) both drive one, so a
     ROS run steers exactly as an in-process run of the same spec."""
 
-    def __init__(self, spec: RunSpec, controller):
+    def __init__(self, spec: RunSpec, controller: NMPCController):
         self.spec, self.controller = spec, controller
         self.target = np.asarray(spec.target, dtype=float)
         self.waypoints = np.asarray(spec.waypoints, dtype=float).reshape(-1, 3)
         self.obstacles = np.array(
             [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
         ).reshape(-1, 3)
-        self.previous_plan, self.previous_duals, self.index = None, None, 0
+        self.previous_plan: np.ndarray | None = None
+        self.previous_duals: tuple[np.ndarray, np.ndarray] | None = None
+        self.index = 0
 
     def observe(self, measured: np.ndarray) -> bool:
         """Move on past reached waypoints; True if the goal is reached (the loop stops)."""

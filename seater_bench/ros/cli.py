@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Any, Optional
 
 import typer
+from rich.console import Console
 
 ros_app = typer.Typer(
     help="The controller and a simulator as ROS 1 nodes (needs `make ros-deps`).",
@@ -26,7 +28,17 @@ Mode = Annotated[Optional[str], typer.Option(help="lockstep or realtime; default
 Peers = Annotated[int, typer.Option(help="Wait for this many subscribers before the first message.")]
 
 
-def _node(role: str, ctx: typer.Context, config, dt, horizon, target, seed, mode, peers) -> None:
+def _node(
+    role: str,
+    ctx: typer.Context,
+    config: Path,
+    dt: float | None,
+    horizon: int | None,
+    target: int,
+    seed: int | None,
+    mode: str | None,
+    peers: int,
+) -> None:
     from .env import require
     from .launch import node_spec
     from .nodes import run_node
@@ -38,7 +50,7 @@ def _node(role: str, ctx: typer.Context, config, dt, horizon, target, seed, mode
     raise typer.Exit(run_node(role, spec, list(ctx.args), peers))
 
 
-def _node_command(role: str, doc: str, user_errors):
+def _node_command(role: str, doc: str, user_errors: Callable) -> None:
     def command(
         ctx: typer.Context,
         config: ConfigArg,
@@ -48,7 +60,7 @@ def _node_command(role: str, doc: str, user_errors):
         seed: Seed = None,
         mode: Mode = None,
         peers: Peers = 0,
-    ):
+    ) -> None:
         _node(role, ctx, config, dt, horizon, target, seed, mode, peers)
 
     command.__doc__ = doc
@@ -61,13 +73,13 @@ SIM_DOC = """The simulator node: cmd_vel in (control noise, watchdog), odom + TF
     lockstep). Extra arguments are ROS remappings."""
 
 
-def _value(value):
+def _value(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None if math.isnan(value) else str(value)
     return value
 
 
-def _bag_metrics_command(console):
+def _bag_metrics_command(console: Console) -> Callable:
     def bag_metrics_command(
         bag: Annotated[Path, typer.Argument(help="A ROS 1 .bag, or a ROS 2 bag (.db3/.mcap or its folder).")],
         scenario: Annotated[Path, typer.Option(help="Scenario YAML: target, waypoints, obstacles.")],
@@ -80,7 +92,7 @@ def _bag_metrics_command(console):
         dt: Dt = None,
         horizon: Horizon = None,
         as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
-    ):
+    ) -> None:
         """The paper's metrics from a recorded bag, as seater-bench scores its own runs."""
         from ..bags import bag_metrics
         from .launch import node_spec
@@ -98,7 +110,7 @@ def _bag_metrics_command(console):
     return bag_metrics_command
 
 
-def register(app: typer.Typer, user_errors, console) -> None:
+def register(app: typer.Typer, user_errors: Callable, console: Console) -> None:
     """Add `ros controller`, `ros sim` and `bag-metrics` to app; user_errors wraps each command
     (one-line errors, exit 2), console prints."""
     _node_command("controller", CONTROLLER_DOC, user_errors)

@@ -14,9 +14,11 @@ import socket
 import subprocess
 import tempfile
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from ..errors import SeaterBenchError
 
@@ -78,7 +80,7 @@ def graph_env(uri: str, home: Path) -> dict[str, str]:
 
 
 @contextmanager
-def private_master(timeout_s: float = 20.0):
+def private_master(timeout_s: float = 20.0) -> Iterator[Master]:
     """Start `rosmaster --core` on a free 127.0.0.1 port, yield a Master, stop it afterwards.
 
     Each run gets its own master (and ROS_HOME for logs), so runs in parallel on different
@@ -118,7 +120,8 @@ def _wait_master(uri: str, process: subprocess.Popen, timeout_s: float) -> bool:
         if process.poll() is not None:
             return False
         try:
-            code, _, _ = xmlrpc.client.ServerProxy(uri).getPid("/seater_bench")
+            reply: Any = xmlrpc.client.ServerProxy(uri).getPid("/seater_bench")
+            code = reply[0]
             if code == 1:
                 return True
         except OSError:
@@ -135,7 +138,7 @@ def stop_process(process: subprocess.Popen, signal_first: int = 2, grace_s: floa
         return
     group = os.getpgid(process.pid) == process.pid
 
-    def send(sig):
+    def send(sig: int) -> None:
         try:
             os.killpg(process.pid, sig) if group else process.send_signal(sig)
         except ProcessLookupError:

@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..errors import SeaterBenchError
 from ..loading import load_scenario
 from ..spec import RunSpec, first_run_spec
 
 
-def node_spec(config, dt=None, horizon=None, target=0, seed=None, mode=None) -> RunSpec:
+def node_spec(
+    config: str | Path,
+    dt: float | None = None,
+    horizon: int | None = None,
+    target: int = 0,
+    seed: int | None = None,
+    mode: str | None = None,
+) -> RunSpec:
     """The scenario's run at (dt, N, target, seed), by default its first grid case and seed;
     mode overrides ros.mode (lockstep or realtime)."""
     if (dt is not None and dt <= 0) or (horizon is not None and horizon < 1):

@@ -24,6 +24,7 @@ import math
 import queue
 import threading
 import time
+from typing import Any
 
 import numpy as np
 
@@ -59,7 +60,7 @@ def quaternion_yaw(x: float, y: float, z: float, w: float) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def pose_of(msg) -> np.ndarray:
+def pose_of(msg: Any) -> np.ndarray:
     """(x, y, theta) of a nav_msgs/Odometry or geometry_msgs/PoseStamped."""
     pose = msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose
     q = pose.orientation
@@ -111,7 +112,7 @@ class ControllerNode:
         self.done_pub = rospy.Publisher(DONE_TOPIC, Bool, queue_size=1, latch=True)
         self._bool = Bool
         self.k, self.done, self.gaps, self._last_seq = 0, False, 0, None
-        self._latest = None  # (pose, stamp_s, received_wall)
+        self._latest: tuple[np.ndarray, float, float] | None = None  # pose, stamp, receipt
         self._lock = threading.Lock()
         rospy.on_shutdown(self.stop_vehicle)
         rospy.Subscriber("move_base_simple/goal", PoseStamped, self.on_goal, queue_size=1)
@@ -122,7 +123,7 @@ class ControllerNode:
 
     # --- inputs -----------------------------------------------------------------------------
 
-    def on_odom(self, msg) -> None:
+    def on_odom(self, msg: Any) -> None:
         import rospy
 
         pose = pose_of(msg)
@@ -138,7 +139,7 @@ class ControllerNode:
         if self.lockstep:
             self.control(pose, msg.header.stamp.to_sec(), received, received)
 
-    def on_goal(self, msg) -> None:
+    def on_goal(self, msg: Any) -> None:
         """A new goal (RViz's 2D Nav Goal): steer to it; the warm start carries over."""
         import rospy
 
@@ -154,7 +155,7 @@ class ControllerNode:
             self.spec, self.done = spec, False
         rospy.loginfo("new goal %s", goal)
 
-    def on_timer(self, event) -> None:
+    def on_timer(self, event: Any) -> None:
         import rospy
 
         with self._lock:
@@ -220,7 +221,7 @@ class ControllerNode:
         self.publish_plan(measured, controls, stamp)
         self.k += 1
 
-    def publish_plan(self, measured, controls, stamp: float) -> None:
+    def publish_plan(self, measured: np.ndarray, controls: np.ndarray, stamp: float) -> None:
         """The predicted path: the controller's own model (Euler) rolled out over the plan."""
         import rospy
 
@@ -295,10 +296,10 @@ class SimNode:
         rospy.Subscriber("cmd_vel", Twist, self.on_cmd, queue_size=100)
         rospy.Subscriber(DONE_TOPIC, Bool, self.on_done, queue_size=1)
 
-    def on_cmd(self, msg) -> None:
+    def on_cmd(self, msg: Any) -> None:
         self.commands.put((np.array([msg.linear.x, msg.angular.z], dtype=float), time.monotonic()))
 
-    def on_done(self, _msg) -> None:
+    def on_done(self, _msg: Any) -> None:
         self.finished.set()
         self.commands.put(None)
 
@@ -334,7 +335,7 @@ class SimNode:
         r.x, r.y, r.z, r.w = yaw_quaternion(float(measured[2]))
         self.tf.sendTransform(transform)
 
-    def odometry(self, pose, velocity, stamp):
+    def odometry(self, pose: np.ndarray, velocity: np.ndarray, stamp: Any) -> Any:
         msg = self._odom()
         msg.header.stamp, msg.header.frame_id, msg.child_frame_id = stamp, "odom", "base_link"
         msg.pose.pose.position.x, msg.pose.pose.position.y = float(pose[0]), float(pose[1])

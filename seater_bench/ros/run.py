@@ -13,6 +13,7 @@ import tempfile
 import time
 import xmlrpc.client
 from pathlib import Path
+from typing import Any
 
 from ..closed_loop import RunResult, RunTimeout
 from ..errors import SeaterBenchError
@@ -42,7 +43,7 @@ def check_watchdog(spec: RunSpec) -> None:
         )
 
 
-def node_command(role: str, spec_path: Path, peers: int, ros_args: list[str] = ()) -> list[str]:
+def node_command(role: str, spec_path: Path, peers: int, ros_args: tuple[str, ...] = ()) -> list[str]:
     return [
         sys.executable,
         "-m",
@@ -66,9 +67,8 @@ def simulate_ros(
 
     check_watchdog(spec)
 
-    keep = bag_path is not None
     scratch = Path(tempfile.mkdtemp(prefix="seater-run-"))
-    bag = Path(bag_path) if keep else scratch / "run.bag"
+    bag = Path(bag_path) if bag_path is not None else scratch / "run.bag"
     bag.parent.mkdir(parents=True, exist_ok=True)
     spec_path = scratch / "spec.json"
     spec_path.write_text(spec.model_dump_json())
@@ -77,7 +77,7 @@ def simulate_ros(
         with private_master() as master:
             logs = master.home
 
-            def start(command, name):
+            def start(command: list[str], name: str) -> subprocess.Popen:
                 log = open(logs / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
                 process = subprocess.Popen(
                     command,
@@ -124,9 +124,9 @@ def simulate_ros(
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def _param(uri: str, name: str, default):
-    code, _, value = xmlrpc.client.ServerProxy(uri).getParam("/seater_bench_run", name)
-    return value if code == 1 else default
+def _param(uri: str, name: str, default: float) -> float:
+    reply: Any = xmlrpc.client.ServerProxy(uri).getParam("/seater_bench_run", name)
+    return float(reply[2]) if reply[0] == 1 else default
 
 
 def _tail(path: Path, lines: int = 2) -> str:
