@@ -177,6 +177,17 @@ def wait_for(predicate, timeout_s: float, what: str):
     raise AssertionError(f"timed out waiting for {what}")
 
 
+def realtime_spec(horizon: int, target: tuple[float, float]):
+    """A target run at dt 0.2 s in realtime mode (odometry at 50 Hz, watchdog 0.5 s)."""
+    return expand(
+        parse_scenario(
+            f"name: realtime\ngrid: {{cases: [{{dt_s: 0.2, horizon: {horizon}}}]}}\n"
+            f"targets: [[{target[0]}, {target[1]}, 0.0]]\nstop: {{max_time_s: 60.0}}\n"
+            "transport: ros\nros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}\n"
+        )
+    )[0]
+
+
 def spec_file(tmp_path, spec) -> Path:
     path = tmp_path / "spec.json"
     path.write_text(spec.model_dump_json())
@@ -184,18 +195,7 @@ def spec_file(tmp_path, spec) -> Path:
 
 
 def test_killed_controller_the_sim_watchdog_stops_the_vehicle_within_half_a_second(tmp_path, graph):
-    spec = expand(
-        parse_scenario(
-            """
-name: far
-grid: {cases: [{dt_s: 0.2, horizon: 10}]}
-targets: [[20.0, 0.0, 0.0]]
-stop: {max_time_s: 60.0}
-transport: ros
-ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}
-"""
-        )
-    )[0]
+    spec = realtime_spec(horizon=10, target=(20.0, 0.0))  # far: still driving when killed
     path = spec_file(tmp_path, spec)
     bag = tmp_path / "watchdog.bag"
     recorder = graph.start(["rosbag", "record", "--quiet", "-O", str(bag), *RECORDED], "rosbag")
@@ -235,18 +235,7 @@ ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}
 
 
 def test_nan_odometry_never_reaches_cmd_vel_and_stale_odometry_gives_zero_twist(tmp_path, graph):
-    spec = expand(
-        parse_scenario(
-            """
-name: probe
-grid: {cases: [{dt_s: 0.2, horizon: 8}]}
-targets: [[3.0, 1.0, 0.0]]
-stop: {max_time_s: 60.0}
-transport: ros
-ros: {mode: realtime}
-"""
-        )
-    )[0]
+    spec = realtime_spec(horizon=8, target=(3.0, 1.0))
     path = spec_file(tmp_path, spec)
     bag = tmp_path / "probe.bag"
     recorder = graph.start(["rosbag", "record", "--quiet", "-O", str(bag), "cmd_vel", "odom"], "rosbag")
