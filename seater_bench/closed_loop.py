@@ -18,15 +18,17 @@ plant is built fresh for every run (plant.make_plant), so no state passes betwee
 
 from __future__ import annotations
 
+import heapq
 import time
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 
 from .metrics import compute_metrics
-from .nmpc import NMPCController, Plan, Structure, get_controller, initial_guess, shifted
+from .nmpc import Plan, Structure, get_controller, initial_guess, shifted
 from .plant import make_plant
-from .schema import Pose
+from .schema import Pose, Vehicle
 from .spec import RunSpec
 from .vehicle import wrap_angle
 
@@ -40,7 +42,7 @@ class Trajectory:
     measured_states: np.ndarray  # (K+1, 3)
     commanded: np.ndarray  # (K, 2) u_0 of the plan that was applied
     applied: np.ndarray  # (K, 2) after control noise
-    solve_times: np.ndarray  # (K,)
+    solve_times: np.ndarray  # (K,) wall clock of each step's solver call(s)
     iterations: np.ndarray  # (K,)
     solver_success: np.ndarray  # (K,) bool
     reached: bool
@@ -48,6 +50,14 @@ class Trajectory:
     # of the waypoint each step steered to (0 for target runs).
     odometry_states: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     waypoint_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    # This thread's CPU time over the same solver call(s) (NaN where the controller does not
+    # measure it); sqp_gn: (K, 3) wall seconds in linearisation, QP, Python around (else (0, 3)).
+    cpu_solve_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    phase_times: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    # The K slowest steps re-solved after the run (see replay_slowest): step index and the
+    # minimum wall time over the repeats, per replayed step.
+    replay_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    replay_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def times(self) -> np.ndarray:
@@ -55,6 +65,10 @@ class Trajectory:
 
     def as_arrays(self) -> dict[str, np.ndarray]:
         return {name: np.asarray(getattr(self, name)) for name in self.__dataclass_fields__}
+
+
+# Trajectory arrays that hold measured times (or depend on them): they vary between identical runs.
+TIMING_ARRAYS = ("solve_times", "cpu_solve_times", "phase_times", "replay_steps", "replay_times")
 
 
 @dataclass(frozen=True)
@@ -92,8 +106,25 @@ class RunTimeout(Exception):
     """A run took longer in wall-clock time than the limit it was given."""
 
 
+class OCPController(Protocol):
+    """What simulate drives: the NMPC controllers of nmpc.py, or a peer behind their interface
+    (benchmarks/peer_dompc.py). A peer that keeps its own warm start sets replayable = False."""
+
+    build_time_s: float
+
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan: ...
+
+
 def best_plan(
-    controller: NMPCController,
+    controller: OCPController,
     measured: np.ndarray,
     target: np.ndarray,
     obstacles: np.ndarray,
@@ -122,7 +153,13 @@ def best_plan(
     successful = [p for p in plans if p.success]
     best = min(successful or plans, key=lambda p: p.cost)
     total_time = sum(p.solve_time_s for p in plans)
-    return replace(best, solve_time_s=total_time, iterations=sum(p.iterations for p in plans))
+    return replace(
+        best,
+        solve_time_s=total_time,
+        cpu_time_s=sum(p.cpu_time_s for p in plans),
+        iterations=sum(p.iterations for p in plans),
+        phases=None if best.phases is None else _summed([p.phases for p in plans if p.phases]),
+    )
 
 
 class Steering:
@@ -131,7 +168,7 @@ class Steering:
     own duals). simulate() and the ROS controller node (seater_bench.ros) both drive one, so a
     ROS run steers exactly as an in-process run of the same spec."""
 
-    def __init__(self, spec: RunSpec, controller: NMPCController):
+    def __init__(self, spec: RunSpec, controller: OCPController):
         self.spec, self.controller = spec, controller
         self.target = np.asarray(spec.target, dtype=float)
         self.waypoints = np.asarray(spec.waypoints, dtype=float).reshape(-1, 3)
@@ -181,13 +218,69 @@ def noise_generators(spec: RunSpec) -> tuple[np.random.Generator, np.random.Gene
     return localisation, control
 
 
-def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
+def _summed(phases: list[tuple[float, float, float]]) -> tuple[float, float, float]:
+    lin, qp, python = (sum(values) for values in zip(*phases))
+    return lin, qp, python
+
+
+@dataclass(order=True)
+class _SlowStep:
+    """What re-solving step k needs: its inputs and warm start (references, no copies)."""
+
+    solve_time_s: float
+    k: int
+    measured: np.ndarray = field(compare=False)
+    target: np.ndarray = field(compare=False)
+    previous_plan: np.ndarray | None = field(compare=False)
+    previous_duals: tuple[np.ndarray, np.ndarray] | None = field(compare=False)
+
+
+def keep_slowest(heap: list[_SlowStep], size: int, step: _SlowStep) -> None:
+    """Keep the `size` slowest steps seen so far in a min-heap (O(log size) per step)."""
+    if size <= 0:
+        return
+    if len(heap) < size:
+        heapq.heappush(heap, step)
+    elif step.solve_time_s > heap[0].solve_time_s:
+        heapq.heapreplace(heap, step)
+
+
+def replay_slowest(
+    controller: OCPController, heap: list[_SlowStep], obstacles: np.ndarray, spec: RunSpec, repeats: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Re-solve each kept step `repeats` times from the same inputs and warm start; per step the
+    minimum wall time: what the step costs on this machine when no other program preempts it."""
+    slow = sorted(heap, key=lambda s: s.k)
+    minima = [
+        min(
+            best_plan(
+                controller, s.measured, s.target, obstacles, spec, s.previous_plan, s.previous_duals
+            ).solve_time_s
+            for _ in range(repeats)
+        )
+        for s in slow
+    ]
+    return np.array([s.k for s in slow], dtype=int), np.array(minima, dtype=float)
+
+
+def simulate(
+    spec: RunSpec, timeout_s: float | None = None, controller: OCPController | None = None
+) -> RunResult:
     """Run one closed loop of `spec` to the goal or the time limit and compute its metrics.
 
+    controller: any object with the NMPC controllers' `solve(measured, target, obstacles,
+    vehicle, initial_guess, duals) -> Plan` and a `build_time_s` (a peer such as do-mpc; it is
+    charged its build time); default the cached NMPC of the spec's structure. A controller with
+    `replayable = False` (it keeps its own warm start) is not re-solved after the run.
+
     timeout_s bounds the wall-clock time of the loop (checked every step); the only way
-    wall-clock time can change what this returns is by raising RunTimeout."""
-    controller, built_now = get_controller(Structure.of(spec))
-    build_time = controller.build_time_s if built_now else 0.0
+    wall-clock time can change the trajectory is by raising RunTimeout. Timing metrics, and with
+    them the real-time verdict, are measured (see docs/timing.md)."""
+    if controller is None:
+        controller, built_now = get_controller(Structure.of(spec))
+        build_time = controller.build_time_s if built_now else 0.0
+    else:
+        build_time = controller.build_time_s
 
     localisation_rng, control_rng = noise_generators(spec)
     plant = make_plant(spec)
@@ -198,6 +291,10 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
     state = sample.true
     true_states, measured_states, odometry_states = [state.copy()], [], [sample.odometry.copy()]
     commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
+    cpu_times: list[float] = []
+    phase_times: list[tuple[float, float, float]] = []
+    slowest: list[_SlowStep] = []
+    replay_size = spec.thresholds.replay_steps if getattr(controller, "replayable", True) else 0
     reached = False
 
     started = time.perf_counter()
@@ -212,7 +309,10 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
             break
         if timeout_s is not None and time.perf_counter() - started > timeout_s:
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
+        # The warm start this step solves from, kept with its inputs for the replay.
+        prior = (steering.target, steering.previous_plan, steering.previous_duals)
         plan, controls = steering.solve(measured)
+        keep_slowest(slowest, replay_size, _SlowStep(plan.solve_time_s, k, measured, *prior))
         u = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
         sample = plant.step(u, spec.dt_s)
         state = sample.true
@@ -223,9 +323,15 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
         commanded.append(controls[0])
         applied.append(u)
         solve_times.append(plan.solve_time_s)
+        cpu_times.append(plan.cpu_time_s)
+        if plan.phases is not None:
+            phase_times.append(plan.phases)
         iterations.append(plan.iterations)
         success.append(plan.success)
     wall_time = time.perf_counter() - started
+    replay_steps, replay_times = replay_slowest(
+        controller, slowest, steering.obstacles, spec, spec.thresholds.replay_repeats
+    )
 
     trajectory = Trajectory(
         dt_s=spec.dt_s,
@@ -239,5 +345,9 @@ def simulate(spec: RunSpec, timeout_s: float | None = None) -> RunResult:
         reached=reached,
         odometry_states=np.array(odometry_states),
         waypoint_index=np.array(steered_to, dtype=int),
+        cpu_solve_times=np.array(cpu_times, dtype=float),
+        phase_times=np.array(phase_times, dtype=float).reshape(-1, 3),
+        replay_steps=replay_steps,
+        replay_times=replay_times,
     )
     return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time), trajectory)

@@ -11,8 +11,12 @@ Per matched run:
   abs + rel * |baseline|; a move in the worse direction is a regression, in the better one an
   improvement;
 - `reached` and the verdict `passed` are compared exactly; pass -> fail is always a regression;
-- timing is never compared with numbers from another machine: it enters only through the
-  verdict's real-time rule (max solve time < dt, measured in this job);
+- timing is never compared with numbers from another machine: it enters through the verdict's
+  real-time rule (max solve time < dt on thresholds.real_time_clock, measured in this job) and
+  through solve_time_ratio, the run's real-time max divided by a fixed reference NLP timed in the
+  same job (machine.reference_solve): a 2x slower controller doubles it, a 2x slower machine
+  does not move it (compared with RegressionTolerances.solve_time_ratio; skipped, with a note,
+  where either side has no ratio);
 - a run that is no longer 'ok' (error, crashed, timeout) is a regression.
 """
 
@@ -34,7 +38,9 @@ from .status import RunStatus
 from .store import ResultStore, atomic_write, read_runs_csv
 
 # Metric -> +1 if larger is better, -1 if smaller is better (compared within a tolerance).
-DIRECTIONS = {metric.name: metric.direction for metric in GATED_METRICS}
+DIRECTIONS = {metric.name: metric.direction for metric in GATED_METRICS if not metric.timing}
+# Measured (solve_time_ratio), so compared only where both sides measured it (module docstring).
+RATIOS = {metric.name: metric.direction for metric in GATED_METRICS if metric.timing}
 EXACT = {name: +1 for name in EXACT_METRICS}  # booleans: True is better
 BASELINE_COLUMNS = [
     "case_id",
@@ -48,6 +54,7 @@ BASELINE_COLUMNS = [
     "fail_reasons",
     *EXACT,
     *DIRECTIONS,
+    *RATIOS,
 ]
 
 REGRESSED, IMPROVED, UNCHANGED, NOT_COMPARABLE = "regressed", "improved", "unchanged", "not comparable"
@@ -186,6 +193,13 @@ def compare_run(
         now, then = float(current[metric]), float(baseline[metric])
         if _moved(now, then, getattr(tolerances, metric)):
             (better if (now - then) * direction > 0 else worse).append(f"{metric} {then:.6g} -> {now:.6g}")
+    notes = []
+    for metric, direction in RATIOS.items():
+        now, then = float(current.get(metric, math.nan)), float(baseline.get(metric, math.nan))
+        if not (math.isfinite(now) and math.isfinite(then)):
+            notes.append(f"{metric} not compared (not measured)")
+        elif _moved(now, then, getattr(tolerances, metric)):
+            (better if (now - then) * direction > 0 else worse).append(f"{metric} {then:.3g} -> {now:.3g}")
     for metric in EXACT:
         now, then = _as_bool(current[metric]), _as_bool(baseline[metric])
         if now != then:
@@ -194,8 +208,8 @@ def compare_run(
     if new_reasons:
         worse.append("newly fails " + ", ".join(sorted(new_reasons)))
     if worse:
-        return REGRESSED, worse + better
-    return (IMPROVED, better) if better else (UNCHANGED, [])
+        return REGRESSED, worse + better + notes
+    return (IMPROVED, better + notes) if better else (UNCHANGED, notes)
 
 
 def compare(current: pd.DataFrame, baseline: pd.DataFrame, tolerances: RegressionTolerances) -> Comparison:

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 import traceback
@@ -26,6 +27,7 @@ from pathlib import Path
 from .closed_loop import RunTimeout, simulate
 from .errors import SeaterBenchError
 from .executors import ExecutorFactory, default_workers, local_pool
+from .machine import machine_state, reference_solve, reference_time
 from .provenance import code_hash, git_state, software
 from .schema import Scenario
 from .spec import RunSpec
@@ -127,13 +129,25 @@ def run_sweep(
         report = SweepReport(total=len(specs))
         todo = _reuse_finished(specs, store, force, report, on_record)
         started = datetime.now(UTC)
+        # Machine state, and a reference solve timed in this job (the gate's yardstick): only when
+        # runs are computed here, so the reference belongs to the job that timed them.
+        timing = {"machine_start": machine_state(), "reference_solve": reference_solve() if todo else None}
         try:
-            _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record)
+            _run_all(
+                todo,
+                store,
+                make_executor,
+                max_in_flight,
+                timeout_s,
+                report,
+                on_record,
+                timing["reference_solve"],
+            )
         except KeyboardInterrupt:
             report.interrupted = True
             raise
         finally:
-            _write_summary(store, specs, report, manifest, started)
+            _write_summary(store, specs, report, manifest, started, timing)
     return report
 
 
@@ -174,6 +188,7 @@ def _write_summary(
     report: SweepReport,
     manifest: dict | None,
     started: datetime,
+    timing: dict,
 ) -> None:
     """runs.csv and manifest.json, also after Ctrl-C or a failed write (then a second failure
     stays silent: the first one's error says what happened)."""
@@ -193,7 +208,8 @@ def _write_summary(
                     "reused_from_other_code": report.reused_from_other_code,
                     "failed": report.failed,
                 },
-                "machine": machine_info(),
+                "machine": {**machine_info(), "start": timing["machine_start"], "end": machine_state()},
+                "reference_solve": timing["reference_solve"],
             }
         )
     except OSError as exc:
@@ -201,6 +217,19 @@ def _write_summary(
             raise SeaterBenchError(
                 f"{store.folder}: cannot write runs.csv or the manifest: {exc.strerror}"
             ) from None
+
+
+def with_time_ratio(record: RunRecord, reference: dict | None) -> RunRecord:
+    """Add solve_time_ratio = the run's 95th-percentile thread-CPU solve time / this job's
+    reference solve (its CPU minimum): how fast the controller is against a fixed NLP on the
+    same machine at the time. The p95 of CPU time, not the max: one step slowed by a cold cache
+    or the hypervisor does not move it, a 2x slower controller doubles it."""
+    metrics = record.metrics
+    ref = reference_time(reference, "cpu")
+    p95 = metrics.get("solve_cpu_time_p95_s")
+    if record.status == RunStatus.OK and ref and isinstance(p95, float) and math.isfinite(p95):
+        metrics["solve_time_ratio"] = p95 / ref
+    return record
 
 
 def _run_all(
@@ -211,6 +240,7 @@ def _run_all(
     timeout_s: float | None,
     report: SweepReport,
     on_record: Callable[[RunRecord, bool], None] | None,
+    reference: dict | None = None,
 ) -> None:
     if not todo:
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
@@ -220,6 +250,7 @@ def _run_all(
     in_flight: dict[Future, RunSpec] = {}
 
     def settle(record: RunRecord, trajectory: dict | None) -> None:
+        record = with_time_ratio(record, reference)
         try:
             store.save(record, trajectory)
         except OSError as exc:  # a full disk, a folder made read-only: stop, keep what is saved

@@ -33,6 +33,7 @@ def _row(**changes):
         "min_obstacle_distance_m": 0.3,
         "steps": 12,
         "solver_failures": 0,
+        "solve_time_ratio": 1.5,
     }
     return pd.Series({**row, **changes})
 
@@ -59,6 +60,16 @@ def test_compare_run_rules():
     assert compare_run(_row(min_clearance_m=inf), _row(min_clearance_m=inf), TOLERANCES)[0] == UNCHANGED
 
 
+def test_gate_compares_the_reference_ratio():
+    # solve_time_ratio = the run's real-time max / a reference NLP timed in the same job.
+    base = _row()
+    slower = compare_run(_row(solve_time_ratio=3.0), base, TOLERANCES)  # a 2x slower controller
+    assert slower == (REGRESSED, ["solve_time_ratio 1.5 -> 3"])
+    assert compare_run(_row(solve_time_ratio=1.9), base, TOLERANCES)[0] == UNCHANGED  # noise
+    unmeasured = compare_run(_row(solve_time_ratio=float("nan")), base, TOLERANCES)
+    assert unmeasured == (UNCHANGED, ["solve_time_ratio not compared (not measured)"])
+
+
 def test_unmatched_runs_are_not_comparable():
     baseline = pd.DataFrame([_row(), _row(case_id="c2", run_id="r2")])
     current = pd.DataFrame([_row(), _row(case_id="c3", run_id="r3")])
@@ -82,6 +93,10 @@ def _ci_config(edit=lambda config: None) -> dict:
     (the rule itself is covered by test_compare_run_rules)."""
     config = yaml.safe_load(CI_CONFIG.read_text())
     config.setdefault("thresholds", {})["max_solve_fraction_of_dt"] = 1000.0
+    # Likewise the measured solve-time ratio (covered by tests/test_timing.py), and the dt 0.01
+    # cell, which is there for the real-time rule and would only make these sweeps slower.
+    config.setdefault("regression", {})["solve_time_ratio"] = {"rel": 1000.0}
+    config["grid"]["cases"] = [case for case in config["grid"]["cases"] if case["dt_s"] != 0.01]
     edit(config)
     return config
 

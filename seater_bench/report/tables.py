@@ -334,6 +334,7 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
     (Tables 1-2) or per trial for waypoint runs (Tables 3-4), with the paper's numbers beside ours
     for `paper` (default: the scenario's paper_table, if it is a table of the same kind)."""
     from ..errors import SeaterBenchError
+    from ..machine import overload_note
     from ..store import ResultStore, load_results
 
     if fmt not in ("md", "csv", "tex"):
@@ -347,7 +348,15 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
             f"--paper: expected {allowed[0]} or {allowed[1]} for these results (the paper's {kind}), "
             f"got {paper}"
         )
-    compare = paper if paper is not None else ResultStore(results, create=False).paper_table
+    store = ResultStore(results, create=False)
+    compare = paper if paper is not None else store.paper_table
     if compare not in allowed:
         compare = None  # a manifest naming a table of the other kind: nothing to put beside
-    return render((trial_table if waypoint_runs else cell_table)(runs, compare), fmt)
+    text = render((trial_table if waypoint_runs else cell_table)(runs, compare), fmt)
+    # A sweep on an overloaded machine says so under the table (md; a LaTeX comment in tex).
+    note = overload_note(store.manifest())
+    if note and fmt == "md":
+        text += f"\n{note}\n"
+    elif note and fmt == "tex":
+        text += f"% {note}\n"
+    return text
