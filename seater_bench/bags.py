@@ -22,7 +22,7 @@ import numpy as np
 
 from .closed_loop import Trajectory, goal_reached, next_waypoint
 from .errors import SeaterBenchError
-from .metrics import compute_metrics
+from .metrics import TIMING_METRICS, compute_metrics
 from .spec import RunSpec
 
 INSTALL_HINT = "reading bags needs the rosbags package: pip install 'seater-bench[ros]'"
@@ -172,6 +172,7 @@ def trajectory_from_bag(data: BagData, spec: RunSpec) -> Trajectory:
             commanded=steps[:, [col["v"], col["omega"]]],
             applied=applied,
             solve_times=steps[:, col["solve_time_s"]],
+            cpu_solve_times=steps[:, col["cpu_time_s"]],
             iterations=steps[:, col["iterations"]].astype(int),
             solver_success=steps[:, col["success"]].astype(bool),
             reached=bool(data.reached),
@@ -253,12 +254,13 @@ def bag_metrics(
             sim_time_s=elapsed,
             time_to_goal_s=elapsed if trajectory.reached else math.nan,
         )
-        for name in ("solve_time_total_s", "solve_time_max_s", "solve_time_median_s", "solve_time_p95_s"):
-            metrics.pop(name)
+        for name in TIMING_METRICS:  # no solver ran that the bag knows of
+            metrics.pop(name, None)
+        metrics.pop("real_time_clock", None)
         metrics.pop("solver_failures")
         metrics.pop("solver_iterations_total")
-    metrics.pop("wall_time_s")
-    metrics.pop("solver_build_time_s")
+    metrics.pop("wall_time_s", None)
+    metrics.pop("solver_build_time_s", None)
     metrics.update(control_stats(data.commands if data.steps is None else trajectory.commanded))
     metrics.update(ros_metrics(data, spec))
     return metrics

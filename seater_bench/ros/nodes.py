@@ -45,6 +45,7 @@ STEP_FIELDS = (
     "odom_gaps",
     "v",
     "omega",
+    "cpu_time_s",
 )
 STEP_TOPIC = "seater_bench/step"
 DONE_TOPIC = "seater_bench/done"
@@ -216,6 +217,7 @@ class ControllerNode:
             self.gaps,
             float(u[0]),
             float(u[1]),
+            plan.cpu_time_s,
         ]
         self.step_pub.publish(step)
         self.publish_plan(measured, controls, stamp)
