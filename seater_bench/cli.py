@@ -15,7 +15,7 @@ from rich.markup import escape
 
 from .errors import SeaterBenchError
 from .loading import load_scenario
-from .spec import count_runs, iter_specs, run_spec
+from .spec import count_runs, first_run_spec, iter_specs
 from .status import RunStatus
 from .terminal import SweepProgress, print_comparison, print_dry_run, print_run, print_warnings
 
@@ -97,14 +97,7 @@ def run(
     from .closed_loop import simulate
 
     scenario = load_scenario(config)
-    first = scenario.grid.all_cases()[0]
-    spec = run_spec(
-        scenario,
-        dt if dt is not None else first.dt_s,
-        horizon if horizon is not None else first.horizon,
-        target,
-        seed if seed is not None else scenario.noise.seed_list()[0],
-    )
+    spec = first_run_spec(scenario, dt, horizon, target, seed)
     result = simulate(spec)
     print_run(console, scenario.name, result)
     if plot is not None:
@@ -271,6 +264,11 @@ def check(
 from .cli_report import register  # noqa: E402  (report, compare)
 
 register(app, user_errors, console, _emit)
+
+# ROS nodes and bag-metrics (seater_bench/ros/cli.py).
+from .ros.cli import register as register_ros  # noqa: E402
+
+register_ros(app, user_errors, console)
 
 
 def main() -> None:

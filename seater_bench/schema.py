@@ -395,6 +395,26 @@ else:
     )
 
 
+class RosOptions(Frozen):
+    """How a run over ROS is clocked (used when `transport: ros`; see docs/ros.md).
+
+    mode `lockstep`: the simulator node publishes /clock and the odometry of period k, then waits
+    for that period's cmd_vel before it advances the plant by dt, so a run reproduces the
+    in-process run of the same spec. mode `realtime`: wall-clock time; the simulator integrates
+    the last cmd_vel at `odom_rate_hz` and the controller's ROS timer fires every dt, whatever the
+    odometry is doing (a real robot's graph).
+    """
+
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    """`lockstep` (reproduces the in-process run) or `realtime` (wall clock, as on a robot)."""
+    odom_rate_hz: PositiveFloat = 50.0
+    """Realtime: rate of odom, ground truth, wheel odometry and the odom -> base_link TF [Hz]."""
+    watchdog_s: PositiveFloat = 0.5
+    """No cmd_vel for this long: the simulator stops the vehicle [s] (realtime: must exceed dt)."""
+    lockstep_timeout_s: PositiveFloat = 30.0
+    """Lockstep: wall-clock time the simulator waits for one period's cmd_vel before it gives up [s]."""
+
+
 class Scenario(Frozen):
     """A study: a grid of dt x N, targets (or one waypoint path), seeds, and what each run is."""
 
@@ -432,6 +452,10 @@ class Scenario(Frozen):
     """The pass/fail rule of a run."""
     regression: RegressionTolerances = Field(default_factory=RegressionTolerances)
     """Per-metric tolerances of the regression gate."""
+    transport: Literal["inprocess", "ros"] = "inprocess"
+    """`ros`: each run on its own rosmaster, simulator and controller as ROS nodes (docs/ros.md)."""
+    ros: RosOptions = Field(default_factory=RosOptions)
+    """How a run over ROS is clocked (used when transport is ros)."""
 
     @field_validator("targets")
     @classmethod

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections.abc import Iterator
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, ValidationError
 
@@ -23,6 +23,7 @@ from .schema import (
     Plant,
     Pose,
     PositiveFloat,
+    RosOptions,
     Scenario,
     Stop,
     Thresholds,
@@ -64,6 +65,8 @@ class RunSpec(Frozen):
     # Waypoint runs: the path start -> waypoints[0] -> ...; `target` is the last waypoint.
     waypoints: tuple[Pose, ...] = ()
     waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
+    transport: Literal["inprocess", "ros"] = "inprocess"
+    ros: RosOptions = Field(default_factory=RosOptions)
 
     @property
     def run_id(self) -> str:
@@ -90,6 +93,8 @@ class RunSpec(Frozen):
             unhashed.add("real_time_clock")
         if unhashed:
             exclude["thresholds"] = unhashed
+        if self.transport == "inprocess":
+            exclude.update(transport=True, ros=True)
         return exclude
 
     @property
@@ -166,3 +171,21 @@ def run_spec(
         error = exc.errors()[0]
         where = ".".join(str(p) for p in error["loc"])
         raise SeaterBenchError(f"{where}: {error['msg']}, got {error.get('input')!r}") from None
+
+
+def first_run_spec(
+    scenario: Scenario,
+    dt_s: float | None = None,
+    horizon: int | None = None,
+    target_index: int = 0,
+    seed: int | None = None,
+) -> RunSpec:
+    """One run of the scenario, each of dt, N and seed defaulting to its first grid case / seed."""
+    first = scenario.grid.all_cases()[0]
+    return run_spec(
+        scenario,
+        dt_s if dt_s is not None else first.dt_s,
+        horizon if horizon is not None else first.horizon,
+        target_index,
+        seed if seed is not None else scenario.noise.seed_list()[0],
+    )
