@@ -64,8 +64,12 @@ reproduce-tables: $(STAMP)
 	done
 	for sweep in $(SWEEPS); do $(SB) plot results/$$sweep || exit 1; done
 	$(BIN)/python benchmarks/step_response.py --output results/step-response.md
-	$(SB) report $(addprefix results/,$(SWEEPS)) --compare results/obstacles:results/obstacles-escape \
-		--output results/index.html
+	@# Tables 3-4 over ROS too where ROS 1 can be had (make ros-deps says what to install if not).
+	if $(MAKE) --no-print-directory ros-deps; then $(MAKE) --no-print-directory reproduce-ros-tables; \
+	else echo "reproduce-tables: ROS 1 is not installed: results/table3-ros.md and table4-ros.md skipped"; fi
+	$(SB) report $(addprefix results/,$(SWEEPS)) \
+		$$(for sweep in $(ROS_SWEEPS); do [ -f results/$$sweep/runs.csv ] && echo results/$$sweep; done) \
+		--compare results/obstacles:results/obstacles-escape --output results/index.html
 
 # The metrics regression gate: a fresh CI sweep (never reused from cache: the code may have
 # changed) checked against the committed baseline. Update it with `make regress-baseline`.
@@ -126,6 +130,7 @@ reproduce-ros-tables: ros-deps
 	$(SB) table results/waypoints-ros --format csv --output results/table3-ros.csv
 	$(SB) table results/waypoints-obstacle-ros --format md --output results/table4-ros.md
 	$(SB) table results/waypoints-obstacle-ros --format csv --output results/table4-ros.csv
+	for name in $(ROS_SWEEPS); do $(SB) plot results/$$name || exit 1; done
 
 # The ROS overhead benchmark (not a test; run it on a quiet machine) -> results/ros-overhead.md
 ros-overhead: ros-deps
