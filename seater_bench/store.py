@@ -33,6 +33,8 @@ from .status import RunStatus
 
 # A finished record without these was not written by a sweep: it is not reused.
 REQUIRED_METRICS = ("position_error_m", "rotation_error_rad", "reached", "steps", "passed")
+# What the tables read of every run (see load_results).
+SUMMARY_METRICS = ("fail_reasons", "wall_time_s", "sim_time_s", "solve_time_total_s", "solve_time_max_s")
 
 
 @dataclass
@@ -293,6 +295,10 @@ def load_results(folder: str | Path) -> pd.DataFrame:
     missing = [c for c in ("run_id", "scenario", "dt_s", "horizon", "status") if c not in frame]
     if missing:
         raise SeaterBenchError(f"{path}: no column {', '.join(missing)} (expected the runs.csv of a sweep)")
+    # A sweep whose every run failed without metrics (crashed, timeout) has no metric columns.
+    for column in (*REQUIRED_METRICS, *SUMMARY_METRICS):
+        if column not in frame:
+            frame[column] = False if column in ("passed", "reached") else float("nan")
     for text_column in ("error", "fail_reasons"):
         if text_column in frame:
             frame[text_column] = frame[text_column].astype(object).fillna("").astype(str)

@@ -312,3 +312,16 @@ def test_a_second_sweep_on_the_same_folder_refuses(tmp_path):
         result = runner.invoke(app, ["sweep", str(config), "--out", str(out)])
         one_error_line(result, str(out), "another sweep", f"pid {os.getpid()}")
     assert run_sweep(expand(parse_scenario(MINIMAL_YAML)), out).computed == 1  # free again
+
+
+def test_a_sweep_whose_every_run_timed_out_still_tabulates_plots_and_reports(tmp_path):
+    config = write(tmp_path, "slow.yaml", MINIMAL_YAML.replace("[0.5]", "[0.1]"))
+    out = tmp_path / "out"
+    swept = runner.invoke(
+        app, ["sweep", str(config), "--out", str(out), "--workers", "1", "--timeout", "0.001"]
+    )
+    assert swept.exit_code == 0 and "1 failed" in swept.output
+    table = runner.invoke(app, ["table", str(out)])
+    assert table.exit_code == 0 and "run_timeout 1/1" in table.output and "FAIL" in table.output
+    assert runner.invoke(app, ["plot", str(out)]).exit_code == 0
+    assert runner.invoke(app, ["report", str(out), "--output", str(tmp_path / "page.html")]).exit_code == 0
