@@ -49,7 +49,8 @@ import peer_rockit  # noqa: E402
 
 from seater_bench import load_scenario, run_spec  # noqa: E402
 from seater_bench.closed_loop import best_plan, simulate  # noqa: E402
-from seater_bench.nmpc import Structure, build_controller, get_controller, shifted  # noqa: E402
+from seater_bench.controllers import build_controller, get_controller  # noqa: E402
+from seater_bench.nmpc import Structure, shifted  # noqa: E402
 from seater_bench.schema import Controller  # noqa: E402
 
 PAPER = "ss-ipopt-cold"
@@ -421,7 +422,7 @@ def profile_breakdown() -> list[str]:
     def cumulative(module_part: str, function: str) -> float:
         return sum(v[3] for k, v in stats.stats.items() if module_part in k[0] and k[2] == function)
 
-    build = cumulative("nmpc.py", "build_controller")
+    build = cumulative("controllers.py", "build_controller")
     solve_py = cumulative("nmpc.py", "solve")
     metrics = cumulative("metrics.py", "compute_metrics")
     simulate_total = cumulative("closed_loop.py", "simulate")

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from seater_bench import load_scenario, run_spec
-from seater_bench.nmpc import Structure, get_controller
+from seater_bench.controllers import get_controller
+from seater_bench.nmpc import Structure
 from seater_bench.vehicle import euler_step
 
 POSES = {"start (0, 0, 0)": (0.0, 0.0, 0.0), "pocket (0.7, 0, 0)": (0.7, 0.0, 0.0)}

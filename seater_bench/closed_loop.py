@@ -25,9 +25,11 @@ from typing import Protocol
 
 import numpy as np
 
+from .controllers import get_controller
 from .metrics import compute_metrics
-from .nmpc import Plan, Structure, get_controller, initial_guess, shifted
+from .nmpc import Plan, Structure, initial_guess, shifted
 from .plant import make_plant
+from .rti import CompiledRTI
 from .schema import Pose, Vehicle
 from .spec import RunSpec
 from .vehicle import wrap_angle
@@ -263,6 +265,48 @@ def replay_slowest(
     return np.array([s.k for s in slow], dtype=int), np.array(minima, dtype=float)
 
 
+def _simulate_compiled(
+    controller: CompiledRTI, spec: RunSpec, timeout_s: float | None, build_time: float
+) -> RunResult:
+    """simulate() for a controller that runs the whole loop in C (rti.CompiledRTI.can_run): the
+    same trajectory; its slowest steps replayed through solve() from their own warm starts."""
+    loop = controller.run_closed_loop(spec, timeout_s)
+    if loop.timed_out:
+        raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {loop.steps})")
+    target = np.asarray(spec.target, dtype=float)
+    obstacles = np.array(
+        [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
+    ).reshape(-1, 3)
+    slowest = np.sort(np.argsort(loop.solve_times, kind="stable")[::-1][: spec.thresholds.replay_steps])
+    minima = []
+    for k in slowest:
+        plan, duals = loop.warm_start(int(k))
+        replays = (
+            best_plan(controller, loop.measured_states[k], target, obstacles, spec, plan, duals).solve_time_s
+            for _ in range(spec.thresholds.replay_repeats)
+        )
+        minima.append(min(replays))
+    trajectory = Trajectory(
+        dt_s=spec.dt_s,
+        true_states=loop.true_states.copy(),
+        measured_states=loop.measured_states.copy(),
+        commanded=loop.commanded.copy(),
+        applied=loop.applied.copy(),
+        solve_times=loop.solve_times.copy(),
+        iterations=loop.iterations,
+        solver_success=loop.success,
+        reached=loop.reached,
+        odometry_states=loop.true_states.copy(),  # the kinematic plant: odometry is the truth
+        waypoint_index=np.zeros(loop.steps, dtype=int),
+        cpu_solve_times=loop.cpu_times.copy(),
+        # (linearisation, QP, the rest of the timed call): the C loop has no Python around
+        phase_times=np.column_stack([loop.phases, loop.solve_times - loop.phases.sum(axis=1)]),
+        replay_steps=np.array(slowest, dtype=int),
+        replay_times=np.array(minima, dtype=float),
+    )
+    return RunResult(spec, compute_metrics(spec, trajectory, loop.wall_time_s, build_time), trajectory)
+
+
 def simulate(
     spec: RunSpec, timeout_s: float | None = None, controller: OCPController | None = None
 ) -> RunResult:
@@ -281,9 +325,8 @@ def simulate(
         build_time = controller.build_time_s if built_now else 0.0
     else:
         build_time = controller.build_time_s
-    can_run = getattr(controller, "can_run", None)  # the loop in C (rti.py)
-    if can_run is not None and can_run(spec):
-        return getattr(controller, "run_closed_loop")(spec, timeout_s, build_time)  # noqa: B009
+    if isinstance(controller, CompiledRTI) and controller.can_run(spec):  # the whole loop in C
+        return _simulate_compiled(controller, spec, timeout_s, build_time)
 
     localisation_rng, control_rng = noise_generators(spec)
     plant = make_plant(spec)

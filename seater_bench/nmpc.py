@@ -24,7 +24,8 @@ Two deliberate departures from a literal reading of the paper:
   and, unlike sqrt(.), differentiable where the distance is zero.
 
 Start pose, target and obstacle positions/radii are NLP parameters, so one built solver serves
-every run with the same structure. Built solvers live in one per-thread cache (`get_controller`);
+every run with the same structure. Built solvers live in one per-thread cache
+(`controllers.get_controller`);
 they keep no state between solves: the warm start (primal guess and duals) is passed in and
 returned with each `Plan`, so a run's result never depends on what the cache solved before.
 """
@@ -35,7 +36,6 @@ import contextlib
 import math
 import os
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -625,34 +625,6 @@ class GaussNewtonSQP(NMPCController):
         phases = (lin_ns * 1e-9, qp_ns * 1e-9, python_ns * 1e-9)
         elapsed = (finished - started) * 1e-9
         return Plan(controls, float(cost[0]), success, status, iterations, elapsed, duals_out, cpu, phases)
-
-
-def build_controller(structure: Structure) -> NMPCController:
-    cfg = structure.controller
-    if cfg.solver == "sqp_gn" and cfg.qp_solver == "daqp" and cfg.jit:
-        from .rti import CompiledRTI  # the whole iteration in one C call (rti.py)
-
-        return CompiledRTI(structure)
-    if cfg.solver == "sqp_gn":
-        return GaussNewtonSQP(structure)
-    return NLPController(structure)
-
-
-# The solver cache. Per thread, not only per process: a CasADi solver object must not be called
-# from two threads at once, and thread-based executors (a Dask worker's threads) would do that.
-_LOCAL = threading.local()
-
-
-def get_controller(structure: Structure) -> tuple[NMPCController, bool]:
-    """The solver cache: build once per Structure (per thread), reuse for every later run.
-
-    Returns the controller and whether this call built it (so its build time is charged once).
-    Safe to share between runs: controllers keep no warm-start state (see Plan.duals)."""
-    cache = _LOCAL.__dict__.setdefault("controllers", {})
-    built_now = structure not in cache
-    if built_now:
-        cache[structure] = build_controller(structure)
-    return cache[structure], built_now
 
 
 def initial_guess(name: str, previous: np.ndarray | None, spec: RunSpec) -> np.ndarray:

@@ -23,8 +23,9 @@ import ctypes
 import math
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -44,10 +45,42 @@ from .nmpc import (
 from .schema import Vehicle
 from .spec import RunSpec
 
-if TYPE_CHECKING:
-    from .closed_loop import RunResult
-
 DRIVER = Path(__file__).with_name("rti_driver.c")
+
+
+@dataclass(frozen=True)
+class CompiledLoop:
+    """What one closed loop in C leaves: the trajectory's arrays (steps k = 0..steps-1), and per
+    step the warm start it was solved from (previous_flags bit 1: a plan, bit 2: duals) so the
+    slowest steps can be replayed."""
+
+    steps: int
+    reached: bool
+    timed_out: bool
+    wall_time_s: float
+    true_states: np.ndarray
+    measured_states: np.ndarray
+    commanded: np.ndarray
+    applied: np.ndarray
+    solve_times: np.ndarray
+    cpu_times: np.ndarray
+    phases: np.ndarray  # (steps, 2): linearisation, QP
+    iterations: np.ndarray
+    success: np.ndarray
+    previous_plans: np.ndarray
+    previous_duals: np.ndarray
+    previous_flags: np.ndarray
+    n_w: int
+
+    def warm_start(self, k: int) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
+        """The previous plan (N, 2) and duals step k started from (None where it had none)."""
+        flags = self.previous_flags[k]
+        plan = self.previous_plans[k].reshape(-1, 2).copy() if flags & 1 else None
+        row = self.previous_duals[k]
+        duals = (row[: self.n_w].copy(), row[self.n_w :].copy()) if flags & 2 else None
+        return plan, duals
+
+
 _HERE = Path(__file__).parent
 _GENERATOR_SOURCES = (_HERE / "nmpc.py", _HERE / "vehicle.py", Path(__file__), DRIVER)
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
@@ -212,41 +245,10 @@ class CompiledRTI(NMPCController):
             and spec.controller.initial_guesses == ("shifted",)
         )
 
-    def _replay(
-        self,
-        spec: RunSpec,
-        measured: np.ndarray,
-        solve_times: np.ndarray,
-        prev_plans: np.ndarray,
-        prev_duals: np.ndarray,
-        prev_flags: np.ndarray,
-        obstacles: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """closed_loop.replay_slowest for the C loop: the thresholds.replay_steps slowest steps
-        re-solved (through solve()) from their recorded inputs and warm start."""
-        from .closed_loop import best_plan
-
-        size, n_w = spec.thresholds.replay_steps, len(self.ocp.shift_w)
-        slowest: np.ndarray = np.sort(np.argsort(solve_times, kind="stable")[::-1][:size])
-        target, obstacles = np.asarray(spec.target, float), obstacles.reshape(-1, 3)
-        minima = []
-        for k in slowest:
-            plan = prev_plans[k].reshape(-1, 2).copy() if prev_flags[k] & 1 else None
-            duals = (prev_duals[k, :n_w].copy(), prev_duals[k, n_w:].copy()) if prev_flags[k] & 2 else None
-            minima.append(
-                min(
-                    best_plan(self, measured[k], target, obstacles, spec, plan, duals).solve_time_s
-                    for _ in range(spec.thresholds.replay_repeats)
-                )
-            )
-        return np.array(slowest, dtype=int), np.array(minima, dtype=float)
-
-    def run_closed_loop(self, spec: RunSpec, timeout_s: float | None, build_time_s: float) -> RunResult:
-        """closed_loop.simulate for a spec this can run (can_run), the whole loop in one C call:
-        the same steps, noise draws and plant (see rti_driver.c), so the same trajectory."""
-        from .closed_loop import RunResult, RunTimeout, Trajectory  # noqa: F811 (RunResult: also imported for typing)
-        from .metrics import compute_metrics
-
+    def run_closed_loop(self, spec: RunSpec, timeout_s: float | None) -> CompiledLoop:
+        """The whole closed loop of a spec this can run (can_run) in one C call: the same steps,
+        noise draws and plant as closed_loop.simulate (see rti_driver.c), so the same trajectory.
+        Returns the loop's raw arrays; closed_loop.simulate turns them into a RunResult."""
         started = time.perf_counter()
         k_max = spec.max_steps
         localisation_rng, control_rng = (
@@ -290,12 +292,6 @@ class CompiledRTI(NMPCController):
         if self._closed_loop(self._context, *(a.ctypes.data for a in arrays)) < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
         steps, reached, timed_out = (int(v) for v in result)
-        if timed_out:
-            raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {steps})")
-        wall_time = time.perf_counter() - started
-        replay_steps, replay_times = self._replay(
-            spec, measured, solve_times[:steps], prev_plans, prev_duals, prev_flags, obstacles
-        )
         # Per step, beside the trajectory: CPU time of each solve, its two phases and the wall
         # time of the whole step (C clocks).
         self.last_run_timing = {
@@ -305,22 +301,22 @@ class CompiledRTI(NMPCController):
             "qp_times": phases[:steps, 1].copy(),
             "qp_iterations": qp_iterations[:steps].copy(),
         }
-        trajectory = Trajectory(
-            dt_s=spec.dt_s,
-            true_states=true_states[: steps + 1].copy(),
-            measured_states=measured[: steps + 1].copy(),
-            commanded=commanded[:steps].copy(),
-            applied=applied[:steps].copy(),
-            solve_times=solve_times[:steps].copy(),
-            iterations=sqp_iterations[:steps].astype(int),
-            solver_success=success[:steps].astype(bool),
+        return CompiledLoop(
+            steps=steps,
             reached=bool(reached),
-            odometry_states=true_states[: steps + 1].copy(),
-            waypoint_index=np.zeros(steps, dtype=int),
-            cpu_solve_times=cpu_times[:steps].copy(),
-            # (linearisation, QP, the rest of the timed call): the C loop has no Python around
-            phase_times=np.column_stack([phases[:steps], solve_times[:steps] - phases[:steps].sum(axis=1)]),
-            replay_steps=replay_steps,
-            replay_times=replay_times,
+            timed_out=bool(timed_out),
+            wall_time_s=time.perf_counter() - started,
+            true_states=true_states[: steps + 1],
+            measured_states=measured[: steps + 1],
+            commanded=commanded[:steps],
+            applied=applied[:steps],
+            solve_times=solve_times[:steps],
+            cpu_times=cpu_times[:steps],
+            phases=phases[:steps],
+            iterations=sqp_iterations[:steps].astype(int),
+            success=success[:steps].astype(bool),
+            previous_plans=prev_plans,
+            previous_duals=prev_duals,
+            previous_flags=prev_flags,
+            n_w=n_w,
         )
-        return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time_s), trajectory)

@@ -3,7 +3,8 @@ import pytest
 
 from seater_bench import SeaterBenchError, expand, loading, parse_scenario
 from seater_bench.closed_loop import TIMING_ARRAYS, simulate
-from seater_bench.nmpc import NMPCController, Structure, _labels_to_shift, build_controller
+from seater_bench.controllers import build_controller
+from seater_bench.nmpc import NMPCController, Structure, _labels_to_shift
 from seater_bench.schema import Controller
 from tests.helpers import MINIMAL_YAML, PAPER_OBSTACLES
 

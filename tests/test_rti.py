@@ -7,7 +7,8 @@ import pytest
 
 from seater_bench import SeaterBenchError, codegen, load_scenario, run_spec
 from seater_bench.closed_loop import RunTimeout, simulate
-from seater_bench.nmpc import GaussNewtonSQP, Structure, build_controller, shifted, transcribe
+from seater_bench.controllers import build_controller
+from seater_bench.nmpc import GaussNewtonSQP, Structure, shifted, transcribe
 from seater_bench.rti import CompiledRTI
 from seater_bench.vehicle import euler_step
 from tests.test_nmpc import spec_with

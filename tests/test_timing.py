@@ -13,9 +13,10 @@ import pytest
 
 from seater_bench import SeaterBenchError, expand, parse_scenario
 from seater_bench.closed_loop import _SlowStep, keep_slowest, simulate
+from seater_bench.controllers import build_controller, get_controller
 from seater_bench.machine import overload_note, reference_time
 from seater_bench.metrics import replay_max, verdict
-from seater_bench.nmpc import Structure, build_controller, get_controller
+from seater_bench.nmpc import Structure
 from seater_bench.store import ResultStore, load_results
 from seater_bench.sweep import run_sweep
 from tests.helpers import MINIMAL_YAML

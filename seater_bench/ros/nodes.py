@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 
 from ..closed_loop import Steering, noise_generators
-from ..nmpc import Structure, get_controller
+from ..controllers import get_controller
+from ..nmpc import Structure
 from ..plant import MujocoPlant, make_plant
 from ..spec import RunSpec
 
