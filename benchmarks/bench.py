@@ -490,7 +490,7 @@ def main():
     rockit_reason = peer_rockit.available()
     if rockit_reason:
         print(f"skipping the rockit peer: {rockit_reason}", flush=True)
-    before = machine()
+    before, load_before = machine(), os.getloadavg()[0]
     peer_version = peer_dompc.version() if not peer_reason else f"— ({peer_reason})"
     lines = [
         "# Solver benchmark (`make bench`)",
@@ -502,8 +502,7 @@ def main():
         "Machine at the start:",
         *before,
         "",
-        "Other programs were using this machine's CPU while it ran, so single timings are noisy: "
-        "compare medians and ratios measured side by side in this run, not single numbers.",
+        "{load_note}",
         "",
         "## Per-step solve time on the same replayed states",
         "",
@@ -529,7 +528,15 @@ def main():
 
         lines += scaling.scaling_section(Path(args.output).with_name("scaling.png"))
     lines += ["Machine at the end:", *machine(), ""]
-    Path(args.output).write_text("\n".join(lines))
+    # Judged by the 1-minute load at both ends against the core count (the run's own load is 1).
+    quiet = max(load_before, os.getloadavg()[0]) < (os.cpu_count() or 1) * 0.75
+    note = (
+        "Nothing else was running (load at the start and end above): the figures are this machine's."
+        if quiet
+        else "Other programs were using this machine's CPU while it ran (see the load above), so single "
+        "timings are noisy: compare medians and ratios measured side by side in this run."
+    )
+    Path(args.output).write_text("\n".join(lines).replace("{load_note}", note))
     print(f"wrote {args.output}")
 
 
