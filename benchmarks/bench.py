@@ -395,7 +395,7 @@ def throughput(paper_workers: list[int]) -> list[str]:
 
 def profile_breakdown() -> list[str]:
     """cProfile of the fast Table 1 + 2 runs in this process (as one worker would run them)."""
-    from seater_bench import expand, nmpc
+    from seater_bench import controllers, expand
     from seater_bench import load_scenario as load
     from seater_bench.store import ResultStore
     from seater_bench.sweep import execute
@@ -403,7 +403,7 @@ def profile_breakdown() -> list[str]:
     specs = expand(load(ROOT / "configs/table1-fast.yaml")) + expand(
         load(ROOT / "configs/obstacles-fast.yaml")
     )
-    nmpc._LOCAL.__dict__.clear()  # fresh solver cache: builds are counted
+    controllers._LOCAL.__dict__.clear()  # fresh solver cache: builds are counted
     with tempfile.TemporaryDirectory() as scratch:
         store = ResultStore(scratch)
         profiler = cProfile.Profile()
@@ -423,21 +423,21 @@ def profile_breakdown() -> list[str]:
         return sum(v[3] for k, v in stats.stats.items() if module_part in k[0] and k[2] == function)
 
     build = cumulative("controllers.py", "build_controller")
-    solve_py = cumulative("nmpc.py", "solve")
     metrics = cumulative("metrics.py", "compute_metrics")
     simulate_total = cumulative("closed_loop.py", "simulate")
     io_time = cumulative("store.py", "save") + cumulative("store.py", "write_table")
-    loop = simulate_total - build - solve_py - metrics
+    # The compiled path runs a whole loop in one C call (rti.run_closed_loop): what is not a
+    # timed solve there is the C loop's plant step and bookkeeping, plus the replayed steps.
+    loop = simulate_total - build - solve_total - metrics
     rows = [
         ("solver build (transcription, CasADi functions, QP setup)", build),
-        ("solver calls (the timed CasADi call, sum of solve_time)", solve_total),
-        ("solve(): Python around the call (guess, bounds, Plan)", solve_py - solve_total),
-        ("closed loop in Python (noise, plant, goal test, records)", loop),
+        ("solver calls (the timed call, sum of solve_time)", solve_total),
+        ("the rest of the closed loop (Python or C: noise, plant, records, replay)", loop),
         ("metrics", metrics),
         ("I/O: records, trajectories, runs.csv", io_time),
         (
             "other (spec dumps, sweep bookkeeping, profiler)",
-            wall - build - solve_py - loop - metrics - io_time,
+            wall - simulate_total - io_time,
         ),
     ]
     text = io.StringIO()
@@ -518,6 +518,8 @@ def main():
             reference = simulate(with_controller(base, VARIANTS[PAPER])).trajectory
             bench_rockit(base, reference.measured_states[:steps], rows, rounds)
         lines += cell_markdown(base, steps, rows, rounds)
+    if args.smoke:  # the profile takes seconds and drives the sweep's own execute(): guard it too
+        lines += profile_breakdown()
     if not args.quick:
         print("sweep throughput ...", flush=True)
         lines += throughput([int(w) for w in args.paper_workers.split(",") if w])
