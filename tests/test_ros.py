@@ -136,6 +136,16 @@ def test_lockstep_mujoco_with_wheel_odometry_equals_inprocess(tmp_path):
     assert "odometry_drift_max_m" in ros.metrics
 
 
+def test_a_relative_bag_path_is_recorded_where_the_caller_means(tmp_path, monkeypatch):
+    # rosbag runs in the master's own folder: a sweep's relative --out once lost every bag there.
+    from seater_bench.ros.run import simulate_ros
+
+    monkeypatch.chdir(tmp_path)
+    spec = expand(scenario())[0]
+    result = simulate_ros(spec, timeout_s=120, bag_path=Path("results") / "bags" / "run.bag")
+    assert result.metrics["reached"] and (tmp_path / "results" / "bags" / "run.bag").stat().st_size > 0
+
+
 class Graph:
     """A private master and the processes a test starts on it, all stopped at the end."""
 

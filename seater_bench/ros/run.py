@@ -68,7 +68,8 @@ def simulate_ros(
     check_watchdog(spec)
 
     scratch = Path(tempfile.mkdtemp(prefix="seater-run-"))
-    bag = Path(bag_path) if bag_path is not None else scratch / "run.bag"
+    # Absolute: rosbag runs in the master's own folder, where a relative path would not exist.
+    bag = Path(bag_path).resolve() if bag_path is not None else scratch / "run.bag"
     bag.parent.mkdir(parents=True, exist_ok=True)
     spec_path = scratch / "spec.json"
     spec_path.write_text(spec.model_dump_json())
