@@ -50,7 +50,7 @@ import peer_rockit  # noqa: E402
 from seater_bench import load_scenario, run_spec  # noqa: E402
 from seater_bench.closed_loop import best_plan, simulate  # noqa: E402
 from seater_bench.controllers import build_controller, get_controller  # noqa: E402
-from seater_bench.nmpc import Structure, shifted  # noqa: E402
+from seater_bench.nmpc import Structure, keep_outs, shifted  # noqa: E402
 from seater_bench.schema import Controller  # noqa: E402
 
 PAPER = "ss-ipopt-cold"
@@ -170,9 +170,7 @@ def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
     )
     states = states[: len(reference.trajectory.solve_times)]
     target = np.asarray(base.target, float)
-    obstacles = np.array(
-        [(o.x, o.y, r) for o, r in zip(base.obstacles, base.keep_out_radii_m)], float
-    ).reshape(-1, 3)
+    obstacles = keep_outs(base)
 
     rows = {name: Row(name) for name in specs}
     if peer_reason is None:

@@ -17,7 +17,7 @@ import numpy as np
 
 from seater_bench import load_scenario, run_spec
 from seater_bench.controllers import get_controller
-from seater_bench.nmpc import Structure
+from seater_bench.nmpc import Structure, keep_outs
 from seater_bench.vehicle import euler_step
 
 POSES = {"start (0, 0, 0)": (0.0, 0.0, 0.0), "pocket (0.7, 0, 0)": (0.7, 0.0, 0.0)}
@@ -54,7 +54,7 @@ def study(config: str, horizons=(5, 10, 15, 20, 25)) -> list[dict]:
     for horizon in horizons:
         spec = run_spec(scenario, 0.5, horizon, 0, 0)
         controller, _ = get_controller(Structure.of(spec))
-        obstacles = np.array([(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)])
+        obstacles = keep_outs(spec)
         for pose_name, pose in POSES.items():
             stay, detour = [], []
             for name, guess in guesses(spec).items():

@@ -27,7 +27,7 @@ import numpy as np
 
 from .controllers import get_controller
 from .metrics import compute_metrics
-from .nmpc import Plan, Structure, initial_guess, shifted
+from .nmpc import Plan, Structure, initial_guess, keep_outs, shifted
 from .plant import make_plant
 from .rti import CompiledRTI
 from .schema import Pose, Vehicle
@@ -174,9 +174,7 @@ class Steering:
         self.spec, self.controller = spec, controller
         self.target = np.asarray(spec.target, dtype=float)
         self.waypoints = np.asarray(spec.waypoints, dtype=float).reshape(-1, 3)
-        self.obstacles = np.array(
-            [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
-        ).reshape(-1, 3)
+        self.obstacles = keep_outs(spec)
         self.previous_plan: np.ndarray | None = None
         self.previous_duals: tuple[np.ndarray, np.ndarray] | None = None
         self.index = 0
@@ -274,9 +272,7 @@ def _simulate_compiled(
     if loop.timed_out:
         raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {loop.steps})")
     target = np.asarray(spec.target, dtype=float)
-    obstacles = np.array(
-        [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
-    ).reshape(-1, 3)
+    obstacles = keep_outs(spec)
     slowest = np.sort(np.argsort(loop.solve_times, kind="stable")[::-1][: spec.thresholds.replay_steps])
     minima = []
     for k in slowest:

@@ -647,6 +647,13 @@ def initial_guess(name: str, previous: np.ndarray | None, spec: RunSpec) -> np.n
     return guess
 
 
+def keep_outs(spec: RunSpec) -> np.ndarray:
+    """The (n, 3) obstacle parameters every solve takes: centre x, y and keep-out radius."""
+    return np.array(
+        [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
+    ).reshape(-1, 3)
+
+
 def shifted(controls: np.ndarray) -> np.ndarray:
     """The previous plan moved one step forward, its last control repeated (warm start, fallback)."""
     return np.vstack([controls[1:], controls[-1:]])

@@ -39,6 +39,7 @@ from .nmpc import (
     NMPCController,
     Plan,
     Structure,
+    keep_outs,
     single_shooting_layout,
     transcribe,
 )
@@ -257,9 +258,7 @@ class CompiledRTI(NMPCController):
         # Drawn in one go: the same numbers, in the same order, as two per step in the loop.
         loc_noise = localisation_rng.normal(0.0, 1.0, (k_max + 1, 2))
         ctrl_noise = control_rng.normal(0.0, 1.0, (max(k_max, 1), 2))
-        obstacles = np.array(
-            [(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)], dtype=float
-        ).reshape(-1)
+        obstacles = keep_outs(spec).reshape(-1)
         lower, upper = self.bounds(spec.vehicle)
         cfg = spec.controller
         fp = np.array(
