@@ -99,21 +99,35 @@ def daqp_flags() -> tuple[str, ...]:
 
 
 def qp_data_function(ocp: OCP) -> ca.Function:
-    """rti_data(w, p) -> (H, q, f, g, A'): the Gauss-Newton QP data at w, every output dense."""
+    """rti_data(w, p) -> (J_r, r, g, J_g): the least-squares residual r, the constraints g and their
+    Jacobians at w (the Jacobians sparse). The driver forms the QP data from them (H = 2 J_r' J_r,
+    q = 2 J_r' r): generated code for H itself would grow with N^3 and no longer fit the caches."""
     w = ocp.w
     jac_r, jac_g = ca.jacobian(ocp.residual, w), ca.jacobian(ocp.g, w)
-    hessian = 2 * ca.mtimes(jac_r.T, jac_r) + _GN_REGULARISATION * ca.SX.eye(w.shape[0])
-    return ca.Function(
-        "rti_data",
-        [w, ocp.p],
-        [
-            ca.densify(hessian),
-            ca.densify(2 * ca.mtimes(jac_r.T, ocp.residual)),
-            ca.sumsqr(ocp.residual),
-            ca.densify(ocp.g),
-            ca.densify(jac_g.T),  # column-major A' = A row by row, DAQP's layout
-        ],
-    )
+    return ca.Function("rti_data", [w, ocp.p], [jac_r, ca.densify(ocp.residual), ca.densify(ocp.g), jac_g])
+
+
+def _c_array(name: str, values: np.ndarray) -> str:
+    return f"static const int {name}[] = {{{', '.join(str(int(v)) for v in values) or '0'}}};\n"
+
+
+def layout_source(data: ca.Function) -> str:
+    """The C definitions the driver reads the two sparse Jacobians of `data` with: per nonzero its
+    place in the dense row-major copy, per row its first and one-past-last nonzero column."""
+    lines = [f"#define NR {data.size1_out(1)}\n#define RTI_REGULARISATION {_GN_REGULARISATION!r}\n"]
+    for name, index in (("J", 0), ("A", 3)):
+        sparsity = data.sparsity_out(index)
+        n_rows, n_cols = sparsity.shape
+        rows = np.asarray(sparsity.row(), int)
+        cols = np.repeat(np.arange(n_cols), np.diff(sparsity.colind()))
+        begin, end = np.full(n_rows, n_cols), np.zeros(n_rows, int)
+        np.minimum.at(begin, rows, cols)
+        np.maximum.at(end, rows, cols + 1)
+        begin = np.minimum(begin, end)  # a row without nonzeros: begin = end = 0
+        lines.append(f"#define N{name}NZ {rows.size}\n")
+        lines.append(_c_array(f"RTI_{name}_POS", rows * n_cols + cols))
+        lines += [_c_array(f"RTI_{name}_BEGIN", begin), _c_array(f"RTI_{name}_END", end)]
+    return "".join(lines)
 
 
 class _SingleShootingLayout:
@@ -152,7 +166,7 @@ class CompiledRTI(NMPCController):
             generator.add(data)
             generator.generate(str(folder) + os.sep)
             source = folder / f"{name}.c"
-            sizes = f"#define NW {n_w}\n#define NG {n_g}\n#define NP {n_p}\n"
+            sizes = f"#define NW {n_w}\n#define NG {n_g}\n#define NP {n_p}\n" + layout_source(data)
             source.write_text((folder / "rti_data.c").read_text() + sizes + DRIVER.read_text())
             return source
 

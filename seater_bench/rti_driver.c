@@ -1,14 +1,17 @@
 /* The Gauss-Newton SQP / real-time iteration of seater_bench.rti in one C call.
  *
- * Appended (by rti.py) to the CasADi-generated function rti_data(w, p) -> (H, q, f, g, At): the
- * Gauss-Newton QP data at w, dense (H = 2 J_r' J_r, q = 2 J_r' r, f = ||r||^2, the constraints g
- * and their Jacobian A stored row by row). The QP in the step dw,
+ * Appended (by rti.py) to the CasADi-generated function rti_data(w, p) -> (J_r, r, g, J_g): the
+ * least-squares residual, the constraints and their (sparse) Jacobians at w. From them this file
+ * forms the Gauss-Newton QP in the step dw (H = 2 J_r' J_r + regularisation, q = 2 J_r' r,
+ * f = ||r||^2, A = J_g),
  *     min 0.5 dw' H dw + q' dw  s.t.  lbw - w <= dw <= ubw - w,  lbg - g <= A dw <= ubg - g,
- * goes to DAQP (the library CasADi ships) through its C API: the workspace is allocated once per
- * context and only updated afterwards, and the working set starts from the constraints the given
- * multipliers mark as active (the caller passes the previous solution's, shifted one stage).
- * Nothing else carries over between calls: the same inputs give the same outputs.
- * NW, NG and NP (sizes of w, g, p) are defined in front of this file.
+ * and solves it with DAQP (the library CasADi ships) through its C API: the workspace is allocated
+ * once per context and only updated afterwards, and the working set starts from the constraints
+ * the given multipliers mark as active (the caller passes the previous solution's, shifted one
+ * stage). Nothing else carries over between calls: the same inputs give the same outputs.
+ * Defined in front of this file: NW, NG, NP, NR (sizes of w, g, p, r), RTI_REGULARISATION and,
+ * per Jacobian (J: J_r, A: J_g), N?NZ nonzeros at RTI_?_POS of its dense row-major copy and each
+ * row's nonzero columns in [RTI_?_BEGIN, RTI_?_END).
  */
 #include <daqp/api.h>
 #include <daqp/auxiliary.h>
@@ -21,14 +24,34 @@
 
 #define NC (NW + NG)
 #define RTI_INF 1e30
+#define RTI_AT_LEAST_1(n) ((n) > 0 ? (n) : 1)
+#define NB ((NW + 3) / 4) /* blocks of four columns in a row of NW */
+
+/* Four doubles, operated on at once (GCC/Clang vector extension: one AVX register where the CPU
+ * has them, two SSE2 ones otherwise); loaded unaligned, so no allocation needs aligning. */
+typedef double rti_v4 __attribute__((vector_size(32), aligned(8)));
+
+/* The dense kernels below are short loops over contiguous rows: compiled at -O3 (the generated
+ * code in front stays at the project's -O1) and, on x86-64, also for AVX2 + FMA, picked at load
+ * time where the CPU has them. */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("O3")
+#endif
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 11
+#define RTI_KERNEL __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define RTI_KERNEL
+#endif
 
 typedef struct {
   DAQPWorkspace work;
   DAQPProblem qp;
   DAQPResult result;
   int ready;
-  double H[NW * NW], q[NW], A[NG > 0 ? NG * NW : 1], g[NG > 0 ? NG : 1], f;
-  double blower[NC], bupper[NC], lam[NC], dw[NW], lbg[NG > 0 ? NG : 1], ubg[NG > 0 ? NG : 1];
+  double H[NW * NW], q[NW], A[RTI_AT_LEAST_1(NG * NW)], g[RTI_AT_LEAST_1(NG)], f;
+  double J[NR * NW], r[NR], J_nz[RTI_AT_LEAST_1(NJNZ)], A_nz[RTI_AT_LEAST_1(NANZ)];
+  rti_v4 R[NW * NB], Rinv[NW * NB]; /* H's Cholesky factor and its inverse, rows of NB blocks */
+  double blower[NC], bupper[NC], lam[NC], dw[NW], lbg[RTI_AT_LEAST_1(NG)], ubg[RTI_AT_LEAST_1(NG)];
   int sense[NC];
   const casadi_real **arg;
   casadi_real **res;
@@ -100,6 +123,113 @@ static void rti_sense(rti_context *c, const double *lam_w, const double *lam_g) 
   }
 }
 
+/* The QP data from rti_data's outputs: the Jacobians' nonzeros scattered into their dense copies
+ * (whose structural zeros stay zero from rti_new), then H, q and f, each residual row touching
+ * only the columns it has nonzeros in. */
+RTI_KERNEL static void rti_form_qp(rti_context *c) {
+  int i, j, k;
+  for (k = 0; k < NJNZ; ++k) c->J[RTI_J_POS[k]] = c->J_nz[k];
+  for (k = 0; k < NANZ; ++k) c->A[RTI_A_POS[k]] = c->A_nz[k];
+  memset(c->H, 0, sizeof(c->H));
+  memset(c->q, 0, sizeof(c->q));
+  c->f = 0;
+  for (k = 0; k < NR; ++k) {
+    const double *row = c->J + k * NW;
+    c->f += c->r[k] * c->r[k];
+    for (i = RTI_J_BEGIN[k]; i < RTI_J_END[k]; ++i) {
+      double a = 2.0 * row[i], *h = c->H + i * NW;
+      if (a == 0) continue;
+      c->q[i] += a * c->r[k];
+      for (j = i; j < RTI_J_END[k]; ++j) h[j] += a * row[j]; /* the upper triangle */
+    }
+  }
+  for (i = 0; i < NW; ++i) {
+    c->H[i * NW + i] += RTI_REGULARISATION;
+    for (j = 0; j < i; ++j) c->H[i * NW + j] = c->H[j * NW + i];
+  }
+}
+
+/* DAQP's LDP of the QP, as its update_ldp(UPDATE_Rinv | UPDATE_M, ...) forms it (DAQP 0.5, the
+ * version CasADi ships: R'R = H + eps_prox I, Rinv = R^-1 packed by rows, M = A Rinv, each row of
+ * Rinv and of M normalised to unit length with the factor kept in scaling, a zero row of M made
+ * immutable). Here each entry is a sum in a register over four columns at once (rti_v4), where
+ * DAQP's loops run along rows of varying length; 4-5x faster at N 20. Returns < 0 if H is not
+ * positive definite (DAQP's EXIT_NONCONVEX). */
+RTI_KERNEL static int rti_form_ldp(rti_context *c) {
+  int i, j, k, b, disp;
+  const double eps = c->work.settings->eps_prox, zero_tol = c->work.settings->zero_tol;
+  rti_v4 *R = c->R, *X = c->Rinv;
+  for (i = 0; i < NW; ++i) { /* row i of R, R'R = H + eps I: each block summed over the rows above */
+    double *ri = (double *)(R + i * NB), inverse;
+    for (b = i / 4; b < NB; ++b) {
+      rti_v4 sum;
+      for (j = 0; j < 4; ++j) sum[j] = 4 * b + j < NW ? c->H[i * NW + 4 * b + j] : 0;
+      for (k = 0; k < i; ++k) sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
+      R[i * NB + b] = sum;
+    }
+    for (j = 0; j < i; ++j) ri[j] = 0; /* the lower triangle stays zero: later rows sum over it */
+    ri[i] += eps;
+    if (!(ri[i] > 0)) return EXIT_NONCONVEX;
+    ri[i] = sqrt(ri[i]);
+    inverse = 1.0 / ri[i];
+    for (j = i + 1; j < NW; ++j) ri[j] *= inverse;
+  }
+  for (i = NW - 1; i >= 0; --i) { /* row i of X = R^-1 (R X = I) from the rows below it */
+    const double *ri = (const double *)(R + i * NB), inverse = 1.0 / ri[i];
+    for (b = 0; b < NB; ++b) {
+      rti_v4 sum = {0, 0, 0, 0};
+      const int end = 4 * b + 4 < NW ? 4 * b + 4 : NW; /* X[k, block b] = 0 for k >= end */
+      if (i >= 4 * b && i < 4 * b + 4) sum[i - 4 * b] = 1;
+      for (k = i + 1; k < end; ++k) sum -= ri[k] * X[k * NB + b];
+      X[i * NB + b] = sum * inverse;
+    }
+  }
+  for (k = 0; k < NG; k += 4) { /* M = A X, four rows at a time, then each row normalised */
+    const int rows = NG - k < 4 ? NG - k : 4;
+    int q, first = NW, end = 0;
+    const double *a[4];
+    for (q = 0; q < 4; ++q) { /* past the last row: repeat it (computed, not stored) */
+      const int row = k + (q < rows ? q : 0);
+      a[q] = c->A + row * NW;
+      if (RTI_A_BEGIN[row] < first) first = RTI_A_BEGIN[row];
+      if (RTI_A_END[row] > end) end = RTI_A_END[row];
+    }
+    for (b = 0; b < NB; ++b) {
+      rti_v4 sum[4] = {{0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}};
+      const int last = end < 4 * b + 4 ? end : 4 * b + 4; /* X[i, block b] = 0 for i >= 4b + 4 */
+      for (i = first; i < last; ++i) {
+        const rti_v4 x = X[i * NB + b];
+        sum[0] += a[0][i] * x;
+        sum[1] += a[1][i] * x;
+        sum[2] += a[2][i] * x;
+        sum[3] += a[3][i] * x;
+      }
+      for (q = 0; q < rows; ++q)
+        for (j = 4 * b; j < 4 * b + 4 && j < NW; ++j) c->work.M[(k + q) * NW + j] = sum[q][j - 4 * b];
+    }
+    for (q = 0; q < rows; ++q) {
+      double *m = c->work.M + (k + q) * NW, norm = 0;
+      for (j = 0; j < NW; ++j) norm += m[j] * m[j];
+      if (norm < zero_tol) {
+        c->sense[NW + k + q] = IMMUTABLE;
+        continue;
+      }
+      norm = 1.0 / sqrt(norm);
+      c->work.scaling[NW + k + q] = norm;
+      for (j = 0; j < NW; ++j) m[j] *= norm;
+    }
+  }
+  for (i = 0, disp = 0; i < NW; ++i) { /* the simple bounds: rows of X, normalised and packed */
+    const double *xi = (const double *)(X + i * NB);
+    double norm = 0;
+    for (j = i; j < NW; ++j) norm += xi[j] * xi[j];
+    norm = 1.0 / sqrt(norm);
+    c->work.scaling[i] = norm;
+    for (j = i; j < NW; ++j) c->work.Rinv[disp++] = xi[j] * norm;
+  }
+  return 0;
+}
+
 /* One QP from the data in c; returns DAQP's exit flag. */
 static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
   int flag;
@@ -109,8 +239,18 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
     flag = setup_daqp(&c->qp, &c->work, &c->result.setup_time);
     if (flag < 0) return flag;
     c->ready = 1;
-  } else {
+  }
+  /* DAQP keeps a diagonal H (its test, at setup and in its own update) as a vector, RinvD: that
+   * LDP it forms itself (always so for N 1). Otherwise the LDP is always this file's, also right
+   * after the setup, so that a solve does not depend on which solve came first. */
+  if (!c->work.Rinv) {
     flag = update_ldp(UPDATE_Rinv | UPDATE_M | UPDATE_v | UPDATE_d | UPDATE_sense, &c->work);
+    if (flag < 0) return flag;
+  }
+  if (c->work.Rinv) {
+    flag = rti_form_ldp(c);
+    if (flag < 0) return flag;
+    flag = update_ldp(UPDATE_v | UPDATE_d | UPDATE_sense, &c->work);
     if (flag < 0) return flag;
   }
   /* Whether or not this DAQP version copies qp.sense on update, the states are the ones set here. */
@@ -132,7 +272,8 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
  * nmpc.GaussNewtonSQP.solve does it.
  * info: [0] model cost f + QP cost, [1] |dw|_inf, [2] linearised constraint violation,
  *       [3] SQP iterations, [4] DAQP iterations (sum), [5] last DAQP exit flag,
- *       [6] seconds in rti_data + bounds, [7] seconds in DAQP (update, warm start, solve). */
+ *       [6] seconds in rti_data, the QP data and bounds, [7] seconds in the QP (its LDP, warm
+ *       start, DAQP). */
 CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double *p, const double *lbw,
                                    const double *ubw, const double *lam_w0, const double *lam_g0,
                                    int max_iter, double tol, double *w_out, double *lam_w,
@@ -146,12 +287,12 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
     double t0 = rti_now(), t1, t2;
     c->arg[0] = w_out;
     c->arg[1] = p;
-    c->res[0] = c->H;
-    c->res[1] = c->q;
-    c->res[2] = &c->f;
-    c->res[3] = c->g;
-    c->res[4] = c->A;
+    c->res[0] = c->J_nz;
+    c->res[1] = c->r;
+    c->res[2] = c->g;
+    c->res[3] = c->A_nz;
     if (rti_data(c->arg, c->res, c->iw, c->w, 0)) return -1;
+    rti_form_qp(c);
     for (i = 0; i < NW; ++i) {
       c->blower[i] = rti_clamp(lbw[i] - w_out[i]);
       c->bupper[i] = rti_clamp(ubw[i] - w_out[i]);
@@ -281,8 +422,8 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
   double sigma = fp[0], rel = fp[1], dt = fp[2], pos_tol = fp[3], rot_tol = fp[4], tol = fp[5];
   double timeout = fp[6];
   int max_steps = ip[0], rk4 = ip[1], warm_start = ip[2], warm_duals = ip[3], max_iter = ip[4];
-  double p[NP], guess[NW], w_out[NW], lam_w[NW], lam_g[NG > 0 ? NG : 1], info[9];
-  double prev[NW], duals_w[NW], duals_g[NG > 0 ? NG : 1], lam_w0[NW], lam_g0[NG > 0 ? NG : 1];
+  double p[NP], guess[NW], w_out[NW], lam_w[NW], lam_g[RTI_AT_LEAST_1(NG)], info[9];
+  double prev[NW], duals_w[NW], duals_g[RTI_AT_LEAST_1(NG)], lam_w0[NW], lam_g0[RTI_AT_LEAST_1(NG)];
   double state[3], measured[3], controls0[2], u[2];
   int k, i, have_prev = 0, have_duals = 0, reached = 0, timed_out = 0, steps = 0;
   double started = rti_now();
