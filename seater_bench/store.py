@@ -158,10 +158,13 @@ class ResultStore:
     def save(self, record: RunRecord, trajectory: dict[str, np.ndarray] | None = None) -> None:
         """Write one run: the trajectory first, so a record marked ok always has its arrays."""
         if trajectory is not None:
-            # numpy's stub would let **trajectory fill savez_compressed's `allow_pickle: bool`.
+            # Uncompressed: the arrays are mostly noise-driven floats (zlib saved about a third of
+            # the bytes for about 12x the time, the most a sweep's parent spent per run). np.load
+            # reads either, so folders written compressed by earlier versions still load.
+            # numpy's stub would let **trajectory fill savez's `allow_pickle: bool`.
             atomic_write(
                 self.trajectory_path(record.run_id),
-                lambda f: np.savez_compressed(f, **trajectory),  # type: ignore[arg-type]
+                lambda f: np.savez(f, **trajectory),  # type: ignore[arg-type]
             )
         data = {
             "run_id": record.run_id,

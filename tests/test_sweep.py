@@ -140,3 +140,27 @@ def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path, how):
     assert rerun.returncode == 0, rerun.stderr
     assert f"done: {12 - kept} computed, {kept} reused, 0 failed" in rerun.stdout
     assert len(load_results(out)) == 12
+
+
+def test_trajectories_are_stored_uncompressed_and_compressed_ones_still_load(tmp_path):
+    import zipfile
+
+    import numpy as np
+
+    spec = small_specs()[0]
+    record, trajectory = execute(spec)
+    store = ResultStore(tmp_path)
+    store.save(record, trajectory)
+    path = store.trajectory_path(spec.run_id)
+    with zipfile.ZipFile(path) as archive:
+        assert {entry.compress_type for entry in archive.infolist()} == {zipfile.ZIP_STORED}
+    # A folder written by an earlier version (np.savez_compressed) is reused as it is.
+    np.savez_compressed(path, **trajectory)
+    with zipfile.ZipFile(path) as archive:
+        assert {entry.compress_type for entry in archive.infolist()} == {zipfile.ZIP_DEFLATED}
+    reused, problem = store.check_finished(spec.run_id)
+    assert problem == "" and reused is not None and reused.metrics == record.metrics
+    loaded = store.load_trajectory(spec.run_id)
+    assert loaded.keys() == trajectory.keys()
+    for name, values in trajectory.items():
+        np.testing.assert_array_equal(loaded[name], values)
