@@ -8,19 +8,60 @@ if __name__ == "__main__":  # worker processes re-import the main module
     runs = load_results("results/table1")  # a pandas DataFrame, one row per run
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from __future__ import annotations
 
-from .errors import SeaterBenchError
-from .loading import load_scenario, parse_scenario
-from .schema import Scenario
-from .spec import RunSpec, count_runs, expand, run_spec
-from .store import load_results
-from .sweep import run_sweep
+import importlib
+from typing import TYPE_CHECKING, Any
 
-try:
-    __version__ = version("seater-bench")
-except PackageNotFoundError:  # imported from a source tree that was never installed
-    __version__ = "0+unknown"
+if TYPE_CHECKING:
+    from .errors import SeaterBenchError
+    from .loading import load_scenario, parse_scenario
+    from .schema import Scenario
+    from .spec import RunSpec, count_runs, expand, run_spec
+    from .store import load_results
+    from .sweep import run_sweep
+
+    __version__: str
+
+# The public names and the module each comes from. They are imported on first use (PEP 562), so
+# `import seater_bench.cli` or a sweep worker loads only the modules it needs (see docs/cli.md).
+_EXPORTS = {
+    "SeaterBenchError": "errors",
+    "load_scenario": "loading",
+    "parse_scenario": "loading",
+    "Scenario": "schema",
+    "RunSpec": "spec",
+    "count_runs": "spec",
+    "expand": "spec",
+    "run_spec": "spec",
+    "load_results": "store",
+    "run_sweep": "sweep",
+}
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("seater-bench")
+    except PackageNotFoundError:  # imported from a source tree that was never installed
+        return "0+unknown"
+
+
+def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        value: Any = _version()
+    elif name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value  # looked up once
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS, "__version__"})
+
 
 __all__ = [
     "RunSpec",

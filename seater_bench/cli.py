@@ -14,10 +14,10 @@ from rich.console import Console
 from rich.markup import escape
 
 from .errors import SeaterBenchError
-from .loading import load_scenario
-from .spec import count_runs, first_run_spec, iter_specs
-from .status import RunStatus
-from .terminal import SweepProgress, print_comparison, print_dry_run, print_run, print_warnings
+
+# Each command imports what it needs (scenarios, solvers, pandas, plots) when it runs: `sweep`
+# starts its worker pool's forkserver first, which then loads the solver stack while this
+# process loads the rest.
 
 app = typer.Typer(
     help="Reproduce, check and extend the SEATER single-shooting NMPC paper.",
@@ -75,6 +75,9 @@ def validate(
     files: Annotated[list[Path], typer.Argument(help="Scenario YAML files to check.", show_default=False)],
 ) -> None:
     """Check scenario files without running anything; exit 2 on the first bad one."""
+    from .loading import load_scenario
+    from .spec import count_runs
+
     for path in files:
         console.print(f"ok: {path} ({count_runs(load_scenario(path))} runs)", highlight=False)
 
@@ -95,6 +98,9 @@ def run(
 ) -> None:
     """Run one closed-loop NMPC simulation and print its metrics."""
     from .closed_loop import simulate
+    from .loading import load_scenario
+    from .spec import first_run_spec
+    from .terminal import print_run
 
     scenario = load_scenario(config)
     spec = first_run_spec(scenario, dt, horizon, target, seed)
@@ -143,13 +149,20 @@ def sweep(
 ) -> None:
     """Run every (dt, N) x target x seed of a scenario; reuse finished runs, resume after Ctrl-C."""
     from .executors import from_options
-    from .store import ResultStore
-    from .sweep import run_sweep, sweep_manifest
 
-    scenario = load_scenario(config)
+    make_executor = from_options(executor, workers, address)
     if timeout is not None and not (timeout > 0 and math.isfinite(timeout)):
         raise SeaterBenchError(f"--timeout: expected a finite number of seconds > 0, got {timeout}")
-    make_executor = from_options(executor, workers, address)
+    if not dry_run:
+        make_executor.start_early()  # a local pool's forkserver boots while we go on
+    from .loading import load_scenario
+    from .spec import iter_specs
+    from .status import RunStatus
+    from .store import ResultStore
+    from .sweep import run_sweep, sweep_manifest
+    from .terminal import SweepProgress, print_dry_run, print_warnings
+
+    scenario = load_scenario(config)
     folder = out or Path("results") / scenario.name
     if dry_run:
         print_dry_run(console, scenario, ResultStore(folder, create=False), force)
@@ -246,6 +259,7 @@ def check(
     Exit 0: no regression; 1: a run regressed or is not comparable; 2: usage or config error."""
     from .regression import check as check_sweep
     from .regression import to_markdown
+    from .terminal import print_comparison
 
     outcome = check_sweep(results, baseline, update=update_baseline)
     if outcome.replaced_old_format:

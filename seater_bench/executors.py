@@ -7,6 +7,7 @@ import concurrent.futures
 import logging
 import multiprocessing
 import multiprocessing.connection
+import multiprocessing.forkserver
 import os
 import signal
 import threading
@@ -53,24 +54,48 @@ class ExecutorFactory:
     make: Callable[[int | None], Executor]
     max_in_flight: int | None
     description: str
+    # Starts in the background what the first executor will need (a local pool: its forkserver).
+    warm_up: Callable[[], None] | None = None
 
     def __call__(self, runs: int | None = None) -> Executor:
         return self.make(runs)
 
+    def start_early(self) -> None:
+        """Begin starting the workers' machinery now, so that it boots while the caller goes on
+        (loads the scenario, times the reference solve); nothing for executors without any."""
+        if self.warm_up is not None:
+            self.warm_up()
+
+
+# What a worker needs to run a spec (sweep.execute): the forkserver imports it once, before it
+# forks any worker, so every worker (and every replacement of a broken pool) starts with the solver
+# stack loaded instead of importing it itself. "__main__" is the forkserver's default preload.
+WORKER_PRELOAD = ("__main__", "seater_bench.sweep", "seater_bench.closed_loop")
+# Runs kept submitted per worker: one running, one waiting, so a worker never idles while this
+# process saves the run it just returned.
+RUNS_IN_FLIGHT_PER_WORKER = 2
+
 
 def local_pool(workers: int | None = None) -> ExecutorFactory:
     """A factory of process pools (forkserver where the platform has it, else spawn) whose
-    workers ignore SIGINT. Each call builds a fresh pool, so a broken pool can be replaced."""
+    workers ignore SIGINT. Each call builds a fresh pool, so a broken pool can be replaced.
+    Its start_early() starts the forkserver (which preloads WORKER_PRELOAD) in the background."""
     methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    forkserver = "forkserver" in methods
+    context = multiprocessing.get_context("forkserver" if forkserver else "spawn")
     count = workers or default_workers()
+    if forkserver:
+        # Takes effect when the forkserver starts (once per process, at the first pool or at
+        # start_early); a forkserver already running keeps what it loaded.
+        context.set_forkserver_preload(list(WORKER_PRELOAD))
 
     def make(runs: int | None = None) -> Executor:
         return ProcessPoolExecutor(
             max_workers=_at_most(count, runs), mp_context=context, initializer=_init_worker
         )
 
-    return ExecutorFactory(make, count, f"{count} workers")
+    warm_up = multiprocessing.forkserver.ensure_running if forkserver else None
+    return ExecutorFactory(make, RUNS_IN_FLIGHT_PER_WORKER * count, f"{count} workers", warm_up)
 
 
 def from_options(

@@ -12,14 +12,16 @@ interrupted sweep never leaves a half-written record that a rerun would trust.
 from __future__ import annotations
 
 import contextlib
+import csv
 import fcntl
+import io
 import json
 import math
 import os
 import platform
 import tempfile
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING
@@ -82,6 +84,15 @@ def _clean(value: object) -> object:
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)
     return value
+
+
+def _csv_cell(value: object) -> str:
+    """One runs.csv cell as pandas writes it: missing and NaN empty, floats by repr."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return repr(value) if isinstance(value, float) else str(value)
 
 
 def _current_umask() -> int:
@@ -256,14 +267,27 @@ class ResultStore:
 
     # --- whole folder ----------------------------------------------------------------------
 
-    def write_table(self, run_ids: list[str]) -> Path:
-        """runs.csv: one row per run id that has a record, in the given order."""
-        import pandas as pd
+    def write_table(self, run_ids: list[str], known: Mapping[str, RunRecord] | None = None) -> Path:
+        """runs.csv: one row per run id that has a record, in the given order. known: records
+        already in memory (a sweep's, just saved or checked), used instead of reading them back.
 
-        records = [r for r in (self.load(run_id) for run_id in run_ids) if r is not None]
-        frame = pd.DataFrame([r.row() for r in records])
+        Written as pandas' DataFrame(rows).to_csv(index=False) would (columns in order of first
+        appearance, floats as repr, missing cells empty), without importing pandas: a sweep's
+        parent would spend more on that import than on the table."""
+        known = known or {}
+        records = [r for r in (known.get(i) or self.load(i) for i in run_ids) if r is not None]
+        rows = [r.row() for r in records]
+        columns = list(dict.fromkeys(key for row in rows for key in row))
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        if columns:
+            writer.writerow(columns)
+        else:
+            buffer.write("\n")  # what pandas writes for no rows
+        writer.writerows([_csv_cell(row.get(c)) for c in columns] for row in rows)
+        text = buffer.getvalue().encode()
         path = self.folder / "runs.csv"
-        atomic_write(path, lambda f: frame.to_csv(f, index=False))
+        atomic_write(path, lambda f: f.write(text))
         return path
 
     def manifest(self) -> dict:

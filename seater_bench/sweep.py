@@ -194,7 +194,7 @@ def _write_summary(
     stays silent: the first one's error says what happened)."""
     failing = sys.exc_info()[0] is not None
     try:
-        store.write_table([spec.run_id for spec in specs])
+        store.write_table([spec.run_id for spec in specs], report.records)
         store.write_manifest(
             {
                 **(manifest or {}),

@@ -164,3 +164,62 @@ def test_trajectories_are_stored_uncompressed_and_compressed_ones_still_load(tmp
     assert loaded.keys() == trajectory.keys()
     for name, values in trajectory.items():
         np.testing.assert_array_equal(loaded[name], values)
+
+
+def test_runs_csv_reads_back_as_the_dataframe_pandas_would_write(tmp_path):
+    import numpy as np
+    import pandas as pd
+
+    from seater_bench.store import RunRecord
+    from seater_bench.sweep import failed_record
+
+    specs = small_specs()[:4]
+    ok, trajectory = execute(specs[0])
+    odd = RunRecord(
+        specs[1].run_id,
+        ok.status,
+        specs[1].model_dump(mode="json"),
+        {**ok.metrics, "steps": np.int64(7), "min_clearance_m": float("inf"), "extra": float("nan")},
+    )
+    failed = failed_record(specs[2], "error", 'ValueError: a "quoted", comma\nand a second line')
+    timeout = failed_record(specs[3], "timeout", "still running after 0.05 s")
+    store = ResultStore(tmp_path)
+    for record in (ok, odd, failed, timeout):
+        store.save(record, trajectory if record.status == "ok" else None)
+    order = [specs[3].run_id, specs[0].run_id, specs[2].run_id, specs[1].run_id, "0000000000000000"]
+    expected = pd.DataFrame([store.load(run_id).row() for run_id in order[:-1]])
+    reference = tmp_path / "pandas.csv"
+    expected.to_csv(reference, index=False)
+    for known in (None, {ok.run_id: ok, odd.run_id: odd}):  # read back, or the records in memory
+        path = store.write_table(order, known)
+        pd.testing.assert_frame_equal(pd.read_csv(path), pd.read_csv(reference))
+        assert list(load_results(tmp_path)["run_id"]) == order[:-1]
+    # Only ok runs, as a sweep that succeeded writes it: the same bytes as pandas.
+    store.write_table([ok.run_id])
+    pd.DataFrame([ok.row()]).to_csv(reference, index=False)
+    assert (tmp_path / "runs.csv").read_text() == reference.read_text()
+
+
+def test_local_pool_workers_start_with_the_solver_stack_loaded():
+    import multiprocessing.forkserver
+
+    factory = local_pool(2)
+    assert factory.max_in_flight == 4  # a run waiting behind each running one
+    factory.start_early()
+    assert multiprocessing.forkserver._forkserver._forkserver_pid is not None
+    with factory() as pool:
+        # eval: a builtin, so unpickling the call imports nothing in the worker
+        loaded = pool.submit(
+            eval, "[m for m in ('casadi', 'seater_bench.closed_loop') if m in __import__('sys').modules]"
+        )
+        assert loaded.result(timeout=60) == ["casadi", "seater_bench.closed_loop"]
+
+
+def test_the_cli_module_loads_no_solver_table_or_plot_stack():
+    # `seater-bench sweep` starts its forkserver before loading these (they come with each command).
+    code = "import sys, seater_bench.cli; print(sorted({m.split('.')[0] for m in sys.modules}))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = done.stdout
+    assert "typer" in loaded
+    for heavy in ("casadi", "pandas", "matplotlib", "numpy", "pydantic"):
+        assert f"'{heavy}'" not in loaded, heavy
