@@ -113,7 +113,8 @@ def _c_array(name: str, values: np.ndarray) -> str:
 
 def layout_source(data: ca.Function) -> str:
     """The C definitions the driver reads the two sparse Jacobians of `data` with: per nonzero its
-    place in the dense row-major copy, per row its first and one-past-last nonzero column."""
+    place in the dense row-major copy (J_r's rows padded to a multiple of four columns, as the
+    driver's blocked rows), per row its first and one-past-last nonzero column."""
     lines = [f"#define NR {data.size1_out(1)}\n#define RTI_REGULARISATION {_GN_REGULARISATION!r}\n"]
     for name, index in (("J", 0), ("A", 3)):
         sparsity = data.sparsity_out(index)
@@ -125,7 +126,8 @@ def layout_source(data: ca.Function) -> str:
         np.maximum.at(end, rows, cols + 1)
         begin = np.minimum(begin, end)  # a row without nonzeros: begin = end = 0
         lines.append(f"#define N{name}NZ {rows.size}\n")
-        lines.append(_c_array(f"RTI_{name}_POS", rows * n_cols + cols))
+        stride = -(-n_cols // 4) * 4 if name == "J" else n_cols
+        lines.append(_c_array(f"RTI_{name}_POS", rows * stride + cols))
         lines += [_c_array(f"RTI_{name}_BEGIN", begin), _c_array(f"RTI_{name}_END", end)]
     return "".join(lines)
 

@@ -49,8 +49,11 @@ typedef struct {
   DAQPResult result;
   int ready;
   double H[NW * NW], q[NW], A[RTI_AT_LEAST_1(NG * NW)], g[RTI_AT_LEAST_1(NG)], f;
-  double J[NR * NW], r[NR], J_nz[RTI_AT_LEAST_1(NJNZ)], A_nz[RTI_AT_LEAST_1(NANZ)];
-  rti_v4 R[NW * NB], Rinv[NW * NB]; /* H's Cholesky factor and its inverse, rows of NB blocks */
+  double r[NR], J_nz[RTI_AT_LEAST_1(NJNZ)], A_nz[RTI_AT_LEAST_1(NANZ)];
+  rti_v4 J[NR * NB], Hb[NW * NB]; /* J_r and H as rows of NB blocks (H above: DAQP's setup's copy) */
+  /* H's Cholesky factor R, then its normalised inverse (the simple bounds' rows of DAQP's LDP),
+   * and the normalised rows of M: as rows of NB blocks, for the vectorised kernels below */
+  rti_v4 R[NW * NB], Rinv[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
   double blower[NC], bupper[NC], lam[NC], dw[NW], lbg[RTI_AT_LEAST_1(NG)], ubg[RTI_AT_LEAST_1(NG)];
   int sense[NC];
   const casadi_real **arg;
@@ -124,29 +127,40 @@ static void rti_sense(rti_context *c, const double *lam_w, const double *lam_g) 
 }
 
 /* The QP data from rti_data's outputs: the Jacobians' nonzeros scattered into their dense copies
- * (whose structural zeros stay zero from rti_new), then H, q and f, each residual row touching
- * only the columns it has nonzeros in. */
+ * (whose structural zeros stay zero from rti_new), then H (blocked), q and f, each residual row
+ * adding to the blocks it has nonzeros in. */
 RTI_KERNEL static void rti_form_qp(rti_context *c) {
-  int i, j, k;
-  for (k = 0; k < NJNZ; ++k) c->J[RTI_J_POS[k]] = c->J_nz[k];
+  int i, j, k, b;
+  double *J = (double *)c->J;
+  for (k = 0; k < NJNZ; ++k) J[RTI_J_POS[k]] = c->J_nz[k];
   for (k = 0; k < NANZ; ++k) c->A[RTI_A_POS[k]] = c->A_nz[k];
-  memset(c->H, 0, sizeof(c->H));
+  memset(c->Hb, 0, sizeof(c->Hb));
   memset(c->q, 0, sizeof(c->q));
   c->f = 0;
   for (k = 0; k < NR; ++k) {
-    const double *row = c->J + k * NW;
+    const rti_v4 *row = c->J + k * NB;
+    const int last_block = (RTI_J_END[k] - 1) / 4;
     c->f += c->r[k] * c->r[k];
     for (i = RTI_J_BEGIN[k]; i < RTI_J_END[k]; ++i) {
-      double a = 2.0 * row[i], *h = c->H + i * NW;
+      const double a = 2.0 * J[k * 4 * NB + i];
       if (a == 0) continue;
       c->q[i] += a * c->r[k];
-      for (j = i; j < RTI_J_END[k]; ++j) h[j] += a * row[j]; /* the upper triangle */
+      /* H[i, j] for j from i's block on: each such entry gets all of its terms (rows without a
+       * nonzero in column j add zero), the rest is mirrored below */
+      for (b = i / 4; b <= last_block; ++b) c->Hb[i * NB + b] += a * row[b];
     }
   }
   for (i = 0; i < NW; ++i) {
-    c->H[i * NW + i] += RTI_REGULARISATION;
-    for (j = 0; j < i; ++j) c->H[i * NW + j] = c->H[j * NW + i];
+    double *h = (double *)(c->Hb + i * NB);
+    h[i] += RTI_REGULARISATION;
+    for (j = 0; j < 4 * (i / 4); ++j) h[j] = ((const double *)(c->Hb + j * NB))[i];
   }
+}
+
+/* H as DAQP reads it (dense NW x NW), for its setup and its own LDP of a diagonal H. */
+static void rti_unblock_hessian(rti_context *c) {
+  int i;
+  for (i = 0; i < NW; ++i) memcpy(c->H + i * NW, c->Hb + i * NB, NW * sizeof(double));
 }
 
 /* DAQP's LDP of the QP, as its update_ldp(UPDATE_Rinv | UPDATE_M, ...) forms it (DAQP 0.5, the
@@ -162,8 +176,7 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   for (i = 0; i < NW; ++i) { /* row i of R, R'R = H + eps I: each block summed over the rows above */
     double *ri = (double *)(R + i * NB), inverse;
     for (b = i / 4; b < NB; ++b) {
-      rti_v4 sum;
-      for (j = 0; j < 4; ++j) sum[j] = 4 * b + j < NW ? c->H[i * NW + 4 * b + j] : 0;
+      rti_v4 sum = c->Hb[i * NB + b];
       for (k = 0; k < i; ++k) sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
       R[i * NB + b] = sum;
     }
@@ -218,23 +231,197 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
       c->work.scaling[NW + k + q] = norm;
       for (j = 0; j < NW; ++j) m[j] *= norm;
     }
+    for (q = 0; q < rows; ++q) { /* the blocked copy (zero past NW) */
+      double *blocked = (double *)(c->M + (k + q) * NB);
+      for (j = 0; j < 4 * NB; ++j) blocked[j] = j < NW ? c->work.M[(k + q) * NW + j] : 0;
+    }
   }
   for (i = 0, disp = 0; i < NW; ++i) { /* the simple bounds: rows of X, normalised and packed */
-    const double *xi = (const double *)(X + i * NB);
-    double norm = 0;
+    double *xi = (double *)(X + i * NB), norm = 0;
     for (j = i; j < NW; ++j) norm += xi[j] * xi[j];
     norm = 1.0 / sqrt(norm);
     c->work.scaling[i] = norm;
-    for (j = i; j < NW; ++j) c->work.Rinv[disp++] = xi[j] * norm;
+    for (j = i; j < NW; ++j) c->work.Rinv[disp++] = xi[j] *= norm;
   }
   return 0;
 }
 
+/* Row `index` of the LDP's constraint matrix (simple bounds, then M), blocked and normalised. */
+static const rti_v4 *rti_row(const rti_context *c, int index) {
+  return index < NW ? c->Rinv + index * NB : c->M + (index - NW) * NB;
+}
+
+/* out[i] = rows[i] . x for n rows, four at a time (four independent sums in registers; eight
+ * measured slower: the working set's products are often fewer than eight). */
+RTI_KERNEL static void rti_dots(const rti_v4 *const *rows, int n, const rti_v4 *x, double *out) {
+  int i, b, q;
+  for (i = 0; i < n; i += 4) {
+    rti_v4 sum[4] = {{0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}};
+    const rti_v4 *r[4];
+    for (q = 0; q < 4; ++q) r[q] = rows[i + q < n ? i + q : n - 1]; /* past n: repeat, unused */
+    for (b = 0; b < NB; ++b) {
+      sum[0] += r[0][b] * x[b];
+      sum[1] += r[1][b] * x[b];
+      sum[2] += r[2][b] * x[b];
+      sum[3] += r[3][b] * x[b];
+    }
+    for (q = 0; q < 4 && i + q < n; ++q) out[i + q] = (sum[q][0] + sum[q][1]) + (sum[q][2] + sum[q][3]);
+  }
+}
+
+/* DAQP's update_LDL_add (non-soft): the new row's products with the working set's rows, then
+ * L's new row by forward substitution and D's new entry; singular if D's entry vanishes or the
+ * working set would exceed NW. */
+static void rti_update_LDL_add(rti_context *c, int add_ind) {
+  DAQPWorkspace *work = &c->work;
+  const int na = work->n_active, start = na * (na + 1) / 2;
+  const rti_v4 *rows[NC], *added = rti_row(c, add_ind);
+  double *l = work->L + start, sum;
+  int i, j, disp;
+  work->sing_ind = EMPTY_IND;
+  rti_dots(&added, 1, added, work->D + na);
+  if (na == 0) return;
+  for (i = 0; i < na; ++i) rows[i] = rti_row(c, work->WS[i]);
+  rti_dots(rows, na, added, l);
+  for (i = 0, disp = 0; i < na; ++i, ++disp) { /* l <- L \ l (L's unit diagonal skipped) */
+    for (j = 0, sum = l[i]; j < i; ++j) sum -= work->L[disp++] * l[j];
+    l[i] = sum;
+  }
+  for (i = 0, sum = work->D[na]; i < na; ++i) { /* l_i <- l_i / d_i, d_new -= l' D l */
+    const double unscaled = l[i];
+    l[i] /= work->D[i];
+    sum -= unscaled * l[i];
+  }
+  work->D[na] = sum;
+  if (work->D[na] < work->settings->zero_tol || na >= NW) {
+    work->sing_ind = na;
+    work->D[na] = 0;
+  }
+}
+
+/* DAQP's add_constraint (non-soft) with rti_update_LDL_add. */
+static void rti_add_constraint(rti_context *c, int add_ind, double lam) {
+  DAQPWorkspace *work = &c->work;
+  work->sense[add_ind] |= ACTIVE;
+  rti_update_LDL_add(c, add_ind);
+  work->WS[work->n_active] = add_ind;
+  work->lam[work->n_active] = lam;
+  work->n_active++;
+  pivot_last(work);
+}
+
+/* DAQP's activate_constraints (non-soft): the rows marked active join the working set in order. */
+static int rti_activate_constraints(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  int i;
+  for (i = 0; i < NC; ++i) {
+    if (work->sense[i] & ACTIVE) rti_add_constraint(c, i, work->sense[i] & LOWER ? -1.0 : 1.0);
+    if (work->sing_ind != EMPTY_IND) {
+      for (; i < NC; ++i) work->sense[i] &= ~ACTIVE; /* the rest stays inactive */
+      return EXIT_OVERDETERMINED_INITIAL;
+    }
+  }
+  return 1;
+}
+
+/* DAQP's add_infeasible (DAQP 0.5, non-soft): the most violated constraint at the current
+ * u = M_W' lambda, if any, joins the working set. The slacks of all rows are computed at once,
+ * four rows at a time on the blocked copies of the LDP (DAQP's loop takes one dot product after
+ * the other and is most of an iteration); the choice is DAQP's, row by row, with its tolerances. */
+RTI_KERNEL static int rti_add_infeasible(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  const double ep = -work->settings->primal_tol;
+  double min_val = ep, mu[NC], *swap;
+  const rti_v4 *rows[NC];
+  rti_v4 u[NB];
+  int j, add_ind = EMPTY_IND, is_upper = 0;
+  for (j = 0; j < 4 * NB; ++j) ((double *)u)[j] = j < NW ? work->u[j] : 0;
+  for (j = 0; j < NC; ++j) rows[j] = rti_row(c, j);
+  rti_dots(rows, NC, u, mu);
+  for (j = 0; j < NC; ++j) {
+    double candidate;
+    if (work->sense[j] & (ACTIVE + IMMUTABLE)) continue; /* never re-add or add immutable rows */
+    candidate = work->dupper[j] - mu[j];
+    if (candidate < min_val && candidate < ep * work->scaling[j]) {
+      add_ind = j;
+      is_upper = 1;
+      min_val = candidate;
+    } else {
+      candidate = mu[j] - work->dlower[j];
+      if (candidate < min_val && candidate < ep * work->scaling[j]) {
+        add_ind = j;
+        is_upper = 0;
+        min_val = candidate;
+      }
+    }
+  }
+  if (add_ind == EMPTY_IND) return 0;
+  if (is_upper) work->sense[add_ind] &= ~LOWER;
+  else work->sense[add_ind] |= LOWER;
+  swap = work->lam; /* lam = lam_star */
+  work->lam = work->lam_star;
+  work->lam_star = swap;
+  rti_add_constraint(c, add_ind, is_upper ? 1 : -1);
+  return 1;
+}
+
+/* DAQP's daqp_ldp and daqp_solve (DAQP 0.5, the version CasADi ships, without branch and bound
+ * or proximal iterations), line for line, with rti_add_infeasible in place of DAQP's. */
+static void rti_daqp_solve(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  int exitflag = EXIT_ITERLIMIT, iter, tried_repair = 0, cycle_counter = 0;
+  double best_fval = -1;
+  for (iter = 1; iter < work->settings->iter_limit; ++iter) {
+    if (work->sing_ind == EMPTY_IND) {
+      compute_CSP(work);
+      if (!remove_blocking(work)) { /* dual feasible */
+        compute_primal_and_fval(work);
+        if (work->fval > work->settings->fval_bound) {
+          exitflag = EXIT_INFEASIBLE;
+          break;
+        }
+        if (!rti_add_infeasible(c)) { /* primal feasible too: optimal */
+          exitflag = work->soft_slack > work->settings->primal_tol ? EXIT_SOFT_OPTIMAL : EXIT_OPTIMAL;
+          break;
+        }
+        if (work->fval - best_fval < work->settings->progress_tol) { /* cycle guard */
+          if (cycle_counter++ > work->settings->cycle_tol) {
+            if (tried_repair) {
+              exitflag = EXIT_CYCLE;
+              break;
+            }
+            tried_repair = 1; /* reorder and refactorise the working set once */
+            reset_daqp_workspace(work);
+            rti_activate_constraints(c);
+            cycle_counter = 0;
+            best_fval = -1;
+          }
+        } else {
+          best_fval = work->fval;
+          cycle_counter = 0;
+        }
+      }
+    } else {
+      compute_singular_direction(work);
+      if (!remove_blocking(work)) {
+        exitflag = EXIT_INFEASIBLE;
+        break;
+      }
+    }
+  }
+  work->iterations = iter;
+  c->result.exitflag = exitflag;
+  if (exitflag > 0) ldp2qp_solution(work);
+  daqp_extract_result(&c->result, work);
+  c->result.solve_time = 0;
+}
+
 /* One QP from the data in c; returns DAQP's exit flag. */
 static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
-  int flag;
+  int flag, own;
   rti_sense(c, lam_w, lam_g);
   if (!c->ready) {
+    rti_unblock_hessian(c);
     c->work.settings = 0;
     flag = setup_daqp(&c->qp, &c->work, &c->result.setup_time);
     if (flag < 0) return flag;
@@ -244,6 +431,7 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
    * LDP it forms itself (always so for N 1). Otherwise the LDP is always this file's, also right
    * after the setup, so that a solve does not depend on which solve came first. */
   if (!c->work.Rinv) {
+    rti_unblock_hessian(c);
     flag = update_ldp(UPDATE_Rinv | UPDATE_M | UPDATE_v | UPDATE_d | UPDATE_sense, &c->work);
     if (flag < 0) return flag;
   }
@@ -255,16 +443,21 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
   }
   /* Whether or not this DAQP version copies qp.sense on update, the states are the ones set here. */
   if (c->work.sense != c->sense) memcpy(c->work.sense, c->sense, NC * sizeof(int));
+  /* With this file's LDP in place (blocked rows: Rinv and M), DAQP's iterations run here, with
+   * the vectorised kernels; otherwise (a diagonal H) DAQP's own. */
+  own = c->work.Rinv && c->work.settings->eps_prox == 0 && !c->work.bnb;
   reset_daqp_workspace(&c->work);
-  if (activate_constraints(&c->work) < 0) {
+  if ((own ? rti_activate_constraints(c) : activate_constraints(&c->work)) < 0) {
     /* The guessed working set is linearly dependent: start from the equalities alone. */
     int i;
     for (i = 0; i < NC; ++i)
       if (!(c->work.sense[i] & IMMUTABLE)) c->work.sense[i] &= ~(ACTIVE | LOWER);
     reset_daqp_workspace(&c->work);
-    if (activate_constraints(&c->work) < 0) return EXIT_OVERDETERMINED_INITIAL;
+    if ((own ? rti_activate_constraints(c) : activate_constraints(&c->work)) < 0)
+      return EXIT_OVERDETERMINED_INITIAL;
   }
-  daqp_solve(&c->result, &c->work);
+  if (own) rti_daqp_solve(c);
+  else daqp_solve(&c->result, &c->work);
   return c->result.exitflag;
 }
 
@@ -313,7 +506,7 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
     violation = 0;
     for (i = 0; i < NW; ++i) {
       double hd = 0, d = c->dw[i];
-      for (j = 0; j < NW; ++j) hd += c->H[i + j * NW] * c->dw[j];
+      for (j = 0; j < NW; ++j) hd += ((const double *)(c->Hb + i * NB))[j] * c->dw[j];
       cost += 0.5 * d * hd + c->q[i] * d;
       if (fabs(d) > step || d != d) step = d != d ? NAN : fabs(d);
       if (c->blower[i] - d > violation) violation = c->blower[i] - d;
