@@ -416,6 +416,34 @@ static void rti_daqp_solve(rti_context *c) {
   c->result.solve_time = 0;
 }
 
+/* Whether the guessed working set leaves more constraints violated than it holds: then DAQP
+ * would trade them one per iteration, about twice the iterations of a start from nothing (38
+ * against 20 at N 20 with 3 obstacles, where the plan switches to the other side of an
+ * obstacle). Computed at the guessed set's stationary point, as DAQP's first iteration does
+ * (which reuses the factorisation); the QP's solution is the same either way. */
+static int rti_guess_is_poor(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  const double ep = -work->settings->primal_tol;
+  double mu[NC];
+  const rti_v4 *rows[NC];
+  rti_v4 u[NB];
+  int i, guessed = 0, violated = 0;
+  if (work->sing_ind != EMPTY_IND) return 0;
+  for (i = 0; i < work->n_active; ++i) guessed += !(work->sense[work->WS[i]] & IMMUTABLE);
+  if (guessed < 2) return 0;
+  compute_CSP(work);
+  compute_primal_and_fval(work);
+  for (i = 0; i < 4 * NB; ++i) ((double *)u)[i] = i < NW ? work->u[i] : 0;
+  for (i = 0; i < NC; ++i) rows[i] = rti_row(c, i);
+  rti_dots(rows, NC, u, mu);
+  for (i = 0; i < NC; ++i) {
+    const double limit = ep * work->scaling[i];
+    if (work->sense[i] & (ACTIVE + IMMUTABLE)) continue;
+    violated += work->dupper[i] - mu[i] < limit || mu[i] - work->dlower[i] < limit;
+  }
+  return violated > guessed;
+}
+
 /* One QP from the data in c; returns DAQP's exit flag. */
 static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
   int flag, own;
@@ -455,6 +483,13 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
     reset_daqp_workspace(&c->work);
     if ((own ? rti_activate_constraints(c) : activate_constraints(&c->work)) < 0)
       return EXIT_OVERDETERMINED_INITIAL;
+  }
+  if (own && rti_guess_is_poor(c)) { /* start from the equalities alone instead */
+    int i;
+    for (i = 0; i < NC; ++i)
+      if (!(c->work.sense[i] & IMMUTABLE)) c->work.sense[i] &= ~(ACTIVE | LOWER);
+    reset_daqp_workspace(&c->work);
+    if (rti_activate_constraints(c) < 0) return EXIT_OVERDETERMINED_INITIAL;
   }
   if (own) rti_daqp_solve(c);
   else daqp_solve(&c->result, &c->work);
