@@ -20,6 +20,7 @@ Plan.solve_time_s is the wall clock of that one C call. The C side also times it
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import os
 import time
@@ -182,28 +183,27 @@ class CompiledRTI(NMPCController):
         library.rti_new.restype = ctypes.c_void_p
         library.rti_new.argtypes = [_DOUBLE_P, _DOUBLE_P]
         library.rti_free.argtypes = [ctypes.c_void_p]
-        library.rti_solve.restype = ctypes.c_int
-        # Every pointer is passed as a plain integer address (bound once below): no conversion.
-        pointers: list[Any] = [ctypes.c_void_p] * 7
-        library.rti_solve.argtypes = [*pointers, ctypes.c_int, ctypes.c_double, *pointers[:4]]
+        library.rti_solve_args.restype = ctypes.c_int
+        library.rti_solve_args.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
         self._library = library
         lbg, ubg = (np.ascontiguousarray(b, dtype=float) for b in (ocp.lbg, ocp.ubg))
         self._context = library.rti_new(lbg.ctypes.data_as(_DOUBLE_P), ubg.ctypes.data_as(_DOUBLE_P))
         if not self._context:
             raise MemoryError("rti_new: out of memory")
         self._free = library.rti_free  # kept: module globals may be gone when __del__ runs
-        # Inputs: w0, p, lbw, ubw, lam_w0, lam_g0; outputs: w, lam_w, lam_g, info.
-        sizes_in, sizes_out = (n_w, n_p, n_w, n_w, n_w, n_g), (n_w, n_w, n_g, 9)
+        # Inputs: w0, p, lbw, ubw, lam_w0, lam_g0; outputs: w, lam_w, lam_g, info (info[8:11] are
+        # inputs: the feasibility tolerance, max_iter, tol). One array of their addresses is the
+        # call's only argument besides the context.
+        sizes_in, sizes_out = (n_w, n_p, n_w, n_w, n_w, n_g), (n_w, n_w, n_g, 11)
         self._inputs = [np.zeros(n) for n in sizes_in]
         self._outputs = [np.zeros(n) for n in sizes_out]
-        self._outputs[3][8] = _QP_FEASIBILITY_TOL
-        self._pointers = [a.ctypes.data for a in self._inputs + self._outputs]
-        self._call = library.rti_solve
+        self._outputs[3][8:11] = _QP_FEASIBILITY_TOL, cfg.sqp_max_iter, cfg.sqp_tol
+        self._arguments = np.array([a.ctypes.data for a in self._inputs + self._outputs], dtype=np.uintp)
+        self._call = functools.partial(library.rti_solve_args, self._context, self._arguments.ctypes.data)
         library.rti_closed_loop.restype = ctypes.c_int
         library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 27
         self._closed_loop = library.rti_closed_loop
         self._shifts = tuple(np.ascontiguousarray(shift, np.int32) for shift in (ocp.shift_w, ocp.shift_g))
-        self._max_iter, self._tol = cfg.sqp_max_iter, cfg.sqp_tol
         self._n_g = n_g
         self.last_phase_times = (0.0, 0.0)
         self.last_qp_iterations = 0
@@ -226,11 +226,8 @@ class CompiledRTI(NMPCController):
         entered = time.perf_counter()
         w_out, lam_w_out, lam_g_out, info = self._outputs
         self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
-        a = self._pointers
         cpu_started, started = time.thread_time_ns(), time.perf_counter()
-        failed = self._call(
-            self._context, a[0], a[1], a[2], a[3], a[4], a[5], self._max_iter, self._tol, *a[6:]
-        )
+        failed = self._call()
         elapsed = time.perf_counter() - started
         cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         if failed < 0:

@@ -577,6 +577,15 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
   return failed;
 }
 
+/* rti_solve with its arguments in one array, for a call from Python: one ctypes argument instead
+ * of thirteen, whose conversion cost microseconds per call. args = {w0, p, lbw, ubw, lam_w0,
+ * lam_g0, w_out, lam_w, lam_g, info}; info[9] and info[10] give max_iter and tol (inputs). */
+CASADI_SYMBOL_EXPORT int rti_solve_args(void *handle, double *const *args) {
+  double *info = args[9];
+  return rti_solve(handle, args[0], args[1], args[2], args[3], args[4], args[5], (int)info[9], info[10],
+                   args[6], args[7], args[8], info);
+}
+
 /* ---- One closed loop of closed_loop.simulate, for what it can run here: single shooting (w
  * holds the controls u_0..u_{N-1}), the kinematic plant, a target run, one initial guess
  * ("shifted"). Step for step as closed_loop.simulate does it (its docstring): the same noise
