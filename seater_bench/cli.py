@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Optional, ParamSpec, TypeVar
@@ -285,5 +286,18 @@ from .ros.cli import register as register_ros  # noqa: E402
 register_ros(app, user_errors, console)
 
 
+def _start_pool_early(args: list[str]) -> None:
+    """`seater-bench sweep` on the local pool: start the pool's forkserver before typer parses
+    the command line (~0.1 s, mostly importing pydantic), so that it boots on another core
+    meanwhile. A guess from the raw arguments: a wrong one only costs an idle forkserver, which
+    exits with this process; the sweep command checks its options and starts it anyway."""
+    if args[:1] == ["sweep"] and not {"--dry-run", "--help"} & set(args):
+        if not any(arg.endswith("dask") for arg in args):
+            from .executors import local_pool
+
+            local_pool(1).start_early()
+
+
 def main() -> None:
+    _start_pool_early(sys.argv[1:])
     app()

@@ -223,3 +223,23 @@ def test_the_cli_module_loads_no_solver_table_or_plot_stack():
     assert "typer" in loaded
     for heavy in ("casadi", "pandas", "matplotlib", "numpy", "pydantic"):
         assert f"'{heavy}'" not in loaded, heavy
+
+
+@pytest.mark.parametrize(
+    "args, starts",
+    [
+        (["sweep", "configs/ci.yaml", "--workers", "2"], True),
+        (["sweep", "configs/ci.yaml", "--dry-run"], False),
+        (["sweep", "configs/ci.yaml", "--executor", "dask"], False),
+        (["sweep", "configs/ci.yaml", "--executor=dask"], False),
+        (["table", "results/ci"], False),
+    ],
+)
+def test_the_cli_starts_the_forkserver_only_for_a_local_sweep(monkeypatch, args, starts):
+    from seater_bench import cli
+    from seater_bench.executors import ExecutorFactory
+
+    started = []
+    monkeypatch.setattr(ExecutorFactory, "start_early", lambda self: started.append(self.description))
+    cli._start_pool_early(args)
+    assert bool(started) == starts
