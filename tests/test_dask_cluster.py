@@ -192,13 +192,13 @@ def test_sweep_on_a_command_line_cluster_survives_a_worker_killed_mid_sweep(tmp_
     assert_same_results(tmp_path / "pool", out, specs)
 
 
-def other_install(folder: Path, version: str | None = None, edit: str = "") -> dict:
-    """A copy of the package with `edit` appended to nmpc.py, installed as `version` if given:
+def other_install(folder: Path, version: str | None = None, edit: str = "", module: str = "nmpc.py") -> dict:
+    """A copy of the package with `edit` appended to `module`, installed as `version` if given:
     what a worker with another checkout or release has on its path. Returns the environment of a
     process that imports it ahead of the installed package."""
     shutil.copytree(PACKAGE, folder / "seater_bench", ignore=shutil.ignore_patterns("__pycache__"))
-    nmpc = folder / "seater_bench" / "nmpc.py"
-    nmpc.write_text(nmpc.read_text() + edit)
+    edited = folder / "seater_bench" / module
+    edited.write_text(edited.read_text() + edit)
     if version:
         info = folder / f"seater_bench-{version}.dist-info"
         info.mkdir()
@@ -262,10 +262,11 @@ def test_a_worker_with_other_code_is_refused_at_connect_and_by_each_task(tmp_pat
             run_sweep(expand(parse_scenario(SMALL))[:2], ResultStore(tmp_path / "late"), unchecked)
         assert str(caught.value) == line.removeprefix("error: ")
         assert not list((tmp_path / "late" / "runs").glob("*.json"))
-        # A worker whose checkout is broken (here a syntax error) cannot even answer.
+        # A worker whose checkout is broken (here a syntax error in the module that answers; one
+        # in a solver module is only imported by a run, and its code hash differs) cannot answer.
         worker.terminate()
         worker.wait(timeout=30)
-        broken = other_install(tmp_path / "broken", edit="\ndef half_edited(:\n")
+        broken = other_install(tmp_path / "broken", edit="\ndef half_edited(:\n", module="provenance.py")
         start_worker(processes, "broken", address, tmp_path / "broken-worker", env=broken)
         wait_for(
             lambda: list(observer.scheduler_info()["workers"]) not in ([], [worker_address]),
