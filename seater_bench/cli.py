@@ -3,8 +3,10 @@ command, prints. Everything a command does is callable from Python (see each fun
 
 from __future__ import annotations
 
+import atexit
 import functools
 import math
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -199,6 +201,7 @@ def sweep(
     for record in report.records.values():
         if record.status != RunStatus.OK:
             errors.print(f"  {record.status}: run {record.run_id}: {record.error}", highlight=False)
+    _finished.append("sweep")
 
 
 @app.command()
@@ -298,6 +301,21 @@ def _start_pool_early(args: list[str]) -> None:
             local_pool(1).start_early()
 
 
+# Commands that finished with every file they write closed (see main).
+_finished: list[str] = []
+
+
 def main() -> None:
     _start_pool_early(sys.argv[1:])
-    app()
+    try:
+        app()
+    except SystemExit as done:
+        if not _finished or not isinstance(done.code, (int, type(None))):
+            raise
+        # A finished sweep has written and closed every file (runs, runs.csv, manifest) and shut
+        # its pool down: run the exit handlers and leave without tearing the interpreter down
+        # (~0.06 s of freeing numpy, pydantic and CasADi objects that the OS frees anyway).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        atexit._run_exitfuncs()
+        os._exit(done.code or 0)

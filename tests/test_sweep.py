@@ -243,3 +243,27 @@ def test_the_cli_starts_the_forkserver_only_for_a_local_sweep(monkeypatch, args,
     monkeypatch.setattr(ExecutorFactory, "start_early", lambda self: started.append(self.description))
     cli._start_pool_early(args)
     assert bool(started) == starts
+
+
+def test_a_sweep_from_the_command_line_exits_with_its_output_and_files_complete(tmp_path):
+    # main() leaves a finished sweep without the interpreter's teardown: nothing may be lost.
+    config = tmp_path / "one.yaml"
+    config.write_text(MINIMAL_YAML)
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "seater_bench", "sweep", str(config), "--out", str(out), "--workers", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    printed = " ".join(done.stdout.split())  # rich wraps long lines at 80 columns
+    assert printed.endswith(f"done: 1 computed, 0 reused, 0 failed -> {out / 'runs.csv'}")
+    assert len(load_results(out)) == 1 and ResultStore(out).manifest()["runs"]["computed"] == 1
+    again = subprocess.run(
+        [sys.executable, "-m", "seater_bench", "sweep", str(tmp_path / "missing.yaml"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert again.returncode == 2 and "missing.yaml" in again.stderr
