@@ -185,7 +185,8 @@ class ResultStore:
             "metrics": {k: _clean(v) for k, v in record.metrics.items()},
             "computed_with": record.computed_with,
         }
-        text = json.dumps(data, indent=1, default=_json_default).encode()
+        # One line: json's C encoder (an indent would run its Python one, 3x slower per record).
+        text = json.dumps(data, default=_json_default).encode()
         atomic_write(self.record_path(record.run_id), lambda f: f.write(text))
 
     def read(self, run_id: str) -> tuple[RunRecord | None, str]:

@@ -160,6 +160,8 @@ def test_trajectories_are_stored_uncompressed_and_compressed_ones_still_load(tmp
         assert {entry.compress_type for entry in archive.infolist()} == {zipfile.ZIP_DEFLATED}
     reused, problem = store.check_finished(spec.run_id)
     assert problem == "" and reused is not None and reused.metrics == record.metrics
+    # The record is one line of JSON (json's C encoder), read back whole.
+    assert len(store.record_path(spec.run_id).read_text().splitlines()) == 1
     loaded = store.load_trajectory(spec.run_id)
     assert loaded.keys() == trajectory.keys()
     for name, values in trajectory.items():
