@@ -56,6 +56,9 @@ class ExecutorFactory:
     description: str
     # Starts in the background what the first executor will need (a local pool: its forkserver).
     warm_up: Callable[[], None] | None = None
+    # Its workers see this process's filesystem (a local pool): each saves the runs it computes
+    # into the results folder itself, so a trajectory never crosses a pipe (see sweep.py).
+    same_filesystem: bool = False
 
     def __call__(self, runs: int | None = None) -> Executor:
         return self.make(runs)
@@ -95,7 +98,9 @@ def local_pool(workers: int | None = None) -> ExecutorFactory:
         )
 
     warm_up = multiprocessing.forkserver.ensure_running if forkserver else None
-    return ExecutorFactory(make, RUNS_IN_FLIGHT_PER_WORKER * count, f"{count} workers", warm_up)
+    return ExecutorFactory(
+        make, RUNS_IN_FLIGHT_PER_WORKER * count, f"{count} workers", warm_up, same_filesystem=True
+    )
 
 
 def from_options(

@@ -2,8 +2,10 @@
 
 - A run whose record in the store says 'ok' is reused; everything else (missing, error, crashed,
   timeout) is run again. `force=True` reruns everything.
-- Results are saved by this process as each future completes, so nothing a worker finished is
-  lost when the sweep is interrupted, and no shared filesystem is needed.
+- Results are saved as each run finishes, so nothing a worker finished is lost when the sweep is
+  interrupted: by the worker itself in a local pool (execute_and_save: same filesystem, and the
+  trajectory never crosses a pipe), else by this process as each future completes, so no shared
+  filesystem is needed (Dask). Either way the trajectory first, then the record, each atomically.
 - A run that raises is recorded as 'error'. A worker that dies breaks a process pool and fails
   every run in flight; those runs are retried one at a time in a fresh pool, and a run that
   breaks the pool on its own is recorded as 'crashed'. The sweep goes on either way. On Dask the
@@ -80,6 +82,25 @@ def execute(
         ), None
     record = RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics, computed_with=origin)
     return record, result.trajectory.as_arrays()
+
+
+def execute_and_save(
+    spec: RunSpec,
+    timeout_s: float | None,
+    folder: str,
+    reference: dict | None,
+    bag_dir: str | None = None,
+) -> tuple[RunRecord, str | None]:
+    """execute() in a worker that shares the results folder's filesystem: the run is saved there
+    (with its time ratio to this job's `reference`) and only its record comes back, with None,
+    or with why saving failed (an OSError's text: the sweep stops on it)."""
+    record, trajectory = execute(spec, timeout_s, bag_dir)
+    record = with_time_ratio(record, reference)
+    try:
+        ResultStore(folder, create=False).save(record, trajectory)
+    except OSError as exc:
+        return record, exc.strerror or type(exc).__name__
+    return record, None
 
 
 def computed_with() -> dict:
@@ -249,17 +270,32 @@ def _run_all(
     executor = _start(make_executor, len(queue))
     in_flight: dict[Future, RunSpec] = {}
 
-    def settle(record: RunRecord, trajectory: dict | None) -> None:
-        record = with_time_ratio(record, reference)
-        try:
-            store.save(record, trajectory)
-        except OSError as exc:  # a full disk, a folder made read-only: stop, keep what is saved
-            _terminate_workers(executor)
-            executor.shutdown(wait=False, cancel_futures=True)
-            raise SeaterBenchError(
-                f"{store.folder}: cannot save run {record.run_id}: {exc.strerror}; the "
-                f"{report.computed} runs finished before it are saved: run the same command again to resume"
-            ) from None
+    # A local pool's workers save their runs themselves (execute_and_save); others return them.
+    in_worker = isinstance(make_executor, ExecutorFactory) and make_executor.same_filesystem
+
+    def submit(spec: RunSpec) -> Future:
+        # A ROS run's bag goes to <results>/bags (only then the extra argument).
+        ros = (str(store.folder / "bags"),) if spec.transport == "ros" else ()
+        if in_worker:
+            return executor.submit(execute_and_save, spec, timeout_s, str(store.folder), reference, *ros)
+        return executor.submit(execute, spec, timeout_s, *ros)
+
+    def cannot_save(record: RunRecord, reason: str | None) -> SeaterBenchError:
+        # A full disk, a folder made read-only: stop, keep what is saved.
+        _terminate_workers(executor)
+        executor.shutdown(wait=False, cancel_futures=True)
+        return SeaterBenchError(
+            f"{store.folder}: cannot save run {record.run_id}: {reason}; the "
+            f"{report.computed} runs finished before it are saved: run the same command again to resume"
+        )
+
+    def settle(record: RunRecord, trajectory: dict | None, saved: bool = False) -> None:
+        if not saved:
+            record = with_time_ratio(record, reference)
+            try:
+                store.save(record, trajectory)
+            except OSError as exc:
+                raise cannot_save(record, exc.strerror) from None
         report.records[record.run_id] = record
         report.computed += 1
         report.failed += record.status != RunStatus.OK
@@ -273,15 +309,13 @@ def _run_all(
             source = suspects if suspects else queue
             while source and len(in_flight) < limit:
                 spec = source.popleft()
-                # A ROS run's bag goes to <results>/bags (only then the extra argument).
-                ros = (str(store.folder / "bags"),) if spec.transport == "ros" else ()
-                in_flight[executor.submit(execute, spec, timeout_s, *ros)] = spec
+                in_flight[submit(spec)] = spec
             done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             pool_broken, lost = False, []
             for future in done:
                 spec = in_flight.pop(future)
                 try:
-                    record, trajectory = future.result()
+                    outcome = future.result()
                 except SeaterBenchError:
                     raise  # not from the run (execute records those): a worker with other code
                 except Exception as exc:  # noqa: BLE001
@@ -294,7 +328,13 @@ def _run_all(
                     else:
                         settle(failed_record(spec, RunStatus.ERROR, repr(exc)), None)
                     continue
-                settle(record, trajectory)
+                if in_worker:  # (record, why saving failed): saved there unless it failed
+                    record, unsaved = outcome
+                    if unsaved is not None:
+                        raise cannot_save(record, unsaved)
+                    settle(record, None, saved=True)
+                else:
+                    settle(*outcome)
             if pool_broken:
                 # Every other run in flight is lost with the pool: retry them all, one at a time.
                 suspects.extend(lost + list(in_flight.values()))

@@ -252,7 +252,11 @@ def test_invalid_solver_options_are_named_at_load_time(tmp_path):
     one_error_line(runner.invoke(app, ["run", str(config)]), "no_such_option", "No such IPOPT option")
 
 
-def test_a_full_disk_mid_sweep_keeps_the_finished_runs(tmp_path, monkeypatch):
+@pytest.mark.parametrize("saved_by", ["worker", "sweep"])
+def test_a_full_disk_mid_sweep_keeps_the_finished_runs(tmp_path, monkeypatch, saved_by):
+    from concurrent.futures import ThreadPoolExecutor
+
+    import seater_bench.executors as executors
     import seater_bench.store as store_module
 
     config = write(tmp_path, "three.yaml", MINIMAL_YAML + "noise: {seeds: 3}\n")
@@ -265,6 +269,12 @@ def test_a_full_disk_mid_sweep_keeps_the_finished_runs(tmp_path, monkeypatch):
         real(self, record, trajectory)
         saved.append(record.run_id)
 
+    # One worker thread (it sees the patched save): a local pool's worker saves its runs itself
+    # (same_filesystem); other executors' runs are saved by the sweep as they come back.
+    pool = executors.ExecutorFactory(
+        lambda runs: ThreadPoolExecutor(1), 1, "1 thread", same_filesystem=saved_by == "worker"
+    )
+    monkeypatch.setattr(executors, "from_options", lambda *args: pool)
     monkeypatch.setattr(store_module.ResultStore, "save", save_until_full)
     result = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
     line = one_error_line(result, str(out), "No space left on device", "1 runs finished before it are saved")

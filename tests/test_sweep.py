@@ -269,3 +269,22 @@ def test_a_sweep_from_the_command_line_exits_with_its_output_and_files_complete(
         timeout=120,
     )
     assert again.returncode == 2 and "missing.yaml" in again.stderr
+
+
+def test_a_local_pools_workers_save_their_runs_themselves(tmp_path, monkeypatch):
+    # The sweep's own process never saves a computed run: its save would fail here.
+    def not_here(self, record, trajectory=None):
+        raise AssertionError("saved by the sweep's process")
+
+    specs = small_specs()[:3]
+    with monkeypatch.context() as patch:
+        patch.setattr(ResultStore, "save", not_here)
+        report = run_sweep(specs, ResultStore(tmp_path), local_pool(1))
+    assert (report.computed, report.failed) == (3, 0)
+    store = ResultStore(tmp_path)
+    for spec in specs:
+        finished = store.finished(spec.run_id)
+        assert finished is not None and finished.metrics == report.records[spec.run_id].metrics
+        # with the time ratio to this job's reference solve, as the sweep's process would add
+        assert "solve_time_ratio" in finished.metrics
+    assert list(load_results(tmp_path)["run_id"]) == [s.run_id for s in specs]
