@@ -52,7 +52,7 @@ class SweepReport:
 
 def failed_record(spec: RunSpec, status: RunStatus, message: str) -> RunRecord:
     """The record of a run that produced no result (error, crashed, timeout)."""
-    return RunRecord(spec.run_id, status, spec.model_dump(mode="json"), error=message)
+    return RunRecord(spec.run_id, status, spec.model_dump(mode="json"), error=message, case_id=spec.case_id)
 
 
 def execute(
@@ -74,13 +74,13 @@ def execute(
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
         return failed_record(spec, RunStatus.ERROR, detail), None
     metrics, spec_data = result.metrics, spec.model_dump(mode="json")
-    origin = computed_with()
+    # case_id computed here, where the spec is at hand: runs.csv then needs no spec validated again.
+    origin, case_id = computed_with(), spec.case_id
     if metrics["steps"] > 0 and metrics["solver_failures"] == metrics["steps"]:
         message = f"the solver failed in all {metrics['steps']} steps"
-        return RunRecord(
-            spec.run_id, RunStatus.ERROR, spec_data, metrics, message, computed_with=origin
-        ), None
-    record = RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics, computed_with=origin)
+        failed = RunRecord(spec.run_id, RunStatus.ERROR, spec_data, metrics, message, case_id, origin)
+        return failed, None
+    record = RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics, "", case_id, origin)
     return record, result.trajectory.as_arrays()
 
 

@@ -215,6 +215,9 @@ def test_local_pool_workers_start_with_the_solver_stack_loaded():
             eval, "[m for m in ('casadi', 'seater_bench.closed_loop') if m in __import__('sys').modules]"
         )
         assert loaded.result(timeout=60) == ["casadi", "seater_bench.closed_loop"]
+        # and with the git state its records name already found (seater_bench.worker)
+        cached = "__import__('seater_bench.provenance').provenance.git_state.cache_info().currsize"
+        assert pool.submit(eval, cached).result(timeout=60) == 1
 
 
 def test_the_cli_module_loads_no_solver_table_or_plot_stack():
