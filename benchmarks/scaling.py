@@ -45,19 +45,12 @@ VARIANTS = {
         "solver": "fatrop",
     },
 }
-CONDENSED = next(iter(VARIANTS))
-# The condensed QP data are generated as scalar C code whose size grows as N^3 (417k instructions
-# at N 40, 1.4M at N 60): past this horizon gcc would take many minutes per build, so the
-# condensed path is not measured there (shown as a gap).
-CONDENSED_MAX_N = 40
 # Ten obstacles beside the straight path to (1.5, 0), none on it (the first three are the paper's).
 OBSTACLES = [(0.8, 0.3), (0.8, -0.3), (1.0, 0.0), (0.4, 0.5), (0.4, -0.5), (1.2, 0.5), (1.2, -0.5)]
 OBSTACLES += [(0.6, 0.8), (0.6, -0.8), (1.5, 0.7)]
 
 
 def point(n: int, n_obstacles: int, fields: dict, max_time_s: float) -> float:
-    if fields is VARIANTS[CONDENSED] and n > CONDENSED_MAX_N:
-        return float("nan")
     scenario = load_scenario(ROOT / "configs" / "obstacles.yaml")
     obstacles = [Obstacle(x=x, y=y, diameter_m=0.2) for x, y in OBSTACLES[:n_obstacles]]
     stop = scenario.stop.model_copy(update={"max_time_s": max_time_s})
@@ -101,8 +94,7 @@ def scaling_section(png: Path, smoke: bool = False) -> list[str]:
         f"![solve time against N and obstacles]({png.name})",
         "",
         "Median per-step solve time [ms] of each variant's own closed loop (dt 0.1 s, seed 0). "
-        f"Load: `{load}`. nan: not measured (the condensed path is not built past N "
-        f"{CONDENSED_MAX_N}: its generated code grows as N^3).",
+        f"Load: `{load}`.",
         "",
         "| N (3 obstacles) | " + " | ".join(VARIANTS) + " |",
         "|---" * (len(VARIANTS) + 1) + "|",

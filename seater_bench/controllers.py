@@ -14,7 +14,12 @@ from .rti import CompiledRTI
 
 def build_controller(structure: Structure) -> NMPCController:
     cfg = structure.controller
-    if cfg.solver == "sqp_gn" and cfg.qp_solver == "daqp" and cfg.jit:
+    if (
+        cfg.solver == "sqp_gn"
+        and cfg.qp_solver == "daqp"
+        and cfg.jit
+        and cfg.transcription == "single_shooting"
+    ):
         return CompiledRTI(structure)  # the whole iteration in one C call
     if cfg.solver == "sqp_gn":
         return GaussNewtonSQP(structure)

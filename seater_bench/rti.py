@@ -40,12 +40,16 @@ from .nmpc import (
     NMPCController,
     Plan,
     Structure,
+    _keep_outs,
+    _stage_error,
+    _weights,
     keep_outs,
     single_shooting_layout,
     transcribe,
 )
 from .schema import Vehicle
 from .spec import RunSpec
+from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi
 
 DRIVER = Path(__file__).with_name("rti_driver.c")
 
@@ -99,38 +103,34 @@ def daqp_flags() -> tuple[str, ...]:
     return (f"-I{root / 'include'}", f"-L{root}", "-ldaqp", f"-Wl,-rpath,{root}")
 
 
-def qp_data_function(ocp: OCP) -> ca.Function:
-    """rti_data(w, p) -> (J_r, r, g, J_g): the least-squares residual r, the constraints g and their
-    Jacobians at w (the Jacobians sparse). The driver forms the QP data from them (H = 2 J_r' J_r,
-    q = 2 J_r' r): generated code for H itself would grow with N^3 and no longer fit the caches."""
-    w = ocp.w
-    jac_r, jac_g = ca.jacobian(ocp.residual, w), ca.jacobian(ocp.g, w)
-    return ca.Function("rti_data", [w, ocp.p], [jac_r, ca.densify(ocp.residual), ca.densify(ocp.g), jac_g])
-
-
-def _c_array(name: str, values: np.ndarray) -> str:
-    return f"static const int {name}[] = {{{', '.join(str(int(v)) for v in values) or '0'}}};\n"
-
-
-def layout_source(data: ca.Function) -> str:
-    """The C definitions the driver reads the two sparse Jacobians of `data` with: per nonzero its
-    place in the dense row-major copy (J_r's rows padded to a multiple of four columns, as the
-    driver's blocked rows), per row its first and one-past-last nonzero column."""
-    lines = [f"#define NR {data.size1_out(1)}\n#define RTI_REGULARISATION {_GN_REGULARISATION!r}\n"]
-    for name, index in (("J", 0), ("A", 3)):
-        sparsity = data.sparsity_out(index)
-        n_rows, n_cols = sparsity.shape
-        rows = np.asarray(sparsity.row(), int)
-        cols = np.repeat(np.arange(n_cols), np.diff(sparsity.colind()))
-        begin, end = np.full(n_rows, n_cols), np.zeros(n_rows, int)
-        np.minimum.at(begin, rows, cols)
-        np.maximum.at(end, rows, cols + 1)
-        begin = np.minimum(begin, end)  # a row without nonzeros: begin = end = 0
-        lines.append(f"#define N{name}NZ {rows.size}\n")
-        stride = -(-n_cols // 4) * 4 if name == "J" else n_cols
-        lines.append(_c_array(f"RTI_{name}_POS", rows * stride + cols))
-        lines += [_c_array(f"RTI_{name}_BEGIN", begin), _c_array(f"RTI_{name}_END", end)]
-    return "".join(lines)
+def stage_functions(structure: Structure) -> list[ca.Function]:
+    """rti_stage(x, u, p) -> (x_next, A, B, r, R_x, R_u, g, G_x) and, with a terminal weight,
+    rti_terminal(x, p) -> (r_N, R_N): one stage of single shooting's rollout, from the pieces
+    nmpc.single_shooting_ocp builds it of (the Euler step of eq. 3, the stage residual
+    [sqrt(Q) e(x), sqrt(R) u], the keep-outs at the next state), with their Jacobians; every
+    output dense. p is the OCP's parameter vector: x0, target, (x, y, radius) per obstacle."""
+    cfg, n_obs = structure.controller, structure.n_obstacles
+    x, u = ca.SX.sym("x", STATE_DIM), ca.SX.sym("u", CONTROL_DIM)
+    p = ca.SX.sym("p", 2 * STATE_DIM + 3 * n_obs)
+    target, obstacles = p[3:6], ca.reshape(p[6:], 3, n_obs)
+    sqrt_q, sqrt_r = _weights(cfg)
+    x_next = euler_step(x, u, structure.dt_s, rate=rate_casadi)
+    residual = ca.vertcat(sqrt_q * _stage_error(x, target), sqrt_r * u)
+    # The keep-outs and their Jacobian with respect to the next state itself (the driver chains
+    # it with that state's sensitivities), evaluated at x_next.
+    after = ca.SX.sym("x_next", STATE_DIM)
+    keep_outs = ca.vertcat(*_keep_outs(after, obstacles, n_obs)) if n_obs else ca.SX(0, 1)
+    keep_out_jacobian = ca.jacobian(keep_outs, after)
+    keep_outs, keep_out_jacobian = ca.substitute([keep_outs, keep_out_jacobian], [after], [x_next])
+    outputs = [x_next, ca.jacobian(x_next, x), ca.jacobian(x_next, u), residual]
+    outputs += [ca.jacobian(residual, x), ca.jacobian(residual, u), keep_outs, keep_out_jacobian]
+    functions = [ca.Function("rti_stage", [x, u, p], [ca.densify(e) for e in outputs])]
+    if cfg.terminal_Q is not None:
+        terminal = ca.DM(np.sqrt(cfg.terminal_Q)) * _stage_error(x, target)
+        functions.append(
+            ca.Function("rti_terminal", [x, p], [ca.densify(terminal), ca.densify(ca.jacobian(terminal, x))])
+        )
+    return functions
 
 
 class _SingleShootingLayout:
@@ -154,28 +154,29 @@ class CompiledRTI(NMPCController):
     """The compiled Gauss-Newton SQP on DAQP (see the module docstring)."""
 
     def _transcribe(self) -> OCP:
-        if self.structure.controller.transcription == "single_shooting":
-            return _SingleShootingLayout(self.structure)  # type: ignore[return-value]
-        return transcribe(self.structure)
+        return _SingleShootingLayout(self.structure)  # type: ignore[return-value]
 
     def _setup(self) -> None:
         ocp, cfg, structure = self.ocp, self.structure.controller, self.structure
         n_w, n_g, n_p = len(ocp.shift_w), len(ocp.shift_g), 6 + 3 * structure.n_obstacles
-        name = f"rti_{cfg.transcription}_N{structure.horizon}_obs{structure.n_obstacles}"
+        name = f"rti_N{structure.horizon}_obs{structure.n_obstacles}"
 
         def generate(folder: Path) -> Path:
-            data = qp_data_function(ocp)
-            generator = ca.CodeGenerator("rti_data.c", {"with_header": False})
-            generator.add(data)
+            generator = ca.CodeGenerator("rti_stage.c", {"with_header": False})
+            for function in stage_functions(structure):
+                generator.add(function)
             generator.generate(str(folder) + os.sep)
             source = folder / f"{name}.c"
-            sizes = f"#define NW {n_w}\n#define NG {n_g}\n#define NP {n_p}\n" + layout_source(data)
-            source.write_text((folder / "rti_data.c").read_text() + sizes + DRIVER.read_text())
+            defines = {"NW": n_w, "NG": n_g, "NP": n_p, "NSTAGE": structure.horizon}
+            defines |= {"NOBS": structure.n_obstacles, "HAS_TERMINAL": int(cfg.terminal_Q is not None)}
+            defines["RTI_REGULARISATION"] = repr(_GN_REGULARISATION)
+            sizes = "".join(f"#define {key} {value}\n" for key, value in defines.items())
+            source.write_text((folder / "rti_stage.c").read_text() + sizes + DRIVER.read_text())
             return source
 
         # Found in the cache by what the code is generated from (this structure and the source
         # of the modules that write the OCP), so a cached build generates nothing.
-        shape = (cfg.transcription, cfg.Q, cfg.R, cfg.terminal_Q)
+        shape = (cfg.Q, cfg.R, cfg.terminal_Q)
         key = repr((structure.dt_s, structure.horizon, structure.n_obstacles, shape))
         key += "".join(source.read_text() for source in _GENERATOR_SOURCES)
         library_path, self.compiled_now = compiled_library(name, generate, daqp_flags(), key)

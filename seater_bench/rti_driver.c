@@ -1,17 +1,19 @@
 /* The Gauss-Newton SQP / real-time iteration of seater_bench.rti in one C call.
  *
- * Appended (by rti.py) to the CasADi-generated function rti_data(w, p) -> (J_r, r, g, J_g): the
- * least-squares residual, the constraints and their (sparse) Jacobians at w. From them this file
- * forms the Gauss-Newton QP in the step dw (H = 2 J_r' J_r + regularisation, q = 2 J_r' r,
- * f = ||r||^2, A = J_g),
+ * Appended (by rti.py) to two small CasADi-generated functions of one stage of single shooting's
+ * rollout: rti_stage(x, u, p) -> (x_next, A, B, r, R_x, R_u, g, G_x) (the Euler step x_next and
+ * its Jacobians A, B; the stage's least-squares residual r and its Jacobians; the keep-outs g at
+ * x_next and their Jacobian) and rti_terminal(x, p) -> (r_N, R_N) (with a terminal weight). From
+ * them this file condenses (rti_linearise: the states' sensitivities to the controls, stage by
+ * stage) and forms the Gauss-Newton QP in the step dw of the controls w (H = 2 J_r' J_r +
+ * regularisation, q = 2 J_r' r, f = ||r||^2, A = J_g),
  *     min 0.5 dw' H dw + q' dw  s.t.  lbw - w <= dw <= ubw - w,  lbg - g <= A dw <= ubg - g,
  * and solves it with DAQP (the library CasADi ships) through its C API: the workspace is allocated
  * once per context and only updated afterwards, and the working set starts from the constraints
  * the given multipliers mark as active (the caller passes the previous solution's, shifted one
  * stage). Nothing else carries over between calls: the same inputs give the same outputs.
- * Defined in front of this file: NW, NG, NP, NR (sizes of w, g, p, r), RTI_REGULARISATION and,
- * per Jacobian (J: J_r, A: J_g), N?NZ nonzeros at RTI_?_POS of its dense row-major copy and each
- * row's nonzero columns in [RTI_?_BEGIN, RTI_?_END).
+ * Defined in front of this file: NW, NG, NP (sizes of w, g, p), NSTAGE (the horizon), NOBS,
+ * HAS_TERMINAL and RTI_REGULARISATION.
  */
 #include <daqp/api.h>
 #include <daqp/auxiliary.h>
@@ -26,6 +28,13 @@
 #define RTI_INF 1e30
 #define RTI_AT_LEAST_1(n) ((n) > 0 ? (n) : 1)
 #define NB ((NW + 3) / 4) /* blocks of four columns in a row of NW */
+#define NX 3                /* state and control sizes, and residual rows per stage */
+#define NU 2
+#define NRS (NX + NU)
+#define NR (NRS * NSTAGE + (HAS_TERMINAL ? NX : 0))
+/* Row k of a stage's residual or keep-outs depends on u_0 .. u_k only: its nonzero columns. */
+#define RTI_RESIDUAL_END(row) ((row) < NRS * NSTAGE ? NU * ((row) / NRS) + NU : NW)
+#define RTI_KEEP_OUT_END(row) (NU * ((row) / NOBS) + NU)
 
 /* Four doubles, operated on at once (GCC/Clang vector extension: one AVX register where the CPU
  * has them, two SSE2 ones otherwise); loaded unaligned, so no allocation needs aligning. */
@@ -49,7 +58,7 @@ typedef struct {
   DAQPResult result;
   int ready;
   double H[NW * NW], q[NW], A[RTI_AT_LEAST_1(NG * NW)], g[RTI_AT_LEAST_1(NG)], f;
-  double r[NR], J_nz[RTI_AT_LEAST_1(NJNZ)], A_nz[RTI_AT_LEAST_1(NANZ)];
+  double r[NR];
   rti_v4 J[NR * NB], Hb[NW * NB]; /* J_r and H as rows of NB blocks (H above: DAQP's setup's copy) */
   /* H's Cholesky factor R, then its normalised inverse (the simple bounds' rows of DAQP's LDP),
    * and the normalised rows of M: as rows of NB blocks, for the vectorised kernels below */
@@ -76,7 +85,17 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   rti_context *c = (rti_context *)calloc(1, sizeof(rti_context));
   if (!c) return 0;
-  rti_data_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  rti_stage_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+#if HAS_TERMINAL
+  { /* one working memory for both functions */
+    casadi_int a, r, i, w;
+    rti_terminal_work(&a, &r, &i, &w);
+    if (a > sz_arg) sz_arg = a;
+    if (r > sz_res) sz_res = r;
+    if (i > sz_iw) sz_iw = i;
+    if (w > sz_w) sz_w = w;
+  }
+#endif
   c->arg = (const casadi_real **)calloc(sz_arg > 0 ? sz_arg : 1, sizeof(casadi_real *));
   c->res = (casadi_real **)calloc(sz_res > 0 ? sz_res : 1, sizeof(casadi_real *));
   c->iw = (casadi_int *)calloc(sz_iw > 0 ? sz_iw : 1, sizeof(casadi_int));
@@ -126,23 +145,93 @@ static void rti_sense(rti_context *c, const double *lam_w, const double *lam_g) 
   }
 }
 
-/* The QP data from rti_data's outputs: the Jacobians' nonzeros scattered into their dense copies
- * (whose structural zeros stay zero from rti_new), then H (blocked), q and f, each residual row
- * adding to the blocks it has nonzeros in. */
+/* Single shooting's rollout from x_0 = p[0:3] at the controls w, condensed: x_{k+1} = F(x_k, u_k)
+ * with the sensitivities S_k = dx_k/dw (S_{k+1} = A_k S_k + B_k E_k, E_k picking u_k), and from
+ * them the residual's Jacobian (rows R_x S_k + R_u E_k) and the keep-outs' (rows G_x S_{k+1}).
+ * S_k is nonzero in the columns of u_0 .. u_{k-1} only, so stage k touches the first
+ * NU (k + 1) columns: O(N^2) work, and generated code of one stage whatever N. Returns nonzero
+ * if a generated function failed. CasADi's dense outputs are column-major. */
+RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const double *p) {
+  double x[NX], x_next[NX], a[NX * NX], b[NX * NU], rx[NRS * NX], ru[NRS * NU];
+  double gx[RTI_AT_LEAST_1(NOBS * NX)];
+  rti_v4 sens[NX * NB], next[NX * NB];
+  int k, i, j, l, block;
+  memcpy(x, p, sizeof(x));
+  memset(sens, 0, sizeof(sens));
+  memset(next, 0, sizeof(next));
+  for (k = 0; k < NSTAGE; ++k) {
+    const int blocks = (NU * k + NU + 3) / 4; /* the blocks of the columns < NU (k + 1) */
+    c->arg[0] = x;
+    c->arg[1] = w + NU * k;
+    c->arg[2] = p;
+    c->res[0] = x_next;
+    c->res[1] = a;
+    c->res[2] = b;
+    c->res[3] = c->r + NRS * k;
+    c->res[4] = rx;
+    c->res[5] = ru;
+    c->res[6] = c->g + NOBS * k;
+    c->res[7] = gx;
+    if (rti_stage(c->arg, c->res, c->iw, c->w, 0)) return 1;
+    for (i = 0; i < NRS; ++i) { /* the residual rows: R_x S_k + R_u E_k */
+      rti_v4 *row = c->J + (NRS * k + i) * NB;
+      for (block = 0; block < blocks; ++block) {
+        rti_v4 sum = {0, 0, 0, 0};
+        for (l = 0; l < NX; ++l) sum += rx[i + NRS * l] * sens[l * NB + block];
+        row[block] = sum;
+      }
+      for (j = 0; j < NU; ++j) ((double *)row)[NU * k + j] += ru[i + NRS * j];
+    }
+    for (i = 0; i < NX; ++i) { /* S_{k+1} = A_k S_k + B_k E_k */
+      for (block = 0; block < blocks; ++block) {
+        rti_v4 sum = {0, 0, 0, 0};
+        for (l = 0; l < NX; ++l) sum += a[i + NX * l] * sens[l * NB + block];
+        next[i * NB + block] = sum;
+      }
+      for (j = 0; j < NU; ++j) ((double *)(next + i * NB))[NU * k + j] += b[i + NX * j];
+    }
+    memcpy(sens, next, sizeof(sens));
+    for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1} */
+      double *row = c->A + (NOBS * k + i) * NW;
+      for (j = 0; j < NU * k + NU; ++j) {
+        double sum = 0;
+        for (l = 0; l < NX; ++l) sum += gx[i + NOBS * l] * ((const double *)(sens + l * NB))[j];
+        row[j] = sum;
+      }
+    }
+    memcpy(x, x_next, sizeof(x));
+  }
+#if HAS_TERMINAL
+  c->arg[0] = x;
+  c->arg[1] = p;
+  c->res[0] = c->r + NRS * NSTAGE;
+  c->res[1] = rx;
+  if (rti_terminal(c->arg, c->res, c->iw, c->w, 0)) return 1;
+  for (i = 0; i < NX; ++i) {
+    rti_v4 *row = c->J + (NRS * NSTAGE + i) * NB;
+    for (block = 0; block < NB; ++block) {
+      rti_v4 sum = {0, 0, 0, 0};
+      for (l = 0; l < NX; ++l) sum += rx[i + NX * l] * sens[l * NB + block];
+      row[block] = sum;
+    }
+  }
+#endif
+  return 0;
+}
+
+/* The QP data from the condensed Jacobians: H (blocked), q and f, each residual row adding to
+ * the blocks of its nonzero columns. */
 RTI_KERNEL static void rti_form_qp(rti_context *c) {
   int i, j, k, b;
-  double *J = (double *)c->J;
-  for (k = 0; k < NJNZ; ++k) J[RTI_J_POS[k]] = c->J_nz[k];
-  for (k = 0; k < NANZ; ++k) c->A[RTI_A_POS[k]] = c->A_nz[k];
   memset(c->Hb, 0, sizeof(c->Hb));
   memset(c->q, 0, sizeof(c->q));
   c->f = 0;
   for (k = 0; k < NR; ++k) {
     const rti_v4 *row = c->J + k * NB;
-    const int last_block = (RTI_J_END[k] - 1) / 4;
+    const int end = RTI_RESIDUAL_END(k), last_block = (end - 1) / 4;
     c->f += c->r[k] * c->r[k];
-    for (i = RTI_J_BEGIN[k]; i < RTI_J_END[k]; ++i) {
-      const double a = 2.0 * J[k * 4 * NB + i];
+    for (i = 0; i < end; ++i) {
+      const double a = 2.0 * ((const double *)row)[i];
       if (a == 0) continue;
       c->q[i] += a * c->r[k];
       /* H[i, j] for j from i's block on: each such entry gets all of its terms (rows without a
@@ -199,18 +288,17 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   }
   for (k = 0; k < NG; k += 4) { /* M = A X, four rows at a time, then each row normalised */
     const int rows = NG - k < 4 ? NG - k : 4;
-    int q, first = NW, end = 0;
+    int q, end = 0;
     const double *a[4];
     for (q = 0; q < 4; ++q) { /* past the last row: repeat it (computed, not stored) */
       const int row = k + (q < rows ? q : 0);
       a[q] = c->A + row * NW;
-      if (RTI_A_BEGIN[row] < first) first = RTI_A_BEGIN[row];
-      if (RTI_A_END[row] > end) end = RTI_A_END[row];
+      if (RTI_KEEP_OUT_END(row) > end) end = RTI_KEEP_OUT_END(row);
     }
     for (b = 0; b < NB; ++b) {
       rti_v4 sum[4] = {{0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}};
       const int last = end < 4 * b + 4 ? end : 4 * b + 4; /* X[i, block b] = 0 for i >= 4b + 4 */
-      for (i = first; i < last; ++i) {
+      for (i = 0; i < last; ++i) {
         const rti_v4 x = X[i * NB + b];
         sum[0] += a[0][i] * x;
         sum[1] += a[1][i] * x;
@@ -500,7 +588,7 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
  * nmpc.GaussNewtonSQP.solve does it.
  * info: [0] model cost f + QP cost, [1] |dw|_inf, [2] linearised constraint violation,
  *       [3] SQP iterations, [4] DAQP iterations (sum), [5] last DAQP exit flag,
- *       [6] seconds in rti_data, the QP data and bounds, [7] seconds in the QP (its LDP, warm
+ *       [6] seconds in rti_linearise, the QP data and bounds, [7] seconds in the QP (its LDP, warm
  *       start, DAQP). */
 CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double *p, const double *lbw,
                                    const double *ubw, const double *lam_w0, const double *lam_g0,
@@ -513,13 +601,7 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
   if (w_out != w0) memcpy(w_out, w0, NW * sizeof(double));
   for (it = 1; it <= max_iter; ++it) {
     double t0 = rti_now(), t1, t2;
-    c->arg[0] = w_out;
-    c->arg[1] = p;
-    c->res[0] = c->J_nz;
-    c->res[1] = c->r;
-    c->res[2] = c->g;
-    c->res[3] = c->A_nz;
-    if (rti_data(c->arg, c->res, c->iw, c->w, 0)) return -1;
+    if (rti_linearise(c, w_out, p)) return -1;
     rti_form_qp(c);
     for (i = 0; i < NW; ++i) {
       c->blower[i] = rti_clamp(lbw[i] - w_out[i]);
@@ -646,7 +728,7 @@ static double rti_cpu_now(void) {
  *      success, wall time of the whole step (measure, solve, plant step, record), the previous
  *      plan K x NW and previous duals K x (NW + NG) each solve was warm-started from (flags: bit 0
  *      a previous plan, bit 1 previous duals; what a replay of the step needs); result:
- *      [steps K, reached, timed out]. Returns < 0 if rti_data failed. */
+ *      [steps K, reached, timed out]. Returns < 0 if a generated function failed. */
 CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, const double *target,
                                          const double *obstacles, const double *lbw, const double *ubw,
                                          const int *shift_w, const int *shift_g, const double *loc_noise,

@@ -39,9 +39,16 @@ def _plans(fields: dict, guess=None, duals=None, start=(0.2, -0.1, 0.3), obstacl
     return plugin.solve(*args), compiled.solve(*args), compiled
 
 
-@pytest.mark.parametrize("fields", [{}, {"sqp_max_iter": 50, "sqp_tol": 1e-10}], ids=["rti", "converged"])
-def test_same_qp_gives_the_same_plan_as_the_daqp_plugin(fields):
-    reference, plan, _ = _plans(fields)
+@pytest.mark.parametrize(
+    "fields, from_other_controls",
+    [({}, False), ({}, True), ({"sqp_max_iter": 50, "sqp_tol": 1e-10}, False)],
+    ids=["rti", "rti-from-other-controls", "converged"],
+)
+def test_same_qp_gives_the_same_plan_as_the_daqp_plugin(fields, from_other_controls):
+    # From controls away from zero too (that cross the keep-outs' linearisation): at u = 0 the
+    # Euler step's Jacobian in x is the identity, which would hide a wrongly chained sensitivity.
+    guess = np.random.default_rng(0).uniform(-0.3, 0.3, (20, 2)) if from_other_controls else None
+    reference, plan, _ = _plans(fields, guess=guess)
     assert reference.success and plan.success
     assert plan.iterations == reference.iterations
     np.testing.assert_allclose(plan.controls, reference.controls, rtol=0, atol=1e-9)
