@@ -115,6 +115,18 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
   c->qp.sense = c->sense;
   c->result.x = c->dw;
   c->result.lam = c->lam;
+  { /* DAQP's workspace now rather than in the first solve, on a stand-in QP that every solve
+     * overwrites (H = I + 0.1 ones, not diagonal, so that DAQP keeps a full Rinv). */
+    int i, j;
+    for (i = 0; i < NW; ++i)
+      for (j = 0; j < NW; ++j) c->H[i * NW + j] = i == j ? 1.1 : 0.1;
+    for (i = 0; i < NC; ++i) {
+      c->blower[i] = -1;
+      c->bupper[i] = 1;
+    }
+    c->work.settings = 0;
+    c->ready = setup_daqp(&c->qp, &c->work, &c->result.setup_time) >= 0;
+  }
   return c;
 }
 
@@ -536,7 +548,7 @@ static int rti_guess_is_poor(rti_context *c) {
 static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
   int flag, own;
   rti_sense(c, lam_w, lam_g);
-  if (!c->ready) {
+  if (!c->ready) { /* its setup in rti_new failed: try again with this QP */
     rti_unblock_hessian(c);
     c->work.settings = 0;
     flag = setup_daqp(&c->qp, &c->work, &c->result.setup_time);
