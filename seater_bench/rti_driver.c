@@ -277,9 +277,13 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   for (i = 0; i < NW; ++i) { /* row i of R, R'R = H + eps I: each block summed over the rows above */
     double *ri = (double *)(R + i * NB), inverse;
     for (b = i / 4; b < NB; ++b) {
-      rti_v4 sum = c->Hb[i * NB + b];
-      for (k = 0; k < i; ++k) sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
-      R[i * NB + b] = sum;
+      rti_v4 sum = c->Hb[i * NB + b], other = {0, 0, 0, 0}; /* two sums: half the latency */
+      for (k = 0; k + 1 < i; k += 2) {
+        sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
+        other -= ((const double *)(R + (k + 1) * NB))[i] * R[(k + 1) * NB + b];
+      }
+      if (k < i) sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
+      R[i * NB + b] = sum + other;
     }
     for (j = 0; j < i; ++j) ri[j] = 0; /* the lower triangle stays zero: later rows sum over it */
     ri[i] += eps;
@@ -291,11 +295,15 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   for (i = NW - 1; i >= 0; --i) { /* row i of X = R^-1 (R X = I) from the rows below it */
     const double *ri = (const double *)(R + i * NB), inverse = 1.0 / ri[i];
     for (b = 0; b < NB; ++b) {
-      rti_v4 sum = {0, 0, 0, 0};
+      rti_v4 sum = {0, 0, 0, 0}, other = {0, 0, 0, 0};
       const int end = 4 * b + 4 < NW ? 4 * b + 4 : NW; /* X[k, block b] = 0 for k >= end */
       if (i >= 4 * b && i < 4 * b + 4) sum[i - 4 * b] = 1;
-      for (k = i + 1; k < end; ++k) sum -= ri[k] * X[k * NB + b];
-      X[i * NB + b] = sum * inverse;
+      for (k = i + 1; k + 1 < end; k += 2) {
+        sum -= ri[k] * X[k * NB + b];
+        other -= ri[k + 1] * X[(k + 1) * NB + b];
+      }
+      if (k < end) sum -= ri[k] * X[k * NB + b];
+      X[i * NB + b] = (sum + other) * inverse;
     }
   }
   for (k = 0; k < NG; k += 4) { /* M = A X, four rows at a time, then each row normalised */
@@ -307,18 +315,25 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
       a[q] = c->A + row * NW;
       if (RTI_KEEP_OUT_END(row) > end) end = RTI_KEEP_OUT_END(row);
     }
-    for (b = 0; b < NB; ++b) {
-      rti_v4 sum[4] = {{0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}};
+    for (b = 0; b < NB; b += 2) { /* two blocks at a time: eight sums in registers */
+      rti_v4 sum[4][2] = {{{0}}};
+      const int second = b + 1 < NB ? b + 1 : b; /* past NB: block b again, not stored */
       const int last = end < 4 * b + 4 ? end : 4 * b + 4; /* X[i, block b] = 0 for i >= 4b + 4 */
+      const int last2 = end < 4 * second + 4 ? end : 4 * second + 4;
       for (i = 0; i < last; ++i) {
-        const rti_v4 x = X[i * NB + b];
-        sum[0] += a[0][i] * x;
-        sum[1] += a[1][i] * x;
-        sum[2] += a[2][i] * x;
-        sum[3] += a[3][i] * x;
+        const rti_v4 x = X[i * NB + b], y = X[i * NB + second];
+        for (q = 0; q < 4; ++q) {
+          sum[q][0] += a[q][i] * x;
+          sum[q][1] += a[q][i] * y;
+        }
+      }
+      for (; i < last2; ++i) {
+        const rti_v4 y = X[i * NB + second];
+        for (q = 0; q < 4; ++q) sum[q][1] += a[q][i] * y;
       }
       for (q = 0; q < rows; ++q)
-        for (j = 4 * b; j < 4 * b + 4 && j < NW; ++j) c->work.M[(k + q) * NW + j] = sum[q][j - 4 * b];
+        for (j = 4 * b; j < 4 * b + 8 && j < NW; ++j)
+          c->work.M[(k + q) * NW + j] = sum[q][(j - 4 * b) / 4][(j - 4 * b) % 4];
     }
     for (q = 0; q < rows; ++q) {
       double *m = c->work.M + (k + q) * NW, norm = 0;
