@@ -31,9 +31,7 @@
 #define NX 3                /* state and control sizes, and residual rows per stage */
 #define NU 2
 #define NRS (NX + NU)
-#define NR (NRS * NSTAGE + (HAS_TERMINAL ? NX : 0))
-/* Row k of a stage's residual or keep-outs depends on u_0 .. u_k only: its nonzero columns. */
-#define RTI_RESIDUAL_END(row) ((row) < NRS * NSTAGE ? NU * ((row) / NRS) + NU : NW)
+/* The keep-outs of stage k (at x_{k+1}) depend on u_0 .. u_k only: a row's nonzero columns. */
 #define RTI_KEEP_OUT_END(row) (NU * ((row) / NOBS) + NU)
 
 /* Four doubles, operated on at once (GCC/Clang vector extension: one AVX register where the CPU
@@ -58,8 +56,7 @@ typedef struct {
   DAQPResult result;
   int ready;
   double H[NW * NW], q[NW], A[RTI_AT_LEAST_1(NG * NW)], g[RTI_AT_LEAST_1(NG)], f;
-  double r[NR];
-  rti_v4 J[NR * NB], Hb[NW * NB]; /* J_r and H as rows of NB blocks (H above: DAQP's setup's copy) */
+  rti_v4 Hb[NW * NB]; /* H as rows of NB blocks (H above: DAQP's copy, for its setup) */
   /* H's Cholesky factor R, then its normalised inverse (the simple bounds' rows of DAQP's LDP),
    * and the normalised rows of M: as rows of NB blocks, for the vectorised kernels below */
   rti_v4 R[NW * NB], Rinv[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
@@ -157,42 +154,71 @@ static void rti_sense(rti_context *c, const double *lam_w, const double *lam_g) 
   }
 }
 
-/* Single shooting's rollout from x_0 = p[0:3] at the controls w, condensed: x_{k+1} = F(x_k, u_k)
- * with the sensitivities S_k = dx_k/dw (S_{k+1} = A_k S_k + B_k E_k, E_k picking u_k), and from
- * them the residual's Jacobian (rows R_x S_k + R_u E_k) and the keep-outs' (rows G_x S_{k+1}).
- * S_k is nonzero in the columns of u_0 .. u_{k-1} only, so stage k touches the first
- * NU (k + 1) columns: O(N^2) work, and generated code of one stage whatever N. Returns nonzero
- * if a generated function failed. CasADi's dense outputs are column-major. */
+/* One row of the residual's Jacobian (nonzero in its first `end` columns) and its residual into
+ * the Gauss-Newton QP data: f += r^2, q += 2 r row', H += 2 row' row (H blocked; for each column
+ * i only the blocks from i's on, the rest is mirrored by rti_finish_hessian). */
+static inline void rti_add_residual_row(rti_context *c, const rti_v4 *row, int end, double r) {
+  const int last_block = (end - 1) / 4;
+  int i, b;
+  c->f += r * r;
+  for (i = 0; i < end; ++i) {
+    const double a = 2.0 * ((const double *)row)[i];
+    if (a == 0) continue;
+    c->q[i] += a * r;
+    for (b = i / 4; b <= last_block; ++b) c->Hb[i * NB + b] += a * row[b];
+  }
+}
+
+/* H's lower triangle left of each diagonal block from the upper one, and the regularisation. */
+static void rti_finish_hessian(rti_context *c) {
+  int i, j;
+  for (i = 0; i < NW; ++i) {
+    double *h = (double *)(c->Hb + i * NB);
+    h[i] += RTI_REGULARISATION;
+    for (j = 0; j < 4 * (i / 4); ++j) h[j] = ((const double *)(c->Hb + j * NB))[i];
+  }
+}
+
+/* Single shooting's rollout from x_0 = p[0:3] at the controls w, condensed into the QP data:
+ * x_{k+1} = F(x_k, u_k) with the sensitivities S_k = dx_k/dw (S_{k+1} = A_k S_k + B_k E_k, E_k
+ * picking u_k); the residual's Jacobian rows R_x S_k + R_u E_k go straight into H, q and f, the
+ * keep-outs' rows G_x S_{k+1} into A. S_k is nonzero in the columns of u_0 .. u_{k-1} only, so
+ * stage k touches the first NU (k + 1) columns: O(N^2) work, and generated code of one stage
+ * whatever N. Returns nonzero if a generated function failed. CasADi's dense outputs are
+ * column-major. */
 RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const double *p) {
-  double x[NX], x_next[NX], a[NX * NX], b[NX * NU], rx[NRS * NX], ru[NRS * NU];
+  double x[NX], x_next[NX], a[NX * NX], b[NX * NU], r[NRS], rx[NRS * NX], ru[NRS * NU];
   double gx[RTI_AT_LEAST_1(NOBS * NX)];
-  rti_v4 sens[NX * NB], next[NX * NB];
+  rti_v4 sens[NX * NB], next[NX * NB], row[NB];
   int k, i, j, l, block;
   memcpy(x, p, sizeof(x));
   memset(sens, 0, sizeof(sens));
   memset(next, 0, sizeof(next));
+  memset(c->Hb, 0, sizeof(c->Hb));
+  memset(c->q, 0, sizeof(c->q));
+  c->f = 0;
   for (k = 0; k < NSTAGE; ++k) {
-    const int blocks = (NU * k + NU + 3) / 4; /* the blocks of the columns < NU (k + 1) */
+    const int columns = NU * k + NU, blocks = (columns + 3) / 4;
     c->arg[0] = x;
     c->arg[1] = w + NU * k;
     c->arg[2] = p;
     c->res[0] = x_next;
     c->res[1] = a;
     c->res[2] = b;
-    c->res[3] = c->r + NRS * k;
+    c->res[3] = r;
     c->res[4] = rx;
     c->res[5] = ru;
     c->res[6] = c->g + NOBS * k;
     c->res[7] = gx;
     if (rti_stage(c->arg, c->res, c->iw, c->w, 0)) return 1;
     for (i = 0; i < NRS; ++i) { /* the residual rows: R_x S_k + R_u E_k */
-      rti_v4 *row = c->J + (NRS * k + i) * NB;
       for (block = 0; block < blocks; ++block) {
         rti_v4 sum = {0, 0, 0, 0};
         for (l = 0; l < NX; ++l) sum += rx[i + NRS * l] * sens[l * NB + block];
         row[block] = sum;
       }
       for (j = 0; j < NU; ++j) ((double *)row)[NU * k + j] += ru[i + NRS * j];
+      rti_add_residual_row(c, row, columns, r[i]);
     }
     for (i = 0; i < NX; ++i) { /* S_{k+1} = A_k S_k + B_k E_k */
       for (block = 0; block < blocks; ++block) {
@@ -204,11 +230,11 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
     }
     memcpy(sens, next, sizeof(sens));
     for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1} */
-      double *row = c->A + (NOBS * k + i) * NW;
-      for (j = 0; j < NU * k + NU; ++j) {
+      double *keep_out = c->A + (NOBS * k + i) * NW;
+      for (j = 0; j < columns; ++j) {
         double sum = 0;
         for (l = 0; l < NX; ++l) sum += gx[i + NOBS * l] * ((const double *)(sens + l * NB))[j];
-        row[j] = sum;
+        keep_out[j] = sum;
       }
     }
     memcpy(x, x_next, sizeof(x));
@@ -216,46 +242,20 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
 #if HAS_TERMINAL
   c->arg[0] = x;
   c->arg[1] = p;
-  c->res[0] = c->r + NRS * NSTAGE;
+  c->res[0] = r;
   c->res[1] = rx;
   if (rti_terminal(c->arg, c->res, c->iw, c->w, 0)) return 1;
   for (i = 0; i < NX; ++i) {
-    rti_v4 *row = c->J + (NRS * NSTAGE + i) * NB;
     for (block = 0; block < NB; ++block) {
       rti_v4 sum = {0, 0, 0, 0};
       for (l = 0; l < NX; ++l) sum += rx[i + NX * l] * sens[l * NB + block];
       row[block] = sum;
     }
+    rti_add_residual_row(c, row, NW, r[i]);
   }
 #endif
+  rti_finish_hessian(c);
   return 0;
-}
-
-/* The QP data from the condensed Jacobians: H (blocked), q and f, each residual row adding to
- * the blocks of its nonzero columns. */
-RTI_KERNEL static void rti_form_qp(rti_context *c) {
-  int i, j, k, b;
-  memset(c->Hb, 0, sizeof(c->Hb));
-  memset(c->q, 0, sizeof(c->q));
-  c->f = 0;
-  for (k = 0; k < NR; ++k) {
-    const rti_v4 *row = c->J + k * NB;
-    const int end = RTI_RESIDUAL_END(k), last_block = (end - 1) / 4;
-    c->f += c->r[k] * c->r[k];
-    for (i = 0; i < end; ++i) {
-      const double a = 2.0 * ((const double *)row)[i];
-      if (a == 0) continue;
-      c->q[i] += a * c->r[k];
-      /* H[i, j] for j from i's block on: each such entry gets all of its terms (rows without a
-       * nonzero in column j add zero), the rest is mirrored below */
-      for (b = i / 4; b <= last_block; ++b) c->Hb[i * NB + b] += a * row[b];
-    }
-  }
-  for (i = 0; i < NW; ++i) {
-    double *h = (double *)(c->Hb + i * NB);
-    h[i] += RTI_REGULARISATION;
-    for (j = 0; j < 4 * (i / 4); ++j) h[j] = ((const double *)(c->Hb + j * NB))[i];
-  }
 }
 
 /* H as DAQP reads it (dense NW x NW), for its setup and its own LDP of a diagonal H. */
@@ -629,7 +629,6 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
   for (it = 1; it <= max_iter; ++it) {
     double t0 = rti_now(), t1, t2;
     if (rti_linearise(c, w_out, p)) return -1;
-    rti_form_qp(c);
     for (i = 0; i < NW; ++i) {
       c->blower[i] = rti_clamp(lbw[i] - w_out[i]);
       c->bupper[i] = rti_clamp(ubw[i] - w_out[i]);
