@@ -59,7 +59,9 @@ typedef struct {
   rti_v4 Hb[NW * NB]; /* H as rows of NB blocks (H above: DAQP's copy, for its setup) */
   /* H's Cholesky factor R, then its normalised inverse (the simple bounds' rows of DAQP's LDP),
    * and the normalised rows of M: as rows of NB blocks, for the vectorised kernels below */
-  rti_v4 R[NW * NB], Rinv[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
+  rti_v4 R[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
+  rti_v4 u[NB]; /* DAQP's u (blocked, zero past NW) */
+  const rti_v4 *rows[NC]; /* row i of the LDP's constraints: R's (normalised inverse) or M's */
   double blower[NC], bupper[NC], lam[NC], dw[NW], lbg[RTI_AT_LEAST_1(NG)], ubg[RTI_AT_LEAST_1(NG)];
   int sense[NC];
   const casadi_real **arg;
@@ -112,6 +114,10 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
   c->qp.sense = c->sense;
   c->result.x = c->dw;
   c->result.lam = c->lam;
+  {
+    int i;
+    for (i = 0; i < NC; ++i) c->rows[i] = i < NW ? c->R + i * NB : c->M + (i - NW) * NB;
+  }
   { /* DAQP's workspace now rather than in the first solve, on a stand-in QP that every solve
      * overwrites (H = I + 0.1 ones, not diagonal, so that DAQP keeps a full Rinv). */
     int i, j;
@@ -273,7 +279,7 @@ static void rti_unblock_hessian(rti_context *c) {
 RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   int i, j, k, b, disp;
   const double eps = c->work.settings->eps_prox, zero_tol = c->work.settings->zero_tol;
-  rti_v4 *R = c->R, *X = c->Rinv;
+  rti_v4 *R = c->R, *X = c->R; /* R, then its inverse X in its place */
   for (i = 0; i < NW; ++i) { /* row i of R, R'R = H + eps I: each block summed over the rows above */
     double *ri = (double *)(R + i * NB), inverse;
     for (b = i / 4; b < NB; ++b) {
@@ -292,8 +298,9 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
     inverse = 1.0 / ri[i];
     for (j = i + 1; j < NW; ++j) ri[j] *= inverse;
   }
-  for (i = NW - 1; i >= 0; --i) { /* row i of X = R^-1 (R X = I) from the rows below it */
+  for (i = NW - 1; i >= 0; --i) { /* row i of X = R^-1 (R X = I) from the rows below it, */
     const double *ri = (const double *)(R + i * NB), inverse = 1.0 / ri[i];
+    rti_v4 xi[NB]; /* in place of R's row i once done (the rows above still need R's) */
     for (b = 0; b < NB; ++b) {
       rti_v4 sum = {0, 0, 0, 0}, other = {0, 0, 0, 0};
       const int end = 4 * b + 4 < NW ? 4 * b + 4 : NW; /* X[k, block b] = 0 for k >= end */
@@ -303,8 +310,9 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
         other -= ri[k + 1] * X[(k + 1) * NB + b];
       }
       if (k < end) sum -= ri[k] * X[k * NB + b];
-      X[i * NB + b] = (sum + other) * inverse;
+      xi[b] = (sum + other) * inverse;
     }
+    memcpy(X + i * NB, xi, sizeof(xi));
   }
   for (k = 0; k < NG; k += 4) { /* M = A X, four rows at a time, then each row normalised */
     const int rows = NG - k < 4 ? NG - k : 4;
@@ -361,11 +369,6 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   return 0;
 }
 
-/* Row `index` of the LDP's constraint matrix (simple bounds, then M), blocked and normalised. */
-static const rti_v4 *rti_row(const rti_context *c, int index) {
-  return index < NW ? c->Rinv + index * NB : c->M + (index - NW) * NB;
-}
-
 /* out[i] = rows[i] . x for n rows, four at a time (four independent sums in registers; eight
  * measured slower: the working set's products are often fewer than eight). */
 RTI_KERNEL static void rti_dots(const rti_v4 *const *rows, int n, const rti_v4 *x, double *out) {
@@ -384,19 +387,83 @@ RTI_KERNEL static void rti_dots(const rti_v4 *const *rows, int n, const rti_v4 *
   }
 }
 
+/* DAQP's update_ldp(UPDATE_v | UPDATE_d | UPDATE_sense) on this file's LDP: the constraint
+ * states from c->sense (unmarked equalities marked, EXIT_INFEASIBLE for crossed bounds),
+ * v = R^-T q (R^-T from the normalised rows: Rinv' = sum over rows j of row_j / scaling_j), and
+ * d = b scaled + rows . v. */
+RTI_KERNEL static int rti_update_v_d(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  double mu[NC];
+  rti_v4 v[NB];
+  int i, b;
+  memcpy(work->sense, c->sense, NC * sizeof(int));
+  for (i = 0; i < NC; ++i) {
+    const double gap = c->bupper[i] - c->blower[i];
+    if (work->sense[i] & IMMUTABLE) continue;
+    if (gap < -work->settings->primal_tol) return EXIT_INFEASIBLE;
+    if (gap < work->settings->zero_tol) work->sense[i] |= ACTIVE + IMMUTABLE;
+  }
+  memset(v, 0, sizeof(v));
+  for (i = 0; i < NW; ++i) {
+    const double weight = c->q[i] / work->scaling[i];
+    const rti_v4 *row = c->R + i * NB;
+    for (b = i / 4; b < NB; ++b) v[b] += weight * row[b];
+  }
+  for (i = 0; i < NW; ++i) work->v[i] = ((const double *)v)[i];
+  rti_dots(c->rows, NC, v, mu);
+  for (i = 0; i < NC; ++i) {
+    work->dupper[i] = c->bupper[i] * work->scaling[i] + mu[i];
+    work->dlower[i] = c->blower[i] * work->scaling[i] + mu[i];
+  }
+  work->reuse_ind = 0;
+  return 0;
+}
+
+/* DAQP's compute_primal_and_fval (non-soft): u = -M_W' lambda*, fval = ||u||^2 (blocked u kept
+ * in c->u for the slacks). */
+RTI_KERNEL static void rti_compute_primal_and_fval(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  double fval = 0;
+  int i, b;
+  memset(c->u, 0, sizeof(c->u));
+  for (i = 0; i < work->n_active; ++i) {
+    const rti_v4 *row = c->rows[work->WS[i]];
+    const double lam = work->lam_star[i];
+    for (b = 0; b < NB; ++b) c->u[b] -= lam * row[b];
+  }
+  for (i = 0; i < NW; ++i) {
+    work->u[i] = ((const double *)c->u)[i];
+    fval += work->u[i] * work->u[i];
+  }
+  work->soft_slack = 0;
+  work->fval = fval;
+}
+
+/* DAQP's ldp2qp_solution: x = R^-1 (u - v), from the normalised rows (x_i = row_i . (u - v) /
+ * scaling_i), and the multipliers unscaled. */
+static void rti_ldp2qp_solution(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  rti_v4 difference[NB];
+  int i;
+  for (i = 0; i < 4 * NB; ++i) ((double *)difference)[i] = i < NW ? work->u[i] - work->v[i] : 0;
+  rti_dots(c->rows, NW, difference, work->x); /* the first NW rows: R's */
+  for (i = 0; i < NW; ++i) work->x[i] /= work->scaling[i];
+  for (i = 0; i < work->n_active; ++i) work->lam_star[i] *= work->scaling[work->WS[i]];
+}
+
 /* DAQP's update_LDL_add (non-soft): the new row's products with the working set's rows, then
  * L's new row by forward substitution and D's new entry; singular if D's entry vanishes or the
  * working set would exceed NW. */
 static void rti_update_LDL_add(rti_context *c, int add_ind) {
   DAQPWorkspace *work = &c->work;
   const int na = work->n_active, start = na * (na + 1) / 2;
-  const rti_v4 *rows[NC], *added = rti_row(c, add_ind);
+  const rti_v4 *rows[NC], *added = c->rows[add_ind];
   double *l = work->L + start, sum;
   int i, j, disp;
   work->sing_ind = EMPTY_IND;
   rti_dots(&added, 1, added, work->D + na);
   if (na == 0) return;
-  for (i = 0; i < na; ++i) rows[i] = rti_row(c, work->WS[i]);
+  for (i = 0; i < na; ++i) rows[i] = c->rows[work->WS[i]];
   rti_dots(rows, na, added, l);
   for (i = 0, disp = 0; i < na; ++i, ++disp) { /* l <- L \ l (L's unit diagonal skipped) */
     for (j = 0, sum = l[i]; j < i; ++j) sum -= work->L[disp++] * l[j];
@@ -447,12 +514,8 @@ RTI_KERNEL static int rti_add_infeasible(rti_context *c) {
   DAQPWorkspace *work = &c->work;
   const double ep = -work->settings->primal_tol;
   double min_val = ep, mu[NC], *swap;
-  const rti_v4 *rows[NC];
-  rti_v4 u[NB];
   int j, add_ind = EMPTY_IND, is_upper = 0;
-  for (j = 0; j < 4 * NB; ++j) ((double *)u)[j] = j < NW ? work->u[j] : 0;
-  for (j = 0; j < NC; ++j) rows[j] = rti_row(c, j);
-  rti_dots(rows, NC, u, mu);
+  rti_dots(c->rows, NC, c->u, mu); /* u as rti_compute_primal_and_fval left it */
   for (j = 0; j < NC; ++j) {
     double candidate;
     if (work->sense[j] & (ACTIVE + IMMUTABLE)) continue; /* never re-add or add immutable rows */
@@ -490,7 +553,7 @@ static void rti_daqp_solve(rti_context *c) {
     if (work->sing_ind == EMPTY_IND) {
       compute_CSP(work);
       if (!remove_blocking(work)) { /* dual feasible */
-        compute_primal_and_fval(work);
+        rti_compute_primal_and_fval(c);
         if (work->fval > work->settings->fval_bound) {
           exitflag = EXIT_INFEASIBLE;
           break;
@@ -526,7 +589,7 @@ static void rti_daqp_solve(rti_context *c) {
   }
   work->iterations = iter;
   c->result.exitflag = exitflag;
-  if (exitflag > 0) ldp2qp_solution(work);
+  if (exitflag > 0) rti_ldp2qp_solution(c);
   daqp_extract_result(&c->result, work);
   c->result.solve_time = 0;
 }
@@ -540,17 +603,13 @@ static int rti_guess_is_poor(rti_context *c) {
   DAQPWorkspace *work = &c->work;
   const double ep = -work->settings->primal_tol;
   double mu[NC];
-  const rti_v4 *rows[NC];
-  rti_v4 u[NB];
   int i, guessed = 0, violated = 0;
   if (work->sing_ind != EMPTY_IND) return 0;
   for (i = 0; i < work->n_active; ++i) guessed += !(work->sense[work->WS[i]] & IMMUTABLE);
   if (guessed < 2) return 0;
   compute_CSP(work);
-  compute_primal_and_fval(work);
-  for (i = 0; i < 4 * NB; ++i) ((double *)u)[i] = i < NW ? work->u[i] : 0;
-  for (i = 0; i < NC; ++i) rows[i] = rti_row(c, i);
-  rti_dots(rows, NC, u, mu);
+  rti_compute_primal_and_fval(c);
+  rti_dots(c->rows, NC, c->u, mu);
   for (i = 0; i < NC; ++i) {
     const double limit = ep * work->scaling[i];
     if (work->sense[i] & (ACTIVE + IMMUTABLE)) continue;
@@ -581,7 +640,7 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
   if (c->work.Rinv) {
     flag = rti_form_ldp(c);
     if (flag < 0) return flag;
-    flag = update_ldp(UPDATE_v | UPDATE_d | UPDATE_sense, &c->work);
+    flag = rti_update_v_d(c);
     if (flag < 0) return flag;
   }
   /* Whether or not this DAQP version copies qp.sense on update, the states are the ones set here. */
