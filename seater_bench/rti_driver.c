@@ -271,13 +271,14 @@ static void rti_unblock_hessian(rti_context *c) {
 }
 
 /* DAQP's LDP of the QP, as its update_ldp(UPDATE_Rinv | UPDATE_M, ...) forms it (DAQP 0.5, the
- * version CasADi ships: R'R = H + eps_prox I, Rinv = R^-1 packed by rows, M = A Rinv, each row of
- * Rinv and of M normalised to unit length with the factor kept in scaling, a zero row of M made
- * immutable). Here each entry is a sum in a register over four columns at once (rti_v4), where
- * DAQP's loops run along rows of varying length; 4-5x faster at N 20. Returns < 0 if H is not
+ * version CasADi ships: R'R = H + eps_prox I, Rinv = R^-1, M = A Rinv, each row of Rinv and of M
+ * normalised to unit length with the factor kept in scaling, a zero row of M made immutable),
+ * kept here as blocked rows (c->R, c->M; DAQP's own packed copies are not written: nothing of
+ * DAQP that reads them runs on this path). Each entry is a sum in a register over four columns
+ * at once (rti_v4), where DAQP's loops run along rows of varying length. Returns < 0 if H is not
  * positive definite (DAQP's EXIT_NONCONVEX). */
 RTI_KERNEL static int rti_form_ldp(rti_context *c) {
-  int i, j, k, b, disp;
+  int i, j, k, b;
   const double eps = c->work.settings->eps_prox, zero_tol = c->work.settings->zero_tol;
   rti_v4 *R = c->R, *X = c->R; /* R, then its inverse X in its place */
   for (i = 0; i < NW; ++i) { /* row i of R, R'R = H + eps I: each block summed over the rows above */
@@ -339,32 +340,31 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
         const rti_v4 y = X[i * NB + second];
         for (q = 0; q < 4; ++q) sum[q][1] += a[q][i] * y;
       }
-      for (q = 0; q < rows; ++q)
-        for (j = 4 * b; j < 4 * b + 8 && j < NW; ++j)
-          c->work.M[(k + q) * NW + j] = sum[q][(j - 4 * b) / 4][(j - 4 * b) % 4];
+      for (q = 0; q < rows; ++q) {
+        c->M[(k + q) * NB + b] = sum[q][0];
+        if (second != b) c->M[(k + q) * NB + second] = sum[q][1];
+      }
     }
     for (q = 0; q < rows; ++q) {
-      double *m = c->work.M + (k + q) * NW, norm = 0;
-      for (j = 0; j < NW; ++j) norm += m[j] * m[j];
+      rti_v4 *m = c->M + (k + q) * NB;
+      double norm = 0;
+      for (j = 0; j < NW; ++j) norm += ((const double *)m)[j] * ((const double *)m)[j];
       if (norm < zero_tol) {
         c->sense[NW + k + q] = IMMUTABLE;
         continue;
       }
       norm = 1.0 / sqrt(norm);
       c->work.scaling[NW + k + q] = norm;
-      for (j = 0; j < NW; ++j) m[j] *= norm;
-    }
-    for (q = 0; q < rows; ++q) { /* the blocked copy (zero past NW) */
-      double *blocked = (double *)(c->M + (k + q) * NB);
-      for (j = 0; j < 4 * NB; ++j) blocked[j] = j < NW ? c->work.M[(k + q) * NW + j] : 0;
+      for (b = 0; b < NB; ++b) m[b] *= norm;
     }
   }
-  for (i = 0, disp = 0; i < NW; ++i) { /* the simple bounds: rows of X, normalised and packed */
-    double *xi = (double *)(X + i * NB), norm = 0;
-    for (j = i; j < NW; ++j) norm += xi[j] * xi[j];
+  for (i = 0; i < NW; ++i) { /* the simple bounds: rows of X, normalised */
+    rti_v4 *xi = X + i * NB;
+    double norm = 0;
+    for (j = i; j < NW; ++j) norm += ((const double *)xi)[j] * ((const double *)xi)[j];
     norm = 1.0 / sqrt(norm);
     c->work.scaling[i] = norm;
-    for (j = i; j < NW; ++j) c->work.Rinv[disp++] = xi[j] *= norm;
+    for (b = i / 4; b < NB; ++b) xi[b] *= norm;
   }
   return 0;
 }
@@ -481,6 +481,8 @@ static void rti_update_LDL_add(rti_context *c, int add_ind) {
   }
 }
 
+static void rti_pivot_last(rti_context *c);
+
 /* DAQP's add_constraint (non-soft) with rti_update_LDL_add. */
 static void rti_add_constraint(rti_context *c, int add_ind, double lam) {
   DAQPWorkspace *work = &c->work;
@@ -489,7 +491,75 @@ static void rti_add_constraint(rti_context *c, int add_ind, double lam) {
   work->WS[work->n_active] = add_ind;
   work->lam[work->n_active] = lam;
   work->n_active++;
-  pivot_last(work);
+  rti_pivot_last(c);
+}
+
+/* DAQP's remove_constraint: out of the working set (DAQP's LDL downdate), singular if the last
+ * pivot vanished, else pivoted. */
+static void rti_remove_constraint(rti_context *c, int rm_ind) {
+  DAQPWorkspace *work = &c->work;
+  int i;
+  work->sense[work->WS[rm_ind]] &= ~ACTIVE;
+  update_LDL_remove(work, rm_ind);
+  work->n_active--;
+  for (i = rm_ind; i < work->n_active; ++i) {
+    work->WS[i] = work->WS[i + 1];
+    work->lam[i] = work->lam[i + 1];
+  }
+  if (rm_ind < work->reuse_ind) work->reuse_ind = rm_ind;
+  if (work->n_active > 0 && work->D[work->n_active - 1] < work->settings->zero_tol) {
+    work->sing_ind = work->n_active - 1;
+    work->D[work->n_active - 1] = 0;
+  } else {
+    rti_pivot_last(c);
+  }
+}
+
+/* DAQP's pivot_last (without branch and bound): a small second-to-last pivot swaps places with
+ * the last constraint, for the factorisation's numerics. */
+static void rti_pivot_last(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  const int rm_ind = work->n_active - 2;
+  if (work->n_active > 1 && work->D[rm_ind] < work->settings->pivot_tol &&
+      work->D[rm_ind] < work->D[work->n_active - 1]) {
+    const int ind_old = work->WS[rm_ind];
+    const double lam_old = work->lam[rm_ind];
+    rti_remove_constraint(c, rm_ind);
+    if (work->sing_ind != EMPTY_IND) return;
+    rti_add_constraint(c, ind_old, lam_old);
+  }
+}
+
+/* DAQP's remove_blocking (non-soft): step lambda towards lambda* until the first multiplier
+ * reaches zero, and drop that constraint; 0 if lambda* is dual feasible. */
+static int rti_remove_blocking(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  const double dual_tol = work->settings->dual_tol;
+  double alpha = DAQP_INF;
+  int i, rm_ind = EMPTY_IND;
+  for (i = 0; i < work->n_active; ++i) {
+    double candidate;
+    const int row = work->WS[i];
+    if (work->sense[row] & IMMUTABLE) continue;
+    if (work->sense[row] & LOWER) {
+      if (work->lam_star[i] < dual_tol) continue; /* lambda <= 0 at a lower bound: feasible */
+    } else if (work->lam_star[i] > -dual_tol) {
+      continue;
+    }
+    candidate = work->sing_ind == EMPTY_IND ? -work->lam[i] / (work->lam_star[i] - work->lam[i])
+                                            : -work->lam[i] / work->lam_star[i];
+    if (candidate < alpha) {
+      alpha = candidate;
+      rm_ind = i;
+    }
+  }
+  if (rm_ind == EMPTY_IND) return 0;
+  for (i = 0; i < work->n_active; ++i)
+    work->lam[i] += work->sing_ind == EMPTY_IND ? alpha * (work->lam_star[i] - work->lam[i])
+                                                : alpha * work->lam_star[i];
+  work->sing_ind = EMPTY_IND;
+  rti_remove_constraint(c, rm_ind);
+  return 1;
 }
 
 /* DAQP's activate_constraints (non-soft): the rows marked active join the working set in order. */
@@ -544,7 +614,8 @@ RTI_KERNEL static int rti_add_infeasible(rti_context *c) {
 }
 
 /* DAQP's daqp_ldp and daqp_solve (DAQP 0.5, the version CasADi ships, without branch and bound
- * or proximal iterations), line for line, with rti_add_infeasible in place of DAQP's. */
+ * or proximal iterations), line for line, on this file's LDP: DAQP's own functions only for what
+ * needs no row of it (the working set's LDL' solves and downdate). */
 static void rti_daqp_solve(rti_context *c) {
   DAQPWorkspace *work = &c->work;
   int exitflag = EXIT_ITERLIMIT, iter, tried_repair = 0, cycle_counter = 0;
@@ -552,7 +623,7 @@ static void rti_daqp_solve(rti_context *c) {
   for (iter = 1; iter < work->settings->iter_limit; ++iter) {
     if (work->sing_ind == EMPTY_IND) {
       compute_CSP(work);
-      if (!remove_blocking(work)) { /* dual feasible */
+      if (!rti_remove_blocking(c)) { /* dual feasible */
         rti_compute_primal_and_fval(c);
         if (work->fval > work->settings->fval_bound) {
           exitflag = EXIT_INFEASIBLE;
@@ -581,7 +652,7 @@ static void rti_daqp_solve(rti_context *c) {
       }
     } else {
       compute_singular_direction(work);
-      if (!remove_blocking(work)) {
+      if (!rti_remove_blocking(c)) {
         exitflag = EXIT_INFEASIBLE;
         break;
       }
