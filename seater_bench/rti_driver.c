@@ -1,17 +1,19 @@
 /* The Gauss-Newton SQP / real-time iteration of seater_bench.rti in one C call.
  *
- * Appended (by rti.py) to the CasADi-generated function rti_data(w, p) -> (J_r, r, g, J_g): the
- * least-squares residual, the constraints and their (sparse) Jacobians at w. From them this file
- * forms the Gauss-Newton QP in the step dw (H = 2 J_r' J_r + regularisation, q = 2 J_r' r,
- * f = ||r||^2, A = J_g),
+ * Appended (by rti.py) to two small CasADi-generated functions of one stage of single shooting's
+ * rollout: rti_stage(x, u, p) -> (x_next, A, B, r, R_x, R_u, g, G_x) (the Euler step x_next and
+ * its Jacobians A, B; the stage's least-squares residual r and its Jacobians; the keep-outs g at
+ * x_next and their Jacobian) and rti_terminal(x, p) -> (r_N, R_N) (with a terminal weight). From
+ * them this file condenses (rti_linearise: the states' sensitivities to the controls, stage by
+ * stage) and forms the Gauss-Newton QP in the step dw of the controls w (H = 2 J_r' J_r +
+ * regularisation, q = 2 J_r' r, f = ||r||^2, A = J_g),
  *     min 0.5 dw' H dw + q' dw  s.t.  lbw - w <= dw <= ubw - w,  lbg - g <= A dw <= ubg - g,
  * and solves it with DAQP (the library CasADi ships) through its C API: the workspace is allocated
  * once per context and only updated afterwards, and the working set starts from the constraints
  * the given multipliers mark as active (the caller passes the previous solution's, shifted one
  * stage). Nothing else carries over between calls: the same inputs give the same outputs.
- * Defined in front of this file: NW, NG, NP, NR (sizes of w, g, p, r), RTI_REGULARISATION and,
- * per Jacobian (J: J_r, A: J_g), N?NZ nonzeros at RTI_?_POS of its dense row-major copy and each
- * row's nonzero columns in [RTI_?_BEGIN, RTI_?_END).
+ * Defined in front of this file: NW, NG, NP (sizes of w, g, p), NSTAGE (the horizon), NOBS,
+ * HAS_TERMINAL and RTI_REGULARISATION.
  */
 #include <daqp/api.h>
 #include <daqp/auxiliary.h>
@@ -26,6 +28,11 @@
 #define RTI_INF 1e30
 #define RTI_AT_LEAST_1(n) ((n) > 0 ? (n) : 1)
 #define NB ((NW + 3) / 4) /* blocks of four columns in a row of NW */
+#define NX 3                /* state and control sizes, and residual rows per stage */
+#define NU 2
+#define NRS (NX + NU)
+/* The keep-outs of stage k (at x_{k+1}) depend on u_0 .. u_k only: a row's nonzero columns. */
+#define RTI_KEEP_OUT_END(row) (NU * ((row) / NOBS) + NU)
 
 /* Four doubles, operated on at once (GCC/Clang vector extension: one AVX register where the CPU
  * has them, two SSE2 ones otherwise); loaded unaligned, so no allocation needs aligning. */
@@ -49,11 +56,12 @@ typedef struct {
   DAQPResult result;
   int ready;
   double H[NW * NW], q[NW], A[RTI_AT_LEAST_1(NG * NW)], g[RTI_AT_LEAST_1(NG)], f;
-  double r[NR], J_nz[RTI_AT_LEAST_1(NJNZ)], A_nz[RTI_AT_LEAST_1(NANZ)];
-  rti_v4 J[NR * NB], Hb[NW * NB]; /* J_r and H as rows of NB blocks (H above: DAQP's setup's copy) */
+  rti_v4 Hb[NW * NB]; /* H as rows of NB blocks (H above: DAQP's copy, for its setup) */
   /* H's Cholesky factor R, then its normalised inverse (the simple bounds' rows of DAQP's LDP),
    * and the normalised rows of M: as rows of NB blocks, for the vectorised kernels below */
-  rti_v4 R[NW * NB], Rinv[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
+  rti_v4 R[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
+  rti_v4 u[NB]; /* DAQP's u (blocked, zero past NW) */
+  const rti_v4 *rows[NC]; /* row i of the LDP's constraints: R's (normalised inverse) or M's */
   double blower[NC], bupper[NC], lam[NC], dw[NW], lbg[RTI_AT_LEAST_1(NG)], ubg[RTI_AT_LEAST_1(NG)];
   int sense[NC];
   const casadi_real **arg;
@@ -76,7 +84,17 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   rti_context *c = (rti_context *)calloc(1, sizeof(rti_context));
   if (!c) return 0;
-  rti_data_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  rti_stage_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+#if HAS_TERMINAL
+  { /* one working memory for both functions */
+    casadi_int a, r, i, w;
+    rti_terminal_work(&a, &r, &i, &w);
+    if (a > sz_arg) sz_arg = a;
+    if (r > sz_res) sz_res = r;
+    if (i > sz_iw) sz_iw = i;
+    if (w > sz_w) sz_w = w;
+  }
+#endif
   c->arg = (const casadi_real **)calloc(sz_arg > 0 ? sz_arg : 1, sizeof(casadi_real *));
   c->res = (casadi_real **)calloc(sz_res > 0 ? sz_res : 1, sizeof(casadi_real *));
   c->iw = (casadi_int *)calloc(sz_iw > 0 ? sz_iw : 1, sizeof(casadi_int));
@@ -96,6 +114,22 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
   c->qp.sense = c->sense;
   c->result.x = c->dw;
   c->result.lam = c->lam;
+  {
+    int i;
+    for (i = 0; i < NC; ++i) c->rows[i] = i < NW ? c->R + i * NB : c->M + (i - NW) * NB;
+  }
+  { /* DAQP's workspace now rather than in the first solve, on a stand-in QP that every solve
+     * overwrites (H = I + 0.1 ones, not diagonal, so that DAQP keeps a full Rinv). */
+    int i, j;
+    for (i = 0; i < NW; ++i)
+      for (j = 0; j < NW; ++j) c->H[i * NW + j] = i == j ? 1.1 : 0.1;
+    for (i = 0; i < NC; ++i) {
+      c->blower[i] = -1;
+      c->bupper[i] = 1;
+    }
+    c->work.settings = 0;
+    c->ready = setup_daqp(&c->qp, &c->work, &c->result.setup_time) >= 0;
+  }
   return c;
 }
 
@@ -126,35 +160,108 @@ static void rti_sense(rti_context *c, const double *lam_w, const double *lam_g) 
   }
 }
 
-/* The QP data from rti_data's outputs: the Jacobians' nonzeros scattered into their dense copies
- * (whose structural zeros stay zero from rti_new), then H (blocked), q and f, each residual row
- * adding to the blocks it has nonzeros in. */
-RTI_KERNEL static void rti_form_qp(rti_context *c) {
-  int i, j, k, b;
-  double *J = (double *)c->J;
-  for (k = 0; k < NJNZ; ++k) J[RTI_J_POS[k]] = c->J_nz[k];
-  for (k = 0; k < NANZ; ++k) c->A[RTI_A_POS[k]] = c->A_nz[k];
-  memset(c->Hb, 0, sizeof(c->Hb));
-  memset(c->q, 0, sizeof(c->q));
-  c->f = 0;
-  for (k = 0; k < NR; ++k) {
-    const rti_v4 *row = c->J + k * NB;
-    const int last_block = (RTI_J_END[k] - 1) / 4;
-    c->f += c->r[k] * c->r[k];
-    for (i = RTI_J_BEGIN[k]; i < RTI_J_END[k]; ++i) {
-      const double a = 2.0 * J[k * 4 * NB + i];
-      if (a == 0) continue;
-      c->q[i] += a * c->r[k];
-      /* H[i, j] for j from i's block on: each such entry gets all of its terms (rows without a
-       * nonzero in column j add zero), the rest is mirrored below */
-      for (b = i / 4; b <= last_block; ++b) c->Hb[i * NB + b] += a * row[b];
-    }
+/* One row of the residual's Jacobian (nonzero in its first `end` columns) and its residual into
+ * the Gauss-Newton QP data: f += r^2, q += 2 r row', H += 2 row' row (H blocked; for each column
+ * i only the blocks from i's on, the rest is mirrored by rti_finish_hessian). */
+static inline void rti_add_residual_row(rti_context *c, const rti_v4 *row, int end, double r) {
+  const int last_block = (end - 1) / 4;
+  int i, b;
+  c->f += r * r;
+  for (i = 0; i < end; ++i) {
+    const double a = 2.0 * ((const double *)row)[i];
+    if (a == 0) continue;
+    c->q[i] += a * r;
+    for (b = i / 4; b <= last_block; ++b) c->Hb[i * NB + b] += a * row[b];
   }
+}
+
+/* H's lower triangle left of each diagonal block from the upper one, and the regularisation. */
+static void rti_finish_hessian(rti_context *c) {
+  int i, j;
   for (i = 0; i < NW; ++i) {
     double *h = (double *)(c->Hb + i * NB);
     h[i] += RTI_REGULARISATION;
     for (j = 0; j < 4 * (i / 4); ++j) h[j] = ((const double *)(c->Hb + j * NB))[i];
   }
+}
+
+/* Single shooting's rollout from x_0 = p[0:3] at the controls w, condensed into the QP data:
+ * x_{k+1} = F(x_k, u_k) with the sensitivities S_k = dx_k/dw (S_{k+1} = A_k S_k + B_k E_k, E_k
+ * picking u_k); the residual's Jacobian rows R_x S_k + R_u E_k go straight into H, q and f, the
+ * keep-outs' rows G_x S_{k+1} into A. S_k is nonzero in the columns of u_0 .. u_{k-1} only, so
+ * stage k touches the first NU (k + 1) columns: O(N^2) work, and generated code of one stage
+ * whatever N. Returns nonzero if a generated function failed. CasADi's dense outputs are
+ * column-major. */
+RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const double *p) {
+  double x[NX], x_next[NX], a[NX * NX], b[NX * NU], r[NRS], rx[NRS * NX], ru[NRS * NU];
+  double gx[RTI_AT_LEAST_1(NOBS * NX)];
+  rti_v4 sens[NX * NB], next[NX * NB], row[NB];
+  int k, i, j, l, block;
+  memcpy(x, p, sizeof(x));
+  memset(sens, 0, sizeof(sens));
+  memset(next, 0, sizeof(next));
+  memset(c->Hb, 0, sizeof(c->Hb));
+  memset(c->q, 0, sizeof(c->q));
+  c->f = 0;
+  for (k = 0; k < NSTAGE; ++k) {
+    const int columns = NU * k + NU, blocks = (columns + 3) / 4;
+    c->arg[0] = x;
+    c->arg[1] = w + NU * k;
+    c->arg[2] = p;
+    c->res[0] = x_next;
+    c->res[1] = a;
+    c->res[2] = b;
+    c->res[3] = r;
+    c->res[4] = rx;
+    c->res[5] = ru;
+    c->res[6] = c->g + NOBS * k;
+    c->res[7] = gx;
+    if (rti_stage(c->arg, c->res, c->iw, c->w, 0)) return 1;
+    for (i = 0; i < NRS; ++i) { /* the residual rows: R_x S_k + R_u E_k */
+      for (block = 0; block < blocks; ++block) {
+        rti_v4 sum = {0, 0, 0, 0};
+        for (l = 0; l < NX; ++l) sum += rx[i + NRS * l] * sens[l * NB + block];
+        row[block] = sum;
+      }
+      for (j = 0; j < NU; ++j) ((double *)row)[NU * k + j] += ru[i + NRS * j];
+      rti_add_residual_row(c, row, columns, r[i]);
+    }
+    for (i = 0; i < NX; ++i) { /* S_{k+1} = A_k S_k + B_k E_k */
+      for (block = 0; block < blocks; ++block) {
+        rti_v4 sum = {0, 0, 0, 0};
+        for (l = 0; l < NX; ++l) sum += a[i + NX * l] * sens[l * NB + block];
+        next[i * NB + block] = sum;
+      }
+      for (j = 0; j < NU; ++j) ((double *)(next + i * NB))[NU * k + j] += b[i + NX * j];
+    }
+    memcpy(sens, next, sizeof(sens));
+    for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1} */
+      double *keep_out = c->A + (NOBS * k + i) * NW;
+      for (j = 0; j < columns; ++j) {
+        double sum = 0;
+        for (l = 0; l < NX; ++l) sum += gx[i + NOBS * l] * ((const double *)(sens + l * NB))[j];
+        keep_out[j] = sum;
+      }
+    }
+    memcpy(x, x_next, sizeof(x));
+  }
+#if HAS_TERMINAL
+  c->arg[0] = x;
+  c->arg[1] = p;
+  c->res[0] = r;
+  c->res[1] = rx;
+  if (rti_terminal(c->arg, c->res, c->iw, c->w, 0)) return 1;
+  for (i = 0; i < NX; ++i) {
+    for (block = 0; block < NB; ++block) {
+      rti_v4 sum = {0, 0, 0, 0};
+      for (l = 0; l < NX; ++l) sum += rx[i + NX * l] * sens[l * NB + block];
+      row[block] = sum;
+    }
+    rti_add_residual_row(c, row, NW, r[i]);
+  }
+#endif
+  rti_finish_hessian(c);
+  return 0;
 }
 
 /* H as DAQP reads it (dense NW x NW), for its setup and its own LDP of a diagonal H. */
@@ -164,21 +271,26 @@ static void rti_unblock_hessian(rti_context *c) {
 }
 
 /* DAQP's LDP of the QP, as its update_ldp(UPDATE_Rinv | UPDATE_M, ...) forms it (DAQP 0.5, the
- * version CasADi ships: R'R = H + eps_prox I, Rinv = R^-1 packed by rows, M = A Rinv, each row of
- * Rinv and of M normalised to unit length with the factor kept in scaling, a zero row of M made
- * immutable). Here each entry is a sum in a register over four columns at once (rti_v4), where
- * DAQP's loops run along rows of varying length; 4-5x faster at N 20. Returns < 0 if H is not
+ * version CasADi ships: R'R = H + eps_prox I, Rinv = R^-1, M = A Rinv, each row of Rinv and of M
+ * normalised to unit length with the factor kept in scaling, a zero row of M made immutable),
+ * kept here as blocked rows (c->R, c->M; DAQP's own packed copies are not written: nothing of
+ * DAQP that reads them runs on this path). Each entry is a sum in a register over four columns
+ * at once (rti_v4), where DAQP's loops run along rows of varying length. Returns < 0 if H is not
  * positive definite (DAQP's EXIT_NONCONVEX). */
 RTI_KERNEL static int rti_form_ldp(rti_context *c) {
-  int i, j, k, b, disp;
+  int i, j, k, b;
   const double eps = c->work.settings->eps_prox, zero_tol = c->work.settings->zero_tol;
-  rti_v4 *R = c->R, *X = c->Rinv;
+  rti_v4 *R = c->R, *X = c->R; /* R, then its inverse X in its place */
   for (i = 0; i < NW; ++i) { /* row i of R, R'R = H + eps I: each block summed over the rows above */
     double *ri = (double *)(R + i * NB), inverse;
     for (b = i / 4; b < NB; ++b) {
-      rti_v4 sum = c->Hb[i * NB + b];
-      for (k = 0; k < i; ++k) sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
-      R[i * NB + b] = sum;
+      rti_v4 sum = c->Hb[i * NB + b], other = {0, 0, 0, 0}; /* two sums: half the latency */
+      for (k = 0; k + 1 < i; k += 2) {
+        sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
+        other -= ((const double *)(R + (k + 1) * NB))[i] * R[(k + 1) * NB + b];
+      }
+      if (k < i) sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
+      R[i * NB + b] = sum + other;
     }
     for (j = 0; j < i; ++j) ri[j] = 0; /* the lower triangle stays zero: later rows sum over it */
     ri[i] += eps;
@@ -187,68 +299,74 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
     inverse = 1.0 / ri[i];
     for (j = i + 1; j < NW; ++j) ri[j] *= inverse;
   }
-  for (i = NW - 1; i >= 0; --i) { /* row i of X = R^-1 (R X = I) from the rows below it */
+  for (i = NW - 1; i >= 0; --i) { /* row i of X = R^-1 (R X = I) from the rows below it, */
     const double *ri = (const double *)(R + i * NB), inverse = 1.0 / ri[i];
+    rti_v4 xi[NB]; /* in place of R's row i once done (the rows above still need R's) */
     for (b = 0; b < NB; ++b) {
-      rti_v4 sum = {0, 0, 0, 0};
+      rti_v4 sum = {0, 0, 0, 0}, other = {0, 0, 0, 0};
       const int end = 4 * b + 4 < NW ? 4 * b + 4 : NW; /* X[k, block b] = 0 for k >= end */
       if (i >= 4 * b && i < 4 * b + 4) sum[i - 4 * b] = 1;
-      for (k = i + 1; k < end; ++k) sum -= ri[k] * X[k * NB + b];
-      X[i * NB + b] = sum * inverse;
+      for (k = i + 1; k + 1 < end; k += 2) {
+        sum -= ri[k] * X[k * NB + b];
+        other -= ri[k + 1] * X[(k + 1) * NB + b];
+      }
+      if (k < end) sum -= ri[k] * X[k * NB + b];
+      xi[b] = (sum + other) * inverse;
     }
+    memcpy(X + i * NB, xi, sizeof(xi));
   }
   for (k = 0; k < NG; k += 4) { /* M = A X, four rows at a time, then each row normalised */
     const int rows = NG - k < 4 ? NG - k : 4;
-    int q, first = NW, end = 0;
+    int q, end = 0;
     const double *a[4];
     for (q = 0; q < 4; ++q) { /* past the last row: repeat it (computed, not stored) */
       const int row = k + (q < rows ? q : 0);
       a[q] = c->A + row * NW;
-      if (RTI_A_BEGIN[row] < first) first = RTI_A_BEGIN[row];
-      if (RTI_A_END[row] > end) end = RTI_A_END[row];
+      if (RTI_KEEP_OUT_END(row) > end) end = RTI_KEEP_OUT_END(row);
     }
-    for (b = 0; b < NB; ++b) {
-      rti_v4 sum[4] = {{0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}};
+    for (b = 0; b < NB; b += 2) { /* two blocks at a time: eight sums in registers */
+      rti_v4 sum[4][2] = {{{0}}};
+      const int second = b + 1 < NB ? b + 1 : b; /* past NB: block b again, not stored */
       const int last = end < 4 * b + 4 ? end : 4 * b + 4; /* X[i, block b] = 0 for i >= 4b + 4 */
-      for (i = first; i < last; ++i) {
-        const rti_v4 x = X[i * NB + b];
-        sum[0] += a[0][i] * x;
-        sum[1] += a[1][i] * x;
-        sum[2] += a[2][i] * x;
-        sum[3] += a[3][i] * x;
+      const int last2 = end < 4 * second + 4 ? end : 4 * second + 4;
+      for (i = 0; i < last; ++i) {
+        const rti_v4 x = X[i * NB + b], y = X[i * NB + second];
+        for (q = 0; q < 4; ++q) {
+          sum[q][0] += a[q][i] * x;
+          sum[q][1] += a[q][i] * y;
+        }
       }
-      for (q = 0; q < rows; ++q)
-        for (j = 4 * b; j < 4 * b + 4 && j < NW; ++j) c->work.M[(k + q) * NW + j] = sum[q][j - 4 * b];
+      for (; i < last2; ++i) {
+        const rti_v4 y = X[i * NB + second];
+        for (q = 0; q < 4; ++q) sum[q][1] += a[q][i] * y;
+      }
+      for (q = 0; q < rows; ++q) {
+        c->M[(k + q) * NB + b] = sum[q][0];
+        if (second != b) c->M[(k + q) * NB + second] = sum[q][1];
+      }
     }
     for (q = 0; q < rows; ++q) {
-      double *m = c->work.M + (k + q) * NW, norm = 0;
-      for (j = 0; j < NW; ++j) norm += m[j] * m[j];
+      rti_v4 *m = c->M + (k + q) * NB;
+      double norm = 0;
+      for (j = 0; j < NW; ++j) norm += ((const double *)m)[j] * ((const double *)m)[j];
       if (norm < zero_tol) {
         c->sense[NW + k + q] = IMMUTABLE;
         continue;
       }
       norm = 1.0 / sqrt(norm);
       c->work.scaling[NW + k + q] = norm;
-      for (j = 0; j < NW; ++j) m[j] *= norm;
-    }
-    for (q = 0; q < rows; ++q) { /* the blocked copy (zero past NW) */
-      double *blocked = (double *)(c->M + (k + q) * NB);
-      for (j = 0; j < 4 * NB; ++j) blocked[j] = j < NW ? c->work.M[(k + q) * NW + j] : 0;
+      for (b = 0; b < NB; ++b) m[b] *= norm;
     }
   }
-  for (i = 0, disp = 0; i < NW; ++i) { /* the simple bounds: rows of X, normalised and packed */
-    double *xi = (double *)(X + i * NB), norm = 0;
-    for (j = i; j < NW; ++j) norm += xi[j] * xi[j];
+  for (i = 0; i < NW; ++i) { /* the simple bounds: rows of X, normalised */
+    rti_v4 *xi = X + i * NB;
+    double norm = 0;
+    for (j = i; j < NW; ++j) norm += ((const double *)xi)[j] * ((const double *)xi)[j];
     norm = 1.0 / sqrt(norm);
     c->work.scaling[i] = norm;
-    for (j = i; j < NW; ++j) c->work.Rinv[disp++] = xi[j] *= norm;
+    for (b = i / 4; b < NB; ++b) xi[b] *= norm;
   }
   return 0;
-}
-
-/* Row `index` of the LDP's constraint matrix (simple bounds, then M), blocked and normalised. */
-static const rti_v4 *rti_row(const rti_context *c, int index) {
-  return index < NW ? c->Rinv + index * NB : c->M + (index - NW) * NB;
 }
 
 /* out[i] = rows[i] . x for n rows, four at a time (four independent sums in registers; eight
@@ -269,19 +387,83 @@ RTI_KERNEL static void rti_dots(const rti_v4 *const *rows, int n, const rti_v4 *
   }
 }
 
+/* DAQP's update_ldp(UPDATE_v | UPDATE_d | UPDATE_sense) on this file's LDP: the constraint
+ * states from c->sense (unmarked equalities marked, EXIT_INFEASIBLE for crossed bounds),
+ * v = R^-T q (R^-T from the normalised rows: Rinv' = sum over rows j of row_j / scaling_j), and
+ * d = b scaled + rows . v. */
+RTI_KERNEL static int rti_update_v_d(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  double mu[NC];
+  rti_v4 v[NB];
+  int i, b;
+  memcpy(work->sense, c->sense, NC * sizeof(int));
+  for (i = 0; i < NC; ++i) {
+    const double gap = c->bupper[i] - c->blower[i];
+    if (work->sense[i] & IMMUTABLE) continue;
+    if (gap < -work->settings->primal_tol) return EXIT_INFEASIBLE;
+    if (gap < work->settings->zero_tol) work->sense[i] |= ACTIVE + IMMUTABLE;
+  }
+  memset(v, 0, sizeof(v));
+  for (i = 0; i < NW; ++i) {
+    const double weight = c->q[i] / work->scaling[i];
+    const rti_v4 *row = c->R + i * NB;
+    for (b = i / 4; b < NB; ++b) v[b] += weight * row[b];
+  }
+  for (i = 0; i < NW; ++i) work->v[i] = ((const double *)v)[i];
+  rti_dots(c->rows, NC, v, mu);
+  for (i = 0; i < NC; ++i) {
+    work->dupper[i] = c->bupper[i] * work->scaling[i] + mu[i];
+    work->dlower[i] = c->blower[i] * work->scaling[i] + mu[i];
+  }
+  work->reuse_ind = 0;
+  return 0;
+}
+
+/* DAQP's compute_primal_and_fval (non-soft): u = -M_W' lambda*, fval = ||u||^2 (blocked u kept
+ * in c->u for the slacks). */
+RTI_KERNEL static void rti_compute_primal_and_fval(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  double fval = 0;
+  int i, b;
+  memset(c->u, 0, sizeof(c->u));
+  for (i = 0; i < work->n_active; ++i) {
+    const rti_v4 *row = c->rows[work->WS[i]];
+    const double lam = work->lam_star[i];
+    for (b = 0; b < NB; ++b) c->u[b] -= lam * row[b];
+  }
+  for (i = 0; i < NW; ++i) {
+    work->u[i] = ((const double *)c->u)[i];
+    fval += work->u[i] * work->u[i];
+  }
+  work->soft_slack = 0;
+  work->fval = fval;
+}
+
+/* DAQP's ldp2qp_solution: x = R^-1 (u - v), from the normalised rows (x_i = row_i . (u - v) /
+ * scaling_i), and the multipliers unscaled. */
+static void rti_ldp2qp_solution(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  rti_v4 difference[NB];
+  int i;
+  for (i = 0; i < 4 * NB; ++i) ((double *)difference)[i] = i < NW ? work->u[i] - work->v[i] : 0;
+  rti_dots(c->rows, NW, difference, work->x); /* the first NW rows: R's */
+  for (i = 0; i < NW; ++i) work->x[i] /= work->scaling[i];
+  for (i = 0; i < work->n_active; ++i) work->lam_star[i] *= work->scaling[work->WS[i]];
+}
+
 /* DAQP's update_LDL_add (non-soft): the new row's products with the working set's rows, then
  * L's new row by forward substitution and D's new entry; singular if D's entry vanishes or the
  * working set would exceed NW. */
 static void rti_update_LDL_add(rti_context *c, int add_ind) {
   DAQPWorkspace *work = &c->work;
   const int na = work->n_active, start = na * (na + 1) / 2;
-  const rti_v4 *rows[NC], *added = rti_row(c, add_ind);
+  const rti_v4 *rows[NC], *added = c->rows[add_ind];
   double *l = work->L + start, sum;
   int i, j, disp;
   work->sing_ind = EMPTY_IND;
   rti_dots(&added, 1, added, work->D + na);
   if (na == 0) return;
-  for (i = 0; i < na; ++i) rows[i] = rti_row(c, work->WS[i]);
+  for (i = 0; i < na; ++i) rows[i] = c->rows[work->WS[i]];
   rti_dots(rows, na, added, l);
   for (i = 0, disp = 0; i < na; ++i, ++disp) { /* l <- L \ l (L's unit diagonal skipped) */
     for (j = 0, sum = l[i]; j < i; ++j) sum -= work->L[disp++] * l[j];
@@ -299,6 +481,8 @@ static void rti_update_LDL_add(rti_context *c, int add_ind) {
   }
 }
 
+static void rti_pivot_last(rti_context *c);
+
 /* DAQP's add_constraint (non-soft) with rti_update_LDL_add. */
 static void rti_add_constraint(rti_context *c, int add_ind, double lam) {
   DAQPWorkspace *work = &c->work;
@@ -307,7 +491,75 @@ static void rti_add_constraint(rti_context *c, int add_ind, double lam) {
   work->WS[work->n_active] = add_ind;
   work->lam[work->n_active] = lam;
   work->n_active++;
-  pivot_last(work);
+  rti_pivot_last(c);
+}
+
+/* DAQP's remove_constraint: out of the working set (DAQP's LDL downdate), singular if the last
+ * pivot vanished, else pivoted. */
+static void rti_remove_constraint(rti_context *c, int rm_ind) {
+  DAQPWorkspace *work = &c->work;
+  int i;
+  work->sense[work->WS[rm_ind]] &= ~ACTIVE;
+  update_LDL_remove(work, rm_ind);
+  work->n_active--;
+  for (i = rm_ind; i < work->n_active; ++i) {
+    work->WS[i] = work->WS[i + 1];
+    work->lam[i] = work->lam[i + 1];
+  }
+  if (rm_ind < work->reuse_ind) work->reuse_ind = rm_ind;
+  if (work->n_active > 0 && work->D[work->n_active - 1] < work->settings->zero_tol) {
+    work->sing_ind = work->n_active - 1;
+    work->D[work->n_active - 1] = 0;
+  } else {
+    rti_pivot_last(c);
+  }
+}
+
+/* DAQP's pivot_last (without branch and bound): a small second-to-last pivot swaps places with
+ * the last constraint, for the factorisation's numerics. */
+static void rti_pivot_last(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  const int rm_ind = work->n_active - 2;
+  if (work->n_active > 1 && work->D[rm_ind] < work->settings->pivot_tol &&
+      work->D[rm_ind] < work->D[work->n_active - 1]) {
+    const int ind_old = work->WS[rm_ind];
+    const double lam_old = work->lam[rm_ind];
+    rti_remove_constraint(c, rm_ind);
+    if (work->sing_ind != EMPTY_IND) return;
+    rti_add_constraint(c, ind_old, lam_old);
+  }
+}
+
+/* DAQP's remove_blocking (non-soft): step lambda towards lambda* until the first multiplier
+ * reaches zero, and drop that constraint; 0 if lambda* is dual feasible. */
+static int rti_remove_blocking(rti_context *c) {
+  DAQPWorkspace *work = &c->work;
+  const double dual_tol = work->settings->dual_tol;
+  double alpha = DAQP_INF;
+  int i, rm_ind = EMPTY_IND;
+  for (i = 0; i < work->n_active; ++i) {
+    double candidate;
+    const int row = work->WS[i];
+    if (work->sense[row] & IMMUTABLE) continue;
+    if (work->sense[row] & LOWER) {
+      if (work->lam_star[i] < dual_tol) continue; /* lambda <= 0 at a lower bound: feasible */
+    } else if (work->lam_star[i] > -dual_tol) {
+      continue;
+    }
+    candidate = work->sing_ind == EMPTY_IND ? -work->lam[i] / (work->lam_star[i] - work->lam[i])
+                                            : -work->lam[i] / work->lam_star[i];
+    if (candidate < alpha) {
+      alpha = candidate;
+      rm_ind = i;
+    }
+  }
+  if (rm_ind == EMPTY_IND) return 0;
+  for (i = 0; i < work->n_active; ++i)
+    work->lam[i] += work->sing_ind == EMPTY_IND ? alpha * (work->lam_star[i] - work->lam[i])
+                                                : alpha * work->lam_star[i];
+  work->sing_ind = EMPTY_IND;
+  rti_remove_constraint(c, rm_ind);
+  return 1;
 }
 
 /* DAQP's activate_constraints (non-soft): the rows marked active join the working set in order. */
@@ -332,12 +584,8 @@ RTI_KERNEL static int rti_add_infeasible(rti_context *c) {
   DAQPWorkspace *work = &c->work;
   const double ep = -work->settings->primal_tol;
   double min_val = ep, mu[NC], *swap;
-  const rti_v4 *rows[NC];
-  rti_v4 u[NB];
   int j, add_ind = EMPTY_IND, is_upper = 0;
-  for (j = 0; j < 4 * NB; ++j) ((double *)u)[j] = j < NW ? work->u[j] : 0;
-  for (j = 0; j < NC; ++j) rows[j] = rti_row(c, j);
-  rti_dots(rows, NC, u, mu);
+  rti_dots(c->rows, NC, c->u, mu); /* u as rti_compute_primal_and_fval left it */
   for (j = 0; j < NC; ++j) {
     double candidate;
     if (work->sense[j] & (ACTIVE + IMMUTABLE)) continue; /* never re-add or add immutable rows */
@@ -366,7 +614,8 @@ RTI_KERNEL static int rti_add_infeasible(rti_context *c) {
 }
 
 /* DAQP's daqp_ldp and daqp_solve (DAQP 0.5, the version CasADi ships, without branch and bound
- * or proximal iterations), line for line, with rti_add_infeasible in place of DAQP's. */
+ * or proximal iterations), line for line, on this file's LDP: DAQP's own functions only for what
+ * needs no row of it (the working set's LDL' solves and downdate). */
 static void rti_daqp_solve(rti_context *c) {
   DAQPWorkspace *work = &c->work;
   int exitflag = EXIT_ITERLIMIT, iter, tried_repair = 0, cycle_counter = 0;
@@ -374,8 +623,8 @@ static void rti_daqp_solve(rti_context *c) {
   for (iter = 1; iter < work->settings->iter_limit; ++iter) {
     if (work->sing_ind == EMPTY_IND) {
       compute_CSP(work);
-      if (!remove_blocking(work)) { /* dual feasible */
-        compute_primal_and_fval(work);
+      if (!rti_remove_blocking(c)) { /* dual feasible */
+        rti_compute_primal_and_fval(c);
         if (work->fval > work->settings->fval_bound) {
           exitflag = EXIT_INFEASIBLE;
           break;
@@ -403,7 +652,7 @@ static void rti_daqp_solve(rti_context *c) {
       }
     } else {
       compute_singular_direction(work);
-      if (!remove_blocking(work)) {
+      if (!rti_remove_blocking(c)) {
         exitflag = EXIT_INFEASIBLE;
         break;
       }
@@ -411,7 +660,7 @@ static void rti_daqp_solve(rti_context *c) {
   }
   work->iterations = iter;
   c->result.exitflag = exitflag;
-  if (exitflag > 0) ldp2qp_solution(work);
+  if (exitflag > 0) rti_ldp2qp_solution(c);
   daqp_extract_result(&c->result, work);
   c->result.solve_time = 0;
 }
@@ -425,17 +674,13 @@ static int rti_guess_is_poor(rti_context *c) {
   DAQPWorkspace *work = &c->work;
   const double ep = -work->settings->primal_tol;
   double mu[NC];
-  const rti_v4 *rows[NC];
-  rti_v4 u[NB];
   int i, guessed = 0, violated = 0;
   if (work->sing_ind != EMPTY_IND) return 0;
   for (i = 0; i < work->n_active; ++i) guessed += !(work->sense[work->WS[i]] & IMMUTABLE);
   if (guessed < 2) return 0;
   compute_CSP(work);
-  compute_primal_and_fval(work);
-  for (i = 0; i < 4 * NB; ++i) ((double *)u)[i] = i < NW ? work->u[i] : 0;
-  for (i = 0; i < NC; ++i) rows[i] = rti_row(c, i);
-  rti_dots(rows, NC, u, mu);
+  rti_compute_primal_and_fval(c);
+  rti_dots(c->rows, NC, c->u, mu);
   for (i = 0; i < NC; ++i) {
     const double limit = ep * work->scaling[i];
     if (work->sense[i] & (ACTIVE + IMMUTABLE)) continue;
@@ -448,7 +693,7 @@ static int rti_guess_is_poor(rti_context *c) {
 static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
   int flag, own;
   rti_sense(c, lam_w, lam_g);
-  if (!c->ready) {
+  if (!c->ready) { /* its setup in rti_new failed: try again with this QP */
     rti_unblock_hessian(c);
     c->work.settings = 0;
     flag = setup_daqp(&c->qp, &c->work, &c->result.setup_time);
@@ -466,7 +711,7 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
   if (c->work.Rinv) {
     flag = rti_form_ldp(c);
     if (flag < 0) return flag;
-    flag = update_ldp(UPDATE_v | UPDATE_d | UPDATE_sense, &c->work);
+    flag = rti_update_v_d(c);
     if (flag < 0) return flag;
   }
   /* Whether or not this DAQP version copies qp.sense on update, the states are the ones set here. */
@@ -500,7 +745,7 @@ static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
  * nmpc.GaussNewtonSQP.solve does it.
  * info: [0] model cost f + QP cost, [1] |dw|_inf, [2] linearised constraint violation,
  *       [3] SQP iterations, [4] DAQP iterations (sum), [5] last DAQP exit flag,
- *       [6] seconds in rti_data, the QP data and bounds, [7] seconds in the QP (its LDP, warm
+ *       [6] seconds in rti_linearise, the QP data and bounds, [7] seconds in the QP (its LDP, warm
  *       start, DAQP). */
 CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double *p, const double *lbw,
                                    const double *ubw, const double *lam_w0, const double *lam_g0,
@@ -513,14 +758,7 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
   if (w_out != w0) memcpy(w_out, w0, NW * sizeof(double));
   for (it = 1; it <= max_iter; ++it) {
     double t0 = rti_now(), t1, t2;
-    c->arg[0] = w_out;
-    c->arg[1] = p;
-    c->res[0] = c->J_nz;
-    c->res[1] = c->r;
-    c->res[2] = c->g;
-    c->res[3] = c->A_nz;
-    if (rti_data(c->arg, c->res, c->iw, c->w, 0)) return -1;
-    rti_form_qp(c);
+    if (rti_linearise(c, w_out, p)) return -1;
     for (i = 0; i < NW; ++i) {
       c->blower[i] = rti_clamp(lbw[i] - w_out[i]);
       c->bupper[i] = rti_clamp(ubw[i] - w_out[i]);
@@ -646,7 +884,7 @@ static double rti_cpu_now(void) {
  *      success, wall time of the whole step (measure, solve, plant step, record), the previous
  *      plan K x NW and previous duals K x (NW + NG) each solve was warm-started from (flags: bit 0
  *      a previous plan, bit 1 previous duals; what a replay of the step needs); result:
- *      [steps K, reached, timed out]. Returns < 0 if rti_data failed. */
+ *      [steps K, reached, timed out]. Returns < 0 if a generated function failed. */
 CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, const double *target,
                                          const double *obstacles, const double *lbw, const double *ubw,
                                          const int *shift_w, const int *shift_g, const double *loc_noise,
