@@ -74,8 +74,8 @@ class ExecutorFactory:
 # forks any worker, so every worker (and every replacement of a broken pool) starts with the solver
 # stack loaded instead of importing it itself. "__main__" is the forkserver's default preload.
 WORKER_PRELOAD = ("__main__", "seater_bench.sweep", "seater_bench.closed_loop", "seater_bench.worker")
-# Runs kept submitted per worker: one running, one waiting, so a worker never idles while this
-# process saves the run it just returned.
+# Runs kept submitted per worker: one running, one waiting, so a worker that finishes a run
+# starts the next at once instead of waiting for this process to hand it one.
 RUNS_IN_FLIGHT_PER_WORKER = 2
 
 
