@@ -18,7 +18,7 @@
 #include <daqp/api.h>
 #include <daqp/auxiliary.h>
 #include <daqp/daqp.h>
-#include <daqp/utils.h>
+#include <daqp/factorization.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -28,11 +28,11 @@
 #define RTI_INF 1e30
 #define RTI_AT_LEAST_1(n) ((n) > 0 ? (n) : 1)
 #define NB ((NW + 3) / 4) /* blocks of four columns in a row of NW */
-#define NX 3                /* state and control sizes, and residual rows per stage */
-#define NU 2
-#define NRS (NX + NU)
+#define RTI_NX 3 /* state and control sizes, and residual rows per stage */
+#define RTI_NU 2
+#define RTI_NRS (RTI_NX + RTI_NU)
 /* The keep-outs of stage k (at x_{k+1}) depend on u_0 .. u_k only: a row's nonzero columns. */
-#define RTI_KEEP_OUT_END(row) (NU * ((row) / NOBS) + NU)
+#define RTI_KEEP_OUT_END(row) (RTI_NU * ((row) / NOBS) + RTI_NU)
 
 /* Four doubles, operated on at once (GCC/Clang vector extension: one AVX register where the CPU
  * has them, two SSE2 ones otherwise); loaded unaligned, so no allocation needs aligning. */
@@ -54,9 +54,8 @@ typedef struct {
   DAQPWorkspace work;
   DAQPProblem qp;
   DAQPResult result;
-  int ready;
-  double H[NW * NW], q[NW], A[RTI_AT_LEAST_1(NG * NW)], g[RTI_AT_LEAST_1(NG)], f;
-  rti_v4 Hb[NW * NB]; /* H as rows of NB blocks (H above: DAQP's copy, for its setup) */
+  double q[NW], A[RTI_AT_LEAST_1(NG * NW)], g[RTI_AT_LEAST_1(NG)], f;
+  rti_v4 Hb[NW * NB]; /* H as rows of NB blocks */
   /* H's Cholesky factor R, then its normalised inverse (the simple bounds' rows of DAQP's LDP),
    * and the normalised rows of M: as rows of NB blocks, for the vectorised kernels below */
   rti_v4 R[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
@@ -78,6 +77,14 @@ static double rti_now(void) {
 
 static double rti_clamp(double value) {
   return value > RTI_INF ? RTI_INF : (value < -RTI_INF ? -RTI_INF : value);
+}
+
+static void rti_free_buffers(rti_context *c) {
+  free(c->arg);
+  free(c->res);
+  free(c->iw);
+  free(c->w);
+  free(c);
 }
 
 CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
@@ -106,7 +113,6 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
   c->qp.n = NW;
   c->qp.m = NC;
   c->qp.ms = NW;
-  c->qp.H = c->H;
   c->qp.f = c->q;
   c->qp.A = c->A;
   c->qp.blower = c->blower;
@@ -118,17 +124,30 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
     int i;
     for (i = 0; i < NC; ++i) c->rows[i] = i < NW ? c->R + i * NB : c->M + (i - NW) * NB;
   }
-  { /* DAQP's workspace now rather than in the first solve, on a stand-in QP that every solve
-     * overwrites (H = I + 0.1 ones, not diagonal, so that DAQP keeps a full Rinv). */
-    int i, j;
+  { /* DAQP's workspace, set up on a stand-in QP (H = I + 0.1 ones: not diagonal, so that DAQP
+     * allocates a full Rinv). Its LDP is this file's from then on (rti_form_ldp, rti_update_v_d):
+     * DAQP's own update, which would read qp.H, never runs. */
+    int i, j, flag;
+    double *hessian = (double *)malloc(NW * NW * sizeof(double));
+    if (!hessian) {
+      rti_free_buffers(c);
+      return 0;
+    }
     for (i = 0; i < NW; ++i)
-      for (j = 0; j < NW; ++j) c->H[i * NW + j] = i == j ? 1.1 : 0.1;
+      for (j = 0; j < NW; ++j) hessian[i * NW + j] = i == j ? 1.1 : 0.1;
     for (i = 0; i < NC; ++i) {
       c->blower[i] = -1;
       c->bupper[i] = 1;
     }
+    c->qp.H = hessian;
     c->work.settings = 0;
-    c->ready = setup_daqp(&c->qp, &c->work, &c->result.setup_time) >= 0;
+    flag = setup_daqp(&c->qp, &c->work, &c->result.setup_time);
+    free(hessian);
+    c->qp.H = 0;
+    if (flag < 0) {
+      rti_free_buffers(c);
+      return 0;
+    }
   }
   return c;
 }
@@ -136,15 +155,9 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
 CASADI_SYMBOL_EXPORT void rti_free(void *handle) {
   rti_context *c = (rti_context *)handle;
   if (!c) return;
-  if (c->ready) {
-    free_daqp_workspace(&c->work);
-    free_daqp_ldp(&c->work);
-  }
-  free(c->arg);
-  free(c->res);
-  free(c->iw);
-  free(c->w);
-  free(c);
+  free_daqp_workspace(&c->work);
+  free_daqp_ldp(&c->work);
+  rti_free_buffers(c);
 }
 
 /* Constraint states from multipliers in CasADi's sign convention (< 0: at the lower bound, > 0:
@@ -189,13 +202,13 @@ static void rti_finish_hessian(rti_context *c) {
  * x_{k+1} = F(x_k, u_k) with the sensitivities S_k = dx_k/dw (S_{k+1} = A_k S_k + B_k E_k, E_k
  * picking u_k); the residual's Jacobian rows R_x S_k + R_u E_k go straight into H, q and f, the
  * keep-outs' rows G_x S_{k+1} into A. S_k is nonzero in the columns of u_0 .. u_{k-1} only, so
- * stage k touches the first NU (k + 1) columns: O(N^2) work, and generated code of one stage
+ * stage k touches the first RTI_NU (k + 1) columns: O(N^2) work, and generated code of one stage
  * whatever N. Returns nonzero if a generated function failed. CasADi's dense outputs are
  * column-major. */
 RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const double *p) {
-  double x[NX], x_next[NX], a[NX * NX], b[NX * NU], r[NRS], rx[NRS * NX], ru[NRS * NU];
-  double gx[RTI_AT_LEAST_1(NOBS * NX)];
-  rti_v4 sens[NX * NB], next[NX * NB], row[NB];
+  double x[RTI_NX], x_next[RTI_NX], a[RTI_NX * RTI_NX], b[RTI_NX * RTI_NU], r[RTI_NRS], rx[RTI_NRS * RTI_NX], ru[RTI_NRS * RTI_NU];
+  double gx[RTI_AT_LEAST_1(NOBS * RTI_NX)];
+  rti_v4 sens[RTI_NX * NB], next[RTI_NX * NB], row[NB];
   int k, i, j, l, block;
   memcpy(x, p, sizeof(x));
   memset(sens, 0, sizeof(sens));
@@ -204,9 +217,9 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   memset(c->q, 0, sizeof(c->q));
   c->f = 0;
   for (k = 0; k < NSTAGE; ++k) {
-    const int columns = NU * k + NU, blocks = (columns + 3) / 4;
+    const int columns = RTI_NU * k + RTI_NU, blocks = (columns + 3) / 4;
     c->arg[0] = x;
-    c->arg[1] = w + NU * k;
+    c->arg[1] = w + RTI_NU * k;
     c->arg[2] = p;
     c->res[0] = x_next;
     c->res[1] = a;
@@ -217,29 +230,29 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
     c->res[6] = c->g + NOBS * k;
     c->res[7] = gx;
     if (rti_stage(c->arg, c->res, c->iw, c->w, 0)) return 1;
-    for (i = 0; i < NRS; ++i) { /* the residual rows: R_x S_k + R_u E_k */
+    for (i = 0; i < RTI_NRS; ++i) { /* the residual rows: R_x S_k + R_u E_k */
       for (block = 0; block < blocks; ++block) {
         rti_v4 sum = {0, 0, 0, 0};
-        for (l = 0; l < NX; ++l) sum += rx[i + NRS * l] * sens[l * NB + block];
+        for (l = 0; l < RTI_NX; ++l) sum += rx[i + RTI_NRS * l] * sens[l * NB + block];
         row[block] = sum;
       }
-      for (j = 0; j < NU; ++j) ((double *)row)[NU * k + j] += ru[i + NRS * j];
+      for (j = 0; j < RTI_NU; ++j) ((double *)row)[RTI_NU * k + j] += ru[i + RTI_NRS * j];
       rti_add_residual_row(c, row, columns, r[i]);
     }
-    for (i = 0; i < NX; ++i) { /* S_{k+1} = A_k S_k + B_k E_k */
+    for (i = 0; i < RTI_NX; ++i) { /* S_{k+1} = A_k S_k + B_k E_k */
       for (block = 0; block < blocks; ++block) {
         rti_v4 sum = {0, 0, 0, 0};
-        for (l = 0; l < NX; ++l) sum += a[i + NX * l] * sens[l * NB + block];
+        for (l = 0; l < RTI_NX; ++l) sum += a[i + RTI_NX * l] * sens[l * NB + block];
         next[i * NB + block] = sum;
       }
-      for (j = 0; j < NU; ++j) ((double *)(next + i * NB))[NU * k + j] += b[i + NX * j];
+      for (j = 0; j < RTI_NU; ++j) ((double *)(next + i * NB))[RTI_NU * k + j] += b[i + RTI_NX * j];
     }
     memcpy(sens, next, sizeof(sens));
     for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1} */
       double *keep_out = c->A + (NOBS * k + i) * NW;
       for (j = 0; j < columns; ++j) {
         double sum = 0;
-        for (l = 0; l < NX; ++l) sum += gx[i + NOBS * l] * ((const double *)(sens + l * NB))[j];
+        for (l = 0; l < RTI_NX; ++l) sum += gx[i + NOBS * l] * ((const double *)(sens + l * NB))[j];
         keep_out[j] = sum;
       }
     }
@@ -251,10 +264,10 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   c->res[0] = r;
   c->res[1] = rx;
   if (rti_terminal(c->arg, c->res, c->iw, c->w, 0)) return 1;
-  for (i = 0; i < NX; ++i) {
+  for (i = 0; i < RTI_NX; ++i) {
     for (block = 0; block < NB; ++block) {
       rti_v4 sum = {0, 0, 0, 0};
-      for (l = 0; l < NX; ++l) sum += rx[i + NX * l] * sens[l * NB + block];
+      for (l = 0; l < RTI_NX; ++l) sum += rx[i + RTI_NX * l] * sens[l * NB + block];
       row[block] = sum;
     }
     rti_add_residual_row(c, row, NW, r[i]);
@@ -262,12 +275,6 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
 #endif
   rti_finish_hessian(c);
   return 0;
-}
-
-/* H as DAQP reads it (dense NW x NW), for its setup and its own LDP of a diagonal H. */
-static void rti_unblock_hessian(rti_context *c) {
-  int i;
-  for (i = 0; i < NW; ++i) memcpy(c->H + i * NW, c->Hb + i * NB, NW * sizeof(double));
 }
 
 /* DAQP's LDP of the QP, as its update_ldp(UPDATE_Rinv | UPDATE_M, ...) forms it (DAQP 0.5, the
@@ -689,55 +696,26 @@ static int rti_guess_is_poor(rti_context *c) {
   return violated > guessed;
 }
 
-/* One QP from the data in c; returns DAQP's exit flag. */
-static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
-  int flag, own;
-  rti_sense(c, lam_w, lam_g);
-  if (!c->ready) { /* its setup in rti_new failed: try again with this QP */
-    rti_unblock_hessian(c);
-    c->work.settings = 0;
-    flag = setup_daqp(&c->qp, &c->work, &c->result.setup_time);
-    if (flag < 0) return flag;
-    c->ready = 1;
-  }
-  /* DAQP keeps a diagonal H (its test, at setup and in its own update) as a vector, RinvD: that
-   * LDP it forms itself (always so for N 1). Otherwise the LDP is always this file's, also right
-   * after the setup, so that a solve does not depend on which solve came first. */
-  if (!c->work.Rinv) {
-    rti_unblock_hessian(c);
-    flag = update_ldp(UPDATE_Rinv | UPDATE_M | UPDATE_v | UPDATE_d | UPDATE_sense, &c->work);
-    if (flag < 0) return flag;
-  }
-  if (c->work.Rinv) {
-    flag = rti_form_ldp(c);
-    if (flag < 0) return flag;
-    flag = rti_update_v_d(c);
-    if (flag < 0) return flag;
-  }
-  /* Whether or not this DAQP version copies qp.sense on update, the states are the ones set here. */
-  if (c->work.sense != c->sense) memcpy(c->work.sense, c->sense, NC * sizeof(int));
-  /* With this file's LDP in place (blocked rows: Rinv and M), DAQP's iterations run here, with
-   * the vectorised kernels; otherwise (a diagonal H) DAQP's own. */
-  own = c->work.Rinv && c->work.settings->eps_prox == 0 && !c->work.bnb;
+/* Start from the equalities alone: every other constraint inactive. */
+static int rti_cold_start(rti_context *c) {
+  int i;
+  for (i = 0; i < NC; ++i)
+    if (!(c->work.sense[i] & IMMUTABLE)) c->work.sense[i] &= ~(ACTIVE | LOWER);
   reset_daqp_workspace(&c->work);
-  if ((own ? rti_activate_constraints(c) : activate_constraints(&c->work)) < 0) {
-    /* The guessed working set is linearly dependent: start from the equalities alone. */
-    int i;
-    for (i = 0; i < NC; ++i)
-      if (!(c->work.sense[i] & IMMUTABLE)) c->work.sense[i] &= ~(ACTIVE | LOWER);
-    reset_daqp_workspace(&c->work);
-    if ((own ? rti_activate_constraints(c) : activate_constraints(&c->work)) < 0)
-      return EXIT_OVERDETERMINED_INITIAL;
-  }
-  if (own && rti_guess_is_poor(c)) { /* start from the equalities alone instead */
-    int i;
-    for (i = 0; i < NC; ++i)
-      if (!(c->work.sense[i] & IMMUTABLE)) c->work.sense[i] &= ~(ACTIVE | LOWER);
-    reset_daqp_workspace(&c->work);
-    if (rti_activate_constraints(c) < 0) return EXIT_OVERDETERMINED_INITIAL;
-  }
-  if (own) rti_daqp_solve(c);
-  else daqp_solve(&c->result, &c->work);
+  return rti_activate_constraints(c);
+}
+
+/* One QP from the data in c: its LDP, the guessed working set, DAQP's iterations; returns DAQP's
+ * exit flag. */
+static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
+  int flag;
+  rti_sense(c, lam_w, lam_g);
+  if ((flag = rti_form_ldp(c)) < 0 || (flag = rti_update_v_d(c)) < 0) return flag;
+  reset_daqp_workspace(&c->work);
+  /* A linearly dependent guess, or a poor one (rti_guess_is_poor): from the equalities alone. */
+  if (rti_activate_constraints(c) < 0 || rti_guess_is_poor(c))
+    if (rti_cold_start(c) < 0) return EXIT_OVERDETERMINED_INITIAL;
+  rti_daqp_solve(c);
   return c->result.exitflag;
 }
 
