@@ -1,20 +1,25 @@
 """The Gauss-Newton SQP (real-time iteration with sqp_max_iter 1) as one compiled C call.
 
-Chosen by `solver: sqp_gn, qp_solver: daqp, jit: true`. The same method as nmpc.GaussNewtonSQP
-with DAQP, in one C function per control step instead of a CasADi Function graph around the QP
-plugin:
-- linearise + condense: one CasADi-generated function gives the dense QP data at w (single
-  shooting is the condensed form: w holds the controls only, the states are rolled out);
-- the QP goes straight to DAQP's C API (the DAQP library CasADi ships with its daqp plugin, the
-  same solver): its workspace is allocated once and updated in place, nothing is allocated per
+Chosen by `solver: sqp_gn, qp_solver: daqp, jit: true` with single shooting. The same method as
+nmpc.GaussNewtonSQP with DAQP, in one C function per control step instead of a CasADi Function
+graph around the QP plugin:
+- linearise + condense (rti_driver.c): CasADi generates one stage of the rollout with its
+  Jacobians (stage_functions); the driver rolls the states out with their sensitivities to the
+  controls and forms H = 2 J_r' J_r, q and the keep-outs' rows from them, so the generated code
+  does not grow with N;
+- the QP (rti_qp.c): DAQP's dual active-set method, the version CasADi ships, with its workspace
+  and LDL' routines from CasADi's libdaqp and the parts that read the problem's rows rewritten on
+  blocks of four columns (vectorised); the workspace is set up once, nothing is allocated per
   step, and the working set starts from the constraints active in the previous solution shifted
-  one stage (with warm_start_duals; otherwise from none, as the plugin does);
-- the SQP loop, step norm, model cost and the linearised feasibility check are in C too.
-The generated data function and the driver (rti_driver.c) are compiled into one library, cached
-on disk by codegen like every jit build, and called through ctypes with pointers bound once.
+  one stage (with warm_start_duals; otherwise from none, as the plugin does), or from none where
+  that guess leaves more constraints violated than it holds;
+- the SQP loop, step norm, model cost and the linearised feasibility check are in C too, and so
+  is a whole closed loop of a run that can use it (run_closed_loop).
+The generated code and the three C parts (C_SOURCES) are compiled into one library, cached on
+disk by codegen like every jit build, and called through ctypes with its arguments bound once.
 
 Plan.solve_time_s is the wall clock of that one C call. The C side also times its two phases:
-`last_phase_times` holds (linearisation incl. QP bounds, DAQP) of the last solve, in seconds.
+`last_phase_times` holds (linearisation incl. QP data and bounds, QP) of the last solve, in seconds.
 """
 
 from __future__ import annotations
@@ -51,7 +56,8 @@ from .schema import Vehicle
 from .spec import RunSpec
 from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi
 
-DRIVER = Path(__file__).with_name("rti_driver.c")
+# The C side, in the order it is compiled after the generated code (see rti_common.h).
+C_SOURCES = tuple(Path(__file__).with_name(name) for name in ("rti_common.h", "rti_qp.c", "rti_driver.c"))
 
 
 @dataclass(frozen=True)
@@ -88,7 +94,7 @@ class CompiledLoop:
 
 
 _HERE = Path(__file__).parent
-_GENERATOR_SOURCES = (_HERE / "nmpc.py", _HERE / "vehicle.py", Path(__file__), DRIVER)
+_GENERATOR_SOURCES = (_HERE / "nmpc.py", _HERE / "vehicle.py", Path(__file__), *C_SOURCES)
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 
 
@@ -171,7 +177,8 @@ class CompiledRTI(NMPCController):
             defines |= {"NOBS": structure.n_obstacles, "HAS_TERMINAL": int(cfg.terminal_Q is not None)}
             defines["RTI_REGULARISATION"] = repr(_GN_REGULARISATION)
             sizes = "".join(f"#define {key} {value}\n" for key, value in defines.items())
-            source.write_text((folder / "rti_stage.c").read_text() + sizes + DRIVER.read_text())
+            parts = [(folder / "rti_stage.c").read_text(), sizes, *(part.read_text() for part in C_SOURCES)]
+            source.write_text("".join(parts))
             return source
 
         # Found in the cache by what the code is generated from (this structure and the source
