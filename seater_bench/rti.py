@@ -173,7 +173,7 @@ class CompiledRTI(NMPCController):
                 generator.add(function)
             generator.generate(str(folder) + os.sep)
             source = folder / f"{name}.c"
-            defines = {"NW": n_w, "NG": n_g, "NP": n_p, "NSTAGE": structure.horizon}
+            defines: dict[str, object] = {"NW": n_w, "NG": n_g, "NP": n_p, "NSTAGE": structure.horizon}
             defines |= {"NOBS": structure.n_obstacles, "HAS_TERMINAL": int(cfg.terminal_Q is not None)}
             defines["RTI_REGULARISATION"] = repr(_GN_REGULARISATION)
             sizes = "".join(f"#define {key} {value}\n" for key, value in defines.items())
