@@ -249,11 +249,11 @@ def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
         "its Python around it): a wall-clock max far above it is a step on which the process was "
         "preempted by other programs. Closed loop: the variant's own closed loop on the same spec and seed.",
         "",
-        "| variant | median | p95 | max | CPU max | speed-up vs paper | vs do-mpc | iterations (mean) | "
-        "failed steps | "
+        "| variant | median | p95 | p99 | max | CPU max | speed-up vs paper | vs do-mpc | "
+        "iterations (mean) | failed steps | "
         "build [s] | closed loop: position error [m] | Δ vs paper | rotation [rad] | min clearance [m] | "
         "reached | solver failures |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     ordered = sorted(rows.values(), key=lambda r: np.median(r.times))
     for row in ordered:
@@ -263,7 +263,8 @@ def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
         delta = closed.get("position_error_m", np.nan) - paper_closed["position_error_m"]
         vs_peer = f"{peer_median / median:.1f}x" if peer_median else "—"
         lines.append(
-            f"| {row.name} | {_ms(median)} | {_ms(np.percentile(t, 95))} | {_ms(t.max())} | "
+            f"| {row.name} | {_ms(median)} | {_ms(np.percentile(t, 95))} | {_ms(np.percentile(t, 99))} | "
+            f"{_ms(t.max())} | "
             f"{_ms(max(row.cpu_times))} | "
             f"{paper_median / median:.1f}x | {vs_peer} | {np.mean(row.iterations):.1f} | {row.failures} | "
             f"{row.build_s:.2f} | {closed.get('position_error_m', np.nan):.4f} | {delta:+.4f} | "
@@ -472,7 +473,9 @@ def main():
     warnings.filterwarnings("ignore", category=FutureWarning)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", default=str(ROOT / "results" / "bench.md"))
-    parser.add_argument("--rounds", type=int, default=3, help="replays of each cell's state sequence")
+    parser.add_argument(
+        "--rounds", type=int, default=10, help="replays of each cell's state sequence (10: 200 samples)"
+    )
     parser.add_argument("--quick", action="store_true", help="one cell, one round, no throughput")
     parser.add_argument(
         "--smoke",
