@@ -41,8 +41,13 @@ def _plans(fields: dict, guess=None, duals=None, start=(0.2, -0.1, 0.3), obstacl
 
 @pytest.mark.parametrize(
     "fields, from_other_controls",
-    [({}, False), ({}, True), ({"sqp_max_iter": 50, "sqp_tol": 1e-10}, False)],
-    ids=["rti", "rti-from-other-controls", "converged"],
+    [
+        ({}, False),
+        ({}, True),
+        ({"terminal_Q": [5.0, 5.0, 1.0]}, True),
+        ({"sqp_max_iter": 50, "sqp_tol": 1e-10}, False),
+    ],
+    ids=["rti", "rti-from-other-controls", "terminal-weight", "converged"],
 )
 def test_same_qp_gives_the_same_plan_as_the_daqp_plugin(fields, from_other_controls):
     # From controls away from zero too (that cross the keep-outs' linearisation): at u = 0 the
