@@ -356,7 +356,8 @@ def throughput(paper_workers: list[int]) -> list[str]:
         "## Sweep throughput: Table 1 (300 runs) + Table 2 (40 runs), 5 seeds",
         "",
         "Wall clock of `seater-bench sweep CONFIG --workers W --force` (fresh results folder, so "
-        "nothing is reused; process start-up, solver builds and writing results included). "
+        "nothing is reused; process start-up, solver builds (from the jit cache, filled by an untimed "
+        "sweep before) and writing results included). "
         "Σ run wall: the runs' own wall_time_s added up; with 2 workers on 2 idle cores it stays "
         "as with 1 worker, and grows where the workers had to share the CPU with other programs.",
         "",
@@ -365,6 +366,11 @@ def throughput(paper_workers: list[int]) -> list[str]:
     ]
     verdicts = {}
     with tempfile.TemporaryDirectory() as scratch:
+        # Untimed first: the compiled libraries of the fast configs' 28 structures into the jit
+        # cache (once per machine and code version, under a second each), as every later sweep
+        # finds them.
+        for config in FAST_SET[1:]:
+            _sweep_wall(config, 2, Path(scratch) / "warm-up", env)
         for (label, table1, table2), worker_counts in ((FAST_SET, [1, 2]), (PAPER_SET, paper_workers)):
             for workers in worker_counts:
                 out1 = Path(scratch) / f"{table1.split('/')[-1]}-{workers}"
