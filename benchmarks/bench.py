@@ -370,7 +370,7 @@ def throughput(paper_workers: list[int]) -> list[str]:
         # cache (once per machine and code version, under a second each), as every later sweep
         # finds them.
         for config in FAST_SET[1:]:
-            _sweep_wall(config, 2, Path(scratch) / "warm-up", env)
+            _sweep_wall(config, 2, Path(scratch) / f"warm-up-{Path(config).stem}", env)
         for (label, table1, table2), worker_counts in ((FAST_SET, [1, 2]), (PAPER_SET, paper_workers)):
             for workers in worker_counts:
                 out1 = Path(scratch) / f"{table1.split('/')[-1]}-{workers}"
