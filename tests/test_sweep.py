@@ -140,3 +140,154 @@ def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path, how):
     assert rerun.returncode == 0, rerun.stderr
     assert f"done: {12 - kept} computed, {kept} reused, 0 failed" in rerun.stdout
     assert len(load_results(out)) == 12
+
+
+def test_trajectories_are_stored_uncompressed_and_compressed_ones_still_load(tmp_path):
+    import zipfile
+
+    import numpy as np
+
+    spec = small_specs()[0]
+    record, trajectory = execute(spec)
+    store = ResultStore(tmp_path)
+    store.save(record, trajectory)
+    path = store.trajectory_path(spec.run_id)
+    with zipfile.ZipFile(path) as archive:
+        assert {entry.compress_type for entry in archive.infolist()} == {zipfile.ZIP_STORED}
+    # A folder written by an earlier version (np.savez_compressed) is reused as it is.
+    np.savez_compressed(path, **trajectory)
+    with zipfile.ZipFile(path) as archive:
+        assert {entry.compress_type for entry in archive.infolist()} == {zipfile.ZIP_DEFLATED}
+    reused, problem = store.check_finished(spec.run_id)
+    assert problem == "" and reused is not None and reused.metrics == record.metrics
+    # The record is one line of JSON (json's C encoder), read back whole.
+    assert len(store.record_path(spec.run_id).read_text().splitlines()) == 1
+    loaded = store.load_trajectory(spec.run_id)
+    assert loaded.keys() == trajectory.keys()
+    for name, values in trajectory.items():
+        np.testing.assert_array_equal(loaded[name], values)
+
+
+def test_runs_csv_reads_back_as_the_dataframe_pandas_would_write(tmp_path):
+    import numpy as np
+    import pandas as pd
+
+    from seater_bench.store import RunRecord
+    from seater_bench.sweep import failed_record
+
+    specs = small_specs()[:4]
+    ok, trajectory = execute(specs[0])
+    odd = RunRecord(
+        specs[1].run_id,
+        ok.status,
+        specs[1].model_dump(mode="json"),
+        {**ok.metrics, "steps": np.int64(7), "min_clearance_m": float("inf"), "extra": float("nan")},
+    )
+    failed = failed_record(specs[2], "error", 'ValueError: a "quoted", comma\nand a second line')
+    timeout = failed_record(specs[3], "timeout", "still running after 0.05 s")
+    store = ResultStore(tmp_path)
+    for record in (ok, odd, failed, timeout):
+        store.save(record, trajectory if record.status == "ok" else None)
+    order = [specs[3].run_id, specs[0].run_id, specs[2].run_id, specs[1].run_id, "0000000000000000"]
+    expected = pd.DataFrame([store.load(run_id).row() for run_id in order[:-1]])
+    reference = tmp_path / "pandas.csv"
+    expected.to_csv(reference, index=False)
+    for known in (None, {ok.run_id: ok, odd.run_id: odd}):  # read back, or the records in memory
+        path = store.write_table(order, known)
+        pd.testing.assert_frame_equal(pd.read_csv(path), pd.read_csv(reference))
+        assert list(load_results(tmp_path)["run_id"]) == order[:-1]
+    # Only ok runs, as a sweep that succeeded writes it: the same bytes as pandas.
+    store.write_table([ok.run_id])
+    pd.DataFrame([ok.row()]).to_csv(reference, index=False)
+    assert (tmp_path / "runs.csv").read_text() == reference.read_text()
+
+
+def test_local_pool_workers_start_with_the_solver_stack_loaded():
+    import multiprocessing.forkserver
+
+    factory = local_pool(2)
+    assert factory.max_in_flight == 4  # a run waiting behind each running one
+    factory.start_early()
+    assert multiprocessing.forkserver._forkserver._forkserver_pid is not None
+    with factory() as pool:
+        # eval: a builtin, so unpickling the call imports nothing in the worker
+        loaded = pool.submit(
+            eval, "[m for m in ('casadi', 'seater_bench.closed_loop') if m in __import__('sys').modules]"
+        )
+        assert loaded.result(timeout=60) == ["casadi", "seater_bench.closed_loop"]
+        # and with the git state its records name already found (seater_bench.worker)
+        cached = "__import__('seater_bench.provenance').provenance.git_state.cache_info().currsize"
+        assert pool.submit(eval, cached).result(timeout=60) == 1
+
+
+def test_the_cli_module_loads_no_solver_table_or_plot_stack():
+    # `seater-bench sweep` starts its forkserver before loading these (they come with each command).
+    code = "import sys, seater_bench.cli; print(sorted({m.split('.')[0] for m in sys.modules}))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = done.stdout
+    assert "typer" in loaded
+    for heavy in ("casadi", "pandas", "matplotlib", "numpy", "pydantic"):
+        assert f"'{heavy}'" not in loaded, heavy
+
+
+@pytest.mark.parametrize(
+    "args, starts",
+    [
+        (["sweep", "configs/ci.yaml", "--workers", "2"], True),
+        (["sweep", "configs/ci.yaml", "--dry-run"], False),
+        (["sweep", "configs/ci.yaml", "--executor", "dask"], False),
+        (["sweep", "configs/ci.yaml", "--executor=dask"], False),
+        (["table", "results/ci"], False),
+    ],
+)
+def test_the_cli_starts_the_forkserver_only_for_a_local_sweep(monkeypatch, args, starts):
+    from seater_bench import cli
+    from seater_bench.executors import ExecutorFactory
+
+    started = []
+    monkeypatch.setattr(ExecutorFactory, "start_early", lambda self: started.append(self.description))
+    cli._start_pool_early(args)
+    assert bool(started) == starts
+
+
+def test_a_sweep_from_the_command_line_exits_with_its_output_and_files_complete(tmp_path):
+    # main() leaves a finished sweep without the interpreter's teardown: nothing may be lost.
+    config = tmp_path / "one.yaml"
+    config.write_text(MINIMAL_YAML)
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "seater_bench", "sweep", str(config), "--out", str(out), "--workers", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    printed = " ".join(done.stdout.split())  # rich wraps long lines at 80 columns
+    assert printed.endswith(f"done: 1 computed, 0 reused, 0 failed -> {out / 'runs.csv'}")
+    assert len(load_results(out)) == 1 and ResultStore(out).manifest()["runs"]["computed"] == 1
+    again = subprocess.run(
+        [sys.executable, "-m", "seater_bench", "sweep", str(tmp_path / "missing.yaml"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert again.returncode == 2 and "missing.yaml" in again.stderr
+
+
+def test_a_local_pools_workers_save_their_runs_themselves(tmp_path, monkeypatch):
+    # The sweep's own process never saves a computed run: its save would fail here.
+    def not_here(self, record, trajectory=None):
+        raise AssertionError("saved by the sweep's process")
+
+    specs = small_specs()[:3]
+    with monkeypatch.context() as patch:
+        patch.setattr(ResultStore, "save", not_here)
+        report = run_sweep(specs, ResultStore(tmp_path), local_pool(1))
+    assert (report.computed, report.failed) == (3, 0)
+    store = ResultStore(tmp_path)
+    for spec in specs:
+        finished = store.finished(spec.run_id)
+        assert finished is not None and finished.metrics == report.records[spec.run_id].metrics
+        # with the time ratio to this job's reference solve, as the sweep's process would add
+        assert "solve_time_ratio" in finished.metrics
+    assert list(load_results(tmp_path)["run_id"]) == [s.run_id for s in specs]
