@@ -267,6 +267,7 @@ def _run_all(
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
     queue = deque(todo)
     suspects: deque[RunSpec] = deque()  # in flight when a worker died: retried one at a time
+    started = time.time()
     executor = _start(make_executor, len(queue))
     in_flight: dict[Future, RunSpec] = {}
 
@@ -336,8 +337,15 @@ def _run_all(
                 else:
                     settle(*outcome)
             if pool_broken:
-                # Every other run in flight is lost with the pool: retry them all, one at a time.
-                suspects.extend(lost + list(in_flight.values()))
+                # Every other run in flight is lost with the pool: retry them all, one at a time,
+                # but for a run its worker saved before the pool broke (a local pool's workers
+                # save their own runs): that one is finished.
+                for spec in lost + list(in_flight.values()):
+                    saved = _saved_since(store, spec, started) if in_worker else None
+                    if saved is not None:
+                        settle(saved, None, saved=True)
+                    else:
+                        suspects.append(spec)
                 in_flight.clear()
                 executor.shutdown(wait=False, cancel_futures=True)
                 executor = _start(make_executor, len(suspects) + len(queue))
@@ -349,6 +357,14 @@ def _run_all(
         executor.shutdown(wait=False, cancel_futures=True)  # what finished is saved; stop the rest
         raise
     executor.shutdown(wait=True)
+
+
+def _saved_since(store: ResultStore, spec: RunSpec, since: float) -> RunRecord | None:
+    """The finished record of a run if its file was written after `since` (by this sweep)."""
+    record, _ = store.check_finished(spec.run_id)
+    if record is None or store.record_path(spec.run_id).stat().st_mtime < since:
+        return None
+    return record
 
 
 def _start(make_executor: Callable[[], Executor], runs: int) -> Executor:

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from seater_bench import expand, parse_scenario
-from seater_bench.executors import local_pool
+from seater_bench.executors import ExecutorFactory, local_pool
 from seater_bench.store import ResultStore, load_results
-from seater_bench.sweep import execute, run_sweep
+from seater_bench.sweep import execute, execute_and_save, run_sweep
 from tests.helpers import MINIMAL_YAML, assert_same_results, small_specs
 
 
@@ -91,6 +91,30 @@ def test_a_worker_killed_with_sigkill_is_recorded_as_crashed(tmp_path):
     assert {run_id for run_id, s in statuses.items() if s == "crashed"} == killers
     assert all(s == "ok" for run_id, s in statuses.items() if run_id not in killers)
     assert len(statuses) == 8
+
+
+def _save_then_die_if_seed_1(spec, timeout_s, folder, reference, *rest):
+    outcome = execute_and_save(spec, timeout_s, folder, reference, *rest)
+    if spec.seed == 1 and spec.target_index == 0:
+        os.kill(os.getpid(), signal.SIGKILL)  # saved, but never returned
+    return outcome
+
+
+class SaveThenDiePool(ProcessPoolExecutor):
+    """A real process pool whose workers save their runs (as a local pool's do) and die on chosen
+    runs between saving and returning."""
+
+    def submit(self, fn, *args, **kwargs):
+        return super().submit(_save_then_die_if_seed_1, *args, **kwargs)
+
+
+def test_a_run_its_worker_saved_before_dying_is_kept_not_run_again(tmp_path):
+    specs = small_specs()[:8]
+    pool = ExecutorFactory(lambda runs=None: SaveThenDiePool(2), 2, "2 workers", same_filesystem=True)
+    report = run_sweep(specs, ResultStore(tmp_path), pool)
+    # Run again, each of those would die again (and be recorded as crashed): they are kept instead.
+    assert {r.status for r in report.records.values()} == {"ok"} and len(report.records) == 8
+    assert report.computed == 8
 
 
 def test_timeout_is_recorded(tmp_path):
