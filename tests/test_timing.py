@@ -217,7 +217,12 @@ def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
     spec = spec_at(dt=0.1, horizon=15)
     reference = reference_solve()
     execute(spec)  # build and warm the cached solver
-    normal, _ = execute(spec)
+
+    def ratio_row() -> pd.Series:  # the faster of two runs: a preempted or cache-starved one is not
+        rows = [pd.Series(with_time_ratio(execute(spec)[0], reference).row()) for _ in range(2)]
+        return min(rows, key=lambda row: row["solve_time_ratio"])
+
+    normal = ratio_row()
     controller, _ = get_controller(Structure.of(spec))
     inner = controller._solver
 
@@ -231,8 +236,7 @@ def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
 
     twice_as_slow.stats = inner.stats
     monkeypatch.setattr(controller, "_solver", twice_as_slow)
-    slow, _ = execute(spec)
-    rows = [pd.Series(with_time_ratio(record, reference).row()) for record in (normal, slow)]
+    rows = [normal, ratio_row()]
     assert rows[1]["solve_time_ratio"] > 1.6 * rows[0]["solve_time_ratio"]
     outcome, changes = compare_run(rows[1], rows[0], RegressionTolerances())
     assert outcome == REGRESSED and changes[0].startswith("solve_time_ratio")
