@@ -310,21 +310,22 @@ def phase_markdown(rows: list[Row]) -> list[str]:
 # --- part 2: sweep throughput -------------------------------------------------------------
 
 
-def _sweep_wall(config: str, workers: int, out: Path, env) -> float:
+def _sweep_wall(configs: list[str], workers: int, env, out: Path | None = None, cwd: Path = ROOT) -> float:
+    """Wall clock of one `seater-bench sweep CONFIG... --workers W --force` (into `out`, or into
+    results/<name> under `cwd`)."""
     started = time.perf_counter()
     subprocess.run(
         [
             str(Path(sys.executable).parent / "seater-bench"),
             "sweep",
-            config,
+            *(str(ROOT / config) for config in configs),
             "--workers",
             str(workers),
-            "--out",
-            str(out),
             "--force",
+            *(["--out", str(out)] if out else []),
         ],
         check=True,
-        cwd=ROOT,
+        cwd=cwd,
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -357,12 +358,14 @@ def throughput(paper_workers: list[int]) -> list[str]:
         "",
         "Wall clock of `seater-bench sweep CONFIG --workers W --force` (fresh results folder, so "
         "nothing is reused; process start-up, solver builds (from the jit cache, filled by an untimed "
-        "sweep before) and writing results included). "
-        "Σ run wall: the runs' own wall_time_s added up; with 2 workers on 2 idle cores it stays "
-        "as with 1 worker, and grows where the workers had to share the CPU with other programs.",
+        "sweep before) and writing results included), one command per table, and of one command "
+        "for both (`seater-bench sweep TABLE1 TABLE2 ...`: one start-up; median of three, all three "
+        "in brackets). Σ run wall: the runs' own wall_time_s added up; with 2 workers on 2 idle cores "
+        "it stays as with 1 worker, and grows where the workers had to share the CPU with other programs.",
         "",
-        "| configs | workers | Table 1 [s] | Table 2 [s] | total [s] | runs/s | Σ run wall [s] |",
-        "|---|---|---|---|---|---|---|",
+        "| configs | workers | Table 1 [s] | Table 2 [s] | total [s] | one command for both [s] | runs/s "
+        "(one command, else total) | Σ run wall [s] |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     verdicts = {}
     with tempfile.TemporaryDirectory() as scratch:
@@ -370,20 +373,29 @@ def throughput(paper_workers: list[int]) -> list[str]:
         # cache (once per machine and code version, under a second each), as every later sweep
         # finds them.
         for config in FAST_SET[1:]:
-            _sweep_wall(config, 2, Path(scratch) / f"warm-up-{Path(config).stem}", env)
+            _sweep_wall([config], 2, env, Path(scratch) / f"warm-up-{Path(config).stem}")
         for (label, table1, table2), worker_counts in ((FAST_SET, [1, 2]), (PAPER_SET, paper_workers)):
             for workers in worker_counts:
                 out1 = Path(scratch) / f"{table1.split('/')[-1]}-{workers}"
                 out2 = Path(scratch) / f"{table2.split('/')[-1]}-{workers}"
                 first, second = (
-                    _sweep_wall(table1, workers, out1, env),
-                    _sweep_wall(table2, workers, out2, env),
+                    _sweep_wall([table1], workers, env, out1),
+                    _sweep_wall([table2], workers, env, out2),
                 )
                 total = first + second
+                # Both in one command, three times, each in a fresh working folder (the fast set
+                # only: the paper-style one would take minutes more).
+                together = []
+                for repeat in range(3 if label == FAST_SET[0] else 0):
+                    folder = Path(scratch) / f"together-{workers}-{repeat}"
+                    folder.mkdir()
+                    together.append(_sweep_wall([table1, table2], workers, env, cwd=folder))
+                one = float(np.median(together)) if together else total
+                each = f"{one:.2f} ({', '.join(f'{t:.2f}' for t in together)})" if together else "—"
                 busy = sum(load_results(out)["wall_time_s"].sum() for out in (out1, out2))
                 lines.append(
-                    f"| {label} | {workers} | {first:.1f} | {second:.1f} | {total:.1f} | {340 / total:.1f} "
-                    f"| {busy:.1f} |"
+                    f"| {label} | {workers} | {first:.2f} | {second:.2f} | {total:.2f} | {each} "
+                    f"| {340 / one:.0f} | {busy:.1f} |"
                 )
                 table2_cells = {("Table 2",) + key: v for key, v in _verdicts(out2).items()}
                 verdicts.setdefault(label, {**_verdicts(out1), **table2_cells})

@@ -121,7 +121,14 @@ def run(
 @app.command()
 @user_errors
 def sweep(
-    config: ConfigArg,
+    configs: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Scenario YAML files, swept one after the other (one start-up for all).",
+            metavar="CONFIG",
+            show_default=False,
+        ),
+    ],
     workers: Annotated[
         Optional[int],
         typer.Option(
@@ -129,7 +136,8 @@ def sweep(
         ),
     ] = None,
     out: Annotated[
-        Optional[Path], typer.Option(help="Results folder; default: results/<scenario name>.")
+        Optional[Path],
+        typer.Option(help="Results folder (one config only); default: results/<scenario name>."),
     ] = None,
     force: Annotated[bool, typer.Option(help="Recompute runs that already finished.")] = False,
     dry_run: Annotated[bool, typer.Option(help="List what would run, run nothing.")] = False,
@@ -150,12 +158,17 @@ def sweep(
         ),
     ] = None,
 ) -> None:
-    """Run every (dt, N) x target x seed of a scenario; reuse finished runs, resume after Ctrl-C."""
+    """Run every (dt, N) x target x seed of each scenario; reuse finished runs, resume after Ctrl-C."""
     from .executors import from_options
 
     make_executor = from_options(executor, workers, address)
     if timeout is not None and not (timeout > 0 and math.isfinite(timeout)):
         raise SeaterBenchError(f"--timeout: expected a finite number of seconds > 0, got {timeout}")
+    if out is not None and len(configs) > 1:
+        raise SeaterBenchError(
+            f"--out names one results folder, for one config; got {len(configs)} configs "
+            "(without --out each goes to results/<scenario name>)"
+        )
     if not dry_run:
         make_executor.start_early()  # a local pool's forkserver boots while we go on
     from .loading import load_scenario
@@ -165,42 +178,52 @@ def sweep(
     from .sweep import run_sweep, sweep_manifest
     from .terminal import SweepProgress, print_dry_run, print_warnings
 
-    scenario = load_scenario(config)
-    folder = out or Path("results") / scenario.name
+    # Every file checked before anything runs (a bad one is one line, exit 2).
+    scenarios = [load_scenario(config) for config in configs]
+    folders = [out or Path("results") / scenario.name for scenario in scenarios]
+    for index, folder in enumerate(folders):
+        if folder in folders[:index]:
+            raise SeaterBenchError(
+                f"{configs[index]}: its scenario {scenarios[index].name!r} is also that of "
+                f"{configs[folders.index(folder)]}; both would write {folder}"
+            )
+    for config, scenario, folder in zip(configs, scenarios, folders):
+        if dry_run:
+            print_dry_run(console, scenario, ResultStore(folder, create=False), force)
+            continue
+        store = ResultStore(folder)
+        specs = list(iter_specs(scenario))
+        console.print(f"{scenario.name}: {len(specs)} runs -> {folder} ({make_executor.description})")
+        with SweepProgress(errors, len(specs)) as progress:
+            try:
+                report = run_sweep(
+                    specs,
+                    store,
+                    make_executor,
+                    force=force,
+                    timeout_s=timeout,
+                    on_record=progress.update,
+                    manifest=sweep_manifest(scenario, str(config)),
+                )
+            except KeyboardInterrupt:
+                progress.stop()
+                errors.print(
+                    f"interrupted: {progress.finished} of {len(specs)} runs are saved in {folder}; "
+                    f"run the same command again to resume.",
+                    highlight=False,
+                )
+                raise typer.Exit(130) from None
+        print_warnings(errors, report.warnings)
+        console.print(
+            f"done: {report.computed} computed, {report.reused} reused, {report.failed} failed "
+            f"-> {folder / 'runs.csv'}",
+            highlight=False,
+        )
+        for record in report.records.values():
+            if record.status != RunStatus.OK:
+                errors.print(f"  {record.status}: run {record.run_id}: {record.error}", highlight=False)
     if dry_run:
-        print_dry_run(console, scenario, ResultStore(folder, create=False), force)
         return
-    store = ResultStore(folder)
-    specs = list(iter_specs(scenario))
-    console.print(f"{scenario.name}: {len(specs)} runs -> {folder} ({make_executor.description})")
-    with SweepProgress(errors, len(specs)) as progress:
-        try:
-            report = run_sweep(
-                specs,
-                store,
-                make_executor,
-                force=force,
-                timeout_s=timeout,
-                on_record=progress.update,
-                manifest=sweep_manifest(scenario, str(config)),
-            )
-        except KeyboardInterrupt:
-            progress.stop()
-            errors.print(
-                f"interrupted: {progress.finished} of {len(specs)} runs are saved in {folder}; "
-                f"run the same command again to resume.",
-                highlight=False,
-            )
-            raise typer.Exit(130) from None
-    print_warnings(errors, report.warnings)
-    console.print(
-        f"done: {report.computed} computed, {report.reused} reused, {report.failed} failed "
-        f"-> {folder / 'runs.csv'}",
-        highlight=False,
-    )
-    for record in report.records.values():
-        if record.status != RunStatus.OK:
-            errors.print(f"  {record.status}: run {record.run_id}: {record.error}", highlight=False)
     _finished.append("sweep")
 
 

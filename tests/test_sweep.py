@@ -166,6 +166,29 @@ def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path, how):
     assert len(load_results(out)) == 12
 
 
+def test_one_command_sweeps_several_configs_each_into_its_own_folder(tmp_path):
+    first, second = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    first.write_text(MINIMAL_YAML)
+    second.write_text(MINIMAL_YAML.replace("name: tiny", "name: tiny-too"))
+    command = [sys.executable, "-m", "seater_bench", "sweep", str(first), str(second), "--workers", "2"]
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count("done: ") == 2
+    assert len(load_results(tmp_path / "results" / "tiny")) == len(
+        load_results(tmp_path / "results" / "tiny-too")
+    )
+    # --out is one folder: refused with two configs; two configs of one scenario would share one.
+    for extra, message in (
+        ([str(second), "--out", "x"], "--out names one results folder"),
+        ([str(first)], "both would write"),
+    ):
+        refused = subprocess.run(
+            [*command[:5], *extra], cwd=tmp_path, capture_output=True, text=True, timeout=60
+        )
+        assert refused.returncode == 2 and message in refused.stderr, refused.stderr
+        assert len(refused.stderr.strip().splitlines()) == 1
+
+
 def test_trajectories_are_stored_uncompressed_and_compressed_ones_still_load(tmp_path):
     import zipfile
 
