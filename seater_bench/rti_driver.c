@@ -36,6 +36,7 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
   casadi_int sz_arg, sz_res, sz_iw, sz_w;
   rti_context *c = (rti_context *)calloc(1, sizeof(rti_context));
   if (!c) return 0;
+  memset(c, 0, sizeof(rti_context)); /* touched now, not page-faulted in by the first solve */
   rti_stage_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
 #if HAS_TERMINAL
   { /* one working memory for both functions */
