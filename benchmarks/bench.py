@@ -549,10 +549,13 @@ def main():
 
         lines += scaling.scaling_section(Path(args.output).with_name("scaling.png"))
     lines += ["Machine at the end:", *machine(), ""]
-    # Judged by the 1-minute load at both ends against the core count (the run's own load is 1).
-    quiet = max(load_before, os.getloadavg()[0]) < (os.cpu_count() or 1) * 0.75
+    # Judged by the 1-minute load: at the start against the core count (the run's own load is 1),
+    # at the end against the core count itself (its 2-worker sweeps load both cores shortly before).
+    cores = os.cpu_count() or 1
+    quiet = load_before < cores * 0.75 and os.getloadavg()[0] <= cores
     note = (
-        "Nothing else was running (load at the start and end above): the figures are this machine's."
+        "Nothing else was running (load at the start and end above; the end includes the bench's own "
+        "2-worker sweeps): the figures are this machine's."
         if quiet
         else "Other programs were using this machine's CPU while it ran (see the load above), so single "
         "timings are noisy: compare medians and ratios measured side by side in this run."
