@@ -224,6 +224,13 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
   int it, i, j, flag = 0, qp_iterations = 0, failed = 0;
   double t_lin = 0, t_qp = 0, step = 0, violation = 0, cost = 0;
   const double *lw = lam_w0, *lg = lam_g0;
+#if defined(__GNUC__)
+  { /* The whole context towards the caches now, while the rollout computes: a controller that
+     * runs once per control period finds them filled by other programs. */
+    const char *byte;
+    for (byte = (const char *)c; byte < (const char *)(c + 1); byte += 64) __builtin_prefetch(byte, 1, 3);
+  }
+#endif
   if (w_out != w0) memcpy(w_out, w0, NW * sizeof(double));
   for (it = 1; it <= max_iter; ++it) {
     double t0 = rti_now(), t1, t2;
