@@ -138,11 +138,23 @@ static void rti_finish_hessian(rti_context *c) {
  * stage k touches the first RTI_NU (k + 1) columns: O(N^2) work, and generated code of one stage
  * whatever N. Returns nonzero if a generated function failed. CasADi's dense outputs are
  * column-major. */
+/* out = row `row` of the column-major (rows x RTI_NX) matrix m times the sensitivities S (RTI_NX
+ * rows of blocks), over the first `blocks` blocks. */
+static inline __attribute__((always_inline)) void rti_times_sensitivities(const double *m, int rows, int row, const rti_v4 *sens,
+                                           int blocks, rti_v4 *out) {
+  int l, block;
+  for (block = 0; block < blocks; ++block) {
+    rti_v4 sum = {0, 0, 0, 0};
+    for (l = 0; l < RTI_NX; ++l) sum += m[row + rows * l] * sens[l * NB + block];
+    out[block] = sum;
+  }
+}
+
 RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const double *p) {
   double x[RTI_NX], x_next[RTI_NX], a[RTI_NX * RTI_NX], b[RTI_NX * RTI_NU], r[RTI_NRS], rx[RTI_NRS * RTI_NX], ru[RTI_NRS * RTI_NU];
   double gx[RTI_AT_LEAST_1(NOBS * RTI_NX)];
   rti_v4 sens[RTI_NX * NB], next[RTI_NX * NB], row[NB];
-  int k, i, j, l, block;
+  int k, i, j, l;
   memcpy(x, p, sizeof(x));
   memset(sens, 0, sizeof(sens));
   memset(next, 0, sizeof(next));
@@ -164,24 +176,16 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
     c->res[7] = gx;
     if (rti_stage(c->arg, c->res, c->iw, c->w, 0)) return 1;
     for (i = 0; i < RTI_NRS; ++i) { /* the residual rows: R_x S_k + R_u E_k */
-      for (block = 0; block < blocks; ++block) {
-        rti_v4 sum = {0, 0, 0, 0};
-        for (l = 0; l < RTI_NX; ++l) sum += rx[i + RTI_NRS * l] * sens[l * NB + block];
-        row[block] = sum;
-      }
+      rti_times_sensitivities(rx, RTI_NRS, i, sens, blocks, row);
       for (j = 0; j < RTI_NU; ++j) ((double *)row)[RTI_NU * k + j] += ru[i + RTI_NRS * j];
       rti_add_residual_row(c, row, columns, r[i]);
     }
     for (i = 0; i < RTI_NX; ++i) { /* S_{k+1} = A_k S_k + B_k E_k */
-      for (block = 0; block < blocks; ++block) {
-        rti_v4 sum = {0, 0, 0, 0};
-        for (l = 0; l < RTI_NX; ++l) sum += a[i + RTI_NX * l] * sens[l * NB + block];
-        next[i * NB + block] = sum;
-      }
+      rti_times_sensitivities(a, RTI_NX, i, sens, blocks, next + i * NB);
       for (j = 0; j < RTI_NU; ++j) ((double *)(next + i * NB))[RTI_NU * k + j] += b[i + RTI_NX * j];
     }
     memcpy(sens, next, sizeof(sens));
-    for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1} */
+    for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1} (A's rows are not blocked) */
       double *keep_out = c->A + (NOBS * k + i) * NW;
       for (j = 0; j < columns; ++j) {
         double sum = 0;
@@ -198,11 +202,7 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   c->res[1] = rx;
   if (rti_terminal(c->arg, c->res, c->iw, c->w, 0)) return 1;
   for (i = 0; i < RTI_NX; ++i) {
-    for (block = 0; block < NB; ++block) {
-      rti_v4 sum = {0, 0, 0, 0};
-      for (l = 0; l < RTI_NX; ++l) sum += rx[i + RTI_NX * l] * sens[l * NB + block];
-      row[block] = sum;
-    }
+    rti_times_sensitivities(rx, RTI_NX, i, sens, NB, row);
     rti_add_residual_row(c, row, NW, r[i]);
   }
 #endif
