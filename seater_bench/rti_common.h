@@ -44,11 +44,15 @@ typedef struct {
   DAQPWorkspace work;
   DAQPProblem qp;
   DAQPResult result;
-  double q[NW], A[RTI_AT_LEAST_1(NG * NW)], g[RTI_AT_LEAST_1(NG)], f;
-  rti_v4 Hb[NW * NB]; /* H as rows of NB blocks */
-  /* H's Cholesky factor R, then its normalised inverse (the simple bounds' rows of DAQP's LDP),
-   * and the normalised rows of M: as rows of NB blocks, for the kernels of rti_qp.c */
+  double q[NW], g[RTI_AT_LEAST_1(NG)], f;
+  /* As rows of NB blocks, for the kernels of rti_qp.c, each written over what it is formed from
+   * (half the memory a solve touches, which the caches lose between control periods):
+   * R: H (its upper blocks), then in place its Cholesky factor, then the factor's normalised
+   *    inverse (the simple bounds' rows of DAQP's LDP);
+   * M: the keep-outs' Jacobian A (zero past each row's NW columns), then the normalised rows of
+   *    M = A R^-1, with a_scale[j] * M_j = A_j R^-1 (rti_keep_out_rows reads A dw from them). */
   rti_v4 R[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
+  double a_scale[RTI_AT_LEAST_1(NG)];
   rti_v4 u[NB]; /* DAQP's u (blocked, zero past NW) */
   const rti_v4 *rows[NC]; /* row i of the LDP's constraints: R's (normalised inverse) or M's */
   double blower[NC], bupper[NC], lam[NC], dw[NW], lbg[RTI_AT_LEAST_1(NG)], ubg[RTI_AT_LEAST_1(NG)];

@@ -60,7 +60,7 @@ CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
   c->qp.m = NC;
   c->qp.ms = NW;
   c->qp.f = c->q;
-  c->qp.A = c->A;
+  c->qp.A = (double *)c->M; /* read only by the stand-in's setup below (all zero then) */
   c->qp.blower = c->blower;
   c->qp.bupper = c->bupper;
   c->qp.sense = c->sense;
@@ -107,8 +107,8 @@ CASADI_SYMBOL_EXPORT void rti_free(void *handle) {
 }
 
 /* One row of the residual's Jacobian (nonzero in its first `end` columns) and its residual into
- * the Gauss-Newton QP data: f += r^2, q += 2 r row', H += 2 row' row (H blocked; for each column
- * i only the blocks from i's on, the rest is mirrored by rti_finish_hessian). */
+ * the Gauss-Newton QP data: f += r^2, q += 2 r row', H += 2 row' row (H blocked, in c->R; for
+ * each row i only the blocks from i's on: the upper triangle, all that rti_form_ldp reads). */
 static inline void rti_add_residual_row(rti_context *c, const rti_v4 *row, int end, double r) {
   const int last_block = (end - 1) / 4;
   int i, b;
@@ -117,18 +117,14 @@ static inline void rti_add_residual_row(rti_context *c, const rti_v4 *row, int e
     const double a = 2.0 * ((const double *)row)[i];
     if (a == 0) continue;
     c->q[i] += a * r;
-    for (b = i / 4; b <= last_block; ++b) c->Hb[i * NB + b] += a * row[b];
+    for (b = i / 4; b <= last_block; ++b) c->R[i * NB + b] += a * row[b];
   }
 }
 
-/* H's lower triangle left of each diagonal block from the upper one, and the regularisation. */
+/* H's regularisation. */
 static void rti_finish_hessian(rti_context *c) {
-  int i, j;
-  for (i = 0; i < NW; ++i) {
-    double *h = (double *)(c->Hb + i * NB);
-    h[i] += RTI_REGULARISATION;
-    for (j = 0; j < 4 * (i / 4); ++j) h[j] = ((const double *)(c->Hb + j * NB))[i];
-  }
+  int i;
+  for (i = 0; i < NW; ++i) ((double *)(c->R + i * NB))[i] += RTI_REGULARISATION;
 }
 
 /* Single shooting's rollout from x_0 = p[0:3] at the controls w, condensed into the QP data:
@@ -158,7 +154,7 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   memcpy(x, p, sizeof(x));
   memset(sens, 0, sizeof(sens));
   memset(next, 0, sizeof(next));
-  memset(c->Hb, 0, sizeof(c->Hb));
+  memset(c->R, 0, sizeof(c->R));
   memset(c->q, 0, sizeof(c->q));
   c->f = 0;
   for (k = 0; k < NSTAGE; ++k) {
@@ -185,13 +181,14 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
       for (j = 0; j < RTI_NU; ++j) ((double *)(next + i * NB))[RTI_NU * k + j] += b[i + RTI_NX * j];
     }
     memcpy(sens, next, sizeof(sens));
-    for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1} (A's rows are not blocked) */
-      double *keep_out = c->A + (NOBS * k + i) * NW;
+    for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1}, in M's place */
+      double *keep_out = (double *)(c->M + (NOBS * k + i) * NB);
       for (j = 0; j < columns; ++j) {
         double sum = 0;
         for (l = 0; l < RTI_NX; ++l) sum += gx[i + NOBS * l] * ((const double *)(sens + l * NB))[j];
         keep_out[j] = sum;
       }
+      memset(keep_out + columns, 0, (4 * NB - columns) * sizeof(double)); /* M's row was here */
     }
     memcpy(x, x_next, sizeof(x));
   }
@@ -210,6 +207,25 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   return 0;
 }
 
+/* After a QP: out[0:NG] = A dw (= a_scale_j M_j . (R dw)) and out[NG] = dw' H dw, from R dw by
+ * back substitution in R's normalised inverse X (row i of c->R is X_i scaling_i). */
+RTI_KERNEL static void rti_step_products(const rti_context *c, double *out) {
+  const double eps = c->work.settings->eps_prox;
+  rti_v4 y[NB] = {{0}};
+  double *yd = (double *)y, square = 0;
+  int i, j;
+  for (i = NW - 1; i >= 0; --i) {
+    const double *xi = (const double *)(c->R + i * NB);
+    double sum = c->dw[i] * c->work.scaling[i];
+    for (j = i + 1; j < NW; ++j) sum -= xi[j] * yd[j];
+    yd[i] = sum / xi[i];
+    square += yd[i] * yd[i] - eps * c->dw[i] * c->dw[i];
+  }
+  if (NG > 0) rti_dots(c->rows + NW, NG, y, out);
+  for (j = 0; j < NG; ++j) out[j] *= c->a_scale[j];
+  out[NG] = square;
+}
+
 /* The SQP from w0 (max_iter iterations at most; stop when |dw|_inf < tol), as
  * nmpc.GaussNewtonSQP.solve does it.
  * info: [0] model cost f + QP cost, [1] |dw|_inf, [2] linearised constraint violation,
@@ -222,7 +238,7 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
                                    double *lam_g, double *info) {
   rti_context *c = (rti_context *)handle;
   int it, i, j, flag = 0, qp_iterations = 0, failed = 0;
-  double t_lin = 0, t_qp = 0, step = 0, violation = 0, cost = 0;
+  double t_lin = 0, t_qp = 0, step = 0, violation = 0, cost = 0, ad[NG + 1];
   const double *lw = lam_w0, *lg = lam_g0;
 #if defined(__GNUC__)
   { /* The whole context towards the caches now, while the rollout computes: a controller that
@@ -249,23 +265,22 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
     t_lin += t1 - t0;
     t_qp += t2 - t1;
     qp_iterations += c->result.iter;
-    /* Model cost and linearised feasibility of the step (as the CasADi iteration function). */
-    cost = c->f;
+    /* Model cost and linearised feasibility of the step (as the CasADi iteration function), from
+     * what the QP's LDP keeps of H and A: dw' H dw = |R dw|^2 - eps_prox |dw|^2, A dw. */
+    rti_step_products(c, ad);
+    cost = c->f + 0.5 * ad[NG];
     step = 0;
     violation = 0;
     for (i = 0; i < NW; ++i) {
-      double hd = 0, d = c->dw[i];
-      for (j = 0; j < NW; ++j) hd += ((const double *)(c->Hb + i * NB))[j] * c->dw[j];
-      cost += 0.5 * d * hd + c->q[i] * d;
+      double d = c->dw[i];
+      cost += c->q[i] * d;
       if (fabs(d) > step || d != d) step = d != d ? NAN : fabs(d);
       if (c->blower[i] - d > violation) violation = c->blower[i] - d;
       if (d - c->bupper[i] > violation) violation = d - c->bupper[i];
     }
     for (j = 0; j < NG; ++j) {
-      double ad = 0;
-      for (i = 0; i < NW; ++i) ad += c->A[j * NW + i] * c->dw[i];
-      if (c->blower[NW + j] - ad > violation) violation = c->blower[NW + j] - ad;
-      if (ad - c->bupper[NW + j] > violation) violation = ad - c->bupper[NW + j];
+      if (c->blower[NW + j] - ad[j] > violation) violation = c->blower[NW + j] - ad[j];
+      if (ad[j] - c->bupper[NW + j] > violation) violation = ad[j] - c->bupper[NW + j];
     }
     for (i = 0; i < NW; ++i) {
       w_out[i] += c->dw[i];

@@ -34,11 +34,11 @@ static void rti_sense(rti_context *c, const double *lam_w, const double *lam_g) 
 RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   int i, j, k, b;
   const double eps = c->work.settings->eps_prox, zero_tol = c->work.settings->zero_tol;
-  rti_v4 *R = c->R, *X = c->R; /* R, then its inverse X in its place */
+  rti_v4 *R = c->R, *X = c->R; /* H's rows, then R's in their place, then its inverse X in R's */
   for (i = 0; i < NW; ++i) { /* row i of R, R'R = H + eps I: each block summed over the rows above */
     double *ri = (double *)(R + i * NB), inverse;
     for (b = i / 4; b < NB; ++b) {
-      rti_v4 sum = c->Hb[i * NB + b], other = {0, 0, 0, 0}; /* two sums: half the latency */
+      rti_v4 sum = R[i * NB + b], other = {0, 0, 0, 0}; /* two sums: half the latency */
       for (k = 0; k + 1 < i; k += 2) {
         sum -= ((const double *)(R + k * NB))[i] * R[k * NB + b];
         other -= ((const double *)(R + (k + 1) * NB))[i] * R[(k + 1) * NB + b];
@@ -72,10 +72,10 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   for (k = 0; k < NG; k += 4) { /* M = A X, four rows at a time, then each row normalised */
     const int rows = NG - k < 4 ? NG - k : 4;
     int q, end = 0;
-    const double *a[4];
+    double a[4][4 * NB]; /* A's rows, copied: M's are written in their place */
     for (q = 0; q < 4; ++q) { /* past the last row: repeat it (computed, not stored) */
       const int row = k + (q < rows ? q : 0);
-      a[q] = c->A + row * NW;
+      memcpy(a[q], c->M + row * NB, sizeof(a[q]));
       if (RTI_KEEP_OUT_END(row) > end) end = RTI_KEEP_OUT_END(row);
     }
     for (b = 0; b < NB; b += 2) { /* two blocks at a time: eight sums in registers */
@@ -103,11 +103,13 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
       rti_v4 *m = c->M + (k + q) * NB;
       double norm = 0;
       for (j = 0; j < NW; ++j) norm += ((const double *)m)[j] * ((const double *)m)[j];
+      c->a_scale[k + q] = 1;
       if (norm < zero_tol) {
         c->sense[NW + k + q] = IMMUTABLE;
         continue;
       }
-      norm = 1.0 / sqrt(norm);
+      c->a_scale[k + q] = sqrt(norm);
+      norm = 1.0 / c->a_scale[k + q];
       c->work.scaling[NW + k + q] = norm;
       for (b = 0; b < NB; ++b) m[b] *= norm;
     }
