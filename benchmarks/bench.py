@@ -10,7 +10,9 @@ Part 1, per cell (dt, N, obstacles):
 - and the closed-loop metrics of each variant on the same spec and seed (speed is never bought
   with a worse result), beside the paper-style solver's.
 - the second peer, rockit (FATROP), answers the same states after the interleaved variants
-  (peer_rockit.py) and runs its own closed loop through closed_loop.simulate.
+  (peer_rockit.py) and runs its own closed loop through closed_loop.simulate;
+- a noise probe (noise_probe.py), a fixed computation as long as the compiled RTI's target
+  median, interleaved like a variant: its tail is the machine's share of every variant's.
 Part 2: runs per second of the Table 1 + Table 2 sweeps (fast and paper-style configs) with 1 and
 2 workers, and where the time goes, from cProfile of the same runs in one process.
 Part 3: solve time against N and the number of obstacles, condensed single shooting against the
@@ -44,6 +46,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import casadi  # noqa: E402
+import noise_probe  # noqa: E402
 import peer_dompc  # noqa: E402
 import peer_rockit  # noqa: E402
 
@@ -94,6 +97,10 @@ VARIANTS["ms-rti-piqp-jit"] = {
 }
 PEER = "do-mpc (ms, ipopt)"
 PEER_ROCKIT = "rockit (ms, fatrop)"  # the second peer (issue 14)
+# A fixed computation as long as the compiled RTI's target median per solve (issue 14),
+# interleaved like a variant: the machine's own share of the tail (benchmarks/noise_probe.py).
+PROBE = "noise probe"
+PROBE_LENGTH_S = 50e-6
 # `make bench-smoke` (CI): the paper-style solver and the fastest family, beside the peer.
 SMOKE_VARIANTS = (PAPER, "ss-rti-daqp", "ss-rti-daqp-jit-duals")
 
@@ -175,6 +182,8 @@ def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
     rows = {name: Row(name) for name in specs}
     if peer_reason is None:
         rows[PEER] = Row(PEER)
+    rows[PROBE] = Row(PROBE)
+    probe = noise_probe.NoiseProbe(PROBE_LENGTH_S)
     for round_index in range(rounds):
         replayers = {}
         for name, spec in specs.items():
@@ -187,6 +196,7 @@ def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
             replayers[PEER] = PeerReplayer(base)
             if round_index == 0:
                 rows[PEER].build_s = time.perf_counter() - started
+        replayers[PROBE] = probe
         names = list(replayers)
         gc.collect()
         for k, measured in enumerate(states):
@@ -236,6 +246,8 @@ def _ms(seconds: float) -> str:
 
 
 def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
+    rows = dict(rows)
+    probe = rows.pop(PROBE, None)
     paper_median = float(np.median(rows[PAPER].times))
     peer_median = float(np.median(rows[PEER].times)) if PEER in rows else None
     paper_closed = rows[PAPER].closed
@@ -247,7 +259,9 @@ def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
         "configs/obstacles.yaml). Times in ms per step; speed-up = paper-style median / variant "
         "median. CPU max: the largest CPU time of this thread over one whole solve() (the timed call plus "
         "its Python around it): a wall-clock max far above it is a step on which the process was "
-        "preempted by other programs. Closed loop: the variant's own closed loop on the same spec and seed.",
+        "preempted by other programs; the CPU clock does include interrupts and, in a VM, time the "
+        "hypervisor took (see the noise probe below the table). Closed loop: the variant's own closed "
+        "loop on the same spec and seed.",
         "",
         "| variant | median | p95 | p99 | max | CPU max | speed-up vs paper | vs do-mpc | "
         "iterations (mean) | failed steps | "
@@ -271,6 +285,17 @@ def cell_markdown(base, steps, rows: dict[str, Row], rounds) -> list[str]:
             f"{closed.get('rotation_error_rad', np.nan):.4f} | {closed.get('min_clearance_m', np.nan):.4f} | "
             f"{'yes' if closed.get('reached') else 'no'} | {closed.get('solver_failures', '—')} |"
         )
+    if probe is not None:
+        t = np.asarray(probe.times)
+        spread = " / ".join(_ms(value) for value in (np.median(t), *np.percentile(t, [95, 99]), t.max()))
+        lines += [
+            "",
+            f"Noise probe: a fixed computation of {_ms(PROBE_LENGTH_S)} ms (the compiled RTI's target "
+            f"median), interleaved with the variants: median / p95 / p99 / max {spread} ms; "
+            f"{np.mean(t > 2 * PROBE_LENGTH_S):.1%} of its {len(t)} samples took over twice as long. "
+            "Its spread is the machine's alone (interrupts, hypervisor, other programs), by the wall "
+            "clock (CLOCK_MONOTONIC).",
+        ]
     step_lines = [f"- {row.name}: {row.note}" for row in ordered if row.note]
     if step_lines:
         lines += [

@@ -52,3 +52,17 @@ def test_rockit_peer_finds_our_optimum():
     assert plan.success and ours.success
     assert plan.cost == pytest.approx(ours.cost, rel=1e-5)
     np.testing.assert_allclose(plan.controls, ours.controls, atol=1e-4)
+
+
+def test_noise_probe_is_a_fixed_computation_of_the_length_asked(tmp_path, monkeypatch):
+    monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path / "cache"))
+    import noise_probe
+
+    probe = noise_probe.NoiseProbe(100e-6)
+    sample = probe.solve(None, None, None)  # what bench_cell reads of a plan
+    assert sample.success and sample.phases is None and sample.solve_time_s > 0
+    # Its length is work, not a deadline: 8 times the chain takes longer (medians: robust to load).
+    short = np.median([probe.solve(None, None, None).solve_time_s for _ in range(21)])
+    probe.iterations *= 8
+    long = np.median([probe.solve(None, None, None).solve_time_s for _ in range(21)])
+    assert long > 3 * short

@@ -1,0 +1,64 @@
+"""The machine's own share of a tail latency: a fixed computation timed where the solvers are.
+
+The probe runs the same arithmetic every time (a chain of multiply-adds on one stack variable: no
+data in memory to miss in the caches, no branch that depends on data), so any spread in its wall
+time is the machine's: timer interrupts, the hypervisor, other programs. make bench interleaves
+it with the solver variants, calibrated to the per-solve median the compiled RTI aims at, so its
+p99 says what the machine alone adds to a computation that long. On this project's VM every
+kernel tick (250 per second and core) costs 20-130 us of wall time (see docs/solvers-and-bench.md).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from seater_bench.codegen import compiled_library
+
+SOURCE = r"""
+#include <time.h>
+/* n multiply-adds in a dependency chain; returns the wall time they took (CLOCK_MONOTONIC). */
+double noise_probe(long n) {
+  struct timespec a, b;
+  volatile double x = 1.0;
+  long i;
+  clock_gettime(CLOCK_MONOTONIC, &a);
+  for (i = 0; i < n; ++i) x = x * 1.0000001 + 1e-9;
+  clock_gettime(CLOCK_MONOTONIC, &b);
+  return (double)(b.tv_sec - a.tv_sec) + 1e-9 * (double)(b.tv_nsec - a.tv_nsec);
+}
+"""
+
+
+def _library() -> ctypes.CDLL:
+    def generate(folder: Path) -> Path:
+        source = folder / "noise_probe.c"
+        source.write_text(SOURCE)
+        return source
+
+    path, _ = compiled_library("noise_probe", generate)
+    library = ctypes.CDLL(str(path))
+    library.noise_probe.restype = ctypes.c_double
+    library.noise_probe.argtypes = [ctypes.c_long]
+    return library
+
+
+class NoiseProbe:
+    """A stand-in for a variant in bench_cell's interleaving: solve() runs the probe and returns
+    what bench_cell records of a plan (its wall time as solve_time_s)."""
+
+    def __init__(self, length_s: float):
+        self._probe = _library().noise_probe
+        self.iterations = 1000
+        # Grow the chain until its median over a few calls reaches the length (medians: a call
+        # that an interrupt lengthens does not shorten the chain).
+        while np.median([self._probe(self.iterations) for _ in range(21)]) < length_s:
+            self.iterations = int(self.iterations * 1.03) + 1
+        self.length_s = length_s
+
+    def solve(self, measured, target, obstacles) -> SimpleNamespace:
+        elapsed = self._probe(self.iterations)
+        return SimpleNamespace(solve_time_s=elapsed, iterations=1, success=True, phases=None)
