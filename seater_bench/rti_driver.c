@@ -106,18 +106,30 @@ CASADI_SYMBOL_EXPORT void rti_free(void *handle) {
   rti_free_buffers(c);
 }
 
-/* One row of the residual's Jacobian (nonzero in its first `end` columns) and its residual into
- * the Gauss-Newton QP data: f += r^2, q += 2 r row', H += 2 row' row (H blocked, in c->R; for
- * each row i only the blocks from i's on: the upper triangle, all that rti_form_ldp reads). */
-static inline void rti_add_residual_row(rti_context *c, const rti_v4 *row, int end, double r) {
+/* `count` rows of the residual's Jacobian (nonzero in their first `end` columns) and their
+ * residuals into the Gauss-Newton QP data: f += r^2, q += 2 r row', H += 2 row' row per row, in
+ * that order (H blocked, in c->R; for each row i only the blocks from i's on: the upper
+ * triangle, all that rti_form_ldp reads). Several rows at once pass over H once; a column
+ * that is zero in every row is skipped. */
+static inline __attribute__((always_inline)) void rti_add_residual_rows(rti_context *c, const rti_v4 *rows, int count,
+                                                                        int end, const double *r) {
   const int last_block = (end - 1) / 4;
-  int i, b;
-  c->f += r * r;
+  int i, b, l;
+  for (l = 0; l < count; ++l) c->f += r[l] * r[l];
   for (i = 0; i < end; ++i) {
-    const double a = 2.0 * ((const double *)row)[i];
-    if (a == 0) continue;
-    c->q[i] += a * r;
-    for (b = i / 4; b <= last_block; ++b) c->R[i * NB + b] += a * row[b];
+    double a[RTI_NRS];
+    int nonzero = 0;
+    for (l = 0; l < count; ++l) {
+      a[l] = 2.0 * ((const double *)(rows + l * NB))[i];
+      nonzero |= a[l] != 0;
+    }
+    if (!nonzero) continue;
+    for (l = 0; l < count; ++l) c->q[i] += a[l] * r[l];
+    for (b = i / 4; b <= last_block; ++b) {
+      rti_v4 sum = c->R[i * NB + b];
+      for (l = 0; l < count; ++l) sum += a[l] * rows[l * NB + b];
+      c->R[i * NB + b] = sum;
+    }
   }
 }
 
@@ -149,7 +161,7 @@ static inline __attribute__((always_inline)) void rti_times_sensitivities(const 
 RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const double *p) {
   double x[RTI_NX], x_next[RTI_NX], a[RTI_NX * RTI_NX], b[RTI_NX * RTI_NU], r[RTI_NRS], rx[RTI_NRS * RTI_NX], ru[RTI_NRS * RTI_NU];
   double gx[RTI_AT_LEAST_1(NOBS * RTI_NX)];
-  rti_v4 sens[RTI_NX * NB], next[RTI_NX * NB], row[NB];
+  rti_v4 sens[RTI_NX * NB], next[RTI_NX * NB], rows[RTI_NRS * NB];
   int k, i, j, l;
   memcpy(x, p, sizeof(x));
   memset(sens, 0, sizeof(sens));
@@ -172,10 +184,13 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
     c->res[7] = gx;
     if (rti_stage(c->arg, c->res, c->iw, c->w, 0)) return 1;
     for (i = 0; i < RTI_NRS; ++i) { /* the residual rows: R_x S_k + R_u E_k */
-      rti_times_sensitivities(rx, RTI_NRS, i, sens, blocks, row);
-      for (j = 0; j < RTI_NU; ++j) ((double *)row)[RTI_NU * k + j] += ru[i + RTI_NRS * j];
-      rti_add_residual_row(c, row, columns, r[i]);
+      rti_times_sensitivities(rx, RTI_NRS, i, sens, blocks, rows + i * NB);
+      for (j = 0; j < RTI_NU; ++j) ((double *)(rows + i * NB))[RTI_NU * k + j] += ru[i + RTI_NRS * j];
     }
+    /* The state's rows (sqrt(Q) e(x), dense) at once; the controls' (sqrt(R) u: u_k's columns
+     * only) one by one, each then skipping its zero columns. */
+    rti_add_residual_rows(c, rows, RTI_NX, columns, r);
+    for (i = RTI_NX; i < RTI_NRS; ++i) rti_add_residual_rows(c, rows + i * NB, 1, columns, r + i);
     for (i = 0; i < RTI_NX; ++i) { /* S_{k+1} = A_k S_k + B_k E_k */
       rti_times_sensitivities(a, RTI_NX, i, sens, blocks, next + i * NB);
       for (j = 0; j < RTI_NU; ++j) ((double *)(next + i * NB))[RTI_NU * k + j] += b[i + RTI_NX * j];
@@ -198,10 +213,8 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   c->res[0] = r;
   c->res[1] = rx;
   if (rti_terminal(c->arg, c->res, c->iw, c->w, 0)) return 1;
-  for (i = 0; i < RTI_NX; ++i) {
-    rti_times_sensitivities(rx, RTI_NX, i, sens, NB, row);
-    rti_add_residual_row(c, row, NW, r[i]);
-  }
+  for (i = 0; i < RTI_NX; ++i) rti_times_sensitivities(rx, RTI_NX, i, sens, NB, rows + i * NB);
+  rti_add_residual_rows(c, rows, RTI_NX, NW, r);
 #endif
   rti_finish_hessian(c);
   return 0;
