@@ -162,7 +162,7 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   double x[RTI_NX], x_next[RTI_NX], a[RTI_NX * RTI_NX], b[RTI_NX * RTI_NU], r[RTI_NRS], rx[RTI_NRS * RTI_NX], ru[RTI_NRS * RTI_NU];
   double gx[RTI_AT_LEAST_1(NOBS * RTI_NX)];
   rti_v4 sens[RTI_NX * NB], next[RTI_NX * NB], rows[RTI_NRS * NB];
-  int k, i, j, l;
+  int k, i, j;
   memcpy(x, p, sizeof(x));
   memset(sens, 0, sizeof(sens));
   memset(next, 0, sizeof(next));
@@ -197,13 +197,9 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
     }
     memcpy(sens, next, sizeof(sens));
     for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1}, in M's place */
-      double *keep_out = (double *)(c->M + (NOBS * k + i) * NB);
-      for (j = 0; j < columns; ++j) {
-        double sum = 0;
-        for (l = 0; l < RTI_NX; ++l) sum += gx[i + NOBS * l] * ((const double *)(sens + l * NB))[j];
-        keep_out[j] = sum;
-      }
-      memset(keep_out + columns, 0, (4 * NB - columns) * sizeof(double)); /* M's row was here */
+      rti_v4 *keep_out = c->M + (NOBS * k + i) * NB;
+      rti_times_sensitivities(gx, NOBS, i, sens, blocks, keep_out);
+      memset(keep_out + blocks, 0, (NB - blocks) * sizeof(rti_v4)); /* M's row was here */
     }
     memcpy(x, x_next, sizeof(x));
   }
