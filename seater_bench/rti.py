@@ -11,8 +11,9 @@ graph around the QP plugin:
   and LDL' routines from CasADi's libdaqp and the parts that read the problem's rows rewritten on
   blocks of four columns (vectorised); the workspace is set up once, nothing is allocated per
   step, and the working set starts from the constraints active in the previous solution shifted
-  one stage (with warm_start_duals; otherwise from none, as the plugin does), or from none where
-  that guess leaves more constraints violated than it holds;
+  one stage (with warm_start_duals; otherwise from none, as the plugin does); where that guess
+  leaves more constraints violated than it holds, from the guess the previous solve started from
+  (shifted once more: the working set two steps back, RTIDuals.earlier), else from none;
 - the SQP loop, step norm, model cost and the linearised feasibility check are in C too, and so
   is a whole closed loop of a run that can use it (run_closed_loop).
 The generated code and the three C parts (C_SOURCES) are compiled into one library, cached on
@@ -60,11 +61,28 @@ from .vehicle import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi
 C_SOURCES = tuple(Path(__file__).with_name(name) for name in ("rti_common.h", "rti_qp.c", "rti_driver.c"))
 
 
+class RTIDuals(tuple):
+    """A compiled solve's Plan.duals: (lam_w, lam_g), as every controller's, and `earlier`, the
+    dual guess that solve started from (None without one). The next solve shifts it once more
+    for its second guess: where the plan alternates between two sides of an obstacle from step to
+    step (a robot stalled in front of one), the working set of two steps back is the right one
+    when the previous is not."""
+
+    earlier: tuple[np.ndarray, np.ndarray] | None
+
+    def __new__(
+        cls, lam_w: np.ndarray, lam_g: np.ndarray, earlier: tuple[np.ndarray, np.ndarray] | None
+    ) -> RTIDuals:
+        duals = super().__new__(cls, (lam_w, lam_g))
+        duals.earlier = earlier
+        return duals
+
+
 @dataclass(frozen=True)
 class CompiledLoop:
     """What one closed loop in C leaves: the trajectory's arrays (steps k = 0..steps-1), and per
-    step the warm start it was solved from (previous_flags bit 1: a plan, bit 2: duals) so the
-    slowest steps can be replayed."""
+    step the warm start it was solved from (previous_flags bit 1: a plan, bit 2: duals, bit 3:
+    the guess those duals' solve started from) so the slowest steps can be replayed."""
 
     steps: int
     reached: bool
@@ -81,15 +99,17 @@ class CompiledLoop:
     success: np.ndarray
     previous_plans: np.ndarray
     previous_duals: np.ndarray
+    previous_earlier: np.ndarray
     previous_flags: np.ndarray
     n_w: int
 
-    def warm_start(self, k: int) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None]:
+    def warm_start(self, k: int) -> tuple[np.ndarray | None, RTIDuals | None]:
         """The previous plan (N, 2) and duals step k started from (None where it had none)."""
         flags = self.previous_flags[k]
         plan = self.previous_plans[k].reshape(-1, 2).copy() if flags & 1 else None
-        row = self.previous_duals[k]
-        duals = (row[: self.n_w].copy(), row[self.n_w :].copy()) if flags & 2 else None
+        row, earlier = self.previous_duals[k], self.previous_earlier[k]
+        guess = (earlier[: self.n_w].copy(), earlier[self.n_w :].copy()) if flags & 4 else None
+        duals = RTIDuals(row[: self.n_w].copy(), row[self.n_w :].copy(), guess) if flags & 2 else None
         return plan, duals
 
 
@@ -199,17 +219,20 @@ class CompiledRTI(NMPCController):
         if not self._context:
             raise MemoryError("rti_new: out of memory")
         self._free = library.rti_free  # kept: module globals may be gone when __del__ runs
-        # Inputs: w0, p, lbw, ubw, lam_w0, lam_g0; outputs: w, lam_w, lam_g, info (info[8:11] are
-        # inputs: the feasibility tolerance, max_iter, tol). One array of their addresses is the
-        # call's only argument besides the context.
-        sizes_in, sizes_out = (n_w, n_p, n_w, n_w, n_w, n_g), (n_w, n_w, n_g, 11)
+        # Inputs: w0, p, lbw, ubw, lam_w0, lam_g0; outputs: w, lam_w, lam_g, info (info[8:12] are
+        # inputs: the feasibility tolerance, max_iter, tol, whether the second guess is given);
+        # then the second guess alt_w0, alt_g0. One array of their addresses is the call's only
+        # argument besides the context.
+        sizes_in, sizes_out = (n_w, n_p, n_w, n_w, n_w, n_g), (n_w, n_w, n_g, 12)
         self._inputs = [np.zeros(n) for n in sizes_in]
         self._outputs = [np.zeros(n) for n in sizes_out]
+        self._second_guess = [np.zeros(n_w), np.zeros(n_g)]
         self._outputs[3][8:11] = _QP_FEASIBILITY_TOL, cfg.sqp_max_iter, cfg.sqp_tol
-        self._arguments = np.array([a.ctypes.data for a in self._inputs + self._outputs], dtype=np.uintp)
+        addresses = [a.ctypes.data for a in self._inputs + self._outputs + self._second_guess]
+        self._arguments = np.array(addresses, dtype=np.uintp)
         self._call = functools.partial(library.rti_solve_args, self._context, self._arguments.ctypes.data)
         library.rti_closed_loop.restype = ctypes.c_int
-        library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 27
+        library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 28
         self._closed_loop = library.rti_closed_loop
         self._shifts = tuple(np.ascontiguousarray(shift, np.int32) for shift in (ocp.shift_w, ocp.shift_g))
         self._n_g = n_g
@@ -234,6 +257,17 @@ class CompiledRTI(NMPCController):
         entered = time.perf_counter()
         w_out, lam_w_out, lam_g_out, info = self._outputs
         self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
+        # As _dual_guess: the duals shifted into inputs 4 and 5 with warm_start_duals; then the
+        # second guess, the dual guess those duals' solve started from, shifted once more.
+        guessed = duals is not None and self.structure.controller.warm_start_duals
+        earlier = getattr(duals, "earlier", None) if guessed else None
+        info[11] = earlier is not None
+        if earlier is not None:
+            lam_w, lam_g = earlier
+            self._second_guess[0][:], self._second_guess[1][:] = (
+                lam_w[self.ocp.shift_w],
+                lam_g[self.ocp.shift_g],
+            )
         cpu_started, started = time.thread_time_ns(), time.perf_counter()
         failed = self._call()
         elapsed = time.perf_counter() - started
@@ -250,7 +284,11 @@ class CompiledRTI(NMPCController):
             "QP_Succeeded" if success else "QP_Failed",
             int(info[3]),
             elapsed,
-            (lam_w_out.copy(), lam_g_out.copy()),
+            RTIDuals(
+                lam_w_out.copy(),
+                lam_g_out.copy(),
+                (self._inputs[4].copy(), self._inputs[5].copy()) if guessed else None,
+            ),
             cpu,
             # As GaussNewtonSQP's: the third phase is the rest of solve() (Python, the ctypes call
             # and the SQP bookkeeping in C).
@@ -303,12 +341,16 @@ class CompiledRTI(NMPCController):
         sqp_iterations, qp_iterations, success = (np.zeros(n, np.int32) for _ in range(3))
         result = np.zeros(3, np.int32)
         n_w, n_g = len(self.ocp.shift_w), self._n_g
-        prev_plans, prev_duals = np.zeros((n, n_w)), np.zeros((n, n_w + n_g))
+        prev_plans, prev_duals, prev_earlier = (
+            np.zeros((n, n_w)),
+            np.zeros((n, n_w + n_g)),
+            np.zeros((n, n_w + n_g)),
+        )
         prev_flags = np.zeros(n, np.int32)
         arrays = [np.asarray(spec.start, float), np.asarray(spec.target, float), obstacles, lower, upper]
         arrays += [*self._shifts, loc_noise, ctrl_noise, fp, ip, true_states, measured, commanded]
         arrays += [applied, solve_times, cpu_times, phases, sqp_iterations, qp_iterations, success]
-        arrays += [step_times, prev_plans, prev_duals, prev_flags, result]
+        arrays += [step_times, prev_plans, prev_duals, prev_earlier, prev_flags, result]
         if self._closed_loop(self._context, *(a.ctypes.data for a in arrays)) < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
         steps, reached, timed_out = (int(v) for v in result)
@@ -337,6 +379,7 @@ class CompiledRTI(NMPCController):
             success=success[:steps].astype(bool),
             previous_plans=prev_plans,
             previous_duals=prev_duals,
+            previous_earlier=prev_earlier,
             previous_flags=prev_flags,
             n_w=n_w,
         )

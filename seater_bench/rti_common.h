@@ -53,6 +53,7 @@ typedef struct {
    *    M = A R^-1, with a_scale[j] * M_j = A_j R^-1 (rti_keep_out_rows reads A dw from them). */
   rti_v4 R[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
   double a_scale[RTI_AT_LEAST_1(NG)];
+  unsigned char zero_row[RTI_AT_LEAST_1(NG)]; /* M's row is zero: immutable, never active */
   rti_v4 u[NB]; /* DAQP's u (blocked, zero past NW) */
   const rti_v4 *rows[NC]; /* row i of the LDP's constraints: R's (normalised inverse) or M's */
   double blower[NC], bupper[NC], lam[NC], dw[NW], lbg[RTI_AT_LEAST_1(NG)], ubg[RTI_AT_LEAST_1(NG)];

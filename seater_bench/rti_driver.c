@@ -236,19 +236,22 @@ RTI_KERNEL static void rti_step_products(const rti_context *c, double *out) {
 }
 
 /* The SQP from w0 (max_iter iterations at most; stop when |dw|_inf < tol), as
- * nmpc.GaussNewtonSQP.solve does it.
+ * nmpc.GaussNewtonSQP.solve does it. The first QP's working set starts from the multipliers
+ * lam_w0, lam_g0 (the previous solution's, shifted), else from alt_w0, alt_g0 if not NULL (the
+ * guess the previous solve started from, shifted once more: see rti_qp), the later QPs' from the
+ * iteration before.
  * info: [0] model cost f + QP cost, [1] |dw|_inf, [2] linearised constraint violation,
  *       [3] SQP iterations, [4] DAQP iterations (sum), [5] last DAQP exit flag,
  *       [6] seconds in rti_linearise, the QP data and bounds, [7] seconds in the QP (its LDP, warm
  *       start, DAQP). */
 CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double *p, const double *lbw,
                                    const double *ubw, const double *lam_w0, const double *lam_g0,
-                                   int max_iter, double tol, double *w_out, double *lam_w,
-                                   double *lam_g, double *info) {
+                                   const double *alt_w0, const double *alt_g0, int max_iter, double tol,
+                                   double *w_out, double *lam_w, double *lam_g, double *info) {
   rti_context *c = (rti_context *)handle;
   int it, i, j, flag = 0, qp_iterations = 0, failed = 0;
   double t_lin = 0, t_qp = 0, step = 0, violation = 0, cost = 0, ad[NG + 1];
-  const double *lw = lam_w0, *lg = lam_g0;
+  const double *lw = lam_w0, *lg = lam_g0, *aw = alt_w0, *ag = alt_g0;
 #if defined(__GNUC__)
   { /* The whole context towards the caches now, while the rollout computes: a controller that
      * runs once per control period finds them filled by other programs. */
@@ -269,7 +272,7 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
       c->bupper[NW + j] = rti_clamp(c->ubg[j] - c->g[j]);
     }
     t1 = rti_now();
-    flag = rti_qp(c, lw, lg);
+    flag = rti_qp(c, lw, lg, aw, ag);
     t2 = rti_now();
     t_lin += t1 - t0;
     t_qp += t2 - t1;
@@ -303,6 +306,7 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
     if (step < tol || it == max_iter) break;
     lw = lam_w;
     lg = lam_g;
+    aw = ag = 0;
   }
   info[0] = cost;
   info[1] = step;
@@ -316,12 +320,14 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
 }
 
 /* rti_solve with its arguments in one array, for a call from Python: one ctypes argument instead
- * of thirteen, whose conversion cost microseconds per call. args = {w0, p, lbw, ubw, lam_w0,
- * lam_g0, w_out, lam_w, lam_g, info}; info[9] and info[10] give max_iter and tol (inputs). */
+ * of fifteen, whose conversion cost microseconds per call. args = {w0, p, lbw, ubw, lam_w0,
+ * lam_g0, w_out, lam_w, lam_g, info, alt_w0, alt_g0}; info[9] and info[10] give max_iter and tol,
+ * info[11] whether alt_w0, alt_g0 hold a second guess (inputs). */
 CASADI_SYMBOL_EXPORT int rti_solve_args(void *handle, double *const *args) {
   double *info = args[9];
-  return rti_solve(handle, args[0], args[1], args[2], args[3], args[4], args[5], (int)info[9], info[10],
-                   args[6], args[7], args[8], info);
+  const int alt = info[11] != 0;
+  return rti_solve(handle, args[0], args[1], args[2], args[3], args[4], args[5], alt ? args[10] : 0,
+                   alt ? args[11] : 0, (int)info[9], info[10], args[6], args[7], args[8], info);
 }
 
 /* ---- One closed loop of closed_loop.simulate, for what it can run here: single shooting (w
@@ -382,9 +388,10 @@ static double rti_cpu_now(void) {
  * out per step k (arrays sized for max_steps): true/measured (K+1) x 3, commanded/applied K x 2,
  *      solve wall and CPU time, phases K x 2 (linearisation, DAQP), SQP and DAQP iterations,
  *      success, wall time of the whole step (measure, solve, plant step, record), the previous
- *      plan K x NW and previous duals K x (NW + NG) each solve was warm-started from (flags: bit 0
- *      a previous plan, bit 1 previous duals; what a replay of the step needs); result:
- *      [steps K, reached, timed out]. Returns < 0 if a generated function failed. */
+ *      plan K x NW, previous duals K x (NW + NG) and the dual guess those duals' solve started
+ *      from K x (NW + NG) each solve was warm-started from (flags: bit 0 a previous plan, bit 1
+ *      previous duals, bit 2 their guess; what a replay of the step needs); result: [steps K,
+ *      reached, timed out]. Returns < 0 if a generated function failed. */
 CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, const double *target,
                                          const double *obstacles, const double *lbw, const double *ubw,
                                          const int *shift_w, const int *shift_g, const double *loc_noise,
@@ -393,14 +400,17 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
                                          double *applied, double *solve_times, double *cpu_times,
                                          double *phases, int *sqp_iterations, int *qp_iterations,
                                          int *success, double *step_times, double *prev_plans,
-                                         double *prev_duals, int *prev_flags, int *result) {
+                                         double *prev_duals, double *prev_earlier, int *prev_flags,
+                                         int *result) {
   double sigma = fp[0], rel = fp[1], dt = fp[2], pos_tol = fp[3], rot_tol = fp[4], tol = fp[5];
   double timeout = fp[6];
   int max_steps = ip[0], rk4 = ip[1], warm_start = ip[2], warm_duals = ip[3], max_iter = ip[4];
   double p[NP], guess[NW], w_out[NW], lam_w[NW], lam_g[RTI_AT_LEAST_1(NG)], info[9];
   double prev[NW], duals_w[NW], duals_g[RTI_AT_LEAST_1(NG)], lam_w0[NW], lam_g0[RTI_AT_LEAST_1(NG)];
+  /* the dual guess the solve that gave duals_w, duals_g started from; shifted, the second guess */
+  double earlier_w[NW], earlier_g[RTI_AT_LEAST_1(NG)], alt_w0[NW], alt_g0[RTI_AT_LEAST_1(NG)];
   double state[3], measured[3], controls0[2], u[2];
-  int k, i, have_prev = 0, have_duals = 0, reached = 0, timed_out = 0, steps = 0;
+  int k, i, have_prev = 0, have_duals = 0, have_earlier = 0, reached = 0, timed_out = 0, steps = 0;
   double started = rti_now();
   memcpy(state, start, 3 * sizeof(double));
   memcpy(true_states, state, 3 * sizeof(double));
@@ -432,6 +442,7 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
     } else {
       for (i = 0; i < NW; ++i) guess[i] = 0;
     }
+    /* NMPCController._dual_guess, and rti.CompiledRTI's second guess */
     if (have_duals && warm_duals) {
       for (i = 0; i < NW; ++i) lam_w0[i] = duals_w[shift_w[i]];
       for (i = 0; i < NG; ++i) lam_g0[i] = duals_g[shift_g[i]];
@@ -439,16 +450,25 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
       for (i = 0; i < NW; ++i) lam_w0[i] = 0;
       for (i = 0; i < NG; ++i) lam_g0[i] = 0;
     }
+    if (have_earlier && warm_duals) {
+      for (i = 0; i < NW; ++i) alt_w0[i] = earlier_w[shift_w[i]];
+      for (i = 0; i < NG; ++i) alt_g0[i] = earlier_g[shift_g[i]];
+    }
     memcpy(p, measured, 3 * sizeof(double));
-    prev_flags[k] = (have_prev ? 1 : 0) | (have_duals ? 2 : 0);
+    prev_flags[k] = (have_prev ? 1 : 0) | (have_duals ? 2 : 0) | (have_earlier ? 4 : 0);
     if (have_prev) memcpy(prev_plans + (size_t)k * NW, prev, NW * sizeof(double));
     if (have_duals) {
       memcpy(prev_duals + (size_t)k * NC, duals_w, NW * sizeof(double));
       if (NG > 0) memcpy(prev_duals + (size_t)k * NC + NW, duals_g, NG * sizeof(double));
     }
+    if (have_earlier) {
+      memcpy(prev_earlier + (size_t)k * NC, earlier_w, NW * sizeof(double));
+      if (NG > 0) memcpy(prev_earlier + (size_t)k * NC + NW, earlier_g, NG * sizeof(double));
+    }
     c0 = rti_cpu_now();
     t0 = rti_now();
-    failed = rti_solve(handle, guess, p, lbw, ubw, lam_w0, lam_g0, max_iter, tol, w_out, lam_w, lam_g, info);
+    failed = rti_solve(handle, guess, p, lbw, ubw, lam_w0, lam_g0, have_earlier && warm_duals ? alt_w0 : 0,
+                       alt_g0, max_iter, tol, w_out, lam_w, lam_g, info);
     solve_times[k] = rti_now() - t0;
     cpu_times[k] = rti_cpu_now() - c0;
     if (failed < 0) return -1;
@@ -459,6 +479,11 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
       ok = isfinite(sum);
     }
     if (ok) {
+      have_earlier = have_duals && warm_duals; /* this solve's dual guess, for the next one */
+      if (have_earlier) {
+        memcpy(earlier_w, lam_w0, NW * sizeof(double));
+        if (NG > 0) memcpy(earlier_g, lam_g0, NG * sizeof(double));
+      }
       memcpy(duals_w, lam_w, NW * sizeof(double));
       if (NG > 0) memcpy(duals_g, lam_g, NG * sizeof(double));
       have_duals = 1;

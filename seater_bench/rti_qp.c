@@ -11,17 +11,27 @@
  * its working set started from the constraints the given multipliers mark as active.
  */
 
-/* Constraint states from multipliers in CasADi's sign convention (< 0: at the lower bound, > 0:
- * at the upper bound); equality rows are always active and immutable. */
-static void rti_sense(rti_context *c, const double *lam_w, const double *lam_g) {
+/* A guess's constraint states into DAQP's workspace, as DAQP's update_ldp(UPDATE_sense) marks
+ * them: from multipliers in CasADi's sign convention (< 0: at the lower bound, > 0: at the upper
+ * bound); rows whose bounds meet (or nearly) active and immutable, a zero row of M (rti_form_ldp)
+ * immutable and inactive. Returns EXIT_INFEASIBLE for crossed bounds. */
+static int rti_guess_senses(rti_context *c, const double *lam_w, const double *lam_g) {
+  DAQPWorkspace *work = &c->work;
   int i;
   for (i = 0; i < NC; ++i) {
-    double lam = i < NW ? lam_w[i] : lam_g[i - NW];
-    if (c->blower[i] == c->bupper[i]) c->sense[i] = ACTIVE | IMMUTABLE;
-    else if (lam < 0 && c->blower[i] > -RTI_INF) c->sense[i] = ACTIVE | LOWER;
-    else if (lam > 0 && c->bupper[i] < RTI_INF) c->sense[i] = ACTIVE;
-    else c->sense[i] = 0;
+    const double lam = i < NW ? lam_w[i] : lam_g[i - NW], gap = c->bupper[i] - c->blower[i];
+    int sense = 0;
+    if (c->blower[i] == c->bupper[i]) sense = ACTIVE | IMMUTABLE;
+    else if (lam < 0 && c->blower[i] > -RTI_INF) sense = ACTIVE | LOWER;
+    else if (lam > 0 && c->bupper[i] < RTI_INF) sense = ACTIVE;
+    if (i >= NW && c->zero_row[i - NW]) sense = IMMUTABLE;
+    if (!(sense & IMMUTABLE)) {
+      if (gap < -work->settings->primal_tol) return EXIT_INFEASIBLE;
+      if (gap < work->settings->zero_tol) sense |= ACTIVE + IMMUTABLE;
+    }
+    work->sense[i] = sense;
   }
+  return 0;
 }
 
 /* DAQP's LDP of the QP, as its update_ldp(UPDATE_Rinv | UPDATE_M, ...) forms it (DAQP 0.5, the
@@ -104,10 +114,8 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
       double norm = 0;
       for (j = 0; j < NW; ++j) norm += ((const double *)m)[j] * ((const double *)m)[j];
       c->a_scale[k + q] = 1;
-      if (norm < zero_tol) {
-        c->sense[NW + k + q] = IMMUTABLE;
-        continue;
-      }
+      c->zero_row[k + q] = norm < zero_tol;
+      if (c->zero_row[k + q]) continue;
       c->a_scale[k + q] = sqrt(norm);
       norm = 1.0 / c->a_scale[k + q];
       c->work.scaling[NW + k + q] = norm;
@@ -143,22 +151,13 @@ RTI_KERNEL static void rti_dots(const rti_v4 *const *rows, int n, const rti_v4 *
   }
 }
 
-/* DAQP's update_ldp(UPDATE_v | UPDATE_d | UPDATE_sense) on this file's LDP: the constraint
- * states from c->sense (unmarked equalities marked, EXIT_INFEASIBLE for crossed bounds),
- * v = R^-T q (R^-T from the normalised rows: Rinv' = sum over rows j of row_j / scaling_j), and
- * d = b scaled + rows . v. */
-RTI_KERNEL static int rti_update_v_d(rti_context *c) {
+/* DAQP's update_ldp(UPDATE_v | UPDATE_d) on this file's LDP: v = R^-T q (R^-T from the
+ * normalised rows: Rinv' = sum over rows j of row_j / scaling_j), and d = b scaled + rows . v. */
+RTI_KERNEL static void rti_update_v_d(rti_context *c) {
   DAQPWorkspace *work = &c->work;
   double mu[NC];
   rti_v4 v[NB];
   int i, b;
-  memcpy(work->sense, c->sense, NC * sizeof(int));
-  for (i = 0; i < NC; ++i) {
-    const double gap = c->bupper[i] - c->blower[i];
-    if (work->sense[i] & IMMUTABLE) continue;
-    if (gap < -work->settings->primal_tol) return EXIT_INFEASIBLE;
-    if (gap < work->settings->zero_tol) work->sense[i] |= ACTIVE + IMMUTABLE;
-  }
   memset(v, 0, sizeof(v));
   for (i = 0; i < NW; ++i) {
     const double weight = c->q[i] / work->scaling[i];
@@ -172,7 +171,6 @@ RTI_KERNEL static int rti_update_v_d(rti_context *c) {
     work->dlower[i] = c->blower[i] * work->scaling[i] + mu[i];
   }
   work->reuse_ind = 0;
-  return 0;
 }
 
 /* DAQP's compute_primal_and_fval (non-soft): u = -M_W' lambda*, fval = ||u||^2 (blocked u kept
@@ -454,15 +452,23 @@ static int rti_cold_start(rti_context *c) {
   return rti_activate_constraints(c);
 }
 
-/* One QP from the data in c: its LDP, the guessed working set, DAQP's iterations; returns DAQP's
- * exit flag. */
-static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g) {
-  int flag;
-  rti_sense(c, lam_w, lam_g);
-  if ((flag = rti_form_ldp(c)) < 0 || (flag = rti_update_v_d(c)) < 0) return flag;
+/* Whether the guess whose states rti_guess_senses marked is a start worth taking: its working set
+ * is linearly independent and not poor (rti_guess_is_poor). */
+static int rti_guess_is_good(rti_context *c) {
   reset_daqp_workspace(&c->work);
-  /* A linearly dependent guess, or a poor one (rti_guess_is_poor): from the equalities alone. */
-  if (rti_activate_constraints(c) < 0 || rti_guess_is_poor(c))
+  return rti_activate_constraints(c) >= 0 && !rti_guess_is_poor(c);
+}
+
+/* One QP from the data in c: its LDP, a working set to start from, DAQP's iterations; returns
+ * DAQP's exit flag. The start: the guess's working set (multipliers lam_w, lam_g), else that of
+ * the second guess (alt_w, alt_g, if not NULL), else the equalities alone. */
+static int rti_qp(rti_context *c, const double *lam_w, const double *lam_g, const double *alt_w,
+                  const double *alt_g) {
+  int flag;
+  if ((flag = rti_form_ldp(c)) < 0) return flag;
+  rti_update_v_d(c);
+  if ((flag = rti_guess_senses(c, lam_w, lam_g)) < 0) return flag;
+  if (!rti_guess_is_good(c) && !(alt_w && rti_guess_senses(c, alt_w, alt_g) == 0 && rti_guess_is_good(c)))
     if (rti_cold_start(c) < 0) return EXIT_OVERDETERMINED_INITIAL;
   rti_daqp_solve(c);
   return c->result.exitflag;

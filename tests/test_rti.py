@@ -81,6 +81,33 @@ def test_active_set_warm_start_saves_qp_iterations_and_changes_nothing_else():
     assert 0 < lin < warm.solve_time_s and 0 < qp < warm.solve_time_s
 
 
+def test_the_second_guess_is_taken_where_the_plan_switches_sides_and_changes_nothing_else():
+    # The stalled cell of make bench: in front of the obstacles the plan switches sides from step
+    # to step, so the previous working set is often a poor start and the one of two steps back a
+    # good one. Each step is solved again from its recorded warm start, with and without it.
+    spec = run_spec(load_scenario(CONFIGS / "obstacles.yaml"), 0.5, 20, 0, 0)
+    spec = spec.model_copy(
+        update={"controller": spec.controller.model_copy(update={**COMPILED, "warm_start_duals": True})}
+    )
+    controller = build_controller(Structure.of(spec))
+    loop = controller.run_closed_loop(spec, None)
+    args = (np.array(spec.target), _obstacles(spec), spec.vehicle)
+    fewer = 0
+    for k in range(loop.steps):
+        plan, duals = loop.warm_start(k)
+        if duals is None or duals.earlier is None:
+            continue
+        guess = shifted(plan)  # the "shifted" initial guess, as the loop's
+        both = controller.solve(loop.measured_states[k], *args, guess, duals)
+        with_both = controller.last_qp_iterations
+        first_only = controller.solve(loop.measured_states[k], *args, guess, tuple(duals))
+        fewer += with_both < controller.last_qp_iterations
+        assert with_both <= controller.last_qp_iterations + 3  # a poor second guess costs no iterations
+        np.testing.assert_allclose(both.controls, first_only.controls, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(both.controls[0], loop.commanded[k])  # the replay is the step
+    assert fewer >= 2
+
+
 def test_a_solve_does_not_depend_on_what_the_controller_solved_before():
     spec = spec_with({**COMPILED, "warm_start_duals": True}, obstacles=True).model_copy(
         update={"horizon": 15}
@@ -131,7 +158,12 @@ def test_without_a_c_compiler_the_build_is_one_clear_error(tmp_path, monkeypatch
 
 @pytest.mark.parametrize(
     "config, dt, horizon, target_index",
-    [("table1.yaml", 0.1, 10, 0), ("obstacles.yaml", 0.1, 15, 0), ("table1.yaml", 0.5, 5, 2)],
+    [
+        ("table1.yaml", 0.1, 10, 0),
+        ("obstacles.yaml", 0.1, 15, 0),
+        ("table1.yaml", 0.5, 5, 2),
+        ("obstacles.yaml", 0.5, 20, 0),  # stalled: the second guess is taken (test above)
+    ],
 )
 def test_the_closed_loop_in_c_gives_the_python_loops_trajectory(
     config, dt, horizon, target_index, monkeypatch
