@@ -62,3 +62,33 @@ class NoiseProbe:
     def solve(self, measured, target, obstacles) -> SimpleNamespace:
         elapsed = self._probe(self.iterations)
         return SimpleNamespace(solve_time_s=elapsed, iterations=1, success=True, phases=None)
+
+
+def main() -> None:
+    """How long a computation may be for its p99 to stay under a bound on this machine: the
+    probe alone at several lengths, a short sleep between samples as between control periods."""
+    import argparse
+    import time
+
+    parser = argparse.ArgumentParser(description=main.__doc__.splitlines()[0])
+    parser.add_argument("--lengths-us", default="10,20,30,40,50,100", help="probe lengths in microseconds")
+    parser.add_argument("--samples", type=int, default=4000, help="samples per length")
+    args = parser.parse_args()
+    print("| length [ms] | median | p99 | p99.9 | max | share over 0.1 ms |")
+    print("|---|---|---|---|---|---|")
+    for length_us in (float(value) for value in args.lengths_us.split(",")):
+        probe = NoiseProbe(length_us * 1e-6)
+        times = []
+        for _ in range(args.samples):
+            times.append(probe.solve(None, None, None).solve_time_s)
+            time.sleep(0.0002)
+        t = np.asarray(times) * 1e3
+        p99, p999 = np.percentile(t, [99, 99.9])
+        print(
+            f"| {length_us / 1e3:.3f} | {np.median(t):.3f} | {p99:.3f} | {p999:.3f} | {t.max():.3f} "
+            f"| {np.mean(t > 0.1):.2%} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
