@@ -50,7 +50,7 @@ typedef struct {
    * R: H (its upper blocks), then in place its Cholesky factor, then the factor's normalised
    *    inverse (the simple bounds' rows of DAQP's LDP);
    * M: the keep-outs' Jacobian A (zero past each row's NW columns), then the normalised rows of
-   *    M = A R^-1, with a_scale[j] * M_j = A_j R^-1 (rti_keep_out_rows reads A dw from them). */
+   *    M = A R^-1, with a_scale[j] * M_j = A_j R^-1 (rti_step_products reads A dw from them). */
   rti_v4 R[NW * NB], M[RTI_AT_LEAST_1(NG * NB)];
   double a_scale[RTI_AT_LEAST_1(NG)];
   unsigned char zero_row[RTI_AT_LEAST_1(NG)]; /* M's row is zero: immutable, never active */

@@ -8,7 +8,8 @@
  * bookkeeping that calls them. rti_qp solves one QP from the data rti_driver.c forms:
  *     min 0.5 dw' H dw + q' dw  s.t.  blower <= dw <= bupper (simple bounds),
  *                                     blower <= A dw <= bupper (the rows after NW),
- * its working set started from the constraints the given multipliers mark as active.
+ * its working set started from the constraints the given multipliers mark as active (or a second
+ * guess's, rti_qp).
  */
 
 /* A guess's constraint states into DAQP's workspace, as DAQP's update_ldp(UPDATE_sense) marks

@@ -228,7 +228,11 @@ def test_killed_controller_the_sim_watchdog_stops_the_vehicle_within_half_a_seco
     env.stop_recorder(recorder, bag)
     data = read_bag(bag, "ground_truth/odom")
     assert len(data.commands) >= 5, graph.log("controller")
-    last_cmd = data.receipt_s["cmd_vel"][-1]
+    # The last cmd_vel the sim applied (its cmd_vel_applied, as recorded): SIGKILL can cut the
+    # controller's last message to the recorder and not the one to the sim, so the recorder's
+    # last cmd_vel may be a period before the one the watchdog counts from.
+    applied_at = data.receipt_s["cmd_vel_applied"]
+    last_cmd = max(t for t, (source, _v, _w) in zip(applied_at, data.applied) if source == "cmd_vel")
     assert np.max(np.abs(data.commands[:, 0])) > 0.1  # it was driving
     # The true pose (stamped by the sim on wall-clock time) does not move from 0.5 s after the
     # last cmd_vel on (+ 0.1 s: two 50 Hz odometry periods and a loaded machine's scheduling),
