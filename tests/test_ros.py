@@ -10,6 +10,7 @@ import os
 import subprocess
 import sys
 import time
+import xmlrpc.client
 from pathlib import Path
 
 import numpy as np
@@ -196,6 +197,18 @@ def realtime_spec(horizon: int, target: tuple[float, float]):
             "transport: ros\nros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}\n"
         )
     )[0]
+
+
+def test_a_run_handed_a_port_another_master_holds_starts_its_own(monkeypatch):
+    # Two runs starting at once can get the same free port: the second master cannot bind it,
+    # and its run must not take the first one's master for its own.
+    with env.private_master() as first:
+        taken, free_port = int(first.uri.rsplit(":", 1)[1].strip("/")), env.free_port
+        ports = iter([taken])
+        monkeypatch.setattr(env, "free_port", lambda: next(ports, None) or free_port())
+        with env.private_master() as second:
+            assert second.uri != first.uri
+            assert xmlrpc.client.ServerProxy(second.uri).getPid("/test")[2] == second.process.pid
 
 
 def spec_file(tmp_path, spec) -> Path:

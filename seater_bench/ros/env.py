@@ -121,9 +121,10 @@ def _wait_master(uri: str, process: subprocess.Popen, timeout_s: float) -> bool:
             return False
         try:
             reply: Any = xmlrpc.client.ServerProxy(uri).getPid("/seater_bench")
-            code = reply[0]
-            if code == 1:
-                return True
+            # Ours, not another graph's: two runs starting at once can be handed the same free
+            # port, and the one whose master cannot bind it would join the other's graph.
+            if reply[0] == 1:
+                return bool(reply[2] == process.pid)
         except OSError:
             pass
         time.sleep(0.05)
