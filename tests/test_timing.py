@@ -218,11 +218,6 @@ def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
     reference = reference_solve()
     execute(spec)  # build and warm the cached solver
 
-    def ratio_row() -> pd.Series:  # the faster of two runs: a preempted or cache-starved one is not
-        rows = [pd.Series(with_time_ratio(execute(spec)[0], reference).row()) for _ in range(2)]
-        return min(rows, key=lambda row: row["solve_time_ratio"])
-
-    normal = ratio_row()
     controller, _ = get_controller(Structure.of(spec))
     inner = controller._solver
 
@@ -235,8 +230,14 @@ def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
         return solution
 
     twice_as_slow.stats = inner.stats
-    monkeypatch.setattr(controller, "_solver", twice_as_slow)
-    rows = [normal, ratio_row()]
+    # Normal and slowed runs alternate, three of each, and each side keeps its fastest: a spell of
+    # load on the machine (the CPU clock counts the hypervisor's time too) slows both alike.
+    measured: dict[bool, list[pd.Series]] = {False: [], True: []}
+    for _ in range(3):
+        for slow in (False, True):
+            monkeypatch.setattr(controller, "_solver", twice_as_slow if slow else inner)
+            measured[slow].append(pd.Series(with_time_ratio(execute(spec)[0], reference).row()))
+    rows = [min(measured[slow], key=lambda row: row["solve_time_ratio"]) for slow in (False, True)]
     assert rows[1]["solve_time_ratio"] > 1.6 * rows[0]["solve_time_ratio"]
     outcome, changes = compare_run(rows[1], rows[0], RegressionTolerances())
     assert outcome == REGRESSED and changes[0].startswith("solve_time_ratio")
