@@ -5,7 +5,7 @@ data in memory to miss in the caches, no branch that depends on data), so any sp
 time is the machine's: timer interrupts, the hypervisor, other programs. make bench interleaves
 it with the solver variants, calibrated to the per-solve median the compiled RTI aims at, so its
 p99 says what the machine alone adds to a computation that long. On this project's VM every
-kernel tick (250 per second and core) costs 20-130 us of wall time (see docs/solvers-and-bench.md).
+kernel tick (250 per second and core) costs 20-130 us of wall time (see docs/rti.md, "The tail").
 """
 
 from __future__ import annotations
