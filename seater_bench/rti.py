@@ -257,17 +257,13 @@ class CompiledRTI(NMPCController):
         entered = time.perf_counter()
         w_out, lam_w_out, lam_g_out, info = self._outputs
         self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
-        # As _dual_guess: the duals shifted into inputs 4 and 5 with warm_start_duals; then the
-        # second guess, the dual guess those duals' solve started from, shifted once more.
+        # _load_inputs shifted the duals into inputs 4 and 5 (with warm_start_duals); the second
+        # guess is the dual guess those duals' solve started from, shifted once more.
         guessed = duals is not None and self.structure.controller.warm_start_duals
-        earlier = getattr(duals, "earlier", None) if guessed else None
-        info[11] = earlier is not None
-        if earlier is not None:
-            lam_w, lam_g = earlier
-            self._second_guess[0][:], self._second_guess[1][:] = (
-                lam_w[self.ocp.shift_w],
-                lam_g[self.ocp.shift_g],
-            )
+        second = self._dual_guess(getattr(duals, "earlier", None))
+        info[11] = second is not None
+        if second is not None:
+            self._second_guess[0][:], self._second_guess[1][:] = second
         cpu_started, started = time.thread_time_ns(), time.perf_counter()
         failed = self._call()
         elapsed = time.perf_counter() - started

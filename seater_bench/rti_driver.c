@@ -375,6 +375,21 @@ static void rti_advance(int rk4, const double *s, const double *u, double dt, do
   out[2] = rti_wrap(out[2]);
 }
 
+/* nmpc.shifted on the controls w = u_0..u_{N-1}: one step on, the last control repeated. */
+static void rti_shifted_plan(const double *w, double *out) {
+  int i;
+  for (i = 0; i < NW - 2; ++i) out[i] = w[i + 2];
+  out[NW - 2] = w[NW - 2];
+  out[NW - 1] = w[NW - 1];
+}
+
+/* NMPCController._dual_guess on a row of NC multipliers (w's, then g's): shifted one stage. */
+static void rti_shifted_duals(const double *duals, const int *shift_w, const int *shift_g, double *out) {
+  int i;
+  for (i = 0; i < NW; ++i) out[i] = duals[shift_w[i]];
+  for (i = 0; i < NG; ++i) out[NW + i] = duals[NW + shift_g[i]];
+}
+
 static double rti_cpu_now(void) {
   struct timespec t;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
@@ -405,10 +420,10 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
   double sigma = fp[0], rel = fp[1], dt = fp[2], pos_tol = fp[3], rot_tol = fp[4], tol = fp[5];
   double timeout = fp[6];
   int max_steps = ip[0], rk4 = ip[1], warm_start = ip[2], warm_duals = ip[3], max_iter = ip[4];
-  double p[NP], guess[NW], w_out[NW], lam_w[NW], lam_g[RTI_AT_LEAST_1(NG)], info[9];
-  double prev[NW], duals_w[NW], duals_g[RTI_AT_LEAST_1(NG)], lam_w0[NW], lam_g0[RTI_AT_LEAST_1(NG)];
-  /* the dual guess the solve that gave duals_w, duals_g started from; shifted, the second guess */
-  double earlier_w[NW], earlier_g[RTI_AT_LEAST_1(NG)], alt_w0[NW], alt_g0[RTI_AT_LEAST_1(NG)];
+  /* Multipliers as one row of NC: those of w, then those of g. duals: the last solution's;
+   * earlier: the dual guess the solve that gave them started from; lam0, alt0: both shifted. */
+  double p[NP], guess[NW], w_out[NW], lam[NC], info[9];
+  double prev[NW], duals[NC], earlier[NC], lam0[NC], alt0[NC];
   double state[3], measured[3], controls0[2], u[2];
   int k, i, have_prev = 0, have_duals = 0, have_earlier = 0, reached = 0, timed_out = 0, steps = 0;
   double started = rti_now();
@@ -434,41 +449,21 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
       timed_out = 1;
       break;
     }
-    /* nmpc.initial_guess("shifted") and NMPCController._dual_guess */
-    if (have_prev && warm_start) {
-      for (i = 0; i < NW - 2; ++i) guess[i] = prev[i + 2];
-      guess[NW - 2] = prev[NW - 2];
-      guess[NW - 1] = prev[NW - 1];
-    } else {
-      for (i = 0; i < NW; ++i) guess[i] = 0;
-    }
-    /* NMPCController._dual_guess, and rti.CompiledRTI's second guess */
-    if (have_duals && warm_duals) {
-      for (i = 0; i < NW; ++i) lam_w0[i] = duals_w[shift_w[i]];
-      for (i = 0; i < NG; ++i) lam_g0[i] = duals_g[shift_g[i]];
-    } else {
-      for (i = 0; i < NW; ++i) lam_w0[i] = 0;
-      for (i = 0; i < NG; ++i) lam_g0[i] = 0;
-    }
-    if (have_earlier && warm_duals) {
-      for (i = 0; i < NW; ++i) alt_w0[i] = earlier_w[shift_w[i]];
-      for (i = 0; i < NG; ++i) alt_g0[i] = earlier_g[shift_g[i]];
-    }
+    /* nmpc.initial_guess("shifted"), NMPCController._dual_guess and rti.CompiledRTI's second guess */
+    if (have_prev && warm_start) rti_shifted_plan(prev, guess);
+    else memset(guess, 0, sizeof(guess));
+    if (have_duals && warm_duals) rti_shifted_duals(duals, shift_w, shift_g, lam0);
+    else memset(lam0, 0, sizeof(lam0));
+    if (have_earlier && warm_duals) rti_shifted_duals(earlier, shift_w, shift_g, alt0);
     memcpy(p, measured, 3 * sizeof(double));
     prev_flags[k] = (have_prev ? 1 : 0) | (have_duals ? 2 : 0) | (have_earlier ? 4 : 0);
-    if (have_prev) memcpy(prev_plans + (size_t)k * NW, prev, NW * sizeof(double));
-    if (have_duals) {
-      memcpy(prev_duals + (size_t)k * NC, duals_w, NW * sizeof(double));
-      if (NG > 0) memcpy(prev_duals + (size_t)k * NC + NW, duals_g, NG * sizeof(double));
-    }
-    if (have_earlier) {
-      memcpy(prev_earlier + (size_t)k * NC, earlier_w, NW * sizeof(double));
-      if (NG > 0) memcpy(prev_earlier + (size_t)k * NC + NW, earlier_g, NG * sizeof(double));
-    }
+    if (have_prev) memcpy(prev_plans + (size_t)k * NW, prev, sizeof(prev));
+    if (have_duals) memcpy(prev_duals + (size_t)k * NC, duals, sizeof(duals));
+    if (have_earlier) memcpy(prev_earlier + (size_t)k * NC, earlier, sizeof(earlier));
     c0 = rti_cpu_now();
     t0 = rti_now();
-    failed = rti_solve(handle, guess, p, lbw, ubw, lam_w0, lam_g0, have_earlier && warm_duals ? alt_w0 : 0,
-                       alt_g0, max_iter, tol, w_out, lam_w, lam_g, info);
+    failed = rti_solve(handle, guess, p, lbw, ubw, lam0, lam0 + NW, have_earlier && warm_duals ? alt0 : 0,
+                       alt0 + NW, max_iter, tol, w_out, lam, lam + NW, info);
     solve_times[k] = rti_now() - t0;
     cpu_times[k] = rti_cpu_now() - c0;
     if (failed < 0) return -1;
@@ -480,22 +475,16 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
     }
     if (ok) {
       have_earlier = have_duals && warm_duals; /* this solve's dual guess, for the next one */
-      if (have_earlier) {
-        memcpy(earlier_w, lam_w0, NW * sizeof(double));
-        if (NG > 0) memcpy(earlier_g, lam_g0, NG * sizeof(double));
-      }
-      memcpy(duals_w, lam_w, NW * sizeof(double));
-      if (NG > 0) memcpy(duals_g, lam_g, NG * sizeof(double));
+      if (have_earlier) memcpy(earlier, lam0, sizeof(lam0));
+      memcpy(duals, lam, sizeof(lam));
       have_duals = 1;
-      memcpy(prev, w_out, NW * sizeof(double));
+      memcpy(prev, w_out, sizeof(prev));
     } else if (have_prev) {
       /* closed_loop: apply the previous plan shifted (it becomes the previous plan) */
-      for (i = 0; i < NW - 2; ++i) guess[i] = prev[i + 2];
-      guess[NW - 2] = prev[NW - 2];
-      guess[NW - 1] = prev[NW - 1];
-      memcpy(prev, guess, NW * sizeof(double));
+      rti_shifted_plan(prev, guess);
+      memcpy(prev, guess, sizeof(prev));
     } else {
-      for (i = 0; i < NW; ++i) prev[i] = 0;
+      memset(prev, 0, sizeof(prev));
     }
     have_prev = 1;
     controls0[0] = prev[0];
