@@ -44,7 +44,7 @@ typecheck: $(STAMP)
 
 # docs/scenario-reference.md from the schema (a test fails when it is stale).
 docs: $(STAMP)
-	$(BIN)/python -c "from seater_bench.schema_reference import scenario_reference as r; print(r(), end='')" > docs/scenario-reference.md
+	$(BIN)/python -c "from seater_bench.scenario.reference import scenario_reference as r; print(r(), end='')" > docs/scenario-reference.md
 
 # The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots,
 # the MuJoCo step response and one HTML page of it all (results/index.html).

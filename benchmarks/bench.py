@@ -51,10 +51,11 @@ import peer_dompc  # noqa: E402
 import peer_rockit  # noqa: E402
 
 from seater_bench import load_scenario, run_spec  # noqa: E402
-from seater_bench.closed_loop import best_plan, simulate  # noqa: E402
-from seater_bench.controllers import build_controller, get_controller  # noqa: E402
-from seater_bench.nmpc import Structure, keep_outs, shifted  # noqa: E402
-from seater_bench.schema import Controller  # noqa: E402
+from seater_bench.control.factory import build_controller, get_controller  # noqa: E402
+from seater_bench.control.guesses import keep_outs, shifted  # noqa: E402
+from seater_bench.control.ocp import Structure  # noqa: E402
+from seater_bench.scenario.schema import Controller  # noqa: E402
+from seater_bench.sim.closed_loop import best_plan, simulate  # noqa: E402
 
 PAPER = "ss-ipopt-cold"
 
@@ -360,7 +361,7 @@ def _sweep_wall(configs: list[str], workers: int, env, out: Path | None = None, 
 
 def _verdicts(folder: Path) -> dict:
     from seater_bench.report.tables import cell_table
-    from seater_bench.store import load_results
+    from seater_bench.runs.store import load_results
 
     table = cell_table(load_results(folder))
     return {(row.dt_s, int(row.horizon)): row.verdict for row in table.itertuples()}
@@ -375,7 +376,7 @@ PAPER_SET = ("paper-style: table1 + obstacles (IPOPT)", "configs/table1.yaml", "
 
 
 def throughput(paper_workers: list[int]) -> list[str]:
-    from seater_bench.store import load_results
+    from seater_bench.runs.store import load_results
 
     env = {**os.environ}
     lines = [
@@ -437,10 +438,11 @@ def throughput(paper_workers: list[int]) -> list[str]:
 
 def profile_breakdown() -> list[str]:
     """cProfile of the fast Table 1 + 2 runs in this process (as one worker would run them)."""
-    from seater_bench import controllers, expand
+    from seater_bench import expand
     from seater_bench import load_scenario as load
-    from seater_bench.store import ResultStore
-    from seater_bench.sweep import execute
+    from seater_bench.control import factory as controllers
+    from seater_bench.runs.store import ResultStore
+    from seater_bench.runs.sweep import execute
 
     specs = expand(load(ROOT / "configs/table1-fast.yaml")) + expand(
         load(ROOT / "configs/obstacles-fast.yaml")

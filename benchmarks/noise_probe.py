@@ -16,7 +16,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from seater_bench.codegen import compiled_library
+from seater_bench.control.codegen import compiled_library
 
 SOURCE = r"""
 #include <time.h>

@@ -1,4 +1,4 @@
-"""The same OCP written in do-mpc (the peer of `make bench`), behind the interface of nmpc's solvers.
+"""The same OCP written in do-mpc (the peer of `make bench`), behind the controllers' interface.
 
 do-mpc's discrete-time model is the Euler step of eq. (3); its MPC transcribes it with the states
 as decision variables (multiple shooting) and solves it with IPOPT, warm-started by do-mpc itself
@@ -17,7 +17,7 @@ import warnings
 
 import numpy as np
 
-from seater_bench.nmpc import Plan
+from seater_bench.control.protocol import Plan
 
 
 def import_failure(module: str, package: str) -> str | None:
@@ -45,7 +45,7 @@ def version() -> str:
 class DoMPCController:
     """A do-mpc MPC for one spec (target and obstacles are fixed numbers in its model).
 
-    Behind the interface of nmpc's controllers, so closed_loop.simulate drives it like any other.
+    Behind the controllers' interface, so closed_loop.simulate drives it like any other.
     It keeps its own warm start between make_step calls, so it cannot be re-solved from a past
     step's warm start: replayable = False (the replay rule then uses its wall times as they are)."""
 

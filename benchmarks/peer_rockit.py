@@ -17,7 +17,7 @@ import warnings
 import numpy as np
 from peer_dompc import import_failure
 
-from seater_bench.nmpc import Plan
+from seater_bench.control.protocol import Plan
 
 
 def available() -> str | None:

@@ -25,10 +25,10 @@ import os
 import time
 from pathlib import Path
 
-from seater_bench.closed_loop import simulate
-from seater_bench.loading import load_scenario, parse_scenario
 from seater_bench.ros.run import simulate_ros
-from seater_bench.spec import run_spec
+from seater_bench.scenario.loading import load_scenario, parse_scenario
+from seater_bench.scenario.spec import run_spec
+from seater_bench.sim.closed_loop import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = {"solver": "sqp_gn", "qp_solver": "daqp", "sqp_max_iter": 1}

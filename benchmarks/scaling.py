@@ -25,8 +25,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from seater_bench import load_scenario, run_spec  # noqa: E402
-from seater_bench.closed_loop import simulate  # noqa: E402
-from seater_bench.schema import Controller, Obstacle  # noqa: E402
+from seater_bench.scenario.schema import Controller, Obstacle  # noqa: E402
+from seater_bench.sim.closed_loop import simulate  # noqa: E402
 
 VARIANTS = {
     "single shooting, condensed (RTI, DAQP, compiled)": {

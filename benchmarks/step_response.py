@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from seater_bench.plant import MujocoPlant
-from seater_bench.schema import MujocoParams, Vehicle
-from seater_bench.vehicle import rk4_step
+from seater_bench.control.model import rk4_step
+from seater_bench.scenario.schema import MujocoParams, Vehicle
+from seater_bench.sim.plant import MujocoPlant
 
 W = math.pi / 4
 CASES = [

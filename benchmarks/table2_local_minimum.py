@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from seater_bench import load_scenario, run_spec
-from seater_bench.controllers import get_controller
-from seater_bench.nmpc import Structure, keep_outs
-from seater_bench.vehicle import euler_step
+from seater_bench.control.factory import get_controller
+from seater_bench.control.guesses import keep_outs
+from seater_bench.control.model import euler_step
+from seater_bench.control.ocp import Structure
 
 POSES = {"start (0, 0, 0)": (0.0, 0.0, 0.0), "pocket (0.7, 0, 0)": (0.7, 0.0, 0.0)}
 

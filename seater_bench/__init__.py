@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .errors import SeaterBenchError
-    from .loading import load_scenario, parse_scenario
-    from .schema import Scenario
-    from .spec import RunSpec, count_runs, expand, run_spec
-    from .store import load_results
-    from .sweep import run_sweep
+    from .runs.store import load_results
+    from .runs.sweep import run_sweep
+    from .scenario.loading import load_scenario, parse_scenario
+    from .scenario.schema import Scenario
+    from .scenario.spec import RunSpec, count_runs, expand, run_spec
 
     __version__: str
 
@@ -27,15 +27,15 @@ if TYPE_CHECKING:
 # `import seater_bench.cli` or a sweep worker loads only the modules it needs (see docs/cli.md).
 _EXPORTS = {
     "SeaterBenchError": "errors",
-    "load_scenario": "loading",
-    "parse_scenario": "loading",
-    "Scenario": "schema",
-    "RunSpec": "spec",
-    "count_runs": "spec",
-    "expand": "spec",
-    "run_spec": "spec",
-    "load_results": "store",
-    "run_sweep": "sweep",
+    "load_scenario": "scenario.loading",
+    "parse_scenario": "scenario.loading",
+    "Scenario": "scenario.schema",
+    "RunSpec": "scenario.spec",
+    "count_runs": "scenario.spec",
+    "expand": "scenario.spec",
+    "run_spec": "scenario.spec",
+    "load_results": "runs.store",
+    "run_sweep": "runs.sweep",
 }
 
 

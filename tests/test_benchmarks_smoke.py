@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from seater_bench import load_scenario, run_spec
-from seater_bench.controllers import build_controller
-from seater_bench.nmpc import Structure
+from seater_bench.control.factory import build_controller
+from seater_bench.control.ocp import Structure
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))

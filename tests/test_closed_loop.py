@@ -1,7 +1,8 @@
 import numpy as np
 
 from seater_bench import expand, parse_scenario
-from seater_bench.closed_loop import TIMING_ARRAYS, simulate
+from seater_bench.sim.closed_loop import simulate
+from seater_bench.sim.trajectory import TIMING_ARRAYS
 from tests.helpers import MINIMAL_YAML, PAPER_OBSTACLES
 
 

@@ -11,9 +11,9 @@ from typer.testing import CliRunner
 
 from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
-from seater_bench.executors import dask_cluster, local_pool
-from seater_bench.store import ResultStore, load_results
-from seater_bench.sweep import execute, run_sweep
+from seater_bench.runs.executors import dask_cluster, local_pool
+from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.sweep import execute, run_sweep
 from tests.helpers import SMALL, assert_same_results, small_specs, write
 
 distributed = pytest.importorskip("distributed")

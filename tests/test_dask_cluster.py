@@ -15,10 +15,10 @@ import pytest
 
 from seater_bench import __version__, expand, parse_scenario
 from seater_bench.errors import SeaterBenchError
-from seater_bench.executors import DaskExecutor, from_options, local_pool
-from seater_bench.provenance import fingerprint
-from seater_bench.store import ResultStore, load_results
-from seater_bench.sweep import run_sweep
+from seater_bench.runs.executors import DaskExecutor, from_options, local_pool
+from seater_bench.runs.provenance import fingerprint
+from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.sweep import run_sweep
 from tests.helpers import SMALL, assert_same_results
 
 distributed = pytest.importorskip("distributed")
@@ -192,7 +192,9 @@ def test_sweep_on_a_command_line_cluster_survives_a_worker_killed_mid_sweep(tmp_
     assert_same_results(tmp_path / "pool", out, specs)
 
 
-def other_install(folder: Path, version: str | None = None, edit: str = "", module: str = "nmpc.py") -> dict:
+def other_install(
+    folder: Path, version: str | None = None, edit: str = "", module: str = "control/ocp.py"
+) -> dict:
     """A copy of the package with `edit` appended to `module`, installed as `version` if given:
     what a worker with another checkout or release has on its path. Returns the environment of a
     process that imports it ahead of the installed package."""
@@ -208,7 +210,7 @@ def other_install(folder: Path, version: str | None = None, edit: str = "", modu
 
 def fingerprint_of(env: dict, cwd: Path) -> dict:
     """What an install reports, asked outside Dask."""
-    code = "import json, seater_bench.provenance as p; print(json.dumps(p.fingerprint()))"
+    code = "import json, seater_bench.runs.provenance as p; print(json.dumps(p.fingerprint()))"
     return json.loads(
         subprocess.run(
             [sys.executable, "-c", code],
@@ -266,7 +268,7 @@ def test_a_worker_with_other_code_is_refused_at_connect_and_by_each_task(tmp_pat
         # in a solver module is only imported by a run, and its code hash differs) cannot answer.
         worker.terminate()
         worker.wait(timeout=30)
-        broken = other_install(tmp_path / "broken", edit="\ndef half_edited(:\n", module="provenance.py")
+        broken = other_install(tmp_path / "broken", edit="\ndef half_edited(:\n", module="runs/provenance.py")
         start_worker(processes, "broken", address, tmp_path / "broken-worker", env=broken)
         wait_for(
             lambda: list(observer.scheduler_info()["workers"]) not in ([], [worker_address]),

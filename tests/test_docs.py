@@ -124,20 +124,25 @@ def test_package_imports_point_one_way():
     diagram = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(diagram)
     graph = diagram.import_graph()
-    assert {"cli", "closed_loop", "spec", "schema", "loading"} <= graph.keys()
-    assert "nmpc" in graph["closed_loop"]
+    assert {"cli", "sim.closed_loop", "scenario.spec", "scenario.schema", "scenario.loading"} <= graph.keys()
+    assert "control.guesses" in graph["sim.closed_loop"]
     # __init__ re-exports the API and sweep reads the package version from it: not a layer.
     graph = {
         name: deps - {"__init__"} for name, deps in graph.items() if name not in ("__init__", "__main__")
     }
     depth = diagram.layers(graph)  # raises on an import cycle
     assert (
-        depth["cli"] > depth["sweep"] > depth["closed_loop"] > depth["nmpc"] > depth["spec"] > depth["schema"]
+        depth["cli"]
+        > depth["runs.sweep"]
+        > depth["sim.closed_loop"]
+        > depth["control.nlp"]
+        > depth["scenario.spec"]
+        > depth["scenario.schema"]
     )
 
 
 def test_every_registered_metric_has_its_formula_in_docs():
-    from seater_bench.metric_registry import METRICS
+    from seater_bench.scenario.metric_registry import METRICS
 
     table = "\n".join(
         line for line in (ROOT / "docs" / "metrics.md").read_text().splitlines() if line.startswith("| `")
@@ -147,7 +152,7 @@ def test_every_registered_metric_has_its_formula_in_docs():
 
 
 def test_scenario_reference_is_generated_from_the_schema():
-    from seater_bench.schema_reference import scenario_reference
+    from seater_bench.scenario.reference import scenario_reference
 
     committed = (ROOT / "docs" / "scenario-reference.md").read_text()
     assert committed == scenario_reference(), "docs/scenario-reference.md is stale: run `make docs`"

@@ -15,8 +15,8 @@ from typer.testing import CliRunner
 
 from seater_bench import expand, parse_scenario
 from seater_bench.cli import app
-from seater_bench.store import ResultStore
-from seater_bench.sweep import run_sweep
+from seater_bench.runs.store import ResultStore
+from seater_bench.runs.sweep import run_sweep
 from tests.helpers import MINIMAL_YAML, write
 
 runner = CliRunner()
@@ -256,8 +256,8 @@ def test_invalid_solver_options_are_named_at_load_time(tmp_path):
 def test_a_full_disk_mid_sweep_keeps_the_finished_runs(tmp_path, monkeypatch, saved_by):
     from concurrent.futures import ThreadPoolExecutor
 
-    import seater_bench.executors as executors
-    import seater_bench.store as store_module
+    import seater_bench.runs.executors as executors
+    import seater_bench.runs.store as store_module
 
     config = write(tmp_path, "three.yaml", MINIMAL_YAML + "noise: {seeds: 3}\n")
     out = tmp_path / "out"

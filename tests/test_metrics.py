@@ -5,7 +5,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from seater_bench import expand, parse_scenario
-from seater_bench.metrics import polyline_distance, position_error, rotation_error, verdict
+from seater_bench.sim.metrics import polyline_distance, position_error, rotation_error, verdict
 from tests.helpers import MINIMAL_YAML
 
 

@@ -1,11 +1,15 @@
 import numpy as np
 import pytest
 
-from seater_bench import SeaterBenchError, expand, loading, parse_scenario
-from seater_bench.closed_loop import TIMING_ARRAYS, simulate
-from seater_bench.controllers import build_controller
-from seater_bench.nmpc import NMPCController, Structure, _labels_to_shift
-from seater_bench.schema import Controller
+from seater_bench import SeaterBenchError, expand, parse_scenario
+from seater_bench.control import solver_options
+from seater_bench.control.controller import NMPCController
+from seater_bench.control.factory import build_controller
+from seater_bench.control.ocp import Structure, _labels_to_shift
+from seater_bench.control.solver_options import RUNNABLE
+from seater_bench.scenario.schema import Controller
+from seater_bench.sim.closed_loop import simulate
+from seater_bench.sim.trajectory import TIMING_ARRAYS
 from tests.helpers import MINIMAL_YAML, PAPER_OBSTACLES
 
 OBSTACLES_YAML = "safety_margin_m: 0.05\nobstacles:\n" + "".join(
@@ -129,6 +133,6 @@ def test_impossible_controller_combinations_name_the_key(controller, message):
 
 
 def test_a_missing_qp_plugin_is_a_clear_error(monkeypatch):
-    monkeypatch.setattr(loading, "has_plugin", lambda kind, name: name != "daqp")
+    monkeypatch.setattr(solver_options, "has_plugin", lambda kind, name: name != "daqp")
     with pytest.raises(SeaterBenchError, match="qp_solver daqp: this CasADi build has no such QP plugin"):
-        parse_scenario(MINIMAL_YAML + "controller: {solver: sqp_gn, qp_solver: daqp}\n", "bad.yaml")
+        parse_scenario(MINIMAL_YAML + "controller: {solver: sqp_gn, qp_solver: daqp}\n", "bad.yaml", RUNNABLE)

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from seater_bench import SeaterBenchError, parse_scenario
-from seater_bench.plant import KinematicPlant, MujocoPlant
-from seater_bench.schema import MujocoParams, Vehicle
-from seater_bench.vehicle import euler_step, rk4_step
+from seater_bench.control.model import euler_step, rk4_step
+from seater_bench.scenario.schema import MujocoParams, Vehicle
+from seater_bench.sim.plant import KinematicPlant, MujocoPlant
 from tests.helpers import MINIMAL_YAML
 
 W_MAX = math.pi / 4

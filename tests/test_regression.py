@@ -6,9 +6,16 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
+from seater_bench.analysis.regression import (
+    IMPROVED,
+    NOT_COMPARABLE,
+    REGRESSED,
+    UNCHANGED,
+    compare,
+    compare_run,
+)
 from seater_bench.cli import app
-from seater_bench.regression import IMPROVED, NOT_COMPARABLE, REGRESSED, UNCHANGED, compare, compare_run
-from seater_bench.schema import RegressionTolerances
+from seater_bench.scenario.schema import RegressionTolerances
 from tests.helpers import CONFIGS
 
 runner = CliRunner()
@@ -195,8 +202,8 @@ def test_update_baseline_says_what_changed(ci_baseline, weights_results, tmp_pat
 
 def test_tolerances_from_manifest_and_override(tmp_path):
     from seater_bench import SeaterBenchError
-    from seater_bench.regression import load_tolerances
-    from seater_bench.store import ResultStore
+    from seater_bench.analysis.regression import load_tolerances
+    from seater_bench.runs.store import ResultStore
 
     (tmp_path / "manifest.json").write_text('{"config": {"regression": {"steps": {"abs": 3}}}}')
     manifest = ResultStore(tmp_path, create=False)

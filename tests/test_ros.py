@@ -17,15 +17,15 @@ import numpy as np
 import pytest
 
 from seater_bench import parse_scenario
-from seater_bench.bags import read_bag
-from seater_bench.closed_loop import simulate
-from seater_bench.executors import local_pool
-from seater_bench.metrics import TIMING_METRICS
 from seater_bench.ros import env
+from seater_bench.ros.bags import read_bag
 from seater_bench.ros.run import RECORDED, node_command
-from seater_bench.spec import expand
-from seater_bench.store import ResultStore
-from seater_bench.sweep import run_sweep
+from seater_bench.runs.executors import local_pool
+from seater_bench.runs.store import ResultStore
+from seater_bench.runs.sweep import run_sweep
+from seater_bench.scenario.metric_registry import TIMING_METRICS
+from seater_bench.scenario.spec import expand
+from seater_bench.sim.closed_loop import simulate
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]

@@ -5,12 +5,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seater_bench import SeaterBenchError, codegen, load_scenario, run_spec
-from seater_bench.closed_loop import RunTimeout, simulate
-from seater_bench.controllers import build_controller
-from seater_bench.nmpc import GaussNewtonSQP, Structure, shifted, transcribe
-from seater_bench.rti import CompiledRTI
-from seater_bench.vehicle import euler_step
+from seater_bench import SeaterBenchError, load_scenario, run_spec
+from seater_bench.control import codegen
+from seater_bench.control.factory import build_controller
+from seater_bench.control.guesses import shifted
+from seater_bench.control.model import euler_step
+from seater_bench.control.ocp import Structure, transcribe
+from seater_bench.control.rti import CompiledRTI
+from seater_bench.control.sqp import GaussNewtonSQP
+from seater_bench.sim.closed_loop import RunTimeout, simulate
 from tests.test_nmpc import spec_with
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -203,7 +206,7 @@ def test_a_cached_build_knows_the_layout_of_the_transcribed_ocp():
 def test_a_casadi_without_daqp_is_one_clear_error(monkeypatch, tmp_path):
     from types import SimpleNamespace
 
-    from seater_bench import rti
+    from seater_bench.control import rti
 
     fake = SimpleNamespace(__file__=str(tmp_path / "casadi" / "__init__.py"), __version__="0.0")
     monkeypatch.setattr(rti, "ca", fake)

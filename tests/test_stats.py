@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from seater_bench.analysis.stats import bootstrap_mean_ci, mean_ci, t_cdf, t_quantile, wilson_interval
 from seater_bench.report.tables import cell_table, render
-from seater_bench.stats import bootstrap_mean_ci, mean_ci, t_cdf, t_quantile, wilson_interval
 from tests.test_tables import _run
 
 # Two-sided 95 % critical values t_{0.975, df} from a printed t table.

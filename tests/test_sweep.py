@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from seater_bench import expand, parse_scenario
-from seater_bench.executors import ExecutorFactory, local_pool
-from seater_bench.store import ResultStore, load_results
-from seater_bench.sweep import execute, execute_and_save, run_sweep
+from seater_bench.runs.executors import ExecutorFactory, local_pool
+from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.sweep import execute, execute_and_save, run_sweep
 from tests.helpers import MINIMAL_YAML, assert_same_results, small_specs
 
 
@@ -41,7 +41,7 @@ def test_rerun_reuses_and_force_recomputes(tmp_path):
 
 
 def test_a_run_that_raises_is_recorded_and_the_sweep_completes(tmp_path, monkeypatch):
-    import seater_bench.sweep as sweep_module
+    import seater_bench.runs.sweep as sweep_module
 
     specs = small_specs()[:4]
     bad = specs[1].run_id
@@ -219,8 +219,8 @@ def test_runs_csv_reads_back_as_the_dataframe_pandas_would_write(tmp_path):
     import numpy as np
     import pandas as pd
 
-    from seater_bench.store import RunRecord
-    from seater_bench.sweep import failed_record
+    from seater_bench.runs.store import RunRecord
+    from seater_bench.runs.sweep import failed_record
 
     specs = small_specs()[:4]
     ok, trajectory = execute(specs[0])
@@ -259,11 +259,11 @@ def test_local_pool_workers_start_with_the_solver_stack_loaded():
     with factory() as pool:
         # eval: a builtin, so unpickling the call imports nothing in the worker
         loaded = pool.submit(
-            eval, "[m for m in ('casadi', 'seater_bench.closed_loop') if m in __import__('sys').modules]"
+            eval, "[m for m in ('casadi', 'seater_bench.sim.closed_loop') if m in __import__('sys').modules]"
         )
-        assert loaded.result(timeout=60) == ["casadi", "seater_bench.closed_loop"]
-        # and with the git state its records name already found (seater_bench.worker)
-        cached = "__import__('seater_bench.provenance').provenance.git_state.cache_info().currsize"
+        assert loaded.result(timeout=60) == ["casadi", "seater_bench.sim.closed_loop"]
+        # and with the git state its records name already found (seater_bench.runs.worker)
+        cached = "__import__('seater_bench.runs.provenance').runs.provenance.git_state.cache_info().currsize"
         assert pool.submit(eval, cached).result(timeout=60) == 1
 
 
@@ -289,7 +289,7 @@ def test_the_cli_module_loads_no_solver_table_or_plot_stack():
 )
 def test_the_cli_starts_the_forkserver_only_for_a_local_sweep(monkeypatch, args, starts):
     from seater_bench import cli
-    from seater_bench.executors import ExecutorFactory
+    from seater_bench.runs.executors import ExecutorFactory
 
     started = []
     monkeypatch.setattr(ExecutorFactory, "start_early", lambda self: started.append(self.description))

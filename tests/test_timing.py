@@ -12,13 +12,13 @@ import pandas as pd
 import pytest
 
 from seater_bench import SeaterBenchError, expand, parse_scenario
-from seater_bench.closed_loop import _SlowStep, keep_slowest, simulate
-from seater_bench.controllers import build_controller, get_controller
-from seater_bench.machine import overload_note, reference_time
-from seater_bench.metrics import replay_max, verdict
-from seater_bench.nmpc import Structure
-from seater_bench.store import ResultStore, load_results
-from seater_bench.sweep import run_sweep
+from seater_bench.control.factory import build_controller, get_controller
+from seater_bench.control.ocp import Structure
+from seater_bench.runs.machine import overload_note, reference_time
+from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.sweep import run_sweep
+from seater_bench.sim.closed_loop import _SlowStep, keep_slowest, simulate
+from seater_bench.sim.metrics import replay_max, verdict
 from tests.helpers import MINIMAL_YAML
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -209,10 +209,10 @@ def test_realtime_agreement_counts_per_rule():
 
 
 def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
-    from seater_bench.machine import reference_solve
-    from seater_bench.regression import REGRESSED, compare_run
-    from seater_bench.schema import RegressionTolerances
-    from seater_bench.sweep import execute, with_time_ratio
+    from seater_bench.analysis.regression import REGRESSED, compare_run
+    from seater_bench.runs.machine import reference_solve
+    from seater_bench.runs.sweep import execute, with_time_ratio
+    from seater_bench.scenario.schema import RegressionTolerances
 
     spec = spec_at(dt=0.1, horizon=15)
     reference = reference_solve()

@@ -5,7 +5,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from seater_bench.vehicle import euler_step, rate_casadi, rk4_step, wrap_angle, wrap_angle_casadi
+from seater_bench.control.model import euler_step, rate_casadi, rk4_step, wrap_angle, wrap_angle_casadi
 
 finite = st.floats(-10, 10, allow_nan=False)
 

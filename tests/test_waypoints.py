@@ -8,11 +8,12 @@ from typer.testing import CliRunner
 
 from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
 from seater_bench.cli import app
-from seater_bench.closed_loop import next_waypoint, simulate
-from seater_bench.executors import local_pool
-from seater_bench.metrics import TIMING_METRICS, planned_path, trajectory_errors
-from seater_bench.store import ResultStore
-from seater_bench.sweep import run_sweep
+from seater_bench.runs.executors import local_pool
+from seater_bench.runs.store import ResultStore
+from seater_bench.runs.sweep import run_sweep
+from seater_bench.scenario.metric_registry import TIMING_METRICS
+from seater_bench.sim.closed_loop import next_waypoint, simulate
+from seater_bench.sim.metrics import planned_path, trajectory_errors
 from tests.helpers import CONFIGS, MINIMAL_YAML, ROOT
 
 # A short L-shaped path with a quarter turn on the spot: about 10 s of simulated time.

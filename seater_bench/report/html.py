@@ -32,9 +32,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..analysis.stats import wilson_interval
 from ..errors import SeaterBenchError
-from ..stats import wilson_interval
-from ..status import RunStatus
+from ..runs.status import RunStatus
 from . import plots
 from .tables import (
     CELL_PASS_RATE,
@@ -96,7 +96,7 @@ def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
 
 
 def load_sweep(folder: str | Path) -> Sweep:
-    from ..store import ResultStore, load_results
+    from ..runs.store import ResultStore, load_results
 
     folder = Path(folder)
     runs = load_results(folder)
@@ -123,7 +123,7 @@ def _add_figures(sweep: Sweep) -> None:
         )
     cells = list(runs.groupby(["dt_s", "horizon"], sort=True))
     if _has_trajectories(folder, runs):
-        from ..store import ResultStore
+        from ..runs.store import ResultStore
 
         store = ResultStore(folder, create=False)
         sweep.figures.append(
@@ -497,7 +497,7 @@ def _manifest_html(sweep: Sweep) -> str:
 
 
 def _compare_html(a: Sweep, b: Sweep, seed: int) -> str:
-    from ..compare import compare, metric_text
+    from ..analysis.compare import compare, metric_text
 
     try:
         result = compare(a.folder, b.folder, seed=seed)
@@ -663,7 +663,7 @@ def write_report(
     compare_pairs: FolderPairs | None = None,
 ) -> tuple[Path, int]:
     """Write the page to `output` (atomically); returns its path and size in bytes."""
-    from ..store import atomic_write
+    from ..runs.store import atomic_write
 
     text = build_report(results_folders, compare_seed, compare_pairs).encode()
     output = Path(output)

@@ -12,16 +12,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from ..metrics import planned_path, trajectory_errors  # noqa: E402
-from ..spec import RunSpec  # noqa: E402
+from ..scenario.spec import RunSpec  # noqa: E402
+from ..sim.metrics import planned_path, trajectory_errors  # noqa: E402
 
 if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ..closed_loop import RunResult, Trajectory
-    from ..store import ResultStore
+    from ..runs.store import ResultStore
+    from ..sim.trajectory import RunResult, Trajectory
 
 
 def draw_obstacles(ax: Axes, spec: RunSpec) -> None:
@@ -142,7 +142,7 @@ def plot_run(result: RunResult, path: str | Path) -> Path:
 
 def load_run(store: ResultStore, run_id: str) -> tuple[RunSpec, Trajectory] | None:
     """The spec and trajectory of a finished run in a ResultStore."""
-    from ..closed_loop import Trajectory
+    from ..sim.trajectory import Trajectory
 
     record = store.finished(run_id)
     if record is None:
@@ -361,7 +361,7 @@ def plot_sweep(results: str | Path, out: str | Path | None = None) -> list[Path]
     error heatmaps over dt x N (not for waypoint runs), and the per-step solve-time distributions.
     Returns the files written; raises SeaterBenchError if the folder cannot be written."""
     from ..errors import SeaterBenchError
-    from ..store import ResultStore, load_results
+    from ..runs.store import ResultStore, load_results
     from .tables import cell_table, is_waypoint_results
 
     results = Path(results)

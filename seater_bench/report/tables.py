@@ -19,9 +19,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..metric_registry import BY_NAME
-from ..stats import mean_ci, wilson_interval
-from ..status import RunStatus
+from ..analysis.stats import mean_ci, wilson_interval
+from ..runs.status import RunStatus
+from ..scenario.metric_registry import BY_NAME
 from .paper import paper_cells
 from .paper import paper_table as paper_numbers
 from .text import latex_table, markdown_table
@@ -334,8 +334,8 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
     (Tables 1-2) or per trial for waypoint runs (Tables 3-4), with the paper's numbers beside ours
     for `paper` (default: the scenario's paper_table, if it is a table of the same kind)."""
     from ..errors import SeaterBenchError
-    from ..machine import overload_note
-    from ..store import ResultStore, load_results
+    from ..runs.machine import overload_note
+    from ..runs.store import ResultStore, load_results
 
     if fmt not in ("md", "csv", "tex"):
         raise SeaterBenchError(f"--format: expected md, csv or tex, got {fmt!r}")

@@ -28,11 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from ..closed_loop import Steering, noise_generators
-from ..controllers import get_controller
-from ..nmpc import Structure
-from ..plant import MujocoPlant, make_plant
-from ..spec import RunSpec
+from ..control.factory import get_controller
+from ..control.ocp import Structure
+from ..scenario.spec import RunSpec
+from ..sim.closed_loop import Steering, noise_generators
+from ..sim.plant import MujocoPlant, make_plant
 
 STEP_FIELDS = (
     "k",
@@ -228,7 +228,7 @@ class ControllerNode:
         """The predicted path: the controller's own model (Euler) rolled out over the plan."""
         import rospy
 
-        from ..vehicle import INTEGRATORS
+        from ..control.model import INTEGRATORS
 
         path = self._path()
         path.header.frame_id = "odom"

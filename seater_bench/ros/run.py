@@ -15,9 +15,10 @@ import xmlrpc.client
 from pathlib import Path
 from typing import Any
 
-from ..closed_loop import RunResult, RunTimeout
 from ..errors import SeaterBenchError
-from ..spec import RunSpec
+from ..scenario.spec import RunSpec
+from ..sim.closed_loop import RunTimeout
+from ..sim.trajectory import RunResult
 from .env import private_master, stop_process, stop_recorder
 
 RECORDED = (
@@ -62,8 +63,8 @@ def simulate_ros(
     """Run `spec` over ROS; the bag is kept at bag_path (a sweep: <results>/bags/<run_id>.bag),
     else recorded to a temporary file and removed. Raises RunTimeout past timeout_s (+60 s for
     the nodes' start-up) of wall-clock time."""
-    from ..bags import bag_metrics, read_bag, trajectory_from_bag
-    from ..metrics import compute_metrics
+    from ..sim.metrics import compute_metrics
+    from .bags import bag_metrics, read_bag, trajectory_from_bag
 
     check_watchdog(spec)
 

@@ -1,0 +1,306 @@
+"""Two results folders side by side: per (dt, N) cell, what changed from A to B and how sure it is.
+
+Runs are matched by case_id (the run's task: everything in its spec but the controller), so the
+paper-style controller and the fast one, or one config on two commits, are compared run by run on
+the same start, target, noise seed and cell. Per cell and metric:
+
+- mean_a, mean_b: the metric's mean over the matched pairs where both runs finished ok and the
+  metric is finite; diff = mean_b - mean_a;
+- ci_low, ci_high: a 95 % percentile bootstrap interval of diff, resampling the pairs (paired
+  differences d_i = b_i - a_i) from a generator seeded by (seed, dt, N), so it is deterministic;
+- the cell's verdict in A and in B (CELL_PASS_RATE of the matched runs, as in the tables), whether
+  they agree, and which runs changed verdict (target, seed: PASS -> FAIL or FAIL -> PASS).
+
+Timing metrics (wall and solve time) come from whatever machine ran each folder: a difference in
+them is a difference in controller *and* machine load unless both ran together.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from pydantic import ValidationError
+
+from ..errors import SeaterBenchError
+from ..report.tables import CELL_PASS_RATE
+from ..runs.status import RunStatus
+from ..runs.store import load_results
+from ..scenario.metric_registry import BY_NAME, TIMING_METRICS
+from .stats import BOOTSTRAP_RESAMPLES, bootstrap_mean_ci
+
+# Compared where both folders have them and some value is finite (clearance is inf without obstacles).
+METRICS = (
+    "position_error_m",
+    "rotation_error_rad",
+    "steps",
+    "min_clearance_m",
+    "max_trajectory_error_m",
+    "avg_trajectory_error_m",
+    "wall_time_s",
+    "solve_time_total_s",
+    "solve_time_max_s",
+    "solve_time_median_s",
+)
+KEY = ["dt_s", "horizon"]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """What compare() found. `cells`: one row per (dt, N); `metrics`: one row per (dt, N, metric);
+    `changed`: one row per matched run whose verdict differs; `unmatched`: runs of A or B without
+    a partner (by case_id)."""
+
+    label_a: str
+    label_b: str
+    cells: pd.DataFrame
+    metrics: pd.DataFrame
+    changed: pd.DataFrame
+    unmatched_a: int
+    unmatched_b: int
+
+    def summary(self) -> str:
+        agree = int(self.cells["verdicts_agree"].sum())
+        moved = self.metrics[self.metrics["significant"]]
+        text = (
+            f"{self.label_b} vs {self.label_a}: {int(self.cells['matched'].sum())} matched runs in "
+            f"{len(self.cells)} cells; verdicts agree in {agree} of {len(self.cells)} cells; "
+            f"{len(self.changed)} runs changed verdict; {len(moved)} of {len(self.metrics)} metric "
+            "means moved beyond their 95 % CI of no change"
+        )
+        if self.unmatched_a or self.unmatched_b:
+            text += f"; unmatched runs: {self.unmatched_a} in A, {self.unmatched_b} in B"
+        return text
+
+
+def _frame(source: str | Path | pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    if isinstance(source, pd.DataFrame):
+        runs = source
+        label = str(runs["scenario"].iloc[0]) if len(runs) else "runs"
+    else:
+        runs = refresh_case_ids(load_results(source), Path(source) / "manifest.json")
+        label = Path(source).name
+    if "case_id" not in runs:
+        raise SeaterBenchError(f"{label}: runs.csv has no case_id column (made by an older seater-bench)")
+    duplicated = runs["case_id"][runs["case_id"].duplicated()]
+    if len(duplicated):
+        raise SeaterBenchError(
+            f"{label}: case_id {duplicated.iloc[0]} appears more than once; one folder must hold one "
+            "run per task"
+        )
+    return runs, label
+
+
+def refresh_case_ids(runs: pd.DataFrame, manifest_path: Path) -> pd.DataFrame:
+    """runs with each case_id recomputed by this version of seater-bench, from the scenario in the
+    manifest, for every run whose recomputed run_id equals its stored one (the very same spec).
+
+    Why: a case_id is a hash, and its formula has changed once (unused fields left out); a folder
+    written before that carries the old ids and would match nothing. A run whose run_id no longer
+    matches (another model version, another spec) keeps its stored case_id."""
+    from ..scenario.schema import Scenario
+    from ..scenario.spec import run_spec
+
+    try:
+        config = json.loads(manifest_path.read_text())["config"]
+        scenario = Scenario.model_validate(config)
+        cases = {(c.dt_s, c.horizon): c.obstacles for c in scenario.grid.all_cases()}
+    except (OSError, ValueError, KeyError, AttributeError, ValidationError):
+        return runs  # no usable manifest: the stored ids are all there is
+    fresh = []
+    for row in runs.itertuples():
+        try:
+            spec = run_spec(
+                scenario,
+                row.dt_s,
+                int(row.horizon),
+                int(row.target_index),
+                int(row.seed),
+                cases.get((row.dt_s, int(row.horizon))),
+            )
+        except (SeaterBenchError, ValueError, ValidationError):
+            fresh.append(row.case_id)
+            continue
+        fresh.append(spec.case_id if spec.run_id == row.run_id else row.case_id)
+    return runs.assign(case_id=fresh)
+
+
+def _verdict(passed: pd.Series) -> str:
+    return "PASS" if len(passed) and passed.sum() / len(passed) >= CELL_PASS_RATE else "FAIL"
+
+
+def _passed(frame: pd.DataFrame) -> pd.Series:
+    return (frame["status"] == RunStatus.OK) & frame["passed"].fillna(False).astype(bool)
+
+
+def compare(
+    a: str | Path | pd.DataFrame,
+    b: str | Path | pd.DataFrame,
+    seed: int = 0,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+) -> Comparison:
+    """Compare results B against A (folders or runs frames), matched by case_id; see the module."""
+    runs_a, label_a = _frame(a)
+    runs_b, label_b = _frame(b)
+    if label_a == label_b:
+        label_a, label_b = f"A ({label_a})", f"B ({label_b})"
+    metrics = [
+        m
+        for m in METRICS
+        if m in runs_a
+        and m in runs_b
+        and np.isfinite(pd.to_numeric(runs_a[m], errors="coerce").astype(float)).any()
+    ]
+    columns = ["case_id", *KEY, "target_index", "seed", "status", "passed", "fail_reasons", *metrics]
+    pairs = runs_a[columns].merge(
+        runs_b[["case_id", "status", "passed", "fail_reasons", *metrics]], on="case_id", suffixes=("_a", "_b")
+    )
+    if pairs.empty:
+        raise SeaterBenchError(
+            f"{label_a} and {label_b} have no run in common (no case_id matches): they ran different "
+            "tasks (cells, targets, seeds, noise or model version)"
+        )
+    cell_rows, metric_rows = [], []
+    for (dt, horizon), cell in pairs.groupby(KEY, sort=True):
+        pass_a = _passed(cell.rename(columns={"status_a": "status", "passed_a": "passed"}))
+        pass_b = _passed(cell.rename(columns={"status_b": "status", "passed_b": "passed"}))
+        verdict_a, verdict_b = _verdict(pass_a), _verdict(pass_b)
+        cell_rows.append(
+            {
+                "dt_s": dt,
+                "horizon": horizon,
+                "matched": len(cell),
+                "pass_rate_a": pass_a.mean(),
+                "pass_rate_b": pass_b.mean(),
+                "verdict_a": verdict_a,
+                "verdict_b": verdict_b,
+                "verdicts_agree": verdict_a == verdict_b,
+                "runs_changed": int((pass_a != pass_b).sum()),
+            }
+        )
+        both_ok = cell[(cell["status_a"] == RunStatus.OK) & (cell["status_b"] == RunStatus.OK)]
+        for number, metric in enumerate(metrics):
+            a_values = pd.to_numeric(both_ok[f"{metric}_a"], errors="coerce").astype(float).to_numpy()
+            b_values = pd.to_numeric(both_ok[f"{metric}_b"], errors="coerce").astype(float).to_numpy()
+            finite = np.isfinite(a_values) & np.isfinite(b_values)
+            if not finite.any():
+                continue
+            a_values, b_values = a_values[finite], b_values[finite]
+            # The generator depends on the cell and metric, not on which other cells exist.
+            rng_seed = [seed, int(round(dt * 1e6)), int(horizon), number]
+            low, high = bootstrap_mean_ci(b_values - a_values, rng_seed, resamples)
+            metric_rows.append(
+                {
+                    "dt_s": dt,
+                    "horizon": horizon,
+                    "metric": metric,
+                    "pairs": int(finite.sum()),
+                    "mean_a": float(a_values.mean()),
+                    "mean_b": float(b_values.mean()),
+                    "diff": float((b_values - a_values).mean()),
+                    "ci_low": low,
+                    "ci_high": high,
+                    # The interval excludes 0: B's mean differs from A's beyond resampling noise.
+                    "significant": bool(low > 0 or high < 0),
+                    "timing": metric in TIMING_METRICS,
+                    "change": _direction(metric, low, high),
+                }
+            )
+    changed = pairs[
+        _passed(pairs.rename(columns={"status_a": "status", "passed_a": "passed"})).to_numpy()
+        != _passed(pairs.rename(columns={"status_b": "status", "passed_b": "passed"})).to_numpy()
+    ]
+    changed = changed.assign(
+        change=[
+            f"{_run_verdict(r.status_a, r.passed_a, r.fail_reasons_a)} -> "
+            f"{_run_verdict(r.status_b, r.passed_b, r.fail_reasons_b)}"
+            for r in changed.itertuples()
+        ]
+    )[["case_id", *KEY, "target_index", "seed", "change"]].reset_index(drop=True)
+    matched = set(pairs["case_id"])
+    return Comparison(
+        label_a,
+        label_b,
+        pd.DataFrame(cell_rows),
+        pd.DataFrame(metric_rows),
+        changed,
+        int((~runs_a["case_id"].isin(matched)).sum()),
+        int((~runs_b["case_id"].isin(matched)).sum()),
+    )
+
+
+def _direction(metric: str, low: float, high: float) -> str:
+    """'better' / 'worse' when the interval excludes 0 and the registry says which way is better;
+    'changed' when it excludes 0 and neither way is; '' inside the noise."""
+    if not (low > 0 or high < 0):
+        return ""
+    direction = BY_NAME[metric].direction if metric in BY_NAME else 0
+    if direction == 0:
+        return "changed"
+    return "better" if (low > 0) == (direction > 0) else "worse"
+
+
+def _run_verdict(status: str, passed: object, reasons: str) -> str:
+    if status != RunStatus.OK:
+        return f"run {status}"
+    return "PASS" if bool(passed) else f"FAIL ({reasons})" if reasons else "FAIL"
+
+
+# --- text -------------------------------------------------------------------------------------
+
+
+def _signed(value: float) -> str:
+    return f"{value:+.3g}"
+
+
+def metric_text(row: pd.Series) -> str:
+    """'diff [low, high]' of one metric row, e.g. '-0.012 [-0.02, -0.004]'."""
+    return f"{_signed(row['diff'])} [{_signed(row['ci_low'])}, {_signed(row['ci_high'])}]"
+
+
+def to_markdown(comparison: Comparison) -> str:
+    a, b = comparison.label_a, comparison.label_b
+    lines = [
+        f"**{b} vs {a}** (runs matched by case id; difference = B − A, 95 % paired bootstrap CI)",
+        "",
+        "| ΔT (s) | N | matched runs | pass rate A → B | verdict A → B | runs that changed verdict |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in comparison.cells.itertuples():
+        agree = "" if row.verdicts_agree else " (differs)"
+        lines.append(
+            f"| {row.dt_s:g} | {row.horizon} | {row.matched} | {row.pass_rate_a:.0%} → {row.pass_rate_b:.0%} "
+            f"| {row.verdict_a} → {row.verdict_b}{agree} | {row.runs_changed} |"
+        )
+    lines += [
+        "",
+        "| ΔT (s) | N | metric | mean A | mean B | B − A [95 % CI] | beyond noise (B is) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for _, row in comparison.metrics.iterrows():
+        timing = " (timing)" if row["timing"] else ""
+        lines.append(
+            f"| {row['dt_s']:g} | {row['horizon']} | {row['metric']}{timing} | {row['mean_a']:.4g} | "
+            f"{row['mean_b']:.4g} | {metric_text(row)} | {row['change'] or 'no'} |"
+        )
+    if len(comparison.changed):
+        lines += [
+            "",
+            "Runs that changed verdict:",
+            "",
+            "| ΔT (s) | N | target | seed | A → B |",
+            "|---|---|---|---|---|",
+        ]
+        for row in comparison.changed.itertuples():
+            lines.append(f"| {row.dt_s:g} | {row.horizon} | {row.target_index} | {row.seed} | {row.change} |")
+    lines += ["", comparison.summary() + "."]
+    return "\n".join(lines) + "\n"
+
+
+def to_csv(comparison: Comparison) -> str:
+    """One row per (dt, N, metric), with the cell's verdicts beside it."""
+    frame = comparison.metrics.merge(comparison.cells, on=KEY, how="left")
+    return frame.to_csv(index=False, float_format="%.6g")

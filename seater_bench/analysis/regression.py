@@ -1,0 +1,294 @@
+"""The metrics regression gate: a finished sweep against a committed baseline, run by run.
+
+Runs are matched by case_id, a hash of the run's task: everything in its spec but the controller
+(dt, N, start, target, obstacles, vehicle, noise, seed, stop rule, thresholds, model version).
+So a changed controller, solver option or dependency is compared metric by metric, while a run
+whose task changed has no match: it and the baseline run it replaced are "not comparable", which
+fails the gate like a regression (never a silent pass) until the baseline is updated on purpose.
+
+Per matched run:
+- deterministic metrics (RegressionTolerances fields) move if |current - baseline| exceeds
+  abs + rel * |baseline|; a move in the worse direction is a regression, in the better one an
+  improvement;
+- `reached` and the verdict `passed` are compared exactly; pass -> fail is always a regression;
+- timing is never compared with numbers from another machine: it enters through the verdict's
+  real-time rule (max solve time < dt on thresholds.real_time_clock, measured in this job) and
+  through solve_time_ratio, the run's real-time max divided by a fixed reference NLP timed in the
+  same job (machine.reference_solve): a 2x slower controller doubles it, a 2x slower machine
+  does not move it (compared with RegressionTolerances.solve_time_ratio; skipped, with a note,
+  where either side has no ratio);
+- a run that is no longer 'ok' (error, crashed, timeout) is a regression.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import yaml
+from pydantic import ValidationError
+
+from ..errors import SeaterBenchError
+from ..report.text import markdown_table
+from ..runs.status import RunStatus
+from ..runs.store import ResultStore, atomic_write, read_runs_csv
+from ..scenario.metric_registry import EXACT_METRICS, GATED_METRICS
+from ..scenario.schema import RegressionTolerances, Tolerance
+
+# Metric -> +1 if larger is better, -1 if smaller is better (compared within a tolerance).
+DIRECTIONS = {metric.name: metric.direction for metric in GATED_METRICS if not metric.timing}
+# Measured (solve_time_ratio), so compared only where both sides measured it (module docstring).
+RATIOS = {metric.name: metric.direction for metric in GATED_METRICS if metric.timing}
+EXACT = {name: +1 for name in EXACT_METRICS}  # booleans: True is better
+BASELINE_COLUMNS = [
+    "case_id",
+    "run_id",
+    "scenario",
+    "dt_s",
+    "horizon",
+    "target_index",
+    "seed",
+    "status",
+    "fail_reasons",
+    *EXACT,
+    *DIRECTIONS,
+    *RATIOS,
+]
+
+REGRESSED, IMPROVED, UNCHANGED, NOT_COMPARABLE = "regressed", "improved", "unchanged", "not comparable"
+
+
+@dataclass(frozen=True)
+class Comparison:
+    rows: pd.DataFrame  # one row per run: run_id, cell, outcome, changes
+
+    def count(self, outcome: str) -> int:
+        return int((self.rows["outcome"] == outcome).sum())
+
+    @property
+    def failed(self) -> bool:
+        return self.count(REGRESSED) > 0 or self.count(NOT_COMPARABLE) > 0
+
+    def summary(self) -> str:
+        return ", ".join(f"{self.count(o)} {o}" for o in (REGRESSED, IMPROVED, UNCHANGED, NOT_COMPARABLE))
+
+
+def baseline_frame(runs: pd.DataFrame) -> pd.DataFrame:
+    """The columns of a sweep's runs.csv that a baseline keeps (no timings: they are per machine)."""
+    return runs[[c for c in BASELINE_COLUMNS if c in runs]].copy()
+
+
+class BaselineMismatch(SeaterBenchError):
+    """The baseline file exists but lacks columns this version compares (an older format)."""
+
+
+def checked_runs(frame: pd.DataFrame, path: Path) -> pd.DataFrame:
+    """`frame` (a runs.csv or a baseline read from `path`) if the gate can compare it: one row
+    per case_id, a known status in every row, numbers in the metric columns of ok rows. Raises
+    SeaterBenchError naming the file, the row (1-based, header = row 1) and the column."""
+
+    def row_of(index: int) -> int:
+        return int(index) + 2  # the header is the file's first row
+
+    for column in ("case_id", "run_id", "status"):
+        if column not in frame:
+            raise SeaterBenchError(
+                f"{path}: no column {column} (expected the runs.csv of a sweep or a baseline)"
+            )
+    missing_id = frame["case_id"].isna()
+    if missing_id.any():
+        raise SeaterBenchError(f"{path}: row {row_of(frame.index[missing_id][0])}: case_id is empty")
+    repeated = frame[frame["case_id"].duplicated(keep=False)]
+    if not repeated.empty:
+        rows = ", ".join(str(row_of(i)) for i in repeated.index[:5])
+        raise SeaterBenchError(
+            f"{path}: rows {rows}: case_id {repeated['case_id'].iloc[0]} appears more than once "
+            "(expected one row per run)"
+        )
+    known = frame["status"].isin(tuple(RunStatus))
+    if not known.all():
+        index = frame.index[~known][0]
+        raise SeaterBenchError(
+            f"{path}: row {row_of(index)}: status {frame.loc[index, 'status']!r}; "
+            f"expected one of {', '.join(RunStatus)}"
+        )
+    ok = frame[frame["status"] == RunStatus.OK]
+    for column in [c for c in DIRECTIONS if c in frame]:
+        numbers = pd.to_numeric(ok[column], errors="coerce")
+        bad = numbers.isna() & ok[column].notna()
+        if bad.any():
+            index = ok.index[bad][0]
+            raise SeaterBenchError(
+                f"{path}: row {row_of(index)}: {column} is {ok.loc[index, column]!r}; expected a number"
+            )
+    frame = frame.copy()
+    for column in [c for c in DIRECTIONS if c in frame]:
+        frame[column] = pd.to_numeric(frame[column], errors="coerce")
+    return frame
+
+
+def load_baseline(path: Path) -> pd.DataFrame:
+    baseline = read_runs_csv(path, "baseline")
+    missing = [c for c in BASELINE_COLUMNS if c not in baseline]
+    if missing:
+        raise BaselineMismatch(f"{path}: not a baseline of this version (no column {', '.join(missing)})")
+    return checked_runs(baseline, path)
+
+
+def load_tolerances(store: ResultStore, override: Path) -> RegressionTolerances:
+    """The scenario's `regression` tolerances as recorded in the sweep's manifest, overridden per
+    metric by the YAML file `override` (e.g. ci.tolerances.yaml beside the baseline) if it exists."""
+    values = dict(store.manifest().get("config", {}).get("regression", {}))
+    if override.exists():
+        try:
+            values.update(yaml.safe_load(override.read_text()) or {})
+        except yaml.YAMLError as exc:
+            raise SeaterBenchError(f"{override}: not valid YAML: {exc}") from None
+    try:
+        return RegressionTolerances.model_validate(values)
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        where = ".".join(str(p) for p in error["loc"])
+        raise SeaterBenchError(f"{override}: {where}: {error['msg']}") from None
+
+
+def _moved(current: float, baseline: float, tolerance: Tolerance) -> bool:
+    if pd.isna(current) and pd.isna(baseline):
+        return False
+    if pd.isna(current) or pd.isna(baseline):
+        return True
+    if math.isinf(current) or math.isinf(baseline):
+        return current != baseline
+    return abs(current - baseline) > tolerance.abs + tolerance.rel * abs(baseline)
+
+
+def _cell(row: pd.Series) -> str:
+    dt, horizon, target, seed = row["dt_s"], int(row["horizon"]), int(row["target_index"]), int(row["seed"])
+    return f"dt {dt:g} N {horizon} target {target} seed {seed}"
+
+
+def _reasons(text: object) -> set[str]:
+    return {r for r in str(text if not pd.isna(text) else "").split(";") if r}
+
+
+def _as_bool(value: object) -> bool:
+    return str(value).strip().lower() in ("true", "1", "1.0")
+
+
+def compare_run(
+    current: pd.Series, baseline: pd.Series, tolerances: RegressionTolerances
+) -> tuple[str, list[str]]:
+    """Outcome of one run against its baseline and the list of what moved."""
+    if current["status"] != RunStatus.OK:
+        if baseline["status"] == RunStatus.OK:
+            return REGRESSED, [f"status ok -> {current['status']}"]
+        return UNCHANGED, []
+    if baseline["status"] != RunStatus.OK:
+        return IMPROVED, [f"status {baseline['status']} -> ok"]
+    worse: list[str] = []
+    better: list[str] = []
+    for metric, direction in DIRECTIONS.items():
+        now, then = float(current[metric]), float(baseline[metric])
+        if _moved(now, then, getattr(tolerances, metric)):
+            (better if (now - then) * direction > 0 else worse).append(f"{metric} {then:.6g} -> {now:.6g}")
+    notes = []
+    for metric, direction in RATIOS.items():
+        now, then = float(current.get(metric, math.nan)), float(baseline.get(metric, math.nan))
+        if not (math.isfinite(now) and math.isfinite(then)):
+            notes.append(f"{metric} not compared (not measured)")
+        elif _moved(now, then, getattr(tolerances, metric)):
+            (better if (now - then) * direction > 0 else worse).append(f"{metric} {then:.3g} -> {now:.3g}")
+    for metric in EXACT:
+        now, then = _as_bool(current[metric]), _as_bool(baseline[metric])
+        if now != then:
+            (better if now else worse).append(f"{metric} {then} -> {now}")
+    new_reasons = _reasons(current["fail_reasons"]) - _reasons(baseline["fail_reasons"])
+    if new_reasons:
+        worse.append("newly fails " + ", ".join(sorted(new_reasons)))
+    if worse:
+        return REGRESSED, worse + better + notes
+    return (IMPROVED, better + notes) if better else (UNCHANGED, notes)
+
+
+def compare(current: pd.DataFrame, baseline: pd.DataFrame, tolerances: RegressionTolerances) -> Comparison:
+    """Every run of either table: matched runs compared, unmatched ones not comparable."""
+    now = current.set_index("case_id", drop=False)
+    then = baseline.set_index("case_id", drop=False)
+    rows = []
+    for case_id, row in now.iterrows():
+        if case_id not in then.index:
+            rows.append(
+                (row["run_id"], _cell(row), NOT_COMPARABLE, "not in the baseline (new or changed task)")
+            )
+            continue
+        outcome, changes = compare_run(row, then.loc[case_id], tolerances)
+        if then.loc[case_id, "run_id"] != row["run_id"]:
+            changes.append("controller changed")
+        rows.append((row["run_id"], _cell(row), outcome, "; ".join(changes)))
+    for case_id, row in then.iterrows():
+        if case_id not in now.index:
+            rows.append(
+                (row["run_id"], _cell(row), NOT_COMPARABLE, "in the baseline but not in these results")
+            )
+    return Comparison(pd.DataFrame(rows, columns=["run_id", "cell", "outcome", "changes"]))
+
+
+def to_markdown(comparison: Comparison, title: str) -> str:
+    lines = [f"## {title}", "", f"**{'FAIL' if comparison.failed else 'PASS'}**: {comparison.summary()}.", ""]
+    changed = comparison.rows[comparison.rows["outcome"] != UNCHANGED]
+    if not changed.empty:
+        body = [(r.outcome, f"`{r.run_id}`", r.cell, r.changes or "—") for r in changed.itertuples()]
+        lines += markdown_table(("outcome", "run", "cell", "what moved"), body)
+        lines.append("")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class CheckOutcome:
+    """What `check` found: the comparison (None when there was no baseline to compare with, or
+    one of an older format being replaced) and, with update, how many runs the baseline got."""
+
+    comparison: Comparison | None
+    baseline_written: int | None = None
+    replaced_old_format: str = ""
+
+    @property
+    def failed(self) -> bool:
+        """A regression or a run that is not comparable (never after an update)."""
+        return self.baseline_written is None and self.comparison is not None and self.comparison.failed
+
+
+def check(results: str | Path, baseline: str | Path, *, update: bool = False) -> CheckOutcome:
+    """The regression gate: the sweep in `results` against the baseline CSV `baseline`.
+
+    Tolerances are the scenario's (from the manifest), overridden by `<baseline>.tolerances.yaml`
+    if present. update=True writes the baseline from these results (after comparing with the old
+    one if it is readable). Raises SeaterBenchError for a missing or malformed input."""
+    results, baseline = Path(results), Path(baseline)
+    store = ResultStore(results, create=False)
+    runs_csv = results / "runs.csv"
+    current = baseline_frame(
+        checked_runs(read_runs_csv(runs_csv, "results (the runs.csv of a sweep)"), runs_csv)
+    )
+    tolerances = load_tolerances(store, baseline.with_suffix(".tolerances.yaml"))
+    old, replaced = None, ""
+    if baseline.exists():
+        try:
+            old = load_baseline(baseline)
+        except BaselineMismatch as exc:
+            if not update:
+                raise SeaterBenchError(f"{exc}; rewrite it with --update-baseline") from None
+            replaced = str(exc)
+    elif not update:
+        raise SeaterBenchError(f"{baseline}: no baseline here (create one with --update-baseline)")
+    comparison = compare(current, old, tolerances) if old is not None else None
+    if not update:
+        return CheckOutcome(comparison)
+    try:
+        baseline.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(baseline, lambda f: current.to_csv(f, index=False))
+    except OSError as exc:
+        raise SeaterBenchError(f"{baseline}: cannot write baseline: {exc.strerror}") from None
+    return CheckOutcome(comparison, len(current), replaced)

@@ -1,0 +1,135 @@
+"""How the CLI shows long work and results on a terminal (rich): the sweep's progress bar, a dry
+run's preview, the regression gate's table. Presentation only; the library never prints."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import TYPE_CHECKING, Self
+
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from ..runs.status import RunStatus
+from ..scenario.spec import count_runs, iter_specs
+
+if TYPE_CHECKING:  # for annotations only: this module imports them where used, if at all
+    from ..analysis.regression import Comparison
+    from ..runs.store import ResultStore, RunRecord
+    from ..scenario.schema import Scenario
+    from ..sim.trajectory import RunResult
+
+# Runs a dry run lists one by one; beyond DRY_RUN_CACHE_CHECK runs it only counts them.
+DRY_RUN_PREVIEW = 20
+DRY_RUN_CACHE_CHECK = 10_000
+
+
+def print_dry_run(console: Console, scenario: Scenario, store: ResultStore, force: bool) -> None:
+    """What `sweep --dry-run` shows: the first runs, their cache state, and the count."""
+    total = count_runs(scenario)
+    table = Table(
+        title="would run" + (f" (first {DRY_RUN_PREVIEW} of {total})" if total > DRY_RUN_PREVIEW else "")
+    )
+    for column in ("run id", "dt [s]", "N", "target", "seed", "state"):
+        table.add_column(column)
+    for spec in itertools.islice(iter_specs(scenario), DRY_RUN_PREVIEW):
+        finished = not force and store.finished(spec.run_id) is not None
+        row = (spec.run_id, f"{spec.dt_s:g}", str(spec.horizon), str(spec.target_index), str(spec.seed))
+        table.add_row(*row, "reuse" if finished else "run")
+    console.print(table)
+    if force or total > DRY_RUN_CACHE_CHECK:
+        note = "" if force else f" (the cache is checked for at most {DRY_RUN_CACHE_CHECK} runs)"
+        console.print(f"{total} runs to run{note}", highlight=False)
+        return
+    pending = sum(store.finished(s.run_id) is None for s in iter_specs(scenario))
+    console.print(f"{total} runs: {pending} to run, {total - pending} to reuse", highlight=False)
+
+
+class SweepProgress:
+    """A rich progress bar counting done / failed / remaining runs, with an ETA."""
+
+    def __init__(self, console: Console, total: int):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        self.total, self.finished, self.failed = total, 0, 0
+        self._progress = Progress(
+            TextColumn("[bold]sweep"),
+            BarColumn(),
+            TextColumn(
+                "{task.completed}/{task.total} done, {task.fields[failed]} failed, {task.fields[left]} left"
+            ),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=console,
+            transient=True,  # gone when the sweep ends: the summary line (or the error) says the rest
+        )
+        self._task = self._progress.add_task("sweep", total=total, failed=0, left=total)
+
+    def update(self, record: RunRecord, reused: bool) -> None:
+        self.finished += record.status == RunStatus.OK
+        self.failed += record.status != RunStatus.OK
+        done = self.finished + self.failed
+        self._progress.update(self._task, completed=done, failed=self.failed, left=self.total - done)
+
+    def stop(self) -> None:
+        self._progress.stop()
+
+    def __enter__(self) -> Self:
+        self._progress.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._progress.stop()
+
+
+def print_comparison(console: Console, comparison: Comparison) -> None:
+    """The regression gate's outcome: the runs that moved, then PASS/FAIL with the counts."""
+    from ..analysis.regression import IMPROVED, REGRESSED, UNCHANGED
+
+    changed = comparison.rows[comparison.rows["outcome"] != UNCHANGED]
+    if not changed.empty:
+        table = Table(title="runs that moved")
+        for column in ("outcome", "run", "cell", "what moved"):
+            table.add_column(column)
+        for row in changed.itertuples():
+            style = {REGRESSED: "red", IMPROVED: "green"}.get(row.outcome, "yellow")
+            table.add_row(f"[{style}]{row.outcome}[/]", row.run_id, row.cell, escape(row.changes))
+        console.print(table)
+    verdict = "[red]FAIL[/]" if comparison.failed else "[green]PASS[/]"
+    console.print(f"check: {verdict} — {comparison.summary()}")
+
+
+def _format(value: object) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return "—" if math.isnan(value) else f"{value:.4g}"
+    return str(value) if value != "" else "—"
+
+
+def print_run(console: Console, name: str, result: RunResult) -> None:
+    """One run's metrics as a table, then its verdict and run id."""
+    spec = result.spec
+    table = Table(
+        title=f"{name}: ΔT={spec.dt_s:g} s, N={spec.horizon}, target {spec.target_index} "
+        f"{tuple(spec.target)}, seed {spec.seed}",
+    )
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for metric, value in result.metrics.items():
+        table.add_row(metric, _format(value))
+    console.print(table)
+    verdict = (
+        "[green]PASS[/]" if result.metrics["passed"] else f"[red]FAIL[/] ({result.metrics['fail_reasons']})"
+    )
+    console.print(f"verdict: {verdict}   run id {spec.run_id}")
+
+
+def print_warnings(console: Console, warnings: list[str], most: int = 10) -> None:
+    """One line per warning, at most `most` of them, then how many more."""
+    for warning in warnings[:most]:
+        console.print(f"[yellow]warning:[/] {escape(warning)}", highlight=False)
+    if len(warnings) > most:
+        console.print(f"[yellow]warning:[/] ... and {len(warnings) - most} more like these", highlight=False)

@@ -1,0 +1,87 @@
+"""IPOPT (the paper's solver) or FATROP on the NLP of either transcription."""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from ..scenario.schema import Vehicle
+from .codegen import compiled_nlp
+from .controller import NMPCController
+from .protocol import Plan
+from .solver_options import QUIET_FATROP, QUIET_IPOPT
+
+# IPOPT statuses that leave a plan we apply as it is.
+_ACCEPTED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+
+
+class NLPController(NMPCController):
+    """IPOPT or FATROP on the NLP of either transcription."""
+
+    def _setup(self) -> None:
+        ocp, cfg = self.ocp, self.structure.controller
+        nlp = {"x": ocp.w, "f": ocp.cost, "g": ocp.g, "p": ocp.p}
+        own = {f"{cfg.solver}.{k}": v for k, v in cfg.solver_options}
+        if cfg.solver == "fatrop":
+            options: dict[str, object] = {
+                **QUIET_FATROP,
+                "structure_detection": "auto",
+                "equality": ocp.equality,
+                "expand": True,
+                **own,
+            }
+        else:
+            options = {**QUIET_IPOPT, **own}
+            if cfg.warm_start_duals:
+                options.setdefault("ipopt.warm_start_init_point", "yes")
+        if cfg.jit:
+            plain = ca.nlpsol("nmpc", cfg.solver, nlp, options)
+            library, self.compiled_now = compiled_nlp(plain, f"nmpc_{self._code_name()}")
+            self._solver = ca.nlpsol("nmpc", cfg.solver, library, options)
+        else:
+            self._solver = ca.nlpsol("nmpc", cfg.solver, nlp, options)
+        self._n_constraints = ocp.g.shape[0]
+        self._single = cfg.transcription == "single_shooting"
+
+    def _code_name(self) -> str:
+        s = self.structure
+        return f"{s.controller.transcription}_{s.controller.solver}_N{s.horizon}_obs{s.n_obstacles}"
+
+    def solve(
+        self,
+        measured: np.ndarray,
+        target: np.ndarray,
+        obstacles: np.ndarray,
+        vehicle: Vehicle,
+        initial_guess: np.ndarray | None,
+        duals: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Plan:
+        lower, upper = self.bounds(vehicle)
+        guess = self._primal_guess(measured, initial_guess)
+        params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
+        if self._single:  # exactly the arguments of the paper's setup (kept bit-identical)
+            lbg: float | np.ndarray
+            ubg: float | np.ndarray
+            lbg, ubg = 0.0, np.inf if self._n_constraints else 0.0
+        else:
+            lbg, ubg = self.ocp.lbg, self.ocp.ubg
+        extra = {}
+        dual_guess = self._dual_guess(duals)
+        if dual_guess is not None:
+            extra = {"lam_x0": dual_guess[0], "lam_g0": dual_guess[1]}
+        cpu_started, started = time.thread_time_ns(), time.perf_counter()
+        solution = self._solver(x0=guess, p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg, **extra)
+        elapsed = time.perf_counter() - started
+        cpu = (time.thread_time_ns() - cpu_started) * 1e-9
+        stats = self._solver.stats()
+        status = str(stats["return_status"])
+        success = (
+            status in _ACCEPTED if self.structure.controller.solver == "ipopt" else bool(stats["success"])
+        )
+        w = np.asarray(solution["x"]).reshape(-1)
+        controls = w[self.ocp.control_index]
+        duals_out = (np.asarray(solution["lam_x"]).reshape(-1), np.asarray(solution["lam_g"]).reshape(-1))
+        iterations = int(stats.get("iter_count", -1))
+        return Plan(controls, float(solution["f"]), success, status, iterations, elapsed, duals_out, cpu)

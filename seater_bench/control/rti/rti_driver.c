@@ -1,0 +1,512 @@
+/* The compiled real-time iteration of seater_bench.control.rti, part 3 of 3: the Gauss-Newton SQP / real-
+ * time iteration in one C call, and one whole closed loop.
+ *
+ * From the two small CasADi-generated functions of one stage of single shooting's rollout,
+ * rti_stage(x, u, p) -> (x_next, A, B, r, R_x, R_u, g, G_x) (the Euler step x_next and its
+ * Jacobians A, B; the stage's least-squares residual r and its Jacobians; the keep-outs g at
+ * x_next and their Jacobian) and rti_terminal(x, p) -> (r_N, R_N) (with a terminal weight), this
+ * file condenses (rti_linearise: the states' sensitivities to the controls, stage by stage) into
+ * the Gauss-Newton QP in the step dw of the controls w (H = 2 J_r' J_r + regularisation,
+ * q = 2 J_r' r, f = ||r||^2, A = J_g),
+ *     min 0.5 dw' H dw + q' dw  s.t.  lbw - w <= dw <= ubw - w,  lbg - g <= A dw <= ubg - g,
+ * which rti_qp (rti_qp.c) solves. The DAQP workspace is allocated once per context and only
+ * updated afterwards; nothing else carries over between calls: the same inputs give the same
+ * outputs.
+ */
+
+static double rti_now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static double rti_clamp(double value) {
+  return value > RTI_INF ? RTI_INF : (value < -RTI_INF ? -RTI_INF : value);
+}
+
+static void rti_free_buffers(rti_context *c) {
+  free(c->arg);
+  free(c->res);
+  free(c->iw);
+  free(c->w);
+  free(c);
+}
+
+CASADI_SYMBOL_EXPORT void *rti_new(const double *lbg, const double *ubg) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  rti_context *c = (rti_context *)calloc(1, sizeof(rti_context));
+  if (!c) return 0;
+  memset(c, 0, sizeof(rti_context)); /* touched now, not page-faulted in by the first solve */
+  rti_stage_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+#if HAS_TERMINAL
+  { /* one working memory for both functions */
+    casadi_int a, r, i, w;
+    rti_terminal_work(&a, &r, &i, &w);
+    if (a > sz_arg) sz_arg = a;
+    if (r > sz_res) sz_res = r;
+    if (i > sz_iw) sz_iw = i;
+    if (w > sz_w) sz_w = w;
+  }
+#endif
+  c->arg = (const casadi_real **)calloc(sz_arg > 0 ? sz_arg : 1, sizeof(casadi_real *));
+  c->res = (casadi_real **)calloc(sz_res > 0 ? sz_res : 1, sizeof(casadi_real *));
+  c->iw = (casadi_int *)calloc(sz_iw > 0 ? sz_iw : 1, sizeof(casadi_int));
+  c->w = (casadi_real *)calloc(sz_w > 0 ? sz_w : 1, sizeof(casadi_real));
+  if (NG > 0) {
+    memcpy(c->lbg, lbg, NG * sizeof(double));
+    memcpy(c->ubg, ubg, NG * sizeof(double));
+  }
+  c->qp.n = NW;
+  c->qp.m = NC;
+  c->qp.ms = NW;
+  c->qp.f = c->q;
+  c->qp.A = (double *)c->M; /* read only by the stand-in's setup below (all zero then) */
+  c->qp.blower = c->blower;
+  c->qp.bupper = c->bupper;
+  c->qp.sense = c->sense;
+  c->result.x = c->dw;
+  c->result.lam = c->lam;
+  {
+    int i;
+    for (i = 0; i < NC; ++i) c->rows[i] = i < NW ? c->R + i * NB : c->M + (i - NW) * NB;
+  }
+  { /* DAQP's workspace, set up on a stand-in QP (H = I + 0.1 ones: not diagonal, so that DAQP
+     * allocates a full Rinv). Its LDP is this file's from then on (rti_form_ldp, rti_update_v_d):
+     * DAQP's own update, which would read qp.H, never runs. */
+    int i, j, flag;
+    double *hessian = (double *)malloc(NW * NW * sizeof(double));
+    if (!hessian) {
+      rti_free_buffers(c);
+      return 0;
+    }
+    for (i = 0; i < NW; ++i)
+      for (j = 0; j < NW; ++j) hessian[i * NW + j] = i == j ? 1.1 : 0.1;
+    for (i = 0; i < NC; ++i) {
+      c->blower[i] = -1;
+      c->bupper[i] = 1;
+    }
+    c->qp.H = hessian;
+    c->work.settings = 0;
+    flag = setup_daqp(&c->qp, &c->work, &c->result.setup_time);
+    free(hessian);
+    c->qp.H = 0;
+    if (flag < 0) {
+      rti_free_buffers(c);
+      return 0;
+    }
+  }
+  return c;
+}
+
+CASADI_SYMBOL_EXPORT void rti_free(void *handle) {
+  rti_context *c = (rti_context *)handle;
+  if (!c) return;
+  free_daqp_workspace(&c->work);
+  free_daqp_ldp(&c->work);
+  rti_free_buffers(c);
+}
+
+/* `count` rows of the residual's Jacobian (nonzero in their first `end` columns) and their
+ * residuals into the Gauss-Newton QP data: f += r^2, q += 2 r row', H += 2 row' row per row, in
+ * that order (H blocked, in c->R; for each row i only the blocks from i's on: the upper
+ * triangle, all that rti_form_ldp reads). Several rows at once pass over H once; a column
+ * that is zero in every row is skipped. */
+static inline __attribute__((always_inline)) void rti_add_residual_rows(rti_context *c, const rti_v4 *rows, int count,
+                                                                        int end, const double *r) {
+  const int last_block = (end - 1) / 4;
+  int i, b, l;
+  for (l = 0; l < count; ++l) c->f += r[l] * r[l];
+  for (i = 0; i < end; ++i) {
+    double a[RTI_NRS];
+    int nonzero = 0;
+    for (l = 0; l < count; ++l) {
+      a[l] = 2.0 * ((const double *)(rows + l * NB))[i];
+      nonzero |= a[l] != 0;
+    }
+    if (!nonzero) continue;
+    for (l = 0; l < count; ++l) c->q[i] += a[l] * r[l];
+    for (b = i / 4; b <= last_block; ++b) {
+      rti_v4 sum = c->R[i * NB + b];
+      for (l = 0; l < count; ++l) sum += a[l] * rows[l * NB + b];
+      c->R[i * NB + b] = sum;
+    }
+  }
+}
+
+/* H's regularisation. */
+static void rti_finish_hessian(rti_context *c) {
+  int i;
+  for (i = 0; i < NW; ++i) ((double *)(c->R + i * NB))[i] += RTI_REGULARISATION;
+}
+
+/* Single shooting's rollout from x_0 = p[0:3] at the controls w, condensed into the QP data:
+ * x_{k+1} = F(x_k, u_k) with the sensitivities S_k = dx_k/dw (S_{k+1} = A_k S_k + B_k E_k, E_k
+ * picking u_k); the residual's Jacobian rows R_x S_k + R_u E_k go straight into H, q and f, the
+ * keep-outs' rows G_x S_{k+1} into A. S_k is nonzero in the columns of u_0 .. u_{k-1} only, so
+ * stage k touches the first RTI_NU (k + 1) columns: O(N^2) work, and generated code of one stage
+ * whatever N. Returns nonzero if a generated function failed. CasADi's dense outputs are
+ * column-major. */
+/* out = row `row` of the column-major (rows x RTI_NX) matrix m times the sensitivities S (RTI_NX
+ * rows of blocks), over the first `blocks` blocks. */
+static inline __attribute__((always_inline)) void rti_times_sensitivities(const double *m, int rows, int row, const rti_v4 *sens,
+                                           int blocks, rti_v4 *out) {
+  int l, block;
+  for (block = 0; block < blocks; ++block) {
+    rti_v4 sum = {0, 0, 0, 0};
+    for (l = 0; l < RTI_NX; ++l) sum += m[row + rows * l] * sens[l * NB + block];
+    out[block] = sum;
+  }
+}
+
+RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const double *p) {
+  double x[RTI_NX], x_next[RTI_NX], a[RTI_NX * RTI_NX], b[RTI_NX * RTI_NU], r[RTI_NRS], rx[RTI_NRS * RTI_NX], ru[RTI_NRS * RTI_NU];
+  double gx[RTI_AT_LEAST_1(NOBS * RTI_NX)];
+  rti_v4 sens[RTI_NX * NB], next[RTI_NX * NB], rows[RTI_NRS * NB];
+  int k, i, j;
+  memcpy(x, p, sizeof(x));
+  memset(sens, 0, sizeof(sens));
+  memset(next, 0, sizeof(next));
+  memset(c->R, 0, sizeof(c->R));
+  memset(c->q, 0, sizeof(c->q));
+  c->f = 0;
+  for (k = 0; k < NSTAGE; ++k) {
+    const int columns = RTI_NU * k + RTI_NU, blocks = (columns + 3) / 4;
+    c->arg[0] = x;
+    c->arg[1] = w + RTI_NU * k;
+    c->arg[2] = p;
+    c->res[0] = x_next;
+    c->res[1] = a;
+    c->res[2] = b;
+    c->res[3] = r;
+    c->res[4] = rx;
+    c->res[5] = ru;
+    c->res[6] = c->g + NOBS * k;
+    c->res[7] = gx;
+    if (rti_stage(c->arg, c->res, c->iw, c->w, 0)) return 1;
+    for (i = 0; i < RTI_NRS; ++i) { /* the residual rows: R_x S_k + R_u E_k */
+      rti_times_sensitivities(rx, RTI_NRS, i, sens, blocks, rows + i * NB);
+      for (j = 0; j < RTI_NU; ++j) ((double *)(rows + i * NB))[RTI_NU * k + j] += ru[i + RTI_NRS * j];
+    }
+    /* The state's rows (sqrt(Q) e(x), dense) at once; the controls' (sqrt(R) u: u_k's columns
+     * only) one by one, each then skipping its zero columns. */
+    rti_add_residual_rows(c, rows, RTI_NX, columns, r);
+    for (i = RTI_NX; i < RTI_NRS; ++i) rti_add_residual_rows(c, rows + i * NB, 1, columns, r + i);
+    for (i = 0; i < RTI_NX; ++i) { /* S_{k+1} = A_k S_k + B_k E_k */
+      rti_times_sensitivities(a, RTI_NX, i, sens, blocks, next + i * NB);
+      for (j = 0; j < RTI_NU; ++j) ((double *)(next + i * NB))[RTI_NU * k + j] += b[i + RTI_NX * j];
+    }
+    memcpy(sens, next, sizeof(sens));
+    for (i = 0; i < NOBS; ++i) { /* the keep-out rows: G_x S_{k+1}, in M's place */
+      rti_v4 *keep_out = c->M + (NOBS * k + i) * NB;
+      rti_times_sensitivities(gx, NOBS, i, sens, blocks, keep_out);
+      memset(keep_out + blocks, 0, (NB - blocks) * sizeof(rti_v4)); /* M's row was here */
+    }
+    memcpy(x, x_next, sizeof(x));
+  }
+#if HAS_TERMINAL
+  c->arg[0] = x;
+  c->arg[1] = p;
+  c->res[0] = r;
+  c->res[1] = rx;
+  if (rti_terminal(c->arg, c->res, c->iw, c->w, 0)) return 1;
+  for (i = 0; i < RTI_NX; ++i) rti_times_sensitivities(rx, RTI_NX, i, sens, NB, rows + i * NB);
+  rti_add_residual_rows(c, rows, RTI_NX, NW, r);
+#endif
+  rti_finish_hessian(c);
+  return 0;
+}
+
+/* After a QP: out[0:NG] = A dw (= a_scale_j M_j . (R dw)) and out[NG] = dw' H dw, from R dw by
+ * back substitution in R's normalised inverse X (row i of c->R is X_i scaling_i). */
+RTI_KERNEL static void rti_step_products(const rti_context *c, double *out) {
+  const double eps = c->work.settings->eps_prox;
+  rti_v4 y[NB] = {{0}};
+  double *yd = (double *)y, square = 0;
+  int i, j;
+  for (i = NW - 1; i >= 0; --i) {
+    const double *xi = (const double *)(c->R + i * NB);
+    double sum = c->dw[i] * c->work.scaling[i];
+    for (j = i + 1; j < NW; ++j) sum -= xi[j] * yd[j];
+    yd[i] = sum / xi[i];
+    square += yd[i] * yd[i] - eps * c->dw[i] * c->dw[i];
+  }
+  if (NG > 0) rti_dots(c->rows + NW, NG, y, out);
+  for (j = 0; j < NG; ++j) out[j] *= c->a_scale[j];
+  out[NG] = square;
+}
+
+/* The SQP from w0 (max_iter iterations at most; stop when |dw|_inf < tol), as
+ * nmpc.GaussNewtonSQP.solve does it. The first QP's working set starts from the multipliers
+ * lam_w0, lam_g0 (the previous solution's, shifted), else from alt_w0, alt_g0 if not NULL (the
+ * guess the previous solve started from, shifted once more: see rti_qp), the later QPs' from the
+ * iteration before.
+ * info: [0] model cost f + QP cost, [1] |dw|_inf, [2] linearised constraint violation,
+ *       [3] SQP iterations, [4] DAQP iterations (sum), [5] last DAQP exit flag,
+ *       [6] seconds in rti_linearise, the QP data and bounds, [7] seconds in the QP (its LDP, warm
+ *       start, DAQP). */
+CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double *p, const double *lbw,
+                                   const double *ubw, const double *lam_w0, const double *lam_g0,
+                                   const double *alt_w0, const double *alt_g0, int max_iter, double tol,
+                                   double *w_out, double *lam_w, double *lam_g, double *info) {
+  rti_context *c = (rti_context *)handle;
+  int it, i, j, flag = 0, qp_iterations = 0, failed = 0;
+  double t_lin = 0, t_qp = 0, step = 0, violation = 0, cost = 0, ad[NG + 1];
+  const double *lw = lam_w0, *lg = lam_g0, *aw = alt_w0, *ag = alt_g0;
+#if defined(__GNUC__)
+  { /* The whole context towards the caches now, while the rollout computes: a controller that
+     * runs once per control period finds them filled by other programs. */
+    const char *byte;
+    for (byte = (const char *)c; byte < (const char *)(c + 1); byte += 64) __builtin_prefetch(byte, 1, 3);
+  }
+#endif
+  if (w_out != w0) memcpy(w_out, w0, NW * sizeof(double));
+  for (it = 1; it <= max_iter; ++it) {
+    double t0 = rti_now(), t1, t2;
+    if (rti_linearise(c, w_out, p)) return -1;
+    for (i = 0; i < NW; ++i) {
+      c->blower[i] = rti_clamp(lbw[i] - w_out[i]);
+      c->bupper[i] = rti_clamp(ubw[i] - w_out[i]);
+    }
+    for (j = 0; j < NG; ++j) {
+      c->blower[NW + j] = rti_clamp(c->lbg[j] - c->g[j]);
+      c->bupper[NW + j] = rti_clamp(c->ubg[j] - c->g[j]);
+    }
+    t1 = rti_now();
+    flag = rti_qp(c, lw, lg, aw, ag);
+    t2 = rti_now();
+    t_lin += t1 - t0;
+    t_qp += t2 - t1;
+    qp_iterations += c->result.iter;
+    /* Model cost and linearised feasibility of the step (as the CasADi iteration function), from
+     * what the QP's LDP keeps of H and A: dw' H dw = |R dw|^2 - eps_prox |dw|^2, A dw. */
+    rti_step_products(c, ad);
+    cost = c->f + 0.5 * ad[NG];
+    step = 0;
+    violation = 0;
+    for (i = 0; i < NW; ++i) {
+      double d = c->dw[i];
+      cost += c->q[i] * d;
+      if (fabs(d) > step || d != d) step = d != d ? NAN : fabs(d);
+      if (c->blower[i] - d > violation) violation = c->blower[i] - d;
+      if (d - c->bupper[i] > violation) violation = d - c->bupper[i];
+    }
+    for (j = 0; j < NG; ++j) {
+      if (c->blower[NW + j] - ad[j] > violation) violation = c->blower[NW + j] - ad[j];
+      if (ad[j] - c->bupper[NW + j] > violation) violation = ad[j] - c->bupper[NW + j];
+    }
+    for (i = 0; i < NW; ++i) {
+      w_out[i] += c->dw[i];
+      lam_w[i] = c->lam[i];
+    }
+    for (j = 0; j < NG; ++j) lam_g[j] = c->lam[NW + j];
+    if (flag < 0 || !(violation <= info[8])) { /* info[8]: the feasibility tolerance (input) */
+      failed = 1;
+      break;
+    }
+    if (step < tol || it == max_iter) break;
+    lw = lam_w;
+    lg = lam_g;
+    aw = ag = 0;
+  }
+  info[0] = cost;
+  info[1] = step;
+  info[2] = violation;
+  info[3] = it > max_iter ? max_iter : it;
+  info[4] = qp_iterations;
+  info[5] = flag;
+  info[6] = t_lin;
+  info[7] = t_qp;
+  return failed;
+}
+
+/* rti_solve with its arguments in one array, for a call from Python: one ctypes argument instead
+ * of fifteen, whose conversion cost microseconds per call. args = {w0, p, lbw, ubw, lam_w0,
+ * lam_g0, w_out, lam_w, lam_g, info, alt_w0, alt_g0}; info[9] and info[10] give max_iter and tol,
+ * info[11] whether alt_w0, alt_g0 hold a second guess (inputs). */
+CASADI_SYMBOL_EXPORT int rti_solve_args(void *handle, double *const *args) {
+  double *info = args[9];
+  const int alt = info[11] != 0;
+  return rti_solve(handle, args[0], args[1], args[2], args[3], args[4], args[5], alt ? args[10] : 0,
+                   alt ? args[11] : 0, (int)info[9], info[10], args[6], args[7], args[8], info);
+}
+
+/* ---- One closed loop of closed_loop.simulate, for what it can run here: single shooting (w
+ * holds the controls u_0..u_{N-1}), the kinematic plant, a target run, one initial guess
+ * ("shifted"). Step for step as closed_loop.simulate does it (its docstring): the same noise
+ * draws (drawn by numpy beforehand, standard normal), the same plant step and angle wrap. */
+
+#define RTI_PI 3.141592653589793
+
+/* vehicle.wrap_angle: np.mod(a + pi, 2 pi) - pi, then +2 pi where <= -pi. */
+static double rti_wrap(double angle) {
+  double b = 2.0 * RTI_PI, a = angle + RTI_PI, mod = fmod(a, b);
+  if (mod != 0) {
+    if ((b < 0) != (mod < 0)) mod += b;
+  } else {
+    mod = copysign(0.0, b);
+  }
+  mod -= RTI_PI;
+  return mod <= -RTI_PI ? mod + 2.0 * RTI_PI : mod;
+}
+
+static void rti_rate(const double *s, const double *u, double *r) {
+  r[0] = u[0] * cos(s[2]);
+  r[1] = u[0] * sin(s[2]);
+  r[2] = u[1];
+}
+
+/* plant.KinematicPlant.advance: Euler (eq. 3) or RK4, heading wrapped. */
+static void rti_advance(int rk4, const double *s, const double *u, double dt, double *out) {
+  int i;
+  double k1[3], k2[3], k3[3], k4[3], t[3];
+  rti_rate(s, u, k1);
+  if (!rk4) {
+    for (i = 0; i < 3; ++i) out[i] = s[i] + dt * k1[i];
+  } else {
+    double half = 0.5 * dt, sixth = dt / 6.0;
+    for (i = 0; i < 3; ++i) t[i] = s[i] + half * k1[i];
+    rti_rate(t, u, k2);
+    for (i = 0; i < 3; ++i) t[i] = s[i] + half * k2[i];
+    rti_rate(t, u, k3);
+    for (i = 0; i < 3; ++i) t[i] = s[i] + dt * k3[i];
+    rti_rate(t, u, k4);
+    for (i = 0; i < 3; ++i) out[i] = s[i] + sixth * (((k1[i] + 2 * k2[i]) + 2 * k3[i]) + k4[i]);
+  }
+  out[2] = rti_wrap(out[2]);
+}
+
+/* nmpc.shifted on the controls w = u_0..u_{N-1}: one step on, the last control repeated. */
+static void rti_shifted_plan(const double *w, double *out) {
+  int i;
+  for (i = 0; i < NW - 2; ++i) out[i] = w[i + 2];
+  out[NW - 2] = w[NW - 2];
+  out[NW - 1] = w[NW - 1];
+}
+
+/* NMPCController._dual_guess on a row of NC multipliers (w's, then g's): shifted one stage. */
+static void rti_shifted_duals(const double *duals, const int *shift_w, const int *shift_g, double *out) {
+  int i;
+  for (i = 0; i < NW; ++i) out[i] = duals[shift_w[i]];
+  for (i = 0; i < NG; ++i) out[NW + i] = duals[NW + shift_g[i]];
+}
+
+static double rti_cpu_now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* fp: [sigma, control_rel, dt, goal_position_tol, goal_rotation_tol, sqp_tol, timeout_s (< 0:
+ *      none), feasibility_tol];
+ * ip: [max_steps, rk4, warm_start, warm_start_duals, sqp_max_iter];
+ * loc_noise: (max_steps + 1) x 2, ctrl_noise: max_steps x 2 standard normal draws;
+ * out per step k (arrays sized for max_steps): true/measured (K+1) x 3, commanded/applied K x 2,
+ *      solve wall and CPU time, phases K x 2 (linearisation, DAQP), SQP and DAQP iterations,
+ *      success, wall time of the whole step (measure, solve, plant step, record), the previous
+ *      plan K x NW, previous duals K x (NW + NG) and the dual guess those duals' solve started
+ *      from K x (NW + NG) each solve was warm-started from (flags: bit 0 a previous plan, bit 1
+ *      previous duals, bit 2 their guess; what a replay of the step needs); result: [steps K,
+ *      reached, timed out]. Returns < 0 if a generated function failed. */
+CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, const double *target,
+                                         const double *obstacles, const double *lbw, const double *ubw,
+                                         const int *shift_w, const int *shift_g, const double *loc_noise,
+                                         const double *ctrl_noise, const double *fp, const int *ip,
+                                         double *true_states, double *measured_states, double *commanded,
+                                         double *applied, double *solve_times, double *cpu_times,
+                                         double *phases, int *sqp_iterations, int *qp_iterations,
+                                         int *success, double *step_times, double *prev_plans,
+                                         double *prev_duals, double *prev_earlier, int *prev_flags,
+                                         int *result) {
+  double sigma = fp[0], rel = fp[1], dt = fp[2], pos_tol = fp[3], rot_tol = fp[4], tol = fp[5];
+  double timeout = fp[6];
+  int max_steps = ip[0], rk4 = ip[1], warm_start = ip[2], warm_duals = ip[3], max_iter = ip[4];
+  /* Multipliers as one row of NC: those of w, then those of g. duals: the last solution's;
+   * earlier: the dual guess the solve that gave them started from; lam0, alt0: both shifted. */
+  double p[NP], guess[NW], w_out[NW], lam[NC], info[9];
+  double prev[NW], duals[NC], earlier[NC], lam0[NC], alt0[NC];
+  double state[3], measured[3], controls0[2], u[2];
+  int k, i, have_prev = 0, have_duals = 0, have_earlier = 0, reached = 0, timed_out = 0, steps = 0;
+  double started = rti_now();
+  memcpy(state, start, 3 * sizeof(double));
+  memcpy(true_states, state, 3 * sizeof(double));
+  memcpy(p + 3, target, 3 * sizeof(double));
+  for (i = 6; i < NP; ++i) p[i] = obstacles[i - 6];
+  info[8] = fp[7];
+  for (k = 0; k <= max_steps; ++k) {
+    double t0, c0, step_started = rti_now();
+    int failed, ok;
+    memcpy(measured, state, 3 * sizeof(double));
+    measured[0] += loc_noise[2 * k] * sigma;
+    measured[1] += loc_noise[2 * k + 1] * sigma;
+    memcpy(measured_states + 3 * k, measured, 3 * sizeof(double));
+    if (hypot(measured[0] - target[0], measured[1] - target[1]) <= pos_tol &&
+        fabs(rti_wrap(measured[2] - target[2])) <= rot_tol) {
+      reached = 1;
+      break;
+    }
+    if (k == max_steps) break;
+    if (timeout >= 0 && rti_now() - started > timeout) {
+      timed_out = 1;
+      break;
+    }
+    /* nmpc.initial_guess("shifted"), NMPCController._dual_guess and rti.CompiledRTI's second guess */
+    if (have_prev && warm_start) rti_shifted_plan(prev, guess);
+    else memset(guess, 0, sizeof(guess));
+    if (have_duals && warm_duals) rti_shifted_duals(duals, shift_w, shift_g, lam0);
+    else memset(lam0, 0, sizeof(lam0));
+    if (have_earlier && warm_duals) rti_shifted_duals(earlier, shift_w, shift_g, alt0);
+    memcpy(p, measured, 3 * sizeof(double));
+    prev_flags[k] = (have_prev ? 1 : 0) | (have_duals ? 2 : 0) | (have_earlier ? 4 : 0);
+    if (have_prev) memcpy(prev_plans + (size_t)k * NW, prev, sizeof(prev));
+    if (have_duals) memcpy(prev_duals + (size_t)k * NC, duals, sizeof(duals));
+    if (have_earlier) memcpy(prev_earlier + (size_t)k * NC, earlier, sizeof(earlier));
+    c0 = rti_cpu_now();
+    t0 = rti_now();
+    failed = rti_solve(handle, guess, p, lbw, ubw, lam0, lam0 + NW, have_earlier && warm_duals ? alt0 : 0,
+                       alt0 + NW, max_iter, tol, w_out, lam, lam + NW, info);
+    solve_times[k] = rti_now() - t0;
+    cpu_times[k] = rti_cpu_now() - c0;
+    if (failed < 0) return -1;
+    ok = !failed;
+    if (ok) {
+      double sum = 0;
+      for (i = 0; i < NW; ++i) sum += w_out[i];
+      ok = isfinite(sum);
+    }
+    if (ok) {
+      have_earlier = have_duals && warm_duals; /* this solve's dual guess, for the next one */
+      if (have_earlier) memcpy(earlier, lam0, sizeof(lam0));
+      memcpy(duals, lam, sizeof(lam));
+      have_duals = 1;
+      memcpy(prev, w_out, sizeof(prev));
+    } else if (have_prev) {
+      /* closed_loop: apply the previous plan shifted (it becomes the previous plan) */
+      rti_shifted_plan(prev, guess);
+      memcpy(prev, guess, sizeof(prev));
+    } else {
+      memset(prev, 0, sizeof(prev));
+    }
+    have_prev = 1;
+    controls0[0] = prev[0];
+    controls0[1] = prev[1];
+    u[0] = controls0[0] * (1.0 + rel * ctrl_noise[2 * k]);
+    u[1] = controls0[1] * (1.0 + rel * ctrl_noise[2 * k + 1]);
+    rti_advance(rk4, state, u, dt, state);
+    memcpy(true_states + 3 * (k + 1), state, 3 * sizeof(double));
+    commanded[2 * k] = controls0[0];
+    commanded[2 * k + 1] = controls0[1];
+    applied[2 * k] = u[0];
+    applied[2 * k + 1] = u[1];
+    phases[2 * k] = info[6];
+    phases[2 * k + 1] = info[7];
+    sqp_iterations[k] = (int)info[3];
+    qp_iterations[k] = (int)info[4];
+    success[k] = ok;
+    steps = k + 1;
+    step_times[k] = rti_now() - step_started;
+  }
+  result[0] = steps;
+  result[1] = reached;
+  result[2] = timed_out;
+  return 0;
+}

@@ -1,0 +1,256 @@
+"""Executors a sweep can fan out over. The sweep takes any factory of concurrent.futures.Executor:
+a local process pool (the default) or a Dask cluster (the optional `dask` extra, imported lazily)."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import logging
+import multiprocessing
+import multiprocessing.connection
+import multiprocessing.forkserver
+import os
+import signal
+import threading
+from collections.abc import Callable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ParamSpec, TypeVar
+
+from ..errors import SeaterBenchError
+from .provenance import check_workers, checked, fingerprint
+
+if TYPE_CHECKING:  # the optional `dask` extra
+    import distributed
+
+_P = ParamSpec("_P")
+_T = TypeVar("_T")
+
+
+def _init_worker() -> None:
+    # Ctrl-C goes to the whole process group; only the parent decides what to do with it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A parent killed outright (SIGKILL, OOM killer) cannot stop its workers: they stop
+    # themselves when the parent's sentinel (a pipe the parent holds open) closes.
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=_exit_with_parent, args=(parent.sentinel,), daemon=True).start()
+
+
+def _exit_with_parent(sentinel: int) -> None:
+    multiprocessing.connection.wait([sentinel])
+    os._exit(1)
+
+
+def default_workers() -> int:
+    return os.cpu_count() or 1
+
+
+@dataclass(frozen=True)
+class ExecutorFactory:
+    """Makes the executor a sweep fans out over; called again to replace a pool that a dying
+    worker broke. max_in_flight: how many runs the sweep keeps submitted at once. Given `runs`
+    (run_sweep passes how many are left), it starts no more workers than that."""
+
+    make: Callable[[int | None], Executor]
+    max_in_flight: int | None
+    description: str
+    # Starts in the background what the first executor will need (a local pool: its forkserver).
+    warm_up: Callable[[], None] | None = None
+    # Its workers see this process's filesystem (a local pool): each saves the runs it computes
+    # into the results folder itself, so a trajectory never crosses a pipe (see sweep.py).
+    same_filesystem: bool = False
+
+    def __call__(self, runs: int | None = None) -> Executor:
+        return self.make(runs)
+
+    def start_early(self) -> None:
+        """Begin starting the workers' machinery now, so that it boots while the caller goes on
+        (loads the scenario, times the reference solve); nothing for executors without any."""
+        if self.warm_up is not None:
+            self.warm_up()
+
+
+# What a worker needs to run a spec (sweep.execute): the forkserver imports it once, before it
+# forks any worker, so every worker (and every replacement of a broken pool) starts with the solver
+# stack loaded instead of importing it itself. "__main__" is the forkserver's default preload.
+WORKER_PRELOAD = (
+    "__main__",
+    "seater_bench.runs.sweep",
+    "seater_bench.sim.closed_loop",
+    "seater_bench.runs.worker",
+)
+# Runs kept submitted per worker: one running, one waiting, so a worker that finishes a run
+# starts the next at once instead of waiting for this process to hand it one.
+RUNS_IN_FLIGHT_PER_WORKER = 2
+
+
+def local_pool(workers: int | None = None) -> ExecutorFactory:
+    """A factory of process pools (forkserver where the platform has it, else spawn) whose
+    workers ignore SIGINT. Each call builds a fresh pool, so a broken pool can be replaced.
+    Its start_early() starts the forkserver (which preloads WORKER_PRELOAD) in the background."""
+    methods = multiprocessing.get_all_start_methods()
+    forkserver = "forkserver" in methods
+    context = multiprocessing.get_context("forkserver" if forkserver else "spawn")
+    count = workers or default_workers()
+    if forkserver:
+        # Takes effect when the forkserver starts (once per process, at the first pool or at
+        # start_early); a forkserver already running keeps what it loaded.
+        context.set_forkserver_preload(list(WORKER_PRELOAD))
+
+    def make(runs: int | None = None) -> Executor:
+        return ProcessPoolExecutor(
+            max_workers=_at_most(count, runs), mp_context=context, initializer=_init_worker
+        )
+
+    warm_up = multiprocessing.forkserver.ensure_running if forkserver else None
+    return ExecutorFactory(
+        make, RUNS_IN_FLIGHT_PER_WORKER * count, f"{count} workers", warm_up, same_filesystem=True
+    )
+
+
+def from_options(
+    executor: str = "local", workers: int | None = None, address: str | None = None
+) -> ExecutorFactory:
+    """The executor of `seater-bench sweep --executor/--workers/--address`, checked: 'local' (a
+    process pool of `workers`, default one per CPU) or 'dask' (the scheduler at `address`, or a
+    loopback LocalCluster of `workers` processes)."""
+    if workers is not None and workers < 1:
+        raise SeaterBenchError("--workers must be >= 1")
+    if executor not in ("local", "dask"):
+        raise SeaterBenchError(f"--executor: expected local or dask, got {executor!r}")
+    if address is not None and executor != "dask":
+        raise SeaterBenchError("--address is the Dask scheduler to use: it needs --executor dask")
+    if address is not None and workers is not None:
+        raise SeaterBenchError(
+            "--workers sizes a local pool or LocalCluster; with --address the "
+            "scheduler's own workers run the sweep: drop one of the two"
+        )
+    return local_pool(workers) if executor == "local" else dask_cluster(address, workers)
+
+
+def _at_most(count: int, runs: int | None) -> int:
+    # No more workers than runs to compute: a worker without a run only costs its start-up.
+    return count if runs is None else max(1, min(count, runs))
+
+
+# --- Dask ----------------------------------------------------------------------------------------
+
+DASK_INSTALL_HINT = "pip install 'seater-bench[dask]'"
+
+
+def dask_cluster(address: str | None = None, workers: int | None = None) -> ExecutorFactory:
+    """A factory of executors that run on a Dask cluster: the scheduler at `address`
+    (e.g. tcp://host:8786), or else a fresh LocalCluster of `workers` processes on loopback.
+
+    Each call connects a new Client (and starts its LocalCluster); shutting the executor down
+    closes both (a remote scheduler and its workers are left running). Raises SeaterBenchError
+    if the `dask` extra is not installed or the scheduler cannot be reached."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise SeaterBenchError(
+            f"--executor dask needs dask and distributed, which are not installed: {DASK_INSTALL_HINT}"
+        ) from None
+    count = workers or default_workers()
+
+    def make(runs: int | None = None) -> Executor:
+        if address is not None:
+            try:
+                client = Client(address)
+            except (OSError, ValueError) as exc:  # unreachable (a TimeoutError is an OSError), bad form
+                raise SeaterBenchError(
+                    f"--address {address}: cannot connect to a Dask scheduler there ({exc}); "
+                    "expected the address a running `dask scheduler` prints, e.g. tcp://HOST:8786"
+                ) from None
+            return DaskExecutor.checked(client)
+        # One thread per worker process: a run is CPU-bound Python and CasADi holding the GIL, so
+        # more threads in one process would only take turns, each building its own solvers
+        # (the solver cache is per thread). Processes give real parallelism and one cache each.
+        cluster = LocalCluster(
+            n_workers=_at_most(count, runs),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",  # loopback only: nothing outside this machine can connect
+            dashboard_address=None,
+            # No dashboard; the scheduler's small HTTP endpoint (health, metrics) still listens, on
+            # a free loopback port rather than 8787, which another cluster may hold.
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.ERROR,
+            preload=[__name__],  # each worker runs dask_setup below
+            # Dask's statistical profiler samples the running task's stack every 10 ms; measured
+            # on the Table 1 runs it made the solves ~1.5x slower (docs/dask.md).
+            config={"distributed.worker.profile.enabled": False},
+        )
+        return DaskExecutor.checked(Client(cluster), cluster)
+
+    # Dask queues tasks on its scheduler and hands them to workers as threads free up (and a
+    # cluster can grow or shrink), so the whole sweep is submitted at once (max_in_flight None).
+    where = f"Dask scheduler {address}" if address else f"Dask LocalCluster, {count} workers"
+    return ExecutorFactory(make, None, where)
+
+
+def dask_setup(worker: distributed.Worker) -> None:
+    """Run by Dask in each worker process of our LocalCluster (as its `preload` module): as in
+    the local pool, Ctrl-C reaches the whole process group, and only the client decides."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class DaskExecutor(Executor):
+    """concurrent.futures on top of a Dask Client (and the LocalCluster it may own).
+
+    Not distributed's own Client.get_executor(): with distributed 2026.11 we saw one of its
+    futures stay pending forever (a sweep hung) when Dask gave up on a task that killed its
+    workers: its relay coroutine raised the KilledWorker instead of passing it on. Its shutdown()
+    also takes no cancel_futures. Here every outcome of a task, result or exception, is passed on."""
+
+    def __init__(self, client: distributed.Client, cluster: distributed.LocalCluster | None = None):
+        self._client, self._cluster = client, cluster
+        self._expected = fingerprint()  # every task checks its worker runs the same code as we do
+        # Dask future -> ours; holding the Dask future keeps its task alive
+        self._pending: dict[distributed.Future, Future] = {}
+        self._lock = threading.Lock()
+
+    @classmethod
+    def checked(
+        cls, client: distributed.Client, cluster: distributed.LocalCluster | None = None
+    ) -> DaskExecutor:
+        """An executor on `client`, once every connected worker runs our version and code hash."""
+        executor = cls(client, cluster)
+        try:
+            check_workers(client)
+        except BaseException:
+            executor.shutdown(wait=False)
+            raise
+        return executor
+
+    def submit(self, fn: Callable[_P, _T], /, *args: _P.args, **kwargs: _P.kwargs) -> Future[_T]:
+        ours: Future[_T] = Future()
+        ours.set_running_or_notify_cancel()  # a running future cannot be cancelled from outside
+        # pure=False: every submit is a new task with a unique key. Dask's default (pure=True)
+        # keys a call by a hash of its arguments, so rerunning a spec (--force, a retry) would get
+        # back the old result that a scheduler still holds under that key, from any of its clients.
+        task = self._client.submit(checked, self._expected, fn, *args, pure=False, **kwargs)
+        with self._lock:
+            self._pending[task] = ours
+        task.add_done_callback(self._relay)
+        return ours
+
+    def _relay(self, task: distributed.Future) -> None:
+        # Runs in the Client's callback thread, where task.result() is a blocking gather.
+        with self._lock:
+            ours = self._pending.pop(task)
+        try:
+            ours.set_result(task.result())
+        except BaseException as exc:  # noqa: BLE001 - the run's error, KilledWorker, a cancellation
+            ours.set_exception(exc)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            tasks, ours = list(self._pending), list(self._pending.values())
+        if cancel_futures:
+            self._client.cancel(tasks)
+        elif wait:
+            concurrent.futures.wait(ours)
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()

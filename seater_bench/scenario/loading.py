@@ -1,0 +1,284 @@
+"""Reading scenario files: YAML with every key mapped to its line, validation against the schema,
+and problems rendered as one line each: `file:line: key.path: what was expected`.
+
+Checks that need more than the schema live here too, at the edge: poses that overlap obstacles,
+a MuJoCo vehicle that does not fit its footprint, and solver plugins this CasADi build lacks.
+"""
+
+from __future__ import annotations
+
+import math
+import typing
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from ..errors import SeaterBenchError
+from .schema import MAX_RUNS, MAX_STEPS, Obstacle, Pose, Scenario
+from .spec import count_runs
+
+# A check of a validated scenario: (the YAML path of each problem, what is wrong), first first.
+ProblemFinder = Callable[[Scenario], list[tuple[tuple, str]]]
+
+# A scenario is a few hundred values; aliases could make a small file expand to billions.
+MAX_YAML_VALUES = 100_000
+MAX_FILE_BYTES = 10_000_000
+
+
+def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
+    """How many values the node stands for once its aliases are expanded (memoised: linear time)."""
+    if id(node) not in sizes:
+        sizes[id(node)] = 1  # guards against a recursive alias
+        if isinstance(node, yaml.MappingNode):
+            children = [child for pair in node.value for child in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = node.value
+        else:
+            children = []
+        sizes[id(node)] = 1 + sum(_expanded_size(child, sizes) for child in children)
+    return sizes[id(node)]
+
+
+def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> dict[tuple, int]:
+    """Map every key path in a composed YAML tree to its 1-based line; reject duplicate keys.
+    Call only on a tree whose expanded size is bounded (_expanded_size)."""
+    lines = {} if lines is None else lines
+    lines.setdefault(path, node.start_mark.line + 1)
+    if isinstance(node, yaml.MappingNode):
+        seen = set()
+        for key_node, value_node in node.value:
+            key = key_node.value
+            if key in seen:
+                raise _DuplicateKey(path + (key,), key_node.start_mark.line + 1)
+            seen.add(key)
+            line = key_node.start_mark.line + 1
+            lines[path + (key,)] = line
+            if key_node.tag.endswith((":int", ":float", ":bool")):
+                # pydantic names such a key by its value (1, not "1"): map that path too.
+                lines.setdefault(path + (yaml.safe_load(key),), line)
+            _key_lines(value_node, path + (key,), lines)
+    elif isinstance(node, yaml.SequenceNode):
+        for index, item in enumerate(node.value):
+            _key_lines(item, path + (index,), lines)
+    return lines
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, path: tuple, line: int) -> None:
+        self.path, self.line = path, line
+
+
+def format_path(path: tuple) -> str:
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text or "(top level)"
+
+
+def _line_of(path: tuple, lines: dict[tuple, int]) -> int | None:
+    # The longest known prefix: a missing key is reported at its parent mapping.
+    for end in range(len(path), -1, -1):
+        if path[:end] in lines:
+            return lines[path[:end]]
+    return None
+
+
+def _where(source: str, path: tuple, lines: dict[tuple, int]) -> str:
+    line = _line_of(path, lines)
+    return f"{source}:{line}" if line else source
+
+
+def parse_scenario(text: str, source: str = "<string>", checks: Sequence[ProblemFinder] = ()) -> Scenario:
+    """Validate scenario YAML text; raise SeaterBenchError naming source, line, key and problem.
+
+    `checks` are further problem finders a higher layer adds, such as the control layer's check
+    that this CasADi build has the solver and accepts its options; they run after the built-in ones."""
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        if node is not None and _expanded_size(node, {}) > MAX_YAML_VALUES:
+            raise SeaterBenchError(
+                f"{source}: expands to more than {MAX_YAML_VALUES} values through YAML aliases; "
+                "expected a scenario of plain values"
+            )
+        lines = _key_lines(node) if node is not None else {}
+        data = yaml.safe_load(text)
+    except _DuplicateKey as dup:
+        raise SeaterBenchError(f"{source}:{dup.line}: {format_path(dup.path)}: key given twice") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{source}:{mark.line + 1}" if mark else source
+        raise SeaterBenchError(f"{where}: not valid YAML: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(data, dict):
+        raise SeaterBenchError(f"{source}: expected a mapping of scenario fields at the top level")
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise SeaterBenchError(_describe_validation_error(exc, source, lines)) from None
+    # In this order, each only once the ones before it pass: the size check bounds the others.
+    for find_problems in (_size_problems, _geometry_problems, _plant_problems, *checks):
+        problems = find_problems(scenario)
+        if problems:
+            path, message = problems[0]
+            raise SeaterBenchError(f"{_where(source, path, lines)}: {format_path(path)}: {message}")
+    return scenario
+
+
+def load_scenario(path: str | Path, checks: Sequence[ProblemFinder] = ()) -> Scenario:
+    """Read and validate a scenario file (see parse_scenario)."""
+    path = Path(path)
+    try:
+        with path.open("rb") as handle:
+            raw = handle.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise SeaterBenchError(f"{path}: cannot read scenario file: {exc.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise SeaterBenchError(
+            f"{path}: larger than {MAX_FILE_BYTES // 1_000_000} MB; expected a scenario file"
+        )
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise SeaterBenchError(
+            f"{path}:{line}: not UTF-8 text (byte {exc.start}); expected a YAML file"
+        ) from None
+    return parse_scenario(text, str(path), checks)
+
+
+def _describe_validation_error(exc: ValidationError, source: str, lines: dict) -> str:
+    # Of a union's alternatives, the one that got deepest into the input says most.
+    errors = exc.errors()
+    error = max(errors, key=lambda e: len(_yaml_path(e["loc"])))
+    loc = error["loc"]
+    if error["type"] == "extra_forbidden":
+        path = _yaml_path(loc[:-1]) + (loc[-1],)
+        message = f"unknown key (allowed here: {', '.join(_allowed_keys(path[:-1]))})"
+    elif error["type"] == "missing":
+        path, message = _yaml_path(loc), "required key is missing"
+    else:
+        path, message = _yaml_path(loc), error["msg"].removeprefix("Value error, ")
+        if "input" in error and not isinstance(error["input"], dict):
+            message += f", got {error['input']!r}"
+    chosen = _yaml_path(error["loc"])
+    others = {p for e in errors if (p := _yaml_path(e["loc"])) != chosen[: len(p)]}
+    more = f" (and problems at {len(others)} other key(s))" if others else ""
+    return f"{_where(source, path, lines)}: {format_path(path)}: {message}{more}"
+
+
+def _yaml_path(loc: tuple) -> tuple:
+    # pydantic puts union branch names ("list[...]", "int") into loc; keep only the YAML key path.
+    return tuple(p for p in loc if isinstance(p, int) or p in _FIELD_NAMES)
+
+
+def _nested_models(annotation: object) -> list[type[BaseModel]]:
+    """The pydantic models an annotation refers to, however deeply wrapped (list[X], X | None, ...)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [model for argument in typing.get_args(annotation) for model in _nested_models(argument)]
+
+
+def _all_models(model: type[BaseModel] = Scenario, seen: dict | None = None) -> dict[str, type[BaseModel]]:
+    seen = {} if seen is None else seen
+    if model.__name__ not in seen:
+        seen[model.__name__] = model
+        for field in model.model_fields.values():
+            for nested in _nested_models(field.annotation):
+                _all_models(nested, seen)
+    return seen
+
+
+_FIELD_NAMES = {name for model in _all_models().values() for name in model.model_fields}
+
+
+def _allowed_keys(parent: tuple) -> list[str]:
+    model: type[BaseModel] = Scenario
+    for part in parent:
+        if isinstance(part, int):
+            continue
+        candidates = _nested_models(model.model_fields[part].annotation)
+        if not candidates:
+            return []
+        model = candidates[0]
+    return sorted(model.model_fields)
+
+
+def _size_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
+    """A study too large to run, or a run too long to finish (see schema.MAX_RUNS, MAX_STEPS)."""
+    runs = count_runs(scenario)
+    if runs > MAX_RUNS:
+        return [(("grid",), f"expands to {runs} runs; expected at most {MAX_RUNS} per scenario (split it)")]
+    shortest = min([*scenario.grid.dt_s, *(case.dt_s for case in scenario.grid.cases)])
+    steps = scenario.stop.max_time_s / shortest
+    if steps > MAX_STEPS:
+        message = (
+            f"max_time_s {scenario.stop.max_time_s:g} s at dt {shortest:g} s is {steps:.3g} control "
+            f"steps; expected at most {MAX_STEPS} (a longer dt or a shorter max_time_s)"
+        )
+        return [(("stop", "max_time_s"), message)]
+    return []
+
+
+def _geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
+    """Poses the vehicle body cannot occupy: a start or target overlapping an obstacle."""
+    problems = []
+    radius = scenario.vehicle.radius_m
+    key = "targets" if scenario.targets is not None else "waypoints"
+    poses = [(("start",), scenario.start)] + [((key, i), t) for i, t in enumerate(getattr(scenario, key))]
+    obstacle_lists = [(("obstacles",), scenario.obstacles)] + [
+        (("grid", "cases", i, "obstacles"), case.obstacles or [])
+        for i, case in enumerate(scenario.grid.cases)
+    ]
+    for where, obstacles in obstacle_lists:
+        problems += _overlaps(where, obstacles, poses, radius)
+    return problems
+
+
+def _overlaps(
+    where: tuple, obstacles: list[Obstacle], poses: list[tuple[tuple, Pose]], radius: float
+) -> list[tuple[tuple, str]]:
+    problems = []
+    for j, obstacle in enumerate(obstacles):
+        reach = radius + obstacle.diameter_m / 2
+        for path, pose in poses:
+            distance = math.hypot(pose[0] - obstacle.x, pose[1] - obstacle.y)
+            if distance < reach:
+                problems.append(
+                    (
+                        where + (j,),
+                        f"obstacle at ({obstacle.x}, {obstacle.y}) overlaps the vehicle at "
+                        f"{format_path(path)} ({distance:.3f} m apart, expected at least {reach:.3f} m)",
+                    )
+                )
+    return problems
+
+
+def _plant_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
+    """A MuJoCo vehicle that does not fit its footprint, or a dt its physics step cannot divide."""
+    if scenario.plant.type != "mujoco":
+        return []
+    params, problems = scenario.plant.mujoco, []
+    where = ("plant", "mujoco")
+    if params.track_m + params.wheel_width_m > scenario.vehicle.diameter_m:
+        problems.append(
+            (
+                where + ("track_m",),
+                f"the wheels ({params.track_m} m track + {params.wheel_width_m} m wheel width) stick out of "
+                f"the vehicle's {scenario.vehicle.diameter_m} m footprint",
+            )
+        )
+    if params.caster_radius_m >= params.wheel_radius_m:
+        problems.append((where + ("caster_radius_m",), "expected a caster smaller than the wheels"))
+    for index, case in enumerate(scenario.grid.all_cases()):
+        steps = case.dt_s / params.timestep_s
+        if abs(steps - round(steps)) > 1e-6 * steps:
+            problems.append(
+                (
+                    where + ("timestep_s",),
+                    f"the physics step {params.timestep_s} s does not divide dt {case.dt_s} s "
+                    f"(grid case {index})",
+                )
+            )
+            break
+    return problems

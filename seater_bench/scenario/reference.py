@@ -1,0 +1,75 @@
+"""docs/scenario-reference.md, generated from the schema: every key of a scenario file with its
+type, default and meaning, so the schema is the one source (`make docs` rewrites the page; a test
+fails when the committed page is out of date)."""
+
+from __future__ import annotations
+
+import json
+
+from .schema import Scenario
+
+_HEADER = """# Scenario file reference
+
+Every key of a scenario YAML file, generated from the schema (`seater_bench/scenario/schema.py`) by
+`make docs`: do not edit by hand. How to write a scenario: [scenarios.md](scenarios.md).
+A key missing from a file takes its default; an unknown key is an error naming its line.
+"""
+
+
+def _type_text(prop: dict, defs: dict) -> str:
+    """A short, human type for a JSON-schema property (the model name for nested sections)."""
+    if "$ref" in prop:
+        return f"[{prop['$ref'].split('/')[-1]}](#{prop['$ref'].split('/')[-1].lower()})"
+    if "anyOf" in prop:
+        options = [_type_text(p, defs) for p in prop["anyOf"] if p.get("type") != "null"]
+        optional = any(p.get("type") == "null" for p in prop["anyOf"])
+        return " or ".join(options) + (" or null" if optional else "")
+    if "enum" in prop:
+        return " \\| ".join(f"`{v}`" for v in prop["enum"])
+    if "const" in prop:
+        return f"`{prop['const']}`"
+    kind = prop.get("type", "any")
+    if kind == "array":
+        if "prefixItems" in prop:
+            return "[" + ", ".join(_type_text(p, defs) for p in prop["prefixItems"]) + "]"
+        items = prop.get("items")
+        return f"list of {_type_text(items, defs)}" if items else "list"
+    bounds = [
+        f"{symbol} {prop[key]}"
+        for key, symbol in (("gt", ">"), ("exclusiveMinimum", ">"), ("minimum", ">="), ("ge", ">="))
+        if key in prop
+    ]
+    bounds += [f"<= {prop[key]}" for key in ("maximum", "le") if key in prop]
+    return kind + (f" ({', '.join(bounds)})" if bounds else "")
+
+
+def _default_text(name: str, prop: dict, required: set[str]) -> str:
+    if name in required:
+        return "required"
+    if "default" not in prop:  # a default_factory: an empty list, or the section's own defaults
+        return "see section" if "$ref" in prop else "`[]`"
+    return f"`{json.dumps(prop['default'])}`"
+
+
+def _section(title: str, model: dict, defs: dict) -> list[str]:
+    lines = [f"## {title}", ""]
+    if model.get("description"):
+        lines += [" ".join(model["description"].split()), ""]
+    lines += ["| key | type | default | meaning |", "|---|---|---|---|"]
+    required = set(model.get("required", []))
+    for name, prop in model.get("properties", {}).items():
+        meaning = " ".join(prop.get("description", "").split()).replace("|", "\\|")
+        lines.append(
+            f"| `{name}` | {_type_text(prop, defs)} | {_default_text(name, prop, required)} | {meaning} |"
+        )
+    return lines + [""]
+
+
+def scenario_reference() -> str:
+    """The reference page as Markdown: the top level, then each nested section."""
+    schema = Scenario.model_json_schema()
+    defs = schema.get("$defs", {})
+    lines = [_HEADER, *_section("Scenario (top level)", schema, defs)]
+    for name in sorted(defs):
+        lines += _section(name, defs[name], defs)
+    return "\n".join(lines).rstrip() + "\n"

@@ -1,0 +1,191 @@
+"""Run specs: one frozen, hashable RunSpec per closed loop, its content-hash ids, and the
+expansion of a Scenario into them.
+
+A `RunSpec` holds every field that changes the outcome of a run; `run_id` is a content hash of
+them (a changed spec is a new run), `case_id` a hash of the task without the controller (the
+regression gate and `compare` set two controllers side by side by it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Iterator
+from typing import Annotated, Literal
+
+from pydantic import Field, ValidationError
+
+from ..errors import SeaterBenchError
+from .schema import (
+    Controller,
+    Frozen,
+    Obstacle,
+    Plant,
+    Pose,
+    PositiveFloat,
+    RosOptions,
+    Scenario,
+    Stop,
+    Thresholds,
+    Vehicle,
+    WaypointSwitch,
+)
+
+# Bump when a change to the simulation changes results for the same spec: it is part of run_id,
+# so cached results from an older model are never reused as if they were current.
+# 2: the real-time rule's default clock became this thread's CPU time (thresholds.real_time_clock;
+# it was the wall clock), which changes verdicts of runs on a loaded machine.
+MODEL_VERSION = "2"
+
+# Scenario fields that describe the study, not one run (the grid, targets and seeds are spread
+# over the runs; the rest labels or configures the gate).
+_STUDY_FIELDS = {"name", "description", "paper_table", "grid", "targets", "noise", "waypoints", "regression"}
+
+
+class RunSpec(Frozen):
+    """One closed-loop run: frozen, hashable, picklable. run_id hashes all but the label."""
+
+    scenario: str  # label only, not part of run_id
+    dt_s: PositiveFloat
+    horizon: Annotated[int, Field(ge=1)]
+    vehicle: Vehicle
+    controller: Controller
+    start: Pose
+    target_index: int
+    target: Pose
+    obstacles: tuple[Obstacle, ...]
+    safety_margin_m: float
+    control_noise_rel: float
+    localisation_sigma_m: float
+    seed: Annotated[int, Field(ge=0)]
+    plant: Plant
+    stop: Stop
+    thresholds: Thresholds
+    model_version: str = MODEL_VERSION
+    # Waypoint runs: the path start -> waypoints[0] -> ...; `target` is the last waypoint.
+    waypoints: tuple[Pose, ...] = ()
+    waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
+    transport: Literal["inprocess", "ros"] = "inprocess"
+    ros: RosOptions = Field(default_factory=RosOptions)
+
+    @property
+    def run_id(self) -> str:
+        content = self.model_dump_json(exclude=self._unhashed())
+        return hashlib.sha256(content.encode()).hexdigest()[:16]
+
+    def _unhashed(self) -> dict:
+        # Fields added after the first published results are left out of the hash while they
+        # cannot change the outcome (defaults, or settings of a plant that is not used), so
+        # specs that existed before them keep their run ids and cached results.
+        exclude: dict = {"scenario": True}
+        if not self.waypoints:
+            exclude.update(waypoints=True, waypoint_switch=True)
+        if self.plant.type == "kinematic":
+            unused = {"type", "mujoco"}
+            if self.plant.localisation == "ground_truth":
+                unused.add("localisation")
+            exclude["plant"] = unused
+        # The replay settings change the verdict only under the replay clock; the wall clock was
+        # the only rule before real_time_clock existed (so a version-1 spec keeps its id).
+        t = self.thresholds
+        unhashed = {"replay_steps", "replay_repeats"} if t.real_time_clock != "replay" else set()
+        if t.real_time_clock == "wall":
+            unhashed.add("real_time_clock")
+        if unhashed:
+            exclude["thresholds"] = unhashed
+        if self.transport == "inprocess":
+            exclude.update(transport=True, ros=True)
+        return exclude
+
+    @property
+    def is_waypoint_run(self) -> bool:
+        return bool(self.waypoints)
+
+    @property
+    def case_id(self) -> str:
+        """Hash of the task alone (everything but the controller): the regression gate matches a
+        run with its baseline by this, so a changed controller is compared, a changed task is not."""
+        content = self.model_dump_json(exclude={**self._unhashed(), "controller": True})
+        return hashlib.sha256(content.encode()).hexdigest()[:16]
+
+    @property
+    def max_steps(self) -> int:
+        # round() first so that 10 / 0.1 = 99.999... still gives 100 steps.
+        return math.ceil(round(self.stop.max_time_s / self.dt_s, 9))
+
+    @property
+    def keep_out_radii_m(self) -> tuple[float, ...]:
+        """Centre-to-centre distance the controller must keep from each obstacle."""
+        return tuple(self.vehicle.radius_m + o.diameter_m / 2 + self.safety_margin_m for o in self.obstacles)
+
+
+def count_runs(scenario: Scenario) -> int:
+    """How many runs expand() gives, without building them."""
+    return scenario.grid.case_count() * len(scenario.goals) * scenario.noise.seed_count()
+
+
+def iter_specs(scenario: Scenario) -> Iterator[RunSpec]:
+    """Every closed loop of the study, lazily: cases x targets x seeds, in that order."""
+    for case in scenario.grid.all_cases():
+        for index in range(len(scenario.goals)):
+            for seed in scenario.noise.seed_list():
+                yield run_spec(scenario, case.dt_s, case.horizon, index, seed, case.obstacles)
+
+
+def expand(scenario: Scenario) -> list[RunSpec]:
+    """Every closed loop of the study as a list (see iter_specs)."""
+    return list(iter_specs(scenario))
+
+
+def run_spec(
+    scenario: Scenario,
+    dt_s: float,
+    horizon: int,
+    target_index: int,
+    seed: int,
+    obstacles: list[Obstacle] | None = None,
+) -> RunSpec:
+    """One run of this scenario; dt and N need not be on the grid. `obstacles` replaces the
+    scenario's (see Case.obstacles)."""
+    goals = scenario.goals
+    if not 0 <= target_index < len(goals):
+        raise SeaterBenchError(
+            f"target index {target_index} is out of range: the scenario has "
+            f"{len(goals)} target(s), numbered from 0"
+        )
+    common = scenario.model_dump(exclude=_STUDY_FIELDS)
+    try:
+        return RunSpec(
+            scenario=scenario.name,
+            dt_s=dt_s,
+            horizon=horizon,
+            target_index=target_index,
+            target=goals[target_index],
+            waypoints=tuple(scenario.waypoints or ()),
+            control_noise_rel=scenario.noise.control_rel,
+            localisation_sigma_m=scenario.noise.localisation_sigma_m,
+            seed=seed,
+            **{**common, **({} if obstacles is None else {"obstacles": obstacles})},
+        )
+    except ValidationError as exc:  # a dt, N or seed given outside the scenario file
+        error = exc.errors()[0]
+        where = ".".join(str(p) for p in error["loc"])
+        raise SeaterBenchError(f"{where}: {error['msg']}, got {error.get('input')!r}") from None
+
+
+def first_run_spec(
+    scenario: Scenario,
+    dt_s: float | None = None,
+    horizon: int | None = None,
+    target_index: int = 0,
+    seed: int | None = None,
+) -> RunSpec:
+    """One run of the scenario, each of dt, N and seed defaulting to its first grid case / seed."""
+    first = scenario.grid.all_cases()[0]
+    return run_spec(
+        scenario,
+        dt_s if dt_s is not None else first.dt_s,
+        horizon if horizon is not None else first.horizon,
+        target_index,
+        seed if seed is not None else scenario.noise.seed_list()[0],
+    )

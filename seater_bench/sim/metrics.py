@@ -1,0 +1,230 @@
+"""Every metric of a run and the pass/fail rule, each defined once (formulas also in docs/metrics.md;
+name, unit, direction and tolerance of each in metric_registry.METRICS).
+
+Notation: p_k = (x_k, y_k) true position at sample k, theta_k true heading, (x^r, y^r, theta^r)
+the target (of a waypoint run: the last waypoint), wrap(.) to (-pi, pi], t_k^solve the wall-clock
+time of the k-th solver call, P the planned path of a waypoint run (the polyline start -> w_1 ->
+... -> w_M through the waypoints' positions), o_k the odometry position at sample k.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.model import wrap_angle
+from ..scenario.metric_registry import METRICS, TIMING_METRICS  # noqa: F401 - re-exported: the registry
+from ..scenario.schema import Pose
+from ..scenario.spec import RunSpec
+from .trajectory import Trajectory
+
+
+def position_error(state: np.ndarray, target: Pose) -> float:
+    """Euclidean position error: || p_final - (x^r, y^r) ||_2 on the true final state."""
+    return float(math.hypot(state[0] - target[0], state[1] - target[1]))
+
+
+def rotation_error(state: np.ndarray, target: Pose) -> float:
+    """Rotation error: | wrap(theta_final - theta^r) |, in [0, pi]."""
+    return abs(wrap_angle(state[2] - target[2]))
+
+
+def polyline_distance(points: np.ndarray, centre: tuple[float, float] | np.ndarray) -> float:
+    """Minimum distance from `centre` to the polyline through `points` (K, 2), segments included.
+
+    For segment a->b the closest point is a + s (b - a) with s = clip(((c - a).(b - a)) / |b - a|^2, 0, 1).
+    Measured along segments because the keep-out constraint holds only at samples: a path can cut a
+    corner of an obstacle between two samples.
+    """
+    points = np.asarray(points, dtype=float)[:, :2]
+    centre = np.asarray(centre, dtype=float)[:2]
+    if len(points) == 1:
+        return float(np.linalg.norm(points[0] - centre))
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    length2 = np.einsum("ij,ij->i", ab, ab)
+    s = np.einsum("ij,ij->i", centre - a, ab) / np.where(length2 > 0, length2, 1.0)
+    closest = a + np.clip(s, 0.0, 1.0)[:, None] * ab
+    return float(np.min(np.linalg.norm(closest - centre, axis=1)))
+
+
+def planned_path(spec: RunSpec) -> np.ndarray:
+    """The planned path P of a waypoint run: (M+1, 2) positions of start, w_1, ..., w_M."""
+    return np.array([spec.start[:2]] + [w[:2] for w in spec.waypoints], dtype=float)
+
+
+def trajectory_errors(path: np.ndarray, planned: np.ndarray) -> np.ndarray:
+    """Trajectory error of each sample: e_k = polyline_distance(P, p_k), the distance from the true
+    position p_k to the nearest point of the planned polyline P (segments included), k = 0..K."""
+    return np.array([polyline_distance(planned, point) for point in np.asarray(path)[:, :2]])
+
+
+def waypoint_metrics(spec: RunSpec, trajectory: Trajectory) -> dict[str, float]:
+    """Of a waypoint run: max_k e_k and (1 / (K+1)) sum_k e_k over every sample k = 0..K (the
+    paper's Maximum and Average Trajectory Error), and how many waypoints were reached (the
+    waypoints passed under the switching rule, plus the last one if the goal was reached)."""
+    errors = trajectory_errors(trajectory.true_states, planned_path(spec))
+    passed = int(trajectory.waypoint_index[-1]) if len(trajectory.waypoint_index) else 0
+    return {
+        "max_trajectory_error_m": float(np.max(errors)),
+        "avg_trajectory_error_m": float(np.mean(errors)),
+        "waypoints_reached": passed + int(bool(trajectory.reached)),
+    }
+
+
+def odometry_drift(true_states: np.ndarray, odometry_states: np.ndarray) -> dict[str, float]:
+    """How far the wheel odometry has drifted from the truth: ||o_K - p_K||_2 at the end and
+    max_k ||o_k - p_k||_2 over the run; the heading drift |wrap(theta^odo_K - theta_K)| at the end."""
+    gaps = np.linalg.norm(odometry_states[:, :2] - true_states[:, :2], axis=1)
+    return {
+        "odometry_drift_final_m": float(gaps[-1]),
+        "odometry_drift_max_m": float(np.max(gaps)),
+        "odometry_heading_drift_rad": abs(wrap_angle(odometry_states[-1, 2] - true_states[-1, 2])),
+    }
+
+
+def obstacle_distances(path: np.ndarray, spec: RunSpec) -> tuple[list[float], list[float]]:
+    """Per obstacle j: centre-to-centre distance d_j = polyline_distance(path, c_j) (the paper's
+    "Minimum Euclidean Obstacle") and body clearance d_j - r_robot - r_j (< 0 means collision)."""
+    centres = [polyline_distance(path, (o.x, o.y)) for o in spec.obstacles]
+    clearances = [d - spec.vehicle.radius_m - o.diameter_m / 2 for d, o in zip(centres, spec.obstacles)]
+    return centres, clearances
+
+
+def timing_stats(solve_times: np.ndarray, prefix: str = "solve_time") -> dict[str, float]:
+    """max, median and 95th percentile (numpy 'linear') of the per-step solve times t_k^solve
+    (prefix solve_time: wall clock; solve_cpu_time: the thread's CPU time over the same calls)."""
+    times = np.asarray(solve_times, dtype=float)
+    if len(times) == 0:
+        return {f"{prefix}_max_s": 0.0, f"{prefix}_median_s": 0.0, f"{prefix}_p95_s": 0.0}
+    return {
+        f"{prefix}_max_s": float(np.max(times)),
+        f"{prefix}_median_s": float(np.median(times)),
+        f"{prefix}_p95_s": float(np.percentile(times, 95)),
+    }
+
+
+def replay_max(solve_times: np.ndarray, replay_steps: np.ndarray, replay_times: np.ndarray) -> float:
+    """max_k t_k^replay, where t_k^replay = min(t_k^solve, the minimum wall time of the step's
+    re-solves) for the replayed steps (the K slowest) and t_k^solve for every other step, so a
+    step that was not replayed still counts at its own wall time."""
+    times = np.asarray(solve_times, dtype=float).copy()
+    if len(times) == 0:
+        return 0.0
+    steps = np.asarray(replay_steps, dtype=int)
+    times[steps] = np.minimum(times[steps], replay_times)
+    return float(np.max(times))
+
+
+def sqp_phase_totals(phase_times: np.ndarray) -> dict[str, float]:
+    """sqp_gn: sums over the run of each step's wall seconds in linearisation (QP data at the
+    iterate), in the QP solves, and in Python around them inside solve()."""
+    totals = np.sum(np.asarray(phase_times, dtype=float).reshape(-1, 3), axis=0)
+    return {
+        "sqp_linearise_time_total_s": float(totals[0]),
+        "sqp_qp_time_total_s": float(totals[1]),
+        "sqp_python_time_total_s": float(totals[2]),
+    }
+
+
+# The metric each real-time clock's rule tests (thresholds.real_time_clock).
+REAL_TIME_METRIC = {
+    "wall": "solve_time_max_s",
+    "cpu": "solve_cpu_time_max_s",
+    "replay": "solve_time_replay_max_s",
+}
+
+
+@dataclass(frozen=True)
+class Verdict:
+    passed: bool
+    reasons: tuple[str, ...]  # the thresholds that failed, empty when passed
+    clock: str = "wall"  # the clock whose max solve time the real-time rule tested
+
+
+def real_time_deadline_s(spec: RunSpec) -> float:
+    return spec.thresholds.max_solve_fraction_of_dt * spec.dt_s
+
+
+def verdict(metrics: dict, spec: RunSpec) -> Verdict:
+    """Pass iff every enabled threshold holds:
+    position_error_m <= position threshold, rotation_error_rad <= rotation threshold,
+    max solve time < fraction * dt on the clock thresholds.real_time_clock names (real time:
+    REAL_TIME_METRIC), goal reached before max_time_s, no collision (min body clearance >= 0,
+    measured continuously)."""
+    t = spec.thresholds
+    reasons = []
+    if not metrics["position_error_m"] <= t.position_error_m:
+        reasons.append("position")
+    if not metrics["rotation_error_rad"] <= t.rotation_error_rad:
+        reasons.append("rotation")
+    if not metrics[REAL_TIME_METRIC[t.real_time_clock]] < real_time_deadline_s(spec):
+        reasons.append("real_time")
+    if t.require_goal_reached and not metrics["reached"]:
+        reasons.append("not_reached")
+    if t.require_no_collision and metrics["min_clearance_m"] < 0:
+        reasons.append("collision")
+    return Verdict(not reasons, tuple(reasons), t.real_time_clock)
+
+
+def timing_metrics(spec: RunSpec, trajectory: Trajectory) -> dict[str, float | str]:
+    """The measured-time metrics of a run: both clocks' statistics, deadline misses on each
+    (steps whose time is >= fraction * dt), the replay max, and the max the real-time rule tests."""
+    wall = np.asarray(trajectory.solve_times, dtype=float)
+    cpu = np.asarray(trajectory.cpu_solve_times, dtype=float)
+    if len(cpu) != len(wall):
+        cpu = np.full(len(wall), math.nan)
+    deadline = real_time_deadline_s(spec)
+    metrics: dict[str, float | str] = {
+        **timing_stats(wall),
+        **timing_stats(cpu, "solve_cpu_time"),
+        "solve_time_replay_max_s": replay_max(wall, trajectory.replay_steps, trajectory.replay_times),
+        "deadline_misses_wall": int(np.sum(wall >= deadline)),
+        "deadline_misses_cpu": int(np.sum(~(cpu < deadline))),  # NaN counts as a miss
+    }
+    metrics["real_time_max_s"] = metrics[REAL_TIME_METRIC[spec.thresholds.real_time_clock]]
+    metrics["real_time_clock"] = spec.thresholds.real_time_clock
+    phases = trajectory.phase_times
+    if len(phases) and len(phases) == len(wall):
+        metrics.update(sqp_phase_totals(phases))
+    return metrics
+
+
+def compute_metrics(
+    spec: RunSpec, trajectory: Trajectory, wall_time_s: float, build_time_s: float
+) -> dict[str, float | str]:
+    """All metrics of one finished closed loop (docs/metrics.md has each definition)."""
+    final = trajectory.true_states[-1]
+    centres, clearances = obstacle_distances(trajectory.true_states, spec)
+    steps = len(trajectory.solve_times)
+    metrics: dict[str, float | str] = {
+        "position_error_m": position_error(final, spec.target),
+        "rotation_error_rad": rotation_error(final, spec.target),
+        "reached": bool(trajectory.reached),
+        "steps": steps,
+        "sim_time_s": steps * spec.dt_s,
+        "time_to_goal_s": steps * spec.dt_s if trajectory.reached else math.nan,
+        "solver_failures": int(np.sum(~trajectory.solver_success)),
+        "solver_iterations_total": int(np.sum(trajectory.iterations)),
+        "min_clearance_m": min(clearances, default=math.inf),
+        "min_obstacle_distance_m": min(centres, default=math.inf),
+        "wall_time_s": wall_time_s,
+        "solve_time_total_s": float(np.sum(trajectory.solve_times)),
+        "solver_build_time_s": build_time_s,
+        **timing_metrics(spec, trajectory),
+    }
+    for j, (centre, clearance) in enumerate(zip(centres, clearances)):
+        metrics[f"obstacle_{j}_distance_m"] = centre
+        metrics[f"obstacle_{j}_clearance_m"] = clearance
+    # Only where they mean something, so the metrics of target runs on the kinematic plant stay
+    # exactly as they were.
+    if spec.waypoints:
+        metrics.update(waypoint_metrics(spec, trajectory))
+    if spec.plant.type != "kinematic":
+        metrics.update(odometry_drift(trajectory.true_states, trajectory.odometry_states))
+    result = verdict(metrics, spec)
+    metrics["passed"] = result.passed
+    metrics["fail_reasons"] = ";".join(result.reasons)
+    return metrics
