@@ -11,8 +11,8 @@ from seater_bench.analysis.regression import (
     NOT_COMPARABLE,
     REGRESSED,
     UNCHANGED,
-    compare,
     compare_run,
+    compare_with_baseline,
 )
 from seater_bench.cli import app
 from seater_bench.scenario.schema import RegressionTolerances
@@ -82,8 +82,8 @@ def test_unmatched_runs_are_not_comparable():
     current = pd.DataFrame([_row(), _row(case_id="c3", run_id="r3")])
     outcomes = dict(
         zip(
-            compare(current, baseline, TOLERANCES).rows["run_id"],
-            compare(current, baseline, TOLERANCES).rows["outcome"],
+            compare_with_baseline(current, baseline, TOLERANCES).rows["run_id"],
+            compare_with_baseline(current, baseline, TOLERANCES).rows["outcome"],
         )
     )
     assert outcomes == {"r1": UNCHANGED, "r3": NOT_COMPARABLE, "r2": NOT_COMPARABLE}

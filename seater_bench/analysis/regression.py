@@ -61,7 +61,7 @@ REGRESSED, IMPROVED, UNCHANGED, NOT_COMPARABLE = "regressed", "improved", "uncha
 
 
 @dataclass(frozen=True)
-class Comparison:
+class BaselineComparison:
     rows: pd.DataFrame  # one row per run: run_id, cell, outcome, changes
 
     def count(self, outcome: str) -> int:
@@ -212,7 +212,9 @@ def compare_run(
     return (IMPROVED, better + notes) if better else (UNCHANGED, notes)
 
 
-def compare(current: pd.DataFrame, baseline: pd.DataFrame, tolerances: RegressionTolerances) -> Comparison:
+def compare_with_baseline(
+    current: pd.DataFrame, baseline: pd.DataFrame, tolerances: RegressionTolerances
+) -> BaselineComparison:
     """Every run of either table: matched runs compared, unmatched ones not comparable."""
     now = current.set_index("case_id", drop=False)
     then = baseline.set_index("case_id", drop=False)
@@ -232,10 +234,10 @@ def compare(current: pd.DataFrame, baseline: pd.DataFrame, tolerances: Regressio
             rows.append(
                 (row["run_id"], _cell(row), NOT_COMPARABLE, "in the baseline but not in these results")
             )
-    return Comparison(pd.DataFrame(rows, columns=["run_id", "cell", "outcome", "changes"]))
+    return BaselineComparison(pd.DataFrame(rows, columns=["run_id", "cell", "outcome", "changes"]))
 
 
-def to_markdown(comparison: Comparison, title: str) -> str:
+def to_markdown(comparison: BaselineComparison, title: str) -> str:
     lines = [f"## {title}", "", f"**{'FAIL' if comparison.failed else 'PASS'}**: {comparison.summary()}.", ""]
     changed = comparison.rows[comparison.rows["outcome"] != UNCHANGED]
     if not changed.empty:
@@ -250,7 +252,7 @@ class CheckOutcome:
     """What `check` found: the comparison (None when there was no baseline to compare with, or
     one of an older format being replaced) and, with update, how many runs the baseline got."""
 
-    comparison: Comparison | None
+    comparison: BaselineComparison | None
     baseline_written: int | None = None
     replaced_old_format: str = ""
 
@@ -283,7 +285,7 @@ def check(results: str | Path, baseline: str | Path, *, update: bool = False) ->
             replaced = str(exc)
     elif not update:
         raise SeaterBenchError(f"{baseline}: no baseline here (create one with --update-baseline)")
-    comparison = compare(current, old, tolerances) if old is not None else None
+    comparison = compare_with_baseline(current, old, tolerances) if old is not None else None
     if not update:
         return CheckOutcome(comparison)
     try:

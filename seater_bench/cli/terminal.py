@@ -15,7 +15,7 @@ from ..runs.status import RunStatus
 from ..scenario.spec import count_runs, iter_specs
 
 if TYPE_CHECKING:  # for annotations only: this module imports them where used, if at all
-    from ..analysis.regression import Comparison
+    from ..analysis.regression import BaselineComparison
     from ..runs.store import ResultStore, RunRecord
     from ..scenario.schema import Scenario
     from ..sim.trajectory import RunResult
@@ -84,7 +84,7 @@ class SweepProgress:
         self._progress.stop()
 
 
-def print_comparison(console: Console, comparison: Comparison) -> None:
+def print_comparison(console: Console, comparison: BaselineComparison) -> None:
     """The regression gate's outcome: the runs that moved, then PASS/FAIL with the counts."""
     from ..analysis.regression import IMPROVED, REGRESSED, UNCHANGED
 

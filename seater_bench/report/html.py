@@ -1,7 +1,7 @@
 # ruff: noqa: E501  (HTML and CSS templates: long lines read better unbroken)
 """One self-contained HTML page for one or more results folders (`seater-bench report`).
 
-Everything is inline: CSS in a <style> element, plots as base64 PNG data URIs rendered in memory by
+Everything is inline: CSS (report.css, package data) in a <style> element, plots as base64 PNG data URIs rendered in memory by
 report.plots; no script, no font or stylesheet from the network, so the page opens offline from
 disk or from a CI artifact. A thumbnail opens full size through a CSS :target overlay (no JS).
 
@@ -22,12 +22,10 @@ from __future__ import annotations
 import base64
 import datetime
 import html
-import io
 import json
-import math
 import re
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from importlib import resources
 from pathlib import Path
 
 import pandas as pd
@@ -35,7 +33,8 @@ import pandas as pd
 from ..analysis.stats import wilson_interval
 from ..errors import SeaterBenchError
 from ..runs.status import RunStatus
-from . import plots
+from .findings import differing_cells, table2_finding
+from .sweep_data import Figure, Sweep, load_sweep
 from .tables import (
     CELL_PASS_RATE,
     PAPER_COLUMNS,
@@ -43,11 +42,8 @@ from .tables import (
     TRIAL_EXTRAS,
     _number,
     _trial_display,
-    cell_table,
     ci_text,
-    is_waypoint_results,
     pass_ci_text,
-    trial_table,
 )
 
 FAILED_STATUSES = (RunStatus.ERROR, RunStatus.CRASHED, RunStatus.TIMEOUT)
@@ -59,147 +55,10 @@ def _e(text: object) -> str:
     return html.escape(str(text), quote=True)
 
 
-@dataclass
-class Figure:
-    caption: str
-    png: bytes
-    thumbnail: bool = False  # path plots: a grid of small images that open full size
-
-
-@dataclass
-class Sweep:
-    """One results folder, loaded: its runs, manifest, table and plots."""
-
-    folder: Path
-    runs: pd.DataFrame
-    manifest: dict
-    name: str
-    paper: int | None
-    waypoints: bool
-    table: pd.DataFrame
-    figures: list[Figure] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-
-
-def _png(draw: Callable[..., object]) -> bytes:
-    # draw(buffer) gets an io.BytesIO: the plot functions write to any binary file, though they
-    # are annotated for their public use, a file path (typing both takes overloads on each).
-    buffer = io.BytesIO()
-    draw(buffer)
-    return buffer.getvalue()
-
-
-def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
-    ok = runs.loc[runs["status"] == RunStatus.OK, "run_id"]
-    directory = folder / "trajectories"
-    return directory.is_dir() and len(ok) > 0 and all((directory / f"{r}.npz").exists() for r in ok)
-
-
-def load_sweep(folder: str | Path) -> Sweep:
-    from ..runs.store import ResultStore, load_results
-
-    folder = Path(folder)
-    runs = load_results(folder)
-    manifest = ResultStore(folder, create=False).manifest()
-    name = str(runs["scenario"].iloc[0]) if len(runs) else folder.name
-    waypoints = is_waypoint_results(runs)
-    paper = manifest.get("config", {}).get("paper_table")
-    if paper not in ((3, 4) if waypoints else (1, 2)):
-        paper = None
-    table = (trial_table if waypoints else cell_table)(runs, paper)
-    sweep = Sweep(folder, runs, manifest, name, paper, waypoints, table)
-    _add_figures(sweep)
-    return sweep
-
-
-def _add_figures(sweep: Sweep) -> None:
-    runs, folder = sweep.runs, sweep.folder
-    if not sweep.waypoints and len(sweep.table):
-        sweep.figures.append(
-            Figure(
-                "pass rate and mean position error over ΔT × N",
-                _png(lambda f: plots.plot_heatmaps(sweep.table, f, title=sweep.name)),
-            )
-        )
-    cells = list(runs.groupby(["dt_s", "horizon"], sort=True))
-    if _has_trajectories(folder, runs):
-        from ..runs.store import ResultStore
-
-        store = ResultStore(folder, create=False)
-        sweep.figures.append(
-            Figure(
-                "per-step solve time per cell, with each cell's deadline ΔT (red)",
-                _png(
-                    lambda f: plots.plot_solve_times(
-                        store, runs, f, title=f"{sweep.name}: per-step solve time"
-                    )
-                ),
-            )
-        )
-        draw = plots.plot_waypoint_paths if sweep.waypoints else plots.plot_cell_paths
-        for (dt, horizon), cell in cells:
-            sweep.figures.append(
-                Figure(
-                    f"paths, ΔT = {dt:g} s, N = {horizon}", _png(lambda f, c=cell: draw(store, c, f)), True
-                )
-            )
-        return
-    # No trajectories: the PNGs a `seater-bench plot` left in <folder>/plots, if any.
-    committed = folder / "plots"
-    solve_times = committed / "solve-times.png"
-    if solve_times.exists():
-        sweep.figures.append(
-            Figure("per-step solve time per cell (from plots/solve-times.png)", solve_times.read_bytes())
-        )
-    else:
-        sweep.notes.append("no solve-time plot: trajectories/ is missing and plots/solve-times.png too")
-    missing = []
-    for (dt, horizon), _ in cells:
-        png = committed / f"paths-{plots.cell_label(dt, horizon)}.png"
-        if png.exists():
-            sweep.figures.append(
-                Figure(f"paths, ΔT = {dt:g} s, N = {horizon} (from plots/)", png.read_bytes(), True)
-            )
-        else:
-            missing.append(f"{dt:g}/{horizon}")
-    if missing:
-        sweep.notes.append(
-            f"trajectories/ is missing (results committed without them): no path plot for "
-            f"{len(missing)} of {len(cells)} cells (ΔT/N {', '.join(missing)}); rerun the sweep to draw them"
-        )
-
-
 # --- HTML pieces ------------------------------------------------------------------------------
 
-CSS = """
-body{font:14px/1.45 system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:0;color:#1d2330;background:#f6f7f9}
-main{max-width:1400px;margin:0 auto;padding:16px 28px 48px}
-h1{font-size:24px;margin:18px 0 4px}h2{font-size:19px;margin:34px 0 8px;border-bottom:2px solid #d5dae3;padding-bottom:4px}
-h3{font-size:16px;margin:22px 0 6px}.muted{color:#5b6475}code,pre{font:12px/1.4 ui-monospace,Menlo,Consolas,monospace}
-nav{background:#fff;border:1px solid #d5dae3;border-radius:6px;padding:8px 14px;margin:10px 0}nav a{margin-right:14px}
-table{border-collapse:collapse;background:#fff;margin:8px 0 14px;font-size:12.5px}
-th,td{border:1px solid #d5dae3;padding:3px 7px;text-align:right;vertical-align:top;white-space:nowrap}
-td.l{white-space:normal;min-width:160px}td small{color:#4a5363}
-th{background:#eef1f5;text-align:center;font-weight:600;white-space:normal}td.l,th.l{text-align:left}
-.wrap{overflow-x:auto}
-.in{background:#dcf3e1}.out{background:#fde7c8}.agree{background:#c9ecd2;font-weight:600}
-.differ{background:#f7c6c6;font-weight:700}.pass{color:#17692f;font-weight:600}.fail{color:#a31f1f;font-weight:600}
-.na{color:#8a93a3}.sig{font-weight:700}.legend span{display:inline-block;padding:1px 8px;margin-right:8px;border:1px solid #d5dae3}
-.cards{display:flex;flex-wrap:wrap;gap:10px}.card{background:#fff;border:1px solid #d5dae3;border-radius:6px;padding:8px 12px;min-width:230px}
-.card b{font-size:15px}.note{background:#fff8e1;border-left:4px solid #f0b429;padding:6px 10px;margin:6px 0}
-.finding{background:#fff;border-left:4px solid #3d6fb6;padding:6px 12px;margin:8px 0}
-figure.zoom{margin:8px 0;display:inline-block;vertical-align:top}
-figure.zoom img{max-width:100%;border:1px solid #d5dae3;background:#fff}
-figure.big img{max-width:min(100%,1000px)}.thumbs figure.zoom img{width:300px}
-figure.zoom figcaption{font-size:12px;color:#5b6475;max-width:900px}.thumbs figure.zoom figcaption{max-width:300px}
-figure.zoom a.close{display:none}
-figure.zoom:target{position:fixed;inset:0;margin:0;background:rgba(20,24,32,.88);z-index:10;display:flex;
- flex-direction:column;align-items:center;justify-content:center}
-figure.zoom:target img{width:auto;max-width:96vw;max-height:88vh}
-figure.zoom:target figcaption{color:#fff;max-width:none;font-size:14px}
-figure.zoom:target a.close{display:block;position:absolute;top:10px;right:22px;color:#fff;font-size:30px;text-decoration:none}
-details{margin:6px 0}pre{background:#fff;border:1px solid #d5dae3;padding:8px;overflow-x:auto;max-height:420px}
-"""
+# The page's stylesheet, package data beside this module, inlined into every page.
+CSS = resources.files(__package__).joinpath("report.css").read_text(encoding="utf-8")
 
 
 class _Ids:
@@ -365,113 +224,6 @@ def _summary_card(sweep: Sweep, anchor: str) -> str:
     return '<div class="card">' + "<br>".join(lines) + "</div>"
 
 
-def _differing_cells(sweep: Sweep) -> list[str]:
-    """Sentences, one per cell whose verdict differs from the paper's, from the numbers."""
-    if "verdicts_agree" not in sweep.table:
-        return []
-    sentences = []
-    for _, row in sweep.table[sweep.table["verdicts_agree"] == False].iterrows():  # noqa: E712 (None: no paper cell)
-        low, high = row["position_error_m_ci_low"], row["position_error_m_ci_high"]
-        paper = row["paper_position_error_m"]
-        inside = pd.notna(low) and low <= paper <= high
-        sentences.append(
-            f"ΔT {row['dt_s']:g} s, N {int(row['horizon'])}: ours {row['verdict']} (pass rate "
-            f"{row['pass_rate']:.0%}, 95 % CI {pass_ci_text(row)}), the paper's {row['paper_verdict']}. "
-            f"Mean position error {row['position_error_m']:.3f} m (95 % CI {ci_text(row, 'position_error_m')}) "
-            f"against the paper's {paper:.3f} m: {'inside' if inside else 'outside'} our interval. "
-            f"Failed thresholds: {row['failed_thresholds'] or 'none'}."
-        )
-    return sentences
-
-
-def _investigation(folders: list[Path]) -> list[dict] | None:
-    """The rows of table2-investigation.md (written by benchmarks/table2_local_minimum.py) if it is
-    beside one of the folders: N, pose, stay cost, detour cost, optimum."""
-    for folder in folders:
-        path = folder.parent / "table2-investigation.md"
-        if not path.exists():
-            continue
-        rows = []
-        for line in path.read_text().splitlines():
-            parts = [p.strip() for p in line.strip().strip("|").split("|")]
-            if len(parts) == 7 and parts[0].isdigit():
-                rows.append(
-                    {
-                        "N": int(parts[0]),
-                        "pose": parts[1],
-                        "stay": _float(parts[2]),
-                        "detour": _float(parts[3]),
-                        "optimum": parts[6],
-                    }
-                )
-        return rows or None
-    return None
-
-
-def _float(text: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        return math.nan
-
-
-def _table2_finding(sweeps: list[Sweep]) -> str:
-    table2 = [s for s in sweeps if s.paper == 2 and not s.waypoints]
-    if not table2:
-        return ""
-    parts = []
-    for sweep in table2:
-        differing = _differing_cells(sweep)
-        controller = sweep.manifest.get("config", {}).get("controller", {})
-        variant = []
-        if controller.get("terminal_Q"):
-            variant.append(f"a terminal cost Q_N = {controller['terminal_Q']}")
-        if len(controller.get("initial_guesses", [])) > 1:
-            variant.append(f"{len(controller['initial_guesses'])} initial guesses per step")
-        setup = (
-            "with " + " and ".join(variant) + " (not the paper's controller)"
-            if variant
-            else "the paper's controller"
-        )
-        if differing:
-            parts.append(
-                f"<p><b>{_e(sweep.name)}</b> ({_e(setup)}): {len(differing)} cell(s) differ from the paper:</p><ul>"
-                + "".join(f"<li>{_e(s)}</li>" for s in differing)
-                + "</ul>"
-            )
-        else:
-            parts.append(
-                f"<p><b>{_e(sweep.name)}</b> ({_e(setup)}): every verdict agrees with the paper.</p>"
-            )
-    rows = _investigation([s.folder for s in table2])
-    if rows:
-        stays = sorted(
-            {r["N"] for r in rows if r["optimum"] == "stay"}
-            - {r["N"] for r in rows if r["optimum"] == "detour"}
-        )
-        detours = [r for r in rows if r["optimum"] == "detour"]
-        text = (
-            "Why, from the OCP's own costs (results/table2-investigation.md, made by "
-            "benchmarks/table2_local_minimum.py from 13 initial guesses): with the paper's stage-only cost, "
-            f"holding still in front of the obstacles is the optimum over the horizon at every pose tried for "
-            f"N = {', '.join(map(str, stays))}"
-        )
-        for r in detours:
-            pocket = [p for p in rows if p["N"] == r["N"] and p["optimum"] == "stay"]
-            text += (
-                f"; at N = {r['N']} the detour is the optimum from the {r['pose'].split(' ')[0]} "
-                f"(cost {r['detour']:.3f} against {r['stay']:.3f} for staying)"
-            )
-            for p in pocket:
-                text += f", but from the {p['pose'].split(' ')[0]} staying is ({p['stay']:.3f} against {p['detour']:.3f})"
-        text += (
-            ". Where staying is the optimum, no NLP solver can give the paper's result: the cost itself "
-            "has to change; where the detour is, the solver has to be started near it."
-        )
-        parts.append(f'<p class="finding">{_e(text)}</p>')
-    return "".join(parts)
-
-
 def _manifest_html(sweep: Sweep) -> str:
     if not sweep.manifest:
         return f'<p class="note">{_e(sweep.folder)}: no manifest.json</p>'
@@ -612,12 +364,12 @@ def build_report(
         "</div>",
         '<h2 id="findings">Findings</h2>',
     ]
-    table2 = _table2_finding(sweeps)
+    table2 = table2_finding(sweeps)
     out.append(f"<h3>Table 2</h3>{table2}" if table2 else "")
     for sweep in sweeps:
         if sweep.paper == 2:
             continue
-        differing = _differing_cells(sweep)
+        differing = differing_cells(sweep)
         if differing:
             out.append(
                 f"<p><b>{_e(sweep.name)}</b>: {len(differing)} cell(s) differ from the paper:</p><ul>"

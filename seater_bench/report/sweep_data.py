@@ -1,0 +1,124 @@
+"""A results folder as the HTML report reads it: runs, manifest, table, and its figures as PNG bytes."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from ..runs.status import RunStatus
+from . import plots
+from .tables import cell_table, is_waypoint_results, trial_table
+
+
+@dataclass
+class Figure:
+    caption: str
+    png: bytes
+    thumbnail: bool = False  # path plots: a grid of small images that open full size
+
+
+@dataclass
+class Sweep:
+    """One results folder, loaded: its runs, manifest, table and plots."""
+
+    folder: Path
+    runs: pd.DataFrame
+    manifest: dict
+    name: str
+    paper: int | None
+    waypoints: bool
+    table: pd.DataFrame
+    figures: list[Figure] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def _png(draw: Callable[..., object]) -> bytes:
+    # draw(buffer) gets an io.BytesIO: the plot functions write to any binary file, though they
+    # are annotated for their public use, a file path (typing both takes overloads on each).
+    buffer = io.BytesIO()
+    draw(buffer)
+    return buffer.getvalue()
+
+
+def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
+    ok = runs.loc[runs["status"] == RunStatus.OK, "run_id"]
+    directory = folder / "trajectories"
+    return directory.is_dir() and len(ok) > 0 and all((directory / f"{r}.npz").exists() for r in ok)
+
+
+def load_sweep(folder: str | Path) -> Sweep:
+    from ..runs.store import ResultStore, load_results
+
+    folder = Path(folder)
+    runs = load_results(folder)
+    manifest = ResultStore(folder, create=False).manifest()
+    name = str(runs["scenario"].iloc[0]) if len(runs) else folder.name
+    waypoints = is_waypoint_results(runs)
+    paper = manifest.get("config", {}).get("paper_table")
+    if paper not in ((3, 4) if waypoints else (1, 2)):
+        paper = None
+    table = (trial_table if waypoints else cell_table)(runs, paper)
+    sweep = Sweep(folder, runs, manifest, name, paper, waypoints, table)
+    _add_figures(sweep)
+    return sweep
+
+
+def _add_figures(sweep: Sweep) -> None:
+    runs, folder = sweep.runs, sweep.folder
+    if not sweep.waypoints and len(sweep.table):
+        sweep.figures.append(
+            Figure(
+                "pass rate and mean position error over ΔT × N",
+                _png(lambda f: plots.plot_heatmaps(sweep.table, f, title=sweep.name)),
+            )
+        )
+    cells = list(runs.groupby(["dt_s", "horizon"], sort=True))
+    if _has_trajectories(folder, runs):
+        from ..runs.store import ResultStore
+
+        store = ResultStore(folder, create=False)
+        sweep.figures.append(
+            Figure(
+                "per-step solve time per cell, with each cell's deadline ΔT (red)",
+                _png(
+                    lambda f: plots.plot_solve_times(
+                        store, runs, f, title=f"{sweep.name}: per-step solve time"
+                    )
+                ),
+            )
+        )
+        draw = plots.plot_waypoint_paths if sweep.waypoints else plots.plot_cell_paths
+        for (dt, horizon), cell in cells:
+            sweep.figures.append(
+                Figure(
+                    f"paths, ΔT = {dt:g} s, N = {horizon}", _png(lambda f, c=cell: draw(store, c, f)), True
+                )
+            )
+        return
+    # No trajectories: the PNGs a `seater-bench plot` left in <folder>/plots, if any.
+    committed = folder / "plots"
+    solve_times = committed / "solve-times.png"
+    if solve_times.exists():
+        sweep.figures.append(
+            Figure("per-step solve time per cell (from plots/solve-times.png)", solve_times.read_bytes())
+        )
+    else:
+        sweep.notes.append("no solve-time plot: trajectories/ is missing and plots/solve-times.png too")
+    missing = []
+    for (dt, horizon), _ in cells:
+        png = committed / f"paths-{plots.cell_label(dt, horizon)}.png"
+        if png.exists():
+            sweep.figures.append(
+                Figure(f"paths, ΔT = {dt:g} s, N = {horizon} (from plots/)", png.read_bytes(), True)
+            )
+        else:
+            missing.append(f"{dt:g}/{horizon}")
+    if missing:
+        sweep.notes.append(
+            f"trajectories/ is missing (results committed without them): no path plot for "
+            f"{len(missing)} of {len(cells)} cells (ΔT/N {', '.join(missing)}); rerun the sweep to draw them"
+        )
