@@ -42,9 +42,11 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy seater_bench
 
-# docs/scenario-reference.md from the schema (a test fails when it is stale).
+# docs/scenario-reference.md from the schema, docs/architecture.md's module table and its picture
+# from the code (a test fails when either page is stale).
 docs: $(STAMP)
 	$(BIN)/python -c "from seater_bench.scenario.reference import scenario_reference as r; print(r(), end='')" > docs/scenario-reference.md
+	$(BIN)/python docs/architecture_diagram.py
 
 # The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots,
 # the MuJoCo step response and one HTML page of it all (results/index.html).

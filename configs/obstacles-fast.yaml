@@ -28,7 +28,7 @@ controller:
   qp_solver: daqp
   sqp_max_iter: 1
   warm_start: true
-  # The compiled real-time iteration (seater_bench/rti.py): generated QP data + DAQP's C API,
+  # The compiled real-time iteration (seater_bench/control/rti/): generated QP data + DAQP's C API,
   # the whole closed loop in one C call; the working set starts from the shifted solution's.
   # Same verdict as configs/obstacles.yaml in all 8 cells (docs/rti.md).
   jit: true

@@ -3,7 +3,6 @@
 No CasADi here: these read files only, in well under a second.
 """
 
-import importlib.util
 import re
 import sys
 import unicodedata
@@ -115,30 +114,6 @@ def test_readme_is_a_short_front_door():
     code = "".join(m.group(0) for m in FENCE.finditer(text))  # shown as commands, not prose
     for command in ("make reproduce-tables", "make test"):
         assert re.search(rf"^{re.escape(command)}(\s|$)", code, re.MULTILINE), f"README shows no `{command}`"
-
-
-def test_package_imports_point_one_way():
-    spec = importlib.util.spec_from_file_location(
-        "architecture_diagram", ROOT / "docs" / "architecture_diagram.py"
-    )
-    diagram = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(diagram)
-    graph = diagram.import_graph()
-    assert {"cli", "sim.closed_loop", "scenario.spec", "scenario.schema", "scenario.loading"} <= graph.keys()
-    assert "control.guesses" in graph["sim.closed_loop"]
-    # __init__ re-exports the API and sweep reads the package version from it: not a layer.
-    graph = {
-        name: deps - {"__init__"} for name, deps in graph.items() if name not in ("__init__", "__main__")
-    }
-    depth = diagram.layers(graph)  # raises on an import cycle
-    assert (
-        depth["cli"]
-        > depth["runs.sweep"]
-        > depth["sim.closed_loop"]
-        > depth["control.nlp"]
-        > depth["scenario.spec"]
-        > depth["scenario.schema"]
-    )
 
 
 def test_every_registered_metric_has_its_formula_in_docs():

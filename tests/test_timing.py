@@ -102,7 +102,7 @@ def test_keep_slowest_holds_the_k_slowest_steps():
 
 def test_clock_field_default_and_run_ids():
     spec = spec_at()
-    assert spec.thresholds.real_time_clock == "cpu" and spec.model_version == "2"
+    assert spec.thresholds.real_time_clock == "cpu" and spec.model_version == "3"
     wall, replay = with_clock(spec, "wall"), with_clock(spec, "replay")
     assert len({spec.run_id, wall.run_id, replay.run_id}) == 3
     assert len({spec.case_id, wall.case_id, replay.case_id}) == 3  # the rule is part of the task
@@ -110,8 +110,9 @@ def test_clock_field_default_and_run_ids():
     def steps(s, k):
         return s.model_copy(update={"thresholds": s.thresholds.model_copy(update={"replay_steps": k})})
 
-    assert steps(replay, 7).run_id != replay.run_id  # replay settings count under replay only
-    assert steps(spec, 7).run_id == spec.run_id
+    # Every field counts: the replay settings decide what is measured under any clock.
+    assert steps(replay, 7).run_id != replay.run_id
+    assert steps(spec, 7).run_id != spec.run_id
     with pytest.raises(SeaterBenchError, match="real_time_clock"):
         parse_scenario(MINIMAL_YAML + "thresholds: {real_time_clock: sundial}\n")
 

@@ -88,27 +88,16 @@ def test_a_waypoint_run_completes_on_each_plant(plant):
         assert not np.array_equal(result.trajectory.odometry_states, result.trajectory.true_states)
 
 
-def as_version_1(spec):
-    thresholds = spec.thresholds.model_copy(update={"real_time_clock": "wall"})
-    return spec.model_copy(update={"model_version": "1", "thresholds": thresholds})
-
-
 def test_kinematic_results_of_committed_sweeps_are_unchanged():
     # The plant interface and waypoint support must not move a bit of an existing result: two
     # committed runs of Table 2 (dt 0.5, N 20) are simulated again and compared exactly.
     committed = pd.read_csv(ROOT / "results/obstacles/runs.csv").set_index("run_id")
     specs = [s for s in expand(load_scenario(CONFIGS / "obstacles.yaml")) if (s.dt_s, s.horizon) == (0.5, 20)]
-    # Results committed before MODEL_VERSION 2 (the CPU clock's default for the real-time rule)
-    # are found by the id their spec had then: the same spec under version 1 and the wall clock.
-    if not all(spec.run_id in committed.index for spec in specs):
-        specs = [as_version_1(spec) for spec in specs]
     assert all(spec.run_id in committed.index for spec in specs)  # the run ids are unchanged too
     for spec in specs[:2]:
         metrics, row = simulate(spec).metrics, committed.loc[spec.run_id]
         for name, value in metrics.items():
             if name in TIMING_METRICS or name in ("passed", "fail_reasons"):  # real_time is timing
-                continue
-            if name not in row and name in ("real_time_clock",):  # recorded since version 2
                 continue
             assert value == row[name] or (isinstance(value, float) and math.isnan(value)), name
 

@@ -1,1 +1,1 @@
-"""Tables and plots made from finished runs."""
+"""What a person reads: the paper's tables beside ours, plots, and one self-contained HTML page."""

@@ -26,10 +26,9 @@ from ..scenario.spec import RunSpec
 from ..sim.closed_loop import goal_reached, next_waypoint
 from ..sim.metrics import compute_metrics
 from ..sim.trajectory import Trajectory
+from .protocol import DONE_TOPIC, STEP_FIELDS, STEP_TOPIC, TRUTH_TOPIC
 
 INSTALL_HINT = "reading bags needs the rosbags package: pip install 'seater-bench[ros]'"
-STEP_TOPIC, DONE_TOPIC = "seater_bench/step", "seater_bench/done"
-TRUTH_TOPIC = "ground_truth/odom"
 
 
 def _yaw(q: Any) -> float:
@@ -162,8 +161,6 @@ def trajectory_from_bag(data: BagData, spec: RunSpec) -> Trajectory:
     """The samples of a bag as a closed_loop.Trajectory (see the module docstring)."""
     poses = data.poses
     if data.steps is not None:  # a seater-bench run: its own step records
-        from .nodes import STEP_FIELDS
-
         col = {name: i for i, name in enumerate(STEP_FIELDS)}
         steps = data.steps
         applied = np.array([(v, w) for source, v, w in data.applied if source != "watchdog"]).reshape(-1, 2)
@@ -220,7 +217,6 @@ def ros_metrics(data: BagData, spec: RunSpec) -> dict:
     dropped (odometry gaps seen by the controller + commands the simulator never applied)."""
     if data.steps is None:
         return {}
-    from .nodes import STEP_FIELDS
 
     col = {name: i for i, name in enumerate(STEP_FIELDS)}
     steps = data.steps

@@ -33,23 +33,8 @@ from ..control.ocp import Structure
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import Steering, noise_generators
 from ..sim.plant import MujocoPlant, make_plant
+from .protocol import DONE_TOPIC, STEP_TOPIC
 
-STEP_FIELDS = (
-    "k",
-    "solve_time_s",
-    "iterations",
-    "success",
-    "waypoint_index",
-    "latency_s",
-    "deadline_miss",
-    "odom_stamp_s",
-    "odom_gaps",
-    "v",
-    "omega",
-    "cpu_time_s",
-)
-STEP_TOPIC = "seater_bench/step"
-DONE_TOPIC = "seater_bench/done"
 WAIT_S = 120.0  # wall-clock limit on waiting for the other nodes (the solver build included)
 
 

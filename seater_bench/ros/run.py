@@ -20,18 +20,7 @@ from ..scenario.spec import RunSpec
 from ..sim.closed_loop import RunTimeout
 from ..sim.trajectory import RunResult
 from .env import private_master, stop_process, stop_recorder
-
-RECORDED = (
-    "odom",
-    "ground_truth/odom",
-    "wheel_odom",
-    "cmd_vel",
-    "cmd_vel_applied",
-    "plan",
-    "seater_bench/step",
-    "seater_bench/done",
-    "tf",
-)
+from .protocol import DONE_TOPIC, ODOM_TOPIC, RECORDED
 
 
 def check_watchdog(spec: RunSpec) -> None:
@@ -113,9 +102,9 @@ def simulate_ros(
         data = read_bag(bag)
         trajectory = trajectory_from_bag(data, spec)
         receipt = data.receipt_s
-        if len(receipt.get("odom", ())) and len(receipt.get("seater_bench/done", ())):
+        if len(receipt.get(ODOM_TOPIC, ())) and len(receipt.get(DONE_TOPIC, ())):
             # The loop's own wall time, first odometry to done, as simulate() times its loop.
-            wall_time = float(receipt["seater_bench/done"][0] - receipt["odom"][0])
+            wall_time = float(receipt[DONE_TOPIC][0] - receipt[ODOM_TOPIC][0])
         metrics = compute_metrics(spec, trajectory, wall_time, build_time)
         extra = bag_metrics(bag, spec)
         metrics.update({k: v for k, v in extra.items() if k.startswith(("ros_", "cmd_"))})

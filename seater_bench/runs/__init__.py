@@ -1,0 +1,2 @@
+"""Many runs: the sweep (cache, resume, failure isolation), its executors (local pool, Dask), the
+results store, run statuses, provenance (versions, code hash) and the machine's state."""

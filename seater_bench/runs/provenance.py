@@ -12,6 +12,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
+from ..architecture import PACKAGE_DIR, c_sources, import_graph, module_files, reachable
 from ..errors import SeaterBenchError
 
 if TYPE_CHECKING:  # the optional `dask` extra
@@ -20,36 +21,32 @@ if TYPE_CHECKING:  # the optional `dask` extra
 _P = ParamSpec("_P")
 _T = TypeVar("_T")
 
-# The modules whose source decides a run's trajectory and metrics. Another edit elsewhere (the
-# CLI, reports, the store) cannot change a result and does not change the hash.
-RESULT_MODULES = (
-    "sim/closed_loop",
-    "control/codegen",
-    "sim/metrics",
-    "control/ocp",
-    "control/protocol",
-    "control/solver_options",
-    "control/controller",
-    "control/nlp",
-    "control/sqp",
-    "control/guesses",
-    "sim/plant",
-    "scenario/schema",
-    "scenario/spec",
-    "control/model",
-    "sim/trajectory",
-)
+# Where a run executes: a sweep's worker (runs.sweep.execute) and, for ROS runs, the node
+# processes (ros.nodes). Every module they can import, and every C file compiled into a
+# controller, can change a result: the code hash covers all of them (see result_sources).
+RUN_ENTRY_MODULES = ("runs.sweep", "ros.nodes")
 # The packages whose versions can change a result or a timing (recorded in every manifest).
 SOLVER_STACK = ("casadi", "numpy", "scipy", "pandas", "pydantic", "mujoco", "daqp", "dask", "distributed")
 
 
 @functools.cache
+def result_sources() -> tuple[Path, ...]:
+    """The files whose content decides results: the modules reachable from RUN_ENTRY_MODULES in
+    the import graph (with the packages that hold them) and the package's C sources and headers."""
+    modules = module_files()
+    names = reachable(import_graph(), RUN_ENTRY_MODULES)
+    # Importing a.b.c runs a/__init__.py and a/b/__init__.py first.
+    packages = {name.rsplit(".", depth)[0] for name in names for depth in range(1, name.count(".") + 1)}
+    return tuple(sorted({modules[name] for name in names | packages if name in modules} | set(c_sources())))
+
+
+@functools.cache
 def code_hash() -> str:
-    """The first 16 hex digits of a SHA-256 over the source of RESULT_MODULES, as installed here."""
+    """The first 16 hex digits of a SHA-256 over result_sources (path and content), as installed here."""
     digest = hashlib.sha256()
-    for name in RESULT_MODULES:
-        digest.update(name.encode() + b"\0")
-        digest.update((Path(__file__).parent.parent / f"{name}.py").read_bytes())
+    for path in result_sources():
+        digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
     return digest.hexdigest()[:16]
 
 

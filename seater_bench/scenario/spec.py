@@ -8,6 +8,7 @@ regression gate and `compare` set two controllers side by side by it).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from collections.abc import Iterator
@@ -15,6 +16,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, ValidationError
 
+from ..architecture import PACKAGE_DIR, c_sources
 from ..errors import SeaterBenchError
 from .schema import (
     Controller,
@@ -33,13 +35,22 @@ from .schema import (
 
 # Bump when a change to the simulation changes results for the same spec: it is part of run_id,
 # so cached results from an older model are never reused as if they were current.
-# 2: the real-time rule's default clock became this thread's CPU time (thresholds.real_time_clock;
-# it was the wall clock), which changes verdicts of runs on a loaded machine.
-MODEL_VERSION = "2"
+# 3: run ids hash every field of the spec (and the C sources under jit), with no exceptions
+# kept for ids of older versions.
+MODEL_VERSION = "3"
 
 # Scenario fields that describe the study, not one run (the grid, targets and seeds are spread
 # over the runs; the rest labels or configures the gate).
 _STUDY_FIELDS = {"name", "description", "paper_table", "grid", "targets", "noise", "waypoints", "regression"}
+
+
+@functools.cache
+def compiled_sources_hash() -> str:
+    """SHA-256 (16 hex digits) over the package's C sources and headers, as installed here."""
+    digest = hashlib.sha256()
+    for path in c_sources():
+        digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 class RunSpec(Frozen):
@@ -70,32 +81,12 @@ class RunSpec(Frozen):
 
     @property
     def run_id(self) -> str:
-        content = self.model_dump_json(exclude=self._unhashed())
+        """Hash of every field but the label; with jit, of the compiled C sources too (a change to
+        them recomputes the runs they decide instead of reusing them)."""
+        content = self.model_dump_json(exclude={"scenario"})
+        if self.controller.jit:
+            content += compiled_sources_hash()
         return hashlib.sha256(content.encode()).hexdigest()[:16]
-
-    def _unhashed(self) -> dict:
-        # Fields added after the first published results are left out of the hash while they
-        # cannot change the outcome (defaults, or settings of a plant that is not used), so
-        # specs that existed before them keep their run ids and cached results.
-        exclude: dict = {"scenario": True}
-        if not self.waypoints:
-            exclude.update(waypoints=True, waypoint_switch=True)
-        if self.plant.type == "kinematic":
-            unused = {"type", "mujoco"}
-            if self.plant.localisation == "ground_truth":
-                unused.add("localisation")
-            exclude["plant"] = unused
-        # The replay settings change the verdict only under the replay clock; the wall clock was
-        # the only rule before real_time_clock existed (so a version-1 spec keeps its id).
-        t = self.thresholds
-        unhashed = {"replay_steps", "replay_repeats"} if t.real_time_clock != "replay" else set()
-        if t.real_time_clock == "wall":
-            unhashed.add("real_time_clock")
-        if unhashed:
-            exclude["thresholds"] = unhashed
-        if self.transport == "inprocess":
-            exclude.update(transport=True, ros=True)
-        return exclude
 
     @property
     def is_waypoint_run(self) -> bool:
@@ -105,7 +96,7 @@ class RunSpec(Frozen):
     def case_id(self) -> str:
         """Hash of the task alone (everything but the controller): the regression gate matches a
         run with its baseline by this, so a changed controller is compared, a changed task is not."""
-        content = self.model_dump_json(exclude={**self._unhashed(), "controller": True})
+        content = self.model_dump_json(exclude={"scenario", "controller"})
         return hashlib.sha256(content.encode()).hexdigest()[:16]
 
     @property

@@ -1,0 +1,156 @@
+"""The package's layers and its import graph, read from the source without importing anything.
+
+Each subpackage is a layer; imports point down the ranks of LAYERS (two layers of one rank may
+import each other, no module in a cycle). tests/test_architecture.py asserts both, and the code
+hash (runs.provenance) covers the modules a run can reach in this graph.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections.abc import Iterable
+from pathlib import Path
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+# Rank of each layer, lowest first: a module may import its own layer and any of lower rank.
+LAYERS = {
+    "scenario": 0,  # what a study is: schema, loading, run specs, the metric registry
+    "control": 1,  # the controllers: model, transcriptions, solvers, compiled code
+    "sim": 2,  # one closed-loop run: plant, loop, trajectory, metrics
+    "ros": 3,  # the same run over a ROS graph, and bags
+    "runs": 3,  # many runs: sweep, executors, store, provenance
+    "analysis": 4,  # the gate, comparisons, statistics
+    "report": 4,  # tables, plots, the HTML page
+    "cli": 5,  # parse, call one public function, print
+}
+# Top-level modules below every layer, which any module may import.
+SHARED = ("errors", "architecture")
+# The package's own entry points: they re-export or start the CLI and belong to no layer.
+ENTRY_POINTS = ("__init__", "__main__")
+
+
+def module_name(path: Path, package: Path = PACKAGE_DIR) -> str:
+    """report/plots.py -> report.plots; report/__init__.py -> report; __init__.py -> __init__."""
+    parts = path.relative_to(package).with_suffix("").parts
+    if parts[-1] == "__init__" and len(parts) > 1:
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def module_files(package: Path = PACKAGE_DIR) -> dict[str, Path]:
+    """Every module of the package by name (see module_name)."""
+    return {module_name(path, package): path for path in sorted(package.rglob("*.py"))}
+
+
+def c_sources(package: Path = PACKAGE_DIR) -> list[Path]:
+    """Every C source and header shipped in the package (compiled into controllers at run time)."""
+    return sorted(path for path in package.rglob("*") if path.suffix in (".c", ".h"))
+
+
+def _typing_only(tree: ast.Module) -> set[int]:
+    """ids of the nodes under `if TYPE_CHECKING:`: imports for annotations, never executed."""
+    return {
+        id(inner)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING")
+        for statement in node.body
+        for inner in ast.walk(statement)
+    }
+
+
+def import_graph(package: Path = PACKAGE_DIR) -> dict[str, set[str]]:
+    """Module -> the package modules it imports, at module level or inside functions (lazily),
+    leaving out imports for annotations only. `from . import x` counts as importing module x."""
+    modules = module_files(package)
+    graph: dict[str, set[str]] = {name: set() for name in modules}
+    for name, path in modules.items():
+        package_parts = list(path.parent.relative_to(package).parts)
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        skip = _typing_only(tree)
+        for node in ast.walk(tree):
+            if id(node) in skip:
+                continue
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package_parts[: len(package_parts) - (node.level - 1)]
+                target = ".".join([*base, *(node.module.split(".") if node.module else [])])
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == package.name:
+                target = node.module.partition(".")[2] if node.module else ""
+            elif isinstance(node, ast.Import):
+                for alias in node.names:
+                    head, _, rest = alias.name.partition(".")
+                    if head == package.name:
+                        graph[name].add(rest if rest in modules else "__init__")
+                continue
+            else:
+                continue
+            for alias in node.names:
+                sub = f"{target}.{alias.name}" if target else alias.name
+                if sub in modules:
+                    graph[name].add(sub)
+                elif target in modules:
+                    graph[name].add(target)
+                elif target == "":
+                    graph[name].add("__init__")
+    return graph
+
+
+def reachable(graph: dict[str, set[str]], starts: Iterable[str]) -> set[str]:
+    """The modules `starts` import, directly or through others, and the starts themselves."""
+    seen: set[str] = set()
+    todo = list(starts)
+    while todo:
+        name = todo.pop()
+        if name not in seen:
+            seen.add(name)
+            todo.extend(graph[name])
+    return seen
+
+
+def layer_of(module: str) -> str | None:
+    """The layer a module belongs to (None for the shared modules and the entry points)."""
+    head = module.split(".")[0]
+    return head if head in LAYERS else None
+
+
+def layer_violations(graph: dict[str, set[str]]) -> list[str]:
+    """One sentence per import that points up the layers, or leaves the package's order."""
+    problems = []
+    for name, deps in sorted(graph.items()):
+        if name in ENTRY_POINTS:
+            continue
+        own = layer_of(name)
+        if own is None and name not in SHARED:
+            problems.append(f"{name} is in no layer: move it into one of {sorted(LAYERS)}")
+            continue
+        for dep in sorted(deps):
+            theirs = layer_of(dep)
+            if dep in SHARED or (dep == "__init__" and own is not None):
+                continue  # errors and the like; the package's version (__init__) for provenance
+            if own is None or theirs is None or LAYERS[theirs] > LAYERS[own]:
+                problems.append(f"{name} imports {dep}: {theirs or dep} is above {own or name}")
+    return problems
+
+
+def import_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of module imports (the modules in order, the first repeated at the end), or None."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+
+    def visit(name: str, path: list[str]) -> list[str] | None:
+        state[name] = 1
+        for dep in sorted(graph[name]):
+            if state.get(dep) == 1:
+                return [*path[path.index(dep) :], dep] if dep in path else [*path, dep]
+            if dep not in state:
+                found = visit(dep, [*path, dep])
+                if found:
+                    return found
+        state[name] = 2
+        return None
+
+    for name in sorted(graph):
+        if name not in state:
+            found = visit(name, [name])
+            if found:
+                return found
+    return None

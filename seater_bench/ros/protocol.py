@@ -1,0 +1,45 @@
+"""What the ROS graph's nodes, the recorder and the bag reader agree on: topic names and the
+fields of a step message. No rospy here, so reading a bag needs no ROS install.
+
+Topic names are relative (remappable the ROS way, `name:=/other`); see nodes.py for the graph."""
+
+from __future__ import annotations
+
+ODOM_TOPIC = "odom"  # nav_msgs/Odometry, measured: + localisation noise
+TRUTH_TOPIC = "ground_truth/odom"  # nav_msgs/Odometry, the true pose (simulator only)
+WHEEL_ODOM_TOPIC = "wheel_odom"
+CMD_VEL_TOPIC = "cmd_vel"  # geometry_msgs/Twist
+CMD_VEL_APPLIED_TOPIC = "cmd_vel_applied"  # what the simulator applied, after control noise
+PLAN_TOPIC = "plan"  # nav_msgs/Path
+STEP_TOPIC = "seater_bench/step"  # std_msgs/Float64MultiArray per control step, STEP_FIELDS
+DONE_TOPIC = "seater_bench/done"  # std_msgs/Bool, latched: the goal is reached
+TF_TOPIC = "tf"
+
+# The fields of a STEP_TOPIC message, in order.
+STEP_FIELDS = (
+    "k",
+    "solve_time_s",
+    "iterations",
+    "success",
+    "waypoint_index",
+    "latency_s",
+    "deadline_miss",
+    "odom_stamp_s",
+    "odom_gaps",
+    "v",
+    "omega",
+    "cpu_time_s",
+)
+
+# What a run's recorder writes to its bag (everything bag_metrics reads, and the plan and TF).
+RECORDED = (
+    ODOM_TOPIC,
+    TRUTH_TOPIC,
+    WHEEL_ODOM_TOPIC,
+    CMD_VEL_TOPIC,
+    CMD_VEL_APPLIED_TOPIC,
+    PLAN_TOPIC,
+    STEP_TOPIC,
+    DONE_TOPIC,
+    TF_TOPIC,
+)

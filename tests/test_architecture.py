@@ -1,0 +1,109 @@
+"""The layers and the code hash, read from the source: what moves between modules stays honest."""
+
+import importlib.util
+import json
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+from seater_bench import load_scenario, run_spec
+from seater_bench.architecture import (
+    ENTRY_POINTS,
+    LAYERS,
+    import_cycle,
+    import_graph,
+    layer_of,
+    layer_violations,
+    reachable,
+)
+from seater_bench.runs.provenance import RUN_ENTRY_MODULES, result_sources
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def diagram():
+    spec = importlib.util.spec_from_file_location(
+        "architecture_diagram", ROOT / "docs" / "architecture_diagram.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_every_import_points_down_the_layers():
+    graph = import_graph()
+    assert {"cli", "sim.closed_loop", "scenario.spec", "control.ocp", "runs.sweep"} <= graph.keys()
+    assert "control.guesses" in graph["sim.closed_loop"]  # the graph sees real imports
+    assert layer_violations(graph) == []
+    # __init__ re-exports the API lazily; leaving it out, no module is part of a cycle.
+    acyclic = {name: deps - {"__init__"} for name, deps in graph.items() if name not in ENTRY_POINTS}
+    assert import_cycle(acyclic) is None
+
+
+def test_the_layer_check_catches_an_upward_and_a_stray_import():
+    graph = {"sim.plant": {"runs.store"}, "runs.store": {"errors"}, "helpers": set(), "errors": set()}
+    problems = layer_violations(graph)
+    assert problems == [
+        "helpers is in no layer: move it into one of " + str(sorted(LAYERS)),
+        "sim.plant imports runs.store: runs is above sim",
+    ]
+    assert import_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+
+
+def test_the_lowest_layers_import_no_solver_or_run_machinery():
+    graph = import_graph()
+    below_control = {name for name in graph if layer_of(name) == "scenario"}
+    assert all(layer_of(dep) in (None, "scenario") for name in below_control for dep in graph[name])
+
+
+def test_the_committed_module_tree_is_the_code_s():
+    page = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    assert diagram().with_tree(page) == page, "docs/architecture.md is stale: run `make docs`"
+
+
+def test_the_code_hash_covers_every_module_a_run_can_reach_and_every_c_file():
+    sources = {path.relative_to(ROOT / "seater_bench").as_posix() for path in result_sources()}
+    graph = import_graph()
+    for name in reachable(graph, RUN_ENTRY_MODULES):
+        file = name.replace(".", "/")
+        assert f"{file}.py" in sources or f"{file}/__init__.py" in sources, name
+    assert {"control/rti/rti_qp.c", "control/rti/rti_driver.c", "control/rti/rti_common.h"} <= sources
+    # What a report or the CLI does cannot change a result.
+    assert not any(s.startswith(("report/", "cli/", "analysis/")) for s in sources)
+
+
+def test_the_modules_real_runs_load_are_all_hashed(tmp_path):
+    # A worker process gets pickled specs and runs them. Do the same with the paper's controller,
+    # the compiled RTI and a waypoint run, then list the package's modules the worker loaded: each
+    # must be one the code hash covers.
+    specs = []
+    for config in ("ci.yaml", "table1-fast.yaml", "waypoints.yaml"):
+        spec = run_spec(load_scenario(ROOT / "configs" / config), dt_s=0.5, horizon=5, target_index=0, seed=0)
+        specs.append(spec.model_copy(update={"stop": spec.stop.model_copy(update={"max_time_s": 1.0})}))
+    (tmp_path / "specs.pickle").write_bytes(pickle.dumps(specs))
+    code = """
+import json, pickle, sys
+from seater_bench.runs.sweep import execute
+for spec in pickle.loads(open(sys.argv[1], "rb").read()):
+    record, _ = execute(spec)
+    assert record.status == "ok", (spec.controller.solver, record.error)
+print(json.dumps(sorted(m for m in sys.modules if m.startswith("seater_bench"))))
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "specs.pickle")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    loaded = json.loads(done.stdout.strip().splitlines()[-1])
+    package = ROOT / "seater_bench"
+    hashed = {
+        ".".join(("seater_bench", *path.relative_to(package).with_suffix("").parts)).removesuffix(".__init__")
+        for path in result_sources()
+        if path.suffix == ".py"
+    }
+    assert "seater_bench.control.rti" in loaded and "seater_bench.sim.closed_loop" in loaded
+    assert sorted(set(loaded) - hashed) == []
