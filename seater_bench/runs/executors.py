@@ -198,10 +198,10 @@ def dask_setup(worker: distributed.Worker) -> None:
 class DaskExecutor(Executor):
     """concurrent.futures on top of a Dask Client (and the LocalCluster it may own).
 
-    Not distributed's own Client.get_executor(): with distributed 2026.11 we saw one of its
-    futures stay pending forever (a sweep hung) when Dask gave up on a task that killed its
-    workers: its relay coroutine raised the KilledWorker instead of passing it on. Its shutdown()
-    also takes no cancel_futures. Here every outcome of a task, result or exception, is passed on."""
+    Not distributed's own Client.get_executor(): when Dask gives up on a task that killed its
+    workers, that executor's relay coroutine can raise the KilledWorker instead of passing it on,
+    leaving the future (and the sweep) pending forever; and its shutdown() takes no
+    cancel_futures. Here every outcome of a task, result or exception, is passed on."""
 
     def __init__(self, client: distributed.Client, cluster: distributed.LocalCluster | None = None):
         self._client, self._cluster = client, cluster

@@ -171,7 +171,7 @@ class ResultStore:
         if trajectory is not None:
             # Uncompressed: the arrays are mostly noise-driven floats (zlib saved about a third of
             # the bytes for about 12x the time, the most a sweep's parent spent per run). np.load
-            # reads either, so folders written compressed by earlier versions still load.
+            # reads compressed files too.
             # numpy's stub would let **trajectory fill savez's `allow_pickle: bool`.
             atomic_write(
                 self.trajectory_path(record.run_id),

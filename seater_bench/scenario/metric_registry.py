@@ -92,7 +92,7 @@ METRICS: tuple[Metric, ...] = (
     Metric("solve_time_median_s", "s", "median solve time (wall clock)", timing=True),
     Metric("solve_time_p95_s", "s", "95th percentile of the solve times (wall clock)", timing=True),
     Metric("solver_build_time_s", "s", "time to build the solver, if this run built it", timing=True),
-    # --- timing (issue 12; docs/timing.md) ---
+    # --- timing (docs/timing.md) ---
     Metric("solve_cpu_time_max_s", "s", "slowest solve (this thread's CPU time)", timing=True),
     Metric("solve_cpu_time_median_s", "s", "median solve time (thread CPU time)", timing=True),
     Metric("solve_cpu_time_p95_s", "s", "95th percentile of the solve times (thread CPU time)", timing=True),

@@ -183,11 +183,6 @@ class MujocoPlant:
     def wheel_angles(self) -> np.ndarray:
         return np.array([self.data.qpos[self._left], self.data.qpos[self._right]])
 
-    def wheel_speeds(self) -> np.ndarray:
-        """Wheel angular speeds [rad/s] (left, right)."""
-        dof = self.model.joint("left").dofadr[0], self.model.joint("right").dofadr[0]
-        return np.array([self.data.qvel[dof[0]], self.data.qvel[dof[1]]])
-
     def body_velocity(self) -> np.ndarray:
         """(v, omega) of the chassis in its own frame: forward speed and yaw rate."""
         qvel = self.data.qvel[0:6]  # free joint: linear velocity (world), angular velocity (body)
