@@ -39,6 +39,7 @@ def departure(sample, exact):
     return math.hypot(*(sample.true[:2] - exact[:2])), abs(sample.true[2] - exact[2])
 
 
+@pytest.mark.mujoco
 def test_wheel_speed_targets_by_hand():
     plant = MujocoPlant(MujocoParams(wheel_radius_m=0.05, track_m=0.25), Vehicle())
     # v = 0.5, omega = 0.4: wheels at (0.5 -/+ 0.4 * 0.125) / 0.05 = 9 and 11 rad/s.

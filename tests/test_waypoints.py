@@ -72,7 +72,10 @@ def test_targets_or_waypoints_not_both():
         parse_scenario(covered, "bad.yaml")
 
 
-@pytest.mark.parametrize("plant", ["", "plant: {type: mujoco, localisation: odometry}\n"])
+@pytest.mark.parametrize(
+    "plant",
+    ["", pytest.param("plant: {type: mujoco, localisation: odometry}\n", marks=pytest.mark.mujoco)],
+)
 def test_a_waypoint_run_completes_on_each_plant(plant):
     spec = short_path(plant)[0]
     result = simulate(spec)
