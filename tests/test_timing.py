@@ -50,7 +50,7 @@ def sleepy_solver(monkeypatch):
     region: the wall clock sees it, this thread's CPU time does not; a replay does not repeat it)."""
     spec = spec_at(dt=0.5)
     controller, _ = get_controller(Structure.of(spec))
-    inner, calls = controller._solver, []
+    inner, calls = controller.solver, []
 
     def solver(**kwargs):
         calls.append(1)
@@ -59,7 +59,7 @@ def sleepy_solver(monkeypatch):
         return inner(**kwargs)
 
     solver.stats = inner.stats
-    monkeypatch.setattr(controller, "_solver", solver)
+    monkeypatch.setattr(controller, "solver", solver)
     return spec
 
 
@@ -219,7 +219,7 @@ def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
     execute(spec)  # build and warm the cached solver
 
     controller, _ = get_controller(Structure.of(spec))
-    inner = controller._solver
+    inner = controller.solver
 
     def twice_as_slow(**kwargs):  # spins for as long as the solve took: 2x the CPU time
         started = time.thread_time()
@@ -235,7 +235,7 @@ def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
     measured: dict[bool, list[pd.Series]] = {False: [], True: []}
     for _ in range(3):
         for slow in (False, True):
-            monkeypatch.setattr(controller, "_solver", twice_as_slow if slow else inner)
+            monkeypatch.setattr(controller, "solver", twice_as_slow if slow else inner)
             measured[slow].append(pd.Series(with_time_ratio(execute(spec)[0], reference).row()))
     rows = [min(measured[slow], key=lambda row: row["solve_time_ratio"]) for slow in (False, True)]
     assert rows[1]["solve_time_ratio"] > 1.6 * rows[0]["solve_time_ratio"]

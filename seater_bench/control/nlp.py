@@ -18,7 +18,14 @@ _ACCEPTED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
 
 class NLPController(NMPCController):
-    """IPOPT or FATROP on the NLP of either transcription."""
+    """IPOPT or FATROP on the NLP of either transcription.
+
+    `solver` is the CasADi nlpsol function that solve() calls and times. It is public so that a
+    caller may wrap it (any callable with its keyword arguments and a `stats()` method), e.g. to
+    inject a delay or a slower solve inside the timed region, as the timing tests do.
+    """
+
+    solver: ca.Function
 
     def _setup(self) -> None:
         ocp, cfg = self.ocp, self.structure.controller
@@ -39,9 +46,9 @@ class NLPController(NMPCController):
         if cfg.jit:
             plain = ca.nlpsol("nmpc", cfg.solver, nlp, options)
             library, self.compiled_now = compiled_nlp(plain, f"nmpc_{self._code_name()}")
-            self._solver = ca.nlpsol("nmpc", cfg.solver, library, options)
+            self.solver = ca.nlpsol("nmpc", cfg.solver, library, options)
         else:
-            self._solver = ca.nlpsol("nmpc", cfg.solver, nlp, options)
+            self.solver = ca.nlpsol("nmpc", cfg.solver, nlp, options)
         self._n_constraints = ocp.g.shape[0]
         self._single = cfg.transcription == "single_shooting"
 
@@ -72,10 +79,10 @@ class NLPController(NMPCController):
         if dual_guess is not None:
             extra = {"lam_x0": dual_guess[0], "lam_g0": dual_guess[1]}
         cpu_started, started = time.thread_time_ns(), time.perf_counter()
-        solution = self._solver(x0=guess, p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg, **extra)
+        solution = self.solver(x0=guess, p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg, **extra)
         elapsed = time.perf_counter() - started
         cpu = (time.thread_time_ns() - cpu_started) * 1e-9
-        stats = self._solver.stats()
+        stats = self.solver.stats()
         status = str(stats["return_status"])
         success = (
             status in _ACCEPTED if self.structure.controller.solver == "ipopt" else bool(stats["success"])
