@@ -95,19 +95,19 @@ browser-deps:
 	command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
 		{ apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium chromium-driver fonts-dejavu-core; }
 
-# --- issue 14: the scaling study alone (also part of `make bench`) -> results/scaling.md + .png
+# --- the scaling study alone (also part of `make bench`) -> results/scaling.md + .png
 .PHONY: bench-scaling
 bench-scaling: $(STAMP)
 	$(BIN)/python benchmarks/scaling.py --output results/scaling.md
 
-# --- timing (issue 12) ---
+# --- timing ---
 # CI smoke test of `make bench`: one cell, two variants and the do-mpc peer, one round (< 60 s);
 # keeps the benchmark working when the plant or controller interface changes.
 .PHONY: bench-smoke
 bench-smoke: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --smoke --output $(or $(TMPDIR),/tmp)/seater-bench-smoke.md
 
-# --- ROS 1 (issue 13) ---------------------------------------------------------------------------
+# --- ROS 1 -------------------------------------------------------------------------------------
 # Debian bookworm's own ROS 1 packages (root on Debian; elsewhere it prints what to install), and
 # a .pth file that appends Debian's dist-packages at the END of the venv's sys.path: rospy and the
 # messages come from Debian, everything the venv has itself (numpy, yaml, ...) still wins.

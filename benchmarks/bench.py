@@ -97,8 +97,8 @@ VARIANTS["ms-rti-piqp-jit"] = {
     "jit": True,
 }
 PEER = "do-mpc (ms, ipopt)"
-PEER_ROCKIT = "rockit (ms, fatrop)"  # the second peer (issue 14)
-# A fixed computation as long as the compiled RTI's target median per solve (issue 14),
+PEER_ROCKIT = "rockit (ms, fatrop)"  # the second peer: the OCP in rockit, on FATROP
+# A fixed computation as long as the compiled RTI's target median per solve,
 # interleaved like a variant: the machine's own share of the tail (benchmarks/noise_probe.py).
 PROBE = "noise probe"
 PROBE_LENGTH_S = 50e-6

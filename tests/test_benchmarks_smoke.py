@@ -1,4 +1,5 @@
-"""The issue-14 benchmarks stay runnable: the scaling study in its smoke mode, the rockit peer."""
+"""Benchmarks no other test runs stay runnable: the scaling study in its smoke mode, the
+rockit peer, the noise probe."""
 
 import subprocess
 import sys

@@ -1,5 +1,5 @@
 """Two clocks per solve, the real-time rule's clock choice, replay, per-phase times, the manifest's
-machine state and the gate's reference ratio (issue 12; see docs/timing.md)."""
+machine state and the gate's reference ratio (see docs/timing.md)."""
 
 import json
 import subprocess
