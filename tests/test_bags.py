@@ -106,6 +106,7 @@ def test_ros2_bag_gives_the_hand_computed_metrics(tmp_path, storage):
     assert not any(k.startswith("ros_") for k in m)  # no timing topic in a foreign bag
 
 
+@pytest.mark.slow
 def test_bag_without_the_odom_topic_names_the_topics_it_has(tmp_path):
     bag = tmp_path / "cmd-only"
     write_ros2_bag(bag, "sqlite3", with_odom=False)

@@ -4,6 +4,7 @@ import errno
 import json
 import os
 import resource
+import shutil
 import stat
 import subprocess
 import sys
@@ -36,19 +37,37 @@ def one_error_line(result, *fragments):
 # --- 1. a damaged or misplaced record is never trusted ------------------------------------------
 
 
+@pytest.fixture(scope="module")
+def swept_once(tmp_path_factory):
+    """One sweep of TWO_SEEDS for the module (a solver build and a worker start cost seconds)."""
+    root = tmp_path_factory.mktemp("swept")
+    config = write(root, "two.yaml", TWO_SEEDS)
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(root / "out"), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    return root / "out"
+
+
 @pytest.fixture
-def swept(tmp_path):
+def swept(swept_once, tmp_path):
+    """A private copy of that sweep's results folder: each test may damage its own."""
     config = write(tmp_path, "two.yaml", TWO_SEEDS)
     out = tmp_path / "out"
-    result = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
-    assert result.exit_code == 0, result.output
+    shutil.copytree(swept_once, out)
     specs = expand(parse_scenario(TWO_SEEDS))
     return config, out, specs
 
 
 @pytest.mark.parametrize(
     "damage",
-    ["non_utf8", "empty_object", "no_metrics", "other_run", "truncated_trajectory", "unknown_status"],
+    # Each case reruns one run in a fresh worker: two in the quick loop, all in `make test`.
+    [
+        "non_utf8",
+        "truncated_trajectory",
+        *(
+            pytest.param(d, marks=pytest.mark.slow)
+            for d in ("empty_object", "no_metrics", "other_run", "unknown_status")
+        ),
+    ],
 )
 def test_a_damaged_record_is_recomputed_with_a_warning(swept, damage):
     config, out, specs = swept
@@ -174,6 +193,7 @@ def test_billion_laughs_is_refused_quickly(tmp_path):
     assert done.returncode == 2 and "through YAML aliases" in done.stderr and str(config) in done.stderr
 
 
+@pytest.mark.slow
 def test_huge_grids_are_counted_not_built(tmp_path):
     grid = (
         "grid:\n  dt_s: ["

@@ -76,6 +76,7 @@ def test_report_is_self_contained_with_tables_plots_and_failed_runs(sweeps, tmp_
     assert "seater_bench_version" in page and "casadi_version" in page  # the manifest
 
 
+@pytest.mark.slow
 def test_report_without_trajectories_uses_the_saved_plots(sweeps, tmp_path):
     paper, _ = sweeps
     copy = tmp_path / "committed"
@@ -89,6 +90,7 @@ def test_report_without_trajectories_uses_the_saved_plots(sweeps, tmp_path):
     assert "(from plots/)" in page and len(_images(page)) == 5
 
 
+@pytest.mark.slow
 def test_report_of_two_folders_compares_them(sweeps, tmp_path):
     paper, fast = sweeps
     out = tmp_path / "both.html"

@@ -83,6 +83,7 @@ class KillingPool(ProcessPoolExecutor):
         return super().submit(_die_if_seed_1, *args, **kwargs)
 
 
+@pytest.mark.slow
 def test_a_worker_killed_with_sigkill_is_recorded_as_crashed(tmp_path):
     specs = small_specs()[:8]  # dt 0.5: N 5 and 10, targets 0 and 1, seeds 0 and 1
     killers = {s.run_id for s in specs if s.seed == 1 and s.target_index == 0}
@@ -108,6 +109,7 @@ class SaveThenDiePool(ProcessPoolExecutor):
         return super().submit(_save_then_die_if_seed_1, *args, **kwargs)
 
 
+@pytest.mark.slow
 def test_a_run_its_worker_saved_before_dying_is_kept_not_run_again(tmp_path):
     specs = small_specs()[:8]
     pool = ExecutorFactory(lambda runs=None: SaveThenDiePool(2), 2, "2 workers", same_filesystem=True)
@@ -166,6 +168,7 @@ def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path, how):
     assert len(load_results(out)) == 12
 
 
+@pytest.mark.slow
 def test_one_command_sweeps_several_configs_each_into_its_own_folder(tmp_path):
     first, second = tmp_path / "a.yaml", tmp_path / "b.yaml"
     first.write_text(MINIMAL_YAML)
@@ -297,6 +300,7 @@ def test_the_cli_starts_the_forkserver_only_for_a_local_sweep(monkeypatch, args,
     assert bool(started) == starts
 
 
+@pytest.mark.slow
 def test_a_sweep_from_the_command_line_exits_with_its_output_and_files_complete(tmp_path):
     # main() leaves a finished sweep without the interpreter's teardown: nothing may be lost.
     config = tmp_path / "one.yaml"

@@ -1,6 +1,7 @@
 import math
 
 import pandas as pd
+import pytest
 from typer.testing import CliRunner
 
 from seater_bench import expand, load_results, load_scenario, parse_scenario, run_sweep
@@ -65,6 +66,7 @@ def test_paper_data_and_derived_verdicts():
 runner = CliRunner()
 
 
+@pytest.mark.slow
 def test_cli_end_to_end_sweep_table_plot(tmp_path):
     config = tmp_path / "tiny.yaml"
     config.write_text(

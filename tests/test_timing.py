@@ -208,6 +208,7 @@ def test_realtime_agreement_counts_per_rule():
     assert agreement.row_specs(1)[0].dt_s == 0.01 and len(agreement.row_specs(1)) == 15
 
 
+@pytest.mark.slow
 def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
     from seater_bench.analysis.regression import REGRESSED, compare_run
     from seater_bench.runs.machine import reference_solve

@@ -96,6 +96,7 @@ def as_version_1(spec):
     return spec.model_copy(update={"model_version": "1", "thresholds": thresholds})
 
 
+@pytest.mark.slow
 def test_kinematic_results_of_committed_sweeps_are_unchanged():
     # The plant interface and waypoint support must not move a bit of an existing result: two
     # committed runs of Table 2 (dt 0.5, N 20) are simulated again and compared exactly.
@@ -117,6 +118,7 @@ def test_kinematic_results_of_committed_sweeps_are_unchanged():
 
 
 @pytest.mark.mujoco
+@pytest.mark.slow
 def test_mujoco_sweeps_are_identical_on_one_and_two_workers(tmp_path):
     specs = short_path("plant: {type: mujoco, localisation: odometry}\n")
     for workers in (1, 2):
@@ -128,6 +130,7 @@ def test_mujoco_sweeps_are_identical_on_one_and_two_workers(tmp_path):
             np.testing.assert_array_equal(one[name], two[name], err_msg=name)
 
 
+@pytest.mark.slow
 def test_sweep_table_and_plot_of_a_waypoint_scenario(tmp_path):
     config = tmp_path / "short.yaml"
     config.write_text(SHORT_PATH)
