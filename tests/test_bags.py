@@ -79,7 +79,7 @@ def bag_metrics_cli(bag: Path, scenario: Path, *extra):
     )
 
 
-@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+@pytest.mark.parametrize("storage", ["sqlite3", pytest.param("mcap", marks=pytest.mark.slow)])
 def test_ros2_bag_gives_the_hand_computed_metrics(tmp_path, storage):
     bag = tmp_path / "run"
     write_ros2_bag(bag, storage)

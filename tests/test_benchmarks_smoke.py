@@ -39,6 +39,7 @@ def test_scaling_smoke_writes_the_plot_and_both_tables(tmp_path):
         assert len(times) == 3 and all(t > 0 for t in times)
 
 
+@pytest.mark.slow
 def test_rockit_peer_finds_our_optimum():
     peer_rockit = pytest.importorskip("peer_rockit")
     if peer_rockit.available():

@@ -59,13 +59,12 @@ def swept(swept_once, tmp_path):
 
 @pytest.mark.parametrize(
     "damage",
-    # Each case reruns one run in a fresh worker: two in the quick loop, all in `make test`.
+    # Each case reruns one run in a fresh worker: one in the quick loop, all in `make test`.
     [
         "non_utf8",
-        "truncated_trajectory",
         *(
             pytest.param(d, marks=pytest.mark.slow)
-            for d in ("empty_object", "no_metrics", "other_run", "unknown_status")
+            for d in ("truncated_trajectory", "empty_object", "no_metrics", "other_run", "unknown_status")
         ),
     ],
 )
@@ -344,6 +343,7 @@ def test_a_second_sweep_on_the_same_folder_refuses(tmp_path):
     assert run_sweep(expand(parse_scenario(MINIMAL_YAML)), out).computed == 1  # free again
 
 
+@pytest.mark.slow
 def test_a_sweep_whose_every_run_timed_out_still_tabulates_plots_and_reports(tmp_path):
     config = write(tmp_path, "slow.yaml", MINIMAL_YAML.replace("[0.5]", "[0.1]"))
     out = tmp_path / "out"

@@ -94,6 +94,7 @@ def test_shared_solver_cache_leaks_no_warm_start_between_runs():
             np.testing.assert_array_equal(array, again.trajectory.as_arrays()[name], err_msg=name)
 
 
+@pytest.mark.slow
 def test_jit_compiles_once_and_reuses_the_cached_library(tmp_path, monkeypatch):
     monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path / "cache"))
     (tmp_path / "work").mkdir()

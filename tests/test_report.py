@@ -30,6 +30,7 @@ def _sweep(config: Path, out: Path, *extra: str) -> None:
     assert result.exit_code == 0, result.output
 
 
+# Three CLI sweeps and their plots take seconds: the tests that use them are marked slow.
 @pytest.fixture(scope="module")
 def sweeps(tmp_path_factory):
     """Two results folders of the same 4 tasks: the paper's controller (IPOPT; plus two runs of an
@@ -53,6 +54,7 @@ def _images(page: str) -> list[bytes]:
     return [base64.b64decode(data) for data in re.findall(r'src="data:image/png;base64,([^"]+)"', page)]
 
 
+@pytest.mark.slow
 def test_report_is_self_contained_with_tables_plots_and_failed_runs(sweeps, tmp_path):
     paper, _ = sweeps
     runs = pd.read_csv(paper / "runs.csv")
@@ -115,6 +117,7 @@ def test_report_of_two_folders_compares_them(sweeps, tmp_path):
     assert result.exit_code == 2 and "expected A:B" in result.stderr
 
 
+@pytest.mark.slow
 def test_compare_real_folders_and_formats(sweeps):
     paper, fast = sweeps
     result = compare(paper, fast)
