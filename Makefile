@@ -30,7 +30,8 @@ lock:
 test: $(STAMP)
 	$(BIN)/pytest -q
 
-# The quick loop while editing (< 1 min): no slow, Dask, ROS or browser tests.
+# The quick loop while editing: no slow, Dask, ROS or browser tests (all run in `make test`).
+# Under a minute: 47-71 s wall, 34-45 s CPU, on a 2-core AMD EPYC VM at load 4-5 from other jobs.
 test-fast: $(STAMP)
 	$(BIN)/pytest -q -m "not slow and not dask and not ros and not browser"
 
@@ -97,19 +98,19 @@ browser-deps:
 	command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
 		{ apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium chromium-driver fonts-dejavu-core; }
 
-# --- issue 14: the scaling study alone (also part of `make bench`) -> results/scaling.md + .png
+# --- the scaling study alone (also part of `make bench`) -> results/scaling.md + .png
 .PHONY: bench-scaling
 bench-scaling: $(STAMP)
 	$(BIN)/python benchmarks/scaling.py --output results/scaling.md
 
-# --- timing (issue 12) ---
+# --- timing ---
 # CI smoke test of `make bench`: one cell, two variants and the do-mpc peer, one round (< 60 s);
 # keeps the benchmark working when the plant or controller interface changes.
 .PHONY: bench-smoke
 bench-smoke: $(STAMP)
 	$(BIN)/python benchmarks/bench.py --smoke --output $(or $(TMPDIR),/tmp)/seater-bench-smoke.md
 
-# --- ROS 1 (issue 13) ---------------------------------------------------------------------------
+# --- ROS 1 -------------------------------------------------------------------------------------
 # Debian bookworm's own ROS 1 packages (root on Debian; elsewhere it prints what to install), and
 # a .pth file that appends Debian's dist-packages at the END of the venv's sys.path: rospy and the
 # messages come from Debian, everything the venv has itself (numpy, yaml, ...) still wins.

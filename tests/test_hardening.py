@@ -4,6 +4,7 @@ import errno
 import json
 import os
 import resource
+import shutil
 import stat
 import subprocess
 import sys
@@ -36,19 +37,36 @@ def one_error_line(result, *fragments):
 # --- 1. a damaged or misplaced record is never trusted ------------------------------------------
 
 
+@pytest.fixture(scope="module")
+def swept_once(tmp_path_factory):
+    """One sweep of TWO_SEEDS for the module (a solver build and a worker start cost seconds)."""
+    root = tmp_path_factory.mktemp("swept")
+    config = write(root, "two.yaml", TWO_SEEDS)
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(root / "out"), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    return root / "out"
+
+
 @pytest.fixture
-def swept(tmp_path):
+def swept(swept_once, tmp_path):
+    """A private copy of that sweep's results folder: each test may damage its own."""
     config = write(tmp_path, "two.yaml", TWO_SEEDS)
     out = tmp_path / "out"
-    result = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
-    assert result.exit_code == 0, result.output
+    shutil.copytree(swept_once, out)
     specs = expand(parse_scenario(TWO_SEEDS))
     return config, out, specs
 
 
 @pytest.mark.parametrize(
     "damage",
-    ["non_utf8", "empty_object", "no_metrics", "other_run", "truncated_trajectory", "unknown_status"],
+    # Each case reruns one run in a fresh worker: one in the quick loop, all in `make test`.
+    [
+        "non_utf8",
+        *(
+            pytest.param(d, marks=pytest.mark.slow)
+            for d in ("truncated_trajectory", "empty_object", "no_metrics", "other_run", "unknown_status")
+        ),
+    ],
 )
 def test_a_damaged_record_is_recomputed_with_a_warning(swept, damage):
     config, out, specs = swept
@@ -174,6 +192,7 @@ def test_billion_laughs_is_refused_quickly(tmp_path):
     assert done.returncode == 2 and "through YAML aliases" in done.stderr and str(config) in done.stderr
 
 
+@pytest.mark.slow
 def test_huge_grids_are_counted_not_built(tmp_path):
     grid = (
         "grid:\n  dt_s: ["
@@ -324,6 +343,7 @@ def test_a_second_sweep_on_the_same_folder_refuses(tmp_path):
     assert run_sweep(expand(parse_scenario(MINIMAL_YAML)), out).computed == 1  # free again
 
 
+@pytest.mark.slow
 def test_a_sweep_whose_every_run_timed_out_still_tabulates_plots_and_reports(tmp_path):
     config = write(tmp_path, "slow.yaml", MINIMAL_YAML.replace("[0.5]", "[0.1]"))
     out = tmp_path / "out"

@@ -72,7 +72,10 @@ def test_targets_or_waypoints_not_both():
         parse_scenario(covered, "bad.yaml")
 
 
-@pytest.mark.parametrize("plant", ["", "plant: {type: mujoco, localisation: odometry}\n"])
+@pytest.mark.parametrize(
+    "plant",
+    ["", pytest.param("plant: {type: mujoco, localisation: odometry}\n", marks=pytest.mark.mujoco)],
+)
 def test_a_waypoint_run_completes_on_each_plant(plant):
     spec = short_path(plant)[0]
     result = simulate(spec)
@@ -88,6 +91,7 @@ def test_a_waypoint_run_completes_on_each_plant(plant):
         assert not np.array_equal(result.trajectory.odometry_states, result.trajectory.true_states)
 
 
+@pytest.mark.slow
 def test_kinematic_results_of_committed_sweeps_are_unchanged():
     # The plant interface and waypoint support must not move a bit of an existing result: two
     # committed runs of Table 2 (dt 0.5, N 20) are simulated again and compared exactly.
@@ -103,6 +107,7 @@ def test_kinematic_results_of_committed_sweeps_are_unchanged():
 
 
 @pytest.mark.mujoco
+@pytest.mark.slow
 def test_mujoco_sweeps_are_identical_on_one_and_two_workers(tmp_path):
     specs = short_path("plant: {type: mujoco, localisation: odometry}\n")
     for workers in (1, 2):
@@ -114,6 +119,7 @@ def test_mujoco_sweeps_are_identical_on_one_and_two_workers(tmp_path):
             np.testing.assert_array_equal(one[name], two[name], err_msg=name)
 
 
+@pytest.mark.slow
 def test_sweep_table_and_plot_of_a_waypoint_scenario(tmp_path):
     config = tmp_path / "short.yaml"
     config.write_text(SHORT_PATH)
