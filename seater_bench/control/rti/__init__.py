@@ -27,9 +27,11 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import hashlib
 import math
 import os
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -119,17 +121,173 @@ _GENERATOR_SOURCES = (
     *C_SOURCES,
 )
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+_INT_P = ctypes.POINTER(ctypes.c_int)
+
+# rti_qp.c re-implements DAQP's LDP and working-set routines on DAQP's workspace fields, so it
+# may only be compiled against a DAQP whose headers it was checked against (docs/rti-internals.md
+# says how to check a new one). Per verified CasADi release: the sha256 of its include/daqp/*.h
+# (daqp_headers_digest); DAQP's headers carry no version macro.
+VERIFIED_DAQP = {
+    "3.8.2": "639fab0fbb99d19b3fedf6f35429fc6e3054e80cdd30be0a13c4991e965dc21f",  # DAQP 0.5
+}
+
+
+class UnverifiedDAQPWarning(UserWarning):
+    """This CasADi's DAQP is not one rti_qp.c was verified against: the plugin path runs instead."""
+
+
+def casadi_version() -> str:
+    """The CasADi version the compiled path checks (a seam for tests)."""
+    return str(ca.__version__)
+
+
+def _casadi_root() -> Path:
+    return Path(ca.__file__).parent
+
+
+def daqp_headers_digest(include: Path) -> str:
+    """sha256 over the DAQP headers in `include` (each file's name and bytes, sorted by name)."""
+    digest = hashlib.sha256()
+    for header in sorted(include.glob("*.h")):
+        digest.update(header.name.encode() + b"\0" + header.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def unverified_daqp() -> str | None:
+    """None if the compiled path may read this CasADi's DAQP workspace; else why not, one line."""
+    version, include = casadi_version(), _casadi_root() / "include" / "daqp"
+    expected = VERIFIED_DAQP.get(version)
+    if expected is None:
+        verified = ", ".join(sorted(VERIFIED_DAQP))
+        return f"CasADi {version}'s bundled DAQP is not verified for the compiled RTI (verified: {verified})"
+    if not include.is_dir():
+        return f"CasADi {version} ships no DAQP headers under {include}"
+    if daqp_headers_digest(include) != expected:
+        return f"the DAQP headers under {include} differ from those CasADi {version} was verified with"
+    return None
+
+
+_FALLBACK_WARNINGS: dict = {}  # warnings' registry: each distinct line once per process
+
+
+def warn_fallback(reason: str) -> None:
+    """One line (UnverifiedDAQPWarning) saying the plugin path runs instead of the compiled one."""
+    message = f"{reason}: jit with qp_solver daqp runs the Gauss-Newton SQP on CasADi's daqp plugin instead"
+    # lineno 0: no source line is printed under the message, so the warning stays one line.
+    warnings.warn_explicit(
+        message, UnverifiedDAQPWarning, "seater_bench.control.rti", 0, registry=_FALLBACK_WARNINGS
+    )
 
 
 def daqp_flags() -> tuple[str, ...]:
     """Compiler arguments that find DAQP's headers and library inside the CasADi package."""
-    root = Path(ca.__file__).parent
+    root = _casadi_root()
     if not (root / "include" / "daqp" / "api.h").exists() or not (root / "libdaqp.so").exists():
         raise SeaterBenchError(
             f"controller.jit with qp_solver daqp: this CasADi ({ca.__version__}) ships no DAQP "
             f"headers/library under {root} (expected include/daqp/api.h and libdaqp.so)"
         )
     return (f"-I{root / 'include'}", f"-L{root}", "-ldaqp", f"-Wl,-rpath,{root}")
+
+
+# ctypes mirrors of rti_common.h's argument structs, field for field (checked at load: _check_layout).
+class SolveInputs(ctypes.Structure):
+    _fields_ = [
+        *((name, _DOUBLE_P) for name in ("w0", "p", "lbw", "ubw", "lam_w0", "lam_g0", "alt_w0", "alt_g0")),
+        ("feasibility_tol", ctypes.c_double),
+        ("tol", ctypes.c_double),
+        ("max_iter", ctypes.c_int),
+    ]
+
+
+class SolveOutputs(ctypes.Structure):
+    _fields_ = [
+        *((name, _DOUBLE_P) for name in ("w", "lam_w", "lam_g")),
+        *((name, ctypes.c_double) for name in ("cost", "step", "violation", "linearisation_s", "qp_s")),
+        *((name, ctypes.c_int) for name in ("sqp_iterations", "qp_iterations", "qp_exitflag")),
+    ]
+
+
+class SolveCall(ctypes.Structure):
+    _fields_ = [("inputs", SolveInputs), ("outputs", SolveOutputs)]
+
+
+class LoopInputs(ctypes.Structure):
+    _fields_ = [
+        *((name, _DOUBLE_P) for name in ("start", "target", "obstacles", "lbw", "ubw")),
+        ("shift_w", _INT_P),
+        ("shift_g", _INT_P),
+        ("loc_noise", _DOUBLE_P),
+        ("ctrl_noise", _DOUBLE_P),
+        *(
+            (name, ctypes.c_double)
+            for name in (
+                "localisation_sigma",
+                "control_noise_rel",
+                "dt",
+                "goal_position_tol",
+                "goal_rotation_tol",
+                "sqp_tol",
+                "timeout_s",
+                "feasibility_tol",
+            )
+        ),
+        *(
+            (name, ctypes.c_int)
+            for name in ("max_steps", "rk4", "warm_start", "warm_start_duals", "sqp_max_iter")
+        ),
+    ]
+
+
+class LoopOutputs(ctypes.Structure):
+    _fields_ = [
+        *(
+            (name, _DOUBLE_P)
+            for name in ("true_states", "measured_states", "commanded", "applied", "solve_times", "cpu_times")
+        ),
+        ("phases", _DOUBLE_P),
+        *((name, _INT_P) for name in ("sqp_iterations", "qp_iterations", "success")),
+        *((name, _DOUBLE_P) for name in ("step_times", "prev_plans", "prev_duals", "prev_earlier")),
+        ("prev_flags", _INT_P),
+        *((name, ctypes.c_int) for name in ("steps", "reached", "timed_out")),
+    ]
+
+
+class LoopCall(ctypes.Structure):
+    _fields_ = [("inputs", LoopInputs), ("outputs", LoopOutputs)]
+
+
+def layout(struct: type[ctypes.Structure]) -> list[int]:
+    """sizeof and the offset of every leaf field in declaration order: what rti_layout returns."""
+
+    def offsets(kind: Any, base: int) -> list[int]:
+        found: list[int] = []
+        for name, field_type, *_ in kind._fields_:
+            offset = base + getattr(kind, name).offset
+            is_struct = isinstance(field_type, type) and issubclass(field_type, ctypes.Structure)
+            found += offsets(field_type, offset) if is_struct else [offset]
+        return found
+
+    return [ctypes.sizeof(struct), *offsets(struct, 0)]
+
+
+def _check_layout(library: ctypes.CDLL, path: Path) -> None:
+    """A struct whose C and ctypes layouts differ is an error here, not a mis-read later."""
+    library.rti_layout.restype = ctypes.c_int
+    library.rti_layout.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_size_t), ctypes.c_int]
+    for which, struct in enumerate((SolveCall, LoopCall)):
+        expected = layout(struct)
+        found = (ctypes.c_size_t * len(expected))()
+        count = library.rti_layout(which, found, len(expected))
+        if count != len(expected) or list(found) != expected:
+            raise RuntimeError(
+                f"{path.name}: the C layout of {struct.__name__} (sizeof, offsets: {list(found)[:count]}) "
+                f"differs from its ctypes mirror ({expected}): rti_common.h and rti/__init__.py disagree"
+            )
+
+
+def _pointer(array: np.ndarray, kind: Any = _DOUBLE_P) -> Any:
+    return array.ctypes.data_as(kind)
 
 
 def stage_functions(structure: Structure) -> list[ca.Function]:
@@ -211,31 +369,36 @@ class CompiledRTI(NMPCController):
         key += "".join(source.read_text() for source in _GENERATOR_SOURCES)
         library_path, self.compiled_now = compiled_library(name, generate, daqp_flags(), key)
         library = ctypes.CDLL(str(library_path))
+        _check_layout(library, library_path)
         library.rti_new.restype = ctypes.c_void_p
         library.rti_new.argtypes = [_DOUBLE_P, _DOUBLE_P]
         library.rti_free.argtypes = [ctypes.c_void_p]
-        library.rti_solve_args.restype = ctypes.c_int
-        library.rti_solve_args.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        library.rti_solve_call_run.restype = ctypes.c_int
+        library.rti_solve_call_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        library.rti_closed_loop.restype = ctypes.c_int
+        library.rti_closed_loop.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
         self._library = library
         lbg, ubg = (np.ascontiguousarray(b, dtype=float) for b in (ocp.lbg, ocp.ubg))
-        self._context = library.rti_new(lbg.ctypes.data_as(_DOUBLE_P), ubg.ctypes.data_as(_DOUBLE_P))
+        self._context = library.rti_new(_pointer(lbg), _pointer(ubg))
         if not self._context:
             raise MemoryError("rti_new: out of memory")
         self._free = library.rti_free  # kept: module globals may be gone when __del__ runs
-        # Inputs: w0, p, lbw, ubw, lam_w0, lam_g0; outputs: w, lam_w, lam_g, info (info[8:12] are
-        # inputs: the feasibility tolerance, max_iter, tol, whether the second guess is given);
-        # then the second guess alt_w0, alt_g0. One array of their addresses is the call's only
-        # argument besides the context.
-        sizes_in, sizes_out = (n_w, n_p, n_w, n_w, n_w, n_g), (n_w, n_w, n_g, 12)
-        self._inputs = [np.zeros(n) for n in sizes_in]
-        self._outputs = [np.zeros(n) for n in sizes_out]
-        self._second_guess = [np.zeros(n_w), np.zeros(n_g)]
-        self._outputs[3][8:11] = QP_FEASIBILITY_TOL, cfg.sqp_max_iter, cfg.sqp_tol
-        addresses = [a.ctypes.data for a in self._inputs + self._outputs + self._second_guess]
-        self._arguments = np.array(addresses, dtype=np.uintp)
-        self._call = functools.partial(library.rti_solve_args, self._context, self._arguments.ctypes.data)
-        library.rti_closed_loop.restype = ctypes.c_int
-        library.rti_closed_loop.argtypes = [ctypes.c_void_p] * 28
+        # The buffers solve() fills and reads, bound once into the call's struct.
+        self._w0, self._p, self._lbw, self._ubw = np.zeros(n_w), np.zeros(n_p), np.zeros(n_w), np.zeros(n_w)
+        self._lam_w0, self._lam_g0 = np.zeros(n_w), np.zeros(n_g)
+        self._alt_w0, self._alt_g0 = np.zeros(n_w), np.zeros(n_g)
+        self._w, self._lam_w, self._lam_g = np.zeros(n_w), np.zeros(n_w), np.zeros(n_g)
+        call = SolveCall()
+        for field in ("w0", "p", "lbw", "ubw", "lam_w0", "lam_g0", "alt_w0", "alt_g0"):
+            setattr(call.inputs, field, _pointer(getattr(self, f"_{field}")))
+        call.inputs.feasibility_tol, call.inputs.tol = QP_FEASIBILITY_TOL, cfg.sqp_tol
+        call.inputs.max_iter = cfg.sqp_max_iter
+        for field in ("w", "lam_w", "lam_g"):
+            setattr(call.outputs, field, _pointer(getattr(self, f"_{field}")))
+        self._solve_call = call
+        # Its own pointer: a pointer read from the struct would share the field's memory.
+        self._alt_w0_pointer = _pointer(self._alt_w0)
+        self._call = functools.partial(library.rti_solve_call_run, self._context, ctypes.addressof(call))
         self._closed_loop = library.rti_closed_loop
         self._shifts = tuple(np.ascontiguousarray(shift, np.int32) for shift in (ocp.shift_w, ocp.shift_g))
         self._n_g = n_g
@@ -258,35 +421,37 @@ class CompiledRTI(NMPCController):
         duals: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Plan:
         entered = time.perf_counter()
-        w_out, lam_w_out, lam_g_out, info = self._outputs
-        self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
-        # _load_inputs shifted the duals into inputs 4 and 5 (with warm_start_duals); the second
+        call = self._solve_call
+        inputs = [self._w0, self._p, self._lbw, self._ubw, self._lam_w0, self._lam_g0]
+        self._load_inputs(inputs, measured, target, obstacles, vehicle, initial_guess, duals)
+        # _load_inputs shifted the duals into lam_w0, lam_g0 (with warm_start_duals); the second
         # guess is the dual guess those duals' solve started from, shifted once more.
         guessed = duals is not None and self.structure.controller.warm_start_duals
         second = self._dual_guess(getattr(duals, "earlier", None))
-        info[11] = second is not None
+        call.inputs.alt_w0 = self._alt_w0_pointer if second is not None else None
         if second is not None:
-            self._second_guess[0][:], self._second_guess[1][:] = second
+            self._alt_w0[:], self._alt_g0[:] = second
         cpu_started, started = time.thread_time_ns(), time.perf_counter()
         failed = self._call()
         elapsed = time.perf_counter() - started
         cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         if failed < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
-        success = not failed and math.isfinite(w_out.sum())
-        self.last_phase_times = (float(info[6]), float(info[7]))
-        self.last_qp_iterations = int(info[4])
+        outputs = call.outputs
+        success = not failed and math.isfinite(self._w.sum())
+        self.last_phase_times = (outputs.linearisation_s, outputs.qp_s)
+        self.last_qp_iterations = outputs.qp_iterations
         return Plan(
-            w_out[self.ocp.control_index],
-            float(info[0]),
+            self._w[self.ocp.control_index],
+            outputs.cost,
             success,
             "QP_Succeeded" if success else "QP_Failed",
-            int(info[3]),
+            outputs.sqp_iterations,
             elapsed,
             RTIDuals(
-                lam_w_out.copy(),
-                lam_g_out.copy(),
-                (self._inputs[4].copy(), self._inputs[5].copy()) if guessed else None,
+                self._lam_w.copy(),
+                self._lam_g.copy(),
+                (self._lam_w0.copy(), self._lam_g0.copy()) if guessed else None,
             ),
             cpu,
             # As GaussNewtonSQP's: the third phase is the rest of solve() (Python, the ctypes call
@@ -319,40 +484,61 @@ class CompiledRTI(NMPCController):
         obstacles = keep_outs(spec).reshape(-1)
         lower, upper = self.bounds(spec.vehicle)
         cfg = spec.controller
-        fp = np.array(
-            [
-                spec.localisation_sigma_m,
-                spec.control_noise_rel,
-                spec.dt_s,
-                spec.stop.goal_position_tol_m,
-                spec.stop.goal_rotation_tol_rad,
-                cfg.sqp_tol,
-                -1.0 if timeout_s is None else timeout_s,
-                QP_FEASIBILITY_TOL,
-            ]
-        )
-        integrator = {"euler": 0, "rk4": 1}[spec.plant.integrator]
-        ip = np.array([k_max, integrator, cfg.warm_start, cfg.warm_start_duals, cfg.sqp_max_iter], np.int32)
         n = max(k_max, 1)
+        n_w, n_g = len(self.ocp.shift_w), self._n_g
+        start, target = np.asarray(spec.start, float), np.asarray(spec.target, float)
         true_states, measured = np.zeros((k_max + 1, 3)), np.zeros((k_max + 1, 3))
         commanded, applied, phases = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
         solve_times, cpu_times, step_times = np.zeros(n), np.zeros(n), np.zeros(n)
         sqp_iterations, qp_iterations, success = (np.zeros(n, np.int32) for _ in range(3))
-        result = np.zeros(3, np.int32)
-        n_w, n_g = len(self.ocp.shift_w), self._n_g
         prev_plans, prev_duals, prev_earlier = (
             np.zeros((n, n_w)),
             np.zeros((n, n_w + n_g)),
             np.zeros((n, n_w + n_g)),
         )
         prev_flags = np.zeros(n, np.int32)
-        arrays = [np.asarray(spec.start, float), np.asarray(spec.target, float), obstacles, lower, upper]
-        arrays += [*self._shifts, loc_noise, ctrl_noise, fp, ip, true_states, measured, commanded]
-        arrays += [applied, solve_times, cpu_times, phases, sqp_iterations, qp_iterations, success]
-        arrays += [step_times, prev_plans, prev_duals, prev_earlier, prev_flags, result]
-        if self._closed_loop(self._context, *(a.ctypes.data for a in arrays)) < 0:
+        call = LoopCall()
+        inputs, outputs = call.inputs, call.outputs
+        inputs.start, inputs.target, inputs.obstacles = _pointer(start), _pointer(target), _pointer(obstacles)
+        inputs.lbw, inputs.ubw = _pointer(lower), _pointer(upper)
+        inputs.shift_w, inputs.shift_g = (_pointer(shift, _INT_P) for shift in self._shifts)
+        inputs.loc_noise, inputs.ctrl_noise = _pointer(loc_noise), _pointer(ctrl_noise)
+        inputs.localisation_sigma, inputs.control_noise_rel = (
+            spec.localisation_sigma_m,
+            spec.control_noise_rel,
+        )
+        inputs.dt = spec.dt_s
+        inputs.goal_position_tol = spec.stop.goal_position_tol_m
+        inputs.goal_rotation_tol = spec.stop.goal_rotation_tol_rad
+        inputs.sqp_tol, inputs.feasibility_tol = cfg.sqp_tol, QP_FEASIBILITY_TOL
+        inputs.timeout_s = -1.0 if timeout_s is None else timeout_s
+        inputs.max_steps, inputs.rk4 = k_max, {"euler": 0, "rk4": 1}[spec.plant.integrator]
+        inputs.warm_start, inputs.warm_start_duals = cfg.warm_start, cfg.warm_start_duals
+        inputs.sqp_max_iter = cfg.sqp_max_iter
+        for name, array in {
+            "true_states": true_states,
+            "measured_states": measured,
+            "commanded": commanded,
+            "applied": applied,
+            "solve_times": solve_times,
+            "cpu_times": cpu_times,
+            "phases": phases,
+            "step_times": step_times,
+            "prev_plans": prev_plans,
+            "prev_duals": prev_duals,
+            "prev_earlier": prev_earlier,
+        }.items():
+            setattr(outputs, name, _pointer(array))
+        for name, counts in {
+            "sqp_iterations": sqp_iterations,
+            "qp_iterations": qp_iterations,
+            "success": success,
+            "prev_flags": prev_flags,
+        }.items():
+            setattr(outputs, name, _pointer(counts, _INT_P))
+        if self._closed_loop(self._context, ctypes.addressof(call)) < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
-        steps, reached, timed_out = (int(v) for v in result)
+        steps, reached, timed_out = outputs.steps, outputs.reached, outputs.timed_out
         # Per step, beside the trajectory: CPU time of each solve, its two phases and the wall
         # time of the whole step (C clocks).
         self.last_run_timing = {

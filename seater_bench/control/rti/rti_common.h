@@ -10,6 +10,7 @@
 #include <daqp/daqp.h>
 #include <daqp/factorization.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -63,3 +64,81 @@ typedef struct {
   casadi_int *iw;
   casadi_real *w;
 } rti_context;
+
+
+/* ---- The two calls from Python, each with one argument struct mirrored field for field by a
+ * ctypes.Structure in rti/__init__.py. rti_layout checks the mirror when the library is loaded:
+ * sizeof each struct and the offset of each field, in declaration order (RTI_*_FIELDS). */
+
+/* rti_solve: one SQP / real-time iteration. Arrays: w0, w: NW; p: NP; lbw, ubw, lam_w0, alt_w0,
+ * lam_w: NW; lam_g0, alt_g0, lam_g: NG. alt_w0 == NULL: no second guess. */
+typedef struct {
+  const double *w0, *p, *lbw, *ubw, *lam_w0, *lam_g0;
+  const double *alt_w0, *alt_g0; /* the dual guess the previous solve started from, shifted */
+  double feasibility_tol;        /* a step whose linearised violation exceeds it has failed */
+  double tol;                    /* stop when |dw|_inf < tol */
+  int max_iter;                  /* SQP iterations at most */
+} rti_solve_inputs;
+
+typedef struct {
+  double *w, *lam_w, *lam_g;
+  double cost;            /* model cost f + QP cost of the last iteration */
+  double step;            /* |dw|_inf of the last iteration */
+  double violation;       /* its linearised constraint violation */
+  double linearisation_s; /* seconds in rti_linearise, the QP data and bounds */
+  double qp_s;            /* seconds in the QP (its LDP, warm start, DAQP) */
+  int sqp_iterations, qp_iterations, qp_exitflag;
+} rti_solve_outputs;
+
+typedef struct {
+  rti_solve_inputs inputs;
+  rti_solve_outputs outputs;
+} rti_solve_call;
+
+#define RTI_SOLVE_FIELDS(X)                                                                     \
+  X(inputs.w0) X(inputs.p) X(inputs.lbw) X(inputs.ubw) X(inputs.lam_w0) X(inputs.lam_g0)       \
+  X(inputs.alt_w0) X(inputs.alt_g0) X(inputs.feasibility_tol) X(inputs.tol) X(inputs.max_iter) \
+  X(outputs.w) X(outputs.lam_w) X(outputs.lam_g) X(outputs.cost) X(outputs.step)               \
+  X(outputs.violation) X(outputs.linearisation_s) X(outputs.qp_s) X(outputs.sqp_iterations)    \
+  X(outputs.qp_iterations) X(outputs.qp_exitflag)
+
+/* rti_closed_loop: one whole closed loop (rti_driver.c). K = max_steps; noise draws standard
+ * normal: loc_noise (K + 1) x 2, ctrl_noise max(K, 1) x 2. Per step k (arrays sized for K):
+ * true/measured (K + 1) x 3, commanded/applied K x 2, phases K x 2 (linearisation, QP), the
+ * previous plan K x NW, previous duals and the dual guess their solve started from K x NC each
+ * (prev_flags: bit 0 a previous plan, bit 1 previous duals, bit 2 their guess). */
+typedef struct {
+  const double *start, *target, *obstacles, *lbw, *ubw;
+  const int *shift_w, *shift_g; /* the duals' shift by one stage (NW, NG indices) */
+  const double *loc_noise, *ctrl_noise;
+  double localisation_sigma, control_noise_rel, dt, goal_position_tol, goal_rotation_tol;
+  double sqp_tol, timeout_s /* < 0: none */, feasibility_tol;
+  int max_steps, rk4, warm_start, warm_start_duals, sqp_max_iter;
+} rti_loop_inputs;
+
+typedef struct {
+  double *true_states, *measured_states, *commanded, *applied, *solve_times, *cpu_times, *phases;
+  int *sqp_iterations, *qp_iterations, *success;
+  double *step_times; /* wall time of the whole step (measure, solve, plant step, record) */
+  double *prev_plans, *prev_duals, *prev_earlier;
+  int *prev_flags;
+  int steps, reached, timed_out;
+} rti_loop_outputs;
+
+typedef struct {
+  rti_loop_inputs inputs;
+  rti_loop_outputs outputs;
+} rti_loop_call;
+
+#define RTI_LOOP_FIELDS(X)                                                                        \
+  X(inputs.start) X(inputs.target) X(inputs.obstacles) X(inputs.lbw) X(inputs.ubw)               \
+  X(inputs.shift_w) X(inputs.shift_g) X(inputs.loc_noise) X(inputs.ctrl_noise)                   \
+  X(inputs.localisation_sigma) X(inputs.control_noise_rel) X(inputs.dt)                          \
+  X(inputs.goal_position_tol) X(inputs.goal_rotation_tol) X(inputs.sqp_tol) X(inputs.timeout_s)  \
+  X(inputs.feasibility_tol) X(inputs.max_steps) X(inputs.rk4) X(inputs.warm_start)               \
+  X(inputs.warm_start_duals) X(inputs.sqp_max_iter) X(outputs.true_states)                       \
+  X(outputs.measured_states) X(outputs.commanded) X(outputs.applied) X(outputs.solve_times)      \
+  X(outputs.cpu_times) X(outputs.phases) X(outputs.sqp_iterations) X(outputs.qp_iterations)      \
+  X(outputs.success) X(outputs.step_times) X(outputs.prev_plans) X(outputs.prev_duals)           \
+  X(outputs.prev_earlier) X(outputs.prev_flags) X(outputs.steps) X(outputs.reached)              \
+  X(outputs.timed_out)

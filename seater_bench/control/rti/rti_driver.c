@@ -235,23 +235,17 @@ RTI_KERNEL static void rti_step_products(const rti_context *c, double *out) {
   out[NG] = square;
 }
 
-/* The SQP from w0 (max_iter iterations at most; stop when |dw|_inf < tol), as
- * nmpc.GaussNewtonSQP.solve does it. The first QP's working set starts from the multipliers
+/* The SQP from inputs->w0 (max_iter iterations at most; stop when |dw|_inf < tol), as
+ * sqp.GaussNewtonSQP.solve does it. The first QP's working set starts from the multipliers
  * lam_w0, lam_g0 (the previous solution's, shifted), else from alt_w0, alt_g0 if not NULL (the
  * guess the previous solve started from, shifted once more: see rti_qp), the later QPs' from the
- * iteration before.
- * info: [0] model cost f + QP cost, [1] |dw|_inf, [2] linearised constraint violation,
- *       [3] SQP iterations, [4] DAQP iterations (sum), [5] last DAQP exit flag,
- *       [6] seconds in rti_linearise, the QP data and bounds, [7] seconds in the QP (its LDP, warm
- *       start, DAQP). */
-CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double *p, const double *lbw,
-                                   const double *ubw, const double *lam_w0, const double *lam_g0,
-                                   const double *alt_w0, const double *alt_g0, int max_iter, double tol,
-                                   double *w_out, double *lam_w, double *lam_g, double *info) {
-  rti_context *c = (rti_context *)handle;
+ * iteration before. Returns 1 if the step failed (DAQP's exit flag < 0 or the linearised
+ * violation above feasibility_tol), -1 if a generated function failed, else 0. */
+static int rti_solve(rti_context *c, const rti_solve_inputs *in, rti_solve_outputs *out) {
   int it, i, j, flag = 0, qp_iterations = 0, failed = 0;
   double t_lin = 0, t_qp = 0, step = 0, violation = 0, cost = 0, ad[NG + 1];
-  const double *lw = lam_w0, *lg = lam_g0, *aw = alt_w0, *ag = alt_g0;
+  double *w_out = out->w, *lam_w = out->lam_w, *lam_g = out->lam_g;
+  const double *lw = in->lam_w0, *lg = in->lam_g0, *aw = in->alt_w0, *ag = in->alt_g0;
 #if defined(__GNUC__)
   { /* The whole context towards the caches now, while the rollout computes: a controller that
      * runs once per control period finds them filled by other programs. */
@@ -259,13 +253,13 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
     for (byte = (const char *)c; byte < (const char *)(c + 1); byte += 64) __builtin_prefetch(byte, 1, 3);
   }
 #endif
-  if (w_out != w0) memcpy(w_out, w0, NW * sizeof(double));
-  for (it = 1; it <= max_iter; ++it) {
+  if (w_out != in->w0) memcpy(w_out, in->w0, NW * sizeof(double));
+  for (it = 1; it <= in->max_iter; ++it) {
     double t0 = rti_now(), t1, t2;
-    if (rti_linearise(c, w_out, p)) return -1;
+    if (rti_linearise(c, w_out, in->p)) return -1;
     for (i = 0; i < NW; ++i) {
-      c->blower[i] = rti_clamp(lbw[i] - w_out[i]);
-      c->bupper[i] = rti_clamp(ubw[i] - w_out[i]);
+      c->blower[i] = rti_clamp(in->lbw[i] - w_out[i]);
+      c->bupper[i] = rti_clamp(in->ubw[i] - w_out[i]);
     }
     for (j = 0; j < NG; ++j) {
       c->blower[NW + j] = rti_clamp(c->lbg[j] - c->g[j]);
@@ -299,35 +293,49 @@ CASADI_SYMBOL_EXPORT int rti_solve(void *handle, const double *w0, const double 
       lam_w[i] = c->lam[i];
     }
     for (j = 0; j < NG; ++j) lam_g[j] = c->lam[NW + j];
-    if (flag < 0 || !(violation <= info[8])) { /* info[8]: the feasibility tolerance (input) */
+    if (flag < 0 || !(violation <= in->feasibility_tol)) {
       failed = 1;
       break;
     }
-    if (step < tol || it == max_iter) break;
+    if (step < in->tol || it == in->max_iter) break;
     lw = lam_w;
     lg = lam_g;
     aw = ag = 0;
   }
-  info[0] = cost;
-  info[1] = step;
-  info[2] = violation;
-  info[3] = it > max_iter ? max_iter : it;
-  info[4] = qp_iterations;
-  info[5] = flag;
-  info[6] = t_lin;
-  info[7] = t_qp;
+  out->cost = cost;
+  out->step = step;
+  out->violation = violation;
+  out->sqp_iterations = it > in->max_iter ? in->max_iter : it;
+  out->qp_iterations = qp_iterations;
+  out->qp_exitflag = flag;
+  out->linearisation_s = t_lin;
+  out->qp_s = t_qp;
   return failed;
 }
 
-/* rti_solve with its arguments in one array, for a call from Python: one ctypes argument instead
- * of fifteen, whose conversion cost microseconds per call. args = {w0, p, lbw, ubw, lam_w0,
- * lam_g0, w_out, lam_w, lam_g, info, alt_w0, alt_g0}; info[9] and info[10] give max_iter and tol,
- * info[11] whether alt_w0, alt_g0 hold a second guess (inputs). */
-CASADI_SYMBOL_EXPORT int rti_solve_args(void *handle, double *const *args) {
-  double *info = args[9];
-  const int alt = info[11] != 0;
-  return rti_solve(handle, args[0], args[1], args[2], args[3], args[4], args[5], alt ? args[10] : 0,
-                   alt ? args[11] : 0, (int)info[9], info[10], args[6], args[7], args[8], info);
+/* rti_solve for a call from Python: one struct (its ctypes mirror is bound once), not fifteen
+ * ctypes arguments, whose conversion would cost microseconds per call. */
+CASADI_SYMBOL_EXPORT int rti_solve_call_run(void *handle, rti_solve_call *call) {
+  return rti_solve((rti_context *)handle, &call->inputs, &call->outputs);
+}
+
+/* The layout of the argument structs, for rti/__init__.py to compare with its ctypes mirrors:
+ * which = 0 (rti_solve_call) or 1 (rti_loop_call); out[0] = sizeof, out[1 + i] = the offset of
+ * field i (in RTI_*_FIELDS order). Returns how many values there are (writes at most n). */
+#define RTI_SOLVE_OFFSET(field) values[count++] = offsetof(rti_solve_call, field);
+#define RTI_LOOP_OFFSET(field) values[count++] = offsetof(rti_loop_call, field);
+CASADI_SYMBOL_EXPORT int rti_layout(int which, size_t *out, int n) {
+  size_t values[64];
+  int count = 0, i;
+  if (which == 0) {
+    values[count++] = sizeof(rti_solve_call);
+    RTI_SOLVE_FIELDS(RTI_SOLVE_OFFSET)
+  } else {
+    values[count++] = sizeof(rti_loop_call);
+    RTI_LOOP_FIELDS(RTI_LOOP_OFFSET)
+  }
+  for (i = 0; i < count && i < n; ++i) out[i] = values[i];
+  return count;
 }
 
 /* ---- One closed loop of closed_loop.simulate, for what it can run here: single shooting (w
@@ -396,76 +404,75 @@ static double rti_cpu_now(void) {
   return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-/* fp: [sigma, control_rel, dt, goal_position_tol, goal_rotation_tol, sqp_tol, timeout_s (< 0:
- *      none), feasibility_tol];
- * ip: [max_steps, rk4, warm_start, warm_start_duals, sqp_max_iter];
- * loc_noise: (max_steps + 1) x 2, ctrl_noise: max_steps x 2 standard normal draws;
- * out per step k (arrays sized for max_steps): true/measured (K+1) x 3, commanded/applied K x 2,
- *      solve wall and CPU time, phases K x 2 (linearisation, DAQP), SQP and DAQP iterations,
- *      success, wall time of the whole step (measure, solve, plant step, record), the previous
- *      plan K x NW, previous duals K x (NW + NG) and the dual guess those duals' solve started
- *      from K x (NW + NG) each solve was warm-started from (flags: bit 0 a previous plan, bit 1
- *      previous duals, bit 2 their guess; what a replay of the step needs); result: [steps K,
- *      reached, timed out]. Returns < 0 if a generated function failed. */
-CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, const double *target,
-                                         const double *obstacles, const double *lbw, const double *ubw,
-                                         const int *shift_w, const int *shift_g, const double *loc_noise,
-                                         const double *ctrl_noise, const double *fp, const int *ip,
-                                         double *true_states, double *measured_states, double *commanded,
-                                         double *applied, double *solve_times, double *cpu_times,
-                                         double *phases, int *sqp_iterations, int *qp_iterations,
-                                         int *success, double *step_times, double *prev_plans,
-                                         double *prev_duals, double *prev_earlier, int *prev_flags,
-                                         int *result) {
-  double sigma = fp[0], rel = fp[1], dt = fp[2], pos_tol = fp[3], rot_tol = fp[4], tol = fp[5];
-  double timeout = fp[6];
-  int max_steps = ip[0], rk4 = ip[1], warm_start = ip[2], warm_duals = ip[3], max_iter = ip[4];
+/* One closed loop (rti_loop_inputs, rti_loop_outputs in rti_common.h). Returns < 0 if a
+ * generated function failed. */
+CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, rti_loop_call *call) {
+  rti_context *c = (rti_context *)handle;
+  const rti_loop_inputs *in = &call->inputs;
+  rti_loop_outputs *out = &call->outputs;
+  const double sigma = in->localisation_sigma, rel = in->control_noise_rel, dt = in->dt;
+  const double *target = in->target, *loc_noise = in->loc_noise, *ctrl_noise = in->ctrl_noise;
+  const int max_steps = in->max_steps, warm_duals = in->warm_start_duals;
   /* Multipliers as one row of NC: those of w, then those of g. duals: the last solution's;
    * earlier: the dual guess the solve that gave them started from; lam0, alt0: both shifted. */
-  double p[NP], guess[NW], w_out[NW], lam[NC], info[9];
+  double p[NP], guess[NW], w_out[NW], lam[NC];
   double prev[NW], duals[NC], earlier[NC], lam0[NC], alt0[NC];
   double state[3], measured[3], controls0[2], u[2];
   int k, i, have_prev = 0, have_duals = 0, have_earlier = 0, reached = 0, timed_out = 0, steps = 0;
   double started = rti_now();
-  memcpy(state, start, 3 * sizeof(double));
-  memcpy(true_states, state, 3 * sizeof(double));
+  rti_solve_inputs solve_in;
+  rti_solve_outputs solve_out;
+  solve_in.w0 = guess;
+  solve_in.p = p;
+  solve_in.lbw = in->lbw;
+  solve_in.ubw = in->ubw;
+  solve_in.lam_w0 = lam0;
+  solve_in.lam_g0 = lam0 + NW;
+  solve_in.alt_g0 = alt0 + NW;
+  solve_in.feasibility_tol = in->feasibility_tol;
+  solve_in.tol = in->sqp_tol;
+  solve_in.max_iter = in->sqp_max_iter;
+  solve_out.w = w_out;
+  solve_out.lam_w = lam;
+  solve_out.lam_g = lam + NW;
+  memcpy(state, in->start, 3 * sizeof(double));
+  memcpy(out->true_states, state, 3 * sizeof(double));
   memcpy(p + 3, target, 3 * sizeof(double));
-  for (i = 6; i < NP; ++i) p[i] = obstacles[i - 6];
-  info[8] = fp[7];
+  for (i = 6; i < NP; ++i) p[i] = in->obstacles[i - 6];
   for (k = 0; k <= max_steps; ++k) {
     double t0, c0, step_started = rti_now();
     int failed, ok;
     memcpy(measured, state, 3 * sizeof(double));
     measured[0] += loc_noise[2 * k] * sigma;
     measured[1] += loc_noise[2 * k + 1] * sigma;
-    memcpy(measured_states + 3 * k, measured, 3 * sizeof(double));
-    if (hypot(measured[0] - target[0], measured[1] - target[1]) <= pos_tol &&
-        fabs(rti_wrap(measured[2] - target[2])) <= rot_tol) {
+    memcpy(out->measured_states + 3 * k, measured, 3 * sizeof(double));
+    if (hypot(measured[0] - target[0], measured[1] - target[1]) <= in->goal_position_tol &&
+        fabs(rti_wrap(measured[2] - target[2])) <= in->goal_rotation_tol) {
       reached = 1;
       break;
     }
     if (k == max_steps) break;
-    if (timeout >= 0 && rti_now() - started > timeout) {
+    if (in->timeout_s >= 0 && rti_now() - started > in->timeout_s) {
       timed_out = 1;
       break;
     }
-    /* nmpc.initial_guess("shifted"), NMPCController._dual_guess and rti.CompiledRTI's second guess */
-    if (have_prev && warm_start) rti_shifted_plan(prev, guess);
+    /* guesses.initial_guess("shifted"), NMPCController._dual_guess and CompiledRTI's second guess */
+    if (have_prev && in->warm_start) rti_shifted_plan(prev, guess);
     else memset(guess, 0, sizeof(guess));
-    if (have_duals && warm_duals) rti_shifted_duals(duals, shift_w, shift_g, lam0);
+    if (have_duals && warm_duals) rti_shifted_duals(duals, in->shift_w, in->shift_g, lam0);
     else memset(lam0, 0, sizeof(lam0));
-    if (have_earlier && warm_duals) rti_shifted_duals(earlier, shift_w, shift_g, alt0);
+    if (have_earlier && warm_duals) rti_shifted_duals(earlier, in->shift_w, in->shift_g, alt0);
     memcpy(p, measured, 3 * sizeof(double));
-    prev_flags[k] = (have_prev ? 1 : 0) | (have_duals ? 2 : 0) | (have_earlier ? 4 : 0);
-    if (have_prev) memcpy(prev_plans + (size_t)k * NW, prev, sizeof(prev));
-    if (have_duals) memcpy(prev_duals + (size_t)k * NC, duals, sizeof(duals));
-    if (have_earlier) memcpy(prev_earlier + (size_t)k * NC, earlier, sizeof(earlier));
+    out->prev_flags[k] = (have_prev ? 1 : 0) | (have_duals ? 2 : 0) | (have_earlier ? 4 : 0);
+    if (have_prev) memcpy(out->prev_plans + (size_t)k * NW, prev, sizeof(prev));
+    if (have_duals) memcpy(out->prev_duals + (size_t)k * NC, duals, sizeof(duals));
+    if (have_earlier) memcpy(out->prev_earlier + (size_t)k * NC, earlier, sizeof(earlier));
+    solve_in.alt_w0 = have_earlier && warm_duals ? alt0 : 0;
     c0 = rti_cpu_now();
     t0 = rti_now();
-    failed = rti_solve(handle, guess, p, lbw, ubw, lam0, lam0 + NW, have_earlier && warm_duals ? alt0 : 0,
-                       alt0 + NW, max_iter, tol, w_out, lam, lam + NW, info);
-    solve_times[k] = rti_now() - t0;
-    cpu_times[k] = rti_cpu_now() - c0;
+    failed = rti_solve(c, &solve_in, &solve_out);
+    out->solve_times[k] = rti_now() - t0;
+    out->cpu_times[k] = rti_cpu_now() - c0;
     if (failed < 0) return -1;
     ok = !failed;
     if (ok) {
@@ -491,22 +498,22 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, const double *start, cons
     controls0[1] = prev[1];
     u[0] = controls0[0] * (1.0 + rel * ctrl_noise[2 * k]);
     u[1] = controls0[1] * (1.0 + rel * ctrl_noise[2 * k + 1]);
-    rti_advance(rk4, state, u, dt, state);
-    memcpy(true_states + 3 * (k + 1), state, 3 * sizeof(double));
-    commanded[2 * k] = controls0[0];
-    commanded[2 * k + 1] = controls0[1];
-    applied[2 * k] = u[0];
-    applied[2 * k + 1] = u[1];
-    phases[2 * k] = info[6];
-    phases[2 * k + 1] = info[7];
-    sqp_iterations[k] = (int)info[3];
-    qp_iterations[k] = (int)info[4];
-    success[k] = ok;
+    rti_advance(in->rk4, state, u, dt, state);
+    memcpy(out->true_states + 3 * (k + 1), state, 3 * sizeof(double));
+    out->commanded[2 * k] = controls0[0];
+    out->commanded[2 * k + 1] = controls0[1];
+    out->applied[2 * k] = u[0];
+    out->applied[2 * k + 1] = u[1];
+    out->phases[2 * k] = solve_out.linearisation_s;
+    out->phases[2 * k + 1] = solve_out.qp_s;
+    out->sqp_iterations[k] = solve_out.sqp_iterations;
+    out->qp_iterations[k] = solve_out.qp_iterations;
+    out->success[k] = ok;
     steps = k + 1;
-    step_times[k] = rti_now() - step_started;
+    out->step_times[k] = rti_now() - step_started;
   }
-  result[0] = steps;
-  result[1] = reached;
-  result[2] = timed_out;
+  out->steps = steps;
+  out->reached = reached;
+  out->timed_out = timed_out;
   return 0;
 }
