@@ -8,7 +8,7 @@ SB := $(BIN)/seater-bench
 WORKERS ?= 2
 EXTRAS := dev,physics,dask,peers,ros
 
-.PHONY: venv test test-fast lint typecheck lock docs reproduce-tables regress regress-baseline bench clean
+.PHONY: venv test test-fast test-sanitize lint typecheck lock docs reproduce-tables regress regress-baseline bench clean
 
 venv: $(STAMP)
 
@@ -33,6 +33,16 @@ test: $(STAMP)
 # The quick loop while editing (< 1 min): no slow, Dask, ROS or browser tests.
 test-fast: $(STAMP)
 	$(BIN)/pytest -q -m "not slow and not dask and not ros and not browser"
+
+# The compiled RTI's tests with its C built under AddressSanitizer and UBSan. Python itself is
+# not instrumented: libasan is preloaded (behind sanitize_preload.c, which lets CasADi load its
+# plugins under ASan), and the interpreter's leaks are not looked for.
+SANITIZE_FLAGS := -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined
+test-sanitize: $(STAMP)
+	set -e; dir=$$(mktemp -d); trap 'rm -rf "$$dir"' EXIT; \
+	gcc -shared -fPIC -O1 seater_bench/control/rti/sanitize_preload.c -o "$$dir/preload.so" -ldl; \
+	SEATER_BENCH_RTI_CFLAGS="$(SANITIZE_FLAGS)" ASAN_OPTIONS=detect_leaks=0:verify_asan_link_order=0 \
+	LD_PRELOAD="$$dir/preload.so $$(gcc -print-file-name=libasan.so)" $(BIN)/pytest -q -p no:cacheprovider tests/test_rti.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check seater_bench tests benchmarks docs/*.py

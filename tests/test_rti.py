@@ -1,12 +1,15 @@
-"""The compiled real-time iteration (seater_bench/rti.py: sqp_gn + daqp + jit)."""
+"""The compiled real-time iteration (seater_bench/control/rti: sqp_gn + daqp + jit)."""
 
+import ctypes
+import os
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from seater_bench import SeaterBenchError, load_scenario, run_spec
-from seater_bench.control import codegen
+from seater_bench.control import codegen, rti
 from seater_bench.control.factory import build_controller
 from seater_bench.control.guesses import shifted
 from seater_bench.control.model import euler_step
@@ -24,6 +27,8 @@ PLUGIN = {"solver": "sqp_gn", "qp_solver": "daqp"}  # the same method through Ca
 @pytest.fixture(autouse=True)
 def _cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "rti-cache"))
+    # Every warning of the C sources is an error here (make test-sanitize adds its flags).
+    monkeypatch.setenv(rti.CFLAGS_ENV, f"-Wall -Wextra -Werror {os.environ.get(rti.CFLAGS_ENV, '')}".strip())
 
 
 def _obstacles(spec):
@@ -206,9 +211,50 @@ def test_a_cached_build_knows_the_layout_of_the_transcribed_ocp():
 def test_a_casadi_without_daqp_is_one_clear_error(monkeypatch, tmp_path):
     from types import SimpleNamespace
 
-    from seater_bench.control import rti
-
     fake = SimpleNamespace(__file__=str(tmp_path / "casadi" / "__init__.py"), __version__="0.0")
     monkeypatch.setattr(rti, "ca", fake)
     with pytest.raises(SeaterBenchError, match="ships no DAQP headers/library"):
         rti.daqp_flags()
+
+
+def test_an_unverified_casadi_falls_back_to_the_daqp_plugin_with_one_line(monkeypatch):
+    monkeypatch.setattr(rti, "casadi_version", lambda: "9.9.9")
+    monkeypatch.setattr(rti, "_FALLBACK_WARNINGS", set())
+    spec = spec_with(COMPILED).model_copy(update={"horizon": 4})
+    with pytest.warns(rti.UnverifiedDAQPWarning) as caught:
+        controller = build_controller(Structure.of(spec))
+    assert type(controller) is GaussNewtonSQP and controller.structure.controller.qp_solver == "daqp"
+    assert len(caught) == 1
+    line = warnings.formatwarning(caught[0].message, caught[0].category, caught[0].filename, caught[0].lineno)
+    assert line.count("\n") == 1 and "CasADi 9.9.9" in line and "daqp plugin" in line
+    with warnings.catch_warnings(record=True) as again:
+        warnings.simplefilter("always")
+        build_controller(Structure.of(spec.model_copy(update={"horizon": 5})))
+    assert not again  # once per process
+    with pytest.raises(SeaterBenchError, match="CasADi 9.9.9's bundled DAQP is not verified"):
+        CompiledRTI(Structure.of(spec))  # never built on an unverified DAQP, even when asked
+
+
+def test_daqp_headers_other_than_the_verified_ones_fall_back_too(monkeypatch):
+    monkeypatch.setitem(rti.VERIFIED_DAQP, rti.casadi_version(), "0" * 64)
+    monkeypatch.setattr(rti, "_FALLBACK_WARNINGS", set())
+    spec = spec_with(COMPILED).model_copy(update={"horizon": 4})
+    with pytest.warns(rti.UnverifiedDAQPWarning, match="DAQP headers under .* differ"):
+        assert type(build_controller(Structure.of(spec))) is GaussNewtonSQP
+
+
+def test_the_daqp_of_the_locked_casadi_is_verified():
+    assert rti.unverified_daqp() is None
+
+
+def test_a_ctypes_mirror_that_differs_from_the_c_struct_is_an_error(monkeypatch):
+    class Shorter(ctypes.Structure):  # SolveInputs without its last field
+        _fields_ = rti.SolveInputs._fields_[:-1]
+
+    class Call(ctypes.Structure):
+        _fields_ = [("inputs", Shorter), ("outputs", rti.SolveOutputs)]
+
+    monkeypatch.setattr(rti, "SolveCall", Call)
+    spec = spec_with(COMPILED).model_copy(update={"horizon": 4})
+    with pytest.raises(RuntimeError, match="C layout of Call .* differs from its ctypes mirror"):
+        build_controller(Structure.of(spec))

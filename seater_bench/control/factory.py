@@ -11,7 +11,7 @@ import threading
 from .controller import NMPCController
 from .nlp import NLPController
 from .ocp import Structure
-from .rti import CompiledRTI
+from .rti import CompiledRTI, unverified_daqp, warn_fallback
 from .sqp import GaussNewtonSQP
 
 
@@ -23,7 +23,10 @@ def build_controller(structure: Structure) -> NMPCController:
         and cfg.jit
         and cfg.transcription == "single_shooting"
     ):
-        return CompiledRTI(structure)  # the whole iteration in one C call
+        reason = unverified_daqp()  # rti_qp.c reads DAQP's workspace: only a verified one
+        if reason is None:
+            return CompiledRTI(structure)  # the whole iteration in one C call
+        warn_fallback(reason)  # the same method on CasADi's daqp plugin
     if cfg.solver == "sqp_gn":
         return GaussNewtonSQP(structure)
     return NLPController(structure)

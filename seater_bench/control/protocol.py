@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..scenario.schema import Vehicle
+from ..scenario.spec import RunSpec
 
 
 @dataclass(frozen=True)
@@ -45,3 +46,66 @@ class OCPController(Protocol):
         initial_guess: np.ndarray | None,
         duals: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Plan: ...
+
+
+class RTIDuals(tuple):
+    """A compiled solve's Plan.duals: (lam_w, lam_g), as every controller's, and `earlier`, the
+    dual guess that solve started from (None without one). The next solve shifts it once more
+    for its second guess: where the plan alternates between two sides of an obstacle from step to
+    step (a robot stalled in front of one), the working set of two steps back is the right one
+    when the previous is not."""
+
+    earlier: tuple[np.ndarray, np.ndarray] | None
+
+    def __new__(
+        cls, lam_w: np.ndarray, lam_g: np.ndarray, earlier: tuple[np.ndarray, np.ndarray] | None
+    ) -> RTIDuals:
+        duals = super().__new__(cls, (lam_w, lam_g))
+        duals.earlier = earlier
+        return duals
+
+
+@dataclass(frozen=True)
+class CompiledLoop:
+    """What one closed loop in C leaves: the trajectory's arrays (steps k = 0..steps-1), and per
+    step the warm start it was solved from (previous_flags bit 1: a plan, bit 2: duals, bit 3:
+    the guess those duals' solve started from) so the slowest steps can be replayed."""
+
+    steps: int
+    reached: bool
+    timed_out: bool
+    wall_time_s: float
+    true_states: np.ndarray
+    measured_states: np.ndarray
+    commanded: np.ndarray
+    applied: np.ndarray
+    solve_times: np.ndarray
+    cpu_times: np.ndarray
+    phases: np.ndarray  # (steps, 2): linearisation, QP
+    iterations: np.ndarray
+    success: np.ndarray
+    previous_plans: np.ndarray
+    previous_duals: np.ndarray
+    previous_earlier: np.ndarray
+    previous_flags: np.ndarray
+    n_w: int
+
+    def warm_start(self, k: int) -> tuple[np.ndarray | None, RTIDuals | None]:
+        """The previous plan (N, 2) and duals step k started from (None where it had none)."""
+        flags = self.previous_flags[k]
+        plan = self.previous_plans[k].reshape(-1, 2).copy() if flags & 1 else None
+        row, earlier = self.previous_duals[k], self.previous_earlier[k]
+        guess = (earlier[: self.n_w].copy(), earlier[self.n_w :].copy()) if flags & 4 else None
+        duals = RTIDuals(row[: self.n_w].copy(), row[self.n_w :].copy(), guess) if flags & 2 else None
+        return plan, duals
+
+
+@runtime_checkable
+class ClosedLoopRunner(OCPController, Protocol):
+    """A controller that also runs whole closed loops itself (the compiled RTI, control/rti):
+    closed_loop.simulate hands it each run it can_run, and replays the slowest steps through
+    solve() from their warm starts (CompiledLoop.warm_start)."""
+
+    def can_run(self, spec: RunSpec) -> bool: ...
+
+    def run_closed_loop(self, spec: RunSpec, timeout_s: float | None) -> CompiledLoop: ...

@@ -28,8 +28,7 @@ from ..control.factory import get_controller
 from ..control.guesses import initial_guess, keep_outs, shifted
 from ..control.model import wrap_angle
 from ..control.ocp import Structure
-from ..control.protocol import OCPController, Plan
-from ..control.rti import CompiledRTI
+from ..control.protocol import ClosedLoopRunner, OCPController, Plan
 from ..scenario.schema import Pose
 from ..scenario.spec import RunSpec
 from .metrics import compute_metrics
@@ -204,10 +203,10 @@ def replay_slowest(
 
 
 def _simulate_compiled(
-    controller: CompiledRTI, spec: RunSpec, timeout_s: float | None, build_time: float
+    controller: ClosedLoopRunner, spec: RunSpec, timeout_s: float | None, build_time: float
 ) -> RunResult:
-    """simulate() for a controller that runs the whole loop in C (rti.CompiledRTI.can_run): the
-    same trajectory; its slowest steps replayed through solve() from their own warm starts."""
+    """simulate() for a controller that runs the whole loop itself (ClosedLoopRunner.can_run):
+    the same trajectory; its slowest steps replayed through solve() from their own warm starts."""
     loop = controller.run_closed_loop(spec, timeout_s)
     if loop.timed_out:
         raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {loop.steps})")
@@ -261,7 +260,7 @@ def simulate(
         build_time = controller.build_time_s if built_now else 0.0
     else:
         build_time = controller.build_time_s
-    if isinstance(controller, CompiledRTI) and controller.can_run(spec):  # the whole loop in C
+    if isinstance(controller, ClosedLoopRunner) and controller.can_run(spec):  # the loop in C
         return _simulate_compiled(controller, spec, timeout_s, build_time)
 
     localisation_rng, control_rng = noise_generators(spec)

@@ -30,9 +30,9 @@ import functools
 import hashlib
 import math
 import os
+import shlex
 import time
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -55,63 +55,11 @@ from ..ocp import (
     stage_error,
     transcribe,
 )
-from ..protocol import Plan
+from ..protocol import CompiledLoop, Plan, RTIDuals
 from ..sqp import GN_REGULARISATION, QP_FEASIBILITY_TOL
 
 # The C side, in the order it is compiled after the generated code (see rti_common.h).
 C_SOURCES = tuple(Path(__file__).with_name(name) for name in ("rti_common.h", "rti_qp.c", "rti_driver.c"))
-
-
-class RTIDuals(tuple):
-    """A compiled solve's Plan.duals: (lam_w, lam_g), as every controller's, and `earlier`, the
-    dual guess that solve started from (None without one). The next solve shifts it once more
-    for its second guess: where the plan alternates between two sides of an obstacle from step to
-    step (a robot stalled in front of one), the working set of two steps back is the right one
-    when the previous is not."""
-
-    earlier: tuple[np.ndarray, np.ndarray] | None
-
-    def __new__(
-        cls, lam_w: np.ndarray, lam_g: np.ndarray, earlier: tuple[np.ndarray, np.ndarray] | None
-    ) -> RTIDuals:
-        duals = super().__new__(cls, (lam_w, lam_g))
-        duals.earlier = earlier
-        return duals
-
-
-@dataclass(frozen=True)
-class CompiledLoop:
-    """What one closed loop in C leaves: the trajectory's arrays (steps k = 0..steps-1), and per
-    step the warm start it was solved from (previous_flags bit 1: a plan, bit 2: duals, bit 3:
-    the guess those duals' solve started from) so the slowest steps can be replayed."""
-
-    steps: int
-    reached: bool
-    timed_out: bool
-    wall_time_s: float
-    true_states: np.ndarray
-    measured_states: np.ndarray
-    commanded: np.ndarray
-    applied: np.ndarray
-    solve_times: np.ndarray
-    cpu_times: np.ndarray
-    phases: np.ndarray  # (steps, 2): linearisation, QP
-    iterations: np.ndarray
-    success: np.ndarray
-    previous_plans: np.ndarray
-    previous_duals: np.ndarray
-    previous_earlier: np.ndarray
-    previous_flags: np.ndarray
-    n_w: int
-
-    def warm_start(self, k: int) -> tuple[np.ndarray | None, RTIDuals | None]:
-        """The previous plan (N, 2) and duals step k started from (None where it had none)."""
-        flags = self.previous_flags[k]
-        plan = self.previous_plans[k].reshape(-1, 2).copy() if flags & 1 else None
-        row, earlier = self.previous_duals[k], self.previous_earlier[k]
-        guess = (earlier[: self.n_w].copy(), earlier[self.n_w :].copy()) if flags & 4 else None
-        duals = RTIDuals(row[: self.n_w].copy(), row[self.n_w :].copy(), guess) if flags & 2 else None
-        return plan, duals
 
 
 _CONTROL = Path(__file__).parent.parent
@@ -121,6 +69,9 @@ _GENERATOR_SOURCES = (
     *C_SOURCES,
 )
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+_IGNORE_UNUSED_PARAMETERS = (
+    '#pragma GCC diagnostic push\n#pragma GCC diagnostic ignored "-Wunused-parameter"\n'
+)
 _INT_P = ctypes.POINTER(ctypes.c_int)
 
 # rti_qp.c re-implements DAQP's LDP and working-set routines on DAQP's workspace fields, so it
@@ -167,16 +118,19 @@ def unverified_daqp() -> str | None:
     return None
 
 
-_FALLBACK_WARNINGS: dict = {}  # warnings' registry: each distinct line once per process
+# The fallback lines said in this process: each once (a warnings registry would not do: it is
+# cleared whenever a warnings filter changes, which building a controller can do).
+_FALLBACK_WARNINGS: set[str] = set()
 
 
 def warn_fallback(reason: str) -> None:
     """One line (UnverifiedDAQPWarning) saying the plugin path runs instead of the compiled one."""
     message = f"{reason}: jit with qp_solver daqp runs the Gauss-Newton SQP on CasADi's daqp plugin instead"
+    if message in _FALLBACK_WARNINGS:
+        return
+    _FALLBACK_WARNINGS.add(message)
     # lineno 0: no source line is printed under the message, so the warning stays one line.
-    warnings.warn_explicit(
-        message, UnverifiedDAQPWarning, "seater_bench.control.rti", 0, registry=_FALLBACK_WARNINGS
-    )
+    warnings.warn_explicit(message, UnverifiedDAQPWarning, "seater_bench.control.rti", 0, registry={})
 
 
 def daqp_flags() -> tuple[str, ...]:
@@ -188,6 +142,15 @@ def daqp_flags() -> tuple[str, ...]:
             f"headers/library under {root} (expected include/daqp/api.h and libdaqp.so)"
         )
     return (f"-I{root / 'include'}", f"-L{root}", "-ldaqp", f"-Wl,-rpath,{root}")
+
+
+# Extra compiler arguments for the compiled RTI (the tests' -Wall -Wextra -Werror, make
+# test-sanitize's -fsanitize=...); part of the cache key like every flag.
+CFLAGS_ENV = "SEATER_BENCH_RTI_CFLAGS"
+
+
+def extra_cflags() -> tuple[str, ...]:
+    return tuple(shlex.split(os.environ.get(CFLAGS_ENV, "")))
 
 
 # ctypes mirrors of rti_common.h's argument structs, field for field (checked at load: _check_layout).
@@ -344,6 +307,9 @@ class CompiledRTI(NMPCController):
         return _SingleShootingLayout(self.structure)  # type: ignore[return-value]
 
     def _setup(self) -> None:
+        reason = unverified_daqp()
+        if reason is not None:  # build_controller falls back to GaussNewtonSQP instead
+            raise SeaterBenchError(f"controller.jit with qp_solver daqp: {reason}")
         ocp, cfg, structure = self.ocp, self.structure.controller, self.structure
         n_w, n_g, n_p = len(ocp.shift_w), len(ocp.shift_g), 6 + 3 * structure.n_obstacles
         name = f"rti_N{structure.horizon}_obs{structure.n_obstacles}"
@@ -358,7 +324,10 @@ class CompiledRTI(NMPCController):
             defines |= {"NOBS": structure.n_obstacles, "HAS_TERMINAL": int(cfg.terminal_Q is not None)}
             defines["RTI_REGULARISATION"] = repr(GN_REGULARISATION)
             sizes = "".join(f"#define {key} {value}\n" for key, value in defines.items())
-            parts = [(folder / "rti_stage.c").read_text(), sizes, *(part.read_text() for part in C_SOURCES)]
+            # CasADi's generated functions leave parameters unused (iw, w, mem): not ours to warn of.
+            generated = (folder / "rti_stage.c").read_text()
+            generated = f"{_IGNORE_UNUSED_PARAMETERS}{generated}#pragma GCC diagnostic pop\n"
+            parts = [generated, sizes, *(part.read_text() for part in C_SOURCES)]
             source.write_text("".join(parts))
             return source
 
@@ -367,7 +336,7 @@ class CompiledRTI(NMPCController):
         shape = (cfg.Q, cfg.R, cfg.terminal_Q)
         key = repr((structure.dt_s, structure.horizon, structure.n_obstacles, shape))
         key += "".join(source.read_text() for source in _GENERATOR_SOURCES)
-        library_path, self.compiled_now = compiled_library(name, generate, daqp_flags(), key)
+        library_path, self.compiled_now = compiled_library(name, generate, daqp_flags() + extra_cflags(), key)
         library = ctypes.CDLL(str(library_path))
         _check_layout(library, library_path)
         library.rti_new.restype = ctypes.c_void_p

@@ -23,7 +23,7 @@
 #define RTI_NU 2
 #define RTI_NRS (RTI_NX + RTI_NU)
 /* The keep-outs of stage k (at x_{k+1}) depend on u_0 .. u_k only: a row's nonzero columns. */
-#define RTI_KEEP_OUT_END(row) (RTI_NU * ((row) / NOBS) + RTI_NU)
+#define RTI_KEEP_OUT_END(row) (RTI_NU * ((row) / RTI_AT_LEAST_1(NOBS)) + RTI_NU)
 
 /* Four doubles, operated on at once (GCC/Clang vector extension: one AVX register where the CPU
  * has them, two SSE2 ones otherwise); loaded unaligned, so no allocation needs aligning. */
