@@ -73,7 +73,7 @@ def test_same_qp_gives_the_same_plan_as_the_daqp_plugin(fields, from_other_contr
 def test_active_set_warm_start_saves_qp_iterations_and_changes_nothing_else():
     # The next step of a closed loop: the pose after u_0, the plan and its duals shifted one stage.
     # (Obstacle-free: with the paper's obstacles the shifted working set is often a poor start,
-    # see docs/rti.md.)
+    # see results/rti-history.md.)
     fields, start = {"warm_start_duals": True}, np.array([0.2, -0.1, 0.3])
     _, first, _ = _plans(fields, start=start, obstacles=False)
     following, guess = euler_step(start, first.controls[0], 0.5), shifted(first.controls)
@@ -130,10 +130,10 @@ def test_a_solve_does_not_depend_on_what_the_controller_solved_before():
         np.testing.assert_array_equal(a, b)
 
 
-# Two cells of `make bench` (seed 0). Not every cell and seed is this close (at N 25 with the
-# obstacles the difference is 1.5 cm): where the robot stalls in front of the obstacles its final
-# position moves by cm with any change of the solver (even between 1, 2 and 3 SQP iterations),
-# and a run that reaches the goal stops anywhere inside the 5 cm goal tolerance (docs/rti.md).
+# Two cells of `make bench` (seed 0). Not every cell and seed is this close: where the robot
+# stalls in front of the obstacles its final position moves by centimetres with any change of
+# the solver, and a run that reaches the goal stops anywhere inside the 5 cm goal tolerance
+# (docs/rti.md).
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "config, dt, horizon, target_index, seed",

@@ -17,7 +17,11 @@ graph around the QP plugin:
 - the SQP loop, step norm, model cost and the linearised feasibility check are in C too, and so
   is a whole closed loop of a run that can use it (run_closed_loop).
 The generated code and the three C parts (C_SOURCES) are compiled into one library, cached on
-disk by codegen like every jit build, and called through ctypes with its arguments bound once.
+disk by codegen like every jit build, and called through ctypes with one argument struct per
+call (SolveCall, LoopCall: mirrors of rti_common.h's, their layout checked at load). rti_qp.c
+reads DAQP's workspace, so it is compiled only against a DAQP it was verified with
+(unverified_daqp); build_controller falls back to the plugin path otherwise. Internals:
+docs/rti-internals.md.
 
 Plan.solve_time_s is the wall clock of that one C call. The C side also times its two phases:
 `last_phase_times` holds (linearisation incl. QP data and bounds, QP) of the last solve, in seconds.

@@ -134,8 +134,8 @@ RTI_KERNEL static int rti_form_ldp(rti_context *c) {
   return 0;
 }
 
-/* out[i] = rows[i] . x for n rows, four at a time (four independent sums in registers; eight
- * measured slower: the working set's products are often fewer than eight). */
+/* out[i] = rows[i] . x for n rows, four at a time (four independent sums in registers; not
+ * eight: the working set's products are often fewer than eight). */
 RTI_KERNEL static void rti_dots(const rti_v4 *const *rows, int n, const rti_v4 *x, double *out) {
   int i, b, q;
   for (i = 0; i < n; i += 4) {
@@ -421,10 +421,10 @@ static void rti_daqp_solve(rti_context *c) {
 }
 
 /* Whether the guessed working set leaves more constraints violated than it holds: then DAQP
- * would trade them one per iteration, about twice the iterations of a start from nothing (38
- * against 20 at N 20 with 3 obstacles, where the plan switches to the other side of an
- * obstacle). Computed at the guessed set's stationary point, as DAQP's first iteration does
- * (which reuses the factorisation); the QP's solution is the same either way. */
+ * would trade them one per iteration, about twice the iterations of a start from nothing (where
+ * the plan switches to the other side of an obstacle). Computed at the guessed set's stationary
+ * point, as DAQP's first iteration does (which reuses the factorisation); the QP's solution is
+ * the same either way. */
 static int rti_guess_is_poor(rti_context *c) {
   DAQPWorkspace *work = &c->work;
   const double ep = -work->settings->primal_tol;
