@@ -260,7 +260,7 @@ def simulate(
         build_time = controller.build_time_s if built_now else 0.0
     else:
         build_time = controller.build_time_s
-    if isinstance(controller, ClosedLoopRunner) and controller.can_run(spec):  # the loop in C
+    if isinstance(controller, ClosedLoopRunner) and controller.can_run(spec):  # the whole loop in one call
         return _simulate_compiled(controller, spec, timeout_s, build_time)
 
     localisation_rng, control_rng = noise_generators(spec)

@@ -368,7 +368,8 @@ class CompiledRTI(NMPCController):
         call.inputs.max_iter = cfg.sqp_max_iter
         for field in ("w", "lam_w", "lam_g"):
             setattr(call.outputs, field, _pointer(getattr(self, f"_{field}")))
-        self._solve_call = call
+        self._solve_call = call  # and its two halves' wrappers, made once (each access makes one)
+        self._solve_inputs, self._solve_outputs = call.inputs, call.outputs
         # Its own pointer: a pointer read from the struct would share the field's memory.
         self._alt_w0_pointer = _pointer(self._alt_w0)
         self._call = functools.partial(library.rti_solve_call_run, self._context, ctypes.addressof(call))
@@ -394,14 +395,13 @@ class CompiledRTI(NMPCController):
         duals: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Plan:
         entered = time.perf_counter()
-        call = self._solve_call
         inputs = [self._w0, self._p, self._lbw, self._ubw, self._lam_w0, self._lam_g0]
         self._load_inputs(inputs, measured, target, obstacles, vehicle, initial_guess, duals)
         # _load_inputs shifted the duals into lam_w0, lam_g0 (with warm_start_duals); the second
         # guess is the dual guess those duals' solve started from, shifted once more.
         guessed = duals is not None and self.structure.controller.warm_start_duals
         second = self._dual_guess(getattr(duals, "earlier", None))
-        call.inputs.alt_w0 = self._alt_w0_pointer if second is not None else None
+        self._solve_inputs.alt_w0 = self._alt_w0_pointer if second is not None else None
         if second is not None:
             self._alt_w0[:], self._alt_g0[:] = second
         cpu_started, started = time.thread_time_ns(), time.perf_counter()
@@ -410,7 +410,7 @@ class CompiledRTI(NMPCController):
         cpu = (time.thread_time_ns() - cpu_started) * 1e-9
         if failed < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
-        outputs = call.outputs
+        outputs = self._solve_outputs
         success = not failed and math.isfinite(self._w.sum())
         self.last_phase_times = (outputs.linearisation_s, outputs.qp_s)
         self.last_qp_iterations = outputs.qp_iterations

@@ -1,6 +1,6 @@
 /* The compiled real-time iteration of seater_bench.control.rti, part 1 of 3: what the other two share.
  *
- * rti.py compiles one source: the CasADi-generated stage functions, the sizes (#defines), then
+ * rti/__init__.py compiles one source: the CasADi-generated stage functions, the sizes (#defines), then
  * rti_common.h, rti_qp.c and rti_driver.c, in this order. Defined in front: NW, NG, NP (sizes of
  * the controls w, the keep-outs g, the parameters p), NSTAGE (the horizon), NOBS (obstacles),
  * HAS_TERMINAL and RTI_REGULARISATION.

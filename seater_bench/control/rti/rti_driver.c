@@ -345,7 +345,7 @@ CASADI_SYMBOL_EXPORT int rti_layout(int which, size_t *out, int n) {
 
 #define RTI_PI 3.141592653589793
 
-/* vehicle.wrap_angle: np.mod(a + pi, 2 pi) - pi, then +2 pi where <= -pi. */
+/* model.wrap_angle: np.mod(a + pi, 2 pi) - pi, then +2 pi where <= -pi. */
 static double rti_wrap(double angle) {
   double b = 2.0 * RTI_PI, a = angle + RTI_PI, mod = fmod(a, b);
   if (mod != 0) {
@@ -383,7 +383,7 @@ static void rti_advance(int rk4, const double *s, const double *u, double dt, do
   out[2] = rti_wrap(out[2]);
 }
 
-/* nmpc.shifted on the controls w = u_0..u_{N-1}: one step on, the last control repeated. */
+/* guesses.shifted on the controls w = u_0..u_{N-1}: one step on, the last control repeated. */
 static void rti_shifted_plan(const double *w, double *out) {
   int i;
   for (i = 0; i < NW - 2; ++i) out[i] = w[i + 2];
