@@ -41,7 +41,7 @@ test-fast: $(STAMP)
 SANITIZE_FLAGS := -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined
 test-sanitize: $(STAMP)
 	set -e; dir=$$(mktemp -d); trap 'rm -rf "$$dir"' EXIT; \
-	gcc -shared -fPIC -O1 seater_bench/control/rti/sanitize_preload.c -o "$$dir/preload.so" -ldl; \
+	gcc -shared -fPIC -O1 tests/sanitize_preload.c -o "$$dir/preload.so" -ldl; \
 	SEATER_BENCH_RTI_CFLAGS="$(SANITIZE_FLAGS)" ASAN_OPTIONS=detect_leaks=0:verify_asan_link_order=0 \
 	LD_PRELOAD="$$dir/preload.so $$(gcc -print-file-name=libasan.so)" $(BIN)/pytest -q -p no:cacheprovider tests/test_rti.py
 
