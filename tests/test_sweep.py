@@ -280,20 +280,29 @@ def test_the_cli_module_loads_no_solver_table_or_plot_stack():
 @pytest.mark.parametrize(
     "args, starts",
     [
-        (["sweep", "configs/ci.yaml", "--workers", "2"], True),
-        (["sweep", "configs/ci.yaml", "--dry-run"], False),
-        (["sweep", "configs/ci.yaml", "--executor", "dask"], False),
-        (["sweep", "configs/ci.yaml", "--executor=dask"], False),
+        (["sweep", "CONFIG", "--workers", "2"], True),
+        (["sweep", "CONFIG", "--dry-run"], False),
+        (["sweep", "CONFIG", "--executor", "dask"], False),
+        (["sweep", "CONFIG", "--executor=dask"], False),
         (["table", "results/ci"], False),
     ],
 )
-def test_the_cli_starts_the_forkserver_only_for_a_local_sweep(monkeypatch, args, starts):
-    from seater_bench import cli
-    from seater_bench.runs.executors import ExecutorFactory
+def test_the_cli_starts_the_forkserver_only_for_a_local_sweep(tmp_path, monkeypatch, args, starts):
+    import multiprocessing.forkserver
 
+    from typer.testing import CliRunner
+
+    import seater_bench.runs.study as study
+    from seater_bench.cli import app
+    from seater_bench.runs.sweep import SweepReport
+
+    config = tmp_path / "one.yaml"
+    config.write_text(MINIMAL_YAML)
     started = []
-    monkeypatch.setattr(ExecutorFactory, "start_early", lambda self: started.append(self.description))
-    cli._start_pool_early(args)
+    monkeypatch.setattr(multiprocessing.forkserver, "ensure_running", lambda: started.append(True))
+    monkeypatch.setattr(study, "run_sweep", lambda specs, *args, **kwargs: SweepReport(len(specs)))
+    arguments = [str(config) if arg == "CONFIG" else arg for arg in args]
+    CliRunner().invoke(app, [*arguments, "--out", str(tmp_path / "out")] if args[0] == "sweep" else arguments)
     assert bool(started) == starts
 
 

@@ -1,14 +1,14 @@
-"""The `report` and `compare` commands (registered on the main app by cli.py, one line there)."""
+"""`compare` and `report`: two sweeps compared cell by cell, sweeps made into one HTML page."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Optional
 
 import typer
 
 from ..errors import SeaterBenchError
+from .app import app, console, emit, user_errors
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -16,78 +16,70 @@ if TYPE_CHECKING:
     from ..analysis.compare import Comparison
 
 
-def register(
-    app: typer.Typer,
-    user_errors: Callable[[Callable[..., None]], Callable[..., None]],
-    console: Console,
-    _emit: Callable[[str, Path | None, str], None],
+@app.command()
+@user_errors
+def compare(
+    a: Annotated[Path, typer.Argument(help="Results folder A (the reference).", show_default=False)],
+    b: Annotated[Path, typer.Argument(help="Results folder B (compared against A).", show_default=False)],
+    format: Annotated[
+        Optional[str], typer.Option("--format", "-f", help="md or csv; default: a table on the terminal.")
+    ] = None,
+    output: Annotated[
+        Optional[Path], typer.Option("--output", "-o", help="Write md/csv here instead of printing.")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the bootstrap's random generator.")] = 0,
 ) -> None:
-    """Add the commands to `app`, with the CLI's error wrapper, console and print-or-write helper
-    (passed in, so this module does not import cli: imports point one way)."""
+    """Two sweeps side by side, runs matched by case id: per (dt, N) cell the difference of each
+    metric's mean (B - A) with a 95 % paired bootstrap CI, the verdicts, the runs that changed."""
+    from ..analysis import compare as comparing
 
-    @app.command()
-    @user_errors
-    def compare(
-        a: Annotated[Path, typer.Argument(help="Results folder A (the reference).", show_default=False)],
-        b: Annotated[Path, typer.Argument(help="Results folder B (compared against A).", show_default=False)],
-        format: Annotated[
-            Optional[str], typer.Option("--format", "-f", help="md or csv; default: a table on the terminal.")
-        ] = None,
-        output: Annotated[
-            Optional[Path], typer.Option("--output", "-o", help="Write md/csv here instead of printing.")
-        ] = None,
-        seed: Annotated[int, typer.Option(help="Seed of the bootstrap's random generator.")] = 0,
-    ) -> None:
-        """Two sweeps side by side, runs matched by case id: per (dt, N) cell the difference of each
-        metric's mean (B - A) with a 95 % paired bootstrap CI, the verdicts, the runs that changed."""
-        from ..analysis import compare as comparing
+    if format not in (None, "md", "csv"):
+        raise SeaterBenchError(f"--format: expected md or csv, got {format!r}")
+    if output is not None and format is None:
+        format = "csv" if output.suffix == ".csv" else "md"
+    result = comparing.compare(a, b, seed=seed)
+    if format is None:
+        _print_compare(console, result)
+        return
+    text = comparing.to_markdown(result) if format == "md" else comparing.to_csv(result)
+    emit(text, output, "comparison")
 
-        if format not in (None, "md", "csv"):
-            raise SeaterBenchError(f"--format: expected md or csv, got {format!r}")
-        if output is not None and format is None:
-            format = "csv" if output.suffix == ".csv" else "md"
-        result = comparing.compare(a, b, seed=seed)
-        if format is None:
-            _print_compare(console, result)
-            return
-        text = comparing.to_markdown(result) if format == "md" else comparing.to_csv(result)
-        _emit(text, output, "comparison")
 
-    @app.command()
-    @user_errors
-    def report(
-        results: Annotated[
-            list[Path],
-            typer.Argument(help="Results folders of sweeps (two: adds a comparison).", show_default=False),
-        ],
-        output: Annotated[
-            Optional[Path], typer.Option("--output", "-o", help="HTML file; default: RESULTS/report.html.")
-        ] = None,
-        compare: Annotated[
-            Optional[list[str]],
-            typer.Option(
-                "--compare",
-                help="A:B, two of the RESULTS folders to compare (B against A); repeatable. "
-                "Default: the two folders when exactly two are given.",
-                show_default=False,
-            ),
-        ] = None,
-    ) -> None:
-        """One self-contained HTML page (no network needed to open it): summary, tables beside the
-        paper's with confidence intervals, plots, failed runs and how to rerun them, the manifest."""
-        from ..report.html import write_report
+@app.command()
+@user_errors
+def report(
+    results: Annotated[
+        list[Path],
+        typer.Argument(help="Results folders of sweeps (two: adds a comparison).", show_default=False),
+    ],
+    output: Annotated[
+        Optional[Path], typer.Option("--output", "-o", help="HTML file; default: RESULTS/report.html.")
+    ] = None,
+    compare: Annotated[
+        Optional[list[str]],
+        typer.Option(
+            "--compare",
+            help="A:B, two of the RESULTS folders to compare (B against A); repeatable. "
+            "Default: the two folders when exactly two are given.",
+            show_default=False,
+        ),
+    ] = None,
+) -> None:
+    """One self-contained HTML page (no network needed to open it): summary, tables beside the
+    paper's with confidence intervals, plots, failed runs and how to rerun them, the manifest."""
+    from ..report.html import write_report
 
-        target = output or (results[0] / "report.html" if len(results) == 1 else Path("results/index.html"))
-        pairs = None
-        if compare:
-            pairs = []
-            for text in compare:
-                a, sep, b = text.partition(":")
-                if not sep or not a or not b:
-                    raise SeaterBenchError(f"--compare: expected A:B (two results folders), got {text!r}")
-                pairs.append((Path(a), Path(b)))
-        path, size = write_report(results, target, compare_pairs=pairs)
-        console.print(f"report: {path} ({size / 1e6:.2f} MB)", highlight=False)
+    target = output or (results[0] / "report.html" if len(results) == 1 else Path("results/index.html"))
+    pairs = None
+    if compare:
+        pairs = []
+        for text in compare:
+            a, sep, b = text.partition(":")
+            if not sep or not a or not b:
+                raise SeaterBenchError(f"--compare: expected A:B (two results folders), got {text!r}")
+            pairs.append((Path(a), Path(b)))
+    path, size = write_report(results, target, compare_pairs=pairs)
+    console.print(f"report: {path} ({size / 1e6:.2f} MB)", highlight=False)
 
 
 def _print_compare(console: Console, result: Comparison) -> None:

@@ -1,17 +1,15 @@
-"""`seater-bench ros controller|sim CONFIG` and `seater-bench bag-metrics BAG`, added to the main
-app by cli.py's `register_ros(app, user_errors, console)` (the helpers are passed in, so this
-module does not import cli)."""
+"""`ros controller|sim CONFIG` (the ROS nodes) and `bag-metrics BAG` (a recorded bag scored)."""
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
 import typer
-from rich.console import Console
+
+from .app import app, console, user_errors
 
 ros_app = typer.Typer(
     help="The controller and a simulator as ROS 1 nodes (needs `make ros-deps`).",
@@ -50,7 +48,7 @@ def _node(
     raise typer.Exit(run_node(role, spec, list(ctx.args), peers))
 
 
-def _node_command(role: str, doc: str, user_errors: Callable) -> None:
+def _node_command(role: str, doc: str) -> None:
     def command(
         ctx: typer.Context,
         config: ConfigArg,
@@ -71,6 +69,9 @@ CONTROLLER_DOC = """The NMPC node: odom in, cmd_vel out once per ΔT. Extra argu
     remappings (cmd_vel:=/base/cmd_vel) and private parameters (_name:=value)."""
 SIM_DOC = """The simulator node: cmd_vel in (control noise, watchdog), odom + TF out (+ /clock in
     lockstep). Extra arguments are ROS remappings."""
+_node_command("controller", CONTROLLER_DOC)
+_node_command("sim", SIM_DOC)
+app.add_typer(ros_app, name="ros")
 
 
 def _value(value: Any) -> Any:
@@ -79,41 +80,31 @@ def _value(value: Any) -> Any:
     return value
 
 
-def _bag_metrics_command(console: Console) -> Callable:
-    def bag_metrics_command(
-        bag: Annotated[Path, typer.Argument(help="A ROS 1 .bag, or a ROS 2 bag (.db3/.mcap or its folder).")],
-        scenario: Annotated[Path, typer.Option(help="Scenario YAML: target, waypoints, obstacles.")],
-        odom_topic: Annotated[
-            Optional[str],
-            typer.Option(help="Odometry topic of the path; default ground_truth/odom, else odom."),
-        ] = None,
-        cmd_topic: Annotated[str, typer.Option(help="Command topic (Twist or TwistStamped).")] = "cmd_vel",
-        target: Target = 0,
-        dt: Dt = None,
-        horizon: Horizon = None,
-        as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
-    ) -> None:
-        """The paper's metrics from a recorded bag, as seater-bench scores its own runs."""
-        from ..ros.bags import bag_metrics
-        from ..ros.launch import node_spec
+@app.command("bag-metrics")
+@user_errors
+def bag_metrics(
+    bag: Annotated[Path, typer.Argument(help="A ROS 1 .bag, or a ROS 2 bag (.db3/.mcap or its folder).")],
+    scenario: Annotated[Path, typer.Option(help="Scenario YAML: target, waypoints, obstacles.")],
+    odom_topic: Annotated[
+        Optional[str],
+        typer.Option(help="Odometry topic of the path; default ground_truth/odom, else odom."),
+    ] = None,
+    cmd_topic: Annotated[str, typer.Option(help="Command topic (Twist or TwistStamped).")] = "cmd_vel",
+    target: Target = 0,
+    dt: Dt = None,
+    horizon: Horizon = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
+) -> None:
+    """The paper's metrics from a recorded bag, as seater-bench scores its own runs."""
+    from ..ros.bags import bag_metrics as score_bag
+    from ..ros.launch import node_spec
 
-        spec = node_spec(scenario, dt, horizon, target, None, None)
-        metrics = bag_metrics(bag, spec, odom_topic, cmd_topic)
-        if as_json:
-            console.print_json(json.dumps({k: _value(v) for k, v in metrics.items()}))
-            return
-        for name, value in metrics.items():
-            console.print(
-                f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}", highlight=False
-            )
-
-    return bag_metrics_command
-
-
-def register(app: typer.Typer, user_errors: Callable, console: Console) -> None:
-    """Add `ros controller`, `ros sim` and `bag-metrics` to app; user_errors wraps each command
-    (one-line errors, exit 2), console prints."""
-    _node_command("controller", CONTROLLER_DOC, user_errors)
-    _node_command("sim", SIM_DOC, user_errors)
-    app.add_typer(ros_app, name="ros")
-    app.command("bag-metrics")(user_errors(_bag_metrics_command(console)))
+    spec = node_spec(scenario, dt, horizon, target, None, None)
+    metrics = score_bag(bag, spec, odom_topic, cmd_topic)
+    if as_json:
+        console.print_json(json.dumps({k: _value(v) for k, v in metrics.items()}))
+        return
+    for name, value in metrics.items():
+        console.print(
+            f"{name}: {value:.6g}" if isinstance(value, float) else f"{name}: {value}", highlight=False
+        )

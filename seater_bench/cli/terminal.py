@@ -3,7 +3,6 @@ run's preview, the regression gate's table. Presentation only; the library never
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import TYPE_CHECKING, Self
 
@@ -12,38 +11,33 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..runs.status import RunStatus
-from ..scenario.spec import count_runs, iter_specs
 
 if TYPE_CHECKING:  # for annotations only: this module imports them where used, if at all
     from ..analysis.regression import Comparison
-    from ..runs.store import ResultStore, RunRecord
-    from ..scenario.schema import Scenario
+    from ..runs.store import RunRecord
+    from ..runs.study import SweepPreview
     from ..sim.trajectory import RunResult
 
-# Runs a dry run lists one by one; beyond DRY_RUN_CACHE_CHECK runs it only counts them.
-DRY_RUN_PREVIEW = 20
-DRY_RUN_CACHE_CHECK = 10_000
 
-
-def print_dry_run(console: Console, scenario: Scenario, store: ResultStore, force: bool) -> None:
+def print_dry_run(console: Console, preview: SweepPreview) -> None:
     """What `sweep --dry-run` shows: the first runs, their cache state, and the count."""
-    total = count_runs(scenario)
-    table = Table(
-        title="would run" + (f" (first {DRY_RUN_PREVIEW} of {total})" if total > DRY_RUN_PREVIEW else "")
-    )
+    shown = len(preview.first)
+    more = f" (first {shown} of {preview.total})" if preview.total > shown else ""
+    table = Table(title=f"would run{more}")
     for column in ("run id", "dt [s]", "N", "target", "seed", "state"):
         table.add_column(column)
-    for spec in itertools.islice(iter_specs(scenario), DRY_RUN_PREVIEW):
-        finished = not force and store.finished(spec.run_id) is not None
+    for spec, reused in preview.first:
         row = (spec.run_id, f"{spec.dt_s:g}", str(spec.horizon), str(spec.target_index), str(spec.seed))
-        table.add_row(*row, "reuse" if finished else "run")
+        table.add_row(*row, "reuse" if reused else "run")
     console.print(table)
-    if force or total > DRY_RUN_CACHE_CHECK:
-        note = "" if force else f" (the cache is checked for at most {DRY_RUN_CACHE_CHECK} runs)"
-        console.print(f"{total} runs to run{note}", highlight=False)
+    if preview.pending is None:
+        from ..runs.study import DRY_RUN_CACHE_CHECK
+
+        note = "" if preview.force else f" (the cache is checked for at most {DRY_RUN_CACHE_CHECK} runs)"
+        console.print(f"{preview.total} runs to run{note}", highlight=False)
         return
-    pending = sum(store.finished(s.run_id) is None for s in iter_specs(scenario))
-    console.print(f"{total} runs: {pending} to run, {total - pending} to reuse", highlight=False)
+    to_reuse = preview.total - preview.pending
+    console.print(f"{preview.total} runs: {preview.pending} to run, {to_reuse} to reuse", highlight=False)
 
 
 class SweepProgress:
@@ -72,6 +66,9 @@ class SweepProgress:
         self.failed += record.status != RunStatus.OK
         done = self.finished + self.failed
         self._progress.update(self._task, completed=done, failed=self.failed, left=self.total - done)
+
+    def start(self) -> None:
+        self._progress.start()
 
     def stop(self) -> None:
         self._progress.stop()

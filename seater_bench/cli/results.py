@@ -1,0 +1,86 @@
+"""`table`, `plot` and `check`: a finished sweep's results folder tabulated, drawn, or gated
+against a baseline."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from .app import ResultsArg, app, console, emit, errors, user_errors, write_text
+
+
+@app.command()
+@user_errors
+def table(
+    results: ResultsArg,
+    format: Annotated[str, typer.Option("--format", "-f", help="md, csv or tex.")] = "md",
+    output: Annotated[
+        Optional[Path], typer.Option("--output", "-o", help="Write here instead of printing.")
+    ] = None,
+    paper: Annotated[
+        Optional[int],
+        typer.Option(
+            help="Paper table to compare with: 1 or 2 (dt x N), 3 or 4 (waypoint trials); "
+            "default: the scenario's paper_table."
+        ),
+    ] = None,
+) -> None:
+    """Tabulate a sweep in the paper's layout with its numbers beside ours: per (dt, N) cell
+    (Tables 1-2), or per trial for waypoint scenarios (Tables 3-4)."""
+    from ..report.tables import sweep_table
+
+    emit(sweep_table(results, format, paper), output, "table")
+
+
+@app.command()
+@user_errors
+def plot(
+    results: ResultsArg,
+    out: Annotated[Optional[Path], typer.Option(help="Folder for the PNGs; default: RESULTS/plots.")] = None,
+) -> None:
+    """Draw a sweep: paths per cell, pass-rate and error heatmaps, solve-time distributions.
+    For waypoint scenarios: planned vs driven paths per cell (the paper's Fig. 3), solve times."""
+    from ..report.plots import plot_sweep
+
+    written = plot_sweep(results, out)
+    console.print(f"{len(written)} plots in {out or results / 'plots'}", highlight=False)
+
+
+@app.command()
+@user_errors
+def check(
+    results: ResultsArg,
+    baseline: Annotated[Path, typer.Option(help="Baseline CSV written by --update-baseline.")] = Path(
+        "results/baseline/ci.csv"
+    ),
+    report: Annotated[
+        Optional[Path], typer.Option(help="Also write the comparison as Markdown here.")
+    ] = None,
+    update_baseline: Annotated[
+        bool,
+        typer.Option(
+            "--update-baseline", help="Write the baseline from these results (after showing what changed)."
+        ),
+    ] = False,
+) -> None:
+    """Regression gate: compare a finished sweep with a baseline, run by run.
+
+    Exit 0: no regression; 1: a run regressed or is not comparable; 2: usage or config error."""
+    from ..analysis.regression import check as check_sweep
+    from ..analysis.regression import to_markdown
+    from .terminal import print_comparison
+
+    outcome = check_sweep(results, baseline, update=update_baseline)
+    if outcome.replaced_old_format:
+        errors.print(f"{outcome.replaced_old_format}; replacing it", highlight=False)
+    if outcome.comparison is not None:
+        print_comparison(console, outcome.comparison)
+        if report is not None:
+            title = f"seater-bench check: {results} against {baseline}"
+            write_text(report, to_markdown(outcome.comparison, title), "report")
+    if outcome.baseline_written is not None:
+        console.print(f"baseline written: {baseline} ({outcome.baseline_written} runs)", highlight=False)
+    if outcome.failed:
+        raise typer.Exit(1)

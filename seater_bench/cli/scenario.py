@@ -1,0 +1,59 @@
+"""`validate` and `run`: scenario files checked, or one of their closed loops run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..errors import SeaterBenchError
+from .app import ConfigArg, app, console, user_errors
+
+
+@app.command()
+@user_errors
+def validate(
+    files: Annotated[list[Path], typer.Argument(help="Scenario YAML files to check.", show_default=False)],
+) -> None:
+    """Check scenario files without running anything; exit 2 on the first bad one."""
+    from ..control.solver_options import RUNNABLE
+    from ..scenario.loading import load_scenario
+    from ..scenario.spec import count_runs
+
+    for path in files:
+        console.print(f"ok: {path} ({count_runs(load_scenario(path, RUNNABLE))} runs)", highlight=False)
+
+
+@app.command()
+@user_errors
+def run(
+    config: ConfigArg,
+    dt: Annotated[
+        Optional[float], typer.Option(help="Sampling time ΔT [s]; default: first grid case.")
+    ] = None,
+    horizon: Annotated[
+        Optional[int], typer.Option(help="Prediction horizon N; default: first grid case.")
+    ] = None,
+    target: Annotated[int, typer.Option(help="Index of the scenario's target, from 0.")] = 0,
+    seed: Annotated[Optional[int], typer.Option(help="Noise seed; default: the scenario's first.")] = None,
+    plot: Annotated[Optional[Path], typer.Option(help="Write a Fig. 1-style plot to this PNG.")] = None,
+) -> None:
+    """Run one closed-loop NMPC simulation and print its metrics."""
+    from ..control.solver_options import RUNNABLE
+    from ..scenario.loading import load_scenario
+    from ..scenario.spec import first_run_spec
+    from ..sim.closed_loop import simulate
+    from .terminal import print_run
+
+    scenario = load_scenario(config, RUNNABLE)
+    spec = first_run_spec(scenario, dt, horizon, target, seed)
+    result = simulate(spec)
+    print_run(console, scenario.name, result)
+    if plot is not None:
+        from ..report.plots import plot_run
+
+        try:
+            console.print(f"plot: {plot_run(result, plot)}")
+        except OSError as exc:
+            raise SeaterBenchError(f"{plot}: cannot write plot: {exc.strerror}") from None

@@ -1,0 +1,129 @@
+"""Sweep several scenario files one after the other, each into its own results folder: what
+`seater-bench sweep` does, callable from Python. Prints nothing: progress reaches the caller
+through callbacks, and each config's outcome comes back as a ConfigSweep."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..control.solver_options import RUNNABLE
+from ..errors import SeaterBenchError
+from ..scenario.loading import load_scenario
+from ..scenario.schema import Scenario
+from ..scenario.spec import RunSpec, count_runs, iter_specs
+from .executors import ExecutorFactory, local_pool
+from .store import ResultStore, RunRecord
+from .sweep import SweepReport, run_sweep, sweep_manifest
+
+# Runs a dry run lists one by one; beyond DRY_RUN_CACHE_CHECK runs it only counts them.
+DRY_RUN_PREVIEW = 20
+DRY_RUN_CACHE_CHECK = 10_000
+
+
+@dataclass(frozen=True)
+class SweepPreview:
+    """What a dry run finds for one config: its first runs, each with whether its finished
+    result would be reused, and how many runs would be computed (None: not counted, with
+    force=True or beyond DRY_RUN_CACHE_CHECK runs)."""
+
+    total: int
+    first: list[tuple[RunSpec, bool]]
+    pending: int | None
+    force: bool
+
+
+@dataclass
+class ConfigSweep:
+    """One config of sweep_configs: its scenario, results folder and run count, then either the
+    dry run's preview or the sweep's report."""
+
+    config: Path
+    scenario: Scenario
+    folder: Path
+    runs: int
+    preview: SweepPreview | None = None
+    report: SweepReport | None = None
+
+
+def sweep_configs(
+    configs: Sequence[str | Path],
+    *,
+    out: str | Path | None = None,
+    make_executor: ExecutorFactory | None = None,
+    force: bool = False,
+    dry_run: bool = False,
+    timeout_s: float | None = None,
+    on_start: Callable[[ConfigSweep, str], None] | None = None,
+    on_record: Callable[[RunRecord, bool], None] | None = None,
+    on_finish: Callable[[ConfigSweep], None] | None = None,
+) -> list[ConfigSweep]:
+    """Run every (dt, N) x target x seed of each config, one config after the other, reusing
+    finished runs (run_sweep); every file is loaded and checked before anything runs.
+
+    out: the results folder (one config only); default: results/<scenario name> for each.
+    make_executor: where runs execute (executors.from_options); default: a local process pool.
+    dry_run: run nothing; each ConfigSweep gets a preview instead of a report.
+    on_start(sweep, executor description) is called before a config's runs start,
+    on_record(record, reused) as each run is settled (run_sweep), on_finish(sweep) once a config
+    is done (also in a dry run). KeyboardInterrupt stops the sweep with every finished run saved
+    and is re-raised. Raises SeaterBenchError for a bad option or file, before running anything.
+    """
+    make_executor = make_executor or local_pool()
+    if timeout_s is not None and not (timeout_s > 0 and math.isfinite(timeout_s)):
+        raise SeaterBenchError(f"--timeout: expected a finite number of seconds > 0, got {timeout_s}")
+    if out is not None and len(configs) > 1:
+        raise SeaterBenchError(
+            f"--out names one results folder, for one config; got {len(configs)} configs "
+            "(without --out each goes to results/<scenario name>)"
+        )
+    if not dry_run:
+        make_executor.start_early()  # boots while the scenarios load (a no-op once running)
+    scenarios = [load_scenario(config, RUNNABLE) for config in configs]
+    folders = [Path(out) if out is not None else Path("results") / s.name for s in scenarios]
+    for index, folder in enumerate(folders):
+        if folder in folders[:index]:
+            raise SeaterBenchError(
+                f"{configs[index]}: its scenario {scenarios[index].name!r} is also that of "
+                f"{configs[folders.index(folder)]}; both would write {folder}"
+            )
+    sweeps = []
+    for config, scenario, folder in zip(configs, scenarios, folders):
+        if dry_run:
+            sweep = ConfigSweep(Path(config), scenario, folder, count_runs(scenario))
+            sweep.preview = preview(scenario, ResultStore(folder, create=False), force)
+        else:
+            store = ResultStore(folder)
+            specs = list(iter_specs(scenario))
+            sweep = ConfigSweep(Path(config), scenario, folder, len(specs))
+            if on_start:
+                on_start(sweep, make_executor.description)
+            sweep.report = run_sweep(
+                specs,
+                store,
+                make_executor,
+                force=force,
+                timeout_s=timeout_s,
+                on_record=on_record,
+                manifest=sweep_manifest(scenario, str(config)),
+            )
+        sweeps.append(sweep)
+        if on_finish:
+            on_finish(sweep)
+    return sweeps
+
+
+def preview(scenario: Scenario, store: ResultStore, force: bool = False) -> SweepPreview:
+    """What a sweep of `scenario` into `store` would run (a dry run), without running it."""
+    total = count_runs(scenario)
+
+    def reused(spec: RunSpec) -> bool:
+        return not force and store.finished(spec.run_id) is not None
+
+    first = [(spec, reused(spec)) for spec in itertools.islice(iter_specs(scenario), DRY_RUN_PREVIEW)]
+    if force or total > DRY_RUN_CACHE_CHECK:
+        return SweepPreview(total, first, None, force)
+    return SweepPreview(total, first, sum(not reused(spec) for spec in iter_specs(scenario)), force)
