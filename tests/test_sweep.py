@@ -307,7 +307,7 @@ def test_the_cli_starts_the_forkserver_only_for_a_local_sweep(tmp_path, monkeypa
 
 
 def test_a_sweep_from_the_command_line_exits_with_its_output_and_files_complete(tmp_path):
-    # main() leaves a finished sweep without the interpreter's teardown: nothing may be lost.
+    # main() freezes the garbage collector before the interpreter shuts down: nothing may be lost.
     config = tmp_path / "one.yaml"
     config.write_text(MINIMAL_YAML)
     out = tmp_path / "out"

@@ -4,6 +4,7 @@ one-line handling of user errors, and main()."""
 from __future__ import annotations
 
 import functools
+import gc
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, ParamSpec, TypeVar
@@ -66,4 +67,11 @@ def emit(text: str, output: Path | None, what: str) -> None:
 
 def main() -> None:
     """The `seater-bench` entry point (pyproject's seater_bench.cli:main)."""
-    app()
+    try:
+        app()
+    finally:
+        # The process ends next. Its shutdown still runs the exit handlers and flushes and
+        # closes what is open, but its garbage collections need not walk the objects a command
+        # leaves alive (a sweep: some 50,000, of numpy, pydantic and CasADi), which the OS frees
+        # anyway: that walk was most of the shutdown (about 0.1-0.3 s after a sweep).
+        gc.freeze()
