@@ -52,3 +52,31 @@ def test_module_entry_point_help():
             [sys.executable, "-m", "seater_bench", *command, "--help"], capture_output=True, text=True
         )
         assert done.returncode == 0 and "Usage" in done.stdout
+
+
+def test_sweep_configs_reports_through_callbacks_and_prints_nothing(tmp_path, capsys):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from seater_bench.runs.executors import ExecutorFactory
+    from seater_bench.runs.store import load_results
+    from seater_bench.runs.study import sweep_configs
+
+    config = write(tmp_path, "two.yaml", MINIMAL_YAML + "noise: {seeds: 2}\n")
+    out = tmp_path / "out"
+    (planned,) = sweep_configs([config], out=out, dry_run=True)
+    assert planned.report is None and planned.preview.pending == 2 and not out.exists()
+    events = []
+    threads = ExecutorFactory(lambda runs: ThreadPoolExecutor(1), 1, "1 thread")
+    (done,) = sweep_configs(
+        [config],
+        out=out,
+        make_executor=threads,
+        on_start=lambda sweep, where: events.append(("start", sweep.runs, where)),
+        on_record=lambda record, reused: events.append(("record", reused)),
+        on_finish=lambda sweep: events.append(("finish", sweep.report.computed)),
+    )
+    assert events == [("start", 2, "1 thread"), ("record", False), ("record", False), ("finish", 2)]
+    assert done.folder == out and len(load_results(out)) == 2
+    (again,) = sweep_configs([config], out=out, dry_run=True)
+    assert again.preview.pending == 0 and [reused for _, reused in again.preview.first] == [True, True]
+    assert capsys.readouterr() == ("", "")  # the library prints nothing
