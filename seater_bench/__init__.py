@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from .errors import SeaterBenchError
     from .runs.store import load_results
+    from .runs.study import sweep_configs
     from .runs.sweep import run_sweep
     from .scenario.loading import load_scenario, parse_scenario
     from .scenario.schema import Scenario
@@ -36,6 +37,7 @@ _EXPORTS = {
     "run_spec": "scenario.spec",
     "load_results": "runs.store",
     "run_sweep": "runs.sweep",
+    "sweep_configs": "runs.study",
 }
 
 
@@ -74,5 +76,6 @@ __all__ = [
     "parse_scenario",
     "run_spec",
     "run_sweep",
+    "sweep_configs",
     "__version__",
 ]
