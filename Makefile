@@ -31,7 +31,8 @@ test: $(STAMP)
 	$(BIN)/pytest -q
 
 # The quick loop while editing: no slow, Dask, ROS or browser tests (all run in `make test`).
-# Under a minute: 47-71 s wall, 34-45 s CPU, on a 2-core AMD EPYC VM at load 4-5 from other jobs.
+# Under a minute: 45 s wall on a quiet 2-core AMD EPYC VM (load 0.5, warm jit cache); 47-71 s
+# wall at load 4-5 from other jobs.
 test-fast: $(STAMP)
 	$(BIN)/pytest -q -m "not slow and not dask and not ros and not browser"
 
