@@ -16,6 +16,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from ..errors import SeaterBenchError
+from ..files import read_text
 from .schema import MAX_RUNS, MAX_STEPS, Obstacle, Pose, Scenario
 from .spec import count_runs
 
@@ -24,7 +25,6 @@ ProblemFinder = Callable[[Scenario], list[tuple[tuple, str]]]
 
 # A scenario is a few hundred values; aliases could make a small file expand to billions.
 MAX_YAML_VALUES = 100_000
-MAX_FILE_BYTES = 10_000_000
 
 
 def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
@@ -127,23 +127,7 @@ def parse_scenario(text: str, source: str = "<string>", checks: Sequence[Problem
 
 def load_scenario(path: str | Path, checks: Sequence[ProblemFinder] = ()) -> Scenario:
     """Read and validate a scenario file (see parse_scenario)."""
-    path = Path(path)
-    try:
-        with path.open("rb") as handle:
-            raw = handle.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise SeaterBenchError(f"{path}: cannot read scenario file: {exc.strerror}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise SeaterBenchError(
-            f"{path}: larger than {MAX_FILE_BYTES // 1_000_000} MB; expected a scenario file"
-        )
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise SeaterBenchError(
-            f"{path}:{line}: not UTF-8 text (byte {exc.start}); expected a YAML file"
-        ) from None
+    text = read_text(path, "scenario file")  # a regular file within the size cap
     return parse_scenario(text, str(path), checks)
 
 
