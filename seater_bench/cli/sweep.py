@@ -54,11 +54,18 @@ def sweep(
             show_default=False,
         ),
     ] = None,
+    connect_timeout: Annotated[
+        Optional[float],
+        typer.Option(
+            help="With --address: give up connecting to the scheduler after this many seconds [default: 10].",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run every (dt, N) x target x seed of each scenario; reuse finished runs, resume after Ctrl-C."""
     from ..runs.executors import from_options
 
-    make_executor = from_options(executor, workers, address)
+    make_executor = from_options(executor, workers, address, connect_timeout)
     if not dry_run:
         # A local pool's forkserver imports the solver stack on another core while this process
         # imports the scenario loader and the sweep (sweep_configs would start it too, later).

@@ -3,18 +3,22 @@ a local process pool (the default) or a Dask cluster (the optional `dask` extra,
 
 from __future__ import annotations
 
+import asyncio
 import concurrent.futures
 import logging
+import math
 import multiprocessing
 import multiprocessing.connection
 import multiprocessing.forkserver
 import os
 import signal
+import socket
 import threading
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ParamSpec, TypeVar
+from typing import TYPE_CHECKING, Any, ParamSpec, TypeVar
+from urllib.parse import urlsplit
 
 from ..errors import SeaterBenchError
 from .provenance import check_workers, checked, fingerprint
@@ -54,7 +58,9 @@ class ExecutorFactory:
     make: Callable[[int | None], Executor]
     max_in_flight: int | None
     description: str
-    # Starts in the background what the first executor will need (a local pool: its forkserver).
+    # Starts what the first executor will need: a local pool's forkserver (in the background),
+    # a remote Dask scheduler's connection (at once, so a bad address fails before the sweep
+    # creates anything).
     warm_up: Callable[[], None] | None = None
     # Its workers see this process's filesystem (a local pool): each saves the runs it computes
     # into the results folder itself, so a trajectory never crosses a pipe (see sweep.py).
@@ -65,7 +71,8 @@ class ExecutorFactory:
 
     def start_early(self) -> None:
         """Begin starting the workers' machinery now, so that it boots while the caller goes on
-        (loads the scenario, times the reference solve); nothing for executors without any."""
+        (loads the scenario, times the reference solve); connect to a remote scheduler (raising
+        SeaterBenchError if none answers); nothing for executors without any."""
         if self.warm_up is not None:
             self.warm_up()
 
@@ -109,11 +116,15 @@ def local_pool(workers: int | None = None) -> ExecutorFactory:
 
 
 def from_options(
-    executor: str = "local", workers: int | None = None, address: str | None = None
+    executor: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    connect_timeout_s: float | None = None,
 ) -> ExecutorFactory:
-    """The executor of `seater-bench sweep --executor/--workers/--address`, checked: 'local' (a
-    process pool of `workers`, default one per CPU) or 'dask' (the scheduler at `address`, or a
-    loopback LocalCluster of `workers` processes)."""
+    """The executor of `seater-bench sweep --executor/--workers/--address/--connect-timeout`,
+    checked: 'local' (a process pool of `workers`, default one per CPU) or 'dask' (the scheduler
+    at `address`, given up on after `connect_timeout_s`, or a loopback LocalCluster of `workers`
+    processes). A malformed address is refused here, before anything connects."""
     if workers is not None and workers < 1:
         raise SeaterBenchError("--workers must be >= 1")
     if executor not in ("local", "dask"):
@@ -125,7 +136,19 @@ def from_options(
             "--workers sizes a local pool or LocalCluster; with --address the "
             "scheduler's own workers run the sweep: drop one of the two"
         )
-    return local_pool(workers) if executor == "local" else dask_cluster(address, workers)
+    if connect_timeout_s is not None:
+        if address is None:
+            raise SeaterBenchError("--connect-timeout bounds the connect to --address: it needs --address")
+        if not (0 < connect_timeout_s <= MAX_CONNECT_TIMEOUT_S and math.isfinite(connect_timeout_s)):
+            raise SeaterBenchError(
+                f"--connect-timeout: expected seconds in (0, {MAX_CONNECT_TIMEOUT_S:g}], "
+                f"got {connect_timeout_s}"
+            )
+    if executor == "local":
+        return local_pool(workers)
+    if address is not None:
+        address = scheduler_address(address)
+    return dask_cluster(address, workers, connect_timeout_s or DEFAULT_CONNECT_TIMEOUT_S)
 
 
 def _at_most(count: int, runs: int | None) -> int:
@@ -136,15 +159,90 @@ def _at_most(count: int, runs: int | None) -> int:
 # --- Dask ----------------------------------------------------------------------------------------
 
 DASK_INSTALL_HINT = "pip install 'seater-bench[dask]'"
+# How long connecting to --address may take in all: the TCP connect, Dask's handshake, the
+# scheduler's reply. A refused connection is reported at once, whatever this is.
+DEFAULT_CONNECT_TIMEOUT_S = 10.0
+MAX_CONNECT_TIMEOUT_S = 600.0
+ADDRESS_EXAMPLE = "tcp://HOST:8786"
 
 
-def dask_cluster(address: str | None = None, workers: int | None = None) -> ExecutorFactory:
+def scheduler_address(address: str) -> str:
+    """`address` (HOST:PORT or tcp://HOST:PORT, HOST may be [IPv6]) as tcp://HOST:PORT, or a
+    SeaterBenchError saying what is wrong with it."""
+    where = f"--address {address!r}"
+    text = address.strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme.lower() != "tcp":
+        raise SeaterBenchError(f"{where}: expected the tcp:// scheme, e.g. {ADDRESS_EXAMPLE}")
+    try:
+        parts = urlsplit(f"tcp://{rest}")
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        raise SeaterBenchError(
+            f"{where}: expected HOST:PORT with a port in 1-65535, e.g. {ADDRESS_EXAMPLE}"
+        ) from None
+    if not host or port is None or parts.path or parts.query or parts.fragment or parts.username:
+        raise SeaterBenchError(f"{where}: expected HOST:PORT, e.g. {ADDRESS_EXAMPLE}")
+    if not 1 <= port <= 65535:
+        raise SeaterBenchError(f"{where}: port {port} is not in 1-65535")
+    return f"tcp://[{host}]:{port}" if ":" in host else f"tcp://{host}:{port}"
+
+
+def probe_scheduler(address: str, timeout_s: float) -> None:
+    """Raise SeaterBenchError (one line) unless a Dask scheduler answers at `address`
+    (tcp://HOST:PORT) within timeout_s: nothing listening is reported at once, and a server that
+    accepts but is not a scheduler (it says nothing, or something else) after timeout_s."""
+    parts = urlsplit(address)
+    host, port = parts.hostname or "", parts.port or 0
+    where = f"--address {address}"
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            pass
+    except ConnectionRefusedError:
+        raise SeaterBenchError(
+            f"{where}: cannot connect: connection refused (is `dask scheduler` running there?)"
+        ) from None
+    except socket.gaierror as exc:
+        raise SeaterBenchError(f"{where}: cannot connect: unknown host {host!r} ({exc.strerror})") from None
+    except TimeoutError:
+        raise SeaterBenchError(
+            f"{where}: cannot connect: no answer within {timeout_s:g} s (--connect-timeout)"
+        ) from None
+    except OSError as exc:
+        raise SeaterBenchError(f"{where}: cannot connect: {exc.strerror or exc}") from None
+    try:
+        identity = asyncio.run(asyncio.wait_for(_identity(address, timeout_s), timeout_s))
+    except Exception:  # noqa: BLE001 - no Dask reply at all: timed out, closed, garbled
+        identity = None
+    if not isinstance(identity, dict) or identity.get("type") != "Scheduler":
+        raise SeaterBenchError(
+            f"{where}: something answers there but not as a Dask scheduler within {timeout_s:g} s; "
+            f"expected the address a running `dask scheduler` prints, e.g. {ADDRESS_EXAMPLE}"
+        )
+
+
+async def _identity(address: str, timeout_s: float) -> Any:
+    from distributed.core import rpc
+
+    async with rpc(address, connection_args={}, timeout=timeout_s) as scheduler:
+        return await scheduler.identity()
+
+
+def dask_cluster(
+    address: str | None = None,
+    workers: int | None = None,
+    connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S,
+) -> ExecutorFactory:
     """A factory of executors that run on a Dask cluster: the scheduler at `address`
     (e.g. tcp://host:8786), or else a fresh LocalCluster of `workers` processes on loopback.
 
     Each call connects a new Client (and starts its LocalCluster); shutting the executor down
-    closes both (a remote scheduler and its workers are left running). Raises SeaterBenchError
-    if the `dask` extra is not installed or the scheduler cannot be reached."""
+    closes both (a remote scheduler and its workers are left running). With an address, the
+    factory's start_early() connects at once (the sweep calls it before it creates the results
+    folder) and the first executor uses that Client. Raises SeaterBenchError if the `dask` extra
+    is not installed or no scheduler answers within connect_timeout_s."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -153,16 +251,26 @@ def dask_cluster(address: str | None = None, workers: int | None = None) -> Exec
         ) from None
     count = workers or default_workers()
 
+    connected: list[distributed.Client] = []  # the Client start_early made, for the first make
+
+    def connect() -> distributed.Client:
+        assert address is not None
+        probe_scheduler(address, connect_timeout_s)
+        try:
+            return Client(address, timeout=connect_timeout_s)
+        except (OSError, ValueError) as exc:  # went away since the probe (a TimeoutError is an OSError)
+            raise SeaterBenchError(
+                f"--address {address}: cannot connect to a Dask scheduler there ({exc}); "
+                f"expected the address a running `dask scheduler` prints, e.g. {ADDRESS_EXAMPLE}"
+            ) from None
+
+    def connect_early() -> None:
+        if not connected:
+            connected.append(connect())
+
     def make(runs: int | None = None) -> Executor:
         if address is not None:
-            try:
-                client = Client(address)
-            except (OSError, ValueError) as exc:  # unreachable (a TimeoutError is an OSError), bad form
-                raise SeaterBenchError(
-                    f"--address {address}: cannot connect to a Dask scheduler there ({exc}); "
-                    "expected the address a running `dask scheduler` prints, e.g. tcp://HOST:8786"
-                ) from None
-            return DaskExecutor.checked(client)
+            return DaskExecutor.checked(connected.pop() if connected else connect())
         # One thread per worker process: a run is CPU-bound Python and CasADi holding the GIL, so
         # more threads in one process would only take turns, each building its own solvers
         # (the solver cache is per thread). Processes give real parallelism and one cache each.
@@ -186,7 +294,7 @@ def dask_cluster(address: str | None = None, workers: int | None = None) -> Exec
     # Dask queues tasks on its scheduler and hands them to workers as threads free up (and a
     # cluster can grow or shrink), so the whole sweep is submitted at once (max_in_flight None).
     where = f"Dask scheduler {address}" if address else f"Dask LocalCluster, {count} workers"
-    return ExecutorFactory(make, None, where)
+    return ExecutorFactory(make, None, where, connect_early if address is not None else None)
 
 
 def dask_setup(worker: distributed.Worker) -> None:

@@ -1,0 +1,198 @@
+"""Connecting to what --address names, and the life of a ROS run's processes: every failure ends
+in bounded time with one line, and nothing is left behind (no folder, no process, no scratch).
+Servers are real and on loopback only: a closed port, a TCP server that says nothing, an HTTP
+server; the ROS tests start a real rosmaster and kill real processes."""
+
+from __future__ import annotations
+
+import http.server
+import socket
+import socketserver
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from seater_bench.cli import app
+from seater_bench.errors import SeaterBenchError
+from seater_bench.runs.executors import from_options, scheduler_address
+from tests.helpers import SMALL, write
+
+runner = CliRunner()
+MAX_STDERR_LINES = 3
+
+
+def closed_port() -> int:
+    """A loopback port nothing listens on (bound, then released)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+class _Silent(socketserver.BaseRequestHandler):
+    def handle(self) -> None:  # accepts, reads nothing, says nothing, until the test ends
+        self.server.done.wait(30)  # type: ignore[attr-defined]
+
+
+class _Server(socketserver.ThreadingTCPServer):
+    daemon_threads = True
+    allow_reuse_address = True
+
+
+@pytest.fixture(scope="module")
+def servers() -> Iterator[dict[str, int]]:
+    """A TCP server that accepts and says nothing, and an HTTP server, each in a thread."""
+    silent = _Server(("127.0.0.1", 0), _Silent)
+    silent.done = threading.Event()  # type: ignore[attr-defined]
+    web = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _QuietHTTP)
+    web.daemon_threads = True
+    for server in (silent, web):
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+    yield {"silent": silent.server_address[1], "http": web.server_address[1], "closed": closed_port()}
+    silent.done.set()  # type: ignore[attr-defined]
+    for server in (silent, web):
+        server.shutdown()
+        server.server_close()
+
+
+class _QuietHTTP(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, format: str, *args: object) -> None:  # noqa: A002 - the base's name
+        pass
+
+
+def sweep_at(tmp_path, address: str, *extra: str):
+    """`sweep` of a small config on the scheduler at `address`: (result, seconds, out folder)."""
+    config = write(tmp_path, "small.yaml", SMALL)
+    out = tmp_path / "out"
+    command = ["sweep", str(config), "--out", str(out), "--executor", "dask", "--address", address]
+    started = time.monotonic()
+    result = runner.invoke(app, command + list(extra))
+    return result, time.monotonic() - started, out
+
+
+def assert_one_line_error(result, *fragments: str) -> None:
+    stderr = result.stderr.strip().splitlines()
+    assert result.exit_code == 2, result.output
+    assert 1 <= len(stderr) <= MAX_STDERR_LINES and "Traceback" not in result.output, result.output
+    for fragment in fragments:
+        assert fragment in " ".join(result.stderr.split()), result.output
+
+
+# --- Dask addresses --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("address", "fragment"),
+    [
+        ("127.0.0.1:99999", "port"),
+        ("tcp://127.0.0.1:0", "port 0 is not in 1-65535"),
+        ("tcp://127.0.0.1:-1", "port"),
+        ("127.0.0.1", "expected HOST:PORT"),
+        ("tcp://:8786", "expected HOST:PORT"),
+        ("http://127.0.0.1:8786", "tcp:// scheme"),
+        ("tls://127.0.0.1:8786", "tcp:// scheme"),
+        ("tcp://127.0.0.1:8786/path", "expected HOST:PORT"),
+        ("tcp://127.0.0.1:port", "port"),
+        ("", "expected HOST:PORT"),
+    ],
+)
+def test_a_malformed_address_is_refused_before_anything_connects(address, fragment):
+    started = time.monotonic()
+    with pytest.raises(SeaterBenchError, match="--address") as raised:
+        from_options("dask", address=address)
+    assert fragment in str(raised.value) and "\n" not in str(raised.value)
+    assert time.monotonic() - started < 1.0
+
+
+@pytest.mark.parametrize(
+    ("address", "expected"),
+    [
+        ("127.0.0.1:8786", "tcp://127.0.0.1:8786"),
+        ("tcp://localhost:1", "tcp://localhost:1"),
+        ("TCP://[::1]:65535", "tcp://[::1]:65535"),
+        (" tcp://10.0.0.2:8786 ", "tcp://10.0.0.2:8786"),
+    ],
+)
+def test_a_wellformed_address_is_normalised_to_tcp(address, expected):
+    assert scheduler_address(address) == expected
+
+
+def test_connect_timeout_is_checked(tmp_path):
+    for value in ("0", "-1", "nan", "inf"):
+        result, _, out = sweep_at(tmp_path, f"tcp://127.0.0.1:{closed_port()}", "--connect-timeout", value)
+        assert_one_line_error(result, "--connect-timeout")
+        assert not out.exists()
+    with pytest.raises(SeaterBenchError, match="needs --address"):
+        from_options("dask", connect_timeout_s=5)
+
+
+def test_a_closed_port_is_reported_at_once_and_leaves_no_folder(tmp_path):
+    result, seconds, out = sweep_at(tmp_path, f"tcp://127.0.0.1:{closed_port()}")
+    assert_one_line_error(result, "cannot connect", "connection refused")
+    assert seconds < 3.0, seconds
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["silent", "http"])
+def test_a_server_that_is_not_a_scheduler_is_given_up_on_with_one_line(tmp_path, servers, kind):
+    result, seconds, out = sweep_at(tmp_path, f"tcp://127.0.0.1:{servers[kind]}", "--connect-timeout", "1")
+    assert_one_line_error(result, "not as a Dask scheduler")
+    assert seconds < 5.0, seconds
+    assert not out.exists()
+
+
+def test_the_default_connect_timeout_is_at_most_10_s(servers):
+    from seater_bench.runs.executors import DEFAULT_CONNECT_TIMEOUT_S
+
+    assert DEFAULT_CONNECT_TIMEOUT_S <= 10.0
+    factory = from_options("dask", address=f"127.0.0.1:{servers['silent']}")
+    started = time.monotonic()
+    with pytest.raises(SeaterBenchError, match="not as a Dask scheduler"):
+        factory.start_early()
+    assert time.monotonic() - started <= DEFAULT_CONNECT_TIMEOUT_S + 2.0
+
+
+ADDRESS_TEXT = st.text(st.characters(codec="utf-8"), max_size=40)
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(ADDRESS_TEXT)
+@example("tcp://[::1]:99999")
+@example("tcp://[::1")
+@example("a:b:c")
+@example("tcp://user@host:1")
+def test_property_address_parsing_is_a_normal_form_or_one_line_error(text):
+    try:
+        normal = scheduler_address(text)
+    except SeaterBenchError as exc:
+        assert "\n" not in str(exc)
+        return
+    assert normal.startswith("tcp://") and scheduler_address(normal) == normal
+    assert 1 <= int(normal.rsplit(":", 1)[1]) <= 65535
+
+
+@settings(
+    max_examples=12,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(
+    scheme=st.sampled_from(["", "tcp://", "TCP://", "http://", "inproc://"]),
+    host=st.sampled_from(["127.0.0.1", "localhost", "", "127.0.0.1:"]),
+    port=st.one_of(st.sampled_from(["closed", "silent", "http"]), st.integers(-5, 200_000).map(str)),
+)
+def test_property_sweep_on_any_address_ends_quickly_with_one_line(tmp_path, servers, scheme, host, port):
+    number = str(servers[port]) if port in servers else port
+    if number.lstrip("-").isdigit() and 1 <= int(number) <= 65535 and port not in servers:
+        number = str(servers["closed"])  # a port of this machine that may be anyone's: use ours
+    result, seconds, out = sweep_at(tmp_path, f"{scheme}{host}:{number}", "--connect-timeout", "1")
+    assert result.exit_code == 2, result.output
+    assert len(result.stderr.strip().splitlines()) <= MAX_STDERR_LINES, result.stderr
+    assert "Traceback" not in result.output
+    assert seconds < 5.0
+    assert not out.exists()
