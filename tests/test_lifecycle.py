@@ -6,11 +6,17 @@ server; the ROS tests start a real rosmaster and kill real processes."""
 from __future__ import annotations
 
 import http.server
+import os
+import signal
 import socket
 import socketserver
+import subprocess
+import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, example, given, settings
@@ -196,3 +202,146 @@ def test_property_sweep_on_any_address_ends_quickly_with_one_line(tmp_path, serv
     assert "Traceback" not in result.output
     assert seconds < 5.0
     assert not out.exists()
+
+
+# --- ROS process lifecycle -------------------------------------------------------------------
+
+ROS_SCENARIO = (
+    "name: lifecycle\ngrid: {cases: [{dt_s: 0.2, horizon: 8}]}\ntargets: [[3.0, 0.0, 0.0]]\n"
+    "stop: {max_time_s: 60.0}\ntransport: ros\n"
+    "ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}\n"
+)
+SB = [sys.executable, "-m", "seater_bench"]
+
+
+@pytest.fixture
+def ros():
+    from seater_bench.ros import env
+
+    reason = env.missing()
+    if reason and os.environ.get("CI") == "true":
+        pytest.fail(f"CI must run the ROS tests: {reason}")
+    if reason:
+        pytest.skip(reason)
+    return env
+
+
+def run_cli(args: list[str], uri: str, timeout_s: float) -> tuple[subprocess.CompletedProcess, float]:
+    environment = {**os.environ, "ROS_MASTER_URI": uri}
+    started = time.monotonic()
+    done = subprocess.run(SB + args, env=environment, capture_output=True, text=True, timeout=timeout_s)
+    return done, time.monotonic() - started
+
+
+@pytest.mark.parametrize("role", ["controller", "sim"])
+@pytest.mark.parametrize("uri", ["not a uri", "http://127.0.0.1:99999/", "ftp://127.0.0.1:11311/", ""])
+def test_ros_node_rejects_a_malformed_master_uri_at_once(tmp_path, ros, role, uri):
+    config = write(tmp_path, "lifecycle.yaml", ROS_SCENARIO)
+    done, seconds = run_cli(["ros", role, str(config)], uri, 30)
+    stderr = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(stderr) == 1 and "ROS_MASTER_URI" in stderr[0], done.stderr
+    assert seconds < 8.0
+
+
+@pytest.mark.parametrize("role", ["controller", "sim"])
+def test_ros_node_without_a_master_fails_within_10_s_with_one_line(tmp_path, ros, role):
+    config = write(tmp_path, "lifecycle.yaml", ROS_SCENARIO)
+    done, seconds = run_cli(["ros", role, str(config)], f"http://127.0.0.1:{closed_port()}/", 30)
+    stderr = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(stderr) == 1 and "no ROS master answers" in stderr[0], done.stderr
+    assert seconds <= 10.0 + 5.0  # the wait, plus the interpreter's start and imports
+
+
+def lifecycle_spec():
+    from seater_bench.scenario.loading import parse_scenario
+    from seater_bench.scenario.spec import expand
+
+    return expand(parse_scenario(ROS_SCENARIO, "lifecycle.yaml"))[0]
+
+
+def test_a_controller_that_dies_ends_the_run_with_one_crashed_record(tmp_path, ros, monkeypatch):
+    from seater_bench.ros import run as ros_run
+    from seater_bench.runs.status import RunStatus
+    from seater_bench.runs.sweep import execute
+
+    real = ros_run.node_command
+
+    def dying_controller(role, spec_path, peers, ros_args=()):
+        command = real(role, spec_path, peers, ros_args)
+        if role != "controller":
+            return command
+        # The real node, killed outright 8 s after it starts (mid-run: the run needs 60 s).
+        return [
+            sys.executable,
+            "-c",
+            "import os, sys, threading; threading.Timer(8, os.kill, (os.getpid(), 9)).start(); "
+            f"sys.argv = {command[2:]!r}; from seater_bench.ros.nodes import main; main()",
+        ]
+
+    monkeypatch.setattr(ros_run, "node_command", dying_controller)
+    started = time.monotonic()
+    record, _ = execute(lifecycle_spec(), bag_dir=str(tmp_path / "bags"))
+    assert time.monotonic() - started < 40.0
+    assert record.status == RunStatus.CRASHED and "controller node exited with -9" in (record.error or "")
+    assert not list((tmp_path / "bags").glob("*"))  # no bag, and no partial recording either
+
+
+def graph_pids(owner: int) -> list[int]:
+    """Processes of the ROS graph that process `owner` started (their ROS_HOME names it)."""
+    mark = f"seater-ros-{owner}-".encode()
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if mark in (entry / "environ").read_bytes():
+                    found.append(int(entry.name))
+            except OSError:
+                pass
+    return found
+
+
+RUNNER = """
+import sys
+from seater_bench.ros.run import simulate_ros
+from tests.test_lifecycle import lifecycle_spec
+simulate_ros(lifecycle_spec(), bag_path=sys.argv[1])
+"""
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
+def test_a_killed_run_leaves_no_process_no_scratch_and_no_bag(tmp_path, ros, sig):
+    bag = tmp_path / "bags" / "run.bag"
+    runner_process = subprocess.Popen(
+        [sys.executable, "-c", RUNNER, str(bag)], cwd=Path(__file__).resolve().parents[1]
+    )
+    try:
+        deadline = time.monotonic() + 60
+        # rosmaster, rosbag (wrapper and recorder), controller, sim: all up, the run under way
+        while len(graph_pids(runner_process.pid)) < 5 or not list(bag.parent.glob(".*")):
+            assert time.monotonic() < deadline and runner_process.poll() is None, "the run did not start"
+            time.sleep(0.2)
+        graph = graph_pids(runner_process.pid)
+        runner_process.send_signal(sig)
+        killed = time.monotonic()
+        while [pid for pid in graph if Path(f"/proc/{pid}").exists() and _not_zombie(pid)]:
+            assert time.monotonic() - killed < 5.0, f"still running 5 s after {sig!r}"
+            time.sleep(0.1)
+        runner_process.wait(10)
+    finally:
+        if runner_process.poll() is None:
+            runner_process.kill()
+            runner_process.wait()
+    assert not bag.exists()
+    ros.remove_stale_scratch()
+    assert not list(Path(tempfile.gettempdir()).glob(f"seater-*-{runner_process.pid}-*"))
+    from seater_bench.ros.run import remove_stale_recordings
+
+    remove_stale_recordings(bag.parent)  # what the next run in this folder does first
+    assert not list(bag.parent.iterdir())
+
+
+def _not_zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
+    except OSError:
+        return False

@@ -37,14 +37,18 @@ def _node(
     mode: str | None,
     peers: int,
 ) -> None:
-    from ..ros.env import require
+    import os
+
+    from ..ros.env import check_master_uri, require, wait_for_master
     from ..ros.launch import node_spec
     from ..ros.nodes import run_node
     from ..ros.run import check_watchdog
 
     require()
+    uri = check_master_uri(os.environ.get("ROS_MASTER_URI"))  # rospy would wait for ever on a bad one
     spec = node_spec(config, dt, horizon, target, seed, mode)
     check_watchdog(spec)
+    wait_for_master(uri)
     raise typer.Exit(run_node(role, spec, list(ctx.args), peers))
 
 

@@ -10,15 +10,18 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
+from urllib.parse import urlsplit
 
 from ..errors import SeaterBenchError
 
@@ -56,14 +59,159 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
+MASTER_WAIT_S = 10.0  # how long a node started by hand waits for ROS_MASTER_URI to answer
+
+
+def check_master_uri(uri: str | None) -> str:
+    """ROS_MASTER_URI checked: http://HOST:PORT/ (what rospy needs), else SeaterBenchError."""
+    if not uri:
+        raise SeaterBenchError("ROS_MASTER_URI is not set: expected e.g. http://localhost:11311/")
+    try:
+        parts = urlsplit(uri.strip())
+        port = parts.port
+    except ValueError:
+        port = None
+    if parts.scheme != "http" or not parts.hostname or port is None or not 1 <= port <= 65535:
+        raise SeaterBenchError(
+            f"ROS_MASTER_URI {uri!r}: expected http://HOST:PORT/ with a port in 1-65535, "
+            "e.g. http://localhost:11311/"
+        )
+    return uri.strip()
+
+
+def wait_for_master(uri: str, timeout_s: float = MASTER_WAIT_S) -> None:
+    """Return once the ROS master at `uri` answers; SeaterBenchError after timeout_s if none does
+    (rospy itself would wait for ever)."""
+    import xmlrpc.client
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            with _socket_timeout(max(0.1, min(left, 2.0))):
+                xmlrpc.client.ServerProxy(uri).getPid("/seater_bench")
+            return
+        except (OSError, xmlrpc.client.Error):
+            pass
+        if time.monotonic() + 0.2 > deadline:
+            raise SeaterBenchError(
+                f"no ROS master answers at ROS_MASTER_URI {uri} within {timeout_s:g} s: "
+                "start `roscore` first, or point ROS_MASTER_URI at a running one"
+            )
+        time.sleep(0.2)
+
+
+@contextmanager
+def _socket_timeout(seconds: float) -> Iterator[None]:
+    previous = socket.getdefaulttimeout()
+    socket.setdefaulttimeout(seconds)
+    try:
+        yield
+    finally:
+        socket.setdefaulttimeout(previous)
+
+
+# The reaper: a small process that outlives us by design. We tell it (over its stdin) the
+# process groups of a graph as they start and stop; when its stdin reaches EOF, because we closed
+# it or because we died in any way (SIGKILL included), it kills every group still listed. A
+# process group, not a pid: `rosbag record` is a wrapper around the child that writes the bag.
+REAPER_SCRIPT = """
+import os, signal, sys
+groups = set()
+for line in sys.stdin:
+    sign, pid = line[0], int(line[1:])
+    (groups.add if sign == "+" else groups.discard)(pid)
+for pid in groups:
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except OSError:
+        pass
+"""
+
+
+class Reaper:
+    """Kills the listed process groups when this process dies, however it dies (see above)."""
+
+    def __init__(self) -> None:
+        self.process = subprocess.Popen(
+            [sys.executable, "-I", "-c", REAPER_SCRIPT],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,  # Ctrl-C at the terminal must not take it down before us
+        )
+        self._pipe: IO[bytes] = self.process.stdin  # type: ignore[assignment]
+
+    def _send(self, line: str) -> None:
+        try:
+            self._pipe.write(line.encode())
+            self._pipe.flush()
+        except (BrokenPipeError, ValueError):  # the reaper is gone or closed: nothing to tell
+            pass
+
+    def watch(self, process: subprocess.Popen) -> None:
+        self._send(f"+{process.pid}\n")
+
+    def close(self) -> None:
+        """Stop the reaper; it kills whatever group is still listed."""
+        try:
+            self._pipe.close()
+        except BrokenPipeError:
+            pass
+        self.process.wait(10)
+
+
+def start_group(reaper: Reaper, command: list[str], **popen: Any) -> subprocess.Popen:
+    """Popen `command` as the leader of a new process group that `reaper` kills if we die."""
+    process = subprocess.Popen(command, start_new_session=True, **popen)
+    reaper.watch(process)
+    return process
+
+
+# Scratch folders of a run are named with the pid of the process that made them, so that a later
+# run removes those whose maker is gone (killed before its own cleanup could run).
+SCRATCH_PREFIXES = ("seater-ros-", "seater-run-")
+
+
+def scratch_folder(prefix: str) -> Path:
+    """A new temporary folder named prefix + our pid; removes stale ones of dead processes first."""
+    remove_stale_scratch()
+    return Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}-"))
+
+
+def remove_stale_scratch(root: Path | None = None) -> list[Path]:
+    """Remove the scratch folders (SCRATCH_PREFIXES) whose making process is no longer alive."""
+    removed = []
+    root = Path(tempfile.gettempdir()) if root is None else root
+    for prefix in SCRATCH_PREFIXES:
+        for folder in root.glob(f"{prefix}*-*"):
+            owner = folder.name[len(prefix) :].split("-", 1)[0]
+            if owner.isdigit() and not pid_alive(int(owner)) and folder.is_dir():
+                shutil.rmtree(folder, ignore_errors=True)
+                removed.append(folder)
+    return removed
+
+
+def pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
 @dataclass
 class Master:
-    """A rosmaster of its own: the environment every node of this graph needs."""
+    """A rosmaster of its own: the environment every node of this graph needs, and the reaper
+    that kills the graph's processes if we die."""
 
     uri: str
     env: dict[str, str]
     home: Path
     process: subprocess.Popen
+    reaper: Reaper
 
 
 def graph_env(uri: str, home: Path) -> dict[str, str]:
@@ -86,29 +234,31 @@ def private_master(timeout_s: float = 20.0) -> Iterator[Master]:
     Each run gets its own master (and ROS_HOME for logs), so runs in parallel on different
     workers never share a graph."""
     require()
-    home = Path(tempfile.mkdtemp(prefix="seater-ros-"))
-    for _attempt in range(5):
-        port = free_port()
-        uri = f"http://127.0.0.1:{port}/"
-        env = graph_env(uri, home)
-        process = subprocess.Popen(
-            ["rosmaster", "--core", "-p", str(port), "-w", "3"],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,
-        )
-        if _wait_master(uri, process, timeout_s):
-            break
-        stop_process(process)
-    else:
-        shutil.rmtree(home, ignore_errors=True)
-        raise RuntimeError("rosmaster did not come up on a free loopback port")
-    master = Master(uri, env, home, process)
+    home = scratch_folder("seater-ros-")
+    reaper = Reaper()
     try:
-        yield master
+        for _attempt in range(5):
+            port = free_port()
+            uri = f"http://127.0.0.1:{port}/"
+            env = graph_env(uri, home)
+            process = start_group(
+                reaper,
+                ["rosmaster", "--core", "-p", str(port), "-w", "3"],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+            if _wait_master(uri, process, timeout_s):
+                break
+            stop_process(process)
+        else:
+            raise RuntimeError("rosmaster did not come up on a free loopback port")
+        try:
+            yield Master(uri, env, home, process, reaper)
+        finally:
+            stop_process(process)
     finally:
-        stop_process(process)
+        reaper.close()
         shutil.rmtree(home, ignore_errors=True)
 
 
@@ -149,7 +299,7 @@ def stop_process(process: subprocess.Popen, signal_first: int = 2, grace_s: floa
     try:
         process.wait(grace_s)
     except subprocess.TimeoutExpired:
-        send(9)
+        send(signal.SIGKILL)
         process.wait(5)
 
 

@@ -72,7 +72,9 @@ def execute(
         return failed_record(spec, RunStatus.TIMEOUT, str(exc)), None
     except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        return failed_record(spec, RunStatus.ERROR, detail), None
+        # A ROS run whose node died (ros.run.NodeCrashed) crashed, as a run that kills its worker.
+        crashed = type(exc).__name__ == "NodeCrashed"
+        return failed_record(spec, RunStatus.CRASHED if crashed else RunStatus.ERROR, detail), None
     metrics, spec_data = result.metrics, spec.model_dump(mode="json")
     # case_id computed here, where the spec is at hand: runs.csv then needs no spec validated again.
     origin, case_id = computed_with(), spec.case_id
