@@ -345,3 +345,50 @@ def _not_zombie(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
     except OSError:
         return False
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(st.text(st.characters(codec="utf-8"), max_size=40))
+@example("http://[::1")
+@example("http://localhost:0/")
+@example("http://:11311/")
+@example("http://localhost:11311/\n")
+def test_property_master_uri_is_kept_or_refused_in_one_line(text):
+    from urllib.parse import urlsplit
+
+    from seater_bench.ros.env import check_master_uri
+
+    try:
+        uri = check_master_uri(text)
+    except SeaterBenchError as exc:
+        assert "\n" not in str(exc) and "ROS_MASTER_URI" in str(exc)
+        return
+    parts = urlsplit(uri)
+    assert parts.scheme == "http" and parts.hostname and 1 <= (parts.port or 0) <= 65535
+
+
+@settings(
+    max_examples=10,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(
+    scheme=st.sampled_from(["http://", "https://", "", "rosmaster://"]),
+    host=st.sampled_from(["127.0.0.1", "localhost", "", "[::1]"]),
+    port=st.one_of(st.just("closed"), st.integers(-5, 200_000).map(str)),
+    role=st.sampled_from(["controller", "sim"]),
+)
+@example(scheme="http://", host="127.0.0.1", port="closed", role="controller")
+def test_property_ros_node_on_any_master_uri_ends_quickly_with_one_line(
+    tmp_path, ros, monkeypatch, scheme, host, port, role
+):
+    monkeypatch.setattr(ros, "MASTER_WAIT_S", 1.0)
+    if port == "closed" or (port.lstrip("-").isdigit() and 1 <= int(port) <= 65535):
+        port = str(closed_port())  # a port of this machine that may be anyone's: use a closed one
+    config = write(tmp_path, "lifecycle.yaml", ROS_SCENARIO)
+    started = time.monotonic()
+    result = runner.invoke(app, ["ros", role, str(config)], env={"ROS_MASTER_URI": f"{scheme}{host}:{port}/"})
+    assert result.exit_code == 2, result.output
+    assert len(result.stderr.strip().splitlines()) <= MAX_STDERR_LINES and "Traceback" not in result.output
+    assert time.monotonic() - started < 5.0

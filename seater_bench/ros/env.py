@@ -68,10 +68,10 @@ def check_master_uri(uri: str | None) -> str:
         raise SeaterBenchError("ROS_MASTER_URI is not set: expected e.g. http://localhost:11311/")
     try:
         parts = urlsplit(uri.strip())
-        port = parts.port
-    except ValueError:
-        port = None
-    if parts.scheme != "http" or not parts.hostname or port is None or not 1 <= port <= 65535:
+        wellformed = parts.scheme == "http" and bool(parts.hostname) and 1 <= (parts.port or 0) <= 65535
+    except ValueError:  # an unclosed [IPv6 bracket, a port that is not a number or out of range
+        wellformed = False
+    if not wellformed:
         raise SeaterBenchError(
             f"ROS_MASTER_URI {uri!r}: expected http://HOST:PORT/ with a port in 1-65535, "
             "e.g. http://localhost:11311/"
@@ -79,11 +79,12 @@ def check_master_uri(uri: str | None) -> str:
     return uri.strip()
 
 
-def wait_for_master(uri: str, timeout_s: float = MASTER_WAIT_S) -> None:
-    """Return once the ROS master at `uri` answers; SeaterBenchError after timeout_s if none does
-    (rospy itself would wait for ever)."""
+def wait_for_master(uri: str, timeout_s: float | None = None) -> None:
+    """Return once the ROS master at `uri` answers; SeaterBenchError after timeout_s (default
+    MASTER_WAIT_S) if none does (rospy itself would wait for ever)."""
     import xmlrpc.client
 
+    timeout_s = MASTER_WAIT_S if timeout_s is None else timeout_s
     deadline = time.monotonic() + timeout_s
     while True:
         left = deadline - time.monotonic()
