@@ -136,6 +136,7 @@ def test_connect_timeout_is_checked(tmp_path):
         from_options("dask", connect_timeout_s=5)
 
 
+@pytest.mark.dask
 def test_a_closed_port_is_reported_at_once_and_leaves_no_folder(tmp_path):
     result, seconds, out = sweep_at(tmp_path, f"tcp://127.0.0.1:{closed_port()}")
     assert_one_line_error(result, "cannot connect", "connection refused")
@@ -143,6 +144,7 @@ def test_a_closed_port_is_reported_at_once_and_leaves_no_folder(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.dask
 @pytest.mark.parametrize("kind", ["silent", "http"])
 def test_a_server_that_is_not_a_scheduler_is_given_up_on_with_one_line(tmp_path, servers, kind):
     result, seconds, out = sweep_at(tmp_path, f"tcp://127.0.0.1:{servers[kind]}", "--connect-timeout", "1")
@@ -151,6 +153,8 @@ def test_a_server_that_is_not_a_scheduler_is_given_up_on_with_one_line(tmp_path,
     assert not out.exists()
 
 
+@pytest.mark.dask
+@pytest.mark.slow  # waits the whole default timeout
 def test_the_default_connect_timeout_is_at_most_10_s(servers):
     from seater_bench.runs.executors import DEFAULT_CONNECT_TIMEOUT_S
 
@@ -233,16 +237,21 @@ def run_cli(args: list[str], uri: str, timeout_s: float) -> tuple[subprocess.Com
     return done, time.monotonic() - started
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("role", ["controller", "sim"])
-@pytest.mark.parametrize("uri", ["not a uri", "http://127.0.0.1:99999/", "ftp://127.0.0.1:11311/", ""])
-def test_ros_node_rejects_a_malformed_master_uri_at_once(tmp_path, ros, role, uri):
+def test_ros_node_rejects_a_malformed_master_uri_at_once(tmp_path, ros, role):
     config = write(tmp_path, "lifecycle.yaml", ROS_SCENARIO)
-    done, seconds = run_cli(["ros", role, str(config)], uri, 30)
+    done, seconds = run_cli(["ros", role, str(config)], "not a uri", 30)
     stderr = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(stderr) == 1 and "ROS_MASTER_URI" in stderr[0], done.stderr
-    assert seconds < 8.0
+    assert seconds < 8.0  # the interpreter's start and imports; nothing waits
+    for uri in ("http://127.0.0.1:99999/", "ftp://127.0.0.1:11311/", "", "http://[::1/"):
+        result = runner.invoke(app, ["ros", role, str(config)], env={"ROS_MASTER_URI": uri})
+        assert_one_line_error(result, "ROS_MASTER_URI")
 
 
+@pytest.mark.ros
+@pytest.mark.slow  # waits the whole 10 s
 @pytest.mark.parametrize("role", ["controller", "sim"])
 def test_ros_node_without_a_master_fails_within_10_s_with_one_line(tmp_path, ros, role):
     config = write(tmp_path, "lifecycle.yaml", ROS_SCENARIO)
@@ -259,6 +268,8 @@ def lifecycle_spec():
     return expand(parse_scenario(ROS_SCENARIO, "lifecycle.yaml"))[0]
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_controller_that_dies_ends_the_run_with_one_crashed_record(tmp_path, ros, monkeypatch):
     from seater_bench.ros import run as ros_run
     from seater_bench.runs.status import RunStatus
@@ -308,6 +319,8 @@ simulate_ros(lifecycle_spec(), bag_path=sys.argv[1])
 """
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
 def test_a_killed_run_leaves_no_process_no_scratch_and_no_bag(tmp_path, ros, sig):
     bag = tmp_path / "bags" / "run.bag"
@@ -380,6 +393,7 @@ def test_property_master_uri_is_kept_or_refused_in_one_line(text):
     role=st.sampled_from(["controller", "sim"]),
 )
 @example(scheme="http://", host="127.0.0.1", port="closed", role="controller")
+@pytest.mark.ros
 def test_property_ros_node_on_any_master_uri_ends_quickly_with_one_line(
     tmp_path, ros, monkeypatch, scheme, host, port, role
 ):

@@ -14,6 +14,7 @@ import os
 import signal
 import socket
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass
@@ -197,6 +198,7 @@ def probe_scheduler(address: str, timeout_s: float) -> None:
     parts = urlsplit(address)
     host, port = parts.hostname or "", parts.port or 0
     where = f"--address {address}"
+    deadline = time.monotonic() + timeout_s  # one budget for the TCP connect and the reply
     try:
         with socket.create_connection((host, port), timeout=timeout_s):
             pass
@@ -213,7 +215,8 @@ def probe_scheduler(address: str, timeout_s: float) -> None:
     except OSError as exc:
         raise SeaterBenchError(f"{where}: cannot connect: {exc.strerror or exc}") from None
     try:
-        identity = asyncio.run(asyncio.wait_for(_identity(address, timeout_s), timeout_s))
+        left = max(0.1, deadline - time.monotonic())
+        identity = asyncio.run(asyncio.wait_for(_identity(address, left), left))
     except Exception:  # noqa: BLE001 - no Dask reply at all: timed out, closed, garbled
         identity = None
     if not isinstance(identity, dict) or identity.get("type") != "Scheduler":
