@@ -406,3 +406,62 @@ def test_property_ros_node_on_any_master_uri_ends_quickly_with_one_line(
     assert result.exit_code == 2, result.output
     assert len(result.stderr.strip().splitlines()) <= MAX_STDERR_LINES and "Traceback" not in result.output
     assert time.monotonic() - started < 5.0
+
+
+def processes_under(folder: Path) -> list[int]:
+    """Live processes whose environment names `folder` (the TMPDIR a sweep was started with)."""
+    mark = str(folder).encode()
+    return [pid for pid in _all_pids() if mark in _environ(pid) and _not_zombie(pid)]
+
+
+def _all_pids() -> list[int]:
+    return [int(entry.name) for entry in Path("/proc").iterdir() if entry.name.isdigit()]
+
+
+def _environ(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/environ").read_bytes()
+    except OSError:
+        return b""
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm", "sigkill"])
+def test_a_sweep_stopped_any_way_takes_its_ros_graphs_down_within_5_s(tmp_path, ros, how):
+    config = write(tmp_path, "lifecycle.yaml", ROS_SCENARIO)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    out = tmp_path / "out"
+    sweep = subprocess.Popen(
+        SB + ["sweep", str(config), "--out", str(out), "--workers", "1"],
+        env={**os.environ, "TMPDIR": str(scratch)},  # marks every process of the sweep
+        cwd=Path(__file__).resolve().parents[1],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its own group, as a sweep started at a terminal
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while not list((out / "bags").glob(".*.recording.bag*")):
+            assert time.monotonic() < deadline and sweep.poll() is None, "the run did not start"
+            time.sleep(0.2)
+        time.sleep(1.0)
+        graph = [pid for pid in processes_under(scratch) if pid != sweep.pid]
+        if how == "ctrl-c":
+            os.killpg(sweep.pid, signal.SIGINT)  # what the terminal does
+        else:
+            sweep.send_signal(signal.SIGTERM if how == "sigterm" else signal.SIGKILL)
+        stopped = time.monotonic()
+        while [pid for pid in graph if _not_zombie(pid)]:
+            assert time.monotonic() - stopped < 5.0, f"graph still running 5 s after {how}"
+            time.sleep(0.1)
+        sweep.wait(20)
+    finally:
+        if sweep.poll() is None:
+            os.killpg(sweep.pid, signal.SIGKILL)
+            sweep.wait()
+        for pid in processes_under(scratch):  # nothing should be left; if it is, do not leak it
+            os.kill(pid, signal.SIGKILL)
+    assert not processes_under(scratch)
+    assert not list((out / "bags").glob("*.bag"))  # no bag under a finished run's name
