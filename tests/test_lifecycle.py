@@ -345,12 +345,41 @@ def test_a_killed_run_leaves_no_process_no_scratch_and_no_bag(tmp_path, ros, sig
             runner_process.kill()
             runner_process.wait()
     assert not bag.exists()
-    ros.remove_stale_scratch()
-    assert not list(Path(tempfile.gettempdir()).glob(f"seater-*-{runner_process.pid}-*"))
+    # The reaper removes the scratch folders and the partial recording once the graph is dead.
+    left = lambda: list(Path(tempfile.gettempdir()).glob(f"seater-*-{runner_process.pid}-*"))  # noqa: E731
+    wait_until(lambda: not left() and not list(bag.parent.iterdir()), 5.0, "scratch removed")
+
+
+def wait_until(predicate, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+
+
+def test_stale_scratch_and_recordings_of_dead_processes_are_removed_at_start(tmp_path):
+    from seater_bench.ros.env import remove_stale_scratch
     from seater_bench.ros.run import remove_stale_recordings
 
-    remove_stale_recordings(bag.parent)  # what the next run in this folder does first
-    assert not list(bag.parent.iterdir())
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # its pid names no live process now
+    alive = os.getpid()
+    for name in (
+        f"seater-ros-{dead.pid}-x",
+        f"seater-run-{dead.pid}-y",
+        f"seater-ros-{alive}-z",
+        "seater-run-q",
+    ):
+        (tmp_path / name).mkdir()
+    for name in (f".r1.{dead.pid}.recording.bag.active", f".r2.{alive}.recording.bag", "r3.bag"):
+        (tmp_path / name).write_bytes(b"partial")
+    assert sorted(p.name for p in remove_stale_scratch(tmp_path)) == sorted(
+        [f"seater-ros-{dead.pid}-x", f"seater-run-{dead.pid}-y"]
+    )
+    assert [p.name for p in remove_stale_recordings(tmp_path)] == [f".r1.{dead.pid}.recording.bag.active"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f"seater-ros-{alive}-z", "seater-run-q", f".r2.{alive}.recording.bag", "r3.bag"]
+    )
 
 
 def _not_zombie(pid: int) -> bool:

@@ -113,20 +113,32 @@ def _socket_timeout(seconds: float) -> Iterator[None]:
 
 
 # The reaper: a small process that outlives us by design. We tell it (over its stdin) the
-# process groups of a graph as they start and stop; when its stdin reaches EOF, because we closed
-# it or because we died in any way (SIGKILL included), it kills every group still listed. A
-# process group, not a pid: `rosbag record` is a wrapper around the child that writes the bag.
+# process groups of a graph as they start, and the scratch paths the run writes; when its stdin
+# reaches EOF, because we closed it or because we died in any way (SIGKILL included), it kills
+# every group listed, waits (briefly) for them to go, and removes the paths. A process group,
+# not a pid: `rosbag record` is a wrapper around the child that writes the bag.
 REAPER_SCRIPT = """
-import os, signal, sys
-groups = set()
+import os, shutil, signal, sys, time
+groups, paths = [], []
 for line in sys.stdin:
-    sign, pid = line[0], int(line[1:])
-    (groups.add if sign == "+" else groups.discard)(pid)
+    (groups.append(int(line[1:])) if line[0] == "+" else paths.append(line[1:].rstrip("\\n")))
 for pid in groups:
     try:
         os.killpg(pid, signal.SIGKILL)
     except OSError:
         pass
+deadline = time.monotonic() + 2.0
+while time.monotonic() < deadline and groups:
+    try:
+        os.killpg(groups[-1], 0)
+        time.sleep(0.02)
+    except OSError:
+        groups.pop()
+for path in paths:
+    if os.path.isdir(path) and not os.path.islink(path):
+        shutil.rmtree(path, ignore_errors=True)
+    elif os.path.lexists(path):
+        os.unlink(path)
 """
 
 
@@ -153,8 +165,13 @@ class Reaper:
     def watch(self, process: subprocess.Popen) -> None:
         self._send(f"+{process.pid}\n")
 
+    def remove_at_exit(self, path: Path) -> None:
+        """Have `path` (a scratch folder or a partial file) removed once the graph is dead."""
+        if "\n" not in str(path):
+            self._send(f"-{path}\n")
+
     def close(self) -> None:
-        """Stop the reaper; it kills whatever group is still listed."""
+        """Stop the reaper; it kills whatever group is still listed and removes the paths."""
         try:
             self._pipe.close()
         except BrokenPipeError:
@@ -237,6 +254,7 @@ def private_master(timeout_s: float = 20.0) -> Iterator[Master]:
     require()
     home = scratch_folder("seater-ros-")
     reaper = Reaper()
+    reaper.remove_at_exit(home)
     try:
         for _attempt in range(5):
             port = free_port()

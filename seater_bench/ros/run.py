@@ -107,6 +107,11 @@ def simulate_ros(
     try:
         with private_master() as master:
             logs = master.home
+            # Removed by the reaper even if we are killed; the scratch folder only if the bag is
+            # elsewhere (a temporary bag is read from there after the graph is gone).
+            partials = [recording, recording.with_name(recording.name + ".active")]
+            for path in partials if bag_path is None else [scratch, *partials]:
+                master.reaper.remove_at_exit(path)
 
             def start(command: list[str], name: str) -> subprocess.Popen:
                 log = open(logs / f"{name}.log", "wb")  # noqa: SIM115 - closed with the process
