@@ -17,8 +17,7 @@ them is a difference in controller *and* machine load unless both ran together.
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ from pydantic import ValidationError
 from ..errors import SeaterBenchError
 from ..report.tables import CELL_PASS_RATE
 from ..runs.status import RunStatus
-from ..runs.store import load_results
+from ..runs.store import ResultStore, load_results
 from ..scenario.metric_registry import BY_NAME, TIMING_METRICS
 from .stats import BOOTSTRAP_RESAMPLES, bootstrap_mean_ci
 
@@ -46,6 +45,10 @@ METRICS = (
     "solve_time_median_s",
 )
 KEY = ["dt_s", "horizon"]
+METRIC_COLUMNS = [
+    *KEY,
+    *("metric", "pairs", "mean_a", "mean_b", "diff", "ci_low", "ci_high", "significant", "timing", "change"),
+]
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,16 @@ class Comparison:
     changed: pd.DataFrame
     unmatched_a: int
     unmatched_b: int
+    # Labels of the sides with no finished ('ok') run among the matched ones: no metric compared.
+    unfinished: list[str] = field(default_factory=list)
+
+    @property
+    def unfinished_note(self) -> str:
+        """'' or the statement that no metric could be compared, and why."""
+        if not self.unfinished:
+            return ""
+        sides = " and ".join(self.unfinished)
+        return f"no metric compared: {sides} {'has' if len(self.unfinished) == 1 else 'have'} no finished run"
 
     def summary(self) -> str:
         agree = int(self.cells["verdicts_agree"].sum())
@@ -73,6 +86,8 @@ class Comparison:
         )
         if self.unmatched_a or self.unmatched_b:
             text += f"; unmatched runs: {self.unmatched_a} in A, {self.unmatched_b} in B"
+        if self.unfinished:
+            text += f"; {self.unfinished_note}"
         return text
 
 
@@ -104,12 +119,13 @@ def refresh_case_ids(runs: pd.DataFrame, manifest_path: Path) -> pd.DataFrame:
     from ..scenario.schema import Scenario
     from ..scenario.spec import run_spec
 
+    # A damaged manifest raises here (ResultStore.manifest); one without a config is an older one.
+    config = ResultStore(manifest_path.parent, create=False).manifest().get("config")
     try:
-        config = json.loads(manifest_path.read_text())["config"]
         scenario = Scenario.model_validate(config)
         cases = {(c.dt_s, c.horizon): c.obstacles for c in scenario.grid.all_cases()}
-    except (OSError, ValueError, KeyError, AttributeError, ValidationError):
-        return runs  # no usable manifest: the stored ids are all there is
+    except (ValueError, ValidationError, SeaterBenchError):
+        return runs  # not a scenario this version reads: the stored ids are all there is
     fresh = []
     for row in runs.itertuples():
         try:
@@ -143,6 +159,8 @@ def compare(
     resamples: int = BOOTSTRAP_RESAMPLES,
 ) -> Comparison:
     """Compare results B against A (folders or runs frames), matched by case_id; see the module."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SeaterBenchError(f"--seed: expected a whole number >= 0, got {seed!r}")
     runs_a, label_a = _frame(a)
     runs_b, label_b = _frame(b)
     if label_a == label_b:
@@ -221,14 +239,20 @@ def compare(
         ]
     )[["case_id", *KEY, "target_index", "seed", "change"]].reset_index(drop=True)
     matched = set(pairs["case_id"])
+    unfinished = [
+        label
+        for label, side in ((label_a, "a"), (label_b, "b"))
+        if not (pairs[f"status_{side}"] == RunStatus.OK).any()
+    ]
     return Comparison(
         label_a,
         label_b,
         pd.DataFrame(cell_rows),
-        pd.DataFrame(metric_rows),
+        pd.DataFrame(metric_rows, columns=METRIC_COLUMNS),
         changed,
         int((~runs_a["case_id"].isin(matched)).sum()),
         int((~runs_b["case_id"].isin(matched)).sum()),
+        unfinished,
     )
 
 

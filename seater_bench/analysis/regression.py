@@ -31,9 +31,10 @@ import yaml
 from pydantic import ValidationError
 
 from ..errors import SeaterBenchError
+from ..files import read_text
 from ..report.text import markdown_table
 from ..runs.status import RunStatus
-from ..runs.store import ResultStore, atomic_write, read_runs_csv
+from ..runs.store import ResultStore, atomic_write, read_runs_csv, read_sweep_table
 from ..scenario.metric_registry import EXACT_METRICS, GATED_METRICS
 from ..scenario.schema import RegressionTolerances, Tolerance
 
@@ -130,7 +131,7 @@ def checked_runs(frame: pd.DataFrame, path: Path) -> pd.DataFrame:
 
 
 def load_baseline(path: Path) -> pd.DataFrame:
-    baseline = read_runs_csv(path, "baseline")
+    baseline = read_runs_csv(path, "baseline", kind="baseline")
     missing = [c for c in BASELINE_COLUMNS if c not in baseline]
     if missing:
         raise BaselineMismatch(f"{path}: not a baseline of this version (no column {', '.join(missing)})")
@@ -139,19 +140,41 @@ def load_baseline(path: Path) -> pd.DataFrame:
 
 def load_tolerances(store: ResultStore, override: Path) -> RegressionTolerances:
     """The scenario's `regression` tolerances as recorded in the sweep's manifest, overridden per
-    metric by the YAML file `override` (e.g. ci.tolerances.yaml beside the baseline) if it exists."""
-    values = dict(store.manifest().get("config", {}).get("regression", {}))
-    if override.exists():
+    metric by the YAML file `override` (e.g. ci.tolerances.yaml beside the baseline) if it exists.
+
+    A manifest or override that cannot be read, or is not a mapping of metric -> tolerance, is
+    SeaterBenchError (exit 2): the gate never falls back to the defaults in its place."""
+    manifest_path = store.folder / "manifest.json"
+    recorded = store.manifest().get("config", {}).get("regression", {})
+    values, source = dict(recorded), {key: manifest_path for key in recorded}
+    if override.exists() or override.is_symlink():
         try:
-            values.update(yaml.safe_load(override.read_text()) or {})
+            overrides = yaml.safe_load(read_text(override, "tolerance file"))
         except yaml.YAMLError as exc:
-            raise SeaterBenchError(f"{override}: not valid YAML: {exc}") from None
+            mark = getattr(exc, "problem_mark", None)
+            line = f":{mark.line + 1}" if mark is not None else ""
+            problem = getattr(exc, "problem", None) or type(exc).__name__
+            raise SeaterBenchError(f"{override}{line}: not valid YAML ({problem})") from None
+        except RecursionError:
+            raise SeaterBenchError(f"{override}: nested too deeply; expected metric: tolerance") from None
+        if overrides is not None and not isinstance(overrides, dict):
+            raise SeaterBenchError(
+                f"{override}: a YAML {type(overrides).__name__}; expected a mapping of metric: "
+                "{abs: ..., rel: ...}"
+            )
+        for key in overrides or {}:
+            if not isinstance(key, str):
+                raise SeaterBenchError(f"{override}: key {key!r} is not a metric name")
+        values.update(overrides or {})
+        source.update({key: override for key in overrides or {}})
     try:
         return RegressionTolerances.model_validate(values)
     except ValidationError as exc:
         error = exc.errors()[0]
         where = ".".join(str(p) for p in error["loc"])
-        raise SeaterBenchError(f"{override}: {where}: {error['msg']}") from None
+        origin = source.get(str(error["loc"][0]) if error["loc"] else "", override)
+        prefix = "config.regression." if origin == manifest_path else ""
+        raise SeaterBenchError(f"{origin}: {prefix}{where}: {error['msg']}") from None
 
 
 def _moved(current: float, baseline: float, tolerance: Tolerance) -> bool:
@@ -270,10 +293,7 @@ def check(results: str | Path, baseline: str | Path, *, update: bool = False) ->
     one if it is readable). Raises SeaterBenchError for a missing or malformed input."""
     results, baseline = Path(results), Path(baseline)
     store = ResultStore(results, create=False)
-    runs_csv = results / "runs.csv"
-    current = baseline_frame(
-        checked_runs(read_runs_csv(runs_csv, "results (the runs.csv of a sweep)"), runs_csv)
-    )
+    current = baseline_frame(checked_runs(read_sweep_table(results), results / "runs.csv"))
     tolerances = load_tolerances(store, baseline.with_suffix(".tolerances.yaml"))
     old, replaced = None, ""
     if baseline.exists():

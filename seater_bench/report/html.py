@@ -299,13 +299,18 @@ def _compare_html(a: Sweep, b: Sweep, seed: int) -> str:
             '<h3>Runs that changed verdict</h3><div class="wrap"><table><tr><th>ΔT (s)</th><th>N</th>'
             f'<th>target</th><th>seed</th><th class="l">A → B</th></tr>{lines}</table></div>'
         )
+    per_metric = (
+        f'<div class="wrap"><table>{head}{"".join(body)}</table></div>'
+        if len(metrics)
+        else f'<p class="note">{_e(result.unfinished_note or "no metric compared: no finite value")}.</p>'
+    )
     return (
         f"<p>A = <b>{_e(result.label_a)}</b>, B = <b>{_e(result.label_b)}</b>. {_e(result.summary())}.</p>"
         f'<div class="wrap"><table>{"".join(rows)}</table></div>'
         "<h3>B − A per metric: mean difference over matched runs [95 % paired bootstrap CI]</h3>"
         '<p class="legend muted">Bold: the interval excludes 0 (a change beyond resampling noise), '
         '<span class="in">B better</span><span class="out">B worse</span>; grey: inside the noise.</p>'
-        f'<div class="wrap"><table>{head}{"".join(body)}</table></div>{changed}'
+        f"{per_metric}{changed}"
     )
 
 

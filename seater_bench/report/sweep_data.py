@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..files import read_png
 from ..runs.status import RunStatus
 from . import plots
 from .tables import cell_table, is_waypoint_results, trial_table
@@ -104,7 +105,7 @@ def _add_figures(sweep: Sweep) -> None:
     solve_times = committed / "solve-times.png"
     if solve_times.exists():
         sweep.figures.append(
-            Figure("per-step solve time per cell (from plots/solve-times.png)", solve_times.read_bytes())
+            Figure("per-step solve time per cell (from plots/solve-times.png)", read_png(solve_times))
         )
     else:
         sweep.notes.append("no solve-time plot: trajectories/ is missing and plots/solve-times.png too")
@@ -113,7 +114,7 @@ def _add_figures(sweep: Sweep) -> None:
         png = committed / f"paths-{plots.cell_label(dt, horizon)}.png"
         if png.exists():
             sweep.figures.append(
-                Figure(f"paths, ΔT = {dt:g} s, N = {horizon} (from plots/)", png.read_bytes(), True)
+                Figure(f"paths, ΔT = {dt:g} s, N = {horizon} (from plots/)", read_png(png), True)
             )
         else:
             missing.append(f"{dt:g}/{horizon}")

@@ -29,6 +29,7 @@ from typing import IO, TYPE_CHECKING
 import numpy as np
 
 from ..errors import SeaterBenchError
+from ..files import SIZE_LIMITS, checked_file, read_bytes, read_text
 from ..scenario.spec import RunSpec
 
 if TYPE_CHECKING:  # pandas is imported where it is used: sweep workers never need it
@@ -195,11 +196,13 @@ class ResultStore:
         A record is trusted only if it is UTF-8 JSON of the expected shape, names this run id,
         and its spec hashes to it (a file copied or renamed from another run is not)."""
         path = self.record_path(run_id)
-        try:
-            data = json.loads(path.read_bytes().decode("utf-8"))
-        except FileNotFoundError:
+        if not path.exists() and not path.is_symlink():
             return None, ""
-        except (OSError, UnicodeDecodeError, ValueError) as exc:
+        try:
+            data = json.loads(read_bytes(path, "run record").decode("utf-8"))
+        except SeaterBenchError as exc:  # not a regular file, or larger than its cap
+            return None, f"unreadable ({str(exc).removeprefix(f'{path}: ')})"
+        except (UnicodeDecodeError, ValueError, RecursionError) as exc:
             return None, f"unreadable ({type(exc).__name__})"
         if not isinstance(data, dict):
             return None, "not a run record (expected a JSON object)"
@@ -251,8 +254,8 @@ class ResultStore:
             arrays = self.load_trajectory(run_id)
         except FileNotFoundError:
             return None, f"its trajectory {self.trajectory_path(run_id)} is missing"
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            return None, f"its trajectory {self.trajectory_path(run_id)} is damaged ({type(exc).__name__})"
+        except DamagedTrajectory as exc:
+            return None, f"its trajectory {self.trajectory_path(run_id)} is damaged ({exc.reason})"
         if "true_states" not in arrays:
             return None, f"its trajectory {self.trajectory_path(run_id)} has no true_states"
         return record, ""
@@ -262,9 +265,28 @@ class ResultStore:
         return self.check_finished(run_id)[0]
 
     def load_trajectory(self, run_id: str) -> dict[str, np.ndarray]:
-        # allow_pickle=False: a results folder from elsewhere must not run code when read.
-        with np.load(self.trajectory_path(run_id), allow_pickle=False) as data:
-            return {name: data[name] for name in data.files}
+        """The run's arrays. FileNotFoundError if there is no file; DamagedTrajectory (one line)
+        if it is not a regular .npz file whose arrays fit the trajectory cap, once unpacked."""
+        path = self.trajectory_path(run_id)
+        if not path.exists() and not path.is_symlink():
+            raise FileNotFoundError(path)
+        limit = SIZE_LIMITS["trajectory"]
+        try:
+            checked_file(path, "trajectory")
+            with zipfile.ZipFile(path) as archive:
+                # The sizes the members unpack to: a small archive may inflate far beyond its own size.
+                unpacked = sum(member.file_size for member in archive.infolist())
+            if unpacked > limit:
+                raise DamagedTrajectory(path, f"its arrays unpack to {unpacked} bytes, over {limit}")
+            # allow_pickle=False: a results folder from elsewhere must not run code when read.
+            with np.load(path, allow_pickle=False) as data:
+                return {name: data[name] for name in data.files}
+        except DamagedTrajectory:
+            raise
+        except SeaterBenchError as exc:
+            raise DamagedTrajectory(path, str(exc).removeprefix(f"{path}: ")) from None
+        except (OSError, ValueError, EOFError, KeyError, AttributeError, zipfile.BadZipFile) as exc:
+            raise DamagedTrajectory(path, type(exc).__name__) from None
 
     # --- whole folder ----------------------------------------------------------------------
 
@@ -292,12 +314,20 @@ class ResultStore:
         return path
 
     def manifest(self) -> dict:
-        """The sweep's manifest.json ({} if there is none or it cannot be read)."""
-        try:
-            manifest = json.loads((self.folder / "manifest.json").read_text())
-        except (OSError, ValueError):
+        """The sweep's manifest.json ({} if there is none). One that cannot be read, or whose
+        fields the readers use have the wrong type, is SeaterBenchError: a damaged manifest is
+        never replaced by defaults (the gate's tolerances and the paper table come from it)."""
+        path = self.folder / "manifest.json"
+        if not path.exists() and not path.is_symlink():
             return {}
-        return manifest if isinstance(manifest, dict) else {}
+        try:
+            manifest = json.loads(read_text(path, "manifest"))
+        except (ValueError, RecursionError) as exc:
+            detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise SeaterBenchError(
+                f"{path}: not valid JSON ({detail}); expected a sweep's manifest"
+            ) from None
+        return checked_manifest(manifest, path)
 
     @property
     def paper_table(self) -> int | None:
@@ -311,6 +341,63 @@ class ResultStore:
         return path
 
 
+class DamagedTrajectory(SeaterBenchError):
+    """A trajectory file that is there but cannot be used; `reason` says why, in a few words."""
+
+    def __init__(self, path: Path, reason: str):
+        super().__init__(f"{path}: damaged trajectory ({reason})")
+        self.reason = reason
+
+
+# Fields of a manifest that its readers use, with the type each must have when present.
+MANIFEST_FIELDS: dict[str, type | tuple[type, ...]] = {
+    "config": dict,
+    "machine": dict,
+    "runs": dict,
+    "interrupted": bool,
+    "config_path": str,
+    "scenario": str,
+}
+CONFIG_FIELDS: dict[str, type | tuple[type, ...]] = {
+    "regression": dict,
+    "controller": dict,
+    "paper_table": (int, type(None)),
+    "description": str,
+}
+
+
+def checked_manifest(manifest: object, path: Path) -> dict:
+    """`manifest` if it is a JSON object whose known fields have the types readers expect."""
+    if not isinstance(manifest, dict):
+        raise SeaterBenchError(
+            f"{path}: a JSON {type(manifest).__name__}; expected a sweep's manifest (an object)"
+        )
+    config = manifest.get("config", {})
+    for where, fields, values in (("", MANIFEST_FIELDS, manifest), ("config.", CONFIG_FIELDS, config)):
+        if not isinstance(values, dict):
+            continue  # reported as config's own type, above
+        for key, kind in fields.items():
+            value = values.get(key)
+            # A JSON true is a Python int too: only a bool field may hold one.
+            wrong = not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool)
+            if key in values and wrong:
+                expected = kind.__name__ if isinstance(kind, type) else kind[0].__name__
+                raise SeaterBenchError(
+                    f"{path}: {where}{key} is a JSON {type(value).__name__}; expected {_json_type(expected)}"
+                )
+    runs = manifest.get("runs", {})
+    total = runs.get("total")
+    if total is not None and (not isinstance(total, int) or isinstance(total, bool) or total < 0):
+        raise SeaterBenchError(f"{path}: runs.total is {total!r}; expected a whole number >= 0")
+    return manifest
+
+
+def _json_type(python_name: str) -> str:
+    return {"dict": "an object", "str": "a string", "bool": "true or false", "int": "a whole number"}.get(
+        python_name, python_name
+    )
+
+
 def machine_info() -> dict:
     return {
         "python": platform.python_version(),
@@ -321,9 +408,9 @@ def machine_info() -> dict:
 
 
 def load_results(folder: str | Path) -> pd.DataFrame:
-    """The runs.csv of a finished (or interrupted) sweep as a DataFrame."""
+    """The runs.csv of a finished (or interrupted) sweep as a DataFrame (see read_sweep_table)."""
+    frame = read_sweep_table(folder)
     path = Path(folder) / "runs.csv"
-    frame = read_runs_csv(path, "results", " (expected the runs.csv of a sweep)")
     missing = [c for c in ("run_id", "scenario", "dt_s", "horizon", "status") if c not in frame]
     if missing:
         raise SeaterBenchError(f"{path}: no column {', '.join(missing)} (expected the runs.csv of a sweep)")
@@ -337,14 +424,96 @@ def load_results(folder: str | Path) -> pd.DataFrame:
     return frame
 
 
-def read_runs_csv(path: Path, what: str, hint: str = "") -> pd.DataFrame:
-    """A CSV of runs, or SeaterBenchError in one line if it is missing or cannot be parsed."""
+def read_sweep_table(folder: str | Path) -> pd.DataFrame:
+    """A results folder's runs.csv as written, once it is known to agree with the folder:
+
+    - its row count is the manifest's runs.total (fewer only if the sweep was interrupted);
+    - where runs/ holds records, every row's run has one, with the row's status.
+
+    A runs.csv that disagrees is refused (SeaterBenchError, one line): it was truncated or edited,
+    and tables built on it would contradict each other. Rerunning the sweep on the folder rewrites
+    it from the records (finished runs are reused, not recomputed)."""
+    folder = Path(folder)
+    path = folder / "runs.csv"
+    frame = read_runs_csv(path, "results", " (expected the runs.csv of a sweep)", kind="runs.csv")
+    store = ResultStore(folder, create=False)
+    manifest = store.manifest()
+    fix = "rerun the sweep on this folder to rewrite it from the records"
+    total, rows = manifest.get("runs", {}).get("total"), len(frame)
+    if isinstance(total, int) and (rows > total or (rows < total and not manifest.get("interrupted"))):
+        raise SeaterBenchError(
+            f"{path}: {rows} rows, but manifest.json counts {total} runs (a truncated or edited "
+            f"runs.csv); {fix}"
+        )
+    if store.runs_dir.is_dir() and "run_id" in frame and "status" in frame:
+        for number, (run_id, status) in enumerate(zip(frame["run_id"], frame["status"], strict=True)):
+            record, _ = store.read(str(run_id))
+            if record is None:
+                continue  # missing or damaged: a rerun recomputes it; the row is all there is
+            if record.status != status:
+                raise SeaterBenchError(
+                    f"{path}: row {number + 2}: run {run_id} is {status!r} here but "
+                    f"{record.status.value!r} in runs/{run_id}.json (an edited runs.csv); {fix}"
+                )
+    return frame
+
+
+# A runs.csv row is a few KB (its longest cell is an error message): a longer line is damage.
+MAX_CSV_LINE = 1_000_000
+_SCAN_CHUNK = 1 << 20
+
+
+def _scan_csv(path: Path, what: str, kind: str) -> None:
+    """Stream the file once, in chunks, before it is parsed whole: refuse NUL bytes, lines over
+    MAX_CSV_LINE, rows with another field count than the header, and a last row cut short."""
+    checked_file(path, kind)
+    line, length, tail = 1, 0, b""
+    try:
+        with open(path, "rb") as handle:
+            while chunk := handle.read(_SCAN_CHUNK):
+                if b"\0" in chunk:
+                    at = line + chunk[: chunk.index(b"\0")].count(b"\n")
+                    raise SeaterBenchError(f"{path}:{at}: a NUL byte; cannot read {what} (not CSV text)")
+                *complete, rest = chunk.split(b"\n")
+                for piece in complete:
+                    if length + len(piece) > MAX_CSV_LINE:
+                        break
+                    line, length = line + 1, 0
+                else:
+                    length += len(rest)
+                    piece = b""
+                if length + len(piece) > MAX_CSV_LINE:
+                    raise SeaterBenchError(
+                        f"{path}:{line}: a line longer than {MAX_CSV_LINE} bytes; cannot read {what}"
+                    )
+                tail = chunk[-1:]
+        if tail not in (b"", b"\n"):
+            raise SeaterBenchError(f"{path}:{line}: ends mid-row (truncated); cannot read {what}")
+        with open(path, newline="", encoding="utf-8", errors="replace") as text:
+            reader = csv.reader(text)
+            header = next(reader, None)
+            for row in reader:
+                if header is not None and len(row) != len(header) and row:
+                    raise SeaterBenchError(
+                        f"{path}: row {reader.line_num}: {len(row)} fields, the header has "
+                        f"{len(header)} (a truncated or damaged file); cannot read {what}"
+                    )
+    except csv.Error as exc:
+        raise SeaterBenchError(f"{path}: cannot read {what}: {exc}") from None
+    except OSError as exc:
+        raise SeaterBenchError(f"{path}: cannot read {what}: {exc.strerror}") from None
+
+
+def read_runs_csv(path: Path, what: str, hint: str = "", kind: str = "runs.csv") -> pd.DataFrame:
+    """A CSV of runs, or SeaterBenchError in one line if it is missing, over its kind's size cap,
+    damaged (see _scan_csv) or cannot be parsed."""
     import pandas as pd
 
+    if not path.exists() and not path.is_symlink():
+        raise SeaterBenchError(f"{path}: no {what} here{hint}")
+    _scan_csv(path, what, kind)
     try:
         return pd.read_csv(path)
-    except FileNotFoundError:
-        raise SeaterBenchError(f"{path}: no {what} here{hint}") from None
     except (OSError, ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
         detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise SeaterBenchError(f"{path}: cannot read {what}: {detail}") from None
