@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from ..errors import SeaterBenchError  # noqa: E402
 from ..scenario.spec import RunSpec  # noqa: E402
 from ..sim.metrics import planned_path, trajectory_errors  # noqa: E402
 
@@ -149,7 +150,11 @@ def load_run(store: ResultStore, run_id: str) -> tuple[RunSpec, Trajectory] | No
         return None
     arrays = store.load_trajectory(run_id)
     # The arrays of Trajectory.as_arrays(); its scalar fields (dt_s, reached) come back 0-d.
-    trajectory = Trajectory(**{k: (v.item() if v.ndim == 0 else v) for k, v in arrays.items()})  # type: ignore[arg-type]
+    try:
+        trajectory = Trajectory(**{k: (v.item() if v.ndim == 0 else v) for k, v in arrays.items()})  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        path = store.trajectory_path(run_id)
+        raise SeaterBenchError(f"{path}: damaged trajectory (not the arrays of a run: {exc})") from None
     return RunSpec.model_validate(record.spec), trajectory
 
 

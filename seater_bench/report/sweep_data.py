@@ -82,6 +82,14 @@ def _add_figures(sweep: Sweep) -> None:
         from ..runs.store import ResultStore
 
         store = ResultStore(folder, create=False)
+        ok = runs.loc[runs["status"] == RunStatus.OK, "run_id"]
+        damaged = [(r, why) for r in ok if (why := store.check_finished(str(r))[1])]
+        if damaged:
+            run_id, why = damaged[0]
+            sweep.notes.append(
+                f"{len(damaged)} of {len(ok)} finished runs left out of the plots, their record or "
+                f"trajectory damaged (run {run_id}: {why}); rerun the sweep to recompute them"
+            )
         sweep.figures.append(
             Figure(
                 "per-step solve time per cell, with each cell's deadline ΔT (red)",

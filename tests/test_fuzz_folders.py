@@ -1,0 +1,445 @@
+"""Damaged, mistyped and huge results folders through check, table, report and compare.
+
+The listed cases first (each failed before its fix), then one Hypothesis property per input
+surface: tolerance and baseline files, run records, runs.csv, manifests and trajectories. The
+property: exit 0 or 2 (1 only for a real regression), at most 3 lines on stderr, no traceback,
+within 5 s. Huge files are sparse (truncate), so they cost no disk; their memory is measured in a
+subprocess."""
+
+import json
+import resource
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from seater_bench.cli import app
+from seater_bench.runs.store import ResultStore
+
+runner = CliRunner()
+GB = 2**30
+MAX_RSS_MB = 500
+PROPERTY = settings(
+    max_examples=15,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+# Two cells, two seeds, one Gauss-Newton SQP step per control: 4 runs in about 2 s.
+TINY = """\
+name: tiny
+grid:
+  dt_s: [0.5]
+  horizon: [5, 10]
+start: [0.0, 0.0, 0.0]
+targets:
+  - [1.5, 0.0, 0.0]
+noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 2}
+controller: {solver: sqp_gn, qp_solver: daqp, sqp_max_iter: 1}
+"""
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    """A real results folder of 4 runs and its baseline (ci.csv)."""
+    root = tmp_path_factory.mktemp("fuzz-folders")
+    config = root / "tiny.yaml"
+    config.write_text(TINY)
+    folder = root / "base"
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(folder), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    baseline = root / "ci.csv"
+    result = runner.invoke(app, ["check", str(folder), "--baseline", str(baseline), "--update-baseline"])
+    assert result.exit_code == 0, result.output
+    return folder, baseline, config
+
+
+@pytest.fixture
+def copy(base, tmp_path):
+    """A fresh copy of the base folder (and its baseline) for one test or example."""
+    counter = iter(range(10**6))
+
+    def make() -> tuple[Path, Path]:
+        target = tmp_path / f"copy{next(counter)}"
+        shutil.copytree(base[0], target / "results")
+        shutil.copy(base[1], target / "ci.csv")
+        return target / "results", target / "ci.csv"
+
+    return make
+
+
+def _invoke(*args: object):
+    """The CLI's result and the CPU seconds it took (wall time would count the other processes
+    sharing this machine's cores)."""
+    started = time.process_time()
+    result = runner.invoke(app, [str(a) for a in args])
+    return result, time.process_time() - started
+
+
+def assert_clean(result, elapsed: float, regression_allowed: bool = False) -> None:
+    """Exit 0 or 2 (1 only when the gate reports a regression), <= 3 lines on stderr, no
+    traceback, within 5 CPU seconds."""
+    allowed = (0, 1, 2) if regression_allowed else (0, 2)
+    assert result.exit_code in allowed, (result.exit_code, result.output, result.exception)
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    assert "Traceback" not in result.output
+    assert len(result.stderr.strip().splitlines()) <= 3, result.stderr
+    if result.exit_code == 1:
+        assert "check: FAIL" in result.stdout, result.output
+    assert elapsed <= 5, elapsed
+
+
+def _one_line_error(result, *words: str) -> None:
+    assert result.exit_code == 2, (result.output, result.exception)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:"), result.stderr
+    for word in words:
+        assert word in lines[0], lines[0]
+
+
+# --- class 2: the regression gate --------------------------------------------------------------
+
+
+def test_a_tolerance_file_that_is_a_list_is_exit_2(copy):
+    results, baseline = copy()
+    baseline.with_suffix(".tolerances.yaml").write_text("- position_error_m\n- 1\n")
+    result, _ = _invoke("check", results, "--baseline", baseline)
+    _one_line_error(result, "ci.tolerances.yaml", "list", "mapping")
+
+
+@pytest.mark.parametrize("cut", ["mid_row", "whole_row"])
+def test_check_of_a_truncated_runs_csv_is_exit_2_not_regressed(copy, cut):
+    results, baseline = copy()
+    text = (results / "runs.csv").read_text()
+    text = text[:-30] if cut == "mid_row" else "".join(text.splitlines(keepends=True)[:-1])
+    (results / "runs.csv").write_text(text)
+    result, _ = _invoke("check", results, "--baseline", baseline)
+    _one_line_error(result, "runs.csv")
+
+
+@pytest.mark.parametrize("command", ["check", "table", "report", "compare"])
+@pytest.mark.parametrize("manifest", ['{"config": 3}', '{"config": {"regression": [1]}}', '{"conf', "[]"])
+def test_a_corrupt_or_mistyped_manifest_is_exit_2(copy, command, manifest):
+    results, baseline = copy()
+    reference, _ = copy()
+    (results / "manifest.json").write_text(manifest)
+    args = {
+        "check": ("check", results, "--baseline", baseline),
+        "table": ("table", results),
+        "report": ("report", results, "-o", results / "r.html"),
+        "compare": ("compare", reference, results),
+    }[command]
+    result, _ = _invoke(*args)
+    _one_line_error(result, "manifest.json")
+    assert not (results / "r.html").exists()
+
+
+# --- class 3: damaged results folders ----------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["table", "report", "compare"])
+@pytest.mark.parametrize("cut", ["mid_row", "whole_row"])
+def test_a_truncated_runs_csv_is_refused_by_table_report_compare(copy, command, cut):
+    results, _ = copy()
+    reference, _ = copy()
+    text = (results / "runs.csv").read_text()
+    text = text[:-30] if cut == "mid_row" else "".join(text.splitlines(keepends=True)[:-1])
+    (results / "runs.csv").write_text(text)
+    args = {
+        "table": ("table", results),
+        "report": ("report", results, "-o", results / "r.html"),
+        "compare": ("compare", reference, results),
+    }[command]
+    result, _ = _invoke(*args)
+    _one_line_error(result, "runs.csv")
+
+
+def test_a_runs_csv_whose_status_disagrees_with_the_records_is_refused(copy):
+    results, _ = copy()
+    text = (results / "runs.csv").read_text()
+    (results / "runs.csv").write_text(text.replace(",ok,", ",crashed,", 1))
+    result, _ = _invoke("table", results)
+    _one_line_error(result, "row 2", "crashed", "runs/")
+
+
+def _without_finished_runs(results: Path) -> None:
+    """Mark every run of the folder 'crashed', in its records and in runs.csv alike."""
+    for path in (results / "runs").glob("*.json"):
+        record = json.loads(path.read_text())
+        path.write_text(json.dumps({**record, "status": "crashed", "error": "worker died"}))
+    text = (results / "runs.csv").read_text()
+    (results / "runs.csv").write_text(text.replace(",ok,", ",crashed,"))
+
+
+def test_compare_states_a_side_without_a_finished_run(copy):
+    a, _ = copy()
+    b, _ = copy()
+    _without_finished_runs(b)
+    result, _ = _invoke("compare", a, b)
+    assert result.exit_code == 0, (result.output, result.exception)
+    assert "no metric compared" in result.stdout and "has no finished run" in result.stdout
+    result, _ = _invoke("compare", a, b, "--format", "md")
+    assert result.exit_code == 0, (result.output, result.exception)
+    assert "has no finished run" in result.stdout
+
+
+@pytest.mark.slow
+def test_the_report_states_a_side_without_a_finished_run(copy):
+    a, _ = copy()
+    b, _ = copy()
+    _without_finished_runs(b)
+    page = a.parent / "r.html"
+    result, _ = _invoke("report", a, b, "-o", page)
+    assert result.exit_code == 0, (result.output, result.exception)
+    assert "has no finished run" in page.read_text()
+
+
+@pytest.mark.parametrize("seed", ["-5", "-1"])
+def test_compare_with_a_negative_seed_is_one_line(base, seed):
+    result, _ = _invoke("compare", base[0], base[0], "--seed", seed)
+    _one_line_error(result, "--seed")
+
+
+# --- class 4: unbounded reads ------------------------------------------------------------------
+
+
+def _measured(*args: object) -> tuple[int, float, float, str]:
+    """Run the CLI in a child of a child: (exit code, its peak RSS in MB, seconds, stderr). The
+    extra level keeps this process's other children out of RUSAGE_CHILDREN."""
+    script = (
+        "import resource, subprocess, sys, time\n"
+        "started = time.perf_counter()\n"
+        "done = subprocess.run(sys.argv[1:], capture_output=True, text=True)\n"
+        "elapsed = time.perf_counter() - started\n"
+        "peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024\n"
+        "print(done.returncode, peak, elapsed)\n"
+        "sys.stderr.write(done.stderr)\n"
+    )
+    cli = [sys.executable, "-c", "import sys; from seater_bench.cli.app import main; main()"]
+    done = subprocess.run(
+        [sys.executable, "-c", script, *cli, *map(str, args)], capture_output=True, text=True, timeout=120
+    )
+    code, peak, elapsed = done.stdout.split()
+    assert resource.RUSAGE_CHILDREN  # the measure used above
+    return int(code), float(peak), float(elapsed), done.stderr
+
+
+def _sparse(path: Path, size: int = GB) -> None:
+    with open(path, "wb") as handle:
+        handle.truncate(size)
+
+
+def test_a_huge_file_named_like_a_run_record_stays_small_and_fast(base, copy):
+    results, _ = copy()
+    victim = next((results / "runs").glob("*.json"))
+    _sparse(victim)
+    code, peak, elapsed, stderr = _measured("sweep", base[2], "--out", results, "--dry-run")
+    assert code == 0 and peak < MAX_RSS_MB and elapsed < 5, (code, peak, elapsed, stderr)
+    code, peak, _, stderr = _measured("table", results)
+    assert code == 0 and peak < MAX_RSS_MB, (code, peak, stderr)
+
+
+@pytest.mark.parametrize("name", ["runs.csv", "manifest.json"])
+def test_table_of_a_huge_runs_csv_or_manifest_is_refused_within_bounds(copy, name):
+    results, _ = copy()
+    _sparse(results / name)
+    code, peak, _, stderr = _measured("table", results)
+    assert code == 2 and peak < MAX_RSS_MB, (code, peak, stderr)
+    assert len(stderr.strip().splitlines()) == 1 and name in stderr, stderr
+
+
+def test_report_refuses_huge_files_named_like_plots(copy):
+    results, _ = copy()
+    shutil.rmtree(results / "trajectories")  # the report then embeds plots/*.png
+    (results / "plots").mkdir()
+    for name in ("solve-times.png", "paths-dt0.5-N5.png", "paths-dt0.5-N10.png"):
+        _sparse(results / "plots" / name)
+    page = results / "r.html"
+    code, peak, _, stderr = _measured("report", results, "-o", page)
+    assert code == 2 and peak < MAX_RSS_MB, (code, peak, stderr)
+    assert "plots" in stderr and len(stderr.strip().splitlines()) == 1, stderr
+    assert not page.exists()
+
+
+def test_report_refuses_a_plot_that_is_not_a_png(copy):
+    results, _ = copy()
+    shutil.rmtree(results / "trajectories")
+    (results / "plots").mkdir()
+    (results / "plots" / "solve-times.png").write_bytes(b"<script>alert(1)</script>")
+    result, _ = _invoke("report", results, "-o", results / "r.html")
+    _one_line_error(result, "not a PNG")
+
+
+# --- properties --------------------------------------------------------------------------------
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8),
+    lambda children: (
+        st.lists(children, max_size=3) | st.dictionaries(st.text(max_size=8), children, max_size=3)
+    ),
+    max_leaves=10,
+)
+TOLERANCE_KEYS = st.sampled_from(["abs", "rel", "position_error_m", "steps", "x"])
+tolerance_values = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8),
+    lambda children: (
+        st.lists(children, max_size=3) | st.dictionaries(TOLERANCE_KEYS | st.integers(), children, max_size=3)
+    ),
+    max_leaves=10,
+)
+
+
+def _mutated(data: bytes, draw_ops: list[tuple[str, int, bytes]]) -> bytes:
+    """`data` with each operation applied: cut at, flip a byte at, or insert bytes at a position."""
+    for op, where, piece in draw_ops:
+        where = where % (len(data) + 1)
+        if op == "cut":
+            data = data[:where]
+        elif op == "flip" and where < len(data):
+            data = data[:where] + bytes([data[where] ^ 0xFF]) + data[where + 1 :]
+        else:
+            data = data[:where] + piece + data[where:]
+    return data
+
+
+byte_mutations = st.lists(
+    st.tuples(st.sampled_from(["cut", "flip", "insert"]), st.integers(0, 10**6), st.binary(max_size=8)),
+    min_size=1,
+    max_size=4,
+)
+
+
+@PROPERTY
+@given(tolerances=tolerance_values)
+@example(tolerances=["position_error_m", 1])
+@example(tolerances={"position_error_m": {"abs": "x"}})
+@example(tolerances={0: 1})
+def test_property_tolerance_files_through_check(copy, tolerances):
+    results, baseline = copy()
+    import yaml
+
+    baseline.with_suffix(".tolerances.yaml").write_text(yaml.safe_dump(tolerances))
+    assert_clean(*_invoke("check", results, "--baseline", baseline))
+
+
+@PROPERTY
+@given(mutations=byte_mutations)
+@example(mutations=[("insert", 0, b"- [")])
+def test_property_tolerance_file_bytes_through_check(copy, mutations):
+    results, baseline = copy()
+    text = b"position_error_m: {abs: 0.001, rel: 0.001}\nsteps: {abs: 2}\n"
+    baseline.with_suffix(".tolerances.yaml").write_bytes(_mutated(text, mutations))
+    assert_clean(*_invoke("check", results, "--baseline", baseline))
+
+
+@PROPERTY
+@given(mutations=byte_mutations)
+def test_property_baseline_files_through_check(copy, mutations):
+    results, baseline = copy()
+    baseline.write_bytes(_mutated(baseline.read_bytes(), mutations))
+    assert_clean(*_invoke("check", results, "--baseline", baseline), regression_allowed=True)
+
+
+@PROPERTY
+@given(mutations=byte_mutations, command=st.sampled_from(["check", "table", "compare"]))
+@example(mutations=[("cut", 10**6 - 30, b"")], command="table")
+def test_property_runs_csv_through_check_table_compare(copy, mutations, command):
+    results, baseline = copy()
+    reference, _ = copy()
+    path = results / "runs.csv"
+    path.write_bytes(_mutated(path.read_bytes(), mutations))
+    args = {
+        "check": ("check", results, "--baseline", baseline),
+        "table": ("table", results),
+        "compare": ("compare", reference, results),
+    }[command]
+    assert_clean(*_invoke(*args), regression_allowed=command == "check")
+
+
+@PROPERTY
+@given(
+    manifest=json_values | st.dictionaries(st.sampled_from(["config", "runs", "machine"]), json_values),
+    command=st.sampled_from(["check", "table", "compare"]),
+)
+@example(manifest={"config": 3}, command="check")
+@example(manifest={"runs": {"total": True}}, command="table")
+@example(manifest={"machine": []}, command="table")
+def test_property_manifests_through_check_table_compare(copy, manifest, command):
+    results, baseline = copy()
+    reference, _ = copy()
+    (results / "manifest.json").write_text(json.dumps(manifest))
+    args = {
+        "check": ("check", results, "--baseline", baseline),
+        "table": ("table", results),
+        "compare": ("compare", reference, results),
+    }[command]
+    assert_clean(*_invoke(*args))
+
+
+@PROPERTY
+@given(mutations=byte_mutations)
+def test_property_manifest_bytes_through_table(copy, mutations):
+    results, _ = copy()
+    path = results / "manifest.json"
+    path.write_bytes(_mutated(path.read_bytes(), mutations))
+    assert_clean(*_invoke("table", results))
+
+
+@PROPERTY
+@given(mutations=byte_mutations, record=st.none() | json_values)
+def test_property_run_records_through_table_and_dry_run(base, copy, mutations, record):
+    results, _ = copy()
+    path = sorted((results / "runs").glob("*.json"))[0]
+    data = path.read_bytes() if record is None else json.dumps(record).encode()
+    path.write_bytes(_mutated(data, mutations))
+    assert_clean(*_invoke("table", results))
+    assert_clean(*_invoke("sweep", base[2], "--out", results, "--dry-run"))
+
+
+@PROPERTY
+@given(mutations=byte_mutations)
+def test_property_trajectory_files_through_the_store_and_dry_run(base, copy, mutations):
+    results, _ = copy()
+    path = sorted((results / "trajectories").glob("*.npz"))[0]
+    path.write_bytes(_mutated(path.read_bytes(), mutations))
+    record, problem = ResultStore(results, create=False).check_finished(path.stem)
+    assert record is not None or len(problem.splitlines()) == 1
+    assert_clean(*_invoke("sweep", base[2], "--out", results, "--dry-run"))
+
+
+def test_the_report_names_runs_whose_trajectory_is_damaged(copy):
+    results, _ = copy()
+    path = sorted((results / "trajectories").glob("*.npz"))[0]
+    path.write_bytes(path.read_bytes()[:100])
+    page = results / "r.html"
+    result, _ = _invoke("report", results, "-o", page)
+    assert result.exit_code == 0, (result.output, result.exception)
+    assert "1 of 4 finished runs left out of the plots" in page.read_text()
+    assert path.stem in page.read_text()
+
+
+def test_the_report_refuses_a_trajectory_with_foreign_arrays(copy):
+    import numpy as np
+
+    results, _ = copy()
+    path = sorted((results / "trajectories").glob("*.npz"))[0]
+    np.savez(path, true_states=np.zeros((3, 3)), surprise=np.zeros(2))
+    result, _ = _invoke("report", results, "-o", results / "r.html")
+    _one_line_error(result, path.name, "damaged trajectory")
+
+
+# A report draws its plots (about 1 CPU second each): few examples, and marked slow.
+@pytest.mark.slow
+@settings(max_examples=4, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@given(mutations=byte_mutations)
+def test_property_trajectory_files_through_report(copy, mutations):
+    results, _ = copy()
+    path = sorted((results / "trajectories").glob("*.npz"))[0]
+    path.write_bytes(_mutated(path.read_bytes(), mutations))
+    assert_clean(*_invoke("report", results, "-o", results / "r.html"))
