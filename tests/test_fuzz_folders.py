@@ -254,6 +254,20 @@ def test_table_of_a_huge_runs_csv_or_manifest_is_refused_within_bounds(copy, nam
     assert len(stderr.strip().splitlines()) == 1 and name in stderr, stderr
 
 
+def test_a_long_runs_csv_of_real_rows_is_refused_while_streaming(copy):
+    results, _ = copy()
+    path = results / "runs.csv"
+    header, *rows = path.read_text().splitlines(keepends=True)
+    with open(path, "w") as handle:  # 4 runs in the manifest, 80 000 rows (about 30 MB) here
+        handle.write(header)
+        for _ in range(20_000):
+            handle.writelines(rows)
+    code, peak, _, stderr = _measured("table", results)
+    assert code == 2 and peak < MAX_RSS_MB, (code, peak, stderr)
+    # Refused at its 1000th row, while streaming: not after parsing all 80 000.
+    assert "1000 rows, but manifest.json counts 4 runs" in stderr, stderr
+
+
 def test_report_refuses_huge_files_named_like_plots(copy):
     results, _ = copy()
     shutil.rmtree(results / "trajectories")  # the report then embeds plots/*.png

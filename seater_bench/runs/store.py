@@ -435,16 +435,25 @@ def read_sweep_table(folder: str | Path) -> pd.DataFrame:
     it from the records (finished runs are reused, not recomputed)."""
     folder = Path(folder)
     path = folder / "runs.csv"
-    frame = read_runs_csv(path, "results", " (expected the runs.csv of a sweep)", kind="runs.csv")
     store = ResultStore(folder, create=False)
     manifest = store.manifest()
     fix = "rerun the sweep on this folder to rewrite it from the records"
-    total, rows = manifest.get("runs", {}).get("total"), len(frame)
-    if isinstance(total, int) and (rows > total or (rows < total and not manifest.get("interrupted"))):
-        raise SeaterBenchError(
-            f"{path}: {rows} rows, but manifest.json counts {total} runs (a truncated or edited "
-            f"runs.csv); {fix}"
-        )
+    total = manifest.get("runs", {}).get("total")
+
+    def check_rows(rows: int, complete: bool) -> None:
+        """Refuse more rows than the sweep had runs, or (once all are counted) fewer."""
+        if not isinstance(total, int):
+            return  # an older manifest, or none: nothing to count against
+        if rows > total or (complete and rows < total and not manifest.get("interrupted")):
+            raise SeaterBenchError(
+                f"{path}: {rows} rows, but manifest.json counts {total} runs (a truncated or edited "
+                f"runs.csv); {fix}"
+            )
+
+    # The rows are counted while streaming, so a runs.csv far longer than its sweep is refused
+    # before pandas holds it in memory.
+    hint = " (expected the runs.csv of a sweep)"
+    frame = read_runs_csv(path, "results", hint, kind="runs.csv", check_rows=check_rows)
     if store.runs_dir.is_dir() and "run_id" in frame and "status" in frame:
         for number, (run_id, status) in enumerate(zip(frame["run_id"], frame["status"], strict=True)):
             record, _ = store.read(str(run_id))
@@ -463,9 +472,13 @@ MAX_CSV_LINE = 1_000_000
 _SCAN_CHUNK = 1 << 20
 
 
-def _scan_csv(path: Path, what: str, kind: str) -> None:
+def _scan_csv(
+    path: Path, what: str, kind: str, check_rows: Callable[[int, bool], None] | None = None
+) -> None:
     """Stream the file once, in chunks, before it is parsed whole: refuse NUL bytes, lines over
-    MAX_CSV_LINE, rows with another field count than the header, and a last row cut short."""
+    MAX_CSV_LINE, rows with another field count than the header, and a last row cut short.
+    check_rows(count, complete) is called with the number of data rows every 1000 rows and at the
+    end (complete=True): it raises to refuse a file with the wrong number of rows."""
     checked_file(path, kind)
     line, length, tail = 1, 0, b""
     try:
@@ -491,27 +504,38 @@ def _scan_csv(path: Path, what: str, kind: str) -> None:
             raise SeaterBenchError(f"{path}:{line}: ends mid-row (truncated); cannot read {what}")
         with open(path, newline="", encoding="utf-8", errors="replace") as text:
             reader = csv.reader(text)
-            header = next(reader, None)
+            header, rows = next(reader, None), 0
             for row in reader:
                 if header is not None and len(row) != len(header) and row:
                     raise SeaterBenchError(
                         f"{path}: row {reader.line_num}: {len(row)} fields, the header has "
                         f"{len(header)} (a truncated or damaged file); cannot read {what}"
                     )
+                rows += bool(row)
+                if check_rows is not None and rows % 1000 == 0:
+                    check_rows(rows, False)
+            if check_rows is not None:
+                check_rows(rows, True)
     except csv.Error as exc:
         raise SeaterBenchError(f"{path}: cannot read {what}: {exc}") from None
     except OSError as exc:
         raise SeaterBenchError(f"{path}: cannot read {what}: {exc.strerror}") from None
 
 
-def read_runs_csv(path: Path, what: str, hint: str = "", kind: str = "runs.csv") -> pd.DataFrame:
+def read_runs_csv(
+    path: Path,
+    what: str,
+    hint: str = "",
+    kind: str = "runs.csv",
+    check_rows: Callable[[int, bool], None] | None = None,
+) -> pd.DataFrame:
     """A CSV of runs, or SeaterBenchError in one line if it is missing, over its kind's size cap,
     damaged (see _scan_csv) or cannot be parsed."""
     import pandas as pd
 
     if not path.exists() and not path.is_symlink():
         raise SeaterBenchError(f"{path}: no {what} here{hint}")
-    _scan_csv(path, what, kind)
+    _scan_csv(path, what, kind, check_rows)
     try:
         return pd.read_csv(path)
     except (OSError, ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
