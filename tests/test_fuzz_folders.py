@@ -290,6 +290,18 @@ def test_report_refuses_a_plot_that_is_not_a_png(copy):
     _one_line_error(result, "not a PNG")
 
 
+def test_report_refuses_a_fifo_as_the_table2_investigation(copy):
+    import os
+
+    results, _ = copy()
+    manifest = json.loads((results / "manifest.json").read_text())
+    manifest["config"]["paper_table"] = 2  # the report then quotes the investigation beside it
+    (results / "manifest.json").write_text(json.dumps(manifest))
+    os.mkfifo(results.parent / "table2-investigation.md")
+    result, _ = _invoke("report", results, "-o", results / "r.html")
+    _one_line_error(result, "table2-investigation.md", "not a regular file")
+
+
 # --- properties --------------------------------------------------------------------------------
 
 json_values = st.recursive(

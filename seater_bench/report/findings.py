@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..files import read_text
 from .sweep_data import Sweep
 from .tables import ci_text, pass_ci_text
 
@@ -45,7 +46,7 @@ def read_investigation(folders: list[Path]) -> list[dict] | None:
         if not path.exists():
             continue
         rows = []
-        for line in path.read_text().splitlines():
+        for line in read_text(path, "investigation notes").splitlines():
             parts = [p.strip() for p in line.strip().strip("|").split("|")]
             if len(parts) == 7 and parts[0].isdigit():
                 rows.append(
