@@ -6,9 +6,14 @@ cmd_vel topic (geometry_msgs/Twist or TwistStamped). A bag that seater-bench's o
 recorded also has `seater_bench/step` (each control step's solve time, iterations, waypoint
 index, latency), `seater_bench/done` (goal reached), `wheel_odom` and `cmd_vel_applied`; then
 the metrics are exactly those of the run (metrics.compute_metrics on the same samples). Any
-other bag (a real robot's) is scored by replaying the switching rule and goal test on its poses:
-a step per cmd_vel message, time to goal from the first pose to the first pose within the goal
-tolerances.
+other bag (a real robot's) is scored whole by replaying the switching rule and goal test on its
+poses: the final errors are those of the last pose, path errors, clearance and collisions cover
+every pose, a step is a cmd_vel message, and the first pose within the goal tolerances gives the
+time to goal and the first-reach errors.
+
+What a bag must be (each a one-line SeaterBenchError otherwise): every topic read of its expected
+message type (protocol.MESSAGE_TYPES), every message decodable, the poses finite and their header
+stamps never going backwards.
 """
 
 from __future__ import annotations
@@ -21,13 +26,27 @@ from typing import Any
 import numpy as np
 
 from ..errors import SeaterBenchError
+from ..files import checked_file
 from ..scenario.metric_registry import TIMING_METRICS
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import goal_reached, next_waypoint
-from ..sim.metrics import compute_metrics
+from ..sim.metrics import compute_metrics, position_error, rotation_error
 from ..sim.trajectory import Trajectory
-from .protocol import DONE_TOPIC, STEP_FIELDS, STEP_TOPIC, TRUTH_TOPIC
+from .protocol import (
+    CMD_VEL_APPLIED_TOPIC,
+    COMMAND_TYPES,
+    DONE_TOPIC,
+    MESSAGE_TYPES,
+    ODOM_TOPIC,
+    ODOMETRY_TYPES,
+    STEP_FIELDS,
+    STEP_TOPIC,
+    TRUTH_TOPIC,
+    WHEEL_ODOM_TOPIC,
+)
 
+# Read besides the path and command topics: what a seater-bench run records for its own metrics.
+AUXILIARY_TOPICS = (STEP_TOPIC, DONE_TOPIC, ODOM_TOPIC, WHEEL_ODOM_TOPIC, CMD_VEL_APPLIED_TOPIC)
 INSTALL_HINT = "reading bags needs the rosbags package: pip install 'seater-bench[ros]'"
 
 
@@ -63,6 +82,40 @@ def _norm(topic: str) -> str:
     return topic.lstrip("/")
 
 
+def _checked_bag(path: Path) -> None:
+    """A bag file, or a ROS 2 bag folder whose files are each one (never a FIFO or device, which
+    could block the reader, nor larger than the bag cap)."""
+    if path.is_dir():
+        for item in sorted(path.iterdir()):
+            checked_file(item, "bag")
+    else:
+        checked_file(path, "bag")
+
+
+def _short(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def _check_types(path: Path, by_topic: dict[str, list], expected: dict[str, tuple[str, ...]]) -> None:
+    for topic, types in expected.items():
+        for connection in by_topic.get(topic, []):
+            if connection.msgtype not in types:
+                raise SeaterBenchError(
+                    f"{path}: topic '{topic}' is {connection.msgtype}; expected {' or '.join(types)}"
+                )
+
+
+def _check_stamps(path: Path, topic: str, stamps: np.ndarray) -> None:
+    backwards = np.flatnonzero(np.diff(stamps) < 0)
+    if len(backwards):
+        k = int(backwards[0]) + 1
+        raise SeaterBenchError(
+            f"{path}: topic '{topic}' header stamps go backwards at message {k} (from 0):"
+            f" {stamps[k]:.9g} s after {stamps[k - 1]:.9g} s; bag-metrics needs poses in stamp order"
+        )
+
+
 def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "cmd_vel") -> BagData:
     """Read a bag; odom_topic None: ground_truth/odom where the bag has it, else odom.
 
@@ -76,32 +129,37 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
     path = Path(path)
     if not path.exists():
         raise SeaterBenchError(f"{path}: no such bag file or folder")
+    _checked_bag(path)
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS1_NOETIC))
         reader.open()
     except Exception as exc:  # noqa: BLE001 - rosbags raises its own error types per format
-        raise SeaterBenchError(f"{path}: cannot read as a ROS 1 or ROS 2 bag: {exc}") from None
+        raise SeaterBenchError(f"{path}: cannot read as a ROS 1 or ROS 2 bag: {_short(exc)}") from None
     try:
         by_topic: dict[str, list] = {}
         for connection in reader.connections:
             by_topic.setdefault(_norm(connection.topic), []).append(connection)
         topics = sorted(by_topic)
         if odom_topic is None:
-            odom_topic = TRUTH_TOPIC if TRUTH_TOPIC in by_topic else "odom"
+            odom_topic = TRUTH_TOPIC if TRUTH_TOPIC in by_topic else ODOM_TOPIC
         odom_topic, cmd_topic = _norm(odom_topic), _norm(cmd_topic)
         if odom_topic not in by_topic:
             raise SeaterBenchError(
                 f"{path}: no odometry topic '{odom_topic}' in the bag; it has: {', '.join(topics) or 'none'}"
                 " (choose one with --odom-topic)"
             )
-        wanted = {odom_topic, cmd_topic, STEP_TOPIC, DONE_TOPIC, "odom", "wheel_odom", "cmd_vel_applied"}
-        messages: dict[str, list] = {t: [] for t in wanted}
-        receipt: dict[str, list] = {t: [] for t in wanted}
-        connections = [c for t in wanted for c in by_topic.get(t, [])]
-        for connection, timestamp, raw in reader.messages(connections=connections):
-            topic = _norm(connection.topic)
-            messages[topic].append((reader.deserialize(raw, connection.msgtype), timestamp))
-            receipt[topic].append(timestamp * 1e-9)
+        # The path and command topics first: `--odom-topic cmd_vel` is an odometry type error.
+        expected: dict[str, tuple[str, ...]] = {odom_topic: ODOMETRY_TYPES}
+        expected.setdefault(cmd_topic, COMMAND_TYPES)
+        for topic in AUXILIARY_TOPICS:
+            expected.setdefault(topic, MESSAGE_TYPES[topic])
+        _check_types(path, by_topic, expected)
+        if odom_topic == cmd_topic:
+            raise SeaterBenchError(
+                f"the odometry and command topics are both '{odom_topic}'; a path and its commands"
+                " are different topics (--odom-topic, --cmd-topic)"
+            )
+        messages, receipt = _read_messages(path, reader, by_topic, list(expected))
     finally:
         reader.close()
 
@@ -111,15 +169,23 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
             [
                 (m.pose.pose.position.x, m.pose.pose.position.y, _yaw(m.pose.pose.orientation))
                 for m, _ in items
-            ]
-        )
-        return arr.reshape(-1, 3), np.array([_stamp(m, t) for m, t in items])
+            ],
+            dtype=float,
+        ).reshape(-1, 3)
+        bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
+        if len(bad):
+            raise SeaterBenchError(
+                f"{path}: topic '{topic}' message {int(bad[0])} (from 0): the pose is not finite"
+                f" ({', '.join(f'{v:g}' for v in arr[bad[0]])})"
+            )
+        return arr, np.array([_stamp(m, t) for m, t in items], dtype=float)
 
     def twist(msg: Any) -> tuple[float, float]:
         t = getattr(msg, "twist", msg)
         return t.linear.x, t.angular.z
 
     path_poses, path_stamps = poses(odom_topic)
+    _check_stamps(path, odom_topic, path_stamps)
     commands = np.array([twist(m) for m, _ in messages[cmd_topic]], dtype=float).reshape(-1, 2)
     data = BagData(
         topics=topics,
@@ -130,31 +196,73 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
         receipt_s={t: np.array(v) for t, v in receipt.items()},
     )
     if messages[STEP_TOPIC]:
-        data.steps = np.array([list(m.data) for m, _ in messages[STEP_TOPIC]], dtype=float)
+        data.steps = _steps(path, messages[STEP_TOPIC])
     if messages[DONE_TOPIC]:
         data.reached = bool(messages[DONE_TOPIC][-1][0].data)
-    if odom_topic != "odom" and messages["odom"]:
-        data.measured = poses("odom")[0]
-    if messages["wheel_odom"]:
-        data.wheel = poses("wheel_odom")[0]
+    if odom_topic != ODOM_TOPIC and messages[ODOM_TOPIC]:
+        data.measured = poses(ODOM_TOPIC)[0]
+    if messages[WHEEL_ODOM_TOPIC]:
+        data.wheel = poses(WHEEL_ODOM_TOPIC)[0]
     data.applied = [
-        (m.header.frame_id, m.twist.linear.x, m.twist.angular.z) for m, _ in messages["cmd_vel_applied"]
+        (m.header.frame_id, m.twist.linear.x, m.twist.angular.z) for m, _ in messages[CMD_VEL_APPLIED_TOPIC]
     ]
     return data
 
 
+def _read_messages(
+    path: Path, reader: Any, by_topic: dict[str, list], wanted: list[str]
+) -> tuple[dict[str, list], dict[str, list]]:
+    """Each wanted topic's (message, bag time ns) and bag times in seconds, in bag order. A message
+    that does not decode is one line naming its topic and index; so is damage in the bag's own
+    structure (a chunk, an index, the database), then with the count of messages read."""
+    messages: dict[str, list] = {t: [] for t in wanted}
+    receipt: dict[str, list] = {t: [] for t in wanted}
+    connections = [c for t in wanted for c in by_topic.get(t, [])]
+    read = 0
+    try:
+        for connection, timestamp, raw in reader.messages(connections=connections):
+            topic = _norm(connection.topic)
+            try:
+                msg = reader.deserialize(raw, connection.msgtype)
+            except Exception as exc:  # noqa: BLE001 - each decoder fails in its own way
+                raise SeaterBenchError(
+                    f"{path}: topic '{topic}' message {len(messages[topic])} (from 0) is damaged:"
+                    f" not a {connection.msgtype} ({_short(exc)})"
+                ) from None
+            messages[topic].append((msg, timestamp))
+            receipt[topic].append(timestamp * 1e-9)
+            read += 1
+    except SeaterBenchError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - rosbags raises its own error types per format
+        raise SeaterBenchError(f"{path}: damaged bag after {read} messages read: {_short(exc)}") from None
+    return messages, receipt
+
+
+def _steps(path: Path, items: list) -> np.ndarray:
+    rows = [list(m.data) for m, _ in items]
+    bad = next((k for k, row in enumerate(rows) if len(row) != len(STEP_FIELDS)), None)
+    if bad is not None:
+        raise SeaterBenchError(
+            f"{path}: topic '{STEP_TOPIC}' message {bad} (from 0) has {len(rows[bad])} values;"
+            f" expected {len(STEP_FIELDS)} ({', '.join(STEP_FIELDS)})"
+        )
+    return np.array(rows, dtype=float).reshape(-1, len(STEP_FIELDS))
+
+
 def replay(spec: RunSpec, poses: np.ndarray) -> tuple[int, np.ndarray, int | None]:
     """The switching rule and goal test on each recorded pose: (final waypoint index, index per
-    sample, first sample at which the goal is reached or None)."""
-    index, indices = 0, []
+    sample, first sample at which the goal is reached or None), over every pose: the recording
+    goes on after the goal-reach."""
+    index, indices, goal_at = 0, [], None
     for k, pose in enumerate(poses):
         if spec.waypoints:
             index = next_waypoint(index, pose, spec)
         indices.append(index)
         last = not spec.waypoints or index == len(spec.waypoints) - 1
-        if last and goal_reached(pose, spec):
-            return index, np.array(indices), k
-    return index, np.array(indices), None
+        if goal_at is None and last and goal_reached(pose, spec):
+            goal_at = k
+    return index, np.array(indices, dtype=int), goal_at
 
 
 def trajectory_from_bag(data: BagData, spec: RunSpec) -> Trajectory:
@@ -179,8 +287,6 @@ def trajectory_from_bag(data: BagData, spec: RunSpec) -> Trajectory:
             waypoint_index=steps[:, col["waypoint_index"]].astype(int),
         )
     _index, indices, goal_at = replay(spec, poses)
-    if goal_at is not None:
-        poses = poses[: goal_at + 1]
     return Trajectory(
         dt_s=spec.dt_s,
         true_states=poses,
@@ -192,7 +298,7 @@ def trajectory_from_bag(data: BagData, spec: RunSpec) -> Trajectory:
         solver_success=np.zeros(0, dtype=bool),
         reached=goal_at is not None,
         odometry_states=data.wheel if data.wheel is not None else poses,
-        waypoint_index=indices[: len(poses)],
+        waypoint_index=indices,
     )
 
 
@@ -245,12 +351,20 @@ def bag_metrics(
     trajectory = trajectory_from_bag(data, spec)
     metrics = compute_metrics(spec, trajectory, wall_time_s=math.nan, build_time_s=math.nan)
     if data.steps is None:  # a foreign bag: steps are cmd_vel messages, time from the stamps
-        stamps = data.pose_stamps[: len(trajectory.true_states)]
-        elapsed = float(stamps[-1] - stamps[0])
+        stamps = data.pose_stamps
+        _index, _indices, goal_at = replay(spec, data.poses)
+        reach_time = reach_position = reach_rotation = math.nan
+        if goal_at is not None:
+            first = data.poses[goal_at]
+            reach_time = float(stamps[goal_at] - stamps[0])
+            reach_position = position_error(first, spec.target)
+            reach_rotation = rotation_error(first, spec.target)
         metrics.update(
             steps=len(data.commands),
-            sim_time_s=elapsed,
-            time_to_goal_s=elapsed if trajectory.reached else math.nan,
+            sim_time_s=float(stamps[-1] - stamps[0]),
+            time_to_goal_s=reach_time,
+            first_reach_position_error_m=reach_position,
+            first_reach_rotation_error_rad=reach_rotation,
         )
         for name in TIMING_METRICS:  # no solver ran that the bag knows of
             metrics.pop(name, None)

@@ -43,3 +43,18 @@ RECORDED = (
     DONE_TOPIC,
     TF_TOPIC,
 )
+
+# The message types a bag's topics must have to be read (rosbags' names, for ROS 1 and ROS 2
+# alike). The path and command topics may be renamed (--odom-topic, --cmd-topic); the rest are
+# seater-bench's own.
+ODOMETRY_TYPES: tuple[str, ...] = ("nav_msgs/msg/Odometry",)
+COMMAND_TYPES = ("geometry_msgs/msg/Twist", "geometry_msgs/msg/TwistStamped")
+MESSAGE_TYPES: dict[str, tuple[str, ...]] = {
+    ODOM_TOPIC: ODOMETRY_TYPES,
+    TRUTH_TOPIC: ODOMETRY_TYPES,
+    WHEEL_ODOM_TOPIC: ODOMETRY_TYPES,
+    CMD_VEL_TOPIC: COMMAND_TYPES,
+    CMD_VEL_APPLIED_TOPIC: ("geometry_msgs/msg/TwistStamped",),
+    STEP_TOPIC: ("std_msgs/msg/Float64MultiArray",),
+    DONE_TOPIC: ("std_msgs/msg/Bool",),
+}

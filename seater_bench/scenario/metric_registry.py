@@ -54,6 +54,19 @@ METRICS: tuple[Metric, ...] = (
     Metric("steps", "", "control steps taken (solver calls)", SMALLER_IS_BETTER, (2, 0)),
     Metric("sim_time_s", "s", "simulated time: steps x dt"),
     Metric("time_to_goal_s", "s", "simulated time until the goal was reached (NaN if never)"),
+    # --- bag-metrics of a bag from elsewhere, scored whole (docs/ros.md) ---
+    Metric(
+        "first_reach_position_error_m",
+        "m",
+        "foreign bags: position error at the first pose within the goal tolerances (NaN if none)",
+        SMALLER_IS_BETTER,
+    ),
+    Metric(
+        "first_reach_rotation_error_rad",
+        "rad",
+        "foreign bags: heading error at the first pose within the goal tolerances (NaN if none)",
+        SMALLER_IS_BETTER,
+    ),
     Metric("solver_failures", "", "steps whose solve did not succeed", SMALLER_IS_BETTER, (1, 0)),
     Metric("solver_iterations_total", "", "solver iterations summed over the run"),
     Metric(

@@ -1,0 +1,298 @@
+"""Bags of every kind a user can hand `bag-metrics`: wrong message types, damaged payloads,
+stamps out of order, and a foreign bag scored whole. First the named cases (each through the real
+CLI), then a Hypothesis property over ROS 1 and ROS 2 bags written here with rosbags."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+rosbags = pytest.importorskip("rosbags")
+
+from seater_bench.cli import app  # noqa: E402 - after the importorskip
+
+SB = [sys.executable, "-m", "seater_bench"]
+ODOMETRY, TWIST, TWIST_STAMPED, STRING = (
+    "nav_msgs/msg/Odometry",
+    "geometry_msgs/msg/Twist",
+    "geometry_msgs/msg/TwistStamped",
+    "std_msgs/msg/String",
+)
+STORAGES = ("ros1", "sqlite3", "mcap")
+SCENARIO = """
+name: bag-fuzz
+grid: {cases: [{dt_s: 0.5, horizon: 10}]}
+start: [0.0, 0.0, 0.0]
+targets: [[1.0, 0.0, 0.0]]
+obstacles: [{x: 1.5, y: 0.0, diameter_m: 0.2}]
+"""
+# Along x to the target (1, 0), within the goal tolerances at index 4, then on to x = 1.6, into
+# the obstacle at (1.5, 0).
+GOAL_THEN_ON = [(0.0, 0.0), (0.25, 0.0), (0.5, 0.0), (0.75, 0.0), (1.0, 0.02), (1.3, 0.0), (1.6, 0.0)]
+
+
+def message(store, msgtype: str, x: float, y: float, t_ns: int, v: float = 0.5, w: float = 0.0):
+    """A message of `msgtype` in `store` (a pose, a command or a string)."""
+    types = store.types
+    Vec, Twist = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Twist"]
+    Header, Time = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
+    fields = {"stamp": Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), "frame_id": "odom"}
+    if "seq" in Header.__dataclass_fields__:  # ROS 1
+        fields["seq"] = 0
+    header = Header(**fields)
+    twist = Twist(linear=Vec(x=v, y=0.0, z=0.0), angular=Vec(x=0.0, y=0.0, z=w))
+    if msgtype == TWIST:
+        return twist
+    if msgtype == TWIST_STAMPED:
+        return types[TWIST_STAMPED](header=header, twist=twist)
+    if msgtype == STRING:
+        return types[STRING](data="not a pose")
+    import numpy as np
+
+    Pose, Point, Quat = (types[f"geometry_msgs/msg/{name}"] for name in ("Pose", "Point", "Quaternion"))
+    return types[ODOMETRY](
+        header=header,
+        child_frame_id="base_link",
+        pose=types["geometry_msgs/msg/PoseWithCovariance"](
+            pose=Pose(position=Point(x=x, y=y, z=0.0), orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0)),
+            covariance=np.zeros(36),
+        ),
+        twist=types["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)),
+    )
+
+
+def write_bag(
+    path: Path,
+    storage: str,
+    poses=GOAL_THEN_ON,
+    odom_type: str = ODOMETRY,
+    cmd_type: str = TWIST,
+    stamp_order: list[int] | None = None,
+    damage: tuple[str, int, int] | None = None,
+) -> Path:
+    """A bag of `poses` on odom, 0.5 s apart (stamps in `stamp_order`, default increasing), and a
+    cmd_vel message after each but the last. damage (topic, index, cut): that message's payload
+    cut to `cut` bytes, or with its bytes from `-cut` on flipped when cut < 0."""
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC if storage == "ros1" else Stores.ROS2_HUMBLE)
+    serialize = store.serialize_ros1 if storage == "ros1" else store.serialize_cdr
+    order = stamp_order if stamp_order is not None else list(range(len(poses)))
+
+    def payload(topic: str, index: int, msg) -> bytes:
+        data = bytes(serialize(msg, msg.__msgtype__))
+        if damage is None or damage[:2] != (topic, index):
+            return data
+        cut = damage[2]
+        return data[:cut] if cut >= 0 else data[:cut] + bytes(b ^ 0xFF for b in data[cut:])
+
+    if storage == "ros1":
+        from rosbags.rosbag1 import Writer as Ros1Writer
+
+        path = path.with_suffix(".bag")
+        writer = Ros1Writer(path)
+    else:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        writer = Writer(path, version=9, storage_plugin=plugin)
+    with writer:
+        odom = writer.add_connection("/odom", odom_type, typestore=store)
+        cmd = writer.add_connection("/cmd_vel", cmd_type, typestore=store)
+        for k, (x, y) in enumerate(poses):
+            t_ns = 1_000_000_000 + k * 500_000_000  # when recorded: always increasing
+            stamp_ns = 1_000_000_000 + order[k] * 500_000_000
+            writer.write(odom, t_ns, payload("odom", k, message(store, odom_type, x, y, stamp_ns)))
+            if k < len(poses) - 1:
+                writer.write(cmd, t_ns + 1000, payload("cmd_vel", k, message(store, cmd_type, 0, 0, t_ns)))
+    return path
+
+
+def scenario_file(folder: Path) -> Path:
+    config = folder / "bag-fuzz.yaml"
+    config.write_text(SCENARIO)
+    return config
+
+
+def cli(bag: Path, config: Path, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        SB + ["bag-metrics", str(bag), "--scenario", str(config), *extra],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+
+
+def one_error_line(out: subprocess.CompletedProcess) -> str:
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    return lines[0]
+
+
+# --- the named cases -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("storage", STORAGES)
+def test_odom_of_the_wrong_type_names_topic_type_and_expected_type(tmp_path, storage):
+    bag = write_bag(tmp_path / "string-odom", storage, odom_type=STRING)
+    line = one_error_line(cli(bag, scenario_file(tmp_path)))
+    assert "'odom'" in line and "std_msgs/msg/String" in line and "nav_msgs/msg/Odometry" in line
+
+
+def test_cmd_vel_of_the_wrong_type_names_topic_type_and_expected_types(tmp_path):
+    bag = write_bag(tmp_path / "odometry-cmd", "sqlite3", cmd_type=ODOMETRY)
+    line = one_error_line(cli(bag, scenario_file(tmp_path)))
+    assert "'cmd_vel'" in line and "nav_msgs/msg/Odometry" in line and TWIST in line and TWIST_STAMPED in line
+
+
+def test_odom_topic_naming_the_command_topic_is_a_type_error(tmp_path):
+    bag = write_bag(tmp_path / "bag", "ros1")
+    line = one_error_line(cli(bag, scenario_file(tmp_path), "--odom-topic", "cmd_vel"))
+    assert "'cmd_vel'" in line and TWIST in line and "expected nav_msgs/msg/Odometry" in line
+
+
+def test_odom_topic_that_is_also_the_command_topic_is_refused(tmp_path):
+    bag = write_bag(tmp_path / "bag", "ros1", cmd_type=ODOMETRY)
+    line = one_error_line(cli(bag, scenario_file(tmp_path), "--odom-topic", "cmd_vel"))
+    assert "both 'cmd_vel'" in line
+
+
+@pytest.mark.parametrize("storage", STORAGES)
+@pytest.mark.parametrize("cut", [10, 100])
+def test_damaged_message_names_its_topic_and_index(tmp_path, storage, cut):
+    bag = write_bag(tmp_path / "damaged", storage, damage=("odom", 2, cut))
+    line = one_error_line(cli(bag, scenario_file(tmp_path)))
+    assert "'odom'" in line and "message 2" in line
+
+
+@pytest.mark.parametrize("storage", ["ros1", "sqlite3"])
+def test_stamps_that_go_backwards_are_refused(tmp_path, storage):
+    # Recorded in order, but the header stamps of poses 3 and 4 are swapped: 1.5 s before 1.0 s
+    # would otherwise give a negative time to goal.
+    bag = write_bag(tmp_path / "shuffled", storage, stamp_order=[0, 1, 3, 2, 4, 5, 6])
+    line = one_error_line(cli(bag, scenario_file(tmp_path)))
+    assert "'odom'" in line and "backwards" in line and "message 3" in line
+
+
+@pytest.mark.parametrize("storage", ["ros1", "sqlite3"])
+def test_foreign_bag_is_scored_whole_with_the_first_goal_reach_apart(tmp_path, storage):
+    bag = write_bag(tmp_path / "overshoot", storage)
+    out = cli(bag, scenario_file(tmp_path), "--json")
+    assert out.returncode == 0, out.stderr
+    m = json.loads(out.stdout)
+    # The final errors: the last pose (1.6, 0), not the first within the tolerances (1.0, 0.02).
+    assert m["position_error_m"] == pytest.approx(0.6)
+    # The first goal-reach: pose 4, 2.0 s after the first pose.
+    assert m["reached"] is True and m["time_to_goal_s"] == pytest.approx(2.0)
+    assert m["first_reach_position_error_m"] == pytest.approx(0.02)
+    assert m["first_reach_rotation_error_rad"] == pytest.approx(0.0)
+    assert m["sim_time_s"] == pytest.approx(3.0)  # 7 poses 0.5 s apart
+    # The obstacle at (1.5, 0) is passed through after the goal-reach: a collision.
+    assert m["min_obstacle_distance_m"] == pytest.approx(0.0, abs=1e-9)
+    assert m["min_clearance_m"] < 0
+    assert m["passed"] is False
+
+
+def test_foreign_bag_that_never_reaches_the_goal_has_no_first_reach_errors(tmp_path):
+    bag = write_bag(tmp_path / "short", "sqlite3", poses=GOAL_THEN_ON[:3])
+    out = cli(bag, scenario_file(tmp_path), "--json")
+    assert out.returncode == 0, out.stderr
+    m = json.loads(out.stdout)
+    assert m["reached"] is False and m["time_to_goal_s"] is None
+    assert m["first_reach_position_error_m"] is None and m["first_reach_rotation_error_rad"] is None
+    assert m["position_error_m"] == pytest.approx(0.5)
+
+
+# --- the property ----------------------------------------------------------------------------
+
+runner = CliRunner()
+# `make test`: a small fixed budget; FUZZ_EXAMPLES=N (a longer fuzzing run): N random examples.
+FUZZ_EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "0"))
+MESSAGE_TYPES = (ODOMETRY, TWIST, TWIST_STAMPED, STRING)
+finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
+odd_float = st.one_of(finite, st.sampled_from([math.nan, math.inf, -math.inf, 1e308]))
+
+
+@st.composite
+def bags(draw):
+    storage = draw(st.sampled_from(STORAGES))
+    n = draw(st.integers(min_value=0, max_value=6))
+    poses = draw(st.lists(st.tuples(odd_float, odd_float), min_size=n, max_size=n))
+    order = draw(st.one_of(st.none(), st.permutations(list(range(n)))))
+    damage = draw(
+        st.one_of(
+            st.none(),
+            st.tuples(
+                st.sampled_from(["odom", "cmd_vel"]),
+                st.integers(min_value=0, max_value=max(n - 1, 0)),
+                st.integers(min_value=-40, max_value=80),
+            ),
+        )
+    )
+    return {
+        "storage": storage,
+        "poses": poses,
+        "odom_type": draw(st.sampled_from(MESSAGE_TYPES)),
+        "cmd_type": draw(st.sampled_from(MESSAGE_TYPES)),
+        "stamp_order": order,
+        "damage": damage,
+    }
+
+
+@settings(
+    max_examples=FUZZ_EXAMPLES or 25,
+    deadline=None,
+    derandomize=not FUZZ_EXAMPLES,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(bag=bags(), odom_topic=st.sampled_from([None, "odom", "cmd_vel", "nothing"]))
+@example(
+    bag={
+        "storage": "ros1",
+        "poses": GOAL_THEN_ON,
+        "odom_type": STRING,
+        "cmd_type": ODOMETRY,
+        "stamp_order": None,
+        "damage": None,
+    },
+    odom_topic=None,
+)
+@example(  # found by Hypothesis: cmd_vel is an Odometry, read as the path and as the commands
+    bag={
+        "storage": "ros1",
+        "poses": [(0.0, 0.0), (0.0, 0.0)],
+        "odom_type": ODOMETRY,
+        "cmd_type": ODOMETRY,
+        "stamp_order": None,
+        "damage": None,
+    },
+    odom_topic="cmd_vel",
+)
+def test_any_bag_gives_metrics_or_one_error_line(tmp_path_factory, bag, odom_topic):
+    folder = tmp_path_factory.mktemp("bag")
+    path = write_bag(folder / "fuzz", **bag)
+    args = ["bag-metrics", str(path), "--scenario", str(scenario_file(folder)), "--json"]
+    if odom_topic is not None:
+        args += ["--odom-topic", odom_topic]
+    started = time.perf_counter()
+    result = runner.invoke(app, args)
+    elapsed = time.perf_counter() - started
+    assert result.exit_code in (0, 2), (result.exc_info, result.stderr)
+    assert "Traceback" not in result.output
+    assert len(result.stderr.strip().splitlines()) <= 3, result.stderr
+    assert elapsed <= 5.0
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 500_000  # KiB: this whole process
+    if result.exit_code == 0:
+        json.loads(result.stdout)
