@@ -186,6 +186,12 @@ def test_stamps_that_go_backwards_are_refused(tmp_path, storage):
     assert "'odom'" in line and "backwards" in line and "message 3" in line
 
 
+def test_a_non_finite_pose_is_refused_naming_its_index(tmp_path):
+    bag = write_bag(tmp_path / "nan", "mcap", poses=[(0.0, 0.0), (math.nan, 0.0), (1.0, 0.0)])
+    line = one_error_line(cli(bag, scenario_file(tmp_path)))
+    assert "'odom'" in line and "message 1" in line and "not finite" in line
+
+
 @pytest.mark.parametrize("storage", ["ros1", "sqlite3"])
 def test_foreign_bag_is_scored_whole_with_the_first_goal_reach_apart(tmp_path, storage):
     bag = write_bag(tmp_path / "overshoot", storage)

@@ -11,9 +11,9 @@ poses: the final errors are those of the last pose, path errors, clearance and c
 every pose, a step is a cmd_vel message, and the first pose within the goal tolerances gives the
 time to goal and the first-reach errors.
 
-What a bag must be (each a one-line SeaterBenchError otherwise): every topic read of its expected
-message type (protocol.MESSAGE_TYPES), every message decodable, the poses finite and their header
-stamps never going backwards.
+What a bag must be (each a one-line SeaterBenchError otherwise): to be read (read_bag), every
+topic read of its expected message type (protocol.MESSAGE_TYPES) and every message decodable; to
+be scored (bag_metrics), the path's poses finite and their header stamps never going backwards.
 """
 
 from __future__ import annotations
@@ -66,6 +66,7 @@ class BagData:
     """What bag-metrics reads from one bag: arrays in message order, stamps in seconds."""
 
     topics: list[str]
+    odom_topic: str  # the path's topic
     poses: np.ndarray  # (n, 3) of the odometry topic
     pose_stamps: np.ndarray
     commands: np.ndarray  # (m, 2) v, omega of the cmd_vel topic
@@ -172,12 +173,6 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
             ],
             dtype=float,
         ).reshape(-1, 3)
-        bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
-        if len(bad):
-            raise SeaterBenchError(
-                f"{path}: topic '{topic}' message {int(bad[0])} (from 0): the pose is not finite"
-                f" ({', '.join(f'{v:g}' for v in arr[bad[0]])})"
-            )
         return arr, np.array([_stamp(m, t) for m, t in items], dtype=float)
 
     def twist(msg: Any) -> tuple[float, float]:
@@ -185,10 +180,10 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
         return t.linear.x, t.angular.z
 
     path_poses, path_stamps = poses(odom_topic)
-    _check_stamps(path, odom_topic, path_stamps)
     commands = np.array([twist(m) for m, _ in messages[cmd_topic]], dtype=float).reshape(-1, 2)
     data = BagData(
         topics=topics,
+        odom_topic=odom_topic,
         poses=path_poses,
         pose_stamps=path_stamps,
         commands=commands,
@@ -348,6 +343,15 @@ def bag_metrics(
     data = read_bag(path, odom_topic, cmd_topic)
     if len(data.poses) == 0:
         raise SeaterBenchError(f"{path}: the odometry topic has no messages")
+    # Refused here, not in read_bag: a bag may record NaN odometry on purpose (a fault injected),
+    # but a path with a NaN pose has no errors, clearance or goal-reach to score.
+    bad = np.flatnonzero(~np.all(np.isfinite(data.poses), axis=1))
+    if len(bad):
+        raise SeaterBenchError(
+            f"{path}: topic '{data.odom_topic}' message {int(bad[0])} (from 0): the pose is not finite"
+            f" ({', '.join(f'{v:g}' for v in data.poses[bad[0]])}); bag-metrics scores finite paths only"
+        )
+    _check_stamps(Path(path), data.odom_topic, data.pose_stamps)
     trajectory = trajectory_from_bag(data, spec)
     metrics = compute_metrics(spec, trajectory, wall_time_s=math.nan, build_time_s=math.nan)
     if data.steps is None:  # a foreign bag: steps are cmd_vel messages, time from the stamps
