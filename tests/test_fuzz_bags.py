@@ -11,10 +11,11 @@ import resource
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
@@ -80,10 +81,12 @@ def write_bag(
     cmd_type: str = TWIST,
     stamp_order: list[int] | None = None,
     damage: tuple[str, int, int] | None = None,
+    commands: list[tuple[float, float]] | None = None,
 ) -> Path:
     """A bag of `poses` on odom, 0.5 s apart (stamps in `stamp_order`, default increasing), and a
-    cmd_vel message after each but the last. damage (topic, index, cut): that message's payload
-    cut to `cut` bytes, or with its bytes from `-cut` on flipped when cut < 0."""
+    cmd_vel message after each but the last (v, omega from `commands`, default 0.5, 0).
+    damage (topic, index, cut): that message's payload cut to `cut` bytes, or with its last
+    `-cut` bytes flipped when cut < 0."""
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC if storage == "ros1" else Stores.ROS2_HUMBLE)
@@ -115,8 +118,24 @@ def write_bag(
             stamp_ns = 1_000_000_000 + order[k] * 500_000_000
             writer.write(odom, t_ns, payload("odom", k, message(store, odom_type, x, y, stamp_ns)))
             if k < len(poses) - 1:
-                writer.write(cmd, t_ns + 1000, payload("cmd_vel", k, message(store, cmd_type, 0, 0, t_ns)))
+                v, w = commands[k] if commands is not None and k < len(commands) else (0.5, 0.0)
+                command = message(store, cmd_type, 0, 0, t_ns, v, w)
+                writer.write(cmd, t_ns + 1000, payload("cmd_vel", k, command))
     return path
+
+
+def damage_file(path: Path, where: float, length: int) -> None:
+    """The bag's own bytes damaged (of a ROS 2 bag folder: its storage file): from `where` (a
+    fraction of the size) on, `length` bytes flipped, or the file cut there when length < 0."""
+    if path.is_dir():
+        path = next(p for p in sorted(path.iterdir()) if p.suffix in (".db3", ".mcap"))
+    data = bytearray(path.read_bytes())
+    start = int(where * len(data))
+    if length < 0:
+        del data[start:]
+    else:
+        data[start : start + length] = bytes(b ^ 0xFF for b in data[start : start + length])
+    path.write_bytes(bytes(data))
 
 
 def scenario_file(folder: Path) -> Path:
@@ -186,10 +205,17 @@ def test_stamps_that_go_backwards_are_refused(tmp_path, storage):
     assert "'odom'" in line and "backwards" in line and "message 3" in line
 
 
-def test_a_non_finite_pose_is_refused_naming_its_index(tmp_path):
-    bag = write_bag(tmp_path / "nan", "mcap", poses=[(0.0, 0.0), (math.nan, 0.0), (1.0, 0.0)])
+@pytest.mark.parametrize("bad", [math.nan, math.inf, 1e308])
+def test_a_non_finite_or_huge_pose_is_refused_naming_its_index(tmp_path, bad):
+    bag = write_bag(tmp_path / "bad", "mcap", poses=[(0.0, 0.0), (bad, 0.0), (1.0, 0.0)])
     line = one_error_line(cli(bag, scenario_file(tmp_path)))
-    assert "'odom'" in line and "message 1" in line and "not finite" in line
+    assert "'odom'" in line and "message 1" in line and "not finite or beyond" in line
+
+
+def test_a_non_finite_command_is_refused_naming_its_index(tmp_path):
+    bag = write_bag(tmp_path / "bad", "ros1", commands=[(0.5, 0.0), (0.5, 0.0), (0.5, math.inf)])
+    line = one_error_line(cli(bag, scenario_file(tmp_path)))
+    assert "'cmd_vel'" in line and "message 2" in line and "not finite" in line
 
 
 @pytest.mark.parametrize("storage", ["ros1", "sqlite3"])
@@ -227,33 +253,42 @@ runner = CliRunner()
 # `make test`: a small fixed budget; FUZZ_EXAMPLES=N (a longer fuzzing run): N random examples.
 FUZZ_EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "0"))
 MESSAGE_TYPES = (ODOMETRY, TWIST, TWIST_STAMPED, STRING)
-finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
-odd_float = st.one_of(finite, st.sampled_from([math.nan, math.inf, -math.inf, 1e308]))
+# Near the path to the goal (reached, overshot, collided) or anywhere, now and then not finite.
+pose = st.one_of(
+    st.sampled_from(GOAL_THEN_ON),
+    st.tuples(st.floats(-0.5, 2.0), st.floats(-0.5, 0.5)),
+    st.tuples(st.floats(-1e6, 1e6), st.floats(-1e6, 1e6)),
+    st.tuples(st.sampled_from([math.nan, math.inf, -math.inf, 1e308]), st.floats(-1.0, 1.0)),
+    st.tuples(st.floats(allow_nan=False), st.floats(allow_nan=False)),
+)
+
+
+any_float = st.floats(allow_subnormal=False)
+
+
+def mostly(value, other: st.SearchStrategy) -> st.SearchStrategy:
+    """`value` about three times in four, else `other`: each fault alone, often a valid bag."""
+    return st.one_of(st.just(value), st.just(value), st.just(value), other)
 
 
 @st.composite
 def bags(draw):
-    storage = draw(st.sampled_from(STORAGES))
-    n = draw(st.integers(min_value=0, max_value=6))
-    poses = draw(st.lists(st.tuples(odd_float, odd_float), min_size=n, max_size=n))
-    order = draw(st.one_of(st.none(), st.permutations(list(range(n)))))
-    damage = draw(
-        st.one_of(
-            st.none(),
-            st.tuples(
-                st.sampled_from(["odom", "cmd_vel"]),
-                st.integers(min_value=0, max_value=max(n - 1, 0)),
-                st.integers(min_value=-40, max_value=80),
-            ),
-        )
+    n = draw(st.integers(min_value=0, max_value=7))
+    damage = st.tuples(
+        st.sampled_from(["odom", "cmd_vel"]),
+        st.integers(min_value=0, max_value=max(n - 1, 0)),
+        st.integers(min_value=-40, max_value=80),
     )
+    file_damage = st.tuples(st.floats(0.0, 1.0), st.integers(min_value=-64, max_value=64))
     return {
-        "storage": storage,
-        "poses": poses,
-        "odom_type": draw(st.sampled_from(MESSAGE_TYPES)),
-        "cmd_type": draw(st.sampled_from(MESSAGE_TYPES)),
-        "stamp_order": order,
-        "damage": damage,
+        "storage": draw(st.sampled_from(STORAGES)),
+        "poses": draw(st.lists(pose, min_size=n, max_size=n)),
+        "commands": draw(mostly(None, st.lists(st.tuples(any_float, any_float), max_size=n))),
+        "odom_type": draw(mostly(ODOMETRY, st.sampled_from(MESSAGE_TYPES))),
+        "cmd_type": draw(mostly(TWIST, st.sampled_from(MESSAGE_TYPES))),
+        "stamp_order": draw(mostly(None, st.permutations(list(range(n))))),
+        "damage": draw(mostly(None, damage)),
+        "file_damage": draw(mostly(None, file_damage)),
     }
 
 
@@ -263,7 +298,7 @@ def bags(draw):
     derandomize=not FUZZ_EXAMPLES,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
-@given(bag=bags(), odom_topic=st.sampled_from([None, "odom", "cmd_vel", "nothing"]))
+@given(bag=bags(), odom_topic=mostly(None, st.sampled_from(["odom", "cmd_vel", "nothing"])))
 @example(
     bag={
         "storage": "ros1",
@@ -286,17 +321,60 @@ def bags(draw):
     },
     odom_topic="cmd_vel",
 )
+@example(  # found by hand: coordinates near the float limit overflow the path metrics
+    bag={
+        "storage": "ros1",
+        "poses": [(1e308, 0.0), (-1e308, 0.5), (1e308, 1e308)],
+        "odom_type": ODOMETRY,
+        "cmd_type": TWIST,
+        "stamp_order": None,
+        "damage": None,
+    },
+    odom_topic=None,
+)
+@example(  # found by hand: commands that are not finite, or whose changes overflow
+    bag={
+        "storage": "sqlite3",
+        "poses": GOAL_THEN_ON,
+        "commands": [(math.inf, 0.0), (math.inf, -math.inf), (math.nan, 1e308), (-1e308, 1.0)],
+        "odom_type": ODOMETRY,
+        "cmd_type": TWIST,
+        "stamp_order": None,
+        "damage": None,
+    },
+    odom_topic=None,
+)
+@example(
+    bag={
+        "storage": "mcap",
+        "poses": GOAL_THEN_ON,
+        "commands": [(1e308, 0.0), (-1e308, -1e308), (1e308, 1e308)],
+        "odom_type": ODOMETRY,
+        "cmd_type": TWIST_STAMPED,
+        "stamp_order": None,
+        "damage": None,
+    },
+    odom_topic=None,
+)
 def test_any_bag_gives_metrics_or_one_error_line(tmp_path_factory, bag, odom_topic):
     folder = tmp_path_factory.mktemp("bag")
+    bag = dict(bag)
+    file_damage = bag.pop("file_damage", None)
     path = write_bag(folder / "fuzz", **bag)
+    if file_damage is not None:
+        damage_file(path, *file_damage)
     args = ["bag-metrics", str(path), "--scenario", str(scenario_file(folder)), "--json"]
     if odom_topic is not None:
         args += ["--odom-topic", odom_topic]
     started = time.perf_counter()
-    result = runner.invoke(app, args)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")  # each would be two more lines on a real stderr
+        result = runner.invoke(app, args)
     elapsed = time.perf_counter() - started
+    event(f"exit {result.exit_code}")  # --hypothesis-show-statistics: how often each outcome
     assert result.exit_code in (0, 2), (result.exc_info, result.stderr)
     assert "Traceback" not in result.output
+    assert caught == [], [str(w.message) for w in caught]
     assert len(result.stderr.strip().splitlines()) <= 3, result.stderr
     assert elapsed <= 5.0
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss < 500_000  # KiB: this whole process

@@ -47,6 +47,9 @@ from .protocol import (
 
 # Read besides the path and command topics: what a seater-bench run records for its own metrics.
 AUXILIARY_TOPICS = (STEP_TOPIC, DONE_TOPIC, ODOM_TOPIC, WHEEL_ODOM_TOPIC, CMD_VEL_APPLIED_TOPIC)
+# Farther from the origin than any robot's odometry, and far below where the metrics' squared
+# distances overflow (about 1e154 m): a larger coordinate is a damaged or uninitialised pose.
+MAX_POSITION_M = 1e9
 INSTALL_HINT = "reading bags needs the rosbags package: pip install 'seater-bench[ros]'"
 
 
@@ -67,6 +70,7 @@ class BagData:
 
     topics: list[str]
     odom_topic: str  # the path's topic
+    cmd_topic: str
     poses: np.ndarray  # (n, 3) of the odometry topic
     pose_stamps: np.ndarray
     commands: np.ndarray  # (m, 2) v, omega of the cmd_vel topic
@@ -88,7 +92,8 @@ def _checked_bag(path: Path) -> None:
     could block the reader, nor larger than the bag cap)."""
     if path.is_dir():
         for item in sorted(path.iterdir()):
-            checked_file(item, "bag")
+            if not item.is_dir():  # rosbags reads none of a bag folder's subfolders
+                checked_file(item, "bag")
     else:
         checked_file(path, "bag")
 
@@ -184,6 +189,7 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
     data = BagData(
         topics=topics,
         odom_topic=odom_topic,
+        cmd_topic=cmd_topic,
         poses=path_poses,
         pose_stamps=path_stamps,
         commands=commands,
@@ -302,15 +308,17 @@ def control_stats(commands: np.ndarray) -> dict[str, float]:
     consecutive commands (smoothness)."""
     if len(commands) == 0:
         return {}
-    change = np.abs(np.diff(commands, axis=0)) if len(commands) > 1 else np.zeros((1, 2))
-    return {
-        "cmd_count": len(commands),
-        "cmd_v_mean_abs_mps": float(np.mean(np.abs(commands[:, 0]))),
-        "cmd_v_max_abs_mps": float(np.max(np.abs(commands[:, 0]))),
-        "cmd_omega_max_abs_radps": float(np.max(np.abs(commands[:, 1]))),
-        "cmd_dv_mean_abs_mps": float(np.mean(change[:, 0])),
-        "cmd_domega_mean_abs_radps": float(np.mean(change[:, 1])),
-    }
+    # Commands near the float limit: their sums and changes are inf, without a warning.
+    with np.errstate(over="ignore"):
+        change = np.abs(np.diff(commands, axis=0)) if len(commands) > 1 else np.zeros((1, 2))
+        return {
+            "cmd_count": len(commands),
+            "cmd_v_mean_abs_mps": float(np.mean(np.abs(commands[:, 0]))),
+            "cmd_v_max_abs_mps": float(np.max(np.abs(commands[:, 0]))),
+            "cmd_omega_max_abs_radps": float(np.max(np.abs(commands[:, 1]))),
+            "cmd_dv_mean_abs_mps": float(np.mean(change[:, 0])),
+            "cmd_domega_mean_abs_radps": float(np.mean(change[:, 1])),
+        }
 
 
 def ros_metrics(data: BagData, spec: RunSpec) -> dict:
@@ -345,13 +353,21 @@ def bag_metrics(
         raise SeaterBenchError(f"{path}: the odometry topic has no messages")
     # Refused here, not in read_bag: a bag may record NaN odometry on purpose (a fault injected),
     # but a path with a NaN pose has no errors, clearance or goal-reach to score.
-    bad = np.flatnonzero(~np.all(np.isfinite(data.poses), axis=1))
+    finite = np.all(np.isfinite(data.poses), axis=1)
+    bad = np.flatnonzero(~finite | np.any(np.abs(np.nan_to_num(data.poses[:, :2])) > MAX_POSITION_M, axis=1))
     if len(bad):
         raise SeaterBenchError(
-            f"{path}: topic '{data.odom_topic}' message {int(bad[0])} (from 0): the pose is not finite"
-            f" ({', '.join(f'{v:g}' for v in data.poses[bad[0]])}); bag-metrics scores finite paths only"
+            f"{path}: topic '{data.odom_topic}' message {int(bad[0])} (from 0): the pose"
+            f" ({', '.join(f'{v:g}' for v in data.poses[bad[0]])}) is not finite or beyond"
+            f" {MAX_POSITION_M:g} m; bag-metrics scores finite paths only"
         )
     _check_stamps(Path(path), data.odom_topic, data.pose_stamps)
+    bad = np.flatnonzero(~np.all(np.isfinite(data.commands), axis=1))
+    if len(bad):
+        raise SeaterBenchError(
+            f"{path}: topic '{data.cmd_topic}' message {int(bad[0])} (from 0): the command"
+            f" (v {data.commands[bad[0], 0]:g}, omega {data.commands[bad[0], 1]:g}) is not finite"
+        )
     trajectory = trajectory_from_bag(data, spec)
     metrics = compute_metrics(spec, trajectory, wall_time_s=math.nan, build_time_s=math.nan)
     if data.steps is None:  # a foreign bag: steps are cmd_vel messages, time from the stamps
