@@ -82,11 +82,13 @@ def write_bag(
     stamp_order: list[int] | None = None,
     damage: tuple[str, int, int] | None = None,
     commands: list[tuple[float, float]] | None = None,
+    steps: list[list[float]] | None = None,
 ) -> Path:
     """A bag of `poses` on odom, 0.5 s apart (stamps in `stamp_order`, default increasing), and a
     cmd_vel message after each but the last (v, omega from `commands`, default 0.5, 0).
     damage (topic, index, cut): that message's payload cut to `cut` bytes, or with its last
-    `-cut` bytes flipped when cut < 0."""
+    `-cut` bytes flipped when cut < 0. steps: seater_bench/step messages (as if recorded by a
+    seater-bench run), one after each pose while they last."""
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC if storage == "ros1" else Stores.ROS2_HUMBLE)
@@ -113,6 +115,8 @@ def write_bag(
     with writer:
         odom = writer.add_connection("/odom", odom_type, typestore=store)
         cmd = writer.add_connection("/cmd_vel", cmd_type, typestore=store)
+        step_type = "std_msgs/msg/Float64MultiArray"
+        step = writer.add_connection("/seater_bench/step", step_type, typestore=store) if steps else None
         for k, (x, y) in enumerate(poses):
             t_ns = 1_000_000_000 + k * 500_000_000  # when recorded: always increasing
             stamp_ns = 1_000_000_000 + order[k] * 500_000_000
@@ -121,6 +125,12 @@ def write_bag(
                 v, w = commands[k] if commands is not None and k < len(commands) else (0.5, 0.0)
                 command = message(store, cmd_type, 0, 0, t_ns, v, w)
                 writer.write(cmd, t_ns + 1000, payload("cmd_vel", k, command))
+            if step is not None and k < len(steps):
+                import numpy as np
+
+                layout = store.types["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
+                record = store.types[step_type](layout=layout, data=np.array(steps[k], dtype=float))
+                writer.write(step, t_ns + 2000, bytes(serialize(record, step_type)))
     return path
 
 
@@ -266,6 +276,14 @@ pose = st.one_of(
 any_float = st.floats(allow_subnormal=False)
 
 
+# A step record of the right length (12 fields), usually plausible, or of any length.
+step_record = st.one_of(
+    st.lists(st.floats(0.0, 3.0), min_size=12, max_size=12),
+    st.lists(any_float, min_size=12, max_size=12),
+    st.lists(st.floats(0.0, 3.0), max_size=15),
+)
+
+
 def mostly(value, other: st.SearchStrategy) -> st.SearchStrategy:
     """`value` about three times in four, else `other`: each fault alone, often a valid bag."""
     return st.one_of(st.just(value), st.just(value), st.just(value), other)
@@ -283,6 +301,7 @@ def bags(draw):
     return {
         "storage": draw(st.sampled_from(STORAGES)),
         "poses": draw(st.lists(pose, min_size=n, max_size=n)),
+        "steps": draw(mostly(None, st.lists(step_record, max_size=n + 1))),
         "commands": draw(mostly(None, st.lists(st.tuples(any_float, any_float), max_size=n))),
         "odom_type": draw(mostly(ODOMETRY, st.sampled_from(MESSAGE_TYPES))),
         "cmd_type": draw(mostly(TWIST, st.sampled_from(MESSAGE_TYPES))),
