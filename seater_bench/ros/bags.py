@@ -6,9 +6,14 @@ cmd_vel topic (geometry_msgs/Twist or TwistStamped). A bag that seater-bench's o
 recorded also has `seater_bench/step` (each control step's solve time, iterations, waypoint
 index, latency), `seater_bench/done` (goal reached), `wheel_odom` and `cmd_vel_applied`; then
 the metrics are exactly those of the run (metrics.compute_metrics on the same samples). Any
-other bag (a real robot's) is scored by replaying the switching rule and goal test on its poses:
-a step per cmd_vel message, time to goal from the first pose to the first pose within the goal
-tolerances.
+other bag (a real robot's) is scored whole by replaying the switching rule and goal test on its
+poses: the final errors are those of the last pose, path errors, clearance and collisions cover
+every pose, a step is a cmd_vel message, and the first pose within the goal tolerances gives the
+time to goal and the first-reach errors.
+
+What a bag must be (each a one-line SeaterBenchError otherwise): to be read (read_bag), every
+topic read of its expected message type (protocol.MESSAGE_TYPES) and every message decodable; to
+be scored (bag_metrics), the path's poses finite and their header stamps never going backwards.
 """
 
 from __future__ import annotations
@@ -21,13 +26,30 @@ from typing import Any
 import numpy as np
 
 from ..errors import SeaterBenchError
+from ..files import checked_file
 from ..scenario.metric_registry import TIMING_METRICS
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import goal_reached, next_waypoint
-from ..sim.metrics import compute_metrics
+from ..sim.metrics import compute_metrics, position_error, rotation_error
 from ..sim.trajectory import Trajectory
-from .protocol import DONE_TOPIC, STEP_FIELDS, STEP_TOPIC, TRUTH_TOPIC
+from .protocol import (
+    CMD_VEL_APPLIED_TOPIC,
+    COMMAND_TYPES,
+    DONE_TOPIC,
+    MESSAGE_TYPES,
+    ODOM_TOPIC,
+    ODOMETRY_TYPES,
+    STEP_FIELDS,
+    STEP_TOPIC,
+    TRUTH_TOPIC,
+    WHEEL_ODOM_TOPIC,
+)
 
+# Read besides the path and command topics: what a seater-bench run records for its own metrics.
+AUXILIARY_TOPICS = (STEP_TOPIC, DONE_TOPIC, ODOM_TOPIC, WHEEL_ODOM_TOPIC, CMD_VEL_APPLIED_TOPIC)
+# Farther from the origin than any robot's odometry, and far below where the metrics' squared
+# distances overflow (about 1e154 m): a larger coordinate is a damaged or uninitialised pose.
+MAX_POSITION_M = 1e9
 INSTALL_HINT = "reading bags needs the rosbags package: pip install 'seater-bench[ros]'"
 
 
@@ -47,6 +69,8 @@ class BagData:
     """What bag-metrics reads from one bag: arrays in message order, stamps in seconds."""
 
     topics: list[str]
+    odom_topic: str  # the path's topic
+    cmd_topic: str
     poses: np.ndarray  # (n, 3) of the odometry topic
     pose_stamps: np.ndarray
     commands: np.ndarray  # (m, 2) v, omega of the cmd_vel topic
@@ -63,6 +87,41 @@ def _norm(topic: str) -> str:
     return topic.lstrip("/")
 
 
+def _checked_bag(path: Path) -> None:
+    """A bag file, or a ROS 2 bag folder whose files are each one (never a FIFO or device, which
+    could block the reader, nor larger than the bag cap)."""
+    if path.is_dir():
+        for item in sorted(path.iterdir()):
+            if not item.is_dir():  # rosbags reads none of a bag folder's subfolders
+                checked_file(item, "bag")
+    else:
+        checked_file(path, "bag")
+
+
+def _short(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def _check_types(path: Path, by_topic: dict[str, list], expected: dict[str, tuple[str, ...]]) -> None:
+    for topic, types in expected.items():
+        for connection in by_topic.get(topic, []):
+            if connection.msgtype not in types:
+                raise SeaterBenchError(
+                    f"{path}: topic '{topic}' is {connection.msgtype}; expected {' or '.join(types)}"
+                )
+
+
+def _check_stamps(path: Path, topic: str, stamps: np.ndarray) -> None:
+    backwards = np.flatnonzero(np.diff(stamps) < 0)
+    if len(backwards):
+        k = int(backwards[0]) + 1
+        raise SeaterBenchError(
+            f"{path}: topic '{topic}' header stamps go backwards at message {k} (from 0):"
+            f" {stamps[k]:.9g} s after {stamps[k - 1]:.9g} s; bag-metrics needs poses in stamp order"
+        )
+
+
 def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "cmd_vel") -> BagData:
     """Read a bag; odom_topic None: ground_truth/odom where the bag has it, else odom.
 
@@ -76,32 +135,37 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
     path = Path(path)
     if not path.exists():
         raise SeaterBenchError(f"{path}: no such bag file or folder")
+    _checked_bag(path)
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS1_NOETIC))
         reader.open()
     except Exception as exc:  # noqa: BLE001 - rosbags raises its own error types per format
-        raise SeaterBenchError(f"{path}: cannot read as a ROS 1 or ROS 2 bag: {exc}") from None
+        raise SeaterBenchError(f"{path}: cannot read as a ROS 1 or ROS 2 bag: {_short(exc)}") from None
     try:
         by_topic: dict[str, list] = {}
         for connection in reader.connections:
             by_topic.setdefault(_norm(connection.topic), []).append(connection)
         topics = sorted(by_topic)
         if odom_topic is None:
-            odom_topic = TRUTH_TOPIC if TRUTH_TOPIC in by_topic else "odom"
+            odom_topic = TRUTH_TOPIC if TRUTH_TOPIC in by_topic else ODOM_TOPIC
         odom_topic, cmd_topic = _norm(odom_topic), _norm(cmd_topic)
         if odom_topic not in by_topic:
             raise SeaterBenchError(
                 f"{path}: no odometry topic '{odom_topic}' in the bag; it has: {', '.join(topics) or 'none'}"
                 " (choose one with --odom-topic)"
             )
-        wanted = {odom_topic, cmd_topic, STEP_TOPIC, DONE_TOPIC, "odom", "wheel_odom", "cmd_vel_applied"}
-        messages: dict[str, list] = {t: [] for t in wanted}
-        receipt: dict[str, list] = {t: [] for t in wanted}
-        connections = [c for t in wanted for c in by_topic.get(t, [])]
-        for connection, timestamp, raw in reader.messages(connections=connections):
-            topic = _norm(connection.topic)
-            messages[topic].append((reader.deserialize(raw, connection.msgtype), timestamp))
-            receipt[topic].append(timestamp * 1e-9)
+        # The path and command topics first: `--odom-topic cmd_vel` is an odometry type error.
+        expected: dict[str, tuple[str, ...]] = {odom_topic: ODOMETRY_TYPES}
+        expected.setdefault(cmd_topic, COMMAND_TYPES)
+        for topic in AUXILIARY_TOPICS:
+            expected.setdefault(topic, MESSAGE_TYPES[topic])
+        _check_types(path, by_topic, expected)
+        if odom_topic == cmd_topic:
+            raise SeaterBenchError(
+                f"the odometry and command topics are both '{odom_topic}'; a path and its commands"
+                " are different topics (--odom-topic, --cmd-topic)"
+            )
+        messages, receipt = _read_messages(path, reader, by_topic, list(expected))
     finally:
         reader.close()
 
@@ -111,9 +175,10 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
             [
                 (m.pose.pose.position.x, m.pose.pose.position.y, _yaw(m.pose.pose.orientation))
                 for m, _ in items
-            ]
-        )
-        return arr.reshape(-1, 3), np.array([_stamp(m, t) for m, t in items])
+            ],
+            dtype=float,
+        ).reshape(-1, 3)
+        return arr, np.array([_stamp(m, t) for m, t in items], dtype=float)
 
     def twist(msg: Any) -> tuple[float, float]:
         t = getattr(msg, "twist", msg)
@@ -123,6 +188,8 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
     commands = np.array([twist(m) for m, _ in messages[cmd_topic]], dtype=float).reshape(-1, 2)
     data = BagData(
         topics=topics,
+        odom_topic=odom_topic,
+        cmd_topic=cmd_topic,
         poses=path_poses,
         pose_stamps=path_stamps,
         commands=commands,
@@ -130,31 +197,73 @@ def read_bag(path: str | Path, odom_topic: str | None = None, cmd_topic: str = "
         receipt_s={t: np.array(v) for t, v in receipt.items()},
     )
     if messages[STEP_TOPIC]:
-        data.steps = np.array([list(m.data) for m, _ in messages[STEP_TOPIC]], dtype=float)
+        data.steps = _steps(path, messages[STEP_TOPIC])
     if messages[DONE_TOPIC]:
         data.reached = bool(messages[DONE_TOPIC][-1][0].data)
-    if odom_topic != "odom" and messages["odom"]:
-        data.measured = poses("odom")[0]
-    if messages["wheel_odom"]:
-        data.wheel = poses("wheel_odom")[0]
+    if odom_topic != ODOM_TOPIC and messages[ODOM_TOPIC]:
+        data.measured = poses(ODOM_TOPIC)[0]
+    if messages[WHEEL_ODOM_TOPIC]:
+        data.wheel = poses(WHEEL_ODOM_TOPIC)[0]
     data.applied = [
-        (m.header.frame_id, m.twist.linear.x, m.twist.angular.z) for m, _ in messages["cmd_vel_applied"]
+        (m.header.frame_id, m.twist.linear.x, m.twist.angular.z) for m, _ in messages[CMD_VEL_APPLIED_TOPIC]
     ]
     return data
 
 
+def _read_messages(
+    path: Path, reader: Any, by_topic: dict[str, list], wanted: list[str]
+) -> tuple[dict[str, list], dict[str, list]]:
+    """Each wanted topic's (message, bag time ns) and bag times in seconds, in bag order. A message
+    that does not decode is one line naming its topic and index; so is damage in the bag's own
+    structure (a chunk, an index, the database), then with the count of messages read."""
+    messages: dict[str, list] = {t: [] for t in wanted}
+    receipt: dict[str, list] = {t: [] for t in wanted}
+    connections = [c for t in wanted for c in by_topic.get(t, [])]
+    read = 0
+    try:
+        for connection, timestamp, raw in reader.messages(connections=connections):
+            topic = _norm(connection.topic)
+            try:
+                msg = reader.deserialize(raw, connection.msgtype)
+            except Exception as exc:  # noqa: BLE001 - each decoder fails in its own way
+                raise SeaterBenchError(
+                    f"{path}: topic '{topic}' message {len(messages[topic])} (from 0) is damaged:"
+                    f" not a {connection.msgtype} ({_short(exc)})"
+                ) from None
+            messages[topic].append((msg, timestamp))
+            receipt[topic].append(timestamp * 1e-9)
+            read += 1
+    except SeaterBenchError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - rosbags raises its own error types per format
+        raise SeaterBenchError(f"{path}: damaged bag after {read} messages read: {_short(exc)}") from None
+    return messages, receipt
+
+
+def _steps(path: Path, items: list) -> np.ndarray:
+    rows = [list(m.data) for m, _ in items]
+    bad = next((k for k, row in enumerate(rows) if len(row) != len(STEP_FIELDS)), None)
+    if bad is not None:
+        raise SeaterBenchError(
+            f"{path}: topic '{STEP_TOPIC}' message {bad} (from 0) has {len(rows[bad])} values;"
+            f" expected {len(STEP_FIELDS)} ({', '.join(STEP_FIELDS)})"
+        )
+    return np.array(rows, dtype=float).reshape(-1, len(STEP_FIELDS))
+
+
 def replay(spec: RunSpec, poses: np.ndarray) -> tuple[int, np.ndarray, int | None]:
     """The switching rule and goal test on each recorded pose: (final waypoint index, index per
-    sample, first sample at which the goal is reached or None)."""
-    index, indices = 0, []
+    sample, first sample at which the goal is reached or None), over every pose: the recording
+    goes on after the goal-reach."""
+    index, indices, goal_at = 0, [], None
     for k, pose in enumerate(poses):
         if spec.waypoints:
             index = next_waypoint(index, pose, spec)
         indices.append(index)
         last = not spec.waypoints or index == len(spec.waypoints) - 1
-        if last and goal_reached(pose, spec):
-            return index, np.array(indices), k
-    return index, np.array(indices), None
+        if goal_at is None and last and goal_reached(pose, spec):
+            goal_at = k
+    return index, np.array(indices, dtype=int), goal_at
 
 
 def trajectory_from_bag(data: BagData, spec: RunSpec) -> Trajectory:
@@ -179,8 +288,6 @@ def trajectory_from_bag(data: BagData, spec: RunSpec) -> Trajectory:
             waypoint_index=steps[:, col["waypoint_index"]].astype(int),
         )
     _index, indices, goal_at = replay(spec, poses)
-    if goal_at is not None:
-        poses = poses[: goal_at + 1]
     return Trajectory(
         dt_s=spec.dt_s,
         true_states=poses,
@@ -192,7 +299,7 @@ def trajectory_from_bag(data: BagData, spec: RunSpec) -> Trajectory:
         solver_success=np.zeros(0, dtype=bool),
         reached=goal_at is not None,
         odometry_states=data.wheel if data.wheel is not None else poses,
-        waypoint_index=indices[: len(poses)],
+        waypoint_index=indices,
     )
 
 
@@ -201,15 +308,17 @@ def control_stats(commands: np.ndarray) -> dict[str, float]:
     consecutive commands (smoothness)."""
     if len(commands) == 0:
         return {}
-    change = np.abs(np.diff(commands, axis=0)) if len(commands) > 1 else np.zeros((1, 2))
-    return {
-        "cmd_count": len(commands),
-        "cmd_v_mean_abs_mps": float(np.mean(np.abs(commands[:, 0]))),
-        "cmd_v_max_abs_mps": float(np.max(np.abs(commands[:, 0]))),
-        "cmd_omega_max_abs_radps": float(np.max(np.abs(commands[:, 1]))),
-        "cmd_dv_mean_abs_mps": float(np.mean(change[:, 0])),
-        "cmd_domega_mean_abs_radps": float(np.mean(change[:, 1])),
-    }
+    # Commands near the float limit: their sums and changes are inf, without a warning.
+    with np.errstate(over="ignore"):
+        change = np.abs(np.diff(commands, axis=0)) if len(commands) > 1 else np.zeros((1, 2))
+        return {
+            "cmd_count": len(commands),
+            "cmd_v_mean_abs_mps": float(np.mean(np.abs(commands[:, 0]))),
+            "cmd_v_max_abs_mps": float(np.max(np.abs(commands[:, 0]))),
+            "cmd_omega_max_abs_radps": float(np.max(np.abs(commands[:, 1]))),
+            "cmd_dv_mean_abs_mps": float(np.mean(change[:, 0])),
+            "cmd_domega_mean_abs_radps": float(np.mean(change[:, 1])),
+        }
 
 
 def ros_metrics(data: BagData, spec: RunSpec) -> dict:
@@ -242,15 +351,40 @@ def bag_metrics(
     data = read_bag(path, odom_topic, cmd_topic)
     if len(data.poses) == 0:
         raise SeaterBenchError(f"{path}: the odometry topic has no messages")
+    # Refused here, not in read_bag: a bag may record NaN odometry on purpose (a fault injected),
+    # but a path with a NaN pose has no errors, clearance or goal-reach to score.
+    finite = np.all(np.isfinite(data.poses), axis=1)
+    bad = np.flatnonzero(~finite | np.any(np.abs(np.nan_to_num(data.poses[:, :2])) > MAX_POSITION_M, axis=1))
+    if len(bad):
+        raise SeaterBenchError(
+            f"{path}: topic '{data.odom_topic}' message {int(bad[0])} (from 0): the pose"
+            f" ({', '.join(f'{v:g}' for v in data.poses[bad[0]])}) is not finite or beyond"
+            f" {MAX_POSITION_M:g} m; bag-metrics scores finite paths only"
+        )
+    _check_stamps(Path(path), data.odom_topic, data.pose_stamps)
+    bad = np.flatnonzero(~np.all(np.isfinite(data.commands), axis=1))
+    if len(bad):
+        raise SeaterBenchError(
+            f"{path}: topic '{data.cmd_topic}' message {int(bad[0])} (from 0): the command"
+            f" (v {data.commands[bad[0], 0]:g}, omega {data.commands[bad[0], 1]:g}) is not finite"
+        )
     trajectory = trajectory_from_bag(data, spec)
     metrics = compute_metrics(spec, trajectory, wall_time_s=math.nan, build_time_s=math.nan)
     if data.steps is None:  # a foreign bag: steps are cmd_vel messages, time from the stamps
-        stamps = data.pose_stamps[: len(trajectory.true_states)]
-        elapsed = float(stamps[-1] - stamps[0])
+        stamps = data.pose_stamps
+        _index, _indices, goal_at = replay(spec, data.poses)
+        reach_time = reach_position = reach_rotation = math.nan
+        if goal_at is not None:
+            first = data.poses[goal_at]
+            reach_time = float(stamps[goal_at] - stamps[0])
+            reach_position = position_error(first, spec.target)
+            reach_rotation = rotation_error(first, spec.target)
         metrics.update(
             steps=len(data.commands),
-            sim_time_s=elapsed,
-            time_to_goal_s=elapsed if trajectory.reached else math.nan,
+            sim_time_s=float(stamps[-1] - stamps[0]),
+            time_to_goal_s=reach_time,
+            first_reach_position_error_m=reach_position,
+            first_reach_rotation_error_rad=reach_rotation,
         )
         for name in TIMING_METRICS:  # no solver ran that the bag knows of
             metrics.pop(name, None)
