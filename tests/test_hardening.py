@@ -355,3 +355,113 @@ def test_a_sweep_whose_every_run_timed_out_still_tabulates_plots_and_reports(tmp
     assert table.exit_code == 0 and "run_timeout 1/1" in table.output and "FAIL" in table.output
     assert runner.invoke(app, ["plot", str(out)]).exit_code == 0
     assert runner.invoke(app, ["report", str(out), "--output", str(tmp_path / "page.html")]).exit_code == 0
+
+
+# --- 6. scenario parsing: every YAML shape, not just the ones a scenario uses ---------------------
+
+
+@pytest.mark.parametrize(
+    "extra, line",
+    [("? [a, b]\n: 2\n", 8), ("? {a: 1}\n: 2\n", 8), ("grid2: {? [1]: 2}\n", 8)],
+)
+def test_a_complex_key_is_one_line_naming_its_line(tmp_path, extra, line):
+    config = write(tmp_path, "complex.yaml", MINIMAL_YAML + extra)
+    one_error_line(runner.invoke(app, ["validate", str(config)]), f"{config}:{line}", "key")
+
+
+@pytest.mark.parametrize("opening", ["[", "{a: "])
+def test_deep_nesting_is_refused_quickly_in_one_line(tmp_path, opening):
+    closing = "]" if opening == "[" else "}"
+    text = MINIMAL_YAML + "description: " + opening * 5000 + "1" + closing * 5000 + "\n"
+    done, elapsed, config = _bounded(tmp_path, text, "validate")
+    assert done.returncode == 2 and elapsed < 5, (elapsed, done.stderr[-500:])
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr[-500:]
+    assert str(config) in done.stderr and "nested deeper than" in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize(
+    "extra, fragment",
+    [("? [a, b]\n: 2\n", "key"), ("description: " + "[" * 5000 + "]" * 5000 + "\n", "nested deeper than")],
+)
+def test_bag_metrics_scenario_gets_the_same_parsing_checks(tmp_path, extra, fragment):
+    config = write(tmp_path, "bag.yaml", MINIMAL_YAML + extra)
+    result = runner.invoke(app, ["bag-metrics", str(tmp_path / "none.bag"), "--scenario", str(config)])
+    one_error_line(result, str(config), fragment)
+
+
+# --- 7. CLI options and output ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "options, fragment",
+    [
+        (["--horizon", "100000"], "--horizon: horizon: Input should be less than or equal to 500"),
+        (["--dt", "1e-300"], "--dt: dt_s: max_time_s"),
+        (["--dt", "1e-300"], "control steps; expected at most 100000"),
+        (["--dt", "0"], "--dt: dt_s: Input should be greater than 0"),
+    ],
+)
+def test_run_options_get_the_bounds_of_the_schema(tmp_path, options, fragment):
+    config = write(tmp_path, "run.yaml", MINIMAL_YAML)
+    started = time.perf_counter()
+    one_error_line(runner.invoke(app, ["run", str(config), *options]), fragment)
+    assert time.perf_counter() - started < 5
+
+
+def test_run_plot_into_a_folder_writes_a_file_inside_it(tmp_path):
+    config = write(tmp_path, "run.yaml", MINIMAL_YAML)
+    folder = tmp_path / "plots"
+    folder.mkdir()
+    result = runner.invoke(app, ["run", str(config), "--plot", str(folder)])
+    assert result.exit_code == 0, result.output
+    written = list(folder.iterdir())
+    assert len(written) == 1 and written[0].suffix == ".png", written
+    assert f"plot: {written[0]}" in result.output.replace("\n", "")
+    assert not (tmp_path / "plots.png").exists()
+
+
+def _cli(*arguments, **options):
+    return subprocess.run(
+        [sys.executable, "-m", "seater_bench", *arguments], text=True, timeout=120, **options
+    )
+
+
+def test_validate_into_a_full_stdout_ends_quietly(tmp_path):
+    config = write(tmp_path, "ok.yaml", MINIMAL_YAML)
+    with open("/dev/full", "w") as full:
+        done = _cli("validate", str(config), stdout=full, stderr=subprocess.PIPE)
+    assert done.returncode == 141 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.count("\n") <= 1, done.stderr
+
+
+@pytest.mark.parametrize("stdout", ["closed", "broken pipe"])
+def test_a_sweep_whose_stdout_is_gone_saves_everything_and_ends_quietly(tmp_path, stdout):
+    config = write(tmp_path, "ok.yaml", MINIMAL_YAML)
+    out = tmp_path / "out"
+    arguments = ["sweep", str(config), "--out", str(out), "--workers", "1"]
+    if stdout == "closed":
+        done = _cli(
+            *arguments,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            pass_fds=(),
+            preexec_fn=lambda: os.close(1),
+        )
+    else:
+        reader, writer = os.pipe()
+        os.close(reader)
+        done = _cli(*arguments, stdout=writer, stderr=subprocess.PIPE)
+        os.close(writer)
+    assert done.returncode == 141 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.count("\n") <= 3, done.stderr
+    assert len(list((out / "runs").glob("*.json"))) == 1 and (out / "runs.csv").exists()
+
+
+@pytest.mark.parametrize("where", ["file", "under a file"])
+def test_dry_run_into_a_file_refuses_as_the_sweep_does(tmp_path, where):
+    config = write(tmp_path, "ok.yaml", MINIMAL_YAML)
+    blocker = write(tmp_path, "taken", "not a folder\n")
+    out = blocker if where == "file" else blocker / "out"
+    sweep = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
+    dry = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--dry-run"])
+    assert one_error_line(dry, str(out)) == one_error_line(sweep, str(out))

@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import functools
 import gc
+import io
+import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, ParamSpec, TypeVar
+from typing import Annotated, ParamSpec, TextIO, TypeVar
 
 import typer
 from rich.console import Console
@@ -65,10 +68,65 @@ def emit(text: str, output: Path | None, what: str) -> None:
     console.print(f"{what}: {output}", highlight=False)
 
 
+# The exit code of a command whose output could not be written (stdout closed, a reader gone,
+# a full disk): 128 + SIGPIPE, what a shell reports for a process a broken pipe ended.
+EXIT_OUTPUT_LOST = 141
+
+
+class _GuardedStdout(io.TextIOBase):
+    """sys.stdout for a command: a write that fails (a broken pipe, a full disk, a closed
+    descriptor) never interrupts the command's work; the output from there on is dropped and
+    main() ends with EXIT_OUTPUT_LOST once the command is done (its results saved)."""
+
+    def __init__(self, stream: TextIO | None) -> None:
+        self.stream, self.lost = stream, stream is None
+
+    def write(self, text: str) -> int:
+        if not self.lost and self.stream is not None:
+            try:
+                self.stream.write(text)
+            except (OSError, ValueError):  # ValueError: the stream was closed
+                self._lose()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.lost and self.stream is not None:
+            try:
+                self.stream.flush()
+            except (OSError, ValueError):
+                self._lose()
+
+    def _lose(self) -> None:
+        self.lost = True
+        # What is still buffered goes nowhere when Python flushes stdout at exit, instead of
+        # raising there ("Exception ignored ... BrokenPipeError").
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+
+    def isatty(self) -> bool:
+        return self.stream is not None and not self.lost and self.stream.isatty()
+
+    def fileno(self) -> int:
+        if self.stream is None:
+            raise io.UnsupportedOperation("stdout is closed")
+        return self.stream.fileno()
+
+    @property
+    def encoding(self) -> str:  # type: ignore[override]
+        return getattr(self.stream, "encoding", None) or "utf-8"
+
+
 def main() -> None:
     """The `seater-bench` entry point (pyproject's seater_bench.cli:main)."""
+    stdout = _GuardedStdout(sys.stdout)
+    sys.stdout = stdout
     try:
         app()
+    except SystemExit as exc:
+        if stdout.lost and exc.code in (0, None):
+            raise SystemExit(EXIT_OUTPUT_LOST) from None
+        raise
     finally:
         # The process ends next. Its shutdown still runs the exit handlers and flushes and
         # closes what is open, but its garbage collections need not walk the objects a command

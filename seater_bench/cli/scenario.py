@@ -37,23 +37,29 @@ def run(
     ] = None,
     target: Annotated[int, typer.Option(help="Index of the scenario's target, from 0.")] = 0,
     seed: Annotated[Optional[int], typer.Option(help="Noise seed; default: the scenario's first.")] = None,
-    plot: Annotated[Optional[Path], typer.Option(help="Write a Fig. 1-style plot to this PNG.")] = None,
+    plot: Annotated[
+        Optional[Path],
+        typer.Option(help="Write a Fig. 1-style plot to this PNG (into a folder: <name>-<run id>.png)."),
+    ] = None,
 ) -> None:
     """Run one closed-loop NMPC simulation and print its metrics."""
     from ..control.solver_options import RUNNABLE
-    from ..scenario.loading import load_scenario
-    from ..scenario.spec import first_run_spec
+    from ..scenario.loading import checked_run_spec, load_scenario
     from ..sim.closed_loop import simulate
     from .terminal import print_run
 
     scenario = load_scenario(config, RUNNABLE)
-    spec = first_run_spec(scenario, dt, horizon, target, seed)
+    spec = checked_run_spec(scenario, dt, horizon, target, seed)
     result = simulate(spec)
     print_run(console, scenario.name, result)
     if plot is not None:
         from ..report.plots import plot_run
 
+        if plot.is_dir():  # a folder: a file inside it, named after the run
+            plot = plot / f"{scenario.name}-{spec.run_id}.png"
+        elif not plot.suffix:  # matplotlib would add .png itself; say the name it writes
+            plot = plot.with_name(plot.name + ".png")
         try:
-            console.print(f"plot: {plot_run(result, plot)}")
+            console.print(f"plot: {plot_run(result, plot)}", highlight=False, soft_wrap=True)
         except OSError as exc:
             raise SeaterBenchError(f"{plot}: cannot write plot: {exc.strerror}") from None

@@ -4,8 +4,10 @@ through callbacks, and each config's outcome comes back as a ConfigSweep."""
 
 from __future__ import annotations
 
+import errno
 import itertools
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -93,6 +95,7 @@ def sweep_configs(
     sweeps = []
     for config, scenario, folder in zip(configs, scenarios, folders):
         if dry_run:
+            _check_results_folder(folder)  # what ResultStore(folder) would refuse, creating nothing
             sweep = ConfigSweep(Path(config), scenario, folder, count_runs(scenario))
             sweep.preview = preview(scenario, ResultStore(folder, create=False), force)
         else:
@@ -114,6 +117,22 @@ def sweep_configs(
         if on_finish:
             on_finish(sweep)
     return sweeps
+
+
+def _check_results_folder(folder: Path) -> None:
+    """Raise the SeaterBenchError ResultStore(folder) would raise, without creating anything: the
+    folder, or its nearest existing parent, must be a writable folder."""
+    existing = folder
+    while not os.path.lexists(existing) and existing != existing.parent:
+        existing = existing.parent
+    if existing == folder and folder.is_dir():
+        if not os.access(folder, os.W_OK):
+            raise SeaterBenchError(f"{folder}: results folder is not writable")
+        return
+    if not existing.is_dir():  # the store's first mkdir is of folder/runs: on or under a file
+        raise SeaterBenchError(f"{folder}: cannot create results folder: {os.strerror(errno.ENOTDIR)}")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise SeaterBenchError(f"{folder}: cannot create results folder: {os.strerror(errno.EACCES)}")
 
 
 def preview(scenario: Scenario, store: ResultStore, force: bool = False) -> SweepPreview:

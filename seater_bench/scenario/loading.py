@@ -17,38 +17,77 @@ from pydantic import BaseModel, ValidationError
 
 from ..errors import SeaterBenchError
 from ..files import read_text
-from .schema import MAX_RUNS, MAX_STEPS, Obstacle, Pose, Scenario
-from .spec import count_runs
+from .schema import MAX_RUNS, MAX_STEPS, Case, Grid, Noise, Obstacle, Pose, Scenario
+from .spec import RunSpec, count_runs, first_run_spec
 
 # A check of a validated scenario: (the YAML path of each problem, what is wrong), first first.
 ProblemFinder = Callable[[Scenario], list[tuple[tuple, str]]]
 
 # A scenario is a few hundred values; aliases could make a small file expand to billions.
 MAX_YAML_VALUES = 100_000
+# A scenario nests about 5 deep (grid.cases[0].obstacles[0].x); PyYAML composes recursively, so
+# a file 5,000 deep would exhaust the stack: the depth is counted on the event stream first.
+MAX_YAML_DEPTH = 32
 
 
-def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
-    """How many values the node stands for once its aliases are expanded (memoised: linear time)."""
-    if id(node) not in sizes:
-        sizes[id(node)] = 1  # guards against a recursive alias
-        if isinstance(node, yaml.MappingNode):
-            children = [child for pair in node.value for child in pair]
-        elif isinstance(node, yaml.SequenceNode):
-            children = node.value
-        else:
-            children = []
-        sizes[id(node)] = 1 + sum(_expanded_size(child, sizes) for child in children)
-    return sizes[id(node)]
+class _Refused(Exception):
+    """A YAML shape no scenario has, found before validation: where (a 1-based line) and what."""
+
+    def __init__(self, line: int | None, message: str) -> None:
+        self.line, self.message = line, message
+
+
+def _check_depth(text: str) -> None:
+    """Refuse collections nested deeper than MAX_YAML_DEPTH, reading the events without recursion."""
+    depth = 0
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_YAML_DEPTH:
+                raise _Refused(
+                    event.start_mark.line + 1 if event.start_mark else None,
+                    f"lists and mappings nested deeper than {MAX_YAML_DEPTH} levels; "
+                    "expected a scenario (about 5 deep)",
+                )
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.MappingNode):
+        return [child for pair in node.value for child in pair]
+    return list(node.value) if isinstance(node, yaml.SequenceNode) else []
+
+
+def _expanded_size(node: yaml.Node, sizes: dict[int, int | None]) -> int:
+    """How many values the node stands for once its aliases are expanded (memoised: linear time).
+    Call only on a tree of bounded depth (_check_depth); a node that contains itself is refused."""
+    if id(node) in sizes:
+        size = sizes[id(node)]
+        if size is None:  # still being counted: an alias to one of its own parents
+            raise _Refused(node.start_mark.line + 1, "a YAML alias refers to a value that contains it")
+        return size
+    sizes[id(node)] = None
+    size = 1 + sum(_expanded_size(child, sizes) for child in _children(node))
+    sizes[id(node)] = size
+    return size
 
 
 def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> dict[tuple, int]:
     """Map every key path in a composed YAML tree to its 1-based line; reject duplicate keys.
-    Call only on a tree whose expanded size is bounded (_expanded_size)."""
+    Call only on a tree whose expanded size is bounded (_expanded_size); keys are scalars or
+    _Refused is raised."""
     lines = {} if lines is None else lines
     lines.setdefault(path, node.start_mark.line + 1)
     if isinstance(node, yaml.MappingNode):
         seen = set()
         for key_node, value_node in node.value:
+            if not isinstance(key_node, yaml.ScalarNode):
+                kind = "list" if isinstance(key_node, yaml.SequenceNode) else "mapping"
+                raise _Refused(
+                    key_node.start_mark.line + 1,
+                    f"{format_path(path)}: a {kind} used as a key; expected a plain key (a name)",
+                )
             key = key_node.value
             if key in seen:
                 raise _DuplicateKey(path + (key,), key_node.start_mark.line + 1)
@@ -96,6 +135,7 @@ def parse_scenario(text: str, source: str = "<string>", checks: Sequence[Problem
     `checks` are further problem finders a higher layer adds, such as the control layer's check
     that this CasADi build has the solver and accepts its options; they run after the built-in ones."""
     try:
+        _check_depth(text)
         node = yaml.compose(text, Loader=yaml.SafeLoader)
         if node is not None and _expanded_size(node, {}) > MAX_YAML_VALUES:
             raise SeaterBenchError(
@@ -106,10 +146,16 @@ def parse_scenario(text: str, source: str = "<string>", checks: Sequence[Problem
         data = yaml.safe_load(text)
     except _DuplicateKey as dup:
         raise SeaterBenchError(f"{source}:{dup.line}: {format_path(dup.path)}: key given twice") from None
+    except _Refused as refused:
+        where = f"{source}:{refused.line}" if refused.line else source
+        raise SeaterBenchError(f"{where}: {refused.message}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{source}:{mark.line + 1}" if mark else source
         raise SeaterBenchError(f"{where}: not valid YAML: {getattr(exc, 'problem', exc)}") from None
+    except ValueError as exc:  # a value PyYAML's constructors reject: an int of 5,000 digits, 2020-13-45
+        first_line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise SeaterBenchError(f"{source}: a value that cannot be read: {first_line}") from None
     if not isinstance(data, dict):
         raise SeaterBenchError(f"{source}: expected a mapping of scenario fields at the top level")
     try:
@@ -129,6 +175,38 @@ def load_scenario(path: str | Path, checks: Sequence[ProblemFinder] = ()) -> Sce
     """Read and validate a scenario file (see parse_scenario)."""
     text = read_text(path, "scenario file")  # a regular file within the size cap
     return parse_scenario(text, str(path), checks)
+
+
+# The command-line options that stand for a scenario field, by the field's name.
+_RUN_OPTIONS = {"dt_s": "--dt", "horizon": "--horizon", "seeds": "--seed"}
+
+
+def checked_run_spec(
+    scenario: Scenario,
+    dt_s: float | None = None,
+    horizon: int | None = None,
+    target_index: int = 0,
+    seed: int | None = None,
+) -> RunSpec:
+    """spec.first_run_spec with dt, N and seed given outside the file (command-line options)
+    checked first by the same schema fields and size checks as the file's own values; a problem
+    is one line naming the option and the field: `--dt: dt_s: what was expected`."""
+    first = scenario.grid.all_cases()[0]
+    try:
+        case = Case(
+            dt_s=first.dt_s if dt_s is None else dt_s, horizon=first.horizon if horizon is None else horizon
+        )
+        if seed is not None:
+            Noise(seeds=[seed])
+    except ValidationError as exc:
+        error = max(exc.errors(), key=lambda e: len(e["loc"]))  # of a union, the deepest branch
+        field = next(str(p) for p in reversed(error["loc"]) if p in _RUN_OPTIONS)
+        message = error["msg"].removeprefix("Value error, ")
+        raise SeaterBenchError(f"{_RUN_OPTIONS[field]}: {field}: {message}, got {error['input']!r}") from None
+    for path, message in _size_problems(scenario.model_copy(update={"grid": Grid(cases=[case])})):
+        if path == ("stop", "max_time_s"):
+            raise SeaterBenchError(f"--dt: dt_s: {message}")
+    return first_run_spec(scenario, dt_s, horizon, target_index, seed)
 
 
 def _describe_validation_error(exc: ValidationError, source: str, lines: dict) -> str:
