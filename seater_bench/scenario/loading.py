@@ -53,6 +53,39 @@ def _check_depth(text: str) -> None:
             depth -= 1
 
 
+def _construct(text: str, line: int | None = None) -> object:
+    """yaml.safe_load; what PyYAML's constructors raise on a value they cannot make (ValueError
+    for an int of 5,000 digits or 2020-13-45, KeyError for `!!bool maybe`, AttributeError for
+    `!!timestamp 2020`) is _Refused, naming the value's line if known."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise
+    except Exception as exc:
+        reason = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise _Refused(line, f"a value that cannot be read: {reason}") from None
+
+
+def _unreadable_scalar(root: yaml.Node) -> _Refused | None:
+    """The first scalar PyYAML's constructors cannot make, with its line and tag (a tree of
+    bounded size and depth: _check_depth, _expanded_size)."""
+    stack, seen = [root], set()
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.ScalarNode):
+            try:
+                yaml.SafeLoader("").construct_object(node)
+            except Exception:
+                tag = node.tag.rsplit(":", 1)[-1]
+                value = node.value if len(node.value) <= 40 else node.value[:40] + "..."
+                return _Refused(node.start_mark.line + 1, f"{value!r} cannot be read as a YAML {tag}")
+        stack.extend(reversed(_children(node)))
+    return None
+
+
 def _children(node: yaml.Node) -> list[yaml.Node]:
     if isinstance(node, yaml.MappingNode):
         return [child for pair in node.value for child in pair]
@@ -96,7 +129,7 @@ def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> 
             lines[path + (key,)] = line
             if key_node.tag.endswith((":int", ":float", ":bool")):
                 # pydantic names such a key by its value (1, not "1"): map that path too.
-                lines.setdefault(path + (yaml.safe_load(key),), line)
+                lines.setdefault(path + (_construct(key, line),), line)
             _key_lines(value_node, path + (key,), lines)
     elif isinstance(node, yaml.SequenceNode):
         for index, item in enumerate(node.value):
@@ -107,6 +140,19 @@ def _key_lines(node: yaml.Node, path: tuple = (), lines: dict | None = None) -> 
 class _DuplicateKey(Exception):
     def __init__(self, path: tuple, line: int) -> None:
         self.path, self.line = path, line
+
+
+def _describe_yaml_error(exc: yaml.YAMLError, text: str, source: str) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    if mark is not None:
+        line: int | None = mark.line + 1
+    elif isinstance(exc, yaml.reader.ReaderError):  # a character YAML forbids: at a position
+        line = text[: exc.position].count("\n") + 1
+    else:
+        line = None
+    problem = getattr(exc, "problem", None) or getattr(exc, "reason", None) or str(exc)
+    problem = " ".join(str(problem).split())  # one line, whatever PyYAML put in its message
+    return f"{source}:{line}: not valid YAML: {problem}" if line else f"{source}: not valid YAML: {problem}"
 
 
 def format_path(path: tuple) -> str:
@@ -143,19 +189,18 @@ def parse_scenario(text: str, source: str = "<string>", checks: Sequence[Problem
                 "expected a scenario of plain values"
             )
         lines = _key_lines(node) if node is not None else {}
-        data = yaml.safe_load(text)
+        try:
+            data = _construct(text)
+        except _Refused as refused:  # name the value and its line, not just the file
+            located = _unreadable_scalar(node) if node is not None else None
+            raise (located or refused) from None
     except _DuplicateKey as dup:
         raise SeaterBenchError(f"{source}:{dup.line}: {format_path(dup.path)}: key given twice") from None
     except _Refused as refused:
         where = f"{source}:{refused.line}" if refused.line else source
         raise SeaterBenchError(f"{where}: {refused.message}") from None
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"{source}:{mark.line + 1}" if mark else source
-        raise SeaterBenchError(f"{where}: not valid YAML: {getattr(exc, 'problem', exc)}") from None
-    except ValueError as exc:  # a value PyYAML's constructors reject: an int of 5,000 digits, 2020-13-45
-        first_line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise SeaterBenchError(f"{source}: a value that cannot be read: {first_line}") from None
+        raise SeaterBenchError(_describe_yaml_error(exc, text, source)) from None
     if not isinstance(data, dict):
         raise SeaterBenchError(f"{source}: expected a mapping of scenario fields at the top level")
     try:
@@ -202,7 +247,9 @@ def checked_run_spec(
         error = max(exc.errors(), key=lambda e: len(e["loc"]))  # of a union, the deepest branch
         field = next(str(p) for p in reversed(error["loc"]) if p in _RUN_OPTIONS)
         message = error["msg"].removeprefix("Value error, ")
-        raise SeaterBenchError(f"{_RUN_OPTIONS[field]}: {field}: {message}, got {error['input']!r}") from None
+        raise SeaterBenchError(
+            f"{_RUN_OPTIONS[field]}: {field}: {message}, got {_shown(error['input'])}"
+        ) from None
     for path, message in _size_problems(scenario.model_copy(update={"grid": Grid(cases=[case])})):
         if path == ("stop", "max_time_s"):
             raise SeaterBenchError(f"--dt: dt_s: {message}")
@@ -222,11 +269,17 @@ def _describe_validation_error(exc: ValidationError, source: str, lines: dict) -
     else:
         path, message = _yaml_path(loc), error["msg"].removeprefix("Value error, ")
         if "input" in error and not isinstance(error["input"], dict):
-            message += f", got {error['input']!r}"
+            message += f", got {_shown(error['input'])}"
     chosen = _yaml_path(error["loc"])
     others = {p for e in errors if (p := _yaml_path(e["loc"])) != chosen[: len(p)]}
     more = f" (and problems at {len(others)} other key(s))" if others else ""
     return f"{_where(source, path, lines)}: {format_path(path)}: {message}{more}"
+
+
+def _shown(value: object, most: int = 100) -> str:
+    # A value as a message quotes it: its repr, cut short (a 10 MB string stays one short line).
+    text = repr(value)
+    return text if len(text) <= most else text[:most] + "..."
 
 
 def _yaml_path(loc: tuple) -> tuple:
