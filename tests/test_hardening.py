@@ -465,3 +465,13 @@ def test_dry_run_into_a_file_refuses_as_the_sweep_does(tmp_path, where):
     sweep = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
     dry = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--dry-run"])
     assert one_error_line(dry, str(out)) == one_error_line(sweep, str(out))
+
+
+@pytest.mark.parametrize(
+    "options, fragment",
+    [(["--dt", "1e-300"], "--dt: dt_s: max_time_s"), (["--horizon", "100000"], "--horizon: horizon")],
+)
+def test_bag_metrics_options_get_the_bounds_of_the_schema(tmp_path, options, fragment):
+    config = write(tmp_path, "bag.yaml", MINIMAL_YAML)
+    arguments = ["bag-metrics", str(tmp_path / "none.bag"), "--scenario", str(config), *options]
+    one_error_line(runner.invoke(app, arguments), fragment)

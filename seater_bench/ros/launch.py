@@ -6,8 +6,8 @@ from pathlib import Path
 
 from ..control.solver_options import RUNNABLE
 from ..errors import SeaterBenchError
-from ..scenario.loading import load_scenario
-from ..scenario.spec import RunSpec, first_run_spec
+from ..scenario.loading import checked_run_spec, load_scenario
+from ..scenario.spec import RunSpec
 
 
 def node_spec(
@@ -24,7 +24,7 @@ def node_spec(
         raise SeaterBenchError("--dt must be > 0 and --horizon must be >= 1")
     if mode not in (None, "lockstep", "realtime"):
         raise SeaterBenchError(f"--mode {mode}: expected lockstep or realtime")
-    spec = first_run_spec(load_scenario(config, RUNNABLE), dt, horizon, target, seed)
+    spec = checked_run_spec(load_scenario(config, RUNNABLE), dt, horizon, target, seed)
     if mode is not None:
         spec = spec.model_copy(update={"ros": spec.ros.model_copy(update={"mode": mode})})
     return spec
