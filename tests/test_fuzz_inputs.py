@@ -203,6 +203,18 @@ def test_a_whole_document_of_any_shape_parses_or_fails_in_one_line(document):
     parses_or_one_line(document)
 
 
+@given(entries=st.lists(st.tuples(KEYS, VALUES), max_size=3))
+@budget(20)
+@example(entries=[("? [a, b]", "2")])
+@example(entries=[("description", "{a: " * 5000 + "1" + "}" * 5000)])
+def test_validate_of_yaml_trees_exits_0_or_2_in_one_line(tmp_path, entries):
+    lines = [f"{key}: {value}" if not key.startswith("?") else f"{key}\n: {value}" for key, value in entries]
+    path = tmp_path / "tree.yaml"
+    path.write_text(MINIMAL_YAML + "\n".join(lines) + "\n")
+    result = cli_ends_cleanly(["validate", str(path)])
+    assert result.exit_code == 0 or str(path) in result.stderr
+
+
 # --- byte-level mutations of the shipped configs --------------------------------------------------
 
 MUTATION = st.tuples(
