@@ -8,7 +8,7 @@ SB := $(BIN)/seater-bench
 WORKERS ?= 2
 EXTRAS := dev,physics,dask,peers,ros
 
-.PHONY: venv test test-fast test-sanitize lint typecheck lock docs reproduce-tables regress regress-baseline bench clean
+.PHONY: venv test test-fast test-sanitize fuzz lint typecheck lock docs reproduce-tables regress regress-baseline bench clean
 
 venv: $(STAMP)
 
@@ -45,6 +45,12 @@ test-sanitize: $(STAMP)
 	gcc -shared -fPIC -O1 tests/sanitize_preload.c -o "$$dir/preload.so" -ldl; \
 	SEATER_BENCH_RTI_CFLAGS="$(SANITIZE_FLAGS)" ASAN_OPTIONS=detect_leaks=0:verify_asan_link_order=0 \
 	LD_PRELOAD="$$dir/preload.so $$(gcc -print-file-name=libasan.so)" $(BIN)/pytest -q -p no:cacheprovider tests/test_rti.py
+
+# The property tests with a long budget: FUZZ_EXAMPLES random examples per property (make test runs
+# each with its own small, fixed set). Keep what it finds as an @example in the test.
+FUZZ_EXAMPLES ?= 500
+fuzz: $(STAMP)
+	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/pytest -q -p no:cacheprovider -m hypothesis
 
 lint: $(STAMP)
 	$(BIN)/ruff check seater_bench tests benchmarks docs/*.py

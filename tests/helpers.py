@@ -1,5 +1,6 @@
 """Shared test data and helpers (test modules import from here, never from each other)."""
 
+import os
 import textwrap
 from pathlib import Path
 
@@ -71,3 +72,20 @@ def assert_same_results(folder_a, folder_b, specs):
         a = ResultStore(folder_a).load_trajectory(spec.run_id)
         b = ResultStore(folder_b).load_trajectory(spec.run_id)
         np.testing.assert_array_equal(a["true_states"], b["true_states"])
+
+
+# The property tests' budget. `make test`: each property's own small number of examples, the same
+# ones every run (derandomized). `make fuzz` sets FUZZ_EXAMPLES=N: N random examples per property.
+FUZZ_EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "0"))
+
+
+def fuzz_settings(examples: int):
+    """Hypothesis settings for a property with `examples` examples in `make test` (see above)."""
+    from hypothesis import HealthCheck, settings
+
+    return settings(
+        max_examples=FUZZ_EXAMPLES or examples,
+        deadline=None,
+        derandomize=not FUZZ_EXAMPLES,
+        suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+    )

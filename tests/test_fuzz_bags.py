@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import resource
 import subprocess
 import sys
@@ -15,13 +14,14 @@ import warnings
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, event, example, given, settings
+from hypothesis import event, example, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 rosbags = pytest.importorskip("rosbags")
 
 from seater_bench.cli import app  # noqa: E402 - after the importorskip
+from tests.helpers import fuzz_settings  # noqa: E402
 
 SB = [sys.executable, "-m", "seater_bench"]
 ODOMETRY, TWIST, TWIST_STAMPED, STRING = (
@@ -260,8 +260,6 @@ def test_foreign_bag_that_never_reaches_the_goal_has_no_first_reach_errors(tmp_p
 # --- the property ----------------------------------------------------------------------------
 
 runner = CliRunner()
-# `make test`: a small fixed budget; FUZZ_EXAMPLES=N (a longer fuzzing run): N random examples.
-FUZZ_EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "0"))
 MESSAGE_TYPES = (ODOMETRY, TWIST, TWIST_STAMPED, STRING)
 # Near the path to the goal (reached, overshot, collided) or anywhere, now and then not finite.
 pose = st.one_of(
@@ -311,12 +309,7 @@ def bags(draw):
     }
 
 
-@settings(
-    max_examples=FUZZ_EXAMPLES or 25,
-    deadline=None,
-    derandomize=not FUZZ_EXAMPLES,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@fuzz_settings(25)
 @given(bag=bags(), odom_topic=mostly(None, st.sampled_from(["odom", "cmd_vel", "nothing"])))
 @example(
     bag={

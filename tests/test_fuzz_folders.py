@@ -15,22 +15,18 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import example, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from seater_bench.cli import app
 from seater_bench.runs.store import ResultStore
+from tests.helpers import fuzz_settings
 
 runner = CliRunner()
 GB = 2**30
 MAX_RSS_MB = 500
-PROPERTY = settings(
-    max_examples=15,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+PROPERTY = fuzz_settings(15)
 # Two cells, two seeds, one Gauss-Newton SQP step per control: 4 runs in about 2 s.
 TINY = """\
 name: tiny
@@ -462,7 +458,7 @@ def test_the_report_refuses_a_trajectory_with_foreign_arrays(copy):
 
 # A report draws its plots (about 1 CPU second each): few examples, and marked slow.
 @pytest.mark.slow
-@settings(max_examples=4, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
+@fuzz_settings(4)
 @given(mutations=byte_mutations)
 def test_property_trajectory_files_through_report(copy, mutations):
     results, _ = copy()

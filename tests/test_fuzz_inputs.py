@@ -2,14 +2,13 @@
 `run`/`sweep` option values. The property, for every input: a Scenario or one SeaterBenchError
 line (through the CLI: exit 0 or 2, at most 3 lines on stderr, no traceback), within 5 s and
 500 MB. Budgets are small and seeds fixed so that these run in `make test`; set
-SEATER_FUZZ_EXAMPLES for a longer run. Every failure found is kept as an @example."""
+FUZZ_EXAMPLES (make fuzz) for a longer run. Every failure found is kept as an @example."""
 
-import os
 import resource
 import time
 
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import example, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
@@ -18,21 +17,11 @@ from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.schema import MAX_HORIZON, MAX_STEPS, Scenario
-from tests.helpers import CONFIGS, MINIMAL_YAML
+from tests.helpers import CONFIGS, MINIMAL_YAML, fuzz_settings
 
 runner = CliRunner()
 SECONDS, MEGABYTES = 5.0, 500
-EXAMPLES = int(os.environ.get("SEATER_FUZZ_EXAMPLES", "0"))
 SHIPPED = {path.name: path.read_bytes() for path in sorted(CONFIGS.glob("*.yaml"))}
-
-
-def budget(examples: int):
-    return settings(
-        max_examples=EXAMPLES or examples,
-        deadline=None,
-        derandomize=True,
-        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
-    )
 
 
 def _peak_mb() -> float:
@@ -180,7 +169,7 @@ KEYS = st.sampled_from(
 
 
 @given(entries=st.lists(st.tuples(KEYS, VALUES), max_size=4), keep=st.booleans())
-@budget(60)
+@fuzz_settings(60)
 @example(entries=[("? [a, b]", "2")], keep=True)
 @example(entries=[("description", "[" * 5000 + "]" * 5000)], keep=True)
 @example(entries=[("description", "9" * 5000)], keep=True)
@@ -197,14 +186,14 @@ def test_scenario_yaml_trees_parse_or_fail_in_one_line(entries, keep):
 
 
 @given(document=VALUES)
-@budget(40)
+@fuzz_settings(40)
 @example(document="&a [*a, *a]")
 def test_a_whole_document_of_any_shape_parses_or_fails_in_one_line(document):
     parses_or_one_line(document)
 
 
 @given(entries=st.lists(st.tuples(KEYS, VALUES), max_size=3))
-@budget(20)
+@fuzz_settings(20)
 @example(entries=[("? [a, b]", "2")])
 @example(entries=[("description", "{a: " * 5000 + "1" + "}" * 5000)])
 def test_validate_of_yaml_trees_exits_0_or_2_in_one_line(tmp_path, entries):
@@ -240,7 +229,7 @@ def _mutate(data: bytes, mutation) -> bytes:
 
 
 @given(name=st.sampled_from(sorted(SHIPPED)), mutations=st.lists(MUTATION, min_size=1, max_size=4))
-@budget(60)
+@fuzz_settings(60)
 @example(name="ci.yaml", mutations=[("insert", 0, 1, b"? [a, b]\n: 2\n")])
 @example(name="ci.yaml", mutations=[("insert", 0, 1, b"\xff\xfe")])
 @example(name="ci.yaml", mutations=[("insert", 0, 1, b"\x00")])
@@ -258,7 +247,7 @@ def test_mutated_shipped_configs_load_or_fail_in_one_line(tmp_path, name, mutati
 
 
 @given(name=st.sampled_from(sorted(SHIPPED)), mutations=st.lists(MUTATION, min_size=1, max_size=3))
-@budget(25)
+@fuzz_settings(25)
 @example(name="ci.yaml", mutations=[("insert", 0, 1, b"description: " + b"[" * 5000 + b"\n")])
 def test_validate_of_mutated_configs_exits_0_or_2_in_one_line(tmp_path, name, mutations):
     data = SHIPPED[name]
@@ -310,7 +299,7 @@ def run_config(tmp_path_factory):
         st.sampled_from(["--dt", "--horizon", "--target", "--seed"]), OPTION_TEXT, max_size=4
     )
 )
-@budget(60)
+@fuzz_settings(60)
 @example(options={"--horizon": "100000"})
 @example(options={"--dt": "1e-300"})
 @example(options={"--seed": "-1"})
@@ -329,7 +318,7 @@ def test_run_options_are_checked_or_refused_in_one_line(accepted, run_config, op
 
 
 @given(timeout=OPTION_TEXT)
-@budget(30)
+@fuzz_settings(30)
 @example(timeout="nan")
 def test_sweep_timeout_values_are_checked_or_refused_in_one_line(tmp_path, run_config, timeout):
     cli_ends_cleanly(

@@ -19,14 +19,14 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import example, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.runs.executors import from_options, scheduler_address
-from tests.helpers import SMALL, write
+from tests.helpers import SMALL, fuzz_settings, write
 
 runner = CliRunner()
 MAX_STDERR_LINES = 3
@@ -169,7 +169,7 @@ def test_the_default_connect_timeout_is_at_most_10_s(servers):
 ADDRESS_TEXT = st.text(st.characters(codec="utf-8"), max_size=40)
 
 
-@settings(max_examples=200, deadline=None, derandomize=True)
+@fuzz_settings(200)
 @given(ADDRESS_TEXT)
 @example("tcp://[::1]:99999")
 @example("tcp://[::1")
@@ -185,12 +185,7 @@ def test_property_address_parsing_is_a_normal_form_or_one_line_error(text):
     assert 1 <= int(normal.rsplit(":", 1)[1]) <= 65535
 
 
-@settings(
-    max_examples=12,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@fuzz_settings(12)
 @given(
     scheme=st.sampled_from(["", "tcp://", "TCP://", "http://", "inproc://"]),
     host=st.sampled_from(["127.0.0.1", "localhost", "", "127.0.0.1:"]),
@@ -389,7 +384,7 @@ def _not_zombie(pid: int) -> bool:
         return False
 
 
-@settings(max_examples=200, deadline=None, derandomize=True)
+@fuzz_settings(200)
 @given(st.text(st.characters(codec="utf-8"), max_size=40))
 @example("http://[::1")
 @example("http://localhost:0/")
@@ -409,12 +404,7 @@ def test_property_master_uri_is_kept_or_refused_in_one_line(text):
     assert parts.scheme == "http" and parts.hostname and 1 <= (parts.port or 0) <= 65535
 
 
-@settings(
-    max_examples=10,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@fuzz_settings(10)
 @given(
     scheme=st.sampled_from(["http://", "https://", "", "rosmaster://"]),
     host=st.sampled_from(["127.0.0.1", "localhost", "", "[::1]"]),
