@@ -3,11 +3,11 @@
 import errno
 import json
 import os
-import resource
 import shutil
 import stat
 import subprocess
 import sys
+import threading
 import time
 
 import pandas as pd
@@ -162,26 +162,34 @@ def test_a_name_cannot_escape_the_results_folder(tmp_path, name):
 
 
 def _bounded(tmp_path, text, *command):
-    """Run a CLI command in a real process; its peak memory (ru_maxrss) and the one error line."""
+    """Run a CLI command in a real process; its own peak memory and the one error line.
+
+    The peak is that process's (os.wait4 on it), not RUSAGE_CHILDREN's largest child so far: a
+    process an earlier test started and this one happens to reap must not count."""
     config = write(tmp_path, "bounded.yaml", text)
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    started = time.perf_counter()
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "seater_bench",
-            *command,
-            str(config),
-            *(["--out", str(tmp_path / "o")] if command == ("sweep", "--dry-run") else []),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    elapsed = time.perf_counter() - started
-    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    assert peak_mb < 500 or before / 1024 >= 500, peak_mb  # ru_maxrss is the largest child so far
+    args = [
+        sys.executable,
+        "-m",
+        "seater_bench",
+        *command,
+        str(config),
+        *(["--out", str(tmp_path / "o")] if command == ("sweep", "--dry-run") else []),
+    ]
+    stdout, stderr = tmp_path / "stdout.txt", tmp_path / "stderr.txt"
+    with stdout.open("w") as out, stderr.open("w") as err:
+        started = time.perf_counter()
+        process = subprocess.Popen(args, stdout=out, stderr=err)
+        limit = threading.Timer(120, process.kill)
+        limit.start()
+        try:
+            _, status, usage = os.wait4(process.pid, 0)
+        finally:
+            limit.cancel()
+        elapsed = time.perf_counter() - started
+    process.returncode = os.waitstatus_to_exitcode(status)  # reaped here: Popen must not wait again
+    done = subprocess.CompletedProcess(args, process.returncode, stdout.read_text(), stderr.read_text())
+    peak_mb = usage.ru_maxrss / 1024
+    assert peak_mb < 500, peak_mb
     return done, elapsed, config
 
 

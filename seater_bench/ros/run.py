@@ -17,7 +17,7 @@ from typing import Any
 
 from ..errors import SeaterBenchError
 from ..scenario.spec import RunSpec
-from ..sim.closed_loop import RunTimeout
+from ..sim.closed_loop import RunCrashed, RunTimeout
 from ..sim.trajectory import RunResult
 from .env import pid_alive, private_master, scratch_folder, start_group, stop_process, stop_recorder
 from .protocol import DONE_TOPIC, ODOM_TOPIC, RECORDED
@@ -43,7 +43,7 @@ POLL_S = 0.1
 RECORDING_SUFFIX = ".recording"
 
 
-class NodeCrashed(RuntimeError):
+class NodeCrashed(RunCrashed):
     """A node of a ROS run (or its recorder) exited before the run was done."""
 
 

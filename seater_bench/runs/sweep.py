@@ -29,7 +29,7 @@ from pathlib import Path
 from ..errors import SeaterBenchError
 from ..scenario.schema import Scenario
 from ..scenario.spec import RunSpec
-from ..sim.closed_loop import RunTimeout, simulate
+from ..sim.closed_loop import RunCrashed, RunTimeout, simulate
 from .executors import ExecutorFactory, default_workers, local_pool
 from .machine import machine_state, reference_solve, reference_time
 from .provenance import code_hash, git_state, software
@@ -72,9 +72,9 @@ def execute(
         return failed_record(spec, RunStatus.TIMEOUT, str(exc)), None
     except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        # A ROS run whose node died (ros.run.NodeCrashed) crashed, as a run that kills its worker.
-        crashed = type(exc).__name__ == "NodeCrashed"
-        return failed_record(spec, RunStatus.CRASHED if crashed else RunStatus.ERROR, detail), None
+        # A run whose node died crashed, as one that kills its worker does; other failures are errors.
+        status = RunStatus.CRASHED if isinstance(exc, RunCrashed) else RunStatus.ERROR
+        return failed_record(spec, status, detail), None
     metrics, spec_data = result.metrics, spec.model_dump(mode="json")
     # case_id computed here, where the spec is at hand: runs.csv then needs no spec validated again.
     origin, case_id = computed_with(), spec.case_id

@@ -64,6 +64,10 @@ class RunTimeout(Exception):
     """A run took longer in wall-clock time than the limit it was given."""
 
 
+class RunCrashed(Exception):
+    """A process the run depends on (a ROS node, its recorder) died before the run was done."""
+
+
 def best_plan(
     controller: OCPController,
     measured: np.ndarray,
