@@ -7,7 +7,6 @@ import shutil
 import stat
 import subprocess
 import sys
-import threading
 import time
 
 import pandas as pd
@@ -161,11 +160,24 @@ def test_a_name_cannot_escape_the_results_folder(tmp_path, name):
 # --- 4. bounded resources -------------------------------------------------------------------------
 
 
+# Runs the command given as its arguments and prints its exit code, peak RSS (MB) and seconds; its
+# stdout and stderr go to the two files named first.
+_MEASURE = """
+import resource, subprocess, sys, time
+started = time.perf_counter()
+with open(sys.argv[1], "w") as out, open(sys.argv[2], "w") as err:
+    code = subprocess.run(sys.argv[3:], stdout=out, stderr=err, timeout=120).returncode
+elapsed = time.perf_counter() - started
+print(code, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024, elapsed)
+"""
+
+
 def _bounded(tmp_path, text, *command):
     """Run a CLI command in a real process; its own peak memory and the one error line.
 
-    The peak is that process's (os.wait4 on it), not RUSAGE_CHILDREN's largest child so far: a
-    process an earlier test started and this one happens to reap must not count."""
+    The command runs as the child of a small Python process that measures it: a child of this
+    (large, by then) pytest process would count its parent's pages at fork time, and
+    RUSAGE_CHILDREN here would count every process the earlier tests started."""
     config = write(tmp_path, "bounded.yaml", text)
     args = [
         sys.executable,
@@ -176,21 +188,17 @@ def _bounded(tmp_path, text, *command):
         *(["--out", str(tmp_path / "o")] if command == ("sweep", "--dry-run") else []),
     ]
     stdout, stderr = tmp_path / "stdout.txt", tmp_path / "stderr.txt"
-    with stdout.open("w") as out, stderr.open("w") as err:
-        started = time.perf_counter()
-        process = subprocess.Popen(args, stdout=out, stderr=err)
-        limit = threading.Timer(120, process.kill)
-        limit.start()
-        try:
-            _, status, usage = os.wait4(process.pid, 0)
-        finally:
-            limit.cancel()
-        elapsed = time.perf_counter() - started
-    process.returncode = os.waitstatus_to_exitcode(status)  # reaped here: Popen must not wait again
-    done = subprocess.CompletedProcess(args, process.returncode, stdout.read_text(), stderr.read_text())
-    peak_mb = usage.ru_maxrss / 1024
-    assert peak_mb < 500, peak_mb
-    return done, elapsed, config
+    measured = subprocess.run(
+        [sys.executable, "-c", _MEASURE, str(stdout), str(stderr), *args],
+        capture_output=True,
+        text=True,
+        timeout=150,
+        check=True,
+    )
+    code, peak_mb, elapsed = measured.stdout.split()
+    done = subprocess.CompletedProcess(args, int(code), stdout.read_text(), stderr.read_text())
+    assert float(peak_mb) < 500, peak_mb
+    return done, float(elapsed), config
 
 
 def test_billion_laughs_is_refused_quickly(tmp_path):
