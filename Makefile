@@ -30,11 +30,11 @@ lock:
 test: $(STAMP)
 	$(BIN)/pytest -q
 
-# The quick loop while editing: no slow, Dask, ROS or browser tests (all run in `make test`).
-# Under a minute: 45 s wall on a quiet 2-core AMD EPYC VM (load 0.5, warm jit cache); 47-71 s
-# wall at load 4-5 from other jobs.
+# The quick loop while editing: no slow, Dask, ROS, browser or property (make fuzz) tests; all of
+# them run in `make test`. 87 s wall on a quiet 2-core AMD EPYC VM (load 1.0): over the minute it
+# should take, since the hardening tests of the listed cases joined it (45 s before them).
 test-fast: $(STAMP)
-	$(BIN)/pytest -q -m "not slow and not dask and not ros and not browser"
+	$(BIN)/pytest -q -m "not slow and not dask and not ros and not browser and not hypothesis"
 
 # The compiled RTI's tests with its C built under AddressSanitizer and UBSan. Python itself is
 # not instrumented: libasan is preloaded (behind sanitize_preload.c, which lets CasADi load its

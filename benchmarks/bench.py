@@ -361,7 +361,7 @@ def _sweep_wall(configs: list[str], workers: int, env, out: Path | None = None, 
 
 def _verdicts(folder: Path) -> dict:
     from seater_bench.report.tables import cell_table
-    from seater_bench.runs.store import load_results
+    from seater_bench.runs.runs_csv import load_results
 
     table = cell_table(load_results(folder))
     return {(row.dt_s, int(row.horizon)): row.verdict for row in table.itertuples()}
@@ -376,7 +376,7 @@ PAPER_SET = ("paper-style: table1 + obstacles (IPOPT)", "configs/table1.yaml", "
 
 
 def throughput(paper_workers: list[int]) -> list[str]:
-    from seater_bench.runs.store import load_results
+    from seater_bench.runs.runs_csv import load_results
 
     env = {**os.environ}
     lines = [

@@ -30,7 +30,8 @@ sys.path.insert(0, str(ROOT))
 from seater_bench import expand, load_scenario  # noqa: E402
 from seater_bench.runs.executors import local_pool  # noqa: E402
 from seater_bench.runs.machine import load_average, machine_state  # noqa: E402
-from seater_bench.runs.store import ResultStore, load_results  # noqa: E402
+from seater_bench.runs.runs_csv import load_results  # noqa: E402
+from seater_bench.runs.store import ResultStore  # noqa: E402
 from seater_bench.runs.sweep import run_sweep  # noqa: E402
 from seater_bench.sim.metrics import REAL_TIME_METRIC  # noqa: E402
 

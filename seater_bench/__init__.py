@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .errors import SeaterBenchError
-    from .runs.store import load_results
+    from .runs.runs_csv import load_results
     from .runs.study import sweep_configs
     from .runs.sweep import run_sweep
     from .scenario.loading import load_scenario, parse_scenario
@@ -35,7 +35,7 @@ _EXPORTS = {
     "count_runs": "scenario.spec",
     "expand": "scenario.spec",
     "run_spec": "scenario.spec",
-    "load_results": "runs.store",
+    "load_results": "runs.runs_csv",
     "run_sweep": "runs.sweep",
     "sweep_configs": "runs.study",
 }

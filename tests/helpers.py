@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 
 from seater_bench import expand, parse_scenario
-from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.runs_csv import load_results
+from seater_bench.runs.store import ResultStore
 from seater_bench.scenario.metric_registry import TIMING_METRICS
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -58,7 +58,7 @@ def test_sweep_configs_reports_through_callbacks_and_prints_nothing(tmp_path, ca
     from concurrent.futures import ThreadPoolExecutor
 
     from seater_bench.runs.executors import ExecutorFactory
-    from seater_bench.runs.store import load_results
+    from seater_bench.runs.runs_csv import load_results
     from seater_bench.runs.study import sweep_configs
 
     config = write(tmp_path, "two.yaml", MINIMAL_YAML + "noise: {seeds: 2}\n")

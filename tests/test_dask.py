@@ -12,7 +12,8 @@ from typer.testing import CliRunner
 from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.runs.executors import dask_cluster, local_pool
-from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.runs_csv import load_results
+from seater_bench.runs.store import ResultStore
 from seater_bench.runs.sweep import execute, run_sweep
 from tests.helpers import SMALL, assert_same_results, small_specs, write
 

@@ -17,7 +17,8 @@ from seater_bench import __version__, expand, parse_scenario
 from seater_bench.errors import SeaterBenchError
 from seater_bench.runs.executors import DaskExecutor, from_options, local_pool
 from seater_bench.runs.provenance import fingerprint
-from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.runs_csv import load_results
+from seater_bench.runs.store import ResultStore
 from seater_bench.runs.sweep import run_sweep
 from tests.helpers import SMALL, assert_same_results
 

@@ -10,7 +10,8 @@ import pytest
 
 from seater_bench import expand, parse_scenario
 from seater_bench.runs.executors import ExecutorFactory, local_pool
-from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.runs_csv import load_results
+from seater_bench.runs.store import ResultStore
 from seater_bench.runs.sweep import execute, execute_and_save, run_sweep
 from tests.helpers import MINIMAL_YAML, assert_same_results, small_specs
 

@@ -15,7 +15,8 @@ from seater_bench import SeaterBenchError, expand, parse_scenario
 from seater_bench.control.factory import build_controller, get_controller
 from seater_bench.control.ocp import Structure
 from seater_bench.runs.machine import overload_note, reference_time
-from seater_bench.runs.store import ResultStore, load_results
+from seater_bench.runs.runs_csv import load_results
+from seater_bench.runs.store import ResultStore
 from seater_bench.runs.sweep import run_sweep
 from seater_bench.sim.closed_loop import _SlowStep, keep_slowest, simulate
 from seater_bench.sim.metrics import replay_max, verdict

@@ -26,8 +26,9 @@ from pydantic import ValidationError
 
 from ..errors import SeaterBenchError
 from ..report.tables import CELL_PASS_RATE
+from ..runs.runs_csv import load_results
 from ..runs.status import RunStatus
-from ..runs.store import ResultStore, load_results
+from ..runs.store import ResultStore
 from ..scenario.metric_registry import BY_NAME, TIMING_METRICS
 from .stats import BOOTSTRAP_RESAMPLES, bootstrap_mean_ci
 

@@ -366,7 +366,8 @@ def plot_sweep(results: str | Path, out: str | Path | None = None) -> list[Path]
     error heatmaps over dt x N (not for waypoint runs), and the per-step solve-time distributions.
     Returns the files written; raises SeaterBenchError if the folder cannot be written."""
     from ..errors import SeaterBenchError
-    from ..runs.store import ResultStore, load_results
+    from ..runs.runs_csv import load_results
+    from ..runs.store import ResultStore
     from .tables import cell_table, is_waypoint_results
 
     results = Path(results)

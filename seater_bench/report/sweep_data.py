@@ -52,7 +52,8 @@ def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
 
 
 def load_sweep(folder: str | Path) -> Sweep:
-    from ..runs.store import ResultStore, load_results
+    from ..runs.runs_csv import load_results
+    from ..runs.store import ResultStore
 
     folder = Path(folder)
     runs = load_results(folder)

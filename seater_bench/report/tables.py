@@ -335,7 +335,8 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
     for `paper` (default: the scenario's paper_table, if it is a table of the same kind)."""
     from ..errors import SeaterBenchError
     from ..runs.machine import overload_note
-    from ..runs.store import ResultStore, load_results
+    from ..runs.runs_csv import load_results
+    from ..runs.store import ResultStore
 
     if fmt not in ("md", "csv", "tex"):
         raise SeaterBenchError(f"--format: expected md, csv or tex, got {fmt!r}")

@@ -1,0 +1,152 @@
+"""Reading a results folder's runs.csv: streamed and checked against the folder (its manifest's
+run count, its records' statuses) before pandas parses it; anything else is one line, exit 2."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..errors import SeaterBenchError
+from ..files import checked_file
+from .store import REQUIRED_METRICS, SUMMARY_METRICS, ResultStore
+
+if TYPE_CHECKING:  # pandas is imported where it is used: sweep workers never need it
+    import pandas as pd
+
+
+def load_results(folder: str | Path) -> pd.DataFrame:
+    """The runs.csv of a finished (or interrupted) sweep as a DataFrame (see read_sweep_table)."""
+    frame = read_sweep_table(folder)
+    path = Path(folder) / "runs.csv"
+    missing = [c for c in ("run_id", "scenario", "dt_s", "horizon", "status") if c not in frame]
+    if missing:
+        raise SeaterBenchError(f"{path}: no column {', '.join(missing)} (expected the runs.csv of a sweep)")
+    # A sweep whose every run failed without metrics (crashed, timeout) has no metric columns.
+    for column in (*REQUIRED_METRICS, *SUMMARY_METRICS):
+        if column not in frame:
+            frame[column] = False if column in ("passed", "reached") else float("nan")
+    for text_column in ("error", "fail_reasons"):
+        if text_column in frame:
+            frame[text_column] = frame[text_column].astype(object).fillna("").astype(str)
+    return frame
+
+
+def read_sweep_table(folder: str | Path) -> pd.DataFrame:
+    """A results folder's runs.csv as written, once it is known to agree with the folder:
+
+    - its row count is the manifest's runs.total (fewer only if the sweep was interrupted);
+    - where runs/ holds records, every row's run has one, with the row's status.
+
+    A runs.csv that disagrees is refused (SeaterBenchError, one line): it was truncated or edited,
+    and tables built on it would contradict each other. Rerunning the sweep on the folder rewrites
+    it from the records (finished runs are reused, not recomputed)."""
+    folder = Path(folder)
+    path = folder / "runs.csv"
+    store = ResultStore(folder, create=False)
+    manifest = store.manifest()
+    fix = "rerun the sweep on this folder to rewrite it from the records"
+    total = manifest.get("runs", {}).get("total")
+
+    def check_rows(rows: int, complete: bool) -> None:
+        """Refuse more rows than the sweep had runs, or (once all are counted) fewer."""
+        if not isinstance(total, int):
+            return  # an older manifest, or none: nothing to count against
+        if rows > total or (complete and rows < total and not manifest.get("interrupted")):
+            raise SeaterBenchError(
+                f"{path}: {rows} rows, but manifest.json counts {total} runs (a truncated or edited "
+                f"runs.csv); {fix}"
+            )
+
+    # The rows are counted while streaming, so a runs.csv far longer than its sweep is refused
+    # before pandas holds it in memory.
+    hint = " (expected the runs.csv of a sweep)"
+    frame = read_runs_csv(path, "results", hint, kind="runs.csv", check_rows=check_rows)
+    if store.runs_dir.is_dir() and "run_id" in frame and "status" in frame:
+        for number, (run_id, status) in enumerate(zip(frame["run_id"], frame["status"], strict=True)):
+            record, _ = store.read(str(run_id))
+            if record is None:
+                continue  # missing or damaged: a rerun recomputes it; the row is all there is
+            if record.status != status:
+                raise SeaterBenchError(
+                    f"{path}: row {number + 2}: run {run_id} is {status!r} here but "
+                    f"{record.status.value!r} in runs/{run_id}.json (an edited runs.csv); {fix}"
+                )
+    return frame
+
+
+# A runs.csv row is a few KB (its longest cell is an error message): a longer line is damage.
+MAX_CSV_LINE = 1_000_000
+_SCAN_CHUNK = 1 << 20
+
+
+def _scan_csv(
+    path: Path, what: str, kind: str, check_rows: Callable[[int, bool], None] | None = None
+) -> None:
+    """Stream the file once, in chunks, before it is parsed whole: refuse NUL bytes, lines over
+    MAX_CSV_LINE, rows with another field count than the header, and a last row cut short.
+    check_rows(count, complete) is called with the number of data rows every 1000 rows and at the
+    end (complete=True): it raises to refuse a file with the wrong number of rows."""
+    checked_file(path, kind)
+    line, length, tail = 1, 0, b""
+    try:
+        with open(path, "rb") as handle:
+            while chunk := handle.read(_SCAN_CHUNK):
+                if b"\0" in chunk:
+                    at = line + chunk[: chunk.index(b"\0")].count(b"\n")
+                    raise SeaterBenchError(f"{path}:{at}: a NUL byte; cannot read {what} (not CSV text)")
+                *complete, rest = chunk.split(b"\n")
+                for piece in complete:
+                    if length + len(piece) > MAX_CSV_LINE:
+                        break
+                    line, length = line + 1, 0
+                else:
+                    length += len(rest)
+                    piece = b""
+                if length + len(piece) > MAX_CSV_LINE:
+                    raise SeaterBenchError(
+                        f"{path}:{line}: a line longer than {MAX_CSV_LINE} bytes; cannot read {what}"
+                    )
+                tail = chunk[-1:]
+        if tail not in (b"", b"\n"):
+            raise SeaterBenchError(f"{path}:{line}: ends mid-row (truncated); cannot read {what}")
+        with open(path, newline="", encoding="utf-8", errors="replace") as text:
+            reader = csv.reader(text)
+            header, rows = next(reader, None), 0
+            for row in reader:
+                if header is not None and len(row) != len(header) and row:
+                    raise SeaterBenchError(
+                        f"{path}: row {reader.line_num}: {len(row)} fields, the header has "
+                        f"{len(header)} (a truncated or damaged file); cannot read {what}"
+                    )
+                rows += bool(row)
+                if check_rows is not None and rows % 1000 == 0:
+                    check_rows(rows, False)
+            if check_rows is not None:
+                check_rows(rows, True)
+    except csv.Error as exc:
+        raise SeaterBenchError(f"{path}: cannot read {what}: {exc}") from None
+    except OSError as exc:
+        raise SeaterBenchError(f"{path}: cannot read {what}: {exc.strerror}") from None
+
+
+def read_runs_csv(
+    path: Path,
+    what: str,
+    hint: str = "",
+    kind: str = "runs.csv",
+    check_rows: Callable[[int, bool], None] | None = None,
+) -> pd.DataFrame:
+    """A CSV of runs, or SeaterBenchError in one line if it is missing, over its kind's size cap,
+    damaged (see _scan_csv) or cannot be parsed."""
+    import pandas as pd
+
+    if not path.exists() and not path.is_symlink():
+        raise SeaterBenchError(f"{path}: no {what} here{hint}")
+    _scan_csv(path, what, kind, check_rows)
+    try:
+        return pd.read_csv(path)
+    except (OSError, ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise SeaterBenchError(f"{path}: cannot read {what}: {detail}") from None
