@@ -115,16 +115,17 @@ class ProtocolAdapter:
                 f"{type(decision).__name__}, expected a seater_bench.control.interface.Decision"
             )
         self.state, self.step = decision.state, self.step + 1
+        # Plain floats for the finite test: np.isfinite on a 2-vector costs ~5 us a step.
         command = np.asarray(decision.command, dtype=float).reshape(2)
-        controls = (
-            command[None, :] if decision.plan is None else np.asarray(decision.plan, float).reshape(-1, 2)
-        )
-        if decision.plan is not None:
-            controls = np.vstack([command, controls[1:]])  # the loop applies row 0: the command
+        v, omega = command.tolist()
+        controls = command[None, :]
+        if decision.plan is not None and len(decision.plan):
+            controls = np.array(decision.plan, dtype=float).reshape(-1, 2)  # a copy: ours to edit
+            controls[0] = command  # the loop applies row 0: the command
         return Plan(
             controls,
             decision.cost,
-            bool(np.all(np.isfinite(command))),
+            math.isfinite(v) and math.isfinite(omega),
             "ok",
             1,
             decision.solve_time_s,

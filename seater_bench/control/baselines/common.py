@@ -1,9 +1,11 @@
 """What the baselines share: the segment they follow (from the last target to the current one),
-unicycle rollouts, and the distance of points to keep-out circles and to a segment."""
+the car-like vehicle's curvature limit, and angle wrapping."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +19,8 @@ class Segment:
 
     def follow(self, target: np.ndarray) -> Segment:
         """This segment, or the next one once the target has moved on (a waypoint was reached)."""
-        if np.array_equal(target, self.target):
+        t, own = target, self.target
+        if t[0] == own[0] and t[1] == own[1] and t[2] == own[2]:  # array_equal costs microseconds
             return self
         return Segment(self.target[:2].copy(), np.array(target, dtype=float))
 
@@ -26,36 +29,13 @@ def start_segment(start: tuple[float, float, float], target: np.ndarray) -> Segm
     return Segment(np.array(start[:2], dtype=float), np.array(target, dtype=float))
 
 
-def segment_distance_sq(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Squared distance of points (..., 2) to the segment a-b."""
-    ab = b - a
-    length_sq = float(ab @ ab)
-    rel = points - a
-    t = np.clip((rel @ ab) / length_sq, 0.0, 1.0) if length_sq > 0 else np.zeros(points.shape[:-1])
-    closest = a + t[..., None] * ab
-    diff = points - closest
-    return np.einsum("...i,...i->...", diff, diff)
-
-
-def clearances(points: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-    """Distance of points (..., 2) to each keep-out circle's edge (..., n); negative inside."""
-    if not len(obstacles):
-        return np.full((*points.shape[:-1], 0), np.inf)
-    d = points[..., None, :] - obstacles[:, :2]
-    return np.sqrt(np.einsum("...i,...i->...", d, d)) - obstacles[:, 2]
-
-
-def rollout(pose: np.ndarray, controls: np.ndarray, dt: float) -> np.ndarray:
-    """Euler unicycle rollouts: controls (..., H, 2) from pose (3,) -> poses (..., H, 3) after
-    each step (the plant's own Euler step, vectorised with cumulative sums)."""
-    v, omega = controls[..., 0], controls[..., 1]
-    heading_after = pose[2] + np.cumsum(omega, axis=-1) * dt
-    heading_before = np.concatenate(
-        [np.full((*heading_after.shape[:-1], 1), pose[2]), heading_after[..., :-1]], -1
-    )
-    x = pose[0] + np.cumsum(v * np.cos(heading_before), axis=-1) * dt
-    y = pose[1] + np.cumsum(v * np.sin(heading_before), axis=-1) * dt
-    return np.stack([x, y, heading_after], axis=-1)
+def curvature_limit(vehicle: Any) -> float | None:
+    """The largest path curvature |omega| / |v| of a car-like vehicle (`vehicle.model:
+    bicycle`): tan(max_steering) / wheelbase; None for the unicycle, which turns on the spot.
+    Read with getattr, so a Vehicle without the bicycle's fields is a unicycle."""
+    if getattr(vehicle, "model", "unicycle") != "bicycle":
+        return None
+    return math.tan(vehicle.max_steering_rad) / vehicle.wheelbase_m
 
 
 def wrap(angle: np.ndarray | float) -> np.ndarray:

@@ -14,11 +14,15 @@ heading near the goal), path (distance to the segment being followed), obstacle 
 penalty inside a margin around each keep-out circle, a large constant inside one) and
 smoothness (squared control changes). The noise comes from the run's own generator, a child of
 SeedSequence(spec.seed) that the plant's noise streams do not use: a run is bit-reproducible in
-any process.
+any process. The arithmetic is float32 over buffers preallocated per run (mppi_kernel.py).
+
+A car-like vehicle (vehicle.model: bicycle) cannot turn tighter than its minimum radius: each
+sample's omega is clipped to |omega| <= |v| tan(max_steering) / wheelbase, as is the plan.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import cast
@@ -28,22 +32,35 @@ import numpy as np
 from ...scenario.controller_kinds import MppiParams
 from ...scenario.spec import RunSpec
 from ..interface import Decision, Observation, timed
-from .common import Segment, clearances, rollout, segment_distance_sq, start_segment, wrap
+from . import mppi_kernel as kernel
+from .common import Segment, curvature_limit, start_segment
+
+_F = np.float32
 
 
 @dataclass
 class MppiState:
-    nominal: np.ndarray  # (H, 2)
+    nominal: np.ndarray  # (2, H) float32: v and omega rows
     rng: np.random.Generator
     segment: Segment
     last_command: np.ndarray
     model_dt: float
     shift: int  # model steps per control period: how far the plan moves between steps
+    workspace: kernel.Workspace  # this run's buffers, reused every step
 
 
 def mppi_generator(seed: int) -> np.random.Generator:
     # Child 2 of the run's SeedSequence: children 0 and 1 are the plant's noise streams.
     return np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
+
+
+def limit_curvature(v: np.ndarray, omega: np.ndarray, kappa: float, scratch: np.ndarray) -> None:
+    """omega <- clip(omega, -kappa |v|, kappa |v|), in place (the bicycle's turning radius)."""
+    np.abs(v, out=scratch)
+    scratch *= kappa
+    np.minimum(omega, scratch, out=omega)
+    np.negative(scratch, out=scratch)
+    np.maximum(omega, scratch, out=omega)
 
 
 class MPPI:
@@ -55,56 +72,85 @@ class MPPI:
     def start(self, spec: RunSpec) -> MppiState:
         steps, model_dt = self.params.horizon_steps or spec.horizon, self.params.model_dt_s or spec.dt_s
         return MppiState(
-            np.zeros((steps, 2)),
+            np.zeros((2, steps), _F),
             mppi_generator(spec.seed),
             start_segment(spec.start, np.array(spec.target)),
             np.zeros(2),
             model_dt,
             max(1, round(spec.dt_s / model_dt)),
+            kernel.Workspace(self.params.samples, steps),
         )
 
     def compute(self, observation: Observation, state: object) -> Decision:
         return timed(self._step, observation, cast(MppiState, state))
 
     def _step(self, obs: Observation, state: MppiState) -> tuple[np.ndarray, MppiState, np.ndarray, float]:
-        p, vehicle = self.params, obs.vehicle
-        lower = np.array([vehicle.v_min_mps, -vehicle.omega_max_radps])
-        upper = np.array([vehicle.v_max_mps, vehicle.omega_max_radps])
-        sigma = np.array(p.noise_sigma)
-        nominal = state.nominal
-        eps = state.rng.standard_normal((p.samples, *nominal.shape)) * sigma
-        samples = np.clip(nominal + eps, lower, upper)
-        eps = samples - nominal  # what was actually applied
-        poses = rollout(obs.measured, samples, state.model_dt)
+        p, vehicle, ws = self.params, obs.vehicle, state.workspace
+        nominal, kappa = state.nominal, curvature_limit(vehicle)
+        kernel.gaussian(state.rng, ws.eps)
+        limits = ((vehicle.v_min_mps, vehicle.v_max_mps), (-vehicle.omega_max_radps, vehicle.omega_max_radps))
+        for channel, (sigma, (low, high)) in enumerate(zip(p.noise_sigma, limits)):
+            np.multiply(ws.eps[channel], sigma, out=ws.u[channel])
+            ws.u[channel] += nominal[channel][:, None]
+            np.clip(ws.u[channel], low, high, out=ws.u[channel])
+        if kappa is not None:
+            limit_curvature(ws.u[0], ws.u[1], kappa, ws.a)
+        np.subtract(ws.u, nominal[:, :, None], out=ws.eps)  # what was actually applied
+        x0, y0, theta = obs.measured.tolist()
+        theta0 = math.remainder(theta, math.tau)
+        kernel.rollout(ws, theta0, state.model_dt)
         segment = state.segment.follow(obs.target)
-        cost = self._cost(poses, samples, obs, segment, state.last_command)
-        cost += p.temperature * np.einsum("kti,ti->k", eps, nominal / sigma**2)
-        weights = np.exp(-(cost - cost.min()) / p.temperature)
+        cost = self._cost(ws, obs, segment, (x0, y0), state.last_command)
+        inverse_variance = np.array([1.0 / s**2 for s in p.noise_sigma], _F)[:, None]
+        cost += np.einsum("ihk,ih->k", ws.eps, nominal * (p.temperature * inverse_variance))
+        cost64 = cost.astype(float)
+        weights = np.exp(-(cost64 - cost64.min()) / p.temperature)
         weights /= weights.sum()
-        plan = np.einsum("k,kti->ti", weights, samples)
+        plan32 = np.einsum("ihk,k->ih", ws.u, weights.astype(_F))
+        plan = plan32.T.astype(float)
+        # In float64, on the limits themselves: float32's 0.6 is 0.60000002.
+        np.clip(plan, [limits[0][0], limits[1][0]], [limits[0][1], limits[1][1]], out=plan)
+        if kappa is not None:  # the weighted mean of feasible samples need not be (mixed signs of v)
+            limit_curvature(plan[:, 0], plan[:, 1], kappa, np.empty(len(plan)))
         command = plan[0].copy()
-        shift = min(state.shift, len(plan))
-        shifted = np.vstack([plan[shift:], np.repeat(plan[-1:], shift, axis=0)])
-        new_state = MppiState(shifted, state.rng, segment, command, state.model_dt, state.shift)
-        return command, new_state, plan, float(weights @ cost)
+        shift = min(state.shift, plan32.shape[1])
+        shifted = np.concatenate([plan32[:, shift:], np.repeat(plan32[:, -1:], shift, axis=1)], axis=1)
+        new_state = MppiState(shifted, state.rng, segment, command, state.model_dt, state.shift, ws)
+        return command, new_state, plan, float(weights @ cost64)
 
     def _cost(
-        self, poses: np.ndarray, samples: np.ndarray, obs: Observation, segment: Segment, last: np.ndarray
+        self,
+        ws: kernel.Workspace,
+        obs: Observation,
+        segment: Segment,
+        origin: tuple[float, float],
+        last: np.ndarray,
     ) -> np.ndarray:
+        """Each sample's cost (samples,), float32: the critics summed over the rollout's steps."""
         p, target = self.params, obs.target
-        xy = poses[..., :2]
-        goal = np.einsum("kti,kti->kt", xy - target[:2], xy - target[:2])
-        cost = p.goal_weight * goal.sum(axis=1)
-        cost += p.heading_weight * (wrap(poses[..., 2] - target[2]) ** 2).sum(axis=1)
+        x0, y0 = origin
+        tx, ty, t_theta = target.tolist()
+        dx, dy, acc = ws.a, ws.b, ws.acc
+        np.subtract(ws.x, tx - x0, out=dx)
+        np.subtract(ws.y, ty - y0, out=dy)
+        np.multiply(dx, dx, out=acc)
+        np.multiply(dy, dy, out=ws.c)
+        acc += ws.c
+        acc *= p.goal_weight
+        if p.heading_weight:
+            np.subtract(ws.heading[1:], math.remainder(t_theta, math.tau), out=ws.c)
+            kernel.wrap_squared(ws.c, ws.d)
+            ws.c *= p.heading_weight
+            acc += ws.c
         if p.path_weight:
-            cost += p.path_weight * segment_distance_sq(xy, segment.origin, segment.target[:2]).sum(axis=1)
+            ox, oy = segment.origin.tolist()
+            kernel.add_segment_cost(ws, dx, dy, (ox - tx, oy - ty), p.path_weight)
         if len(obs.obstacles):
-            clear = clearances(xy, obs.obstacles)
-            depth = np.clip(p.obstacle_margin_m - clear, 0.0, None)
-            cost += p.obstacle_weight * (depth**2).sum(axis=(1, 2))
-            cost += p.collision_cost * (clear < 0).any(axis=2).sum(axis=1)
-        changes = np.diff(samples, axis=1, prepend=np.broadcast_to(last, (len(samples), 1, 2)))
-        return cost + p.smoothness_weight * np.einsum("kti,kti->k", changes, changes)
+            relative = (obs.obstacles[:, :3] - (x0, y0, 0.0)).tolist()
+            kernel.add_obstacle_cost(ws, relative, p.obstacle_margin_m, p.obstacle_weight, p.collision_cost)
+        if p.smoothness_weight:
+            kernel.add_smoothness_cost(ws, (float(last[0]), float(last[1])), p.smoothness_weight)
+        return acc.sum(axis=0)
 
 
 def mppi_factory(options: Mapping[str, object]) -> MPPI:
