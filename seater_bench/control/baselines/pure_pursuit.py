@@ -14,8 +14,9 @@ waypoint) to the current target, or the world's shortest path where the world ha
 
 Regulated pure pursuit is natively a car-like follower: it commands a curvature, and Macenski
 et al. run it on Ackermann robots. For a bicycle (vehicle.model: bicycle) the curvature is
-clipped to tan(max_steering) / wheelbase and it never rotates in place: it drives the tightest
-arc towards a point behind it, and stops within goal_radius of the goal (a car cannot turn to a
+clipped to tan(max_steering) / wheelbase and it never rotates in place: where the unicycle
+would (the lookahead point more than rotate_threshold off the heading), it drives the tightest
+arc towards that side, and it stops within goal_radius of the goal (a car cannot turn to a
 heading on the spot).
 
 Per step this is a few dozen float operations, done in plain math on Python floats: NumPy's
@@ -118,10 +119,12 @@ def _command(
     px, py = point[0] - x, point[1] - y
     distance = max(math.hypot(px, py), 1e-9)
     alpha = math.remainder(math.atan2(py, px) - theta, math.tau)
-    if abs(alpha) > params.rotate_threshold_rad and kappa_max is None:  # face the path first
-        return 0.0, min(max(params.heading_gain * alpha, -omega_max), omega_max)
     curvature = 2.0 * math.sin(alpha) / distance
-    if kappa_max is not None:  # the bicycle's tightest arc
+    if abs(alpha) > params.rotate_threshold_rad:  # face the path first: on the spot, or a car's tightest arc
+        if kappa_max is None:
+            return 0.0, min(max(params.heading_gain * alpha, -omega_max), omega_max)
+        curvature = math.copysign(kappa_max, alpha)  # 2 sin(alpha) / L vanishes as the point falls behind
+    elif kappa_max is not None:
         curvature = min(max(curvature, -kappa_max), kappa_max)
     speed = min(params.speed_mps or vehicle.v_max_mps, vehicle.v_max_mps)
     if params.regulated:
