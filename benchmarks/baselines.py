@@ -6,6 +6,8 @@ first, then `rounds` replays of its states through a fresh run of the controller
 median per-step thread CPU and wall time the controller reports (its own work, docs/timing.md).
 The plugin overhead: the time of the closed loop's call (ProtocolAdapter.solve) minus the
 controller's own, for pure pursuit built in and the same class loaded as `module:Factory`.
+The section ends with issue 25's four targets side by side (quiet machine), with the CPU model
+and the load average at the start and the end.
 
     python benchmarks/baselines.py [--rounds 3]     # prints the Markdown section
 """
@@ -27,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 from seater_bench import load_scenario, run_spec  # noqa: E402
 from seater_bench.control.guesses import keep_outs  # noqa: E402
 from seater_bench.control.kinds import protocol_controller  # noqa: E402
+from seater_bench.runs.machine import cpu_model  # noqa: E402
 from seater_bench.scenario.schema import Controller  # noqa: E402
 from seater_bench.sim.closed_loop import simulate  # noqa: E402
 
@@ -67,30 +70,59 @@ def replay(spec, states: np.ndarray, rounds: int) -> tuple[list[float], list[flo
     return cpu, wall, call
 
 
+# Issue 25's targets: (row, microseconds per step, what is measured).
+TARGETS = (
+    ("MPPI 1000 x 20", 1000.0, "CPU median per step"),
+    ("DWA 20 x 20", 500.0, "CPU median per step"),
+    ("pure pursuit", 20.0, "CPU median per step"),
+)
+PLUGIN_TARGET_US = 5.0
+
+
+def _load() -> str:
+    return f"{os.getloadavg()[0]:.2f}"
+
+
 def baselines_section(rounds: int = 3, dt: float = 0.1, horizon: int = 20) -> list[str]:
-    base = cell(dt, horizon)
+    base, load_start = cell(dt, horizon), _load()
     lines = [
         f"## Baselines (dt {dt} s, N {horizon}, the paper's three obstacles)",
         "",
         "Median per step over the replayed states of each baseline's own closed loop "
-        f"({rounds} rounds); load at the start `{os.getloadavg()[0]:.2f}`. Loop overhead: the "
-        "closed loop's call minus the controller's own wall time.",
+        f"({rounds} rounds); CPU: {cpu_model()}, {os.cpu_count()} cores; load average at the start "
+        f"`{load_start}`. Loop overhead: the closed loop's call minus the controller's own wall time.",
         "",
         "| controller | steps | CPU median (µs) | wall median (µs) | loop overhead median (µs) |",
         "|---|---|---|---|---|",
     ]
-    overhead = {}
+    overhead, cpu_median = {}, {}
     for name, fields in BASELINES.items():
         spec = with_kind(base, fields)
         states = simulate(spec).trajectory.measured_states[:-1]
         cpu, wall, call = replay(spec, states, rounds)
         overhead[name] = statistics.median(c - w for c, w in zip(call, wall))
+        cpu_median[name] = statistics.median(cpu)
         lines.append(
-            f"| {name} | {len(states)} | {1e6 * statistics.median(cpu):.1f} | "
+            f"| {name} | {len(states)} | {1e6 * cpu_median[name]:.1f} | "
             f"{1e6 * statistics.median(wall):.1f} | {1e6 * overhead[name]:.2f} |"
         )
     extra = overhead["pure pursuit (plugin)"] - overhead["pure pursuit"]
-    lines += ["", f"The plugin path adds {1e6 * extra:+.2f} µs per step over the built-in pure pursuit.", ""]
+    lines += [
+        "",
+        f"The plugin path adds {1e6 * extra:+.2f} µs per step over the built-in pure pursuit.",
+        "",
+        "Issue 25's targets (for a quiet machine; judge this run by its load):",
+        "",
+        "| target | limit (µs) | measured (µs) | met |",
+        "|---|---|---|---|",
+    ]
+    measured = [(f"{name}: {what}", limit, 1e6 * cpu_median[name]) for name, limit, what in TARGETS]
+    measured.append(("plugin path over the built-in: loop overhead", PLUGIN_TARGET_US, 1e6 * extra))
+    lines += [
+        f"| {what} | {limit:g} | {value:.1f} | {'yes' if value <= limit else 'no'} |"
+        for what, limit, value in measured
+    ]
+    lines += ["", f"Load average at the end: `{_load()}` (start `{load_start}`).", ""]
     return lines
 
 

@@ -198,10 +198,18 @@ def test_the_bench_rows_of_the_baselines_have_one_row_each_and_positive_times():
     import baselines as bench_baselines
 
     lines = bench_baselines.baselines_section(rounds=1, dt=0.5, horizon=10)
-    rows = [line.split("|") for line in lines if line.startswith("| ") and "controller" not in line]
+    header = next(i for i, line in enumerate(lines) if line.startswith("| controller"))
+    table = lines[header + 2 : lines.index("", header)]
+    rows = [line.split("|") for line in table]
     assert [row[1].strip() for row in rows] == list(bench_baselines.BASELINES)
     assert all(float(row[3]) > 0 and float(row[4]) > 0 for row in rows)
     assert any(line.startswith("The plugin path adds") for line in lines)
+    # The targets side by side: one row per target, each judged against its limit.
+    start = next(i for i, line in enumerate(lines) if line.startswith("| target"))
+    targets = [line.split("|") for line in lines[start + 2 : lines.index("", start)]]
+    assert len(targets) == len(bench_baselines.TARGETS) + 1
+    assert all((float(t[3]) <= float(t[2])) == (t[4].strip() == "yes") for t in targets)
+    assert lines[-2].startswith("Load average at the end")
 
 
 def test_the_adapter_hands_moving_obstacles_predictions_to_the_controller():
