@@ -2,7 +2,8 @@
 and regulated pure pursuit on a bench cell, and what the plugin path adds per step.
 
 Each baseline answers the same replayed measured states (a closed loop of its own on the cell
-first, then `rounds` replays of its states through a fresh run of the controller); the row is the
+first, then one unmeasured and at least `rounds` measured replays of its states, each through
+a fresh run of the controller, and more until 0.3 s were measured); the row is the
 median per-step thread CPU and wall time the controller reports (its own work, docs/timing.md).
 The plugin overhead: the time of the closed loop's call (ProtocolAdapter.solve) minus the
 controller's own, for pure pursuit built in and the same class loaded as `module:Factory`.
@@ -55,18 +56,27 @@ def with_kind(spec, fields: dict):
     return spec.model_copy(update={"controller": Controller.model_validate(fields)})
 
 
-def replay(spec, states: np.ndarray, rounds: int) -> tuple[list[float], list[float], list[float]]:
-    """Per-step (CPU, wall, loop-call wall) of `rounds` fresh runs over the same states."""
+def replay(
+    spec, states: np.ndarray, rounds: int, min_seconds: float = 0.3
+) -> tuple[list[float], list[float], list[float]]:
+    """Per-step (CPU, wall, loop-call wall) of fresh runs over the same states: `rounds` of
+    them, and more until `min_seconds` were measured, after one unmeasured run. A cheap
+    controller's round lasts about a millisecond, so one burst of another program's work
+    doubled a 1-round row; the medians over a few hundred rounds do not move."""
     target, obstacles = np.asarray(spec.target, float), keep_outs(spec)
     cpu, wall, call = [], [], []
-    for _ in range(rounds):
+    done, measured_s = -1, 0.0
+    while done < rounds or measured_s < min_seconds:
         adapter = protocol_controller(spec)
         for measured in states:
             started = time.perf_counter()
             plan = adapter.solve(measured, target, obstacles, spec.vehicle, None)
-            call.append(time.perf_counter() - started)
-            cpu.append(plan.cpu_time_s)
-            wall.append(plan.solve_time_s)
+            if done >= 0:
+                call.append(time.perf_counter() - started)
+                measured_s += call[-1]
+                cpu.append(plan.cpu_time_s)
+                wall.append(plan.solve_time_s)
+        done += 1
     return cpu, wall, call
 
 
@@ -89,8 +99,9 @@ def baselines_section(rounds: int = 3, dt: float = 0.1, horizon: int = 20) -> li
         f"## Baselines (dt {dt} s, N {horizon}, the paper's three obstacles)",
         "",
         "Median per step over the replayed states of each baseline's own closed loop "
-        f"({rounds} rounds); CPU: {cpu_model()}, {os.cpu_count()} cores; load average at the start "
-        f"`{load_start}`. Loop overhead: the closed loop's call minus the controller's own wall time.",
+        f"(at least {rounds} rounds and 0.3 s, after one unmeasured round); CPU: {cpu_model()}, "
+        f"{os.cpu_count()} cores; load average at the start `{load_start}`. "
+        "Loop overhead: the closed loop's call minus the controller's own wall time.",
         "",
         "| controller | steps | CPU median (µs) | wall median (µs) | loop overhead median (µs) |",
         "|---|---|---|---|---|",
