@@ -111,7 +111,8 @@ def add_obstacle_cost(
 ) -> None:
     """ws.acc += weight * depth^2 inside `margin` of each keep-out circle (x, y, r relative to
     the robot) and `collision` at each point inside one. A circle whose margin does not reach
-    the rollouts' bounding box costs nothing and is skipped before any per-point work."""
+    the rollouts' bounding box costs nothing and is skipped before any per-point work; one that
+    no point comes within the margin of, after the squared distances."""
     x, y, d2, scratch = ws.x, ws.y, ws.c, ws.d
     x_lo, x_hi, y_lo, y_hi = float(x.min()), float(x.max()), float(y.min()), float(y.max())
     any_inside = False
@@ -124,6 +125,8 @@ def add_obstacle_cost(
         np.subtract(y, oy, out=scratch)
         scratch *= scratch
         d2 += scratch
+        if float(d2.min()) >= reach * reach:  # in the box, but no point within the margin
+            continue
         if collision:
             np.less(d2, radius * radius, out=ws.mask)
             if any_inside:
