@@ -45,8 +45,10 @@ class NMPCController:
         if vehicle not in self._bounds:
             n_w = len(self.ocp.shift_w)  # one entry per element of w
             lower, upper = np.full(n_w, -np.inf), np.full(n_w, np.inf)
-            lower[self.ocp.control_index] = [vehicle.v_min_mps, -vehicle.omega_max_radps]
-            upper[self.ocp.control_index] = [vehicle.v_max_mps, vehicle.omega_max_radps]
+            # the second control: omega (unicycle) or the steering angle delta (bicycle)
+            turn = vehicle.max_steering_rad if self.structure.bicycle else vehicle.omega_max_radps
+            lower[self.ocp.control_index] = [vehicle.v_min_mps, -turn]
+            upper[self.ocp.control_index] = [vehicle.v_max_mps, turn]
             self._bounds[vehicle] = (lower, upper)
         return self._bounds[vehicle]
 

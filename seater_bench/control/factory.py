@@ -25,6 +25,7 @@ def build_controller(structure: Structure) -> NMPCController:
         # rti_driver.c has one (x, y, r) per obstacle: moving obstacles' per-stage centres go
         # to the same SQP on CasADi's daqp plugin (docs/moving-obstacles.md)
         and not structure.moving
+        and structure.bicycle is None  # nor the bicycle's (v, delta): docs/vehicles.md#fallback
     ):
         reason = unverified_daqp()  # rti_qp.c reads DAQP's workspace: only a verified one
         if reason is None:

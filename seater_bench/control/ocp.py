@@ -11,6 +11,12 @@ x_{k+1} - f(x_k, u_k) = 0 and x_0 - x_measured = 0 as equality constraints, orde
 of x_k at k >= 1, the keep-outs of x_N last) - the layout FATROP's and HPIPM's structure detection
 expects. The same cost and keep-outs as single shooting, so both give the same optimum.
 
+Bicycle (vehicle.model bicycle, docs/vehicles.md): the controls are (v, delta), the dynamics
+theta' = v tan(delta) / L, and the steering rate is limited, |delta_k - delta_{k-1}| <= rate * dt,
+from delta_{-1} = the plant's steering angle, the last parameter (after the obstacles'). The
+rate rows come after all others in single shooting and after each stage's path constraints in
+multiple shooting.
+
 Two deliberate departures from a literal reading of the paper:
 - the obstacle constraint is imposed on x_1..x_N, not x_0: x_0 is the measured state, a
   constant, and localisation noise could put it inside a keep-out, making every NLP infeasible;
@@ -28,7 +34,8 @@ import numpy as np
 from ..scenario.motion import any_moving
 from ..scenario.schema import Controller
 from ..scenario.spec import RunSpec
-from .model import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi, wrap_angle_casadi
+from .bicycle import BicycleGeometry, rate_casadi_bicycle
+from .model import CONTROL_DIM, STATE_DIM, Rate, euler_step, rate_casadi, wrap_angle_casadi
 
 
 @dataclass(frozen=True)
@@ -42,6 +49,8 @@ class Structure:
     # Moving obstacles: each obstacle's parameters are (x, y, r, x_1, y_1, ..., x_N, y_N), its
     # predicted centre at every stage k = 1..N (prediction.py); False: (x, y, r), as ever.
     moving: bool = False
+    # vehicle.model bicycle: controls (v, delta), one more parameter delta_{-1}; None: the unicycle
+    bicycle: BicycleGeometry | None = None
 
     @classmethod
     def of(cls, spec: RunSpec) -> Structure:
@@ -49,12 +58,27 @@ class Structure:
         (obstacle_slots.py fills them each step), so one build serves worlds of any size."""
         slots = spec.controller.max_obstacles
         n_obs = len(spec.obstacles) if slots is None else slots
-        return cls(spec.dt_s, spec.horizon, n_obs, spec.controller, any_moving(spec.obstacles))
+        bicycle = BicycleGeometry.of(spec.vehicle)
+        return cls(spec.dt_s, spec.horizon, n_obs, spec.controller, any_moving(spec.obstacles), bicycle)
 
     @property
     def obstacle_width(self) -> int:
         """Parameters per obstacle: (x, y, r), and with moving obstacles 2 per stage."""
         return 3 + 2 * self.horizon if self.moving else 3
+
+    @property
+    def n_params(self) -> int:
+        """x0, target, the obstacles' parameters and (bicycle) delta_{-1}."""
+        return 2 * STATE_DIM + self.obstacle_width * self.n_obstacles + (self.bicycle is not None)
+
+    @property
+    def rate(self) -> Rate:
+        """The prediction model: the unicycle (eq. 1) or the kinematic bicycle."""
+        return rate_casadi if self.bicycle is None else rate_casadi_bicycle(self.bicycle.wheelbase_m)
+
+    def obstacle_parameters(self, P: ca.SX) -> ca.SX:
+        width, n_obs = self.obstacle_width, self.n_obstacles
+        return ca.reshape(P[2 * STATE_DIM : 2 * STATE_DIM + width * n_obs], width, n_obs)
 
 
 def stage_error(state: ca.SX, target: ca.SX) -> ca.SX:
@@ -109,10 +133,19 @@ def stage_obstacles(obstacles: ca.SX, stage: int, structure: Structure) -> ca.SX
     return ca.vertcat(obstacles[row, :], obstacles[row + 1, :], obstacles[2, :])
 
 
-def single_shooting_layout(n: int, n_obs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def steering_rate_rows(delta: ca.SX, previous: ca.SX, geometry: BicycleGeometry, dt: float) -> list[ca.SX]:
+    """|delta - previous| <= rate * dt as two rows >= 0 (single shooting's lbg 0, ubg inf)."""
+    step = geometry.max_steering_rate_radps * dt
+    return [step - (delta - previous), step + (delta - previous)]
+
+
+def single_shooting_layout(
+    n: int, n_obs: int, rate_rows: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """control_index, shift_w and shift_g of single shooting (no symbols needed)."""
     w_labels = [("u", k, i) for k in range(n) for i in range(CONTROL_DIM)]
     g_labels = [("obs", k, j) for k in range(1, n + 1) for j in range(n_obs)]
+    g_labels += [("rate", k, i) for k in range(n) for i in range(2)] if rate_rows else []
     control_index = np.arange(CONTROL_DIM * n).reshape(n, CONTROL_DIM)
     return control_index, _labels_to_shift(w_labels), _labels_to_shift(g_labels)
 
@@ -123,25 +156,30 @@ def single_shooting_ocp(structure: Structure) -> OCP:
     n, n_obs, cfg = structure.horizon, structure.n_obstacles, structure.controller
     U = ca.SX.sym("U", CONTROL_DIM, n)
     # x0, target, (x, y, keep-out radius[, predicted x_k, y_k per stage]) per obstacle
-    P = ca.SX.sym("P", 2 * STATE_DIM + structure.obstacle_width * n_obs)
+    P = ca.SX.sym("P", structure.n_params)
     x0, target = P[0:3], P[3:6]
-    obstacles = ca.reshape(P[6:], structure.obstacle_width, n_obs)
+    obstacles = structure.obstacle_parameters(P)
     Q, R = ca.diag(ca.DM(cfg.Q)), ca.diag(ca.DM(cfg.R))
     sqrt_q, sqrt_r = sqrt_weights(cfg)
+    rate = structure.rate
 
     state, cost, constraints, residual = x0, 0, [], []
     for k in range(n):
         error = stage_error(state, target)
         cost += ca.mtimes([error.T, Q, error]) + ca.mtimes([U[:, k].T, R, U[:, k]])
         residual += [sqrt_q * error, sqrt_r * U[:, k]]
-        state = euler_step(state, U[:, k], structure.dt_s, rate=rate_casadi)
+        state = euler_step(state, U[:, k], structure.dt_s, rate=rate)
         constraints += keep_out_constraints(state, stage_obstacles(obstacles, k + 1, structure), n_obs)
+    if structure.bicycle is not None:
+        for k in range(n):
+            previous = P[-1] if k == 0 else U[1, k - 1]
+            constraints += steering_rate_rows(U[1, k], previous, structure.bicycle, structure.dt_s)
     if cfg.terminal_Q is not None:
         error = stage_error(state, target)
         cost += ca.mtimes([error.T, ca.diag(ca.DM(cfg.terminal_Q)), error])
         residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * error)
     w, g = ca.reshape(U, -1, 1), ca.vertcat(*constraints)
-    control_index, shift_w, shift_g = single_shooting_layout(n, n_obs)
+    control_index, shift_w, shift_g = single_shooting_layout(n, n_obs, structure.bicycle is not None)
     controls, measured = ca.SX.sym("u", CONTROL_DIM * n), ca.SX.sym("x0", STATE_DIM)
     return OCP(
         w=w,
@@ -162,58 +200,76 @@ def single_shooting_ocp(structure: Structure) -> OCP:
 
 def multiple_shooting_ocp(structure: Structure) -> OCP:
     n, n_obs, cfg, dt = structure.horizon, structure.n_obstacles, structure.controller, structure.dt_s
-    P = ca.SX.sym("P", 2 * STATE_DIM + structure.obstacle_width * n_obs)
+    P = ca.SX.sym("P", structure.n_params)
     x0, target = P[0:3], P[3:6]
-    obstacles = ca.reshape(P[6:], structure.obstacle_width, n_obs)
+    obstacles = structure.obstacle_parameters(P)
     Q, R = ca.diag(ca.DM(cfg.Q)), ca.diag(ca.DM(cfg.R))
     sqrt_q, sqrt_r = sqrt_weights(cfg)
-    X = [ca.SX.sym(f"x{k}", STATE_DIM) for k in range(n + 1)]
+    rate, bicycle = structure.rate, structure.bicycle
+    # The bicycle's state carries delta_{k-1} as a 4th entry, so that the rate limit of stage k
+    # is a path constraint of (x_k, u_k) alone: FATROP and HPIPM need that stage-wise structure.
+    nx = STATE_DIM if bicycle is None else STATE_DIM + 1
+
+    def pose(x: ca.SX) -> ca.SX:
+        return x if bicycle is None else x[:STATE_DIM]
+
+    def step(x: ca.SX, u: ca.SX) -> ca.SX:
+        moved = euler_step(pose(x), u, dt, rate=rate)
+        return moved if bicycle is None else ca.vertcat(moved, u[1])
+
+    X = [ca.SX.sym(f"x{k}", nx) for k in range(n + 1)]
     U = [ca.SX.sym(f"u{k}", CONTROL_DIM) for k in range(n)]
 
     w, w_labels, g, g_labels, equality, ng = [], [], [], [], [], []
     cost, residual = 0, []
     for k in range(n):
         w += [X[k], U[k]]
-        w_labels += [("x", k, i) for i in range(STATE_DIM)] + [("u", k, i) for i in range(CONTROL_DIM)]
-        error = stage_error(X[k], target)
+        w_labels += [("x", k, i) for i in range(nx)] + [("u", k, i) for i in range(CONTROL_DIM)]
+        error = stage_error(pose(X[k]), target)
         cost += ca.mtimes([error.T, Q, error]) + ca.mtimes([U[k].T, R, U[k]])
         residual += [sqrt_q * error, sqrt_r * U[k]]
-        g.append(X[k + 1] - euler_step(X[k], U[k], dt, rate=rate_casadi))
-        g_labels += [("dyn", k, i) for i in range(STATE_DIM)]
-        equality += [True] * STATE_DIM
+        g.append(X[k + 1] - step(X[k], U[k]))
+        g_labels += [("dyn", k, i) for i in range(nx)]
+        equality += [True] * nx
         path = (
-            [X[0] - x0]
+            [X[0] - (x0 if bicycle is None else ca.vertcat(x0, P[-1]))]
             if k == 0
             else keep_out_constraints(X[k], stage_obstacles(obstacles, k, structure), n_obs)
         )
         kind = "x0" if k == 0 else "obs"
-        size = STATE_DIM if k == 0 else n_obs
+        size = nx if k == 0 else n_obs
         g += path
         g_labels += [(kind, k, i) for i in range(size)]
         equality += [k == 0] * size
+        if bicycle is not None:
+            g += steering_rate_rows(U[k][1], X[k][STATE_DIM], bicycle, dt)
+            g_labels += [("rate", k, i) for i in range(2)]
+            equality += [False, False]
+            size += 2
         ng.append(size)
     w.append(X[n])
-    w_labels += [("x", n, i) for i in range(STATE_DIM)]
+    w_labels += [("x", n, i) for i in range(nx)]
     g += keep_out_constraints(X[n], stage_obstacles(obstacles, n, structure), n_obs)
     g_labels += [("obs", n, j) for j in range(n_obs)]
     equality += [False] * n_obs
     ng.append(n_obs)
     if cfg.terminal_Q is not None:
-        error = stage_error(X[n], target)
+        error = stage_error(pose(X[n]), target)
         cost += ca.mtimes([error.T, ca.diag(ca.DM(cfg.terminal_Q)), error])
         residual.append(ca.DM(np.sqrt(cfg.terminal_Q)) * error)
     g = ca.vertcat(*g)
     lbg = np.zeros(g.shape[0])
     ubg = np.where(equality, 0.0, np.inf)
 
-    stride = STATE_DIM + CONTROL_DIM
-    control_index = np.array([[k * stride + STATE_DIM + i for i in range(CONTROL_DIM)] for k in range(n)])
+    stride = nx + CONTROL_DIM
+    control_index = np.array([[k * stride + nx + i for i in range(CONTROL_DIM)] for k in range(n)])
     controls, measured = ca.SX.sym("u", CONTROL_DIM * n), ca.SX.sym("x0", STATE_DIM)
-    state, rolled = measured, []
+    # the guess's delta_{-1}: the first guessed angle (the exact one is a parameter, not an input)
+    state, rolled = (measured if bicycle is None else ca.vertcat(measured, controls[1])), []
     for k in range(n):
         u = controls[CONTROL_DIM * k : CONTROL_DIM * (k + 1)]
         rolled += [state, u]
-        state = euler_step(state, u, dt, rate=rate_casadi)
+        state = step(state, u)
     rolled.append(state)
     return OCP(
         w=ca.vertcat(*w),
@@ -230,7 +286,7 @@ def multiple_shooting_ocp(structure: Structure) -> OCP:
         guess=ca.Function("guess", [controls, measured], [ca.vertcat(*rolled)]),
         hpipm_structure={
             "N": n,
-            "nx": [STATE_DIM] * (n + 1),
+            "nx": [nx] * (n + 1),
             "nu": [CONTROL_DIM] * n + [0],
             "ng": ng,
         },

@@ -28,6 +28,7 @@ from .motion import ObstacleMotion, Prediction
 from .plant_schema import MujocoParams, Plant  # noqa: F401 - re-exported
 from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, Pose, PositiveFloat, sorted_pairs  # noqa: F401 - re-exported
 from .search_schema import Search
+from .vehicle_schema import BicycleFields, vehicle_fits
 from .world_config import MAX_WORLDS, World
 
 # Bounds that keep one run finite: a horizon of at most MAX_HORIZON steps (the NLP grows with N),
@@ -42,7 +43,7 @@ MAX_RUNS = 10_000_000
 Horizon = Annotated[int, Strict(), Field(ge=1, le=MAX_HORIZON)]
 
 
-class Vehicle(Frozen):
+class Vehicle(BicycleFields):
     """Vehicle footprint and input limits.
 
     The limits are not in the paper; they are those of the CasADi MPC tutorial that the paper's
@@ -462,6 +463,7 @@ class Scenario(Frozen):
                 "leave out waypoints or set world.guidance: none"
             )
         loop_fits_plant(self.loop, self.plant.type)
+        vehicle_fits(self.vehicle, self.plant.type, self.transport)
         return self
 
     @property

@@ -37,6 +37,7 @@ from .schema import (
     Vehicle,
     WaypointSwitch,
 )
+from .vehicle_schema import BICYCLE_DEFAULTS
 from .world_config import WorldInfo
 from .worlds import world_for_run
 
@@ -72,6 +73,7 @@ HASH_NEUTRAL_DEFAULTS: dict[tuple[str, ...], object] = {
     ("world",): None,
     ("controller", "obstacle_prediction"): "constant_velocity",
     ("loop",): LoopOptions(),
+    **{("vehicle", name): value for name, value in BICYCLE_DEFAULTS.items()},
 }
 
 

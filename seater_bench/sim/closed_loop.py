@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from ..control.bicycle import for_vehicle
 from ..control.factory import get_controller
 from ..control.guesses import keep_outs
 from ..control.kinds import protocol_controller
@@ -109,6 +110,7 @@ def simulate(
     if controller is None:
         controller, built_now = get_controller(Structure.of(spec))
         build_time = controller.build_time_s if built_now else 0.0
+        controller = for_vehicle(controller, spec.vehicle, spec.dt_s)  # the bicycle's adapter
     else:
         build_time = controller.build_time_s
     if spec.loop.delayed:  # delays in the loop: always this Python loop's twin (docs/delay.md)

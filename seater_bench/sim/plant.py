@@ -5,7 +5,8 @@
     sample = plant.step(control, dt)   # hold (v, omega) for dt seconds; the poses at its end
 
 The kinematic plant is the paper's Python simulation: the unicycle, eq. (1), integrated over dt
-(Euler = eq. (3), the controller's own model). Its odometry is its true pose.
+(Euler = eq. (3), the controller's own model). Its odometry is its true pose. With
+vehicle.model bicycle it is the kinematic bicycle (BicyclePlant, docs/vehicles.md).
 
 The MuJoCo plant stands in for the paper's Gazebo runs: a rigid two-wheeled vehicle with two ball
 casters on a floor with friction, driven as Gazebo's diff-drive plugin drives one: (v, omega)
@@ -22,7 +23,9 @@ from typing import Protocol
 
 import numpy as np
 
+from ..control.bicycle import steer, yaw_rate
 from ..control.model import INTEGRATORS, wrap_angle
+from ..errors import SeaterBenchError
 from ..scenario.loop_schema import LoopOptions
 from ..scenario.schema import MujocoParams, Plant, Pose, Vehicle
 from ..scenario.spec import RunSpec
@@ -91,8 +94,35 @@ class MismatchedKinematicPlant(KinematicPlant):
         return PlantSample(self._state.copy(), self._odometry.copy())
 
 
+@dataclass
+class BicyclePlant(KinematicPlant):
+    """The kinematic bicycle (reference point on the rear axle) driven by (v, omega) commands, as
+    an Ackermann base's cmd_vel: omega becomes the steering angle delta = atan(omega L / v) (held
+    at standstill), clamped to the lock and rate-limited (bicycle.steer); delta is then held over
+    dt, so the pose integrates as the unicycle with omega = v tan(delta) / L, by the same
+    integrator. `steering` is the plant's steering angle, part of its state."""
+
+    vehicle: Vehicle = field(default_factory=lambda: Vehicle(model="bicycle"))
+    steering: float = 0.0
+
+    def reset(self, start: Pose) -> PlantSample:
+        self.steering = 0.0  # wheels straight at t = 0
+        return super().reset(start)
+
+    def step(self, control: np.ndarray, dt: float) -> PlantSample:
+        self.steering = steer(self.steering, control, dt, self.vehicle)
+        v = float(control[0])
+        return super().step(np.array([v, yaw_rate(v, self.steering, self.vehicle.wheelbase_m)]), dt)
+
+
 def make_plant(spec: RunSpec) -> PlantModel:
     """A fresh plant for one run (never shared: no state can leak from one run to the next)."""
+    if spec.vehicle.is_bicycle:
+        if spec.plant.type != "kinematic" or spec.loop.mismatched:
+            raise SeaterBenchError(
+                "vehicle.model bicycle: needs the kinematic plant without loop mismatch scales"
+            )
+        return BicyclePlant(spec.plant.integrator, vehicle=spec.vehicle)
     if spec.plant.type == "mujoco":
         return MujocoPlant(slippery(spec.plant.mujoco, spec.loop), spec.vehicle)
     if spec.loop.mismatched:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..control.bicycle import BicycleRun
 from ..control.guesses import initial_guess, keep_outs, shifted
 from ..control.model import wrap_angle
 from ..control.obstacle_slots import ObstacleSlots
@@ -159,6 +160,8 @@ class Steering:
         else:
             controls = np.zeros_like(plan.controls)
         self.previous_plan = controls
+        if isinstance(self.controller, BicycleRun):  # it steers from the command, as the plant
+            self.controller.commanded(controls[0])
         return plan, controls
 
 
