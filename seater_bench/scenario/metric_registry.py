@@ -242,6 +242,16 @@ METRICS: tuple[Metric, ...] = (
     Metric(
         "loop_deterministic", "", "false under compute_delay scaled: the trajectory depends on measured time"
     ),
+    # --- the bicycle (issue 25 item 4, docs/vehicles.md); only in runs with vehicle.model bicycle ---
+    Metric("min_turning_radius_m", "m", "bicycle: L / tan(max_steering), the tightest turn it can drive"),
+    Metric("steering_abs_max_rad", "rad", "bicycle: largest |steering angle| of the plant over the run"),
+    Metric(
+        "steering_saturation_share",
+        "",
+        "bicycle: share of steps with the steering at its lock",
+        SMALLER_IS_BETTER,
+    ),
+    Metric("tight_turn_legs", "", "bicycle: legs whose end lies inside the start's minimum-turning circles"),
 )
 
 BY_NAME: dict[str, Metric] = {metric.name: metric for metric in METRICS}

@@ -23,6 +23,7 @@ from ..scenario.spec import RunSpec
 from .collision import spacetime_distances, spacetime_metrics
 from .navigation import navigation_metrics
 from .trajectory import Trajectory
+from .turning import TURNING_RADIUS_REASON, bicycle_metrics, tight_legs
 
 
 def position_error(state: np.ndarray, target: Pose) -> float:
@@ -171,6 +172,9 @@ def verdict(metrics: dict, spec: RunSpec) -> Verdict:
         reasons.append("not_reached")
     if t.require_no_collision and metrics["min_clearance_m"] < 0:
         reasons.append("collision")
+    if reasons and spec.vehicle.is_bicycle and tight_legs(spec):
+        # a leg ends inside the minimum-turning circles: no turn on the spot (docs/vehicles.md)
+        reasons.append(TURNING_RADIUS_REASON)
     return Verdict(not reasons, tuple(reasons), t.real_time_clock)
 
 
@@ -244,6 +248,8 @@ def compute_metrics(
     metrics.update(navigation_metrics(spec, trajectory, float(metrics["min_clearance_m"])))
     if moving:
         metrics.update(moving_metrics(spec, trajectory, float(metrics["sim_time_s"])))
+    if spec.vehicle.is_bicycle:
+        metrics.update(bicycle_metrics(spec, trajectory))
     return metrics
 
 
