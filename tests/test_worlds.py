@@ -433,7 +433,7 @@ def test_world_free_configs_keep_their_run_ids(name):
 def test_every_world_free_config_is_in_the_id_check():
     # Configs that came after the worlds have ids of their own: moving obstacles (tests/test_moving.py),
     # the baselines and MPPI's sweep (tests/test_baselines.py), recommend's studies.
-    later = ("worlds-", "moving-", "baselines-", "mppi-sweep", "recommend-")
+    later = ("worlds-", "moving-", "baselines-", "mppi-sweep", "recommend-", "ackermann-")
     world_free = {p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith(later)}
     assert world_free == set(IDS_BEFORE_WORLDS)
 

@@ -1,0 +1,69 @@
+# configs/waypoints.yaml (paper Table 3, IPOPT) on a car-like vehicle (issue 25 item 4,
+# docs/vehicles.md): its waypoints include quarter turns on the spot, which a car cannot make.
+# Paper Table 3 (obstacle-free waypoint map, the paper's Fig. 3(a) and 4(a)) on the kinematic plant.
+#
+# Start and waypoints are the paper's, (x, y, theta) with theta in radians as printed (1.57 for
+# pi/2). dt 0.5 s and N 20 are the parameters the paper carried from its Python runs to Gazebo;
+# 15 % control noise and 0.04 m localisation noise are its Gazebo values; 3 trials = seeds 0, 1, 2.
+# The path is 4.1 + 17.2 + 3.6 = 24.9 m plus two quarter turns on the spot: about 45 s at 0.6 m/s
+# and pi/4 rad/s, so 120 s of simulated time leave room (a 30 m path at 0.6 m/s takes 50 s).
+#
+# Not in the paper (our choices, made before any run and not tuned to its numbers):
+# - the switching rule: a waypoint is passed when the measured pose is within 0.2 m of it (about
+#   one vehicle diameter less a margin; 5 sigma of the localisation noise) and its heading within
+#   0.3 rad (17 deg); the last waypoint is the goal, under the same 0.05 m / 0.05 rad goal
+#   tolerances as Tables 1-2;
+# - the vehicle limits and controller are those of Tables 1-2 (configs/table1.yaml).
+# configs/waypoints-mujoco.yaml is the same study on the MuJoCo plant.
+name: ackermann-waypoints
+paper_table: 3
+description: >
+  Ackermann (kinematic bicycle) variant of configs/waypoints.yaml.
+  Paper Table 3 (obstacle-free waypoint following) on the kinematic plant: start (0, 0, 1.57),
+  waypoints (0, 4.1, 1.57), (0, 4.1, 0), (17.2, 4.1, 0), (17.2, 4.1, 1.57), (17.2, 7.7, 1.57);
+  dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
+vehicle:
+  model: bicycle           # the kinematic bicycle (docs/vehicles.md): an Ackermann car
+  wheelbase_m: 0.5         # a personal-mobility-sized car
+  max_steering_rad: 0.6    # lock: minimum turning radius L / tan(0.6) = 0.73 m
+  max_steering_rate_radps: 1.0
+  diameter_m: 0.3
+  v_min_mps: -0.6
+  v_max_mps: 0.6
+  omega_max_radps: 0.7853981633974483
+controller:
+  transcription: single_shooting
+  Q: [1.0, 5.0, 0.1]
+  R: [0.5, 0.05]
+  solver: ipopt
+  warm_start: true
+grid:
+  cases:
+    - {dt_s: 0.5, horizon: 20}
+start: [0.0, 0.0, 1.57]
+waypoints:
+  - [0.0, 4.1, 1.57]
+  - [0.0, 4.1, 0.0]
+  - [17.2, 4.1, 0.0]
+  - [17.2, 4.1, 1.57]
+  - [17.2, 7.7, 1.57]
+waypoint_switch:
+  acceptance_radius_m: 0.2
+  heading_tol_rad: 0.3
+noise:
+  control_rel: 0.15
+  localisation_sigma_m: 0.04
+  seeds: [0, 1, 2]
+plant:
+  type: kinematic
+  integrator: euler
+stop:
+  max_time_s: 120.0
+  goal_position_tol_m: 0.05
+  goal_rotation_tol_rad: 0.05
+thresholds:
+  position_error_m: 0.4
+  rotation_error_rad: 0.4
+  max_solve_fraction_of_dt: 1.0
+  require_goal_reached: true
+  require_no_collision: true
