@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -112,17 +112,7 @@ class BicycleRun:
         guess = None if initial_guess is None else to_steering(initial_guess, wheelbase, self.delta)
         params = np.append(np.asarray(obstacles, float).reshape(-1), self.delta)
         plan = self.inner.solve(measured, target, params, vehicle, guess, duals)
-        return Plan(
-            to_yaw_rate(plan.controls, wheelbase),
-            plan.cost,
-            plan.success,
-            plan.status,
-            plan.iterations,
-            plan.solve_time_s,
-            plan.duals,
-            plan.cpu_time_s,
-            plan.phases,
-        )
+        return replace(plan, controls=to_yaw_rate(plan.controls, wheelbase))
 
     def commanded(self, command: np.ndarray) -> None:
         self.delta = steer(self.delta, command, self.dt_s, self.vehicle)
