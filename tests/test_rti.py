@@ -272,3 +272,51 @@ def test_a_ctypes_mirror_that_differs_from_the_c_struct_is_an_error(monkeypatch)
     spec = spec_with(COMPILED).model_copy(update={"horizon": 4})
     with pytest.raises(RuntimeError, match="C layout of Call .* differs from its ctypes mirror"):
         build_controller(Structure.of(spec))
+
+
+def _moving_spec(config: str, prediction: str, fields: dict | None = None):
+    from seater_bench.scenario.spec import expand
+
+    specs = expand(load_scenario(CONFIGS / config))
+    spec = next(s for s in specs if s.controller.obstacle_prediction == prediction and s.horizon == 20)
+    return spec.model_copy(update={"controller": spec.controller.model_copy(update={**COMPILED, **(fields or {})})})
+
+
+@pytest.mark.parametrize("from_other_controls", [False, True])
+def test_per_stage_obstacle_centres_give_the_daqp_plugins_plan(from_other_controls):
+    from seater_bench.control.prediction import ObstaclePredictor
+
+    spec = _moving_spec("moving-crossing.yaml", "oracle")
+    plugin_spec = spec.model_copy(update={"controller": spec.controller.model_copy(update={"jit": False})})
+    compiled, plugin = (build_controller(Structure.of(s)) for s in (spec, plugin_spec))
+    assert isinstance(compiled, CompiledRTI) and isinstance(plugin, GaussNewtonSQP)
+    predictor = ObstaclePredictor(spec)
+    for _ in range(8):  # the disc 3.2 m/s further on: its predictions cross the straight line
+        rows = predictor.parameters()
+    rows[:, 3:] += np.tile([0.0, 1.0], spec.horizon)
+    assert np.ptp(rows[0, 4::2]) > 0.5  # each stage its own centre
+    guess = np.random.default_rng(1).uniform(-0.3, 0.3, (spec.horizon, 2)) if from_other_controls else None
+    args = (np.array([0.8, -0.05, 0.1]), np.array(spec.target), rows, spec.vehicle, guess, None)
+    reference, plan = plugin.solve(*args), compiled.solve(*args)
+    assert reference.success and plan.success
+    np.testing.assert_allclose(plan.controls, reference.controls, rtol=0, atol=1e-9)
+    assert plan.cost == pytest.approx(reference.cost, rel=1e-9)
+    # The stages' own centres decide: held at the centre now, the plan is another one.
+    held = rows.copy()
+    held[:, 3:] = np.tile(rows[:, :2], spec.horizon)
+    assert np.abs(compiled.solve(args[0], args[1], held, *args[3:]).controls - plan.controls).max() > 1e-3
+
+
+@pytest.mark.parametrize(
+    "config, prediction", [("moving-crossing.yaml", "constant_velocity"), ("moving-overtaking.yaml", "oracle")]
+)
+def test_the_closed_loop_in_c_with_moving_obstacles_gives_the_python_loops_trajectory(config, prediction, monkeypatch):
+    spec = _moving_spec(config, prediction)  # the overtaking corridor: max_obstacles 5 of its discs
+    compiled = simulate(spec)
+    assert compiled.metrics["steps"] > 5
+    monkeypatch.setattr(CompiledRTI, "can_run", lambda self, spec: False)  # closed_loop.py's loop
+    python = simulate(spec)
+    for name, array in compiled.trajectory.as_arrays().items():
+        if "time" not in name and "replay" not in name:
+            np.testing.assert_array_equal(array, python.trajectory.as_arrays()[name], err_msg=name)
+    assert compiled.metrics["passed"] == python.metrics["passed"]

@@ -22,9 +22,6 @@ def build_controller(structure: Structure) -> NMPCController:
         and cfg.qp_solver == "daqp"
         and cfg.jit
         and cfg.transcription == "single_shooting"
-        # rti_driver.c has one (x, y, r) per obstacle: moving obstacles' per-stage centres go
-        # to the same SQP on CasADi's daqp plugin (docs/moving-obstacles.md)
-        and not structure.moving
     ):
         reason = unverified_daqp()  # rti_qp.c reads DAQP's workspace: only a verified one
         if reason is None:

@@ -82,9 +82,17 @@ def assign_slots(previous: np.ndarray, chosen: np.ndarray) -> np.ndarray:
     return slots
 
 
+def parked_row(width: int) -> np.ndarray:
+    """An empty slot's parameters: PARKED_KEEP_OUT, and with moving obstacles' rows (x, y, r,
+    x_1, y_1, ..., x_N, y_N) its x, y at every stage too (rti_choose_obstacles fills the same)."""
+    x, y, _ = PARKED_KEEP_OUT
+    return np.array([*PARKED_KEEP_OUT, *(x, y) * ((width - 3) // 2)], dtype=float)
+
+
 def slot_keep_outs(keep_outs: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """The (K, 3) obstacle parameters of the slots: the slot's obstacle, or PARKED_KEEP_OUT."""
-    parameters = np.tile(np.array(PARKED_KEEP_OUT, dtype=float), (len(slots), 1))
+    """The (K, width) obstacle parameters of the slots: each the row of its obstacle (3 values,
+    or with moving obstacles 3 + 2N), or the parked row."""
+    parameters = np.tile(parked_row(keep_outs.shape[1]), (len(slots), 1))
     used = slots != EMPTY_SLOT
     parameters[used] = keep_outs[slots[used]]
     return parameters

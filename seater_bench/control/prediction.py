@@ -20,7 +20,7 @@ import numpy as np
 from ..scenario.motion import positions
 from ..scenario.spec import RunSpec
 from .guesses import keep_outs
-from .obstacle_slots import EMPTY_SLOT, PARKED_KEEP_OUT, ObstacleSlots
+from .obstacle_slots import ObstacleSlots, slot_keep_outs
 
 HISTORY = 5  # observations the velocity estimate fits: fewer is noisier, more lags a turn
 
@@ -78,9 +78,4 @@ def slot_rows(rows: np.ndarray, slots: ObstacleSlots, choose_args: tuple) -> np.
     centres now, each slot's full row (parked slots: PARKED_KEEP_OUT at every stage)."""
     slots.keep_outs = rows[:, :3]
     slots.choose(*choose_args)
-    width = rows.shape[1]
-    parked = np.array([*PARKED_KEEP_OUT, *PARKED_KEEP_OUT[:2] * ((width - 3) // 2)], dtype=float)
-    out = np.tile(parked, (len(slots.slots), 1))
-    used = slots.slots != EMPTY_SLOT
-    out[used] = rows[slots.slots[used]]
-    return out
+    return slot_keep_outs(rows, slots.slots)

@@ -91,6 +91,8 @@ class CompiledLoop:
     n_w: int
     # controller.max_obstacles: per step, the obstacle index in each slot (EMPTY_SLOT: parked)
     obstacle_slots: np.ndarray | None = None
+    # moving obstacles: per step, every obstacle's predicted row (x, y, r, x_1, y_1, ..., x_N, y_N)
+    obstacle_rows: np.ndarray | None = None
 
     def warm_start(self, k: int) -> tuple[np.ndarray | None, RTIDuals | None]:
         """The previous plan (N, 2) and duals step k started from (None where it had none)."""

@@ -64,7 +64,8 @@ def _simulate_compiled(
     minima = []
     for k in slowest:
         plan, duals = loop.warm_start(int(k))
-        seen = obstacles if loop.obstacle_slots is None else slot_keep_outs(obstacles, loop.obstacle_slots[k])
+        rows = obstacles if loop.obstacle_rows is None else loop.obstacle_rows[k]  # moving: the step's
+        seen = rows if loop.obstacle_slots is None else slot_keep_outs(rows, loop.obstacle_slots[k])
         replays = (
             best_plan(controller, loop.measured_states[k], target, seen, spec, plan, duals).solve_time_s
             for _ in range(spec.thresholds.replay_repeats)

@@ -48,6 +48,7 @@ from ..controller import NMPCController
 from ..guesses import keep_outs
 from ..model import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi
 from ..obstacle_slots import EMPTY_SLOT, PARKED_KEEP_OUT
+from ..prediction import ObstaclePredictor
 from ..ocp import (
     OCP,
     Structure,
@@ -203,7 +204,8 @@ def stage_functions(structure: Structure) -> list[ca.Function]:
     rti_terminal(x, p) -> (r_N, R_N): one stage of single shooting's rollout, from the pieces
     ocp.single_shooting_ocp builds it of (the Euler step of eq. 3, the stage residual
     [sqrt(Q) e(x), sqrt(R) u], the keep-outs at the next state), with their Jacobians; every
-    output dense. p is the OCP's parameter vector: x0, target, (x, y, radius) per obstacle."""
+    output dense. p: x0, target, (x, y, radius) per obstacle (with moving obstacles the driver
+    fills in each stage's predicted centres from the OCP's longer p: RTI_OBS_WIDTH)."""
     cfg, n_obs = structure.controller, structure.n_obstacles
     x, u = ca.SX.sym("x", STATE_DIM), ca.SX.sym("u", CONTROL_DIM)
     p = ca.SX.sym("p", 2 * STATE_DIM + 3 * n_obs)
@@ -256,8 +258,9 @@ class CompiledRTI(NMPCController):
         if reason is not None:  # build_controller falls back to GaussNewtonSQP instead
             raise SeaterBenchError(f"controller.jit with qp_solver daqp: {reason}")
         ocp, cfg, structure = self.ocp, self.structure.controller, self.structure
-        n_w, n_g, n_p = len(ocp.shift_w), len(ocp.shift_g), 6 + 3 * structure.n_obstacles
-        name = f"rti_N{structure.horizon}_obs{structure.n_obstacles}"
+        width = structure.obstacle_width  # (x, y, r), and with moving obstacles 2 per stage
+        n_w, n_g, n_p = len(ocp.shift_w), len(ocp.shift_g), 6 + width * structure.n_obstacles
+        name = f"rti_N{structure.horizon}_obs{structure.n_obstacles}" + ("_moving" if structure.moving else "")
 
         def generate(folder: Path) -> Path:
             generator = ca.CodeGenerator("rti_stage.c", {"with_header": False})
@@ -266,7 +269,8 @@ class CompiledRTI(NMPCController):
             generator.generate(str(folder) + os.sep)
             source = folder / f"{name}.c"
             defines: dict[str, object] = {"NW": n_w, "NG": n_g, "NP": n_p, "NSTAGE": structure.horizon}
-            defines |= {"NOBS": structure.n_obstacles, "HAS_TERMINAL": int(cfg.terminal_Q is not None)}
+            defines |= {"NOBS": structure.n_obstacles, "RTI_OBS_WIDTH": width}
+            defines["HAS_TERMINAL"] = int(cfg.terminal_Q is not None)
             defines["RTI_REGULARISATION"] = repr(GN_REGULARISATION)
             sizes = "".join(f"#define {key} {value}\n" for key, value in defines.items())
             # CasADi's generated functions leave parameters unused (iw, w, mem): not ours to warn of.
@@ -280,6 +284,7 @@ class CompiledRTI(NMPCController):
         # of the modules that write the OCP), so a cached build generates nothing.
         shape = (cfg.Q, cfg.R, cfg.terminal_Q)
         key = repr((structure.dt_s, structure.horizon, structure.n_obstacles, shape))
+        key += ", moving" if structure.moving else ""
         key += "".join(source.read_text() for source in _GENERATOR_SOURCES)
         library_path, self.compiled_now = compiled_library(name, generate, daqp_flags() + extra_cflags(), key)
         library = ctypes.CDLL(str(library_path))
@@ -398,6 +403,10 @@ class CompiledRTI(NMPCController):
         loc_noise = localisation_rng.normal(0.0, 1.0, (k_max + 1, 2))
         ctrl_noise = control_rng.normal(0.0, 1.0, (max(k_max, 1), 2))
         obstacles = keep_outs(spec)
+        n_obstacles = len(obstacles)
+        if self.structure.moving:  # each step's predictions (K, M, 3 + 2N), as Steering makes them
+            predictor = ObstaclePredictor(spec)
+            obstacles = np.array([predictor.parameters() for _ in range(max(k_max, 1))], dtype=float)
         choose = spec.controller.max_obstacles is not None
         parked = np.array(PARKED_KEEP_OUT, dtype=float)
         lower, upper = self.bounds(spec.vehicle)
@@ -419,7 +428,7 @@ class CompiledRTI(NMPCController):
         call = LoopCall()
         inputs, outputs = call.inputs, call.outputs
         inputs.start, inputs.target, inputs.obstacles = _pointer(start), _pointer(target), _pointer(obstacles)
-        inputs.parked, inputs.n_obstacles, inputs.choose_obstacles = _pointer(parked), len(obstacles), choose
+        inputs.parked, inputs.n_obstacles, inputs.choose_obstacles = _pointer(parked), n_obstacles, choose
         inputs.lbw, inputs.ubw = _pointer(lower), _pointer(upper)
         inputs.shift_w, inputs.shift_g = (_pointer(shift, _INT_P) for shift in self._shifts)
         inputs.loc_noise, inputs.ctrl_noise = _pointer(loc_noise), _pointer(ctrl_noise)
@@ -489,4 +498,5 @@ class CompiledRTI(NMPCController):
             previous_flags=prev_flags,
             n_w=n_w,
             obstacle_slots=obstacle_slots[:steps].astype(int) if choose else None,
+            obstacle_rows=obstacles[:steps] if self.structure.moving else None,
         )

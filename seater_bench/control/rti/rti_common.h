@@ -3,7 +3,8 @@
  * rti/__init__.py compiles one source: the CasADi-generated stage functions, the sizes (#defines), then
  * rti_common.h, rti_qp.c and rti_driver.c, in this order. Defined in front: NW, NG, NP (sizes of
  * the controls w, the keep-outs g, the parameters p), NSTAGE (the horizon), NOBS (obstacles),
- * HAS_TERMINAL and RTI_REGULARISATION.
+ * RTI_OBS_WIDTH (parameters per obstacle in p: x, y, r, and with moving obstacles x_k, y_k of
+ * each stage k = 1..NSTAGE: 3 + 2 NSTAGE), HAS_TERMINAL and RTI_REGULARISATION.
  */
 #include <daqp/api.h>
 #include <daqp/auxiliary.h>
@@ -18,6 +19,8 @@
 #define NC (NW + NG)
 #define RTI_INF 1e30
 #define RTI_AT_LEAST_1(n) ((n) > 0 ? (n) : 1)
+#define RTI_MOVING (RTI_OBS_WIDTH > 3) /* per-stage obstacle centres in p */
+#define RTI_NP_STAGE (6 + 3 * NOBS)    /* p of the generated stage functions: (x, y, r) each */
 #define NB ((NW + 3) / 4) /* blocks of four columns in a row of NW */
 #define RTI_NX 3 /* state and control sizes, and residual rows per stage */
 #define RTI_NU 2
@@ -107,10 +110,13 @@ typedef struct {
  * true/measured (K + 1) x 3, commanded/applied K x 2, phases K x 2 (linearisation, QP), the
  * previous plan K x NW, previous duals and the dual guess their solve started from K x NC each
  * (prev_flags: bit 0 a previous plan, bit 1 previous duals, bit 2 their guess).
- * obstacles: n_obstacles x 3 keep-outs (x, y, radius). choose_obstacles == 0: they are the NOBS
- * of p, fixed; else each step the NOBS nearest to the predicted path take p's slots
- * (rti_choose_obstacles, obstacle_slots.py's twin), empty slots hold `parked` (3 values), and
- * obstacle_slots (K x NOBS) records each step's slots (obstacle index, -1 empty). */
+ * obstacles: n_obstacles rows of RTI_OBS_WIDTH (x, y, radius, then with moving obstacles the
+ * predicted x_k, y_k of each stage), and with moving obstacles one such block per step (K x
+ * n_obstacles x RTI_OBS_WIDTH: the step's predictions). choose_obstacles == 0: they are the NOBS
+ * of p; else each step the NOBS nearest to the predicted path (by their centres now) take p's
+ * slots with their whole rows (rti_choose_obstacles, obstacle_slots.py's twin), empty slots hold
+ * `parked` (3 values; at every stage its x, y), and obstacle_slots (K x NOBS) records each step's
+ * slots (obstacle index, -1 empty). */
 typedef struct {
   const double *start, *target, *obstacles, *parked, *lbw, *ubw;
   const int *shift_w, *shift_g; /* the duals' shift by one stage (NW, NG indices) */

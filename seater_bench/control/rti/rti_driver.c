@@ -163,6 +163,16 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   double gx[RTI_AT_LEAST_1(NOBS * RTI_NX)];
   rti_v4 sens[RTI_NX * NB], next[RTI_NX * NB], rows[RTI_NRS * NB];
   int k, i, j;
+#if RTI_MOVING
+  /* The stage functions' p: x_0, the target and (x, y, r) per obstacle, its centre that of the
+   * stage (filled per stage below, as ocp.stage_obstacles picks it). */
+  double moved[RTI_NP_STAGE];
+  const double *sp = moved;
+  memcpy(moved, p, 6 * sizeof(double));
+  for (j = 0; j < NOBS; ++j) moved[8 + 3 * j] = p[6 + RTI_OBS_WIDTH * j + 2];
+#else
+  const double *sp = p;
+#endif
   memcpy(x, p, sizeof(x));
   memset(sens, 0, sizeof(sens));
   memset(next, 0, sizeof(next));
@@ -173,7 +183,14 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
     const int columns = RTI_NU * k + RTI_NU, blocks = (columns + 3) / 4;
     c->arg[0] = x;
     c->arg[1] = w + RTI_NU * k;
-    c->arg[2] = p;
+#if RTI_MOVING
+    for (j = 0; j < NOBS; ++j) { /* stage k's keep-outs are at x_{k+1}: stage k + 1's centres */
+      const double *row = p + 6 + RTI_OBS_WIDTH * j;
+      moved[6 + 3 * j] = row[3 + 2 * k];
+      moved[7 + 3 * j] = row[4 + 2 * k];
+    }
+#endif
+    c->arg[2] = sp;
     c->res[0] = x_next;
     c->res[1] = a;
     c->res[2] = b;
@@ -205,7 +222,7 @@ RTI_KERNEL static int rti_linearise(rti_context *c, const double *w, const doubl
   }
 #if HAS_TERMINAL
   c->arg[0] = x;
-  c->arg[1] = p;
+  c->arg[1] = sp;
   c->res[0] = r;
   c->res[1] = rx;
   if (rti_terminal(c->arg, c->res, c->iw, c->w, 0)) return 1;
@@ -434,8 +451,8 @@ static double rti_path_distance(const double *path, int points, const double *ob
 /* obstacle_slots.ObstacleSlots.choose: the predicted path (the previous plan shifted, rolled out
  * from `measured` with the Euler model; without a plan the line to the target), its NOBS nearest
  * obstacles (ties: lower index), kept in their slots (`slots`, updated), into p's slots. */
-static void rti_choose_obstacles(const rti_loop_inputs *in, const double *measured, const double *prev,
-                                 int have_prev, int *slots, double *p) {
+static void rti_choose_obstacles(const rti_loop_inputs *in, const double *obstacles, const double *measured,
+                                 const double *prev, int have_prev, int *slots, double *p) {
   double path[2 * (NSTAGE + 1)], distance[NOBS], shifted[NW], low[2] = {0, 0}, high[2] = {0, 0};
   int chosen[NOBS], next[NOBS], points = 2, count = 0, i, j, s;
   double x = measured[0], y = measured[1], theta = measured[2];
@@ -464,7 +481,7 @@ static void rti_choose_obstacles(const rti_loop_inputs *in, const double *measur
     if (i == 0 || path[2 * i + 1] > high[1]) high[1] = path[2 * i + 1];
   }
   for (j = 0; j < in->n_obstacles; ++j) { /* insertion into the nearest so far, nearest first */
-    const double *obstacle = in->obstacles + 3 * j;
+    const double *obstacle = obstacles + RTI_OBS_WIDTH * j;
     double d;
     if (count == NOBS) {
       /* Skipped when even the box is no nearer than the K-th (with 1 nm to spare for rounding):
@@ -495,10 +512,14 @@ static void rti_choose_obstacles(const rti_loop_inputs *in, const double *measur
     while (next[s] != -1) ++s;
     next[s] = chosen[i];
   }
-  for (s = 0; s < NOBS; ++s) {
-    const double *keep_out = next[s] < 0 ? in->parked : in->obstacles + 3 * next[s];
+  for (s = 0; s < NOBS; ++s) { /* the slot's whole row; parked: its x, y at every stage */
+    double *slot = p + 6 + RTI_OBS_WIDTH * s;
     slots[s] = next[s];
-    for (j = 0; j < 3; ++j) p[6 + 3 * s + j] = keep_out[j];
+    if (next[s] < 0) {
+      for (j = 0; j < RTI_OBS_WIDTH; ++j) slot[j] = in->parked[j < 3 ? j : (j - 3) % 2];
+    } else {
+      memcpy(slot, obstacles + RTI_OBS_WIDTH * next[s], RTI_OBS_WIDTH * sizeof(double));
+    }
   }
 }
 #endif
@@ -543,7 +564,7 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, rti_loop_call *call) {
 #if NOBS > 0
   for (i = 0; i < NOBS; ++i) slots[i] = -1;
 #endif
-  if (!in->choose_obstacles)
+  if (!in->choose_obstacles && !RTI_MOVING)
     for (i = 6; i < NP; ++i) p[i] = in->obstacles[i - 6];
   for (k = 0; k <= max_steps; ++k) {
     double t0, c0, step_started = rti_now();
@@ -570,9 +591,13 @@ CASADI_SYMBOL_EXPORT int rti_closed_loop(void *handle, rti_loop_call *call) {
     if (have_earlier && warm_duals) rti_shifted_duals(earlier, in->shift_w, in->shift_g, alt0);
     memcpy(p, measured, 3 * sizeof(double));
 #if NOBS > 0
-    if (in->choose_obstacles) {
-      rti_choose_obstacles(in, measured, prev, have_prev, slots, p);
-      memcpy(out->obstacle_slots + (size_t)k * NOBS, slots, NOBS * sizeof(int));
+    { /* with moving obstacles, this step's predictions */
+      const double *obstacles = in->obstacles + (RTI_MOVING ? (size_t)k * in->n_obstacles * RTI_OBS_WIDTH : 0);
+      if (RTI_MOVING && !in->choose_obstacles) memcpy(p + 6, obstacles, (NP - 6) * sizeof(double));
+      if (in->choose_obstacles) {
+        rti_choose_obstacles(in, obstacles, measured, prev, have_prev, slots, p);
+        memcpy(out->obstacle_slots + (size_t)k * NOBS, slots, NOBS * sizeof(int));
+      }
     }
 #endif
     out->prev_flags[k] = (have_prev ? 1 : 0) | (have_duals ? 2 : 0) | (have_earlier ? 4 : 0);
