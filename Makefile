@@ -144,18 +144,20 @@ bench-smoke: $(STAMP)
 # a .pth file that appends Debian's dist-packages at the END of the venv's sys.path: rospy and the
 # messages come from Debian, everything the venv has itself (numpy, yaml, ...) still wins.
 ROS_DEBS := ros-core python3-rospy python3-rosbag python3-geometry-msgs python3-nav-msgs \
-	python3-std-msgs python3-rosgraph-msgs python3-tf2-ros python3-tf2-msgs python3-roslaunch
+	python3-std-msgs python3-rosgraph-msgs python3-tf2-ros python3-tf2-msgs python3-roslaunch \
+	python3-visualization-msgs
 ROS_PTH = $(shell $(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/zz_debian_ros.pth
 
 .PHONY: ros-deps ros-overhead
 ros-deps: $(STAMP)
-	@if command -v rosmaster >/dev/null && command -v rosbag >/dev/null; then :; \
+	@if command -v rosmaster >/dev/null && command -v rosbag >/dev/null \
+		&& [ -d /usr/lib/python3/dist-packages/visualization_msgs ]; then :; \
 	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && grep -q bookworm /etc/os-release; then \
 		DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(ROS_DEBS) \
 		|| { apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(ROS_DEBS); }; \
 	else echo "ROS 1 is missing: on Debian bookworm, as root: apt-get install $(ROS_DEBS)"; exit 1; fi
 	echo /usr/lib/python3/dist-packages > $(ROS_PTH)
-	$(BIN)/python -c 'import rospy, rosbag, nav_msgs.msg, numpy; assert "dist-packages" not in numpy.__file__'
+	$(BIN)/python -c 'import rospy, rosbag, nav_msgs.msg, visualization_msgs.msg, numpy; assert "dist-packages" not in numpy.__file__'
 
 # Paper Tables 3-4 over ROS (realtime, MuJoCo plant, wheel odometry), beside the in-process tables.
 ROS_SWEEPS := waypoints-ros waypoints-obstacle-ros

@@ -14,7 +14,7 @@ from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
 from seater_bench.cli import app
 from seater_bench.control.prediction import ObstaclePredictor
 from seater_bench.scenario.metric_registry import TIMING_METRICS
-from seater_bench.scenario.motion import position
+from seater_bench.scenario.motion import position, positions
 from seater_bench.scenario.schema import Obstacle
 from seater_bench.scenario.spec import count_runs, first_run_spec
 from seater_bench.sim.closed_loop import simulate
@@ -274,3 +274,52 @@ def test_cli_refuses_a_speed_axis_without_a_moving_obstacle(tmp_path):
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert result.exit_code == 2 and len(lines) == 1
     assert lines[0].startswith(f"error: {path}:5: grid.obstacle_speed_mps: expected a moving obstacle")
+
+
+@pytest.mark.ros
+def test_a_ros_run_publishes_the_obstacles_as_markers_at_their_centres(tmp_path):
+    """On a real rosmaster: the sim's MarkerArray has one CYLINDER per obstacle, each at the
+    obstacle's true centre at the markers' stamp, diameter_m wide, in the odometry's frame."""
+    import subprocess
+
+    from seater_bench.ros import env
+    from seater_bench.ros.obstacles import MARKERS_TOPIC
+    from seater_bench.ros.protocol import RECORDED
+    from seater_bench.ros.run import node_command
+
+    if env.missing():
+        pytest.skip(env.missing())
+    import rosbag
+
+    text = (CONFIGS / "moving-crossing.yaml").read_text()
+    text = text.replace("  - {x: 2.0, y: -1.6,", "  - {x: 3.0, y: 1.0, diameter_m: 0.3}\n  - {x: 2.0, y: -1.6,")
+    text = text.replace("seeds: 2", "seeds: 1") + "transport: ros\n"
+    spec = next(s for s in expand(parse_scenario(text)) if s.dt_s == 0.5 and s.horizon == 10)
+    path, bag = tmp_path / "spec.json", tmp_path / "markers.bag"
+    path.write_text(spec.model_dump_json())
+    with env.private_master() as master:
+        started = []
+        try:
+            for command in (
+                ["rosbag", "record", "--quiet", "-O", str(bag), MARKERS_TOPIC, *RECORDED],
+                node_command("controller", path, peers=2),
+                node_command("sim", path, peers=2),
+            ):
+                started.append(subprocess.Popen(command, env=master.env, start_new_session=True))
+            assert started[2].wait(120) == 0
+        finally:
+            for process in reversed(started[1:]):
+                env.stop_process(process)
+            env.stop_recorder(started[0], bag)
+    with rosbag.Bag(str(bag)) as recorded:
+        arrays = [message for _topic, message, _t in recorded.read_messages(topics=[MARKERS_TOPIC])]
+    assert len(arrays) > 5  # one per period: the crossing disc moves
+    for array in arrays:
+        t = array.markers[0].header.stamp.to_sec()
+        centres = positions(spec.obstacles, np.array([t]))[:, 0]
+        assert [m.id for m in array.markers] == [0, 1]
+        for marker, obstacle, (x, y) in zip(array.markers, spec.obstacles, centres):
+            assert (marker.type, marker.header.frame_id) == (marker.CYLINDER, "odom")
+            assert (marker.pose.position.x, marker.pose.position.y) == pytest.approx((x, y), abs=1e-9)
+            assert marker.scale.x == marker.scale.y == obstacle.diameter_m
+    assert {round(a.markers[1].pose.position.y, 6) for a in arrays} != {-1.6}  # it moved

@@ -27,7 +27,8 @@ from ..errors import SeaterBenchError
 
 INSTALL_HINT = (
     "ROS 1 is not installed: run `make ros-deps` (Debian bookworm: apt-get install ros-core "
-    "python3-rospy python3-rosbag python3-geometry-msgs python3-nav-msgs python3-tf2-ros)"
+    "python3-rospy python3-rosbag python3-geometry-msgs python3-nav-msgs python3-tf2-ros "
+    "python3-visualization-msgs)"
 )
 DEBIAN_DIST_PACKAGES = "/usr/lib/python3/dist-packages"
 
@@ -41,6 +42,7 @@ def missing() -> str | None:
         import nav_msgs.msg  # noqa: F401
         import rospy  # noqa: F401
         import tf2_msgs.msg  # noqa: F401
+        import visualization_msgs.msg  # noqa: F401 - the sim's obstacle markers
     except ImportError as exc:
         return f"{INSTALL_HINT}; then this Python must see {DEBIAN_DIST_PACKAGES} ({exc})"
     return None

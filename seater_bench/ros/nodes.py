@@ -36,7 +36,7 @@ from ..scenario.motion import any_moving
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import Steering, noise_generators
 from ..sim.plant import MujocoPlant, make_plant
-from .obstacles import ObstacleListener, ObstaclePublisher
+from .obstacles import ObstacleListener, ObstacleMarkers, ObstaclePublisher
 from .protocol import DONE_TOPIC, STEP_TOPIC
 
 WAIT_S = 120.0  # wall-clock limit on waiting for the other nodes (the solver build included)
@@ -297,6 +297,7 @@ class SimNode:
         rospy.Subscriber("cmd_vel", Twist, self.on_cmd, queue_size=100)
         rospy.Subscriber(DONE_TOPIC, Bool, self.on_done, queue_size=1)
         self.obstacles = ObstaclePublisher(spec) if any_moving(spec.obstacles) else None
+        self.markers = ObstacleMarkers(spec) if spec.obstacles else None  # for RViz
 
     def on_cmd(self, msg: Any) -> None:
         self.commands.put((np.array([msg.linear.x, msg.angular.z], dtype=float), time.monotonic()))
@@ -324,6 +325,8 @@ class SimNode:
             self.clock_pub.publish(self._clock(clock=stamp))
         if self.obstacles is not None:  # before the odometry the controller steps on
             self.obstacles.publish(t)
+        if self.markers is not None:
+            self.markers.publish(t, stamp)
         velocity = self.plant.body_velocity() if isinstance(self.plant, MujocoPlant) else self.velocity
         for publisher, pose in (
             (self.odom_pub, measured),

@@ -6,6 +6,11 @@ t the time of the centres [s] (lockstep: sim time k dt, as the odometry's stamp)
 obstacle its centre [m] and diameter [m]. In lockstep the controller waits for the centres of its
 odometry's time before it solves, so a run equals the in-process one (the same float64 centres
 reach the same prediction). The `oracle` prediction still reads the true future from the spec.
+
+For RViz, topic `obstacle_markers`, visualization_msgs/MarkerArray (latched): one CYLINDER per
+obstacle (namespace `obstacles`, id = its index in the scenario, frame `odom` as the odometry's,
+stamped with the centres' time, diameter its diameter_m, MARKER_HEIGHT_M tall), sent each period
+with moving obstacles, once in a scene without them. The controller does not read it.
 """
 
 from __future__ import annotations
@@ -15,10 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from ..scenario.motion import positions
+from ..scenario.motion import any_moving, positions
 from ..scenario.spec import RunSpec
 
 OBSTACLES_TOPIC = "obstacles"
+MARKERS_TOPIC = "obstacle_markers"
+MARKER_HEIGHT_M = 0.5
+MARKER_RGBA = (0.9, 0.4, 0.1, 0.8)
 
 
 class ObstaclePublisher:
@@ -37,6 +45,37 @@ class ObstaclePublisher:
         msg = self._message()
         msg.data = [t, *np.column_stack([centres, self.diameters]).reshape(-1).tolist()]
         self.publisher.publish(msg)
+
+
+class ObstacleMarkers:
+    """The sim's MarkerArray of every obstacle, for RViz (see the module docstring)."""
+
+    def __init__(self, spec: RunSpec):
+        import rospy
+        from visualization_msgs.msg import Marker, MarkerArray
+
+        self.spec, self.moving, self.sent = spec, any_moving(spec.obstacles), False
+        self.publisher = rospy.Publisher(MARKERS_TOPIC, MarkerArray, queue_size=10, latch=True)
+        markers = []
+        for index, obstacle in enumerate(spec.obstacles):
+            marker = Marker(ns="obstacles", id=index, type=Marker.CYLINDER, action=Marker.ADD)
+            marker.header.frame_id = "odom"
+            marker.pose.position.z, marker.pose.orientation.w = MARKER_HEIGHT_M / 2, 1.0
+            marker.scale.x = marker.scale.y = obstacle.diameter_m
+            marker.scale.z = MARKER_HEIGHT_M
+            marker.color.r, marker.color.g, marker.color.b, marker.color.a = MARKER_RGBA
+            markers.append(marker)
+        self.message = MarkerArray(markers=markers)
+
+    def publish(self, t: float, stamp: Any) -> None:
+        if self.sent and not self.moving:
+            return  # latched: a static scene's markers once
+        centres = positions(self.spec.obstacles, np.array([t]))[:, 0]
+        for marker, (x, y) in zip(self.message.markers, centres.tolist()):
+            marker.header.stamp = stamp
+            marker.pose.position.x, marker.pose.position.y = x, y
+        self.publisher.publish(self.message)  # serialised now: the next period may reuse it
+        self.sent = True
 
 
 class ObstacleListener:
