@@ -114,7 +114,9 @@ def same_states(rounds: int) -> list[str]:
                 solved = {}
                 for name in ("static", "moving") if (k + round_) % 2 == 0 else ("moving", "static"):
                     controller, obstacles = (static, rows) if name == "static" else (moving, held)
-                    solved[name] = best_plan(controller, measured, np.array(spec.target), obstacles, spec, plan, duals)
+                    solved[name] = best_plan(
+                        controller, measured, np.array(spec.target), obstacles, spec, plan, duals
+                    )
                     cpu[name].append(solved[name].cpu_time_s)
                 assert np.array_equal(solved["static"].controls, solved["moving"].controls)
                 plan = solved["static"].controls if solved["static"].success else shifted(plan)

@@ -292,7 +292,9 @@ def test_a_ros_run_publishes_the_obstacles_as_markers_at_their_centres(tmp_path)
     import rosbag
 
     text = (CONFIGS / "moving-crossing.yaml").read_text()
-    text = text.replace("  - {x: 2.0, y: -1.6,", "  - {x: 3.0, y: 1.0, diameter_m: 0.3}\n  - {x: 2.0, y: -1.6,")
+    text = text.replace(
+        "  - {x: 2.0, y: -1.6,", "  - {x: 3.0, y: 1.0, diameter_m: 0.3}\n  - {x: 2.0, y: -1.6,"
+    )
     text = text.replace("seeds: 2", "seeds: 1") + "transport: ros\n"
     spec = next(s for s in expand(parse_scenario(text)) if s.dt_s == 0.5 and s.horizon == 10)
     path, bag = tmp_path / "spec.json", tmp_path / "markers.bag"

@@ -279,7 +279,9 @@ def _moving_spec(config: str, prediction: str, fields: dict | None = None):
 
     specs = expand(load_scenario(CONFIGS / config))
     spec = next(s for s in specs if s.controller.obstacle_prediction == prediction and s.horizon == 20)
-    return spec.model_copy(update={"controller": spec.controller.model_copy(update={**COMPILED, **(fields or {})})})
+    return spec.model_copy(
+        update={"controller": spec.controller.model_copy(update={**COMPILED, **(fields or {})})}
+    )
 
 
 @pytest.mark.parametrize("from_other_controls", [False, True])
@@ -308,9 +310,12 @@ def test_per_stage_obstacle_centres_give_the_daqp_plugins_plan(from_other_contro
 
 
 @pytest.mark.parametrize(
-    "config, prediction", [("moving-crossing.yaml", "constant_velocity"), ("moving-overtaking.yaml", "oracle")]
+    "config, prediction",
+    [("moving-crossing.yaml", "constant_velocity"), ("moving-overtaking.yaml", "oracle")],
 )
-def test_the_closed_loop_in_c_with_moving_obstacles_gives_the_python_loops_trajectory(config, prediction, monkeypatch):
+def test_the_closed_loop_in_c_with_moving_obstacles_gives_the_python_loops_trajectory(
+    config, prediction, monkeypatch
+):
     spec = _moving_spec(config, prediction)  # the overtaking corridor: max_obstacles 5 of its discs
     compiled = simulate(spec)
     assert compiled.metrics["steps"] > 5

@@ -48,7 +48,6 @@ from ..controller import NMPCController
 from ..guesses import keep_outs
 from ..model import CONTROL_DIM, STATE_DIM, euler_step, rate_casadi
 from ..obstacle_slots import EMPTY_SLOT, PARKED_KEEP_OUT
-from ..prediction import ObstaclePredictor
 from ..ocp import (
     OCP,
     Structure,
@@ -58,6 +57,7 @@ from ..ocp import (
     stage_error,
     transcribe,
 )
+from ..prediction import ObstaclePredictor
 from ..protocol import CompiledLoop, Plan, RTIDuals
 from ..sqp import GN_REGULARISATION, QP_FEASIBILITY_TOL
 from .toolchain import (  # noqa: F401 - re-exported: the compiled RTI's public face
@@ -260,7 +260,8 @@ class CompiledRTI(NMPCController):
         ocp, cfg, structure = self.ocp, self.structure.controller, self.structure
         width = structure.obstacle_width  # (x, y, r), and with moving obstacles 2 per stage
         n_w, n_g, n_p = len(ocp.shift_w), len(ocp.shift_g), 6 + width * structure.n_obstacles
-        name = f"rti_N{structure.horizon}_obs{structure.n_obstacles}" + ("_moving" if structure.moving else "")
+        suffix = "_moving" if structure.moving else ""  # another build: per-stage centres
+        name = f"rti_N{structure.horizon}_obs{structure.n_obstacles}{suffix}"
 
         def generate(folder: Path) -> Path:
             generator = ca.CodeGenerator("rti_stage.c", {"with_header": False})
