@@ -23,7 +23,6 @@ after. Timings are comparable only within one run of this script. `--smoke`: one
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -37,10 +36,12 @@ from seater_bench.control.factory import get_controller  # noqa: E402
 from seater_bench.control.guesses import keep_outs, shifted  # noqa: E402
 from seater_bench.control.ocp import Structure  # noqa: E402
 from seater_bench.control.sqp import GaussNewtonSQP  # noqa: E402
-from seater_bench.runs.machine import cpu_model  # noqa: E402
 from seater_bench.scenario.spec import RunSpec  # noqa: E402
 from seater_bench.sim.closed_loop import simulate  # noqa: E402
 from seater_bench.sim.steering import best_plan  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from obstacles_k import write_page  # noqa: E402
 
 FAST = ROOT / "configs" / "obstacles-fast.yaml"
 SEEDS = 5
@@ -147,20 +148,10 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--smoke", action="store_true")
     args = parser.parse_args()
-    load_before = os.getloadavg()
     rounds = 1 if args.smoke else args.rounds
-    body = measure(rounds) + same_states(rounds)
-    load_after = os.getloadavg()
-    header = [
-        "# Moving obstacles on the compiled RTI: measured",
-        "",
-        f"`benchmarks/moving.py`; CPU: {cpu_model()}, {os.cpu_count()} cores; "
-        f"load average (1, 5, 15 min) before {tuple(round(v, 2) for v in load_before)}, "
-        f"after {tuple(round(v, 2) for v in load_after)} (a shared machine: compare within this page).",
-        "",
-    ]
-    args.output.write_text("\n".join(header + body))
-    print(f"wrote {args.output}")
+    write_page(
+        args.output, "Moving obstacles on the compiled RTI", lambda: measure(rounds) + same_states(rounds)
+    )
 
 
 if __name__ == "__main__":

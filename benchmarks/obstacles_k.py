@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -151,19 +152,25 @@ def main() -> None:
     parser.add_argument("--smoke", action="store_true")
     args = parser.parse_args()
     rounds, worlds = (1, 2) if args.smoke else (args.rounds, args.worlds)
+    write_page(args.output, "controller.max_obstacles", lambda: solve_time_ratio(rounds) + choose_k(worlds))
+
+
+def write_page(output: Path, title: str, measure: Callable[[], list[str]]) -> None:
+    """A measured page: `# <title>: measured`, the script, CPU and the load before and after
+    `measure` (its markdown lines), then those lines."""
     load_before = os.getloadavg()
-    body = solve_time_ratio(rounds) + choose_k(worlds)
+    body = measure()
     load_after = os.getloadavg()
     header = [
-        "# controller.max_obstacles: measured",
+        f"# {title}: measured",
         "",
-        f"`benchmarks/obstacles_k.py`; CPU: {cpu_model()}, {os.cpu_count()} cores; "
+        f"`benchmarks/{Path(sys.argv[0]).name}`; CPU: {cpu_model()}, {os.cpu_count()} cores; "
         f"load average (1, 5, 15 min) before {tuple(round(v, 2) for v in load_before)}, "
         f"after {tuple(round(v, 2) for v in load_after)} (a shared machine: compare within this page).",
         "",
     ]
-    args.output.write_text("\n".join(header + body))
-    print(f"wrote {args.output}")
+    output.write_text("\n".join(header + body))
+    print(f"wrote {output}")
 
 
 if __name__ == "__main__":
