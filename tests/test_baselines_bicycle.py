@@ -1,6 +1,5 @@
 """The baselines on a car-like vehicle: every command keeps |omega| <= |v| tan(max_steering) /
-wheelbase. The vehicle is a stand-in with the bicycle's fields (vehicle.model, wheelbase_m,
-max_steering_rad), read by the baselines with getattr: no schema needed."""
+wheelbase (vehicle.model, wheelbase_m, max_steering_rad; docs/vehicles.md)."""
 
 import math
 from types import SimpleNamespace
@@ -22,22 +21,18 @@ from tests.helpers import MINIMAL_YAML, fuzz_settings
 UNICYCLE = Vehicle()
 
 
-def car(wheelbase: float = 0.3, steering: float = 0.4) -> SimpleNamespace:
-    return SimpleNamespace(
-        **UNICYCLE.model_dump(),
-        model="bicycle",
-        wheelbase_m=wheelbase,
-        max_steering_rad=steering,
-        max_steering_rate_radps=1.0,
+def car(wheelbase: float = 0.3, steering: float = 0.4) -> Vehicle:
+    return Vehicle(
+        model="bicycle", wheelbase_m=wheelbase, max_steering_rad=steering, max_steering_rate_radps=1.0
     )
 
 
-def within_turning_radius(v: float, omega: float, vehicle: SimpleNamespace) -> bool:
+def within_turning_radius(v: float, omega: float, vehicle: Vehicle) -> bool:
     return abs(omega) <= abs(v) * math.tan(vehicle.max_steering_rad) / vehicle.wheelbase_m + 1e-9
 
 
 def test_the_curvature_limit_is_the_bicycles_and_none_for_a_unicycle():
-    assert curvature_limit(UNICYCLE) is None  # no `model` field: a unicycle
+    assert curvature_limit(UNICYCLE) is None
     assert curvature_limit(SimpleNamespace(model="unicycle")) is None
     assert math.isclose(curvature_limit(car(0.5, 0.3)), math.tan(0.3) / 0.5)
 

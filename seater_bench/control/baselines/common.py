@@ -3,11 +3,11 @@ the car-like vehicle's curvature limit, and angle wrapping."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+
+from ...scenario.schema import Vehicle
 
 
 @dataclass(frozen=True)
@@ -29,13 +29,12 @@ def start_segment(start: tuple[float, float, float], target: np.ndarray) -> Segm
     return Segment(np.array(start[:2], dtype=float), np.array(target, dtype=float))
 
 
-def curvature_limit(vehicle: Any) -> float | None:
+def curvature_limit(vehicle: Vehicle) -> float | None:
     """The largest path curvature |omega| / |v| of a car-like vehicle (`vehicle.model:
-    bicycle`): tan(max_steering) / wheelbase; None for the unicycle, which turns on the spot.
-    Read with getattr, so a Vehicle without the bicycle's fields is a unicycle."""
-    if getattr(vehicle, "model", "unicycle") != "bicycle":
+    bicycle`): tan(max_steering) / wheelbase; None for the unicycle, which turns on the spot."""
+    if vehicle.model != "bicycle":
         return None
-    return math.tan(vehicle.max_steering_rad) / vehicle.wheelbase_m
+    return 1.0 / vehicle.min_turning_radius_m
 
 
 def wrap(angle: np.ndarray | float) -> np.ndarray:
