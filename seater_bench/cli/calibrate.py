@@ -75,12 +75,30 @@ def margin_table_rows(results: Path) -> tuple[Path, list[dict[str, str]]]:
     return path, rows
 
 
-def predicted_table(
-    results: Path, target_path: Path, reference_path: Path | None, workload: str | None, tolerance: float
-) -> str:
-    """What `table RESULTS --target-profile FILE` prints (docs/delay.md#calibrate)."""
-    from ..analysis.calibrate import WORKLOADS, predicted_rows, prediction_markdown, slowdown_of
+def workload_of(results: Path) -> str | None:
+    """paper or fast: the workload whose time a margin folder's controller scales with, from its
+    manifest's config (IPOPT NMPC: paper; anything else compiled: fast); None if unreadable."""
+    import json
 
+    try:
+        config = json.loads((results / "manifest.json").read_text()).get("config") or {}
+    except (OSError, ValueError, AttributeError):
+        return None
+    controller = config.get("controller") or {}
+    if not isinstance(controller, dict):
+        return None
+    return "paper" if controller.get("solver", "ipopt") == "ipopt" and controller.get("kind", "nmpc") == "nmpc" else "fast"
+
+
+def prediction(
+    results: Path, target_path: Path, reference_path: Path | None, workload: str | None, tolerance: float
+) -> tuple[str, list[dict[str, Any]], str, float, str]:
+    """(head line, margin rows with "predicted", target name, slowdown, workload) of a margin
+    table on the target profile's computer; workload None: from the margin folder's manifest."""
+    from ..analysis.calibrate import WORKLOADS, predicted_rows, slowdown_of
+
+    if workload is None and results.is_dir():
+        workload = workload_of(results)
     if workload not in WORKLOADS:
         raise SeaterBenchError(
             "--workload: expected paper (a margin of the IPOPT controller) or fast (jit/RTI) "
@@ -95,5 +113,17 @@ def predicted_table(
     name = str(target.get("label") or target_path.stem)
     if target.get("kind", "measured") != "measured":
         name += f" ({target['kind']})"
-    head = f"Margins: {path}; reference profile: {reference_path} ({reference.get('label')}).\n"
-    return head + prediction_markdown(predicted_rows(rows, slowdown, tolerance), name, slowdown, workload)
+    head = f"Margins: {path}; reference profile: {reference_path} ({reference.get('label')})."
+    return head, predicted_rows(rows, slowdown, tolerance), name, slowdown, workload
+
+
+def predicted_table(
+    results: Path, target_path: Path, reference_path: Path | None, workload: str | None, tolerance: float
+) -> str:
+    """What `table RESULTS --target-profile FILE` prints (docs/delay.md#calibrate)."""
+    from ..analysis.calibrate import prediction_markdown
+
+    head, rows, name, slowdown, workload = prediction(
+        results, target_path, reference_path, workload, tolerance
+    )
+    return head + "\n" + prediction_markdown(rows, name, slowdown, workload)

@@ -1,5 +1,6 @@
 """`margin`: the slowdown margin of every (dt, N) cell of a config (analysis/margin.py), as
-margin.csv and margin.png in the results folder its probes are swept into."""
+margin.csv and margin.png in the results folder its probes are swept into, with profile.json:
+this computer's calibrate profile, the reference of a later --target-profile prediction."""
 
 from __future__ import annotations
 
@@ -33,6 +34,13 @@ def margin(
         Optional[list[float]],
         typer.Option(help="Only the cells of this dt (repeatable); default: every cell."),
     ] = None,
+    profile: Annotated[
+        bool,
+        typer.Option(
+            help="Also calibrate this computer (a few seconds) into OUT/profile.json: the reference "
+            "of a later `table`/`report --target-profile`."
+        ),
+    ] = True,
 ) -> None:
     """Per (dt, N) cell, the largest s in [1, 64] at which it still passes when every command
     waits s x its own solve time (loop.compute_delay scaled): "works on a computer up to s x
@@ -56,6 +64,10 @@ def margin(
     runner = sweep_runner(folder, local_pool(workers), timeout)
     margins = cell_margins(cells, runner, tolerance, on_round=progress)  # Ctrl-C ends its pool
     runner.close()
+    if profile:  # right after the probes, under the same conditions (docs/delay.md#calibrate)
+        from ..analysis.calibrate import calibrate, profile_json
+
+        write_text(folder / "profile.json", profile_json(calibrate()), "profile")
     table = pd.DataFrame(margin_rows(margins))
     write_text(folder / "margin.csv", table.to_csv(index=False), "margin table")
     plot_margins(margins, folder / "margin.png", f"{scenario.name}: slowdown margin (measured)")

@@ -64,6 +64,26 @@ def report(
             show_default=False,
         ),
     ] = None,
+    target_profile: Annotated[
+        Optional[Path],
+        typer.Option(
+            help="Beside each margin folder's heatmap, the predicted verdict of each cell on the "
+            "computer of this calibrate profile (docs/delay.md#calibrate).",
+            show_default=False,
+        ),
+    ] = None,
+    reference_profile: Annotated[
+        Optional[Path],
+        typer.Option(
+            help="With --target-profile: the profile the margins were measured on; default "
+            "RESULTS/profile.json, else results/profiles/amd-epyc-2core.json.",
+            show_default=False,
+        ),
+    ] = None,
+    workload: Annotated[
+        Optional[str],
+        typer.Option(help="With --target-profile: paper or fast; default: from the folder's controller."),
+    ] = None,
 ) -> None:
     """One self-contained HTML page (no network needed to open it): summary, tables beside the
     paper's with confidence intervals, plots, failed runs and how to rerun them, the manifest."""
@@ -78,8 +98,29 @@ def report(
             if not sep or not a or not b:
                 raise SeaterBenchError(f"--compare: expected A:B (two results folders), got {text!r}")
             pairs.append((Path(a), Path(b)))
-    path, size = write_report(results, target, compare_pairs=pairs)
+    after = _predictions(results, target_profile, reference_profile, workload) if target_profile else None
+    path, size = write_report(results, target, compare_pairs=pairs, after_figures=after)
     console.print(f"report: {path} ({size / 1e6:.2f} MB)", highlight=False)
+
+
+def _predictions(
+    results: list[Path], target_profile: Path, reference_profile: Path | None, workload: str | None
+) -> dict[int, str]:
+    """report --target-profile: the prediction's HTML for each margin folder among `results`
+    (the profile is checked even when none is: a bad profile is exit 2 either way)."""
+    from ..analysis.margin import DEFAULT_TOLERANCE
+    from ..report.margin_section import prediction_html
+    from .calibrate import load_profile, prediction
+
+    load_profile(target_profile)
+    sections = {}
+    for i, folder in enumerate(results):
+        if (folder / "margin.csv").is_file():
+            head, rows, name, slowdown, kind = prediction(folder, target_profile, reference_profile, workload, DEFAULT_TOLERANCE)
+            sections[i] = prediction_html(head, rows, name, slowdown, kind)
+    if not sections:
+        raise SeaterBenchError("--target-profile: none of the results folders has a margin.csv (seater-bench margin)")
+    return sections
 
 
 def _print_compare(console: Console, result: Comparison) -> None:

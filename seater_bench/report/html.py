@@ -366,10 +366,15 @@ def _pairs(folders: list[Path], compare_pairs: FolderPairs | None) -> list[tuple
 
 
 def build_report(
-    results_folders: Sequence[str | Path], compare_seed: int = 0, compare_pairs: FolderPairs | None = None
+    results_folders: Sequence[str | Path],
+    compare_seed: int = 0,
+    compare_pairs: FolderPairs | None = None,
+    after_figures: dict[int, str] | None = None,
 ) -> str:
     """The page as HTML text; see the module docstring. compare_pairs: (folder A, folder B) pairs
-    to compare, each among results_folders; default: the two folders when there are exactly two."""
+    to compare, each among results_folders; default: the two folders when there are exactly two.
+    after_figures: HTML to add after the figures of the i-th folder's sweep (report
+    --target-profile: the predicted verdicts beside a margin heatmap)."""
     from .. import __version__
 
     folders = [Path(f) for f in results_folders]
@@ -429,6 +434,7 @@ def build_report(
         big = [f for f in sweep.figures if not f.thumbnail]
         thumbs = [f for f in sweep.figures if f.thumbnail]
         out += [_figure(f, ids) for f in big]
+        out.append((after_figures or {}).get(anchors.index(anchor), ""))
         if thumbs:
             out.append('<h3>Paths per cell (click a plot to open it full size)</h3><div class="thumbs">')
             out += [_figure(f, ids) for f in thumbs]
@@ -457,11 +463,12 @@ def write_report(
     output: str | Path,
     compare_seed: int = 0,
     compare_pairs: FolderPairs | None = None,
+    after_figures: dict[int, str] | None = None,
 ) -> tuple[Path, int]:
     """Write the page to `output` (atomically); returns its path and size in bytes."""
     from ..files import atomic_write
 
-    text = build_report(results_folders, compare_seed, compare_pairs).encode()
+    text = build_report(results_folders, compare_seed, compare_pairs, after_figures).encode()
     output = Path(output)
     try:
         output.parent.mkdir(parents=True, exist_ok=True)
