@@ -21,9 +21,10 @@ import os
 import platform
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from seater_bench.analysis.margin import CellMargin, cell_margins, cells_of, slowed
+from seater_bench.analysis.margin import CELL_PASS_RATE, CellMargin, cell_margins, cells_of, check_points, slowed
 from seater_bench.control.factory import get_controller
 from seater_bench.control.ocp import Structure
 from seater_bench.control.slowed import SlowedController
@@ -35,17 +36,26 @@ from seater_bench.sim.closed_loop import simulate
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def predicted(specs: list[RunSpec]) -> dict[str, bool]:
-    return {spec.run_id: bool(simulate(spec).metrics["passed"]) for spec in specs}
+def _passed(job: tuple[RunSpec, bool]) -> tuple[str, bool]:
+    """One run: predicted (compute_delay scaled at the spec's slowdown) or, emulated, the
+    controller really computing each solve `slowdown` times with the loop waiting for it."""
+    spec, emulate = job
+    if not emulate:
+        return spec.run_id, bool(simulate(spec).metrics["passed"])
+    controller, _ = get_controller(Structure.of(spec))
+    slow = SlowedController(controller, spec.loop.slowdown)
+    return spec.run_id, bool(simulate(slowed(spec, 1.0), controller=slow).metrics["passed"])
 
 
-def emulated(specs: list[RunSpec]) -> dict[str, bool]:
-    outcome = {}
-    for spec in specs:
-        controller, _ = get_controller(Structure.of(spec))
-        slow = SlowedController(controller, spec.loop.slowdown)
-        outcome[spec.run_id] = bool(simulate(slowed(spec, 1.0), controller=slow).metrics["passed"])
-    return outcome
+class Runs:
+    """Runs specs in `workers` processes (each builds or loads its controller once)."""
+
+    def __init__(self, workers: int):
+        self.pool = ProcessPoolExecutor(workers) if workers > 1 else None
+
+    def __call__(self, specs: list[RunSpec], emulate: bool = False) -> dict[str, bool]:
+        jobs = [(spec, emulate) for spec in specs]
+        return dict(self.pool.map(_passed, jobs) if self.pool else map(_passed, jobs))
 
 
 def agree(a: CellMargin, b: CellMargin, tolerance: float) -> bool:
@@ -62,30 +72,56 @@ def bracket(m: CellMargin) -> str:
     return f"{m.label} [{m.margin:.3g}, {m.above:.3g})"
 
 
-def validate(config: str, rows: set[float] | None, seeds: int, tolerance: float) -> list[list[str]]:
+def _rate(outcome: dict[str, bool], specs: list[RunSpec]) -> int:
+    return sum(outcome[spec.run_id] for spec in specs)
+
+
+def check(
+    config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs
+) -> list[list[str]]:
+    """Predicted margin by bisection, then the emulated slower computer at the two check
+    points (analysis.margin.check_points) on the same runs (same seeds), the prediction beside
+    it at the same s; agree: the emulated cell passes (>= half its runs) where it must and
+    fails where it must."""
     scenario = with_seeds(load_scenario(ROOT / config), seeds)
     cells = {c: s for c, s in cells_of(scenario).items() if rows is None or c[0] in rows}
-    for specs in cells.values():
-        simulate(specs[0])  # build (or load) the controller before anything is timed
     lines = []
-    ours = cell_margins(cells, predicted, tolerance)
-    theirs = cell_margins(cells, emulated, tolerance)
+    margins = cell_margins(cells, runs, tolerance)
+    for m in margins:
+        specs = cells[(m.dt_s, m.horizon)]
+        points = check_points(m, tolerance)
+        shown, ok = [], True
+        for s, must_pass in zip(points, (True, False)):
+            if s is None:
+                shown.append("-")
+                continue
+            at = [slowed(spec, s) for spec in specs]
+            emulated = _rate(runs(at, emulate=True), at)
+            predicted = _rate(runs(at), at)
+            passes = emulated >= CELL_PASS_RATE * len(specs)
+            ok &= passes == must_pass
+            shown.append(f"s {s:.3g}: {emulated}/{len(specs)} (predicted {predicted}/{len(specs)})")
+        line = [config, f"{m.dt_s:g}", str(m.horizon), str(m.runs), bracket(m), *shown]
+        print(" | ".join(line), file=sys.stderr, flush=True)
+        lines.append(line + ["yes" if ok else "**no**"])
+    return lines
+
+
+def validate(
+    config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs
+) -> list[list[str]]:
+    """Both margins by their own bisection (the first method: two bisections, each on its own
+    noise); agree when the brackets, widened by one step, overlap."""
+    scenario = with_seeds(load_scenario(ROOT / config), seeds)
+    cells = {c: s for c, s in cells_of(scenario).items() if rows is None or c[0] in rows}
+    lines = []
+    ours = cell_margins(cells, runs, tolerance)
+    theirs = cell_margins(cells, lambda specs: runs(specs, emulate=True), tolerance)
     for p, e in zip(ours, theirs, strict=True):
-        print(
-            f"{config} dt {p.dt_s:g} N {p.horizon}: {bracket(p)} / {bracket(e)}", file=sys.stderr, flush=True
-        )
         ok = agree(p, e, tolerance)
-        lines.append(
-            [
-                config,
-                f"{p.dt_s:g}",
-                str(p.horizon),
-                str(p.runs),
-                bracket(p),
-                bracket(e),
-                "yes" if ok else "**no**",
-            ]
-        )
+        line = [config, f"{p.dt_s:g}", str(p.horizon), str(p.runs), bracket(p), bracket(e)]
+        print(" | ".join(line), file=sys.stderr, flush=True)
+        lines.append(line + ["yes" if ok else "**no**"])
     return lines
 
 
@@ -138,13 +174,28 @@ def main() -> None:
     parser.add_argument("--no-chosen", action="store_true", help="skip the (0.5, 20) delay study")
     parser.add_argument("--no-table2", action="store_true", help="Table 1's rows only")
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--workers", type=int, default=1, help="processes for the runs")
+    parser.add_argument(
+        "--bisect-both",
+        action="store_true",
+        help="the first method: bisect the emulated margin too (slow, and noisier) instead of "
+        "checking the prediction's bracket",
+    )
     args = parser.parse_args()
+    runs = Runs(args.workers)
+    method = validate if args.bisect_both else check
     suffix = "" if args.paper else "-fast"
     started, load0 = time.perf_counter(), os.getloadavg()
     rows = {float(r) for r in args.rows.split(",")}
-    lines = validate(f"configs/table1{suffix}.yaml", rows, args.seeds, args.tolerance)
+    lines = method(f"configs/table1{suffix}.yaml", rows, args.seeds, args.tolerance, runs)
     if not args.no_table2:
-        lines += validate(f"configs/obstacles{suffix}.yaml", None, args.seeds, args.tolerance)
+        lines += method(f"configs/obstacles{suffix}.yaml", None, args.seeds, args.tolerance, runs)
+    header = (
+        ["config", "dt", "N", "runs", "predicted", "emulated", "agree"]
+        if args.bisect_both
+        else ["config", "dt", "N", "runs", "predicted", "emulated where it must pass",
+              "emulated where it must fail", "agree"]
+    )
     agreeing = sum(line[-1] == "yes" for line in lines)
     text = [
         "# Slowdown margin: prediction against an emulated slower computer "
@@ -154,9 +205,15 @@ def main() -> None:
         f"bisection tolerance {args.tolerance:g} (one step: a factor {1 + args.tolerance:g}). "
         "Predicted: compute_delay scaled (each command waits s x its own solve). Emulated: each solve "
         "really computed s times (control/slowed.py). Brackets are [largest passing s, smallest failing s). "
-        "Measured: varies with the machine and its load.",
+        + (
+            ""
+            if args.bisect_both
+            else "Checked: the emulated cell (same runs, same seeds) at one bisection step below the "
+            "bracket must pass (>= half its runs), at one step above it must fail. "
+        )
+        + "Measured: varies with the machine and its load.",
         "",
-        table(["config", "dt", "N", "runs", "predicted", "emulated", "agree"], lines),
+        table(header, lines),
         "",
         f"**Agreement: {agreeing} of {len(lines)} cells** within one bisection step.",
     ]

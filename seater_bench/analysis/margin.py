@@ -171,3 +171,21 @@ def margin_rows(margins: Iterable[CellMargin]) -> list[dict[str, object]]:
         }
         for m in margins
     ]
+
+
+def check_points(m: CellMargin, tolerance: float = DEFAULT_TOLERANCE) -> tuple[float | None, float | None]:
+    """Where to test a predicted margin on an emulated slower computer: (s that must still pass,
+    s that must fail), each one bisection step (a factor 1 + tolerance) beyond the predicted
+    bracket [margin, above), clipped to [1, 64]; None where the bracket's end is open (a cell
+    failing at s = 1 has no s that must pass; one passing at 64 none that must fail). The
+    prediction holds within one bisection step iff the emulated cell passes at the first and
+    fails at the second: 2 emulated probes per cell instead of a second bisection."""
+    step = 1.0 + tolerance
+    must_pass = None if m.margin == 0.0 else max(1.0, float(f"{m.margin / step:.4g}"))
+    if m.margin == 0.0:
+        must_fail: float | None = 1.0
+    elif math.isinf(m.above):
+        must_fail = None
+    else:
+        must_fail = min(MAX_SLOWDOWN, float(f"{m.above * step:.4g}"))
+    return must_pass, must_fail
