@@ -116,7 +116,7 @@ METRICS: tuple[Metric, ...] = (
         timing=True,
     ),
     Metric("real_time_max_s", "s", "the max solve time the real-time rule tested", timing=True),
-    Metric("real_time_clock", "", "the clock the real-time rule used: wall, cpu or replay"),
+    Metric("real_time_clock", "", "the clock the real-time rule used: wall, cpu, replay or normalised"),
     Metric("deadline_misses_wall", "", "steps whose wall solve time was >= fraction * dt", timing=True),
     Metric("deadline_misses_cpu", "", "steps whose CPU solve time was >= fraction * dt", timing=True),
     Metric("sqp_linearise_time_total_s", "s", "sqp_gn: wall time in linearisation (QP data)", timing=True),
@@ -242,6 +242,26 @@ METRICS: tuple[Metric, ...] = (
     Metric(
         "loop_deterministic", "", "false under compute_delay scaled: the trajectory depends on measured time"
     ),
+    # --- the normalised real-time rule (thresholds.real_time_clock: normalised; sim/probe.py) ---
+    Metric(
+        "solve_cpu_time_normalised_max_s",
+        "s",
+        "slowest solve's CPU time over the inflation the probe measured nearest to it (K slowest re-solved)",
+        timing=True,
+    ),
+    Metric("probe_count", "", "probes timed during the run (normalised rule)", timing=True),
+    Metric("probe_inflation_median", "", "median of the probes' time / the probe's quiet value", timing=True),
+    Metric("probe_noise_rel", "", "the band's half-width w: median probe spread (max / min of its repeats - 1), >= 0.05", timing=True),
+    Metric("probe_quiet_cpu_s", "s", "the probe's quiet CPU time the inflations divide by", timing=True),
+    Metric("probe_quiet_source", "", "calibrated ($SEATER_BENCH_PROBE_QUIET_S), process_min or none"),
+    Metric(
+        "real_time_margin",
+        "",
+        "deadline / normalised max: > 1 is headroom (normalised rule)",
+        LARGER_IS_BETTER,
+        timing=True,
+    ),
+    Metric("real_time_verdict", "", "pass, marginal or fail: the normalised rule with its band", timing=True),
 )
 
 BY_NAME: dict[str, Metric] = {metric.name: metric for metric in METRICS}

@@ -321,13 +321,14 @@ class Thresholds(Frozen):
     """Pass needs the goal reached before max_time_s."""
     require_no_collision: bool = True
     """Pass needs a body clearance >= 0 along the whole continuous path."""
-    real_time_clock: Literal["cpu", "wall", "replay"] = "cpu"
+    real_time_clock: Literal["cpu", "wall", "replay", "normalised"] = "cpu"
     """Which clock's max solve time the real-time rule tests: `cpu` (default: this thread's CPU
     time over each solver call, so preemption by other programs does not count), `wall` (each
     solver call's wall clock as it ran: the paper's rule), `replay` (the replay_steps slowest
     steps re-solved replay_repeats times each after the run from the same inputs and warm start;
-    each step's minimum wall time). Default chosen with benchmarks/realtime_agreement.py; see
-    docs/timing.md."""
+    each step's minimum wall time), `normalised` (CPU time divided by the inflation a probe
+    measures during the run, with a marginal band: sim/probe.py). Default chosen with
+    benchmarks/realtime_agreement.py; see docs/timing.md."""
     replay_steps: Annotated[int, Field(ge=0, le=100)] = 5
     """How many of a run's slowest steps (by wall clock) are re-solved after it (replay clock)."""
     replay_repeats: Annotated[int, Field(ge=1, le=100)] = 3

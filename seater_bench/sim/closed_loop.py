@@ -19,6 +19,7 @@ plant is built fresh for every run (plant.make_plant), so no state passes betwee
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -29,8 +30,9 @@ from ..control.obstacle_slots import slot_keep_outs
 from ..control.ocp import Structure
 from ..control.protocol import ClosedLoopRunner, OCPController
 from ..scenario.spec import RunSpec
-from .metrics import compute_metrics
+from .metrics import compute_metrics, real_time_deadline_s
 from .plant import make_plant
+from .probe import Probe, cpu_replays, normalised_metrics, quiet_cpu_s
 
 # The controller's side of the loop lives in steering.py (the delayed loop shares it); its
 # names stay importable from here.
@@ -132,6 +134,10 @@ def simulate(
     slowest: list[_SlowStep] = []
     replay_size = spec.thresholds.replay_steps if getattr(controller, "replayable", True) else 0
     reached = False
+    probe = Probe() if spec.thresholds.real_time_clock == "normalised" else None
+    cpu_slowest: list[_SlowStep] = []  # the normalised rule replays the slowest by CPU time
+    if probe is not None:
+        probe.take(0)
 
     started = time.perf_counter()
     for k in range(spec.max_steps + 1):
@@ -150,6 +156,9 @@ def simulate(
         plan, controls = steering.solve(measured)
         step = _SlowStep(plan.solve_time_s, k, measured, *prior, steering.step_obstacles)
         keep_slowest(slowest, replay_size, step)
+        if probe is not None:  # between steps, outside both clocks: the trajectory is untouched
+            keep_slowest(cpu_slowest, replay_size, replace(step, solve_time_s=plan.cpu_time_s))
+            probe.tick(k, plan.cpu_time_s)
         u = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
         sample = plant.step(u, spec.dt_s)
         state = sample.true
@@ -169,6 +178,11 @@ def simulate(
     replay_steps, replay_times = replay_slowest(
         controller, slowest, steering.obstacles, spec, spec.thresholds.replay_repeats
     )
+    normalised = None
+    if probe is not None:
+        probe.take(len(cpu_times))
+        replays = cpu_replays(controller, cpu_slowest, steering.obstacles, spec)
+        normalised = normalised_metrics(cpu_times, real_time_deadline_s(spec), probe, quiet_cpu_s(), replays)
 
     trajectory = steps_trajectory(
         spec.dt_s,
@@ -179,4 +193,4 @@ def simulate(
         steered_to,
         (replay_steps, replay_times),
     )
-    return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time), trajectory)
+    return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time, normalised), trajectory)

@@ -138,6 +138,7 @@ REAL_TIME_METRIC = {
     "wall": "solve_time_max_s",
     "cpu": "solve_cpu_time_max_s",
     "replay": "solve_time_replay_max_s",
+    "normalised": "solve_cpu_time_normalised_max_s",  # sim/probe.py: with a marginal band
 }
 
 
@@ -165,7 +166,11 @@ def verdict(metrics: dict, spec: RunSpec) -> Verdict:
     if not metrics["rotation_error_rad"] <= t.rotation_error_rad:
         reasons.append("rotation")
     judged = spec.loop.judge_deadline  # loop.judge_deadline false: the loop's delays judge instead
-    if judged and not metrics[REAL_TIME_METRIC[t.real_time_clock]] < real_time_deadline_s(spec):
+    if t.real_time_clock == "normalised":  # a marginal run is not failed (sim/probe.py)
+        late = metrics.get("real_time_verdict") == "fail"
+    else:
+        late = not metrics[REAL_TIME_METRIC[t.real_time_clock]] < real_time_deadline_s(spec)
+    if judged and late:
         reasons.append("real_time")
     if t.require_goal_reached and not metrics["reached"]:
         reasons.append("not_reached")
@@ -174,9 +179,12 @@ def verdict(metrics: dict, spec: RunSpec) -> Verdict:
     return Verdict(not reasons, tuple(reasons), t.real_time_clock)
 
 
-def timing_metrics(spec: RunSpec, trajectory: Trajectory) -> dict[str, float | str]:
+def timing_metrics(
+    spec: RunSpec, trajectory: Trajectory, normalised: dict | None = None
+) -> dict[str, float | str]:
     """The measured-time metrics of a run: both clocks' statistics, deadline misses on each
-    (steps whose time is >= fraction * dt), the replay max, and the max the real-time rule tests."""
+    (steps whose time is >= fraction * dt), the replay max, and the max the real-time rule tests;
+    under the normalised rule its metrics (`normalised`, sim/probe.py; without: inflation 1)."""
     wall = np.asarray(trajectory.solve_times, dtype=float)
     cpu = np.asarray(trajectory.cpu_solve_times, dtype=float)
     if len(cpu) != len(wall):
@@ -189,6 +197,12 @@ def timing_metrics(spec: RunSpec, trajectory: Trajectory) -> dict[str, float | s
         "deadline_misses_wall": int(np.sum(wall >= deadline)),
         "deadline_misses_cpu": int(np.sum(~(cpu < deadline))),  # NaN counts as a miss
     }
+    if spec.thresholds.real_time_clock == "normalised":
+        if normalised is None:  # a loop that was not probed (compiled, delayed): inflation 1
+            from .probe import normalised_metrics
+
+            normalised = normalised_metrics(cpu, deadline, None, (math.nan, "none"))
+        metrics.update(normalised)
     metrics["real_time_max_s"] = metrics[REAL_TIME_METRIC[spec.thresholds.real_time_clock]]
     metrics["real_time_clock"] = spec.thresholds.real_time_clock
     phases = trajectory.phase_times
@@ -198,9 +212,14 @@ def timing_metrics(spec: RunSpec, trajectory: Trajectory) -> dict[str, float | s
 
 
 def compute_metrics(
-    spec: RunSpec, trajectory: Trajectory, wall_time_s: float, build_time_s: float
+    spec: RunSpec,
+    trajectory: Trajectory,
+    wall_time_s: float,
+    build_time_s: float,
+    normalised: dict | None = None,
 ) -> dict[str, float | str]:
-    """All metrics of one finished closed loop (docs/metrics.md has each definition)."""
+    """All metrics of one finished closed loop (docs/metrics.md has each definition);
+    normalised: the normalised rule's metrics, from the loop's probes (sim/probe.py)."""
     final = trajectory.true_states[-1]
     moving = any_moving(spec.obstacles)  # then measured in space-time (collision.py)
     centres, clearances = (spacetime_distances if moving else obstacle_distances)(
@@ -221,7 +240,7 @@ def compute_metrics(
         "wall_time_s": wall_time_s,
         "solve_time_total_s": float(np.sum(trajectory.solve_times)),
         "solver_build_time_s": build_time_s,
-        **timing_metrics(spec, trajectory),
+        **timing_metrics(spec, trajectory, normalised),
     }
     for j, (centre, clearance) in enumerate(zip(centres, clearances)):
         metrics[f"obstacle_{j}_distance_m"] = centre
