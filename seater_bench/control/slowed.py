@@ -18,7 +18,25 @@ import time
 from dataclasses import replace
 from typing import Any
 
+import numpy as np
+
 from .protocol import OCPController, Plan
+
+# Between two repeats the caches are overwritten (untimed), as the loop's own work between two
+# steps (plant, noise, bookkeeping) does: repeats from the same inputs otherwise run with hot
+# caches. Measured here under load 7-9 (IPOPT, dt 0.1 N 15, s 10), the hot repeats took
+# 0.81-1.10x a loop step's solve: a bias toward a less slow computer too noisy to size here,
+# removed by construction.
+EVICT_BYTES = 1 << 20  # L2 of the 2-core AMD EPYC VM (1 MiB per core)
+_evict_buffer: np.ndarray | None = None
+
+
+def evict_caches() -> None:
+    """Write EVICT_BYTES of memory: what the closed loop's work between two solves does."""
+    global _evict_buffer
+    if _evict_buffer is None:
+        _evict_buffer = np.zeros(EVICT_BYTES // 8)
+    _evict_buffer += 1.0
 
 
 def _busy(seconds: float) -> tuple[float, float]:
@@ -43,7 +61,11 @@ class SlowedController:
 
     def solve(self, *args: Any, **kwargs: Any) -> Plan:
         repeats = math.floor(self.slowdown)
-        plans = [self.controller.solve(*args, **kwargs) for _ in range(repeats)]
+        plans = []
+        for number in range(repeats):
+            if number:
+                evict_caches()  # not timed: the plans' own times are summed below
+            plans.append(self.controller.solve(*args, **kwargs))
         wall = sum(p.solve_time_s for p in plans)
         cpu = sum(p.cpu_time_s for p in plans)
         fraction = self.slowdown - repeats
