@@ -102,6 +102,16 @@ def report(quiet: dict, loaded: dict, table: pd.DataFrame, per_run: pd.DataFrame
         f"| as is | {quiet['load_start']} | {quiet['load_end']} | {quiet['seconds']:.0f} |",
         f"| + {args.busy} busy loops | {loaded['load_start']} | {loaded['load_end']} | {loaded['seconds']:.0f} |",
         "",
+        *(
+            [
+                f"**Indicative only: the machine was shared** (load {quiet['load_start'][0]} at the start of "
+                f"the 'as is' sweep, {start['cpu_count']} cores; other jobs ran throughout), so 'as is' was "
+                "not quiet. Re-run this script on a quiet machine for the acceptance figures.",
+                "",
+            ]
+            if quiet["load_start"] and quiet["load_start"][0] > (start["cpu_count"] or 1)
+            else []
+        ),
         "Agreement: among the runs decided (not marginal) in both sweeps, those with the same verdict; "
         "marginal: the share of runs marginal in either sweep (only the normalised rule has a band).",
         "",

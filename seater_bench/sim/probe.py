@@ -159,22 +159,9 @@ def cpu_replays(controller, heap: list, obstacles: np.ndarray, spec) -> dict[int
     """The kept CPU-slowest steps (steering._SlowStep) re-solved replay_repeats times from their
     own inputs and warm start, as the replay rule's are (steering.replay_slowest): per step the
     minimum thread-CPU time of its re-solves."""
-    from .steering import best_plan
+    from .steering import replan
 
     if not getattr(controller, "replayable", True):
         return {}
-    return {
-        s.k: min(
-            best_plan(
-                controller,
-                s.measured,
-                s.target,
-                obstacles if s.obstacles is None else s.obstacles,
-                spec,
-                s.previous_plan,
-                s.previous_duals,
-            ).cpu_time_s
-            for _ in range(spec.thresholds.replay_repeats)
-        )
-        for s in heap
-    }
+    repeats = spec.thresholds.replay_repeats
+    return {s.k: min(replan(controller, s, obstacles, spec).cpu_time_s for _ in range(repeats)) for s in heap}

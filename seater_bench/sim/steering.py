@@ -198,25 +198,17 @@ def keep_slowest(heap: list[_SlowStep], size: int, step: _SlowStep) -> None:
         heapq.heapreplace(heap, step)
 
 
+def replan(controller: OCPController, step: _SlowStep, obstacles: np.ndarray, spec: RunSpec) -> Plan:
+    """Step `step` solved again from exactly its own inputs and warm start."""
+    seen = obstacles if step.obstacles is None else step.obstacles
+    return best_plan(controller, step.measured, step.target, seen, spec, step.previous_plan, step.previous_duals)
+
+
 def replay_slowest(
     controller: OCPController, heap: list[_SlowStep], obstacles: np.ndarray, spec: RunSpec, repeats: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Re-solve each kept step `repeats` times from the same inputs and warm start; per step the
     minimum wall time: what the step costs on this machine when no other program preempts it."""
     slow = sorted(heap, key=lambda s: s.k)
-    minima = [
-        min(
-            best_plan(
-                controller,
-                s.measured,
-                s.target,
-                obstacles if s.obstacles is None else s.obstacles,
-                spec,
-                s.previous_plan,
-                s.previous_duals,
-            ).solve_time_s
-            for _ in range(repeats)
-        )
-        for s in slow
-    ]
+    minima = [min(replan(controller, s, obstacles, spec).solve_time_s for _ in range(repeats)) for s in slow]
     return np.array([s.k for s in slow], dtype=int), np.array(minima, dtype=float)
