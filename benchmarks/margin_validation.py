@@ -76,6 +76,14 @@ def _rate(outcome: dict[str, bool], specs: list[RunSpec]) -> int:
     return sum(outcome[spec.run_id] for spec in specs)
 
 
+def same_rate(a: int, b: int, runs: int, level: float = 0.05) -> bool:
+    """Whether a/runs and b/runs passing could be one pass rate: Fisher's exact test, two-sided,
+    does not reject at `level` (the stated tolerance of "the same verdict at the same s")."""
+    from scipy.stats import fisher_exact
+
+    return bool(fisher_exact([[a, runs - a], [b, runs - b]]).pvalue >= level)
+
+
 def check(
     config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs
 ) -> list[list[str]]:
@@ -90,7 +98,7 @@ def check(
     for m in margins:
         specs = cells[(m.dt_s, m.horizon)]
         points = check_points(m, tolerance)
-        shown, ok = [], True
+        shown, ok, same = [], True, True
         for s, must_pass in zip(points, (True, False)):
             if s is None:
                 shown.append("-")
@@ -100,10 +108,11 @@ def check(
             predicted = _rate(runs(at), at)
             passes = emulated >= CELL_PASS_RATE * len(specs)
             ok &= passes == must_pass
+            same &= same_rate(emulated, predicted, len(specs))
             shown.append(f"s {s:.3g}: {emulated}/{len(specs)} (predicted {predicted}/{len(specs)})")
         line = [config, f"{m.dt_s:g}", str(m.horizon), str(m.runs), bracket(m), *shown]
         print(" | ".join(line), file=sys.stderr, flush=True)
-        lines.append(line + ["yes" if ok else "**no**"])
+        lines.append(line + ["yes" if ok else "**no**", "yes" if same else "**no**"])
     return lines
 
 
@@ -194,9 +203,10 @@ def main() -> None:
         ["config", "dt", "N", "runs", "predicted", "emulated", "agree"]
         if args.bisect_both
         else ["config", "dt", "N", "runs", "predicted", "emulated where it must pass",
-              "emulated where it must fail", "agree"]
+              "emulated where it must fail", "agree", "same pass rate at the same s"]
     )
-    agreeing = sum(line[-1] == "yes" for line in lines)
+    agreeing = sum(line[-1 if args.bisect_both else -2] == "yes" for line in lines)
+    same = sum(line[-1] == "yes" for line in lines)
     text = [
         "# Slowdown margin: prediction against an emulated slower computer "
         f"({'paper' if args.paper else 'fast'} controller)",
@@ -215,7 +225,13 @@ def main() -> None:
         "",
         table(header, lines),
         "",
-        f"**Agreement: {agreeing} of {len(lines)} cells** within one bisection step.",
+        f"**Agreement: {agreeing} of {len(lines)} cells** within one bisection step."
+        + (
+            ""
+            if args.bisect_both
+            else f" **Same pass rate at the same s** (Fisher's exact test, p >= 0.05, at both check "
+            f"points): {same} of {len(lines)} cells."
+        ),
     ]
     if not args.no_chosen:
         delays = [0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0]
