@@ -24,7 +24,14 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from seater_bench.analysis.margin import CELL_PASS_RATE, CellMargin, cell_margins, cells_of, check_points, slowed
+from seater_bench.analysis.margin import (
+    CELL_PASS_RATE,
+    CellMargin,
+    cell_margins,
+    cells_of,
+    check_points,
+    slowed,
+)
 from seater_bench.control.factory import get_controller
 from seater_bench.control.ocp import Structure
 from seater_bench.control.slowed import SlowedController
@@ -84,9 +91,7 @@ def same_rate(a: int, b: int, runs: int, level: float = 0.05) -> bool:
     return bool(fisher_exact([[a, runs - a], [b, runs - b]]).pvalue >= level)
 
 
-def check(
-    config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs
-) -> list[list[str]]:
+def check(config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs) -> list[list[str]]:
     """Predicted margin by bisection, then the emulated slower computer at the two check
     points (analysis.margin.check_points) on the same runs (same seeds), the prediction beside
     it at the same s; agree: the emulated cell passes (>= half its runs) where it must and
@@ -202,8 +207,17 @@ def main() -> None:
     header = (
         ["config", "dt", "N", "runs", "predicted", "emulated", "agree"]
         if args.bisect_both
-        else ["config", "dt", "N", "runs", "predicted", "emulated where it must pass",
-              "emulated where it must fail", "agree", "same pass rate at the same s"]
+        else [
+            "config",
+            "dt",
+            "N",
+            "runs",
+            "predicted",
+            "emulated where it must pass",
+            "emulated where it must fail",
+            "agree",
+            "same pass rate at the same s",
+        ]
     )
     agreeing = sum(line[-1 if args.bisect_both else -2] == "yes" for line in lines)
     same = sum(line[-1] == "yes" for line in lines)

@@ -57,7 +57,10 @@ def verdicts(runs: pd.DataFrame) -> pd.DataFrame:
     ok = runs[runs["status"] == "ok"].set_index("run_id")
     deadline = ok["dt_s"]  # max_solve_fraction_of_dt is 1 in table1.yaml
     table = pd.DataFrame(
-        {rule: (ok[REAL_TIME_METRIC[rule]] < deadline).map({True: "pass", False: "fail"}) for rule in RULES[:3]}
+        {
+            rule: (ok[REAL_TIME_METRIC[rule]] < deadline).map({True: "pass", False: "fail"})
+            for rule in RULES[:3]
+        }
     )
     table["normalised"] = ok["real_time_verdict"]
     table["margin"] = ok["real_time_margin"]
@@ -87,6 +90,12 @@ def agreement(quiet: pd.DataFrame, loaded: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _probe(sweep: dict) -> str:
+    """The sweep's median probe inflation and band half-width (over its runs)."""
+    runs = sweep["runs"]
+    return f"{runs['probe_inflation_median'].median():.3f} | {runs['probe_noise_rel'].median():.3f}"
+
+
 def report(quiet: dict, loaded: dict, table: pd.DataFrame, per_run: pd.DataFrame, args, start, end) -> str:
     lines = [
         "# Real-time verdict under load with the normalised rule (`benchmarks/verdict_agreement.py`)",
@@ -97,10 +106,12 @@ def report(quiet: dict, loaded: dict, table: pd.DataFrame, per_run: pd.DataFrame
         f"CPU: {start['cpu_model']}, {start['cpu_count']} cores. Load (1/5/15 min) at the start "
         f"{start['load_average']}, at the end {end['load_average']}. Probe quiet value: {args.quiet_note}.",
         "",
-        "| sweep | load at start | at end | seconds |",
-        "|---|---|---|---|",
-        f"| as is | {quiet['load_start']} | {quiet['load_end']} | {quiet['seconds']:.0f} |",
-        f"| + {args.busy} busy loops | {loaded['load_start']} | {loaded['load_end']} | {loaded['seconds']:.0f} |",
+        "| sweep | load at start | at end | seconds | median inflation | median band w |",
+        "|---|---|---|---|---|---|",
+        f"| as is | {quiet['load_start']} | {quiet['load_end']} | {quiet['seconds']:.0f} | {_probe(quiet)} |",
+        f"| + {args.busy} busy loops | {loaded['load_start']} | {loaded['load_end']} "
+        f"| {loaded['seconds']:.0f} "
+        f"| {_probe(loaded)} |",
         "",
         *(
             [
@@ -138,7 +149,8 @@ def report(quiet: dict, loaded: dict, table: pd.DataFrame, per_run: pd.DataFrame
             continue
         b = per_run["loaded"].loc[run_id]
         lines.append(
-            f"| {q.horizon} | {q.target} | {q.seed} | {q.cpu} / {b.cpu} | {q.cpu_margin:.2f} / {b.cpu_margin:.2f} "
+            f"| {q.horizon} | {q.target} | {q.seed} | {q.cpu} / {b.cpu} "
+            f"| {q.cpu_margin:.2f} / {b.cpu_margin:.2f} "
             f"| {q.normalised} / {b.normalised} | {q.margin:.2f} / {b.margin:.2f} |"
         )
     lines += ["", "</details>", ""]
@@ -167,10 +179,10 @@ def main() -> None:
         quiet = plain.sweep(specs, Path(scratch) / "quiet", args.workers)
         if not args.quiet_probe:  # the quiet sweep's best probe: this machine's quiet value
             os.environ[QUIET_ENV] = repr(float(quiet["runs"]["probe_quiet_cpu_s"].min()))
-        args.quiet_note = (
-            f"{float(os.environ[QUIET_ENV]) * 1e3:.3f} ms"
-            + (" (given)" if args.quiet_probe else " (each worker's lowest probe in the quiet sweep; its "
-               "minimum for the loaded one)")
+        args.quiet_note = f"{float(os.environ[QUIET_ENV]) * 1e3:.3f} ms" + (
+            " (given)"
+            if args.quiet_probe
+            else " (each worker's lowest probe in the quiet sweep; its minimum for the loaded one)"
         )
         print(f"{len(specs)} runs, with {args.busy} busy loops ...", flush=True)
         loops = plain.busy_loops(args.busy)

@@ -14,7 +14,14 @@ from seater_bench.control.protocol import Plan
 from seater_bench.scenario.spec import iter_specs
 from seater_bench.sim import closed_loop
 from seater_bench.sim.closed_loop import simulate
-from seater_bench.sim.probe import MIN_NOISE, QUIET_ENV, Probe, band_verdict, nearest_inflation, normalised_metrics
+from seater_bench.sim.probe import (
+    MIN_NOISE,
+    QUIET_ENV,
+    Probe,
+    band_verdict,
+    nearest_inflation,
+    normalised_metrics,
+)
 from tests.helpers import MINIMAL_YAML
 
 BASE_CPU_S = 0.4  # reported per solve; the deadline is dt = 0.5 s

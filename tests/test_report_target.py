@@ -22,7 +22,8 @@ FAST = "controller: {solver: sqp_gn, qp_solver: daqp, sqp_max_iter: 1}\n"
 
 def profile(paper: float = 8e-3, fast: float = 3e-5) -> dict:
     workloads = {
-        name: {"cpu_median_s": value, "cpu_min_s": value * 0.9} for name, value in (("paper", paper), ("fast", fast))
+        name: {"cpu_median_s": value, "cpu_min_s": value * 0.9}
+        for name, value in (("paper", paper), ("fast", fast))
     }
     return {"schema": PROFILE_SCHEMA, "version": PROFILE_VERSION, "label": "here", "workloads": workloads}
 
@@ -46,7 +47,16 @@ def test_report_shows_the_predicted_verdict_for_the_target(margin_folder, tmp_pa
     target = tmp_path / "slow.json"
     target.write_text(json.dumps(hypothetical_profile(profile(), 30.0, "slowbox")))
     out = tmp_path / "r.html"
-    args = ["report", str(margin_folder), "-o", str(out), "--target-profile", str(target), "--workload", "fast"]
+    args = [
+        "report",
+        str(margin_folder),
+        "-o",
+        str(out),
+        "--target-profile",
+        str(target),
+        "--workload",
+        "fast",
+    ]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     page = out.read_text()

@@ -87,7 +87,11 @@ def workload_of(results: Path) -> str | None:
     controller = config.get("controller") or {}
     if not isinstance(controller, dict):
         return None
-    return "paper" if controller.get("solver", "ipopt") == "ipopt" and controller.get("kind", "nmpc") == "nmpc" else "fast"
+    return (
+        "paper"
+        if controller.get("solver", "ipopt") == "ipopt" and controller.get("kind", "nmpc") == "nmpc"
+        else "fast"
+    )
 
 
 def prediction(

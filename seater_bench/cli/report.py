@@ -116,10 +116,14 @@ def _predictions(
     sections = {}
     for i, folder in enumerate(results):
         if (folder / "margin.csv").is_file():
-            head, rows, name, slowdown, kind = prediction(folder, target_profile, reference_profile, workload, DEFAULT_TOLERANCE)
+            head, rows, name, slowdown, kind = prediction(
+                folder, target_profile, reference_profile, workload, DEFAULT_TOLERANCE
+            )
             sections[i] = prediction_html(head, rows, name, slowdown, kind)
     if not sections:
-        raise SeaterBenchError("--target-profile: none of the results folders has a margin.csv (seater-bench margin)")
+        raise SeaterBenchError(
+            "--target-profile: none of the results folders has a margin.csv (seater-bench margin)"
+        )
     return sections
 
 

@@ -10,7 +10,9 @@ from typing import Any
 VERDICT_CLASS = {"works": "pass", "fails": "fail", "marginal": "na"}
 
 
-def prediction_html(head: str, rows: list[dict[str, Any]], target: str, slowdown: float, workload: str) -> str:
+def prediction_html(
+    head: str, rows: list[dict[str, Any]], target: str, slowdown: float, workload: str
+) -> str:
     """A heading, what the target is relative to this machine, and the table (rows of
     analysis.calibrate.predicted_rows)."""
     body = "".join(

@@ -251,7 +251,12 @@ METRICS: tuple[Metric, ...] = (
     ),
     Metric("probe_count", "", "probes timed during the run (normalised rule)", timing=True),
     Metric("probe_inflation_median", "", "median of the probes' time / the probe's quiet value", timing=True),
-    Metric("probe_noise_rel", "", "the band's half-width w: median probe spread (max / min of its repeats - 1), >= 0.05", timing=True),
+    Metric(
+        "probe_noise_rel",
+        "",
+        "the band's half-width w: median probe spread (max / min of its repeats - 1), >= 0.05",
+        timing=True,
+    ),
     Metric("probe_quiet_cpu_s", "s", "the probe's quiet CPU time the inflations divide by", timing=True),
     Metric("probe_quiet_source", "", "calibrated ($SEATER_BENCH_PROBE_QUIET_S), process_min or none"),
     Metric(

@@ -30,9 +30,13 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..scenario.spec import RunSpec
 
 PROBE_INTERVAL_CPU_S = 0.5
 PROBE_REPEATS = 3
@@ -40,11 +44,11 @@ MIN_NOISE = 0.05  # the band's least half-width: the probe's own repeatability o
 QUIET_ENV = "SEATER_BENCH_PROBE_QUIET_S"
 VERDICTS = ("pass", "marginal", "fail")
 
-_reference = None  # (solver, bounds), built once per process
+_reference: tuple[Any, dict[str, Any]] | None = None  # (solver, its arguments), built once per process
 _process_min = math.inf
 
 
-def _solver():
+def _solver() -> tuple[Any, dict[str, Any]]:
     global _reference
     if _reference is None:
         from ..runs.machine import REFERENCE_STAGES, _reference_nlp
@@ -86,7 +90,11 @@ class Probe:
     time (the minimum of its repeats) and spread (max / min of its repeats - 1); timer: the
     probe's clock, () -> (min, max) seconds (a fake in tests)."""
 
-    def __init__(self, timer=probe_cpu_s, interval_cpu_s: float = PROBE_INTERVAL_CPU_S):
+    def __init__(
+        self,
+        timer: Callable[[], tuple[float, float]] = probe_cpu_s,
+        interval_cpu_s: float = PROBE_INTERVAL_CPU_S,
+    ):
         self.timer, self.interval = timer, interval_cpu_s
         self.steps: list[int] = []
         self.times: list[float] = []
@@ -122,7 +130,7 @@ def band_verdict(margin: float, noise: float) -> str:
 
 
 def normalised_metrics(
-    cpu_times: Sequence[float],
+    cpu_times: Sequence[float] | np.ndarray,
     deadline_s: float,
     probe: Probe | None,
     quiet: tuple[float, str],
@@ -155,7 +163,7 @@ def normalised_metrics(
     }
 
 
-def cpu_replays(controller, heap: list, obstacles: np.ndarray, spec) -> dict[int, float]:
+def cpu_replays(controller: Any, heap: list[Any], obstacles: np.ndarray, spec: RunSpec) -> dict[int, float]:
     """The kept CPU-slowest steps (steering._SlowStep) re-solved replay_repeats times from their
     own inputs and warm start, as the replay rule's are (steering.replay_slowest): per step the
     minimum thread-CPU time of its re-solves."""

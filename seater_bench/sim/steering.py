@@ -201,7 +201,9 @@ def keep_slowest(heap: list[_SlowStep], size: int, step: _SlowStep) -> None:
 def replan(controller: OCPController, step: _SlowStep, obstacles: np.ndarray, spec: RunSpec) -> Plan:
     """Step `step` solved again from exactly its own inputs and warm start."""
     seen = obstacles if step.obstacles is None else step.obstacles
-    return best_plan(controller, step.measured, step.target, seen, spec, step.previous_plan, step.previous_duals)
+    return best_plan(
+        controller, step.measured, step.target, seen, spec, step.previous_plan, step.previous_duals
+    )
 
 
 def replay_slowest(
