@@ -118,3 +118,23 @@ def test_the_probe_leaves_the_trajectory_of_the_papers_controller_untouched():
     for name in ("true_states", "measured_states", "commanded", "applied", "iterations"):
         assert np.array_equal(getattr(plain.trajectory, name), getattr(probed.trajectory, name)), name
     assert probed.metrics["position_error_m"] == plain.metrics["position_error_m"]
+
+
+@given(st.text(max_size=20) | st.floats(allow_nan=True, allow_infinity=True).map(repr))
+def test_a_bad_quiet_value_falls_back_to_the_process_minimum(text):
+    import os
+
+    from seater_bench.sim import probe
+
+    old = os.environ.get(QUIET_ENV)
+    os.environ[QUIET_ENV] = text.replace("\x00", "")
+    try:
+        value, source = probe.quiet_cpu_s()
+    finally:
+        if old is None:
+            del os.environ[QUIET_ENV]
+        else:
+            os.environ[QUIET_ENV] = old
+    assert (source == "calibrated" and math.isfinite(value) and value > 0) or (
+        source == "process_min" and value == probe._process_min
+    )
