@@ -16,10 +16,8 @@ import os
 import statistics
 import time
 from pathlib import Path
-from typing import Any
 
 REFERENCE_REPEATS = 7
-REFERENCE_STAGES = 15  # stages of the reference OCP
 REFERENCE_REFRESH_S = 10.0  # a worker times the reference again after this long (<1 % of its time)
 _worker_reference: tuple[float, dict] | None = None  # (monotonic time taken, reference)
 
@@ -66,41 +64,12 @@ def machine_state() -> dict:
     }
 
 
-def _reference_nlp() -> tuple[Any, dict[str, list[float]]]:
-    """A single-shooting OCP of a unicycle (RK4, REFERENCE_STAGES stages of 0.1 s, bounded
-    speeds, a quadratic cost to a fixed pose): the same kind of work as the controllers (CasADi
-    SX expressions, IPOPT with exact Hessians), so it tracks them from one CPU to another. Built
-    from CasADi alone and frozen: no change to the project's controllers can change it."""
-    import casadi as ca
-
-    x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 2)
-    f = ca.Function("f", [x, u], [ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1])])
-    controls = ca.SX.sym("U", 2, REFERENCE_STAGES)
-    state, cost, h = ca.DM([0.0, 0.0, 0.0]), 0, 0.1
-    goal = ca.DM([1.5, 1.0, 0.5])
-    for k in range(REFERENCE_STAGES):
-        uk = controls[:, k]
-        k1 = f(state, uk)
-        k2 = f(state + h / 2 * k1, uk)
-        k3 = f(state + h / 2 * k2, uk)
-        k4 = f(state + h * k3, uk)
-        state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        error = state - goal
-        cost += ca.dot(error, error) + 0.05 * ca.dot(uk, uk)
-    solver = ca.nlpsol(
-        "reference",
-        "ipopt",
-        {"x": ca.vec(controls), "f": cost},
-        {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False},
-    )
-    bounds = {"lbx": [-0.5, -1.0] * REFERENCE_STAGES, "ubx": [0.5, 1.0] * REFERENCE_STAGES}
-    return solver, bounds
-
-
 def reference_solve(repeats: int = REFERENCE_REPEATS) -> dict:
-    """Solve the reference NLP (_reference_nlp) `repeats` times from a fixed start; the minimum
+    """Solve the reference NLP (reference_nlp) `repeats` times from a fixed start; the minimum
     and the median wall and thread-CPU time of one solve."""
-    solver, bounds = _reference_nlp()
+    from ..control.reference_ocp import REFERENCE_STAGES, reference_nlp  # casadi: only when timed
+
+    solver, bounds = reference_nlp()
     start = [0.0] * (2 * REFERENCE_STAGES)
     solver(x0=start, **bounds)  # first call allocates: not timed
     walls, cpus = [], []

@@ -1,7 +1,7 @@
 """The `normalised` real-time rule (thresholds.real_time_clock: normalised; docs/timing.md#the-
 normalised-rule): a real-time verdict that carries its own uncertainty.
 
-While the loop runs, a frozen probe (the reference OCP of runs/machine.py, built once per
+While the loop runs, a frozen probe (the reference OCP of control/reference_ocp.py, built once per
 process) is timed on the thread's CPU clock between steps: before the first step, whenever
 PROBE_INTERVAL_CPU_S of solve CPU time has passed since the last probe, and after the last
 step. One probe is the minimum of PROBE_REPEATS solves (one interrupt or steal burst in a
@@ -35,6 +35,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..control.reference_ocp import REFERENCE_STAGES, reference_nlp
+
 if TYPE_CHECKING:
     from ..scenario.spec import RunSpec
 
@@ -51,9 +53,7 @@ _process_min = math.inf
 def _solver() -> tuple[Any, dict[str, Any]]:
     global _reference
     if _reference is None:
-        from ..runs.machine import REFERENCE_STAGES, _reference_nlp
-
-        solver, bounds = _reference_nlp()
+        solver, bounds = reference_nlp()
         start = [0.0] * (2 * REFERENCE_STAGES)
         solver(x0=start, **bounds)  # the first call allocates: not timed
         _reference = (solver, {"x0": start, **bounds})

@@ -60,6 +60,19 @@ from ..ocp import (
 from ..prediction import ObstaclePredictor
 from ..protocol import CompiledLoop, Plan, RTIDuals
 from ..sqp import GN_REGULARISATION, QP_FEASIBILITY_TOL
+from .abi import (  # noqa: F401 - re-exported
+    DOUBLE_P,
+    INT_P,
+    LoopCall,
+    LoopInputs,
+    LoopOutputs,
+    SolveCall,
+    SolveInputs,
+    SolveOutputs,
+    check_layout,
+    layout,
+    pointer,
+)
 from .toolchain import (  # noqa: F401 - re-exported: the compiled RTI's public face
     CFLAGS_ENV,
     VERIFIED_DAQP,
@@ -81,122 +94,12 @@ _GENERATOR_SOURCES = (
     *(_CONTROL / name for name in ("ocp.py", "controller.py", "protocol.py", "sqp.py", "model.py")),
     Path(__file__),
     Path(__file__).with_name("toolchain.py"),
+    Path(__file__).with_name("abi.py"),
     *C_SOURCES,
 )
-_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _IGNORE_UNUSED_PARAMETERS = (
     '#pragma GCC diagnostic push\n#pragma GCC diagnostic ignored "-Wunused-parameter"\n'
 )
-_INT_P = ctypes.POINTER(ctypes.c_int)
-
-
-# ctypes mirrors of rti_common.h's argument structs, field for field (checked at load: _check_layout).
-class SolveInputs(ctypes.Structure):
-    _fields_ = [
-        *((name, _DOUBLE_P) for name in ("w0", "p", "lbw", "ubw", "lam_w0", "lam_g0", "alt_w0", "alt_g0")),
-        ("feasibility_tol", ctypes.c_double),
-        ("tol", ctypes.c_double),
-        ("max_iter", ctypes.c_int),
-    ]
-
-
-class SolveOutputs(ctypes.Structure):
-    _fields_ = [
-        *((name, _DOUBLE_P) for name in ("w", "lam_w", "lam_g")),
-        *((name, ctypes.c_double) for name in ("cost", "step", "violation", "linearisation_s", "qp_s")),
-        *((name, ctypes.c_int) for name in ("sqp_iterations", "qp_iterations", "qp_exitflag")),
-    ]
-
-
-class SolveCall(ctypes.Structure):
-    _fields_ = [("inputs", SolveInputs), ("outputs", SolveOutputs)]
-
-
-class LoopInputs(ctypes.Structure):
-    _fields_ = [
-        *((name, _DOUBLE_P) for name in ("start", "target", "obstacles", "parked", "lbw", "ubw")),
-        ("shift_w", _INT_P),
-        ("shift_g", _INT_P),
-        ("loc_noise", _DOUBLE_P),
-        ("ctrl_noise", _DOUBLE_P),
-        *(
-            (name, ctypes.c_double)
-            for name in (
-                "localisation_sigma",
-                "control_noise_rel",
-                "dt",
-                "goal_position_tol",
-                "goal_rotation_tol",
-                "sqp_tol",
-                "timeout_s",
-                "feasibility_tol",
-            )
-        ),
-        *(
-            (name, ctypes.c_int)
-            for name in (
-                "max_steps",
-                "rk4",
-                "warm_start",
-                "warm_start_duals",
-                "sqp_max_iter",
-                "n_obstacles",
-                "choose_obstacles",
-            )
-        ),
-    ]
-
-
-class LoopOutputs(ctypes.Structure):
-    _fields_ = [
-        *(
-            (name, _DOUBLE_P)
-            for name in ("true_states", "measured_states", "commanded", "applied", "solve_times", "cpu_times")
-        ),
-        ("phases", _DOUBLE_P),
-        *((name, _INT_P) for name in ("sqp_iterations", "qp_iterations", "success")),
-        *((name, _DOUBLE_P) for name in ("step_times", "prev_plans", "prev_duals", "prev_earlier")),
-        ("prev_flags", _INT_P),
-        ("obstacle_slots", _INT_P),
-        *((name, ctypes.c_int) for name in ("steps", "reached", "timed_out")),
-    ]
-
-
-class LoopCall(ctypes.Structure):
-    _fields_ = [("inputs", LoopInputs), ("outputs", LoopOutputs)]
-
-
-def layout(struct: type[ctypes.Structure]) -> list[int]:
-    """sizeof and the offset of every leaf field in declaration order: what rti_layout returns."""
-
-    def offsets(kind: Any, base: int) -> list[int]:
-        found: list[int] = []
-        for name, field_type, *_ in kind._fields_:
-            offset = base + getattr(kind, name).offset
-            is_struct = isinstance(field_type, type) and issubclass(field_type, ctypes.Structure)
-            found += offsets(field_type, offset) if is_struct else [offset]
-        return found
-
-    return [ctypes.sizeof(struct), *offsets(struct, 0)]
-
-
-def _check_layout(library: ctypes.CDLL, path: Path) -> None:
-    """A struct whose C and ctypes layouts differ is an error here, not a mis-read later."""
-    library.rti_layout.restype = ctypes.c_int
-    library.rti_layout.argtypes = [ctypes.c_int, ctypes.POINTER(ctypes.c_size_t), ctypes.c_int]
-    for which, struct in enumerate((SolveCall, LoopCall)):
-        expected = layout(struct)
-        found = (ctypes.c_size_t * len(expected))()
-        count = library.rti_layout(which, found, len(expected))
-        if count != len(expected) or list(found) != expected:
-            raise RuntimeError(
-                f"{path.name}: the C layout of {struct.__name__} (sizeof, offsets: {list(found)[:count]}) "
-                f"differs from its ctypes mirror ({expected}): rti_common.h and rti/__init__.py disagree"
-            )
-
-
-def _pointer(array: np.ndarray, kind: Any = _DOUBLE_P) -> Any:
-    return array.ctypes.data_as(kind)
 
 
 def stage_functions(structure: Structure) -> list[ca.Function]:
@@ -289,9 +192,9 @@ class CompiledRTI(NMPCController):
         key += "".join(source.read_text() for source in _GENERATOR_SOURCES)
         library_path, self.compiled_now = compiled_library(name, generate, daqp_flags() + extra_cflags(), key)
         library = ctypes.CDLL(str(library_path))
-        _check_layout(library, library_path)
+        check_layout(library, library_path, (SolveCall, LoopCall))
         library.rti_new.restype = ctypes.c_void_p
-        library.rti_new.argtypes = [_DOUBLE_P, _DOUBLE_P]
+        library.rti_new.argtypes = [DOUBLE_P, DOUBLE_P]
         library.rti_free.argtypes = [ctypes.c_void_p]
         library.rti_solve_call_run.restype = ctypes.c_int
         library.rti_solve_call_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
@@ -299,7 +202,7 @@ class CompiledRTI(NMPCController):
         library.rti_closed_loop.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
         self._library = library
         lbg, ubg = (np.ascontiguousarray(b, dtype=float) for b in (ocp.lbg, ocp.ubg))
-        self._context = library.rti_new(_pointer(lbg), _pointer(ubg))
+        self._context = library.rti_new(pointer(lbg), pointer(ubg))
         if not self._context:
             raise MemoryError("rti_new: out of memory")
         self._free = library.rti_free  # kept: module globals may be gone when __del__ runs
@@ -310,15 +213,15 @@ class CompiledRTI(NMPCController):
         self._w, self._lam_w, self._lam_g = np.zeros(n_w), np.zeros(n_w), np.zeros(n_g)
         call = SolveCall()
         for field in ("w0", "p", "lbw", "ubw", "lam_w0", "lam_g0", "alt_w0", "alt_g0"):
-            setattr(call.inputs, field, _pointer(getattr(self, f"_{field}")))
+            setattr(call.inputs, field, pointer(getattr(self, f"_{field}")))
         call.inputs.feasibility_tol, call.inputs.tol = QP_FEASIBILITY_TOL, cfg.sqp_tol
         call.inputs.max_iter = cfg.sqp_max_iter
         for field in ("w", "lam_w", "lam_g"):
-            setattr(call.outputs, field, _pointer(getattr(self, f"_{field}")))
+            setattr(call.outputs, field, pointer(getattr(self, f"_{field}")))
         self._solve_call = call  # and its two halves' wrappers, made once (each access makes one)
         self._solve_inputs, self._solve_outputs = call.inputs, call.outputs
         # Its own pointer: a pointer read from the struct would share the field's memory.
-        self._alt_w0_pointer = _pointer(self._alt_w0)
+        self._alt_w0_pointer = pointer(self._alt_w0)
         self._call = functools.partial(library.rti_solve_call_run, self._context, ctypes.addressof(call))
         self._closed_loop = library.rti_closed_loop
         self._shifts = tuple(np.ascontiguousarray(shift, np.int32) for shift in (ocp.shift_w, ocp.shift_g))
@@ -428,11 +331,11 @@ class CompiledRTI(NMPCController):
         obstacle_slots = np.full((n, max(self.structure.n_obstacles, 1)), EMPTY_SLOT, np.int32)
         call = LoopCall()
         inputs, outputs = call.inputs, call.outputs
-        inputs.start, inputs.target, inputs.obstacles = _pointer(start), _pointer(target), _pointer(obstacles)
-        inputs.parked, inputs.n_obstacles, inputs.choose_obstacles = _pointer(parked), n_obstacles, choose
-        inputs.lbw, inputs.ubw = _pointer(lower), _pointer(upper)
-        inputs.shift_w, inputs.shift_g = (_pointer(shift, _INT_P) for shift in self._shifts)
-        inputs.loc_noise, inputs.ctrl_noise = _pointer(loc_noise), _pointer(ctrl_noise)
+        inputs.start, inputs.target, inputs.obstacles = pointer(start), pointer(target), pointer(obstacles)
+        inputs.parked, inputs.n_obstacles, inputs.choose_obstacles = pointer(parked), n_obstacles, choose
+        inputs.lbw, inputs.ubw = pointer(lower), pointer(upper)
+        inputs.shift_w, inputs.shift_g = (pointer(shift, INT_P) for shift in self._shifts)
+        inputs.loc_noise, inputs.ctrl_noise = pointer(loc_noise), pointer(ctrl_noise)
         inputs.localisation_sigma, inputs.control_noise_rel = (
             spec.localisation_sigma_m,
             spec.control_noise_rel,
@@ -458,7 +361,7 @@ class CompiledRTI(NMPCController):
             "prev_duals": prev_duals,
             "prev_earlier": prev_earlier,
         }.items():
-            setattr(outputs, name, _pointer(array))
+            setattr(outputs, name, pointer(array))
         for name, counts in {
             "sqp_iterations": sqp_iterations,
             "qp_iterations": qp_iterations,
@@ -466,7 +369,7 @@ class CompiledRTI(NMPCController):
             "prev_flags": prev_flags,
             "obstacle_slots": obstacle_slots,
         }.items():
-            setattr(outputs, name, _pointer(counts, _INT_P))
+            setattr(outputs, name, pointer(counts, INT_P))
         if self._closed_loop(self._context, ctypes.addressof(call)) < 0:
             raise RuntimeError("rti_data: the generated QP data function failed")
         steps, reached, timed_out = outputs.steps, outputs.reached, outputs.timed_out
