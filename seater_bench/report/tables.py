@@ -68,6 +68,9 @@ def cell_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFra
         row["pass_rate"] = passed.sum() / len(cell)
         row["pass_rate_ci_low"], row["pass_rate_ci_high"] = wilson_interval(int(passed.sum()), len(cell))
         row["verdict"] = "PASS" if row["pass_rate"] >= CELL_PASS_RATE else "FAIL"
+        if "real_time_margin" in ok and ok["real_time_margin"].notna().any():  # the normalised rule
+            row["real_time_margin_min"] = ok["real_time_margin"].min()
+            row["real_time_marginal_runs"] = int((ok["real_time_verdict"] == "marginal").sum())
         failures = list(ok.loc[~passed, "fail_reasons"]) + [
             "run_" + s for s in cell.loc[cell["status"] != RunStatus.OK, "status"]
         ]
@@ -113,8 +116,20 @@ def pass_ci_text(row: pd.Series) -> str:
     return "—" if low is None or pd.isna(low) else f"{low:.0%}–{high:.0%}"
 
 
+MARGIN_HEADER = "real-time margin (min; marginal runs)"
+
+
+def margin_text(row: pd.Series) -> str:
+    """The cell's lowest deadline / normalised max and how many runs fell in the marginal band."""
+    margin = row.get("real_time_margin_min")
+    if margin is None or pd.isna(margin):
+        return "—"
+    return f"{margin:.2f}× ({int(row['real_time_marginal_runs'])} marginal)"
+
+
 def _display_rows(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     has_paper = "paper_verdict" in table
+    has_margin = "real_time_margin_min" in table  # only under thresholds.real_time_clock: normalised
     header = ["ΔT (s)", "N"]
     for title, _ in PAPER_COLUMNS.values():
         header.append(title + (" — ours (paper)" if has_paper else ""))
@@ -123,6 +138,7 @@ def _display_rows(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
         "pass rate",
         PASS_CI_HEADER,
         "verdict" + (" (paper)" if has_paper else ""),
+        *([MARGIN_HEADER] if has_margin else []),
         "failed thresholds",
     ]
     body = []
@@ -140,6 +156,8 @@ def _display_rows(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
         if has_paper and not pd.isna(row["paper_verdict"]):
             verdict += f" ({row['paper_verdict']}{'' if row['verdicts_agree'] else ', differs'})"
         cells.append(verdict)
+        if has_margin:
+            cells.append(margin_text(row))
         cells.append(row["failed_thresholds"] or "—")
         body.append(cells)
     return header, body
