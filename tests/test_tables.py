@@ -6,6 +6,7 @@ from typer.testing import CliRunner
 
 from seater_bench import expand, load_results, load_scenario, parse_scenario, run_sweep
 from seater_bench.cli import app
+from seater_bench.report.html import _cell_table_html
 from seater_bench.report.paper import paper_cells, paper_table
 from seater_bench.report.tables import MARGIN_HEADER, cell_table, render
 from tests.helpers import MINIMAL_YAML
@@ -56,14 +57,15 @@ def test_cell_aggregates_by_hand():
 
 def test_the_normalised_rule_shows_its_margin_beside_the_verdict():
     runs = pd.DataFrame([_run(0.1, 10, seed, True, 0.02) for seed in range(3)])
-    plain = render(cell_table(runs), "md")
-    assert MARGIN_HEADER not in plain  # the cpu, wall and replay rules: the table as it was
+    plain = cell_table(runs)
+    assert MARGIN_HEADER not in render(plain, "md") + _cell_table_html(plain)  # other rules: as it was
     runs["real_time_margin"] = [3.0, 1.02, 2.5]
     runs["real_time_verdict"] = ["pass", "marginal", "pass"]
     cell = cell_table(runs).iloc[0]
     assert cell["real_time_margin_min"] == 1.02 and cell["real_time_marginal_runs"] == 1
     text = render(cell_table(runs), "md")
     assert MARGIN_HEADER in text and "| 1.02× (1 marginal) |" in text
+    assert "<td>1.02× (1 marginal)</td>" in _cell_table_html(cell_table(runs))  # the HTML report
 
 
 def test_paper_data_and_derived_verdicts():

@@ -41,12 +41,14 @@ from .recommend_section import recommend_section
 from .sweep_data import Figure, Sweep, load_sweep
 from .tables import (
     CELL_PASS_RATE,
+    MARGIN_HEADER,
     PAPER_COLUMNS,
     TRIAL_COLUMNS,
     TRIAL_EXTRAS,
     _number,
     _trial_display,
     ci_text,
+    margin_text,
     pass_ci_text,
 )
 from .world_tables import TITLE as WORLD_TITLE
@@ -100,9 +102,10 @@ def _cell_table_html(table: pd.DataFrame) -> str:
         sub += ["ours: mean ± std [95 % CI, t]"] + (["paper"] if has_paper else [])
     head.append('<th colspan="2">pass rate</th>')
     sub += ["ours", "95 % CI (Wilson)"]
-    head.append(
-        f'<th rowspan="2">verdict{" (paper)" if has_paper else ""}</th><th rowspan="2" class="l">failed thresholds</th>'
-    )
+    has_margin = "real_time_margin_min" in table  # the normalised rule (docs/timing.md)
+    head.append(f'<th rowspan="2">verdict{" (paper)" if has_paper else ""}</th>')
+    head.append(f'<th rowspan="2">{_e(MARGIN_HEADER)}</th>' if has_margin else "")
+    head.append('<th rowspan="2" class="l">failed thresholds</th>')
     rows = [f"<tr>{''.join(head)}</tr>", "<tr>" + "".join(f"<th>{_e(s)}</th>" for s in sub) + "</tr>"]
     for _, row in table.iterrows():
         cells = [f"<td>{row['dt_s']:g}</td><td>{int(row['horizon'])}</td><td>{int(row['runs'])}</td>"]
@@ -123,9 +126,9 @@ def _cell_table_html(table: pd.DataFrame) -> str:
             verdict += (
                 f" ({_verdict_html(row['paper_verdict'])}{'' if row['verdicts_agree'] else ', differs'})"
             )
-        cells.append(
-            f'<td class="{klass}">{verdict}</td><td class="l">{_e(row["failed_thresholds"] or "—")}</td>'
-        )
+        cells.append(f'<td class="{klass}">{verdict}</td>')
+        cells.append(f"<td>{_e(margin_text(row))}</td>" if has_margin else "")
+        cells.append(f'<td class="l">{_e(row["failed_thresholds"] or "—")}</td>')
         rows.append(f"<tr>{''.join(cells)}</tr>")
     legend = (
         '<p class="legend muted"><span class="in">paper inside our 95 % CI</span>'
