@@ -22,6 +22,7 @@ from ..scenario.schema import Pose
 from ..scenario.spec import RunSpec
 from .collision import spacetime_distances, spacetime_metrics
 from .navigation import navigation_metrics
+from .probe import normalised_metrics
 from .trajectory import Trajectory
 from .turning import TURNING_RADIUS_REASON, bicycle_metrics, tight_legs
 
@@ -203,8 +204,6 @@ def timing_metrics(
     }
     if spec.thresholds.real_time_clock == "normalised":
         if normalised is None:  # a loop that was not probed (compiled, delayed): inflation 1
-            from .probe import normalised_metrics
-
             normalised = normalised_metrics(cpu, deadline, None, (math.nan, "none"))
         metrics.update(normalised)
     metrics["real_time_max_s"] = metrics[REAL_TIME_METRIC[spec.thresholds.real_time_clock]]

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..control.reference_ocp import REFERENCE_STAGES, reference_nlp
+from .steering import replan
 
 if TYPE_CHECKING:
     from ..scenario.spec import RunSpec
@@ -166,10 +167,7 @@ def normalised_metrics(
 def cpu_replays(controller: Any, heap: list[Any], obstacles: np.ndarray, spec: RunSpec) -> dict[int, float]:
     """The kept CPU-slowest steps (steering._SlowStep) re-solved replay_repeats times from their
     own inputs and warm start, as the replay rule's are (steering.replay_slowest): per step the
-    minimum thread-CPU time of its re-solves."""
-    from .steering import replan
-
-    if not getattr(controller, "replayable", True):
-        return {}
+    minimum thread-CPU time of its re-solves. (A controller that is not replayable keeps no
+    steps: the loop's replay_size is 0 for it.)"""
     repeats = spec.thresholds.replay_repeats
     return {s.k: min(replan(controller, s, obstacles, spec).cpu_time_s for _ in range(repeats)) for s in heap}

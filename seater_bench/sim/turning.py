@@ -43,14 +43,7 @@ def inside_turning_circles(start: tuple, end: tuple, radius_m: float) -> bool:
 def tight_legs(spec: RunSpec) -> int:
     """Legs (start -> target, or start -> w_1 -> ... -> w_M) whose end is inside the start's
     minimum-turning circles."""
-    poses = (
-        [tuple(spec.start), *(tuple(w) for w in spec.waypoints)]
-        if spec.waypoints
-        else [
-            tuple(spec.start),
-            tuple(spec.target),
-        ]
-    )
+    poses = [tuple(spec.start), *(tuple(pose) for pose in (spec.waypoints or [spec.target]))]
     radius = spec.vehicle.min_turning_radius_m
     return sum(inside_turning_circles(a, b, radius) for a, b in zip(poses, poses[1:]))
 
