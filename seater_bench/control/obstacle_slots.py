@@ -16,8 +16,6 @@ import math
 
 import numpy as np
 
-from .guesses import shifted
-
 # An unused slot: 10 km from the origin with keep-out radius 0, so its constraint
 # (x - x_ob)^2 + (y - y_ob)^2 - 0 >= 0 holds everywhere and its linearisation could only cut a
 # step that moves the robot 5 km, which no horizon does.
@@ -33,8 +31,10 @@ def predicted_path(
         return np.array([measured[:2], target[:2]], dtype=float)
     x, y, theta = (float(value) for value in measured[:3])
     points = [(x, y)]
-    # Scalar math, in the order of model.euler_step, so the C twin rounds identically.
-    for v, omega in shifted(np.asarray(previous_plan, dtype=float)):
+    controls = np.asarray(previous_plan, dtype=float).tolist()  # Python floats: numpy scalars are slow
+    # Scalar math, in the order of model.euler_step, so the C twin rounds identically; the
+    # controls shifted one step, the last repeated (guesses.shifted).
+    for v, omega in controls[1:] + controls[-1:]:
         x, y, theta = x + dt * (v * math.cos(theta)), y + dt * (v * math.sin(theta)), theta + dt * omega
         points.append((x, y))
     return np.array(points, dtype=float)
@@ -68,18 +68,19 @@ def nearest(keep_outs: np.ndarray, path: np.ndarray, k: int) -> np.ndarray:
     """Indices of the k obstacles nearest to the path, nearest first (ties: lower index first)."""
     if not len(keep_outs):
         return np.zeros(0, dtype=int)
-    distances = path_distances(keep_outs, path)
-    return np.lexsort((np.arange(len(distances)), distances))[:k]
+    # A stable sort keeps equal distances in index order.
+    return np.argsort(path_distances(keep_outs, path), kind="stable")[:k]
 
 
 def assign_slots(previous: np.ndarray, chosen: np.ndarray) -> np.ndarray:
     """Slots for the chosen obstacles: one still chosen keeps its slot (so the shifted duals of
     the warm start stay with their obstacle); the newly chosen fill the free slots in order."""
-    slots = np.where(np.isin(previous, chosen), previous, EMPTY_SLOT)
-    newcomers = (index for index in chosen if index not in slots)
-    for slot in np.flatnonzero(slots == EMPTY_SLOT):
-        slots[slot] = next(newcomers, EMPTY_SLOT)
-    return slots
+    # Plain lists and sets: K is a handful, and numpy's set routines cost more than the work.
+    wanted = chosen.tolist()
+    still_chosen = set(wanted)
+    kept = [index if index in still_chosen else EMPTY_SLOT for index in previous.tolist()]
+    newcomers = iter([index for index in wanted if index not in kept])
+    return np.array([next(newcomers, EMPTY_SLOT) if index == EMPTY_SLOT else index for index in kept], dtype=int)
 
 
 def parked_row(width: int) -> np.ndarray:
@@ -92,9 +93,8 @@ def parked_row(width: int) -> np.ndarray:
 def slot_keep_outs(keep_outs: np.ndarray, slots: np.ndarray) -> np.ndarray:
     """The (K, width) obstacle parameters of the slots: each the row of its obstacle (3 values,
     or with moving obstacles 3 + 2N), or the parked row."""
-    parameters = np.tile(parked_row(keep_outs.shape[1]), (len(slots), 1))
-    used = slots != EMPTY_SLOT
-    parameters[used] = keep_outs[slots[used]]
+    parameters = keep_outs[slots] if len(keep_outs) else np.empty((len(slots), keep_outs.shape[1]))
+    parameters[slots == EMPTY_SLOT] = parked_row(keep_outs.shape[1])
     return parameters
 
 
