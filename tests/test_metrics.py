@@ -5,7 +5,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from seater_bench import expand, parse_scenario
-from seater_bench.sim.metrics import polyline_distance, position_error, rotation_error, verdict
+from seater_bench.sim import metrics
+from seater_bench.sim.metrics import polyline_distance, polyline_distances, position_error, rotation_error, verdict
 from tests.helpers import MINIMAL_YAML
 
 
@@ -28,6 +29,35 @@ def test_clearance_beyond_segment_end_uses_the_endpoint():
 
 
 coordinates = st.floats(-5, 5, allow_nan=False)
+points_2d = st.lists(st.tuples(coordinates, coordinates), min_size=1, max_size=12)
+
+
+def _reference_distance(points: list, centre: tuple) -> float:
+    """The segment formula in plain Python, one segment at a time."""
+    (cx, cy), best = centre, math.inf
+    if len(points) == 1:
+        return math.sqrt((points[0][0] - cx) ** 2 + (points[0][1] - cy) ** 2)
+    for (ax, ay), (bx, by) in zip(points, points[1:]):
+        abx, aby = bx - ax, by - ay
+        length2 = abx * abx + aby * aby
+        s = min(max(((cx - ax) * abx + (cy - ay) * aby) / (length2 if length2 > 0 else 1.0), 0.0), 1.0)
+        best = min(best, math.sqrt((ax + s * abx - cx) ** 2 + (ay + s * aby - cy) ** 2))
+    return best
+
+
+@given(points_2d, st.lists(st.tuples(coordinates, coordinates), max_size=9), st.integers(1, 40))
+def test_polyline_distances_of_many_centres_in_any_passes(points, centres, pairs_per_pass):
+    """All centres at once, in passes of any size, give each centre's segment-by-segment distance."""
+    reference = [_reference_distance(points, centre) for centre in centres]
+    original = metrics._PAIRS_PER_PASS
+    try:
+        metrics._PAIRS_PER_PASS = pairs_per_pass
+        distances = polyline_distances(np.array(points), np.array(centres).reshape(-1, 2))
+    finally:
+        metrics._PAIRS_PER_PASS = original
+    assert len(distances) == len(centres)
+    for got, expected in zip(distances, reference):
+        assert math.isclose(got, expected, rel_tol=1e-12, abs_tol=1e-12)
 
 
 @given(coordinates, coordinates, coordinates, coordinates, coordinates, coordinates)

@@ -44,16 +44,35 @@ def polyline_distance(points: np.ndarray, centre: tuple[float, float] | np.ndarr
     Measured along segments because the keep-out constraint holds only at samples: a path can cut a
     corner of an obstacle between two samples.
     """
+    return float(polyline_distances(points, np.asarray(centre, dtype=float)[None, :2])[0])
+
+
+# Centre x segment pairs per numpy pass of polyline_distances: bounds its temporaries (~50 MB).
+_PAIRS_PER_PASS = 1 << 20
+
+
+def polyline_distances(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """polyline_distance of each of `centres` (M, 2+), all at once (in passes of bounded memory)."""
     points = np.asarray(points, dtype=float)[:, :2]
-    centre = np.asarray(centre, dtype=float)[:2]
+    centres = np.asarray(centres, dtype=float)
+    if not len(centres):
+        return np.zeros(0)
+    centres = centres[:, :2]
     if len(points) == 1:
-        return float(np.linalg.norm(points[0] - centre))
-    a, b = points[:-1], points[1:]
-    ab = b - a
-    length2 = np.einsum("ij,ij->i", ab, ab)
-    s = np.einsum("ij,ij->i", centre - a, ab) / np.where(length2 > 0, length2, 1.0)
-    closest = a + np.clip(s, 0.0, 1.0)[:, None] * ab
-    return float(np.min(np.linalg.norm(closest - centre, axis=1)))
+        dx, dy = points[0, 0] - centres[:, 0], points[0, 1] - centres[:, 1]
+        return np.sqrt(dx * dx + dy * dy)
+    ax, ay = points[:-1, 0], points[:-1, 1]
+    abx, aby = points[1:, 0] - ax, points[1:, 1] - ay
+    length2 = abx * abx + aby * aby
+    length2 = np.where(length2 > 0, length2, 1.0)
+    per_pass = max(1, _PAIRS_PER_PASS // len(ax))
+    out = np.empty(len(centres))
+    for first in range(0, len(centres), per_pass):
+        cx, cy = centres[first : first + per_pass, 0:1], centres[first : first + per_pass, 1:2]
+        s = np.clip(((cx - ax) * abx + (cy - ay) * aby) / length2, 0.0, 1.0)
+        dx, dy = (ax + s * abx) - cx, (ay + s * aby) - cy
+        out[first : first + per_pass] = np.sqrt(dx * dx + dy * dy).min(axis=1)
+    return out
 
 
 def planned_path(spec: RunSpec) -> np.ndarray:
@@ -64,7 +83,7 @@ def planned_path(spec: RunSpec) -> np.ndarray:
 def trajectory_errors(path: np.ndarray, planned: np.ndarray) -> np.ndarray:
     """Trajectory error of each sample: e_k = polyline_distance(P, p_k), the distance from the true
     position p_k to the nearest point of the planned polyline P (segments included), k = 0..K."""
-    return np.array([polyline_distance(planned, point) for point in np.asarray(path)[:, :2]])
+    return polyline_distances(planned, np.asarray(path)[:, :2])
 
 
 def waypoint_metrics(spec: RunSpec, trajectory: Trajectory) -> dict[str, float]:
@@ -94,7 +113,7 @@ def odometry_drift(true_states: np.ndarray, odometry_states: np.ndarray) -> dict
 def obstacle_distances(path: np.ndarray, spec: RunSpec) -> tuple[list[float], list[float]]:
     """Per obstacle j: centre-to-centre distance d_j = polyline_distance(path, c_j) (the paper's
     "Minimum Euclidean Obstacle") and body clearance d_j - r_robot - r_j (< 0 means collision)."""
-    centres = [polyline_distance(path, (o.x, o.y)) for o in spec.obstacles]
+    centres = polyline_distances(path, np.array([(o.x, o.y) for o in spec.obstacles]).reshape(-1, 2)).tolist()
     clearances = [d - spec.vehicle.radius_m - o.diameter_m / 2 for d, o in zip(centres, spec.obstacles)]
     return centres, clearances
 
