@@ -48,15 +48,30 @@ def c_sources(package: Path = PACKAGE_DIR) -> list[Path]:
     return sorted(path for path in package.rglob("*") if path.suffix in (".c", ".h"))
 
 
-def _typing_only(tree: ast.Module) -> set[int]:
-    """ids of the nodes under `if TYPE_CHECKING:`: imports for annotations, never executed."""
-    return {
-        id(inner)
-        for node in ast.walk(tree)
-        if isinstance(node, ast.If) and ast.unparse(node.test) in ("TYPE_CHECKING", "typing.TYPE_CHECKING")
-        for statement in node.body
-        for inner in ast.walk(statement)
-    }
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute)
+        and test.attr == "TYPE_CHECKING"
+        and isinstance(test.value, ast.Name)
+        and test.value.id == "typing"
+    )
+
+
+def _imports(node: ast.AST) -> Iterable[ast.Import | ast.ImportFrom]:
+    """The import statements under `node`, leaving out those under `if TYPE_CHECKING:`
+    (imports for annotations, never executed). Imports are statements, so only statement
+    bodies are searched, not expressions: a tenth of the nodes, which the code hash's
+    start-up pays for."""
+    for field, value in ast.iter_fields(node):
+        if not isinstance(value, list):
+            continue
+        if field == "body" and isinstance(node, ast.If) and _is_type_checking(node.test):
+            continue
+        for child in value:
+            if isinstance(child, (ast.Import, ast.ImportFrom)):
+                yield child
+            elif isinstance(child, (ast.stmt, ast.excepthandler, ast.match_case)):
+                yield from _imports(child)
 
 
 def import_graph(package: Path = PACKAGE_DIR) -> dict[str, set[str]]:
@@ -66,11 +81,7 @@ def import_graph(package: Path = PACKAGE_DIR) -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {name: set() for name in modules}
     for name, path in modules.items():
         package_parts = list(path.parent.relative_to(package).parts)
-        tree = ast.parse(path.read_text(encoding="utf-8"))
-        skip = _typing_only(tree)
-        for node in ast.walk(tree):
-            if id(node) in skip:
-                continue
+        for node in _imports(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom) and node.level:
                 base = package_parts[: len(package_parts) - (node.level - 1)]
                 target = ".".join([*base, *(node.module.split(".") if node.module else [])])

@@ -4,8 +4,10 @@ install than its client)."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
+import json
 import subprocess
 from collections.abc import Callable
 from importlib import metadata
@@ -13,7 +15,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 from ..architecture import PACKAGE_DIR, c_sources, import_graph, module_files, reachable
+from ..control.codegen import cache_dir
 from ..errors import SeaterBenchError
+from ..files import atomic_write
 
 if TYPE_CHECKING:  # the optional `dask` extra
     import distributed
@@ -32,12 +36,32 @@ SOLVER_STACK = ("casadi", "numpy", "scipy", "pandas", "pydantic", "mujoco", "daq
 @functools.cache
 def result_sources() -> tuple[Path, ...]:
     """The files whose content decides results: the modules reachable from RUN_ENTRY_MODULES in
-    the import graph (with the packages that hold them) and the package's C sources and headers."""
+    the import graph (with the packages that hold them) and the package's C sources and headers.
+
+    Parsing every module for the graph takes half a second of each sweep's start-up, so the
+    modules' names are kept in the cache folder under a hash of every module's path and content:
+    any edit is a new key."""
     modules = module_files()
+    digest = hashlib.sha256()
+    for name, path in modules.items():
+        digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
+    cached = cache_dir() / "code-hash" / f"{digest.hexdigest()[:32]}.json"
+    try:
+        names = set(json.loads(cached.read_text(encoding="utf-8")))
+    except (OSError, ValueError):
+        names = _reached_modules(modules)
+        with contextlib.suppress(OSError):  # only a cache
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(cached, lambda handle: handle.write(json.dumps(sorted(names)).encode()))
+    return tuple(sorted({modules[name] for name in names if name in modules} | set(c_sources())))
+
+
+def _reached_modules(modules: dict[str, Path]) -> set[str]:
+    """The modules reachable from RUN_ENTRY_MODULES, and the packages that hold them (importing
+    a.b.c runs a/__init__.py and a/b/__init__.py first)."""
     names = reachable(import_graph(), RUN_ENTRY_MODULES)
-    # Importing a.b.c runs a/__init__.py and a/b/__init__.py first.
     packages = {name.rsplit(".", depth)[0] for name in names for depth in range(1, name.count(".") + 1)}
-    return tuple(sorted({modules[name] for name in names | packages if name in modules} | set(c_sources())))
+    return {name for name in names | packages if name in modules}
 
 
 @functools.cache
