@@ -86,6 +86,10 @@ WORKER_PRELOAD = (
     "seater_bench.runs.sweep",
     "seater_bench.sim.closed_loop",
     "seater_bench.runs.worker",
+    # A worker encodes its batches with pyarrow, whose first array from Python lists imports
+    # pandas: about a second per worker, paid here once instead.
+    "pyarrow.parquet",
+    "pandas",
 )
 # Batches kept submitted per worker: one running, one waiting, so a worker that finishes one
 # starts the next at once instead of waiting for this process to hand it one.

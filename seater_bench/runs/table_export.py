@@ -179,11 +179,12 @@ def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
     import pyarrow as pa
 
     columns = []
+    present = dict(zip(table.column_names, table.columns))  # by name: a table's lookup is linear
     for item in schema:
-        if item.name not in table.column_names:
+        column = present.get(item.name)
+        if column is None:
             columns.append(pa.nulls(len(table), item.type))
             continue
-        column = table.column(item.name)
         if column.type != item.type:
             if pa.types.is_string(item.type) and not pa.types.is_string(column.type):
                 column = pa.array(
