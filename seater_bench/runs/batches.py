@@ -110,7 +110,8 @@ def encode(records: Sequence[RunRecord], trajectories: Sequence[Mapping[str, np.
         # Dictionaries help the record columns (a batch repeats its scenario, spec and grid
         # values) but not noisy floats, which byte-stream-split compresses better.
         use_dictionary=[c for c in table.column_names if c not in floats],
-        use_byte_stream_split=floats or False,
+        # Named by their leaf (a list's values): the column's own name is silently ignored.
+        use_byte_stream_split=[f"{column}.list.element" for column in floats] or False,
         write_page_checksum=True,
     )
     return buffer.getvalue()
