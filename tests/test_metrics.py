@@ -6,7 +6,13 @@ from hypothesis import strategies as st
 
 from seater_bench import expand, parse_scenario
 from seater_bench.sim import metrics
-from seater_bench.sim.metrics import polyline_distance, polyline_distances, position_error, rotation_error, verdict
+from seater_bench.sim.metrics import (
+    polyline_distance,
+    polyline_distances,
+    position_error,
+    rotation_error,
+    verdict,
+)
 from tests.helpers import MINIMAL_YAML
 
 

@@ -227,7 +227,9 @@ def test_a_batch_reads_back_its_records_and_arrays_exactly(tmp_path):
     assert "t.odometry_states" not in pq.read_schema(path).names
     # Float arrays are stored byte-stream-split (lossless), the rest plainly.
     columns = pq.ParquetFile(path).metadata.row_group(0)
-    encodings = {columns.column(i).path_in_schema: columns.column(i).encodings for i in range(columns.num_columns)}
+    encodings = {
+        columns.column(i).path_in_schema: columns.column(i).encodings for i in range(columns.num_columns)
+    }
     assert "BYTE_STREAM_SPLIT" in encodings["t.true_states.list.element"]
     assert "BYTE_STREAM_SPLIT" not in encodings["t.iterations.list.element"]
     # A later batch holding the same run wins.

@@ -80,7 +80,9 @@ def assign_slots(previous: np.ndarray, chosen: np.ndarray) -> np.ndarray:
     still_chosen = set(wanted)
     kept = [index if index in still_chosen else EMPTY_SLOT for index in previous.tolist()]
     newcomers = iter([index for index in wanted if index not in kept])
-    return np.array([next(newcomers, EMPTY_SLOT) if index == EMPTY_SLOT else index for index in kept], dtype=int)
+    return np.array(
+        [next(newcomers, EMPTY_SLOT) if index == EMPTY_SLOT else index for index in kept], dtype=int
+    )
 
 
 def parked_row(width: int) -> np.ndarray:
