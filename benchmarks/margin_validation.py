@@ -7,7 +7,7 @@ compute_delay scaled with s = 1, so the loop waits for what it computed), both b
 bisection. They agree when their brackets, widened by one bisection step, overlap. Then what
 a fixed delay does to the paper's chosen cell (dt 0.5, N 20) with the paper's controller.
 
-    .venv/bin/python benchmarks/margin_validation.py [--paper] [--seeds 1] [--out FILE]
+    .venv/bin/python benchmarks/margin_validation.py [--paper] [--seeds 1] [--calibrate] [--out FILE]
 
 Cells: Table 1's dt 0.1 and 0.5 rows and Table 2's cells (--rows adds rows), with the fast
 controller (configs/*-fast.yaml) unless --paper. In-process, one core. Measured: the numbers
@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -43,15 +44,19 @@ from seater_bench.sim.closed_loop import simulate
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _passed(job: tuple[RunSpec, bool]) -> tuple[str, bool]:
+def _passed(job: tuple[RunSpec, bool]) -> tuple[str, bool, float]:
     """One run: predicted (compute_delay scaled at the spec's slowdown) or, emulated, the
-    controller really computing each solve `slowdown` times with the loop waiting for it."""
+    controller really computing each solve `slowdown` times with the loop waiting for it.
+    Also its median solve time by the clock the delay uses (recorded slowed in both cases)."""
     spec, emulate = job
-    if not emulate:
-        return spec.run_id, bool(simulate(spec).metrics["passed"])
-    controller, _ = get_controller(Structure.of(spec))
-    slow = SlowedController(controller, spec.loop.slowdown)
-    return spec.run_id, bool(simulate(slowed(spec, 1.0), controller=slow).metrics["passed"])
+    if emulate:
+        controller, _ = get_controller(Structure.of(spec))
+        slow = SlowedController(controller, spec.loop.slowdown)
+        metrics = simulate(slowed(spec, 1.0), controller=slow).metrics
+    else:
+        metrics = simulate(spec).metrics
+    clock = "solve_cpu_time_median_s" if spec.thresholds.real_time_clock == "cpu" else "solve_time_median_s"
+    return spec.run_id, bool(metrics["passed"]), float(metrics.get(clock, float("nan")))
 
 
 class Runs:
@@ -60,9 +65,23 @@ class Runs:
     def __init__(self, workers: int):
         self.pool = ProcessPoolExecutor(workers) if workers > 1 else None
 
-    def __call__(self, specs: list[RunSpec], emulate: bool = False) -> dict[str, bool]:
+    def timed(self, specs: list[RunSpec], emulate: bool = False) -> dict[str, tuple[bool, float]]:
+        """Whether each run passed, and its median (slowed) solve time, by run id."""
         jobs = [(spec, emulate) for spec in specs]
-        return dict(self.pool.map(_passed, jobs) if self.pool else map(_passed, jobs))
+        done = self.pool.map(_passed, jobs) if self.pool else map(_passed, jobs)
+        return {run_id: (passed, median) for run_id, passed, median in done}
+
+    def __call__(self, specs: list[RunSpec], emulate: bool = False) -> dict[str, bool]:
+        return {run_id: passed for run_id, (passed, _) in self.timed(specs, emulate).items()}
+
+
+def slowdown_ratio(
+    emulated: dict[str, tuple[bool, float]], predicted: dict[str, tuple[bool, float]]
+) -> float:
+    """How much slower the emulated computer was than asked: the median over the runs of the
+    emulated run's median solve time over the predicted run's (which is s x its own solve)."""
+    ratios = [emulated[i][1] / predicted[i][1] for i in emulated if predicted[i][1] > 0]
+    return float(statistics.median(ratios)) if ratios else 1.0
 
 
 def agree(a: CellMargin, b: CellMargin, tolerance: float) -> bool:
@@ -79,10 +98,6 @@ def bracket(m: CellMargin) -> str:
     return f"{m.label} [{m.margin:.3g}, {m.above:.3g})"
 
 
-def _rate(outcome: dict[str, bool], specs: list[RunSpec]) -> int:
-    return sum(outcome[spec.run_id] for spec in specs)
-
-
 def same_rate(a: int, b: int, runs: int, level: float = 0.05) -> bool:
     """Whether a/runs and b/runs passing could be one pass rate: Fisher's exact test, two-sided,
     does not reject at `level` (the stated tolerance of "the same verdict at the same s")."""
@@ -91,11 +106,18 @@ def same_rate(a: int, b: int, runs: int, level: float = 0.05) -> bool:
     return bool(fisher_exact([[a, runs - a], [b, runs - b]]).pvalue >= level)
 
 
-def check(config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs) -> list[list[str]]:
+def check(
+    config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs, calibrate: bool = False
+) -> list[list[str]]:
     """Predicted margin by bisection, then the emulated slower computer at the two check
     points (analysis.margin.check_points) on the same runs (same seeds), the prediction beside
     it at the same s; agree: the emulated cell passes (>= half its runs) where it must and
-    fails where it must."""
+    fails where it must.
+
+    calibrate: the emulation is as slow as its repeats take, which is not exactly s x a loop
+    step's solve (a repeat runs with the caches another repeat left); measure how much slower
+    it was than asked (slowdown_ratio) and, if by more than 2 %, run the emulation again asking
+    for s / ratio, so that it is the computer s x slower that the prediction describes."""
     scenario = with_seeds(load_scenario(ROOT / config), seeds)
     cells = {c: s for c, s in cells_of(scenario).items() if rows is None or c[0] in rows}
     lines = []
@@ -103,22 +125,39 @@ def check(config: str, rows: set[float] | None, seeds: int, tolerance: float, ru
     for m in margins:
         specs = cells[(m.dt_s, m.horizon)]
         points = check_points(m, tolerance)
-        shown, ok, same = [], True, True
+        shown, ok, same, holds = [], True, True, True
         for s, must_pass in zip(points, (True, False)):
             if s is None:
                 shown.append("-")
                 continue
             at = [slowed(spec, s) for spec in specs]
-            emulated = _rate(runs(at, emulate=True), at)
-            predicted = _rate(runs(at), at)
+            predicted_runs, emulated_runs = runs.timed(at), runs.timed(at, emulate=True)
+            ratio = slowdown_ratio(emulated_runs, predicted_runs)
+            text = f"s {s:.3g}: {_count(emulated_runs)}/{len(specs)}"
+            if calibrate and abs(ratio - 1.0) > 0.02 and s / ratio >= 1.0:
+                asked = float(f"{s / ratio:.4g}")
+                emulated_runs = runs.timed([slowed(spec, asked) for spec in specs], emulate=True)
+                again = _count(emulated_runs)
+                text += f"; {ratio:.3f}x as slow as asked, so again at {asked:.3g}: {again}/{len(specs)}"
+            else:
+                text += f" ({ratio:.3f}x as slow as asked)"
+            emulated, predicted = _count(emulated_runs), _count(predicted_runs)
             passes = emulated >= CELL_PASS_RATE * len(specs)
             ok &= passes == must_pass
+            # The prediction re-run at its own check point: does it hold its bracket?
+            holds &= (predicted >= CELL_PASS_RATE * len(specs)) == must_pass
             same &= same_rate(emulated, predicted, len(specs))
-            shown.append(f"s {s:.3g}: {emulated}/{len(specs)} (predicted {predicted}/{len(specs)})")
+            shown.append(f"{text} (predicted {predicted}/{len(specs)})")
         line = [config, f"{m.dt_s:g}", str(m.horizon), str(m.runs), bracket(m), *shown]
         print(" | ".join(line), file=sys.stderr, flush=True)
-        lines.append(line + ["yes" if ok else "**no**", "yes" if same else "**no**"])
+        lines.append(
+            line + ["yes" if ok else "**no**", "yes" if same else "**no**", "yes" if holds else "**no**"]
+        )
     return lines
+
+
+def _count(outcome: dict[str, tuple[bool, float]]) -> int:
+    return sum(passed for passed, _ in outcome.values())
 
 
 def validate(
@@ -190,6 +229,12 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--workers", type=int, default=1, help="processes for the runs")
     parser.add_argument(
+        "--calibrate",
+        action="store_true",
+        help="run the emulation again where its repeats made it more than 2 %% slower or faster "
+        "than asked (see check)",
+    )
+    parser.add_argument(
         "--bisect-both",
         action="store_true",
         help="the first method: bisect the emulated margin too (slow, and noisier) instead of "
@@ -197,7 +242,14 @@ def main() -> None:
     )
     args = parser.parse_args()
     runs = Runs(args.workers)
-    method = validate if args.bisect_both else check
+
+    def method(
+        config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs
+    ) -> list[list[str]]:
+        if args.bisect_both:
+            return validate(config, rows, seeds, tolerance, runs)
+        return check(config, rows, seeds, tolerance, runs, calibrate=args.calibrate)
+
     suffix = "" if args.paper else "-fast"
     started, load0 = time.perf_counter(), os.getloadavg()
     rows = {float(r) for r in args.rows.split(",")}
@@ -217,10 +269,12 @@ def main() -> None:
             "emulated where it must fail",
             "agree",
             "same pass rate at the same s",
+            "prediction holds at its check points",
         ]
     )
-    agreeing = sum(line[-1 if args.bisect_both else -2] == "yes" for line in lines)
-    same = sum(line[-1] == "yes" for line in lines)
+    agreeing = sum(line[-1 if args.bisect_both else -3] == "yes" for line in lines)
+    same = sum(line[-2] == "yes" for line in lines)
+    holding = sum(line[-1] == "yes" for line in lines)
     text = [
         "# Slowdown margin: prediction against an emulated slower computer "
         f"({'paper' if args.paper else 'fast'} controller)",
@@ -235,6 +289,13 @@ def main() -> None:
             else "Checked: the emulated cell (same runs, same seeds) at one bisection step below the "
             "bracket must pass (>= half its runs), at one step above it must fail. "
         )
+        + (
+            "Calibrated (--calibrate): where the emulation was more than 2 % slower or faster than "
+            "asked (its runs' median solve time over the prediction's, median over the cell), it was "
+            "run again asking s / that ratio, and the second run decides. "
+            if args.calibrate
+            else ""
+        )
         + "Measured: varies with the machine and its load.",
         "",
         table(header, lines),
@@ -244,7 +305,9 @@ def main() -> None:
             ""
             if args.bisect_both
             else f" **Same pass rate at the same s** (Fisher's exact test, p >= 0.05, at both check "
-            f"points): {same} of {len(lines)} cells."
+            f"points): {same} of {len(lines)} cells. **The prediction re-run at its own check points "
+            f"holds its bracket** in {holding} of {len(lines)} cells (a measured prediction varies "
+            "from one run to the next)."
         ),
     ]
     if not args.no_chosen:
