@@ -65,3 +65,23 @@ def test_a_one_byte_change_to_a_c_source_recomputes_a_fast_run(tmp_path):
     assert changed["code_hash"] != first["code_hash"]
     assert changed["run_id"] != first["run_id"]
     assert (changed["computed"], changed["reused"]) == (1, 0)  # recomputed, not reused with a warning
+
+
+def test_a_damaged_code_hash_cache_is_computed_again(tmp_path, monkeypatch):
+    """The cache of the modules a run can reach is only a cache: any damaged entry gives the
+    same sources as no cache at all."""
+    from seater_bench.runs import provenance
+
+    monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path))
+    provenance.result_sources.cache_clear()
+    try:
+        fresh = provenance.result_sources()
+        (entry,) = (tmp_path / "code-hash").glob("*.json")
+        for damaged in ("{not json", '{"runs.sweep": 1}', "[1, 2]", "", "[" * 100_000):
+            entry.write_text(damaged)
+            provenance.result_sources.cache_clear()
+            assert provenance.result_sources() == fresh, damaged[:20]
+            rewritten = json.loads(entry.read_text())
+            assert rewritten and all(isinstance(name, str) for name in rewritten)
+    finally:
+        provenance.result_sources.cache_clear()

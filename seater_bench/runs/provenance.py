@@ -47,21 +47,23 @@ def result_sources() -> tuple[Path, ...]:
         digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     cached = cache_dir() / "code-hash" / f"{digest.hexdigest()[:32]}.json"
     try:
-        names = set(json.loads(cached.read_text(encoding="utf-8")))
-    except (OSError, ValueError):
+        names = json.loads(cached.read_text(encoding="utf-8"))
+        if not (isinstance(names, list) and all(isinstance(name, str) for name in names)):
+            raise ValueError("not a list of module names")
+    except (OSError, ValueError, RecursionError):
         names = _reached_modules(modules)
         with contextlib.suppress(OSError):  # only a cache
             cached.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write(cached, lambda handle: handle.write(json.dumps(sorted(names)).encode()))
+            atomic_write(cached, lambda handle: handle.write(json.dumps(names).encode()))
     return tuple(sorted({modules[name] for name in names if name in modules} | set(c_sources())))
 
 
-def _reached_modules(modules: dict[str, Path]) -> set[str]:
+def _reached_modules(modules: dict[str, Path]) -> list[str]:
     """The modules reachable from RUN_ENTRY_MODULES, and the packages that hold them (importing
     a.b.c runs a/__init__.py and a/b/__init__.py first)."""
     names = reachable(import_graph(), RUN_ENTRY_MODULES)
     packages = {name.rsplit(".", depth)[0] for name in names for depth in range(1, name.count(".") + 1)}
-    return {name for name in names | packages if name in modules}
+    return sorted(name for name in names | packages if name in modules)
 
 
 @functools.cache
