@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.model import wrap_angle
+from ..control.obstacle_slots import segment_distances
 from ..scenario.loop_schema import LoopOptions, loop_columns
 from ..scenario.metric_registry import METRICS, TIMING_METRICS  # noqa: F401 - re-exported: the registry
 from ..scenario.motion import any_moving
@@ -52,26 +53,15 @@ _PAIRS_PER_PASS = 1 << 20
 
 
 def polyline_distances(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """polyline_distance of each of `centres` (M, 2+), all at once (in passes of bounded memory)."""
+    """polyline_distance of each of `centres` (M, 2+), all at once: the controller's own
+    centre-to-segment distances (obstacle_slots.segment_distances), in passes of bounded memory."""
     points = np.asarray(points, dtype=float)[:, :2]
     centres = np.asarray(centres, dtype=float)
-    if not len(centres):
-        return np.zeros(0)
-    centres = centres[:, :2]
-    if len(points) == 1:
-        dx, dy = points[0, 0] - centres[:, 0], points[0, 1] - centres[:, 1]
-        return np.sqrt(dx * dx + dy * dy)
-    ax, ay = points[:-1, 0], points[:-1, 1]
-    abx, aby = points[1:, 0] - ax, points[1:, 1] - ay
-    length2 = abx * abx + aby * aby
-    length2 = np.where(length2 > 0, length2, 1.0)
-    per_pass = max(1, _PAIRS_PER_PASS // len(ax))
+    per_pass = max(1, _PAIRS_PER_PASS // max(1, len(points) - 1))
     out = np.empty(len(centres))
     for first in range(0, len(centres), per_pass):
-        cx, cy = centres[first : first + per_pass, 0:1], centres[first : first + per_pass, 1:2]
-        s = np.clip(((cx - ax) * abx + (cy - ay) * aby) / length2, 0.0, 1.0)
-        dx, dy = (ax + s * abx) - cx, (ay + s * aby) - cy
-        out[first : first + per_pass] = np.sqrt(dx * dx + dy * dy).min(axis=1)
+        chunk = slice(first, first + per_pass)
+        out[chunk] = segment_distances(centres[chunk], points).min(axis=1)
     return out
 
 
