@@ -27,6 +27,7 @@ from pathlib import Path
 
 from seater_bench.analysis.margin import (
     CELL_PASS_RATE,
+    DEFAULT_TOLERANCE,
     CellMargin,
     cell_margins,
     cells_of,
@@ -124,7 +125,7 @@ def check(
     margins = cell_margins(cells, runs, tolerance)
     for m in margins:
         specs = cells[(m.dt_s, m.horizon)]
-        points = check_points(m, tolerance)
+        points = check_points(m)
         shown, ok, same, holds = [], True, True, True
         for s, must_pass in zip(points, (True, False)):
             if s is None:
@@ -222,7 +223,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--paper", action="store_true", help="the paper's IPOPT controller (slow)")
     parser.add_argument("--seeds", type=int, default=1)
-    parser.add_argument("--tolerance", type=float, default=0.1)
+    parser.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE)
     parser.add_argument("--rows", default="0.1,0.5", help="Table 1's dt rows")
     parser.add_argument("--no-chosen", action="store_true", help="skip the (0.5, 20) delay study")
     parser.add_argument("--no-table2", action="store_true", help="Table 1's rows only")

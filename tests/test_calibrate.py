@@ -183,10 +183,27 @@ def test_table_with_a_bad_target_profile_is_one_line_and_exit_2(tmp_path, conten
     assert expected in result.output and len(lines) == 1 and "Traceback" not in result.output
 
 
+def test_a_prediction_widens_by_the_tolerance_each_margin_was_bisected_with():
+    from seater_bench.analysis.calibrate import predicted_rows
+
+    # s_t 19: one 10 % step below 22.6 (works), not one 25 % step (marginal).
+    rows = [
+        {"margin": "22.6", "failed_at": "24.2"},
+        {"margin": "22.6", "failed_at": "28.3", "tolerance": "0.25"},
+    ]
+    assert [r["predicted"] for r in predicted_rows(rows, 19.0)] == ["works", "marginal"]
+    assert [r["predicted"] for r in predicted_rows(rows, 19.0, tolerance=0.1)] == ["works", "works"]
+
+
 @pytest.mark.parametrize(
     "margins, extra, expected",
     [
         ("dt_s,horizon\n0.1,5\n", [], "margin.csv: column margin"),
+        (
+            MARGINS.replace("deterministic\n", "deterministic,tolerance\n").replace("False\n", "False,2\n"),
+            [],
+            "margin.csv:2: tolerance",
+        ),
         ("", [], "margin.csv: column dt_s"),
         (MARGINS.replace("22.6,24.2", "lots,24.2"), [], "margin.csv:2: margin"),
         (MARGINS, ["--format", "csv"], "--format"),
@@ -200,3 +217,27 @@ def test_table_with_a_bad_margin_table_is_one_line_and_exit_2(tmp_path, margins,
     assert result.exit_code == 2
     lines = [line for line in result.output.splitlines() if line.strip()]
     assert expected in result.output and len(lines) == 1 and "Traceback" not in result.output
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    cells=st.lists(
+        st.lists(
+            st.one_of(st.floats(allow_nan=True), st.text(max_size=4), st.just("")), min_size=0, max_size=10
+        ),
+        max_size=4,
+    ),
+    header=st.sampled_from([MARGINS.splitlines()[0], MARGINS.splitlines()[0] + ",tolerance", "dt_s,margin"]),
+)
+def test_any_margin_table_predicts_or_fails_in_one_line(tmp_path_factory, cells, header):
+    folder = tmp_path_factory.mktemp("margins")
+    body = "\n".join(",".join(str(c).replace(",", ";").replace("\n", " ") for c in row) for row in cells)
+    (folder / "margin.csv").write_text(header + "\n" + body + "\n")
+    (folder / "profile.json").write_text(json.dumps(profile()))
+    args = ["table", str(folder), "--target-profile", str(folder / "profile.json"), "--workload", "fast"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code in (0, 2), result.output
+    assert "Traceback" not in result.output
+    if result.exit_code == 2:
+        lines = [line for line in result.output.splitlines() if line.strip()]
+        assert len(lines) == 1 and "margin.csv" in result.output, result.output

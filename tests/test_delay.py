@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from seater_bench import expand, parse_scenario
 from seater_bench.control.protocol import Plan
 from seater_bench.errors import SeaterBenchError
-from seater_bench.scenario.loop_schema import LoopSection
+from seater_bench.scenario.loop_schema import SLOWDOWN_LIMIT, LoopSection
 from seater_bench.sim.closed_loop import simulate
 from seater_bench.sim.delayed_loop import Arrival, hold_pieces, overrun_steps
 from seater_bench.sim.trajectory import TIMING_ARRAYS
@@ -175,7 +175,7 @@ def test_a_loop_axis_multiplies_the_runs():
     "loop, key",
     [
         ("{delay_s: 0.1}", "delay_s"),
-        ("{compute_delay: scaled, slowdown: 100}", "slowdown"),
+        ("{compute_delay: scaled, slowdown: 200}", "slowdown"),
         ("{compute_delay: late}", "compute_delay"),
         ("{friction_scale: 0.5}", "friction_scale"),
         ("{compute_delay: fixed, delay_s: [0.1, 0.1]}", "delay_s"),
@@ -189,7 +189,7 @@ def test_bad_loop_input_is_one_line_naming_the_key(loop, key):
 
 
 _number = st.one_of(
-    st.floats(-1, 100), st.sampled_from([math.nan, math.inf]), st.integers(-2, 100), st.text(max_size=3)
+    st.floats(-1, 300), st.sampled_from([math.nan, math.inf]), st.integers(-2, 300), st.text(max_size=3)
 )
 _value = st.one_of(_number, st.lists(_number, max_size=3), st.booleans(), st.none())
 
@@ -213,7 +213,7 @@ def test_any_loop_section_parses_or_fails_in_one_line(section):
         return
     variants = scenario.loop.variants()
     assert len(expand(scenario)) == len(variants) >= 1
-    assert all(math.isfinite(v.delay_s) and 1 <= v.slowdown <= 64 for v in variants)
+    assert all(math.isfinite(v.delay_s) and 1 <= v.slowdown <= SLOWDOWN_LIMIT for v in variants)
 
 
 def test_friction_scale_makes_the_mujoco_wheels_slip():

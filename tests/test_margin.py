@@ -9,7 +9,17 @@ import pytest
 from typer.testing import CliRunner
 
 from seater_bench import parse_scenario
-from seater_bench.analysis.margin import CellMargin, cell_margins, cells_of, probe_value, slowed, sweep_runner
+from seater_bench.analysis.margin import (
+    DEFAULT_TOLERANCE,
+    CellMargin,
+    cell_margins,
+    cells_of,
+    check_points,
+    margin_rows,
+    probe_value,
+    slowed,
+    sweep_runner,
+)
 from seater_bench.cli import app
 from seater_bench.control.protocol import Plan
 from seater_bench.runs.executors import local_pool
@@ -75,6 +85,28 @@ def test_a_cell_that_fails_at_s_1_has_no_margin():
     cells = scenario("{dt_s: 0.001, horizon: 10}")  # 2 ms solves miss a 1 ms deadline
     (margin,) = cell_margins(cells_of(cells), fake_runner)
     assert margin == CellMargin(0.001, 10, 1, 0.0, 1.0, 1) and margin.label == "<1x"
+
+
+def test_check_points_lie_one_bisection_step_beyond_the_bracket():
+    assert check_points(CellMargin(0.1, 5, 12, 22.6, 25.8, 5, 0.25)) == (18.08, 32.25)
+    # A bracket ending at 64 is checked beyond 64, not at its own edge.
+    assert check_points(CellMargin(0.5, 15, 12, 56.2, 64.0, 4, 0.25)) == (44.96, 80.0)
+    assert check_points(CellMargin(0.5, 5, 12, 64.0, math.inf, 2, 0.25)) == (51.2, None)
+    assert check_points(CellMargin(0.1, 5, 12, 0.0, 1.0, 1, 0.1)) == (None, 1.0)
+    assert check_points(CellMargin(0.1, 5, 12, 1.0, 1.2, 3, 0.1)) == (1.0, 1.32)
+    # Every check point is a valid run.
+    spec = cells_of(scenario("{dt_s: 0.5, horizon: 5}"))[(0.5, 5)][0]
+    assert type(spec).model_validate(slowed(spec, 80.0).model_dump()).loop.slowdown == 80.0
+
+
+def test_margin_csv_says_its_tolerance_and_the_cli_default_is_the_librarys():
+    import inspect
+
+    from seater_bench.cli.margin import margin
+
+    (row,) = margin_rows([CellMargin(0.1, 5, 12, 22.6, 25.8, 5, 0.25)])
+    assert row["tolerance"] == 0.25 and row["label"] == "22.6x"
+    assert inspect.signature(margin).parameters["tolerance"].default == DEFAULT_TOLERANCE
 
 
 def test_probes_are_cached_runs_of_the_sweep_engine(tmp_path):

@@ -230,10 +230,28 @@ def predict(margin: float, failed_at: float, slowdown: float, tolerance: float) 
     return "marginal"  # includes s beyond 64 for a cell never seen failing: not probed
 
 
-def predicted_rows(rows: list[dict[str, Any]], slowdown: float, tolerance: float) -> list[dict[str, Any]]:
-    """margin.csv's rows (analysis/margin.margin_rows) with each cell's predicted verdict."""
+def row_tolerance(row: dict[str, Any]) -> float:
+    """The bisection tolerance a margin.csv row was found with (its column, else the old default)."""
+    from .margin import LEGACY_TOLERANCE
+
+    return float(row.get("tolerance") or LEGACY_TOLERANCE)
+
+
+def predicted_rows(
+    rows: list[dict[str, Any]], slowdown: float, tolerance: float | None = None
+) -> list[dict[str, Any]]:
+    """margin.csv's rows (analysis/margin.margin_rows) with each cell's predicted verdict, at
+    `tolerance` or (None) the tolerance each row was bisected with."""
     return [
-        {**row, "predicted": predict(float(row["margin"]), float(row["failed_at"]), slowdown, tolerance)}
+        {
+            **row,
+            "predicted": predict(
+                float(row["margin"]),
+                float(row["failed_at"]),
+                slowdown,
+                row_tolerance(row) if tolerance is None else tolerance,
+            ),
+        }
         for row in rows
     ]
 

@@ -26,7 +26,11 @@ if TYPE_CHECKING:
 
 # A probe's cell passes when at least this share of its runs pass (the tables' cell verdict).
 CELL_PASS_RATE = 0.5
-DEFAULT_TOLERANCE = 0.1  # stop when the bracket's high end is within 10 % of its low end
+# Stop when the bracket's high end is within 25 % of its low end. A measured margin on 12 runs a
+# cell reproduces a 25 % step, not a 10 % one (results/margin-validation.md).
+DEFAULT_TOLERANCE = 0.25
+# margin.csv written before its tolerance column was bisected with the default of then.
+LEGACY_TOLERANCE = 0.1
 
 # The runs of a probe -> whether each passed, by run id (a run that did not finish did not pass).
 Runner = Callable[[list[RunSpec]], dict[str, bool]]
@@ -36,7 +40,7 @@ Runner = Callable[[list[RunSpec]], dict[str, bool]]
 class CellMargin:
     """margin: the largest probed s at which the cell passed (0.0: not even at s = 1); above:
     the smallest probed s at which it failed (inf: it passed at 64). The true margin is in
-    [margin, above) when passing is monotone in s."""
+    [margin, above) when passing is monotone in s; tolerance: the bisection's."""
 
     dt_s: float
     horizon: int
@@ -44,6 +48,7 @@ class CellMargin:
     margin: float
     above: float
     probes: int
+    tolerance: float = DEFAULT_TOLERANCE
 
     @property
     def label(self) -> str:
@@ -125,7 +130,8 @@ def cell_margins(
             passed = sum(bool(outcome.get(spec.run_id, False)) for spec in specs)
             brackets[cell].record(probes[cell], passed >= pass_rate * len(specs))
     return [
-        CellMargin(dt, n, len(b.specs), b.low, b.high, b.probes) for (dt, n), b in sorted(brackets.items())
+        CellMargin(dt, n, len(b.specs), b.low, b.high, b.probes, tolerance)
+        for (dt, n), b in sorted(brackets.items())
     ]
 
 
@@ -166,6 +172,7 @@ def margin_rows(margins: Iterable[CellMargin]) -> list[dict[str, object]]:
             "margin": m.margin,
             "failed_at": m.above,
             "probes": m.probes,
+            "tolerance": m.tolerance,
             "label": m.label,
             "deterministic": False,  # measured solve times decide every probe
         }
@@ -173,19 +180,20 @@ def margin_rows(margins: Iterable[CellMargin]) -> list[dict[str, object]]:
     ]
 
 
-def check_points(m: CellMargin, tolerance: float = DEFAULT_TOLERANCE) -> tuple[float | None, float | None]:
+def check_points(m: CellMargin) -> tuple[float | None, float | None]:
     """Where to test a predicted margin on an emulated slower computer: (s that must still pass,
     s that must fail), each one bisection step (a factor 1 + tolerance) beyond the predicted
-    bracket [margin, above), clipped to [1, 64]; None where the bracket's end is open (a cell
-    failing at s = 1 has no s that must pass; one passing at 64 none that must fail). The
+    bracket [margin, above), the first at least 1 (the second may pass 64: a run's slowdown goes
+    to SLOWDOWN_LIMIT); None where the bracket's end is open (a cell failing at s = 1 has no s
+    that must pass; one passing at 64 none that must fail). The
     prediction holds within one bisection step iff the emulated cell passes at the first and
     fails at the second: 2 emulated probes per cell instead of a second bisection."""
-    step = 1.0 + tolerance
+    step = 1.0 + m.tolerance
     must_pass = None if m.margin == 0.0 else max(1.0, float(f"{m.margin / step:.4g}"))
     if m.margin == 0.0:
         must_fail: float | None = 1.0
     elif math.isinf(m.above):
         must_fail = None
     else:
-        must_fail = min(MAX_SLOWDOWN, float(f"{m.above * step:.4g}"))
+        must_fail = float(f"{m.above * step:.4g}")
     return must_pass, must_fail

@@ -72,7 +72,16 @@ def margin_table_rows(results: Path) -> tuple[Path, list[dict[str, str]]]:
             raise SeaterBenchError(
                 f"{path}:{number}: margin, failed_at, dt_s, horizon: expected numbers"
             ) from None
+        if row.get("tolerance") and not _is_tolerance(row["tolerance"]):
+            raise SeaterBenchError(f"{path}:{number}: tolerance: expected a number in (0, 1]")
     return path, rows
+
+
+def _is_tolerance(text: str) -> bool:
+    try:
+        return 0.0 < float(text) <= 1.0
+    except ValueError:
+        return False
 
 
 def workload_of(results: Path) -> str | None:
@@ -95,7 +104,11 @@ def workload_of(results: Path) -> str | None:
 
 
 def prediction(
-    results: Path, target_path: Path, reference_path: Path | None, workload: str | None, tolerance: float
+    results: Path,
+    target_path: Path,
+    reference_path: Path | None,
+    workload: str | None,
+    tolerance: float | None = None,
 ) -> tuple[str, list[dict[str, Any]], str, float, str]:
     """(head line, margin rows with "predicted", target name, slowdown, workload) of a margin
     table on the target profile's computer; workload None: from the margin folder's manifest."""
@@ -122,7 +135,11 @@ def prediction(
 
 
 def predicted_table(
-    results: Path, target_path: Path, reference_path: Path | None, workload: str | None, tolerance: float
+    results: Path,
+    target_path: Path,
+    reference_path: Path | None,
+    workload: str | None,
+    tolerance: float | None = None,
 ) -> str:
     """What `table RESULTS --target-profile FILE` prints (docs/delay.md#calibrate)."""
     from ..analysis.calibrate import prediction_markdown

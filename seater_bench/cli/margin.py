@@ -23,9 +23,12 @@ def margin(
     tolerance: Annotated[
         float,
         typer.Option(
-            min=0.001, max=1.0, help="Stop bisecting when the bracket's ends are within this ratio - 1."
+            min=0.001,
+            max=1.0,
+            help="Stop bisecting when the bracket's ends are within this ratio - 1 (0.25: the step "
+            "a measured margin reproduces, docs/delay.md#checking-the-margin).",
         ),
-    ] = 0.1,
+    ] = 0.25,  # analysis.margin.DEFAULT_TOLERANCE, not imported: the CLI starts without it (tested)
     workers: Annotated[
         Optional[int], typer.Option(min=1, help="Worker processes; default: CPU count.")
     ] = None,

@@ -108,7 +108,6 @@ def _predictions(
 ) -> dict[int, str]:
     """report --target-profile: the prediction's HTML for each margin folder among `results`
     (the profile is checked even when none is: a bad profile is exit 2 either way)."""
-    from ..analysis.margin import DEFAULT_TOLERANCE
     from ..report.margin_section import prediction_html
     from .calibrate import load_profile, prediction
 
@@ -116,9 +115,7 @@ def _predictions(
     sections = {}
     for i, folder in enumerate(results):
         if (folder / "margin.csv").is_file():
-            head, rows, name, slowdown, kind = prediction(
-                folder, target_profile, reference_profile, workload, DEFAULT_TOLERANCE
-            )
+            head, rows, name, slowdown, kind = prediction(folder, target_profile, reference_profile, workload)
             sections[i] = prediction_html(head, rows, name, slowdown, kind)
     if not sections:
         raise SeaterBenchError(

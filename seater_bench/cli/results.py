@@ -45,8 +45,13 @@ def table(
         Optional[str], typer.Option(help="With --target-profile: paper (IPOPT margins) or fast (jit/RTI).")
     ] = None,
     tolerance: Annotated[
-        float, typer.Option(min=0.0, max=1.0, help="With --target-profile: the margins' bisection tolerance.")
-    ] = 0.1,
+        Optional[float],
+        typer.Option(
+            min=0.0,
+            max=1.0,
+            help="With --target-profile: the margins' bisection tolerance; default: margin.csv's own.",
+        ),
+    ] = None,
 ) -> None:
     """Tabulate a sweep in the paper's layout with its numbers beside ours: per (dt, N) cell
     (Tables 1-2), or per trial for waypoint scenarios (Tables 3-4). A worlds sweep's pass rate

@@ -19,9 +19,12 @@ from pydantic import Field, field_validator, model_validator
 
 from .schema_base import Frozen, NonNegativeFloat, PositiveFloat
 
-# The scaled mode's slowdown is bisected in [1, MAX_SLOWDOWN] by the margin (analysis/margin.py).
+# The scaled mode's slowdown is bisected in [1, MAX_SLOWDOWN] by the margin (analysis/margin.py);
+# a run may go up to twice that, so a margin of 64 can be checked one bisection step (a factor
+# 1 + tolerance, tolerance <= 1) beyond it (analysis.margin.check_points).
 MAX_SLOWDOWN = 64.0
-Slowdown = Annotated[float, Field(ge=1.0, le=MAX_SLOWDOWN)]
+SLOWDOWN_LIMIT = 2.0 * MAX_SLOWDOWN
+Slowdown = Annotated[float, Field(ge=1.0, le=SLOWDOWN_LIMIT)]
 Scale = Annotated[PositiveFloat, Field(le=10.0)]
 ComputeDelay = Literal["none", "fixed", "scaled"]
 
@@ -82,7 +85,7 @@ class LoopSection(Frozen):
     delay_s: _axis(NonNegativeFloat) = 0.0  # type: ignore[valid-type]
     """compute_delay fixed: the delay tau [s] from a measurement to its command."""
     slowdown: _axis(Slowdown) = 1.0  # type: ignore[valid-type]
-    """compute_delay scaled: s in [1, 64], tau_k = s x the step's solve time (a computer s x slower)."""
+    """compute_delay scaled: s in [1, 128], tau_k = s x the step's solve time (a computer s x slower)."""
     actuation_delay_s: _axis(NonNegativeFloat) = 0.0  # type: ignore[valid-type]
     """Added to every command's delay [s] (drives, bus); does not hold up the next solve."""
     odometry_rate_hz: _axis(PositiveFloat) | None = None  # type: ignore[valid-type]
