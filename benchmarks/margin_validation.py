@@ -332,7 +332,8 @@ def main() -> None:
     text += [
         "",
         f"Machine: {cpu_model()}, {os.cpu_count()} cores; load average "
-        f"{load0[0]:.2f} at the start, {os.getloadavg()[0]:.2f} at the end (other jobs were running); "
+        f"{load0[0]:.2f} at the start, {os.getloadavg()[0]:.2f} at the end (its own {args.workers} "
+        "workers count in it); "
         f"{elapsed:.0f} s in all.",
         "",
     ]
