@@ -26,8 +26,9 @@ if TYPE_CHECKING:
 
 # A probe's cell passes when at least this share of its runs pass (the tables' cell verdict).
 CELL_PASS_RATE = 0.5
-# Stop when the bracket's high end is within 25 % of its low end. A measured margin on 12 runs a
-# cell reproduces a 25 % step, not a 10 % one (results/margin-validation.md).
+# Stop when the bracket's high end is within 25 % of its low end: on 12 runs a cell, a measured
+# margin reproduced a 25 % step on every day checked, a 10 % one not always
+# (results/margin-validation.md).
 DEFAULT_TOLERANCE = 0.25
 # margin.csv written before its tolerance column was bisected with the default of then.
 LEGACY_TOLERANCE = 0.1
@@ -185,9 +186,9 @@ def check_points(m: CellMargin) -> tuple[float | None, float | None]:
     s that must fail), each one bisection step (a factor 1 + tolerance) beyond the predicted
     bracket [margin, above), the first at least 1 (the second may pass 64: a run's slowdown goes
     to SLOWDOWN_LIMIT); None where the bracket's end is open (a cell failing at s = 1 has no s
-    that must pass; one passing at 64 none that must fail). The
-    prediction holds within one bisection step iff the emulated cell passes at the first and
-    fails at the second: 2 emulated probes per cell instead of a second bisection."""
+    that must pass; one passing at 64 none that must fail). The prediction holds within one
+    bisection step iff the emulated cell passes at the first and fails at the second: 2
+    emulated probes per cell instead of a second bisection."""
     step = 1.0 + m.tolerance
     must_pass = None if m.margin == 0.0 else max(1.0, float(f"{m.margin / step:.4g}"))
     if m.margin == 0.0:
