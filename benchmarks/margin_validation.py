@@ -17,6 +17,7 @@ vary with the machine and its load (printed with them).
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import platform
 import statistics
@@ -243,13 +244,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     runs = Runs(args.workers)
-
-    def method(
-        config: str, rows: set[float] | None, seeds: int, tolerance: float, runs: Runs
-    ) -> list[list[str]]:
-        if args.bisect_both:
-            return validate(config, rows, seeds, tolerance, runs)
-        return check(config, rows, seeds, tolerance, runs, calibrate=args.calibrate)
+    method = validate if args.bisect_both else functools.partial(check, calibrate=args.calibrate)
 
     suffix = "" if args.paper else "-fast"
     started, load0 = time.perf_counter(), os.getloadavg()
