@@ -3,6 +3,8 @@ profile file as one line and exit 2; `margin` writes the profile it was measured
 
 import json
 
+import pandas as pd
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -96,4 +98,11 @@ def test_margin_writes_the_profile_it_was_measured_on(tmp_path, monkeypatch):
     result = runner.invoke(app, ["margin", str(config), "--out", str(out), "--workers", "1"])
     assert result.exit_code == 0, result.output
     assert json.loads((out / "profile.json").read_text())["workloads"] == profile()["workloads"]
-    assert (out / "margin.csv").is_file()
+    assert set(pd.read_csv(out / "margin.csv")["workload"]) == {"fast"}  # the controller's: jit RTI
+    # A table on another computer predicts with that workload, whatever the folder's manifest says.
+    (out / "manifest.json").unlink(missing_ok=True)
+    target = tmp_path / "slow.json"
+    target.write_text(json.dumps(hypothetical_profile(profile(), 30.0, "slowbox")))
+    result = runner.invoke(app, ["table", str(out), "--target-profile", str(target)])
+    assert result.exit_code == 0, result.output
+    assert "this machine's fast workload time" in " ".join(result.output.split())

@@ -28,6 +28,12 @@ PROFILE_VERSION = 1
 DEFAULT_REPEATS = 30
 FAST_FACTOR = 20  # the fast workload's solves are ~250x shorter: more of them, for a stable median
 WORKLOADS = ("paper", "fast")
+
+
+def workload_for(controller: Any) -> str:
+    """paper or fast: the workload whose time a controller's solves scale with (the IPOPT NMPC:
+    paper; anything else: fast). margin.csv records it per row."""
+    return "paper" if controller.kind == "nmpc" and controller.solver == "ipopt" else "fast"
 KINDS = ("measured", "emulated", "hypothetical")
 Verdict = Literal["works", "fails", "marginal"]
 

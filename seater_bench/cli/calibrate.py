@@ -114,14 +114,15 @@ def prediction(
     table on the target profile's computer; workload None: from the margin folder's manifest."""
     from ..analysis.calibrate import WORKLOADS, predicted_rows, slowdown_of
 
-    if workload is None and results.is_dir():
-        workload = workload_of(results)
+    path, rows = margin_table_rows(results)
+    if workload is None:  # the one margin.csv names (margin writes it), else the folder's manifest
+        named = {row.get("workload") for row in rows} - {None, ""}
+        workload = named.pop() if len(named) == 1 else workload_of(results) if results.is_dir() else None
     if workload not in WORKLOADS:
         raise SeaterBenchError(
             "--workload: expected paper (a margin of the IPOPT controller) or fast (jit/RTI) "
             "with --target-profile"
         )
-    path, rows = margin_table_rows(results)
     if reference_path is None:  # the profile measured beside the margins, else this VM's
         beside = path.parent / "profile.json"
         reference_path = beside if beside.is_file() else DEFAULT_PROFILE

@@ -50,6 +50,7 @@ def margin(
     slower than this one". Measured, so not deterministic. Each probe is a cached sweep."""
     import pandas as pd
 
+    from ..analysis.calibrate import workload_for
     from ..analysis.margin import cell_margins, cells_of, margin_rows, sweep_runner
     from ..report.margin_plot import plot_margins
     from ..runs.executors import local_pool
@@ -71,7 +72,7 @@ def margin(
         from ..analysis.calibrate import calibrate, profile_json
 
         write_text(folder / "profile.json", profile_json(calibrate()), "profile")
-    table = pd.DataFrame(margin_rows(margins))
+    table = pd.DataFrame(margin_rows(margins)).assign(workload=workload_for(scenario.controller))
     write_text(folder / "margin.csv", table.to_csv(index=False), "margin table")
     plot_margins(margins, folder / "margin.png", f"{scenario.name}: slowdown margin (measured)")
     for m in margins:
