@@ -107,10 +107,10 @@ def test_a_plugin_runs_a_sweep(package, tmp_path, factory):
 
 def test_the_run_id_hashes_the_plugin_version(package):
     first = expand(parse_scenario(plugin_yaml("toy")))[0]
-    assert first.controller.params.version == "toyplug 0.1"
+    assert first.controller.params.version.startswith("toyplug 0.1 sha256 ")
     make_package(package, version="0.2")
     second = expand(parse_scenario(plugin_yaml("toy")))[0]
-    assert second.controller.params.version == "toyplug 0.2"
+    assert second.controller.params.version.startswith("toyplug 0.2 sha256 ")
     assert first.run_id != second.run_id and first.case_id == second.case_id
     other_options = expand(parse_scenario(plugin_yaml("toy", "{speed: 0.4}")))[0]
     assert other_options.run_id != second.run_id
@@ -122,7 +122,21 @@ def test_a_module_without_a_distribution_hashes_its_version_or_source(tmp_path, 
     monkeypatch.syspath_prepend(str(tmp_path))
     loose = parse_scenario(plugin_yaml("loose:Factory")).controller.params
     bare = parse_scenario(plugin_yaml("bare:Factory")).controller.params
-    assert loose.version == "loose 7" and bare.version.startswith("sha256 ")
+    assert loose.version.startswith("loose 7 sha256 ") and bare.version.startswith("bare sha256 ")
+
+
+def test_a_plugin_edited_in_place_under_the_same_version_is_a_new_run(tmp_path, monkeypatch):
+    from seater_bench.scenario import plugin_loader
+
+    (tmp_path / "edited.py").write_text(PLUGIN + "__version__ = '1'\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    before = expand(parse_scenario(plugin_yaml("edited:Factory")))[0]
+    (tmp_path / "edited.py").write_text(PLUGIN + "__version__ = '1'\nSPEED = 2.0  # an edit\n")
+    plugin_loader._resolved.cache_clear()  # a new process would resolve it afresh
+    after = expand(parse_scenario(plugin_yaml("edited:Factory")))[0]
+    assert before.controller.params.version.split(" sha256 ")[0] == "edited 1"
+    assert after.controller.params.version != before.controller.params.version
+    assert after.run_id != before.run_id and after.case_id == before.case_id
 
 
 @pytest.mark.parametrize(
@@ -178,3 +192,15 @@ def test_any_controller_kind_input_is_valid_or_one_line(kind, params):
     assert (scenario.controller.params is None) == (kind == "nmpc")
     if kind != "nmpc":
         assert scenario.controller.params.kind == kind
+
+
+def test_run_with_a_plugin_whose_compute_raises_is_one_line_and_exit_2(tmp_path, monkeypatch):
+    (tmp_path / "raising.py").write_text(
+        PLUGIN.replace("return timed(law, observation, state)", "raise KeyError('no map')")
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    config = write(tmp_path, "raising.yaml", plugin_yaml("raising:Factory"))
+    result = runner.invoke(app, ["run", str(config)])
+    assert result.exit_code == 2, result.output
+    (line,) = result.output.strip().splitlines()
+    assert line == "error: controller plugin Straight: compute failed at step 0: KeyError: 'no map'"

@@ -108,7 +108,17 @@ class ProtocolAdapter:
         observation = Observation(
             measured, target, obstacles[:, :3], vehicle, self.spec.dt_s, self.step, predictions
         )
-        decision = self.controller.compute(observation, self.state)
+        try:
+            decision = self.controller.compute(observation, self.state)
+        except Exception as exc:  # a plugin's own fault: one line, as for a bad config
+            kind = self.spec.controller.kind
+            if kind != "plugin":
+                raise
+            detail = str(exc).splitlines()[0] if str(exc) else ""
+            raise SeaterBenchError(
+                f"controller plugin {type(self.controller).__name__}: compute failed at step "
+                f"{self.step}: {type(exc).__name__}{': ' + detail if detail else ''}"
+            ) from None
         if not isinstance(decision, Decision):
             raise SeaterBenchError(
                 f"controller {type(self.controller).__name__}: compute returned "

@@ -125,8 +125,8 @@ class PluginParams(Frozen):
     options: tuple[tuple[str, str | int | float | bool], ...] = ()
     """Passed to the factory as a mapping (kept as sorted pairs: same options, same run id)."""
     version: str = ""
-    """Filled in on load, never written: the plugin's distribution version, else its module's
-    __version__, else a hash of its source file."""
+    """Filled in on load, never written: the plugin's distribution version (else its module's
+    __version__, else its name) and the sha256 of its package's sources (plugin_loader)."""
 
     @field_validator("options", mode="before")
     @classmethod

@@ -12,8 +12,9 @@ import functools
 import hashlib
 import importlib
 import importlib.metadata
-import inspect
+import importlib.util
 from collections.abc import Callable
+from pathlib import Path
 
 ENTRY_POINT_GROUP = "seater_bench.controllers"
 
@@ -23,7 +24,8 @@ def _entry_point(name: str) -> importlib.metadata.EntryPoint | None:
     return next(iter(found), None)
 
 
-def _module_version(module: object) -> str:
+def _version_label(module: object) -> str:
+    """The plugin's distribution and version, else its module's __version__, else its name."""
     top = getattr(module, "__name__", "").split(".")[0]
     for dist in importlib.metadata.packages_distributions().get(top, []):
         try:
@@ -31,14 +33,35 @@ def _module_version(module: object) -> str:
         except importlib.metadata.PackageNotFoundError:
             continue
     version = getattr(module, "__version__", None)
-    if isinstance(version, str):
-        return f"{top} {version}"
-    try:  # neither: the source itself, so an edited plugin is a new run
-        source = inspect.getsourcefile(module)  # type: ignore[arg-type]
-        with open(source or "", "rb") as handle:
-            return "sha256 " + hashlib.sha256(handle.read()).hexdigest()[:16]
-    except (OSError, TypeError):
-        return "unversioned"
+    return f"{top} {version}" if isinstance(version, str) else top
+
+
+def source_hash(module_name: str) -> str:
+    """sha256 (16 hex digits) over the Python sources of the top-level package that holds
+    `module_name` (or of its one file): an edited plugin is a new run, even under the same
+    version (an editable install). "unhashed" if its sources cannot be found."""
+    spec = importlib.util.find_spec(module_name.split(".")[0])
+    if spec is None:
+        return "unhashed"
+    if spec.submodule_search_locations:
+        roots = [Path(folder) for folder in spec.submodule_search_locations]
+        files = sorted((root, path) for root in roots for path in root.rglob("*.py"))
+    elif spec.origin and Path(spec.origin).is_file():
+        files = [(Path(spec.origin).parent, Path(spec.origin))]
+    else:
+        return "unhashed"
+    digest = hashlib.sha256()
+    for root, path in files:
+        try:
+            digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+        except OSError:
+            return "unhashed"
+    return digest.hexdigest()[:16]
+
+
+def _module_version(module: object) -> str:
+    """What a plugin's run ids hash: its version label and the hash of its sources."""
+    return f"{_version_label(module)} sha256 {source_hash(getattr(module, '__name__', ''))}"
 
 
 def load_factory(path: str) -> tuple[Callable[..., object], str]:
@@ -56,7 +79,8 @@ def load_factory(path: str) -> tuple[Callable[..., object], str]:
             raise ValueError(
                 f"plugin {path!r}: entry point does not load ({type(exc).__name__}: {exc})"
             ) from None
-        version = f"{entry.dist.name} {entry.dist.version}" if entry.dist else _module_version(entry.module)
+        label = f"{entry.dist.name} {entry.dist.version}" if entry.dist else entry.module
+        version = f"{label} sha256 {source_hash(entry.module)}"
     else:
         module_name, _, attribute = path.partition(":")
         try:
