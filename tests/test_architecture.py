@@ -15,9 +15,8 @@ from seater_bench.architecture import (
     import_graph,
     layer_of,
     layer_violations,
-    reachable,
 )
-from seater_bench.runs.provenance import RUN_ENTRY_MODULES, result_sources
+from seater_bench.runs.provenance import result_sources
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -62,15 +61,12 @@ def test_the_committed_module_tree_is_the_code_s():
     assert diagram().with_tree(page) == page, "docs/architecture.md is stale: run `make docs`"
 
 
-def test_the_code_hash_covers_every_module_a_run_can_reach_and_every_c_file():
+def test_the_code_hash_covers_every_module_and_every_c_file():
     sources = {path.relative_to(ROOT / "seater_bench").as_posix() for path in result_sources()}
-    graph = import_graph()
-    for name in reachable(graph, RUN_ENTRY_MODULES):
+    for name in import_graph():
         file = name.replace(".", "/")
         assert f"{file}.py" in sources or f"{file}/__init__.py" in sources, name
     assert {"control/rti/rti_qp.c", "control/rti/rti_driver.c", "control/rti/rti_common.h"} <= sources
-    # What a report or the CLI does cannot change a result.
-    assert not any(s.startswith(("report/", "cli/", "analysis/")) for s in sources)
 
 
 def test_the_modules_real_runs_load_are_all_hashed(tmp_path):

@@ -251,8 +251,10 @@ def test_a_worker_with_other_code_is_refused_at_connect_and_by_each_task(tmp_pat
         line = refused(config, address, tmp_path / "out")
         assert line == (
             f"error: Dask worker {worker_address} runs seater-bench 0.1.9 (code hash "
-            f"{theirs['code_hash']}), this client seater-bench {__version__} (code hash "
-            f"{ours['code_hash']}): install the same seater-bench on every worker and on the client"
+            f"{theirs['code_hash']}, CasADi {ours['casadi']}, DAQP {ours['daqp']}), this client "
+            f"seater-bench {__version__} (code hash {ours['code_hash']}, CasADi {ours['casadi']}, "
+            f"DAQP {ours['daqp']}): install the same seater-bench and CasADi on every worker and on "
+            "the client"
         )
         assert worker.poll() is None  # refusing a worker does not stop it
 
@@ -277,7 +279,7 @@ def test_a_worker_with_other_code_is_refused_at_connect_and_by_each_task(tmp_pat
         )
         line = refused(config, address, tmp_path / "out")
     assert "cannot report its seater-bench version and code hash (SyntaxError" in line, line
-    assert f"this client runs seater-bench {__version__} (code hash {ours['code_hash']})" in line
+    assert f"this client runs seater-bench {__version__} (code hash {ours['code_hash']}, CasADi" in line
 
 
 def test_workers_are_bounded_by_the_runs_left_to_compute(tmp_path):

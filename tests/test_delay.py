@@ -15,7 +15,7 @@ from seater_bench.control.protocol import Plan
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.loop_schema import SLOWDOWN_LIMIT, LoopSection
 from seater_bench.sim.closed_loop import simulate
-from seater_bench.sim.delayed_loop import Arrival, hold_pieces, overrun_steps
+from seater_bench.sim.hold import Arrival, hold_pieces, overrun_steps
 from seater_bench.sim.trajectory import TIMING_ARRAYS
 from tests.helpers import MINIMAL_YAML
 

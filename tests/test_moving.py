@@ -210,8 +210,13 @@ def test_lockstep_over_ros_with_moving_obstacles_equals_the_inprocess_run(tmp_pa
     ros = store.load(spec.run_id).metrics
     inprocess = simulate(spec.model_copy(update={"transport": "inprocess"})).metrics
     assert inprocess["spacetime_collisions"] == 0 and inprocess["reached"]
+    # Over ROS the controller node solves step by step: the compiled RTI without its C loop.
+    assert (inprocess["controller_impl"], ros["controller_impl"]) == (
+        "compiled_rti+c_loop",
+        "compiled_rti over ros",
+    )
     for name, expected in inprocess.items():
-        if name in TIMING_METRICS:
+        if name in TIMING_METRICS or name == "controller_impl":
             continue
         if isinstance(expected, float):
             assert ros[name] == pytest.approx(expected, abs=1e-6, nan_ok=True), name

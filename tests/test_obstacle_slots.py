@@ -77,8 +77,7 @@ def test_max_obstacles_must_be_a_positive_integer():
         parse_scenario(MINIMAL_YAML + "controller: {max_obstacles: 0}\n")
 
 
-def test_the_paper_scenarios_keep_their_run_ids():
-    # results/table1/runs.csv was written before max_obstacles existed.
+def test_the_committed_table1_has_the_run_ids_of_today_and_max_obstacles_is_in_them():
     with open(ROOT / "results" / "table1" / "runs.csv", newline="") as file:
         recorded = {row["run_id"] for row in csv.DictReader(file)}
     expanded = {spec.run_id for spec in expand(load_scenario(ROOT / "configs" / "table1.yaml"))}

@@ -67,21 +67,41 @@ def test_a_one_byte_change_to_a_c_source_recomputes_a_fast_run(tmp_path):
     assert (changed["computed"], changed["reused"]) == (1, 0)  # recomputed, not reused with a warning
 
 
-def test_a_damaged_code_hash_cache_is_computed_again(tmp_path, monkeypatch):
-    """The cache of the modules a run can reach is only a cache: any damaged entry gives the
-    same sources as no cache at all."""
-    from seater_bench.runs import provenance
+class _Client:
+    """What check_workers asks of a Dask client: run(fingerprint) on every worker."""
 
-    monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path))
-    provenance.result_sources.cache_clear()
-    try:
-        fresh = provenance.result_sources()
-        (entry,) = (tmp_path / "code-hash").glob("*.json")
-        for damaged in ("{not json", '{"runs.sweep": 1}', "[1, 2]", "", "[" * 100_000):
-            entry.write_text(damaged)
-            provenance.result_sources.cache_clear()
-            assert provenance.result_sources() == fresh, damaged[:20]
-            rewritten = json.loads(entry.read_text())
-            assert rewritten and all(isinstance(name, str) for name in rewritten)
-    finally:
-        provenance.result_sources.cache_clear()
+    def __init__(self, answers):
+        self.answers = answers
+
+    def run(self, function, on_error):
+        return self.answers
+
+
+def test_a_worker_on_another_casadi_or_on_the_daqp_fallback_is_refused_in_one_line():
+    from seater_bench.errors import SeaterBenchError
+    from seater_bench.runs.provenance import check_workers, fingerprint
+
+    ours = fingerprint()
+    check_workers(_Client({"tcp://127.0.0.1:1": dict(ours)}))  # the same stack: accepted
+    for field, value in (("casadi", "9.9.9"), ("daqp", "unverified")):
+        theirs = {**ours, field: value}
+        with pytest.raises(SeaterBenchError) as caught:
+            check_workers(_Client({"tcp://127.0.0.1:1": theirs}))
+        line = str(caught.value)
+        assert "\n" not in line and line.startswith("Dask worker tcp://127.0.0.1:1 runs seater-bench")
+        assert (f"CasADi {value}" if field == "casadi" else f"DAQP {value}") in line
+
+
+def test_the_run_id_covers_the_casadi_version_and_the_daqp_check(monkeypatch):
+    from seater_bench import load_scenario, run_spec, solver_stack
+
+    fast = run_spec(load_scenario(ROOT / "configs/table1-fast.yaml"), 0.1, 10, 0, 0)
+    paper = run_spec(load_scenario(ROOT / "configs/table1.yaml"), 0.1, 10, 0, 0)
+    mppi = run_spec(load_scenario(ROOT / "configs/baselines-table1-mppi.yaml"), 0.1, 10, 0, 0)
+    ids = [spec.run_id for spec in (fast, paper, mppi)]
+    for stack in (("9.9.9", True), (solver_stack.casadi_version(), False)):
+        monkeypatch.setattr(solver_stack, "stack_identity", lambda stack=stack: stack)
+        again = [spec.model_copy().run_id for spec in (fast, paper, mppi)]
+        assert again[0] != ids[0]  # compiled: CasADi and the DAQP check
+        assert (again[1] != ids[1]) == (stack[0] == "9.9.9")  # IPOPT: CasADi only
+        assert again[2] == ids[2]  # numpy's MPPI: neither

@@ -58,7 +58,7 @@ ros: {{mode: {mode}}}
     )
 
 
-DETERMINISTIC_SKIP = set(TIMING_METRICS)
+DETERMINISTIC_SKIP = set(TIMING_METRICS) | {"controller_impl"}  # a ROS run says "... over ros"
 
 
 def assert_same_metrics(ros: dict, inprocess: dict) -> None:
@@ -87,6 +87,7 @@ def test_lockstep_runs_in_parallel_reach_the_goal_and_equal_the_inprocess_runs(t
         assert record.metrics["reached"] and inprocess["reached"]
         assert record.metrics["waypoints_reached"] == 3
         assert_same_metrics(record.metrics, inprocess)
+        assert record.metrics["controller_impl"] == f"{inprocess['controller_impl']} over ros"
         assert record.metrics["ros_dropped_messages"] == 0
         bag = tmp_path / "bags" / f"{spec.run_id}.bag"
         data = read_bag(bag)

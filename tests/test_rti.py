@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seater_bench import SeaterBenchError, load_scenario, run_spec
+from seater_bench import SeaterBenchError, load_scenario, run_spec, solver_stack
 from seater_bench.control import codegen, rti
 from seater_bench.control.factory import build_controller
 from seater_bench.control.guesses import shifted
@@ -232,7 +232,7 @@ def test_a_casadi_without_daqp_is_one_clear_error(monkeypatch, tmp_path):
 
 
 def test_an_unverified_casadi_falls_back_to_the_daqp_plugin_with_one_line(monkeypatch):
-    monkeypatch.setattr(rti.toolchain, "casadi_version", lambda: "9.9.9")
+    monkeypatch.setattr(solver_stack, "casadi_version", lambda: "9.9.9")
     monkeypatch.setattr(rti.toolchain, "_FALLBACK_WARNINGS", set())
     spec = spec_with(COMPILED).model_copy(update={"horizon": 4})
     with pytest.warns(rti.UnverifiedDAQPWarning) as caught:

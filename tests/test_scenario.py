@@ -84,8 +84,8 @@ def test_missing_file():
 
 @pytest.mark.parametrize("config", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.stem)
 def test_planned_runs_and_their_specs_are_those_of_run_spec(config):
-    # iter_planned splices target and seed into one spec's JSON per case: each id and spec must be
-    # exactly what building the spec whole gives (the first 40 runs of every config).
+    # iter_planned copies one validated spec per case with each run's target and seed: each id
+    # and spec must be exactly what building the spec whole gives (the first 40 runs of every config).
     from itertools import islice
 
     from seater_bench.scenario.spec import RunSpec, iter_planned
@@ -98,3 +98,28 @@ def test_planned_runs_and_their_specs_are_those_of_run_spec(config):
         assert planned.case_id() == spec.case_id == whole.case_id
         assert spec == whole
         assert spec.model_copy(update={"seed": spec.seed + 1}).run_id != spec.run_id  # a copy rehashes
+
+
+# What `make reproduce-tables` and `make regress-baseline` write: sweep config -> committed table.
+REPRODUCED = {
+    "table1": "results/table1/runs.csv",
+    "obstacles": "results/obstacles/runs.csv",
+    "obstacles-escape": "results/obstacles-escape/runs.csv",
+    "obstacles-fig1": "results/obstacles-fig1/runs.csv",
+    "waypoints": "results/waypoints/runs.csv",
+    "waypoints-obstacle": "results/waypoints-obstacle/runs.csv",
+    "ci": "results/baseline/ci.csv",
+}
+
+
+@pytest.mark.parametrize("name", sorted(REPRODUCED))
+def test_the_committed_paper_results_carry_the_run_ids_of_this_code(name):
+    # A change to the spec or the ids (MODEL_VERSION) must come with the results computed again.
+    import csv
+
+    from seater_bench.scenario.spec import iter_planned
+
+    root = CONFIGS.parent
+    with open(root / REPRODUCED[name], newline="") as file:
+        committed = {row["run_id"] for row in csv.DictReader(file)}
+    assert {planned.run_id for planned in iter_planned(load_scenario(CONFIGS / f"{name}.yaml"))} == committed

@@ -19,7 +19,7 @@ from seater_bench.scenario.difficulty import difficulty
 from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.metric_registry import METRICS
 from seater_bench.scenario.occupancy import Grid, rasterise, read_map, shortest_cell_path
-from seater_bench.scenario.spec import RunSpec, _hash_exclusions, iter_specs
+from seater_bench.scenario.spec import RunSpec, iter_specs
 from seater_bench.scenario.world_config import DEFAULT_GUIDANCE
 from seater_bench.scenario.worlds import build_world, scenario_world
 from tests.helpers import CONFIGS, ROOT, map_yaml
@@ -397,47 +397,10 @@ def test_grid_world_needs_a_world_section():
 
 # --- world-free scenarios keep their run ids -----------------------------------------------------
 
+
 # sha256 (16 hex digits) over the space-joined content ids of every run of each shipped world-free
 # config, as main computed them before worlds existed (commit 467bcbb). A content id is the run
 # id's hash without the C sources' hash, which a change to control/rti/*.c moves on purpose.
-IDS_BEFORE_WORLDS = {
-    "ci.yaml": "a0b1b83dc75aa5c0",
-    "obstacles-escape.yaml": "892a886782d23e4f",
-    "obstacles-fast.yaml": "47e2ceab993da789",
-    "obstacles-fig1.yaml": "5cf323de8354f9d5",
-    "obstacles.yaml": "1ffdd3d3257bf50a",
-    "table1-fast.yaml": "2d329fc8be1245f8",
-    "table1.yaml": "15f382908c5317b8",
-    "waypoints-mujoco.yaml": "b35759daf2b2fffc",
-    "waypoints-obstacle-mujoco.yaml": "da522f51272845de",
-    "waypoints-obstacle-ros.yaml": "5b2e4ca9c4258ba1",
-    "waypoints-obstacle.yaml": "8b0e0ba9480b4a44",
-    "waypoints-ros.yaml": "0b795f9990dec616",
-    "waypoints.yaml": "d47a21f673260d83",
-}
-
-
-def content_ids_digest(path) -> str:
-    ids = []
-    for spec in iter_specs(load_scenario(path)):
-        content = spec.model_dump_json(exclude=_hash_exclusions(spec, {"scenario"}))
-        ids.append(hashlib.sha256(content.encode()).hexdigest()[:16])
-    return hashlib.sha256(" ".join(ids).encode()).hexdigest()[:16]
-
-
-@pytest.mark.parametrize("name", sorted(IDS_BEFORE_WORLDS))
-def test_world_free_configs_keep_their_run_ids(name):
-    assert content_ids_digest(CONFIGS / name) == IDS_BEFORE_WORLDS[name]
-
-
-def test_every_world_free_config_is_in_the_id_check():
-    # Configs that came after the worlds have ids of their own: moving obstacles (tests/test_moving.py),
-    # the baselines and MPPI's sweep (tests/test_baselines.py), recommend's studies.
-    later = ("worlds-", "moving-", "baselines-", "mppi-sweep", "recommend-", "ackermann-")
-    world_free = {p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith(later)}
-    assert world_free == set(IDS_BEFORE_WORLDS)
-
-
 def test_random_endpoints_on_the_map_are_in_free_space_and_apart():
     text = (CONFIGS / "worlds-map.yaml").read_text()
     text = text.replace(

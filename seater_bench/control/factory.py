@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import threading
 
+from ..scenario.controller_kinds import PluginParams
+from .bicycle import BicycleRun
 from .controller import NMPCController
+from .interface import ProtocolAdapter
 from .nlp import NLPController
 from .ocp import Structure
 from .rti import CompiledRTI, unverified_daqp, warn_fallback
@@ -48,3 +51,20 @@ def get_controller(structure: Structure) -> tuple[NMPCController, bool]:
     if built_now:
         cache[structure] = build_controller(structure)
     return cache[structure], built_now
+
+
+def implementation(controller: object) -> str:
+    """What a run's `controller_impl` names (docs/metrics.md#provenance): which code solves."""
+    inner = controller.inner if isinstance(controller, BicycleRun) else controller
+    if isinstance(inner, CompiledRTI):
+        return "compiled_rti"
+    if isinstance(inner, GaussNewtonSQP):
+        return f"casadi_sqp_gn/{inner.structure.controller.qp_solver}"
+    if isinstance(inner, NLPController):
+        return f"casadi_nlp/{inner.structure.controller.solver}"
+    if isinstance(inner, ProtocolAdapter):
+        params = inner.spec.controller.params
+        if isinstance(params, PluginParams):
+            return f"plugin/{params.factory} {params.version}"
+        return f"baseline/{inner.spec.controller.kind}"
+    return type(inner).__name__  # a peer behind the NMPC's interface (benchmarks/)

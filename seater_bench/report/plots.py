@@ -119,7 +119,7 @@ def draw_overruns(ax_path: Axes, ax_v: Axes, spec: RunSpec, trajectory: Trajecto
     loop = spec.loop
     if loop.compute_delay == "none":
         return ""
-    from ..sim.delayed_loop import overrun_steps
+    from ..sim.hold import overrun_steps
 
     late = overrun_steps(spec, trajectory)
     if len(late):

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.factory import get_controller
+from ..control.factory import get_controller, implementation
 from ..control.kinds import protocol_controller
 from ..control.ocp import Structure
 from ..control.protocol import OCPController
@@ -100,6 +100,7 @@ class ControllerNode:
         self.steering = Steering(spec, controller)
         _init_node("seater_controller", argv)
         rospy.set_param("~build_time_s", controller.build_time_s if built_now else 0.0)
+        rospy.set_param("~controller_impl", implementation(controller))  # the run's provenance
         self._twist, self._multi, self._path, self._pose = Twist, Float64MultiArray, Path, PoseStamped
         self.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=10)
         self.plan_pub = rospy.Publisher("plan", Path, queue_size=10)

@@ -19,6 +19,7 @@ from ..errors import SeaterBenchError
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import RunCrashed, RunTimeout
 from ..sim.trajectory import RunResult
+from ..solver_stack import casadi_version
 from .env import pid_alive, private_master, scratch_folder, start_group, stop_process, stop_recorder
 from .protocol import DONE_TOPIC, ODOM_TOPIC, RECORDED
 
@@ -143,6 +144,7 @@ def simulate_ros(
                 time.sleep(POLL_S)
             wall_time = time.perf_counter() - started
             build_time = _param(master.uri, "/seater_controller/build_time_s", 0.0)
+            impl = _param_value(master.uri, "/seater_controller/controller_impl") or "unknown"
             if code != 0:
                 raise crashed("sim", code)
             stop_process(controller)
@@ -158,6 +160,7 @@ def simulate_ros(
         metrics = compute_metrics(spec, trajectory, wall_time, build_time)
         extra = bag_metrics(bag, spec)
         metrics.update({k: v for k, v in extra.items() if k.startswith(("ros_", "cmd_"))})
+        metrics.update(controller_impl=f"{impl} over ros", casadi_version=casadi_version())
         return RunResult(spec, metrics, trajectory)
     finally:
         for process in processes:
@@ -168,8 +171,14 @@ def simulate_ros(
 
 
 def _param(uri: str, name: str, default: float) -> float:
+    value = _param_value(uri, name)
+    return default if value is None else float(value)
+
+
+def _param_value(uri: str, name: str) -> Any:
+    """A parameter of the run's private master; None if it is not set."""
     reply: Any = xmlrpc.client.ServerProxy(uri).getParam("/seater_bench_run", name)
-    return float(reply[2]) if reply[0] == 1 else default
+    return reply[2] if reply[0] == 1 else None
 
 
 def _tail(path: Path, lines: int = 2) -> str:

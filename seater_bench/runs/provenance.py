@@ -4,20 +4,17 @@ install than its client)."""
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import hashlib
-import json
 import subprocess
 from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
-from ..architecture import PACKAGE_DIR, c_sources, import_graph, module_files, reachable
-from ..control.codegen import cache_dir
+from .. import solver_stack
+from ..architecture import PACKAGE_DIR, c_sources, module_files
 from ..errors import SeaterBenchError
-from ..files import atomic_write
 
 if TYPE_CHECKING:  # the optional `dask` extra
     import distributed
@@ -25,45 +22,19 @@ if TYPE_CHECKING:  # the optional `dask` extra
 _P = ParamSpec("_P")
 _T = TypeVar("_T")
 
-# Where a run executes: a sweep's worker (runs.sweep.execute) and, for ROS runs, the node
-# processes (ros.nodes). Every module they can import, and every C file compiled into a
-# controller, can change a result: the code hash covers all of them (see result_sources).
-RUN_ENTRY_MODULES = ("runs.sweep", "ros.nodes")
 # The packages whose versions can change a result or a timing (recorded in every manifest).
 SOLVER_STACK = ("casadi", "numpy", "scipy", "pandas", "pydantic", "mujoco", "daqp", "dask", "distributed")
 
 
 @functools.cache
 def result_sources() -> tuple[Path, ...]:
-    """The files whose content decides results: the modules reachable from RUN_ENTRY_MODULES in
-    the import graph (with the packages that hold them) and the package's C sources and headers.
+    """The files the code hash covers: every module of the package and its C sources and headers.
 
-    Parsing every module for the graph takes half a second of each sweep's start-up, so the
-    modules' names are kept in the cache folder under a hash of every module's path and content:
-    any edit is a new key."""
-    modules = module_files()
-    digest = hashlib.sha256()
-    for name, path in modules.items():
-        digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
-    cached = cache_dir() / "code-hash" / f"{digest.hexdigest()[:32]}.json"
-    try:
-        names = json.loads(cached.read_text(encoding="utf-8"))
-        if not (isinstance(names, list) and all(isinstance(name, str) for name in names)):
-            raise ValueError("not a list of module names")
-    except (OSError, ValueError, RecursionError):
-        names = _reached_modules(modules)
-        with contextlib.suppress(OSError):  # only a cache
-            cached.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write(cached, lambda handle: handle.write(json.dumps(names).encode()))
-    return tuple(sorted({modules[name] for name in names if name in modules} | set(c_sources())))
-
-
-def _reached_modules(modules: dict[str, Path]) -> list[str]:
-    """The modules reachable from RUN_ENTRY_MODULES, and the packages that hold them (importing
-    a.b.c runs a/__init__.py and a/b/__init__.py first)."""
-    names = reachable(import_graph(), RUN_ENTRY_MODULES)
-    packages = {name.rsplit(".", depth)[0] for name in names for depth in range(1, name.count(".") + 1)}
-    return sorted(name for name in names | packages if name in modules)
+    The whole package, not only the modules a run can reach: hashing it takes 22 ms, finding the
+    reachable modules in the import graph 0.61 s (2-core AMD EPYC, measured when the import-graph
+    cache was dropped), and a stricter hash costs nothing but a warning when a sweep reuses runs
+    of an edited package (a reused run keeps the hash it was computed with)."""
+    return tuple(sorted(module_files().values())) + tuple(c_sources())
 
 
 @functools.cache
@@ -77,20 +48,29 @@ def code_hash() -> str:
 
 
 def fingerprint() -> dict[str, str]:
-    """This process's seater-bench version and code hash."""
+    """This process's seater-bench version, code hash, CasADi version and DAQP check: what a
+    run id and its result depend on (a worker with another CasADi, or one on the daqp plugin's
+    fallback, computes other results under other run ids)."""
     from .. import __version__  # here, not at import: the package sets it after importing us
 
-    return {"version": __version__, "code_hash": code_hash()}
+    casadi, daqp_verified = solver_stack.stack_identity()
+    return {
+        "version": __version__,
+        "code_hash": code_hash(),
+        "casadi": casadi,
+        "daqp": "verified" if daqp_verified else "unverified",
+    }
 
 
 def describe(info: dict[str, str]) -> str:
-    return f"seater-bench {info['version']} (code hash {info['code_hash']})"
+    stack = f", CasADi {info.get('casadi', '?')}, DAQP {info.get('daqp', '?')}"
+    return f"seater-bench {info['version']} (code hash {info['code_hash']}{stack})"
 
 
 def mismatch(worker: str, theirs: dict[str, str], ours: dict[str, str]) -> str:
     return (
         f"Dask worker {worker} runs {describe(theirs)}, this client {describe(ours)}: "
-        "install the same seater-bench on every worker and on the client"
+        "install the same seater-bench and CasADi on every worker and on the client"
     )
 
 

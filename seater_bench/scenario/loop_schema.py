@@ -2,8 +2,8 @@
 
 Computation delay (a command reaches the robot after its solve, the previous one holds
 meanwhile), actuation delay, the odometry's rate and a robot that is not the model (wheel
-radius, track, velocity limits, wheel friction). Every default is today's loop: a scenario
-without `loop:` keeps its trajectories and run ids (spec.HASH_NEUTRAL_DEFAULTS).
+radius, track, velocity limits, wheel friction). Every default is a loop without delays: a
+scenario without `loop:` keeps its trajectories.
 
 A scenario's `loop:` may give a list for any number: each list is a sweep axis, and the study
 runs every combination (LoopSection.variants); one run's spec holds one LoopOptions.
@@ -53,7 +53,7 @@ class LoopOptions(Frozen):
 
     @property
     def delayed(self) -> bool:
-        """Whether the run needs the delayed loop (sim/delayed_loop.py) rather than today's."""
+        """Whether the run has a delay or an odometry rate in its loop (sim/hold.py)."""
         return (
             self.compute_delay != "none" or bool(self.actuation_delay_s) or self.odometry_rate_hz is not None
         )

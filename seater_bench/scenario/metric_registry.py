@@ -220,7 +220,15 @@ METRICS: tuple[Metric, ...] = (
     ),
     Metric("obstacle_speed_max_mps", "m/s", "moving: the fastest obstacle's (mean) speed"),
     Metric("obstacle_prediction", "", "moving: the controller's obstacle prediction mode"),
-    # --- the loop: section (issue 26, docs/delay.md); only in runs with a loop: section ---
+    # --- provenance: what computed the run (docs/results-store.md) ---
+    Metric(
+        "controller_impl",
+        "",
+        "the implementation that computed the run: compiled_rti (+c_loop where the C loop ran), "
+        "casadi_sqp_gn/<qp solver>, casadi_nlp/<solver>, baseline/<kind>, plugin/<factory> <version>",
+    ),
+    Metric("casadi_version", "", "the CasADi version installed where the run was computed"),
+    # --- the loop: section (docs/delay.md); overruns and the largest delay in every run ---
     Metric(
         "overruns",
         "",

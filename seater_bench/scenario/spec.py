@@ -16,8 +16,9 @@ from collections.abc import Callable, Iterator, Mapping
 from typing import Annotated, Any, Literal, NamedTuple
 
 import numpy as np
-from pydantic import Field, PrivateAttr, TypeAdapter, ValidationError
+from pydantic import Field, PrivateAttr, ValidationError
 
+from .. import solver_stack
 from ..architecture import PACKAGE_DIR, c_sources
 from ..errors import SeaterBenchError
 from .guidance import guide_waypoints
@@ -37,15 +38,14 @@ from .schema import (
     Vehicle,
     WaypointSwitch,
 )
-from .vehicle_schema import BICYCLE_DEFAULTS
 from .world_config import WorldInfo
 from .worlds import world_for_run
 
 # Bump when a change to the simulation changes results for the same spec: it is part of run_id,
 # so cached results from an older model are never reused as if they were current.
-# 3: run ids hash every field of the spec (and the C sources under jit), with no exceptions
-# kept for ids of older versions.
-MODEL_VERSION = "3"
+# 4: run ids hash every field of the spec as it is, defaults included, and what computes it
+# (the CasADi version, the DAQP check); no field is left out to keep older ids.
+MODEL_VERSION = "4"
 
 # Scenario fields that describe the study, not one run (the grid, targets and seeds are spread
 # over the runs; the rest labels or configures the gate).
@@ -62,35 +62,6 @@ _STUDY_FIELDS = {
     "search",
     "loop",  # its axes are spread over the runs, one LoopOptions each
 }
-
-# Fields added to RunSpec (or its parts) since MODEL_VERSION 3, by path, with the default that
-# means "not used". The ids leave such a field out while it holds that default, so a scenario
-# that does not use it keeps the run ids, and the cached results, it had before the field came.
-HASH_NEUTRAL_DEFAULTS: dict[tuple[str, ...], object] = {
-    ("controller", "max_obstacles"): None,
-    ("controller", "kind"): "nmpc",
-    ("controller", "params"): None,
-    ("world",): None,
-    ("controller", "obstacle_prediction"): "constant_velocity",
-    ("loop",): LoopOptions(),
-    **{("vehicle", name): value for name, value in BICYCLE_DEFAULTS.items()},
-}
-
-
-def _hash_exclusions(spec: Frozen, always: set[str]) -> dict:
-    """The pydantic `exclude` of an id: `always`, and every hash-neutral field at its default."""
-    exclude: dict = {name: True for name in always}
-    for path, default in HASH_NEUTRAL_DEFAULTS.items():
-        value: object = spec
-        for name in path:
-            value = getattr(value, name, default)
-        if value == default and path[0] not in always:
-            *parents, leaf = path
-            node = exclude
-            for name in parents:
-                node = node.setdefault(name, {})
-            node[leaf] = True
-    return exclude
 
 
 @functools.cache
@@ -131,9 +102,9 @@ class RunSpec(Frozen):
     world: WorldInfo | None = None
     # Delays, odometry rate and plant mismatch (scenario/loop_schema.py); default: today's loop.
     loop: LoopOptions = Field(default_factory=LoopOptions)
-    # (run_id, case_id) once computed: a sweep asks for them many times, and at 10^5 runs the
-    # JSON dump behind each would cost seconds. A copy starts without them (model_copy).
-    _ids: tuple[str, str] | None = PrivateAttr(None)
+    # run_id and case_id once computed (_cached_id). A copy starts without them (model_copy).
+    _run_id: str | None = PrivateAttr(None)
+    _case_id: str | None = PrivateAttr(None)
 
     def __eq__(self, other: object) -> bool:
         # What a spec is: its fields; ids computed or not (the private cache) make no difference.
@@ -146,42 +117,43 @@ class RunSpec(Frozen):
 
     def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False) -> RunSpec:
         copy = super().model_copy(update=update, deep=deep)
-        copy._ids = None
+        copy._run_id = copy._case_id = None
         return copy
 
     @property
     def run_id(self) -> str:
-        """Hash of every field but the label; with jit, of the compiled C sources too (a change to
-        them recomputes the runs they decide instead of reusing them)."""
-        return self._both_ids()[0]
+        """Hash of every field but the label (id_content) and of what computes the run
+        (implementation_key): a changed spec, or another CasADi, is a new run."""
+        return self._cached_id("_run_id", lambda: self.id_content() + "\0" + implementation_key(self))
 
-    def _both_ids(self) -> tuple[str, str]:
-        # Through __pydantic_private__: a private attribute's own lookup is 10x slower.
-        private = self.__pydantic_private__ or {}
-        ids = private.get("_ids")
-        if ids is None:
-            ids = self._ids = (_id_of(self, self.id_content()), self.case_id_uncached())
-        return ids
+    @property
+    def case_id(self) -> str:
+        """Hash of the task alone (every field but the label and the controller): the regression
+        gate and `compare` pair a run with another controller's on the same task by it."""
+        return self._cached_id("_case_id", self.case_id_content)
+
+    def _cached_id(self, name: str, content: Callable[[], str]) -> str:
+        # Cached: a sweep asks for a run's id several times, and each costs a JSON dump (16 us
+        # for a spec of table1-fast). Through __pydantic_private__: a private attribute's own
+        # lookup is 10x slower.
+        private = self.__pydantic_private__
+        found = private.get(name) if private else None
+        if found is None:
+            found = _sha16(content())
+            setattr(self, name, found)
+        return found
 
     def id_content(self) -> str:
-        """The JSON that run_id hashes (before the C sources' hash, under jit)."""
-        return self.model_dump_json(exclude=_hash_exclusions(self, {"scenario"}))
+        """The canonical JSON of the spec that run_id hashes: every field but the label, in the
+        schema's order, as pydantic serialises it (the same floats give the same text)."""
+        return self.model_dump_json(exclude={"scenario"})
+
+    def case_id_content(self) -> str:
+        return self.model_dump_json(exclude={"scenario", "controller"})
 
     @property
     def is_waypoint_run(self) -> bool:
         return bool(self.waypoints)
-
-    @property
-    def case_id(self) -> str:
-        """Hash of the task alone (everything but the controller): the regression gate matches a
-        run with its baseline by this, so a changed controller is compared, a changed task is not."""
-        return self._both_ids()[1]
-
-    def case_id_uncached(self) -> str:
-        return _sha16(self.case_id_content())
-
-    def case_id_content(self) -> str:
-        return self.model_dump_json(exclude=_hash_exclusions(self, {"scenario", "controller"}))
 
     @property
     def max_steps(self) -> int:
@@ -198,8 +170,19 @@ def _sha16(content: str) -> str:
     return hashlib.sha256(content.encode()).hexdigest()[:16]
 
 
-def _id_of(spec: RunSpec, content: str) -> str:
-    return _sha16(content + compiled_sources_hash() if spec.controller.jit else content)
+def implementation_key(spec: RunSpec) -> str:
+    """What computes a run beyond its fields, as run_id hashes it: for the NMPC, the CasADi
+    version (its solvers and code generation); with jit, the package's C sources and whether
+    CasADi's DAQP is the verified one (else the compiled RTI falls back to the daqp plugin: a
+    result computed on the fallback is never reused by a verified install). Baselines are numpy;
+    a plugin's source hash is in its params (plugin_loader)."""
+    if spec.controller.kind != "nmpc":
+        return ""
+    casadi, daqp_verified = solver_stack.stack_identity()
+    key = f"casadi {casadi}"
+    if spec.controller.jit:
+        key += f"; c {compiled_sources_hash()}; daqp {'verified' if daqp_verified else 'unverified'}"
+    return key
 
 
 def count_runs(scenario: Scenario) -> int:
@@ -233,34 +216,35 @@ def iter_planned(scenario: Scenario) -> Iterator[PlannedRun]:
 def iter_planned_one(scenario: Scenario) -> Iterator[PlannedRun]:
     """iter_specs' runs as PlannedRuns, in the same order.
 
-    Without a world, one spec per case is built and validated; each run's id is hashed from that
-    spec's JSON with its target and seed spliced in, and its spec, when built, is a copy of that
-    one with them (valid by the scenario's own validation): a run costs a few microseconds
-    until it is built (tests check that the specs and ids equal those of run_spec). A world may
-    draw its own start and goal, so each run on a world is built whole, at once."""
+    Without a world, one spec per case is built and validated, and each run is a copy of it with
+    its target and seed: values the scenario's own schema has validated, so the copy needs no
+    second validation (model_copy: 5.6 us a run against 99 us for model_validate, on table1-fast;
+    at 10^5 runs that is 0.6 s against 10 s of a sweep's start-up). A world may draw its own
+    start and goal, so each run on a world is built whole."""
     goals = scenario.goals
     seeds = scenario.noise.seeds
     seed_values = range(seeds) if isinstance(seeds, int) else seeds
     loops = scenario.loop.variants()  # the loop's axes, outside the cases
-    if scenario.world is not None:
-        for world in scenario.grid.world_list():
-            for loop, case in itertools.product(loops, scenario.grid.all_cases()):
-                for index in range(len(goals)):
-                    for seed in seed_values:
+    for world in scenario.grid.world_list() if scenario.world is not None else [None]:
+        for loop, case in itertools.product(loops, scenario.grid.all_cases()):
+            template = None
+            for index, goal in enumerate(goals):
+                for seed in seed_values:
+                    if world is not None:
                         spec = run_spec(
                             scenario, case.dt_s, case.horizon, index, seed, case.obstacles, world, loop
                         )
-                        same = functools.partial(_same, spec)
-                        yield PlannedRun(spec.run_id, same, functools.partial(_case_id_of, spec))
-        return
-    for loop, case in itertools.product(loops, scenario.grid.all_cases()):
-        template = run_spec(scenario, case.dt_s, case.horizon, 0, _SEED_MARK, case.obstacles, loop=loop)
-        splice = _IdSplicer(template.model_copy(update={"target_index": _INDEX_MARK, "target": _POSE_MARK}))
-        for index, goal in enumerate(goals):
-            for seed in seed_values:
-                run_id = splice.run_id(index, goal, seed)
-                build = functools.partial(_copy_of, template, splice, index, goal, seed, run_id)
-                yield PlannedRun(run_id, build, functools.partial(splice.case_id, index, goal, seed))
+                    else:
+                        if template is None:
+                            template = run_spec(
+                                scenario, case.dt_s, case.horizon, 0, seed, case.obstacles, loop=loop
+                            )
+                        spec = template.model_copy(
+                            update={"target_index": index, "target": goal, "seed": seed}
+                        )
+                    yield PlannedRun(
+                        spec.run_id, functools.partial(_same, spec), functools.partial(_case_id_of, spec)
+                    )
 
 
 def _same(spec: RunSpec) -> RunSpec:
@@ -269,65 +253,6 @@ def _same(spec: RunSpec) -> RunSpec:
 
 def _case_id_of(spec: RunSpec) -> str:
     return spec.case_id
-
-
-def _copy_of(
-    template: RunSpec, splice: _IdSplicer, index: int, goal: tuple, seed: int, run_id: str
-) -> RunSpec:
-    # What model_copy(update=...) does, minus its checks (this is a sweep's hot loop).
-    spec = template.__copy__()
-    spec.__dict__.update(target_index=index, target=goal, seed=seed)
-    spec.__pydantic_private__ = {"_ids": (run_id, splice.case_id(index, goal, seed))}
-    return spec
-
-
-# Values no scenario uses, placed in a case's template spec to find where its JSON holds them.
-_INDEX_MARK, _SEED_MARK = 987654321987, 987654321989
-_POSE_MARK = (987654321991.0, 987654321993.0, 987654321995.0)
-
-
-class _IdSplicer:
-    """run_id and case_id of copies of one template spec that differ in target and seed only:
-    the template's JSON, cut at the marked values, with each copy's values put in their place."""
-
-    def __init__(self, template: RunSpec):
-        self.run_parts = self._cut(template.id_content())
-        self.case_parts = self._cut(template.case_id_content())
-        self.pose_json: dict[tuple, str] = {}
-        self.c_sources = compiled_sources_hash() if template.controller.jit else ""
-
-    @staticmethod
-    def _cut(content: str) -> list[str]:
-        pieces = [content]
-        for mark in (str(_INDEX_MARK), _pose_json(_POSE_MARK), str(_SEED_MARK)):
-            *head, last = pieces
-            found = last.split(mark)
-            if len(found) != 2:
-                raise AssertionError(f"run id template: {mark} found {len(found) - 1} times")
-            pieces = [*head, *found]
-        return pieces
-
-    def _join(self, parts: list[str], index: int, goal: tuple, seed: int) -> str:
-        pose = self.pose_json.get(goal) or self.pose_json.setdefault(goal, _pose_json(goal))
-        values = (str(index), pose, str(seed))
-        return parts[0] + "".join(v + p for v, p in zip(values, parts[1:], strict=True))
-
-    def run_id(self, index: int, goal: tuple, seed: int) -> str:
-        content = self._join(self.run_parts, index, goal, seed)
-        return _sha16(content + self.c_sources if self.c_sources else content)
-
-    def case_id(self, index: int, goal: tuple, seed: int) -> str:
-        return _sha16(self._join(self.case_parts, index, goal, seed))
-
-
-@functools.cache
-def _pose_adapter() -> TypeAdapter:
-    return TypeAdapter(Pose)
-
-
-def _pose_json(pose: tuple) -> str:
-    # The serializer model_dump_json uses for a Pose field: the same text for the same floats.
-    return _pose_adapter().dump_json(pose).decode()
 
 
 def expand(scenario: Scenario) -> list[RunSpec]:

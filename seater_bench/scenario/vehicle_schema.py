@@ -1,8 +1,7 @@
 """The car-like vehicle (issue 25 item 4): `vehicle.model: unicycle | bicycle` and the kinematic
 bicycle's wheelbase, steering limit and steering-rate limit (docs/vehicles.md).
 
-A mixin of the Vehicle model (schema.py), so that its fields and checks live here; every field is
-hash-neutral at its default (spec.HASH_NEUTRAL_DEFAULTS), so unicycle run ids do not change.
+A mixin of the Vehicle model (schema.py), so that its fields and checks live here.
 """
 
 from __future__ import annotations

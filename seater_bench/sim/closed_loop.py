@@ -1,4 +1,5 @@
-"""One closed-loop run: measure -> solve -> apply -> step -> record, a pure function of a RunSpec.
+"""The one closed loop: measure -> solve -> delay and hold -> step -> record, a pure function of
+a RunSpec.
 
 Each step k:
 1. measure: the true pose (or, with `plant.localisation: odometry`, the plant's wheel odometry)
@@ -9,34 +10,44 @@ Each step k:
 4. solve the OCP from the measured pose towards the target (current waypoint), warm-started from
    the shifted previous plan; if the solver fails, apply the shifted previous plan instead (zero
    control if there is none);
-5. apply u_0 * (1 + control_rel * N(0, 1)) per component (control noise) to the plant for dt.
+5. apply u_0 * (1 + control_rel * N(0, 1)) per component (control noise) to the plant for dt;
+   with `loop:` delays the command reaches the robot later and the previous one holds meanwhile,
+   and a solve longer than dt leaves the next samples busy (hold.py, docs/delay.md).
 
 All randomness comes from two numpy Generators spawned from SeedSequence(spec.seed), so the same
 spec gives the same trajectory on any worker, in any order. Only the timing fields vary. The
 plant is built fresh for every run (plant.make_plant), so no state passes between runs.
+
+The compiled RTI can run a whole loop in C (2.0-2.9x faster on the fast sweeps): an accelerator
+of this loop, used only for a spec whose every field its allow-list (control/rti/coverage.py)
+says it implements; anything else, a new field included, runs here.
 """
 
 from __future__ import annotations
 
+import math
 import time
+from collections import deque
 from dataclasses import replace
 
 import numpy as np
 
 from ..control.bicycle import for_vehicle
-from ..control.factory import get_controller
+from ..control.factory import get_controller, implementation
 from ..control.guesses import keep_outs
 from ..control.kinds import protocol_controller
 from ..control.obstacle_slots import slot_keep_outs
 from ..control.ocp import Structure
 from ..control.protocol import ClosedLoopRunner, OCPController
 from ..scenario.spec import RunSpec
+from ..solver_stack import casadi_version
+from .hold import Arrival, advance, arrival, compute_delay, hold_pieces, odometry_cuts
 from .metrics import compute_metrics, real_time_deadline_s
 from .plant import make_plant
 from .probe import Probe, cpu_replays, normalised_metrics, quiet_cpu_s
 
-# The controller's side of the loop lives in steering.py (the delayed loop shares it); its
-# names stay importable from here.
+# The controller's side of the loop lives in steering.py (the ROS controller node shares it);
+# its names stay importable from here.
 from .steering import (  # noqa: F401 - re-exported
     RunCrashed,
     RunTimeout,
@@ -52,10 +63,12 @@ from .steering import (  # noqa: F401 - re-exported
 )
 from .trajectory import RunResult, Trajectory, steps_trajectory
 
+_EPS = 1e-9  # seconds: two instants closer than this are the same instant
+
 
 def _simulate_compiled(
     controller: ClosedLoopRunner, spec: RunSpec, timeout_s: float | None, build_time: float
-) -> RunResult:
+) -> tuple[dict, Trajectory]:
     """simulate() for a controller that runs the whole loop itself (ClosedLoopRunner.can_run):
     the same trajectory; its slowest steps replayed through solve() from their own warm starts."""
     loop = controller.run_closed_loop(spec, timeout_s)
@@ -92,11 +105,15 @@ def _simulate_compiled(
         replay_steps=np.array(slowest, dtype=int),
         replay_times=np.array(minima, dtype=float),
     )
-    return RunResult(spec, compute_metrics(spec, trajectory, loop.wall_time_s, build_time), trajectory)
+    metrics = compute_metrics(spec, trajectory, loop.wall_time_s, build_time)
+    return {**metrics, "overruns": 0, "compute_delay_max_s": 0.0}, trajectory
 
 
 def simulate(
-    spec: RunSpec, timeout_s: float | None = None, controller: OCPController | None = None
+    spec: RunSpec,
+    timeout_s: float | None = None,
+    controller: OCPController | None = None,
+    accelerate: bool = True,
 ) -> RunResult:
     """Run one closed loop of `spec` to the goal or the time limit and compute its metrics.
 
@@ -105,9 +122,16 @@ def simulate(
     charged its build time); default the cached NMPC of the spec's structure. A controller with
     `replayable = False` (it keeps its own warm start) is not re-solved after the run.
 
+    accelerate: let a controller that runs whole loops itself (the compiled RTI's C loop) run
+    the spec where its allow-list covers every field; False runs this Python loop always (the
+    differential test holds the two bit-identical).
+
     timeout_s bounds the wall-clock time of the loop (checked every step); the only way
     wall-clock time can change the trajectory is by raising RunTimeout. Timing metrics, and with
-    them the real-time verdict, are measured (see docs/timing.md)."""
+    them the real-time verdict, are measured (see docs/timing.md).
+
+    The record names what computed it: `controller_impl` (implementation; "+c_loop" where the
+    C loop ran) and `casadi_version`."""
     if controller is None and spec.controller.kind != "nmpc":  # a baseline or plugin, in Python
         controller = protocol_controller(spec)
     if controller is None:
@@ -116,24 +140,35 @@ def simulate(
         controller = for_vehicle(controller, spec.vehicle, spec.dt_s)  # the bicycle's adapter
     else:
         build_time = controller.build_time_s
-    if spec.loop.delayed:  # delays in the loop: always this Python loop's twin (docs/delay.md)
-        from .delayed_loop import simulate_delayed
+    impl = implementation(controller)
+    if accelerate and isinstance(controller, ClosedLoopRunner) and controller.can_run(spec):
+        metrics, trajectory = _simulate_compiled(controller, spec, timeout_s, build_time)
+        impl += "+c_loop"
+    else:
+        metrics, trajectory = _python_loop(spec, timeout_s, controller, build_time)
+    metrics["controller_impl"] = impl
+    metrics["casadi_version"] = casadi_version()
+    return RunResult(spec, metrics, trajectory)
 
-        return simulate_delayed(spec, timeout_s, controller, build_time)
-    if isinstance(controller, ClosedLoopRunner) and controller.can_run(spec) and not spec.loop.mismatched:
-        return _simulate_compiled(controller, spec, timeout_s, build_time)
 
+def _python_loop(
+    spec: RunSpec, timeout_s: float | None, controller: OCPController, build_time: float
+) -> tuple[dict, Trajectory]:
+    """The loop of the module docstring, step by step in Python."""
+    loop = spec.loop
+    dt = spec.dt_s
     localisation_rng, control_rng = noise_generators(spec)
     plant = make_plant(spec)
     steering = Steering(spec, controller)
     use_odometry = spec.plant.localisation == "odometry"
+    slow = loop.slowdown if loop.compute_delay == "scaled" else 1.0
 
     sample = plant.reset(spec.start)
-    state = sample.true
-    true_states, measured_states, odometry_states = [state.copy()], [], [sample.odometry.copy()]
+    seen = sample  # the latest odometry sample the controller can read
+    true_states, measured_states, odometry_states = [sample.true.copy()], [], [sample.odometry.copy()]
     commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
     cpu_times: list[float] = []
-    phase_times: list[tuple[float, float, float]] = []
+    phase_times: list[tuple[float, ...] | None] = []  # per step; None where the solve gave none
     slowest: list[_SlowStep] = []
     replay_size = spec.thresholds.replay_steps if getattr(controller, "replayable", True) else 0
     reached = False
@@ -141,42 +176,66 @@ def simulate(
     cpu_slowest: list[_SlowStep] = []  # the normalised rule replays the slowest by CPU time
     if probe is not None:
         probe.take(0)
+    pending: deque[Arrival] = deque()  # commands on their way to the robot
+    held = np.zeros(2)  # before the first command arrives the robot stands still
+    next_solve, overruns, delays = 0, 0, []
+    measured = np.zeros(3)
+    last_command = last_applied = np.zeros(2)
 
     started = time.perf_counter()
     for k in range(spec.max_steps + 1):
-        measured = (sample.odometry if use_odometry else state).copy()
-        measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
+        busy = k < next_solve  # the previous solve overran: no measurement, no solve
+        if not busy:
+            source = seen if loop.odometry_rate_hz is not None else sample
+            measured = (source.odometry if use_odometry else source.true).copy()
+            measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
         measured_states.append(measured)
-        if steering.observe(measured):
+        if not busy and steering.observe(measured):
             reached = True
             break
         if k == spec.max_steps:
             break
         if timeout_s is not None and time.perf_counter() - started > timeout_s:
             raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
-        # The warm start this step solves from, kept with its inputs for the replay.
-        prior = (steering.target, steering.previous_plan, steering.previous_duals)
-        plan, controls = steering.solve(measured)
-        step = _SlowStep(plan.solve_time_s, k, measured, *prior, steering.step_obstacles)
-        keep_slowest(slowest, replay_size, step)
-        if probe is not None:  # between steps, outside both clocks: the trajectory is untouched
-            keep_slowest(cpu_slowest, replay_size, replace(step, solve_time_s=plan.cpu_time_s))
-            probe.tick(k, plan.cpu_time_s)
-        u = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
-        sample = plant.step(u, spec.dt_s)
-        state = sample.true
+        if busy:
+            wall = cpu = 0.0
+            plan_iterations, plan_success = 0, True
+            phases: tuple[float, ...] | None = (0.0, 0.0, 0.0)
+        else:
+            # The warm start this step solves from, kept with its inputs for the replay.
+            prior = (steering.target, steering.previous_plan, steering.previous_duals)
+            plan, controls = steering.solve(measured, step=k)
+            step = _SlowStep(plan.solve_time_s, k, measured, *prior, steering.step_obstacles)
+            keep_slowest(slowest, replay_size, step)
+            if probe is not None:  # between steps, outside both clocks: the trajectory is untouched
+                keep_slowest(cpu_slowest, replay_size, replace(step, solve_time_s=plan.cpu_time_s))
+                probe.tick(k, plan.cpu_time_s)
+            last_command = controls[0]
+            last_applied = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
+            tau = compute_delay(spec, plan.solve_time_s, plan.cpu_time_s)
+            delays.append(tau)
+            overruns += tau > dt + _EPS
+            where = arrival(k, tau + loop.actuation_delay_s, dt)
+            pending.append(Arrival(where.step, where.offset_s, last_applied))
+            next_solve = k + max(1, math.ceil(tau / dt - _EPS))
+            wall, cpu = slow * plan.solve_time_s, slow * plan.cpu_time_s
+            plan_iterations, plan_success = plan.iterations, plan.success
+            phases = None if plan.phases is None else tuple(slow * p for p in plan.phases)
+        # Without delays the command arrives at offset 0 of its own step: one piece of dt.
+        pieces, held = hold_pieces(k, dt, held, pending, odometry_cuts(k, dt, loop.odometry_rate_hz))
+        sample, cut = advance(plant, pieces, sample)
+        seen = cut or seen
 
-        true_states.append(state.copy())
+        true_states.append(sample.true.copy())
         odometry_states.append(sample.odometry.copy())
         steered_to.append(steering.index)
-        commanded.append(controls[0])
-        applied.append(u)
-        solve_times.append(plan.solve_time_s)
-        cpu_times.append(plan.cpu_time_s)
-        if plan.phases is not None:
-            phase_times.append(plan.phases)
-        iterations.append(plan.iterations)
-        success.append(plan.success)
+        commanded.append(last_command)
+        applied.append(last_applied)
+        solve_times.append(wall)
+        cpu_times.append(cpu)
+        phase_times.append(phases)
+        iterations.append(plan_iterations)
+        success.append(plan_success)
     wall_time = time.perf_counter() - started
     replay_steps, replay_times = replay_slowest(
         controller, slowest, steering.obstacles, spec, spec.thresholds.replay_repeats
@@ -188,12 +247,15 @@ def simulate(
         normalised = normalised_metrics(cpu_times, real_time_deadline_s(spec), probe, quiet_cpu_s(), replays)
 
     trajectory = steps_trajectory(
-        spec.dt_s,
+        dt,
         reached,
         (true_states, measured_states, odometry_states),
         (commanded, applied),
-        (solve_times, cpu_times, phase_times, iterations, success),
+        (solve_times, cpu_times, [] if None in phase_times else phase_times, iterations, success),
         steered_to,
-        (replay_steps, replay_times),
+        (replay_steps, slow * replay_times),
     )
-    return RunResult(spec, compute_metrics(spec, trajectory, wall_time, build_time, normalised), trajectory)
+    metrics = compute_metrics(spec, trajectory, wall_time, build_time, normalised)
+    metrics["overruns"] = int(overruns)
+    metrics["compute_delay_max_s"] = float(max(delays, default=0.0))
+    return metrics, trajectory

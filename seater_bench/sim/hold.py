@@ -1,5 +1,6 @@
-"""The closed loop with delays (loop.compute_delay fixed / scaled, loop.actuation_delay_s,
-loop.odometry_rate_hz): simulate() hands every such run here (docs/delay.md).
+"""Between the controller and the robot: the computation and actuation delays of `loop:`, the
+zero-order hold and the odometry's rate (docs/delay.md). The one closed loop (closed_loop.py)
+takes each step's command through these.
 
 Samples t_k = k dt. At a sample where the controller is free it measures (the latest odometry
 sample, with loop.odometry_rate_hz), solves, and its command reaches the robot at
@@ -12,24 +13,20 @@ between are "busy": no measurement, no solve, recorded with zero solve time and 
 command). Under `scaled` the recorded solve times (both clocks, phases, replays) are the
 slowed ones, s x measured: what the s x slower computer would have timed.
 
-With every delay zero this is simulate()'s loop step for step (tested bit for bit).
-"""
+With every delay zero a command arrives at offset 0 of its own step and holds for exactly dt:
+one plant step of dt, as a loop without `loop:` takes."""
 
 from __future__ import annotations
 
 import math
-import time
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.protocol import OCPController
 from ..scenario.spec import RunSpec
-from .metrics import compute_metrics
-from .plant import MujocoPlant, PlantModel, PlantSample, make_plant
-from .steering import RunTimeout, Steering, _SlowStep, keep_slowest, noise_generators, replay_slowest
-from .trajectory import RunResult, Trajectory, steps_trajectory
+from .plant import MujocoPlant, PlantModel, PlantSample
+from .trajectory import Trajectory
 
 _EPS = 1e-9  # seconds: two instants closer than this are the same instant
 
@@ -103,7 +100,7 @@ def overrun_steps(spec: RunSpec, trajectory: Trajectory) -> np.ndarray:
     return np.flatnonzero(solved & (delays > spec.dt_s + _EPS))
 
 
-def _odometry_cuts(k: int, dt: float, rate_hz: float | None) -> tuple[float, ...]:
+def odometry_cuts(k: int, dt: float, rate_hz: float | None) -> tuple[float, ...]:
     """Offsets in (0, dt] of the odometry samples j / rate inside step k."""
     if rate_hz is None:
         return ()
@@ -111,7 +108,7 @@ def _odometry_cuts(k: int, dt: float, rate_hz: float | None) -> tuple[float, ...
     return tuple(j / rate_hz - k * dt for j in range(first, last + 1))
 
 
-def _advance(
+def advance(
     plant: PlantModel, pieces: list[tuple[float, np.ndarray, bool]], sample: PlantSample
 ) -> tuple[PlantSample, PlantSample | None]:
     """Drive the plant through the pieces; the sample at the end and at the last cut (odometry)."""
@@ -125,105 +122,3 @@ def _advance(
         if ends_on_cut:
             cut = sample
     return sample, cut
-
-
-def simulate_delayed(
-    spec: RunSpec, timeout_s: float | None, controller: OCPController, build_time: float
-) -> RunResult:
-    """simulate() for a spec whose loop has delays (LoopOptions.delayed): see the module docstring."""
-    loop = spec.loop
-    dt = spec.dt_s
-    localisation_rng, control_rng = noise_generators(spec)
-    plant = make_plant(spec)
-    steering = Steering(spec, controller)
-    use_odometry = spec.plant.localisation == "odometry"
-    slow = loop.slowdown if loop.compute_delay == "scaled" else 1.0
-
-    sample = plant.reset(spec.start)
-    seen = sample  # the latest odometry sample the controller can read
-    true_states, measured_states, odometry_states = [sample.true.copy()], [], [sample.odometry.copy()]
-    commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
-    cpu_times: list[float] = []
-    phase_times: list[tuple[float, ...]] = []
-    slowest: list[_SlowStep] = []
-    replay_size = spec.thresholds.replay_steps if getattr(controller, "replayable", True) else 0
-    reached = False
-    pending: deque[Arrival] = deque()
-    held = np.zeros(2)  # before the first command arrives the robot stands still
-    next_solve, overruns, delays = 0, 0, []
-    measured = np.zeros(3)
-    last_command = np.zeros(2)
-    last_applied = np.zeros(2)
-
-    started = time.perf_counter()
-    for k in range(spec.max_steps + 1):
-        busy = k < next_solve
-        if not busy:
-            source = seen if loop.odometry_rate_hz is not None else sample
-            measured = (source.odometry if use_odometry else source.true).copy()
-            measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
-        measured_states.append(measured)
-        if not busy and steering.observe(measured):
-            reached = True
-            break
-        if k == spec.max_steps:
-            break
-        if timeout_s is not None and time.perf_counter() - started > timeout_s:
-            raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {k})")
-        if busy:
-            wall = cpu = 0.0
-            plan_iterations, plan_success = 0, True
-        else:
-            prior = (steering.target, steering.previous_plan, steering.previous_duals)
-            plan, controls = steering.solve(measured, step=k)
-            keep_slowest(
-                slowest,
-                replay_size,
-                _SlowStep(plan.solve_time_s, k, measured, *prior, steering.step_obstacles),
-            )
-            last_command = controls[0]
-            last_applied = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
-            tau = compute_delay(spec, plan.solve_time_s, plan.cpu_time_s)
-            delays.append(tau)
-            overruns += tau > dt + _EPS
-            where = arrival(k, tau + loop.actuation_delay_s, dt)
-            pending.append(Arrival(where.step, where.offset_s, last_applied))
-            next_solve = k + max(1, math.ceil(tau / dt - _EPS))
-            wall, cpu = slow * plan.solve_time_s, slow * plan.cpu_time_s
-            plan_iterations, plan_success = plan.iterations, plan.success
-            if plan.phases is not None:
-                phase_times.append(tuple(slow * p for p in plan.phases))
-        pieces, held = hold_pieces(k, dt, held, pending, _odometry_cuts(k, dt, loop.odometry_rate_hz))
-        sample, cut = _advance(plant, pieces, sample)
-        seen = cut or seen
-
-        true_states.append(sample.true.copy())
-        odometry_states.append(sample.odometry.copy())
-        steered_to.append(steering.index)
-        commanded.append(last_command)
-        applied.append(last_applied)
-        solve_times.append(wall)
-        cpu_times.append(cpu)
-        iterations.append(plan_iterations)
-        success.append(plan_success)
-    wall_time = time.perf_counter() - started
-    replay_steps, replay_times = replay_slowest(
-        controller, slowest, steering.obstacles, spec, spec.thresholds.replay_repeats
-    )
-
-    solved_phases = np.zeros((len(solve_times), 3))
-    if phase_times and len(phase_times) == len(delays):
-        solved_phases[np.asarray(solve_times) > 0] = np.array(phase_times, dtype=float).reshape(-1, 3)
-    trajectory = steps_trajectory(
-        dt,
-        reached,
-        (true_states, measured_states, odometry_states),
-        (commanded, applied),
-        (solve_times, cpu_times, solved_phases if phase_times else [], iterations, success),
-        steered_to,
-        (replay_steps, slow * replay_times),
-    )
-    metrics = compute_metrics(spec, trajectory, wall_time, build_time)
-    metrics["overruns"] = int(overruns)
-    metrics["compute_delay_max_s"] = float(max(delays, default=0.0))
-    return RunResult(spec, metrics, trajectory)

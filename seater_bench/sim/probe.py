@@ -138,7 +138,7 @@ def normalised_metrics(
     replays: dict[int, float] | None = None,
 ) -> dict[str, float | str | int]:
     """The normalised rule's metrics of a run (module docstring); probe None or without probes:
-    inflation 1 (the loop was not probed: the compiled and delayed loops)."""
+    inflation 1 (the loop was not probed: the C loop)."""
     cpu = np.asarray(cpu_times, dtype=float).copy()
     for k, replay in (replays or {}).items():
         cpu[k] = min(cpu[k], replay)

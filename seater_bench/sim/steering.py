@@ -1,5 +1,5 @@
-"""The controller's side of a closed loop, shared by every loop that drives one (closed_loop's,
-the delayed loop's, the ROS controller node's): the waypoint switch and goal test, the solve
+"""The controller's side of a closed loop, shared by every loop that drives one (closed_loop's
+and the ROS controller node's): the waypoint switch and goal test, the solve
 from every initial guess with its warm start (Steering), the run's random streams, and the
 slowest steps kept for the replay. closed_loop re-exports these names.
 """
@@ -136,7 +136,7 @@ class Steering:
     def solve(self, measured: np.ndarray, step: int | None = None) -> tuple[Plan, np.ndarray]:
         """The plan of this step and the controls applied (its own, or on failure the shifted
         previous plan, or zero); controls[0] is the command. step: the sample measured at, where
-        solves skip samples (the delayed loop), for the obstacles' predicted tracks."""
+        solves skip samples (a delayed loop), for the obstacles' predicted tracks."""
         choose = (measured, self.previous_plan, self.target, self.spec.dt_s)
         if self.predictor is not None:
             rows = self.predictor.parameters(self.obstacle_centres, step)

@@ -52,7 +52,7 @@ def steps_trajectory(
     steered_to: list,
     replay: tuple[np.ndarray, np.ndarray],
 ) -> Trajectory:
-    """A Trajectory from the lists a Python loop appends to (closed_loop's, delayed_loop's):
+    """A Trajectory from the lists a Python loop appends to (closed_loop's):
     states (true, measured, odometry), controls (commanded, applied), solves (wall, CPU,
     phases, iterations, success), the waypoint index per step, replay (steps, times)."""
     true_states, measured_states, odometry_states = states

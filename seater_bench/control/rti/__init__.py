@@ -73,6 +73,7 @@ from .abi import (  # noqa: F401 - re-exported
     layout,
     pointer,
 )
+from .coverage import refusal
 from .toolchain import (  # noqa: F401 - re-exported: the compiled RTI's public face
     CFLAGS_ENV,
     VERIFIED_DAQP,
@@ -283,16 +284,9 @@ class CompiledRTI(NMPCController):
         )
 
     def can_run(self, spec: RunSpec) -> bool:
-        """Whether run_closed_loop can run this spec's closed loop (else closed_loop.simulate does)."""
-        return (
-            self.structure.controller.transcription == "single_shooting"
-            and spec.plant.type == "kinematic"
-            and spec.plant.localisation == "ground_truth"
-            and not spec.waypoints
-            # path guidance moves the target each step: the Python loop does (its Steering)
-            and (spec.world is None or spec.world.guidance != "path")
-            and spec.controller.initial_guesses == ("shifted",)
-        )
+        """Whether run_closed_loop may run this spec (else closed_loop's Python loop does): only
+        where the allow-list covers every field of it (coverage.py), and for this build."""
+        return Structure.of(spec) == self.structure and refusal(spec) is None
 
     def run_closed_loop(self, spec: RunSpec, timeout_s: float | None) -> CompiledLoop:
         """The whole closed loop of a spec this can run (can_run) in one C call: the same steps,
