@@ -26,8 +26,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from seater_bench.analysis.cells import CELL_PASS_RATE
 from seater_bench.analysis.margin import (
-    CELL_PASS_RATE,
     DEFAULT_TOLERANCE,
     CellMargin,
     cell_margins,

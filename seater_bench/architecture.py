@@ -25,7 +25,7 @@ LAYERS = {
     "cli": 5,  # parse, call one public function, print
 }
 # Top-level modules below every layer, which any module may import.
-SHARED = ("errors", "architecture", "files")
+SHARED = ("errors", "architecture", "files", "text")
 # The package's own entry points: they re-export or start the CLI and belong to no layer.
 ENTRY_POINTS = ("__init__", "__main__")
 

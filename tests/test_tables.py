@@ -31,6 +31,17 @@ def _run(dt, n, seed, passed, position, status="ok", reasons=""):
     }
 
 
+def test_one_cell_rule_decides_the_tables_compare_and_the_margin():
+    from seater_bench.analysis import cells, compare, margin
+
+    assert [cells.cell_verdict(p, 12) for p in (5, 6, 12)] == ["FAIL", "PASS", "PASS"]
+    assert cells.cell_verdict(0, 0) == "FAIL"  # a cell of no runs
+    assert margin.CELL_PASS_RATE is cells.CELL_PASS_RATE
+    assert compare._verdict(pd.Series([True, False])) == "PASS"
+    table = cell_table(pd.DataFrame([_run(0.5, 10, s, s < 2, 0.01) for s in range(5)]))
+    assert table.loc[0, "verdict"] == "FAIL"  # 2 of 5 passed
+
+
 def test_cell_aggregates_by_hand():
     runs = pd.DataFrame(
         [

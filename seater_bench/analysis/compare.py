@@ -8,7 +8,7 @@ the same start, target, noise seed and cell. Per cell and metric:
   metric is finite; diff = mean_b - mean_a;
 - ci_low, ci_high: a 95 % percentile bootstrap interval of diff, resampling the pairs (paired
   differences d_i = b_i - a_i) from a generator seeded by (seed, dt, N), so it is deterministic;
-- the cell's verdict in A and in B (CELL_PASS_RATE of the matched runs, as in the tables), whether
+- the cell's verdict in A and in B (analysis.cells: the tables' rule, on the matched runs), whether
   they agree, and which runs changed verdict (target, seed: PASS -> FAIL or FAIL -> PASS).
 
 Timing metrics (wall and solve time) come from whatever machine ran each folder: a difference in
@@ -25,11 +25,11 @@ import pandas as pd
 from pydantic import ValidationError
 
 from ..errors import SeaterBenchError
-from ..report.tables import CELL_PASS_RATE
 from ..runs.runs_csv import load_results
 from ..runs.status import RunStatus
 from ..runs.store import ResultStore
 from ..scenario.metric_registry import BY_NAME, TIMING_METRICS
+from .cells import cell_verdict
 from .stats import BOOTSTRAP_RESAMPLES, bootstrap_mean_ci
 
 # Compared where both folders have them and some value is finite (clearance is inf without obstacles).
@@ -134,7 +134,7 @@ def refresh_case_ids(runs: pd.DataFrame, manifest_path: Path) -> pd.DataFrame:
 
 
 def _verdict(passed: pd.Series) -> str:
-    return "PASS" if len(passed) and passed.sum() / len(passed) >= CELL_PASS_RATE else "FAIL"
+    return cell_verdict(int(passed.sum()), len(passed))
 
 
 def _passed(frame: pd.DataFrame) -> pd.Series:

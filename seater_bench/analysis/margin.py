@@ -20,12 +20,11 @@ from typing import TYPE_CHECKING
 from ..scenario.loop_schema import MAX_SLOWDOWN
 from ..scenario.schema import Scenario
 from ..scenario.spec import RunSpec, iter_specs
+from .cells import CELL_PASS_RATE
 
 if TYPE_CHECKING:
     from ..runs.executors import ExecutorFactory
 
-# A probe's cell passes when at least this share of its runs pass (the tables' cell verdict).
-CELL_PASS_RATE = 0.5
 # Stop when the bracket's high end is within 25 % of its low end: on 12 runs a cell, a measured
 # margin reproduced a 25 % step on every day checked, a 10 % one not always
 # (results/margin-validation.md).

@@ -34,12 +34,12 @@ from pydantic import ValidationError
 
 from ..errors import SeaterBenchError
 from ..files import atomic_write, read_text
-from ..report.text import markdown_table
 from ..runs.runs_csv import read_runs_csv, read_sweep_table
 from ..runs.status import RunStatus
 from ..runs.store import ResultStore
 from ..scenario.metric_registry import EXACT_METRICS, GATED_METRICS
 from ..scenario.schema import RegressionTolerances, Tolerance
+from ..text import markdown_table
 
 # Metric -> +1 if larger is better, -1 if smaller is better (compared within a tolerance).
 DIRECTIONS = {metric.name: metric.direction for metric in GATED_METRICS if not metric.timing}

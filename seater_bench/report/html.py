@@ -32,6 +32,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..analysis.cells import CELL_PASS_RATE
 from ..analysis.stats import wilson_interval
 from ..errors import SeaterBenchError
 from ..runs.status import RunStatus
@@ -40,7 +41,6 @@ from .moving import moving_html
 from .recommend_section import recommend_section
 from .sweep_data import Figure, Sweep, load_sweep
 from .tables import (
-    CELL_PASS_RATE,
     MARGIN_HEADER,
     PAPER_COLUMNS,
     TRIAL_COLUMNS,

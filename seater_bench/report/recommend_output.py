@@ -20,7 +20,7 @@ from ..analysis.recommend import Candidate, StudyResult  # noqa: E402
 from ..analysis.search_space import applied, describe, rerun_config, seed_list  # noqa: E402
 from ..errors import SeaterBenchError  # noqa: E402
 from ..scenario.schema import Scenario  # noqa: E402
-from .text import markdown_table  # noqa: E402
+from ..text import markdown_table  # noqa: E402
 
 
 def _cell(value: object) -> str:

@@ -4,7 +4,7 @@ Tables 1-2 (`cell_table`): a cell is one (dt, N). Its numbers are means (and sta
 over its runs (targets x seeds) that finished ok, each with a 95 % Student's t interval of the
 mean (`<column>_ci_low`, `<column>_ci_high`). Its pass rate is the share of all its runs, failed
 ones included, that passed, with a 95 % Wilson interval (`pass_rate_ci_low`, `pass_rate_ci_high`);
-the cell's verdict is PASS when at least half of its runs pass (CELL_PASS_RATE).
+the cell's verdict is PASS when at least half of its runs pass (analysis.cells).
 
 Tables 3-4 (`trial_table`, waypoint runs): one row per trial (seed, in order: trial 1 is the
 first seed) with the paper's trial of the same number beside it, then the average over trials and
@@ -19,15 +19,14 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..analysis.cells import cell_verdict
 from ..analysis.stats import mean_ci, wilson_interval
 from ..runs.status import RunStatus
 from ..scenario.metric_registry import BY_NAME
+from ..text import latex_table, markdown_table
 from .paper import paper_cells
 from .paper import paper_table as paper_numbers
-from .text import latex_table, markdown_table
 from .world_tables import has_worlds, quintile_table, render_quintiles
-
-CELL_PASS_RATE = 0.5
 
 
 def _in_paper(name: str) -> tuple[str, str]:
@@ -67,7 +66,7 @@ def cell_table(runs: pd.DataFrame, paper_table: int | None = None) -> pd.DataFra
         row["solve_time_max_s_worst"] = ok["solve_time_max_s"].max()
         row["pass_rate"] = passed.sum() / len(cell)
         row["pass_rate_ci_low"], row["pass_rate_ci_high"] = wilson_interval(int(passed.sum()), len(cell))
-        row["verdict"] = "PASS" if row["pass_rate"] >= CELL_PASS_RATE else "FAIL"
+        row["verdict"] = cell_verdict(int(passed.sum()), len(cell))
         if "real_time_margin" in ok and ok["real_time_margin"].notna().any():  # the normalised rule
             row["real_time_margin_min"] = ok["real_time_margin"].min()
             row["real_time_marginal_runs"] = int((ok["real_time_verdict"] == "marginal").sum())

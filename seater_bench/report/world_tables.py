@@ -22,7 +22,7 @@ import pandas as pd
 
 from ..analysis.stats import wilson_interval
 from ..runs.status import RunStatus
-from .text import latex_table, markdown_table
+from ..text import latex_table, markdown_table
 
 # BARN's five metrics (docs/metrics.md#world-difficulty) -> whether a larger value is harder.
 DIFFICULTY_METRICS = {
