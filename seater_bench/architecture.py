@@ -1,13 +1,17 @@
 """The package's layers and its import graph, read from the source without importing anything.
 
 Each subpackage is a layer; imports point down the ranks of LAYERS (two layers of one rank may
-import each other, no module in a cycle). tests/test_architecture.py asserts both, and the code
-hash (runs.provenance) covers the modules a run can reach in this graph.
+import each other, no module in a cycle). A lower layer loads a higher one's plug-in only by
+name, a "seater_bench.module:function" string it imports with importlib (runs.transports does so
+for ros): the import graph counts such a string as an import, so the code hash (runs.provenance)
+covers every module a run can reach, and the layer check leaves it out.
+tests/test_architecture.py asserts all of it.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -19,7 +23,7 @@ LAYERS = {
     "control": 1,  # the controllers: model, transcriptions, solvers, compiled code
     "sim": 2,  # one closed-loop run: plant, loop, trajectory, metrics
     "ros": 3,  # the same run over a ROS graph, and bags
-    "runs": 3,  # many runs: sweep, executors, store, provenance
+    "runs": 3,  # many runs: sweep, executors, transports, store, provenance
     "analysis": 4,  # the gate, comparisons, statistics
     "report": 4,  # tables, plots, the HTML page
     "cli": 5,  # parse, call one public function, print
@@ -74,14 +78,25 @@ def _imports(node: ast.AST) -> Iterable[ast.Import | ast.ImportFrom]:
                 yield from _imports(child)
 
 
-def import_graph(package: Path = PACKAGE_DIR) -> dict[str, set[str]]:
+def _named_modules(text: str, package: str) -> Iterable[str]:
+    """The modules a source names in quoted "<package>.module:function" strings (imports by name)."""
+    for match in re.finditer(rf"""["']{re.escape(package)}\.([\w.]+):\w+["']""", text):
+        yield match.group(1)
+
+
+def import_graph(package: Path = PACKAGE_DIR, by_name: bool = True) -> dict[str, set[str]]:
     """Module -> the package modules it imports, at module level or inside functions (lazily),
-    leaving out imports for annotations only. `from . import x` counts as importing module x."""
+    leaving out imports for annotations only. `from . import x` counts as importing module x.
+    With by_name, a "seater_bench.module:function" string a module holds counts as importing
+    that module (it is imported with importlib: see the module's docstring)."""
     modules = module_files(package)
     graph: dict[str, set[str]] = {name: set() for name in modules}
     for name, path in modules.items():
         package_parts = list(path.parent.relative_to(package).parts)
-        for node in _imports(ast.parse(path.read_text(encoding="utf-8"))):
+        text = path.read_text(encoding="utf-8")
+        if by_name:
+            graph[name] |= {named for named in _named_modules(text, package.name) if named in modules}
+        for node in _imports(ast.parse(text)):
             if isinstance(node, ast.ImportFrom) and node.level:
                 base = package_parts[: len(package_parts) - (node.level - 1)]
                 target = ".".join([*base, *(node.module.split(".") if node.module else [])])
@@ -125,7 +140,8 @@ def layer_of(module: str) -> str | None:
 
 
 def layer_violations(graph: dict[str, set[str]]) -> list[str]:
-    """One sentence per import that points up the layers, or leaves the package's order."""
+    """One sentence per import that points up the layers, or leaves the package's order (check
+    the graph without imports by name)."""
     problems = []
     for name, deps in sorted(graph.items()):
         if name in ENTRY_POINTS:

@@ -35,7 +35,7 @@ def test_every_import_points_down_the_layers():
     graph = import_graph()
     assert {"cli", "sim.closed_loop", "scenario.spec", "control.ocp", "runs.sweep"} <= graph.keys()
     assert "control.guesses" in graph["sim.closed_loop"]  # the graph sees real imports
-    assert layer_violations(graph) == []
+    assert layer_violations(import_graph(by_name=False)) == []
     # __init__ re-exports the API lazily; leaving it out, no module is part of a cycle.
     acyclic = {name: deps - {"__init__"} for name, deps in graph.items() if name not in ENTRY_POINTS}
     assert import_cycle(acyclic) is None
@@ -49,6 +49,18 @@ def test_the_layer_check_catches_an_upward_and_a_stray_import():
         "sim.plant imports runs.store: runs is above sim",
     ]
     assert import_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+
+
+def test_runs_loads_its_ros_transport_only_by_name_and_hashes_it():
+    # No import statement of runs names ros: its transport is a "module:function" string that
+    # runs.transports imports when a ROS run asks for it. The graph counts that string as an
+    # import, so the code hash still covers every ros module a ROS run executes in a worker.
+    static, graph = import_graph(by_name=False), import_graph()
+    by_name = {name: graph[name] - static[name] for name in graph if graph[name] - static[name]}
+    assert by_name == {"runs.transports": {"ros.run"}}
+    runs_imports = {dep for name, deps in static.items() if layer_of(name) == "runs" for dep in deps}
+    assert not any(layer_of(dep) == "ros" for dep in runs_imports)
+    assert {"ros.run", "ros.bags", "ros.env", "ros.nodes"} <= reachable(graph, RUN_ENTRY_MODULES)
 
 
 def test_the_lowest_layers_import_no_solver_or_run_machinery():

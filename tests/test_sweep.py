@@ -42,25 +42,25 @@ def test_rerun_reuses_and_force_recomputes(tmp_path):
 
 
 def test_a_run_that_raises_is_recorded_and_the_sweep_completes(tmp_path, monkeypatch):
-    import seater_bench.runs.sweep as sweep_module
+    from seater_bench.runs import transports
 
     specs = small_specs()[:4]
     bad = specs[1].run_id
-    real = sweep_module.simulate
+    real = transports.transport("inprocess")
 
-    def flaky(spec, timeout_s=None):
+    def flaky(spec, timeout_s=None, bag_path=None):
         if spec.run_id == bad:
             raise ValueError("boom in the model")
         return real(spec, timeout_s=timeout_s)
 
-    monkeypatch.setattr(sweep_module, "simulate", flaky)
+    monkeypatch.setitem(transports._TRANSPORTS, "inprocess", flaky)
     store = ResultStore(tmp_path)
     report = run_sweep(specs, store, lambda: ThreadPoolExecutor(2), max_in_flight=2)
     assert (report.computed, report.failed) == (4, 1)
     [failure] = report.failures
     assert failure.run_id == bad and failure.status == "error" and "boom in the model" in failure.error
     assert store.finished(bad) is None  # failed runs are not cached as successes
-    monkeypatch.setattr(sweep_module, "simulate", real)
+    monkeypatch.setitem(transports._TRANSPORTS, "inprocess", real)
     retry = run_sweep(specs, store, lambda: ThreadPoolExecutor(2), max_in_flight=2)
     assert (retry.computed, retry.reused, retry.failed) == (1, 3, 0)
 

@@ -36,7 +36,7 @@ from typing import NamedTuple
 from ..errors import SeaterBenchError
 from ..scenario.schema import Scenario
 from ..scenario.spec import PlannedRun, RunSpec
-from ..sim.closed_loop import RunCrashed, RunTimeout, simulate
+from ..sim.closed_loop import RunCrashed, RunTimeout
 from .executors import ExecutorFactory, default_workers, local_pool
 from .machine import machine_state, reference_cpu_time, reference_solve, worker_reference
 from .manifest import machine_info
@@ -45,6 +45,7 @@ from .provenance import code_hash, git_state, software
 from .record import RunRecord
 from .status import RunStatus
 from .store import ResultStore
+from .transports import transport
 
 # Failed runs a SweepReport keeps whole (for the summary it prints); beyond, it only counts.
 MAX_FAILURES_KEPT = 1000
@@ -76,16 +77,12 @@ def failed_record(spec: RunSpec, status: RunStatus, message: str) -> RunRecord:
 def execute(
     spec: RunSpec, timeout_s: float | None = None, bag_dir: str | None = None
 ) -> tuple[RunRecord, dict | None]:
-    """Run one spec in a worker; never raises for a failure of the run itself. A `transport: ros`
-    run goes over its own ROS graph and leaves its bag in bag_dir (seater_bench.ros.run)."""
+    """Run one spec in a worker through its transport (runs.transports); never raises for a
+    failure of the run itself. A transport that records its runs (ros: a bag) leaves the
+    recording in bag_dir."""
     try:
-        if spec.transport == "ros":
-            from ..ros.run import simulate_ros
-
-            bag = None if bag_dir is None else Path(bag_dir) / f"{spec.run_id}.bag"
-            result = simulate_ros(spec, timeout_s=timeout_s, bag_path=bag)
-        else:
-            result = simulate(spec, timeout_s=timeout_s)
+        bag = None if bag_dir is None else Path(bag_dir) / f"{spec.run_id}.bag"
+        result = transport(spec.transport)(spec, timeout_s=timeout_s, bag_path=bag)
     except RunTimeout as exc:
         return failed_record(spec, RunStatus.TIMEOUT, str(exc)), None
     except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
