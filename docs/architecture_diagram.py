@@ -56,10 +56,13 @@ def with_tree(text: str) -> str:
     return text[:start] + module_tree() + text[end:]
 
 
-def layer_graph() -> dict[str, set[str]]:
-    """Layer -> the other layers its modules import."""
+def layer_graph(by_name: bool = False) -> dict[str, set[str]]:
+    """Layer -> the other layers its modules import (by_name: only those it loads by name, the
+    plug-in points)."""
+    static = import_graph(by_name=False)
+    edges = static if not by_name else {n: d - static[n] for n, d in import_graph().items()}
     graph: dict[str, set[str]] = {layer: set() for layer in LAYERS}
-    for name, deps in import_graph().items():
+    for name, deps in edges.items():
         own = layer_of(name)
         if own is not None:
             graph[own] |= {theirs for dep in deps if (theirs := layer_of(dep)) not in (None, own)}
@@ -68,14 +71,10 @@ def layer_graph() -> dict[str, set[str]]:
 
 def transitive_reduction(graph: dict[str, set[str]]) -> dict[str, set[str]]:
     """Drop a -> c where a path a -> b -> ... -> c down the ranks already shows it (fewer arrows,
-    the same order). Imports within a rank are kept as they are."""
-    down = {name: {d for d in deps if LAYERS[d] < LAYERS[name]} for name, deps in graph.items()}
-    reach = {name: reachable(down, down[name]) for name in down}
+    the same order)."""
+    reach = {name: reachable(graph, graph[name]) for name in graph}
     return {
-        name: {
-            d for d in deps if LAYERS[d] == LAYERS[name] or not any(d in reach[o] for o in down[name] - {d})
-        }
-        for name, deps in graph.items()
+        name: {d for d in deps if not any(d in reach[o] for o in deps - {d})} for name, deps in graph.items()
     }
 
 
@@ -87,13 +86,17 @@ def draw(output: Path) -> Path:
 
     modules = module_files()
     graph = transitive_reduction(layer_graph())
-    ranks: dict[int, list[str]] = {}
-    for layer in sorted(LAYERS):
-        ranks.setdefault(LAYERS[layer], []).append(layer)
-    top = max(ranks)
-    where = {
-        layer: ((i + 0.5) / len(row), rank) for rank, row in ranks.items() for i, layer in enumerate(row)
-    }
+    plug_ins = layer_graph(by_name=True)
+    # A layer's row is its longest path of imports down to the lowest: layers that import neither
+    # way sit side by side (by rank, lowest to the left), and no arrow points up.
+    level: dict[str, int] = {}
+    for layer in sorted(LAYERS, key=LAYERS.__getitem__):
+        level[layer] = 1 + max((level[dep] for dep in graph[layer]), default=-1)
+    rows: dict[int, list[str]] = {}
+    for layer in sorted(LAYERS, key=LAYERS.__getitem__):
+        rows.setdefault(level[layer], []).append(layer)
+    top = max(rows)
+    where = {layer: ((i + 0.5) / len(row), y) for y, row in rows.items() for i, layer in enumerate(row)}
     fig, ax = plt.subplots(figsize=(11, 1.45 * (top + 1) + 0.8))
     boxes = {}
     for layer, (x, y) in where.items():
@@ -109,28 +112,45 @@ def draw(output: Path) -> Path:
             bbox={"boxstyle": "round,pad=0.4", "fc": "#e8f0fb", "ec": "#3b6ea8"},
         )
     fig.canvas.draw()  # the boxes' sizes, which the arrows' ends are placed on
-    for layer, deps in graph.items():
-        for dep in deps:
-            if LAYERS[dep] == LAYERS[layer]:  # the same rank: side by side
-                right = where[dep][0] > where[layer][0]
-                start, end = ((1, 0.5), (0, 0.5)) if right else ((0, 0.5), (1, 0.5))
-            else:
-                start, end = (0.5, 0), (0.5, 1)
-            ax.annotate(
-                "",
-                xy=end,
-                xycoords=boxes[dep],
-                xytext=start,
-                textcoords=boxes[layer],
-                arrowprops={"arrowstyle": "->", "color": "0.45", "lw": 0.9, "shrinkA": 4, "shrinkB": 4},
-            )
+    arrows = [(layer, dep, "solid") for layer, deps in graph.items() for dep in deps]
+    arrows += [(layer, dep, "dashed") for layer, deps in plug_ins.items() for dep in deps]
+    for layer, dep, style in arrows:
+        if where[dep][1] == where[layer][1]:  # the same row: side by side
+            right = where[dep][0] > where[layer][0]
+            start, end = ((1, 0.5), (0, 0.5)) if right else ((0, 0.5), (1, 0.5))
+        else:
+            start, end = ((0.5, 0), (0.5, 1)) if where[dep][1] < where[layer][1] else ((0.5, 1), (0.5, 0))
+        # One that skips a row leaves from the side it goes to and bows out, round the boxes between.
+        bend = 0.0
+        if abs(where[dep][1] - where[layer][1]) > 1 and where[dep][0] != where[layer][0]:
+            right = where[dep][0] > where[layer][0]
+            start, bend = ((1, 0.5), -0.3) if right else ((0, 0.5), 0.3)
+        ax.annotate(
+            "",
+            xy=end,
+            xycoords=boxes[dep],
+            xytext=start,
+            textcoords=boxes[layer],
+            arrowprops={
+                "arrowstyle": "->",
+                "color": "0.45",
+                "lw": 0.9,
+                "linestyle": style,
+                "connectionstyle": f"arc3,rad={bend}",
+                "shrinkA": 4,
+                "shrinkB": 4,
+            },
+        )
     ax.set_xlim(0, 1)
     ax.set_ylim(-0.6, top + 0.6)
     ax.axis("off")
+    shared = ", ".join(f"{name}.py" for name in SHARED)
+    ranks = " < ".join(sorted(LAYERS, key=LAYERS.__getitem__))
     ax.set_title(
-        "seater_bench's layers: an arrow is an import, read from the code; arrows only point down\n"
-        "(an import a longer path down already implies is not drawn; every layer may import errors.py\n"
-        "and architecture.py; __init__.py re-exports the public API)",
+        f"seater_bench's layers, by rank: {ranks}\n"
+        "an arrow is an import, read from the code, and points to a lower rank (one a longer path implies\n"
+        "is not drawn); dashed: a plug-in loaded by name, never imported\n"
+        f"every layer may import {shared}; __init__.py re-exports the public API",
         fontsize=9,
     )
     fig.tight_layout()

@@ -1,9 +1,9 @@
 """The package's layers and its import graph, read from the source without importing anything.
 
-Each subpackage is a layer; imports point down the ranks of LAYERS (two layers of one rank may
-import each other, no module in a cycle). A lower layer loads a higher one's plug-in only by
-name, a "seater_bench.module:function" string it imports with importlib (runs.transports does so
-for ros): the import graph counts such a string as an import, so the code hash (runs.provenance)
+Each subpackage is a layer; imports point strictly down the ranks of LAYERS (no two layers share
+a rank, no module is in a cycle). A lower layer loads a higher one's plug-in only by name, a
+"seater_bench.module:function" string it imports with importlib (runs.transports does so for
+ros): the import graph counts such a string as an import, so the code hash (runs.provenance)
 covers every module a run can reach, and the layer check leaves it out.
 tests/test_architecture.py asserts all of it.
 """
@@ -17,16 +17,17 @@ from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 
-# Rank of each layer, lowest first: a module may import its own layer and any of lower rank.
+# Rank of each layer, lowest first, one layer a rank: a module may import its own layer and any
+# of lower rank, never one of the same or a higher rank.
 LAYERS = {
     "scenario": 0,  # what a study is: schema, loading, run specs, the metric registry
     "control": 1,  # the controllers: model, transcriptions, solvers, compiled code
     "sim": 2,  # one closed-loop run: plant, loop, trajectory, metrics
-    "ros": 3,  # the same run over a ROS graph, and bags
     "runs": 3,  # many runs: sweep, executors, transports, store, provenance
-    "analysis": 4,  # the gate, comparisons, statistics
-    "report": 4,  # tables, plots, the HTML page
-    "cli": 5,  # parse, call one public function, print
+    "ros": 4,  # the same run over a ROS graph (a transport of runs), and bags
+    "analysis": 5,  # the cell rule, the gate, comparisons, statistics
+    "report": 6,  # tables, plots, the HTML page
+    "cli": 7,  # parse, call one public function, print
 }
 # Top-level modules below every layer, which any module may import.
 SHARED = ("errors", "architecture", "files", "text")
@@ -133,29 +134,31 @@ def reachable(graph: dict[str, set[str]], starts: Iterable[str]) -> set[str]:
     return seen
 
 
-def layer_of(module: str) -> str | None:
+def layer_of(module: str, layers: dict[str, int] = LAYERS) -> str | None:
     """The layer a module belongs to (None for the shared modules and the entry points)."""
     head = module.split(".")[0]
-    return head if head in LAYERS else None
+    return head if head in layers else None
 
 
-def layer_violations(graph: dict[str, set[str]]) -> list[str]:
-    """One sentence per import that points up the layers, or leaves the package's order (check
-    the graph without imports by name)."""
+def layer_violations(graph: dict[str, set[str]], layers: dict[str, int] = LAYERS) -> list[str]:
+    """One sentence per import that points up the layers or to another layer of the same rank,
+    or leaves the package's order (check the graph without imports by name)."""
     problems = []
     for name, deps in sorted(graph.items()):
         if name in ENTRY_POINTS:
             continue
-        own = layer_of(name)
+        own = layer_of(name, layers)
         if own is None and name not in SHARED:
-            problems.append(f"{name} is in no layer: move it into one of {sorted(LAYERS)}")
+            problems.append(f"{name} is in no layer: move it into one of {sorted(layers)}")
             continue
         for dep in sorted(deps):
-            theirs = layer_of(dep)
+            theirs = layer_of(dep, layers)
             if dep in SHARED or (dep == "__init__" and own is not None):
                 continue  # errors and the like; the package's version (__init__) for provenance
-            if own is None or theirs is None or LAYERS[theirs] > LAYERS[own]:
+            if own is None or theirs is None or layers[theirs] > layers[own]:
                 problems.append(f"{name} imports {dep}: {theirs or dep} is above {own or name}")
+            elif theirs != own and layers[theirs] == layers[own]:
+                problems.append(f"{name} imports {dep}: {theirs} has the rank of {own}")
     return problems
 
 

@@ -51,6 +51,16 @@ def test_the_layer_check_catches_an_upward_and_a_stray_import():
     assert import_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
 
 
+def test_no_two_layers_share_a_rank_and_the_check_refuses_an_import_across_one():
+    assert len(set(LAYERS.values())) == len(LAYERS), LAYERS
+    tied = {"runs": 3, "ros": 3, "sim": 2}
+    graph = {"runs.sweep": {"ros.run", "runs.store", "sim.plant"}, "ros.run": set(), "runs.store": set()}
+    assert layer_violations(graph, tied) == ["runs.sweep imports ros.run: ros has the rank of runs"]
+    assert [LAYERS[name] for name in ("runs", "ros", "analysis", "report")] == sorted(
+        LAYERS[name] for name in ("runs", "ros", "analysis", "report")
+    )  # ros plugs into runs; report shows what analysis finds
+
+
 def test_runs_loads_its_ros_transport_only_by_name_and_hashes_it():
     # No import statement of runs names ros: its transport is a "module:function" string that
     # runs.transports imports when a ROS run asks for it. The graph counts that string as an
