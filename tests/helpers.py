@@ -11,6 +11,7 @@ from seater_bench import expand, parse_scenario
 from seater_bench.runs.runs_csv import load_results
 from seater_bench.runs.store import ResultStore
 from seater_bench.scenario.metric_registry import TIMING_METRICS
+from seater_bench.scenario.schema import Controller
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
@@ -121,3 +122,53 @@ def map_yaml(image: str, **changes) -> str:
         "free_thresh": 0.196,
     }
     return json.dumps({**meta, **changes})
+
+
+# Controllers and scenarios the solver tests (NMPC, obstacle slots, compiled RTI) share.
+OBSTACLES_YAML = "safety_margin_m: 0.05\nobstacles:\n" + "".join(
+    f"  - {{x: {o['x']}, y: {o['y']}, diameter_m: {o['diameter_m']}}}\n" for o in PAPER_OBSTACLES
+)
+
+
+def spec_with(controller: dict, *, obstacles=False, target=(1.5, 1.5, 0.0), extra=""):
+    text = MINIMAL_YAML.replace("[1.5, 0.0, 0.0]", str(list(target))) + (OBSTACLES_YAML if obstacles else "")
+    spec = expand(parse_scenario(text + extra))[0]
+    fields = {**spec.controller.model_dump(), **controller}
+    return spec.model_copy(update={"controller": Controller.model_validate(fields)})
+
+
+MS = {"transcription": "multiple_shooting"}
+SQP_CONVERGED = {"solver": "sqp_gn", "qp_solver": "daqp", "sqp_max_iter": 100, "sqp_tol": 1e-10}
+
+
+def cluttered(controller: dict, seed=0, count=60):
+    """A 5 x 4 m field of up to `count` discs between (0, 0) and the target (3, 0)."""
+    rng = np.random.default_rng(seed)
+    centres = [c for c in rng.uniform((-1.0, -2.0), (4.0, 2.0), (count, 2)) if np.hypot(*c) > 0.6]
+    centres = [c for c in centres if np.hypot(c[0] - 3.0, c[1]) > 0.6]
+    text = MINIMAL_YAML.replace("[1.5, 0.0, 0.0]", "[3.0, 0.0, 0.0]") + "safety_margin_m: 0.05\nobstacles:\n"
+    text += "".join(f"  - {{x: {x:.3f}, y: {y:.3f}, diameter_m: 0.15}}\n" for x, y in centres)
+    spec = expand(parse_scenario(text))[0]
+    fields = {**spec.controller.model_dump(), **controller}
+    spec = spec.model_copy(update={"controller": spec.controller.model_validate(fields)})
+    return spec.model_copy(update={"stop": spec.stop.model_copy(update={"max_time_s": 6.0})})
+
+
+def run_row(dt, n, seed, passed, position, status="ok", reasons=""):
+    """A row of a runs table, as report.tables reads it."""
+    return {
+        "run_id": f"{dt}-{n}-{seed}",
+        "scenario": "s",
+        "dt_s": dt,
+        "horizon": n,
+        "seed": seed,
+        "status": status,
+        "passed": passed,
+        "fail_reasons": reasons,
+        "position_error_m": position,
+        "rotation_error_rad": 0.1,
+        "wall_time_s": 1.0,
+        "solve_time_max_s": 0.01,
+        "sim_time_s": 5.0,
+        "solve_time_total_s": 0.5,
+    }

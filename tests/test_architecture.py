@@ -1,5 +1,6 @@
 """The layers and the code hash, read from the source: what moves between modules stays honest."""
 
+import ast
 import importlib.util
 import json
 import pickle
@@ -129,3 +130,38 @@ print(json.dumps(sorted(m for m in sys.modules if m.startswith("seater_bench")))
     }
     assert "seater_bench.control.rti" in loaded and "seater_bench.sim.closed_loop" in loaded
     assert sorted(set(loaded) - hashed) == []
+
+
+def imported_test_modules(path: Path) -> set[str]:
+    """The modules of path's folder (tests/) that the file imports: `tests.x`, `x`, `from tests import x`."""
+    own = {other.stem for other in path.parent.glob("*.py")}
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module == "tests":
+            names = [f"tests.{alias.name}" for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            names = [node.module or ""]
+        else:
+            continue
+        for name in names:
+            parts = name.split(".")
+            found |= {parts[1] if parts[0] == "tests" and len(parts) > 1 else parts[0]} & own
+    return found
+
+
+def test_no_test_module_imports_another(tmp_path):
+    # Shared test data and helpers live in tests/helpers.py: a test module that imports another
+    # (or conftest) runs that module's code too and ties the two together.
+    tests = sorted((ROOT / "tests").glob("*.py"))
+    imported = {path.name: imported_test_modules(path) - {"helpers"} for path in tests}
+    assert {name: found for name, found in imported.items() if found} == {}
+    # The check sees each form of import.
+    (tmp_path / "test_b.py").write_text("")
+    (tmp_path / "conftest.py").write_text("")
+    (tmp_path / "test_a.py").write_text(
+        "import os\nfrom tests.test_b import x\nfrom tests import conftest\n"
+        "def f():\n    import test_b, helpers\n"
+    )
+    assert imported_test_modules(tmp_path / "test_a.py") == {"test_b", "conftest"}

@@ -1,27 +1,15 @@
 import numpy as np
 import pytest
 
-from seater_bench import SeaterBenchError, expand, parse_scenario
+from seater_bench import SeaterBenchError, parse_scenario
 from seater_bench.control import solver_options
 from seater_bench.control.controller import NMPCController
 from seater_bench.control.factory import build_controller
 from seater_bench.control.ocp import Structure, _labels_to_shift
 from seater_bench.control.solver_options import RUNNABLE
-from seater_bench.scenario.schema import Controller
 from seater_bench.sim.closed_loop import simulate
 from seater_bench.sim.trajectory import TIMING_ARRAYS
-from tests.helpers import MINIMAL_YAML, PAPER_OBSTACLES
-
-OBSTACLES_YAML = "safety_margin_m: 0.05\nobstacles:\n" + "".join(
-    f"  - {{x: {o['x']}, y: {o['y']}, diameter_m: {o['diameter_m']}}}\n" for o in PAPER_OBSTACLES
-)
-
-
-def spec_with(controller: dict, *, obstacles=False, target=(1.5, 1.5, 0.0), extra=""):
-    text = MINIMAL_YAML.replace("[1.5, 0.0, 0.0]", str(list(target))) + (OBSTACLES_YAML if obstacles else "")
-    spec = expand(parse_scenario(text + extra))[0]
-    fields = {**spec.controller.model_dump(), **controller}
-    return spec.model_copy(update={"controller": Controller.model_validate(fields)})
+from tests.helpers import MINIMAL_YAML, MS, SQP_CONVERGED, spec_with
 
 
 def first_plan(spec):
@@ -31,10 +19,6 @@ def first_plan(spec):
     )
     start = np.array([0.2, -0.1, 0.3])  # not the start pose, so no constraint is trivially slack
     return controller.solve(start, np.array(spec.target), obstacles, spec.vehicle, None)
-
-
-MS = {"transcription": "multiple_shooting"}
-SQP_CONVERGED = {"solver": "sqp_gn", "qp_solver": "daqp", "sqp_max_iter": 100, "sqp_tol": 1e-10}
 
 
 @pytest.mark.parametrize(

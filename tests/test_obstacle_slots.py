@@ -20,8 +20,7 @@ from seater_bench.control.obstacle_slots import (
 )
 from seater_bench.control.ocp import Structure
 from seater_bench.sim.closed_loop import simulate
-from tests.helpers import MINIMAL_YAML
-from tests.test_nmpc import MS, SQP_CONVERGED, spec_with
+from tests.helpers import MINIMAL_YAML, MS, SQP_CONVERGED, cluttered, spec_with
 
 ROOT = Path(__file__).resolve().parent.parent
 LINE = np.array([(0.0, 0.0), (2.0, 0.0)])
@@ -137,19 +136,6 @@ class Recording:
     def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None):
         self.calls.append((np.array(measured), np.array(obstacles), initial_guess))
         return self.inner.solve(measured, target, obstacles, vehicle, initial_guess, duals)
-
-
-def cluttered(controller: dict, seed=0, count=60):
-    """A 5 x 4 m field of up to `count` discs between (0, 0) and the target (3, 0)."""
-    rng = np.random.default_rng(seed)
-    centres = [c for c in rng.uniform((-1.0, -2.0), (4.0, 2.0), (count, 2)) if np.hypot(*c) > 0.6]
-    centres = [c for c in centres if np.hypot(c[0] - 3.0, c[1]) > 0.6]
-    text = MINIMAL_YAML.replace("[1.5, 0.0, 0.0]", "[3.0, 0.0, 0.0]") + "safety_margin_m: 0.05\nobstacles:\n"
-    text += "".join(f"  - {{x: {x:.3f}, y: {y:.3f}, diameter_m: 0.15}}\n" for x, y in centres)
-    spec = expand(parse_scenario(text))[0]
-    fields = {**spec.controller.model_dump(), **controller}
-    spec = spec.model_copy(update={"controller": spec.controller.model_validate(fields)})
-    return spec.model_copy(update={"stop": spec.stop.model_copy(update={"max_time_s": 6.0})})
 
 
 def test_each_solve_sees_the_k_obstacles_nearest_its_predicted_path():

@@ -14,7 +14,7 @@ from seater_bench.analysis.compare import compare, to_csv, to_markdown
 from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.report.html import build_report, write_report
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML
 
 runner = CliRunner()
 

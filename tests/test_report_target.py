@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from seater_bench.analysis.calibrate import PROFILE_SCHEMA, PROFILE_VERSION, hypothetical_profile
 from seater_bench.cli import app
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML
 
 runner = CliRunner()
 MARGINS = (

@@ -17,7 +17,7 @@ from seater_bench.control.ocp import Structure, transcribe
 from seater_bench.control.rti import CompiledRTI
 from seater_bench.control.sqp import GaussNewtonSQP
 from seater_bench.sim.closed_loop import RunTimeout, simulate
-from tests.test_nmpc import spec_with
+from tests.helpers import cluttered, spec_with
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 COMPILED = {"solver": "sqp_gn", "qp_solver": "daqp", "jit": True}
@@ -194,8 +194,6 @@ def test_the_closed_loop_in_c_gives_the_python_loops_trajectory(
 
 @pytest.mark.parametrize("max_obstacles", [3, 8, 80])  # fewer than the discs, and more (parked slots)
 def test_the_closed_loop_in_c_chooses_the_python_loops_obstacles(max_obstacles, monkeypatch):
-    from tests.test_obstacle_slots import cluttered
-
     spec = cluttered({**COMPILED, "warm_start_duals": True, "max_obstacles": max_obstacles}, seed=3)
     compiled = simulate(spec)
     assert compiled.metrics["steps"] > 5

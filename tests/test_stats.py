@@ -8,7 +8,7 @@ import pytest
 
 from seater_bench.analysis.stats import bootstrap_mean_ci, mean_ci, t_cdf, t_quantile, wilson_interval
 from seater_bench.report.tables import cell_table, render
-from tests.test_tables import _run
+from tests.helpers import run_row
 
 # Two-sided 95 % critical values t_{0.975, df} from a printed t table.
 T_TABLE = {1: 12.7062, 2: 4.3027, 4: 2.7764, 9: 2.2622, 14: 2.1448, 30: 2.0423, 120: 1.9799}
@@ -58,10 +58,10 @@ def test_bootstrap_is_seeded_and_covers_the_mean():
 def test_cell_table_has_t_and_wilson_columns():
     runs = pd.DataFrame(
         [
-            _run(0.5, 20, 0, True, 0.02),
-            _run(0.5, 20, 1, True, 0.04),
-            _run(0.5, 20, 2, False, 0.60, reasons="position;not_reached"),
-            _run(0.5, 20, 3, None, math.nan, status="crashed"),
+            run_row(0.5, 20, 0, True, 0.02),
+            run_row(0.5, 20, 1, True, 0.04),
+            run_row(0.5, 20, 2, False, 0.60, reasons="position;not_reached"),
+            run_row(0.5, 20, 3, None, math.nan, status="crashed"),
         ]
     )
     cell = cell_table(runs, paper_table=2).iloc[0]

@@ -9,26 +9,7 @@ from seater_bench.cli import app
 from seater_bench.report.html import _cell_table_html
 from seater_bench.report.paper import paper_cells, paper_table
 from seater_bench.report.tables import MARGIN_HEADER, cell_table, render
-from tests.helpers import MINIMAL_YAML
-
-
-def _run(dt, n, seed, passed, position, status="ok", reasons=""):
-    return {
-        "run_id": f"{dt}-{n}-{seed}",
-        "scenario": "s",
-        "dt_s": dt,
-        "horizon": n,
-        "seed": seed,
-        "status": status,
-        "passed": passed,
-        "fail_reasons": reasons,
-        "position_error_m": position,
-        "rotation_error_rad": 0.1,
-        "wall_time_s": 1.0,
-        "solve_time_max_s": 0.01,
-        "sim_time_s": 5.0,
-        "solve_time_total_s": 0.5,
-    }
+from tests.helpers import MINIMAL_YAML, run_row
 
 
 def test_one_cell_rule_decides_the_tables_compare_and_the_margin():
@@ -38,18 +19,18 @@ def test_one_cell_rule_decides_the_tables_compare_and_the_margin():
     assert cells.cell_verdict(0, 0) == "FAIL"  # a cell of no runs
     assert margin.CELL_PASS_RATE is cells.CELL_PASS_RATE
     assert compare._verdict(pd.Series([True, False])) == "PASS"
-    table = cell_table(pd.DataFrame([_run(0.5, 10, s, s < 2, 0.01) for s in range(5)]))
+    table = cell_table(pd.DataFrame([run_row(0.5, 10, s, s < 2, 0.01) for s in range(5)]))
     assert table.loc[0, "verdict"] == "FAIL"  # 2 of 5 passed
 
 
 def test_cell_aggregates_by_hand():
     runs = pd.DataFrame(
         [
-            _run(0.5, 20, 0, True, 0.02),
-            _run(0.5, 20, 1, True, 0.04),
-            _run(0.5, 20, 2, False, 0.60, reasons="position;not_reached"),
-            _run(0.5, 20, 3, None, math.nan, status="crashed"),
-            _run(0.1, 15, 0, False, 0.9, reasons="position"),
+            run_row(0.5, 20, 0, True, 0.02),
+            run_row(0.5, 20, 1, True, 0.04),
+            run_row(0.5, 20, 2, False, 0.60, reasons="position;not_reached"),
+            run_row(0.5, 20, 3, None, math.nan, status="crashed"),
+            run_row(0.1, 15, 0, False, 0.9, reasons="position"),
         ]
     )
     table = cell_table(runs, paper_table=2).set_index(["dt_s", "horizon"])
@@ -67,7 +48,7 @@ def test_cell_aggregates_by_hand():
 
 
 def test_the_normalised_rule_shows_its_margin_beside_the_verdict():
-    runs = pd.DataFrame([_run(0.1, 10, seed, True, 0.02) for seed in range(3)])
+    runs = pd.DataFrame([run_row(0.1, 10, seed, True, 0.02) for seed in range(3)])
     plain = cell_table(runs)
     assert MARGIN_HEADER not in render(plain, "md") + _cell_table_html(plain)  # other rules: as it was
     runs["real_time_margin"] = [3.0, 1.02, 2.5]
