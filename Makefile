@@ -121,7 +121,7 @@ bench-scaling: $(STAMP)
 	$(BIN)/python benchmarks/scaling.py --output results/scaling.md
 
 # --- timing ---
-# --- cost against the number of runs, 10^2 ... 10^5 (issue 21) -> results/scale.md + .png. About
+# --- cost against the number of runs, 10^2 ... 10^5 -> results/scale.md + .png. About
 # 20 minutes on 2 cores and 3 GB of scratch space; run it on a quiet machine.
 .PHONY: bench-scale
 bench-scale: $(STAMP)
@@ -175,7 +175,7 @@ reproduce-ros-tables: ros-deps
 ros-overhead: ros-deps
 	$(BIN)/python benchmarks/ros_overhead.py --output results/ros-overhead.md
 
-# --- baselines (issue 25): MPPI, DWA and pure pursuit against the NMPC on Table 1 and 2 cells
+# --- baselines: MPPI, DWA and pure pursuit against the NMPC on Table 1 and 2 cells
 # and 10 random worlds, and MPPI's samples x horizon x model dt -> results/baselines-*/,
 # results/mppi-sweep*/ (tables and the heatmap: results/baselines.md, results/mppi-sweep.md).
 # About 10 minutes on 2 loaded cores. The NMPC columns come from results/table1, obstacles and

@@ -7,7 +7,7 @@ a fresh run of the controller, and more until 0.3 s were measured); the row is t
 median per-step thread CPU and wall time the controller reports (its own work, docs/timing.md).
 The plugin overhead: the time of the closed loop's call (ProtocolAdapter.solve) minus the
 controller's own, for pure pursuit built in and the same class loaded as `module:Factory`.
-The section ends with issue 25's four targets side by side (quiet machine), with the CPU model
+The section ends with the baselines' four targets side by side (quiet machine), with the CPU model
 and the load average at the start and the end.
 
     python benchmarks/baselines.py [--rounds 3]     # prints the Markdown section
@@ -80,7 +80,7 @@ def replay(
     return cpu, wall, call
 
 
-# Issue 25's targets: (row, microseconds per step, what is measured).
+# The baselines' targets: (row, microseconds per step, what is measured).
 TARGETS = (
     ("MPPI 1000 x 20", 1000.0, "CPU median per step"),
     ("DWA 20 x 20", 500.0, "CPU median per step"),
@@ -122,7 +122,7 @@ def baselines_section(rounds: int = 3, dt: float = 0.1, horizon: int = 20) -> li
         "",
         f"The plugin path adds {1e6 * extra:+.2f} µs per step over the built-in pure pursuit.",
         "",
-        "Issue 25's targets (for a quiet machine; judge this run by its load):",
+        "The baselines' targets (for a quiet machine; judge this run by its load):",
         "",
         "| target | limit (µs) | measured (µs) | met |",
         "|---|---|---|---|",

@@ -1,4 +1,4 @@
-"""Which `world.guidance` (issue 23 item 3): none, waypoints and path, on the first worlds of the
+"""Which `world.guidance`: none, waypoints and path, on the first worlds of the
 shipped world configs, with the fast controller (configs/worlds-*-fast.yaml: compiled RTI on
 DAQP, K = 8) and the paper's IPOPT (configs/worlds-*.yaml, K = 8, fewer worlds: it is slow in
 clutter). Per family, guidance and (dt, N): runs passed, the commonest failure, collisions and

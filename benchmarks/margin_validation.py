@@ -1,4 +1,4 @@
-"""Does the slowdown margin predict? (issue 26 item 6; docs/delay.md#checking-the-margin)
+"""Does the slowdown margin predict? (docs/delay.md#checking-the-margin)
 
 For every cell of a grid: the margin predicted with compute_delay scaled (each command waits
 s x its own solve, analysis/margin.py) and the margin of an emulated slower computer (the

@@ -1,4 +1,4 @@
-"""Solve time of the compiled RTI with moving obstacles against static ones (issue 24 target:
+"""Solve time of the compiled RTI with moving obstacles against static ones (the target:
 the median solve with 3 moving obstacles within 1.3x of the static 3-obstacle cell).
 
 The cell: configs/obstacles-fast.yaml at (dt 0.5, N 20), 5 seeds. Its moving twin: the same

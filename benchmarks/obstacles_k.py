@@ -1,4 +1,4 @@
-"""The fast controller in many-obstacle worlds with `controller.max_obstacles: K` (issue 23 item 4).
+"""The fast controller in many-obstacle worlds with `controller.max_obstacles: K`.
 
 1. Solve time: the compiled RTI (configs/obstacles-fast.yaml's controller, dt 0.5, N 20) with
    K = 8 in a field of ~200 random discs, against the paper's three-obstacle cell of

@@ -1,4 +1,4 @@
-"""How the tool's cost grows with the number of runs (issue 21): `make bench-scale`.
+"""How the tool's cost grows with the number of runs: `make bench-scale`.
 
 For each size, configs/table1-fast.yaml with as many seeds as give that many runs (60 runs a
 seed), each command timed as a user runs it (the CLI in a fresh process; its own peak memory

@@ -1,6 +1,6 @@
 """Does the normalised real-time verdict hold under load? -> results/verdict-agreement.md
 
-Issue 26 item 5 (docs/timing.md#the-normalised-rule). Table 1's dt 0.01 row (every N of
+See docs/timing.md#the-normalised-rule. Table 1's dt 0.01 row (every N of
 configs/table1.yaml, its 3 targets, 5 seeds; the paper's IPOPT controller) with
 thresholds.real_time_clock: normalised, swept twice in fresh folders: as the machine is, then
 while BUSY busy-loop processes (started here, killed in a finally) compete for the cores. Per

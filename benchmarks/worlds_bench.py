@@ -1,6 +1,6 @@
 """How long building one world takes: generating it, checking it solvable (rasterising the inflated
 map and the Dijkstra search) and scoring it (path shortening, resampling, BARN's five metrics),
-for 20 x 20 m worlds at 0.05 m cells (issue 23's target: at most 50 ms per world).
+for 20 x 20 m worlds at 0.05 m cells (the target: at most 50 ms per world).
 
 Per generator, `--worlds` worlds (default 20) are built uncached, one after another, in this
 process; the table gives the median and the slowest of the per-world wall times, split into the

@@ -1,5 +1,5 @@
-# configs/obstacles-fast.yaml (paper Table 2, fast controller) on a car-like vehicle (issue 25
-# item 4, docs/vehicles.md). jit falls back to the Python SQP on daqp (docs/vehicles.md#fallback).
+# configs/obstacles-fast.yaml (paper Table 2, fast controller) on a car-like vehicle
+# (docs/vehicles.md). jit falls back to the Python SQP on daqp (docs/vehicles.md#fallback).
 # Paper Table 2 with the fast controller: real-time iteration (one Gauss-Newton QP per step,
 # DAQP) instead of the paper's IPOPT. Not the paper's setup (configs/obstacles.yaml is); it gives
 # the same PASS/FAIL verdict in every cell (see results/bench.md) about 15x faster.

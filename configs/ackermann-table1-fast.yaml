@@ -1,4 +1,4 @@
-# configs/table1-fast.yaml on a car-like vehicle (issue 25 item 4, docs/vehicles.md): the same
+# configs/table1-fast.yaml on a car-like vehicle (docs/vehicles.md): the same
 # controller, limits and grid; the vehicle is a kinematic bicycle, and a fourth target,
 # (0, 0.5, 0) half a metre to the side, lies inside the start's minimum-turning circles (a
 # unicycle turns on the spot for it; a car must manoeuvre). jit: the compiled RTI has no bicycle,

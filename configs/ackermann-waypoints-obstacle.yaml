@@ -1,5 +1,5 @@
-# configs/waypoints-obstacle.yaml (paper Table 4, IPOPT) on a car-like vehicle (issue 25 item 4,
-# docs/vehicles.md): its detour is four quarter turns on the spot, which a car cannot make.
+# configs/waypoints-obstacle.yaml (paper Table 4, IPOPT) on a car-like vehicle
+# (docs/vehicles.md): its detour is four quarter turns on the spot, which a car cannot make.
 # Paper Table 4 (waypoint map with a static obstacle, the paper's Fig. 3(b) and 4(b)) on the
 # kinematic plant.
 #

@@ -1,5 +1,5 @@
-# configs/waypoints.yaml (paper Table 3, IPOPT) on a car-like vehicle (issue 25 item 4,
-# docs/vehicles.md): its waypoints include quarter turns on the spot, which a car cannot make.
+# configs/waypoints.yaml (paper Table 3, IPOPT) on a car-like vehicle
+# (docs/vehicles.md): its waypoints include quarter turns on the spot, which a car cannot make.
 # Paper Table 3 (obstacle-free waypoint map, the paper's Fig. 3(a) and 4(a)) on the kinematic plant.
 #
 # Start and waypoints are the paper's, (x, y, theta) with theta in radians as printed (1.57 for

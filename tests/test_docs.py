@@ -132,3 +132,32 @@ def test_scenario_reference_is_generated_from_the_schema():
     committed = (ROOT / "docs" / "scenario-reference.md").read_text()
     assert committed == scenario_reference(), "docs/scenario-reference.md is stale: run `make docs`"
     assert "`horizon` | integer (>= 1, <= 500)" in committed and "Sampling time ΔT [s]." in committed
+
+
+# Where the why belongs in the text itself, not in a pointer to an issue: an issue number means
+# nothing to a reader of the code or the docs (results/*.md are dated records and may cite one).
+ISSUE_REFERENCE = re.compile(r"\bissues?[\s#]*\d+|\bissue-\d+|\(#\d+\)|\bGH-\d+", re.IGNORECASE)
+WITHOUT_ISSUES = ("seater_bench", "docs", "benchmarks", "tests", "configs", "Makefile", "README.md")
+
+
+def issue_references(text: str) -> list[str]:
+    return [match.group(0) for match in ISSUE_REFERENCE.finditer(text)]
+
+
+def test_no_code_doc_or_config_names_an_issue_number():
+    found = {}
+    for top in WITHOUT_ISSUES:
+        for path in [ROOT / top] if (ROOT / top).is_file() else sorted((ROOT / top).rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts:
+                try:
+                    text = path.read_text(encoding="utf-8")
+                except UnicodeDecodeError:
+                    continue  # a picture or another binary
+                if hits := issue_references(text):
+                    found[path.relative_to(ROOT).as_posix()] = hits
+    assert found == {}
+    word = "iss" + "ue"  # so that this file names none itself
+    pr = "(" + "#12)"
+    examples = (f"({word} 23, item 6)", f"{word}s 21", f"# {word}\n# 25", f"{word} #7", f"{word}-24", pr)
+    assert all(issue_references(text) for text in examples)
+    assert issue_references(f"an {word} of timing, 4 x slower") == []

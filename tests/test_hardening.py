@@ -220,7 +220,7 @@ def test_huge_grids_are_counted_not_built(tmp_path):
     text = MINIMAL_YAML.replace("grid:\n  dt_s: [0.5]\n  horizon: [10]\n", grid).replace(
         "start: [0.0, 0.0, 0.0]\n", "start: [0.0, 0.0, 0.0]\nstop: {max_time_s: 1.0}\n"
     )
-    # 10^6 runs: counted, never built (issue 21: within 200 MB, whatever the machine's speed).
+    # 10^6 runs: counted, never built (within 200 MB, whatever the machine's speed).
     ok, _, _ = _bounded(tmp_path, text + "noise: {seeds: 100}\n", "validate", limit_mb=200)
     assert ok.returncode == 0 and "(1000000 runs)" in ok.stdout, ok.stderr
     dry, _, _ = _bounded(tmp_path, text + "noise: {seeds: 100}\n", "sweep", "--dry-run", limit_mb=200)

@@ -1,4 +1,4 @@
-"""Moving obstacles (issue 24): the scenario keys, the tracks, the sweep axes, prediction, and
+"""Moving obstacles: the scenario keys, the tracks, the sweep axes, prediction, and
 that static scenes are unchanged."""
 
 import math

@@ -1,4 +1,4 @@
-"""The navigation metrics (sim/navigation.py, issue 23 item 5) on hand-computed trajectories."""
+"""The navigation metrics (sim/navigation.py) on hand-computed trajectories."""
 
 import math
 from types import SimpleNamespace

@@ -1,4 +1,4 @@
-"""The car-like vehicle (issue 25 item 4, docs/vehicles.md): the kinematic bicycle's plant, its
+"""The car-like vehicle (docs/vehicles.md): the kinematic bicycle's plant, its
 OCP in every transcription, the verdict's turning-radius reason and the vehicle keys' errors.
 Unicycle run ids are checked against main's in tests/test_worlds.py
 (test_world_free_configs_keep_their_run_ids) and tests/test_obstacle_slots.py

@@ -1,4 +1,4 @@
-"""A worlds sweep in the tables and the report (issue 23, item 6): the difficulty score and its
+"""A worlds sweep in the tables and the report: the difficulty score and its
 orientation, the pass rate per difficulty quintile with Wilson bounds, means that say how many
 runs they cover, and one real small worlds sweep through `seater-bench table` and `report`."""
 

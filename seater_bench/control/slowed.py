@@ -1,4 +1,4 @@
-"""A slower computer, emulated honestly (issue 26 item 6; docs/delay.md#checking-the-margin):
+"""A slower computer, emulated honestly (docs/delay.md#checking-the-margin):
 every solve is computed floor(s) times from the same inputs and the last result applied, then
 the fraction s - floor(s) of one more solve is spent busy on the CPU; the plan's times are the
 sum, so a loop with compute_delay scaled, slowdown 1 really waits s x longer for each command.

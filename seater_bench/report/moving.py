@@ -1,4 +1,4 @@
-"""Moving-obstacle results (issue 24): the table of which (dt, N) pass at which obstacle speed
+"""Moving-obstacle results: the table of which (dt, N) pass at which obstacle speed
 under which prediction, a space-time picture of a run (its path and the obstacles' tracks,
 time as colour), an animated GIF of it, and the report's section that embeds the GIF."""
 

@@ -1,4 +1,4 @@
-"""Worlds sweeps as people read them (issue 23, item 6): one difficulty score per world, the
+"""Worlds sweeps as people read them: one difficulty score per world, the
 worlds' quintiles of it, and per (dt, N) cell the pass rate (Wilson interval) and the navigation
 means in each quintile (docs/report.md#worlds-pass-rate-by-difficulty).
 

@@ -1,4 +1,4 @@
-"""Crossing discs in the style of DynaBARN (issue 24): `world.moving_discs` adds `count` moving
+"""Crossing discs in the style of DynaBARN: `world.moving_discs` adds `count` moving
 discs to every world, each crossing the run's straight start -> goal line.
 
 Disc i of world w is drawn from SeedSequence([world.seed, w, CROSSING_STREAM, i]): a point of

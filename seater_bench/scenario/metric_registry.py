@@ -159,7 +159,7 @@ METRICS: tuple[Metric, ...] = (
     Metric("odometry_heading_drift_rad", "rad", "odometry heading drift at the end (physics plants)"),
     Metric("passed", "", "every enabled threshold holds (metrics.verdict)", LARGER_IS_BETTER, exact=True),
     Metric("fail_reasons", "", "the thresholds that failed, ';'-separated"),
-    # --- navigation (issue 23) ---
+    # --- navigation: the peer benchmarks' measures (sim/navigation.py) ---
     Metric("path_length_m", "m", "length of the driven path (true positions)", SMALLER_IS_BETTER),
     Metric("shortest_path_m", "m", "the shortest feasible path's length L* the scores below compare with"),
     Metric("path_length_ratio", "", "driven path length / L*", SMALLER_IS_BETTER),
@@ -181,7 +181,7 @@ METRICS: tuple[Metric, ...] = (
         "BARN: success x t* / clip(time to goal, 2 t*, 8 t*), t* = L* / v_max",
         LARGER_IS_BETTER,
     ),
-    # --- worlds (issue 23) ---
+    # --- worlds: generated and imported maps (docs/worlds.md) ---
     # A world's numbers, recorded in the run's spec (RunSpec.world); NaN-free, deterministic for
     # a world, not gated (the world is part of the task). docs/metrics.md#world-difficulty.
     Metric("world_shortest_path_m", "m", "worlds: length of the shortest collision-free path start to goal"),
@@ -201,7 +201,7 @@ METRICS: tuple[Metric, ...] = (
     Metric("world_tortuosity", "", "worlds: shortest path length / straight-line start-goal distance"),
     # A word, not a number: what the controller was told of the path (world.guidance).
     Metric("world_guidance", "", "worlds: the guidance the controller had: none, waypoints or path"),
-    # --- moving obstacles (issue 24): only in runs with a moving obstacle (docs/moving-obstacles.md) ---
+    # --- moving obstacles: only in runs with a moving obstacle (docs/moving-obstacles.md) ---
     Metric(
         "spacetime_clearance_min_m",
         "m",
@@ -220,7 +220,7 @@ METRICS: tuple[Metric, ...] = (
     ),
     Metric("obstacle_speed_max_mps", "m/s", "moving: the fastest obstacle's (mean) speed"),
     Metric("obstacle_prediction", "", "moving: the controller's obstacle prediction mode"),
-    # --- the loop: section (issue 26, docs/delay.md); only in runs with a loop: section ---
+    # --- the loop: section (docs/delay.md); only in runs with a loop: section ---
     Metric(
         "overruns",
         "",
@@ -242,7 +242,7 @@ METRICS: tuple[Metric, ...] = (
     Metric(
         "loop_deterministic", "", "false under compute_delay scaled: the trajectory depends on measured time"
     ),
-    # --- the bicycle (issue 25 item 4, docs/vehicles.md); only in runs with vehicle.model bicycle ---
+    # --- the bicycle (docs/vehicles.md); only in runs with vehicle.model bicycle ---
     Metric("min_turning_radius_m", "m", "bicycle: L / tan(max_steering), the tightest turn it can drive"),
     Metric("steering_abs_max_rad", "rad", "bicycle: largest |steering angle| of the plant over the run"),
     Metric(

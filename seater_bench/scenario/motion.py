@@ -1,4 +1,4 @@
-"""Obstacles that move (issue 24): the `velocity` / `path` / `at_end` keys of an obstacle, and
+"""Obstacles that move: the `velocity` / `path` / `at_end` keys of an obstacle, and
 where a moving obstacle is at time t.
 
 An obstacle's track starts at its (x, y) at t = 0. `velocity: [vx, vy]` moves it in a straight

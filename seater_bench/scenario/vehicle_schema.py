@@ -1,4 +1,4 @@
-"""The car-like vehicle (issue 25 item 4): `vehicle.model: unicycle | bicycle` and the kinematic
+"""The car-like vehicle: `vehicle.model: unicycle | bicycle` and the kinematic
 bicycle's wheelbase, steering limit and steering-rate limit (docs/vehicles.md).
 
 A mixin of the Vehicle model (schema.py), so that its fields and checks live here; every field is

@@ -1,4 +1,4 @@
-"""The exact continuous-time collision check of a robot among moving discs (issue 24), and the
+"""The exact continuous-time collision check of a robot among moving discs, and the
 space-time metrics built on it (formulas also in docs/metrics.md and docs/moving-obstacles.md).
 
 Within plant step k, [t_k, t_k + dt], the robot's position is linear between its samples p_k and

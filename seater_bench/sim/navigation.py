@@ -1,4 +1,4 @@
-"""The navigation metrics every peer benchmark reports (issue 23: BARN, Bench-MR, MRPB, Nav2's
+"""The navigation metrics every peer benchmark reports (BARN, Bench-MR, MRPB, Nav2's
 planner benchmark), from the trajectory and every obstacle of the run (never only the K the
 controller saw). Formulas also in docs/metrics.md.
 
