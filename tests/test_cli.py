@@ -28,6 +28,24 @@ def test_validate_good_and_bad_files(tmp_path):
         assert "Traceback" not in result.output
 
 
+def test_validate_counts_the_runs_without_building_one(tmp_path, monkeypatch):
+    # A million runs (100 dt x 100 N x 100 seeds): counted from the grid (spec.count_runs), no spec
+    # built. make test measures the same in a real process within 200 MB (test_hardening).
+    import seater_bench.scenario.spec as spec_module
+
+    def no_specs(*args, **kwargs):
+        raise AssertionError("validate built run specs")
+
+    for name in ("iter_specs", "iter_planned", "expand"):
+        monkeypatch.setattr(spec_module, name, no_specs)
+    grid = "grid:\n  dt_s: [" + ", ".join(f"0.{i:03d}1" for i in range(1, 101)) + "]\n"
+    grid += "  horizon: [" + ", ".join(str(n) for n in range(1, 101)) + "]\n"
+    text = MINIMAL_YAML.replace("grid:\n  dt_s: [0.5]\n  horizon: [10]\n", grid)
+    config = write(tmp_path, "million.yaml", text + "stop: {max_time_s: 1.0}\nnoise: {seeds: 100}\n")
+    result = runner.invoke(app, ["validate", str(config)])
+    assert result.exit_code == 0 and "(1000000 runs)" in result.output, result.output
+
+
 def test_run_prints_metrics_and_writes_plot(tmp_path):
     config = write(tmp_path, "run.yaml", MINIMAL_YAML)
     plot = tmp_path / "out" / "run.png"
