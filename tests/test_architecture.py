@@ -1,6 +1,7 @@
 """The layers and the code hash, read from the source: what moves between modules stays honest."""
 
 import ast
+import functools
 import importlib.util
 import json
 import pickle
@@ -23,6 +24,12 @@ from seater_bench.runs.provenance import RUN_ENTRY_MODULES, result_sources
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@functools.cache
+def graph_of(by_name: bool = True) -> dict[str, set[str]]:
+    """import_graph, parsed once for this module's tests (none of them changes it)."""
+    return import_graph(by_name=by_name)
+
+
 def diagram():
     spec = importlib.util.spec_from_file_location(
         "architecture_diagram", ROOT / "docs" / "architecture_diagram.py"
@@ -33,10 +40,10 @@ def diagram():
 
 
 def test_every_import_points_down_the_layers():
-    graph = import_graph()
+    graph = graph_of()
     assert {"cli", "sim.closed_loop", "scenario.spec", "control.ocp", "runs.sweep"} <= graph.keys()
     assert "control.guesses" in graph["sim.closed_loop"]  # the graph sees real imports
-    assert layer_violations(import_graph(by_name=False)) == []
+    assert layer_violations(graph_of(by_name=False)) == []
     # __init__ re-exports the API lazily; leaving it out, no module is part of a cycle.
     acyclic = {name: deps - {"__init__"} for name, deps in graph.items() if name not in ENTRY_POINTS}
     assert import_cycle(acyclic) is None
@@ -66,7 +73,7 @@ def test_runs_loads_its_ros_transport_only_by_name_and_hashes_it():
     # No import statement of runs names ros: its transport is a "module:function" string that
     # runs.transports imports when a ROS run asks for it. The graph counts that string as an
     # import, so the code hash still covers every ros module a ROS run executes in a worker.
-    static, graph = import_graph(by_name=False), import_graph()
+    static, graph = graph_of(by_name=False), graph_of()
     by_name = {name: graph[name] - static[name] for name in graph if graph[name] - static[name]}
     assert by_name == {"runs.transports": {"ros.run"}}
     runs_imports = {dep for name, deps in static.items() if layer_of(name) == "runs" for dep in deps}
@@ -75,7 +82,7 @@ def test_runs_loads_its_ros_transport_only_by_name_and_hashes_it():
 
 
 def test_the_lowest_layers_import_no_solver_or_run_machinery():
-    graph = import_graph()
+    graph = graph_of()
     below_control = {name for name in graph if layer_of(name) == "scenario"}
     assert all(layer_of(dep) in (None, "scenario") for name in below_control for dep in graph[name])
 
@@ -87,7 +94,7 @@ def test_the_committed_module_tree_is_the_code_s():
 
 def test_the_code_hash_covers_every_module_a_run_can_reach_and_every_c_file():
     sources = {path.relative_to(ROOT / "seater_bench").as_posix() for path in result_sources()}
-    graph = import_graph()
+    graph = graph_of()
     for name in reachable(graph, RUN_ENTRY_MODULES):
         file = name.replace(".", "/")
         assert f"{file}.py" in sources or f"{file}/__init__.py" in sources, name
