@@ -31,10 +31,13 @@ test: $(STAMP)
 	$(BIN)/pytest -q
 
 # The quick loop while editing: no slow, Dask, ROS, browser or property (make fuzz) tests; all of
-# them run in `make test`. 87 s wall on a quiet 2-core AMD EPYC VM (load 1.0): over the minute it
-# should take, since the hardening tests of the listed cases joined it (45 s before them).
+# them run in `make test`. Of a test that repeats one check over variants (storages, damages,
+# configs) it runs one variant, the rest are marked slow. It should take under a minute; it prints
+# its wall and CPU time (bash's `time`: pytest and every process it starts). What it measured,
+# with the machine and its load, is in results/test-fast.md, not here: it changes with both.
 test-fast: $(STAMP)
-	$(BIN)/pytest -q -m "not slow and not dask and not ros and not browser and not hypothesis"
+	bash -c 'TIMEFORMAT="make test-fast: %1R s wall, %1U s user + %1S s system CPU"; \
+		time $(BIN)/pytest -q -m "not slow and not dask and not ros and not browser and not hypothesis"'
 
 # The compiled RTI's tests with its C built under AddressSanitizer and UBSan. Python itself is
 # not instrumented: libasan is preloaded (behind sanitize_preload.c, which lets CasADi load its

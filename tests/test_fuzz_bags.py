@@ -31,6 +31,9 @@ ODOMETRY, TWIST, TWIST_STAMPED, STRING = (
     "std_msgs/msg/String",
 )
 STORAGES = ("ros1", "sqlite3", "mcap")
+# Each named case starts the CLI (about a CPU second): make test-fast runs it on the first storage
+# or value, make test on all of them.
+FIRST_FAST = ("ros1", *(pytest.param(s, marks=pytest.mark.slow) for s in STORAGES[1:]))
 SCENARIO = """
 name: bag-fuzz
 grid: {cases: [{dt_s: 0.5, horizon: 10}]}
@@ -173,7 +176,7 @@ def one_error_line(out: subprocess.CompletedProcess) -> str:
 # --- the named cases -------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("storage", STORAGES)
+@pytest.mark.parametrize("storage", FIRST_FAST)
 def test_odom_of_the_wrong_type_names_topic_type_and_expected_type(tmp_path, storage):
     bag = write_bag(tmp_path / "string-odom", storage, odom_type=STRING)
     line = one_error_line(cli(bag, scenario_file(tmp_path)))
@@ -198,15 +201,15 @@ def test_odom_topic_that_is_also_the_command_topic_is_refused(tmp_path):
     assert "both 'cmd_vel'" in line
 
 
-@pytest.mark.parametrize("storage", STORAGES)
-@pytest.mark.parametrize("cut", [10, 100])
+@pytest.mark.parametrize("storage", FIRST_FAST)
+@pytest.mark.parametrize("cut", [10, pytest.param(100, marks=pytest.mark.slow)])
 def test_damaged_message_names_its_topic_and_index(tmp_path, storage, cut):
     bag = write_bag(tmp_path / "damaged", storage, damage=("odom", 2, cut))
     line = one_error_line(cli(bag, scenario_file(tmp_path)))
     assert "'odom'" in line and "message 2" in line
 
 
-@pytest.mark.parametrize("storage", ["ros1", "sqlite3"])
+@pytest.mark.parametrize("storage", FIRST_FAST[:2])
 def test_stamps_that_go_backwards_are_refused(tmp_path, storage):
     # Recorded in order, but the header stamps of poses 3 and 4 are swapped: 1.5 s before 1.0 s
     # would otherwise give a negative time to goal.
@@ -215,7 +218,9 @@ def test_stamps_that_go_backwards_are_refused(tmp_path, storage):
     assert "'odom'" in line and "backwards" in line and "message 3" in line
 
 
-@pytest.mark.parametrize("bad", [math.nan, math.inf, 1e308])
+@pytest.mark.parametrize(
+    "bad", [math.nan, *(pytest.param(bad, marks=pytest.mark.slow) for bad in (math.inf, 1e308))]
+)
 def test_a_non_finite_or_huge_pose_is_refused_naming_its_index(tmp_path, bad):
     bag = write_bag(tmp_path / "bad", "mcap", poses=[(0.0, 0.0), (bad, 0.0), (1.0, 0.0)])
     line = one_error_line(cli(bag, scenario_file(tmp_path)))
@@ -228,7 +233,7 @@ def test_a_non_finite_command_is_refused_naming_its_index(tmp_path):
     assert "'cmd_vel'" in line and "message 2" in line and "not finite" in line
 
 
-@pytest.mark.parametrize("storage", ["ros1", "sqlite3"])
+@pytest.mark.parametrize("storage", FIRST_FAST[:2])
 def test_foreign_bag_is_scored_whole_with_the_first_goal_reach_apart(tmp_path, storage):
     bag = write_bag(tmp_path / "overshoot", storage)
     out = cli(bag, scenario_file(tmp_path), "--json")

@@ -262,6 +262,7 @@ def _sparse(path: Path, size: int = GB) -> None:
         handle.truncate(size)
 
 
+@pytest.mark.slow  # two CLI processes; make test-fast bounds a huge runs.csv (below)
 def test_a_huge_file_named_like_a_batch_stays_small_and_fast(base, copy):
     results, _ = copy()
     _sparse(results / "batches" / "00000099-00000000.parquet")
@@ -271,7 +272,7 @@ def test_a_huge_file_named_like_a_batch_stays_small_and_fast(base, copy):
     assert code == 0 and peak < MAX_RSS_MB, (code, peak, stderr)
 
 
-@pytest.mark.parametrize("name", ["runs.csv", "manifest.json"])
+@pytest.mark.parametrize("name", ["runs.csv", pytest.param("manifest.json", marks=pytest.mark.slow)])
 def test_table_of_a_huge_runs_csv_or_manifest_is_refused_within_bounds(copy, name):
     results, _ = copy()
     _csv_only(results)
@@ -296,6 +297,7 @@ def test_a_long_runs_csv_of_real_rows_is_refused_while_streaming(copy):
     assert "1000 rows, but manifest.json counts 4 runs" in stderr, stderr
 
 
+@pytest.mark.slow  # a CLI process drawing a report; make test-fast refuses a plot that is no PNG
 def test_report_refuses_huge_files_named_like_plots(copy):
     results, _ = copy()
     _csv_only(results)  # the report then embeds plots/*.png

@@ -288,7 +288,7 @@ def test_invalid_solver_options_are_named_at_load_time(tmp_path):
     one_error_line(runner.invoke(app, ["run", str(config)]), "no_such_option", "No such IPOPT option")
 
 
-@pytest.mark.parametrize("saved_by", ["worker", "sweep"])
+@pytest.mark.parametrize("saved_by", ["worker", pytest.param("sweep", marks=pytest.mark.slow)])
 def test_a_full_disk_mid_sweep_keeps_the_finished_runs(tmp_path, monkeypatch, saved_by):
     from concurrent.futures import ThreadPoolExecutor
 
@@ -391,7 +391,7 @@ def test_a_complex_key_is_one_line_naming_its_line(tmp_path, extra, line):
     one_error_line(runner.invoke(app, ["validate", str(config)]), f"{config}:{line}", "key")
 
 
-@pytest.mark.parametrize("opening", ["[", "{a: "])
+@pytest.mark.parametrize("opening", ["[", pytest.param("{a: ", marks=pytest.mark.slow)])
 def test_deep_nesting_is_refused_quickly_in_one_line(tmp_path, opening):
     closing = "]" if opening == "[" else "}"
     text = MINIMAL_YAML + "description: " + opening * 5000 + "1" + closing * 5000 + "\n"
@@ -456,7 +456,7 @@ def test_validate_into_a_full_stdout_ends_quietly(tmp_path):
     assert done.stderr.count("\n") <= 1, done.stderr
 
 
-@pytest.mark.parametrize("stdout", ["closed", "broken pipe"])
+@pytest.mark.parametrize("stdout", ["closed", pytest.param("broken pipe", marks=pytest.mark.slow)])
 def test_a_sweep_whose_stdout_is_gone_saves_everything_and_ends_quietly(tmp_path, stdout):
     config = write(tmp_path, "ok.yaml", MINIMAL_YAML)
     out = tmp_path / "out"

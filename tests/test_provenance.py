@@ -67,7 +67,16 @@ def test_a_one_byte_change_to_a_c_source_recomputes_a_fast_run(tmp_path):
     assert (changed["computed"], changed["reused"]) == (1, 0)  # recomputed, not reused with a warning
 
 
-def test_a_damaged_code_hash_cache_is_computed_again(tmp_path, monkeypatch):
+# Each damage makes the package be parsed again: make test-fast tries the first, make test all.
+DAMAGED_CACHE = [
+    "{not json",
+    *(pytest.param(damaged, marks=pytest.mark.slow) for damaged in ('{"runs.sweep": 1}', "[1, 2]", "")),
+    pytest.param("[" * 100_000, id="deep", marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize("damaged", DAMAGED_CACHE)
+def test_a_damaged_code_hash_cache_is_computed_again(tmp_path, monkeypatch, damaged):
     """The cache of the modules a run can reach is only a cache: any damaged entry gives the
     same sources as no cache at all."""
     from seater_bench.runs import provenance
@@ -77,11 +86,10 @@ def test_a_damaged_code_hash_cache_is_computed_again(tmp_path, monkeypatch):
     try:
         fresh = provenance.result_sources()
         (entry,) = (tmp_path / "code-hash").glob("*.json")
-        for damaged in ("{not json", '{"runs.sweep": 1}', "[1, 2]", "", "[" * 100_000):
-            entry.write_text(damaged)
-            provenance.result_sources.cache_clear()
-            assert provenance.result_sources() == fresh, damaged[:20]
-            rewritten = json.loads(entry.read_text())
-            assert rewritten and all(isinstance(name, str) for name in rewritten)
+        entry.write_text(damaged)
+        provenance.result_sources.cache_clear()
+        assert provenance.result_sources() == fresh, damaged[:20]
+        rewritten = json.loads(entry.read_text())
+        assert rewritten and all(isinstance(name, str) for name in rewritten)
     finally:
         provenance.result_sources.cache_clear()

@@ -69,6 +69,7 @@ def test_run_id_is_a_content_hash(minimal_scenario):
     assert expand(options_a)[0].run_id == expand(options_b)[0].run_id
 
 
+@pytest.mark.slow  # expands all ~3500 runs; make test-fast loads every config and builds 40 runs each below
 def test_shipped_configs_are_valid():
 
     paths = sorted(CONFIGS.glob("*.yaml"))
