@@ -1,4 +1,4 @@
-"""Does the slowdown margin predict? (issue 26 item 6; docs/delay.md#checking-the-margin)
+"""Does the slowdown margin predict? (docs/delay.md#checking-the-margin)
 
 For every cell of a grid: the margin predicted with compute_delay scaled (each command waits
 s x its own solve, analysis/margin.py) and the margin of an emulated slower computer (the
@@ -26,8 +26,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from seater_bench.analysis.cells import CELL_PASS_RATE
 from seater_bench.analysis.margin import (
-    CELL_PASS_RATE,
     DEFAULT_TOLERANCE,
     CellMargin,
     cell_margins,

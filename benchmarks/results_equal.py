@@ -32,7 +32,8 @@ def differences(old: pd.DataFrame, new: pd.DataFrame) -> tuple[list[str], list[s
     old, new = old.set_index(key).sort_index(), new.set_index(key).sort_index()
     if not old.index.equals(new.index):
         return [
-            f"the runs differ: {len(old)} old, {len(new)} new, {len(old.index.intersection(new.index))} common"
+            f"the runs differ: {len(old)} old, {len(new)} new, "
+            f"{len(old.index.intersection(new.index))} common"
         ], []
     common = [c for c in old.columns if c in new.columns and c not in IDS and c not in TIMING_METRICS]
     metric_lines, verdict_lines = [], []

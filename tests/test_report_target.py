@@ -4,7 +4,6 @@ profile file as one line and exit 2; `margin` writes the profile it was measured
 import json
 
 import pandas as pd
-
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -12,7 +11,7 @@ from typer.testing import CliRunner
 
 from seater_bench.analysis.calibrate import PROFILE_SCHEMA, PROFILE_VERSION, hypothetical_profile
 from seater_bench.cli import app
-from tests.conftest import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML
 
 runner = CliRunner()
 MARGINS = (

@@ -34,6 +34,8 @@ def workload_for(controller: Any) -> str:
     """paper or fast: the workload whose time a controller's solves scale with (the IPOPT NMPC:
     paper; anything else: fast). margin.csv records it per row."""
     return "paper" if controller.kind == "nmpc" and controller.solver == "ipopt" else "fast"
+
+
 KINDS = ("measured", "emulated", "hypothetical")
 Verdict = Literal["works", "fails", "marginal"]
 
