@@ -49,6 +49,18 @@ SMALL = (
 )
 
 
+def one_error_line(result, *fragments: str) -> str:
+    """A CLI result that exited 2 with one line on stderr, `error: ...`, naming every fragment
+    and no traceback; the line."""
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
+    assert len(lines) == 1 and lines[0].startswith("error:"), result.stderr
+    assert "Traceback" not in result.output, result.output
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+    return lines[0]
+
+
 def statuses(folder) -> dict[str, str]:
     """Each run's status in a results folder's table, by run id."""
     frame = load_results(folder)
@@ -121,3 +133,40 @@ def map_yaml(image: str, **changes) -> str:
         "free_thresh": 0.196,
     }
     return json.dumps({**meta, **changes})
+
+
+# --- results folders of each format version (runs/store_format.py) --------------------------
+
+# Two cells, two seeds, one Gauss-Newton SQP step per control: 4 runs in about 2 s.
+TINY = """\
+name: tiny
+grid:
+  dt_s: [0.5]
+  horizon: [5, 10]
+start: [0.0, 0.0, 0.0]
+targets:
+  - [1.5, 0.0, 0.0]
+noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 2}
+controller: {solver: sqp_gn, qp_solver: daqp, sqp_max_iter: 1}
+"""
+
+
+def tiny_sweep(root: Path) -> tuple[Path, Path]:
+    """A real results folder of the 4 runs of TINY, swept by the CLI, and its config file."""
+    from typer.testing import CliRunner
+
+    from seater_bench.cli import app
+
+    config = root / "tiny.yaml"
+    config.write_text(TINY)
+    folder = root / "base"
+    result = CliRunner().invoke(app, ["sweep", str(config), "--out", str(folder), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    return folder, config
+
+
+def batch_stamp(path: Path) -> bytes | None:
+    """The format_version in a batch's Parquet key-value metadata (None: unstamped)."""
+    import pyarrow.parquet as pq
+
+    return (pq.read_metadata(path).metadata or {}).get(b"format_version")

@@ -21,35 +21,19 @@ from typer.testing import CliRunner
 
 from seater_bench.cli import app
 from seater_bench.runs.store import ResultStore
-from tests.helpers import fuzz_settings
+from tests.helpers import fuzz_settings, one_error_line, tiny_sweep
 
 runner = CliRunner()
 GB = 2**30
 MAX_RSS_MB = 500
 PROPERTY = fuzz_settings(15)
-# Two cells, two seeds, one Gauss-Newton SQP step per control: 4 runs in about 2 s.
-TINY = """\
-name: tiny
-grid:
-  dt_s: [0.5]
-  horizon: [5, 10]
-start: [0.0, 0.0, 0.0]
-targets:
-  - [1.5, 0.0, 0.0]
-noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 2}
-controller: {solver: sqp_gn, qp_solver: daqp, sqp_max_iter: 1}
-"""
 
 
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
     """A real results folder of 4 runs and its baseline (ci.csv)."""
     root = tmp_path_factory.mktemp("fuzz-folders")
-    config = root / "tiny.yaml"
-    config.write_text(TINY)
-    folder = root / "base"
-    result = runner.invoke(app, ["sweep", str(config), "--out", str(folder), "--workers", "1"])
-    assert result.exit_code == 0, result.output
+    folder, config = tiny_sweep(root)
     baseline = root / "ci.csv"
     result = runner.invoke(app, ["check", str(folder), "--baseline", str(baseline), "--update-baseline"])
     assert result.exit_code == 0, result.output
@@ -110,14 +94,6 @@ def assert_clean(result, elapsed: float, regression_allowed: bool = False) -> No
     assert elapsed <= 5, elapsed
 
 
-def _one_line_error(result, *words: str) -> None:
-    assert result.exit_code == 2, (result.output, result.exception)
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error:"), result.stderr
-    for word in words:
-        assert word in lines[0], lines[0]
-
-
 # --- class 2: the regression gate --------------------------------------------------------------
 
 
@@ -125,7 +101,7 @@ def test_a_tolerance_file_that_is_a_list_is_exit_2(copy):
     results, baseline = copy()
     baseline.with_suffix(".tolerances.yaml").write_text("- position_error_m\n- 1\n")
     result, _ = _invoke("check", results, "--baseline", baseline)
-    _one_line_error(result, "ci.tolerances.yaml", "list", "mapping")
+    one_error_line(result, "ci.tolerances.yaml", "list", "mapping")
 
 
 @pytest.mark.parametrize("cut", ["mid_row", "whole_row"])
@@ -136,7 +112,7 @@ def test_check_of_a_truncated_runs_csv_is_exit_2_not_regressed(copy, cut):
     text = text[:-30] if cut == "mid_row" else "".join(text.splitlines(keepends=True)[:-1])
     (results / "runs.csv").write_text(text)
     result, _ = _invoke("check", results, "--baseline", baseline)
-    _one_line_error(result, "runs.csv")
+    one_error_line(result, "runs.csv")
 
 
 @pytest.mark.parametrize("command", ["check", "table", "report", "compare"])
@@ -152,7 +128,7 @@ def test_a_corrupt_or_mistyped_manifest_is_exit_2(copy, command, manifest):
         "compare": ("compare", reference, results),
     }[command]
     result, _ = _invoke(*args)
-    _one_line_error(result, "manifest.json")
+    one_error_line(result, "manifest.json")
     assert not (results / "r.html").exists()
 
 
@@ -174,7 +150,7 @@ def test_a_truncated_runs_csv_is_refused_by_table_report_compare(copy, command, 
         "compare": ("compare", reference, results),
     }[command]
     result, _ = _invoke(*args)
-    _one_line_error(result, "runs.csv")
+    one_error_line(result, "runs.csv")
 
 
 @pytest.mark.parametrize("command", ["table", "check"])
@@ -186,7 +162,7 @@ def test_a_runs_parquet_with_rows_missing_is_refused(copy, command):
     pq.write_table(pq.read_table(path).slice(0, 2), path)
     args = ("table", results) if command == "table" else ("check", results, "--baseline", baseline)
     result, _ = _invoke(*args)
-    _one_line_error(result, "runs.parquet", "2 rows, but manifest.json counts 4 runs")
+    one_error_line(result, "runs.parquet", "2 rows, but manifest.json counts 4 runs")
 
 
 def _without_finished_runs(results: Path) -> None:
@@ -230,7 +206,7 @@ def test_the_report_states_a_side_without_a_finished_run(copy):
 @pytest.mark.parametrize("seed", ["-5", "-1"])
 def test_compare_with_a_negative_seed_is_one_line(base, seed):
     result, _ = _invoke("compare", base[0], base[0], "--seed", seed)
-    _one_line_error(result, "--seed")
+    one_error_line(result, "--seed")
 
 
 # --- class 4: unbounded reads ------------------------------------------------------------------
@@ -315,7 +291,7 @@ def test_report_refuses_a_plot_that_is_not_a_png(copy):
     (results / "plots").mkdir()
     (results / "plots" / "solve-times.png").write_bytes(b"<script>alert(1)</script>")
     result, _ = _invoke("report", results, "-o", results / "r.html")
-    _one_line_error(result, "not a PNG")
+    one_error_line(result, "not a PNG")
 
 
 def test_report_refuses_a_fifo_as_the_table2_investigation(copy):
@@ -327,7 +303,7 @@ def test_report_refuses_a_fifo_as_the_table2_investigation(copy):
     (results / "manifest.json").write_text(json.dumps(manifest))
     os.mkfifo(results.parent / "table2-investigation.md")
     result, _ = _invoke("report", results, "-o", results / "r.html")
-    _one_line_error(result, "table2-investigation.md", "not a regular file")
+    one_error_line(result, "table2-investigation.md", "not a regular file")
 
 
 # --- properties --------------------------------------------------------------------------------
@@ -486,7 +462,7 @@ def test_the_report_refuses_a_trajectory_with_foreign_arrays(copy):
         store.next_batch_number(), [record], [{"true_states": np.zeros((3, 3)), "surprise": np.zeros(2)}]
     )
     result, _ = _invoke("report", results, "-o", results / "r.html")
-    _one_line_error(result, path.name, "damaged trajectory")
+    one_error_line(result, path.name, "damaged trajectory")
 
 
 # A report draws its plots (about 1 CPU second each): few examples, and marked slow.
@@ -538,7 +514,7 @@ def test_migrate_converts_an_old_folder_with_the_same_table(base, copy):
     before, _ = _invoke("table", results)
     run_ids = _legacy_copy(results)
     refused, _ = _invoke("sweep", base[2], "--out", results)
-    _one_line_error(refused, "old layout", "seater-bench migrate")
+    one_error_line(refused, "old layout", "seater-bench migrate")
     result, _ = _invoke("migrate", results)
     printed = " ".join(result.stdout.split())  # rich wraps long lines at 80 columns
     assert result.exit_code == 0 and f"{len(run_ids)} runs in 1 batch" in printed, result.output
@@ -547,7 +523,7 @@ def test_migrate_converts_an_old_folder_with_the_same_table(base, copy):
     assert after.stdout == before.stdout
     again, _ = _invoke("sweep", base[2], "--out", results, "--workers", "1")
     assert again.exit_code == 0 and f"0 computed, {len(run_ids)} reused" in " ".join(again.stdout.split())
-    _one_line_error(_invoke("migrate", results)[0], "not a results folder of the old layout")
+    one_error_line(_invoke("migrate", results)[0], "not a results folder of the old layout")
 
 
 @PROPERTY

@@ -11,7 +11,8 @@ A batch holds the records of some runs and their trajectories, one row per run:
 
 Files are written with zstd, byte-stream-split floats (full precision: the bytes of each double
 are only regrouped), page checksums and row groups of ROW_GROUP runs, so one run's trajectory is
-read without the rest of the batch. The file's CRC-32 is in its name (see store.py).
+read without the rest of the batch. The file's CRC-32 is in its name (see store.py), and its
+key-value metadata holds FORMAT_KEY: the results store's format version (runs/store_format.py).
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ if TYPE_CHECKING:
     from .record import RunRecord
 
 ROW_GROUP = 16
+# The results store's format version, which this code writes (in every batch and the manifest):
+# runs/store_format.py has each version and the migrations from one to the next.
+FORMAT_VERSION = 3
+FORMAT_KEY = "format_version"
 RECORD_JSON = ("spec", "metrics", "computed_with")
 TRAJECTORY_PREFIX = "t."
 
@@ -67,7 +72,6 @@ def _column(values: list) -> pa.Array:
 def encode(records: Sequence[RunRecord], trajectories: Sequence[Mapping[str, np.ndarray] | None]) -> bytes:
     """The Parquet bytes of one batch (records[i] with trajectories[i], None for a failed run)."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     rows = [record.row() for record in records]
     names = list(dict.fromkeys(key for row in rows for key in row))
@@ -93,17 +97,29 @@ def encode(records: Sequence[RunRecord], trajectories: Sequence[Mapping[str, np.
                 arrays.setdefault(name, [None] * len(records))[number] = array.ravel()
         shapes.append(_dumps(described))
     columns["trajectory"] = pa.array(shapes, type=pa.string())
-    floats = []
     for name, values in arrays.items():
         dtype = next(v.dtype for v in values if v is not None)
-        column = f"{TRAJECTORY_PREFIX}{name}"
-        columns[column] = pa.array(values, type=pa.list_(pa.from_numpy_dtype(dtype)))
-        if dtype.kind == "f":
-            floats.append(column)
-    table = pa.table(columns)
+        columns[f"{TRAJECTORY_PREFIX}{name}"] = pa.array(values, type=pa.list_(pa.from_numpy_dtype(dtype)))
+    return encode_table(pa.table(columns))
+
+
+def encode_table(table: pa.Table, version: int | None = FORMAT_VERSION) -> bytes:
+    """The Parquet bytes of a batch's table, stamped with format `version` (None: no stamp, as
+    version 2 wrote them)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    floats = [
+        item.name
+        for item in table.schema
+        if item.name.startswith(TRAJECTORY_PREFIX)
+        and pa.types.is_list(item.type)
+        and pa.types.is_floating(item.type.value_type)
+    ]
+    stamp = None if version is None else {FORMAT_KEY: str(version)}
     buffer = io.BytesIO()
     pq.write_table(
-        table,
+        table.replace_schema_metadata(stamp),
         buffer,
         compression="zstd",
         row_group_size=ROW_GROUP,

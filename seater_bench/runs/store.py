@@ -13,6 +13,9 @@ every reader checks first; a batch that fails the check is skipped (and moved to
 next sweep, which computes its runs again). Where batches hold the same run, the highest
 number wins. "Is run X done?" is answered by the index (RunIndex): the run ids, statuses and
 required metrics of every batch, read once per sweep. docs/results-store.md has the layout.
+
+The manifest and every batch carry the format version they were written in; a folder or a
+batch of a newer version is refused (runs/store_format.py).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import numpy as np
 
 from ..errors import SeaterBenchError
 from ..files import atomic_write, checked_file, read_text
-from . import batches
+from . import batches, store_format
 from .index import BATCH_NAME, RUN_ID_BYTES, RunIndex, empty_index, read_saved_parts, write_saved_parts
 from .manifest import checked_manifest
 from .record import REQUIRED_METRICS, DamagedTrajectory, RunRecord, checked_record
@@ -61,6 +64,7 @@ class ResultStore:
         self.writable = create
         if not create:
             return
+        self.format_version()  # a folder of a newer format is refused before anything is created
         if is_legacy_folder(self.folder):
             raise SeaterBenchError(
                 f"{self.folder}: a results folder of the old layout (runs/, trajectories/); convert it "
@@ -209,6 +213,7 @@ class ResultStore:
         """The index from every batch's own part (_batch_part). A batch is read once: its part is
         kept here, and by a sweep in .index.parquet with the batch's size and mtime, so a
         later sweep reads only the batches that are new or changed since."""
+        self.format_version()  # a folder of a newer format is refused
         if not self._parts:
             self._parts = read_saved_parts(self.folder / SAVED_INDEX)
         parts, damaged, changed = {}, [], False
@@ -256,6 +261,7 @@ class ResultStore:
             if problem:
                 raise ValueError(problem)
             opened = pq.ParquetFile(path, page_checksum_verification=True)
+            store_format.batch_version(opened.metadata.metadata, path)  # a newer one is refused
             present = set(opened.schema_arrow.names)
             wanted = ["run_id", "status", "code_hash", *REQUIRED_METRICS]
             table = opened.read(columns=[c for c in wanted if c in present])
@@ -423,16 +429,27 @@ class ResultStore:
             raise SeaterBenchError(
                 f"{path}: not valid JSON ({detail}); expected a sweep's manifest"
             ) from None
-        return checked_manifest(manifest, path)
+        checked = checked_manifest(manifest, path)
+        store_format.manifest_version(checked, self.folder)
+        return checked
+
+    def format_version(self) -> int:
+        """The folder's format version (runs/store_format.py). SeaterBenchError if this code does
+        not read it: a newer one, or a manifest that cannot be read (its version is not known)."""
+        return store_format.folder_version(self.folder, self.manifest())
 
     @property
     def paper_table(self) -> int | None:
         """The paper table the swept scenario reproduces (its `paper_table`), if any."""
         return self.manifest().get("config", {}).get("paper_table")
 
-    def write_manifest(self, manifest: dict) -> Path:
+    def write_manifest(self, manifest: dict, version: int = batches.FORMAT_VERSION) -> Path:
+        """manifest.json: `manifest`, stamped with format `version` (the current one, but where a
+        migration writes that of its step)."""
         path = self.folder / "manifest.json"
-        text = json.dumps(manifest, indent=1, default=batches.json_default).encode()
+        key = batches.FORMAT_KEY
+        stamped = {key: version, **{k: v for k, v in manifest.items() if k != key}}
+        text = json.dumps(stamped, indent=1, default=batches.json_default).encode()
         atomic_write(path, lambda f: f.write(text))
         return path
 
