@@ -165,6 +165,69 @@ def tiny_sweep(root: Path) -> tuple[Path, Path]:
     return folder, config
 
 
+def _unstamped_manifest(results: Path) -> None:
+    """manifest.json as versions 1 and 2 wrote it: without format_version, indent 1."""
+    import json
+
+    path = results / "manifest.json"
+    manifest = json.loads(path.read_text())
+    manifest.pop("format_version")
+    path.write_text(json.dumps(manifest, indent=1))
+
+
+def to_version1(results: Path) -> list[str]:
+    """Turn a results folder into one of format version 1, as that code wrote it: runs/<id>.json
+    (one line of JSON, inf and nan as text), trajectories/<id>.npz (np.savez), runs.csv and an
+    unstamped manifest; no batches, runs.parquet or caches. The run ids, in runs.csv's order."""
+    import json
+    import shutil
+
+    from seater_bench.runs.batches import clean, json_default
+
+    store = ResultStore(results, create=False)
+    run_ids = list(load_results(results)["run_id"])
+    (results / "runs").mkdir()
+    (results / "trajectories").mkdir()
+    for run_id in run_ids:
+        record = store.load(run_id)
+        data = {
+            "run_id": run_id,
+            "status": record.status,
+            "error": record.error,
+            "spec": record.spec,
+            "metrics": {k: clean(v) for k, v in record.metrics.items()},
+            "computed_with": record.computed_with,
+        }
+        (results / "runs" / f"{run_id}.json").write_text(json.dumps(data, default=json_default))
+        if record.status == "ok":
+            np.savez(results / "trajectories" / f"{run_id}.npz", **store.load_trajectory(run_id))
+    shutil.rmtree(results / "batches")
+    for name in ("runs.parquet", ".index.parquet", ".tables.json"):
+        (results / name).unlink(missing_ok=True)
+    _unstamped_manifest(results)
+    return run_ids
+
+
+def to_version2(results: Path) -> list[Path]:
+    """Turn a results folder into one of format version 2, as that code wrote it: each batch
+    without a stamp (the same table and encoding, so a new CRC in its name), an unstamped
+    manifest. The batch files, in order."""
+    import pyarrow.parquet as pq
+
+    from seater_bench.runs.batches import crc32, encode_table
+
+    written = []
+    for path in sorted((results / "batches").glob("*.parquet")):
+        data = encode_table(pq.read_table(path), version=None)
+        path.unlink()
+        written.append(path.with_name(f"{path.name[:8]}-{crc32(data):08x}.parquet"))
+        written[-1].write_bytes(data)
+    for name in (".index.parquet", ".tables.json"):
+        (results / name).unlink(missing_ok=True)
+    _unstamped_manifest(results)
+    return written
+
+
 def batch_stamp(path: Path) -> bytes | None:
     """The format_version in a batch's Parquet key-value metadata (None: unstamped)."""
     import pyarrow.parquet as pq

@@ -21,7 +21,7 @@ from typer.testing import CliRunner
 
 from seater_bench.cli import app
 from seater_bench.runs.store import ResultStore
-from tests.helpers import fuzz_settings, one_error_line, tiny_sweep
+from tests.helpers import fuzz_settings, one_error_line, tiny_sweep, to_version1
 
 runner = CliRunner()
 GB = 2**30
@@ -476,54 +476,7 @@ def test_property_batches_through_report(copy, mutations):
     assert_clean(*_invoke("report", results, "-o", results / "r.html"))
 
 
-# --- folders of the old layout: `seater-bench migrate` ------------------------------------------
-
-
-def _legacy_copy(results: Path) -> list[str]:
-    """Turn a copied folder into one of the old layout (runs/<id>.json, trajectories/<id>.npz),
-    written as the old store wrote them; the run ids, in runs.csv's order."""
-    import numpy as np
-
-    from seater_bench.runs.runs_csv import load_results
-
-    store = ResultStore(results, create=False)
-    run_ids = list(load_results(results)["run_id"])
-    (results / "runs").mkdir()
-    (results / "trajectories").mkdir()
-    for run_id in run_ids:
-        record = store.load(run_id)
-        data = {
-            "run_id": run_id,
-            "status": record.status,
-            "error": record.error,
-            "spec": record.spec,
-            "metrics": {
-                k: str(v) if v in (float("inf"), float("-inf")) else v for k, v in record.metrics.items()
-            },
-            "computed_with": record.computed_with,
-        }
-        (results / "runs" / f"{run_id}.json").write_text(json.dumps(data))
-        np.savez(results / "trajectories" / f"{run_id}.npz", **store.load_trajectory(run_id))
-    shutil.rmtree(results / "batches")
-    (results / "runs.parquet").unlink()
-    return run_ids
-
-
-def test_migrate_converts_an_old_folder_with_the_same_table(base, copy):
-    results, _ = copy()
-    before, _ = _invoke("table", results)
-    run_ids = _legacy_copy(results)
-    refused, _ = _invoke("sweep", base[2], "--out", results)
-    one_error_line(refused, "old layout", "seater-bench migrate")
-    result, _ = _invoke("migrate", results)
-    printed = " ".join(result.stdout.split())  # rich wraps long lines at 80 columns
-    assert result.exit_code == 0 and f"{len(run_ids)} runs in 1 batch" in printed, result.output
-    assert not (results / "runs").exists() and not (results / "trajectories").exists()
-    after, _ = _invoke("table", results)
-    assert after.stdout == before.stdout
-    again, _ = _invoke("sweep", base[2], "--out", results, "--workers", "1")
-    assert again.exit_code == 0 and f"0 computed, {len(run_ids)} reused" in " ".join(again.stdout.split())
-    one_error_line(_invoke("migrate", results)[0], "not a results folder of the old layout")
+# --- folders of format version 1 (one file per run): `seater-bench migrate` ---------------------
 
 
 @PROPERTY
@@ -531,7 +484,7 @@ def test_migrate_converts_an_old_folder_with_the_same_table(base, copy):
 @example(mutations=[("flip", 81423, b"")], which="trajectory")  # a zip of an unknown version
 def test_property_old_folders_through_migrate(copy, mutations, which):
     results, _ = copy()
-    victim = _legacy_copy(results)[0]
+    victim = to_version1(results)[0]
     path = (
         results / "runs" / f"{victim}.json"
         if which == "record"

@@ -1,11 +1,13 @@
-"""The results store's format versions (runs/store_format.py): what a sweep stamps, and a folder
-or a batch of a newer version refused in one line, by every command."""
+"""The results store's format versions (runs/store_format.py): folders of versions 1 and 2, as
+that code wrote them, read in place and migrated step by step to the current one; a folder or a
+batch of a newer version refused in one line, by every command."""
 
 import io
 import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from hypothesis import example, given
@@ -13,9 +15,10 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from seater_bench.cli import app
+from seater_bench.runs import store_format
 from seater_bench.runs.batches import FORMAT_VERSION, crc32
 from seater_bench.runs.store import ResultStore
-from tests.helpers import batch_stamp, fuzz_settings, one_error_line, tiny_sweep
+from tests.helpers import batch_stamp, fuzz_settings, one_error_line, tiny_sweep, to_version1, to_version2
 
 runner = CliRunner()
 
@@ -76,6 +79,149 @@ def test_a_sweep_stamps_its_manifest_and_every_batch(base):
     folder, _ = base
     assert_current(folder)
     assert len(batch_files(folder)) == 4
+    one_error_line(invoke("migrate", folder), str(folder), "already of format version 3")
+    one_error_line(invoke("migrate", folder / "nothing"), "not a results folder")
+
+
+def test_the_migrations_are_one_per_step_applied_in_order(copy, monkeypatch):
+    assert sorted(store_format.MIGRATIONS) == list(range(1, FORMAT_VERSION))
+    folder = copy()
+    to_version1(folder)
+    applied = []
+
+    def recorded(step, migrate):
+        def apply(store, migration):
+            applied.append(step)
+            migrate(store, migration)
+
+        return apply
+
+    for step, migrate in dict(store_format.MIGRATIONS).items():
+        monkeypatch.setitem(store_format.MIGRATIONS, step, recorded(step, migrate))
+    store = ResultStore(folder)
+    with store.lock():
+        assert applied == [1, 2] and store.migration.version == 1
+    assert_current(folder)
+    with store.lock():
+        assert applied == [1, 2] and store.migration is None  # current: nothing to do
+
+
+def test_a_version_1_folder_is_read_in_place_then_migrated(base, copy):
+    folder = copy()
+    before, config = invoke("table", folder).stdout, manifest(folder)["config"]
+    store = ResultStore(folder, create=False)
+    originals = {i: (store.load(i), store.load_trajectory(i)) for i in store.index().ids.astype(str)}
+    run_ids = to_version1(folder)
+    assert set(run_ids) == set(originals) and not (folder / "batches").exists()
+    assert ResultStore(folder, create=False).format_version() == 1
+    assert invoke("table", folder).stdout == before  # read in place: its runs.csv
+
+    result = invoke("migrate", folder)
+    assert result.exit_code == 0 and f"{folder}: 4 runs in 1 batch" in printed(result), result.output
+    assert_current(folder)
+    assert manifest(folder)["config"] == config  # the manifest keeps what it had
+    assert invoke("table", folder).stdout == before
+    store = ResultStore(folder, create=False)
+    for run_id, (record, arrays) in originals.items():
+        assert store.load(run_id) == record
+        migrated = store.load_trajectory(run_id)
+        assert migrated.keys() == arrays.keys()
+        for name, array in arrays.items():
+            np.testing.assert_array_equal(migrated[name], array)
+    again = invoke("sweep", base[1], "--out", folder, "--workers", "1")
+    assert again.exit_code == 0 and "0 computed, 4 reused" in printed(again), again.output
+
+
+def test_a_version_1_runs_csv_is_still_checked_against_its_records(copy):
+    folder = copy()
+    to_version1(folder)
+    csv = folder / "runs.csv"
+    csv.write_text(csv.read_text().replace(",ok,", ",error,", 1))
+    one_error_line(invoke("table", folder), "runs.csv", "an edited runs.csv")
+
+
+def test_a_sweep_migrates_a_version_1_folder_and_computes_what_it_left_out(base, copy):
+    folder = copy()
+    victim = to_version1(folder)[0]
+    (folder / "runs" / f"{victim}.json").write_text("{not json")
+    result = invoke("sweep", base[1], "--out", folder, "--workers", "1")
+    assert result.exit_code == 0 and "1 computed, 3 reused" in printed(result), result.output
+    assert_current(folder)
+    assert ResultStore(folder, create=False).finished(victim) is not None
+
+
+def test_a_version_2_folder_is_read_in_place_then_stamped(copy):
+    folder = copy()
+    before = invoke("table", folder).stdout
+    unstamped = to_version2(folder)
+    assert [batch_stamp(p) for p in unstamped] == [None] * 4 and "format_version" not in manifest(folder)
+    assert ResultStore(folder, create=False).format_version() == 2
+    files = snapshot(folder)
+    assert invoke("table", folder).stdout == before
+    assert invoke("plot", folder, "--out", folder.parent / "plots").exit_code == 0  # reads the batches
+    assert snapshot(folder) == files  # readers change nothing
+    tables = [pq.read_table(p) for p in unstamped]
+    encodings = [pq.read_metadata(p).row_group(0).to_dict() for p in unstamped]
+
+    result = invoke("migrate", folder)
+    assert result.exit_code == 0 and f"{folder}: 4 runs in 4 batches" in printed(result), result.output
+    assert_current(folder)
+    stamped = batch_files(folder)
+    assert [p.name[:8] for p in stamped] == [p.name[:8] for p in unstamped]
+    assert not any(p.exists() for p in unstamped)  # new CRC-32s in their names
+    for path, table, layout in zip(stamped, tables, encodings, strict=True):
+        assert pq.read_table(path).replace_schema_metadata(None).equals(table)
+        columns = pq.read_metadata(path).row_group(0).to_dict()["columns"]
+        assert [c["encodings"] for c in columns] == [c["encodings"] for c in layout["columns"]]
+    assert not ResultStore(folder, create=False).index().damaged
+    assert invoke("table", folder).stdout == before
+
+
+def test_an_interrupted_migration_is_started_again(copy, monkeypatch):
+    folder = copy()
+    to_version2(folder)
+    real, commits = ResultStore.commit_bytes, []
+
+    def fail_second(store, number, data):
+        commits.append(number)
+        if len(commits) == 2:
+            raise OSError(28, "No space left on device")
+        return real(store, number, data)
+
+    monkeypatch.setattr(ResultStore, "commit_bytes", fail_second)
+    line = one_error_line(invoke("migrate", folder), "cannot migrate it from format version 2")
+    assert "No space left on device" in line
+    assert ResultStore(folder, create=False).format_version() == 2  # its manifest not yet stamped
+    assert [batch_stamp(p) for p in batch_files(folder)] == [b"3", None, None, None]
+    monkeypatch.setattr(ResultStore, "commit_bytes", real)
+    result = invoke("migrate", folder)
+    assert result.exit_code == 0 and "3 runs in 3 batches" in printed(result), result.output
+    assert_current(folder)
+    assert len(batch_files(folder)) == 4
+
+
+def test_an_interrupted_move_of_version_1_files_is_started_again(copy, monkeypatch):
+    folder = copy()
+    before = invoke("table", folder).stdout
+    to_version1(folder)
+    monkeypatch.setattr(store_format, "MIGRATION_BATCH", 1)
+    real, commits = ResultStore.commit, []
+
+    def fail_third(store, *args):
+        commits.append(args[0])
+        if len(commits) == 3:
+            raise OSError(5, "Input/output error")
+        return real(store, *args)
+
+    monkeypatch.setattr(ResultStore, "commit", fail_third)
+    one_error_line(invoke("migrate", folder), "cannot migrate it from format version 1", "Input/output")
+    assert ResultStore(folder, create=False).format_version() == 1 and len(batch_files(folder)) == 2
+    monkeypatch.setattr(ResultStore, "commit", real)
+    result = invoke("migrate", folder)
+    assert result.exit_code == 0 and "4 runs in 4 batches" in printed(result), result.output
+    assert_current(folder)
+    assert len(batch_files(folder)) == 6  # two runs twice: the later batch of each wins
+    assert invoke("table", folder).stdout == before
 
 
 COMMANDS = {
@@ -84,6 +230,7 @@ COMMANDS = {
     "plot": lambda folder, config: ["plot", folder, "--out", folder.parent / "plots"],
     "dry run": lambda folder, config: ["sweep", config, "--out", folder, "--dry-run"],
     "sweep": lambda folder, config: ["sweep", config, "--out", folder, "--workers", "1"],
+    "migrate": lambda folder, config: ["migrate", folder],
 }
 
 

@@ -14,6 +14,7 @@ from ..errors import SeaterBenchError
 from ..files import checked_file
 from .record import REQUIRED_METRICS, SUMMARY_METRICS
 from .store import ResultStore
+from .store_format import folder_version
 from .table_export import TABLE_ONLY
 
 if TYPE_CHECKING:  # pandas is imported where it is used: sweep workers never need it
@@ -45,13 +46,15 @@ def load_results(folder: str | Path, columns: Sequence[str] | None = None) -> pd
 def read_sweep_table(folder: str | Path, columns: Sequence[str] | None = None) -> pd.DataFrame:
     """A results folder's table of runs as written, once it is known to agree with the folder:
     its row count is the manifest's runs.total (fewer only if the sweep was interrupted), and
-    (for a runs.csv beside per-run records of the old layout) every row's status is its record's.
+    (for the runs.csv of a folder of format version 1, beside its per-run records) every row's
+    status is its record's.
 
     runs.parquet is read when it is there (only `columns`, if given; JSON record columns only on
     request), else runs.csv. A table that disagrees is refused (SeaterBenchError, one line):
     rerunning the sweep on the folder rewrites it from the batches (nothing is recomputed)."""
     folder = Path(folder)
     manifest = ResultStore(folder, create=False).manifest()
+    per_run_files = folder_version(folder, manifest) == 1
     total = manifest.get("runs", {}).get("total")
     fix = "rerun the sweep on this folder to rewrite it from its batches"
     path = folder / "runs.parquet"
@@ -67,7 +70,8 @@ def read_sweep_table(folder: str | Path, columns: Sequence[str] | None = None) -
             )
 
     if not path.exists() and not path.is_symlink():
-        return _read_csv_table(folder, lambda rows, complete: check_rows(rows, complete, folder / "runs.csv"))
+        csv_path = folder / "runs.csv"
+        return _read_csv_table(folder, lambda rows, done: check_rows(rows, done, csv_path), per_run_files)
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -88,8 +92,11 @@ def read_sweep_table(folder: str | Path, columns: Sequence[str] | None = None) -
     return table.to_pandas()
 
 
-def _read_csv_table(folder: Path, check_rows: Callable[[int, bool], None]) -> pd.DataFrame:
-    """runs.csv, where a folder has no runs.parquet: checked as read_sweep_table says."""
+def _read_csv_table(
+    folder: Path, check_rows: Callable[[int, bool], None], per_run_files: bool
+) -> pd.DataFrame:
+    """runs.csv, where a folder has no runs.parquet: checked as read_sweep_table says (against
+    the folder's per-run records if it is of format version 1)."""
     from .legacy import LegacyFolder
 
     path = folder / "runs.csv"
@@ -98,7 +105,7 @@ def _read_csv_table(folder: Path, check_rows: Callable[[int, bool], None]) -> pd
     hint = " (expected the runs.csv of a sweep)"
     frame = read_runs_csv(path, "results", hint, kind="runs.csv", check_rows=check_rows)
     legacy = LegacyFolder(folder)
-    if legacy.runs_dir.is_dir() and "run_id" in frame and "status" in frame:
+    if per_run_files and "run_id" in frame and "status" in frame:
         for number, (run_id, status) in enumerate(zip(frame["run_id"], frame["status"], strict=True)):
             record, _ = legacy.read(str(run_id))
             if record is None:

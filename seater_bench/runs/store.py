@@ -14,8 +14,9 @@ next sweep, which computes its runs again). Where batches hold the same run, the
 number wins. "Is run X done?" is answered by the index (RunIndex): the run ids, statuses and
 required metrics of every batch, read once per sweep. docs/results-store.md has the layout.
 
-The manifest and every batch carry the format version they were written in; a folder or a
-batch of a newer version is refused (runs/store_format.py).
+The manifest and every batch carry the format version they were written in; a writer brings an
+older folder to the current version when it takes the lock, and a newer one is refused
+(runs/store_format.py).
 """
 
 from __future__ import annotations
@@ -44,11 +45,6 @@ from .status import RunStatus
 SAVED_INDEX = ".index.parquet"
 
 
-def is_legacy_folder(folder: Path) -> bool:
-    """A results folder of the old layout: one JSON record per run in runs/ (runs/legacy.py)."""
-    return (folder / "runs").is_dir() and not (folder / "batches").is_dir()
-
-
 class ResultStore:
     """A results folder (created on first use); see the module docstring for its layout."""
 
@@ -62,14 +58,11 @@ class ResultStore:
         self._parts: dict[str, tuple[tuple[int, int], Any]] = {}
         self._unsaved = False  # parts noted (note_batch) but not yet in .index.parquet
         self.writable = create
+        # What taking the lock last did to bring the folder to the current format (None: nothing).
+        self.migration: store_format.Migration | None = None
         if not create:
             return
         self.format_version()  # a folder of a newer format is refused before anything is created
-        if is_legacy_folder(self.folder):
-            raise SeaterBenchError(
-                f"{self.folder}: a results folder of the old layout (runs/, trajectories/); convert it "
-                f"first with `seater-bench migrate {self.folder}` (docs/results-store.md)"
-            )
         try:
             self.batches_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -79,7 +72,9 @@ class ResultStore:
 
     @contextlib.contextmanager
     def lock(self) -> Iterator[None]:
-        """Held by a sweep while it writes here: a second sweep on the same folder refuses."""
+        """Held by a sweep while it writes here: a second sweep on the same folder refuses. Once
+        it is held, a folder of an older format is brought to the current one (self.migration
+        says what was done)."""
         path = self.folder / ".lock"
         with open(path, "a+") as handle:
             try:
@@ -96,6 +91,7 @@ class ResultStore:
             handle.write(f"pid {os.getpid()}")
             handle.flush()
             try:
+                self.migration = store_format.upgrade(self)
                 yield
             finally:
                 fcntl.flock(handle, fcntl.LOCK_UN)
@@ -123,7 +119,7 @@ class ResultStore:
         """Write one encoded batch (batches.encode) as batch `number`, atomically."""
         path = self.batches_dir / f"{number:08d}-{batches.crc32(data):08x}.parquet"
         atomic_write(path, lambda f: f.write(data))
-        self._index = None
+        self._index, self._cached_batch = None, None
         return path
 
     def commit(self, number: int, records: list[RunRecord], trajectories: list[dict | None]) -> Path:
