@@ -50,6 +50,18 @@ SMALL = (
 )
 
 
+def one_error_line(result, *fragments: str) -> str:
+    """A CLI result that exited 2 with one line on stderr, `error: ...`, naming every fragment
+    and no traceback; the line."""
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
+    assert len(lines) == 1 and lines[0].startswith("error:"), result.stderr
+    assert "Traceback" not in result.output, result.output
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+    return lines[0]
+
+
 def statuses(folder) -> dict[str, str]:
     """Each run's status in a results folder's table, by run id."""
     frame = load_results(folder)
@@ -172,3 +184,103 @@ def run_row(dt, n, seed, passed, position, status="ok", reasons=""):
         "sim_time_s": 5.0,
         "solve_time_total_s": 0.5,
     }
+
+
+# --- results folders of each format version (runs/store_format.py) --------------------------
+
+# Two cells, two seeds, one Gauss-Newton SQP step per control: 4 runs in about 2 s.
+TINY = """\
+name: tiny
+grid:
+  dt_s: [0.5]
+  horizon: [5, 10]
+start: [0.0, 0.0, 0.0]
+targets:
+  - [1.5, 0.0, 0.0]
+noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 2}
+controller: {solver: sqp_gn, qp_solver: daqp, sqp_max_iter: 1}
+"""
+
+
+def tiny_sweep(root: Path) -> tuple[Path, Path]:
+    """A real results folder of the 4 runs of TINY, swept by the CLI, and its config file."""
+    from typer.testing import CliRunner
+
+    from seater_bench.cli import app
+
+    config = root / "tiny.yaml"
+    config.write_text(TINY)
+    folder = root / "base"
+    result = CliRunner().invoke(app, ["sweep", str(config), "--out", str(folder), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    return folder, config
+
+
+def _unstamped_manifest(results: Path) -> None:
+    """manifest.json as versions 1 and 2 wrote it: without format_version, indent 1."""
+    import json
+
+    path = results / "manifest.json"
+    manifest = json.loads(path.read_text())
+    manifest.pop("format_version")
+    path.write_text(json.dumps(manifest, indent=1))
+
+
+def to_version1(results: Path) -> list[str]:
+    """Turn a results folder into one of format version 1, as that code wrote it: runs/<id>.json
+    (one line of JSON, inf and nan as text), trajectories/<id>.npz (np.savez), runs.csv and an
+    unstamped manifest; no batches, runs.parquet or caches. The run ids, in runs.csv's order."""
+    import json
+    import shutil
+
+    from seater_bench.runs.batches import clean, json_default
+
+    store = ResultStore(results, create=False)
+    run_ids = list(load_results(results)["run_id"])
+    (results / "runs").mkdir()
+    (results / "trajectories").mkdir()
+    for run_id in run_ids:
+        record = store.load(run_id)
+        data = {
+            "run_id": run_id,
+            "status": record.status,
+            "error": record.error,
+            "spec": record.spec,
+            "metrics": {k: clean(v) for k, v in record.metrics.items()},
+            "computed_with": record.computed_with,
+        }
+        (results / "runs" / f"{run_id}.json").write_text(json.dumps(data, default=json_default))
+        if record.status == "ok":
+            np.savez(results / "trajectories" / f"{run_id}.npz", **store.load_trajectory(run_id))
+    shutil.rmtree(results / "batches")
+    for name in ("runs.parquet", ".index.parquet", ".tables.json"):
+        (results / name).unlink(missing_ok=True)
+    _unstamped_manifest(results)
+    return run_ids
+
+
+def to_version2(results: Path) -> list[Path]:
+    """Turn a results folder into one of format version 2, as that code wrote it: each batch
+    without a stamp (the same table and encoding, so a new CRC in its name), an unstamped
+    manifest. The batch files, in order."""
+    import pyarrow.parquet as pq
+
+    from seater_bench.runs.batches import crc32, encode_table
+
+    written = []
+    for path in sorted((results / "batches").glob("*.parquet")):
+        data = encode_table(pq.read_table(path), version=None)
+        path.unlink()
+        written.append(path.with_name(f"{path.name[:8]}-{crc32(data):08x}.parquet"))
+        written[-1].write_bytes(data)
+    for name in (".index.parquet", ".tables.json"):
+        (results / name).unlink(missing_ok=True)
+    _unstamped_manifest(results)
+    return written
+
+
+def batch_stamp(path: Path) -> bytes | None:
+    """The format_version in a batch's Parquet key-value metadata (None: unstamped)."""
+    import pyarrow.parquet as pq
+
+    return (pq.read_metadata(path).metadata or {}).get(b"format_version")
