@@ -17,6 +17,7 @@ from pydantic import BaseModel, ValidationError
 
 from ..errors import SeaterBenchError
 from ..files import read_text
+from .compose import DIRECTIVES, Composed, Layer, compose
 from .moving_sweep import speed_axis_problems
 from .schema import MAX_RUNS, MAX_STEPS, Case, Grid, Noise, Obstacle, Pose, Scenario
 from .spec import RunSpec, count_runs, first_run_spec, run_spec
@@ -165,19 +166,6 @@ def format_path(path: tuple) -> str:
     return text or "(top level)"
 
 
-def _line_of(path: tuple, lines: dict[tuple, int]) -> int | None:
-    # The longest known prefix: a missing key is reported at its parent mapping.
-    for end in range(len(path), -1, -1):
-        if path[:end] in lines:
-            return lines[path[:end]]
-    return None
-
-
-def _where(source: str, path: tuple, lines: dict[tuple, int]) -> str:
-    line = _line_of(path, lines)
-    return f"{source}:{line}" if line else source
-
-
 def parse_scenario(
     text: str, source: str = "<string>", checks: Sequence[ProblemFinder] = (), base_dir: Path | None = None
 ) -> Scenario:
@@ -185,11 +173,47 @@ def parse_scenario(
 
     `checks` are further problem finders a higher layer adds, such as the control layer's check
     that this CasADi build has the solver and accepts its options; they run after the built-in ones.
-    A world's map file is read relative to `base_dir` (load_scenario: the file's folder)."""
+    The files its `extends:` names, and a world's map file, are read relative to `base_dir`
+    (load_scenario: the file's folder; default: the current folder)."""
+    return _validated(compose_text(text, source, base_dir), checks, base_dir)
+
+
+def load_scenario(path: str | Path, checks: Sequence[ProblemFinder] = ()) -> Scenario:
+    """Read and validate a scenario file (see parse_scenario)."""
+    return _validated(compose_file(path), checks, Path(path).parent)
+
+
+def compose_file(path: str | Path) -> Composed:
+    """A scenario file merged over the files its `extends:` chain names (compose.py), each file
+    checked as YAML (bounded, no duplicate keys) but the merged mapping not yet validated."""
+    text = read_text(path, "scenario file")  # a regular file within the size cap
+    return compose_text(text, str(path), Path(path).parent, Path(path))
+
+
+def compose_text(
+    text: str, source: str = "<string>", base_dir: Path | None = None, path: Path | None = None
+) -> Composed:
+    """compose_file of YAML text (`path`: the file it was read from, if any)."""
+    return compose(_read_layer(text, source), base_dir or Path.cwd(), _read_piece, MAX_YAML_VALUES, path)
+
+
+def _read_piece(path: Path, source: str) -> Layer:
+    try:
+        text = read_text(path, "scenario file")
+    except SeaterBenchError as exc:  # named as the chain shows it
+        message = str(exc)
+        raise SeaterBenchError(source + message.removeprefix(str(path))) from None
+    return _read_layer(text, source)
+
+
+def _read_layer(text: str, source: str) -> Layer:
+    """One file's YAML, bounded and checked (depth, aliases, duplicate keys, unreadable values),
+    as a Layer: its keys without the loader's directives, and the line of every key path."""
     try:
         _check_depth(text)
         node = yaml.compose(text, Loader=yaml.SafeLoader)
-        if node is not None and _expanded_size(node, {}) > MAX_YAML_VALUES:
+        size = _expanded_size(node, {}) if node is not None else 0
+        if size > MAX_YAML_VALUES:
             raise SeaterBenchError(
                 f"{source}: expands to more than {MAX_YAML_VALUES} values through YAML aliases; "
                 "expected a scenario of plain values"
@@ -209,10 +233,19 @@ def parse_scenario(
         raise SeaterBenchError(_describe_yaml_error(exc, text, source)) from None
     if not isinstance(data, dict):
         raise SeaterBenchError(f"{source}: expected a mapping of scenario fields at the top level")
+    directives = {key: data[key] for key in DIRECTIVES if key in data}
+    if directives:
+        data = {key: value for key, value in data.items() if key not in directives}
+    return Layer(source, data, lines, size, directives)
+
+
+def _validated(composed: Composed, checks: Sequence[ProblemFinder], base_dir: Path | None) -> Scenario:
+    """The merged mapping validated, then checked by the finders; a problem is one line naming
+    the file of the chain and the line its key came from."""
     try:
-        scenario = Scenario.model_validate(data)
+        scenario = Scenario.model_validate(composed.data)
     except ValidationError as exc:
-        raise SeaterBenchError(_describe_validation_error(exc, source, lines)) from None
+        raise SeaterBenchError(_describe_validation_error(exc, composed)) from None
     if scenario.world is not None and base_dir is not None:
         scenario = scenario.model_copy(update={"world": resolve_map_path(scenario.world, base_dir)})
     # In this order, each only once the ones before it pass: the size check bounds the others.
@@ -221,14 +254,8 @@ def parse_scenario(
         problems = find_problems(scenario)
         if problems:
             path, message = problems[0]
-            raise SeaterBenchError(f"{_where(source, path, lines)}: {format_path(path)}: {message}")
+            raise SeaterBenchError(f"{composed.where(path)}: {format_path(path)}: {message}")
     return scenario
-
-
-def load_scenario(path: str | Path, checks: Sequence[ProblemFinder] = ()) -> Scenario:
-    """Read and validate a scenario file (see parse_scenario)."""
-    text = read_text(path, "scenario file")  # a regular file within the size cap
-    return parse_scenario(text, str(path), checks, Path(path).parent)
 
 
 # The command-line options that stand for a scenario field, by the field's name.
@@ -274,7 +301,7 @@ def checked_run_spec(
     return run_spec(scenario, spec.dt_s, spec.horizon, target_index, spec.seed, world=world)
 
 
-def _describe_validation_error(exc: ValidationError, source: str, lines: dict) -> str:
+def _describe_validation_error(exc: ValidationError, composed: Composed) -> str:
     # Of a union's alternatives, the one that got deepest into the input says most.
     errors = exc.errors()
     error = max(errors, key=lambda e: len(_yaml_path(e["loc"])))
@@ -291,7 +318,7 @@ def _describe_validation_error(exc: ValidationError, source: str, lines: dict) -
     chosen = _yaml_path(error["loc"])
     others = {p for e in errors if (p := _yaml_path(e["loc"])) != chosen[: len(p)]}
     more = f" (and problems at {len(others)} other key(s))" if others else ""
-    return f"{_where(source, path, lines)}: {format_path(path)}: {message}{more}"
+    return f"{composed.where(path)}: {format_path(path)}: {message}{more}"
 
 
 def _shown(value: object, most: int = 100) -> str:
@@ -334,7 +361,8 @@ def _allowed_keys(parent: tuple) -> list[str]:
         if not candidates:
             return []
         model = candidates[0]
-    return sorted(model.model_fields)
+    # At the top level, the loader's own directives too (a misspelt `extend:` lands here).
+    return sorted([*model.model_fields, *(DIRECTIVES if not parent else ())])
 
 
 def _size_problems(scenario: Scenario) -> list[tuple[tuple, str]]:

@@ -13,6 +13,8 @@ _HEADER = """# Scenario file reference
 Every key of a scenario YAML file, generated from the schema (`seater_bench/scenario/schema.py`) by
 `make docs`: do not edit by hand. How to write a scenario: [scenarios.md](scenarios.md).
 A key missing from a file takes its default; an unknown key is an error naming its line.
+Two more top-level keys belong to the loader, not the schema: `extends` (other files merged under
+this one's keys) and `extends_root`: [scenarios.md](scenarios.md#pieces-extends).
 """
 
 

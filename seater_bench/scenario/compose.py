@@ -1,0 +1,246 @@
+"""Scenario files that compose: `extends:` deep-merges other YAML files (pieces) under a file's own
+keys, and each merged key remembers the file and line it came from.
+
+An error therefore names the piece where a bad key was written.
+
+Merge rules (docs/scenarios.md#extends): mappings merge key by key, the later file winning; a list
+or any other value replaces what it overrides, whole. `extends: [a.yaml, b.yaml]` applies a, then b,
+then the file's own keys; each piece may extend others. The chain is walked depth first and a file
+reached twice (two pieces that extend the same one) is applied once, at its first place, so every
+file lies over all the files it extends. Paths are relative to the file that names them and must
+stay inside the tree of the scenario file (its folder, or the folder its `extends_root:` names).
+
+This module knows nothing of YAML: loading.py reads each file into a Layer (the checks of a file of
+its own) and hands the reader in.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import SeaterBenchError
+from ..files import checked_file
+
+# Directives of the loader, not scenario keys: removed from each file before the merge.
+EXTENDS, EXTENDS_ROOT = "extends", "extends_root"
+DIRECTIVES = (EXTENDS, EXTENDS_ROOT)
+# Distinct files in one chain, the scenario file included: a real chain has a handful.
+MAX_EXTENDS_FILES = 32
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One file of a chain: the name messages give it, its keys (the directives removed), the
+    1-based line of every key path, how many values it expands to, and its directives' values."""
+
+    source: str
+    data: dict
+    lines: dict[tuple, int]
+    size: int
+    directives: dict = field(default_factory=dict)
+
+
+# Reads the file at `path` (shown as `source` in messages) into a Layer, or raises SeaterBenchError.
+LayerReader = Callable[[Path, str], Layer]
+
+
+@dataclass(frozen=True)
+class Composed:
+    """The merged mapping of a chain and the layers it came from, lowest first (the scenario
+    file last)."""
+
+    data: dict
+    layers: tuple[Layer, ...]
+
+    @property
+    def top(self) -> Layer:
+        return self.layers[-1]
+
+    def origin(self, path: tuple) -> tuple[str, int | None]:
+        """The file and line a key path of the merged mapping came from; a path the mapping
+        does not have (a missing key) is placed at the nearest parent it has."""
+        best: tuple[str, int | None] = (self.top.source, self.top.lines.get(()))
+        # Each layer's value at the path so far, highest first; only those the merge kept.
+        candidates: list[tuple[Layer, object]] = [(layer, layer.data) for layer in reversed(self.layers)]
+        for depth, part in enumerate(path):
+            kept: list[tuple[Layer, object]] = []
+            for layer, node in candidates:
+                child = _child(node, part)
+                if child is _ABSENT:
+                    continue
+                if kept and not isinstance(child, dict):
+                    break  # replaced by the mapping above it, and so is everything below it
+                kept.append((layer, child))
+                if not isinstance(child, dict):
+                    break  # the highest value is not a mapping: it replaced all below, whole
+            if not kept:
+                break
+            candidates = kept
+            owner = kept[0][0]
+            line = owner.lines.get(path[: depth + 1])
+            if line is not None:
+                best = (owner.source, line)
+        return best
+
+    def where(self, path: tuple) -> str:
+        """`file:line` of a key path (origin), and the scenario file when the key is in a piece."""
+        source, line = self.origin(path)
+        where = f"{source}:{line}" if line else source
+        return where if source == self.top.source else f"{where} (via {self.top.source})"
+
+
+_ABSENT = object()
+
+
+def _child(node: object, part: object) -> object:
+    if isinstance(node, dict):
+        return node.get(part, _ABSENT) if _hashable(part) else _ABSENT
+    if isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+        return node[part]
+    return _ABSENT
+
+
+def _hashable(value: object) -> bool:
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
+
+
+def deep_merge(low: Mapping, high: Mapping) -> dict:
+    """`high` over `low`: mappings merge key by key, anything else in `high` replaces, whole.
+    Neither is changed; the result shares their unchanged values."""
+    merged = dict(low)
+    for key, value in high.items():
+        below = merged.get(key, _ABSENT)
+        merged[key] = (
+            deep_merge(below, value) if isinstance(value, dict) and isinstance(below, dict) else value
+        )
+    return merged
+
+
+def compose(
+    top: Layer, base_dir: Path, read: LayerReader, max_values: int, top_path: Path | None = None
+) -> Composed:
+    """The scenario file `top` merged over every file its `extends:` chain names. Its names are
+    relative to `base_dir` (the file's folder), and `top_path` is the file itself (None: text
+    that is no file). SeaterBenchError, one line naming the file and line, for a bad chain."""
+    chain = _Chain(read, _tree_root(top, base_dir), top.source)
+    chain.visit(top, base_dir, [(top_path.resolve() if top_path else None, top.source)])
+    if len(chain.order) == 1:
+        return Composed(top.data, (top,))
+    if sum(layer.size for layer in chain.order) > max_values:
+        raise SeaterBenchError(
+            f"{top.source}: its extends chain expands to more than {max_values} values; "
+            "expected a scenario of plain values"
+        )
+    data: dict = {}
+    for layer in chain.order:
+        data = deep_merge(data, layer.data)
+    return Composed(data, tuple(chain.order))
+
+
+def _tree_root(top: Layer, base_dir: Path) -> Path:
+    """The folder every file of the chain must lie in: the scenario file's, or its extends_root."""
+    if EXTENDS_ROOT not in top.directives:
+        return base_dir.resolve()
+    value = top.directives[EXTENDS_ROOT]
+    if not isinstance(value, str) or not value.strip():
+        raise SeaterBenchError(
+            f"{_at(top, (EXTENDS_ROOT,))}: {EXTENDS_ROOT}: expected a folder (relative to this file), "
+            f"got {_shown(value)}"
+        )
+    return (base_dir / value).resolve()
+
+
+class _Chain:
+    """The depth-first walk of a chain: each file read once, kept in the order the merge applies
+    them (every file after the files it extends)."""
+
+    def __init__(self, read: LayerReader, root: Path, top_source: str) -> None:
+        self.read, self.root, self.top_source = read, root, top_source
+        self.order: list[Layer] = []
+        self.seen: set[Path] = set()
+
+    def visit(self, layer: Layer, folder: Path, stack: list[tuple[Path | None, str]]) -> None:
+        """Visit what `layer` (in `folder`) extends, then the layer; `stack`: the files being
+        visited, resolved and as shown, the scenario file first and this one last."""
+        for index, entry in _entries(layer):
+            where = _at(layer, (EXTENDS,) if index is None else (EXTENDS, index))
+            path, shown = folder / entry, os.path.normpath(Path(layer.source).parent / entry)
+            resolved = path.resolve()
+            if not _inside(resolved, self.root):
+                raise SeaterBenchError(
+                    f"{where}: {EXTENDS}: {entry}: outside {self.root}, the folder of {self.top_source}; "
+                    f"expected a file inside it (or `{EXTENDS_ROOT}:` in {self.top_source}, naming a "
+                    "folder that holds both)"
+                )
+            if resolved in [on_stack for on_stack, _ in stack]:
+                names = " -> ".join([source for _, source in stack] + [shown])
+                raise SeaterBenchError(f"{where}: {EXTENDS}: {entry}: a cycle: {names}")
+            if resolved in self.seen:
+                continue  # applied once, at its first place
+            if len(self.seen) + 1 >= MAX_EXTENDS_FILES:
+                raise SeaterBenchError(
+                    f"{where}: {EXTENDS}: more than {MAX_EXTENDS_FILES} files in the chain; "
+                    "expected a few pieces"
+                )
+            if not path.exists():
+                raise SeaterBenchError(f"{where}: {EXTENDS}: {entry}: no such file (looked for {shown})")
+            try:
+                checked_file(path, "scenario file")
+            except SeaterBenchError as exc:  # its message begins with the path: say where it is named
+                raise SeaterBenchError(
+                    f"{where}: {EXTENDS}: {entry}: {str(exc).removeprefix(f'{path}: ')}"
+                ) from None
+            piece = self.read(path, shown)
+            if EXTENDS_ROOT in piece.directives:
+                raise SeaterBenchError(
+                    f"{_at(piece, (EXTENDS_ROOT,))}: {EXTENDS_ROOT}: only the scenario file may set it, "
+                    f"not a piece it extends ({layer.source} extends this one)"
+                )
+            self.seen.add(resolved)
+            self.visit(piece, path.parent, [*stack, (resolved, shown)])
+        self.order.append(layer)
+
+
+def _entries(layer: Layer) -> Iterator[tuple[int | None, str]]:
+    """The file names of a layer's extends, with their index (None: a single name)."""
+    if EXTENDS not in layer.directives:
+        return
+    value = layer.directives[EXTENDS]
+    if isinstance(value, str):
+        names: list[tuple[int | None, object]] = [(None, value)]
+    elif isinstance(value, list):
+        names = list(enumerate(value))
+    else:
+        raise SeaterBenchError(
+            f"{_at(layer, (EXTENDS,))}: {EXTENDS}: expected a file name or a list of file names, "
+            f"got {_shown(value)}"
+        )
+    for index, name in names:
+        if not isinstance(name, str) or not name.strip():
+            key = f"{EXTENDS}[{index}]" if index is not None else EXTENDS
+            where = _at(layer, (EXTENDS, index) if index is not None else (EXTENDS,))
+            raise SeaterBenchError(f"{where}: {key}: expected a file name, got {_shown(name)}")
+        yield index, name
+
+
+def _inside(path: Path, root: Path) -> bool:
+    return path == root or root in path.parents
+
+
+def _at(layer: Layer, path: tuple) -> str:
+    for end in range(len(path), -1, -1):
+        if path[:end] in layer.lines:
+            return f"{layer.source}:{layer.lines[path[:end]]}"
+    return layer.source
+
+
+def _shown(value: object, most: int = 100) -> str:
+    text = repr(value)
+    return text if len(text) <= most else text[:most] + "..."

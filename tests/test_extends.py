@@ -1,0 +1,329 @@
+"""`extends:`: scenario files deep-merged over the pieces they name, with errors that name the
+file and line of the chain where a bad key was written (docs/scenarios.md#extends)."""
+
+import os
+import textwrap
+
+import pytest
+from typer.testing import CliRunner
+
+from seater_bench import SeaterBenchError, load_scenario, parse_scenario
+from seater_bench.cli import app
+from seater_bench.scenario.compose import MAX_EXTENDS_FILES, deep_merge
+from seater_bench.scenario.loading import compose_file
+from tests.helpers import MINIMAL_YAML
+
+runner = CliRunner()
+
+
+def files(root, **texts):
+    """Write each `name=text` under root (`__` in a name is a folder separator); the first path."""
+    paths = []
+    for name, text in texts.items():
+        path = root / name.replace("__", "/").replace("_yaml", ".yaml")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(textwrap.dedent(text))
+        paths.append(path)
+    return paths[0]
+
+
+def error_of(path) -> str:
+    with pytest.raises(SeaterBenchError) as caught:
+        load_scenario(path)
+    message = str(caught.value)
+    assert "\n" not in message
+    return message
+
+
+def validate_line(path) -> str:
+    result = runner.invoke(app, ["validate", str(path)])
+    assert result.exit_code == 2, result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    (line,) = [line for line in result.stderr.splitlines() if line.strip()]
+    return line
+
+
+# --- merging ------------------------------------------------------------------------------------
+
+
+def test_mappings_merge_and_everything_else_is_replaced():
+    low = {"a": {"x": 1, "y": [1, 2, 3], "z": {"deep": 1}}, "b": [1], "c": {"k": 1}}
+    high = {"a": {"y": [9], "z": {"more": 2}}, "b": [2, 3], "c": None, "d": 4}
+    assert deep_merge(low, high) == {
+        "a": {"x": 1, "y": [9], "z": {"deep": 1, "more": 2}},
+        "b": [2, 3],
+        "c": None,
+        "d": 4,
+    }
+    assert low["a"]["z"] == {"deep": 1}  # neither side is changed
+
+
+def test_a_file_is_merged_over_its_pieces_in_order(tmp_path):
+    top = files(
+        tmp_path,
+        s_yaml=MINIMAL_YAML
+        + "extends: [base/vehicle.yaml, base/noise.yaml]\nnoise: {seeds: 3}\nvehicle: {v_max_mps: 0.5}\n",
+        base__vehicle_yaml="vehicle: {diameter_m: 0.4, v_max_mps: 0.7}\nnoise: {seeds: 9}\n",
+        base__noise_yaml="noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 2}\n",
+    )
+    scenario = load_scenario(top)
+    assert scenario.vehicle.diameter_m == 0.4 and scenario.vehicle.v_max_mps == 0.5
+    assert scenario.noise.control_rel == 0.1 and scenario.noise.seed_list() == [0, 1, 2]
+
+
+def test_lists_are_replaced_not_merged(tmp_path):
+    top = files(
+        tmp_path,
+        s_yaml=MINIMAL_YAML + "extends: base.yaml\n",
+        base_yaml="targets: [[1.0, 1.0, 0.0], [2.0, 0.0, 0.0]]\ngrid: {dt_s: [0.1, 0.2], horizon: [5]}\n",
+    )
+    scenario = load_scenario(top)
+    assert scenario.targets == [(1.5, 0.0, 0.0)]  # the file's one target, not three
+    assert scenario.grid.dt_s == [0.5] and scenario.grid.horizon == [10]
+
+
+def test_pieces_are_relative_to_the_file_that_names_them_and_chain(tmp_path):
+    top = files(
+        tmp_path,
+        study__s_yaml=MINIMAL_YAML + "extends: pieces/car.yaml\n",
+        study__pieces__car_yaml="extends: common/vehicle.yaml\nvehicle: {model: bicycle}\n",
+        study__pieces__common__vehicle_yaml="vehicle: {diameter_m: 0.3, wheelbase_m: 0.4}\n",
+    )
+    scenario = load_scenario(top)
+    assert scenario.vehicle.model == "bicycle" and scenario.vehicle.wheelbase_m == 0.4
+
+
+def test_a_piece_reached_twice_is_applied_once_at_its_first_place(tmp_path):
+    # a and b both extend common; b's own keys must not be undone by common coming back.
+    top = files(
+        tmp_path,
+        s_yaml=MINIMAL_YAML + "extends: [a.yaml, b.yaml]\n",
+        a_yaml="extends: common.yaml\nnoise: {seeds: 4}\n",
+        b_yaml="extends: common.yaml\nsafety_margin_m: 0.1\n",
+        common_yaml="noise: {seeds: 1}\nsafety_margin_m: 0.0\n",
+    )
+    scenario = load_scenario(top)
+    assert scenario.noise.seed_list() == [0, 1, 2, 3] and scenario.safety_margin_m == 0.1
+    assert [layer.source for layer in compose_file(top).layers] == [
+        str(tmp_path / name) for name in ("common.yaml", "a.yaml", "b.yaml", "s.yaml")
+    ]
+
+
+def test_parse_scenario_reads_pieces_from_base_dir_or_the_current_folder(tmp_path, monkeypatch):
+    files(tmp_path, piece_yaml="safety_margin_m: 0.2\n")
+    text = MINIMAL_YAML + "extends: piece.yaml\n"
+    assert parse_scenario(text, "x.yaml", base_dir=tmp_path).safety_margin_m == 0.2
+    monkeypatch.chdir(tmp_path)
+    assert parse_scenario(text).safety_margin_m == 0.2
+
+
+def test_the_id_depends_on_the_merged_content_only(tmp_path):
+    from seater_bench import expand
+
+    inline = files(tmp_path, inline_yaml=MINIMAL_YAML + "safety_margin_m: 0.1\nnoise: {seeds: 2}\n")
+    split = files(
+        tmp_path,
+        split_yaml=MINIMAL_YAML + "extends: p.yaml\nnoise: {seeds: 2}\n",
+        p_yaml="safety_margin_m: 0.1\nnoise: {seeds: 7}\n",
+    )
+    assert load_scenario(inline) == load_scenario(split)
+    assert [s.run_id for s in expand(load_scenario(inline))] == [
+        s.run_id for s in expand(load_scenario(split))
+    ]
+
+
+# --- errors name the file and line of the chain ----------------------------------------------------
+
+
+def test_a_bad_key_in_a_piece_names_the_piece_and_its_line(tmp_path):
+    top = files(
+        tmp_path,
+        s_yaml=MINIMAL_YAML + "extends: base/vehicle.yaml\n",
+        base__vehicle_yaml="# the vehicle\nvehicle:\n  diameter_m: 0.3\n  v_max_mps: -0.6\n",
+    )
+    message = error_of(top)
+    assert message.startswith(f"{tmp_path}/base/vehicle.yaml:4 (via {top}): vehicle.v_max_mps: ")
+    assert validate_line(top).startswith(f"error: {tmp_path}/base/vehicle.yaml:4 (via {top}): ")
+
+
+def test_a_key_the_file_overrides_is_named_in_the_file(tmp_path):
+    top = files(
+        tmp_path,
+        s_yaml=MINIMAL_YAML + "extends: p.yaml\nvehicle:\n  v_max_mps: -1.0\n",
+        p_yaml="vehicle:\n  diameter_m: 0.3\n  v_max_mps: 0.6\n",
+    )
+    assert error_of(top).startswith(f"{top}:10: vehicle.v_max_mps: ")
+
+
+def test_an_unknown_key_of_a_piece_and_a_list_it_replaced(tmp_path):
+    top = files(
+        tmp_path,
+        s_yaml="name: s\nextends: p.yaml\ntargets:\n  - [1.5, 0.0]\n",
+        p_yaml="grid: {dt_s: [0.5], horizon: [10]}\ncontroler: {}\ntargets:\n  - [1.0, 0.0, 0.0]\n",
+    )
+    message = error_of(top)
+    # The first problem pydantic reports; either names its own file and line.
+    assert message.startswith(
+        (f"{tmp_path}/p.yaml:2 (via {top}): controler: unknown key", f"{top}:4: targets[0]")
+    )
+    top.write_text("name: s\nextends: p.yaml\ntargets:\n  - [1.5, 0.0, 0.0]\n")
+    assert error_of(top).startswith(
+        f"{tmp_path}/p.yaml:2 (via {top}): controler: unknown key (allowed here: "
+    )
+
+
+def test_a_missing_key_is_placed_at_its_parent_in_the_piece(tmp_path):
+    top = files(
+        tmp_path,
+        s_yaml=MINIMAL_YAML + "extends: p.yaml\n",
+        p_yaml="\nobstacles:\n  - y: 1.0\n    diameter_m: 0.2\n",
+    )
+    assert error_of(top) == f"{tmp_path}/p.yaml:3 (via {top}): obstacles[0].x: required key is missing"
+
+
+def test_a_problem_found_after_validation_names_the_piece(tmp_path):
+    top = files(
+        tmp_path,
+        s_yaml=MINIMAL_YAML + "extends: p.yaml\n",
+        p_yaml="obstacles:\n  - {x: 1.5, y: 0.0, diameter_m: 0.2}\n",
+    )
+    assert error_of(top).startswith(
+        f"{tmp_path}/p.yaml:2 (via {top}): obstacles[0]: obstacle at (1.5, 0.0) overlaps"
+    )
+
+
+def test_bad_yaml_in_a_piece_names_the_piece(tmp_path):
+    top = files(
+        tmp_path, s_yaml=MINIMAL_YAML + "extends: p.yaml\n", p_yaml="noise: {seeds: 2}\nnoise: {seeds: 3}\n"
+    )
+    assert error_of(top) == f"{tmp_path}/p.yaml:2: noise: key given twice"
+    (tmp_path / "p.yaml").write_text("noise: [1\n")
+    assert error_of(top).startswith(f"{tmp_path}/p.yaml:2: not valid YAML: ")
+    (tmp_path / "p.yaml").write_text("- 1\n")
+    assert error_of(top) == f"{tmp_path}/p.yaml: expected a mapping of scenario fields at the top level"
+    (tmp_path / "p.yaml").write_bytes(b"noise: {seeds: 2}\n\xff\n")
+    assert error_of(top).startswith(f"{tmp_path}/p.yaml:2: not UTF-8 text")
+
+
+@pytest.mark.parametrize(
+    "extends, expected",
+    [
+        ("3", "s.yaml:8: extends: expected a file name or a list of file names, got 3"),
+        (
+            "{a: b.yaml}",
+            "s.yaml:8: extends: expected a file name or a list of file names, got {'a': 'b.yaml'}",
+        ),
+        ("[p.yaml, 2]", "s.yaml:8: extends[1]: expected a file name, got 2"),
+        ("[p.yaml, [q.yaml]]", "s.yaml:8: extends[1]: expected a file name, got ['q.yaml']"),
+        ("''", "s.yaml:8: extends: expected a file name, got ''"),
+        ("~", "s.yaml:8: extends: expected a file name or a list of file names, got None"),
+        ("nope.yaml", "s.yaml:8: extends: nope.yaml: no such file (looked for {root}/nope.yaml)"),
+        ("sub", "s.yaml:8: extends: sub: is a folder; expected a scenario file"),
+    ],
+)
+def test_a_bad_extends_is_one_line_naming_its_line(tmp_path, extends, expected):
+    (tmp_path / "sub").mkdir()
+    files(tmp_path, p_yaml="safety_margin_m: 0.1\n")
+    top = files(tmp_path, s_yaml=MINIMAL_YAML + f"extends: {extends}\n")
+    expected = f"{tmp_path}/" + expected.replace("{root}", str(tmp_path))
+    assert error_of(top) == expected
+    assert validate_line(top) == f"error: {expected}"
+
+
+@pytest.mark.parametrize(
+    "pieces, expected",
+    [
+        ({"s_yaml": "extends: s.yaml\n"}, "s.yaml:1: extends: s.yaml: a cycle: {r}/s.yaml -> {r}/s.yaml"),
+        (
+            {"s_yaml": "extends: [p.yaml]\n", "p_yaml": "extends: s.yaml\n"},
+            "p.yaml:1: extends: s.yaml: a cycle: {r}/s.yaml -> {r}/p.yaml -> {r}/s.yaml",
+        ),
+        (
+            {
+                "s_yaml": "extends: a/p.yaml\n",
+                "a__p_yaml": "extends: ../b/q.yaml\n",
+                "b__q_yaml": "x: 1\nextends: ../a/p.yaml\n",
+            },
+            "b/q.yaml:2: extends: ../a/p.yaml: a cycle: "
+            "{r}/s.yaml -> {r}/a/p.yaml -> {r}/b/q.yaml -> {r}/a/p.yaml",
+        ),
+    ],
+)
+def test_a_cycle_is_one_line(tmp_path, pieces, expected):
+    top = files(tmp_path, **pieces)
+    expected = f"{tmp_path}/" + expected.replace("{r}", str(tmp_path))
+    assert error_of(top) == expected
+    assert validate_line(top) == f"error: {expected}"
+
+
+def test_a_path_outside_the_files_folder_needs_extends_root(tmp_path):
+    files(tmp_path, shared__vehicle_yaml="vehicle: {diameter_m: 0.4}\n")
+    top = files(tmp_path, study__s_yaml=MINIMAL_YAML + "extends: ../shared/vehicle.yaml\n")
+    message = error_of(top)
+    assert message.startswith(
+        f"{top}:8: extends: ../shared/vehicle.yaml: outside {tmp_path}/study, the folder of "
+    )
+    assert "extends_root:" in message
+    assert validate_line(top) == f"error: {message}"
+    top.write_text(MINIMAL_YAML + "extends_root: ..\nextends: ../shared/vehicle.yaml\n")
+    assert load_scenario(top).vehicle.diameter_m == 0.4
+    # extends_root names the one folder allowed, not anywhere.
+    files(tmp_path.parent, elsewhere_yaml="safety_margin_m: 0.1\n")
+    top.write_text(MINIMAL_YAML + f"extends_root: ..\nextends: ../../{tmp_path.parent.name}/elsewhere.yaml\n")
+    assert "outside" in error_of(top)
+
+
+def test_absolute_paths_and_links_that_leave_the_tree_are_refused(tmp_path):
+    outside = files(tmp_path, out__p_yaml="safety_margin_m: 0.1\n")
+    top = files(tmp_path, study__s_yaml=MINIMAL_YAML + f"extends: {outside}\n")
+    assert f"extends: {outside}: outside" in error_of(top)
+    os.symlink(outside, tmp_path / "study" / "link.yaml")
+    top.write_text(MINIMAL_YAML + "extends: link.yaml\n")
+    assert "extends: link.yaml: outside" in error_of(top)
+    os.symlink(tmp_path / "study" / "p.yaml", tmp_path / "study" / "inside.yaml")  # inside: fine
+    files(tmp_path, study__p_yaml="safety_margin_m: 0.2\n")
+    top.write_text(MINIMAL_YAML + "extends: inside.yaml\n")
+    assert load_scenario(top).safety_margin_m == 0.2
+
+
+def test_only_the_scenario_file_sets_extends_root(tmp_path):
+    top = files(
+        tmp_path, s_yaml=MINIMAL_YAML + "extends: p.yaml\n", p_yaml="extends_root: /\nsafety_margin_m: 0.1\n"
+    )
+    assert error_of(top).startswith(f"{tmp_path}/p.yaml:1: extends_root: only the scenario file may set it")
+    top.write_text(MINIMAL_YAML + "extends_root: [a]\n")
+    assert error_of(top) == f"{top}:8: extends_root: expected a folder (relative to this file), got ['a']"
+
+
+def test_a_chain_of_too_many_files_is_refused(tmp_path):
+    pieces = {f"p{i}_yaml": f"extends: p{i + 1}.yaml\n" for i in range(MAX_EXTENDS_FILES + 2)}
+    top = files(tmp_path, s_yaml=MINIMAL_YAML + "extends: p0.yaml\n", **pieces)
+    assert f"extends: more than {MAX_EXTENDS_FILES} files in the chain" in error_of(top)
+    # One file fewer than the bound loads.
+    (tmp_path / f"p{MAX_EXTENDS_FILES - 2}.yaml").write_text("safety_margin_m: 0.1\n")
+    assert load_scenario(top).safety_margin_m == 0.1
+
+
+def test_a_chain_is_bounded_in_values_as_one_file_is(tmp_path):
+    from seater_bench.scenario.loading import MAX_YAML_VALUES
+
+    half = "description: [" + ", ".join(["1"] * (MAX_YAML_VALUES // 2 + 10)) + "]\n"
+    top = files(tmp_path, s_yaml=MINIMAL_YAML + "extends: [a.yaml, b.yaml]\n", a_yaml=half, b_yaml=half)
+    assert error_of(top) == (
+        f"{top}: its extends chain expands to more than {MAX_YAML_VALUES} values; "
+        "expected a scenario of plain values"
+    )
+
+
+def test_extends_inside_a_section_is_an_unknown_key(tmp_path):
+    top = files(tmp_path, s_yaml=MINIMAL_YAML + "noise:\n  extends: p.yaml\n")
+    assert error_of(top).startswith(f"{top}:9: noise.extends: unknown key")
+
+
+def test_a_misspelt_extends_lists_it_among_the_allowed_keys(tmp_path):
+    top = files(tmp_path, s_yaml=MINIMAL_YAML + "extend: p.yaml\n")
+    message = error_of(top)
+    assert (
+        message.startswith(f"{top}:8: extend: unknown key (allowed here: ")
+        and "extends, extends_root" in message
+    )
