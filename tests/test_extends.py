@@ -327,3 +327,45 @@ def test_a_misspelt_extends_lists_it_among_the_allowed_keys(tmp_path):
         message.startswith(f"{top}:8: extend: unknown key (allowed here: ")
         and "extends, extends_root" in message
     )
+
+
+# --- validate --show ---------------------------------------------------------------------------------
+
+
+def test_validate_show_prints_the_merged_file_which_loads_the_same(tmp_path):
+    top = files(
+        tmp_path,
+        s_yaml=MINIMAL_YAML + "description: |\n  two\n  lines\nextends: base/p.yaml\nnoise: {seeds: 2}\n",
+        base__p_yaml="extends: q.yaml\nnoise: {control_rel: 0.1}\nvehicle: {v_max_mps: 0.5}\n",
+        base__q_yaml="vehicle: {diameter_m: 0.4, v_max_mps: 0.7}\ncontroller: {Q: [1.0, 2.0, 3.0]}\n",
+    )
+    result = runner.invoke(app, ["validate", "--show", str(top)])
+    assert result.exit_code == 0, result.output
+    header, _, body = result.stdout.partition("\n")
+    assert header == f"# ok: {top} (2 runs), extends {tmp_path}/base/q.yaml, {tmp_path}/base/p.yaml"
+    assert body.startswith("name: tiny\ndescription: |\n  two\n  lines\n")
+    assert "extends" not in body
+    assert parse_scenario(result.stdout, "shown.yaml", base_dir=tmp_path) == load_scenario(top)
+    # Without --show, the one line it always was.
+    assert runner.invoke(app, ["validate", str(top)]).stdout == f"ok: {top} (2 runs)\n"
+
+
+def test_validate_show_of_several_files_is_a_yaml_stream(tmp_path):
+    import yaml
+
+    one = files(tmp_path, one_yaml=MINIMAL_YAML)
+    two = files(tmp_path, two_yaml=MINIMAL_YAML.replace("tiny", "other") + "extends: one.yaml\n")
+    result = runner.invoke(app, ["validate", "--show", str(one), str(two)])
+    assert result.exit_code == 0, result.output
+    assert [doc["name"] for doc in yaml.safe_load_all(result.stdout)] == ["tiny", "other"]
+    assert result.stdout.count("\n---\n") == 1
+
+
+def test_validate_show_of_a_bad_file_is_one_line(tmp_path):
+    top = files(tmp_path, s_yaml=MINIMAL_YAML + "extends: [nope.yaml]\n")
+    result = runner.invoke(app, ["validate", "--show", str(top)])
+    assert result.exit_code == 2 and result.stdout == ""
+    assert (
+        result.stderr
+        == f"error: {top}:8: extends: nope.yaml: no such file (looked for {tmp_path}/nope.yaml)\n"
+    )

@@ -15,14 +15,29 @@ from .app import ConfigArg, app, console, user_errors
 @user_errors
 def validate(
     files: Annotated[list[Path], typer.Argument(help="Scenario YAML files to check.", show_default=False)],
+    show: Annotated[
+        bool,
+        typer.Option(
+            "--show",
+            help="Print each file as one YAML document with its extends: chain merged in "
+            "(the 'ok' line a comment above it; documents apart by ---).",
+        ),
+    ] = False,
 ) -> None:
     """Check scenario files without running anything; exit 2 on the first bad one."""
     from ..control.solver_options import RUNNABLE
-    from ..scenario.loading import load_scenario
+    from ..scenario.loading import compose_file, composed_yaml, load_scenario
     from ..scenario.spec import count_runs
 
-    for path in files:
-        console.print(f"ok: {path} ({count_runs(load_scenario(path, RUNNABLE))} runs)", highlight=False)
+    for index, path in enumerate(files):
+        ok = f"ok: {path} ({count_runs(load_scenario(path, RUNNABLE))} runs)"
+        if not show:
+            console.print(ok, highlight=False, soft_wrap=True)  # one line, however long the path
+            continue
+        composed = compose_file(path)
+        pieces = [layer.source for layer in composed.layers[:-1]]
+        header = f"# {ok}" + (f", extends {', '.join(pieces)}" if pieces else "")
+        typer.echo(("---\n" if index else "") + header + "\n" + composed_yaml(composed), nl=False)
 
 
 @app.command()

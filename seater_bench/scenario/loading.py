@@ -197,6 +197,28 @@ def compose_text(
     return compose(_read_layer(text, source), base_dir or Path.cwd(), _read_piece, MAX_YAML_VALUES, path)
 
 
+def composed_yaml(composed: Composed) -> str:
+    """The merged mapping as one YAML file (what `validate --show` prints): loaded from the
+    scenario file's folder it gives the same scenario. Top-level keys in the schema's order."""
+    order = {name: index for index, name in enumerate(Scenario.model_fields)}
+    data = dict(sorted(composed.data.items(), key=lambda item: order.get(item[0], len(order))))
+    return yaml.dump(
+        data, Dumper=_ShowDumper, sort_keys=False, allow_unicode=True, default_flow_style=None, width=100
+    )
+
+
+class _ShowDumper(yaml.SafeDumper):
+    """SafeDumper writing text of several lines as a literal block (`|`), as a person would."""
+
+
+def _text(dumper: yaml.SafeDumper, text: str) -> yaml.ScalarNode:
+    style = "|" if "\n" in text else None
+    return dumper.represent_scalar("tag:yaml.org,2002:str", text, style=style)
+
+
+_ShowDumper.add_representer(str, _text)
+
+
 def _read_piece(path: Path, source: str) -> Layer:
     try:
         text = read_text(path, "scenario file")
