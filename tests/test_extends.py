@@ -304,15 +304,17 @@ def test_a_chain_of_too_many_files_is_refused(tmp_path):
     assert load_scenario(top).safety_margin_m == 0.1
 
 
-def test_a_chain_is_bounded_in_values_as_one_file_is(tmp_path):
-    from seater_bench.scenario.loading import MAX_YAML_VALUES
+def test_a_chain_is_bounded_in_values_as_one_file_is(tmp_path, monkeypatch):
+    from seater_bench.scenario import loading
 
-    half = "description: [" + ", ".join(["1"] * (MAX_YAML_VALUES // 2 + 10)) + "]\n"
+    monkeypatch.setattr(loading, "MAX_YAML_VALUES", 1000)  # the bound, small: a quick test
+    half = "description: [" + ", ".join(["1"] * 600) + "]\n"
     top = files(tmp_path, s_yaml=MINIMAL_YAML + "extends: [a.yaml, b.yaml]\n", a_yaml=half, b_yaml=half)
     assert error_of(top) == (
-        f"{top}: its extends chain expands to more than {MAX_YAML_VALUES} values; "
-        "expected a scenario of plain values"
+        f"{top}: its extends chain expands to more than 1000 values; expected a scenario of plain values"
     )
+    (tmp_path / "b.yaml").write_text("safety_margin_m: 0.1\n")
+    assert "description" in error_of(top)  # within the bound: on to validation
 
 
 def test_extends_inside_a_section_is_an_unknown_key(tmp_path):
