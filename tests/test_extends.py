@@ -5,13 +5,15 @@ import os
 import textwrap
 
 import pytest
+from hypothesis import example, given
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from seater_bench import SeaterBenchError, load_scenario, parse_scenario
 from seater_bench.cli import app
 from seater_bench.scenario.compose import MAX_EXTENDS_FILES, deep_merge
 from seater_bench.scenario.loading import compose_file
-from tests.helpers import MINIMAL_YAML
+from tests.helpers import MINIMAL_YAML, fuzz_settings
 
 runner = CliRunner()
 
@@ -371,3 +373,125 @@ def test_validate_show_of_a_bad_file_is_one_line(tmp_path):
         result.stderr
         == f"error: {top}:8: extends: nope.yaml: no such file (looked for {tmp_path}/nope.yaml)\n"
     )
+
+
+# --- random chains: a scenario or one line naming a file of the chain ------------------------------
+
+# Pieces of scenario files, good and bad: values, types, unknown and repeated keys, bad YAML.
+BODIES = [
+    "name: tiny\n",
+    "grid: {dt_s: [0.5], horizon: [10]}\n",
+    "grid: {dt_s: [0.1]}\n",
+    "targets: [[1.5, 0.0, 0.0]]\n",
+    "vehicle: {diameter_m: 0.3}\n",
+    "vehicle: {v_max_mps: -1}\n",
+    "noise: {seeds: 2}\n",
+    "noise: [1, 2]\n",
+    "obstacles: [{x: 1.5, y: 0.0, diameter_m: 0.2}]\n",
+    "safety_margin_m: 0.05\n",
+    "controler: {}\n",
+    "noise: {seeds: 2}\nnoise: {seeds: 3}\n",
+    "vehicle: [\n",
+    "- 1\n",
+    "extends_root: ..\n",
+    "",
+]
+# Where the files lie (f4 and f5 in a subfolder) and what an extends may name.
+PLACES = ["f0.yaml", "f1.yaml", "f2.yaml", "f3.yaml", "sub/f4.yaml", "sub/f5.yaml"]
+NAMES = [
+    *PLACES,
+    "f4.yaml",
+    "../f1.yaml",
+    "../../f1.yaml",
+    "missing.yaml",
+    "sub",
+    "/etc/hostname",
+]
+
+
+# The extends of each place in a chain that reaches every file once, relative to the file.
+FORWARD = [["f1.yaml", "f2.yaml"], "f3.yaml", "sub/f4.yaml", None, "f5.yaml", None]
+
+
+def _extends_values(forward):
+    name = st.sampled_from(NAMES)
+    bad = st.sampled_from([3, None, "", {"a": "f1.yaml"}, [1], [["f1.yaml"]], True])
+    return st.one_of(st.just(forward), st.none(), name, st.lists(name, min_size=1, max_size=3), bad)
+
+
+# What each place holds when it holds its share of a valid scenario (then the chain may load).
+SHARES = [
+    "name: tiny\n",
+    "grid: {dt_s: [0.5], horizon: [10]}\n",
+    "targets: [[1.5, 0.0, 0.0]]\n",
+    "noise: {seeds: 2}\n",
+    "vehicle: {diameter_m: 0.3}\n",
+    "safety_margin_m: 0.05\n",
+]
+
+
+def _random_chain():
+    random = st.lists(st.sampled_from(BODIES), max_size=3).map("".join)
+    bodies = [
+        st.one_of(st.just(share), random, st.just(share + "\n") | random.map(share.__add__))
+        for share in SHARES
+    ]
+    return st.tuples(*(st.tuples(_extends_values(f), body) for f, body in zip(FORWARD, bodies))).map(list)
+
+
+def _write_chain(root, chain) -> list:
+    import json
+
+    paths = []
+    for place, (extends, body) in zip(PLACES, chain):
+        path = root / place
+        path.parent.mkdir(exist_ok=True)
+        text = body if extends is None else f"extends: {json.dumps(extends)}\n{body}"
+        path.write_text(text)
+        paths.append(path)
+    return paths
+
+
+def _assert_names_a_file_of(message: str, paths) -> None:
+    assert message and "\n" not in message, message
+    assert any(message.startswith((f"{path}:", f"{path} (")) for path in paths), message
+
+
+CYCLE = [("f1.yaml", "name: tiny\n"), ("f0.yaml", "")] + [(None, "")] * 4
+MISSING = [(["sub/f4.yaml"], "name: tiny\n"), *[(None, "")] * 3, ("../missing.yaml", ""), (None, "")]
+GOOD = [
+    (["f1.yaml", "sub/f4.yaml"], "name: tiny\n"),
+    (None, "grid: {dt_s: [0.5], horizon: [10]}\n"),
+    (None, ""),
+    (None, ""),
+    ("f5.yaml", "targets: [[1.5, 0.0, 0.0]]\n"),
+    (None, "safety_margin_m: 0.05\n"),
+]
+
+
+@given(chain=_random_chain())
+@fuzz_settings(60)
+@example(chain=CYCLE)
+@example(chain=MISSING)
+@example(chain=GOOD)
+def test_random_chains_load_or_fail_in_one_line_naming_a_file(tmp_path, chain):
+    import tempfile
+    from pathlib import Path
+
+    from seater_bench.scenario.schema import Scenario
+
+    root = Path(tempfile.mkdtemp(dir=tmp_path))
+    paths = _write_chain(root, chain)
+    try:
+        assert isinstance(load_scenario(paths[0]), Scenario)
+        loaded = True
+    except SeaterBenchError as exc:
+        _assert_names_a_file_of(str(exc), paths)
+        loaded = False
+    result = runner.invoke(app, ["validate", str(paths[0])])
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    assert result.exit_code == (0 if loaded else 2), result.output
+    assert "Traceback" not in result.output
+    if not loaded:
+        (line,) = [line for line in result.stderr.splitlines() if line.strip()]
+        _assert_names_a_file_of(line.removeprefix("error: "), paths)
