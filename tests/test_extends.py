@@ -495,3 +495,17 @@ def test_random_chains_load_or_fail_in_one_line_naming_a_file(tmp_path, chain):
     if not loaded:
         (line,) = [line for line in result.stderr.splitlines() if line.strip()]
         _assert_names_a_file_of(line.removeprefix("error: "), paths)
+
+
+def test_the_load_benchmark_runs_and_prints_its_machine():
+    import subprocess
+    import sys
+
+    from tests.helpers import ROOT
+
+    script = ROOT / "benchmarks" / "extends_load.py"
+    done = subprocess.run(
+        [sys.executable, str(script), "--rounds", "2"], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    assert "the chain adds:" in done.stdout and "CPU: " in done.stdout and "load average" in done.stdout
