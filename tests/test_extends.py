@@ -497,6 +497,108 @@ def test_random_chains_load_or_fail_in_one_line_naming_a_file(tmp_path, chain):
         _assert_names_a_file_of(line.removeprefix("error: "), paths)
 
 
+# --- the shipped configs: their merged content, whichever pieces it comes from ----------------------
+
+# sha256 (16 hex digits) of each shipped config's merged scenario: the merged mapping validated,
+# as JSON with the keys sorted and every value at its default left out, so that a value written
+# out that equals its default, a new schema field or another way of computing run ids leaves it
+# alone, and any value that decides a run moves it. Recorded from the configs as they were before
+# configs/base/ existed: splitting a config into pieces must keep it, and so every run id. A
+# config changed on purpose gets its new value from merged_fingerprint(path).
+MERGED_CONTENT = {
+    "ackermann-obstacles-fast.yaml": "5637d3bfcdb638e6",
+    "ackermann-table1-fast.yaml": "6fa08c9e5993cbee",
+    "ackermann-waypoints-obstacle.yaml": "27d4399094253fa0",
+    "ackermann-waypoints.yaml": "27f680a91e83d3db",
+    "baselines-table1-dwa.yaml": "095a0efabf725cba",
+    "baselines-table1-mppi.yaml": "c3f6dbbecfb65a17",
+    "baselines-table1-nmpc-fast.yaml": "5775181f6850024c",
+    "baselines-table1-pure-pursuit.yaml": "a9a8f4d076c68a3d",
+    "baselines-table2-dwa.yaml": "a7a25c2d9fffcb47",
+    "baselines-table2-mppi.yaml": "529dab4dea111ea6",
+    "baselines-table2-pure-pursuit.yaml": "48fad5e9c40f79fb",
+    "baselines-table3-dwa.yaml": "d2de8ed845b57401",
+    "baselines-table3-mppi.yaml": "8f83af268ecf8954",
+    "baselines-table3-pure-pursuit.yaml": "a30cb232b35c2bae",
+    "baselines-table4-dwa.yaml": "d93f58dbcd3c8479",
+    "baselines-table4-mppi.yaml": "b37872caadb8f758",
+    "baselines-table4-pure-pursuit.yaml": "b2c5b9af5f8b9630",
+    "baselines-worlds-random-dwa.yaml": "f73c1df287007be1",
+    "baselines-worlds-random-mppi.yaml": "64db4773a90eb25c",
+    "baselines-worlds-random-pure-pursuit.yaml": "3473058446ee495a",
+    "ci.yaml": "b9f0cd2f1d7d5c7a",
+    "moving-crossing.yaml": "dbcb030c8aea0355",
+    "moving-dynabarn.yaml": "f4fdffe7a60d3b3b",
+    "moving-head-on.yaml": "87640c57241f2fbc",
+    "moving-overtaking.yaml": "77a88aec039d8583",
+    "mppi-sweep-s250.yaml": "f9f11c02f3f01308",
+    "mppi-sweep-s4000.yaml": "026fbaba42e46bc5",
+    "mppi-sweep.yaml": "c1cf10959ef11501",
+    "obstacles-escape.yaml": "732f2244e33bb5b4",
+    "obstacles-fast.yaml": "4e5145db878efa4d",
+    "obstacles-fig1.yaml": "d4561827dbad4501",
+    "obstacles.yaml": "5d1ccfbf10752a43",
+    "recommend-table1-fast.yaml": "675da8ebd18c090b",
+    "recommend-worlds-random-fast.yaml": "b009d008d633ffb0",
+    "table1-fast.yaml": "a1ffa3c5a311da82",
+    "table1.yaml": "86b9305ae9520375",
+    "waypoints-mujoco.yaml": "eb486f15be5ec1b3",
+    "waypoints-obstacle-mujoco.yaml": "b9b2c357c16b1aa7",
+    "waypoints-obstacle-ros.yaml": "9adca9f236f6b17f",
+    "waypoints-obstacle.yaml": "134d1ff6838448b9",
+    "waypoints-ros.yaml": "74c1a8d69c8172de",
+    "waypoints.yaml": "a1fbe88309493b27",
+    "worlds-barn-fast-none.yaml": "7560270c640f7bf6",
+    "worlds-barn-fast.yaml": "0bf62bdbff67352f",
+    "worlds-barn.yaml": "a187bf0ffc8573ca",
+    "worlds-corridor-fast-none.yaml": "1757ddd3747b7d41",
+    "worlds-corridor-fast.yaml": "26d1d960ffaed79d",
+    "worlds-corridor.yaml": "f8f80b7362a66ea5",
+    "worlds-map-fast.yaml": "51716dab481142bd",
+    "worlds-map.yaml": "3386edba62ca927d",
+    "worlds-random-fast-none.yaml": "634f34618822efe6",
+    "worlds-random-fast.yaml": "f73feec37d6d607d",
+    "worlds-random.yaml": "ef69c6d65cb2a5c6",
+}
+
+
+def merged_fingerprint(path) -> str:
+    import hashlib
+    import json
+
+    from seater_bench.scenario.schema import Scenario
+
+    scenario = Scenario.model_validate(compose_file(path).data)  # map files as written: no folder
+    content = json.dumps(scenario.model_dump(mode="json", exclude_defaults=True), sort_keys=True)
+    return hashlib.sha256(content.encode()).hexdigest()[:16]
+
+
+def shipped_configs():
+    from tests.helpers import CONFIGS
+
+    return sorted(CONFIGS.glob("*.yaml"))
+
+
+@pytest.mark.parametrize("config", shipped_configs(), ids=lambda path: path.stem)
+def test_a_shipped_config_keeps_its_merged_content(config):
+    assert merged_fingerprint(config) == MERGED_CONTENT.get(config.name), config.name
+
+
+def test_every_shipped_config_has_a_recorded_content():
+    assert {path.name for path in shipped_configs()} == set(MERGED_CONTENT)
+
+
+@pytest.mark.parametrize("config", shipped_configs(), ids=lambda path: path.stem)
+def test_a_shipped_config_loads_as_its_inlined_form(config):
+    import yaml
+
+    from seater_bench.scenario.loading import composed_yaml
+
+    inlined = composed_yaml(compose_file(config))
+    assert "extends" not in yaml.safe_load(inlined)
+    assert parse_scenario(inlined, str(config), base_dir=config.parent) == load_scenario(config)
+
+
 def test_the_load_benchmark_runs_and_prints_its_machine():
     import subprocess
     import sys
