@@ -26,6 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from seater_bench import parse_scenario  # noqa: E402
 from seater_bench.runs.machine import cpu_model  # noqa: E402
+from seater_bench.scenario.loading import compose_file  # noqa: E402
 from seater_bench.scenario.spec import iter_specs  # noqa: E402
 from seater_bench.sim.closed_loop import RunTimeout, simulate  # noqa: E402
 
@@ -45,7 +46,7 @@ TIMEOUT_S = 60.0  # of one run's wall time; a run past it counts as failed (time
 
 
 def scenario_text(config: str, guidance: str, worlds: int, cell: tuple[float, int]) -> str:
-    data = yaml.safe_load((ROOT / "configs" / config).read_text())
+    data = compose_file(ROOT / "configs" / config).data  # its extends: merged in
     data["world"]["guidance"] = guidance
     data["grid"].update(dt_s=[cell[0]], horizon=[cell[1]], world=worlds)
     return yaml.safe_dump(data)

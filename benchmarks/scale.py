@@ -64,7 +64,9 @@ def cli(*args: object, cwd: Path | None = None) -> dict:
 
 def config_of(runs: int, folder: Path) -> tuple[Path, int]:
     """table1-fast with the seeds that give at least `runs` runs (and how many that is)."""
-    scenario = yaml.safe_load((ROOT / "configs/table1-fast.yaml").read_text())
+    from seater_bench.scenario.loading import compose_file
+
+    scenario = compose_file(ROOT / "configs/table1-fast.yaml").data  # its extends: merged in
     seeds = math.ceil(runs / RUNS_PER_SEED)
     scenario["name"] = f"scale-{runs}"
     scenario["noise"]["seeds"] = seeds

@@ -203,7 +203,7 @@ def test_lockstep_over_ros_with_moving_obstacles_equals_the_inprocess_run(tmp_pa
         "[static, constant_velocity, oracle]", "[constant_velocity]"
     )
     text = text.replace("seeds: 2", "seeds: 1") + "transport: ros\n"
-    (spec,) = expand(parse_scenario(text))
+    (spec,) = expand(parse_scenario(text, base_dir=CONFIGS))  # its extends: from configs/
     store = ResultStore(tmp_path)
     report = run_sweep([spec], store, local_pool(1), timeout_s=120)
     assert report.failed == 0, [r.error for r in report.failures]
@@ -296,7 +296,9 @@ def test_a_ros_run_publishes_the_obstacles_as_markers_at_their_centres(tmp_path)
         "  - {x: 2.0, y: -1.6,", "  - {x: 3.0, y: 1.0, diameter_m: 0.3}\n  - {x: 2.0, y: -1.6,"
     )
     text = text.replace("seeds: 2", "seeds: 1") + "transport: ros\n"
-    spec = next(s for s in expand(parse_scenario(text)) if s.dt_s == 0.5 and s.horizon == 10)
+    spec = next(
+        s for s in expand(parse_scenario(text, base_dir=CONFIGS)) if s.dt_s == 0.5 and s.horizon == 10
+    )
     path, bag = tmp_path / "spec.json", tmp_path / "markers.bag"
     path.write_text(spec.model_dump_json())
     with env.private_master() as master:

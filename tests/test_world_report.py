@@ -182,8 +182,10 @@ def worlds_sweep(tmp_path_factory):
     """Five random-disc worlds, ΔT 0.5 × N 10 and 20, one seed, the fast controller."""
     import yaml
 
+    from seater_bench.scenario.loading import compose_file
+
     root = tmp_path_factory.mktemp("worlds")
-    scenario = yaml.safe_load((CONFIGS / "worlds-random.yaml").read_text())
+    scenario = compose_file(CONFIGS / "worlds-random.yaml").data  # its extends: merged in
     # Whatever grid and controller the committed config has: this one's are the test's.
     scenario["controller"] = yaml.safe_load(FAST)["controller"]
     scenario["grid"] = {"dt_s": [0.5], "horizon": [10, 20], "world": 5}
