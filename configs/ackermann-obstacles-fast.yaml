@@ -1,8 +1,7 @@
 # configs/obstacles-fast.yaml (paper Table 2, fast controller) on a car-like vehicle (issue 25
 # item 4, docs/vehicles.md). jit falls back to the Python SQP on daqp (docs/vehicles.md#fallback).
-# Paper Table 2 with the fast controller: real-time iteration (one Gauss-Newton QP per step,
-# DAQP) instead of the paper's IPOPT. Not the paper's setup (configs/obstacles.yaml is); it gives
-# the same PASS/FAIL verdict in every cell (see results/bench.md) about 15x faster.
+# Paper Table 2 with the fast controller (configs/base/fast-controller.yaml: real-time iteration
+# on DAQP) instead of the paper's IPOPT. Not the paper's setup (configs/obstacles.yaml is).
 # Paper Table 2: three static obstacles in front of the straight target.
 #
 # Which target: the paper's failing cells report position errors of 0.765-0.914 m. A robot held
@@ -11,6 +10,7 @@
 # straight lines pass 0.35 m from the nearest centre), so an average over all three targets would
 # be near 0.27 m, not 0.78 m. The table is therefore the straight target alone. The paper's Fig. 1
 # (all three targets at dt 0.5, N 20) is configs/obstacles-fig1.yaml.
+extends: [base/bicycle.yaml, base/fast-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: ackermann-obstacles-fast
 paper_table: 2
 description: >
@@ -18,28 +18,6 @@ description: >
   Fast variant (RTI on DAQP) of paper Table 2 (static obstacles). Start (0, 0, 0), target (1.5, 0, 0); obstacles of diameter
   0.2 m at (0.8, 0.3), (0.8, -0.3), (1.0, 0.0); robot diameter 0.3 m; safety margin 0.05 m;
   10 % control noise, 0.02 m localisation noise; 10 s of simulated time.
-vehicle:
-  model: bicycle           # the kinematic bicycle (docs/vehicles.md): an Ackermann car
-  wheelbase_m: 0.5         # a personal-mobility-sized car
-  max_steering_rad: 0.6    # lock: minimum turning radius L / tan(0.6) = 0.73 m
-  max_steering_rate_radps: 1.0
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483
-controller:
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: sqp_gn
-  qp_solver: daqp
-  sqp_max_iter: 1
-  warm_start: true
-  # The compiled real-time iteration (seater_bench/control/rti/): generated QP data + DAQP's C API,
-  # the whole closed loop in one C call; the working set starts from the shifted solution's.
-  # Same verdict as configs/obstacles.yaml in all 8 cells (docs/rti.md).
-  jit: true
-  warm_start_duals: true
 grid:
   cases:
     - {dt_s: 0.1, horizon: 15}
@@ -59,16 +37,6 @@ obstacles:
   - {x: 1.0, y: 0.0, diameter_m: 0.2}
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 5
 stop:
   max_time_s: 10.0
-  goal_position_tol_m: 0.05
-  goal_rotation_tol_rad: 0.05
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true

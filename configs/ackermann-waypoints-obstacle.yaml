@@ -18,6 +18,11 @@
 # - Everything else as configs/waypoints.yaml (switching rule, tolerances, noise, dt 0.5 s, N 20).
 # The path is 1.5 + 0.8 + 3 + 0.8 + 1.5 = 7.6 m and four quarter turns (about 21 s); 120 s of
 # simulated time, as for the other map.
+extends:
+  - base/bicycle.yaml
+  - base/paper-controller.yaml
+  - base/noise-gazebo.yaml
+  - base/thresholds.yaml
 name: ackermann-waypoints-obstacle
 paper_table: 4
 description: >
@@ -25,21 +30,6 @@ description: >
   Paper Table 4 (waypoint following past a static obstacle) on the kinematic plant: start
   (0, 3, -1.57), obstacle 0.5 m across at (0, 0), a detour 0.8 m to its side to the goal
   (0, -3, -1.57); dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
-vehicle:
-  model: bicycle           # the kinematic bicycle (docs/vehicles.md): an Ackermann car
-  wheelbase_m: 0.5         # a personal-mobility-sized car
-  max_steering_rad: 0.6    # lock: minimum turning radius L / tan(0.6) = 0.73 m
-  max_steering_rate_radps: 1.0
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483
-controller:
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: ipopt
-  warm_start: true
 grid:
   cases:
     - {dt_s: 0.5, horizon: 20}
@@ -61,19 +51,9 @@ obstacles:
   - {x: 0.0, y: 0.0, diameter_m: 0.5}
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.15
-  localisation_sigma_m: 0.04
   seeds: [0, 1, 2]
 plant:
   type: kinematic
   integrator: euler
 stop:
   max_time_s: 120.0
-  goal_position_tol_m: 0.05
-  goal_rotation_tol_rad: 0.05
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true

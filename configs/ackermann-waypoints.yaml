@@ -15,6 +15,11 @@
 #   tolerances as Tables 1-2;
 # - the vehicle limits and controller are those of Tables 1-2 (configs/table1.yaml).
 # configs/waypoints-mujoco.yaml is the same study on the MuJoCo plant.
+extends:
+  - base/bicycle.yaml
+  - base/paper-controller.yaml
+  - base/noise-gazebo.yaml
+  - base/thresholds.yaml
 name: ackermann-waypoints
 paper_table: 3
 description: >
@@ -22,21 +27,6 @@ description: >
   Paper Table 3 (obstacle-free waypoint following) on the kinematic plant: start (0, 0, 1.57),
   waypoints (0, 4.1, 1.57), (0, 4.1, 0), (17.2, 4.1, 0), (17.2, 4.1, 1.57), (17.2, 7.7, 1.57);
   dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
-vehicle:
-  model: bicycle           # the kinematic bicycle (docs/vehicles.md): an Ackermann car
-  wheelbase_m: 0.5         # a personal-mobility-sized car
-  max_steering_rad: 0.6    # lock: minimum turning radius L / tan(0.6) = 0.73 m
-  max_steering_rate_radps: 1.0
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483
-controller:
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: ipopt
-  warm_start: true
 grid:
   cases:
     - {dt_s: 0.5, horizon: 20}
@@ -51,19 +41,9 @@ waypoint_switch:
   acceptance_radius_m: 0.2
   heading_tol_rad: 0.3
 noise:
-  control_rel: 0.15
-  localisation_sigma_m: 0.04
   seeds: [0, 1, 2]
 plant:
   type: kinematic
   integrator: euler
 stop:
   max_time_s: 120.0
-  goal_position_tol_m: 0.05
-  goal_rotation_tol_rad: 0.05
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true

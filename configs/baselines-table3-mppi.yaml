@@ -1,17 +1,13 @@
 # MPPI on the task of configs/waypoints.yaml (same vehicle, targets, noise, seeds, stop
 # and thresholds: `seater-bench compare` matches its runs with the NMPC's by case id),
 # on all its cells. Part of the baselines study: results/baselines.md.
+extends: [base/vehicle.yaml, base/noise-gazebo.yaml, base/thresholds.yaml]
 name: baselines-table3-mppi
 paper_table: 3
 description: >
   Paper Table 3 (obstacle-free waypoint following) on the kinematic plant: start (0, 0, 1.57),
   waypoints (0, 4.1, 1.57), (0, 4.1, 0), (17.2, 4.1, 0), (17.2, 4.1, 1.57), (17.2, 7.7, 1.57);
   dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483
 controller:
   kind: mppi               # defaults: 1000 samples, rollout horizon N, model dt = dt
 grid:
@@ -28,19 +24,9 @@ waypoint_switch:
   acceptance_radius_m: 0.2
   heading_tol_rad: 0.3
 noise:
-  control_rel: 0.15
-  localisation_sigma_m: 0.04
   seeds: [0, 1, 2]
 plant:
   type: kinematic
   integrator: euler
 stop:
   max_time_s: 120.0
-  goal_position_tol_m: 0.05
-  goal_rotation_tol_rad: 0.05
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true

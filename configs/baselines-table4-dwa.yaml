@@ -1,17 +1,13 @@
 # DWA on the task of configs/waypoints-obstacle.yaml (same vehicle, targets, noise, seeds, stop
 # and thresholds: `seater-bench compare` matches its runs with the NMPC's by case id),
 # on all its cells. Part of the baselines study: results/baselines.md.
+extends: [base/vehicle.yaml, base/noise-gazebo.yaml, base/thresholds.yaml]
 name: baselines-table4-dwa
 paper_table: 4
 description: >
   Paper Table 4 (waypoint following past a static obstacle) on the kinematic plant: start
   (0, 3, -1.57), obstacle 0.5 m across at (0, 0), a detour 0.8 m to its side to the goal
   (0, -3, -1.57); dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483
 controller:
   kind: dwa                # defaults: 20 x 20 velocity samples, 1 s rollouts
 grid:
@@ -35,19 +31,9 @@ obstacles:
   - {x: 0.0, y: 0.0, diameter_m: 0.5}
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.15
-  localisation_sigma_m: 0.04
   seeds: [0, 1, 2]
 plant:
   type: kinematic
   integrator: euler
 stop:
   max_time_s: 120.0
-  goal_position_tol_m: 0.05
-  goal_rotation_tol_rad: 0.05
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true

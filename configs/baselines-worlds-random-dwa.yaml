@@ -1,29 +1,17 @@
 # DWA on the task of configs/worlds-random-fast.yaml (same vehicle, targets, noise, seeds, stop
 # and thresholds: `seater-bench compare` matches its runs with the NMPC's by case id),
 # on a subset of its cells. Part of the baselines study: results/baselines.md.
+extends: [base/vehicle.yaml, base/noise.yaml, base/thresholds.yaml]
 name: baselines-worlds-random-dwa
 description: >
   Random discs (radius 0.1-0.4 m, 0.1 m apart, 1 m clear around start and goal) at 0.1, 0.25 and
   0.5 discs/m² on 20 x 20 m; 50 worlds over the three densities; start and goal drawn per world.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483   # pi/4
 controller:
   kind: dwa                # defaults: 20 x 20 velocity samples, 1 s rollouts
   max_obstacles: 8         # the 8 discs nearest the predicted path, as the NMPC's
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 1
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true
 world:
   generator: random_discs
   seed: 0

@@ -1,6 +1,7 @@
 # Moving obstacles (docs/moving-obstacles.md), template 1 of 3: a pedestrian crosses the robot's
 # straight path to (4, 0) from the right, at right angles. At 0.4 m/s it reaches the robot's line
 # at t = 4 s, when a robot at full speed would be there too.
+extends: [base/vehicle.yaml, base/fast-controller.yaml]
 name: moving-crossing
 description: >
   A crossing pedestrian: disc of diameter 0.5 m from (2, -1.6) moving +y at the swept speed;
@@ -8,12 +9,6 @@ description: >
 targets: [[4.0, 0.0, 0.0]]
 obstacles:
   - {x: 2.0, y: -1.6, diameter_m: 0.5, velocity: [0.0, 0.4]}
-vehicle: {diameter_m: 0.3, v_min_mps: -0.6, v_max_mps: 0.6, omega_max_radps: 0.7853981633974483}
-controller:
-  solver: sqp_gn
-  qp_solver: daqp
-  jit: true
-  warm_start_duals: true
 grid:
   dt_s: [0.2, 0.5]
   horizon: [10, 20]

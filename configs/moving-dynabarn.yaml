@@ -1,16 +1,12 @@
 # Moving obstacles (docs/moving-obstacles.md) in generated worlds, in the style of DynaBARN: three
 # discs cross each run's straight start -> goal line at 0.2-0.6 m/s, among sparse static discs.
+extends: [base/vehicle.yaml, base/fast-controller.yaml]
 name: moving-dynabarn
 description: >
   Random static discs (0.1 discs/m² on 10 x 10 m, start and goal drawn 6 m apart) plus three
   crossing discs per world (world.moving_discs, 0.4 m, 0.2-0.6 m/s, crossing at 2-10 s); 4 worlds;
   the three prediction modes. Fast controller, the 8 obstacles nearest its path.
-vehicle: {diameter_m: 0.3, v_min_mps: -0.6, v_max_mps: 0.6, omega_max_radps: 0.7853981633974483}
 controller:
-  solver: sqp_gn
-  qp_solver: daqp
-  jit: true
-  warm_start_duals: true
   max_obstacles: 8
 grid:
   dt_s: [0.5]

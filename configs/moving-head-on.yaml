@@ -1,5 +1,6 @@
 # Moving obstacles (docs/moving-obstacles.md), template 2 of 3: a disc comes straight at the
 # robot, 0.1 m off its line (exactly on it, which way to go is a tie).
+extends: [base/vehicle.yaml, base/fast-controller.yaml]
 name: moving-head-on
 description: >
   A head-on approach: disc of diameter 0.5 m from (6, 0.1) moving -x at the swept speed; the
@@ -7,12 +8,6 @@ description: >
 targets: [[4.0, 0.0, 0.0]]
 obstacles:
   - {x: 6.0, y: 0.1, diameter_m: 0.5, velocity: [-0.4, 0.0]}
-vehicle: {diameter_m: 0.3, v_min_mps: -0.6, v_max_mps: 0.6, omega_max_radps: 0.7853981633974483}
-controller:
-  solver: sqp_gn
-  qp_solver: daqp
-  jit: true
-  warm_start_duals: true
 grid:
   dt_s: [0.2, 0.5]
   horizon: [10, 20]

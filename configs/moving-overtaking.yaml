@@ -1,6 +1,7 @@
 # Moving obstacles (docs/moving-obstacles.md), template 3 of 3: overtaking in a corridor. A disc
 # drives ahead of the robot along a corridor 2 m wide (two walls of discs); the robot, up to
 # 0.6 m/s, must pass it. At 0.6 m/s it cannot: it can only follow.
+extends: [base/vehicle.yaml, base/fast-controller.yaml]
 name: moving-overtaking
 description: >
   Overtaking in a corridor: a disc of diameter 0.4 m from (1.0, 0) moving +x at the swept speed,
@@ -32,12 +33,7 @@ obstacles:
   - {x: 4.9, y: 1.5, diameter_m: 1.0}
   - {x: 5.6, y: 1.5, diameter_m: 1.0}
   - {x: 6.3, y: 1.5, diameter_m: 1.0}
-vehicle: {diameter_m: 0.3, v_min_mps: -0.6, v_max_mps: 0.6, omega_max_radps: 0.7853981633974483}
 controller:
-  solver: sqp_gn
-  qp_solver: daqp
-  jit: true
-  warm_start_duals: true
   max_obstacles: 5
 grid:
   dt_s: [0.2, 0.5]

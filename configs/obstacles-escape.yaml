@@ -1,22 +1,13 @@
 # Table 2 with a controller option that changes its outcome at dt 0.5, N 20 and 25 (not the
 # paper's controller; configs/obstacles.yaml is). Same scenario otherwise.
+extends: [base/vehicle.yaml, base/paper-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: obstacles-escape
 paper_table: 2
 description: >
   Paper Table 2 with a terminal cost and multi-start initial guesses. Start (0, 0, 0), target (1.5, 0, 0); obstacles of diameter
   0.2 m at (0.8, 0.3), (0.8, -0.3), (1.0, 0.0); robot diameter 0.3 m; safety margin 0.05 m;
   10 % control noise, 0.02 m localisation noise; 10 s of simulated time.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483
 controller:
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: ipopt
-  warm_start: true
   # Not the paper: a terminal cost on x_N (50 x Q) and four initial guesses per step, the
   # least-cost successful solve applied. See docs/results.md, "Table 2 at dt 0.5, N 20 and 25".
   terminal_Q: [50.0, 250.0, 5.0]
@@ -40,16 +31,6 @@ obstacles:
   - {x: 1.0, y: 0.0, diameter_m: 0.2}
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 5
 stop:
   max_time_s: 10.0
-  goal_position_tol_m: 0.05
-  goal_rotation_tol_rad: 0.05
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true

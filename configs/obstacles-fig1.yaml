@@ -1,5 +1,6 @@
 # The paper's Fig. 1: the three targets (left, straight, right) past the three obstacles at the
 # paper's chosen dt 0.5 s, N 20.
+extends: base/noise.yaml
 name: obstacles-fig1
 description: >
   Paper Fig. 1: targets (1.5, 1.5), (1.5, 0), (1.5, -1.5) past the Table 2 obstacles, dt 0.5 s, N 20.
@@ -17,6 +18,4 @@ obstacles:
   - {x: 1.0, y: 0.0, diameter_m: 0.2}
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 5

@@ -1,20 +1,10 @@
 # Paper Table 1: obstacle-free, dt x N grid, three targets, noise as in the paper's Python runs.
+extends: [base/vehicle.yaml, base/paper-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: table1
 paper_table: 1
 description: >
   Paper Table 1 (obstacle-free). Start (0, 0, 0); targets (1.5, 1.5), (1.5, 0), (1.5, -1.5) with
   heading 0; 10 % control noise, 0.02 m localisation noise; 10 s of simulated time.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6          # not in the paper: CasADi MPC tutorial limits
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483   # pi/4
-controller:
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: ipopt
-  warm_start: true
 grid:
   dt_s: [0.01, 0.05, 0.1, 0.5]
   horizon: [5, 10, 15, 20, 25]
@@ -24,16 +14,6 @@ targets:
   - [1.5, 0.0, 0.0]
   - [1.5, -1.5, 0.0]
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 5
 stop:
   max_time_s: 10.0
-  goal_position_tol_m: 0.05
-  goal_rotation_tol_rad: 0.05
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true

@@ -4,23 +4,18 @@
 # data as localization feedback"), plus the same 0.04 m noise; the metrics use the true pose read
 # from the physics engine. Vehicle parameters: the defaults of `plant.mujoco`, written out here
 # (see docs/mujoco-plant.md).
+extends:
+  - base/vehicle.yaml
+  - base/paper-controller.yaml
+  - base/noise-gazebo.yaml
+  - base/thresholds.yaml
+  - base/mujoco.yaml
 name: waypoints-obstacle-mujoco
 paper_table: 4
 description: >
   Paper Table 4 (waypoint following past a static obstacle) on the MuJoCo plant (wheel odometry): start
   (0, 3, -1.57), obstacle 0.5 m across at (0, 0), a detour 0.8 m to its side to the goal
   (0, -3, -1.57); dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483
-controller:
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: ipopt
-  warm_start: true
 grid:
   cases:
     - {dt_s: 0.5, horizon: 20}
@@ -42,33 +37,6 @@ obstacles:
   - {x: 0.0, y: 0.0, diameter_m: 0.5}
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.15
-  localisation_sigma_m: 0.04
   seeds: [0, 1, 2]
-plant:
-  type: mujoco
-  localisation: odometry
-  mujoco:
-    chassis_mass_kg: 6.0
-    chassis_height_m: 0.10
-    com_offset_m: -0.03
-    wheel_radius_m: 0.05
-    wheel_width_m: 0.03
-    wheel_mass_kg: 0.3
-    track_m: 0.25
-    caster_radius_m: 0.02
-    wheel_friction: 0.8
-    wheel_kv_nms: 5.0
-    wheel_torque_max_nm: 0.5
-    timestep_s: 0.002
-    odometry_rate_hz: 50.0
 stop:
   max_time_s: 120.0
-  goal_position_tol_m: 0.05
-  goal_rotation_tol_rad: 0.05
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true

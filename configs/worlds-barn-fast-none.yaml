@@ -4,37 +4,16 @@
 # BARN-style worlds (Perille et al. 2020): a cellular automaton on 0.3 m cells over 9 x 9 m
 # (BARN: 0.15 m cells on a 4.5 m square for a 0.5 m wide Jackal; scaled here by our 0.3 m robot's
 # needs), start and goal drawn per world at least 6 m apart (docs/worlds.md).
+extends: [base/vehicle.yaml, base/fast-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: worlds-barn-fast-none
 description: >
   Cellular-automaton worlds (fill 0.3, 4 smoothing passes, fill at >= 5 and clear at <= 1 filled
   neighbours) on 9 x 9 m; 30 worlds; start and goal drawn per world.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483   # pi/4
-controller:                # fast: the compiled real-time iteration (as configs/table1-fast.yaml)
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: sqp_gn
-  qp_solver: daqp
-  sqp_max_iter: 1
-  warm_start: true
-  jit: true
-  warm_start_duals: true
+controller:                # fast: the compiled real-time iteration (base/fast-controller.yaml)
   max_obstacles: 8         # the 8 discs nearest the predicted path (docs/obstacle-selection.md)
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 1
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true
 world:
   guidance: none          # the goal alone, no global path (docs/worlds.md#guidance)
   generator: cellular

@@ -3,36 +3,15 @@
 # configs/worlds-corridor.yaml.
 # Walled corridors 1 m wide and 12 m long with two right-angle bends, each left or right at
 # random; start and goal at the corridor's two ends (docs/worlds.md).
+extends: [base/vehicle.yaml, base/fast-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: worlds-corridor-fast-none
 description: >
   Corridors of touching 0.2 m discs, 1 m clear width, 12 m centre line, 2 bends; 20 worlds.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483   # pi/4
-controller:                # fast: the compiled real-time iteration (as configs/table1-fast.yaml)
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: sqp_gn
-  qp_solver: daqp
-  sqp_max_iter: 1
-  warm_start: true
-  jit: true
-  warm_start_duals: true
+controller:                # fast: the compiled real-time iteration (base/fast-controller.yaml)
   max_obstacles: 8         # the 8 discs nearest the predicted path (docs/obstacle-selection.md)
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 1
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true
 world:
   guidance: none          # the goal alone, no global path (docs/worlds.md#guidance)
   generator: corridor

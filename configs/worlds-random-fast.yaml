@@ -3,37 +3,16 @@
 # Random discs at three densities (0.1, 0.25 and 0.5 discs per m², cycled through the world
 # indices: worlds 0, 3, 6, ... are the sparsest), 50 worlds of 20 x 20 m, start and goal drawn
 # per world at least 10 m apart (docs/worlds.md). A Table-1-like dt x N grid.
+extends: [base/vehicle.yaml, base/fast-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: worlds-random-fast
 description: >
   Random discs (radius 0.1-0.4 m, 0.1 m apart, 1 m clear around start and goal) at 0.1, 0.25 and
   0.5 discs/m² on 20 x 20 m; 50 worlds over the three densities; start and goal drawn per world.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483   # pi/4
-controller:                # fast: the compiled real-time iteration (as configs/table1-fast.yaml)
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: sqp_gn
-  qp_solver: daqp
-  sqp_max_iter: 1
-  warm_start: true
-  jit: true
-  warm_start_duals: true
+controller:                # fast: the compiled real-time iteration (base/fast-controller.yaml)
   max_obstacles: 8         # the 8 discs nearest the predicted path (docs/obstacle-selection.md)
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 1
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true
 world:
   generator: random_discs
   seed: 0

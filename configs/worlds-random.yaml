@@ -2,33 +2,16 @@
 # indices: worlds 0, 3, 6, ... are the sparsest), worlds of 20 x 20 m, start and goal drawn
 # per world at least 10 m apart (docs/worlds.md). IPOPT is slow in clutter: 2 worlds here
 # (configs/worlds-random-fast.yaml sweeps 50).
+extends: [base/vehicle.yaml, base/paper-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: worlds-random
 description: >
   Random discs (radius 0.1-0.4 m, 0.1 m apart, 1 m clear around start and goal) at 0.1, 0.25 and
   0.5 discs/m² on 20 x 20 m; 2 worlds (the first two densities); start and goal drawn per world.
-vehicle:
-  diameter_m: 0.3
-  v_min_mps: -0.6
-  v_max_mps: 0.6
-  omega_max_radps: 0.7853981633974483   # pi/4
 controller:                # the paper's: single shooting on IPOPT
-  transcription: single_shooting
-  Q: [1.0, 5.0, 0.1]
-  R: [0.5, 0.05]
-  solver: ipopt
-  warm_start: true
   max_obstacles: 8         # the 8 discs nearest the predicted path (docs/obstacle-selection.md)
 safety_margin_m: 0.05
 noise:
-  control_rel: 0.10
-  localisation_sigma_m: 0.02
   seeds: 1
-thresholds:
-  position_error_m: 0.4
-  rotation_error_rad: 0.4
-  max_solve_fraction_of_dt: 1.0
-  require_goal_reached: true
-  require_no_collision: true
 world:
   generator: random_discs
   seed: 0

@@ -35,6 +35,13 @@ MINIMAL_YAML = textwrap.dedent(
 )
 
 
+def copy_pieces(folder: Path) -> None:
+    """configs/base/ into `folder`/base: the pieces a shipped config copied there extends."""
+    import shutil
+
+    shutil.copytree(CONFIGS / "base", folder / "base", dirs_exist_ok=True)
+
+
 def write(tmp_path, name, text):
     path = tmp_path / name
     path.write_text(text)

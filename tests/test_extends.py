@@ -1,8 +1,10 @@
 """`extends:`: scenario files deep-merged over the pieces they name, with errors that name the
 file and line of the chain where a bad key was written (docs/scenarios.md#extends)."""
 
+import functools
 import os
 import textwrap
+from pathlib import Path
 
 import pytest
 from hypothesis import example, given
@@ -13,7 +15,7 @@ from seater_bench import SeaterBenchError, load_scenario, parse_scenario
 from seater_bench.cli import app
 from seater_bench.scenario.compose import MAX_EXTENDS_FILES, deep_merge
 from seater_bench.scenario.loading import compose_file
-from tests.helpers import MINIMAL_YAML, fuzz_settings
+from tests.helpers import MINIMAL_YAML, ROOT, fuzz_settings
 
 runner = CliRunner()
 
@@ -597,6 +599,58 @@ def test_a_shipped_config_loads_as_its_inlined_form(config):
     inlined = composed_yaml(compose_file(config))
     assert "extends" not in yaml.safe_load(inlined)
     assert parse_scenario(inlined, str(config), base_dir=config.parent) == load_scenario(config)
+
+
+PIECES = sorted(path.name for path in (ROOT / "configs" / "base").glob("*.yaml"))
+
+
+@functools.cache
+def piece_users() -> dict[str, list[Path]]:
+    """The shipped configs that extend each piece of configs/base/, directly or not."""
+    users: dict[str, list[Path]] = {name: [] for name in PIECES}
+    for path in shipped_configs():
+        for layer in compose_file(path).layers[:-1]:
+            users[Path(layer.source).name].append(path)
+    return users
+
+
+def test_every_piece_of_configs_base_is_extended_by_a_shipped_config():
+    assert PIECES and [name for name, users in piece_users().items() if not users] == []
+    assert not {ROOT / "configs" / "base" / name for name in PIECES} & set(shipped_configs())  # no scenarios
+
+
+EDITS = st.tuples(
+    st.integers(0, 10_000),
+    st.integers(0, 40),
+    st.sampled_from(["", "x", ":", "- ", "{", "\n  ", "[1, 2]", "extends: vehicle.yaml\n"]),
+)
+
+
+@given(piece=st.sampled_from(PIECES), edits=st.lists(EDITS, min_size=1, max_size=3))
+@fuzz_settings(30)
+@example(piece="fast-controller.yaml", edits=[(0, 0, "extends: fast-controller.yaml\n")])
+@example(piece="vehicle.yaml", edits=[(0, 10_000, "extends: ../../x.yaml\n")])
+def test_a_mutated_piece_under_the_shipped_configs_loads_or_fails_in_one_line(tmp_path, piece, edits):
+    import shutil
+    import tempfile
+
+    from tests.helpers import copy_pieces
+
+    root = Path(tempfile.mkdtemp(dir=tmp_path))
+    copy_pieces(root)
+    target = root / "base" / piece
+    text = target.read_text()
+    for at, cut, insert in edits:  # cut `cut` characters at `at` (within the text) and insert
+        at %= len(text) + 1
+        text = text[:at] + insert + text[at + cut :]
+    target.write_text(text)
+    for config in piece_users()[piece][:2]:  # the first two by name: no world configs (slow to load)
+        shutil.copy(config, root / config.name)
+        chain = [root / config.name, *(root / "base" / name for name in PIECES)]
+        try:
+            load_scenario(root / config.name)
+        except SeaterBenchError as exc:
+            _assert_names_a_file_of(str(exc), chain)
 
 
 def test_the_load_benchmark_runs_and_prints_its_machine():

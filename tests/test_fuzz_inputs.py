@@ -17,7 +17,7 @@ from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.schema import MAX_HORIZON, MAX_STEPS, Scenario
-from tests.helpers import CONFIGS, MINIMAL_YAML, fuzz_settings
+from tests.helpers import CONFIGS, MINIMAL_YAML, copy_pieces, fuzz_settings
 
 runner = CliRunner()
 SECONDS, MEGABYTES = 5.0, 500
@@ -239,6 +239,7 @@ def test_mutated_shipped_configs_load_or_fail_in_one_line(tmp_path, name, mutati
         data = _mutate(data, mutation)
     path = tmp_path / name
     path.write_bytes(data)
+    copy_pieces(tmp_path)  # what its extends: names
     with Bounded():
         try:
             load_scenario(path)
@@ -255,6 +256,7 @@ def test_validate_of_mutated_configs_exits_0_or_2_in_one_line(tmp_path, name, mu
         data = _mutate(data, mutation)
     path = tmp_path / name
     path.write_bytes(data)
+    copy_pieces(tmp_path)
     result = cli_ends_cleanly(["validate", str(path)])
     assert result.exit_code == 0 or str(path) in result.stderr
 
