@@ -223,6 +223,17 @@ def test_bad_yaml_in_a_piece_names_the_piece(tmp_path):
         ("~", "s.yaml:8: extends: expected a file name or a list of file names, got None"),
         ("nope.yaml", "s.yaml:8: extends: nope.yaml: no such file (looked for {root}/nope.yaml)"),
         ("sub", "s.yaml:8: extends: sub: is a folder; expected a scenario file"),
+        (
+            '"a\\0b.yaml"',
+            "s.yaml:8: extends: 'a\\x00b.yaml': not a file name this system can open (embedded null byte)",
+        ),
+        ('"a\\nb.yaml"', "s.yaml:8: extends: 'a\\nb.yaml': no such file (looked for '{root}/a\\nb.yaml')"),
+        (
+            "x" * 300,
+            "s.yaml:8: extends: '"
+            + "x" * 99
+            + "...: not a file name this system can open (File name too long)",
+        ),
     ],
 )
 def test_a_bad_extends_is_one_line_naming_its_line(tmp_path, extends, expected):
@@ -297,6 +308,10 @@ def test_only_the_scenario_file_sets_extends_root(tmp_path):
     assert error_of(top).startswith(f"{tmp_path}/p.yaml:1: extends_root: only the scenario file may set it")
     top.write_text(MINIMAL_YAML + "extends_root: [a]\n")
     assert error_of(top) == f"{top}:8: extends_root: expected a folder (relative to this file), got ['a']"
+    top.write_text(MINIMAL_YAML + 'extends_root: "a\\0"\n')
+    assert error_of(top) == (
+        f"{top}:8: extends_root: 'a\\x00': not a folder name this system can open (embedded null byte)"
+    )
 
 
 def test_a_chain_of_too_many_files_is_refused(tmp_path):
@@ -408,6 +423,9 @@ NAMES = [
     "missing.yaml",
     "sub",
     "/etc/hostname",
+    "a\x00b.yaml",
+    "new\nline.yaml",
+    "x" * 300,
 ]
 
 

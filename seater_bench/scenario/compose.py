@@ -3,7 +3,7 @@ keys, and each merged key remembers the file and line it came from.
 
 An error therefore names the piece where a bad key was written.
 
-Merge rules (docs/scenarios.md#extends): mappings merge key by key, the later file winning; a list
+Merge rules (docs/scenarios.md#pieces-extends): mappings merge key by key, the later file winning; a list
 or any other value replaces what it overrides, whole. `extends: [a.yaml, b.yaml]` applies a, then b,
 then the file's own keys; each piece may extend others. The chain is walked depth first and a file
 reached twice (two pieces that extend the same one) is applied once, at its first place, so every
@@ -154,7 +154,14 @@ def _tree_root(top: Layer, base_dir: Path) -> Path:
             f"{_at(top, (EXTENDS_ROOT,))}: {EXTENDS_ROOT}: expected a folder (relative to this file), "
             f"got {_shown(value)}"
         )
-    return (base_dir / value).resolve()
+    try:
+        return (base_dir / value).resolve()
+    except (OSError, ValueError) as exc:  # a name too long, or with a NUL byte
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise SeaterBenchError(
+            f"{_at(top, (EXTENDS_ROOT,))}: {EXTENDS_ROOT}: {_printable(value)}: not a folder name this "
+            f"system can open ({reason})"
+        ) from None
 
 
 class _Chain:
@@ -171,17 +178,21 @@ class _Chain:
         visited, resolved and as shown, the scenario file first and this one last."""
         for index, entry in _entries(layer):
             where = _at(layer, (EXTENDS,) if index is None else (EXTENDS, index))
-            path, shown = folder / entry, os.path.normpath(Path(layer.source).parent / entry)
-            resolved = path.resolve()
+            named = f"{where}: {EXTENDS}: {_printable(entry)}"  # how each problem below begins
+            path, shown = folder / entry, _printable(os.path.normpath(Path(layer.source).parent / entry))
+            try:
+                resolved, exists = path.resolve(), path.exists()
+            except (OSError, ValueError) as exc:  # a name too long, or with a NUL byte
+                reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+                raise SeaterBenchError(f"{named}: not a file name this system can open ({reason})") from None
             if not _inside(resolved, self.root):
                 raise SeaterBenchError(
-                    f"{where}: {EXTENDS}: {entry}: outside {self.root}, the folder of {self.top_source}; "
-                    f"expected a file inside it (or `{EXTENDS_ROOT}:` in {self.top_source}, naming a "
-                    "folder that holds both)"
+                    f"{named}: outside {self.root}, the folder of {self.top_source}; expected a file "
+                    f"inside it (or `{EXTENDS_ROOT}:` in {self.top_source}, naming a folder that holds both)"
                 )
             if resolved in [on_stack for on_stack, _ in stack]:
                 names = " -> ".join([source for _, source in stack] + [shown])
-                raise SeaterBenchError(f"{where}: {EXTENDS}: {entry}: a cycle: {names}")
+                raise SeaterBenchError(f"{named}: a cycle: {names}")
             if resolved in self.seen:
                 continue  # applied once, at its first place
             if len(self.seen) + 1 >= MAX_EXTENDS_FILES:
@@ -189,14 +200,12 @@ class _Chain:
                     f"{where}: {EXTENDS}: more than {MAX_EXTENDS_FILES} files in the chain; "
                     "expected a few pieces"
                 )
-            if not path.exists():
-                raise SeaterBenchError(f"{where}: {EXTENDS}: {entry}: no such file (looked for {shown})")
+            if not exists:
+                raise SeaterBenchError(f"{named}: no such file (looked for {shown})")
             try:
                 checked_file(path, "scenario file")
             except SeaterBenchError as exc:  # its message begins with the path: say where it is named
-                raise SeaterBenchError(
-                    f"{where}: {EXTENDS}: {entry}: {str(exc).removeprefix(f'{path}: ')}"
-                ) from None
+                raise SeaterBenchError(f"{named}: {str(exc).removeprefix(f'{path}: ')}") from None
             piece = self.read(path, shown)
             if EXTENDS_ROOT in piece.directives:
                 raise SeaterBenchError(
@@ -239,6 +248,11 @@ def _at(layer: Layer, path: tuple) -> str:
         if path[:end] in layer.lines:
             return f"{layer.source}:{layer.lines[path[:end]]}"
     return layer.source
+
+
+def _printable(name: str) -> str:
+    """A file name as a one-line message shows it: itself if printable and short, else quoted."""
+    return name if name.isprintable() and len(name) <= 200 else _shown(name)
 
 
 def _shown(value: object, most: int = 100) -> str:
