@@ -683,3 +683,12 @@ def test_the_load_benchmark_runs_and_prints_its_machine():
     )
     assert done.returncode == 0, done.stderr
     assert "the chain adds:" in done.stdout and "CPU: " in done.stdout and "load average" in done.stdout
+
+
+def test_a_file_without_extends_touches_no_other_file(tmp_path, monkeypatch):
+    # Text without directives composes without the current folder (which may be gone).
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    monkeypatch.chdir(gone)
+    gone.rmdir()
+    assert parse_scenario(MINIMAL_YAML).name == "tiny"

@@ -124,11 +124,15 @@ def deep_merge(low: Mapping, high: Mapping) -> dict:
 
 
 def compose(
-    top: Layer, base_dir: Path, read: LayerReader, max_values: int, top_path: Path | None = None
+    top: Layer, base_dir: Path | None, read: LayerReader, max_values: int, top_path: Path | None = None
 ) -> Composed:
     """The scenario file `top` merged over every file its `extends:` chain names. Its names are
-    relative to `base_dir` (the file's folder), and `top_path` is the file itself (None: text
-    that is no file). SeaterBenchError, one line naming the file and line, for a bad chain."""
+    relative to `base_dir` (the file's folder; None: the current folder), and `top_path` is the
+    file itself (None: text that is no file). SeaterBenchError, one line naming the file and
+    line, for a bad chain. A file without directives touches no other file."""
+    if not top.directives:
+        return Composed(top.data, (top,))
+    base_dir = Path.cwd() if base_dir is None else base_dir
     chain = _Chain(read, _tree_root(top, base_dir), top.source)
     chain.visit(top, base_dir, [(top_path.resolve() if top_path else None, top.source)])
     if len(chain.order) == 1:

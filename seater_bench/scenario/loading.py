@@ -194,7 +194,7 @@ def compose_text(
     text: str, source: str = "<string>", base_dir: Path | None = None, path: Path | None = None
 ) -> Composed:
     """compose_file of YAML text (`path`: the file it was read from, if any)."""
-    return compose(_read_layer(text, source), base_dir or Path.cwd(), _read_piece, MAX_YAML_VALUES, path)
+    return compose(_read_layer(text, source), base_dir, _read_piece, MAX_YAML_VALUES, path)
 
 
 def composed_yaml(composed: Composed) -> str:
