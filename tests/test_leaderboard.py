@@ -185,3 +185,27 @@ def test_the_critical_difference_diagram_is_a_png(tmp_path):
     assert buffer.getvalue().startswith(b"\x89PNG")
     plot_cd_diagram(board, tmp_path / "cd.png")
     assert (tmp_path / "cd.png").stat().st_size > 1000
+
+
+def test_the_cli_ranks_n_folders_by_leaderboard_and_by_compare(tmp_path):
+    from typer.testing import CliRunner
+
+    from seater_bench.cli import app
+
+    runner = CliRunner()
+    folders = [str(f) for f in TABLE1]
+    result = runner.invoke(app, ["leaderboard", *folders, "--diagram", str(tmp_path / "cd.png")])
+    assert result.exit_code == 0, result.output
+    assert "## Suite baselines-table1" in result.output and "Friedman" in result.output
+    assert (tmp_path / "cd.png").read_bytes().startswith(b"\x89PNG")
+    csv = runner.invoke(app, ["compare", *folders[:3], "-o", str(tmp_path / "board.csv")])
+    assert csv.exit_code == 0, csv.output
+    frame = pd.read_csv(tmp_path / "board.csv")
+    assert list(frame["controller"]) == ["dwa", "pure-pursuit", "mppi"] and frame["runs"].eq(90).all()
+    for args in (
+        ["compare", folders[0]],
+        ["leaderboard", folders[0]],
+        ["leaderboard", *folders, "-f", "tex"],
+    ):
+        bad = runner.invoke(app, args)
+        assert bad.exit_code == 2 and "Traceback" not in bad.output, args

@@ -294,6 +294,8 @@ def board(runs: pd.DataFrame, name: str, seed: int = 0, resamples: int = BOOTSTR
     average = ranks.mean() if len(ranks) else pd.Series(math.nan, index=scores.columns)
     summary = pd.DataFrame({c: summary_row(g) for c, g in runs.groupby("controller", sort=False)}).T
     summary.index.name = "controller"
+    numeric = [c for c in summary.columns if c != "solve_clock"]
+    summary[numeric] = summary[numeric].apply(pd.to_numeric)
     summary.insert(0, "average_rank", average.reindex(summary.index))
     summary = summary.sort_values(["average_rank", "pass_rate"], ascending=[True, False], kind="stable")
     order = [str(c) for c in summary.index]

@@ -1,4 +1,5 @@
-"""`compare` and `report`: two sweeps compared cell by cell, sweeps made into one HTML page."""
+"""`compare`, `leaderboard` and `report`: two sweeps compared cell by cell, several controllers
+ranked, sweeps made into one HTML page."""
 
 from __future__ import annotations
 
@@ -16,33 +17,96 @@ if TYPE_CHECKING:
     from ..analysis.compare import Comparison
 
 
-@app.command()
-@user_errors
-def compare(
-    a: Annotated[Path, typer.Argument(help="Results folder A (the reference).", show_default=False)],
-    b: Annotated[Path, typer.Argument(help="Results folder B (compared against A).", show_default=False)],
-    format: Annotated[
-        Optional[str], typer.Option("--format", "-f", help="md or csv; default: a table on the terminal.")
-    ] = None,
-    output: Annotated[
-        Optional[Path], typer.Option("--output", "-o", help="Write md/csv here instead of printing.")
-    ] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the bootstrap's random generator.")] = 0,
-) -> None:
-    """Two sweeps side by side, runs matched by case id: per (dt, N) cell the difference of each
-    metric's mean (B - A) with a 95 % paired bootstrap CI, the verdicts, the runs that changed."""
-    from ..analysis import compare as comparing
+FormatOption = Annotated[
+    Optional[str], typer.Option("--format", "-f", help="md or csv; default: a table on the terminal.")
+]
+OutputOption = Annotated[
+    Optional[Path], typer.Option("--output", "-o", help="Write md/csv here instead of printing.")
+]
+SeedOption = Annotated[int, typer.Option(help="Seed of the bootstrap's random generator.")]
 
+
+def _format(format: str | None, output: Path | None) -> str | None:
     if format not in (None, "md", "csv"):
         raise SeaterBenchError(f"--format: expected md or csv, got {format!r}")
     if output is not None and format is None:
-        format = "csv" if output.suffix == ".csv" else "md"
-    result = comparing.compare(a, b, seed=seed)
+        return "csv" if output.suffix == ".csv" else "md"
+    return format
+
+
+@app.command()
+@user_errors
+def compare(
+    folders: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Results folders: A (the reference) and B; three or more: their leaderboard.",
+            show_default=False,
+        ),
+    ],
+    format: FormatOption = None,
+    output: OutputOption = None,
+    seed: SeedOption = 0,
+) -> None:
+    """Two sweeps side by side, runs matched by case id: per (dt, N) cell the difference of each
+    metric's mean (B - A) with a 95 % paired bootstrap CI, the verdicts, the runs that changed.
+    Three or more folders: the same as `leaderboard` of them."""
+    from ..analysis import compare as comparing
+
+    if len(folders) < 2:
+        raise SeaterBenchError("compare: give at least two results folders")
+    if len(folders) > 2:
+        _leaderboard(folders, format, output, seed, None)
+        return
+    format = _format(format, output)
+    result = comparing.compare(folders[0], folders[1], seed=seed)
     if format is None:
         _print_compare(console, result)
         return
     text = comparing.to_markdown(result) if format == "md" else comparing.to_csv(result)
     emit(text, output, "comparison")
+
+
+@app.command()
+@user_errors
+def leaderboard(
+    folders: Annotated[
+        list[Path],
+        typer.Argument(help="Results folders, one per controller and suite (2 or more).", show_default=False),
+    ],
+    format: Annotated[Optional[str], typer.Option("--format", "-f", help="md or csv; default: md.")] = None,
+    output: OutputOption = None,
+    seed: SeedOption = 0,
+    diagram: Annotated[
+        Optional[Path],
+        typer.Option(
+            help="Also draw the critical-difference diagram here (PNG); with several suites, one per "
+            "suite and overall, the suite's name added before the suffix.",
+            show_default=False,
+        ),
+    ] = None,
+) -> None:
+    """Rank several controllers on the tasks they share: per suite and overall, pass rate with its
+    Wilson interval, SPL, collisions, real-time failures and solve times (each 'valid/runs'),
+    average ranks over tasks, the Friedman test, the Nemenyi critical difference (Demšar 2006),
+    paired bootstrap intervals of each pair's difference, and how often the top stays on top."""
+    if len(folders) < 2:
+        raise SeaterBenchError("leaderboard: give at least two results folders (one per controller)")
+    _leaderboard(folders, format, output, seed, diagram)
+
+
+def _leaderboard(
+    folders: list[Path], format: str | None, output: Path | None, seed: int, diagram: Path | None
+) -> None:
+    from ..analysis.leaderboard import leaderboard as rank
+    from ..report import leaderboard_output as out
+
+    format = _format(format, output) or "md"
+    result = rank(out.load_study(folders), seed=seed)
+    emit(out.to_markdown(result) if format == "md" else out.to_csv(result), output, "leaderboard")
+    if diagram is not None:
+        for path in out.write_diagrams(result, diagram):
+            console.print(f"diagram: {path}", highlight=False)
 
 
 @app.command()

@@ -219,3 +219,30 @@ def to_csv(result: Leaderboard) -> str:
     frame = pd.concat(frames, ignore_index=True)
     frame = frame[["board", *[c for c in frame.columns if c != "board"]]]
     return frame.to_csv(index=False, float_format="%.6g")
+
+
+def diagram_paths(result: Leaderboard, path: Path) -> list[tuple[Board, Path]]:
+    """Where write_diagrams puts each board's diagram: `path` itself for a single suite, else
+    `path` with '-<board name>' before its suffix."""
+    if len(result.boards) == 1:
+        return [(result.boards[0], path)]
+    return [(b, path.with_name(f"{path.stem}-{_slug(b.name)}{path.suffix or '.png'}")) for b in result.boards]
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "-" for c in text).strip("-") or "board"
+
+
+def write_diagrams(result: Leaderboard, path: Path) -> list[Path]:
+    """Each board's critical-difference diagram as PNG (see diagram_paths); the paths written."""
+    from .cd_diagram import plot_cd_diagram
+
+    written = []
+    for board, target in diagram_paths(result, path):
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            plot_cd_diagram(board, target, board.name)
+        except OSError as exc:
+            raise SeaterBenchError(f"{target}: cannot write the diagram: {exc.strerror}") from None
+        written.append(target)
+    return written
