@@ -209,3 +209,15 @@ def test_the_cli_ranks_n_folders_by_leaderboard_and_by_compare(tmp_path):
     ):
         bad = runner.invoke(app, args)
         assert bad.exit_code == 2 and "Traceback" not in bad.output, args
+
+
+def test_the_report_gets_a_controllers_section_with_the_diagram_drawn():
+    from seater_bench.report.html import build_report
+    from seater_bench.report.leaderboard_section import controllers_section
+
+    page = build_report(TABLE1[:3])
+    section = page[page.index('<h2 id="controllers">') : page.index('<h2 id="manifest">')]
+    assert "Suite baselines-table1" in section and "Friedman" in section and "(90/90)" in section
+    assert section.count('<img src="data:image/png;base64,') == 1
+    assert controllers_section(TABLE1[:1]) == ""
+    assert controllers_section([TABLE1[0], ROOT / "results" / "baselines-worlds-random-dwa"]) == ""

@@ -261,7 +261,9 @@ def test_report_renders_in_chromium(sweeps, tmp_path, browser):
     images = browser.execute_script(
         "return Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.naturalHeight])"
     )
-    assert len(images) == 5 + 4  # heatmaps, solve times and a path plot per cell: 3 cells, then 2
+    # Heatmaps, solve times and a path plot per cell: 3 cells, then 2; then the controllers
+    # section's critical-difference diagram (the two sweeps ran the same tasks).
+    assert len(images) == 5 + 4 + 1
     assert all(done and width > 0 and height > 0 for done, width, height in images), images
     tables = browser.find_elements(By.TAG_NAME, "table")
     assert len(tables) >= 6 and "Euclidean Position Error (m)" in tables[0].text

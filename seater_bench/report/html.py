@@ -37,6 +37,7 @@ from ..analysis.stats import wilson_interval
 from ..errors import SeaterBenchError
 from ..runs.status import RunStatus
 from .findings import differing_cells, table2_finding, world_finding
+from .leaderboard_section import controllers_section
 from .moving import moving_html
 from .recommend_section import recommend_section
 from .sweep_data import Figure, Sweep, load_sweep
@@ -452,6 +453,7 @@ def build_report(
         anchor = ' id="compare"' if number == 0 else ""
         out.append(f"<h2{anchor}>Comparison: {_e(sweeps[b].name)} against {_e(sweeps[a].name)}</h2>")
         out.append(_compare_html(sweeps[a], sweeps[b], compare_seed))
+    out.append(controllers_section(folders, compare_seed))  # several controllers: their leaderboard
     out.append('<h2 id="manifest">Manifest</h2>')
     out += [
         f'<h3>{_e(s.name)} <span class="muted">({_e(s.folder)})</span></h3>{_manifest_html(s)}'

@@ -85,7 +85,7 @@ def load_study(folders: Sequence[str | Path]) -> pd.DataFrame:
         suite = prefix or (names[members[0]] if len(members) == 1 else f"suite {number + 1}")
         for i in members:
             controller = names[i][len(prefix) + 1 :] if prefix else names[i]
-            labelled.append(frames[i].assign(controller=controller, suite=suite))
+            labelled.append(frames[i].copy().assign(controller=controller, suite=suite))  # copy: defragmented
     return pd.concat(labelled, ignore_index=True)
 
 
