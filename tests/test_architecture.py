@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from seater_bench import load_scenario, run_spec
 from seater_bench.architecture import (
     ENTRY_POINTS,
@@ -100,6 +102,7 @@ def test_the_code_hash_covers_every_module_and_every_c_file():
     assert {"control/rti/rti_qp.c", "control/rti/rti_driver.c", "control/rti/rti_common.h"} <= sources
 
 
+@pytest.mark.slow
 def test_the_modules_real_runs_load_are_all_hashed(tmp_path):
     # A worker process gets pickled specs and runs them. Do the same with the paper's controller,
     # the compiled RTI and a waypoint run, then list the package's modules the worker loaded: each

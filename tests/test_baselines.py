@@ -144,6 +144,7 @@ def test_pure_pursuit_converges_to_a_straight_line_as_the_linearised_law_predict
     assert abs(poses[-1, 1]) <= math.sqrt(2) * y0 * math.exp(-s[-1] / lookahead)
 
 
+@pytest.mark.slow
 def test_pure_pursuit_holds_an_arc_with_no_steady_state_error():
     # On a circle of radius R with the lookahead point on the circle at chord L: the commanded
     # curvature 2 sin(alpha) / L is exactly 1 / R (the chord L subtends sin(alpha) = L / (2 R)),

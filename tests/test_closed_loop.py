@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from seater_bench import expand, parse_scenario
 from seater_bench.sim.closed_loop import simulate
@@ -37,6 +38,7 @@ def test_same_spec_and_seed_gives_identical_trajectories():
     assert not np.array_equal(first.trajectory.true_states[:5], other_seed.trajectory.true_states[:5])
 
 
+@pytest.mark.slow
 def test_noise_free_run_past_the_paper_obstacles_keeps_the_margin():
     # Target (1.5, 1.5) passes beside the (0.8, 0.3) obstacle; (1.5, 0) sits behind all three.
     for target in ((1.5, 1.5, 0.0), (1.5, -1.5, 0.0), (1.5, 0.0, 0.0)):

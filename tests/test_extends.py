@@ -632,6 +632,7 @@ def piece_users() -> dict[str, list[Path]]:
     return users
 
 
+@pytest.mark.slow
 def test_every_piece_of_configs_base_is_extended_by_a_shipped_config():
     assert PIECES and [name for name, users in piece_users().items() if not users] == []
     assert not {ROOT / "configs" / "base" / name for name in PIECES} & set(shipped_configs())  # no scenarios
@@ -671,6 +672,7 @@ def test_a_mutated_piece_under_the_shipped_configs_loads_or_fails_in_one_line(tm
             _assert_names_a_file_of(str(exc), chain)
 
 
+@pytest.mark.slow
 def test_the_load_benchmark_runs_and_prints_its_machine():
     import subprocess
     import sys

@@ -92,14 +92,15 @@ COMPILED = {"solver": "sqp_gn", "qp_solver": "daqp", "jit": True}
 @pytest.mark.parametrize(
     "variant",
     [
-        {},
-        MS,
-        {**MS, "solver": "fatrop"},
-        SQP_CONVERGED,
-        {**MS, **SQP_CONVERGED, "qp_solver": "hpipm"},
-        COMPILED,
+        pytest.param({}, id="ss-ipopt"),
+        pytest.param(MS, id="ms-ipopt"),
+        pytest.param({**MS, "solver": "fatrop"}, id="ms-fatrop", marks=pytest.mark.slow),
+        pytest.param(SQP_CONVERGED, id="ss-gn-sqp"),
+        pytest.param(
+            {**MS, **SQP_CONVERGED, "qp_solver": "hpipm"}, id="ms-gn-sqp-hpipm", marks=pytest.mark.slow
+        ),
+        pytest.param(COMPILED, id="compiled-rti", marks=pytest.mark.slow),
     ],
-    ids=["ss-ipopt", "ms-ipopt", "ms-fatrop", "ss-gn-sqp", "ms-gn-sqp-hpipm", "compiled-rti"],
 )
 def test_the_optimum_with_every_obstacle_is_the_optimum_with_k_slots_on_every_solver(
     variant, tmp_path, monkeypatch

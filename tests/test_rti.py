@@ -50,12 +50,11 @@ def _plans(fields: dict, guess=None, duals=None, start=(0.2, -0.1, 0.3), obstacl
 @pytest.mark.parametrize(
     "fields, from_other_controls",
     [
-        ({}, False),
-        ({}, True),
-        ({"terminal_Q": [5.0, 5.0, 1.0]}, True),
-        ({"sqp_max_iter": 50, "sqp_tol": 1e-10}, False),
+        pytest.param({}, False, id="rti"),
+        pytest.param({}, True, id="rti-from-other-controls", marks=pytest.mark.slow),
+        pytest.param({"terminal_Q": [5.0, 5.0, 1.0]}, True, id="terminal-weight", marks=pytest.mark.slow),
+        pytest.param({"sqp_max_iter": 50, "sqp_tol": 1e-10}, False, id="converged"),
     ],
-    ids=["rti", "rti-from-other-controls", "terminal-weight", "converged"],
 )
 def test_same_qp_gives_the_same_plan_as_the_daqp_plugin(fields, from_other_controls):
     # From controls away from zero too (that cross the keep-outs' linearisation): at u = 0 the
@@ -167,9 +166,9 @@ def test_without_a_c_compiler_the_build_is_one_clear_error(tmp_path, monkeypatch
 @pytest.mark.parametrize(
     "config, dt, horizon, target_index",
     [
-        ("table1.yaml", 0.1, 10, 0),
-        ("obstacles.yaml", 0.1, 15, 0),
-        ("table1.yaml", 0.5, 5, 2),
+        pytest.param("table1.yaml", 0.1, 10, 0, marks=pytest.mark.slow),
+        pytest.param("obstacles.yaml", 0.1, 15, 0, marks=pytest.mark.slow),
+        pytest.param("table1.yaml", 0.5, 5, 2, marks=pytest.mark.slow),
         ("obstacles.yaml", 0.5, 20, 0),  # stalled: the second guess is taken (test above)
     ],
 )
@@ -181,8 +180,7 @@ def test_the_closed_loop_in_c_gives_the_python_loops_trajectory(
     spec = spec.model_copy(update={"controller": controller})
     compiled = simulate(spec)
     assert compiled.metrics["steps"] > 5
-    monkeypatch.setattr(CompiledRTI, "can_run", lambda self, spec: False)  # closed_loop.py's loop
-    python = simulate(spec)
+    python = simulate(spec, accelerate=False)  # closed_loop.py's Python loop
     timings = {"solve_times", "cpu_solve_times", "phase_times", "replay_steps", "replay_times"}
     for name, array in compiled.trajectory.as_arrays().items():
         if name not in timings:
@@ -192,13 +190,14 @@ def test_the_closed_loop_in_c_gives_the_python_loops_trajectory(
     assert compiled.metrics["passed"] == python.metrics["passed"]
 
 
-@pytest.mark.parametrize("max_obstacles", [3, 8, 80])  # fewer than the discs, and more (parked slots)
+@pytest.mark.parametrize(  # fewer than the discs, and more (parked slots)
+    "max_obstacles", [3, pytest.param(8, marks=pytest.mark.slow), pytest.param(80, marks=pytest.mark.slow)]
+)
 def test_the_closed_loop_in_c_chooses_the_python_loops_obstacles(max_obstacles, monkeypatch):
     spec = cluttered({**COMPILED, "warm_start_duals": True, "max_obstacles": max_obstacles}, seed=3)
     compiled = simulate(spec)
     assert compiled.metrics["steps"] > 5
-    monkeypatch.setattr(CompiledRTI, "can_run", lambda self, spec: False)
-    python = simulate(spec)
+    python = simulate(spec, accelerate=False)
     for name, array in compiled.trajectory.as_arrays().items():
         if "time" not in name and "replay" not in name:
             np.testing.assert_array_equal(array, python.trajectory.as_arrays()[name], err_msg=name)
@@ -282,7 +281,7 @@ def _moving_spec(config: str, prediction: str, fields: dict | None = None):
     )
 
 
-@pytest.mark.parametrize("from_other_controls", [False, True])
+@pytest.mark.parametrize("from_other_controls", [pytest.param(False, marks=pytest.mark.slow), True])
 def test_per_stage_obstacle_centres_give_the_daqp_plugins_plan(from_other_controls):
     from seater_bench.control.prediction import ObstaclePredictor
 
@@ -309,7 +308,10 @@ def test_per_stage_obstacle_centres_give_the_daqp_plugins_plan(from_other_contro
 
 @pytest.mark.parametrize(
     "config, prediction",
-    [("moving-crossing.yaml", "constant_velocity"), ("moving-overtaking.yaml", "oracle")],
+    [
+        ("moving-crossing.yaml", "constant_velocity"),
+        pytest.param("moving-overtaking.yaml", "oracle", marks=pytest.mark.slow),
+    ],
 )
 def test_the_closed_loop_in_c_with_moving_obstacles_gives_the_python_loops_trajectory(
     config, prediction, monkeypatch
@@ -317,8 +319,7 @@ def test_the_closed_loop_in_c_with_moving_obstacles_gives_the_python_loops_traje
     spec = _moving_spec(config, prediction)  # the overtaking corridor: max_obstacles 5 of its discs
     compiled = simulate(spec)
     assert compiled.metrics["steps"] > 5
-    monkeypatch.setattr(CompiledRTI, "can_run", lambda self, spec: False)  # closed_loop.py's loop
-    python = simulate(spec)
+    python = simulate(spec, accelerate=False)  # closed_loop.py's Python loop
     for name, array in compiled.trajectory.as_arrays().items():
         if "time" not in name and "replay" not in name:
             np.testing.assert_array_equal(array, python.trajectory.as_arrays()[name], err_msg=name)
