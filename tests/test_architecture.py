@@ -74,7 +74,7 @@ def test_runs_loads_its_ros_transport_only_by_name():
     # import (the picture draws it); the code hash covers every module anyway.
     static, graph = graph_of(by_name=False), graph_of()
     by_name = {name: graph[name] - static[name] for name in graph if graph[name] - static[name]}
-    assert by_name == {"runs.transports": {"ros.run"}}
+    assert by_name == {"runs.transports": {"ros.run", "ros.ros2_run"}}
     runs_imports = {dep for name, deps in static.items() if layer_of(name) == "runs" for dep in deps}
     assert not any(layer_of(dep) == "ros" for dep in runs_imports)
     hashed = {path.relative_to(ROOT / "seater_bench").as_posix() for path in result_sources()}

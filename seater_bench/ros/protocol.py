@@ -14,6 +14,15 @@ PLAN_TOPIC = "plan"  # nav_msgs/Path
 STEP_TOPIC = "seater_bench/step"  # std_msgs/Float64MultiArray per control step, STEP_FIELDS
 DONE_TOPIC = "seater_bench/done"  # std_msgs/Bool, latched: the goal is reached
 TF_TOPIC = "tf"
+GOAL_TOPIC_ROS2 = (
+    "goal_pose"  # geometry_msgs/PoseStamped, RViz2's "2D Goal Pose" (ROS 1: move_base_simple/goal)
+)
+
+# ROS_DOMAIN_ID values ROS 2 accepts on Linux (DDS maps each to UDP ports; 102-232 collide with
+# the ephemeral port range, docs.ros.org "The ROS_DOMAIN_ID"); a run picks its own in
+# ROS2_RUN_DOMAIN_IDS, which leaves 0 (every ROS 2 user's default graph) alone.
+ROS2_DOMAIN_IDS = (0, 101)
+ROS2_RUN_DOMAIN_IDS = (1, 101)
 
 # The fields of a STEP_TOPIC message, in order.
 STEP_FIELDS = (

@@ -21,6 +21,7 @@ from .executors import ExecutorFactory, local_pool
 from .record import RunRecord
 from .store import ResultStore
 from .sweep import SweepReport, run_sweep, sweep_manifest
+from .transports import check_transports
 
 # Runs a dry run lists one by one; beyond DRY_RUN_CACHE_CHECK runs it only counts them (each
 # run's id is a hash of its spec: ~20 us a run, so 10^6 runs would take 20 s to look up).
@@ -87,6 +88,8 @@ def sweep_configs(
     if not dry_run:
         make_executor.start_early()  # boots while the scenarios load (a no-op once running)
     scenarios = [load_scenario(config, RUNNABLE) for config in configs]
+    if not dry_run:  # a transport that cannot run here says so once, not in every run's record
+        check_transports({scenario.transport for scenario in scenarios})
     folders = [Path(out) if out is not None else Path("results") / s.name for s in scenarios]
     for index, folder in enumerate(folders):
         if folder in folders[:index]:

@@ -299,7 +299,7 @@ def _run_all(
     def submit(batch: list[RunSpec]) -> None:
         nonlocal number
         # A ROS run's bag goes to <results>/bags (only then the extra argument).
-        ros = (str(store.folder / "bags"),) if any(s.transport == "ros" for s in batch) else ()
+        ros = (str(store.folder / "bags"),) if any(s.transport != "inprocess" for s in batch) else ()
         folder = str(store.folder) if in_worker else None
         future = executor.submit(execute_batch, batch, timeout_s, reference, number, folder, *ros)
         in_flight[future] = (number, batch)
@@ -396,7 +396,7 @@ def _run_all(
                 executor = _start(make_executor, len(suspects) + sum(map(len, queue)))
     except KeyboardInterrupt:
         # Not a ROS run: Ctrl-C reached its graph too, so its end would be recorded as an error.
-        ros = any(spec.transport == "ros" for _, batch in in_flight.values() for spec in batch)
+        ros = any(spec.transport != "inprocess" for _, batch in in_flight.values() for spec in batch)
         if in_worker and not ros:
             _finish_runs_in_progress(store, in_flight, settle)
         stop_workers()

@@ -35,7 +35,19 @@ def _inprocess(spec: RunSpec, timeout_s: float | None = None, bag_path: Path | N
 
 
 # The transports shipped in higher layers: name -> "module:function", imported when first used.
-BUILT_IN = {"ros": "seater_bench.ros.run:simulate_ros"}
+BUILT_IN = {"ros": "seater_bench.ros.run:simulate_ros", "ros2": "seater_bench.ros.ros2_run:simulate_ros2"}
+
+# What a BUILT_IN transport needs before a sweep starts: "module:function", raising
+# SeaterBenchError (one line: how to install it) when it cannot run here.
+REQUIREMENTS = {"ros2": "seater_bench.ros.ros2_run:require"}
+
+
+def check_transports(names: set[str]) -> None:
+    """Raise SeaterBenchError if a transport of `names` cannot run in this environment."""
+    for name in sorted(names & REQUIREMENTS.keys()):
+        module, _, function = REQUIREMENTS[name].partition(":")
+        getattr(importlib.import_module(module), function)()
+
 
 # Transports by name: inprocess, and each one registered or loaded from BUILT_IN so far (in this
 # process). The only registry of the package, filled once per name.

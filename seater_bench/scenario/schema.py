@@ -13,10 +13,12 @@ from typing import TYPE_CHECKING, Annotated, Literal, Self
 
 from pydantic import (
     Field,
+    SerializerFunctionWrapHandler,
     Strict,
     ValidationInfo,
     create_model,
     field_validator,
+    model_serializer,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
@@ -383,6 +385,17 @@ class RosOptions(Frozen):
     """No cmd_vel for this long: the simulator stops the vehicle [s] (realtime: must exceed dt)."""
     lockstep_timeout_s: PositiveFloat = 30.0
     """Lockstep: wall-clock time the simulator waits for one period's cmd_vel before it gives up [s]."""
+    cmd_vel_type: Literal["twist", "twist_stamped"] = "twist"
+    """ROS 2: cmd_vel as geometry_msgs/Twist (default) or TwistStamped (ROS 1 runs use Twist)."""
+
+    @model_serializer(mode="wrap")
+    def _ros1_as_before(self, handler: SerializerFunctionWrapHandler) -> dict:
+        # The ROS 2 key at its default is left out, so every spec serialises (and hashes into
+        # run ids) exactly as it did before the key existed.
+        data = handler(self)
+        if self.cmd_vel_type == "twist":
+            data.pop("cmd_vel_type", None)
+        return data
 
 
 class Scenario(Frozen):
@@ -425,10 +438,11 @@ class Scenario(Frozen):
     """The pass/fail rule of a run."""
     regression: RegressionTolerances = Field(default_factory=RegressionTolerances)
     """Per-metric tolerances of the regression gate."""
-    transport: Literal["inprocess", "ros"] = "inprocess"
-    """`ros`: each run on its own rosmaster, simulator and controller as ROS nodes (docs/ros.md)."""
+    transport: Literal["inprocess", "ros", "ros2"] = "inprocess"
+    """`ros`: each run on its own rosmaster, simulator and controller as ROS 1 nodes; `ros2`: on
+    its own ROS 2 domain, the nodes in rclpy (`make ros2-deps`; docs/ros.md)."""
     ros: RosOptions = Field(default_factory=RosOptions)
-    """How a run over ROS is clocked (used when transport is ros)."""
+    """How a run over ROS (1 or 2) is clocked (used when transport is ros or ros2)."""
     search: Search | None = None
     """What `seater-bench recommend` searches over and for (docs/recommend.md); sweeps ignore it."""
     loop: LoopSection = Field(default_factory=LoopSection)

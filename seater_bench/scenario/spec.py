@@ -96,7 +96,7 @@ class RunSpec(Frozen):
     # Waypoint runs: the path start -> waypoints[0] -> ...; `target` is the last waypoint.
     waypoints: tuple[Pose, ...] = ()
     waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
-    transport: Literal["inprocess", "ros"] = "inprocess"
+    transport: Literal["inprocess", "ros", "ros2"] = "inprocess"
     ros: RosOptions = Field(default_factory=RosOptions)
     # A run on a generated world: which one and its difficulty (its discs are `obstacles`).
     world: WorldInfo | None = None

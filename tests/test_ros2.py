@@ -1,0 +1,389 @@
+"""The controller and the simulator on a live ROS 2 graph (rclpy from PyPI, in .venv-ros2 made by
+`make ros2-deps`): each test's graph on a ROS 2 domain of its own, every process stopped with it.
+Without ROS 2 the tests skip with the install line; under CI=true they fail instead."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seater_bench import parse_scenario
+from seater_bench.ros import ros2_run
+from seater_bench.ros.bags import read_bag
+from seater_bench.runs.executors import local_pool
+from seater_bench.runs.store import ResultStore
+from seater_bench.runs.sweep import run_sweep
+from seater_bench.scenario.spec import expand
+from seater_bench.sim.closed_loop import simulate
+from seater_bench.sim.plant import make_plant
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[1]
+FOREIGN = ROOT / "tests" / "ros2_foreign.py"
+SB = [sys.executable, "-m", "seater_bench"]
+
+SCENARIO = """
+name: ros2-test
+grid: {cases: [{dt_s: 0.5, horizon: 10}]}
+start: [0.0, 0.0, 0.0]
+waypoints: [[1.0, 0.0, 0.0], [1.0, 0.0, 1.2], [1.2, 0.8, 1.5]]
+obstacles: [{x: 0.5, y: 0.45, diameter_m: 0.2}]
+noise: {control_rel: NOISE, localisation_sigma_m: SIGMA, seeds: [0, 1]}
+stop: {max_time_s: 30.0, goal_position_tol_m: 0.08, goal_rotation_tol_rad: 0.1}
+transport: ros2
+ros: {mode: lockstep}
+"""
+
+
+@pytest.fixture(autouse=True)
+def ros2_installed():
+    reason = ros2_run.missing()
+    if reason and os.environ.get("CI") == "true":
+        pytest.fail(f"CI must run the ROS 2 tests: {reason}")
+    if reason:
+        pytest.skip(reason)
+
+
+def scenario_text(noise: float = 0.1, sigma: float = 0.02) -> str:
+    return SCENARIO.replace("NOISE", str(noise)).replace("SIGMA", str(sigma))
+
+
+def specs(noise: float = 0.1, sigma: float = 0.02, extra: str = ""):
+    return expand(parse_scenario(scenario_text(noise, sigma) + extra, "ros2-test.yaml"))
+
+
+def assert_same_path(a: dict, b: dict) -> None:
+    for name in ("true_states", "measured_states", "commanded", "applied"):
+        assert a[name].shape == b[name].shape, name
+        assert np.max(np.abs(a[name] - b[name])) <= 1e-6, name
+
+
+class Graph:
+    """Processes of one test on one ROS 2 domain, all killed (their group) when the test ends."""
+
+    def __init__(self, domain: int, folder: Path):
+        self.env = ros2_run.ros2_env(domain, folder)
+        self.folder, self.processes = folder, []
+
+    def start(self, command: list[str], name: str) -> subprocess.Popen:
+        process = subprocess.Popen(
+            command, env=self.env, stdout=subprocess.PIPE, stderr=open(self.folder / f"{name}.log", "wb"),
+            start_new_session=True, text=True,
+        )  # fmt: skip
+        self.processes.append(process)
+        return process
+
+    def stop(self) -> None:
+        for process in self.processes:
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait(10)
+
+
+@pytest.fixture
+def graph(tmp_path):
+    with ros2_run.domain_lease() as domain:
+        g = Graph(domain, tmp_path)
+        try:
+            yield g
+        finally:
+            g.stop()
+
+
+PYTHON = str(ros2_run.ros2_python())
+
+
+def node(role: str, spec_path: Path, *extra: str) -> list[str]:
+    return [PYTHON, "-m", "seater_bench.ros.ros2_nodes", role, str(spec_path), *extra]
+
+
+def test_lockstep_runs_in_parallel_equal_the_inprocess_runs_and_their_bags(tmp_path):
+    """Two seeds on 2 workers at once, each on its own domain: each run's trajectory equals the
+    in-process one to 1e-6 m (a run that saw the other's messages would not); the bag, a
+    rosbag2 folder of MCAP, gives the run's metrics again (bag-metrics)."""
+    runs = specs()
+    store = ResultStore(tmp_path)
+    report = run_sweep(runs, store, local_pool(2), timeout_s=120)
+    assert report.failed == 0, [r.error for r in report.failures]
+    config = tmp_path / "ros2-test.yaml"
+    config.write_text(scenario_text())
+    for spec in runs:
+        record = store.load(spec.run_id)
+        inprocess = simulate(spec.model_copy(update={"transport": "inprocess"}))
+        assert record.metrics["reached"] and inprocess.metrics["reached"]
+        assert record.metrics["controller_impl"] == f"{inprocess.metrics['controller_impl']} over ros2"
+        assert record.metrics["ros_dropped_messages"] == 0
+        assert_same_path(store.load_trajectory(spec.run_id), inprocess.trajectory.as_arrays())
+        bag = tmp_path / "bags" / spec.run_id
+        assert (bag / "metadata.yaml").is_file() and (bag / f"{spec.run_id}.mcap").is_file()
+        out = subprocess.run(
+            SB + ["bag-metrics", str(bag), "--scenario", str(config), "--json"],
+            capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        from_bag = json.loads(out.stdout)
+        for name in ("position_error_m", "rotation_error_rad", "max_trajectory_error_m", "steps", "reached"):
+            assert from_bag[name] == pytest.approx(record.metrics[name], abs=1e-9), name
+    assert not list((tmp_path / "bags").glob(".*")), "a partial recording was left"
+
+
+def test_the_mcap_folder_reads_back_with_the_mcap_and_rosbags_readers(tmp_path):
+    spec = specs()[0]
+    ros2_run.simulate_ros2(spec, timeout_s=120, bag_path=tmp_path / "run.bag")
+    bag = tmp_path / "run"
+    data = read_bag(bag)  # rosbags
+    assert len(data.steps) == len(data.commands) > 0
+    # mcap (with mcap-ros2-support's decoder), in the ROS 2 environment where it is installed.
+    script = (
+        "import sys, collections\n"
+        "from mcap.reader import make_reader\n"
+        "from mcap_ros2.decoder import DecoderFactory\n"
+        "counts = collections.Counter()\n"
+        "with open(sys.argv[1], 'rb') as f:\n"
+        "    reader = make_reader(f, decoder_factories=[DecoderFactory()])\n"
+        "    for schema, channel, message, decoded in reader.iter_decoded_messages():\n"
+        "        counts[channel.topic] += 1\n"
+        "        if channel.topic == '/odom': assert decoded.header.frame_id == 'odom'\n"
+        "print(dict(counts))\n"
+    )
+    out = subprocess.run(
+        [PYTHON, "-c", script, str(bag / "run.mcap")], capture_output=True, text=True, timeout=60
+    )
+    assert out.returncode == 0, out.stderr
+    counts = eval(out.stdout)  # noqa: S307 - our own script's dict
+    assert counts["/cmd_vel"] == len(data.commands) and counts["/odom"] == len(data.steps) + 1
+    assert counts["/obstacle_markers"] == 1
+    metadata = (bag / "metadata.yaml").read_text()
+    assert "storage_identifier: mcap" in metadata and "version: 9" in metadata
+
+
+def test_a_foreign_controller_drives_the_simulator_node(tmp_path, graph):
+    """A plain rclpy program (tests/ros2_foreign.py, standard messages only) answers each odom
+    with its own commands; the odometry it reads is the plant's, to 1e-6 m."""
+    spec = specs(noise=0.0, sigma=0.0)[0]
+    spec_path = tmp_path / "spec.json"
+    spec_path.write_text(spec.model_dump_json())
+    commands = [[0.3, 0.0], [0.3, 0.4], [0.2, -0.3], [0.0, 0.5], [0.4, 0.1]]
+    sim = graph.start(node("sim", spec_path, "--peers", "1"), "sim")
+    foreign = graph.start([PYTHON, str(FOREIGN), "controller", json.dumps(commands), "0.5"], "foreign")
+    out, _ = foreign.communicate(timeout=90)
+    assert foreign.returncode == 0, (tmp_path / "foreign.log").read_text()
+    assert sim.wait(30) == 0, (tmp_path / "sim.log").read_text()
+    poses = np.array([json.loads(line) for line in out.splitlines()])
+    plant = make_plant(spec)
+    expected = [plant.reset(spec.start).true]
+    for u in commands:
+        expected.append(plant.step(np.array(u), spec.dt_s).true)
+    assert poses.shape == (len(commands) + 1, 3)
+    assert np.max(np.abs(poses - np.array(expected))) <= 1e-6
+
+
+def test_a_foreign_simulator_plays_the_plant_for_the_controller_node(tmp_path, graph):
+    """The controller node against a plain rclpy simulator of the same unicycle (Euler): the
+    path equals the in-process run's to 1e-6 m."""
+    spec = specs(noise=0.0, sigma=0.0)[0]
+    spec_path = tmp_path / "spec.json"
+    spec_path.write_text(spec.model_dump_json())
+    foreign = graph.start(
+        [PYTHON, str(FOREIGN), "sim", json.dumps(list(spec.start)), str(spec.dt_s)], "foreign"
+    )
+    controller = graph.start(node("controller", spec_path, "--peers", "1"), "controller")
+    out, _ = foreign.communicate(timeout=120)
+    assert foreign.returncode == 0, (tmp_path / "controller.log").read_text()
+    assert controller.poll() is None  # it spins until stopped
+    poses = np.array([json.loads(line) for line in out.splitlines()])
+    inprocess = simulate(spec.model_copy(update={"transport": "inprocess"}))
+    assert inprocess.metrics["reached"]
+    expected = inprocess.trajectory.true_states
+    assert poses.shape == expected.shape
+    assert np.max(np.abs(poses - expected)) <= 1e-6
+
+
+LIST_TOPICS = (
+    "import sys, time, rclpy\n"
+    "rclpy.init(); n = rclpy.create_node('lister'); time.sleep(float(sys.argv[1]))\n"
+    "print(sorted(t for t, _ in n.get_topic_names_and_types()))\n"
+)
+
+
+def test_two_runs_domains_never_see_each_other(tmp_path):
+    """Two leases at once get two domains; a node on one sees the other's topics not at all."""
+    with ros2_run.domain_lease() as first, ros2_run.domain_lease() as second:
+        assert first != second
+        spec = specs()[0]
+        spec_path = tmp_path / "spec.json"
+        spec_path.write_text(spec.model_dump_json())
+        a, b = Graph(first, tmp_path), Graph(second, tmp_path)
+        try:
+            a.start(node("sim", spec_path, "--peers", "1"), "sim")  # waits for a controller: publishes odom
+            mine = a.start([PYTHON, "-c", LIST_TOPICS, "5"], "mine")
+            theirs = b.start([PYTHON, "-c", LIST_TOPICS, "5"], "theirs")
+            seen_here, _ = mine.communicate(timeout=60)
+            seen_there, _ = theirs.communicate(timeout=60)
+        finally:
+            a.stop()
+            b.stop()
+    assert "/odom" in seen_here
+    assert "/odom" not in seen_there and "/ground_truth/odom" not in seen_there
+
+
+def fake_python(tmp_path: Path, role: str, action: str) -> Path:
+    """An interpreter that runs the real one, except for `role`'s node, which runs `action`."""
+    script = tmp_path / "python"
+    script.write_text(
+        f'#!/bin/sh\ncase "$*" in *"ros2_nodes {role} "*) {action} ;; esac\nexec {PYTHON} "$@"\n'
+    )
+    script.chmod(0o755)
+    return script
+
+
+def own_processes(marker: str) -> list[int]:
+    found = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if proc.name.isdigit() and marker.encode() in (proc / "environ").read_bytes():
+                found.append(int(proc.name))
+        except OSError:
+            pass
+    return [pid for pid in found if pid != os.getpid()]
+
+
+def test_a_node_that_hangs_fails_its_run_within_the_bound(tmp_path, monkeypatch):
+    marker = f"SEATER_TEST_MARK={uuid.uuid4().hex}"
+    monkeypatch.setenv("SEATER_BENCH_ROS2_PYTHON", str(fake_python(tmp_path, "controller", "exec sleep 600")))
+    monkeypatch.setenv(*marker.split("="))
+    monkeypatch.setattr(ros2_run, "STARTUP_S", 5.0)
+    started = time.monotonic()
+    with pytest.raises(ros2_run.RunTimeout):
+        ros2_run.simulate_ros2(specs()[0], timeout_s=5.0)
+    assert time.monotonic() - started < 30
+    deadline = time.monotonic() + 10
+    while own_processes(marker.split("=")[1]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert own_processes(marker.split("=")[1]) == []
+
+
+def test_a_node_that_dies_fails_its_run_at_once(tmp_path, monkeypatch):
+    monkeypatch.setenv("SEATER_BENCH_ROS2_PYTHON", str(fake_python(tmp_path, "controller", "exit 3")))
+    started = time.monotonic()
+    with pytest.raises(ros2_run.NodeCrashed, match="controller node exited with 3"):
+        ros2_run.simulate_ros2(specs()[0], timeout_s=60.0)
+    assert time.monotonic() - started < 30
+
+
+def test_sigkill_of_the_sweep_leaves_no_process(tmp_path):
+    """The sweep (2 workers, ROS 2 graphs up) is SIGKILLed: every node of every run is gone."""
+    config = tmp_path / "ros2-test.yaml"
+    config.write_text(scenario_text().replace("max_time_s: 30.0", "max_time_s: 300.0"))
+    mark = uuid.uuid4().hex
+    env = dict(os.environ, SEATER_TEST_MARK=mark)
+    sweep = subprocess.Popen(
+        SB + ["sweep", str(config), "--workers", "2", "--out", str(tmp_path / "out")],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+
+        def nodes() -> list[int]:
+            return [
+                p for p in own_processes(mark) if b"ros2_nodes" in Path(f"/proc/{p}/cmdline").read_bytes()
+            ]
+
+        while len(nodes()) < 3 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert len(nodes()) >= 3, "the runs' nodes never started"
+        os.kill(sweep.pid, signal.SIGKILL)
+        sweep.wait(10)
+        deadline = time.monotonic() + 20
+        while own_processes(mark) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        left = own_processes(mark)
+        assert left == [], [Path(f"/proc/{p}/cmdline").read_bytes() for p in left]
+    finally:
+        for pid in own_processes(mark):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+
+
+# --- bad input: one line, exit 2 ------------------------------------------------------------
+
+
+def one_line_exit_2(out: subprocess.CompletedProcess) -> str:
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    return lines[0]
+
+
+def test_a_ros2_environment_without_one_message_package_says_how_to_install(tmp_path):
+    shadow = tmp_path / "shadow" / "visualization_msgs"
+    shadow.mkdir(parents=True)
+    (shadow / "__init__.py").write_text("raise ImportError('No module named visualization_msgs')\n")
+    python = tmp_path / "python"
+    python.write_text(f'#!/bin/sh\nPYTHONPATH={shadow.parent} exec {PYTHON} "$@"\n')
+    python.chmod(0o755)
+    config = tmp_path / "ros2-test.yaml"
+    config.write_text(scenario_text())
+    env = dict(os.environ, SEATER_BENCH_ROS2_PYTHON=str(python))
+    out = subprocess.run(
+        SB + ["sweep", str(config), "--out", str(tmp_path / "out")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    line = one_line_exit_2(out)
+    assert "make ros2-deps" in line and "visualization_msgs" in line
+
+
+def test_a_ros_domain_id_out_of_range_is_one_line(tmp_path):
+    spec_path = tmp_path / "spec.json"
+    spec_path.write_text(specs()[0].model_dump_json())
+    env = dict(ros2_run.ros2_env(0, tmp_path), ROS_DOMAIN_ID="300")
+    out = subprocess.run(node("sim", spec_path), env=env, capture_output=True, text=True, timeout=60)
+    assert "ROS_DOMAIN_ID '300'" in one_line_exit_2(out)
+
+
+def test_a_bag_from_a_foreign_graph_with_other_topics_is_one_line(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    bag = tmp_path / "foreign"
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        odom = writer.add_connection("/robot/base/odometry", "nav_msgs/msg/Odometry", typestore=store)
+        msg = store.types["nav_msgs/msg/Odometry"]
+        header = store.types["std_msgs/msg/Header"](store.types["builtin_interfaces/msg/Time"](0, 0), "odom")
+        pose = store.types["geometry_msgs/msg/PoseWithCovariance"](
+            store.types["geometry_msgs/msg/Pose"](
+                store.types["geometry_msgs/msg/Point"](0.0, 0.0, 0.0),
+                store.types["geometry_msgs/msg/Quaternion"](0.0, 0.0, 0.0, 1.0),
+            ),
+            np.zeros(36),
+        )
+        twist = store.types["geometry_msgs/msg/TwistWithCovariance"](
+            store.types["geometry_msgs/msg/Twist"](
+                store.types["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0),
+                store.types["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0),
+            ),
+            np.zeros(36),
+        )
+        writer.write(odom, 1, store.serialize_cdr(msg(header, "base_link", pose, twist), msg.__msgtype__))
+    config = tmp_path / "ros2-test.yaml"
+    config.write_text(scenario_text())
+    out = subprocess.run(
+        SB + ["bag-metrics", str(bag), "--scenario", str(config)], capture_output=True, text=True, timeout=60
+    )
+    line = one_line_exit_2(out)
+    assert "robot/base/odometry" in line
