@@ -15,7 +15,10 @@ def test_a_built_in_transport_is_imported_by_name_on_first_use(monkeypatch):
     from seater_bench.ros.run import simulate_ros  # no ROS needed to import it
 
     monkeypatch.setattr(transports, "_TRANSPORTS", {"inprocess": transports._TRANSPORTS["inprocess"]})
-    assert BUILT_IN == {"ros": "seater_bench.ros.run:simulate_ros", "ros2": "seater_bench.ros.ros2_run:simulate_ros2"}
+    assert BUILT_IN == {
+        "ros": "seater_bench.ros.run:simulate_ros",
+        "ros2": "seater_bench.ros.ros2_run:simulate_ros2",
+    }
     assert transport("ros") is simulate_ros
     assert transport("ros2") is simulate_ros2
     with pytest.raises(SeaterBenchError, match="transport 'pigeon' is not registered; expected one of"):
