@@ -260,6 +260,47 @@ METRICS: tuple[Metric, ...] = (
         SMALLER_IS_BETTER,
     ),
     Metric("tight_turn_legs", "", "bicycle: legs whose end lies inside the start's minimum-turning circles"),
+    # --- Nav2's tracking metrics (sim/tracking_metrics.py; its MPPI latency benchmark) ---
+    Metric(
+        "cross_track_error_rms_m",
+        "m",
+        "RMS distance of the true samples to the reference path (start -> waypoints or target)",
+        SMALLER_IS_BETTER,
+    ),
+    Metric(
+        "cross_track_error_max_m",
+        "m",
+        "largest distance of a true sample to the reference path",
+        SMALLER_IS_BETTER,
+    ),
+    Metric(
+        "goal_overshoot_rad",
+        "rad",
+        "how far the final rotation went past the goal heading, near the goal (Nav2)",
+        SMALLER_IS_BETTER,
+    ),
+    Metric(
+        "prediction_error_m",
+        "m",
+        "mean distance of the true position to the plan's prediction 20 steps (<= N) earlier; "
+        "runs with an actuator or loop delays",
+        SMALLER_IS_BETTER,
+    ),
+    Metric("command_jitter_v_mps", "m/s", "RMS of the second difference of the applied v", SMALLER_IS_BETTER),
+    Metric(
+        "command_jitter_omega_radps",
+        "rad/s",
+        "RMS of the second difference of the applied omega",
+        SMALLER_IS_BETTER,
+    ),
+    Metric(
+        "accel_limit_violations",
+        "",
+        "commands beyond the actuator's acceleration limits from the previous one (runs with plant.actuator)",
+        SMALLER_IS_BETTER,
+    ),
+    Metric("time_to_speed_s", "s", "first time the driven speed reached 90 % of v_max (NaN if never)"),
+    Metric("command_hash", "", "SHA-256 (16 hex) of every applied command: equal means bit-identical"),
     # --- the normalised real-time rule (thresholds.real_time_clock: normalised; sim/probe.py) ---
     Metric(
         "solve_cpu_time_normalised_max_s",

@@ -6,6 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
+from .actuator_schema import ActuatorSection
 from .schema_base import FiniteFloat, Frozen, PositiveFloat
 
 
@@ -64,3 +65,6 @@ class Plant(Frozen):
     """What the controller measures before noise: the true pose, or wheel odometry."""
     mujoco: MujocoParams = Field(default_factory=MujocoParams)
     """The MuJoCo vehicle (type mujoco only)."""
+    actuator: ActuatorSection | None = None
+    """The robot's actuator dynamics per axis (deadband, gain, delay, lag, rate limits, noise;
+    docs/actuator.md), kinematic plant (and bicycle) only; omitted: the ideal actuator."""

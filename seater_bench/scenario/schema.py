@@ -21,6 +21,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
+from .actuator_schema import Actuator, actuator_fits
 from .controller_kinds import ControllerKind, ControllerParams, tag_params
 from .loop_schema import LoopSection, loop_fits_plant
 from .metric_registry import GATED_METRICS
@@ -140,6 +141,11 @@ class Controller(Frozen):
     params: ControllerParams | None = None
     """The parameters of a kind other than nmpc (scenario/controller_kinds.py)."""
 
+    model_actuator: Actuator | None = None
+    """The actuator the controller's model assumes (docs/actuator.md): it predicts the pose its
+    command will act from through this actuator's delays and lag; omitted: the ideal actuator
+    (no compensation). Single values (no sweep axes)."""
+
     _tagged = model_validator(mode="before")(tag_params)
 
     @field_validator("solver_options", mode="before")
@@ -161,6 +167,8 @@ class Controller(Frozen):
                 raise ValueError("qp_solver hpipm needs transcription: multiple_shooting")
         elif self.qp_solver is not None:
             raise ValueError(f"qp_solver is only used by solver sqp_gn, not by {self.solver}")
+        if self.model_actuator is not None and len(self.model_actuator.variants()) > 1:
+            raise ValueError("model_actuator takes single values, not lists")
         if self.solver == "fatrop" and self.jit:
             raise ValueError(
                 "jit is not supported with solver fatrop (its NLP cannot be loaded from a library)"
@@ -464,8 +472,22 @@ class Scenario(Frozen):
                 "leave out waypoints or set world.guidance: none"
             )
         loop_fits_plant(self.loop, self.plant.type)
+        self._actuator_fits()
         vehicle_fits(self.vehicle, self.plant.type, self.transport)
         return self
+
+    def _actuator_fits(self) -> None:
+        v_range = max(abs(self.vehicle.v_min_mps), self.vehicle.v_max_mps)
+        actuator_fits(self.plant.actuator, v_range, self.vehicle.omega_max_radps, "plant.actuator")
+        model = self.controller.model_actuator
+        actuator_fits(model, v_range, self.vehicle.omega_max_radps, "controller.model_actuator")
+        if self.plant.actuator is not None and self.plant.type != "kinematic":
+            raise ValueError(
+                "plant.actuator needs plant type kinematic (MuJoCo's wheel servos, kv and torque "
+                "limit, are its actuator, and it steps in whole physics steps)"
+            )
+        if self.plant.actuator is not None and self.transport != "inprocess":
+            raise ValueError("plant.actuator needs transport inprocess (the ROS simulator has none)")
 
     @property
     def goals(self) -> list[Pose]:

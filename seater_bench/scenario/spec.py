@@ -21,6 +21,7 @@ from pydantic import Field, PrivateAttr, ValidationError
 from .. import solver_stack
 from ..architecture import PACKAGE_DIR, c_sources
 from ..errors import SeaterBenchError
+from .actuator_schema import Actuator, actuator_variants
 from .guidance import guide_waypoints
 from .loop_schema import LoopOptions
 from .moving_sweep import variant_count, variants
@@ -188,7 +189,9 @@ def implementation_key(spec: RunSpec) -> str:
 def count_runs(scenario: Scenario) -> int:
     """How many runs expand() gives, without building them."""
     worlds = len(scenario.grid.world_list()) if scenario.world is not None else 1
-    cases = scenario.grid.case_count() * scenario.loop.count()
+    cases = (
+        scenario.grid.case_count() * scenario.loop.count() * len(actuator_variants(scenario.plant.actuator))
+    )
     return variant_count(scenario) * cases * worlds * len(scenario.goals) * scenario.noise.seed_count()
 
 
@@ -225,19 +228,35 @@ def iter_planned_one(scenario: Scenario) -> Iterator[PlannedRun]:
     seeds = scenario.noise.seeds
     seed_values = range(seeds) if isinstance(seeds, int) else seeds
     loops = scenario.loop.variants()  # the loop's axes, outside the cases
+    actuators = actuator_variants(scenario.plant.actuator)  # the actuator's, inside the loop's
     for world in scenario.grid.world_list() if scenario.world is not None else [None]:
-        for loop, case in itertools.product(loops, scenario.grid.all_cases()):
+        for loop, actuator, case in itertools.product(loops, actuators, scenario.grid.all_cases()):
             template = None
             for index, goal in enumerate(goals):
                 for seed in seed_values:
                     if world is not None:
                         spec = run_spec(
-                            scenario, case.dt_s, case.horizon, index, seed, case.obstacles, world, loop
+                            scenario,
+                            case.dt_s,
+                            case.horizon,
+                            index,
+                            seed,
+                            case.obstacles,
+                            world,
+                            loop,
+                            actuator,
                         )
                     else:
                         if template is None:
                             template = run_spec(
-                                scenario, case.dt_s, case.horizon, 0, seed, case.obstacles, loop=loop
+                                scenario,
+                                case.dt_s,
+                                case.horizon,
+                                0,
+                                seed,
+                                case.obstacles,
+                                loop=loop,
+                                actuator=actuator,
                             )
                         spec = template.model_copy(
                             update={"target_index": index, "target": goal, "seed": seed}
@@ -269,11 +288,12 @@ def run_spec(
     obstacles: list[Obstacle] | tuple[Obstacle, ...] | None = None,
     world: int | None = None,
     loop: LoopOptions | None = None,
+    actuator: Actuator | None = None,
 ) -> RunSpec:
     """One run of this scenario; dt and N need not be on the grid. `obstacles` replaces the
     scenario's (see Case.obstacles); with a world section, the run is on world `world` (default
     0): its discs, start and goal; `loop` is one combination of the loop's axes (default the
-    first)."""
+    first); `actuator` one combination of plant.actuator's axes (default the first)."""
     goals = scenario.goals
     if not 0 <= target_index < len(goals):
         raise SeaterBenchError(
@@ -281,6 +301,9 @@ def run_spec(
             f"{len(goals)} target(s), numbered from 0"
         )
     common = scenario.model_dump(exclude=_STUDY_FIELDS)
+    if actuator is None:
+        actuator = actuator_variants(scenario.plant.actuator)[0]
+    common["plant"]["actuator"] = None if actuator is None else actuator.model_dump()
     target = goals[target_index]
     waypoints = tuple(scenario.waypoints or ())
     if scenario.world is not None:

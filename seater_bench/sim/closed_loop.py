@@ -12,9 +12,12 @@ Each step k:
    control if there is none);
 5. apply u_0 * (1 + control_rel * N(0, 1)) per component (control noise) to the plant for dt;
    with `loop:` delays the command reaches the robot later and the previous one holds meanwhile,
-   and a solve longer than dt leaves the next samples busy (hold.py, docs/delay.md).
+   and a solve longer than dt leaves the next samples busy (hold.py, docs/delay.md); with
+   `plant.actuator` the held command goes through the robot's actuator (actuator.py) into the
+   plant.
 
-All randomness comes from two numpy Generators spawned from SeedSequence(spec.seed), so the same
+All randomness comes from numpy Generators spawned from SeedSequence(spec.seed) (localisation,
+control, and the actuator's noise, a stream of its own), so the same
 spec gives the same trajectory on any worker, in any order. Only the timing fields vary. The
 plant is built fresh for every run (plant.make_plant), so no state passes between runs.
 
@@ -41,6 +44,7 @@ from ..control.ocp import Structure
 from ..control.protocol import ClosedLoopRunner, OCPController
 from ..scenario.spec import RunSpec
 from ..solver_stack import casadi_version
+from .actuator import actuated, model_actuator
 from .hold import Arrival, advance, arrival, compute_delay, hold_pieces, odometry_cuts
 from .metrics import compute_metrics, real_time_deadline_s
 from .plant import make_plant
@@ -61,6 +65,7 @@ from .steering import (  # noqa: F401 - re-exported
     replay_slowest,
     within,
 )
+from .tracking_metrics import PREDICTION_STEPS, predicted_position, prediction_error
 from .trajectory import RunResult, Trajectory, steps_trajectory
 
 _EPS = 1e-9  # seconds: two instants closer than this are the same instant
@@ -158,12 +163,15 @@ def _python_loop(
     loop = spec.loop
     dt = spec.dt_s
     localisation_rng, control_rng = noise_generators(spec)
-    plant = make_plant(spec)
+    plant = actuated(make_plant(spec), spec)  # behind the robot's actuator, if it has one
     steering = Steering(spec, controller)
+    model = model_actuator(spec)  # the controller's actuator model, if it has one
     use_odometry = spec.plant.localisation == "odometry"
     slow = loop.slowdown if loop.compute_delay == "scaled" else 1.0
 
     sample = plant.reset(spec.start)
+    if model is not None:
+        model.reset(spec.start)
     seen = sample  # the latest odometry sample the controller can read
     true_states, measured_states, odometry_states = [sample.true.copy()], [], [sample.odometry.copy()]
     commanded, applied, solve_times, iterations, success, steered_to = [], [], [], [], [], []
@@ -181,6 +189,10 @@ def _python_loop(
     next_solve, overruns, delays = 0, 0, []
     measured = np.zeros(3)
     last_command = last_applied = np.zeros(2)
+    # Nav2's prediction error, in runs with something between command and motion to predict
+    ahead = min(PREDICTION_STEPS, spec.horizon)
+    predicting = spec.plant.actuator is not None or spec.controller.model_actuator is not None or loop.delayed
+    predictions: dict[int, tuple[float, float]] = {}
 
     started = time.perf_counter()
     for k in range(spec.max_steps + 1):
@@ -204,13 +216,16 @@ def _python_loop(
         else:
             # The warm start this step solves from, kept with its inputs for the replay.
             prior = (steering.target, steering.previous_plan, steering.previous_duals)
-            plan, controls = steering.solve(measured, step=k)
-            step = _SlowStep(plan.solve_time_s, k, measured, *prior, steering.step_obstacles)
+            solve_from = measured if model is None else model.predict(measured, held)
+            plan, controls = steering.solve(solve_from, step=k)
+            step = _SlowStep(plan.solve_time_s, k, solve_from, *prior, steering.step_obstacles)
             keep_slowest(slowest, replay_size, step)
             if probe is not None:  # between steps, outside both clocks: the trajectory is untouched
                 keep_slowest(cpu_slowest, replay_size, replace(step, solve_time_s=plan.cpu_time_s))
                 probe.tick(k, plan.cpu_time_s)
             last_command = controls[0]
+            if predicting:
+                predictions[k] = predicted_position(solve_from, controls, dt, ahead)
             last_applied = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
             tau = compute_delay(spec, plan.solve_time_s, plan.cpu_time_s)
             delays.append(tau)
@@ -224,6 +239,9 @@ def _python_loop(
         # Without delays the command arrives at offset 0 of its own step: one piece of dt.
         pieces, held = hold_pieces(k, dt, held, pending, odometry_cuts(k, dt, loop.odometry_rate_hz))
         sample, cut = advance(plant, pieces, sample)
+        if model is not None:  # its twin of the actuator sees what the robot's does
+            for duration, control, _ in pieces:
+                model.step(control, duration)
         seen = cut or seen
 
         true_states.append(sample.true.copy())
@@ -258,4 +276,6 @@ def _python_loop(
     metrics = compute_metrics(spec, trajectory, wall_time, build_time, normalised)
     metrics["overruns"] = int(overruns)
     metrics["compute_delay_max_s"] = float(max(delays, default=0.0))
+    if predicting:
+        metrics["prediction_error_m"] = prediction_error(trajectory.true_states, predictions, ahead)
     return metrics, trajectory

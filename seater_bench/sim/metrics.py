@@ -24,6 +24,7 @@ from ..scenario.spec import RunSpec
 from .collision import spacetime_distances, spacetime_metrics
 from .navigation import navigation_metrics
 from .probe import normalised_metrics
+from .tracking_metrics import tracking_metrics
 from .trajectory import Trajectory
 from .turning import TURNING_RADIUS_REASON, bicycle_metrics, tight_legs
 
@@ -277,6 +278,7 @@ def compute_metrics(
         metrics.update(moving_metrics(spec, trajectory, float(metrics["sim_time_s"])))
     if spec.vehicle.is_bicycle:
         metrics.update(bicycle_metrics(spec, trajectory))
+    metrics.update(tracking_metrics(spec, trajectory))  # Nav2's (tracking_metrics.py)
     return metrics
 
 

@@ -69,6 +69,8 @@ IMPLEMENTED: dict[str, Rule] = {
     "plant.type": lambda s: s.plant.type == "kinematic",
     "plant.integrator": _always,
     "plant.localisation": lambda s: s.plant.localisation == "ground_truth",
+    "plant.actuator": lambda s: s.plant.actuator is None,  # the C loop drives the ideal actuator
+    "controller.model_actuator": lambda s: s.controller.model_actuator is None,  # no prediction in C
     "stop": _always,  # the time limit and both goal tolerances
     "thresholds.real_time_clock": lambda s: s.thresholds.real_time_clock != "normalised",  # no probe in C
     "thresholds.replay_steps": _always,  # replayed in Python after the loop

@@ -1,0 +1,184 @@
+"""The robot's actuator (plant.actuator, docs/actuator.md): between the zero-order hold and the
+plant, each axis (v, omega) turns the command it receives into the velocity the plant drives.
+
+A Hammerstein chain per axis, as Nav2's latency benchmark's plant: the command u (as it
+reaches the robot, after the `loop:` delays) -> deadband (|u| < b gives 0) -> gain g ->
+transport delay d (the value commanded d seconds ago; 0 before the first) -> first-order lag
+tau -> the acceleration limits (|velocity| grows by at most a h, shrinks by at most a' h in a
+step of h, through zero within the step as Nav2's `reachable`) -> plus N(0, sigma^2) noise while
+the robot moves (the lag's state stays noise-free).
+
+The plant's step: each piece of the hold (dt without loop delays) is one step h, split where a
+delayed command arrives, so the lag's input is constant over every step. Over such a step the
+lag is discretised exactly, y+ = r + (y - r) e^{-h/tau}, and the plant drives the exact mean of
+the response, r + (y - r) (tau / h) (1 - e^{-h/tau}); where a rate limit binds, the clamped
+endpoint and the trapezoid mean (y + y+) / 2 (exact for the ramp a limit drives).
+
+All of it in plain floats (math, not numpy) to keep a step within microseconds of the bare plant.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections import deque
+
+import numpy as np
+
+from ..scenario.actuator_schema import Actuator, AxisParams
+from ..scenario.spec import RunSpec
+from .plant import KinematicPlant, PlantModel, PlantSample
+
+_EPS = 1e-9  # seconds: two instants closer than this are the same instant
+_MOVING = 1e-3  # noise acts while |v| or |omega| exceeds this (Nav2's rule)
+
+
+def reachable(y: float, accel: float, decel: float, h: float) -> tuple[float, float]:
+    """The velocities reachable in h from y: away from zero by at most accel h, towards it by at
+    most decel h, through zero within the step (then accelerating for the rest of it)."""
+    a, d = accel * h, decel * h
+    if y >= 0.0:
+        low = y - d if y >= d else -accel * (h - y / decel)
+        return low, y + a
+    high = y + d if -y >= d else accel * (h + y / decel)
+    return y - a, high
+
+
+class _Axis:
+    """One axis's state: the lag's output y and the commands still inside the transport delay."""
+
+    __slots__ = ("params", "y", "commands", "reference")
+
+    def __init__(self, params: AxisParams):
+        self.params = params
+        self.y = 0.0
+        # (time the command was given, its value after deadband and gain), oldest first
+        self.commands: deque[tuple[float, float]] = deque()
+        self.reference = 0.0  # the delayed value acting now
+
+    def command(self, t: float, u: float) -> None:
+        p = self.params
+        shaped = 0.0 if abs(u) < p.deadband else p.gain * u
+        if p.delay_s == 0.0:
+            self.reference = shaped
+        else:
+            self.commands.append((t + p.delay_s, shaped))
+
+    def next_arrival(self, t: float) -> float:
+        """Take every command due at t; when the next one arrives (inf: none pending)."""
+        commands = self.commands
+        while commands and commands[0][0] <= t + _EPS:
+            self.reference = commands.popleft()[1]
+        return commands[0][0] if commands else math.inf
+
+    def advance(self, h: float) -> float:
+        """Move y over a step of h with the reference constant; the mean velocity over it."""
+        p, y, r = self.params, self.y, self.reference
+        if h <= 0.0:
+            return y
+        if p.tau_s > 0.0:
+            decay = math.exp(-h / p.tau_s)
+            new = r + (y - r) * decay
+            mean = r + (y - r) * (p.tau_s / h) * (1.0 - decay)
+        else:
+            new = mean = r
+        if p.accel_max_per_s2 is not None:
+            decel = p.decel_max_per_s2 if p.decel_max_per_s2 is not None else p.accel_max_per_s2
+            low, high = reachable(y, p.accel_max_per_s2, decel, h)
+            if not low <= new <= high:
+                new = min(max(new, low), high)
+                mean = 0.5 * (y + new)
+        self.y = new
+        return mean
+
+
+class ActuatedPlant:
+    """A plant behind the actuator: step(command, duration) drives the actuator's velocity."""
+
+    def __init__(self, plant: PlantModel, actuator: Actuator, rng: np.random.Generator | None):
+        v, omega = actuator.axes()
+        self.plant = plant
+        self.axes = (_Axis(v), _Axis(omega))
+        self.noise = (v.noise_sigma, omega.noise_sigma)
+        self.rng = rng if self.noise != (0.0, 0.0) else None
+        self.t = 0.0
+
+    def reset(self, start: tuple[float, float, float]) -> PlantSample:
+        for axis in self.axes:
+            axis.y, axis.reference = 0.0, 0.0
+            axis.commands.clear()
+        self.t = 0.0
+        return self.plant.reset(start)
+
+    def velocity(self) -> tuple[float, float]:
+        """The lag's (v, omega) now, noise-free."""
+        return self.axes[0].y, self.axes[1].y
+
+    def step(self, control: np.ndarray, dt: float) -> PlantSample:
+        v_axis, w_axis = self.axes
+        t = self.t
+        v_axis.command(t, float(control[0]))
+        w_axis.command(t, float(control[1]))
+        sample, elapsed = None, 0.0
+        while sample is None or elapsed < dt - _EPS:
+            arrival = min(v_axis.next_arrival(t + elapsed), w_axis.next_arrival(t + elapsed)) - t
+            h = arrival - elapsed if arrival < dt - _EPS else dt - elapsed  # exactly dt: no arrival
+            sample = self._drive(max(h, 0.0))
+            elapsed = arrival if arrival < dt - _EPS else dt
+        self.t = t + dt
+        return sample
+
+    def _drive(self, h: float) -> PlantSample:
+        """One plant step of h with both references constant."""
+        v_axis, w_axis = self.axes
+        v, w = v_axis.advance(h), w_axis.advance(h)
+        if self.rng is not None and (abs(v_axis.y) > _MOVING or abs(w_axis.y) > _MOVING):
+            draw = self.rng.standard_normal(2)
+            v += self.noise[0] * float(draw[0])
+            w += self.noise[1] * float(draw[1])
+        return self.plant.step(np.array((v, w)), h)
+
+
+def actuator_generator(spec: RunSpec) -> np.random.Generator:
+    """The actuator noise's own stream: SeedSequence(spec.seed)'s third child, so the
+    localisation and control streams (the first two, steering.noise_generators) keep their draws."""
+    return np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(2,)))
+
+
+def actuated(plant: PlantModel, spec: RunSpec) -> PlantModel:
+    """`plant` behind the spec's actuator; the plant itself without one (the ideal actuator)."""
+    actuator = spec.plant.actuator
+    if actuator is None or isinstance(actuator, list):  # a run's spec holds one section
+        return plant
+    return ActuatedPlant(plant, actuator, actuator_generator(spec))
+
+
+class ModelActuator:
+    """The controller's picture of the actuator (controller.model_actuator): a noise-free twin
+    fed with the same commands as the robot's. Before each solve it predicts, from the measured
+    pose, where the robot will be once a new command can act (the model's largest transport
+    delay on), with the command held meanwhile; the controller solves from that pose."""
+
+    def __init__(self, actuator: Actuator):
+        self.twin = ActuatedPlant(KinematicPlant(), actuator, None)
+        self.horizon_s = max(axis.params.delay_s for axis in self.twin.axes)
+
+    def reset(self, start: tuple[float, float, float]) -> None:
+        self.twin.reset(start)
+
+    def step(self, control: np.ndarray, dt: float) -> None:
+        self.twin.step(control, dt)
+
+    def predict(self, measured: np.ndarray, held: np.ndarray) -> np.ndarray:
+        if self.horizon_s <= 0.0:
+            return measured
+        twin = copy.deepcopy(self.twin)
+        twin.plant.reset(tuple(float(c) for c in measured[:3]))  # type: ignore[arg-type]
+        predicted = twin.step(held, self.horizon_s).true
+        return predicted
+
+
+def model_actuator(spec: RunSpec) -> ModelActuator | None:
+    """The controller's actuator model of the spec, None without one."""
+    model = spec.controller.model_actuator
+    return None if model is None else ModelActuator(model)
