@@ -2,12 +2,14 @@
 
 import os
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from seater_bench import expand, parse_scenario
+from seater_bench.control.protocol import Plan
 from seater_bench.runs.runs_csv import load_results
 from seater_bench.runs.store import ResultStore
 from seater_bench.scenario.metric_registry import TIMING_METRICS
@@ -291,3 +293,28 @@ def batch_stamp(path: Path) -> bytes | None:
     import pyarrow.parquet as pq
 
     return (pq.read_metadata(path).metadata or {}).get(b"format_version")
+
+
+# A fake controller and a scenario the loop's tests (delays, actuator) share.
+class RampController:
+    """A fake controller of known behaviour: the n-th solve commands v = 0.1 (n + 1), omega = 0,
+    and reports `cpu_s` of CPU time (sleeping `sleep_s` of wall time)."""
+
+    build_time_s = 0.0
+
+    def __init__(self, cpu_s: float = 1e-4, sleep_s: float = 0.0):
+        self.calls, self.cpu_s, self.sleep_s = 0, cpu_s, sleep_s
+
+    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None):
+        started = time.perf_counter()
+        if self.sleep_s:
+            time.sleep(self.sleep_s)
+        self.calls += 1
+        controls = np.tile([0.1 * self.calls, 0.0], (5, 1))
+        return Plan(controls, 0.0, True, "ok", 1, time.perf_counter() - started, cpu_time_s=self.cpu_s)
+
+
+def scenario_text(dt=0.1, loop="", max_time=1.0, extra=""):
+    text = MINIMAL_YAML.replace("[0.5]", f"[{dt}]").replace("[1.5, 0.0, 0.0]", "[100.0, 0.0, 0.0]")
+    text += f"stop: {{max_time_s: {max_time}}}\n" + extra
+    return text + (f"loop: {loop}\n" if loop else "")

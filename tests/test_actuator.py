@@ -18,7 +18,7 @@ from seater_bench.sim.closed_loop import simulate
 from seater_bench.sim.plant import BicyclePlant, KinematicPlant
 from seater_bench.sim.steering import noise_generators
 from seater_bench.sim.tracking_metrics import command_hash, command_jitter
-from tests.test_delay import RampController, scenario_text
+from tests.helpers import RampController, scenario_text
 
 
 def drive(actuator: dict, command=(0.5, 0.0), steps=10, h=0.1, plant=None):

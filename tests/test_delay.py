@@ -2,7 +2,6 @@
 actuation delay, odometry rate, plant mismatch; `none` is today's loop bit for bit."""
 
 import math
-import time
 from collections import deque
 
 import numpy as np
@@ -11,37 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from seater_bench import expand, parse_scenario
-from seater_bench.control.protocol import Plan
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.loop_schema import SLOWDOWN_LIMIT, LoopSection
 from seater_bench.sim.closed_loop import simulate
 from seater_bench.sim.hold import Arrival, hold_pieces, overrun_steps
 from seater_bench.sim.trajectory import TIMING_ARRAYS
-from tests.helpers import MINIMAL_YAML
-
-
-class RampController:
-    """A fake controller of known behaviour: the n-th solve commands v = 0.1 (n + 1), omega = 0,
-    and reports `cpu_s` of CPU time (sleeping `sleep_s` of wall time)."""
-
-    build_time_s = 0.0
-
-    def __init__(self, cpu_s: float = 1e-4, sleep_s: float = 0.0):
-        self.calls, self.cpu_s, self.sleep_s = 0, cpu_s, sleep_s
-
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None):
-        started = time.perf_counter()
-        if self.sleep_s:
-            time.sleep(self.sleep_s)
-        self.calls += 1
-        controls = np.tile([0.1 * self.calls, 0.0], (5, 1))
-        return Plan(controls, 0.0, True, "ok", 1, time.perf_counter() - started, cpu_time_s=self.cpu_s)
-
-
-def scenario_text(dt=0.1, loop="", max_time=1.0, extra=""):
-    text = MINIMAL_YAML.replace("[0.5]", f"[{dt}]").replace("[1.5, 0.0, 0.0]", "[100.0, 0.0, 0.0]")
-    text += f"stop: {{max_time_s: {max_time}}}\n" + extra
-    return text + (f"loop: {loop}\n" if loop else "")
+from tests.helpers import RampController, scenario_text
 
 
 def one_spec(**kwargs):

@@ -5,7 +5,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from seater_bench import expand, parse_scenario
-from seater_bench.sim import metrics
+from seater_bench.sim import polyline
 from seater_bench.sim.metrics import (
     polyline_distance,
     polyline_distances,
@@ -55,12 +55,12 @@ def _reference_distance(points: list, centre: tuple) -> float:
 def test_polyline_distances_of_many_centres_in_any_passes(points, centres, pairs_per_pass):
     """All centres at once, in passes of any size, give each centre's segment-by-segment distance."""
     reference = [_reference_distance(points, centre) for centre in centres]
-    original = metrics._PAIRS_PER_PASS
+    original = polyline._PAIRS_PER_PASS
     try:
-        metrics._PAIRS_PER_PASS = pairs_per_pass
+        polyline._PAIRS_PER_PASS = pairs_per_pass
         distances = polyline_distances(np.array(points), np.array(centres).reshape(-1, 2))
     finally:
-        metrics._PAIRS_PER_PASS = original
+        polyline._PAIRS_PER_PASS = original
     assert len(distances) == len(centres)
     for got, expected in zip(distances, reference):
         assert math.isclose(got, expected, rel_tol=1e-12, abs_tol=1e-12)

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..control.model import wrap_angle
-from ..control.obstacle_slots import segment_distances
 from ..scenario.loop_schema import LoopOptions, loop_columns
 from ..scenario.metric_registry import METRICS, TIMING_METRICS  # noqa: F401 - re-exported: the registry
 from ..scenario.motion import any_moving
@@ -23,6 +22,7 @@ from ..scenario.schema import Pose
 from ..scenario.spec import RunSpec
 from .collision import spacetime_distances, spacetime_metrics
 from .navigation import navigation_metrics
+from .polyline import polyline_distance, polyline_distances  # noqa: F401 - re-exported
 from .probe import normalised_metrics
 from .tracking_metrics import tracking_metrics
 from .trajectory import Trajectory
@@ -37,33 +37,6 @@ def position_error(state: np.ndarray, target: Pose) -> float:
 def rotation_error(state: np.ndarray, target: Pose) -> float:
     """Rotation error: | wrap(theta_final - theta^r) |, in [0, pi]."""
     return abs(wrap_angle(state[2] - target[2]))
-
-
-def polyline_distance(points: np.ndarray, centre: tuple[float, float] | np.ndarray) -> float:
-    """Minimum distance from `centre` to the polyline through `points` (K, 2), segments included.
-
-    For segment a->b the closest point is a + s (b - a) with s = clip(((c - a).(b - a)) / |b - a|^2, 0, 1).
-    Measured along segments because the keep-out constraint holds only at samples: a path can cut a
-    corner of an obstacle between two samples.
-    """
-    return float(polyline_distances(points, np.asarray(centre, dtype=float)[None, :2])[0])
-
-
-# Centre x segment pairs per numpy pass of polyline_distances: bounds its temporaries (~50 MB).
-_PAIRS_PER_PASS = 1 << 20
-
-
-def polyline_distances(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
-    """polyline_distance of each of `centres` (M, 2+), all at once: the controller's own
-    centre-to-segment distances (obstacle_slots.segment_distances), in passes of bounded memory."""
-    points = np.asarray(points, dtype=float)[:, :2]
-    centres = np.asarray(centres, dtype=float)
-    per_pass = max(1, _PAIRS_PER_PASS // max(1, len(points) - 1))
-    out = np.empty(len(centres))
-    for first in range(0, len(centres), per_pass):
-        chunk = slice(first, first + per_pass)
-        out[chunk] = segment_distances(centres[chunk], points).min(axis=1)
-    return out
 
 
 def planned_path(spec: RunSpec) -> np.ndarray:

@@ -17,6 +17,7 @@ import numpy as np
 from ..control.model import wrap_angle
 from ..scenario.spec import RunSpec
 from .actuator import reachable
+from .polyline import polyline_distances
 from .trajectory import Trajectory
 
 PREDICTION_STEPS = 20  # Nav2's kPredictionSteps: how far ahead the plan's prediction is scored
@@ -31,7 +32,6 @@ def reference_path(spec: RunSpec) -> np.ndarray:
 
 def cross_track_errors(spec: RunSpec, trajectory: Trajectory) -> dict[str, float]:
     """e_k = distance of p_k to P (segments included); sqrt(mean_k e_k^2) and max_k e_k."""
-    from .metrics import polyline_distances  # metrics.py imports this module
 
     errors = polyline_distances(reference_path(spec), np.asarray(trajectory.true_states)[:, :2])
     return {
