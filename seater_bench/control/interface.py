@@ -110,9 +110,11 @@ class ProtocolAdapter:
         )
         try:
             decision = self.controller.compute(observation, self.state)
-        except Exception as exc:  # a plugin's own fault: one line, as for a bad config
+        except BaseException as exc:  # a plugin's own fault: one line, as for a bad config
+            # sys.exit or an exception class of a plugin's own too; a KeyboardInterrupt goes on
+            # (here it may be Ctrl-C; in a sweep's worker, which ignores SIGINT, the run records it).
             kind = self.spec.controller.kind
-            if kind != "plugin":
+            if kind != "plugin" or isinstance(exc, KeyboardInterrupt):
                 raise
             detail = str(exc).splitlines()[0] if str(exc) else ""
             raise SeaterBenchError(

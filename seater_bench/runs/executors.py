@@ -32,7 +32,13 @@ _T = TypeVar("_T")
 
 
 def _init_worker() -> None:
-    # Ctrl-C goes to the whole process group; only the parent decides what to do with it.
+    # Each worker leads its own process group, so that killing the group (kill_worker_groups)
+    # also ends every process a plugin started in it. Ctrl-C then no longer reaches the worker,
+    # and it ignores SIGINT besides: only the parent decides what to do with it.
+    try:
+        os.setsid()
+    except OSError:  # already a group leader (a worker process started otherwise)
+        pass
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # A parent killed outright (SIGKILL, OOM killer) cannot stop its workers: they stop
     # themselves when the parent's sentinel (a pipe the parent holds open) closes.
@@ -43,7 +49,27 @@ def _init_worker() -> None:
 
 def _exit_with_parent(sentinel: int) -> None:
     multiprocessing.connection.wait([sentinel])
-    os._exit(1)
+    try:
+        os.killpg(0, signal.SIGKILL)  # this worker and whatever a plugin started in its group
+    finally:
+        os._exit(1)
+
+
+def worker_pids(executor: Executor) -> set[int]:
+    """The pids of a local pool's worker processes now (ProcessPoolExecutor keeps them in a
+    private dict); none for other executors."""
+    return set((getattr(executor, "_processes", None) or {}).keys())
+
+
+def kill_worker_groups(pids: set[int]) -> None:
+    """SIGKILL the process group of each worker in `pids` (each leads its own: _init_worker):
+    the worker if it still runs, and every process a plugin started in it, which would
+    otherwise outlive the sweep."""
+    for pid in pids:
+        try:
+            os.killpg(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass  # that group is gone
 
 
 def default_workers() -> int:

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
+import shutil
 import sys
 import time
 import traceback
@@ -37,7 +39,7 @@ from ..errors import SeaterBenchError
 from ..scenario.schema import Scenario
 from ..scenario.spec import PlannedRun, RunSpec
 from ..sim.closed_loop import RunCrashed, RunTimeout
-from .executors import ExecutorFactory, default_workers, local_pool
+from .executors import ExecutorFactory, default_workers, kill_worker_groups, local_pool, worker_pids
 from .machine import machine_state, reference_cpu_time, reference_solve, worker_reference
 from .manifest import machine_info
 from .planning import RunOrder, batch_plan, pending
@@ -52,6 +54,13 @@ MAX_FAILURES_KEPT = 1000
 # After Ctrl-C, workers finish the run each is on and commit what their batch has, for this long.
 STOP_GRACE_S = 10.0
 STOP_FILE = ".stopping"  # in the results folder while they do (workers look between runs)
+# With a timeout, each local worker notes here (one file per worker, named by its pid) which run
+# it is on and since when; a run still going KILL_GRACE_S past the timeout (a step that does not
+# return: asleep, spinning, stuck in C code) is killed with its worker and recorded as timeout.
+RUNNING_DIR = ".running"
+KILL_GRACE_S = 5.0
+# How often the sweep looks at the running runs when it has a timeout to enforce.
+WATCH_INTERVAL_S = 0.5
 
 
 @dataclass
@@ -85,8 +94,10 @@ def execute(
         result = transport(spec.transport)(spec, timeout_s=timeout_s, bag_path=bag)
     except RunTimeout as exc:
         return failed_record(spec, RunStatus.TIMEOUT, str(exc)), None
-    except Exception as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
-        detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
+    except BaseException as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
+        # BaseException too: a plugin's sys.exit, KeyboardInterrupt (a worker ignores SIGINT, so
+        # it is the plugin's own) or exception class of its own is that run's failure.
+        detail = traceback.format_exception_only(type(exc), exc)[-1].strip().splitlines()[0]
         # A run whose node died crashed, as one that kills its worker does; other failures are errors.
         status = RunStatus.CRASHED if isinstance(exc, RunCrashed) else RunStatus.ERROR
         return failed_record(spec, status, detail), None
@@ -129,10 +140,15 @@ def execute_batch(
 
     records, trajectories = [], []
     stopping = Path(folder, STOP_FILE) if folder is not None else None
+    board = Path(folder, RUNNING_DIR, str(os.getpid())) if folder is not None and timeout_s else None
     for spec in specs:
         if stopping is not None and stopping.exists():
             break  # the sweep was interrupted: commit the runs finished so far, start no other
+        if board is not None:
+            _note_running(board, spec.run_id)
         record, trajectory = execute(spec, timeout_s, bag_dir)
+        if board is not None:
+            board.unlink(missing_ok=True)
         records.append(with_time_ratio(record, _local_reference() or reference))
         trajectories.append(trajectory)
     if not records:
@@ -145,6 +161,30 @@ def execute_batch(
     except OSError as exc:
         return BatchOutcome(records, unsaved=exc.strerror or type(exc).__name__)
     return BatchOutcome(records, committed=path.name)
+
+
+def _note_running(board: Path, run_id: str) -> None:
+    """Say in board (RUNNING_DIR/<pid>) that this worker starts run_id now."""
+    try:
+        board.parent.mkdir(exist_ok=True)
+        temporary = board.with_suffix(".tmp")
+        temporary.write_text(f"{run_id} {time.time()!r}")
+        temporary.replace(board)
+    except OSError:
+        pass  # then only the loop's own check between steps bounds this run
+
+
+def _overdue_workers(folder: Path, pids: set[int], limit_s: float) -> dict[int, str]:
+    """Of the workers `pids`, those whose run started more than limit_s ago: pid -> run id."""
+    overdue, now = {}, time.time()
+    for pid in pids:
+        try:
+            run_id, started = Path(folder, RUNNING_DIR, str(pid)).read_text().split()
+            if now - float(started) > limit_s:
+                overdue[pid] = run_id
+        except (OSError, ValueError):
+            continue  # no run noted yet, or being replaced
+    return overdue
 
 
 def computed_with() -> dict:
@@ -295,6 +335,11 @@ def _run_all(
 
     # A local pool's workers commit their batches themselves; others send the bytes back.
     in_worker = isinstance(make_executor, ExecutorFactory) and make_executor.same_filesystem
+    # With a timeout, a local pool's run that outlives it by KILL_GRACE_S is killed with its worker.
+    watching = in_worker and timeout_s is not None
+    pids: set[int] = set()  # every local worker started: their process groups are killed at the end
+    timed_out: dict[str, str] = {}  # run id -> why, for runs killed with their worker
+    shutil.rmtree(store.folder / RUNNING_DIR, ignore_errors=True)
 
     def submit(batch: list[RunSpec]) -> None:
         nonlocal number
@@ -336,6 +381,32 @@ def _run_all(
         commit_here(number, [failed_record(spec, status, message)], None)
         number += 1
 
+    def kill_overdue() -> None:
+        # A step that does not return: kill its worker's group; the pool breaks, and the run is
+        # recorded as timeout where its batch is settled.
+        assert timeout_s is not None
+        limit = timeout_s + KILL_GRACE_S
+        running = {spec.run_id for _, batch in in_flight.values() for spec in batch}
+        for pid, run_id in _overdue_workers(store.folder, worker_pids(executor), limit).items():
+            if run_id in running and run_id not in timed_out:
+                timed_out[run_id] = (
+                    f"a step did not return: killed with its worker {limit:g} s after the run "
+                    f"started (timeout {timeout_s:g} s + {KILL_GRACE_S:g} s)"
+                )
+                kill_worker_groups({pid})
+
+    def settle_timed_out(batch: list[RunSpec]) -> list[RunSpec]:
+        # The runs of a batch lost with its worker that were killed for their timeout are
+        # recorded so; the others are returned, to be run again.
+        rest = []
+        for spec in batch:
+            message = timed_out.pop(spec.run_id, None)
+            if message is None:
+                rest.append(spec)
+            else:
+                fail_alone(spec, RunStatus.TIMEOUT, message)
+        return rest
+
     try:
         while True:
             while not queue and not suspects and (window := next(windows, None)) is not None:
@@ -350,7 +421,13 @@ def _run_all(
             else:
                 while queue and len(in_flight) < limit:
                     submit(queue.popleft())
-            done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            pids |= worker_pids(executor)
+            done, _ = wait(
+                in_flight, timeout=WATCH_INTERVAL_S if watching else None, return_when=FIRST_COMPLETED
+            )
+            if not done:
+                kill_overdue()
+                continue
             pool_broken, lost = False, []
             for future in done:
                 batch_number, batch = in_flight.pop(future)
@@ -358,8 +435,12 @@ def _run_all(
                     records, data, committed, unsaved = future.result()
                 except SeaterBenchError:
                     raise  # not from a run (execute records those): a worker with other code
-                except Exception as exc:  # noqa: BLE001
+                except BaseException as exc:  # noqa: BLE001 - whatever a worker sent back
                     pool_broken |= isinstance(exc, BrokenExecutor)
+                    if _is_worker_death(exc) and timed_out:
+                        batch = settle_timed_out(batch)
+                        if not batch:
+                            continue
                     # A broken pool fails every batch in flight, a KilledWorker only its own.
                     blamed = alone or (not isinstance(exc, BrokenExecutor) and len(batch) == 1)
                     if _is_worker_death(exc) and not blamed:
@@ -386,12 +467,14 @@ def _run_all(
                 lost += list(in_flight.values())
                 in_flight.clear()
                 executor.shutdown(wait=False, cancel_futures=True)
+                kill_worker_groups(pids)  # what the plugins of the dead pool's workers started
+                pids.clear()
             for batch_number, batch in lost:
                 committed = _committed_records(store, batch_number, batch) if in_worker else None
                 if committed is not None:
                     settle(committed)
                 else:
-                    suspects.extend(batch)
+                    suspects.extend(settle_timed_out(batch))
             if pool_broken:
                 executor = _start(make_executor, len(suspects) + sum(map(len, queue)))
     except KeyboardInterrupt:
@@ -404,7 +487,13 @@ def _run_all(
     except SeaterBenchError:
         executor.shutdown(wait=False, cancel_futures=True)  # what finished is saved; stop the rest
         raise
-    executor.shutdown(wait=True)
+    else:
+        pids |= worker_pids(executor)
+        executor.shutdown(wait=True)
+    finally:
+        # Every process a plugin started dies with its worker, however the sweep ends.
+        kill_worker_groups(pids | worker_pids(executor))
+        shutil.rmtree(store.folder / RUNNING_DIR, ignore_errors=True)
 
 
 def _finish_runs_in_progress(

@@ -4,6 +4,12 @@
 Checked when the scenario is validated, so a bad path is one line and exit 2 before any run:
 the module must import, the attribute exist and be callable, and Factory(options) return an
 object with the controller interface's `start` and `compute` (seater_bench/control/interface.py).
+
+A plugin is untrusted code: validation (resolve_plugin) loads it in a child process of its own
+session, bounded by PLUGIN_LOAD_TIMEOUT_S, and only its version comes back; this process never
+imports it. Whatever the plugin does there (raise anything, exit, crash, hang, fork) is one
+ValueError line, and every process it started is killed with the child. Runs load it in a
+sweep's worker (control/kinds.py), which records any failure as that run's.
 """
 
 from __future__ import annotations
@@ -13,8 +19,20 @@ import hashlib
 import importlib
 import importlib.metadata
 import importlib.util
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
+
+# How long loading a plugin to validate it may take (its import and one factory call), in
+# seconds; the environment variable SEATER_BENCH_PLUGIN_LOAD_TIMEOUT_S sets another bound.
+PLUGIN_LOAD_TIMEOUT_S = 10.0
+TIMEOUT_VARIABLE = "SEATER_BENCH_PLUGIN_LOAD_TIMEOUT_S"
 
 ENTRY_POINT_GROUP = "seater_bench.controllers"
 
@@ -75,7 +93,7 @@ def load_factory(path: str) -> tuple[Callable[..., object], str]:
             )
         try:
             factory = entry.load()
-        except Exception as exc:  # the user's code: any failure is the plugin's
+        except BaseException as exc:  # noqa: BLE001 - the user's code: any failure is the plugin's
             raise ValueError(
                 f"plugin {path!r}: entry point does not load ({type(exc).__name__}: {exc})"
             ) from None
@@ -85,7 +103,7 @@ def load_factory(path: str) -> tuple[Callable[..., object], str]:
         module_name, _, attribute = path.partition(":")
         try:
             module = importlib.import_module(module_name)
-        except Exception as exc:
+        except BaseException as exc:  # noqa: BLE001 - sys.exit or an exception class of its own too
             raise ValueError(
                 f"plugin {path!r}: module {module_name!r} does not import ({type(exc).__name__})"
             ) from None
@@ -110,15 +128,102 @@ def check_controller(controller: object, path: str) -> object:
     return controller
 
 
-@functools.cache
-def _resolved(path: str, options: tuple) -> str:
+def _resolve_here(path: str, options: tuple) -> str:
+    """The plugin's version, once it is known to build a controller (in this process)."""
     factory, version = load_factory(path)
     try:
         controller = factory(dict(options))
-    except Exception as exc:
-        raise ValueError(f"plugin {path!r}: the factory failed ({type(exc).__name__}: {exc})") from None
+    except BaseException as exc:  # noqa: BLE001 - the user's code
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise ValueError(
+            f"plugin {path!r}: the factory failed ({type(exc).__name__}{': ' + detail if detail else ''})"
+        ) from None
     check_controller(controller, path)
     return version
+
+
+def load_timeout_s() -> float:
+    """PLUGIN_LOAD_TIMEOUT_S, or the environment's SEATER_BENCH_PLUGIN_LOAD_TIMEOUT_S if it is a
+    number of seconds in (0, 3600]."""
+    try:
+        value = float(os.environ.get(TIMEOUT_VARIABLE, ""))
+    except ValueError:
+        return PLUGIN_LOAD_TIMEOUT_S
+    return value if math.isfinite(value) and 0 < value <= 3600 else PLUGIN_LOAD_TIMEOUT_S
+
+
+def _child_main() -> None:
+    """The child of _resolve_in_child: read the request (path, options, sys.path) from stdin,
+    write {"version"} or {"error"} as JSON to the answer file, and leave at once."""
+    request = json.loads(sys.stdin.read())
+    sys.path[:] = request["sys_path"]
+    try:
+        answer = {"version": _resolve_here(request["path"], tuple(map(tuple, request["options"])))}
+    except ValueError as exc:
+        answer = {"error": str(exc).splitlines()[0] if str(exc) else type(exc).__name__}
+    except BaseException as exc:  # noqa: BLE001 - whatever the plugin raised
+        answer = {"error": f"plugin {request['path']!r}: loading it raised {type(exc).__name__}"}
+    try:
+        Path(request["answer"]).write_text(json.dumps(answer))
+    finally:
+        os._exit(0)  # no atexit handler or thread of the plugin's runs or waits
+
+
+def _resolve_in_child(path: str, options: tuple) -> str:
+    timeout = load_timeout_s()
+    with tempfile.TemporaryDirectory(prefix="seater-plugin-") as folder:
+        answer = Path(folder, "answer.json")
+        request = {"path": path, "options": list(options), "sys_path": sys.path, "answer": str(answer)}
+        child = subprocess.Popen(
+            [
+                sys.executable,
+                "-c",
+                "from seater_bench.scenario.plugin_loader import _child_main; _child_main()",
+            ],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,  # what the plugin prints is not ours to show
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,  # its own process group: killed with whatever it started
+            env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},  # finds seater_bench as we do
+        )
+        try:
+            assert child.stdin is not None
+            try:
+                child.stdin.write(json.dumps(request).encode())
+                child.stdin.close()
+            except BrokenPipeError:
+                pass  # gone already: its exit status says how
+            code = child.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            code = None
+        finally:
+            try:
+                os.killpg(child.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+            child.wait()
+        try:
+            reply = json.loads(answer.read_text())
+        except (OSError, ValueError):
+            reply = None
+    if isinstance(reply, dict) and isinstance(reply.get("version"), str):
+        return reply["version"]
+    if isinstance(reply, dict) and isinstance(reply.get("error"), str):
+        raise ValueError(reply["error"])
+    if code is None:
+        raise ValueError(
+            f"plugin {path!r}: loading it (import and factory) took more than {timeout:g} s "
+            f"(bounded by {TIMEOUT_VARIABLE})"
+        )
+    how = f"exited with code {code}" if code >= 0 else f"was killed by signal {-code}"
+    if code < 0 and -code in signal.valid_signals():
+        how = f"was killed by {signal.Signals(-code).name}"
+    raise ValueError(f"plugin {path!r}: the process loading it {how} before it answered")
+
+
+@functools.cache
+def _resolved(path: str, options: tuple) -> str:
+    return _resolve_in_child(path, options)
 
 
 def resolve_plugin(path: str, options: dict) -> str:

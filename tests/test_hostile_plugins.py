@@ -1,0 +1,133 @@
+"""A plugin is untrusted code: whatever it does at import, in its factory, in start or in
+compute, `validate` and `sweep` end with exit 0 or 2, a few lines and no traceback, in bounded
+time, with every run recorded and no process of the plugin's left behind."""
+
+import sys
+
+import pandas as pd
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from seater_bench import parse_scenario
+from seater_bench.scenario import plugin_loader
+from tests.helpers import fuzz_settings
+from tests.hostile import ACTIONS, PLACES, hostile_config, run_command
+
+# Loading a plugin to validate it: 3 s here (a hanging import is given up on after that).
+FAST_LOAD = {"SEATER_BENCH_PLUGIN_LOAD_TIMEOUT_S": "3"}
+TWO_RUNS = "noise: {seeds: 2}\n"
+
+
+def sweep(tmp_path, action, place, *options, runs=1):
+    config = hostile_config(tmp_path, action, place)
+    if runs == 2:
+        config.write_text(config.read_text() + TWO_RUNS)
+    out = tmp_path / "out"
+    outcome = run_command(
+        tmp_path, "sweep", str(config), "--out", str(out), "--workers", "1", *options, **FAST_LOAD
+    )
+    return outcome, out
+
+
+def quiet(outcome, codes=(0, 2)):
+    """Exit 0 or 2, at most 3 lines on stderr, no traceback, nothing left running."""
+    lines = [line for line in outcome.stderr.splitlines() if line.strip()]
+    assert not outcome.timed_out, f"still running (or its output held open) after {outcome.elapsed_s:.0f} s"
+    assert outcome.returncode in codes, (outcome.returncode, outcome.stderr[-2000:])
+    assert len(lines) <= 3 and "Traceback" not in outcome.stderr + outcome.stdout, outcome.stderr[-2000:]
+    assert not outcome.leftovers, f"processes left: {outcome.leftovers}"
+    return lines
+
+
+def runs_table(out):
+    return pd.read_csv(out / "runs.csv")
+
+
+@pytest.mark.parametrize(
+    ("action", "place", "expected"),
+    [
+        ("sys_exit", "compute", "SystemExit: 3"),
+        ("keyboard_interrupt", "compute", "KeyboardInterrupt"),
+        pytest.param("base_exception", "compute", "Hostile: hostile", marks=pytest.mark.slow),
+        pytest.param("sys_exit", "start", "SystemExit: 3", marks=pytest.mark.slow),
+        pytest.param("base_exception", "start", "Hostile: hostile", marks=pytest.mark.slow),
+    ],
+)
+def test_a_plugin_that_ends_its_run_is_that_runs_failure_and_the_sweep_goes_on(
+    tmp_path, action, place, expected
+):
+    outcome, out = sweep(tmp_path, action, place, runs=2)
+    quiet(outcome, codes=(0,))
+    runs = runs_table(out)
+    assert len(runs) == 2 and set(runs["status"]) == {"error"}, runs[["status", "error"]]
+    assert all(expected in error for error in runs["error"]), list(runs["error"])
+
+
+@pytest.mark.parametrize("action", ["sleep", pytest.param("spin", marks=pytest.mark.slow)])
+def test_a_step_that_does_not_return_is_killed_and_recorded_as_timeout(tmp_path, action):
+    outcome, out = sweep(tmp_path, action, "compute", "--timeout", "1")
+    quiet(outcome, codes=(0,))
+    assert outcome.elapsed_s < 30, outcome.elapsed_s
+    (status,) = runs_table(out)["status"]
+    assert status == "timeout"
+
+
+def test_what_a_forking_plugin_starts_dies_with_its_worker(tmp_path):
+    outcome, out = sweep(tmp_path, "fork", "compute")
+    quiet(outcome, codes=(0,))
+    assert outcome.children, "the plugin forked no child"
+    assert (runs_table(out)["status"] == "ok").all()
+
+
+@pytest.mark.parametrize(
+    ("action", "fragment"),
+    [
+        ("sleep", "took more than 3 s"),
+        ("sys_exit", "does not import (SystemExit)"),
+        ("os_exit", "exited with code 7"),
+        ("segfault", "killed by SIGSEGV"),
+        ("base_exception", "does not import (Hostile)"),
+        ("keyboard_interrupt", "does not import (KeyboardInterrupt)"),
+    ],
+)
+def test_validate_loads_a_plugin_in_a_child_process_with_a_time_bound(tmp_path, action, fragment):
+    config = hostile_config(tmp_path, action, "import")
+    outcome = run_command(tmp_path, "validate", str(config), timeout_s=30, **FAST_LOAD)
+    (line,) = quiet(outcome, codes=(2,))
+    assert line.startswith("error: ") and fragment in line, line
+    assert outcome.elapsed_s < 20, outcome.elapsed_s
+
+
+def test_validate_kills_what_a_plugin_forks_at_import(tmp_path):
+    config = hostile_config(tmp_path, "fork", "import")
+    outcome = run_command(tmp_path, "validate", str(config), timeout_s=30, **FAST_LOAD)
+    quiet(outcome, codes=(0,))
+    assert outcome.children, "the plugin forked no child"
+
+
+def test_validation_never_imports_the_plugin_here(tmp_path, monkeypatch):
+    config = hostile_config(tmp_path, "raise", "compute")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    plugin_loader._resolved.cache_clear()
+    try:
+        scenario = parse_scenario(config.read_text())
+    finally:
+        plugin_loader._resolved.cache_clear()
+    assert scenario.controller.params.version.startswith("hostile_raise_compute sha256 ")
+    assert "hostile_raise_compute" not in sys.modules
+
+
+@pytest.mark.slow  # each example is a sweep or validation in a fresh process, seconds each
+@fuzz_settings(10)
+@given(st.sampled_from(sorted(ACTIONS)), st.sampled_from(PLACES))
+def test_property_a_hostile_plugin_never_breaks_the_sweep(tmp_path_factory, action, place):
+    folder = tmp_path_factory.mktemp("hostile")
+    outcome, out = sweep(folder, action, place, "--timeout", "2")
+    quiet(outcome)
+    assert outcome.elapsed_s <= 20, (action, place, outcome.elapsed_s)
+    if outcome.returncode == 2:  # refused at validation: nothing was to be computed
+        assert place in ("import", "factory") and not (out / "runs.csv").exists()
+    else:  # nothing lost: the run is recorded, as what happened to it
+        (status,) = runs_table(out)["status"]
+        assert status in ("ok", "error", "crashed", "timeout"), status
