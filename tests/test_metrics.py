@@ -104,7 +104,7 @@ def test_verdict_edges():
     assert verdict(_metrics(reached=False), spec).reasons == ("not_reached",)
     assert verdict(_metrics(min_clearance_m=0.0), spec).passed  # touching is not overlapping
     assert verdict(_metrics(min_clearance_m=-1e-6), spec).reasons == ("collision",)
-    assert verdict(_metrics(position_error_m=math.nan), spec).reasons == ("position",)
+    assert verdict(_metrics(position_error_m=math.nan), spec).reasons == ("non_finite",)
     both = verdict(_metrics(position_error_m=1.0, reached=False), spec)
     assert not both.passed and both.reasons == ("position", "not_reached")
 

@@ -10,6 +10,7 @@ time of the k-th solver call, P the planned path of a waypoint run (the polyline
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -164,28 +165,64 @@ def real_time_deadline_s(spec: RunSpec) -> float:
     return spec.thresholds.max_solve_fraction_of_dt * spec.dt_s
 
 
+# The reason of a run whose verdict would read a NaN or an infinity: it fails, never passes.
+NON_FINITE_REASON = "non_finite"
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _least(values: list[float]) -> float:
+    """min(values), NaN if any is NaN (Python's min may step over a NaN), +inf if there is none."""
+    return math.nan if any(math.isnan(v) for v in values) else min(values, default=math.inf)
+
+
+def non_finite_inputs(metrics: dict, spec: RunSpec) -> list[str]:
+    """The metrics the verdict reads whose value is NaN or infinite (or missing, or not a
+    number): the errors, the real-time rule's max solve time where the deadline is judged, and
+    min_clearance_m where collisions are, which may be +inf only in a run with no obstacle."""
+    t = spec.thresholds
+    read = ["position_error_m", "rotation_error_rad"]
+    clock_metric = REAL_TIME_METRIC[t.real_time_clock]
+    # Under the normalised rule the verdict reads real_time_verdict, made from this metric.
+    if spec.loop.judge_deadline and (t.real_time_clock != "normalised" or clock_metric in metrics):
+        read.append(clock_metric)
+    bad = [name for name in read if not _finite(metrics.get(name))]
+    clearance = metrics.get("min_clearance_m")
+    unobstructed = not spec.obstacles and clearance == math.inf  # no obstacle: +inf by definition
+    if t.require_no_collision and not (_finite(clearance) or unobstructed):
+        bad.append("min_clearance_m")
+    return bad
+
+
 def verdict(metrics: dict, spec: RunSpec) -> Verdict:
     """Pass iff every enabled threshold holds:
     position_error_m <= position threshold, rotation_error_rad <= rotation threshold,
     max solve time < fraction * dt on the clock thresholds.real_time_clock names (real time:
     REAL_TIME_METRIC), goal reached before max_time_s, no collision (min body clearance >= 0,
-    measured continuously)."""
+    measured continuously). A NaN or infinite value of any metric the rule reads fails the run
+    with the reason non_finite (never a pass), in place of that metric's threshold; the one
+    infinite value allowed is min_clearance_m of a run with no obstacle."""
     t = spec.thresholds
-    reasons = []
-    if not metrics["position_error_m"] <= t.position_error_m:
-        reasons.append("position")
-    if not metrics["rotation_error_rad"] <= t.rotation_error_rad:
-        reasons.append("rotation")
     judged = spec.loop.judge_deadline  # loop.judge_deadline false: the loop's delays judge instead
+    clock_metric = REAL_TIME_METRIC[t.real_time_clock]
+    bad = set(non_finite_inputs(metrics, spec))
+    reasons = [NON_FINITE_REASON] if bad else []
+    if "position_error_m" not in bad and not metrics["position_error_m"] <= t.position_error_m:
+        reasons.append("position")
+    if "rotation_error_rad" not in bad and not metrics["rotation_error_rad"] <= t.rotation_error_rad:
+        reasons.append("rotation")
     if t.real_time_clock == "normalised":  # a marginal run is not failed (sim/probe.py)
         late = metrics.get("real_time_verdict") == "fail"
     else:
-        late = not metrics[REAL_TIME_METRIC[t.real_time_clock]] < real_time_deadline_s(spec)
+        late = clock_metric not in bad and not metrics[clock_metric] < real_time_deadline_s(spec)
     if judged and late:
         reasons.append("real_time")
     if t.require_goal_reached and not metrics["reached"]:
         reasons.append("not_reached")
-    if t.require_no_collision and metrics["min_clearance_m"] < 0:
+    clearance = metrics["min_clearance_m"]
+    if t.require_no_collision and "min_clearance_m" not in bad and clearance < 0:
         reasons.append("collision")
     if reasons and spec.vehicle.is_bicycle and tight_legs(spec):
         # a leg ends inside the minimum-turning circles: no turn on the spot (docs/vehicles.md)
@@ -247,8 +284,8 @@ def compute_metrics(
         "time_to_goal_s": steps * spec.dt_s if trajectory.reached else math.nan,
         "solver_failures": int(np.sum(~trajectory.solver_success)),
         "solver_iterations_total": int(np.sum(trajectory.iterations)),
-        "min_clearance_m": min(clearances, default=math.inf),
-        "min_obstacle_distance_m": min(centres, default=math.inf),
+        "min_clearance_m": _least(clearances),
+        "min_obstacle_distance_m": _least(centres),
         "wall_time_s": wall_time_s,
         "solve_time_total_s": float(np.sum(trajectory.solve_times)),
         "solver_build_time_s": build_time_s,
