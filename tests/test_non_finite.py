@@ -3,6 +3,7 @@ reason non_finite, never a pass."""
 
 import math
 
+import pandas as pd
 import pytest
 
 from seater_bench import expand, parse_scenario
@@ -66,3 +67,17 @@ def test_an_obstacle_crossing_at_1e300_mps_fails_non_finite():
     text = MINIMAL_YAML + "obstacles: [{x: 0.75, y: -1.0, diameter_m: 0.2, velocity: [0.0, 1.0e300]}]\n"
     metrics = simulate(expand(parse_scenario(text))[0]).metrics
     assert metrics["passed"] is False and NON_FINITE_REASON in metrics["fail_reasons"].split(";")
+
+
+def test_a_runs_warnings_are_kept_in_its_record_not_printed(tmp_path):
+    from tests.hostile import run_command
+
+    text = MINIMAL_YAML + "obstacles: [{x: 0.75, y: -1.0, diameter_m: 0.2, velocity: [0.0, 1.0e300]}]\n"
+    (tmp_path / "fast.yaml").write_text(text)
+    out = tmp_path / "out"
+    outcome = run_command(tmp_path, "sweep", "fast.yaml", "--out", str(out), "--workers", "1")
+    assert outcome.returncode == 0 and not outcome.timed_out, outcome.stderr
+    assert "WARNING" not in outcome.stderr and "Warning" not in outcome.stderr, outcome.stderr
+    (run,) = pd.read_csv(out / "runs.csv").to_dict("records")
+    assert run["warnings_count"] > 0 and run["first_warning"], run
+    assert "non_finite" in run["fail_reasons"]

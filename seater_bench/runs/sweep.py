@@ -39,6 +39,7 @@ from ..errors import SeaterBenchError
 from ..scenario.schema import Scenario
 from ..scenario.spec import PlannedRun, RunSpec
 from ..sim.closed_loop import RunCrashed, RunTimeout
+from .capture import captured_output
 from .executors import ExecutorFactory, default_workers, kill_worker_groups, local_pool, worker_pids
 from .machine import machine_state, reference_cpu_time, reference_solve, worker_reference
 from .manifest import machine_info
@@ -91,7 +92,8 @@ def execute(
     recording in bag_dir."""
     try:
         bag = None if bag_dir is None else Path(bag_dir) / f"{spec.run_id}.bag"
-        result = transport(spec.transport)(spec, timeout_s=timeout_s, bag_path=bag)
+        with captured_output() as said:  # warnings go into the record, not over the progress bar
+            result = transport(spec.transport)(spec, timeout_s=timeout_s, bag_path=bag)
     except RunTimeout as exc:
         return failed_record(spec, RunStatus.TIMEOUT, str(exc)), None
     except BaseException as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
@@ -101,7 +103,7 @@ def execute(
         # A run whose node died crashed, as one that kills its worker does; other failures are errors.
         status = RunStatus.CRASHED if isinstance(exc, RunCrashed) else RunStatus.ERROR
         return failed_record(spec, status, detail), None
-    metrics, spec_data = result.metrics, spec.model_dump(mode="json")
+    metrics, spec_data = {**result.metrics, **said.as_metrics()}, spec.model_dump(mode="json")
     # case_id computed here, where the spec is at hand: runs.csv then needs no spec validated again.
     origin, case_id = computed_with(), spec.case_id
     if metrics["steps"] > 0 and metrics["solver_failures"] == metrics["steps"]:

@@ -159,6 +159,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("odometry_heading_drift_rad", "rad", "odometry heading drift at the end (physics plants)"),
     Metric("passed", "", "every enabled threshold holds (metrics.verdict)", LARGER_IS_BETTER, exact=True),
     Metric("fail_reasons", "", "the thresholds that failed, ';'-separated"),
+    Metric("warnings_count", "", "warnings and output lines of the run (runs/capture.py), not printed"),
+    Metric("first_warning", "", "the first of them"),
     # --- navigation: the peer benchmarks' measures (sim/navigation.py) ---
     Metric("path_length_m", "m", "length of the driven path (true positions)", SMALLER_IS_BETTER),
     Metric("shortest_path_m", "m", "the shortest feasible path's length L* the scores below compare with"),
