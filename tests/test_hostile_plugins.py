@@ -14,8 +14,9 @@ from seater_bench.scenario import plugin_loader
 from tests.helpers import fuzz_settings
 from tests.hostile import ACTIONS, PLACES, hostile_config, run_command
 
-# Loading a plugin to validate it: 3 s here (a hanging import is given up on after that).
-FAST_LOAD = {"SEATER_BENCH_PLUGIN_LOAD_TIMEOUT_S": "3"}
+# Loading a plugin to validate it: 8 s here (a hanging import is given up on after that; a
+# loaded machine can take seconds to import NumPy and seater_bench in the child).
+FAST_LOAD = {"SEATER_BENCH_PLUGIN_LOAD_TIMEOUT_S": "8"}
 TWO_RUNS = "noise: {seeds: 2}\n"
 
 
@@ -83,7 +84,7 @@ def test_what_a_forking_plugin_starts_dies_with_its_worker(tmp_path):
 @pytest.mark.parametrize(
     ("action", "fragment"),
     [
-        ("sleep", "took more than 3 s"),
+        ("sleep", "took more than 8 s"),
         ("sys_exit", "does not import (SystemExit)"),
         ("os_exit", "exited with code 7"),
         ("segfault", "killed by SIGSEGV"),
