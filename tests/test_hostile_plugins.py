@@ -11,8 +11,7 @@ from hypothesis import strategies as st
 
 from seater_bench import parse_scenario
 from seater_bench.scenario import plugin_loader
-from tests.helpers import fuzz_settings
-from tests.hostile import ACTIONS, PLACES, hostile_config, run_command
+from tests.helpers import ACTIONS, PLACES, fuzz_settings, hostile_config, run_command
 
 # Loading a plugin to validate it: 8 s here (a hanging import is given up on after that; a
 # loaded machine can take seconds to import NumPy and seater_bench in the child).

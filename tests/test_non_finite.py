@@ -70,7 +70,7 @@ def test_an_obstacle_crossing_at_1e300_mps_fails_non_finite():
 
 
 def test_a_runs_warnings_are_kept_in_its_record_not_printed(tmp_path):
-    from tests.hostile import run_command
+    from tests.helpers import run_command
 
     text = MINIMAL_YAML + "obstacles: [{x: 0.75, y: -1.0, diameter_m: 0.2, velocity: [0.0, 1.0e300]}]\n"
     (tmp_path / "fast.yaml").write_text(text)
