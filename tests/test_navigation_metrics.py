@@ -162,5 +162,7 @@ def test_every_navigation_metric_is_registered_and_computed_for_every_run():
     m = metrics_of(spec([(0.75, 0.5, 0.2)]), trajectory(STRAIGHT))
     names = list(navigation_metrics(spec(), trajectory(STRAIGHT), 0.0))
     assert names and all(name in BY_NAME and name in m for name in names)
-    # After the verdict: every metric before it keeps its place in the record.
-    assert list(m)[-len(names) - 2 : -len(names)] == ["passed", "fail_reasons"]
+    # Right after the verdict: every metric before it keeps its place in the record (Nav2's
+    # tracking metrics come after them).
+    at = list(m).index("passed")
+    assert list(m)[at : at + 2 + len(names)] == ["passed", "fail_reasons", *names]
