@@ -200,6 +200,27 @@ def shortcut(free: np.ndarray, grid: Grid, points: np.ndarray) -> np.ndarray:
     return points[kept]
 
 
+def run_lengths(mask: np.ndarray) -> tuple[int, ...]:
+    """A boolean grid, row-major, as the lengths of its alternating runs, False first (the first
+    length is 0 when it starts with True): a short, exact, compressor-free record of a map."""
+    flat = np.asarray(mask, dtype=bool).ravel()
+    change = np.flatnonzero(flat[1:] != flat[:-1]) + 1
+    bounds = np.concatenate(([0], change, [flat.size]))
+    lengths = np.diff(bounds)
+    if flat.size and flat[0]:
+        lengths = np.concatenate(([0], lengths))
+    return tuple(int(n) for n in lengths)
+
+
+def from_run_lengths(lengths: tuple[int, ...], rows: int, cols: int) -> np.ndarray:
+    """The grid of `run_lengths` (rows x cols)."""
+    values = np.arange(len(lengths)) % 2 == 1
+    flat = np.repeat(values, np.asarray(lengths, dtype=np.int64))
+    if flat.size != rows * cols:
+        raise ValueError(f"run lengths sum to {flat.size}; expected {rows} x {cols} = {rows * cols} cells")
+    return flat.reshape(rows, cols)
+
+
 def resample(points: np.ndarray, spacing_m: float) -> np.ndarray:
     """A polyline resampled at about `spacing_m` (evenly, both ends kept)."""
     lengths = np.hypot(*np.diff(points, axis=0).T)

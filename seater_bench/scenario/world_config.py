@@ -195,6 +195,24 @@ World = Annotated[
 ]
 
 
+class MapCells(Frozen):
+    """A map world's occupied cells as its runs record them: the geometry that judges a map run's
+    clearance and collisions (the discs are only the controller's), and that its shortest path
+    avoids. Exact and self-contained: a worker, or a rerun from the record, needs no map file."""
+
+    resolution_m: PositiveFloat
+    """Cell size [m]."""
+    origin_m: Point
+    """Lower-left corner (x, y) of cell (0, 0) [m]."""
+    rows: Annotated[int, Strict(), Field(ge=1)]
+    """Rows of cells; row 0 is the map's lower edge."""
+    cols: Annotated[int, Strict(), Field(ge=1)]
+    """Columns of cells."""
+    run_lengths: tuple[int, ...]
+    """The cells row by row (row 0 first, each from its lowest x) as the lengths of alternating
+    runs of free and occupied cells, free first (occupancy.run_lengths)."""
+
+
 class WorldInfo(Frozen):
     """One built world as a run records it: what it is, how hard it is, and its shortest path."""
 
