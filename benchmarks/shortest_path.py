@@ -6,8 +6,10 @@ ragged boundary has about a thousand convex corners). Robot grown by 0.2 m. Targ
 
 Per kind, `--worlds` worlds (default 20) are timed one after another in this process (each searched
 once untimed first, so numpy's and scipy's imports and caches are warm); the table gives the
-median and the slowest per world, split into building the obstacles from the discs or the cells
-(the grown circles; the map's corners and runs) and the search (its bucket grid included).
+median and the slowest per world, in wall time and in this thread's CPU time (which other
+programs' load does not inflate), the wall time split into building the obstacles from the
+discs or the cells (the grown circles; the map's corners and runs) and the search (its bucket
+grid included).
 Prints Markdown with the CPU model and the load; the numbers mean something only on a quiet
 machine, so say how quiet it was.
 
@@ -76,13 +78,15 @@ def _cave(index: int) -> np.ndarray:
     return filled
 
 
-def _time(build: Callable[[], Obstacles], s: np.ndarray, g: np.ndarray) -> tuple[float, float]:
-    """Seconds to build the obstacles, and to search them (its first search: bucket grid included)."""
+def _time(build: Callable[[], Obstacles], s: np.ndarray, g: np.ndarray) -> tuple[float, float, float]:
+    """Wall seconds to build the obstacles and to search them (its first search: the bucket grid
+    included), and the thread's CPU seconds for both (what other programs' load does not add)."""
+    cpu = time.thread_time()
     started = time.perf_counter()
     obstacles = build()
     built = time.perf_counter()
     shortest_path(obstacles, s, g)
-    return built - started, time.perf_counter() - built
+    return built - started, time.perf_counter() - built, time.thread_time() - cpu
 
 
 def _of_discs(box: tuple[float, float, float, float]) -> Callable[[int], Callable[[], Obstacles]]:
@@ -116,19 +120,21 @@ def main() -> None:
     before = machine_state()
     rows = []
     for label, make in kinds.items():
-        totals, builds, searches, sizes, lengths = [], [], [], [], []
+        totals, cpus, builds, searches, sizes, lengths = [], [], [], [], [], []
         for index in range(args.worlds):
             build = make(index)
             obstacles = build()
             sizes.append(len(obstacles.centres))
             lengths.append(shortest_path(obstacles, s, g).length_m)
-            build_s, search_s = _time(build, s, g)
+            build_s, search_s, cpu_s = _time(build, s, g)
             builds.append(build_s)
             searches.append(search_s)
             totals.append(build_s + search_s)
+            cpus.append(cpu_s)
         middle = sorted(range(len(totals)), key=totals.__getitem__)[len(totals) // 2]
         rows.append(
             f"| {label} | {1e3 * statistics.median(totals):.1f} | {1e3 * max(totals):.1f} | "
+            f"{1e3 * statistics.median(cpus):.1f} | {1e3 * max(cpus):.1f} | "
             f"{1e3 * builds[middle]:.1f} / {1e3 * searches[middle]:.1f} | {statistics.median(sizes):.0f} | "
             f"{np.nanmedian(lengths):.2f} | {int(np.isnan(lengths).sum())} |"
         )
@@ -139,10 +145,10 @@ def main() -> None:
         f"{args.worlds} worlds per kind, start {START[:2]}, goal {GOAL[:2]}, robot grown by {INFLATION_M} m\n"
     )
     print(
-        "| world | median ms | max ms | median world: build / search ms | circles (median) | "
-        "L* median m | no path |"
+        "| world | median ms | max ms | median CPU ms | max CPU ms | median world: build / search ms | "
+        "circles (median) | L* median m | no path |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
 
 

@@ -82,6 +82,17 @@ def test_a_gap_just_wide_enough_is_open_and_just_too_narrow_is_closed():
     assert math.isnan(sp.shortest_path(sp.disc_obstacles(discs, 0.5 + 1e-6, box), start, goal).length_m)
 
 
+def test_along_a_straight_wall_of_touching_discs_the_path_is_the_straight_line_over_their_tops():
+    # 60 discs of radius 0.1, 0.2 m apart, grown to 0.3: the line y = 0.3 touches every one. The
+    # search joins only neighbouring discs along it (a segment touching a disc between its ends
+    # is the two tangents through that disc), and the path is the line all the same.
+    wall = np.array([[0.2 * k, 0.0, 0.1] for k in range(60)])
+    obstacles = sp.disc_obstacles(wall, 0.2, (-2.0, -2.0, 14.0, 2.0))
+    found = sp.shortest_path(obstacles, np.array([-1.0, 0.3]), np.array([12.8, 0.3]))
+    assert found.length_m == pytest.approx(13.8, abs=1e-9)
+    assert np.abs(found.points[:, 1] - 0.3).max() < 1e-9
+
+
 # --- properties ----------------------------------------------------------------------------------
 
 disc_rows = st.lists(

@@ -19,11 +19,18 @@ def _point_segment(
 ) -> np.ndarray:
     """point_segment_distances on coordinate columns (the closest point a + t (b - a), t clipped
     to [0, 1]; a segment of length 0: its point)."""
+    return _point_segment_at(px, py, ax, ay, bx, by)[0]
+
+
+def _point_segment_at(
+    px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """_point_segment, and the closest point's t before clipping."""
     abx, aby = bx - ax, by - ay
     length2 = abx * abx + aby * aby
     t = ((px - ax) * abx + (py - ay) * aby) / np.where(length2 > 0, length2, 1.0)
-    t = np.clip(t, 0.0, 1.0)
-    return np.hypot(ax + t * abx - px, ay + t * aby - py)
+    clipped = np.clip(t, 0.0, 1.0)
+    return np.hypot(ax + clipped * abx - px, ay + clipped * aby - py), t
 
 
 def _side(o: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -117,10 +124,12 @@ class CapsuleIndex:
         pairs = distinct(segment * width + capsule)
         return pairs // width, pairs % width
 
-    def free(self, segments: np.ndarray, chunk: int = 1 << 19) -> np.ndarray:
-        """Which segments keep at least radius - TOLERANCE_M from every capsule's axis. Checked
-        first against the capsules in their ends' buckets (where most blocked ones are blocked:
-        a tangent's end touches its own circle, beside its neighbours), then the rest whole."""
+    def free(self, segments: np.ndarray, touching: bool = False, chunk: int = 1 << 19) -> np.ndarray:
+        """Which segments keep at least radius - TOLERANCE_M from every capsule's axis; with
+        `touching` (discs only), a disc the segment touches (within TOLERANCE_M) between its
+        ends blocks it too. Checked first against the capsules in their ends' buckets (where
+        most blocked ones are blocked: a tangent's end touches its own circle, beside its
+        neighbours), then the rest whole."""
         free = np.ones(len(segments), dtype=bool)
         if len(segments) == 0 or len(self.axes) == 0:
             return free
@@ -129,24 +138,31 @@ class CapsuleIndex:
         unique = not self.discs
         for ends in (segments[:, :2], segments[:, 2:]):
             rows, capsules = self.near(np.hstack((ends, ends)), unique)
-            self._check(segments, rows, capsules, free, chunk)
+            self._check(segments, rows, capsules, free, touching, chunk)
         open_ = np.flatnonzero(free)
         rows, capsules = self.near(segments[open_], unique)
-        self._check(segments, open_[rows], capsules, free, chunk)
+        self._check(segments, open_[rows], capsules, free, touching, chunk)
         return free
 
     def _check(
-        self, segments: np.ndarray, rows: np.ndarray, capsules: np.ndarray, free: np.ndarray, chunk: int
+        self,
+        segments: np.ndarray,
+        rows: np.ndarray,
+        capsules: np.ndarray,
+        free: np.ndarray,
+        touching: bool,
+        chunk: int,
     ) -> None:
         """Marks blocked (free = False) each segment nearer than radius - TOLERANCE_M to a capsule
-        of its pairs."""
+        of its pairs (with `touching`, or within TOLERANCE_M of a disc at a point between its ends)."""
         keep = free[rows]
         rows, capsules = rows[keep], capsules[keep]
         for first in range(0, len(rows), chunk):
             row, capsule = rows[first : first + chunk], capsules[first : first + chunk]
             ends = segments[row]
+            radius = self.radii[capsule]
             if self.discs:  # every capsule a point: its distance to the segment
-                gaps = _point_segment(
+                gaps, t = _point_segment_at(
                     self.axes[capsule, 0],
                     self.axes[capsule, 1],
                     ends[:, 0],
@@ -154,6 +170,9 @@ class CapsuleIndex:
                     ends[:, 2],
                     ends[:, 3],
                 )
+                blocked = gaps < radius - TOLERANCE_M
+                if touching:
+                    blocked |= (gaps < radius + TOLERANCE_M) & (t > 1e-9) & (t < 1 - 1e-9)
             else:
-                gaps = segment_distances(ends, self.axes[capsule])
-            free[row[gaps < self.radii[capsule] - TOLERANCE_M]] = False
+                blocked = segment_distances(ends, self.axes[capsule]) < radius - TOLERANCE_M
+            free[row[blocked]] = False

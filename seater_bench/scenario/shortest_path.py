@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,21 +42,54 @@ _FULL = -1  # a circle whose whole boundary may be touched (discs); 0-3: only th
 class Obstacles:
     """What a path must avoid: capsules (axes (m, 4) as ax, ay, bx, by; radii (m,)), the circles
     a taut path can wrap (centres (n, 2), radii (n,), quadrant (n,): _FULL or the quarter
-    k pi/2 .. (k + 1) pi/2 that alone can be touched), markers (circle index, angle): one angle
-    inside each stretch of a circle that an obstacle covers, and the rectangle (x0, y0, x1, y1)
-    the centre must stay in, or None. `occupied`: a map's cells (row 0 at y0) with its resolution,
-    to tell a point inside an occupied cell."""
+    k pi/2 .. (k + 1) pi/2 that alone can be touched), the covered stretches of those circles
+    (circle index, from angle, to angle: counter-clockwise, open; on a quarter circle, its part
+    in the quarter; sorted by circle), and the rectangle (x0, y0, x1, y1) the centre must stay
+    in, or None. `occupied`: a map's cells (row 0 at y0) with its resolution, to tell a point
+    inside an occupied cell."""
 
     capsules: np.ndarray
     capsule_radii: np.ndarray
     centres: np.ndarray
     radii: np.ndarray
     quadrant: np.ndarray
-    marker_circle: np.ndarray
-    marker_angle: np.ndarray
+    covered_circle: np.ndarray
+    covered_from: np.ndarray
+    covered_to: np.ndarray
     box: tuple[float, float, float, float] | None = None
     occupied: np.ndarray | None = None
     resolution_m: float = 0.0
+
+    @property
+    def marker_circle(self) -> np.ndarray:
+        """The circle of each marker: one angle inside each covered stretch."""
+        return self.covered_circle
+
+    @property
+    def marker_angle(self) -> np.ndarray:
+        return (self.covered_from + self.covered_to) / 2
+
+    @functools.cached_property
+    def covered_union(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every circle's covered stretches merged, as sorted disjoint keys (from, to), a key
+        being circle * _GROUP + angle in [0, 2 pi): one binary search tells a point covered."""
+        start = np.mod(self.covered_from, 2 * math.pi)
+        end = start + np.minimum(self.covered_to - self.covered_from, 2 * math.pi)
+        # A stretch past 2 pi goes on from 0.
+        wraps = end > 2 * math.pi
+        circle = np.concatenate((self.covered_circle, self.covered_circle[wraps]))
+        start = np.concatenate((start, np.zeros(int(wraps.sum()))))
+        end = np.concatenate((np.minimum(end, 2 * math.pi), end[wraps] - 2 * math.pi))
+        order = np.lexsort((start, circle))
+        low, high = (circle * _GROUP + start)[order], (circle * _GROUP + end)[order]
+        if len(low) == 0:
+            return low, high
+        reach = np.maximum.accumulate(high)
+        begins = np.concatenate(([True], low[1:] > reach[:-1]))
+        group = np.cumsum(begins) - 1
+        merged_to = np.full(int(group[-1]) + 1, -np.inf)
+        np.maximum.at(merged_to, group, high)
+        return low[begins], merged_to
 
     @functools.cached_property
     def index(self) -> CapsuleIndex:
@@ -114,28 +147,58 @@ def disc_obstacles(
     keep[first[inside_second & ~same]] = False
     keep[second[inside_first]] = False
     overlap = (gap < radii[first] + radii[second]) & ~inside_first & ~inside_second
-    # On circle i, the circle j covers the stretch centred on the direction to j.
+    # On circle i, circle j covers the stretch centred on the direction to j: half-width from the
+    # triangle of the two centres and a crossing point (law of cosines).
+    first, second, gap = first[overlap], second[overlap], gap[overlap]
     toward = np.arctan2(*(centres[second] - centres[first])[:, ::-1].T)
-    marker_circle = np.concatenate((first[overlap], second[overlap]))
-    marker_angle = np.concatenate((toward[overlap], toward[overlap] + math.pi))
+    circle = np.concatenate((first, second))
+    middle = np.concatenate((toward, toward + math.pi))
+    mine, theirs = (
+        np.concatenate((radii[first], radii[second])),
+        np.concatenate((radii[second], radii[first])),
+    )
+    both_gaps = np.concatenate((gap, gap))
+    half = np.arccos(np.clip((mine**2 + both_gaps**2 - theirs**2) / (2 * mine * both_gaps), -1.0, 1.0))
     index = np.full(len(discs), -1)
     index[keep] = np.arange(int(keep.sum()))
-    kept_markers = keep[marker_circle]
-    marker_circle, marker_angle = index[marker_circle[kept_markers]], marker_angle[kept_markers]
+    kept = keep[circle]
+    circle, middle, half = index[circle[kept]], middle[kept], half[kept]
     circle_centres, circle_radii = centres[keep], radii[keep]
     if box is not None:
-        extra_circle, extra_angle = _box_markers(circle_centres, circle_radii, box)
-        marker_circle = np.concatenate((marker_circle, extra_circle))
-        marker_angle = np.concatenate((marker_angle, extra_angle))
+        out_circle, out_middle, out_half = _box_stretches(circle_centres, circle_radii, box)
+        circle = np.concatenate((circle, out_circle))
+        middle = np.concatenate((middle, out_middle))
+        half = np.concatenate((half, out_half))
+    return _with_stretches(
+        Obstacles(
+            capsules,
+            radii,
+            circle_centres,
+            circle_radii,
+            np.full(len(circle_radii), _FULL),
+            np.zeros(0, dtype=np.int64),
+            np.zeros(0),
+            np.zeros(0),
+            box,
+        ),
+        circle,
+        middle - half,
+        middle + half,
+    )
+
+
+def _with_stretches(
+    obstacles: Obstacles, circle: np.ndarray, start: np.ndarray, end: np.ndarray
+) -> Obstacles:
+    """The obstacles with these covered stretches, sorted by circle."""
+    order = np.argsort(circle, kind="stable")
     return Obstacles(
-        capsules,
-        radii,
-        circle_centres,
-        circle_radii,
-        np.full(len(circle_radii), _FULL),
-        marker_circle.astype(np.int64),
-        marker_angle,
-        box,
+        **{
+            **{name: getattr(obstacles, name) for name in obstacles.__dataclass_fields__},
+            "covered_circle": np.asarray(circle, dtype=np.int64)[order],
+            "covered_from": np.asarray(start, dtype=float)[order],
+            "covered_to": np.asarray(end, dtype=float)[order],
+        }
     )
 
 
@@ -149,12 +212,12 @@ def _close_pairs(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np
     return pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
 
 
-def _box_markers(
+def _box_stretches(
     centres: np.ndarray, radii: np.ndarray, box: tuple[float, float, float, float]
-) -> tuple[np.ndarray, np.ndarray]:
-    """A marker on each circle that crosses an edge of the box, pointing out through it."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The stretch of each circle outside each edge of the box it crosses: (circle, middle, half)."""
     x0, y0, x1, y1 = box
-    circles, angles = [], []
+    circles, middles, halves = [], [], []
     for reach, angle in (
         (centres[:, 0] - x0, math.pi),
         (x1 - centres[:, 0], 0.0),
@@ -163,8 +226,9 @@ def _box_markers(
     ):
         crossing = np.flatnonzero(reach < radii)
         circles.append(crossing)
-        angles.append(np.full(len(crossing), angle))
-    return np.concatenate(circles), np.concatenate(angles)
+        middles.append(np.full(len(crossing), angle))
+        halves.append(np.arccos(np.clip(reach[crossing] / radii[crossing], -1.0, 1.0)))
+    return np.concatenate(circles), np.concatenate(middles), np.concatenate(halves)
 
 
 def map_obstacles(
@@ -199,33 +263,40 @@ def map_obstacles(
         quadrant.astype(np.int64),
         np.zeros(0, dtype=np.int64),
         np.zeros(0),
+        np.zeros(0),
         box,
         occupied,
         h,
     )
-    circle, angle = _map_markers(obstacles)
-    return Obstacles(**{**obstacles.__dict__, "marker_circle": circle, "marker_angle": angle})
+    return _with_stretches(obstacles, *_map_stretches(obstacles))
 
 
-def _map_markers(obstacles: Obstacles) -> tuple[np.ndarray, np.ndarray]:
-    """Markers on each corner circle's quarter: where another corner's circle covers it, where
-    a boundary run's strip (the run grown perpendicular by the radius) covers it, and where it
-    leaves the map."""
+def _map_stretches(obstacles: Obstacles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The covered stretches of each corner circle's quarter (circle, from, to): where another
+    corner's circle covers it, where a boundary run's strip (the run grown perpendicular by the
+    radius) covers it, and where it leaves the map."""
     centres, r = obstacles.centres, obstacles.radii
+    quadrant = obstacles.quadrant
     circles: list[np.ndarray] = []
-    angles: list[np.ndarray] = []
+    starts: list[np.ndarray] = []
+    ends: list[np.ndarray] = []
+
+    def add(circle: np.ndarray, low: np.ndarray, high: np.ndarray) -> None:
+        keep, lo, hi = _in_quadrant(quadrant[circle], low, high)
+        circles.append(circle[keep])
+        starts.append(lo)
+        ends.append(hi)
+
     if len(centres) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0)
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
     first, second = _close_pairs(centres, r)
     gap = np.hypot(*(centres[second] - centres[first]).T)
     near = (gap < r[first] + r[second]) & (gap > 0)
     first, second, gap = first[near], second[near], gap[near]
     toward = np.arctan2(*(centres[second] - centres[first])[:, ::-1].T)
     half = np.arccos(np.clip(gap / (r[first] + r[second]), -1.0, 1.0))
-    for circle, centre in ((first, toward), (second, toward + math.pi)):
-        keep, marker = _in_quadrant(obstacles.quadrant[circle], centre - half, centre + half)
-        circles.append(circle[keep])
-        angles.append(marker)
+    add(first, toward - half, toward + half)
+    add(second, toward + math.pi - half, toward + math.pi + half)
     # Strips: the circle's quarter is monotone in x and in y, so a rectangle covers one stretch.
     edges = obstacles.capsules
     radius = float(r[0])
@@ -238,33 +309,20 @@ def _map_markers(obstacles: Obstacles) -> tuple[np.ndarray, np.ndarray]:
         # A corner's circle meets a strip only if its centre is within the radius of the strip's box.
         boxes = CapsuleIndex(np.hstack((strip_low, strip_high)), np.full(len(edges), radius), 2 * radius)
         circle, edge = boxes.near(np.hstack((centres, centres)))
-        lo, hi = _quarter_in_box(
-            centres[circle], radius, obstacles.quadrant[circle], strip_low[edge], strip_high[edge]
-        )
-        keep = hi - lo > 1e-12
-        circles.append(circle[keep])
-        angles.append(obstacles.quadrant[circle[keep]] * (math.pi / 2) + (lo[keep] + hi[keep]) / 2)
+        lo, hi = _quarter_in_box(centres[circle], radius, quadrant[circle], strip_low[edge], strip_high[edge])
+        base = quadrant[circle] * (math.pi / 2)
+        add(circle, base + lo, base + hi)
     assert obstacles.box is not None
-    box_circle, box_angle = _box_markers(centres, r, obstacles.box)
-    x0, y0, x1, y1 = obstacles.box
-    outside = {
-        math.pi: (centres[box_circle, 0] - x0) / radius,
-        0.0: (x1 - centres[box_circle, 0]) / radius,
-        -math.pi / 2: (centres[box_circle, 1] - y0) / radius,
-        math.pi / 2: (y1 - centres[box_circle, 1]) / radius,
-    }
-    for direction, reach in outside.items():
-        pick = box_angle == direction
-        half = np.arccos(np.clip(reach[pick], -1.0, 1.0))
-        keep, marker = _in_quadrant(obstacles.quadrant[box_circle[pick]], direction - half, direction + half)
-        circles.append(box_circle[pick][keep])
-        angles.append(marker)
-    return np.concatenate(circles).astype(np.int64), np.concatenate(angles)
+    out_circle, out_middle, out_half = _box_stretches(centres, r, obstacles.box)
+    add(out_circle, out_middle - out_half, out_middle + out_half)
+    return np.concatenate(circles).astype(np.int64), np.concatenate(starts), np.concatenate(ends)
 
 
-def _in_quadrant(quadrant: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _in_quadrant(
+    quadrant: np.ndarray, low: np.ndarray, high: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Of open stretches (low, high) of a circle (at most pi long), those that reach into the
-    circle's quadrant, and an angle inside each such overlap."""
+    circle's quadrant, and their overlaps with it (from, to)."""
     start = quadrant * (math.pi / 2)
     middle = (low + high) / 2
     # Put the stretch's middle within pi of the quadrant's middle.
@@ -273,7 +331,7 @@ def _in_quadrant(quadrant: np.ndarray, low: np.ndarray, high: np.ndarray) -> tup
     lo = np.maximum(low - shift, start)
     hi = np.minimum(high - shift, start + math.pi / 2)
     keep = hi - lo > 1e-12
-    return keep, (lo[keep] + hi[keep]) / 2
+    return keep, lo[keep], hi[keep]
 
 
 def _quarter_in_box(
@@ -325,30 +383,61 @@ def shortest_path(obstacles: Obstacles, start: np.ndarray, goal: np.ndarray) -> 
         if why:
             return ShortestPath(math.nan, np.zeros((0, 2)), f"the {name} is {why}")
     straight = float(np.hypot(*(g - s)))
-    if obstacles.index.free(np.concatenate((s, g))[None])[0]:
+    if _free(obstacles, np.concatenate((s, g))[None])[0]:
         return ShortestPath(straight, np.vstack((s, g)))
     if len(obstacles.centres) == 0:
         return ShortestPath(math.nan, np.zeros((0, 2)), "no path from the start to the goal")
     # The bound's excess over the straight line doubles until a path is within it (small first:
-    # a narrow ellipse holds few obstacles); a free path found beyond it is the next bound.
+    # a narrow ellipse holds few obstacles). A free path found beyond the bound is longer than
+    # the shortest, but no shorter than it: the bound never needs to pass it.
     excess = 0.01 * straight + 0.1 * float(np.median(obstacles.radii))
-    bound = straight + excess
+    best: _Route | None = None
+    checked = _Checked()  # a wider ellipse holds the narrower one's segments: each checked once
     while True:
-        found, complete = _search(obstacles, s, g, bound)
+        bound = straight + excess if best is None else min(straight + excess, best.length_m)
+        found, complete = _search(obstacles, s, g, bound, checked)
         if found is not None and found.length_m <= bound * (1 + 1e-12) + TOLERANCE_M:
-            return found
-        if found is not None:
-            bound = found.length_m  # a free path: the next search, within it, is the last
-        elif complete:
-            return ShortestPath(math.nan, np.zeros((0, 2)), "no path from the start to the goal")
-        else:
-            excess *= 2.0
-            bound = straight + excess
+            return found.drawn(obstacles)
+        if found is not None and (best is None or found.length_m < best.length_m):
+            best = found
+        if complete or (best is not None and bound >= best.length_m):
+            # Nothing left out (or the bound was a free path's length): what was found is all.
+            if best is None:
+                return ShortestPath(math.nan, np.zeros((0, 2)), "no path from the start to the goal")
+            return best.drawn(obstacles)
+        excess *= 4.0
+
+
+def _free(obstacles: Obstacles, segments: np.ndarray) -> np.ndarray:
+    """Which segments are free. Among discs, one that touches a disc between its ends counts as
+    blocked: the path along it is the same as the two tangents through the touched disc (a
+    straight wall of equal discs would otherwise join every pair of its discs)."""
+    return obstacles.index.free(segments, touching=obstacles.index.discs)
+
+
+@dataclass
+class _Checked:
+    """Segments already checked, by key (sorted), and whether each was free."""
+
+    keys: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    free: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+    def free_of(self, obstacles: Obstacles, keys: np.ndarray, segments: np.ndarray) -> np.ndarray:
+        """Whether each segment is free: known ones looked up, the others checked and kept."""
+        at = np.minimum(np.searchsorted(self.keys, keys), max(len(self.keys) - 1, 0))
+        known = (self.keys[at] == keys) if len(self.keys) else np.zeros(len(keys), dtype=bool)
+        free = np.empty(len(keys), dtype=bool)
+        free[known] = self.free[at[known]]
+        free[~known] = _free(obstacles, segments[~known])
+        merged = np.concatenate((self.keys, keys[~known]))
+        order = np.argsort(merged, kind="stable")
+        self.keys, self.free = merged[order], np.concatenate((self.free, free[~known]))[order]
+        return free
 
 
 def _search(
-    obstacles: Obstacles, s: np.ndarray, g: np.ndarray, bound: float
-) -> tuple[ShortestPath | None, bool]:
+    obstacles: Obstacles, s: np.ndarray, g: np.ndarray, bound: float, checked: _Checked | None = None
+) -> tuple[_Route | None, bool]:
     """Dijkstra on the tangent graph within the ellipse |p - s| + |p - g| <= bound; whether the
     ellipse left nothing out (then no path found means none exists)."""
     centres, radii = obstacles.centres, obstacles.radii
@@ -358,12 +447,16 @@ def _search(
     circles = np.flatnonzero(inside)
     # Segments: (circle, or -1 for the start and -2 for the goal) at both ends, and their points.
     ends = [_point_tangents(obstacles, s, -1, circles), _point_tangents(obstacles, g, -2, circles)]
-    pair_first, pair_second, pair_segments, every_pair = _bitangents(obstacles, circles, to_s, to_g, bound)
-    ends.append((pair_first, pair_second, pair_segments))
-    ends.append((np.array([-1]), np.array([-2]), np.concatenate((s, g))[None]))
+    pair_first, pair_second, pair_segments, pair_kind, every_pair = _bitangents(
+        obstacles, circles, to_s, to_g, bound
+    )
+    ends.append((pair_first, pair_second, pair_segments, pair_kind))
+    ends.append((np.array([-1]), np.array([-2]), np.concatenate((s, g))[None], np.zeros(1, dtype=np.int64)))
     first = np.concatenate([e[0] for e in ends])
     second = np.concatenate([e[1] for e in ends])
     segments = np.vstack([e[2] for e in ends])
+    # A segment's key: its two ends (circles, or the start and goal) and which tangent of them.
+    key = ((first + 2) * (len(centres) + 2) + second + 2) * 4 + np.concatenate([e[3] for e in ends])
     # A path of length <= bound through p -> q has |s - p| + |pq| + |q - g| <= bound (either way).
     p, q = segments[:, :2], segments[:, 2:]
     through = np.minimum(
@@ -373,24 +466,44 @@ def _search(
     complete = bool(inside.all()) and every_pair and bool(useful.all())
     if obstacles.box is not None:
         useful &= _in_box(obstacles.box, p) & _in_box(obstacles.box, q)
-    first, second, segments = first[useful], second[useful], segments[useful]
-    free = obstacles.index.free(segments)
+    first, second, segments, key = first[useful], second[useful], segments[useful], key[useful]
+    free = _free(obstacles, segments) if checked is None else checked.free_of(obstacles, key, segments)
     first, second, segments = first[free], second[free], segments[free]
     return _dijkstra(obstacles, first, second, segments, s, g), complete
 
 
 def _touchable(obstacles: Obstacles, circle: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Whether the point at `angle` on each circle is on its touchable part (its quarter)."""
+    """Whether the point at `angle` on each circle is on its touchable part (its quarter) and not
+    inside a covered stretch (another obstacle, or outside the world): a tangent ending there is
+    blocked, so it is not built at all (most tangents between a wall's discs end so)."""
     quadrant = obstacles.quadrant[circle]
     into = np.mod(angle - quadrant * (math.pi / 2) + 1e-12, 2 * math.pi)
-    return (quadrant == _FULL) | (into <= math.pi / 2 + 2e-12)
+    touchable = (quadrant == _FULL) | (into <= math.pi / 2 + 2e-12)
+    starts, ends = obstacles.covered_union
+    if len(starts) == 0:
+        return touchable
+    key = circle * _GROUP + np.mod(angle, 2 * math.pi)
+    at = np.searchsorted(starts, key, side="right") - 1
+    inside = (at >= 0) & (key > starts[np.maximum(at, 0)] + _INSIDE_RAD)
+    inside &= key < ends[np.maximum(at, 0)] - _INSIDE_RAD
+    return touchable & ~inside
+
+
+_INSIDE_RAD = 1e-9  # a point this far (in angle) inside a covered stretch's end is still on its edge
+_GROUP = 8.0  # covered_union's keys: circle * _GROUP + angle in [0, 2 pi)
+
+
+def _spread(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For items with `counts` entries each: the item of every entry, and its rank within the item."""
+    owner = np.repeat(np.arange(len(counts)), counts)
+    return owner, np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
 
 
 def _point_tangents(
     obstacles: Obstacles, point: np.ndarray, name: int, circles: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The two tangents from `point` to each circle (a point on a circle: itself, twice), those
-    that touch the circle's touchable part."""
+    that touch the circle's touchable part: their ends, segments and which of the two (0, 1)."""
     centres, radii = obstacles.centres, obstacles.radii
     offset = point - centres[circles]
     gap = np.hypot(*offset.T)
@@ -400,19 +513,21 @@ def _point_tangents(
     spread = np.arccos(np.clip(radii[circles] / np.maximum(gap, 1e-300), -1.0, 1.0))
     angles = np.concatenate((toward + spread, toward - spread))
     both = np.concatenate((circles, circles))
+    kind = np.repeat(np.arange(2), len(circles))
     keep = _touchable(obstacles, both, angles)
-    both, angles = both[keep], angles[keep]
+    both, angles, kind = both[keep], angles[keep], kind[keep]
     touch = centres[both] + radii[both, None] * np.column_stack((np.cos(angles), np.sin(angles)))
     ends = np.tile(point, (len(both), 1))
-    return np.full(len(both), name), both, np.hstack((ends, touch))
+    return np.full(len(both), name), both, np.hstack((ends, touch)), kind
 
 
 def _bitangents(
     obstacles: Obstacles, circles: np.ndarray, to_s: np.ndarray, to_g: np.ndarray, bound: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
     """The (up to) four common tangents of each pair of circles that a path within the bound
     could use, touching both circles' touchable parts: two outer, and two inner where the
-    circles are apart; and whether the bound left no pair out."""
+    circles are apart (their ends, segments and which of the four, 0-3); and whether the bound
+    left no pair out."""
     centres, radii = obstacles.centres, obstacles.radii
     i, j = np.triu_indices(len(circles), 1)
     i, j = circles[i], circles[j]
@@ -423,7 +538,7 @@ def _bitangents(
     whole = bool(keep.all())
     i, j, gap = i[keep], j[keep], gap[keep]
     toward = np.arctan2(*(centres[j] - centres[i])[:, ::-1].T)
-    firsts, seconds, rows = [], [], []
+    firsts, seconds, rows, kinds = [], [], [], []
     for inner in (False, True):
         cosine = (radii[i] + radii[j] if inner else radii[i] - radii[j]) / np.maximum(gap, 1e-300)
         ok = (np.abs(cosine) < 1.0) if not inner else (cosine < 1.0)
@@ -441,7 +556,8 @@ def _bitangents(
             firsts.append(a[touch])
             seconds.append(b[touch])
             rows.append(np.hstack((on_a, on_b)))
-    return np.concatenate(firsts), np.concatenate(seconds), np.vstack(rows), whole
+            kinds.append(np.full(int(touch.sum()), 2 * inner + (sign < 0), dtype=np.int64))
+    return np.concatenate(firsts), np.concatenate(seconds), np.vstack(rows), np.concatenate(kinds), whole
 
 
 def _in_box(box: tuple[float, float, float, float], points: np.ndarray) -> np.ndarray:
@@ -461,7 +577,7 @@ def _dijkstra(
     segments: np.ndarray,
     s: np.ndarray,
     g: np.ndarray,
-) -> ShortestPath | None:
+) -> _Route | None:
     """The shortest path over the free segments and the free arcs between their ends, or None."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
@@ -500,20 +616,33 @@ def _dijkstra(
     while chain[-1] != 0:
         chain.append(int(predecessor[chain[-1]]))
     chain.reverse()
-    # The point and circle of each node, to draw the path.
+    # The point and circle of each node on the way, to draw the path (only the last search's).
     point_of = np.zeros((nodes, 2))
     point_of[0], point_of[1] = s, g
     circle_of = np.full(nodes, -1)
     point_of[node[on_circle]] = where[on_circle]
     circle_of[node[on_circle]] = circle
-    points = [point_of[chain[0]][None]]
-    for a, b in zip(chain[:-1], chain[1:]):
-        if circle_of[a] >= 0 and circle_of[a] == circle_of[b]:
-            points.append(_arc_points(obstacles, circle_of[a], point_of[a], point_of[b])[1:])
-        else:
-            points.append(point_of[b][None])
-    length = float(distance[1])
-    return ShortestPath(length, np.vstack(points))
+    return _Route(float(distance[1]), point_of[chain], circle_of[chain])
+
+
+@dataclass(frozen=True)
+class _Route:
+    """A search's path: its length, and its nodes' points and circles (-1: start or goal)."""
+
+    length_m: float
+    corners: np.ndarray
+    circles: np.ndarray
+
+    def drawn(self, obstacles: Obstacles) -> ShortestPath:
+        """The path as a polyline: straight between circles, its arcs sampled."""
+        points = [self.corners[:1]]
+        for k in range(1, len(self.corners)):
+            circle = int(self.circles[k])
+            if circle >= 0 and circle == self.circles[k - 1]:
+                points.append(_arc_points(obstacles, circle, self.corners[k - 1], self.corners[k])[1:])
+            else:
+                points.append(self.corners[k : k + 1])
+        return ShortestPath(self.length_m, np.vstack(points))
 
 
 def _arcs(
