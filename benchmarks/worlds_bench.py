@@ -1,6 +1,7 @@
-"""How long building one world takes: generating it, checking it solvable (rasterising the inflated
-map and the Dijkstra search) and scoring it (path shortening, resampling, BARN's five metrics),
-for 20 x 20 m worlds at 0.05 m cells (the target: at most 50 ms per world).
+"""How long building one world takes: generating it, its paths (the exact shortest path to each
+goal, which also decides whether the draw is solvable, and the guide path) and scoring it
+(rasterising the inflated map, resampling the path, BARN's five metrics), for 20 x 20 m worlds
+at 0.05 m cells (the target: at most 50 ms per world).
 
 Per generator, `--worlds` worlds (default 20) are built uncached, one after another, in this
 process; the table gives the median and the slowest of the per-world wall times, split into the
@@ -71,8 +72,8 @@ class _PhaseClock:
 
     PHASES = {
         "generate": [(generators, f"_{name}") for name in generators.GENERATORS],
-        "feasibility": [(worlds, "rasterise"), (worlds, "shortest_cell_path")],
-        "difficulty": [(worlds, "shortcut"), (worlds, "resample"), (worlds, "difficulty")],
+        "paths": [(worlds, "path_obstacles"), (worlds, "shortest_path")],
+        "difficulty": [(worlds, "rasterise"), (worlds, "resample"), (worlds, "difficulty")],
     }
 
     def __init__(self) -> None:
@@ -135,7 +136,7 @@ def main() -> None:
             split = phases[median_world]
             rows.append(
                 f"| {label} | {1e3 * statistics.median(per_world):.1f} | {1e3 * max(per_world):.1f} | "
-                f"{1e3 * split['generate']:.1f} / {1e3 * split['feasibility']:.1f} / "
+                f"{1e3 * split['generate']:.1f} / {1e3 * split['paths']:.1f} / "
                 f"{1e3 * split['difficulty']:.1f} | "
                 f"{sum(redraws)} | {len(built.obstacles)} |"
             )
@@ -146,7 +147,7 @@ def main() -> None:
         f"{args.worlds} worlds per generator, 20 x 20 m at 0.05 m cells, robot inflated by {INFLATION_M} m\n"
     )
     print(
-        "| generator | median ms/world | max ms/world | median world: generate / feasibility / "
+        "| generator | median ms/world | max ms/world | median world: generate / paths / "
         "difficulty ms | redraws | discs (last) |"
     )
     print("|---|---|---|---|---|---|")

@@ -10,7 +10,8 @@ import pytest
 from seater_bench import parse_scenario
 from seater_bench.errors import SeaterBenchError
 from seater_bench.runs.record import world_columns
-from seater_bench.scenario.guidance import PathCarrot, guide_waypoints
+from seater_bench.scenario.guidance import PathCarrot, guide_waypoints, with_room
+from seater_bench.scenario.shortest_path import disc_obstacles
 from seater_bench.scenario.spec import first_run_spec
 from seater_bench.scenario.world_config import DEFAULT_GUIDANCE
 from seater_bench.sim.closed_loop import simulate
@@ -36,6 +37,22 @@ def test_guide_waypoints_spacing_is_even_and_close_to_the_asked_one():
 
 def test_a_path_shorter_than_the_spacing_is_the_goal_alone():
     assert guide_waypoints(np.array([(0.0, 0.0), (0.2, 0.0)]), (0.2, 0.0, 0.0), 1.0) == ((0.2, 0.0, 0.0),)
+
+
+def test_with_room_moves_the_path_off_the_keep_out_but_never_nearer_anything():
+    # A path along y = 0 that touches a grown disc (centre (0, 0.5), radius 0.5) at the origin.
+    obstacles = disc_obstacles(np.array([[0.0, 0.5, 0.3]]), 0.2)
+    path = np.column_stack((np.linspace(-2.0, 2.0, 17), np.zeros(17)))
+    roomy = with_room(path, obstacles, 0.1)
+    gaps = np.hypot(roomy[:, 0], roomy[:, 1] - 0.5) - 0.5
+    before = np.hypot(path[:, 0], path[:, 1] - 0.5) - 0.5
+    assert gaps[8] == pytest.approx(0.1, abs=0.03) and (gaps >= np.minimum(before, 0.1) - 1e-12).all()
+    assert (roomy[[0, -1]] == path[[0, -1]]).all()  # start and goal stay
+    assert (roomy[np.abs(path[:, 0]) > 1.5] == path[np.abs(path[:, 0]) > 1.5]).all()  # room enough there
+    # Between two grown discs 0.06 m apart (less than twice the room): the middle, 0.03 from each.
+    pair = disc_obstacles(np.array([[0.0, 0.53, 0.3], [0.0, -0.53, 0.3]]), 0.2)
+    squeezed = with_room(np.array([[-2.0, 0.0], [0.0, 0.02], [2.0, 0.0]]), pair, 0.1)
+    assert squeezed[1] == pytest.approx([0.0, 0.0], abs=0.01)
 
 
 def straight(length: float = 10.0) -> np.ndarray:

@@ -18,10 +18,11 @@ from seater_bench.scenario import occupancy
 from seater_bench.scenario.difficulty import difficulty
 from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.metric_registry import METRICS
-from seater_bench.scenario.occupancy import Grid, rasterise, read_map, shortest_cell_path
+from seater_bench.scenario.occupancy import Grid, rasterise, read_map
+from seater_bench.scenario.shortest_path import disc_obstacles, shortest_path
 from seater_bench.scenario.spec import RunSpec, iter_specs
 from seater_bench.scenario.world_config import DEFAULT_GUIDANCE
-from seater_bench.scenario.worlds import build_world, scenario_world
+from seater_bench.scenario.worlds import GUIDE_ROOM_M, build_world, scenario_world
 from tests.helpers import CONFIGS, ROOT, map_yaml
 
 RANDOM_DISCS = textwrap.dedent(
@@ -92,9 +93,9 @@ def test_another_family_seed_gives_other_worlds():
 
 
 def _assert_path_is_collision_free(built, info, goal):
-    """Independently of the grid search: the recorded path runs start -> goal, and its segments,
-    sampled every 2 cm, keep clear of every disc grown by the robot (less one cell's reach, the
-    rasterisation's tolerance), inside the world."""
+    """Independently of the search: the recorded path runs start -> goal, and its segments,
+    sampled every 2 cm, keep clear of every disc grown by the robot (less the chords' sagitta:
+    the recorded path draws arcs as chords), inside the world."""
     path = np.array(info.path)
     assert np.allclose(path[0], built.start[:2]) and np.allclose(path[-1], goal[:2])
     discs = discs_of(built)
@@ -104,15 +105,21 @@ def _assert_path_is_collision_free(built, info, goal):
             for a, b in zip(path, path[1:])
         ]
     )
-    if len(discs):
+    if len(discs) and built.infos[0].generator != "map":
         gaps = np.hypot(samples[:, None, 0] - discs[None, :, 0], samples[:, None, 1] - discs[None, :, 1])
         clearance = (gaps - discs[None, :, 2]).min(axis=1)
-        assert clearance.min() >= built.inflation_m - 0.05 * math.sqrt(2), clearance.min()
+        # A 0.25 m chord of a grown disc of radius >= the inflation cuts in at most 0.25^2 / 8r.
+        sagitta = 0.25**2 / (8 * built.inflation_m)
+        assert clearance.min() >= built.inflation_m - sagitta - 1e-6, clearance.min()
     x0, y0, width, height = built.rectangle
-    assert (samples[:, 0] >= x0).all() and (samples[:, 0] <= x0 + width).all()
-    assert (samples[:, 1] >= y0).all() and (samples[:, 1] <= y0 + height).all()
-    length = np.hypot(*np.diff(path, axis=0).T).sum()
-    assert info.shortest_path_m == pytest.approx(length, rel=0.02)
+    assert (samples[:, 0] >= x0 - 1e-6).all() and (samples[:, 0] <= x0 + width + 1e-6).all()
+    assert (samples[:, 1] >= y0 - 1e-6).all() and (samples[:, 1] <= y0 + height + 1e-6).all()
+    # The path is L*'s given room (GUIDE_ROOM_M more where the world has it): as long as L* but
+    # for the chords' cuts, at most the room times its turning (+ pi) longer.
+    steps = np.diff(path, axis=0)
+    length = np.hypot(*steps.T).sum()
+    turning = np.abs(np.angle(np.exp(1j * np.diff(np.arctan2(steps[:, 1], steps[:, 0]))))).sum()
+    assert 0.99 * info.shortest_path_m <= length <= info.shortest_path_m + GUIDE_ROOM_M * (turning + math.pi)
     assert info.shortest_path_m >= math.dist(built.start[:2], goal[:2]) - 1e-6
 
 
@@ -141,7 +148,7 @@ def test_the_map_world_is_solvable_to_both_targets():
 def test_an_unsolvable_draw_is_redrawn_and_counted():
     # Dense small discs: some draws wall the goal off, and are redrawn.
     scenario = scenario_of(
-        "{generator: random_discs, size_m: [6, 6], density_per_m2: 2.2, radius_m: [0.1, 0.2], "
+        "{generator: random_discs, size_m: [6, 6], density_per_m2: 2.6, radius_m: [0.1, 0.2], "
         "endpoints: {mode: random, min_distance_m: 4}, max_redraws: 50}",
         worlds=12,
     )
@@ -152,18 +159,38 @@ def test_an_unsolvable_draw_is_redrawn_and_counted():
     assert [scenario_world(scenario, i).infos[0].redraws for i in range(12)] == redraws
 
 
-def test_shortest_cell_path_falls_back_to_cells_where_blocks_are_blocked():
-    free = np.zeros((9, 9), dtype=bool)
-    free[1, 1:8] = True  # a one-cell-wide corridor: no 2 x 2 block of it is free
-    cells = shortest_cell_path(free, (1, 1), (1, 7))
-    assert cells is not None and [tuple(c) for c in cells] == [(1, c) for c in range(1, 8)]
-    free[1, 4] = False
-    assert shortest_cell_path(free, (1, 1), (1, 7)) is None
+def test_the_worlds_shortest_path_is_the_exact_one_of_its_discs_in_its_rectangle():
+    scenario = scenario_of(GENERATORS["random_discs"], "safety_margin_m: 0.05\n", worlds=3)
+    for index in range(3):
+        built = scenario_world(scenario, index)
+        x0, y0, width, height = built.rectangle
+        obstacles = disc_obstacles(discs_of(built), built.inflation_m, (x0, y0, x0 + width, y0 + height))
+        found = shortest_path(obstacles, np.array(built.start[:2]), np.array(built.goals[0][:2]))
+        assert built.infos[0].shortest_path_m == pytest.approx(found.length_m, abs=1e-6)
+        assert built.infos[0].tortuosity == pytest.approx(
+            found.length_m / math.dist(built.start[:2], built.goals[0][:2]), abs=1e-6
+        )
 
 
-def test_a_diagonal_step_does_not_squeeze_between_two_corners():
-    free = np.array([[True, False], [False, True]])
-    assert shortest_cell_path(free, (0, 0), (1, 1)) is None
+def _passage(gap_m: float, seed: int):
+    return parse_scenario(
+        "name: g\ngrid: {dt_s: [0.5], horizon: [20]}\n"
+        f"world: {{generator: narrow_passage, seed: {seed}, size_m: [6, 6], gap_m: {gap_m}, "
+        "max_redraws: 0}\n"
+        "vehicle: {diameter_m: 0.2}\nsafety_margin_m: 0.05\n",
+        "g.yaml",
+    )
+
+
+def test_a_gap_narrower_than_a_cell_to_spare_is_open_and_narrowing_it_lengthens_the_path():
+    # A wall across the world with a 0.31 m gap for a robot grown by 0.15 m: 1 cm to spare, a fifth
+    # of a cell. The search on 2 x 2 blocks of 0.05 m cells found no path in 4 of these 5 worlds.
+    for seed in range(5):
+        info = scenario_world(_passage(0.31, seed), 0).infos[0]
+        assert info.redraws == 0 and math.isfinite(info.shortest_path_m)
+    # The same seed with a wider gap: never a longer path.
+    lengths = [scenario_world(_passage(gap, 0), 0).infos[0].shortest_path_m for gap in (0.31, 0.32, 0.35)]
+    assert lengths == sorted(lengths, reverse=True) and lengths[0] > lengths[-1]
 
 
 def test_an_empty_world_has_the_straight_line_as_shortest_path():

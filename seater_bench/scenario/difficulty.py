@@ -55,9 +55,15 @@ def closest_obstacle(points: np.ndarray, discs: np.ndarray, range_m: float) -> n
 
 
 def difficulty(
-    free: np.ndarray, grid: Grid, discs: np.ndarray, path: np.ndarray, range_m: float
+    free: np.ndarray,
+    grid: Grid,
+    discs: np.ndarray,
+    path: np.ndarray,
+    range_m: float,
+    length_m: float | None = None,
 ) -> Difficulty:
-    """BARN's five metrics of a world along `path` (its shortest path, resampled, start to goal)."""
+    """BARN's five metrics of a world along `path` (its shortest path, resampled, start to goal);
+    the tortuosity from the path's exact length `length_m` where given (else the points')."""
     occupied = _ray_hits(free, grid, path, range_m)
     first = np.where(occupied.any(axis=2), occupied.argmax(axis=2), occupied.shape[2])
     lengths = np.minimum(first * grid.cell_m, range_m)
@@ -70,5 +76,5 @@ def difficulty(
         average_visibility_m=float(lengths.mean()),
         dispersion=float(changes.mean()),
         characteristic_dimension_m=float(axes.min(axis=1).mean()),
-        tortuosity=path_length(path) / chord if chord > 0 else 1.0,
+        tortuosity=(path_length(path) if length_m is None else length_m) / chord if chord > 0 else 1.0,
     )

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .occupancy import discs_from_cells, read_map
+from .occupancy import OccupancyMap, discs_from_cells, read_map
 from .schema_base import Pose
 from .world_config import Cellular, Corridor, MapWorld, NarrowPassage, RandomDiscs, World
 
@@ -20,12 +20,13 @@ CORRIDOR_END_M = 0.5  # start and goal sit this far inside the corridor's closed
 
 @dataclass(frozen=True)
 class Layout:
-    """What a generator draws: discs (x, y, r) rows, the world's rectangle, and start and goals
-    where the generator chose them (None: from the scenario, or drawn afterwards)."""
+    """What a generator draws: discs (x, y, r) rows, the world's rectangle, start and goals where
+    the generator chose them (None: from the scenario, or drawn afterwards), and a map's cells."""
 
     discs: np.ndarray
     rectangle: tuple[float, float, float, float]  # x0, y0, width, height
     endpoints: tuple[Pose, tuple[Pose, ...]] | None = None
+    cells: OccupancyMap | None = None  # a map's own cells: what the discs stand for
 
 
 # --- drawing start and goal ----------------------------------------------------------------------
@@ -198,12 +199,13 @@ def _map_layout(path: str, block_m: float) -> Layout:
     rows, cols = occupancy.occupied.shape
     x0, y0 = occupancy.origin
     discs = discs_from_cells(occupancy.occupied, x0, y0, occupancy.resolution_m, block_m)
-    return Layout(discs, (x0, y0, cols * occupancy.resolution_m, rows * occupancy.resolution_m))
+    rectangle = (x0, y0, cols * occupancy.resolution_m, rows * occupancy.resolution_m)
+    return Layout(discs, rectangle, cells=occupancy)
 
 
 def _map(world: MapWorld, rng: np.random.Generator, fixed: tuple | None, index: int) -> Layout:
     layout = _map_layout(world.map_file, world.disc_cell_m)
-    return Layout(layout.discs, layout.rectangle, fixed)
+    return Layout(layout.discs, layout.rectangle, fixed, layout.cells)
 
 
 GENERATORS = {

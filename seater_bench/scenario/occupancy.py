@@ -1,7 +1,7 @@
-"""Occupancy grids of a world: discs rasterised onto cells, the shortest path on the map inflated
-by the robot (Dijkstra over 8-connected cells or 2 x 2 blocks, then shortened by line of sight),
-ROS map_server maps read into a grid, and a grid made into discs (the decomposition of
-docs/worlds.md).
+"""Occupancy grids of a world: discs rasterised onto cells (the inflated map the difficulty
+metrics cast rays on), ROS map_server maps read into a grid, a grid made into discs (the
+decomposition of docs/worlds.md) and written as run lengths. The shortest path is
+shortest_path.py's, on the exact geometry, not on these cells.
 
 Grids are boolean arrays indexed [row, column] with row 0 at the world's lower edge (y = origin y),
 so cell (r, c) covers x in [x0 + c h, x0 + (c + 1) h), y in [y0 + r h, y0 + (r + 1) h).
@@ -9,7 +9,6 @@ so cell (r, c) covers x in [x0 + c h, x0 + (c + 1) h), y in [y0 + r h, y0 + (r +
 
 from __future__ import annotations
 
-import functools
 import io
 import math
 from dataclasses import dataclass
@@ -22,9 +21,6 @@ from ..errors import SeaterBenchError
 from ..files import read_bytes, read_text
 
 SQRT2 = math.sqrt(2.0)
-# The 8 neighbours (drow, dcol) and their step lengths in cells.
-_NEIGHBOURS = ((0, 1), (1, 0), (0, -1), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))
-_STEP = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2])
 
 
 @dataclass(frozen=True)
@@ -87,117 +83,6 @@ def rasterise(grid: Grid, discs: np.ndarray, grow_m: float = 0.0) -> np.ndarray:
 
 
 _STAMP_BATCH = 2_000_000
-
-
-@functools.lru_cache(maxsize=8)
-def _graph_indices(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
-    """CSR column indices and row pointers of the 8-neighbour graph of a grid (per shape: shared)."""
-    rr, cc = np.mgrid[0:rows, 0:cols]
-    indices = np.empty((rows, cols, 8), dtype=np.int32)
-    for k, (dr, dc) in enumerate(_NEIGHBOURS):
-        indices[:, :, k] = np.clip(rr + dr, 0, rows - 1) * cols + np.clip(cc + dc, 0, cols - 1)
-    indptr = np.arange(0, 8 * rows * cols + 1, 8, dtype=np.int32)
-    return indices.ravel(), indptr
-
-
-def reachable(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> bool:
-    """Whether a path of free cells joins start and goal: 4-connected labelling, exact for the
-    8-connected search below (its diagonal steps need both side cells free: two 4-steps)."""
-    from scipy import ndimage
-
-    labels, _ = ndimage.label(free)
-    return bool(labels[start] and labels[start] == labels[goal])
-
-
-def shortest_cell_path(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
-    """A shortest 8-connected path of free cells start -> goal as (row, col) rows, or None when
-    there is none. Searched first on 2 x 2 blocks of cells (a block is free when its 4 cells
-    are: a quarter of the nodes, and its paths are paths of free cells); only when the blocks
-    leave no path, on the cells themselves. The caller shortens it by line of sight."""
-    if not (free[start] and free[goal] and reachable(free, start, goal)):
-        return None
-    rows, cols = free.shape
-    even = free[: rows - rows % 2, : cols - cols % 2]
-    blocks = np.asarray(even.reshape(rows // 2, 2, cols // 2, 2).all(axis=(1, 3)))
-    block_start, block_goal = (start[0] // 2, start[1] // 2), (goal[0] // 2, goal[1] // 2)
-    inside = block_start[0] < blocks.shape[0] and block_start[1] < blocks.shape[1]
-    inside = inside and block_goal[0] < blocks.shape[0] and block_goal[1] < blocks.shape[1]
-    if inside and blocks[block_start] and blocks[block_goal]:
-        coarse = dijkstra_path(blocks, block_start, block_goal)
-        if coarse is not None:
-            # The blocks' first cells, with the start's and goal's own cells at the ends.
-            return np.vstack((np.array(start)[None], 2 * coarse[1:-1], np.array(goal)[None]))
-    return dijkstra_path(free, start, goal)
-
-
-def dijkstra_path(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
-    """Dijkstra over 8-connected free cells (a diagonal step needs both side cells free, so a path
-    never squeezes between two cells that touch at a corner): the cells start -> goal as (row, col)
-    rows, or None when the goal is not reachable."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import dijkstra
-
-    rows, cols = free.shape
-    padded = np.zeros((rows + 2, cols + 2), dtype=bool)
-    padded[1:-1, 1:-1] = free
-    weights = np.empty((rows, cols, 8))
-    for k, (dr, dc) in enumerate(_NEIGHBOURS):
-        step = free & padded[1 + dr : rows + 1 + dr, 1 + dc : cols + 1 + dc]
-        if dr and dc:
-            step &= (
-                padded[1 + dr : rows + 1 + dr, 1 : cols + 1] & padded[1 : rows + 1, 1 + dc : cols + 1 + dc]
-            )
-        # A blocked step keeps its slot with an infinite weight: the CSR layout stays per shape.
-        weights[:, :, k] = np.where(step, _STEP[k], np.inf)
-    indices, indptr = _graph_indices(rows, cols)
-    graph = csr_matrix((weights.ravel(), indices, indptr), shape=(rows * cols, rows * cols))
-    source, target = start[0] * cols + start[1], goal[0] * cols + goal[1]
-    distances, predecessors = dijkstra(graph, directed=True, indices=source, return_predecessors=True)
-    if not np.isfinite(distances[target]):
-        return None
-    chain = [target]
-    while chain[-1] != source:
-        chain.append(int(predecessors[chain[-1]]))
-    flat = np.array(chain[::-1])
-    return np.column_stack((flat // cols, flat % cols))
-
-
-def visible(free: np.ndarray, grid: Grid, a: np.ndarray, b: np.ndarray) -> bool:
-    """The straight segment a -> b (points) crosses free cells only (sampled every half cell)."""
-    samples = max(2, int(math.ceil(float(np.hypot(*(b - a))) / (0.5 * grid.cell_m))) + 1)
-    t = np.linspace(0.0, 1.0, samples)[:, None]
-    points = a + t * (b - a)
-    cols = np.floor((points[:, 0] - grid.x0) / grid.cell_m).astype(int)
-    rows = np.floor((points[:, 1] - grid.y0) / grid.cell_m).astype(int)
-    inside = (rows >= 0) & (rows < grid.rows) & (cols >= 0) & (cols < grid.cols)
-    return bool(inside.all() and free[rows, cols].all())
-
-
-def shortcut(free: np.ndarray, grid: Grid, points: np.ndarray) -> np.ndarray:
-    """The path's corners only: from each kept point, the farthest later point in line of sight
-    (greedy string pulling; removes the 8-neighbour grid's zigzag, about 8 % of its length)."""
-    kept, i, last = [0], 0, len(points) - 1
-    while i < last:
-        # Doubling then bisection: O(log n) sight checks per corner. Line of sight is not monotone
-        # along the path, so this finds a far visible point, not always the farthest; the next
-        # point is always visible (neighbouring free cells).
-        seen, blocked, step = i + 1, None, 2
-        while seen < last:
-            candidate = min(i + step, last)
-            if visible(free, grid, points[i], points[candidate]):
-                seen, step = candidate, step * 2
-            else:
-                blocked = candidate
-                break
-        while blocked is not None and blocked - seen > 1:
-            middle = (seen + blocked) // 2
-            if visible(free, grid, points[i], points[middle]):
-                seen = middle
-            else:
-                blocked = middle
-        i = seen
-        kept.append(i)
-    return points[kept]
 
 
 def run_lengths(mask: np.ndarray) -> tuple[int, ...]:

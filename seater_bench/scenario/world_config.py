@@ -225,7 +225,8 @@ class WorldInfo(Frozen):
     obstacles: int
     """How many discs it has."""
     shortest_path_m: float
-    """Length of the shortest collision-free path from start to goal [m] (the smoothed grid path)."""
+    """Length of the shortest path from start to goal [m]: exact, among the discs (a map: the
+    occupied cells) grown by the robot's radius + safety margin (shortest_path.py)."""
     closest_obstacle_m: float
     """Mean distance from the path to the nearest obstacle surface [m] (BARN)."""
     average_visibility_m: float

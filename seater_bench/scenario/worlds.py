@@ -1,6 +1,6 @@
 """Worlds: the build of world i of a scenario's `world:` section: drawn by its generator
-(generators.py), checked solvable on the map inflated by the robot, redrawn from the next sub-seed
-if not, and scored (docs/worlds.md).
+(generators.py), checked solvable by its exact shortest path among the obstacles grown by the
+robot (shortest_path.py), redrawn from the next sub-seed if not, and scored (docs/worlds.md).
 
 Every world ends as disc obstacles (schema.Obstacle), so the controller and the simulation see a
 world as they see hand-placed obstacles. World i, redraw r is drawn from
@@ -11,24 +11,31 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
 from ..errors import SeaterBenchError
 from .crossing_discs import crossing_discs
 from .difficulty import difficulty
-from .generators import GENERATORS, crowding_key, draw_endpoints
-from .occupancy import Grid, rasterise, resample, shortcut, shortest_cell_path
+from .generators import GENERATORS, Layout, crowding_key, draw_endpoints
+from .guidance import with_room
+from .occupancy import Grid, rasterise, resample
 from .schema_base import Pose
+from .shortest_path import Obstacles, ShortestPath, disc_obstacles, map_obstacles, shortest_path
 from .world_config import MAX_WORLD_CELLS, MapWorld, World, WorldInfo
 
 if TYPE_CHECKING:
     from .schema import Obstacle, Scenario
 
-PATH_SPACING_M = 0.25  # the recorded shortest path's point spacing
+T = TypeVar("T")
+PATH_SPACING_M = 0.25
+# The recorded (guide) path keeps this much room beyond the controller's keep-out where the world
+# has it: on the keep-out boundary itself a noisy robot stalls at a corner (docs/worlds.md#guidance).
+GUIDE_ROOM_M = 0.1
 _DIGITS = 6  # recorded coordinates are rounded to a micrometre: short records, same bits anywhere
 
 
@@ -67,38 +74,60 @@ def _grid_of(rectangle: tuple[float, float, float, float], cell_m: float) -> Gri
     return Grid(x0, y0, cell_m, rows, cols)
 
 
-def _free_point(grid: Grid, free: np.ndarray, point: np.ndarray) -> bool:
-    return not _blocked_pose(grid, free, (float(point[0]), float(point[1]), 0.0))
+def _free_point(obstacles: Obstacles, point: np.ndarray) -> bool:
+    return not obstacles.blocked_point(point)
 
 
-def _blocked_pose(grid: Grid, free: np.ndarray, pose: Pose) -> bool:
-    if not grid.inside(pose[0], pose[1]):
-        return True
-    return not free[grid.cell_of(pose[0], pose[1])]
+def path_obstacles(layout: Layout, inflation_m: float) -> Obstacles:
+    """What a world's shortest path avoids: its discs grown by `inflation_m` inside its rectangle;
+    a map world: its occupied cells grown by it (shortest_path.py)."""
+    if layout.cells is not None:
+        cells = layout.cells
+        return _map_obstacles(cells.occupied, cells.resolution_m, cells.origin, inflation_m)
+    x0, y0, width, height = layout.rectangle
+    return disc_obstacles(layout.discs, inflation_m, (x0, y0, x0 + width, y0 + height))
+
+
+def _map_obstacles(occupied: np.ndarray, resolution_m: float, origin: tuple, inflation_m: float) -> Obstacles:
+    return _per_map(
+        occupied,
+        ("obstacles", inflation_m),
+        lambda: map_obstacles(occupied, resolution_m, origin, inflation_m),
+    )
+
+
+# What is found once per map (its corners and runs), for every world and run on it: by the
+# cells' identity (generators caches the map read), each entry keeping them alive.
+_PER_MAP: dict[tuple, tuple[np.ndarray, object]] = {}
+
+
+def _per_map(occupied: np.ndarray, what: tuple, make: Callable[[], T]) -> T:
+    key = (id(occupied), *what)
+    if key not in _PER_MAP:
+        if len(_PER_MAP) >= 16:
+            _PER_MAP.clear()
+        _PER_MAP[key] = (occupied, make())
+    return _PER_MAP[key][1]  # type: ignore[return-value]
 
 
 def _world_info(
     world: World,
     index: int,
     redraws: int,
-    discs: np.ndarray,
+    layout: Layout,
     grid: Grid,
     free: np.ndarray,
-    cells: np.ndarray,
-    start: Pose,
-    goal: Pose,
+    found: ShortestPath,
+    avoid: Obstacles,
 ) -> WorldInfo:
-    points = grid.centres(cells)
-    points[0], points[-1] = start[:2], goal[:2]
-    corners = shortcut(free, grid, points)
-    path = resample(corners, PATH_SPACING_M)
-    scores = difficulty(free, grid, discs, path, world.visibility_range_m)
+    path = with_room(resample(found.points, PATH_SPACING_M), avoid, GUIDE_ROOM_M)
+    scores = difficulty(free, grid, layout.discs, path, world.visibility_range_m, found.length_m)
     return WorldInfo(
         generator=world.generator,
         index=index,
         redraws=redraws,
-        obstacles=len(discs),
-        shortest_path_m=round(float(np.hypot(*np.diff(corners, axis=0).T).sum()), _DIGITS),
+        obstacles=len(layout.discs),
+        shortest_path_m=round(found.length_m, _DIGITS),
         closest_obstacle_m=round(scores.closest_obstacle_m, _DIGITS),
         average_visibility_m=round(scores.average_visibility_m, _DIGITS),
         dispersion=round(scores.dispersion, _DIGITS),
@@ -126,12 +155,11 @@ def build_world(
         rng = np.random.default_rng(np.random.SeedSequence([world.seed, index, redraw]))
         layout = generator(world, rng, fixed, index)  # type: ignore[operator]
         grid = _grid_of(layout.rectangle, world.cell_m)
-        free = ~rasterise(grid, layout.discs, inflation_m)
+        free = ~rasterise(grid, layout.discs, inflation_m)  # the inflated map the difficulty uses
+        avoid = path_obstacles(layout, inflation_m)
         endpoints = layout.endpoints
-        if endpoints is None and fixed is None:  # drawn after the obstacles, in free cells
-            endpoints = draw_endpoints(
-                world, rng, layout.rectangle, functools.partial(_free_point, grid, free)
-            )
+        if endpoints is None and fixed is None:  # drawn after the obstacles, in free space
+            endpoints = draw_endpoints(world, rng, layout.rectangle, functools.partial(_free_point, avoid))
         if endpoints is None:
             reason = "no start and goal this far apart (world.endpoints.min_distance_m) in free space"
             continue
@@ -139,24 +167,19 @@ def build_world(
         poses = [(("start",), "start", here)] + [
             (("targets", i), f"target {i}", goal) for i, goal in enumerate(targets)
         ]
-        blocked = [(key, name) for key, name, pose in poses if _blocked_pose(grid, free, pose)]
+        blocked = [(key, name) for key, name, pose in poses if not _free_point(avoid, np.array(pose[:2]))]
         if blocked:
             # A fixed pose that stays blocked through every redraw is the pose's fault.
             blocked_key = blocked[0][0] if fixed is not None else None
             reason = f"the {blocked[0][1]} is inside an obstacle or outside the world"
             continue
         blocked_key = None
-        found = [
-            shortest_cell_path(free, grid.cell_of(*here[:2]), grid.cell_of(*goal[:2])) for goal in targets
-        ]
-        paths = [cells for cells in found if cells is not None]
-        if len(paths) < len(found):
-            reason = f"no path from the start to target {[cells is None for cells in found].index(True)}"
+        found = [shortest_path(avoid, np.array(here[:2]), np.array(goal[:2])) for goal in targets]
+        missing = [i for i, path in enumerate(found) if path.reason]
+        if missing:
+            reason = f"no path from the start to target {missing[0]}"
             continue
-        infos = tuple(
-            _world_info(world, index, redraw, layout.discs, grid, free, cells, here, goal)
-            for cells, goal in zip(paths, targets)
-        )
+        infos = tuple(_world_info(world, index, redraw, layout, grid, free, path, avoid) for path in found)
         obstacles = tuple(
             Obstacle(
                 x=round(float(x), _DIGITS),
