@@ -9,11 +9,13 @@ import pytest
 from seater_bench import expand, parse_scenario
 from seater_bench.control.guesses import keep_outs
 from seater_bench.control.obstacle_slots import ObstacleSlots
+from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.metric_registry import BY_NAME
+from seater_bench.scenario.spec import first_run_spec
 from seater_bench.sim.metrics import compute_metrics
-from seater_bench.sim.navigation import navigation_metrics, shortest_path_length
+from seater_bench.sim.navigation import navigation_metrics, shortest_path_length, shortest_path_reason
 from seater_bench.sim.trajectory import Trajectory
-from tests.helpers import MINIMAL_YAML
+from tests.helpers import CONFIGS, MINIMAL_YAML
 
 # Straight along x from (0, 0) to the target (1.5, 0) in five steps of 0.3 m (dt 0.5 s).
 STRAIGHT = [(0.3 * k, 0.0) for k in range(6)]
@@ -54,7 +56,7 @@ def metrics_of(run_spec, traj):
 def test_a_straight_run_to_the_goal_has_the_shortest_path_and_barns_score_of_its_time():
     m = metrics_of(spec(), trajectory(STRAIGHT))
     assert m["path_length_m"] == pytest.approx(1.5)
-    assert m["shortest_path_m"] == pytest.approx(1.5)
+    assert m["shortest_path_m"] == pytest.approx(1.5) and m["shortest_path_reason"] == ""
     assert m["path_length_ratio"] == pytest.approx(1.0)
     assert m["spl"] == pytest.approx(1.0)
     # t = 5 x 0.5 = 2.5 s, t* = 1.5 / 0.6 = 2.5 s: BARN clips t up to 2 t* = 5 s, score 2.5 / 5.
@@ -144,18 +146,63 @@ def test_a_collision_with_an_obstacle_outside_the_controllers_k_is_still_counted
     assert m["spl"] == 0.0 and m["barn_score"] == 0.0
 
 
-def test_the_shortest_path_is_the_worlds_when_there_is_one_else_the_straight_line():
+def test_the_shortest_path_goes_round_the_obstacles_grown_by_the_robot_and_its_margin():
+    # One disc of radius 0.1 in the middle; grown by the robot (0.15) and the margin (0.05): 0.3.
+    # Two tangents from start and goal, 0.75 m from its centre, and the arc between them.
+    run = spec([(0.75, 0.0, 0.2)])
+    grown = 0.1 + run.vehicle.radius_m + run.safety_margin_m
+    tangent = math.sqrt(0.75**2 - grown**2)
+    expected = 2 * tangent + grown * (math.pi - 2 * math.acos(grown / 0.75))
+    assert shortest_path_length(run) == pytest.approx(expected, abs=1e-9)
+    m = metrics_of(run, trajectory(STRAIGHT))
+    assert m["shortest_path_m"] == pytest.approx(expected, abs=1e-9)
+    # Driven straight through the disc: shorter than L* (it collided), never scored by the line.
+    assert m["path_length_ratio"] == pytest.approx(1.5 / expected) and m["spl"] == 0.0
+    # Without obstacles, the straight line; a waypoint run, the legs through every waypoint.
     assert shortest_path_length(spec()) == pytest.approx(1.5)
     waypoints = "waypoints:\n  - [1.0, 0.0, 0.0]\n  - [1.0, 2.0, 0.0]\n"
     text = MINIMAL_YAML.replace("targets:\n  - [1.5, 0.0, 0.0]\n", waypoints)
-    waypoint_spec = expand(parse_scenario(text))[0]
-    assert shortest_path_length(waypoint_spec) == pytest.approx(3.0)
-    world = SimpleNamespace(shortest_path_m=4.25)
-    with_world = SimpleNamespace(world=world, start=(0.0, 0.0, 0.0), target=(1.5, 0.0, 0.0), waypoints=())
+    assert shortest_path_length(expand(parse_scenario(text))[0]) == pytest.approx(3.0)
+    # A run on a world: the world's own (recorded when the world was built).
+    with_world = SimpleNamespace(world=SimpleNamespace(shortest_path_m=4.25))
     assert shortest_path_length(with_world) == 4.25
-    # A world that has no path length (None): the straight line.
-    no_length = SimpleNamespace(**{**vars(with_world), "world": SimpleNamespace(shortest_path_m=None)})
-    assert shortest_path_length(no_length) == pytest.approx(1.5)
+
+
+def test_the_paper_table_2_shortest_path_goes_round_all_three_obstacles():
+    # configs/obstacles.yaml: grown by 0.15 + 0.05 to radius 0.3, the discs at (0.8, +-0.3) touch
+    # at (0.8, 0): no way between them. Round the top one: from (0, 0) a tangent to its circle, the
+    # arc over it, and a tangent down to (1.5, 0), which clears the disc at (1.0, 0).
+    run = first_run_spec(load_scenario(CONFIGS / "obstacles.yaml"))
+    top = np.array([0.8, 0.3])
+    start, goal = np.zeros(2), np.array([1.5, 0.0])
+    legs = [np.linalg.norm(point - top) for point in (start, goal)]
+    tangents = sum(math.sqrt(leg**2 - 0.09) for leg in legs)
+    between = math.acos(np.dot(start - top, goal - top) / (legs[0] * legs[1]))
+    arc = 0.3 * (2 * math.pi - between - sum(math.acos(0.3 / leg) for leg in legs))
+    assert shortest_path_length(run) == pytest.approx(tangents + arc, abs=1e-9)
+    assert shortest_path_length(run) > 1.5 + 0.3  # the straight line goes through the cylinders
+
+
+def test_no_shortest_path_is_nan_and_says_why():
+    # The start within the margin of a disc (0.27 m from its centre, 0.3 grown): no path, and the
+    # scores that need L* are NaN, not the straight line.
+    run = spec([(0.27, 0.0, 0.2)])
+    m = metrics_of(run, trajectory(STRAIGHT))
+    assert (
+        math.isnan(m["shortest_path_m"])
+        and m["shortest_path_reason"] == "the start is inside an inflated obstacle"
+    )
+    for name in ("path_length_ratio", "spl", "barn_score"):
+        assert math.isnan(m[name]), name
+    assert m["path_length_m"] == pytest.approx(1.5)
+    # A waypoint run says which leg has none.
+    waypoints = "waypoints:\n  - [1.0, 0.0, 0.0]\n  - [1.0, 2.0, 0.0]\n"
+    text = MINIMAL_YAML.replace("targets:\n  - [1.5, 0.0, 0.0]\n", waypoints)
+    text += "safety_margin_m: 0.05\nobstacles:\n  - {x: 1.27, y: 2.0, diameter_m: 0.2}\n"
+    assert (
+        shortest_path_reason(expand(parse_scenario(text))[0])
+        == "the goal is inside an inflated obstacle (leg 2, to waypoint 2)"
+    )
 
 
 def test_every_navigation_metric_is_registered_and_computed_for_every_run():

@@ -163,7 +163,12 @@ METRICS: tuple[Metric, ...] = (
     Metric("first_warning", "", "the first of them"),
     # --- navigation: the peer benchmarks' measures (sim/navigation.py) ---
     Metric("path_length_m", "m", "length of the driven path (true positions)", SMALLER_IS_BETTER),
-    Metric("shortest_path_m", "m", "the shortest feasible path's length L* the scores below compare with"),
+    Metric(
+        "shortest_path_m",
+        "m",
+        "L*: the exact shortest path among the obstacles grown by robot radius + safety margin (NaN: none)",
+    ),
+    Metric("shortest_path_reason", "", "why there is no shortest path (empty when there is one)"),
     Metric("path_length_ratio", "", "driven path length / L*", SMALLER_IS_BETTER),
     Metric("spl", "", "success x L* / max(driven length, L*) (SPL)", LARGER_IS_BETTER),
     Metric("integrated_linear_jerk", "m^2/s^5", "integral of the squared jerk of v", SMALLER_IS_BETTER),

@@ -4,31 +4,65 @@ controller saw). Formulas also in docs/metrics.md.
 
 Notation: p_k, theta_k the true pose at sample k = 0..K; (v_k, omega_k) the applied control of
 step k = 0..K-1 (held over dt, so it is the velocity of the kinematic plant); L the driven path
-length, L* the shortest feasible path length (shortest_path_length); success = reached the goal
-with no collision (min body clearance >= 0 along the continuous path).
+length, L* the exact shortest path's length (shortest_path_length: docs/metrics.md#the-shortest-path);
+success = reached the goal with no collision (min body clearance >= 0 along the continuous path).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
 from ..control.model import wrap_angle
 from ..control.obstacle_slots import segment_distances
+from ..scenario.motion import is_moving
+from ..scenario.shortest_path import disc_obstacles, shortest_path
 from ..scenario.spec import RunSpec
 from .trajectory import Trajectory
 
 
 def shortest_path_length(spec: RunSpec) -> float:
-    """L*: the world's shortest feasible path where the run has a world (its `shortest_path_m`),
-    else the straight line start -> target (a waypoint run: start -> w_1 -> ... -> w_M)."""
+    """L*: the exact shortest path's length (NaN where there is none: shortest_path_reason says
+    why). A run on a world: the world's (its record's `shortest_path_m`); else among the run's
+    static obstacles grown by the robot's radius + the safety margin, start -> target (a waypoint
+    run: through every waypoint in turn, the sum of the legs' shortest paths)."""
+    return _shortest(spec)[0]
+
+
+def shortest_path_reason(spec: RunSpec) -> str:
+    """Why the run has no shortest path ("" when it has one)."""
+    return _shortest(spec)[1]
+
+
+def _shortest(spec: RunSpec) -> tuple[float, str]:
     known = getattr(getattr(spec, "world", None), "shortest_path_m", None)
     if known is not None:
-        return float(known)
+        return float(known), ""
     corners = [spec.start, *spec.waypoints] if spec.waypoints else [spec.start, spec.target]
-    points = np.array([corner[:2] for corner in corners], dtype=float)
-    return float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+    discs = tuple((o.x, o.y, o.diameter_m / 2) for o in spec.obstacles if not is_moving(o))
+    inflation = spec.vehicle.radius_m + spec.safety_margin_m
+    return _legs(tuple((float(c[0]), float(c[1])) for c in corners), discs, float(inflation))
+
+
+@functools.lru_cache(maxsize=256)
+def _legs(
+    corners: tuple[tuple[float, float], ...],
+    discs: tuple[tuple[float, float, float], ...],
+    inflation_m: float,
+) -> tuple[float, str]:
+    """The summed exact shortest paths corner to corner among the discs grown by inflation_m
+    (cached: every run of a case shares them)."""
+    obstacles = disc_obstacles(np.array(discs, dtype=float).reshape(-1, 3), inflation_m)
+    total = 0.0
+    for leg, (a, b) in enumerate(zip(corners[:-1], corners[1:])):
+        found = shortest_path(obstacles, np.array(a), np.array(b))
+        if found.reason:
+            where = "" if len(corners) == 2 else f" (leg {leg + 1}, to waypoint {leg + 1})"
+            return math.nan, found.reason + where
+        total += found.length_m
+    return total, ""
 
 
 def path_length(positions: np.ndarray) -> float:
@@ -98,24 +132,33 @@ def barn_score(success: bool, time_s: float, optimal_time_s: float) -> float:
     return optimal_time_s / float(np.clip(time_s, 2 * optimal_time_s, 8 * optimal_time_s))
 
 
-def navigation_metrics(spec: RunSpec, trajectory: Trajectory, min_clearance_m: float) -> dict[str, float]:
+def navigation_metrics(
+    spec: RunSpec, trajectory: Trajectory, min_clearance_m: float
+) -> dict[str, float | str]:
     """Every navigation metric of one run (docs/metrics.md)."""
     # A bag's commands may be anything (bag-metrics): an overflow gives inf, not a warning.
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _navigation_metrics(spec, trajectory, min_clearance_m)
 
 
-def _navigation_metrics(spec: RunSpec, trajectory: Trajectory, min_clearance_m: float) -> dict[str, float]:
+def _navigation_metrics(
+    spec: RunSpec, trajectory: Trajectory, min_clearance_m: float
+) -> dict[str, float | str]:
     positions = np.asarray(trajectory.true_states, dtype=float)
     applied = np.asarray(trajectory.applied, dtype=float).reshape(-1, 2)
-    dt, length, shortest = spec.dt_s, path_length(positions), shortest_path_length(spec)
+    dt, length = spec.dt_s, path_length(positions)
+    shortest, missing = _shortest(spec)
     success = bool(trajectory.reached) and min_clearance_m >= 0
     travel_time = len(applied) * dt
+    known = math.isfinite(shortest)
     return {
         "path_length_m": length,
         "shortest_path_m": shortest,
-        "path_length_ratio": length / shortest if shortest > 0 else math.nan,
-        "spl": float(success) * shortest / max(length, shortest) if max(length, shortest) > 0 else math.nan,
+        "shortest_path_reason": missing,
+        "path_length_ratio": length / shortest if known and shortest > 0 else math.nan,
+        "spl": float(success) * shortest / max(length, shortest)
+        if known and max(length, shortest) > 0
+        else math.nan,
         "integrated_linear_jerk": integrated_jerk(applied[:, 0], dt),
         "integrated_angular_jerk": integrated_jerk(applied[:, 1], dt),
         "mean_curvature_radpm": mean_curvature(positions, length),
