@@ -13,7 +13,12 @@ from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.metric_registry import BY_NAME
 from seater_bench.scenario.spec import first_run_spec
 from seater_bench.sim.metrics import compute_metrics
-from seater_bench.sim.navigation import navigation_metrics, shortest_path_length, shortest_path_reason
+from seater_bench.sim.navigation import (
+    barn_score,
+    navigation_metrics,
+    shortest_path_length,
+    shortest_path_reason,
+)
 from seater_bench.sim.trajectory import Trajectory
 from tests.helpers import CONFIGS, MINIMAL_YAML
 
@@ -59,26 +64,48 @@ def test_a_straight_run_to_the_goal_has_the_shortest_path_and_barns_score_of_its
     assert m["shortest_path_m"] == pytest.approx(1.5) and m["shortest_path_reason"] == ""
     assert m["path_length_ratio"] == pytest.approx(1.0)
     assert m["spl"] == pytest.approx(1.0)
-    # t = 5 x 0.5 = 2.5 s, t* = 1.5 / 0.6 = 2.5 s: BARN clips t up to 2 t* = 5 s, score 2.5 / 5.
+    # BARN: t* = 1.5 m / 2 m/s = 0.75 s; t = 5 x 0.5 = 2.5 s lies within [2 t*, 8 t*]: t* / t.
     assert m["time_to_goal_s"] == pytest.approx(2.5)
-    assert m["barn_score"] == pytest.approx(0.5)
+    assert m["barn_score"] == pytest.approx(0.75 / 2.5) and m["barn_reference"] == "shortest_path"
+    # At v_max all the way: L* / v_max = 2.5 s, the time it took.
+    assert m["time_efficiency"] == pytest.approx(1.0)
     assert m["collision_count"] == 0 and m["safety_time_share"] == 0.0
     assert m["integrated_linear_jerk"] == 0.0 and m["integrated_angular_jerk"] == 0.0
     assert m["mean_curvature_radpm"] == 0.0
     assert m["control_effort"] == pytest.approx(5 * 0.36 * 0.5)
 
 
+def test_barns_score_saturates_below_twice_its_optimal_time_and_bottoms_out_at_eight_times():
+    # A 2 m/s robot (BARN's Jackal) at full speed: t = 2 x 0.5 = 1 s <= 2 t* = 1.5 s, so BARN
+    # clips t up to 2 t*: 0.5, the most any run can score; time_efficiency, not clipped: 0.75.
+    fast = spec(extra="vehicle: {v_min_mps: -2.0, v_max_mps: 2.0}\n")
+    quick = navigation_metrics(fast, trajectory([(0, 0), (0.75, 0), (1.5, 0)]), math.inf)
+    assert quick["barn_score"] == pytest.approx(0.5)
+    assert quick["time_efficiency"] == pytest.approx((1.5 / 2.0) / 1.0)
+    # 50 steps of 0.5 s = 25 s, over 8 t* = 6 s: clipped down to 8 t*, 1/8 however slow.
+    slow = navigation_metrics(spec(), trajectory(STRAIGHT, applied=np.zeros((50, 2))), math.inf)
+    assert slow["barn_score"] == pytest.approx(1 / 8)
+    assert slow["time_efficiency"] == pytest.approx((1.5 / 0.6) / 25.0)
+    # A failure: 0, whatever the time; time_efficiency needs the goal reached.
+    failed = navigation_metrics(spec(), trajectory(STRAIGHT, reached=False), math.inf)
+    assert failed["barn_score"] == 0.0 and math.isnan(failed["time_efficiency"])
+    # The formula itself, from BARN's run.py: success x t* / clip(t, 2 t*, 8 t*), t* = L / 2.
+    assert barn_score(True, 3.0, 1.5) == pytest.approx(0.75 / 3.0)
+    assert barn_score(True, 1.0, 1.5) == 0.5 and barn_score(True, 60.0, 1.5) == 0.125
+    assert barn_score(False, 3.0, 1.5) == 0.0 and math.isnan(barn_score(True, 3.0, math.nan))
+
+
 def test_a_detour_scores_its_length_and_a_slow_run_barns_lower_bound():
     # (0,0) -> (0.75, 1) -> (1.5, 0): two segments of 1.25 m; 50 steps of 0.5 s = 25 s, above
-    # 8 t* = 20 s, where BARN stops lowering the score.
+    # 8 t* = 6 s (t* = 1.5 / 2), where BARN stops lowering the score.
     positions = [(0, 0), (0.75, 1.0), (1.5, 0)]
     m = navigation_metrics(spec(), trajectory(positions, applied=np.zeros((50, 2))), min_clearance_m=math.inf)
     assert m["path_length_m"] == pytest.approx(2.5)
     assert m["path_length_ratio"] == pytest.approx(2.5 / 1.5)
     assert m["spl"] == pytest.approx(1.5 / 2.5)
-    assert m["barn_score"] == pytest.approx(2.5 / 20.0)  # t* / (8 t*)
-    within = navigation_metrics(spec(), trajectory(positions, applied=np.zeros((20, 2))), math.inf)
-    assert within["barn_score"] == pytest.approx(2.5 / 10.0)  # 10 s: t* / t
+    assert m["barn_score"] == pytest.approx(0.75 / 6.0)  # t* / (8 t*)
+    within = navigation_metrics(spec(), trajectory(positions, applied=np.zeros((8, 2))), math.inf)
+    assert within["barn_score"] == pytest.approx(0.75 / 4.0)  # 4 s: t* / t
 
 
 def test_a_failed_run_scores_zero_but_keeps_its_path_metrics():
@@ -192,7 +219,7 @@ def test_no_shortest_path_is_nan_and_says_why():
         math.isnan(m["shortest_path_m"])
         and m["shortest_path_reason"] == "the start is inside an inflated obstacle"
     )
-    for name in ("path_length_ratio", "spl", "barn_score"):
+    for name in ("path_length_ratio", "spl", "barn_score", "time_efficiency"):
         assert math.isnan(m[name]), name
     assert m["path_length_m"] == pytest.approx(1.5)
     # A waypoint run says which leg has none.

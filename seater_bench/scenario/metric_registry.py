@@ -185,7 +185,14 @@ METRICS: tuple[Metric, ...] = (
     Metric(
         "barn_score",
         "",
-        "BARN: success x t* / clip(time to goal, 2 t*, 8 t*), t* = L* / v_max",
+        "BARN's run.py: success x t* / clip(time to goal, 2 t*, 8 t*), t* = path length / 2 m/s",
+        LARGER_IS_BETTER,
+    ),
+    Metric("barn_reference", "", "the path barn_score's t* is measured on: shortest_path (our L*)"),
+    Metric(
+        "time_efficiency",
+        "",
+        "(L* / v_max) / time to goal, not clipped (NaN if not reached)",
         LARGER_IS_BETTER,
     ),
     # --- worlds: generated and imported maps (docs/worlds.md) ---

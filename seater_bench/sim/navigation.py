@@ -123,13 +123,31 @@ def safety_time_share(spec: RunSpec, positions: np.ndarray) -> float:
     return float(np.mean(np.min(clearance, axis=0) < spec.safety_margin_m))
 
 
-def barn_score(success: bool, time_s: float, optimal_time_s: float) -> float:
-    """BARN's score: success x t* / clip(t, 2 t*, 8 t*), t* = L* / v_max (NaN if t* = 0)."""
+# BARN's optimal time is its reference path's length at this speed [m/s] (the-barn-challenge
+# run.py: optimal_time = path_length / 2), whatever the robot: the score is the Jackal's.
+BARN_SPEED_MPS = 2.0
+# What BARN's optimal time is measured on here: our exact L* (a world imported from BARN would
+# use BARN's own reference path, its start, path file points and goal).
+BARN_REFERENCE = "shortest_path"
+
+
+def barn_score(success: bool, time_s: float, path_length_m: float) -> float:
+    """BARN's navigation metric (the-barn-challenge run.py): success x t* / clip(t, 2 t*, 8 t*),
+    t* = path_length / 2; NaN if t* is not > 0 (or not known)."""
+    optimal_time_s = path_length_m / BARN_SPEED_MPS
     if not optimal_time_s > 0:
         return math.nan
     if not success:
         return 0.0
     return optimal_time_s / float(np.clip(time_s, 2 * optimal_time_s, 8 * optimal_time_s))
+
+
+def time_efficiency(reached: bool, time_s: float, shortest_m: float, v_max_mps: float) -> float:
+    """(L* / v_max) / time to goal: the least time the robot needs over the time it took, no clip
+    (NaN if the goal was not reached or L* is not known)."""
+    if not reached or not time_s > 0 or not math.isfinite(shortest_m):
+        return math.nan
+    return shortest_m / v_max_mps / time_s
 
 
 def navigation_metrics(
@@ -165,5 +183,9 @@ def _navigation_metrics(
         "control_effort": control_effort(applied, dt),
         "safety_time_share": safety_time_share(spec, positions),
         "collision_count": collision_count(segment_clearances(spec, positions)),
-        "barn_score": barn_score(success, travel_time, shortest / spec.vehicle.v_max_mps),
+        "barn_score": barn_score(success, travel_time, shortest),
+        "barn_reference": BARN_REFERENCE,
+        "time_efficiency": time_efficiency(
+            bool(trajectory.reached), travel_time, shortest, spec.vehicle.v_max_mps
+        ),
     }
