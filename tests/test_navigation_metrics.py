@@ -20,7 +20,7 @@ from seater_bench.sim.navigation import (
     shortest_path_reason,
 )
 from seater_bench.sim.trajectory import Trajectory
-from tests.helpers import CONFIGS, MINIMAL_YAML
+from tests.helpers import CONFIGS, MINIMAL_YAML, map_yaml
 
 # Straight along x from (0, 0) to the target (1.5, 0) in five steps of 0.3 m (dt 0.5 s).
 STRAIGHT = [(0.3 * k, 0.0) for k in range(6)]
@@ -70,6 +70,7 @@ def test_a_straight_run_to_the_goal_has_the_shortest_path_and_barns_score_of_its
     # At v_max all the way: L* / v_max = 2.5 s, the time it took.
     assert m["time_efficiency"] == pytest.approx(1.0)
     assert m["collision_count"] == 0 and m["safety_time_share"] == 0.0
+    assert m["collision_geometry"] == "discs"
     assert m["integrated_linear_jerk"] == 0.0 and m["integrated_angular_jerk"] == 0.0
     assert m["mean_curvature_radpm"] == 0.0
     assert m["control_effort"] == pytest.approx(5 * 0.36 * 0.5)
@@ -240,3 +241,64 @@ def test_every_navigation_metric_is_registered_and_computed_for_every_run():
     # tracking metrics come after them).
     at = list(m).index("passed")
     assert list(m)[at : at + 2 + len(names)] == ["passed", "fail_reasons", *names]
+
+
+# --- a map world: judged by its cells --------------------------------------------------------------
+
+
+def map_world_spec(tmp_path):
+    """A 2 x 2 m map of 0.05 m cells with one 0.4 m block of occupied cells (x, y in 0.8 .. 1.2),
+    made into discs of 0.2 m blocks; start (0.2, 1.36) and goal (1.8, 1.36), robot radius 0.15."""
+    pixels = np.full((40, 40), 254, dtype=np.uint8)
+    pixels[40 - 24 : 40 - 16, 16:24] = 0  # image rows run down: rows 16..23 from the bottom
+    (tmp_path / "block.pgm").write_bytes(b"P5\n40 40\n255\n" + pixels.tobytes())
+    (tmp_path / "block.yaml").write_text(map_yaml("block.pgm", resolution=0.05))
+    text = MINIMAL_YAML.replace("start: [0.0, 0.0, 0.0]", "start: [0.2, 1.36, 0.0]").replace(
+        "[1.5, 0.0, 0.0]", "[1.8, 1.36, 0.0]"
+    )
+    text += "safety_margin_m: 0.05\nworld: {generator: map, map_file: block.yaml, disc_cell_m: 0.2}\n"
+    (tmp_path / "map.yaml").write_text(text)
+    return first_run_spec(load_scenario(tmp_path / "map.yaml"))
+
+
+def test_on_a_map_world_the_cells_judge_not_the_discs(tmp_path):
+    run = map_world_spec(tmp_path)
+    assert run.world.cells is not None and len(run.obstacles) == 4  # the block's four 0.2 m discs
+    # Along y = 1.36: 0.16 m above the block's top edge (y = 1.2), so 0.01 m of body clearance to
+    # the cells; the discs circumscribe 0.2 m blocks and bulge 0.041 m above that edge: a collision
+    # with them, none with the cells, which the verdict follows.
+    along = [(0.2 + 0.2 * k, 1.36) for k in range(9)]
+    m = metrics_of(run, trajectory(along))
+    assert m["collision_geometry"] == "map_cells"
+    assert m["min_clearance_m"] == pytest.approx(0.01, abs=1e-12)
+    assert m["min_obstacle_distance_m"] == pytest.approx(0.16, abs=1e-12)
+    assert min(m[f"obstacle_{j}_clearance_m"] for j in range(4)) < 0  # the discs' own numbers
+    assert "collision" not in m["fail_reasons"].split(";") and m["collision_count"] == 0
+    # Samples within the 0.05 m margin of the cells: those above the block (x = 0.8, 1.0, 1.2).
+    assert m["safety_time_share"] == pytest.approx(3 / 9)
+    # Dipping to y = 1.25 over the block: 0.05 m from its edge, 0.1 m into the robot's body.
+    dip = [(0.2, 1.36), (0.6, 1.36), (1.0, 1.25), (1.4, 1.36), (1.8, 1.36)]
+    m = metrics_of(run, trajectory(dip))
+    assert m["min_clearance_m"] == pytest.approx(0.05 - 0.15, abs=1e-12)
+    assert m["collision_count"] == 1 and "collision" in m["fail_reasons"].split(";")
+    # L* goes over the block (the robot grown by 0.2 m does not fit along y = 1.36).
+    assert m["shortest_path_m"] == run.world.shortest_path_m > 1.6
+
+
+def test_on_a_map_world_with_moving_discs_the_cells_and_the_moving_discs_judge(tmp_path):
+    run = map_world_spec(tmp_path)
+    text = (
+        (tmp_path / "map.yaml")
+        .read_text()
+        .replace("disc_cell_m: 0.2}", "disc_cell_m: 0.2, moving_discs: {count: 1, time_s: [50, 60]}}")
+    )
+    (tmp_path / "map.yaml").write_text(text)
+    moving = first_run_spec(load_scenario(tmp_path / "map.yaml"))
+    assert len(moving.obstacles) == len(run.obstacles) + 1  # the map's four discs, one crossing
+    # The dip into the block's margin: one contact with the cells; the crossing disc comes by
+    # long after the run (50 s on), so it adds none, and the map's own discs count for nothing.
+    dip = [(0.2, 1.36), (0.6, 1.36), (1.0, 1.25), (1.4, 1.36), (1.8, 1.36)]
+    m = metrics_of(moving, trajectory(dip))
+    assert m["collision_geometry"] == "map_cells" and m["collision_count"] == 1
+    assert m["min_clearance_m"] == pytest.approx(0.05 - 0.15, abs=1e-12)
+    assert m["spacetime_collisions"] == 0 and m["safety_time_share"] >= 1 / 5

@@ -183,6 +183,11 @@ METRICS: tuple[Metric, ...] = (
     ),
     Metric("collision_count", "", "contacts with obstacles along the continuous path", SMALLER_IS_BETTER),
     Metric(
+        "collision_geometry",
+        "",
+        "what judged clearance and collisions: discs, or map_cells (a map world's occupied cells)",
+    ),
+    Metric(
         "barn_score",
         "",
         "BARN's run.py: success x t* / clip(time to goal, 2 t*, 8 t*), t* = path length / 2 m/s",

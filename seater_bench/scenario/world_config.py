@@ -243,6 +243,8 @@ class WorldInfo(Frozen):
     """What the controller was told of the path (the scenario's `world.guidance`)."""
     lookahead_m: float = 0.0
     """`path` guidance: the lookahead along the path [m] (0 otherwise)."""
+    cells: MapCells | None = None
+    """A map world's occupied cells (None for a world of discs)."""
 
     def as_metrics(self) -> dict[str, float | str]:
         """The world's numbers under their metric-registry names (the `world_*` metrics); the

@@ -23,10 +23,10 @@ from .crossing_discs import crossing_discs
 from .difficulty import difficulty
 from .generators import GENERATORS, Layout, crowding_key, draw_endpoints
 from .guidance import with_room
-from .occupancy import Grid, rasterise, resample
+from .occupancy import Grid, OccupancyMap, rasterise, resample, run_lengths
 from .schema_base import Pose
 from .shortest_path import Obstacles, ShortestPath, disc_obstacles, map_obstacles, shortest_path
-from .world_config import MAX_WORLD_CELLS, MapWorld, World, WorldInfo
+from .world_config import MAX_WORLD_CELLS, MapCells, MapWorld, World, WorldInfo
 
 if TYPE_CHECKING:
     from .schema import Obstacle, Scenario
@@ -96,8 +96,8 @@ def _map_obstacles(occupied: np.ndarray, resolution_m: float, origin: tuple, inf
     )
 
 
-# What is found once per map (its corners and runs), for every world and run on it: by the
-# cells' identity (generators caches the map read), each entry keeping them alive.
+# What is found once per map (its corners and runs, its record), for every world and run on it:
+# by the cells' identity (generators caches the map read), each entry keeping them alive.
 _PER_MAP: dict[tuple, tuple[np.ndarray, object]] = {}
 
 
@@ -110,6 +110,18 @@ def _per_map(occupied: np.ndarray, what: tuple, make: Callable[[], T]) -> T:
     return _PER_MAP[key][1]  # type: ignore[return-value]
 
 
+def map_cells(cells: OccupancyMap) -> MapCells:
+    """A map's cells as a run records them (world_config.MapCells)."""
+    rows, cols = cells.occupied.shape
+    return MapCells(
+        resolution_m=cells.resolution_m,
+        origin_m=cells.origin,
+        rows=rows,
+        cols=cols,
+        run_lengths=run_lengths(cells.occupied),
+    )
+
+
 def _world_info(
     world: World,
     index: int,
@@ -120,6 +132,7 @@ def _world_info(
     found: ShortestPath,
     avoid: Obstacles,
 ) -> WorldInfo:
+    cells = layout.cells
     path = with_room(resample(found.points, PATH_SPACING_M), avoid, GUIDE_ROOM_M)
     scores = difficulty(free, grid, layout.discs, path, world.visibility_range_m, found.length_m)
     return WorldInfo(
@@ -134,6 +147,9 @@ def _world_info(
         characteristic_dimension_m=round(scores.characteristic_dimension_m, _DIGITS),
         tortuosity=round(scores.tortuosity, _DIGITS),
         path=tuple((round(float(x), _DIGITS), round(float(y), _DIGITS)) for x, y in path),
+        cells=None
+        if cells is None
+        else _per_map(cells.occupied, ("record",), functools.partial(map_cells, cells)),
     )
 
 

@@ -22,7 +22,15 @@ from ..scenario.motion import any_moving
 from ..scenario.schema import Pose
 from ..scenario.spec import RunSpec
 from .collision import spacetime_distances, spacetime_metrics
-from .navigation import navigation_metrics
+from .navigation import (
+    collision_count,
+    distance_to_cells,
+    judged_by,
+    judged_discs,
+    navigation_metrics,
+    safety_time_share,
+    segment_clearances,
+)
 from .polyline import polyline_distance, polyline_distances  # noqa: F401 - re-exported
 from .probe import normalised_metrics
 from .tracking_metrics import tracking_metrics
@@ -248,6 +256,11 @@ def compute_metrics(
     centres, clearances = (spacetime_distances if moving else obstacle_distances)(
         trajectory.true_states, spec
     )
+    nearest, least_clearance = _least(centres), _least(clearances)
+    if judged_by(spec) == "map_cells":  # its occupied cells judge, not its discs (its crossing discs do)
+        nearest = distance_to_cells(spec, trajectory.true_states)
+        crossing = clearances[len(spec.obstacles) - len(judged_discs(spec)) :]
+        least_clearance = _least([nearest - spec.vehicle.radius_m, *crossing])
     steps = len(trajectory.solve_times)
     metrics: dict[str, float | str] = {
         "position_error_m": position_error(final, spec.target),
@@ -258,8 +271,8 @@ def compute_metrics(
         "time_to_goal_s": steps * spec.dt_s if trajectory.reached else math.nan,
         "solver_failures": int(np.sum(~trajectory.solver_success)),
         "solver_iterations_total": int(np.sum(trajectory.iterations)),
-        "min_clearance_m": _least(clearances),
-        "min_obstacle_distance_m": _least(centres),
+        "min_clearance_m": least_clearance,
+        "min_obstacle_distance_m": nearest,
         "wall_time_s": wall_time_s,
         "solve_time_total_s": float(np.sum(trajectory.solve_times)),
         "solver_build_time_s": build_time_s,
@@ -295,8 +308,22 @@ def compute_metrics(
 def moving_metrics(spec: RunSpec, trajectory: Trajectory, sim_time_s: float) -> dict[str, float | str]:
     """The space-time metrics of a run among moving obstacles (collision.py), and the two
     navigation metrics that need them: collision_count is the space-time contact count,
-    safety_time_share the share of the run's time within the safety distance."""
-    extra: dict[str, float | str] = dict(spacetime_metrics(spec, trajectory.true_states))
+    safety_time_share the share of the run's time within the safety distance. On a map world the
+    space-time metrics are those of its moving discs (its cells do not move), collision_count adds
+    the contacts with the cells, and safety_time_share is the larger of the discs' share of time
+    and the cells' share of samples."""
+    states = trajectory.true_states
+    map_world = judged_by(spec) == "map_cells"
+    moving = spec.model_copy(update={"obstacles": judged_discs(spec)}) if map_world else spec
+    extra: dict[str, float | str] = dict(spacetime_metrics(moving, states))
     extra["collision_count"] = extra["spacetime_collisions"]
     extra["safety_time_share"] = float(extra["safety_time_s"]) / sim_time_s if sim_time_s > 0 else 0.0
+    if map_world:
+        cells_only = spec.model_copy(update={"obstacles": ()})
+        extra["collision_count"] = int(extra["collision_count"]) + collision_count(
+            segment_clearances(cells_only, states)
+        )
+        extra["safety_time_share"] = max(
+            float(extra["safety_time_share"]), safety_time_share(cells_only, states)
+        )
     return extra

@@ -5,7 +5,8 @@ controller saw). Formulas also in docs/metrics.md.
 Notation: p_k, theta_k the true pose at sample k = 0..K; (v_k, omega_k) the applied control of
 step k = 0..K-1 (held over dt, so it is the velocity of the kinematic plant); L the driven path
 length, L* the exact shortest path's length (shortest_path_length: docs/metrics.md#the-shortest-path);
-success = reached the goal with no collision (min body clearance >= 0 along the continuous path).
+success = reached the goal with no collision (min body clearance >= 0 along the continuous path,
+to the discs, or on a map world to its occupied cells).
 """
 
 from __future__ import annotations
@@ -17,9 +18,12 @@ import numpy as np
 
 from ..control.model import wrap_angle
 from ..control.obstacle_slots import segment_distances
+from ..scenario.cells import path_cell_distances, point_cell_distances
 from ..scenario.motion import is_moving
+from ..scenario.schema import Obstacle
 from ..scenario.shortest_path import disc_obstacles, shortest_path
 from ..scenario.spec import RunSpec
+from ..scenario.world_config import MapCells
 from .trajectory import Trajectory
 
 
@@ -90,37 +94,81 @@ def control_effort(applied: np.ndarray, dt: float) -> float:
     return float(np.sum(controls * controls) * dt)
 
 
+def judged_discs(spec: RunSpec) -> tuple[Obstacle, ...]:
+    """The obstacles judged as discs: every one, but on a map world only those that are not the
+    map's own (its crossing discs): its cells judge instead (judged_by)."""
+    return tuple(spec.obstacles[_map_discs(spec) :])
+
+
 def _discs(spec: RunSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Every obstacle's centre (M, 2) and body radius + the robot's (M, 1)."""
-    centres = np.array([(o.x, o.y) for o in spec.obstacles], dtype=float).reshape(-1, 2)
-    reach = np.array([o.diameter_m / 2 + spec.vehicle.radius_m for o in spec.obstacles], dtype=float)
+    """The judged discs' centres (M, 2) and body radius + the robot's (M, 1)."""
+    judged = judged_discs(spec)
+    centres = np.array([(o.x, o.y) for o in judged], dtype=float).reshape(-1, 2)
+    reach = np.array([o.diameter_m / 2 + spec.vehicle.radius_m for o in judged], dtype=float)
     return centres, reach.reshape(-1, 1)
 
 
+def _map_discs(spec: RunSpec) -> int:
+    """How many of the run's obstacles are its map's discs (the first ones; 0 off a map)."""
+    world = getattr(spec, "world", None)
+    return world.obstacles if world is not None and world.cells is not None else 0
+
+
+def judged_by(spec: RunSpec) -> str:
+    """The geometry that judges clearance and collisions: `map_cells` on a map world (its
+    occupied cells; its discs are only the controller's constraints), else `discs`."""
+    return "map_cells" if _cells(spec) is not None else "discs"
+
+
+def _cells(spec: RunSpec) -> MapCells | None:
+    world = getattr(spec, "world", None)
+    return world.cells if world is not None else None
+
+
 def segment_clearances(spec: RunSpec, positions: np.ndarray) -> np.ndarray:
-    """(M, S): body clearance to every obstacle j on every segment p_k -> p_{k+1} (a single
-    sample: at it), distance to the centre - r_robot - r_j; < 0 is a collision."""
+    """(M, S): body clearance to every judged obstacle j on every segment p_k -> p_{k+1} (a single
+    sample: at it), distance to the centre - r_robot - r_j; < 0 is a collision. On a map world
+    the first row is the clearance to the occupied cells (distance to them - r_robot), the
+    other rows those of its crossing discs."""
     centres, reach = _discs(spec)
-    return segment_distances(centres, np.asarray(positions, dtype=float)[:, :2]) - reach
+    points = np.asarray(positions, dtype=float)[:, :2]
+    discs = segment_distances(centres, points) - reach
+    cells = _cells(spec)
+    if cells is None:
+        return discs
+    to_cells = path_cell_distances(cells, points) - spec.vehicle.radius_m
+    return np.vstack((to_cells[None], discs))
 
 
 def collision_count(clearances: np.ndarray) -> int:
-    """Contacts: per obstacle, the number of maximal runs of consecutive segments whose clearance
-    is < 0, summed over obstacles (grazing two discs at once is two)."""
+    """Contacts: per obstacle (a map's cells: one), the number of maximal runs of consecutive
+    segments whose clearance is < 0, summed over obstacles (grazing two discs at once is two)."""
     colliding = np.asarray(clearances) < 0
     starts = colliding[:, 1:] & ~colliding[:, :-1]
     return int(np.sum(colliding[:, :1]) + np.sum(starts))
 
 
-def safety_time_share(spec: RunSpec, positions: np.ndarray) -> float:
-    """MRPB's safety metric: the share of samples k = 0..K whose body clearance to the nearest
-    obstacle is below the safety distance (the scenario's safety_margin_m); 0 without obstacles."""
-    if not spec.obstacles:
-        return 0.0
+def sample_clearances(spec: RunSpec, positions: np.ndarray) -> np.ndarray:
+    """Body clearance of each sample k = 0..K to the nearest judged obstacle (inf without any)."""
     centres, reach = _discs(spec)
     points = np.asarray(positions, dtype=float)[:, :2]
-    clearance = np.hypot(points[:, 0] - centres[:, :1], points[:, 1] - centres[:, 1:2]) - reach
-    return float(np.mean(np.min(clearance, axis=0) < spec.safety_margin_m))
+    clearance = np.full(len(points), math.inf)
+    if len(centres):
+        gaps = np.hypot(points[:, 0] - centres[:, :1], points[:, 1] - centres[:, 1:2]) - reach
+        clearance = np.min(gaps, axis=0)
+    cells = _cells(spec)
+    if cells is not None:
+        clearance = np.minimum(clearance, point_cell_distances(cells, points) - spec.vehicle.radius_m)
+    return clearance
+
+
+def safety_time_share(spec: RunSpec, positions: np.ndarray) -> float:
+    """MRPB's safety metric: the share of samples k = 0..K whose body clearance to the nearest
+    judged obstacle is below the safety distance (the scenario's safety_margin_m); 0 without
+    obstacles."""
+    if not spec.obstacles and _cells(spec) is None:
+        return 0.0
+    return float(np.mean(sample_clearances(spec, positions) < spec.safety_margin_m))
 
 
 # BARN's optimal time is its reference path's length at this speed [m/s] (the-barn-challenge
@@ -148,6 +196,14 @@ def time_efficiency(reached: bool, time_s: float, shortest_m: float, v_max_mps: 
     if not reached or not time_s > 0 or not math.isfinite(shortest_m):
         return math.nan
     return shortest_m / v_max_mps / time_s
+
+
+def distance_to_cells(spec: RunSpec, positions: np.ndarray) -> float:
+    """On a map world: the least distance from the driven path (segments included) to its
+    occupied cells, exact to the cells' boundary (the judged min_obstacle_distance_m)."""
+    cells = _cells(spec)
+    assert cells is not None
+    return float(np.min(path_cell_distances(cells, np.asarray(positions, dtype=float))))
 
 
 def navigation_metrics(
@@ -183,6 +239,7 @@ def _navigation_metrics(
         "control_effort": control_effort(applied, dt),
         "safety_time_share": safety_time_share(spec, positions),
         "collision_count": collision_count(segment_clearances(spec, positions)),
+        "collision_geometry": judged_by(spec),
         "barn_score": barn_score(success, travel_time, shortest),
         "barn_reference": BARN_REFERENCE,
         "time_efficiency": time_efficiency(
