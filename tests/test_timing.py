@@ -103,7 +103,7 @@ def test_keep_slowest_holds_the_k_slowest_steps():
 
 def test_clock_field_default_and_run_ids():
     spec = spec_at()
-    assert spec.thresholds.real_time_clock == "cpu" and spec.model_version == "4"
+    assert spec.thresholds.real_time_clock == "cpu" and spec.model_version == "5"
     wall, replay = with_clock(spec, "wall"), with_clock(spec, "replay")
     assert len({spec.run_id, wall.run_id, replay.run_id}) == 3
     assert len({spec.case_id, wall.case_id, replay.case_id}) == 3  # the rule is part of the task

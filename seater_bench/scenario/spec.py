@@ -46,7 +46,9 @@ from .worlds import world_for_run
 # so cached results from an older model are never reused as if they were current.
 # 4: run ids hash every field of the spec as it is, defaults included, and what computes it
 # (the CasADi version, the DAQP check); no field is left out to keep older ids.
-MODEL_VERSION = "4"
+# 5: plant.actuator, controller.model_actuator and ros.cmd_vel_type in the spec; the exact
+# shortest path (L*, SPL, world difficulty), BARN's own barn_score, the non_finite verdict.
+MODEL_VERSION = "5"
 
 # Scenario fields that describe the study, not one run (the grid, targets and seeds are spread
 # over the runs; the rest labels or configures the gate).
