@@ -129,6 +129,9 @@ def encode_table(table: pa.Table, version: int | None = FORMAT_VERSION) -> bytes
         # Named by their leaf (a list's values): the column's own name is silently ignored.
         use_byte_stream_split=[f"{column}.list.element" for column in floats] or False,
         write_page_checksum=True,
+        # No reader filters on min/max, and those of the JSON columns (a whole record each, per
+        # row group of 16) were half of a batch that keeps no trajectory.
+        write_statistics=False,
     )
     return buffer.getvalue()
 

@@ -22,13 +22,16 @@ RUN_ID_BYTES = 16
 class RunIndex:
     """Where each run's latest record is: run ids sorted (fixed-width bytes, for searchsorted),
     with the batch number and row of each, whether it finished ok with every required metric, and
-    the code hash that computed it. `damaged`: batches skipped, with why (one line each)."""
+    the code hash that computed it, whether its trajectory is stored and whether it passed (what
+    a store policy of `failed` keeps). `damaged`: batches skipped, with why (one line each)."""
 
     ids: np.ndarray
     batch: np.ndarray
     row: np.ndarray
     finished: np.ndarray
     code_hash: np.ndarray
+    stored: np.ndarray
+    passed: np.ndarray
     damaged: list[str] = field(default_factory=list)
 
     def position(self, run_id: str) -> int | None:
@@ -45,19 +48,28 @@ class RunIndex:
         at = self.position(run_id)
         return at is not None and bool(self.finished[at])
 
+    def has_trajectory(self, run_ids: list[str]) -> np.ndarray:
+        """For each of `run_ids`, whether the store holds its trajectory (False if not there)."""
+        if not len(self.ids) or not run_ids:
+            return np.zeros(len(run_ids), dtype=bool)
+        keys = np.array(run_ids, dtype=f"S{RUN_ID_BYTES}")
+        at = np.searchsorted(self.ids, keys).clip(max=len(self.ids) - 1)
+        return (self.ids[at] == keys) & self.stored[at]
+
     def __len__(self) -> int:
         return len(self.ids)
 
 
 def empty_index(damaged: list[str]) -> RunIndex:
     empty = np.array([], dtype=f"S{RUN_ID_BYTES}")
-    ints = np.array([], dtype=np.int64)
-    return RunIndex(empty, ints, ints, np.array([], dtype=bool), np.array([], dtype=object), damaged)
+    ints, no = np.array([], dtype=np.int64), np.array([], dtype=bool)
+    return RunIndex(empty, ints, ints, no, np.array([], dtype=object), no, no, damaged)
 
 
 def read_saved_parts(path: Path) -> dict[str, tuple[tuple[int, int], Any]]:
     """The parts a sweep saved in `path` (.index.parquet; {} if it is missing or damaged:
-    the batches are then read again)."""
+    the batches are then read again, as they are for one saved by older code without the
+    `stored` and `passed` columns)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -66,6 +78,8 @@ def read_saved_parts(path: Path) -> dict[str, tuple[tuple[int, int], Any]]:
         table = pq.ParquetFile(path, page_checksum_verification=True).read()
         columns = {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
     except (SeaterBenchError, OSError, pa.ArrowException):
+        return {}
+    if not {"stored", "passed"} <= set(columns):
         return {}
     parts: dict[str, tuple[tuple[int, int], Any]] = {}
     names = columns["batch"]
@@ -83,6 +97,8 @@ def read_saved_parts(path: Path) -> dict[str, tuple[tuple[int, int], Any]]:
             columns["row"][rows].astype(np.int64),
             columns["finished"][rows].astype(bool),
             np.asarray(columns["code_hash"][rows], dtype=object),
+            columns["stored"][rows].astype(bool),
+            columns["passed"][rows].astype(bool),
         )
         parts[str(names[start])] = ((int(columns["size"][start]), int(columns["mtime_ns"][start])), part)
     return parts
@@ -104,6 +120,8 @@ def write_saved_parts(path: Path, parts: dict[str, tuple[tuple[int, int], Any]])
             "row": np.concatenate([p[2] for _, (_, p) in entries] or [np.array([], np.int64)]),
             "finished": np.concatenate([p[3] for _, (_, p) in entries] or [np.array([], bool)]),
             "code_hash": pa.array([h for _, (_, p) in entries for h in p[4]], pa.string()),
+            "stored": np.concatenate([p[5] for _, (_, p) in entries] or [np.array([], bool)]),
+            "passed": np.concatenate([p[6] for _, (_, p) in entries] or [np.array([], bool)]),
         }
     )
     with contextlib.suppress(OSError):

@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..scenario.spec import PlannedRun, RunSpec
-from .index import RUN_ID_BYTES
+from ..scenario.store_schema import KEEP_ALL, Retention
+from .index import RUN_ID_BYTES, RunIndex
 from .record import RunRecord
 from .status import RunStatus
 from .store import ResultStore
@@ -57,11 +58,13 @@ def pending(
     on_record: Callable[[RunRecord, bool], None] | None,
     order: RunOrder,
     code: dict,
+    retention: Retention = KEEP_ALL,
 ) -> Iterator[list[RunSpec]]:
     """Windows of the specs without a finished result (longest first), settling the others.
     The specs are looked up in the index a chunk at a time (one vectorised search per chunk); a
     PlannedRun's spec is built only if it is to run. code: the code running now (computed_with):
-    reused runs of other code are counted and warned of."""
+    reused runs of other code are counted and warned of. retention: which trajectories the
+    study keeps; a finished run whose trajectory it keeps but the store lacks is run again."""
     index, current = store.index(), code["code_hash"]
     window: list[RunSpec] = []
     iterator = iter(specs)
@@ -72,6 +75,7 @@ def pending(
         if not force and len(index):
             at = np.searchsorted(index.ids, ids).clip(max=len(index) - 1)
             reused = (index.ids[at] == ids) & index.finished[at]
+            reused &= ~_trajectory_missing(chunk, at, reused, index, retention)
             report.reused += int(reused.sum())
             report.reused_from_other_code += int(np.sum(index.code_hash[at[reused]] != current))
         for item, done in zip(chunk, reused, strict=True):
@@ -90,6 +94,29 @@ def pending(
             f"(code hash {current}, commit {code['git_commit'] or 'unknown'}): "
             "rerun with --force to recompute them"
         )
+
+
+def _trajectory_missing(
+    chunk: list[RunSpec | PlannedRun],
+    at: np.ndarray,
+    reused: np.ndarray,
+    index: RunIndex,
+    retention: Retention,
+) -> np.ndarray:
+    """Which of a chunk's finished runs lack a trajectory that `retention` keeps (a sweep with a
+    wider policy than the one that computed them): only their seeds, if the policy needs them,
+    are read from a spec built here."""
+    missing = reused & ~index.stored[at]
+    if retention.policy == "none" or not missing.any():
+        return np.zeros(len(chunk), dtype=bool)
+    for position in np.flatnonzero(missing):
+        item = chunk[position]
+        seed = None
+        if retention.needs_seed():
+            seed = (item.build() if isinstance(item, PlannedRun) else item).seed
+        passed = bool(index.passed[at[position]])
+        missing[position] = retention.wants(item.run_id, seed, passed)
+    return missing
 
 
 def batch_plan(window: list[RunSpec], workers: int) -> list[list[RunSpec]]:

@@ -28,6 +28,8 @@ class RunRecord:
     case_id: str = ""  # of the spec; filled in when known, else computed by row()
     # The code that computed it: {"code_hash": ..., "git_commit": ...} (provenance.py).
     computed_with: dict = field(default_factory=dict)
+    # Whether its batch holds its trajectory (set where the batch is encoded; not in the table).
+    trajectory_kept: bool = False
 
     def row(self) -> dict:
         spec = self.spec

@@ -124,6 +124,8 @@ class ResultStore:
 
     def commit(self, number: int, records: list[RunRecord], trajectories: list[dict | None]) -> Path:
         """Encode and commit one batch: records[i] with trajectories[i] (None: a failed run)."""
+        for record, trajectory in zip(records, trajectories, strict=True):
+            record.trajectory_kept = trajectory is not None
         path = self.commit_bytes(number, batches.encode(records, trajectories))
         self.note_batch(path.name, records)
         return path
@@ -149,6 +151,8 @@ class ResultStore:
             np.arange(len(records)),
             np.array(finished, dtype=bool),
             np.array([r.computed_with.get("code_hash") for r in records], dtype=object),
+            np.array([r.trajectory_kept for r in records], dtype=bool),
+            np.array([r.metrics.get("passed") is True for r in records], dtype=bool),
         )
         self._parts[name] = ((info.st_size, info.st_mtime_ns), part)
         self._index, self._unsaved = None, True
@@ -240,15 +244,15 @@ class ResultStore:
         sorted_ids = all_ids[order]
         last = np.append(sorted_ids[1:] != sorted_ids[:-1], True)
         keep = order[last]
-        numbers, rows, finished, hashes = (
-            np.concatenate([part[column] for part in parts.values()])[keep] for column in range(1, 5)
+        numbers, rows, finished, hashes, stored, passed = (
+            np.concatenate([part[column] for part in parts.values()])[keep] for column in range(1, 7)
         )
-        return RunIndex(sorted_ids[last], numbers, rows, finished, hashes, damaged)
+        return RunIndex(sorted_ids[last], numbers, rows, finished, hashes, stored, passed, damaged)
 
     def _batch_part(self, number: int, path: Path) -> tuple | str:
-        """One batch's part of the index (run ids, batch number, row, finished, code hash), or
-        the one line saying why it is left out: its whole file's CRC-32 is checked, then the
-        columns read, against their page checksums."""
+        """One batch's part of the index (run ids, batch number, row, finished, code hash,
+        trajectory stored, passed), or the one line saying why it is left out: its whole file's
+        CRC-32 is checked, then the columns read, against their page checksums."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -259,19 +263,23 @@ class ResultStore:
             opened = pq.ParquetFile(path, page_checksum_verification=True)
             store_format.batch_version(opened.metadata.metadata, path)  # a newer one is refused
             present = set(opened.schema_arrow.names)
-            wanted = ["run_id", "status", "code_hash", *REQUIRED_METRICS]
+            wanted = ["run_id", "status", "code_hash", "trajectory", *REQUIRED_METRICS]
             table = opened.read(columns=[c for c in wanted if c in present])
             run_ids = table.column("run_id").to_numpy(zero_copy_only=False).astype(f"S{RUN_ID_BYTES}")
             ok = np.asarray(table.column("status").to_numpy(zero_copy_only=False) == RunStatus.OK.value)
             for metric in REQUIRED_METRICS:
                 ok &= np.asarray(table.column(metric).is_valid()) if metric in present else False
             code = table.column("code_hash") if "code_hash" in present else pa.nulls(len(table))
+            stored = np.asarray(table.column("trajectory").is_valid()) if "trajectory" in present else None
+            passed = table.column("passed").to_pylist() if "passed" in present else []
         except (ValueError, OSError, pa.ArrowException, KeyError) as exc:
             reason = problem or str(exc).splitlines()[0] or type(exc).__name__
             return f"{path}: damaged batch ({reason}); its runs are computed again"
         count = len(run_ids)
         hashes = np.asarray(code.to_numpy(zero_copy_only=False), dtype=object)
-        return run_ids, np.full(count, number), np.arange(count), ok, hashes
+        kept = np.zeros(count, dtype=bool) if stored is None else stored
+        passing = np.array([v is True for v in passed], dtype=bool) if passed else np.zeros(count, bool)
+        return run_ids, np.full(count, number), np.arange(count), ok, hashes, kept, passing
 
     def quarantine_damaged(self) -> list[str]:
         """Move batches that fail their check to <folder>/damaged/ (a sweep does, holding the

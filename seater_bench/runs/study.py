@@ -17,6 +17,7 @@ from ..errors import SeaterBenchError
 from ..scenario.loading import load_scenario
 from ..scenario.schema import Scenario
 from ..scenario.spec import RunSpec, count_runs, iter_planned, iter_specs
+from ..scenario.store_schema import Retention
 from .executors import ExecutorFactory, local_pool
 from .record import RunRecord
 from .store import ResultStore
@@ -114,6 +115,7 @@ def sweep_configs(
                 timeout_s=timeout_s,
                 on_record=on_record,
                 manifest=sweep_manifest(scenario, str(config)),
+                retention=Retention(scenario.store, scenario.noise.seed_list()),
             )
         sweeps.append(sweep)
         if on_finish:

@@ -36,6 +36,7 @@ from typing import NamedTuple
 from ..errors import SeaterBenchError
 from ..scenario.schema import Scenario
 from ..scenario.spec import PlannedRun, RunSpec
+from ..scenario.store_schema import KEEP_ALL, Retention
 from ..sim.closed_loop import RunCrashed, RunTimeout
 from .executors import ExecutorFactory, default_workers, local_pool
 from .machine import machine_state, reference_cpu_time, reference_solve, worker_reference
@@ -119,12 +120,13 @@ def execute_batch(
     number: int,
     folder: str | None = None,
     bag_dir: str | None = None,
+    retention: Retention = KEEP_ALL,
 ) -> BatchOutcome:
     """Run a batch of specs in a worker (execute, then each run's time ratio to the reference
     timed in this worker, or to the job's `reference` where that fails) and encode it as batch
     `number`. With `folder` (a worker that shares the results
     folder's filesystem) the batch is committed there, else its bytes come back for the sweep to
-    commit (see BatchOutcome)."""
+    commit (see BatchOutcome). `retention` says whose trajectories the batch keeps."""
     from .batches import encode
 
     records, trajectories = [], []
@@ -133,6 +135,10 @@ def execute_batch(
         if stopping is not None and stopping.exists():
             break  # the sweep was interrupted: commit the runs finished so far, start no other
         record, trajectory = execute(spec, timeout_s, bag_dir)
+        passed = record.metrics.get("passed")
+        if trajectory is not None and not retention.wants(spec.run_id, spec.seed, passed):
+            trajectory = None
+        record.trajectory_kept = trajectory is not None
         records.append(with_time_ratio(record, _local_reference() or reference))
         trajectories.append(trajectory)
     if not records:
@@ -168,6 +174,7 @@ def run_sweep(
     timeout_s: float | None = None,
     on_record: Callable[[RunRecord, bool], None] | None = None,
     manifest: dict | None = None,
+    retention: Retention = KEEP_ALL,
 ) -> SweepReport:
     """Run every spec that has no finished result in `store`; return what happened.
 
@@ -181,7 +188,9 @@ def run_sweep(
     once; default: the factory's max_in_flight (two per worker), or on Dask two per worker thread.
     on_record(record, reused) is called for every run as it is settled; for a reused run the
     record carries its id, case id and status only (reading every record back would cost more
-    than the sweep). KeyboardInterrupt stops the sweep, keeps every committed batch and is
+    than the sweep). retention (the scenario's store section): whose trajectories are kept;
+    a finished run whose trajectory it keeps but the store lacks is computed again.
+    KeyboardInterrupt stops the sweep, keeps every committed batch and is
     re-raised after runs.csv and the manifest are written.
     """
     if not isinstance(store, ResultStore):
@@ -197,8 +206,10 @@ def run_sweep(
         timing: dict = {"machine_start": machine_state(), "reference_solve": None}
         order = RunOrder()
         try:
-            todo = pending(specs, store, force, report, on_record, order, computed_with())
-            _run_all(todo, store, make_executor, max_in_flight, timeout_s, report, on_record, timing)
+            todo = pending(specs, store, force, report, on_record, order, computed_with(), retention)
+            _run_all(
+                todo, store, make_executor, max_in_flight, timeout_s, report, on_record, timing, retention
+            )
         except KeyboardInterrupt:
             report.interrupted = True
             raise
@@ -277,6 +288,7 @@ def _run_all(
     report: SweepReport,
     on_record: Callable[[RunRecord, bool], None] | None,
     timing: dict,
+    retention: Retention = KEEP_ALL,
 ) -> None:
     first = next(windows, None)
     if first is None:
@@ -301,7 +313,9 @@ def _run_all(
         # A ROS run's bag goes to <results>/bags (only then the extra argument).
         ros = (str(store.folder / "bags"),) if any(s.transport == "ros" for s in batch) else ()
         folder = str(store.folder) if in_worker else None
-        future = executor.submit(execute_batch, batch, timeout_s, reference, number, folder, *ros)
+        # A store policy other than `all`, the last argument (bag_dir before it, None if not ROS).
+        extra = (*(ros or (None,)), retention) if retention.policy != "all" else ros
+        future = executor.submit(execute_batch, batch, timeout_s, reference, number, folder, *extra)
         in_flight[future] = (number, batch)
         number += 1
 

@@ -29,6 +29,7 @@ if TYPE_CHECKING:
 # What runs.parquet and runs.csv were last written from, and their size and mtime (a sweep's cache).
 TABLES = ".tables.json"
 CSV_CHUNK = 20_000
+TABLE_GROUP = 4096  # runs per row group of runs.parquet, about
 
 
 def write_tables(store: ResultStore, run_ids: Iterable[str]) -> Path:
@@ -66,11 +67,20 @@ def write_tables(store: ResultStore, run_ids: Iterable[str]) -> Path:
     path = store.folder / "runs.parquet"
 
     def write(handle: IO[bytes]) -> None:
-        with pq.ParquetWriter(handle, schema, compression="zstd") as writer:
+        # Row groups of about TABLE_GROUP runs, not one per batch (a small batch's group costs
+        # its columns' headers and dictionaries once more); no min/max statistics (no reader
+        # filters on them, and those of the JSON columns are whole records).
+        with pq.ParquetWriter(handle, schema, compression="zstd", write_statistics=False) as writer:
+            held: list[pa.Table] = []
             for number, names, rows, order in pieces:
                 table = store.open_batch(number).read(columns=names).take(pa.array(rows))
                 table = table.append_column("order", pa.array(order, type=pa.int64()))
-                writer.write_table(_conform(table, schema))
+                held.append(_conform(table, schema))
+                if sum(map(len, held)) >= TABLE_GROUP:
+                    writer.write_table(pa.concat_tables(held))
+                    held = []
+            if held:
+                writer.write_table(pa.concat_tables(held))
 
     atomic_write(path, write)
     _write_csv(store.folder)
@@ -105,7 +115,7 @@ def _write_csv(folder: Path) -> None:
     write it (floats by repr, missing cells empty), without importing pandas.
 
     In chunks of CSV_CHUNK rows of the expansion order, each read from the row groups that
-    hold them (a sweep writes runs.parquet one batch at a time, and a batch is cut from one
+    hold them (a sweep writes runs.parquet batch after batch, and a batch is cut from one
     window of the expansion, so a chunk reads few groups): memory holds the `order` column
     and one chunk, whatever the number of runs."""
     import pyarrow as pa

@@ -28,6 +28,7 @@ from .motion import ObstacleMotion, Prediction
 from .plant_schema import MujocoParams, Plant  # noqa: F401 - re-exported
 from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, Pose, PositiveFloat, sorted_pairs  # noqa: F401 - re-exported
 from .search_schema import Search
+from .store_schema import StoreSection
 from .vehicle_schema import BicycleFields, vehicle_fits
 from .world_config import MAX_WORLDS, World
 
@@ -433,6 +434,9 @@ class Scenario(Frozen):
     """What `seater-bench recommend` searches over and for (docs/recommend.md); sweeps ignore it."""
     loop: LoopSection = Field(default_factory=LoopSection)
     """Between controller and robot: compute and actuation delay, odometry rate, mismatch (docs/delay.md)."""
+    store: StoreSection = Field(default_factory=StoreSection)
+    """What a sweep keeps of each run: metrics always, trajectories by `trajectories` (a property of
+    the study, not of a run: it changes no run id)."""
 
     @field_validator("targets")
     @classmethod

@@ -61,6 +61,7 @@ _STUDY_FIELDS = {
     "world",
     "search",
     "loop",  # its axes are spread over the runs, one LoopOptions each
+    "store",  # what a sweep keeps of the runs, not what a run is
 }
 
 
