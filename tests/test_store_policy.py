@@ -130,3 +130,63 @@ def test_a_seeded_share_is_about_its_share_and_the_same_each_time():
     assert drawn == [section.drawn(run_id) for run_id in ids]
     other = StoreSection(trajectories="sample", share=0.25, seed=8)
     assert drawn != [other.drawn(run_id) for run_id in ids]
+
+
+@pytest.fixture(scope="module")
+def partial(tmp_path_factory):
+    """A sweep of SMALL's dt 0.5 runs that keeps the trajectories of seed 0 only, with its manifest."""
+    from seater_bench.runs.sweep import sweep_manifest
+
+    scenario = parse_scenario(SMALL + "store: {trajectories: sample, first_seeds: 1}\n")
+    specs = expand(scenario)[:8]
+    folder = tmp_path_factory.mktemp("partial")
+    retention = Retention(scenario.store, scenario.noise.seed_list())
+    run_sweep(
+        specs,
+        ResultStore(folder),
+        lambda: ThreadPoolExecutor(2),
+        manifest=sweep_manifest(scenario, "small.yaml"),
+        retention=retention,
+    )
+    return folder
+
+
+def test_the_report_names_the_runs_without_a_trajectory(partial):
+    from seater_bench.report.html import build_report
+
+    page = build_report([partial])
+    assert "4 of 8 finished runs have no trajectory (store.trajectories: sample)" in page
+    assert "0.5/5 (2 of 4), 0.5/10 (2 of 4)" in page  # each cell's count
+
+
+def test_plot_draws_only_the_runs_with_a_trajectory_and_says_so(partial, tmp_path, monkeypatch):
+    from seater_bench.report import plots
+
+    drawn = []
+    real = plots.load_runs
+
+    def spy(store, run_ids):
+        run_ids = list(run_ids)
+        drawn.append(run_ids)
+        return real(store, run_ids)
+
+    monkeypatch.setattr(plots, "load_runs", spy)
+    notes: list[str] = []
+    written = plots.plot_sweep(partial, tmp_path, notes)
+    assert written and len(notes) == 1 and "4 of 8 finished runs have no trajectory" in notes[0]
+    stored = ResultStore(partial, create=False).index()
+    asked = [run_id for ids in drawn for run_id in ids]
+    assert asked and stored.has_trajectory(asked).all()  # never asks for a run it cannot draw
+
+
+def test_plot_and_compare_on_the_command_line_say_so(partial):
+    from typer.testing import CliRunner
+
+    from seater_bench.cli import app
+
+    plotted = CliRunner().invoke(app, ["plot", str(partial), "--out", str(partial / "pngs")])
+    assert plotted.exit_code == 0, plotted.output
+    assert "note: 4 of 8 finished runs have no trajectory" in plotted.output
+    compared = CliRunner().invoke(app, ["compare", str(partial), str(partial)])
+    assert compared.exit_code == 0, compared.output
+    assert "without a stored trajectory: 4 in A, 4 in B" in " ".join(compared.output.split())

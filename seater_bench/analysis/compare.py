@@ -67,6 +67,9 @@ class Comparison:
     unmatched_b: int
     # Labels of the sides with no finished ('ok') run among the matched ones: no metric compared.
     unfinished: list[str] = field(default_factory=list)
+    # Finished runs of A and of B whose trajectory their folder does not store (store.trajectories):
+    # their metrics are compared all the same; compare draws no trajectory.
+    without_trajectory: tuple[int, int] = (0, 0)
 
     @property
     def unfinished_note(self) -> str:
@@ -89,6 +92,9 @@ class Comparison:
             text += f"; unmatched runs: {self.unmatched_a} in A, {self.unmatched_b} in B"
         if self.unfinished:
             text += f"; {self.unfinished_note}"
+        if any(self.without_trajectory):
+            a, b = self.without_trajectory
+            text += f"; finished runs without a stored trajectory: {a} in A, {b} in B (metrics compared)"
         return text
 
 
@@ -242,7 +248,20 @@ def compare(
         int((~runs_a["case_id"].isin(matched)).sum()),
         int((~runs_b["case_id"].isin(matched)).sum()),
         unfinished,
+        (_without_trajectory(a, runs_a), _without_trajectory(b, runs_b)),
     )
+
+
+def _without_trajectory(source: str | Path | pd.DataFrame, runs: pd.DataFrame) -> int:
+    """Finished runs of a results folder whose trajectory it does not store (0 for a frame, or a
+    folder without batches: committed results, whose trajectories were never in it)."""
+    if isinstance(source, pd.DataFrame):
+        return 0
+    store = ResultStore(source, create=False)
+    if not store.batch_files():
+        return 0
+    ok = [str(r) for r in runs.loc[runs["status"] == RunStatus.OK, "run_id"]]
+    return int(len(ok) - store.index().has_trajectory(ok).sum())
 
 
 def _direction(metric: str, low: float, high: float) -> str:

@@ -80,8 +80,11 @@ def plot(
     For waypoint scenarios: planned vs driven paths per cell (the paper's Fig. 3), solve times."""
     from ..report.plots import plot_sweep
 
-    written = plot_sweep(results, out)
+    notes: list[str] = []
+    written = plot_sweep(results, out, notes)
     console.print(f"{len(written)} plots in {out or results / 'plots'}", highlight=False)
+    for note in notes:
+        console.print(f"note: {note}", highlight=False, soft_wrap=True)
 
 
 @app.command()

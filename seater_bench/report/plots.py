@@ -199,10 +199,50 @@ PATH_SAMPLE = 20
 SOLVE_TIME_SAMPLE = 200
 
 
+# A column of the runs table the plots add (with_stored): whether the store holds the run's
+# trajectory (a scenario's store.trajectories may keep only some, docs/results-store.md).
+STORED = "trajectory_stored"
+
+
+def with_stored(store: ResultStore, runs: pd.DataFrame) -> pd.DataFrame:
+    """`runs` with the STORED column, from the store's index (no batch is read for it)."""
+    flags = store.index().has_trajectory([str(r) for r in runs["run_id"]])
+    return runs.assign(**{STORED: flags})
+
+
+def without_trajectory(runs: pd.DataFrame) -> pd.DataFrame:
+    """The finished runs of `runs` (marked by with_stored) whose trajectory is not stored."""
+    if STORED not in runs:
+        return runs.iloc[:0]
+    return runs[(runs["status"] == "ok") & ~runs[STORED].astype(bool)]
+
+
+def missing_trajectories_note(runs: pd.DataFrame, manifest: dict) -> str:
+    """'' or one sentence: how many finished runs have no stored trajectory, in which cells, and
+    the store policy that left them out (from the manifest's scenario)."""
+    missing = without_trajectory(runs)
+    if missing.empty:
+        return ""
+    finished = int((runs["status"] == "ok").sum())
+    policy = manifest.get("config", {}).get("store", {}).get("trajectories")
+    why = f"store.trajectories: {policy}" if isinstance(policy, str) else "not stored"
+    counts = missing.groupby(["dt_s", "horizon"], sort=True).size()
+    totals = runs[runs["status"] == "ok"].groupby(["dt_s", "horizon"], sort=True).size()
+    cells = [f"{dt:g}/{n} ({count} of {totals[(dt, n)]})" for (dt, n), count in counts.items()]
+    shown = ", ".join(cells[:8]) + (f" and {len(cells) - 8} more cells" if len(cells) > 8 else "")
+    return (
+        f"{len(missing)} of {finished} finished runs have no trajectory ({why}): the path and "
+        f"solve-time plots draw only the others; their metrics are in every table. ΔT/N: {shown}"
+    )
+
+
 def cell_sample(cell_runs: pd.DataFrame, most: int) -> pd.DataFrame:
     """The finished runs of a cell that its plots draw (see PATH_SAMPLE), worst first when
-    sampled, else in the cell's own order."""
+    sampled, else in the cell's own order: only runs whose trajectory is stored, where the
+    table says (with_stored)."""
     finished = cell_runs[cell_runs["status"] == "ok"]
+    if STORED in finished:
+        finished = finished[finished[STORED].astype(bool)]
     if len(finished) <= most:
         return finished
     error = finished["position_error_m"].astype(float).fillna(np.inf)
@@ -214,6 +254,9 @@ def cell_sample(cell_runs: pd.DataFrame, most: int) -> pd.DataFrame:
 
 def _sample_note(cell_runs: pd.DataFrame, drawn: int, most: int) -> str:
     finished = int((cell_runs["status"] == "ok").sum())
+    missing = len(without_trajectory(cell_runs))
+    if missing:
+        return f"; {drawn} of {finished} finished runs drawn, {missing} have no stored trajectory"
     return f"; {drawn} of {finished} finished runs drawn (worst to best)" if finished > most else ""
 
 
@@ -418,10 +461,13 @@ def _save(fig: Figure, path: str | Path | IO[bytes]) -> Path | IO[bytes]:
     return path
 
 
-def plot_sweep(results: str | Path, out: str | Path | None = None) -> list[Path]:
+def plot_sweep(
+    results: str | Path, out: str | Path | None = None, notes: list[str] | None = None
+) -> list[Path]:
     """Every plot of a sweep's results folder, into `out` (default RESULTS/plots): per (dt, N)
     cell its paths (Fig. 1 style; for waypoint runs planned vs driven, Fig. 3), the pass-rate and
     error heatmaps over dt x N (not for waypoint runs), and the per-step solve-time distributions.
+    Runs without a stored trajectory are not drawn: `notes` gets the sentence that says which.
     Returns the files written; raises SeaterBenchError if the folder cannot be written."""
     from ..errors import SeaterBenchError
     from ..runs.runs_csv import load_results
@@ -431,6 +477,10 @@ def plot_sweep(results: str | Path, out: str | Path | None = None) -> list[Path]
     results = Path(results)
     runs = load_results(results)
     store = ResultStore(results, create=False)
+    runs = with_stored(store, runs)
+    note = missing_trajectories_note(runs, store.manifest())
+    if note and notes is not None:
+        notes.append(note)
     folder = Path(out) if out is not None else results / "plots"
     name = str(runs["scenario"].iloc[0]) if len(runs) else results.name
     waypoint_runs = is_waypoint_results(runs)

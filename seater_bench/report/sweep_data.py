@@ -98,6 +98,11 @@ def _add_figures(sweep: Sweep) -> None:
         from ..runs.store import ResultStore
 
         store = ResultStore(folder, create=False)
+        runs = plots.with_stored(store, runs)  # the plots draw the runs with a trajectory
+        cells = list(runs.groupby(["dt_s", "horizon"], sort=True))
+        note = plots.missing_trajectories_note(runs, sweep.manifest)
+        if note:
+            sweep.notes.append(note)
         ok = runs.loc[runs["status"] == RunStatus.OK, "run_id"]
         index = store.index()
         unreadable = [str(r) for r in ok if not index.is_finished(str(r))]
