@@ -8,7 +8,12 @@ from a small parent process that waits for it):
   runs/s; the same sweep again with everything cached (resume);
 - `table`, `report` and `compare A A` of the local pool's folder;
 - bytes and files per run of the results folder;
-- `validate` and `sweep --dry-run` of a grid of 10^6 runs.
+- `validate` and `sweep --dry-run` of a grid of 10^6 runs;
+- start-up: the fixed cost of `sweep` on a cached pair of configs (table1-fast and
+  obstacles-fast, 340 runs: CLI start, code hash, checks, no run), and how long a command that
+  fails on its input takes to say so (a folder with no results, a file that fails its schema),
+  with the modules it imported (`--startup-only` measures these alone, `--python` with another
+  interpreter: another checkout's, side by side).
 
 Writes results/scale.md and results/scale.png. Run it on a quiet machine: nothing else running.
 """
@@ -29,6 +34,7 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
+PYTHON = [sys.executable]  # the interpreter whose seater-bench is measured (--python)
 RUNS_PER_SEED = 60  # table1-fast: 20 cells x 3 targets
 # A small process that runs the CLI as its child and prints: exit code, the child's peak RSS
 # (MB), wall seconds (the child's stderr goes to this process's stderr).
@@ -41,11 +47,23 @@ peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
 sys.stderr.write(done.stderr[-2000:])
 print(done.returncode, peak, elapsed)
 """
+# What a command that fails on its input should not have imported.
+HEAVY = (
+    "casadi",
+    "matplotlib",
+    "pandas",
+    "pyarrow",
+    "seater_bench.report.html",
+    "seater_bench.sim.closed_loop",
+)
 # Peak RSS of the CLI process alone (not its workers): measured inside it, at exit.
 _CLI = (
     "import atexit, resource, sys\n"
     "atexit.register(lambda: sys.stderr.write("
     "'peak_rss_mb %.1f\\n' % (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)))\n"
+    f"heavy = {HEAVY!r}\n"
+    "atexit.register(lambda: sys.stderr.write('modules %d, heavy: %s\\n' % ("
+    "len(sys.modules), ' '.join(m for m in heavy if m in sys.modules) or 'none')))\n"
     "from seater_bench.cli.app import main\n"
     "main()\n"
 )
@@ -53,10 +71,18 @@ _CLI = (
 
 def cli(*args: object, cwd: Path | None = None) -> dict:
     """Run `seater-bench ARGS` in a fresh process: its wall time and its own peak memory."""
-    command = [sys.executable, "-c", _MEASURE, sys.executable, "-c", _CLI, *map(str, args)]
+    return cli_run(*args, cwd=cwd)
+
+
+def cli_run(*args: object, cwd: Path | None = None, fails: bool = False) -> dict:
+    """cli(), or with fails=True a command that must exit 2 (its time to say so)."""
+    command = [sys.executable, "-c", _MEASURE, PYTHON[0], "-c", _CLI, *map(str, args)]
     done = subprocess.run(command, capture_output=True, text=True, cwd=cwd, check=True)
     code, _, elapsed = done.stdout.split()
-    if int(code) != 0:
+    if fails and int(code) == 2:
+        modules = [line for line in done.stderr.splitlines() if line.startswith("modules ")]
+        return {"seconds": float(elapsed), "modules": modules[-1] if modules else ""}
+    if int(code) != 0 or fails:
         raise SystemExit(f"seater-bench {' '.join(map(str, args))} failed ({code}):\n{done.stderr}")
     peaks = [float(line.split()[1]) for line in done.stderr.splitlines() if line.startswith("peak_rss_mb")]
     return {"seconds": float(elapsed), "parent_peak_mb": peaks[-1] if peaks else math.nan}
@@ -117,6 +143,42 @@ def dry_run_of_a_million(scratch: Path) -> dict:
     }
 
 
+STARTUP_REPEATS = 5
+
+
+def startup(scratch: Path, repeats: int = STARTUP_REPEATS) -> dict:
+    """The fixed cost of `sweep` on a cached pair of configs, and the time of commands that fail
+    on their input: the median of `repeats` runs each (after one that fills the caches)."""
+    import statistics
+
+    pair = [ROOT / "configs/table1-fast.yaml", ROOT / "configs/obstacles-fast.yaml"]
+    cwd = scratch / "pair"
+    cwd.mkdir(exist_ok=True)
+    cli("sweep", *pair, "--workers", 2, cwd=cwd)  # computes the 340 runs, or finds them cached
+    empty = scratch / "empty"
+    empty.mkdir(exist_ok=True)
+    bad = scratch / "bad.yaml"
+    bad.write_text("name: bad\ngrid:\n  dt_s: [0.5, -0.1]\n  horizon: [5]\ntargets: [[1, 0, 0]]\n")
+    failing = {
+        "report_no_results": ("report", empty),
+        "table_no_results": ("table", empty),
+        "compare_no_results": ("compare", empty, empty),
+        "validate_bad_file": ("validate", bad),
+        "sweep_bad_file": ("sweep", bad, "--out", scratch / "bad-out"),
+        "run_bad_file": ("run", bad),
+    }
+    row: dict = {"cached_pair_runs": 340}
+    row["cached_pair_s"] = statistics.median(
+        cli("sweep", *pair, "--workers", 2, cwd=cwd)["seconds"] for _ in range(repeats)
+    )
+    for name, args in failing.items():
+        # In the scratch folder: `python -c` puts the working directory first on sys.path.
+        runs = [cli_run(*args, fails=True, cwd=scratch) for _ in range(repeats)]
+        row[f"{name}_s"] = statistics.median(r["seconds"] for r in runs)
+        row[f"{name}_modules"] = runs[-1]["modules"]
+    return row
+
+
 def machine() -> str:
     model = next(
         (line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
@@ -163,7 +225,35 @@ def plot(rows: list[dict], path: Path) -> None:
     fig.savefig(path, dpi=100)
 
 
-def write_markdown(rows: list[dict], million: dict, started: str, ended: str, path: Path) -> None:
+def startup_lines(row: dict) -> list[str]:
+    """The start-up rows of the page."""
+    lines = [
+        "",
+        "## Start-up",
+        "",
+        f"Median of {STARTUP_REPEATS} runs each, the CLI in a fresh process. `sweep` of the cached pair "
+        f"(configs/table1-fast.yaml and configs/obstacles-fast.yaml, {row['cached_pair_runs']} runs, "
+        "all reused: CLI start, code hash, checks, no pool needed): "
+        f"{row['cached_pair_s']:.2f} s. A command that fails on its input:",
+        "",
+        "| command | input | s | modules imported |",
+        "|---|---|---|---|",
+    ]
+    for key, command, given in (
+        ("report_no_results", "report", "a folder with no results"),
+        ("table_no_results", "table", "a folder with no results"),
+        ("compare_no_results", "compare", "two folders with no results"),
+        ("validate_bad_file", "validate", "a file that fails its schema"),
+        ("sweep_bad_file", "sweep", "a file that fails its schema"),
+        ("run_bad_file", "run", "a file that fails its schema"),
+    ):
+        lines.append(f"| `{command}` | {given} | {row[f'{key}_s']:.2f} | {row[f'{key}_modules']} |")
+    return lines
+
+
+def write_markdown(
+    rows: list[dict], million: dict, started: str, ended: str, path: Path, start_up: dict | None = None
+) -> None:
     lines = [
         "# Cost against the number of runs (`make bench-scale`)",
         "",
@@ -199,6 +289,7 @@ def write_markdown(rows: list[dict], million: dict, started: str, ended: str, pa
         f"({million['dry_run_peak_mb']:.0f} MB).",
         "",
         "![cost against runs](scale.png)",
+        *(startup_lines(start_up) if start_up else []),
         "",
     ]
     path.write_text("\n".join(lines))
@@ -213,15 +304,27 @@ def main() -> None:
     parser.add_argument(
         "--from-log", type=Path, help="write the page from the JSON lines a run printed (no measuring)"
     )
+    parser.add_argument("--startup-only", action="store_true", help="print the start-up rows alone")
+    parser.add_argument("--python", help="the interpreter whose seater-bench is measured (default: this one)")
     args = parser.parse_args()
+    if args.python:
+        PYTHON[0] = args.python
+    if args.startup_only:
+        with tempfile.TemporaryDirectory(prefix="seater-bench-startup-") as scratch:
+            print(f"load average: {load()}", flush=True)
+            print(json.dumps(startup(Path(scratch))), flush=True)
+            print(f"load average: {load()}", flush=True)
+        return
     if args.from_log:
         lines = args.from_log.read_text().splitlines()
         found = [json.loads(line) for line in lines if line.startswith("{")]
         loads = [line.split("load average: ")[1] for line in lines if "load average: " in line]
         rows, million = [r for r in found if "pool_s" in r], next(r for r in found if "validate_s" in r)
+        start_up = next((r for r in found if "cached_pair_s" in r), None)
         plot(rows, args.output.with_suffix(".png"))
         # The log of a run: `uptime` before it and right after it, first.
-        write_markdown(rows, million, loads[0].replace(",", ""), loads[1].replace(",", ""), args.output)
+        started, ended = loads[0].replace(",", ""), loads[1].replace(",", "")
+        write_markdown(rows, million, started, ended, args.output, start_up)
         return
     started = load()
     rows = []
@@ -236,9 +339,11 @@ def main() -> None:
             rows.append(row)
         million = dry_run_of_a_million(Path(scratch))
         print(json.dumps(million), flush=True)
+        start_up = startup(Path(scratch))
+        print(json.dumps(start_up), flush=True)
     ended = load()
     plot(rows, args.output.with_suffix(".png"))
-    write_markdown(rows, million, started, ended, args.output)
+    write_markdown(rows, million, started, ended, args.output, start_up)
     print(f"wrote {args.output}")
 
 

@@ -51,6 +51,16 @@ ConfigArg = Annotated[Path, typer.Argument(help="Scenario YAML file.", show_defa
 ResultsArg = Annotated[Path, typer.Argument(help="Results folder of a sweep.", show_default=False)]
 
 
+def check_folders(*folders: Path) -> None:
+    """Refuse a results folder that has no table of runs (or a manifest that cannot be read)
+    before a command imports its heavy layers (pandas, matplotlib, the report): its one line
+    comes in a fraction of a second (runs_csv.check_results_folder)."""
+    from ..runs.runs_csv import check_results_folder
+
+    for folder in folders:
+        check_results_folder(folder)
+
+
 def write_text(path: Path, text: str, what: str) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

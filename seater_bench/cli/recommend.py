@@ -56,7 +56,7 @@ def recommend(
     make_executor.start_early()
     from ..analysis.recommend import run_study
     from ..analysis.trial_runs import SweepEvaluator
-    from ..control.solver_options import RUNNABLE
+    from ..control.runnable import RUNNABLE
     from ..report.recommend_output import write_outputs
     from ..runs.sweep import sweep_manifest
     from ..scenario.loading import load_scenario

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated, Optional
 import typer
 
 from ..errors import SeaterBenchError
-from .app import app, console, emit, user_errors
+from .app import app, check_folders, console, emit, user_errors
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -31,10 +31,11 @@ def compare(
 ) -> None:
     """Two sweeps side by side, runs matched by case id: per (dt, N) cell the difference of each
     metric's mean (B - A) with a 95 % paired bootstrap CI, the verdicts, the runs that changed."""
-    from ..analysis import compare as comparing
-
     if format not in (None, "md", "csv"):
         raise SeaterBenchError(f"--format: expected md or csv, got {format!r}")
+    check_folders(a, b)
+    from ..analysis import compare as comparing
+
     if output is not None and format is None:
         format = "csv" if output.suffix == ".csv" else "md"
     result = comparing.compare(a, b, seed=seed)
@@ -87,8 +88,7 @@ def report(
 ) -> None:
     """One self-contained HTML page (no network needed to open it): summary, tables beside the
     paper's with confidence intervals, plots, failed runs and how to rerun them, the manifest."""
-    from ..report.html import write_report
-
+    check_folders(*results)
     target = output or (results[0] / "report.html" if len(results) == 1 else Path("results/index.html"))
     pairs = None
     if compare:
@@ -99,6 +99,8 @@ def report(
                 raise SeaterBenchError(f"--compare: expected A:B (two results folders), got {text!r}")
             pairs.append((Path(a), Path(b)))
     after = _predictions(results, target_profile, reference_profile, workload) if target_profile else None
+    from ..report.html import write_report
+
     path, size = write_report(results, target, compare_pairs=pairs, after_figures=after)
     console.print(f"report: {path} ({size / 1e6:.2f} MB)", highlight=False)
 

@@ -9,7 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import SeaterBenchError
-from .app import ResultsArg, app, console, emit, errors, user_errors, write_text
+from .app import ResultsArg, app, check_folders, console, emit, errors, user_errors, write_text
 
 
 @app.command()
@@ -65,6 +65,9 @@ def table(
         text = predicted_table(results, target_profile, reference_profile, workload, tolerance)
         emit(text, output, "table")
         return
+    if format not in ("md", "csv", "tex"):
+        raise SeaterBenchError(f"--format: expected md, csv or tex, got {format!r}")
+    check_folders(results)
     from ..report.tables import sweep_table
 
     emit(sweep_table(results, format, paper), output, "table")
@@ -78,6 +81,7 @@ def plot(
 ) -> None:
     """Draw a sweep: paths per cell, pass-rate and error heatmaps, solve-time distributions.
     For waypoint scenarios: planned vs driven paths per cell (the paper's Fig. 3), solve times."""
+    check_folders(results)
     from ..report.plots import plot_sweep
 
     notes: list[str] = []

@@ -25,7 +25,7 @@ def validate(
     ] = False,
 ) -> None:
     """Check scenario files without running anything; exit 2 on the first bad one."""
-    from ..control.solver_options import RUNNABLE
+    from ..control.runnable import RUNNABLE
     from ..scenario.loading import compose_file, composed_yaml, load_scenario
     from ..scenario.spec import count_runs
 
@@ -61,13 +61,15 @@ def run(
     ] = None,
 ) -> None:
     """Run one closed-loop NMPC simulation and print its metrics."""
-    from ..control.solver_options import RUNNABLE
+    from ..control.runnable import RUNNABLE
     from ..scenario.loading import checked_run_spec, load_scenario
-    from ..sim.closed_loop import simulate
-    from .terminal import print_run
 
     scenario = load_scenario(config, RUNNABLE)
     spec = checked_run_spec(scenario, dt, horizon, target, seed, world)
+    # The closed loop and its solvers are imported once the file and the options are known good.
+    from ..sim.closed_loop import simulate
+    from .terminal import print_run
+
     result = simulate(spec)
     print_run(console, scenario.name, result)
     if plot is not None:

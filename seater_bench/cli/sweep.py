@@ -66,10 +66,9 @@ def sweep(
     from ..runs.executors import from_options
 
     make_executor = from_options(executor, workers, address, connect_timeout)
-    if not dry_run:
-        # A local pool's forkserver imports the solver stack on another core while this process
-        # imports the scenario loader and the sweep (sweep_configs would start it too, later).
-        make_executor.start_early()
+    # sweep_configs checks each file's schema, then starts the local pool's forkserver (which
+    # imports the solver stack on another core) while this process imports the sweep: a bad
+    # file is one line before any of them starts.
     from ..runs.study import sweep_configs
 
     shown = _SweepOutput()

@@ -66,6 +66,31 @@ def empty_index(damaged: list[str]) -> RunIndex:
     return RunIndex(empty, ints, ints, no, np.array([], dtype=object), no, no, damaged)
 
 
+def column_values(column: Any, ids: bool = False) -> np.ndarray:
+    """An Arrow column (ChunkedArray) without nulls as numpy: int64 and bool columns from their
+    buffers; with ids=True strings as fixed-width bytes (run ids: all RUN_ID_BYTES long), else
+    as an object array of str.
+    Not to_numpy(): pyarrow imports pandas for it (half a second of a cached sweep's start-up)."""
+    import pyarrow as pa
+
+    array = column.combine_chunks() if isinstance(column, pa.ChunkedArray) else column
+    kind, count, offset = array.type, len(array), array.offset
+    if array.null_count or not count:
+        return np.array(array.to_pylist(), dtype=object)
+    if pa.types.is_boolean(kind):
+        bits = np.frombuffer(array.buffers()[1], dtype=np.uint8)
+        return np.unpackbits(bits, bitorder="little")[offset : offset + count].astype(bool)
+    if pa.types.is_integer(kind) or pa.types.is_floating(kind):
+        dtype = np.dtype(kind.to_pandas_dtype())
+        return np.frombuffer(array.buffers()[1], dtype=dtype)[offset : offset + count].copy()
+    if ids and pa.types.is_string(kind):
+        ends = np.frombuffer(array.buffers()[1], dtype=np.int32)[offset : offset + count + 1]
+        if np.all(np.diff(ends) == RUN_ID_BYTES):
+            data = np.frombuffer(array.buffers()[2], dtype=np.uint8)[ends[0] : ends[-1]]
+            return data.view(f"S{RUN_ID_BYTES}").copy()
+    return np.array(array.to_pylist(), dtype=object)
+
+
 def read_saved_parts(path: Path) -> dict[str, tuple[tuple[int, int], Any]]:
     """The parts a sweep saved in `path` (.index.parquet; {} if it is missing or damaged:
     the batches are then read again, as they are for one saved by older code without the
@@ -76,7 +101,7 @@ def read_saved_parts(path: Path) -> dict[str, tuple[tuple[int, int], Any]]:
     try:
         checked_file(path, "batch")
         table = pq.ParquetFile(path, page_checksum_verification=True).read()
-        columns = {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
+        columns = {name: column_values(table.column(name), name == "run_id") for name in table.column_names}
     except (SeaterBenchError, OSError, pa.ArrowException):
         return {}
     if not {"stored", "passed"} <= set(columns):

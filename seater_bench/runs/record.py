@@ -6,9 +6,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import SeaterBenchError
-from ..scenario.spec import RunSpec
-from ..scenario.world_config import WorldInfo
 from .status import RunStatus
+
+# The scenario's schema (pydantic models: a third of a second to import) is imported where a
+# record is built or checked, not with this module: a command that only finds a folder wrong
+# (check_results_folder) fails before it loads.
 
 # A finished record without these was not written by a sweep: it is not reused.
 REQUIRED_METRICS = ("position_error_m", "rotation_error_rad", "reached", "steps", "passed")
@@ -32,6 +34,8 @@ class RunRecord:
     trajectory_kept: bool = False
 
     def row(self) -> dict:
+        from ..scenario.spec import RunSpec
+
         spec = self.spec
         row = {
             "run_id": self.run_id,
@@ -55,6 +59,8 @@ def world_columns(world: object) -> dict:
     its difficulty under the registry's `world_*` names (WorldInfo.as_metrics)."""
     if not isinstance(world, dict):
         return {}
+    from ..scenario.world_config import WorldInfo
+
     try:
         info = WorldInfo.model_validate(world)
     except ValueError:
@@ -80,6 +86,8 @@ def checked_record(run_id: str, data: object) -> tuple[RunRecord | None, str]:
         return None, f"belongs to run {data['run_id']}, not {run_id}"
     if data["status"] not in tuple(RunStatus):
         return None, f"unknown status {data['status']!r}"
+    from ..scenario.spec import RunSpec
+
     try:
         spec = RunSpec.model_validate(data["spec"])
     except ValueError:

@@ -21,6 +21,24 @@ if TYPE_CHECKING:  # pandas is imported where it is used: sweep workers never ne
     import pandas as pd
 
 
+def check_results_folder(folder: str | Path) -> None:
+    """Raise the first SeaterBenchError load_results would raise for what the folder lacks, in
+    milliseconds and without pandas: a manifest that cannot be read or is of a newer format, no
+    runs.parquet and no runs.csv, or one that is not a regular file within its size cap. (The
+    table's own content is checked when it is read.) The CLI calls it before it imports the
+    report or analysis layers, so that a command on a wrong folder fails at once."""
+    folder = Path(folder)
+    ResultStore(folder, create=False).format_version()  # reads and checks the manifest
+    table = folder / "runs.parquet"
+    if table.exists() or table.is_symlink():
+        checked_file(table, "runs table")
+        return
+    path = folder / "runs.csv"
+    if not path.exists() and not path.is_symlink():
+        raise SeaterBenchError(f"{path}: no results here (expected the runs.csv of a sweep)")
+    checked_file(path, "runs.csv")
+
+
 def load_results(folder: str | Path, columns: Sequence[str] | None = None) -> pd.DataFrame:
     """The table of a finished (or interrupted) sweep as a DataFrame (see read_sweep_table), with
     every column the tables read (a sweep whose runs all failed has no metric columns: they are

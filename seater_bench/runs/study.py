@@ -11,17 +11,21 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..control.solver_options import RUNNABLE
+from ..control.runnable import RUNNABLE
 from ..errors import SeaterBenchError
-from ..scenario.loading import load_scenario
+from ..scenario.loading import load_in_two_steps
 from ..scenario.schema import Scenario
 from ..scenario.spec import RunSpec, count_runs, iter_planned, iter_specs
 from ..scenario.store_schema import Retention
 from .executors import ExecutorFactory, local_pool
 from .record import RunRecord
 from .store import ResultStore
-from .sweep import SweepReport, run_sweep, sweep_manifest
+
+if TYPE_CHECKING:
+    # Imported when the sweep starts (it loads the solver stack): a bad file is refused first.
+    from .sweep import SweepReport
 
 # Runs a dry run lists one by one; beyond DRY_RUN_CACHE_CHECK runs it only counts them (each
 # run's id is a hash of its spec: ~20 us a run, so 10^6 runs would take 20 s to look up).
@@ -85,9 +89,15 @@ def sweep_configs(
             f"--out names one results folder, for one config; got {len(configs)} configs "
             "(without --out each goes to results/<scenario name>)"
         )
+    # Each file's schema first (pydantic alone): a bad one is refused before anything starts.
+    loaded = [load_in_two_steps(config) for config in configs]
     if not dry_run:
-        make_executor.start_early()  # boots while the scenarios load (a no-op once running)
-    scenarios = [load_scenario(config, RUNNABLE) for config in configs]
+        make_executor.start_early()  # boots while the solver stack loads (a no-op once running)
+    from .sweep import run_sweep, sweep_manifest
+
+    for _, check in loaded:
+        check(RUNNABLE)  # this build's solvers and their options (CasADi)
+    scenarios = [scenario for scenario, _ in loaded]
     folders = [Path(out) if out is not None else Path("results") / s.name for s in scenarios]
     for index, folder in enumerate(folders):
         if folder in folders[:index]:

@@ -183,6 +183,19 @@ def load_scenario(path: str | Path, checks: Sequence[ProblemFinder] = ()) -> Sce
     return _validated(compose_file(path), checks, Path(path).parent)
 
 
+def load_in_two_steps(path: str | Path) -> tuple[Scenario, Callable[[Sequence[ProblemFinder]], None]]:
+    """load_scenario without `checks`, and a function that runs them later on the same file (a
+    problem is the same one line as load_scenario's): a sweep refuses a file that fails its
+    schema before it starts anything, and runs the solver checks (CasADi) once its pool boots."""
+    composed = compose_file(path)
+    scenario = _validated(composed, (), Path(path).parent)
+
+    def check(checks: Sequence[ProblemFinder]) -> None:
+        _report_problems(composed, scenario, checks)
+
+    return scenario, check
+
+
 def compose_file(path: str | Path) -> Composed:
     """A scenario file merged over the files its `extends:` chain names (compose.py), each file
     checked as YAML (bounded, no duplicate keys) but the merged mapping not yet validated."""
@@ -272,12 +285,16 @@ def _validated(composed: Composed, checks: Sequence[ProblemFinder], base_dir: Pa
         scenario = scenario.model_copy(update={"world": resolve_map_path(scenario.world, base_dir)})
     # In this order, each only once the ones before it pass: the size check bounds the others.
     finders = (_size_problems, _geometry_problems, speed_axis_problems, _plant_problems, _world_problems)
-    for find_problems in (*finders, *checks):
+    _report_problems(composed, scenario, (*finders, *checks))
+    return scenario
+
+
+def _report_problems(composed: Composed, scenario: Scenario, finders: Sequence[ProblemFinder]) -> None:
+    for find_problems in finders:
         problems = find_problems(scenario)
         if problems:
             path, message = problems[0]
             raise SeaterBenchError(f"{composed.where(path)}: {format_path(path)}: {message}")
-    return scenario
 
 
 # The command-line options that stand for a scenario field, by the field's name.
