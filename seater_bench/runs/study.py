@@ -11,7 +11,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..control.runnable import RUNNABLE
 from ..errors import SeaterBenchError
@@ -93,7 +93,7 @@ def sweep_configs(
     loaded = [load_in_two_steps(config) for config in configs]
     if not dry_run:
         make_executor.start_early()  # boots while the solver stack loads (a no-op once running)
-    from .sweep import run_sweep, sweep_manifest
+    from .sweep import sweep_manifest
 
     for _, check in loaded:
         check(RUNNABLE)  # this build's solvers and their options (CasADi)
@@ -131,6 +131,13 @@ def sweep_configs(
         if on_finish:
             on_finish(sweep)
     return sweeps
+
+
+def run_sweep(*args: Any, **kwargs: Any) -> SweepReport:
+    """sweep.run_sweep, imported on the first call (it loads the solver stack)."""
+    from .sweep import run_sweep as run
+
+    return run(*args, **kwargs)
 
 
 def _check_results_folder(folder: Path) -> None:
