@@ -100,6 +100,11 @@ def draw_controls(
     t = np.arange(len(trajectory.applied)) * spec.dt_s
     ax_v.step(t, trajectory.applied[:, 0], where="post", color=color, lw=1.0, alpha=alpha)
     ax_w.step(t, trajectory.applied[:, 1], where="post", color=color, lw=1.0, alpha=alpha)
+    style_control_axes(ax_v, ax_w, spec)
+
+
+def style_control_axes(ax_v: Axes, ax_w: Axes, spec: RunSpec) -> None:
+    """The input bounds (dotted red), grids and labels of the v and ω axes."""
     vehicle = spec.vehicle
     for ax, low, high in (
         (ax_v, vehicle.v_min_mps, vehicle.v_max_mps),
@@ -267,30 +272,17 @@ def cell_label(dt_s: float, horizon: int) -> str:
 def plot_cell_paths(store: ResultStore, cell_runs: pd.DataFrame, path: str | Path) -> Path:
     """The runs of one (dt, N) cell (cell_sample): paths over the obstacles (colour = target), v, ω."""
     loaded = load_runs(store, cell_sample(cell_runs, PATH_SAMPLE)["run_id"])
-    fig = plt.figure(figsize=(10, 4.6), constrained_layout=True)
-    grid = fig.add_gridspec(2, 2, width_ratios=[1.25, 1])
+    # A fixed layout: constrained_layout draws the whole figure once more to place it (a report
+    # draws one of these per cell).
+    fig = plt.figure(figsize=(10, 4.6))
+    grid = fig.add_gridspec(
+        2, 2, width_ratios=[1.25, 1], left=0.07, right=0.985, bottom=0.1, top=0.9, wspace=0.2, hspace=0.12
+    )
     ax_path = fig.add_subplot(grid[:, 0])
     ax_v = fig.add_subplot(grid[0, 1])
     ax_w = fig.add_subplot(grid[1, 1], sharex=ax_v)
     if loaded:
-        first = loaded[0][0]
-        draw_obstacles(ax_path, first)
-        ax_path.plot(*first.start[:2], "ks", ms=6, label="start", zorder=4)
-        targets_seen = set()
-        for spec, trajectory in loaded:
-            color = f"C{spec.target_index % 10}"
-            label = None
-            if spec.target_index not in targets_seen:
-                targets_seen.add(spec.target_index)
-                label = f"target {spec.target_index}"
-                ax_path.plot(*spec.target[:2], "*", color=color, ms=12, mec="k", zorder=5)
-            draw_path(ax_path, spec, trajectory.true_states, color=color, label=label, footprints=False)
-            # Circle takes any (x, y) sequence, though its stub asks for a tuple.
-            ax_path.add_patch(
-                Circle(trajectory.true_states[-1, :2], spec.vehicle.radius_m, fill=False, color=color, lw=0.6)  # type: ignore[arg-type]
-            )
-            draw_controls(ax_v, ax_w, spec, trajectory, color=color, alpha=0.6)
-        ax_path.legend(loc="best", fontsize=8)
+        _draw_cell_runs(ax_path, ax_v, ax_w, loaded)
     style_path_axes(ax_path)
     dt, horizon = cell_runs["dt_s"].iloc[0], cell_runs["horizon"].iloc[0]
     passed = int(cell_runs["passed"].fillna(False).astype(bool).sum())
@@ -300,6 +292,41 @@ def plot_cell_paths(store: ResultStore, cell_runs: pd.DataFrame, path: str | Pat
         fontsize=10,
     )
     return _save(fig, path)
+
+
+def _draw_cell_runs(ax_path: Axes, ax_v: Axes, ax_w: Axes, loaded: list[tuple[RunSpec, Trajectory]]) -> None:
+    """A cell's runs as a few collections (paths, final footprints, v, ω: one each, coloured by
+    target) instead of some ten artists a run (a line, a footprint, two step lines, four bounds)."""
+    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.lines import Line2D
+
+    first = loaded[0][0]
+    draw_obstacles(ax_path, first)
+    ax_path.plot(*first.start[:2], "ks", ms=6, label="start", zorder=4)
+    colors = [f"C{spec.target_index % 10}" for spec, _ in loaded]
+    paths = [trajectory.true_states[:, :2] for _, trajectory in loaded]
+    ax_path.add_collection(LineCollection(paths, colors=colors, linewidths=1.4, zorder=3))
+    ax_path.update_datalim(np.concatenate(paths))
+    ax_path.autoscale_view()
+    # Circle takes any (x, y) sequence, though its stub asks for a tuple.
+    ends = [Circle(t.true_states[-1, :2], spec.vehicle.radius_m) for spec, t in loaded]  # type: ignore[arg-type]
+    ax_path.add_collection(PatchCollection(ends, facecolors="none", edgecolors=colors, linewidths=0.6))
+    handles = [Line2D([], [], color="k", marker="s", ls="", ms=6, label="start")]
+    for index in sorted({spec.target_index for spec, _ in loaded}):
+        spec = next(s for s, _ in loaded if s.target_index == index)
+        color = f"C{index % 10}"
+        ax_path.plot(*spec.target[:2], "*", color=color, ms=12, mec="k", zorder=5)
+        handles.append(Line2D([], [], color=color, lw=1.4, label=f"target {index}"))
+    ax_path.legend(handles=handles, loc="best", fontsize=8)
+    for ax, column in ((ax_v, 0), (ax_w, 1)):
+        steps = []
+        for spec, trajectory in loaded:
+            values = trajectory.applied[:, column]
+            t = np.arange(len(values) + 1) * spec.dt_s  # each value held for its step ("post")
+            steps.append(np.column_stack([np.repeat(t, 2)[1:-1], np.repeat(values, 2)]))
+        ax.add_collection(LineCollection(steps, colors=colors, linewidths=1.0, alpha=0.6))
+        ax.autoscale_view()
+    style_control_axes(ax_v, ax_w, first)  # once a cell, not once a run
 
 
 ZOOM_HALF_WIDTH_M = 0.4

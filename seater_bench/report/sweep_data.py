@@ -52,6 +52,13 @@ def _png(draw: Callable[..., object]) -> bytes:
     return buffer.getvalue()
 
 
+def _cached(kind: str, inputs: list[str], draw: Callable[..., object]) -> bytes:
+    """_png(draw), from the figure cache when its inputs are those of a figure drawn before."""
+    from .figure_cache import cached_png, figure_key
+
+    return cached_png(figure_key(kind, inputs), lambda: _png(draw))
+
+
 def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
     """Whether the folder has the batches its finished runs were saved in (a folder committed
     without them has only runs.csv, the manifest and the plots of `seater-bench plot`)."""
@@ -112,13 +119,16 @@ def _add_figures(sweep: Sweep) -> None:
                 f"{len(unreadable)} of {len(ok)} finished runs left out of the plots, their batch "
                 f"damaged or missing (run {unreadable[0]}: {why}); rerun the sweep to recompute them"
             )
+        # The batches' names carry their CRC-32: with the rows drawn, a figure's whole input.
+        batch_names = " ".join(path.name for path in store.batch_files().values())
+        title = f"{sweep.name}: per-step solve time"
         sweep.figures.append(
             Figure(
                 "per-step solve time per cell, with each cell's deadline ΔT (red)",
-                _png(
-                    lambda f: plots.plot_solve_times(
-                        store, runs, f, title=f"{sweep.name}: per-step solve time"
-                    )
+                _cached(
+                    "solve-times",
+                    [title, batch_names, runs.to_csv(index=False)],
+                    lambda f: plots.plot_solve_times(store, runs, f, title=title),
                 ),
             )
         )
@@ -126,11 +136,12 @@ def _add_figures(sweep: Sweep) -> None:
         # A cell of a worlds sweep drives on many worlds: one picture of its paths would draw
         # them all over the first world's discs. The world thumbnails (_add_worlds) show them.
         for (dt, horizon), cell in [] if has_worlds(runs) else cells:
-            sweep.figures.append(
-                Figure(
-                    f"paths, ΔT = {dt:g} s, N = {horizon}", _png(lambda f, c=cell: draw(store, c, f)), True
-                )
+            image = _cached(
+                f"paths-{draw.__name__}",
+                [batch_names, cell.to_csv(index=False)],
+                lambda f, c=cell: draw(store, c, f),
             )
+            sweep.figures.append(Figure(f"paths, ΔT = {dt:g} s, N = {horizon}", image, True))
         return
     # No trajectories: the PNGs a `seater-bench plot` left in <folder>/plots, if any.
     committed = folder / "plots"

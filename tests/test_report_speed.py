@@ -1,0 +1,85 @@
+"""The report's cost at scale: figures cached by the content hash of their inputs, and a cell's
+runs drawn as a few collections, not several artists a run."""
+
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from seater_bench.runs.store import ResultStore
+from seater_bench.runs.sweep import run_sweep
+from tests.helpers import small_specs
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    specs = small_specs()[:8]  # dt 0.5: N 5 and 10, targets 0 and 1, seeds 0 and 1
+    folder = tmp_path_factory.mktemp("swept")
+    run_sweep(specs, ResultStore(folder), lambda: ThreadPoolExecutor(2))
+    return folder
+
+
+def _count_drawing(monkeypatch):
+    from seater_bench.report import plots
+
+    calls = []
+    for name in ("plot_cell_paths", "plot_solve_times"):
+        real = getattr(plots, name)
+        monkeypatch.setattr(
+            plots, name, lambda *a, _real=real, _name=name, **k: calls.append(_name) or _real(*a, **k)
+        )
+    return calls
+
+
+def test_a_second_report_of_the_same_folder_draws_nothing_again(folder, monkeypatch, tmp_path):
+    from seater_bench.report.html import build_report
+
+    monkeypatch.setenv("SEATER_BENCH_FIGURE_CACHE", str(tmp_path / "cache"))
+    calls = _count_drawing(monkeypatch)
+    first = build_report([folder])
+    assert sorted(calls) == ["plot_cell_paths", "plot_cell_paths", "plot_solve_times"]
+    calls.clear()
+    assert build_report([folder]).split("Generated")[1][20:] == first.split("Generated")[1][20:]
+    assert calls == []  # every figure from the cache
+    # Another batch (a rerun computed something): the figures are drawn again.
+    store = ResultStore(folder)
+    number = store.next_batch_number()
+    records = store.batch_records(0)[:1]
+    store.commit(number, records, [None])
+    build_report([folder])
+    assert sorted(calls) == ["plot_cell_paths", "plot_cell_paths", "plot_solve_times"]
+    (store.batch_files()[number]).unlink()
+
+
+def test_the_cache_can_be_turned_off(folder, monkeypatch):
+    from seater_bench.report.html import build_report
+
+    monkeypatch.setenv("SEATER_BENCH_FIGURE_CACHE", "off")
+    calls = _count_drawing(monkeypatch)
+    build_report([folder])
+    build_report([folder])
+    assert calls.count("plot_cell_paths") == 4
+
+
+def test_a_cell_is_drawn_with_a_few_collections_whatever_its_runs(folder, monkeypatch, tmp_path):
+    import matplotlib.pyplot as plt
+
+    from seater_bench.report import plots
+    from seater_bench.runs.runs_csv import load_results
+
+    store = ResultStore(folder, create=False)
+    runs = plots.with_stored(store, load_results(folder))
+    cell = runs[runs["horizon"] == 5]
+    counted = {}
+    real_save = plots._save
+
+    def save(fig, path):
+        ax_path, ax_v, ax_w = fig.axes
+        counted.update(paths=len(ax_path.collections), v=len(ax_v.collections), lines=len(ax_v.lines))
+        return real_save(fig, path)
+
+    monkeypatch.setattr(plots, "_save", save)
+    plots.plot_cell_paths(store, cell, tmp_path / "cell.png")
+    plt.close("all")
+    assert len(cell) == 4
+    # Paths and final footprints: one collection each; v: one, and its two bounds as lines.
+    assert counted == {"paths": 2, "v": 1, "lines": 2}
