@@ -329,6 +329,9 @@ def main() -> None:
     started = load()
     rows = []
     with tempfile.TemporaryDirectory(prefix="seater-bench-scale-") as scratch:
+        # The report's figure cache in the scratch folder: each size's report draws its figures
+        # (a first report), and the user's cache is left alone.
+        os.environ["SEATER_BENCH_FIGURE_CACHE"] = str(Path(scratch) / "figure-cache")
         # The compiled RTI builds its C once per machine and source (then cached): not a cost of
         # any size, so it is paid here, before the first measurement.
         warm_up, _ = config_of(1, Path(scratch))
