@@ -88,7 +88,6 @@ def report(
 ) -> None:
     """One self-contained HTML page (no network needed to open it): summary, tables beside the
     paper's with confidence intervals, plots, failed runs and how to rerun them, the manifest."""
-    check_folders(*results)
     target = output or (results[0] / "report.html" if len(results) == 1 else Path("results/index.html"))
     pairs = None
     if compare:
@@ -99,6 +98,7 @@ def report(
                 raise SeaterBenchError(f"--compare: expected A:B (two results folders), got {text!r}")
             pairs.append((Path(a), Path(b)))
     after = _predictions(results, target_profile, reference_profile, workload) if target_profile else None
+    check_folders(*results)  # options first, as before; then the folders, before the report loads
     from ..report.html import write_report
 
     path, size = write_report(results, target, compare_pairs=pairs, after_figures=after)
