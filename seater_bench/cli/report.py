@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated, Optional
 import typer
 
 from ..errors import SeaterBenchError
-from .app import app, console, emit, user_errors
+from .app import app, check_folders, console, emit, user_errors
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -51,14 +51,15 @@ def compare(
     """Two sweeps side by side, runs matched by case id: per (dt, N) cell the difference of each
     metric's mean (B - A) with a 95 % paired bootstrap CI, the verdicts, the runs that changed.
     Three or more folders: the same as `leaderboard` of them."""
-    from ..analysis import compare as comparing
-
     if len(folders) < 2:
         raise SeaterBenchError("compare: give at least two results folders")
     if len(folders) > 2:
         _leaderboard(folders, format, output, seed, None)
         return
     format = _format(format, output)
+    check_folders(*folders)  # before the heavy imports: a bad folder is one quick line
+    from ..analysis import compare as comparing
+
     result = comparing.compare(folders[0], folders[1], seed=seed)
     if format is None:
         _print_compare(console, result)
@@ -98,10 +99,11 @@ def leaderboard(
 def _leaderboard(
     folders: list[Path], format: str | None, output: Path | None, seed: int, diagram: Path | None
 ) -> None:
+    format = _format(format, output) or "md"
+    check_folders(*folders)
     from ..analysis.leaderboard import leaderboard as rank
     from ..report import leaderboard_output as out
 
-    format = _format(format, output) or "md"
     result = rank(out.load_study(folders), seed=seed)
     emit(out.to_markdown(result) if format == "md" else out.to_csv(result), output, "leaderboard")
     if diagram is not None:
@@ -151,8 +153,6 @@ def report(
 ) -> None:
     """One self-contained HTML page (no network needed to open it): summary, tables beside the
     paper's with confidence intervals, plots, failed runs and how to rerun them, the manifest."""
-    from ..report.html import write_report
-
     target = output or (results[0] / "report.html" if len(results) == 1 else Path("results/index.html"))
     pairs = None
     if compare:
@@ -163,6 +163,9 @@ def report(
                 raise SeaterBenchError(f"--compare: expected A:B (two results folders), got {text!r}")
             pairs.append((Path(a), Path(b)))
     after = _predictions(results, target_profile, reference_profile, workload) if target_profile else None
+    check_folders(*results)  # options first, as before; then the folders, before the report loads
+    from ..report.html import write_report
+
     path, size = write_report(results, target, compare_pairs=pairs, after_figures=after)
     console.print(f"report: {path} ({size / 1e6:.2f} MB)", highlight=False)
 

@@ -100,6 +100,11 @@ def draw_controls(
     t = np.arange(len(trajectory.applied)) * spec.dt_s
     ax_v.step(t, trajectory.applied[:, 0], where="post", color=color, lw=1.0, alpha=alpha)
     ax_w.step(t, trajectory.applied[:, 1], where="post", color=color, lw=1.0, alpha=alpha)
+    style_control_axes(ax_v, ax_w, spec)
+
+
+def style_control_axes(ax_v: Axes, ax_w: Axes, spec: RunSpec) -> None:
+    """The input bounds (dotted red), grids and labels of the v and ω axes."""
     vehicle = spec.vehicle
     for ax, low, high in (
         (ax_v, vehicle.v_min_mps, vehicle.v_max_mps),
@@ -199,10 +204,50 @@ PATH_SAMPLE = 20
 SOLVE_TIME_SAMPLE = 200
 
 
+# A column of the runs table the plots add (with_stored): whether the store holds the run's
+# trajectory (a scenario's store.trajectories may keep only some, docs/results-store.md).
+STORED = "trajectory_stored"
+
+
+def with_stored(store: ResultStore, runs: pd.DataFrame) -> pd.DataFrame:
+    """`runs` with the STORED column, from the store's index (no batch is read for it)."""
+    flags = store.index().has_trajectory([str(r) for r in runs["run_id"]])
+    return runs.assign(**{STORED: flags})
+
+
+def without_trajectory(runs: pd.DataFrame) -> pd.DataFrame:
+    """The finished runs of `runs` (marked by with_stored) whose trajectory is not stored."""
+    if STORED not in runs:
+        return runs.iloc[:0]
+    return runs[(runs["status"] == "ok") & ~runs[STORED].astype(bool)]
+
+
+def missing_trajectories_note(runs: pd.DataFrame, manifest: dict) -> str:
+    """'' or one sentence: how many finished runs have no stored trajectory, in which cells, and
+    the store policy that left them out (from the manifest's scenario)."""
+    missing = without_trajectory(runs)
+    if missing.empty:
+        return ""
+    finished = int((runs["status"] == "ok").sum())
+    policy = manifest.get("config", {}).get("store", {}).get("trajectories")
+    why = f"store.trajectories: {policy}" if isinstance(policy, str) else "not stored"
+    counts = missing.groupby(["dt_s", "horizon"], sort=True).size()
+    totals = runs[runs["status"] == "ok"].groupby(["dt_s", "horizon"], sort=True).size()
+    cells = [f"{dt:g}/{n} ({count} of {totals[(dt, n)]})" for (dt, n), count in counts.items()]
+    shown = ", ".join(cells[:8]) + (f" and {len(cells) - 8} more cells" if len(cells) > 8 else "")
+    return (
+        f"{len(missing)} of {finished} finished runs have no trajectory ({why}): the path and "
+        f"solve-time plots draw only the others; their metrics are in every table. ΔT/N: {shown}"
+    )
+
+
 def cell_sample(cell_runs: pd.DataFrame, most: int) -> pd.DataFrame:
     """The finished runs of a cell that its plots draw (see PATH_SAMPLE), worst first when
-    sampled, else in the cell's own order."""
+    sampled, else in the cell's own order: only runs whose trajectory is stored, where the
+    table says (with_stored)."""
     finished = cell_runs[cell_runs["status"] == "ok"]
+    if STORED in finished:
+        finished = finished[finished[STORED].astype(bool)]
     if len(finished) <= most:
         return finished
     error = finished["position_error_m"].astype(float).fillna(np.inf)
@@ -214,6 +259,9 @@ def cell_sample(cell_runs: pd.DataFrame, most: int) -> pd.DataFrame:
 
 def _sample_note(cell_runs: pd.DataFrame, drawn: int, most: int) -> str:
     finished = int((cell_runs["status"] == "ok").sum())
+    missing = len(without_trajectory(cell_runs))
+    if missing:
+        return f"; {drawn} of {finished} finished runs drawn, {missing} have no stored trajectory"
     return f"; {drawn} of {finished} finished runs drawn (worst to best)" if finished > most else ""
 
 
@@ -224,30 +272,17 @@ def cell_label(dt_s: float, horizon: int) -> str:
 def plot_cell_paths(store: ResultStore, cell_runs: pd.DataFrame, path: str | Path) -> Path:
     """The runs of one (dt, N) cell (cell_sample): paths over the obstacles (colour = target), v, ω."""
     loaded = load_runs(store, cell_sample(cell_runs, PATH_SAMPLE)["run_id"])
-    fig = plt.figure(figsize=(10, 4.6), constrained_layout=True)
-    grid = fig.add_gridspec(2, 2, width_ratios=[1.25, 1])
+    # A fixed layout: constrained_layout draws the whole figure once more to place it (a report
+    # draws one of these per cell).
+    fig = plt.figure(figsize=(10, 4.6))
+    grid = fig.add_gridspec(
+        2, 2, width_ratios=[1.25, 1], left=0.07, right=0.985, bottom=0.1, top=0.9, wspace=0.2, hspace=0.12
+    )
     ax_path = fig.add_subplot(grid[:, 0])
     ax_v = fig.add_subplot(grid[0, 1])
     ax_w = fig.add_subplot(grid[1, 1], sharex=ax_v)
     if loaded:
-        first = loaded[0][0]
-        draw_obstacles(ax_path, first)
-        ax_path.plot(*first.start[:2], "ks", ms=6, label="start", zorder=4)
-        targets_seen = set()
-        for spec, trajectory in loaded:
-            color = f"C{spec.target_index % 10}"
-            label = None
-            if spec.target_index not in targets_seen:
-                targets_seen.add(spec.target_index)
-                label = f"target {spec.target_index}"
-                ax_path.plot(*spec.target[:2], "*", color=color, ms=12, mec="k", zorder=5)
-            draw_path(ax_path, spec, trajectory.true_states, color=color, label=label, footprints=False)
-            # Circle takes any (x, y) sequence, though its stub asks for a tuple.
-            ax_path.add_patch(
-                Circle(trajectory.true_states[-1, :2], spec.vehicle.radius_m, fill=False, color=color, lw=0.6)  # type: ignore[arg-type]
-            )
-            draw_controls(ax_v, ax_w, spec, trajectory, color=color, alpha=0.6)
-        ax_path.legend(loc="best", fontsize=8)
+        _draw_cell_runs(ax_path, ax_v, ax_w, loaded)
     style_path_axes(ax_path)
     dt, horizon = cell_runs["dt_s"].iloc[0], cell_runs["horizon"].iloc[0]
     passed = int(cell_runs["passed"].fillna(False).astype(bool).sum())
@@ -257,6 +292,41 @@ def plot_cell_paths(store: ResultStore, cell_runs: pd.DataFrame, path: str | Pat
         fontsize=10,
     )
     return _save(fig, path)
+
+
+def _draw_cell_runs(ax_path: Axes, ax_v: Axes, ax_w: Axes, loaded: list[tuple[RunSpec, Trajectory]]) -> None:
+    """A cell's runs as a few collections (paths, final footprints, v, ω: one each, coloured by
+    target) instead of some ten artists a run (a line, a footprint, two step lines, four bounds)."""
+    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.lines import Line2D
+
+    first = loaded[0][0]
+    draw_obstacles(ax_path, first)
+    ax_path.plot(*first.start[:2], "ks", ms=6, label="start", zorder=4)
+    colors = [f"C{spec.target_index % 10}" for spec, _ in loaded]
+    paths = [trajectory.true_states[:, :2] for _, trajectory in loaded]
+    ax_path.add_collection(LineCollection(paths, colors=colors, linewidths=1.4, zorder=3))
+    ax_path.update_datalim(np.concatenate(paths))
+    ax_path.autoscale_view()
+    # Circle takes any (x, y) sequence, though its stub asks for a tuple.
+    ends = [Circle(t.true_states[-1, :2], spec.vehicle.radius_m) for spec, t in loaded]  # type: ignore[arg-type]
+    ax_path.add_collection(PatchCollection(ends, facecolors="none", edgecolors=colors, linewidths=0.6))
+    handles = [Line2D([], [], color="k", marker="s", ls="", ms=6, label="start")]
+    for index in sorted({spec.target_index for spec, _ in loaded}):
+        spec = next(s for s, _ in loaded if s.target_index == index)
+        color = f"C{index % 10}"
+        ax_path.plot(*spec.target[:2], "*", color=color, ms=12, mec="k", zorder=5)
+        handles.append(Line2D([], [], color=color, lw=1.4, label=f"target {index}"))
+    ax_path.legend(handles=handles, loc="best", fontsize=8)
+    for ax, column in ((ax_v, 0), (ax_w, 1)):
+        steps = []
+        for spec, trajectory in loaded:
+            values = trajectory.applied[:, column]
+            t = np.arange(len(values) + 1) * spec.dt_s  # each value held for its step ("post")
+            steps.append(np.column_stack([np.repeat(t, 2)[1:-1], np.repeat(values, 2)]))
+        ax.add_collection(LineCollection(steps, colors=colors, linewidths=1.0, alpha=0.6))
+        ax.autoscale_view()
+    style_control_axes(ax_v, ax_w, first)  # once a cell, not once a run
 
 
 ZOOM_HALF_WIDTH_M = 0.4
@@ -418,10 +488,13 @@ def _save(fig: Figure, path: str | Path | IO[bytes]) -> Path | IO[bytes]:
     return path
 
 
-def plot_sweep(results: str | Path, out: str | Path | None = None) -> list[Path]:
+def plot_sweep(
+    results: str | Path, out: str | Path | None = None, notes: list[str] | None = None
+) -> list[Path]:
     """Every plot of a sweep's results folder, into `out` (default RESULTS/plots): per (dt, N)
     cell its paths (Fig. 1 style; for waypoint runs planned vs driven, Fig. 3), the pass-rate and
     error heatmaps over dt x N (not for waypoint runs), and the per-step solve-time distributions.
+    Runs without a stored trajectory are not drawn: `notes` gets the sentence that says which.
     Returns the files written; raises SeaterBenchError if the folder cannot be written."""
     from ..errors import SeaterBenchError
     from ..runs.runs_csv import load_results
@@ -431,6 +504,10 @@ def plot_sweep(results: str | Path, out: str | Path | None = None) -> list[Path]
     results = Path(results)
     runs = load_results(results)
     store = ResultStore(results, create=False)
+    runs = with_stored(store, runs)
+    note = missing_trajectories_note(runs, store.manifest())
+    if note and notes is not None:
+        notes.append(note)
     folder = Path(out) if out is not None else results / "plots"
     name = str(runs["scenario"].iloc[0]) if len(runs) else results.name
     waypoint_runs = is_waypoint_results(runs)

@@ -6,9 +6,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import SeaterBenchError
-from ..scenario.spec import RunSpec
-from ..scenario.world_config import WorldInfo
 from .status import RunStatus
+
+# The scenario's schema (pydantic models: a third of a second to import) is imported where a
+# record is built or checked, not with this module: a command that only finds a folder wrong
+# (check_results_folder) fails before it loads.
 
 # A finished record without these was not written by a sweep: it is not reused.
 REQUIRED_METRICS = ("position_error_m", "rotation_error_rad", "reached", "steps", "passed")
@@ -28,8 +30,12 @@ class RunRecord:
     case_id: str = ""  # of the spec; filled in when known, else computed by row()
     # The code that computed it: {"code_hash": ..., "git_commit": ...} (provenance.py).
     computed_with: dict = field(default_factory=dict)
+    # Whether its batch holds its trajectory (set where the batch is encoded; not in the table).
+    trajectory_kept: bool = False
 
     def row(self) -> dict:
+        from ..scenario.spec import RunSpec
+
         spec = self.spec
         row = {
             "run_id": self.run_id,
@@ -53,6 +59,8 @@ def world_columns(world: object) -> dict:
     its difficulty under the registry's `world_*` names (WorldInfo.as_metrics)."""
     if not isinstance(world, dict):
         return {}
+    from ..scenario.world_config import WorldInfo
+
     try:
         info = WorldInfo.model_validate(world)
     except ValueError:
@@ -78,6 +86,8 @@ def checked_record(run_id: str, data: object) -> tuple[RunRecord | None, str]:
         return None, f"belongs to run {data['run_id']}, not {run_id}"
     if data["status"] not in tuple(RunStatus):
         return None, f"unknown status {data['status']!r}"
+    from ..scenario.spec import RunSpec
+
     try:
         spec = RunSpec.model_validate(data["spec"])
     except ValueError:

@@ -11,17 +11,21 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from ..control.solver_options import RUNNABLE
+from ..control.runnable import RUNNABLE
 from ..errors import SeaterBenchError
-from ..scenario.loading import load_scenario
+from ..scenario.loading import load_in_two_steps
 from ..scenario.schema import Scenario
 from ..scenario.spec import RunSpec, count_runs, iter_planned, iter_specs
+from ..scenario.store_schema import Retention
 from .executors import ExecutorFactory, local_pool
 from .record import RunRecord
 from .store import ResultStore
-from .sweep import SweepReport, run_sweep, sweep_manifest
-from .transports import check_transports
+
+if TYPE_CHECKING:
+    # Imported when the sweep starts (it loads the solver stack): a bad file is refused first.
+    from .sweep import SweepReport
 
 # Runs a dry run lists one by one; beyond DRY_RUN_CACHE_CHECK runs it only counts them (each
 # run's id is a hash of its spec: ~20 us a run, so 10^6 runs would take 20 s to look up).
@@ -85,9 +89,16 @@ def sweep_configs(
             f"--out names one results folder, for one config; got {len(configs)} configs "
             "(without --out each goes to results/<scenario name>)"
         )
+    # Each file's schema first (pydantic alone): a bad one is refused before anything starts.
+    loaded = [load_in_two_steps(config) for config in configs]
     if not dry_run:
-        make_executor.start_early()  # boots while the scenarios load (a no-op once running)
-    scenarios = [load_scenario(config, RUNNABLE) for config in configs]
+        make_executor.start_early()  # boots while the solver stack loads (a no-op once running)
+    from .sweep import sweep_manifest
+    from .transports import check_transports
+
+    for _, check in loaded:
+        check(RUNNABLE)  # this build's solvers and their options (CasADi)
+    scenarios = [scenario for scenario, _ in loaded]
     if not dry_run:  # a transport that cannot run here says so once, not in every run's record
         check_transports({scenario.transport for scenario in scenarios})
     folders = [Path(out) if out is not None else Path("results") / s.name for s in scenarios]
@@ -117,11 +128,19 @@ def sweep_configs(
                 timeout_s=timeout_s,
                 on_record=on_record,
                 manifest=sweep_manifest(scenario, str(config)),
+                retention=Retention(scenario.store, scenario.noise.seed_list()),
             )
         sweeps.append(sweep)
         if on_finish:
             on_finish(sweep)
     return sweeps
+
+
+def run_sweep(*args: Any, **kwargs: Any) -> SweepReport:
+    """sweep.run_sweep, imported on the first call (it loads the solver stack)."""
+    from .sweep import run_sweep as run
+
+    return run(*args, **kwargs)
 
 
 def _check_results_folder(folder: Path) -> None:
