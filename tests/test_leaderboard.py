@@ -169,7 +169,7 @@ def test_the_committed_table1_baselines_load_as_one_suite_of_four_controllers():
     assert board.summary.index[-1] == "mppi" and set(board.top) == {"dwa", "nmpc-fast"}
     assert board.friedman is not None and board.friedman.p_value < 0.05
     text = to_markdown(result)
-    assert "(90/90)" in text and "time_efficiency" in text and "Demšar" in text
+    assert "(90/90)" in text and "time efficiency (valid/runs)" in text and "Demšar" in text
     assert to_csv(result).splitlines()[0].startswith("board,controller,average_rank")
 
 

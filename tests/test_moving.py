@@ -54,7 +54,8 @@ def test_static_results_are_unchanged():
     for name, value in metrics.items():
         if name in TIMING_METRICS or name in ("passed", "fail_reasons") or name not in row.index:
             continue
-        assert value == row[name] or (isinstance(value, float) and math.isnan(value)), name
+        missing = value == "" or (isinstance(value, float) and math.isnan(value))  # CSV: empty
+        assert (missing and pd.isna(row[name])) or value == row[name], name
 
 
 def test_speed_and_prediction_are_sweep_axes():
@@ -216,7 +217,8 @@ def test_lockstep_over_ros_with_moving_obstacles_equals_the_inprocess_run(tmp_pa
         "compiled_rti over ros",
     )
     for name, expected in inprocess.items():
-        if name in TIMING_METRICS or name == "controller_impl":
+        # command_hash hashes the commands' bits: over ROS they agree to 1e-6, not bit for bit.
+        if name in TIMING_METRICS or name in ("controller_impl", "command_hash"):
             continue
         if isinstance(expected, float):
             assert ros[name] == pytest.approx(expected, abs=1e-6, nan_ok=True), name

@@ -58,7 +58,8 @@ ros: {{mode: {mode}}}
     )
 
 
-DETERMINISTIC_SKIP = set(TIMING_METRICS) | {"controller_impl"}  # a ROS run says "... over ros"
+# A ROS run says "... over ros"; its commands agree with in-process to 1e-6, not bit for bit.
+DETERMINISTIC_SKIP = set(TIMING_METRICS) | {"controller_impl", "command_hash"}
 
 
 def assert_same_metrics(ros: dict, inprocess: dict) -> None:

@@ -117,6 +117,7 @@ UNUSED: dict[str, str] = {
     "world.tortuosity": "a world metric",
     "world.path": "read by path guidance only, which is refused",
     "world.lookahead_m": "read by path guidance only",
+    "world.cells": "a map's occupied cells: the geometry that judges collisions, after the run",
     "loop.judge_deadline": "the verdict",
 }
 
