@@ -39,6 +39,14 @@ test-fast: $(STAMP)
 	bash -c 'TIMEFORMAT="make test-fast: %1R s wall, %1U s user + %1S s system CPU"; \
 		time $(BIN)/pytest -q -m "not slow and not dask and not ros and not browser and not hypothesis"'
 
+# tests/slow_tests.txt: the tests of test-fast that take >= SLOW_S seconds here (setup + call),
+# measured on a quiet machine; tests/conftest.py marks them slow, so they run in `make test` only.
+SLOW_S ?= 0.5
+.PHONY: slow-list
+slow-list: $(STAMP)
+	$(BIN)/pytest -q -p no:cacheprovider -m "not slow and not dask and not ros and not browser and not hypothesis" \
+		--durations=0 --durations-min=0.01 | $(BIN)/python benchmarks/slow_tests.py $(SLOW_S) tests/slow_tests.txt
+
 # The compiled RTI's tests with its C built under AddressSanitizer and UBSan. Python itself is
 # not instrumented: libasan is preloaded (behind sanitize_preload.c, which lets CasADi load its
 # plugins under ASan), and the interpreter's leaks are not looked for.

@@ -105,7 +105,8 @@ def test_kinematic_results_of_committed_sweeps_are_unchanged():
                 continue
             if name not in row.index:  # a metric added since the results were committed
                 continue
-            assert value == row[name] or (isinstance(value, float) and math.isnan(value)), name
+            missing = value == "" or (isinstance(value, float) and math.isnan(value))  # CSV: empty
+            assert (missing and pd.isna(row[name])) or value == row[name], name
 
 
 @pytest.mark.mujoco

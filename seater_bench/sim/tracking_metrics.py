@@ -60,8 +60,9 @@ def command_jitter(commands: np.ndarray) -> dict[str, float]:
     u = np.asarray(commands, dtype=float).reshape(-1, 2)
     if len(u) < 3:
         return {"command_jitter_v_mps": 0.0, "command_jitter_omega_radps": 0.0}
-    second = u[2:] - 2.0 * u[1:-1] + u[:-2]
-    rms = np.sqrt(np.mean(second**2, axis=0))
+    with np.errstate(over="ignore", invalid="ignore"):  # commands near 1e308 (a bag's): inf, quietly
+        second = u[2:] - 2.0 * u[1:-1] + u[:-2]
+        rms = np.sqrt(np.mean(second**2, axis=0))
     return {"command_jitter_v_mps": float(rms[0]), "command_jitter_omega_radps": float(rms[1])}
 
 
