@@ -15,6 +15,8 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+from seater_bench.runs.machine import cpu_model
+
 LINE = re.compile(r"^\s*([0-9.]+)s (setup|call|teardown)\s+(.+?)\s*$")  # ids may hold spaces
 
 
@@ -26,16 +28,6 @@ def measured(report: str) -> dict[str, float]:
         if match:
             seconds[match.group(3)] += float(match.group(1))
     return dict(seconds)
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main() -> int:
@@ -52,7 +44,7 @@ def main() -> int:
     fast = sum(s for node, s in times.items() if node not in slow)
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     header = [
-        f"# Tests of make test-fast that took >= {threshold:g} s (setup + call) on {cpu_model()},",
+        f"# Tests of make test-fast that took >= {threshold:g} s (setup + call) on {cpu_model() or platform.machine()},",
         f"# {os.cpu_count()} CPUs, load {load} at the end. `make slow-list` adds to the list;",
         "# tests/conftest.py marks the listed tests slow (they run in make test).",
         f"# That run: {total:.1f} s of tests in all, {fast:.1f} s in those left in test-fast.",
