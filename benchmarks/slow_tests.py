@@ -43,8 +43,9 @@ def main() -> int:
     total = sum(times.values())
     fast = sum(s for node, s in times.items() if node not in slow)
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    cpu = cpu_model() or platform.machine()
     header = [
-        f"# Tests of make test-fast that took >= {threshold:g} s (setup + call) on {cpu_model() or platform.machine()},",
+        f"# Tests of make test-fast that took >= {threshold:g} s (setup + call) on {cpu},",
         f"# {os.cpu_count()} CPUs, load {load} at the end. `make slow-list` adds to the list;",
         "# tests/conftest.py marks the listed tests slow (they run in make test).",
         f"# That run: {total:.1f} s of tests in all, {fast:.1f} s in those left in test-fast.",
