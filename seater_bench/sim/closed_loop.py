@@ -45,7 +45,7 @@ from ..control.protocol import ClosedLoopRunner, OCPController
 from ..scenario.spec import RunSpec
 from ..solver_stack import casadi_version
 from .actuator import actuated, model_actuator
-from .hold import Arrival, advance, arrival, compute_delay, hold_pieces, odometry_cuts
+from .hold import SAME_INSTANT_S, Arrival, advance, arrival, compute_delay, hold_pieces, odometry_cuts
 from .metrics import compute_metrics, real_time_deadline_s
 from .plant import make_plant
 from .probe import Probe, cpu_replays, normalised_metrics, quiet_cpu_s
@@ -67,8 +67,6 @@ from .steering import (  # noqa: F401 - re-exported
 )
 from .tracking_metrics import PREDICTION_STEPS, predicted_position, prediction_error
 from .trajectory import RunResult, Trajectory, steps_trajectory
-
-_EPS = 1e-9  # seconds: two instants closer than this are the same instant
 
 
 def _simulate_compiled(
@@ -229,10 +227,10 @@ def _python_loop(
             last_applied = controls[0] * (1.0 + spec.control_noise_rel * control_rng.normal(0.0, 1.0, 2))
             tau = compute_delay(spec, plan.solve_time_s, plan.cpu_time_s)
             delays.append(tau)
-            overruns += tau > dt + _EPS
+            overruns += tau > dt + SAME_INSTANT_S
             where = arrival(k, tau + loop.actuation_delay_s, dt)
             pending.append(Arrival(where.step, where.offset_s, last_applied))
-            next_solve = k + max(1, math.ceil(tau / dt - _EPS))
+            next_solve = k + max(1, math.ceil(tau / dt - SAME_INSTANT_S))
             wall, cpu = slow * plan.solve_time_s, slow * plan.cpu_time_s
             plan_iterations, plan_success = plan.iterations, plan.success
             phases = None if plan.phases is None else tuple(slow * p for p in plan.phases)

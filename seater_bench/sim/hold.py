@@ -28,7 +28,7 @@ from ..scenario.spec import RunSpec
 from .plant import MujocoPlant, PlantModel, PlantSample
 from .trajectory import Trajectory
 
-_EPS = 1e-9  # seconds: two instants closer than this are the same instant
+SAME_INSTANT_S = 1e-9  # seconds: two instants closer than this are the same instant
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class Arrival:
 
 def arrival(k: int, delay_s: float, dt: float) -> Arrival:
     """Where t_k + delay falls: in step k + floor(delay / dt), at the remainder."""
-    whole = math.floor(delay_s / dt + _EPS)
+    whole = math.floor(delay_s / dt + SAME_INSTANT_S)
     return Arrival(k + whole, max(0.0, delay_s - whole * dt), np.zeros(2))
 
 
@@ -58,16 +58,16 @@ def hold_pieces(
     while pending and pending[0].step == step:
         command = pending.popleft()
         bounds.append((command.offset_s, command.control))
-    bounds += [(cut, None) for cut in cuts if _EPS < cut < dt - _EPS]
+    bounds += [(cut, None) for cut in cuts if SAME_INSTANT_S < cut < dt - SAME_INSTANT_S]
     bounds.sort(key=lambda b: b[0])
     pieces, at = [], 0.0
     for offset, control in bounds:
-        if offset - at > _EPS:
+        if offset - at > SAME_INSTANT_S:
             pieces.append((offset - at, held, control is None))
             at = offset
         if control is not None:
             held = control
-    pieces.append((dt - at if pieces else dt, held, any(cut >= dt - _EPS for cut in cuts)))
+    pieces.append((dt - at if pieces else dt, held, any(cut >= dt - SAME_INSTANT_S for cut in cuts)))
     return pieces, held
 
 
@@ -97,14 +97,17 @@ def overrun_steps(spec: RunSpec, trajectory: Trajectory) -> np.ndarray:
         delays = cpu if use_cpu else wall
     else:
         return np.zeros(0, dtype=int)
-    return np.flatnonzero(solved & (delays > spec.dt_s + _EPS))
+    return np.flatnonzero(solved & (delays > spec.dt_s + SAME_INSTANT_S))
 
 
 def odometry_cuts(k: int, dt: float, rate_hz: float | None) -> tuple[float, ...]:
     """Offsets in (0, dt] of the odometry samples j / rate inside step k."""
     if rate_hz is None:
         return ()
-    first, last = math.floor(k * dt * rate_hz + _EPS) + 1, math.floor((k + 1) * dt * rate_hz + _EPS)
+    first, last = (
+        math.floor(k * dt * rate_hz + SAME_INSTANT_S) + 1,
+        math.floor((k + 1) * dt * rate_hz + SAME_INSTANT_S),
+    )
     return tuple(j / rate_hz - k * dt for j in range(first, last + 1))
 
 
