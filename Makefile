@@ -7,6 +7,10 @@ STAMP := $(VENV)/.installed
 SB := $(BIN)/seater-bench
 WORKERS ?= 2
 EXTRAS := dev,physics,dask,peers,ros
+# Python's bytecode cache stays on even where the shell exports PYTHONDONTWRITEBYTECODE=1 (this
+# project's dev machines do): without it pytest re-rewrites every test module's asserts and
+# every CLI subprocess of a test recompiles the package, on every run.
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: venv test test-fast test-sanitize fuzz lint typecheck lock docs reproduce-tables regress regress-baseline bench clean
 

@@ -83,7 +83,7 @@ def test_what_a_forking_plugin_starts_dies_with_its_worker(tmp_path):
 @pytest.mark.parametrize(
     ("action", "fragment"),
     [
-        ("sleep", "took more than 8 s"),
+        ("sleep", "took more than 2 s"),
         ("sys_exit", "does not import (SystemExit)"),
         ("os_exit", "exited with code 7"),
         ("segfault", "killed by SIGSEGV"),
@@ -93,7 +93,9 @@ def test_what_a_forking_plugin_starts_dies_with_its_worker(tmp_path):
 )
 def test_validate_loads_a_plugin_in_a_child_process_with_a_time_bound(tmp_path, action, fragment):
     config = hostile_config(tmp_path, action, "import")
-    outcome = run_command(tmp_path, "validate", str(config), timeout_s=30, **FAST_LOAD)
+    # a plugin that sleeps at import overruns any bound: a short one keeps this test short
+    bound = {"SEATER_BENCH_PLUGIN_LOAD_TIMEOUT_S": "2"} if action == "sleep" else FAST_LOAD
+    outcome = run_command(tmp_path, "validate", str(config), timeout_s=30, **bound)
     (line,) = quiet(outcome, codes=(2,))
     assert line.startswith("error: ") and fragment in line, line
     assert outcome.elapsed_s < 20, outcome.elapsed_s

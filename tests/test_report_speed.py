@@ -70,14 +70,14 @@ def test_a_cell_is_drawn_with_a_few_collections_whatever_its_runs(folder, monkey
     runs = plots.with_stored(store, load_results(folder))
     cell = runs[runs["horizon"] == 5]
     counted = {}
-    real_save = plots._save
+    real_save = plots.save_figure
 
     def save(fig, path):
         ax_path, ax_v, ax_w = fig.axes
         counted.update(paths=len(ax_path.collections), v=len(ax_v.collections), lines=len(ax_v.lines))
         return real_save(fig, path)
 
-    monkeypatch.setattr(plots, "_save", save)
+    monkeypatch.setattr(plots, "save_figure", save)
     plots.plot_cell_paths(store, cell, tmp_path / "cell.png")
     plt.close("all")
     assert len(cell) == 4

@@ -69,13 +69,17 @@ def test_run_id_is_a_content_hash(minimal_scenario):
     assert expand(options_a)[0].run_id == expand(options_b)[0].run_id
 
 
-@pytest.mark.slow  # expands all ~3500 runs; make test-fast loads every config and builds 40 runs each below
+@pytest.mark.slow  # plans all ~3500 runs (building each world); test-fast builds 40 runs each below
 def test_shipped_configs_are_valid():
+    from seater_bench.scenario.spec import count_runs, iter_planned
 
     paths = sorted(CONFIGS.glob("*.yaml"))
     assert len(paths) >= 10  # found from this file, whatever the working directory
     for path in paths:
-        assert expand(load_scenario(path)), path
+        scenario = load_scenario(path)
+        planned = list(iter_planned(scenario))  # every world is built here; specs are not
+        assert len(planned) == count_runs(scenario) > 0, path
+        assert planned[-1].build().run_id == planned[-1].run_id, path  # the last of the grid builds
 
 
 def test_missing_file():

@@ -149,10 +149,11 @@ def _sweep_cli(config: Path, out: Path, *extra):
 @pytest.mark.slow
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL])
 def test_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path, how):
-    # 12 runs of 1-3 s each (dt 0.01: 1000 steps); the parent is stopped once a few have been saved.
+    # 12 runs of ~0.3 s each (dt 0.05); the parent is stopped once a few have been saved, while the
+    # rest (about 1.5 s of work on 2 workers) is still to do.
     config = tmp_path / "slow.yaml"
     config.write_text(
-        MINIMAL_YAML.replace("dt_s: [0.5]\n  horizon: [10]", "dt_s: [0.01]\n  horizon: [10, 15, 20]")
+        MINIMAL_YAML.replace("dt_s: [0.5]\n  horizon: [10]", "dt_s: [0.05]\n  horizon: [10, 15, 20]")
         + "noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 4}\n"
     )
     out = tmp_path / "out"

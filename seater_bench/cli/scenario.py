@@ -73,7 +73,7 @@ def run(
     result = simulate(spec)
     print_run(console, scenario.name, result)
     if plot is not None:
-        from ..report.plots import plot_run
+        from ..report.run_figure import plot_run
 
         if plot.is_dir():  # a folder: a file inside it, named after the run
             plot = plot / f"{scenario.name}-{spec.run_id}.png"

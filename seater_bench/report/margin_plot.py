@@ -9,7 +9,7 @@ import numpy as np
 
 from ..analysis.margin import CellMargin
 from ..scenario.loop_schema import MAX_SLOWDOWN
-from .plots import _save, plt
+from .run_figure import plt, save_figure
 
 
 def plot_margins(margins: Sequence[CellMargin], path: str | Path, title: str = "") -> Path:
@@ -43,4 +43,4 @@ def plot_margins(margins: Sequence[CellMargin], path: str | Path, title: str = "
     ticks = [float(t) for t in range(int(np.log2(MAX_SLOWDOWN)) + 1)]
     bar.set_ticks(ticks, labels=[f"{2**t:g}x" for t in ticks])
     ax.set_title(title or "slowdown margin: passes on a computer up to s x slower", fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -20,7 +20,7 @@ from ..analysis.stats import wilson_interval  # noqa: E402
 from ..errors import SeaterBenchError  # noqa: E402
 from ..scenario.occupancy import Grid, rasterise  # noqa: E402
 from ..scenario.worlds import BuiltWorld, inflated_map  # noqa: E402
-from . import plots  # noqa: E402
+from . import plots, run_figure  # noqa: E402
 from .world_tables import WORLD_KEY, finite, passed_mask, series_cells  # noqa: E402
 
 if TYPE_CHECKING:
@@ -157,7 +157,7 @@ def plot_difficulty(runs: pd.DataFrame, scores: pd.DataFrame, path: str | Path, 
         ax.grid(True, lw=0.3)
         ax.legend(loc="best", fontsize=7)
     fig.suptitle(title or "world difficulty against outcome", fontsize=10)
-    return plots._save(fig, path)
+    return run_figure.save_figure(fig, path)
 
 
 def _bounds(points: np.ndarray, margin_m: float = 0.5) -> tuple[float, float, float, float]:
@@ -208,8 +208,9 @@ def plot_world_runs(store: ResultStore, world_runs: pd.DataFrame, path: str | Pa
         passed = int(passed_mask(cell).sum())
         for at, (run_spec, trajectory) in enumerate(loaded):
             label = f"{_cell_name(dt, horizon)}: {passed}/{len(cell)} pass" if at == 0 else None
-            plots.draw_path(ax, run_spec, trajectory.true_states, color=colour, label=label, footprints=False)
+            states = trajectory.true_states
+            run_figure.draw_path(ax, run_spec, states, color=colour, label=label, footprints=False)
     ax.legend(loc="best", fontsize=6, framealpha=0.8)
     ax.set_title(title or f"{world.generator} world {world.index}", fontsize=9)
-    plots._save(fig, path)
+    run_figure.save_figure(fig, path)
     return True
