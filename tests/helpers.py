@@ -485,3 +485,68 @@ def run_command(folder: Path, *arguments: str, timeout_s: float = 60.0, **env: s
         except ProcessLookupError:
             pass
     return Outcome(process.returncode, stdout, stderr, elapsed, leftovers, children, timed_out)
+
+
+# --- BARN's dataset formats (the-barn-challenge's world and path files), for the importer tests --
+
+BARN_CYLINDER = """    <model name='unit_cylinder_{n}'>
+      <static>1</static>
+      <pose frame=''>{x:f} {y:f} 0.000000 0.000000 0.000000 0.000000</pose>
+      <link name='link'>
+        <collision name='collision'>
+          <geometry>
+            <cylinder>
+              <radius>0.075000</radius>
+              <length>1</length>
+            </cylinder>
+          </geometry>
+        </collision>
+      </link>
+    </model>
+"""
+BARN_GROUND = """    <model name='ground_plane'>
+      <static>1</static>
+      <link name='link'>
+        <collision name='collision'>
+          <geometry><plane><normal>0 0 1</normal><size>100 100</size></plane></geometry>
+        </collision>
+      </link>
+    </model>
+"""
+
+
+def barn_cylinders(grid: np.ndarray) -> list[tuple[float, float]]:
+    """The cylinder centres BARN's world writer (jackal-map-creation world_writer.py) places for a
+    30 x 30 grid: the containment walls behind the field, then each filled cell (row r, column c) at
+    (-4.425 + 0.15 r, 5.175 + 0.15 c) unless all 8 neighbours are filled."""
+    centres = [(-0.075 - 0.15 * k, 0.075) for k in range(30)]
+    for k in range(1, 34):
+        centres += [(-0.075, 0.075 + 0.15 * k), (-4.425, 0.075 + 0.15 * k)]
+    padded = np.pad(grid, 1)
+    for r, c in np.argwhere(grid):
+        if not padded[r : r + 3, c : c + 3].all() or r in (0, 29) or c in (0, 29):
+            centres.append((-4.425 + 0.15 * r, 5.175 + 0.15 * c))
+    return centres
+
+
+def write_barn_world(folder: Path, index: int, grid: np.ndarray, path_cells) -> list[tuple[float, float]]:
+    """World `index` in BARN's formats in `folder`: world_<i>.world (SDF, the cylinders of `grid`
+    and a ground plane, each model repeated in a <state> as Gazebo saves it) and
+    path_files/path_<i>.npy (int64 (row, column) cells); the cylinder centres written."""
+    centres = barn_cylinders(grid)
+    models = "".join(BARN_CYLINDER.format(n=n, x=x, y=y) for n, (x, y) in enumerate(centres))
+    state = "".join(
+        f"      <model name='unit_cylinder_{n}'><pose frame=''>{x:f} {y:f} 0 0 0 0</pose></model>\n"
+        for n, (x, y) in enumerate(centres)
+    )
+    text = (
+        "<sdf version='1.6'>\n  <world name='default'>\n"
+        + BARN_GROUND
+        + models
+        + f"    <state world_name='default'>\n{state}    </state>\n  </world>\n</sdf>\n"
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"world_{index}.world").write_text(text)
+    (folder / "path_files").mkdir(exist_ok=True)
+    np.save(folder / "path_files" / f"path_{index}.npy", np.asarray(path_cells, dtype=np.int64))
+    return centres

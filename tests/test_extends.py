@@ -569,6 +569,7 @@ MERGED_CONTENT = {
     "waypoints-ros.yaml": "74c1a8d69c8172de",
     "waypoints.yaml": "a1fbe88309493b27",
     "worlds-barn-fast-none.yaml": "7560270c640f7bf6",
+    "worlds-barn-dataset.yaml": "c3678f6a30886cd2",
     "worlds-barn-fast.yaml": "0bf62bdbff67352f",
     "worlds-barn.yaml": "a187bf0ffc8573ca",
     "worlds-corridor-fast-none.yaml": "1757ddd3747b7d41",
@@ -616,7 +617,20 @@ def test_a_shipped_config_loads_as_its_inlined_form(config):
 
     inlined = composed_yaml(compose_file(config))
     assert "extends" not in yaml.safe_load(inlined)
-    assert parse_scenario(inlined, str(config), base_dir=config.parent) == load_scenario(config)
+    assert loaded_or_error(lambda: parse_scenario(inlined, str(config), base_dir=config.parent)) == (
+        loaded_or_error(lambda: load_scenario(config))
+    )
+
+
+def loaded_or_error(load):
+    """A scenario, or the line loading it gave: a config whose data is the user's own (BARN's
+    dataset, not shipped) fails the same way in both forms where the data is missing."""
+    from seater_bench.errors import SeaterBenchError
+
+    try:
+        return load()
+    except SeaterBenchError as exc:
+        return str(exc)
 
 
 PIECES = sorted(path.name for path in (ROOT / "configs" / "base").glob("*.yaml"))

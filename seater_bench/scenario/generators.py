@@ -11,9 +11,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .barn_dataset import BARN_GOAL, BARN_RECTANGLE, BARN_START, read_barn_world
+from .disc_file import read_disc_file
 from .occupancy import OccupancyMap, discs_from_cells, read_map
 from .schema_base import Pose
-from .world_config import Cellular, Corridor, MapWorld, NarrowPassage, RandomDiscs, World
+from .world_config import (
+    BarnDataset,
+    Cellular,
+    Corridor,
+    DiscList,
+    MapWorld,
+    NarrowPassage,
+    RandomDiscs,
+    World,
+)
 
 CORRIDOR_END_M = 0.5  # start and goal sit this far inside the corridor's closed ends
 
@@ -27,6 +38,7 @@ class Layout:
     rectangle: tuple[float, float, float, float]  # x0, y0, width, height
     endpoints: tuple[Pose, tuple[Pose, ...]] | None = None
     cells: OccupancyMap | None = None  # a map's own cells: what the discs stand for
+    reference_path_m: float | None = None  # BARN's reference path length, on a BARN world
 
 
 # --- drawing start and goal ----------------------------------------------------------------------
@@ -208,19 +220,64 @@ def _map(world: MapWorld, rng: np.random.Generator, fixed: tuple | None, index: 
     return Layout(layout.discs, layout.rectangle, fixed, layout.cells)
 
 
+BOUNDING_MARGIN_M = 1.0  # a disc list's default world: its bounding box, this much wider
+
+
+def _disc_list(world: DiscList, rng: np.random.Generator, fixed: tuple | None, index: int) -> Layout:
+    if world.discs is not None:
+        discs = np.array([(d.x, d.y, d.diameter_m / 2) for d in world.discs], dtype=float).reshape(-1, 3)
+    else:
+        assert world.discs_file is not None
+        discs = read_disc_file(world.discs_file)
+    if world.origin_m is not None and world.size_m is not None:
+        rectangle = (*world.origin_m, *world.size_m)
+    else:
+        corners = [discs[:, :2] - discs[:, 2:], discs[:, :2] + discs[:, 2:]]
+        if fixed is not None:
+            corners.append(np.array([fixed[0][:2], *(goal[:2] for goal in fixed[1])], dtype=float))
+        points = np.vstack(corners)
+        if len(points) == 0:
+            points = np.zeros((1, 2))
+        low = points.min(axis=0) - BOUNDING_MARGIN_M
+        high = points.max(axis=0) + BOUNDING_MARGIN_M
+        rectangle = (float(low[0]), float(low[1]), float(high[0] - low[0]), float(high[1] - low[1]))
+    return Layout(discs, rectangle, fixed)
+
+
+def _barn(world: BarnDataset, rng: np.random.Generator, fixed: tuple | None, index: int) -> Layout:
+    barn = read_barn_world(world.dataset_dir, index)
+    return Layout(
+        barn.discs, BARN_RECTANGLE, (BARN_START, (BARN_GOAL,)), reference_path_m=barn.reference_length_m
+    )
+
+
 GENERATORS = {
     "random_discs": _random_discs,
     "corridor": _corridor,
     "narrow_passage": _narrow_passage,
     "cellular": _cellular,
     "map": _map,
+    "discs": _disc_list,
+    "barn": _barn,
 }
+# Generators whose world is the same at every draw: an unsolvable one is not redrawn.
+FIXED_WORLDS = ("map", "discs", "barn")
+
+
+def file_key(world: World) -> tuple:
+    """The key naming the file (or folder) a world is read from, for an error reading it."""
+    for key in ("discs_file", "dataset_dir"):
+        if getattr(world, key, None) is not None:
+            return ("world", key)
+    return ("world", "map_file")
 
 
 def crowding_key(world: World, index: int) -> tuple:
     """The key that makes a world of this generator crowded: named when no draw is solvable."""
     if isinstance(world, RandomDiscs) and world.count is not None:
         return ("world", "count")
+    if isinstance(world, DiscList) and world.discs_file is not None:
+        return ("world", "discs_file")
     if isinstance(world, RandomDiscs) and isinstance(world.density_per_m2, tuple):
         return ("world", "density_per_m2", index % len(world.density_per_m2))
     return ("world", _CROWDING_KEY[world.generator])
@@ -232,4 +289,6 @@ _CROWDING_KEY = {
     "narrow_passage": "gap_m",
     "cellular": "fill_ratio",
     "map": "map_file",
+    "discs": "discs",
+    "barn": "dataset_dir",
 }

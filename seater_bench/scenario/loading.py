@@ -18,6 +18,7 @@ from pydantic import BaseModel, ValidationError
 from ..errors import SeaterBenchError
 from ..files import read_text
 from .compose import DIRECTIVES, Composed, Layer, compose
+from .generators import file_key
 from .moving_sweep import speed_axis_problems
 from .schema import MAX_RUNS, MAX_STEPS, Case, Grid, Noise, Obstacle, Pose, Scenario
 from .spec import RunSpec, count_runs, first_run_spec, run_spec
@@ -467,8 +468,8 @@ def _world_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
             scenario_world(scenario, index)
         except WorldError as exc:
             return [(exc.key, str(exc))]
-        except SeaterBenchError as exc:  # the map file, named by its own path
-            return [(("world", "map_file"), str(exc))]
+        except SeaterBenchError as exc:  # the world's file, named by its own path
+            return [(file_key(scenario.world), str(exc))]
     return []
 
 

@@ -193,7 +193,11 @@ METRICS: tuple[Metric, ...] = (
         "BARN's run.py: success x t* / clip(time to goal, 2 t*, 8 t*), t* = path length / 2 m/s",
         LARGER_IS_BETTER,
     ),
-    Metric("barn_reference", "", "the path barn_score's t* is measured on: shortest_path (our L*)"),
+    Metric(
+        "barn_reference",
+        "",
+        "the path barn_score's t* is measured on: shortest_path (our L*) or barn_path_file (BARN's own)",
+    ),
     Metric(
         "time_efficiency",
         "",

@@ -9,7 +9,14 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Self
 
-from pydantic import Field, Strict, field_validator, model_validator
+from pydantic import (
+    Field,
+    SerializerFunctionWrapHandler,
+    Strict,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from .crossing_discs import MovingDiscs
 from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, PositiveFloat
@@ -69,11 +76,13 @@ class _WorldBase(Frozen):
     @model_validator(mode="after")
     def _endpoint_modes(self) -> Self:
         generator = getattr(self, "generator", "")
-        own = generator in ("corridor", "narrow_passage")
+        own = generator in ("corridor", "narrow_passage", "barn")
         if self.endpoints.mode == "generator" and not own:
             raise ValueError(f"endpoints.mode generator: {generator} has no start and goal of its own")
         if generator == "corridor" and self.endpoints.mode != "generator":
             raise ValueError("a corridor's start and goal are its ends: endpoints.mode must be generator")
+        if generator == "barn" and self.endpoints.mode != "generator":
+            raise ValueError("a BARN world's start and goal are BARN's: endpoints.mode must be generator")
         return self
 
 
@@ -190,8 +199,57 @@ class MapWorld(_WorldBase):
     """Occupied cells are grouped into squares of this side, one disc each (docs/worlds.md)."""
 
 
+class Disc(Frozen):
+    """One disc of a disc-list world."""
+
+    x: FiniteFloat
+    """Centre x [m]."""
+    y: FiniteFloat
+    """Centre y [m]."""
+    diameter_m: PositiveFloat
+    """Diameter [m]."""
+
+
+class DiscList(_WorldBase):
+    """A fixed world of discs: listed inline (`discs`) or in a CSV file (`discs_file`)."""
+
+    generator: Literal["discs"]
+    """Discs given, not drawn: the same world at every index."""
+    discs: Annotated[tuple[Disc, ...], Field(max_length=MAX_DISCS)] | None = None
+    """The discs, each {x, y, diameter_m} (give discs or discs_file)."""
+    discs_file: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
+    """A CSV file of discs with the header x,y,diameter_m, relative to the scenario file's folder
+    (give discs or discs_file)."""
+    origin_m: Point | None = None
+    """Lower-left corner of the world [m]; default: the bounding box of discs, start and targets, 1 m
+    wider on every side."""
+    size_m: Size | None = None
+    """Width and height of the world [m] (with origin_m); default: that bounding box's."""
+
+    @model_validator(mode="after")
+    def _one_source(self) -> Self:
+        if (self.discs is None) == (self.discs_file is None):
+            raise ValueError("give either discs or discs_file")
+        if (self.origin_m is None) != (self.size_m is None):
+            raise ValueError("give origin_m and size_m together, or neither (the bounding box)")
+        return self
+
+
+class BarnDataset(_WorldBase):
+    """BARN's own worlds (the-barn-challenge), read from the folder of its files that you cloned."""
+
+    generator: Literal["barn"]
+    """BARN world i for world index i, with BARN's start, goal and reference path."""
+    dataset_dir: Annotated[str, Field(min_length=1, max_length=4096)]
+    """BARN's worlds folder (the-barn-challenge's jackal_helper/worlds/BARN: world_<i>.world and
+    path_files/path_<i>.npy), relative to the scenario file's folder. Not shipped: clone it."""
+    endpoints: Endpoints = Field(default_factory=lambda: Endpoints(mode="generator"))
+    """Where start and goal are: BARN's own (run.py's, the only mode)."""
+
+
 World = Annotated[
-    RandomDiscs | Corridor | NarrowPassage | Cellular | MapWorld, Field(discriminator="generator")
+    RandomDiscs | Corridor | NarrowPassage | Cellular | MapWorld | DiscList | BarnDataset,
+    Field(discriminator="generator"),
 ]
 
 
@@ -245,6 +303,17 @@ class WorldInfo(Frozen):
     """`path` guidance: the lookahead along the path [m] (0 otherwise)."""
     cells: MapCells | None = None
     """A map world's occupied cells (None for a world of discs)."""
+    reference_path_m: float | None = None
+    """A world imported from BARN: the length of BARN's reference path (its start, the world's path
+    file, its goal) that barn_score measures t* on [m]; None elsewhere (barn_score uses L*)."""
+
+    @model_serializer(mode="wrap")
+    def _without_absent_reference(self, handler: SerializerFunctionWrapHandler) -> dict:
+        # Left out when None, so the run ids of every world but BARN's stay what they were.
+        dumped = handler(self)
+        if dumped.get("reference_path_m", 0.0) is None:
+            del dumped["reference_path_m"]
+        return dumped
 
     def as_metrics(self) -> dict[str, float | str]:
         """The world's numbers under their metric-registry names (the `world_*` metrics); the

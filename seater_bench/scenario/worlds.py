@@ -21,12 +21,12 @@ import numpy as np
 from ..errors import SeaterBenchError
 from .crossing_discs import crossing_discs
 from .difficulty import difficulty
-from .generators import GENERATORS, Layout, crowding_key, draw_endpoints
+from .generators import FIXED_WORLDS, GENERATORS, Layout, crowding_key, draw_endpoints
 from .guidance import with_room
 from .occupancy import Grid, OccupancyMap, rasterise, resample, run_lengths
 from .schema_base import Pose
 from .shortest_path import Obstacles, ShortestPath, disc_obstacles, map_obstacles, shortest_path
-from .world_config import MAX_WORLD_CELLS, MapCells, MapWorld, World, WorldInfo
+from .world_config import MAX_WORLD_CELLS, BarnDataset, DiscList, MapCells, MapWorld, World, WorldInfo
 
 if TYPE_CHECKING:
     from .schema import Obstacle, Scenario
@@ -150,6 +150,7 @@ def _world_info(
         cells=None
         if cells is None
         else _per_map(cells.occupied, ("record",), functools.partial(map_cells, cells)),
+        reference_path_m=None if layout.reference_path_m is None else round(layout.reference_path_m, _DIGITS),
     )
 
 
@@ -165,7 +166,9 @@ def build_world(
 
     generator = GENERATORS[world.generator]
     fixed = (start, goals) if world.endpoints.mode == "fixed" and goals is not None else None
-    tries = 1 if world.generator == "map" and fixed is not None else world.max_redraws + 1
+    # A fixed world (a map, a disc list, BARN's) with fixed endpoints is the same at every draw.
+    one_draw = world.generator in FIXED_WORLDS and (fixed is not None or world.generator == "barn")
+    tries = 1 if one_draw else world.max_redraws + 1
     reason, blocked_key = "", None
     for redraw in range(tries):
         rng = np.random.default_rng(np.random.SeedSequence([world.seed, index, redraw]))
@@ -188,12 +191,16 @@ def build_world(
             # A fixed pose that stays blocked through every redraw is the pose's fault.
             blocked_key = blocked[0][0] if fixed is not None else None
             reason = f"the {blocked[0][1]} is inside an obstacle or outside the world"
+            if one_draw:
+                raise _unsolvable(world, index, reason, inflation_m, blocked_key)
             continue
         blocked_key = None
         found = [shortest_path(avoid, np.array(here[:2]), np.array(goal[:2])) for goal in targets]
         missing = [i for i, path in enumerate(found) if path.reason]
         if missing:
             reason = f"no path from the start to target {missing[0]}"
+            if one_draw:
+                raise _unsolvable(world, index, reason, inflation_m, None)
             continue
         infos = tuple(_world_info(world, index, redraw, layout, grid, free, path, avoid) for path in found)
         obstacles = tuple(
@@ -210,6 +217,27 @@ def build_world(
         f"world {index} ({world.generator}, seed {world.seed}): no solvable draw in {tries} "
         f"tr{'y' if tries == 1 else 'ies'} ({reason}, for a robot inflated by {inflation_m:g} m); "
         "expected a sparser world",
+    )
+
+
+def fixed_world_name(world: World, index: int) -> str:
+    """How an error names a world that is not drawn: its map, disc list or BARN world."""
+    if isinstance(world, MapWorld):
+        return f"map {world.map_file}"
+    if isinstance(world, BarnDataset):
+        return f"BARN world {index} ({world.dataset_dir})"
+    if isinstance(world, DiscList) and world.discs_file is not None:
+        return f"disc list {world.discs_file}"
+    return "the disc list"
+
+
+def _unsolvable(world: World, index: int, reason: str, inflation_m: float, key: tuple | None) -> WorldError:
+    """A fixed world without a solution, in its own words: the world, why, and what would help."""
+    return WorldError(
+        key or crowding_key(world, index),
+        f"{fixed_world_name(world, index)} is unsolvable for a robot inflated by {inflation_m:g} m: "
+        f"{reason} (a fixed world is not redrawn); expected a smaller vehicle or safety_margin_m, "
+        "or a start and targets in free space joined by a path",
     )
 
 
@@ -259,9 +287,12 @@ def _with_crossing(
 
 
 def resolve_map_path(world: World, base: Path) -> World:
-    """A map world's map_file taken relative to `base` (the scenario file's folder)."""
-    if isinstance(world, MapWorld) and not Path(world.map_file).is_absolute():
-        return world.model_copy(update={"map_file": str(base / world.map_file)})
+    """A world's file or folder (map_file, discs_file, dataset_dir) taken relative to `base` (the
+    scenario file's folder)."""
+    for key in ("map_file", "discs_file", "dataset_dir"):
+        value = getattr(world, key, None)
+        if isinstance(value, str) and not Path(value).is_absolute():
+            return world.model_copy(update={key: str(base / value)})
     return world
 
 

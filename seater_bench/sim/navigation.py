@@ -174,9 +174,18 @@ def safety_time_share(spec: RunSpec, positions: np.ndarray) -> float:
 # BARN's optimal time is its reference path's length at this speed [m/s] (the-barn-challenge
 # run.py: optimal_time = path_length / 2), whatever the robot: the score is the Jackal's.
 BARN_SPEED_MPS = 2.0
-# What BARN's optimal time is measured on here: our exact L* (a world imported from BARN would
-# use BARN's own reference path, its start, path file points and goal).
+# What BARN's optimal time is measured on: our exact L*, but on a world imported from BARN its
+# own reference path (its start, the path file's points, its goal: WorldInfo.reference_path_m).
 BARN_REFERENCE = "shortest_path"
+BARN_OWN_REFERENCE = "barn_path_file"
+
+
+def barn_reference(spec: RunSpec, shortest_m: float) -> tuple[float, str]:
+    """The path length barn_score's t* is measured on, and which path it is."""
+    own = getattr(getattr(spec, "world", None), "reference_path_m", None)
+    if own is not None:
+        return float(own), BARN_OWN_REFERENCE
+    return shortest_m, BARN_REFERENCE
 
 
 def barn_score(success: bool, time_s: float, path_length_m: float) -> float:
@@ -225,6 +234,7 @@ def _navigation_metrics(
     success = bool(trajectory.reached) and min_clearance_m >= 0
     travel_time = len(applied) * dt
     known = math.isfinite(shortest)
+    barn_length, barn_path = barn_reference(spec, shortest)
     return {
         "path_length_m": length,
         "shortest_path_m": shortest,
@@ -240,8 +250,8 @@ def _navigation_metrics(
         "safety_time_share": safety_time_share(spec, positions),
         "collision_count": collision_count(segment_clearances(spec, positions)),
         "collision_geometry": judged_by(spec),
-        "barn_score": barn_score(success, travel_time, shortest),
-        "barn_reference": BARN_REFERENCE,
+        "barn_score": barn_score(success, travel_time, barn_length),
+        "barn_reference": barn_path,
         "time_efficiency": time_efficiency(
             bool(trajectory.reached), travel_time, shortest, spec.vehicle.v_max_mps
         ),

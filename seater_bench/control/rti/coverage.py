@@ -118,6 +118,7 @@ UNUSED: dict[str, str] = {
     "world.path": "read by path guidance only, which is refused",
     "world.lookahead_m": "read by path guidance only",
     "world.cells": "a map's occupied cells: the geometry that judges collisions, after the run",
+    "world.reference_path_m": "BARN's reference path length: barn_score's, after the run",
     "loop.judge_deadline": "the verdict",
 }
 
