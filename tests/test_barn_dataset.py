@@ -15,6 +15,7 @@ from seater_bench import expand
 from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.barn_dataset import read_barn_world
+from seater_bench.scenario.barn_metrics import barn_grid, barn_metrics, c_space, dispersion
 from seater_bench.scenario.loading import load_scenario
 from seater_bench.sim.navigation import barn_reference, barn_score
 from tests.helpers import fuzz_settings, one_error_line, write_barn_world
@@ -136,3 +137,65 @@ def test_damaged_barn_files_read_or_fail_in_one_line(tmp_path_factory, which, cu
         assert str(exc) and "\n" not in str(exc), str(exc)
     else:
         assert np.isfinite(world.discs).all() and math.isfinite(world.reference_length_m)
+
+
+# --- BARN's five metrics the way BARN's generator computes them ----------------------------------
+
+
+def test_barn_grid_puts_back_the_grid_a_world_was_written_from(tmp_path):
+    write_barn_world(tmp_path / "BARN", 3, walled_grid(), STRAIGHT)
+    assert (barn_grid(read_barn_world(tmp_path / "BARN", 3).discs) == walled_grid()).all()
+
+
+def test_barns_metrics_on_a_hand_computed_c_space():
+    grid = np.zeros((7, 7), dtype=bool)
+    grid[3, 3] = True
+    space = c_space(grid)  # the Jackal's 2 cells each side: rows and columns 1-5 occupied
+    assert space.sum() == 25 and space[1:6, 1:6].all()
+    # From corner (0, 0): the nearest occupied cell (1, 1) is sqrt 2 away; its 8 rays see the cell
+    # itself (1 or sqrt 2), and 7 cells along row 0 and along column 0; the diagonal axis is blocked
+    # (characteristic dimension 0); of the 16 dispersion rays, the 3 between the axes meet the
+    # square at their first step: 2 changes. The path (0, 0) -> (0, 6) is straight: tortuosity 1.
+    metrics = barn_metrics(space, np.array([[0, 0], [0, 6]]))
+    assert metrics.closest_wall_cells == pytest.approx(math.sqrt(2))
+    assert metrics.average_visibility_cells == pytest.approx((4 * math.sqrt(2) + 1 + 1 + 7 + 7) / 8)
+    assert metrics.characteristic_dimension_cells == 0 and metrics.dispersion == 2 and metrics.tortuosity == 1
+
+
+def test_barns_dispersion_counts_a_minus_two_step_as_one():
+    # BARN's test is `move == 2`: the ray (-2, 1) counts its steps as 1 and reaches a third step,
+    # (r - 6, c + 3); the ray (2, 1) counts 2 and stops after its second, (r + 4, c + 2).
+    space = np.zeros((13, 13), dtype=bool)
+    space[0, 9] = True  # 3 steps of (-2, 1) from (6, 6)
+    assert dispersion(space, 6, 6) == 2
+    mirrored = np.zeros((13, 13), dtype=bool)
+    mirrored[12, 9] = True  # 3 steps of (2, 1) from (6, 6): beyond its reach
+    assert dispersion(mirrored, 6, 6) == 0
+
+
+def test_the_comparison_script_sets_barns_metrics_beside_ours(tmp_path):
+    import subprocess
+    import sys
+
+    from tests.helpers import ROOT
+
+    bent = (
+        [(15, c) for c in range(8)] + [(15 + k, 7 + k) for k in (1, 2, 3)] + [(18, c) for c in range(11, 30)]
+    )
+    write_barn_world(tmp_path / "BARN", 3, walled_grid(), bent)
+    script = ROOT / "benchmarks" / "barn_comparison.py"
+    done = subprocess.run(
+        [sys.executable, str(script), str(tmp_path / "BARN"), "--worlds", "3"],
+        capture_output=True, text=True, timeout=300, check=True,
+    )  # fmt: skip
+    (line,) = [line for line in done.stdout.splitlines() if line.startswith("| 3 |")]
+    cells = [cell.strip() for cell in line.strip("|").split("|")]
+    assert float(cells[1]) == pytest.approx(
+        read_barn_world(tmp_path / "BARN", 3).reference_length_m, abs=1e-3
+    )
+    barn, on_barns_path, _ = (float(v) for v in cells[8].split("/"))
+    assert barn == on_barns_path == pytest.approx((7 + 3 * math.sqrt(2) + 19) / math.hypot(3, 29), abs=0.005)
+    missing = subprocess.run(
+        [sys.executable, str(script), str(tmp_path / "none")], capture_output=True, text=True
+    )
+    assert missing.returncode == 2 and missing.stderr.count("\n") == 1 and "no such folder" in missing.stderr

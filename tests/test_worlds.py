@@ -235,14 +235,19 @@ def test_average_visibility_by_hand():
 
 
 def test_dispersion_by_hand():
-    # Each of the 14 rays that leaves the strip changes once (free -> outside), the 2 along it never.
-    scores = difficulty(np.ones((3, 20), dtype=bool), STRIP, np.zeros((0, 3)), STRIP_PATH, 5.0)
-    assert scores.dispersion == pytest.approx(14 / 16)
-    # A one-cell obstacle ahead on the axis: the 0-degree ray goes free -> occupied -> free.
+    # BARN's dispersion within 2 m (2 samples): the rays that leave the strip within 2 samples
+    # (67.5, 90, 112.5 degrees and their mirror images) are wall rays, the rest open: round the
+    # circle open x3, wall x3, open x5, wall x3, open x2: 4 changes.
+    scores = difficulty(np.ones((3, 20), dtype=bool), STRIP, np.zeros((0, 3)), STRIP_PATH, 5.0, None, 2.0)
+    assert scores.dispersion == 4
+    # A one-cell obstacle 1.5 m ahead on the axis makes the 0-degree ray a wall ray too (its
+    # 22.5-degree neighbours pass above and below it): 6 changes.
     free = np.ones((3, 20), dtype=bool)
-    free[1, 13] = False
+    free[1, 12] = False
     point = np.array([[10.5, 1.5], [10.5, 1.5]])
-    assert difficulty(free, STRIP, np.zeros((0, 3)), point, 5.0).dispersion == pytest.approx((14 + 2) / 16)
+    assert difficulty(free, STRIP, np.zeros((0, 3)), point, 5.0, None, 2.0).dispersion == 6
+    # Within 1 m (one sample) every ray is still in the strip, the obstacle out of reach: 0.
+    assert difficulty(free, STRIP, np.zeros((0, 3)), point, 5.0, None, 1.0).dispersion == 0
 
 
 def test_characteristic_dimension_by_hand():

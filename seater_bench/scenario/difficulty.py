@@ -16,6 +16,8 @@ import numpy as np
 from .occupancy import Grid, path_length
 
 RAYS = 16  # directions, 22.5 degrees apart; 8 axes for the characteristic dimension
+# BARN's dispersion radius: 3 of its 0.15 m cells (jackal-map-creation difficulty_quant.py).
+DISPERSION_RADIUS_M = 0.45
 
 
 @dataclass(frozen=True)
@@ -61,14 +63,18 @@ def difficulty(
     path: np.ndarray,
     range_m: float,
     length_m: float | None = None,
+    dispersion_radius_m: float = DISPERSION_RADIUS_M,
 ) -> Difficulty:
     """BARN's five metrics of a world along `path` (its shortest path, resampled, start to goal);
     the tortuosity from the path's exact length `length_m` where given (else the points')."""
-    occupied = _ray_hits(free, grid, path, range_m)
+    occupied = _ray_hits(free, grid, path, max(range_m, dispersion_radius_m))
     first = np.where(occupied.any(axis=2), occupied.argmax(axis=2), occupied.shape[2])
     lengths = np.minimum(first * grid.cell_m, range_m)
-    # The start point counts as free: a change is any sample unlike the one before it.
-    changes = np.count_nonzero(np.diff(occupied, axis=2, prepend=False), axis=2)
+    # BARN's dispersion: a ray is a wall ray when it meets the inflated map within the radius;
+    # the changes between wall and open rays round the circle of RAYS.
+    within = max(1, int(np.floor(dispersion_radius_m / grid.cell_m + 1e-9)))
+    walls = occupied[:, :, :within].any(axis=2)
+    changes = np.count_nonzero(walls != np.roll(walls, 1, axis=1), axis=1)
     axes = lengths[:, : RAYS // 2] + lengths[:, RAYS // 2 :]
     chord = float(np.hypot(*(path[-1] - path[0])))
     return Difficulty(

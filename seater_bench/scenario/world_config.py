@@ -60,7 +60,10 @@ class _WorldBase(Frozen):
     endpoints: Endpoints = Field(default_factory=Endpoints)
     """Where start and goal are (fixed, random, or the generator's own)."""
     visibility_range_m: PositiveFloat = 5.0
-    """Rays of the visibility, dispersion and characteristic-dimension scores end here [m]."""
+    """Rays of the visibility and characteristic-dimension scores end here [m]."""
+    dispersion_radius_m: PositiveFloat = 0.45
+    """The dispersion counts a ray as a wall ray when it meets the inflated map this near [m]
+    (BARN: 3 cells of 0.15 m)."""
     guidance: Guidance = DEFAULT_GUIDANCE
     """What the controller is told of the world's shortest path (docs/worlds.md#guidance): `none`
     (the goal alone: what the horizon can do by itself), `waypoints` (the path resampled every
@@ -290,7 +293,7 @@ class WorldInfo(Frozen):
     average_visibility_m: float
     """Mean ray length from the path before a ray meets the inflated map [m] (BARN)."""
     dispersion: float
-    """Mean number of free/occupied changes along the rays from the path (BARN)."""
+    """Mean number of changes between wall rays and open rays round each path point (BARN)."""
     characteristic_dimension_m: float
     """Mean over the path of the narrowest axis (two opposite rays) through each point [m] (BARN)."""
     tortuosity: float

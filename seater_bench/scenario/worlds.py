@@ -134,7 +134,9 @@ def _world_info(
 ) -> WorldInfo:
     cells = layout.cells
     path = with_room(resample(found.points, PATH_SPACING_M), avoid, GUIDE_ROOM_M)
-    scores = difficulty(free, grid, layout.discs, path, world.visibility_range_m, found.length_m)
+    scores = difficulty(
+        free, grid, layout.discs, path, world.visibility_range_m, found.length_m, world.dispersion_radius_m
+    )
     return WorldInfo(
         generator=world.generator,
         index=index,
