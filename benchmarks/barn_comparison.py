@@ -25,15 +25,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from seater_bench.errors import SeaterBenchError  # noqa: E402
+from seater_bench.scenario import barn_metrics as barn_way  # noqa: E402
 from seater_bench.scenario.barn_dataset import path_file, read_barn_world, read_path_cells  # noqa: E402
-from seater_bench.scenario.barn_metrics import (  # noqa: E402
-    CELL_M,
-    FIELD_X0_M,
-    FIELD_Y0_M,
-    barn_grid,
-    barn_metrics,
-    c_space,
-)
 from seater_bench.scenario.difficulty import difficulty  # noqa: E402
 from seater_bench.scenario.world_config import BarnDataset  # noqa: E402
 from seater_bench.scenario.worlds import build_world, inflated_map  # noqa: E402
@@ -55,22 +48,23 @@ FOOT = (
 def row(folder: Path, index: int) -> str:
     world = BarnDataset(generator="barn", dataset_dir=str(folder))
     barn = read_barn_world(folder, index)
-    ours = build_world(world, index, BARN_LIKE_INFLATION_M, (0.0, 0.0, 0.0), None).infos[0]
+    built = build_world(world, index, BARN_LIKE_INFLATION_M, (0.0, 0.0, 0.0), None)
+    ours = built.infos[0]
     smaller = build_world(world, index, CONFIG_INFLATION_M, (0.0, 0.0, 0.0), None).infos[0]
     cells_path = read_path_cells(path_file(folder, index))
-    theirs = barn_metrics(c_space(barn_grid(barn.discs)), cells_path)
-    built = build_world(world, index, BARN_LIKE_INFLATION_M, (0.0, 0.0, 0.0), None)
+    theirs = barn_way.barn_metrics(barn_way.c_space(barn_way.barn_grid(barn.discs)), cells_path)
     grid, occupied = inflated_map(built, world.cell_m)
+    step = barn_way.CELL_M  # BARN's cells in metres; its path cells at their cylinders' lattice points
     lattice = np.column_stack(
-        (FIELD_X0_M + CELL_M * cells_path[:, 0], FIELD_Y0_M + CELL_M * cells_path[:, 1])
+        (barn_way.FIELD_X0_M + step * cells_path[:, 0], barn_way.FIELD_Y0_M + step * cells_path[:, 1])
     )
     on_theirs = difficulty(~occupied, grid, barn.discs, lattice, world.visibility_range_m)
     triples = (
-        (theirs.closest_wall_cells * CELL_M, on_theirs.closest_obstacle_m, ours.closest_obstacle_m),
-        (theirs.average_visibility_cells * CELL_M, on_theirs.average_visibility_m, ours.average_visibility_m),
+        (theirs.closest_wall_cells * step, on_theirs.closest_obstacle_m, ours.closest_obstacle_m),
+        (theirs.average_visibility_cells * step, on_theirs.average_visibility_m, ours.average_visibility_m),
         (theirs.dispersion, on_theirs.dispersion, ours.dispersion),
         (
-            theirs.characteristic_dimension_cells * CELL_M,
+            theirs.characteristic_dimension_cells * step,
             on_theirs.characteristic_dimension_m,
             ours.characteristic_dimension_m,
         ),
