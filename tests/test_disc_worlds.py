@@ -1,4 +1,4 @@
-"""A disc list as a world kind (`world.generator: discs`, docs/worlds.md#discs): inline or from a
+"""A disc list as a world kind (`world.generator: disc_list`, docs/worlds.md#disc_list): inline or from a
 CSV file, with guidance, difficulty and world metrics like a generated world; its bad input one
 line; and an unsolvable fixed world (a disc list, a map) saying so in its own words."""
 
@@ -29,7 +29,7 @@ def disc_scenario(tmp_path, world: str, targets="[[4.0, 0.0, 0.0]]") -> str:
     path = tmp_path / "discs.yaml"
     path.write_text(
         "name: discs\ngrid:\n  dt_s: [0.5]\n  horizon: [20]\nsafety_margin_m: 0.05\n"
-        f"start: [0.0, 0.0, 0.0]\ntargets: {targets}\nworld:\n  generator: discs\n"
+        f"start: [0.0, 0.0, 0.0]\ntargets: {targets}\nworld:\n  generator: disc_list\n"
         + "".join(f"  {line}\n" for line in world.splitlines())
     )
     return str(path)
@@ -39,7 +39,7 @@ def test_an_inline_disc_list_is_a_world_with_metrics_and_guidance(tmp_path):
     (spec,) = expand(load_scenario(disc_scenario(tmp_path, ONE_DISC)))
     assert [(o.x, o.y, o.diameter_m) for o in spec.obstacles] == [(2.0, 0.0, 1.0)]
     world = spec.world
-    assert world.generator == "discs" and world.obstacles == 1 and world.redraws == 0
+    assert world.generator == "disc_list" and world.obstacles == 1 and world.redraws == 0
     # L*: two tangents and an arc round the disc grown by 0.15 + 0.05 m (the closed form)
     grown, half = 0.5 + 0.2, 2.0
     tangent = math.sqrt(half**2 - grown**2)  # from start (and goal) to the grown disc

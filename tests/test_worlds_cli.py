@@ -7,6 +7,7 @@ import resource
 import textwrap
 import time
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -16,7 +17,7 @@ from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.occupancy import read_map
-from tests.helpers import CONFIGS, fuzz_settings, map_yaml
+from tests.helpers import CONFIGS, fuzz_settings, map_yaml, write_barn_world
 
 runner = CliRunner()
 ROOM = CONFIGS / "maps"
@@ -197,11 +198,19 @@ KEYS = st.sampled_from(
         "automaton_cell_m",
         "visibility_range_m",
         "wall_disc_diameter_m",
+        "dispersion_radius_m",
+        "discs",
+        "discs_file",
+        "dataset_dir",
         "bogus",
     ]
 )
 SECTION = st.fixed_dictionaries(
-    {"generator": st.sampled_from(["random_discs", "corridor", "narrow_passage", "cellular", "map", "maze"])},
+    {
+        "generator": st.sampled_from(
+            ["random_discs", "corridor", "narrow_passage", "cellular", "map", "disc_list", "barn", "maze"]
+        )
+    },
     optional={
         "endpoints": st.fixed_dictionaries({"mode": st.sampled_from(["fixed", "random", "generator", 3])})
     },
@@ -214,6 +223,13 @@ def test_any_world_section_loads_or_fails_in_one_line(tmp_path, section, worlds)
     if section["generator"] == "map":
         section = {**section, "map_file": "room.yaml"}
         map_world(tmp_path)
+    if section["generator"] == "disc_list" and "discs_file" not in section:
+        section = {"discs": [{"x": 1.5, "y": 1.5, "diameter_m": 0.4}], **section}
+    if section["generator"] == "barn":
+        write_barn_world(
+            tmp_path / "BARN", 0, np.pad(np.ones((2, 30), dtype=bool), ((0, 28), (0, 0))), [(15, 0)]
+        )
+        section = {"dataset_dir": "BARN", **section}
     grid = {"dt_s": [0.5], "horizon": [20], **({} if worlds is None else {"world": worlds})}
     data = {"name": "fuzz", "grid": grid, "world": section, "targets": [[3.0, 3.0, 0.0]]}
     path = tmp_path / "fuzz.yaml"

@@ -1,4 +1,4 @@
-"""A disc-list world's file of discs (`world.discs_file`, docs/worlds.md#discs): CSV text with the
+"""A disc-list world's file of discs (`world.discs_file`, docs/worlds.md#disc_list): CSV text with the
 header `x,y,diameter_m` and one disc a line, in metres; `#` starts a comment line."""
 
 from __future__ import annotations

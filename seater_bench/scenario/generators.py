@@ -257,11 +257,11 @@ GENERATORS = {
     "narrow_passage": _narrow_passage,
     "cellular": _cellular,
     "map": _map,
-    "discs": _disc_list,
+    "disc_list": _disc_list,
     "barn": _barn,
 }
 # Generators whose world is the same at every draw: an unsolvable one is not redrawn.
-FIXED_WORLDS = ("map", "discs", "barn")
+FIXED_WORLDS = ("map", "disc_list", "barn")
 
 
 def file_key(world: World) -> tuple:
@@ -289,6 +289,6 @@ _CROWDING_KEY = {
     "narrow_passage": "gap_m",
     "cellular": "fill_ratio",
     "map": "map_file",
-    "discs": "discs",
+    "disc_list": "discs",
     "barn": "dataset_dir",
 }

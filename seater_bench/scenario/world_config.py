@@ -216,7 +216,7 @@ class Disc(Frozen):
 class DiscList(_WorldBase):
     """A fixed world of discs: listed inline (`discs`) or in a CSV file (`discs_file`)."""
 
-    generator: Literal["discs"]
+    generator: Literal["disc_list"]
     """Discs given, not drawn: the same world at every index."""
     discs: Annotated[tuple[Disc, ...], Field(max_length=MAX_DISCS)] | None = None
     """The discs, each {x, y, diameter_m} (give discs or discs_file)."""
