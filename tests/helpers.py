@@ -43,6 +43,16 @@ MINIMAL_YAML = textwrap.dedent(
 )
 
 
+# Shipped configs whose data the user brings (BARN's dataset, which is not shipped): without it
+# loading them is one line (tests/test_barn_dataset.py), so tests that load every config skip them.
+USER_DATA_CONFIGS = ("worlds-barn-dataset.yaml",)
+
+
+def loadable_configs() -> list[Path]:
+    """The shipped configs that load with what the repository holds."""
+    return [path for path in sorted(CONFIGS.glob("*.yaml")) if path.name not in USER_DATA_CONFIGS]
+
+
 def copy_pieces(folder: Path) -> None:
     """configs/base/ into `folder`/base: the pieces a shipped config copied there extends."""
     import shutil

@@ -199,3 +199,15 @@ def test_the_comparison_script_sets_barns_metrics_beside_ours(tmp_path):
         [sys.executable, str(script), str(tmp_path / "none")], capture_output=True, text=True
     )
     assert missing.returncode == 2 and missing.stderr.count("\n") == 1 and "no such folder" in missing.stderr
+
+
+def test_the_shipped_config_names_its_folder_when_the_dataset_is_not_cloned():
+    from tests.helpers import CONFIGS
+
+    config = CONFIGS / "worlds-barn-dataset.yaml"
+    folder = CONFIGS / "../../the-barn-challenge/jackal_helper/worlds/BARN"
+    result = runner.invoke(app, ["validate", str(config)])
+    if folder.is_dir():  # cloned as the config's comment says: it loads
+        assert result.exit_code == 0, result.output
+    else:
+        one_error_line(result, "worlds-barn-dataset.yaml:", "world.dataset_dir", "no such folder")

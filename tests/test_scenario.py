@@ -1,7 +1,7 @@
 import pytest
 
 from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
-from tests.helpers import CONFIGS, MINIMAL_YAML
+from tests.helpers import CONFIGS, MINIMAL_YAML, loadable_configs
 
 
 def error_of(text: str) -> str:
@@ -72,7 +72,7 @@ def test_run_id_is_a_content_hash(minimal_scenario):
 @pytest.mark.slow  # expands all ~3500 runs; make test-fast loads every config and builds 40 runs each below
 def test_shipped_configs_are_valid():
 
-    paths = sorted(CONFIGS.glob("*.yaml"))
+    paths = loadable_configs()
     assert len(paths) >= 10  # found from this file, whatever the working directory
     for path in paths:
         assert expand(load_scenario(path)), path
@@ -83,7 +83,7 @@ def test_missing_file():
         load_scenario("nope.yaml")
 
 
-@pytest.mark.parametrize("config", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("config", loadable_configs(), ids=lambda p: p.stem)
 def test_planned_runs_and_their_specs_are_those_of_run_spec(config):
     # iter_planned copies one validated spec per case with each run's target and seed: each id
     # and spec must be exactly what building the spec whole gives (the first 40 runs of every config).
