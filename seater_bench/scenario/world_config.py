@@ -19,6 +19,7 @@ from pydantic import (
 )
 
 from .crossing_discs import MovingDiscs
+from .difficulty import DISPERSION_RADIUS_M
 from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, PositiveFloat
 
 # Bounds that keep building one world fast and small: at most MAX_WORLD_CELLS grid cells (a
@@ -61,7 +62,7 @@ class _WorldBase(Frozen):
     """Where start and goal are (fixed, random, or the generator's own)."""
     visibility_range_m: PositiveFloat = 5.0
     """Rays of the visibility and characteristic-dimension scores end here [m]."""
-    dispersion_radius_m: PositiveFloat = 0.45
+    dispersion_radius_m: PositiveFloat = DISPERSION_RADIUS_M
     """The dispersion counts a ray as a wall ray when it meets the inflated map this near [m]
     (BARN: 3 cells of 0.15 m)."""
     guidance: Guidance = DEFAULT_GUIDANCE
