@@ -1,7 +1,7 @@
 import pytest
 
 from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
-from tests.helpers import CONFIGS, MINIMAL_YAML
+from tests.helpers import CONFIGS, MINIMAL_YAML, loadable_configs
 
 
 def error_of(text: str) -> str:
@@ -73,7 +73,7 @@ def test_run_id_is_a_content_hash(minimal_scenario):
 def test_shipped_configs_are_valid():
     from seater_bench.scenario.spec import count_runs, iter_planned
 
-    paths = sorted(CONFIGS.glob("*.yaml"))
+    paths = loadable_configs()
     assert len(paths) >= 10  # found from this file, whatever the working directory
     for path in paths:
         scenario = load_scenario(path)
@@ -87,7 +87,7 @@ def test_missing_file():
         load_scenario("nope.yaml")
 
 
-@pytest.mark.parametrize("config", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("config", loadable_configs(), ids=lambda p: p.stem)
 def test_planned_runs_and_their_specs_are_those_of_run_spec(config):
     # iter_planned copies one validated spec per case with each run's target and seed: each id
     # and spec must be exactly what building the spec whole gives (the first 40 runs of every config).
