@@ -71,7 +71,7 @@ def test_a_barn_world_has_barns_start_goal_and_reference_path_in_barn_score(tmp_
     assert 10.0 <= spec.world.shortest_path_m < reference
 
 
-def test_a_generated_world_keeps_its_run_id_and_our_reference():
+def test_the_reference_path_is_part_of_a_world_runs_identity():
     from seater_bench.scenario.world_config import WorldInfo
 
     info = WorldInfo(
@@ -79,7 +79,7 @@ def test_a_generated_world_keeps_its_run_id_and_our_reference():
         closest_obstacle_m=1.0, average_visibility_m=1.0, dispersion=1.0,
         characteristic_dimension_m=1.0, tortuosity=1.0,
     )  # fmt: skip
-    assert "reference_path_m" not in info.model_dump_json()  # the ids of such runs do not change
+    assert '"reference_path_m":null' in info.model_dump_json()  # a generated world: L* is t*'s path
     assert '"reference_path_m":12.5' in info.model_copy(update={"reference_path_m": 12.5}).model_dump_json()
 
 

@@ -9,14 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Self
 
-from pydantic import (
-    Field,
-    SerializerFunctionWrapHandler,
-    Strict,
-    field_validator,
-    model_serializer,
-    model_validator,
-)
+from pydantic import Field, Strict, field_validator, model_validator
 
 from .crossing_discs import MovingDiscs
 from .difficulty import DISPERSION_RADIUS_M
@@ -310,14 +303,6 @@ class WorldInfo(Frozen):
     reference_path_m: float | None = None
     """A world imported from BARN: the length of BARN's reference path (its start, the world's path
     file, its goal) that barn_score measures t* on [m]; None elsewhere (barn_score uses L*)."""
-
-    @model_serializer(mode="wrap")
-    def _without_absent_reference(self, handler: SerializerFunctionWrapHandler) -> dict:
-        # Left out when None, so the run ids of every world but BARN's stay what they were.
-        dumped = handler(self)
-        if dumped.get("reference_path_m", 0.0) is None:
-            del dumped["reference_path_m"]
-        return dumped
 
     def as_metrics(self) -> dict[str, float | str]:
         """The world's numbers under their metric-registry names (the `world_*` metrics); the
