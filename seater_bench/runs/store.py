@@ -28,7 +28,7 @@ import os
 import zlib
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,6 +39,9 @@ from .index import BATCH_NAME, RUN_ID_BYTES, RunIndex, empty_index, read_saved_p
 from .manifest import checked_manifest
 from .record import REQUIRED_METRICS, DamagedTrajectory, RunRecord, checked_record
 from .status import RunStatus
+
+if TYPE_CHECKING:
+    from ..scenario.named_axes import AxisLabels
 
 # A cache in the results folder, written by sweeps: the index as last read, each batch's part with
 # the batch's size and mtime then (its CRC was checked when the part was read).
@@ -410,12 +413,12 @@ class ResultStore:
 
     # --- the sweep's table -----------------------------------------------------------------
 
-    def write_table(self, run_ids: Iterable[str]) -> Path:
-        """runs.parquet and runs.csv of `run_ids` (the sweep's runs, in expansion order): see
-        table_export.write_tables."""
+    def write_table(self, run_ids: Iterable[str], labels: AxisLabels | None = None) -> Path:
+        """runs.parquet and runs.csv of `run_ids` (the sweep's runs, in expansion order), with
+        the named axes' columns of `labels`: see table_export.write_tables."""
         from .table_export import write_tables
 
-        return write_tables(self, run_ids)
+        return write_tables(self, run_ids, labels)
 
     # --- manifest --------------------------------------------------------------------------
 

@@ -17,7 +17,7 @@ from ..control.runnable import RUNNABLE
 from ..errors import SeaterBenchError
 from ..scenario.loading import load_in_two_steps
 from ..scenario.schema import Scenario
-from ..scenario.spec import RunSpec, count_runs, iter_planned, iter_specs
+from ..scenario.spec import RunSpec, count_runs, iter_planned, iter_specs, run_labels
 from ..scenario.store_schema import Retention
 from .executors import ExecutorFactory, local_pool
 from .record import RunRecord
@@ -129,6 +129,7 @@ def sweep_configs(
                 on_record=on_record,
                 manifest=sweep_manifest(scenario, str(config)),
                 retention=Retention(scenario.store, scenario.noise.seed_list()),
+                labels=run_labels(scenario),
             )
         sweeps.append(sweep)
         if on_finish:

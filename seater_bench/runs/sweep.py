@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from ..errors import SeaterBenchError
+from ..scenario.named_axes import AxisLabels
 from ..scenario.schema import Scenario
 from ..scenario.spec import PlannedRun, RunSpec
 from ..scenario.store_schema import KEEP_ALL, Retention
@@ -217,6 +218,7 @@ def run_sweep(
     on_record: Callable[[RunRecord, bool], None] | None = None,
     manifest: dict | None = None,
     retention: Retention = KEEP_ALL,
+    labels: AxisLabels | None = None,
 ) -> SweepReport:
     """Run every spec that has no finished result in `store`; return what happened.
 
@@ -232,6 +234,7 @@ def run_sweep(
     record carries its id, case id and status only (reading every record back would cost more
     than the sweep). retention (the scenario's store section): whose trajectories are kept;
     a finished run whose trajectory it keeps but the store lacks is computed again.
+    labels (spec.run_labels): the named axes' columns of the table, by expansion order.
     KeyboardInterrupt stops the sweep, keeps every committed batch and is
     re-raised after runs.csv and the manifest are written.
     """
@@ -257,7 +260,7 @@ def run_sweep(
             raise
         finally:
             report.total = max(report.total, order.count)
-            _write_summary(store, order, report, manifest, started, timing)
+            _write_summary(store, order, report, manifest, started, timing, labels)
     return report
 
 
@@ -268,12 +271,13 @@ def _write_summary(
     manifest: dict | None,
     started: datetime,
     timing: dict,
+    labels: AxisLabels | None = None,
 ) -> None:
     """runs.parquet, runs.csv and manifest.json, also after Ctrl-C or a failed write (then a
     second failure stays silent: the first one's error says what happened)."""
     failing = sys.exc_info()[0] is not None
     try:
-        store.write_table(order)
+        store.write_table(order, labels)
         store.write_manifest(
             {
                 **(manifest or {}),

@@ -24,6 +24,7 @@ from .index import RUN_ID_BYTES
 if TYPE_CHECKING:
     import pyarrow as pa
 
+    from ..scenario.named_axes import AxisLabels
     from .store import ResultStore
 
 # What runs.parquet and runs.csv were last written from, and their size and mtime (a sweep's cache).
@@ -32,10 +33,12 @@ CSV_CHUNK = 20_000
 TABLE_GROUP = 4096  # runs per row group of runs.parquet, about
 
 
-def write_tables(store: ResultStore, run_ids: Iterable[str]) -> Path:
+def write_tables(store: ResultStore, run_ids: Iterable[str], labels: AxisLabels | None = None) -> Path:
     """runs.parquet and runs.csv: the latest record of each of `run_ids` (the sweep's runs, in
-    expansion order) that has one. Written batch by batch, so memory holds the index and one
-    batch's records (and, for the CSV, the table), whatever the number of runs."""
+    expansion order) that has one; `labels`: the study's named axes, a column each
+    (`controller_name`, ...) given by each run's place in the expansion. Written batch by batch,
+    so memory holds the index and one batch's records (and, for the CSV, the table), whatever
+    the number of runs."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -48,6 +51,7 @@ def write_tables(store: ResultStore, run_ids: Iterable[str]) -> Path:
     # The tables follow from the runs asked for and the batches: when neither changed (a
     # resumed sweep that computed nothing) and the tables are as written, they stand.
     content = wanted.tobytes() + "\0".join(p.name for p in files.values()).encode()
+    content += (labels.key() if labels else "").encode()
     written = {"content": hashlib.sha256(content).hexdigest()}
     if _tables_as_written(store.folder, written):
         return store.folder / "runs.parquet"
@@ -64,6 +68,9 @@ def write_tables(store: ResultStore, run_ids: Iterable[str]) -> Path:
         else:
             schemas.pop()  # no run of this sweep: none of its columns
     schema = _unified_schema(schemas)
+    label_columns = labels.columns if labels else []
+    for column in label_columns:
+        schema = schema.append(pa.field(column, pa.string()))
     path = store.folder / "runs.parquet"
 
     def write(handle: IO[bytes]) -> None:
@@ -75,6 +82,9 @@ def write_tables(store: ResultStore, run_ids: Iterable[str]) -> Path:
             for number, names, rows, order in pieces:
                 table = store.open_batch(number).read(columns=names).take(pa.array(rows))
                 table = table.append_column("order", pa.array(order, type=pa.int64()))
+                for column in label_columns:
+                    assert labels is not None
+                    table = table.append_column(column, pa.array(labels.values(column, order), pa.string()))
                 held.append(_conform(table, schema))
                 if sum(map(len, held)) >= TABLE_GROUP:
                     writer.write_table(pa.concat_tables(held))

@@ -19,6 +19,7 @@ from ..errors import SeaterBenchError
 from ..files import read_text
 from .compose import DIRECTIVES, Composed, Layer, compose
 from .moving_sweep import speed_axis_problems
+from .named_axes import NAMED_SECTIONS, axis_problems, per_variant
 from .schema import MAX_RUNS, MAX_STEPS, Case, Grid, Noise, Obstacle, Pose, Scenario
 from .spec import RunSpec, count_runs, first_run_spec, run_spec
 from .world_config import LOAD_CHECKED_WORLDS
@@ -191,7 +192,7 @@ def load_in_two_steps(path: str | Path) -> tuple[Scenario, Callable[[Sequence[Pr
     scenario = _validated(composed, (), Path(path).parent)
 
     def check(checks: Sequence[ProblemFinder]) -> None:
-        _report_problems(composed, scenario, checks)
+        _report_problems(composed, scenario, [per_variant(check) for check in checks])
 
     return scenario, check
 
@@ -284,8 +285,10 @@ def _validated(composed: Composed, checks: Sequence[ProblemFinder], base_dir: Pa
     if scenario.world is not None and base_dir is not None:
         scenario = scenario.model_copy(update={"world": resolve_map_path(scenario.world, base_dir)})
     # In this order, each only once the ones before it pass: the size check bounds the others.
-    finders = (_size_problems, _geometry_problems, speed_axis_problems, _plant_problems, _world_problems)
-    _report_problems(composed, scenario, (*finders, *checks))
+    # Those after it look at one vehicle and controller: each pair of the named axes in turn.
+    per_pair = (_geometry_problems, speed_axis_problems, _plant_problems, _world_problems)
+    _report_problems(composed, scenario, (axis_problems, _size_problems, *map(per_variant, per_pair)))
+    _report_problems(composed, scenario, [per_variant(check) for check in checks])
     return scenario
 
 
@@ -367,8 +370,13 @@ def _shown(value: object, most: int = 100) -> str:
 
 
 def _yaml_path(loc: tuple) -> tuple:
-    # pydantic puts union branch names ("list[...]", "int") into loc; keep only the YAML key path.
-    return tuple(p for p in loc if isinstance(p, int) or p in _FIELD_NAMES)
+    # pydantic puts union branch names ("list[...]", "int") into loc; keep only the YAML key path
+    # (and the block name after `controllers` or `vehicles`, a key of the file's own).
+    return tuple(
+        p
+        for i, p in enumerate(loc)
+        if isinstance(p, int) or p in _FIELD_NAMES or (i == 1 and loc[0] in NAMED_SECTIONS and p != "[key]")
+    )
 
 
 def _nested_models(annotation: object) -> list[type[BaseModel]]:
@@ -394,7 +402,7 @@ _FIELD_NAMES = {name for model in _all_models().values() for name in model.model
 def _allowed_keys(parent: tuple) -> list[str]:
     model: type[BaseModel] = Scenario
     for part in parent:
-        if isinstance(part, int):
+        if isinstance(part, int) or part not in model.model_fields:  # a list index, a block's name
             continue
         candidates = _nested_models(model.model_fields[part].annotation)
         if not candidates:

@@ -43,6 +43,8 @@ MAX_HORIZON = 500
 MAX_STEPS = 100_000
 MAX_RUNS = 10_000_000
 Horizon = Annotated[int, Strict(), Field(ge=1, le=MAX_HORIZON)]
+# A name of a `controllers:` or `vehicles:` block (named_axes.py): a runs.csv label.
+AxisName = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")]
 
 
 class Vehicle(BicycleFields):
@@ -220,6 +222,10 @@ class Grid(Frozen):
     """Sweep axis: every moving obstacle at each of these speeds [m/s] (moving_sweep.py)."""
     obstacle_prediction: list[Prediction] = Field(default_factory=list)
     """Sweep axis: each of these controller.obstacle_prediction modes."""
+    controller: list[AxisName] = Field(default_factory=list)
+    """Sweep axis: the named blocks of `controllers:` to run (default: all of them)."""
+    vehicle: list[AxisName] = Field(default_factory=list)
+    """Sweep axis: the named blocks of `vehicles:` to run (default: all of them)."""
 
     @field_validator("world")
     @classmethod
@@ -235,7 +241,7 @@ class Grid(Frozen):
             return [0]
         return list(range(self.world)) if isinstance(self.world, int) else list(self.world)
 
-    @field_validator("dt_s", "horizon", "obstacle_speed_mps", "obstacle_prediction")
+    @field_validator("dt_s", "horizon", "obstacle_speed_mps", "obstacle_prediction", "controller", "vehicle")
     @classmethod
     def _distinct_values(cls, values: list[float]) -> list[float]:
         repeated = sorted({v for v in values if values.count(v) > 1})
@@ -409,6 +415,12 @@ class Scenario(Frozen):
     """Footprint and input limits."""
     controller: Controller = Field(default_factory=Controller)
     """The NMPC (default: the paper's single shooting on IPOPT)."""
+    controllers: Annotated[dict[AxisName, Controller], Field(min_length=1)] | None = None
+    """Named controller blocks, a sweep axis that grid.controller picks from (docs/scenarios.md):
+    instead of `controller`; each run's name is runs.csv's `controller_name`."""
+    vehicles: Annotated[dict[AxisName, Vehicle], Field(min_length=1)] | None = None
+    """Named vehicle blocks, a sweep axis (grid.vehicle picks): instead of `vehicle`; each run's
+    name is runs.csv's `vehicle_name`."""
     grid: Grid
     """The (dt, N) cells to sweep."""
     start: Pose = (0.0, 0.0, 0.0)
@@ -480,7 +492,8 @@ class Scenario(Frozen):
             )
         loop_fits_plant(self.loop, self.plant.type)
         self._actuator_fits()
-        vehicle_fits(self.vehicle, self.plant.type, self.transport)
+        for vehicle in [self.vehicle, *(self.vehicles or {}).values()]:
+            vehicle_fits(vehicle, self.plant.type, self.transport)
         return self
 
     def _actuator_fits(self) -> None:

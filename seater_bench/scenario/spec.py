@@ -25,6 +25,9 @@ from .actuator_schema import Actuator, actuator_variants
 from .guidance import guide_waypoints
 from .loop_schema import LoopOptions
 from .moving_sweep import variant_count, variants
+from .named_axes import AxisLabels, axis_labels, first_variant
+from .named_axes import variant_count as named_variant_count
+from .named_axes import variants as named_variants
 from .schema import (
     Controller,
     Frozen,
@@ -65,6 +68,8 @@ _STUDY_FIELDS = {
     "search",
     "loop",  # its axes are spread over the runs, one LoopOptions each
     "store",  # what a sweep keeps of the runs, not what a run is
+    "controllers",  # named axes: each variant's block is its `controller` (named_axes.py)
+    "vehicles",
 }
 
 
@@ -190,12 +195,19 @@ def implementation_key(spec: RunSpec) -> str:
 
 
 def count_runs(scenario: Scenario) -> int:
-    """How many runs expand() gives, without building them."""
+    """How many runs expand() gives, without building them (the named axes too)."""
     worlds = len(scenario.grid.world_list()) if scenario.world is not None else 1
     cases = (
         scenario.grid.case_count() * scenario.loop.count() * len(actuator_variants(scenario.plant.actuator))
     )
-    return variant_count(scenario) * cases * worlds * len(scenario.goals) * scenario.noise.seed_count()
+    per_variant = variant_count(scenario) * cases * worlds * len(scenario.goals) * scenario.noise.seed_count()
+    return named_variant_count(scenario) * per_variant
+
+
+def run_labels(scenario: Scenario) -> AxisLabels | None:
+    """The runs.csv labels of a study's runs by their place in the expansion (`controller_name`,
+    `vehicle_name`), or None for a study without named axes."""
+    return axis_labels(scenario, count_runs(scenario) // named_variant_count(scenario))
 
 
 def iter_specs(scenario: Scenario) -> Iterator[RunSpec]:
@@ -214,9 +226,11 @@ class PlannedRun(NamedTuple):
 
 
 def iter_planned(scenario: Scenario) -> Iterator[PlannedRun]:
-    """iter_planned_one over each variant of the moving-obstacle axes (moving_sweep.py)."""
-    for variant in variants(scenario):
-        yield from iter_planned_one(variant)
+    """iter_planned_one over each variant of the named axes (named_axes.py: vehicle, then
+    controller) and, inside each, of the moving-obstacle axes (moving_sweep.py)."""
+    for _, named in named_variants(scenario):
+        for variant in variants(named):
+            yield from iter_planned_one(variant)
 
 
 def iter_planned_one(scenario: Scenario) -> Iterator[PlannedRun]:
@@ -296,7 +310,9 @@ def run_spec(
     """One run of this scenario; dt and N need not be on the grid. `obstacles` replaces the
     scenario's (see Case.obstacles); with a world section, the run is on world `world` (default
     0): its discs, start and goal; `loop` is one combination of the loop's axes (default the
-    first); `actuator` one combination of plant.actuator's axes (default the first)."""
+    first); `actuator` one combination of plant.actuator's axes (default the first). A scenario
+    with named controllers or vehicles runs its first pair (named_axes.first_variant)."""
+    scenario = first_variant(scenario)
     goals = scenario.goals
     if not 0 <= target_index < len(goals):
         raise SeaterBenchError(

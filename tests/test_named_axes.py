@@ -1,0 +1,199 @@
+"""Controllers and vehicles as sweep axes (`controllers:`, `vehicles:`, `grid.controller`,
+`grid.vehicle`): the expansion, its count, the runs.csv labels, and every bad input as one line."""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+import pytest
+from hypothesis import example, given
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from seater_bench import parse_scenario
+from seater_bench.cli import app
+from seater_bench.errors import SeaterBenchError
+from seater_bench.scenario.named_axes import AxisLabels
+from seater_bench.scenario.spec import count_runs, expand, run_labels
+from tests.helpers import fuzz_settings, one_error_line, write
+
+runner = CliRunner()
+
+TASK = """\
+name: axes
+grid:
+  dt_s: [0.1, 0.5]
+  horizon: [10]
+targets: [[1.5, 0.0, 0.0], [1.5, 1.5, 0.0]]
+noise: {seeds: 2}
+"""
+CONTROLLERS = """\
+controllers:
+  mppi: {kind: mppi}
+  dwa: {kind: dwa, params: {v_samples: 9}}
+  paper: {}
+"""
+VEHICLES = """\
+vehicles:
+  small: {diameter_m: 0.3}
+  wide: {diameter_m: 0.5}
+"""
+
+
+def test_the_axes_expand_vehicle_then_controller_and_keep_each_blocks_run_ids():
+    scenario = parse_scenario(TASK + CONTROLLERS + VEHICLES)
+    specs = expand(scenario)
+    assert count_runs(scenario) == len(specs) == 2 * 3 * 8
+    assert [(s.vehicle.diameter_m, s.controller.kind) for s in specs[::8]] == [
+        (0.3, "mppi"), (0.3, "dwa"), (0.3, "nmpc"), (0.5, "mppi"), (0.5, "dwa"), (0.5, "nmpc"),
+    ]  # fmt: skip
+    # A block's runs are those of a scenario with that block as its one controller and vehicle.
+    single = parse_scenario(
+        TASK + "controller: {kind: dwa, params: {v_samples: 9}}\nvehicle: {diameter_m: 0.5}\n"
+    )
+    assert [s.run_id for s in expand(single)] == [s.run_id for s in specs[32:40]]
+    # The controller is not in case_id: the runs of the three controllers pair up.
+    for start in (0, 24):
+        cases = [[s.case_id for s in specs[start + 8 * c : start + 8 * (c + 1)]] for c in range(3)]
+        assert cases[0] == cases[1] == cases[2]
+    assert specs[0].case_id != specs[24].case_id  # the vehicle is part of the task
+
+
+def test_grid_lists_pick_and_order_the_names():
+    text = TASK.replace("horizon: [10]", "horizon: [10]\n  controller: [paper, mppi]") + CONTROLLERS
+    scenario = parse_scenario(text)
+    assert [s.controller.kind for s in expand(scenario)[::8]] == ["nmpc", "mppi"]
+    labels = run_labels(scenario)
+    assert labels is not None and labels.columns == ["controller_name"]
+    assert labels.values("controller_name", np.array([0, 7, 8, 15])) == ["paper", "paper", "mppi", "mppi"]
+    assert run_labels(parse_scenario(TASK)) is None
+
+
+def test_labels_cover_both_axes_in_expansion_order():
+    labels = run_labels(parse_scenario(TASK + CONTROLLERS + VEHICLES))
+    assert isinstance(labels, AxisLabels) and labels.columns == ["vehicle_name", "controller_name"]
+    order = np.array([0, 8, 16, 24, 47])
+    assert labels.values("vehicle_name", order) == ["small", "small", "small", "wide", "wide"]
+    assert labels.values("controller_name", order) == ["mppi", "dwa", "paper", "mppi", "paper"]
+
+
+BAD = {
+    "unknown name": (
+        TASK.replace("horizon: [10]", "horizon: [10]\n  controller: [mppi, nmpc]") + CONTROLLERS,
+        ["axes.yaml:5:", "grid.controller[1]", "unknown controller name 'nmpc'", "mppi, dwa, paper"],
+    ),
+    "name twice in the grid": (
+        TASK.replace("horizon: [10]", "horizon: [10]\n  controller: [dwa, dwa]") + CONTROLLERS,
+        ["axes.yaml:5:", "grid.controller", "given more than once"],
+    ),
+    "name twice in the mapping": (
+        TASK + CONTROLLERS + "  mppi: {kind: dwa}\n",
+        ["axes.yaml:11:", "controllers.mppi", "key given twice"],
+    ),
+    "one block under two names": (
+        TASK + CONTROLLERS + "  dwa9: {kind: dwa, params: {v_samples: 9}}\n",
+        ["axes.yaml:11:", "controllers.dwa9", "the same controller as controllers.dwa"],
+    ),
+    "controller beside controllers": (
+        TASK + CONTROLLERS + "controller: {kind: mppi}\n",
+        ["axes.yaml:11:", "controller: given beside `controllers:`"],
+    ),
+    "grid names without a section": (
+        TASK.replace("horizon: [10]", "horizon: [10]\n  vehicle: [wide]"),
+        ["axes.yaml:5:", "grid.vehicle", "no `vehicles:` section"],
+    ),
+    "a bad key inside a block": (
+        TASK + CONTROLLERS + "  fast: {kind: nmpc, solver: sqp_gn}\n",
+        ["axes.yaml:11:", "controllers.fast", "solver sqp_gn needs a qp_solver"],
+    ),
+    "a bad name": (
+        TASK + "controllers:\n  'a b': {kind: mppi}\n",
+        ["axes.yaml:", "controllers", "should match pattern"],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_axes_are_one_line_naming_file_and_line(tmp_path, case):
+    text, fragments = BAD[case]
+    path = write(tmp_path, "axes.yaml", text)
+    result = runner.invoke(app, ["validate", str(path)])
+    one_error_line(result, *fragments)
+
+
+def test_a_solver_check_names_the_block_it_failed_in(tmp_path):
+    """The control layer's checks (this CasADi's solvers) run on every named controller."""
+    text = TASK + "controllers:\n  good: {}\n  bad: {solver_options: {no_such_option: 1}}\n"
+    result = runner.invoke(app, ["validate", str(write(tmp_path, "axes.yaml", text))])
+    one_error_line(result, "axes.yaml:9:", "controllers.bad.solver_options")
+
+
+NAMES = st.sampled_from(["a", "b", "mppi", "x.y", "", "a b", "1", "dwa"])
+BLOCKS = st.sampled_from(
+    ["{}", "{kind: mppi}", "{kind: dwa}", "{kind: pure_pursuit}", "{kind: nope}", "[]", "1"]
+)
+
+
+@given(
+    controllers=st.none() | st.lists(st.tuples(NAMES, BLOCKS), max_size=4),
+    grid=st.none() | st.lists(NAMES, max_size=4),
+    vehicles=st.none()
+    | st.lists(
+        st.tuples(NAMES, st.sampled_from(["{}", "{diameter_m: 0.5}", "{diameter_m: -1}"])), max_size=3
+    ),
+    single=st.booleans(),
+)
+@fuzz_settings(60)
+@example(controllers=[("a", "{}"), ("b", "{}")], grid=None, vehicles=None, single=False)
+@example(controllers=[("a", "{kind: mppi}")], grid=["b"], vehicles=[("a", "{}")], single=True)
+def test_axis_sections_load_with_a_true_count_or_fail_in_one_line(controllers, grid, vehicles, single):
+    """Any `controllers:`/`vehicles:`/`grid.controller` either loads, and then count_runs is
+    the expansion's length and every run id is distinct, or is refused in one line naming the file."""
+    text = TASK
+    if grid is not None:
+        text = text.replace("horizon: [10]", f"horizon: [10]\n  controller: [{', '.join(map(repr, grid))}]")
+    for section, entries in (("controllers", controllers), ("vehicles", vehicles)):
+        if entries is not None:
+            text += f"{section}:\n" + "".join(f"  {name!r}: {block}\n" for name, block in entries)
+    if single:
+        text += "controller: {kind: dwa}\n"
+    try:
+        scenario = parse_scenario(textwrap.dedent(text), "fuzz.yaml")
+    except SeaterBenchError as exc:
+        message = str(exc)
+        assert message.startswith("fuzz.yaml") and "\n" not in message, message
+        return
+    specs = expand(scenario)
+    assert count_runs(scenario) == len(specs)
+    assert len({s.run_id for s in specs}) == len(specs)
+    labels = run_labels(scenario)
+    for column, section, field in (
+        ("controller_name", "controllers", "controller"),
+        ("vehicle_name", "vehicles", "vehicle"),
+    ):
+        if labels is None or column not in labels.columns:
+            continue
+        blocks = getattr(scenario, section)
+        for spec, name in zip(specs, labels.values(column, np.arange(len(specs))), strict=True):
+            assert getattr(spec, field) == blocks[name]  # each run's label names its own block
+
+
+def test_a_sweep_labels_each_run_with_its_names_in_runs_csv(tmp_path):
+    import pandas as pd
+
+    text = (
+        "name: axes\ngrid: {dt_s: [0.5], horizon: [5], controller: [pp, dwa]}\n"
+        "targets: [[1.0, 0.0, 0.0]]\nnoise: {seeds: 2}\nstop: {max_time_s: 2.0}\n"
+        "controllers:\n  dwa: {kind: dwa}\n  pp: {kind: pure_pursuit}\n  unused: {kind: mppi}\n"
+        "vehicles:\n  one: {}\n"
+    )
+    config = write(tmp_path, "axes.yaml", text)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(out), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    runs = pd.read_csv(out / "runs.csv")
+    assert list(runs["controller_name"]) == ["pp", "pp", "dwa", "dwa"]
+    assert list(runs["vehicle_name"]) == ["one"] * 4
+    assert list(runs["controller_impl"]) == ["baseline/pure_pursuit"] * 2 + ["baseline/dwa"] * 2
+    assert runs["case_id"].tolist()[:2] == runs["case_id"].tolist()[2:]
