@@ -1,11 +1,12 @@
 """results/baselines.md's tables: controllers side by side per cell, from their results folders.
 
-    python benchmarks/baselines_table.py results/table1 results/baselines-table1-mppi ... > part.md
+    python benchmarks/baselines_table.py results/table1 results/baselines-table1 > part.md
 
 Per (folder, dt, N): runs, pass rate, goal reached, collisions, median time to goal, median
 final position error, and the per-step CPU solve time (median of the runs' medians, max of
-their maxima) against dt, the real-time rule (docs/timing.md). Folders are matched to the first
-one's cells by case id, so only cells all of them ran are shown."""
+their maxima) against dt, the real-time rule (docs/timing.md). A study folder with a controller
+axis gives a row per controller, `folder:name`. Folders are matched to the first one's cells by
+case id, so only cells all of them ran are shown."""
 
 from __future__ import annotations
 
@@ -13,11 +14,16 @@ import argparse
 
 import pandas as pd
 
+from seater_bench.analysis.compare import split_by_controller
 from seater_bench.runs.runs_csv import load_results
 
 
 def summary(folders: list[str]) -> str:
-    frames = {folder: load_results(folder) for folder in folders}
+    frames = {}
+    for folder in folders:
+        name = folder.rstrip("/").split("/")[-1]
+        for controller, runs in split_by_controller(load_results(folder)):
+            frames[name if controller is None else f"{name}:{controller}"] = runs
     shared = set.intersection(*(set(f["case_id"]) for f in frames.values()))
     rows = []
     for folder, frame in frames.items():
@@ -25,7 +31,7 @@ def summary(folders: list[str]) -> str:
         for (dt, n), cell in frame.groupby(["dt_s", "horizon"]):
             rows.append(
                 {
-                    "controller": folder.rstrip("/").split("/")[-1],
+                    "controller": folder,
                     "ΔT (s)": dt,
                     "N": n,
                     "runs": len(cell),

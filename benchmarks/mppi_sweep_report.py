@@ -1,9 +1,9 @@
 """results/mppi-sweep's tables and heatmap: MPPI's samples x horizon x model dt.
 
-    python benchmarks/mppi_sweep_report.py results/mppi-sweep-s250 results/mppi-sweep \
-        results/mppi-sweep-s4000 --output results/mppi-sweep.md
+    python benchmarks/mppi_sweep_report.py results/mppi-sweep --output results/mppi-sweep.md
 
-From the sweeps of configs/mppi-sweep*.yaml; writes results/mppi-sweep.png and
+From the sweep of configs/mppi-sweep.yaml, whose controller axis is the sample count (one panel
+per controller_name); writes results/mppi-sweep.png and
 results/mppi-sweep-tables.md (results/mppi-sweep.md is those tables with the text around them).
 
 One panel per sample count: per (dt, N) cell the pass rate (colour), and the share of runs within
@@ -25,8 +25,7 @@ import numpy as np  # noqa: E402
 from seater_bench.runs.runs_csv import load_results  # noqa: E402
 
 
-def cells(folder: str):
-    frame = load_results(folder)
+def cells(frame):
     real_time = ~frame["fail_reasons"].fillna("").str.contains("real_time")
     frame = frame.assign(real_time=real_time, cpu_ms=1e3 * frame["solve_cpu_time_median_s"])
     return frame.groupby(["dt_s", "horizon"]).agg(
@@ -40,21 +39,26 @@ def cells(folder: str):
     )
 
 
-def samples_of(folder: str) -> int:
-    """The sample count of the sweep's config, as its manifest recorded it."""
-    config = json.loads((Path(folder) / "manifest.json").read_text())["config"]
-    return int(config["controller"]["params"]["samples"])
+def panels_of(folder: str) -> list[tuple[int, str, object]]:
+    """(samples, controller name, cells) per controller of the study, the sample count as the
+    manifest's scenario gives that controller."""
+    controllers = json.loads((Path(folder) / "manifest.json").read_text())["config"]["controllers"]
+    frame = load_results(folder)
+    return [
+        (int(controllers[name]["params"]["samples"]), name, cells(runs))
+        for name, runs in frame.groupby("controller_name", sort=False)
+    ]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folders", nargs="+")
+    parser.add_argument("folder", nargs="?", default="results/mppi-sweep")
     parser.add_argument("--output", default="results/mppi-sweep.md")
     args = parser.parse_args()
-    panels = sorted(((samples_of(f), f, cells(f)) for f in args.folders), key=lambda p: p[0])
+    panels = sorted(panels_of(args.folder), key=lambda p: p[0])
     figure, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
     lines = []
-    for ax, (samples, folder, table) in zip(axes[0], panels):
+    for ax, (samples, name, table) in zip(axes[0], panels):
         dts = sorted(table.index.get_level_values(0).unique())
         ns = sorted(table.index.get_level_values(1).unique())
         grid = np.array([[table.loc[(dt, n), "passed"] for n in ns] for dt in dts])
@@ -76,7 +80,7 @@ def main() -> None:
         ax.set_ylabel("model dt = control dt (s)")
         ax.set_title(f"MPPI, {samples} samples")
         lines += [
-            f"### {samples} samples ({folder})",
+            f"### {samples} samples ({args.folder}, controller {name})",
             "",
             "| ΔT (s) | N | horizon (s) | runs | pass | reached | within real time "
             "| CPU/step median (ms) | CPU/step max (ms) | pos. error median (m) |",

@@ -10,7 +10,8 @@ from seater_bench.analysis import leaderboard as lb
 from seater_bench.errors import SeaterBenchError
 
 ROOT = Path(__file__).resolve().parents[1]
-TABLE1 = [ROOT / "results" / f"baselines-table1-{c}" for c in ("mppi", "dwa", "pure-pursuit", "nmpc-fast")]
+# The committed baselines on Table 1: one study folder with a controller axis of four.
+TABLE1 = ROOT / "results" / "baselines-table1"
 
 # 4 tasks (rows) x 3 controllers (columns), no ties. Ranks by hand:
 #   t1 1 2 3 | t2 1 3 2 | t3 2 1 3 | t4 1 2 3  -> rank sums 5, 8, 11; average ranks 1.25, 2, 2.75.
@@ -160,7 +161,7 @@ def test_suites_overall_and_what_a_leaderboard_refuses():
 def test_the_committed_table1_baselines_load_as_one_suite_of_four_controllers():
     from seater_bench.report.leaderboard_output import load_study, to_csv, to_markdown
 
-    runs = load_study(TABLE1)
+    runs = load_study([TABLE1])
     assert set(runs["suite"]) == {"baselines-table1"}
     assert sorted(set(runs["controller"])) == ["dwa", "mppi", "nmpc-fast", "pure-pursuit"]
     result = lb.leaderboard(runs, resamples=200)
@@ -193,31 +194,67 @@ def test_the_cli_ranks_n_folders_by_leaderboard_and_by_compare(tmp_path):
     from seater_bench.cli import app
 
     runner = CliRunner()
-    folders = [str(f) for f in TABLE1]
-    result = runner.invoke(app, ["leaderboard", *folders, "--diagram", str(tmp_path / "cd.png")])
+    result = runner.invoke(app, ["leaderboard", str(TABLE1), "--diagram", str(tmp_path / "cd.png")])
     assert result.exit_code == 0, result.output
     assert "## Suite baselines-table1" in result.output and "Friedman" in result.output
     assert (tmp_path / "cd.png").read_bytes().startswith(b"\x89PNG")
-    csv = runner.invoke(app, ["compare", *folders[:3], "-o", str(tmp_path / "board.csv")])
+    csv = runner.invoke(app, ["compare", str(TABLE1), "-o", str(tmp_path / "board.csv")])
     assert csv.exit_code == 0, csv.output
     frame = pd.read_csv(tmp_path / "board.csv")
-    assert list(frame["controller"]) == ["dwa", "pure-pursuit", "mppi"] and frame["runs"].eq(90).all()
+    assert set(frame["controller"]) == {"dwa", "pure-pursuit", "mppi", "nmpc-fast"}
+    assert frame["runs"].eq(90).all()
     for args in (
-        ["compare", folders[0]],
-        ["leaderboard", folders[0]],
-        ["leaderboard", *folders, "-f", "tex"],
+        ["compare", str(ROOT / "results" / "table1")],  # no controller axis: nothing to compare
+        ["leaderboard", str(ROOT / "results" / "table1")],
+        ["compare", str(TABLE1), str(ROOT / "results" / "table1")],  # a study of four as side A
+        ["leaderboard", str(TABLE1), "-f", "tex"],
     ):
         bad = runner.invoke(app, args)
         assert bad.exit_code == 2 and "Traceback" not in bad.output, args
+        assert len([line for line in bad.stderr.splitlines() if line.strip()]) == 1, bad.stderr
+
+
+def _two_controller_study(folder: Path) -> Path:
+    """A study folder of two of TABLE1's controllers (its runs.csv rows of those, its manifest)."""
+    import shutil
+
+    folder.mkdir()
+    runs = pd.read_csv(TABLE1 / "runs.csv", dtype=str, keep_default_na=False)
+    runs[runs["controller_name"].isin(["mppi", "dwa"])].to_csv(folder / "runs.csv", index=False)
+    shutil.copy(TABLE1 / "manifest.json", folder / "manifest.json")
+    manifest = (folder / "manifest.json").read_text().replace('"total": 360', '"total": 180')
+    (folder / "manifest.json").write_text(manifest)
+    return folder
+
+
+def test_compare_of_a_study_folder_of_two_controllers_pairs_them_by_case_id(tmp_path):
+    from seater_bench.analysis.compare import compare, study_sides
+
+    sides = study_sides(_two_controller_study(tmp_path / "two"))
+    assert [label for _, label, _ in sides] == ["two:mppi", "two:dwa"]
+    result = compare(*sides, resamples=50)
+    assert result.cells["matched"].sum() == 90 and result.unmatched_a == result.unmatched_b == 0
+    by_cell = result.cells.set_index(["dt_s", "horizon"])["pass_rate_b"]
+    dwa = pd.read_csv(TABLE1 / "runs.csv").query("controller_name == 'dwa'")
+    expected = dwa.groupby(["dt_s", "horizon"])["passed"].mean()
+    assert np.allclose(by_cell.loc[expected.index], expected)
+
+
+def test_a_study_folder_and_a_folder_of_one_controller_on_its_tasks_make_one_suite():
+    from seater_bench.report.leaderboard_output import load_study
+
+    runs = load_study([ROOT / "results" / "baselines-worlds-random", ROOT / "results" / "worlds-random-fast"])
+    suites = runs.groupby("suite")["controller"].unique()
+    assert set(suites["baselines-worlds-random"]) == {"mppi", "dwa", "pure-pursuit", "worlds-random-fast"}
 
 
 def test_the_report_gets_a_controllers_section_with_the_diagram_drawn():
     from seater_bench.report.html import build_report
     from seater_bench.report.leaderboard_section import controllers_section
 
-    page = build_report(TABLE1[:3])
+    page = build_report([TABLE1])
     section = page[page.index('<h2 id="controllers">') : page.index('<h2 id="manifest">')]
     assert "Suite baselines-table1" in section and "Friedman" in section and "(90/90)" in section
     assert section.count('<img src="data:image/png;base64,') == 1
-    assert controllers_section(TABLE1[:1]) == ""
-    assert controllers_section([TABLE1[0], ROOT / "results" / "baselines-worlds-random-dwa"]) == ""
+    assert controllers_section([ROOT / "results" / "table1"]) == ""  # one folder, one controller
+    assert controllers_section([ROOT / "results" / "table1", ROOT / "results" / "worlds-random-fast"]) == ""

@@ -197,3 +197,38 @@ def test_a_sweep_labels_each_run_with_its_names_in_runs_csv(tmp_path):
     assert list(runs["vehicle_name"]) == ["one"] * 4
     assert list(runs["controller_impl"]) == ["baseline/pure_pursuit"] * 2 + ["baseline/dwa"] * 2
     assert runs["case_id"].tolist()[:2] == runs["case_id"].tolist()[2:]
+
+
+# The studies with a controller axis whose committed results were merged from one folder per
+# controller (benchmarks/merge_studies.py): the runs of the configs they replace.
+STUDIES = (
+    "baselines-table1",
+    "baselines-table2",
+    "baselines-table3",
+    "baselines-table4",
+    "baselines-worlds-random",
+    "mppi-sweep",
+)
+
+
+@pytest.mark.parametrize("name", STUDIES)
+def test_a_committed_study_holds_its_configs_runs_labelled_in_expansion_order(name):
+    import pandas as pd
+
+    from seater_bench import load_scenario
+    from seater_bench.scenario.spec import iter_planned
+    from tests.helpers import CONFIGS
+
+    scenario = load_scenario(CONFIGS / f"{name}.yaml")
+    committed = pd.read_csv(CONFIGS.parent / "results" / name / "runs.csv")
+    planned = list(iter_planned(scenario))
+    labels = run_labels(scenario)
+    assert labels is not None and list(committed["controller_name"]) == labels.values(
+        "controller_name", np.arange(len(planned))
+    )
+    assert list(committed["case_id"]) == [p.case_id() for p in planned]
+    # Run ids too, but of the compiled RTI's runs: theirs hash its C sources, which change apart.
+    compiled = [scenario.controllers[n].jit for n in committed["controller_name"]]
+    ids = [(p.run_id, c) for p, c in zip(planned, compiled, strict=True) if not c]
+    assert [r for r, c in zip(committed["run_id"], compiled, strict=True) if not c] == [r for r, _ in ids]
+    assert set(committed["scenario"]) == {name}

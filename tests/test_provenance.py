@@ -97,7 +97,10 @@ def test_the_run_id_covers_the_casadi_version_and_the_daqp_check(monkeypatch):
 
     fast = run_spec(load_scenario(ROOT / "configs/table1-fast.yaml"), 0.1, 10, 0, 0)
     paper = run_spec(load_scenario(ROOT / "configs/table1.yaml"), 0.1, 10, 0, 0)
-    mppi = run_spec(load_scenario(ROOT / "configs/baselines-table1-mppi.yaml"), 0.1, 10, 0, 0)
+    from seater_bench.scenario.named_axes import variants
+
+    study = variants(load_scenario(ROOT / "configs/baselines-table1.yaml"))
+    mppi = run_spec(next(v for labels, v in study if labels["controller_name"] == "mppi"), 0.1, 10, 0, 0)
     ids = [spec.run_id for spec in (fast, paper, mppi)]
     for stack in (("9.9.9", True), (solver_stack.casadi_version(), False)):
         monkeypatch.setattr(solver_stack, "stack_identity", lambda stack=stack: stack)

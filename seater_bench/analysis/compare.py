@@ -98,8 +98,10 @@ class Comparison:
         return text
 
 
-def _frame(source: str | Path | pd.DataFrame) -> tuple[pd.DataFrame, str]:
-    if isinstance(source, pd.DataFrame):
+def _frame(source: str | Path | pd.DataFrame | StudySide) -> tuple[pd.DataFrame, str]:
+    if isinstance(source, tuple):  # one controller of a study folder (study_sides)
+        runs, label, _ = source
+    elif isinstance(source, pd.DataFrame):
         runs = source
         label = str(runs["scenario"].iloc[0]) if len(runs) else "runs"
     else:
@@ -108,12 +110,45 @@ def _frame(source: str | Path | pd.DataFrame) -> tuple[pd.DataFrame, str]:
     if "case_id" not in runs:
         raise SeaterBenchError(f"{label}: runs.csv has no case_id column (made by an older seater-bench)")
     duplicated = runs["case_id"][runs["case_id"].duplicated()]
+    if len(duplicated) and CONTROLLER_NAME in runs and runs[CONTROLLER_NAME].nunique() > 1:
+        raise SeaterBenchError(
+            f"{label}: a study of {runs[CONTROLLER_NAME].nunique()} controllers (its controller axis); "
+            "give it alone to compare them, or with other folders to `leaderboard`"
+        )
     if len(duplicated):
         raise SeaterBenchError(
             f"{label}: case_id {duplicated.iloc[0]} appears more than once; one folder must hold one "
             "run per task"
         )
     return runs, label
+
+
+CONTROLLER_NAME = "controller_name"  # runs.csv's column of a study with a controller axis
+
+
+def split_by_controller(runs: pd.DataFrame) -> list[tuple[str | None, pd.DataFrame]]:
+    """A study's runs per controller of its axis (named_axes.py), in the order they ran; the
+    runs alone, named None, without one."""
+    if CONTROLLER_NAME not in runs:
+        return [(None, runs)]
+    return [(str(name), part) for name, part in runs.groupby(CONTROLLER_NAME, sort=False)]
+
+
+# One controller's runs of a study folder: (runs, label, the folder).
+StudySide = tuple[pd.DataFrame, str, Path]
+
+
+def study_sides(folder: str | Path) -> list[StudySide]:
+    """The runs of a study folder per controller, each labelled `folder:name`; SeaterBenchError
+    for a folder without a controller axis of at least two controllers."""
+    runs = refresh_case_ids(load_results(folder), Path(folder) / "manifest.json")
+    sides = [(part, f"{Path(folder).name}:{name}", Path(folder)) for name, part in split_by_controller(runs)]
+    if len(sides) < 2:
+        raise SeaterBenchError(
+            f"{folder}: one results folder compares the controllers of its controller axis; this one "
+            "has none (give two folders, A and B)"
+        )
+    return sides
 
 
 def refresh_case_ids(runs: pd.DataFrame, manifest_path: Path) -> pd.DataFrame:
@@ -148,12 +183,13 @@ def _passed(frame: pd.DataFrame) -> pd.Series:
 
 
 def compare(
-    a: str | Path | pd.DataFrame,
-    b: str | Path | pd.DataFrame,
+    a: str | Path | pd.DataFrame | StudySide,
+    b: str | Path | pd.DataFrame | StudySide,
     seed: int = 0,
     resamples: int = BOOTSTRAP_RESAMPLES,
 ) -> Comparison:
-    """Compare results B against A (folders or runs frames), matched by case_id; see the module."""
+    """Compare results B against A (folders, runs frames, or a study folder's controllers as
+    study_sides gives them), matched by case_id; see the module."""
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SeaterBenchError(f"--seed: expected a whole number >= 0, got {seed!r}")
     runs_a, label_a = _frame(a)
@@ -252,11 +288,13 @@ def compare(
     )
 
 
-def _without_trajectory(source: str | Path | pd.DataFrame, runs: pd.DataFrame) -> int:
+def _without_trajectory(source: str | Path | pd.DataFrame | StudySide, runs: pd.DataFrame) -> int:
     """Finished runs of a results folder whose trajectory it does not store (0 for a frame, or a
     folder without batches: committed results, whose trajectories were never in it)."""
     if isinstance(source, pd.DataFrame):
         return 0
+    if isinstance(source, tuple):
+        source = source[2]
     store = ResultStore(source, create=False)
     if not store.batch_files():
         return 0

@@ -40,7 +40,8 @@ def compare(
     folders: Annotated[
         list[Path],
         typer.Argument(
-            help="Results folders: A (the reference) and B; three or more: their leaderboard.",
+            help="Results folders: A (the reference) and B; three or more: their leaderboard. One "
+            "study folder with a controller axis: its two controllers (more: their leaderboard).",
             show_default=False,
         ),
     ],
@@ -50,9 +51,8 @@ def compare(
 ) -> None:
     """Two sweeps side by side, runs matched by case id: per (dt, N) cell the difference of each
     metric's mean (B - A) with a 95 % paired bootstrap CI, the verdicts, the runs that changed.
-    Three or more folders: the same as `leaderboard` of them."""
-    if len(folders) < 2:
-        raise SeaterBenchError("compare: give at least two results folders")
+    Three or more folders: the same as `leaderboard` of them. One study folder with a controller
+    axis (runs.csv's controller_name): its second controller against its first."""
     if len(folders) > 2:
         _leaderboard(folders, format, output, seed, None)
         return
@@ -60,7 +60,14 @@ def compare(
     check_folders(*folders)  # before the heavy imports: a bad folder is one quick line
     from ..analysis import compare as comparing
 
-    result = comparing.compare(folders[0], folders[1], seed=seed)
+    if len(folders) == 1:
+        sides = comparing.study_sides(folders[0])
+        if len(sides) > 2:
+            _leaderboard(folders, format, output, seed, None)
+            return
+        result = comparing.compare(sides[0], sides[1], seed=seed)
+    else:
+        result = comparing.compare(folders[0], folders[1], seed=seed)
     if format is None:
         _print_compare(console, result)
         return
@@ -73,7 +80,11 @@ def compare(
 def leaderboard(
     folders: Annotated[
         list[Path],
-        typer.Argument(help="Results folders, one per controller and suite (2 or more).", show_default=False),
+        typer.Argument(
+            help="Results folders, one per controller and suite (2 or more), or study folders with a "
+            "controller axis (one is enough).",
+            show_default=False,
+        ),
     ],
     format: Annotated[Optional[str], typer.Option("--format", "-f", help="md or csv; default: md.")] = None,
     output: OutputOption = None,
@@ -91,8 +102,6 @@ def leaderboard(
     Wilson interval, SPL, collisions, real-time failures and solve times (each 'valid/runs'),
     average ranks over tasks, the Friedman test, the Nemenyi critical difference (Demšar 2006),
     paired bootstrap intervals of each pair's difference, and how often the top stays on top."""
-    if len(folders) < 2:
-        raise SeaterBenchError("leaderboard: give at least two results folders (one per controller)")
     _leaderboard(folders, format, output, seed, diagram)
 
 

@@ -1,10 +1,15 @@
-"""A study given as results folders (one per controller and suite), its leaderboard as Markdown or CSV.
+"""A study given as results folders, its leaderboard as Markdown or CSV.
 
-Each folder's runs are labelled with a controller and a suite. Folders that share a case id ran
-the same tasks: they form one suite (connected components of "shares a case id"), named by the
-longest common prefix of their folder names at a '-' (results/baselines-table1-mppi and
-results/baselines-table1-dwa: suite `baselines-table1`, controllers `mppi` and `dwa`); a folder
-alone in its suite keeps its whole name. The statistics are analysis.leaderboard's.
+Each folder's runs are labelled with a controller and a suite. A study folder with a controller
+axis (runs.csv's `controller_name`, docs/scenarios.md#controllers-and-vehicles-as-axes) gives one
+controller per name, and its folder's name is the suite (results/baselines-table1: suite
+`baselines-table1`, controllers `nmpc-fast`, `mppi`, ...). Runs that share a case id ran the same
+tasks: they form one suite (connected components of "shares a case id"); a suite of folders of
+one controller each is named by the longest common prefix of their names at a '-'
+(results/worlds-x-fast and results/worlds-x-dwa: suite `worlds-x`, controllers `fast` and
+`dwa`), and a folder alone in its suite keeps its whole name. A folder of one controller beside a
+study folder on the same tasks is a controller named by its folder. The statistics are
+analysis.leaderboard's.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..analysis.compare import refresh_case_ids
+from ..analysis.compare import refresh_case_ids, split_by_controller
 from ..analysis.leaderboard import ALPHA, AVERAGED, Board, Leaderboard
 from ..errors import SeaterBenchError
 from ..runs.runs_csv import load_results
@@ -65,27 +70,33 @@ def _common_prefix(names: list[str]) -> str:
 
 
 def load_study(folders: Sequence[str | Path]) -> pd.DataFrame:
-    """The runs of every folder, with `controller` and `suite` columns (see the module)."""
+    """The runs of every folder, with `controller` and `suite` columns (see the module). A study
+    folder with a controller axis (a `controller_name` column) is split by it: each name is a
+    controller, and the folder's name is the suite of everything that shares a case id with it."""
     paths = [Path(f) for f in folders]
     names = [p.name for p in paths]
     if len(set(names)) < len(names):
         twice = next(n for n in names if names.count(n) > 1)
         raise SeaterBenchError(f"{twice}: two results folders of the same name; give each controller once")
-    frames = []
+    # One entry per controller: (its runs, its folder's name, its name in a study folder or None).
+    entries: list[tuple[pd.DataFrame, str, str | None]] = []
     for path in paths:
         runs = refresh_case_ids(load_results(path), path / "manifest.json")
         if "case_id" not in runs:
             raise SeaterBenchError(f"{path}: runs.csv has no case_id column (made by an older seater-bench)")
-        frames.append(runs)
-    suites = _components([set(f["case_id"]) for f in frames])
+        entries += [(frame, path.name, controller) for controller, frame in split_by_controller(runs)]
+    suites = _components([set(frame["case_id"]) for frame, _, _ in entries])
     labelled = []
     for number in dict.fromkeys(suites):
-        members = [i for i, s in enumerate(suites) if s == number]
-        prefix = _common_prefix([names[i] for i in members])
-        suite = prefix or (names[members[0]] if len(members) == 1 else f"suite {number + 1}")
-        for i in members:
-            controller = names[i][len(prefix) + 1 :] if prefix else names[i]
-            labelled.append(frames[i].copy().assign(controller=controller, suite=suite))  # copy: defragmented
+        members = [entries[i] for i, s in enumerate(suites) if s == number]
+        studies = [folder for _, folder, controller in members if controller is not None]
+        prefix = "" if studies else _common_prefix([folder for _, folder, _ in members])
+        suite = studies[0] if studies else prefix
+        suite = suite or (members[0][1] if len(members) == 1 else f"suite {number + 1}")
+        for frame, folder, controller in members:
+            if controller is None:
+                controller = folder[len(prefix) + 1 :] if prefix else folder
+            labelled.append(frame.copy().assign(controller=controller, suite=suite))  # copy: defragmented
     return pd.concat(labelled, ignore_index=True)
 
 

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import SeaterBenchError
+from ..runs.store import ResultStore
 from .leaderboard_output import NEMENYI_NOTE, SOLVE_NOTE, load_study, pair_cells, summary_cells, test_lines
 
 
@@ -19,10 +20,19 @@ def _table(header: list[str], body: list[list[str]]) -> str:
     return f'<div class="wrap"><table><tr>{head}</tr>{rows}</table></div>'
 
 
+def has_controller_axis(folder: str | Path) -> bool:
+    """Whether the folder's study has a controller axis (its manifest's scenario names controllers)."""
+    try:
+        config = ResultStore(folder, create=False).manifest().get("config")
+    except SeaterBenchError:
+        return False  # the report says what is wrong with the folder elsewhere
+    return isinstance(config, dict) and bool(config.get("controllers"))
+
+
 def controllers_section(folders: Sequence[str | Path], seed: int = 0) -> str:
-    """'<h2 id="controllers">Controllers</h2>' and the leaderboard; '' unless two folders ran the
-    same tasks (share a case id)."""
-    if len(folders) < 2:
+    """'<h2 id="controllers">Controllers</h2>' and the leaderboard; '' unless two controllers ran
+    the same tasks (two folders that share a case id, or a study folder with a controller axis)."""
+    if len(folders) < 2 and not any(map(has_controller_axis, folders)):
         return ""
     from ..analysis.leaderboard import leaderboard
     from .cd_diagram import plot_cd_diagram
