@@ -232,3 +232,12 @@ def test_a_committed_study_holds_its_configs_runs_labelled_in_expansion_order(na
     ids = [(p.run_id, c) for p, c in zip(planned, compiled, strict=True) if not c]
     assert [r for r, c in zip(committed["run_id"], compiled, strict=True) if not c] == [r for r, _ in ids]
     assert set(committed["scenario"]) == {name}
+
+
+def test_table_refuses_a_study_of_several_controllers_in_one_line():
+    from tests.helpers import ROOT
+
+    result = runner.invoke(app, ["table", str(ROOT / "results" / "baselines-table2")])
+    one_error_line(
+        result, "baselines-table2", "a study of 3 controllers (mppi, dwa, pure-pursuit)", "leaderboard"
+    )

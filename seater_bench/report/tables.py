@@ -361,6 +361,13 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
     if fmt not in ("md", "csv", "tex"):
         raise SeaterBenchError(f"--format: expected md, csv or tex, got {fmt!r}")
     runs = load_results(results)
+    if runs.get("controller_name") is not None and runs["controller_name"].nunique() > 1:
+        # Its cells would pool the controllers' runs: one table of several controllers is no table.
+        names = ", ".join(map(str, runs["controller_name"].unique()))
+        raise SeaterBenchError(
+            f"{results}: a study of {runs['controller_name'].nunique()} controllers ({names}); a table "
+            "is of one controller: rank them with `leaderboard`, or pair two with `compare`"
+        )
     waypoint_runs = is_waypoint_results(runs)
     allowed = (3, 4) if waypoint_runs else (1, 2)
     if paper is not None and paper not in allowed:
