@@ -122,6 +122,13 @@ def test_bad_axes_are_one_line_naming_file_and_line(tmp_path, case):
     one_error_line(result, *fragments)
 
 
+def test_a_geometry_problem_of_one_vehicle_names_it(tmp_path):
+    text = TASK.replace("targets: [[1.5, 0.0, 0.0], [1.5, 1.5, 0.0]]", "targets: [[0.3, 0.0, 0.0]]")
+    text += "obstacles: [{x: 0.6, y: 0.0, diameter_m: 0.2}]\n" + VEHICLES
+    result = runner.invoke(app, ["validate", str(write(tmp_path, "axes.yaml", text))])
+    one_error_line(result, "axes.yaml:7:", "obstacles[0]", "overlaps the vehicle", "(with vehicle wide)")
+
+
 def test_a_solver_check_names_the_block_it_failed_in(tmp_path):
     """The control layer's checks (this CasADi's solvers) run on every named controller."""
     text = TASK + "controllers:\n  good: {}\n  bad: {solver_options: {no_such_option: 1}}\n"

@@ -204,3 +204,26 @@ def test_run_with_a_plugin_whose_compute_raises_is_one_line_and_exit_2(tmp_path,
     assert result.exit_code == 2, result.output
     (line,) = result.output.strip().splitlines()
     assert line == "error: controller plugin Straight: compute failed at step 0: KeyError: 'no map'"
+
+
+def test_one_plugin_named_in_two_places_of_a_controller_axis_is_one_line(package, tmp_path):
+    """By its entry point in one block and by module:Factory in another: one plugin, twice."""
+    from typer.testing import CliRunner
+
+    from seater_bench.cli import app
+    from tests.helpers import one_error_line
+
+    blocks = (
+        "controllers:\n"
+        "  by-entry: {kind: plugin, params: {factory: toy, options: {speed: 0.5}}}\n"
+        "  by-path: {kind: plugin, params: {factory: 'toyplug:Factory', options: {speed: 0.5}}}\n"
+    )
+    config = write(tmp_path, "two.yaml", MINIMAL_YAML + blocks)
+    result = CliRunner().invoke(app, ["validate", str(config)])
+    one_error_line(result, "two.yaml:", "controllers.by-path", "the same controller as controllers.by-entry")
+    other = write(
+        tmp_path,
+        "other.yaml",
+        MINIMAL_YAML + blocks.replace("speed: 0.5}}}\n  by-path", "speed: 0.4}}}\n  by-path"),
+    )
+    assert CliRunner().invoke(app, ["validate", str(other)]).exit_code == 0  # other options: two controllers

@@ -12,6 +12,7 @@ in case_id, so the runs of two controllers on one task pair up by construction.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -19,8 +20,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import SeaterBenchError
+from .plugin_loader import plugin_target
 
 if TYPE_CHECKING:
+    from pydantic import BaseModel
+
     from .schema import Scenario
 
 # A check of a validated scenario (as loading.py's): the YAML path of each problem, and what.
@@ -112,17 +116,30 @@ def axis_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
                 )
         seen: dict[str, str] = {}
         for name, block in mapping.items():
-            content = block.model_dump_json()
+            content = _identity(block)
             if content in seen:
                 problems.append(
                     (
                         (section, name),
                         f"the same {field} as {section}.{seen[content]} (every run would be its "
-                        f"run again); expected each block under one name",
+                        f"run again; a plugin named by its entry point and by module:Factory is one "
+                        f"plugin); expected each block under one name",
                     )
                 )
             seen.setdefault(content, name)
     return problems
+
+
+def _identity(block: BaseModel) -> str:
+    """What makes two blocks the same controller or vehicle: their content, a plugin's factory
+    by the `module:Factory` it loads (an entry point's name and its target are one plugin)."""
+    content = block.model_dump(mode="json")
+    params = content.get("params")
+    if isinstance(params, dict) and params.get("kind") == "plugin":
+        params = {**params, "factory": plugin_target(params["factory"])}
+        params.pop("version", None)  # read differently through an entry point and a module path
+        content = {**content, "params": params}
+    return json.dumps(content, sort_keys=True)
 
 
 @dataclass(frozen=True)
@@ -166,15 +183,18 @@ def per_variant(find: ProblemFinder) -> ProblemFinder:
         for labels, variant in variants(scenario):
             problems = find(variant)
             if problems:
-                return [(_in_block(path, labels), message) for path, message in problems]
+                return [_in_block(path, message, labels) for path, message in problems]
         return []
 
     return found
 
 
-def _in_block(path: tuple, labels: dict[str, str]) -> tuple:
+def _in_block(path: tuple, message: str, labels: dict[str, str]) -> tuple[tuple, str]:
+    """A variant's problem placed in the named block it came from, or, for a problem elsewhere
+    (an obstacle that a wide vehicle overlaps), with the names it was found with."""
     for section, _, field in _AXES:
         name = labels.get(LABEL_COLUMNS[section])
         if name is not None and path[:1] == (field,):
-            return (section, name, *path[1:])
-    return path
+            return (section, name, *path[1:]), message
+    names = ", ".join(f"{column.removesuffix('_name')} {name}" for column, name in labels.items())
+    return path, f"{message} (with {names})"

@@ -42,6 +42,15 @@ def _entry_point(name: str) -> importlib.metadata.EntryPoint | None:
     return next(iter(found), None)
 
 
+def plugin_target(path: str) -> str:
+    """The `module:Factory` a plugin path names: itself, or the target of the entry point of
+    that name (read from the installed metadata; nothing is imported)."""
+    if ":" in path:
+        return path
+    entry = _entry_point(path)
+    return entry.value if entry is not None else path
+
+
 def _version_label(module: object) -> str:
     """The plugin's distribution and version, else its module's __version__, else its name."""
     top = getattr(module, "__name__", "").split(".")[0]
