@@ -253,6 +253,8 @@ def test_the_report_gets_a_controllers_section_with_the_diagram_drawn():
     from seater_bench.report.leaderboard_section import controllers_section
 
     page = build_report([TABLE1])
+    for name in ("nmpc-fast", "mppi", "dwa", "pure-pursuit"):  # a sweep per controller, none pooled
+        assert '<h2 id="sweep-' in page and f"baselines-table1:{name} — paper Table 1</h2>" in page
     section = page[page.index('<h2 id="controllers">') : page.index('<h2 id="manifest">')]
     assert "Suite baselines-table1" in section and "Friedman" in section and "(90/90)" in section
     assert section.count('<img src="data:image/png;base64,') == 1

@@ -241,7 +241,7 @@ def test_a_committed_study_holds_its_configs_runs_labelled_in_expansion_order(na
     assert set(committed["scenario"]) == {name}
 
 
-def test_table_refuses_a_study_of_several_controllers_in_one_line():
+def test_table_and_plot_refuse_a_study_of_several_controllers_in_one_line():
     from tests.helpers import ROOT
 
     result = runner.invoke(app, ["table", str(ROOT / "results" / "baselines-table2")])

@@ -24,6 +24,7 @@ from __future__ import annotations
 import base64
 import datetime
 import html
+import itertools
 import json
 import re
 from collections.abc import Sequence
@@ -40,7 +41,7 @@ from .findings import differing_cells, table2_finding, world_finding
 from .leaderboard_section import controllers_section
 from .moving import moving_html
 from .recommend_section import recommend_section
-from .sweep_data import Figure, Sweep, load_sweep
+from .sweep_data import Figure, Sweep, load_sweeps
 from .tables import (
     MARGIN_HEADER,
     PAPER_COLUMNS,
@@ -384,8 +385,14 @@ def build_report(
     folders = [Path(f) for f in results_folders]
     if not folders:
         raise SeaterBenchError("report: give at least one results folder")
-    pairs = _pairs(folders, compare_pairs)
-    sweeps = [load_sweep(f) for f in folders]
+    folder_pairs = _pairs(folders, compare_pairs)
+    # A study folder with a controller axis is a sweep per controller; a folder's pairs and
+    # after_figures go to its first.
+    loaded = [load_sweeps(f) for f in folders]
+    sweeps = [sweep for group in loaded for sweep in group]
+    first = list(itertools.accumulate([0, *map(len, loaded[:-1])]))
+    pairs = [(first[a], first[b]) for a, b in folder_pairs]
+    after_figures = {first[i]: html for i, html in (after_figures or {}).items()}
     ids = _Ids()
     anchors = [f"sweep-{i}-{_slug(s.name)}" for i, s in enumerate(sweeps)]
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")

@@ -499,10 +499,11 @@ def plot_sweep(
     from ..errors import SeaterBenchError
     from ..runs.runs_csv import load_results
     from ..runs.store import ResultStore
-    from .tables import cell_table, is_waypoint_results
+    from .tables import cell_table, is_waypoint_results, one_controller
 
     results = Path(results)
     runs = load_results(results)
+    one_controller(runs, results, "a plot")
     store = ResultStore(results, create=False)
     runs = with_stored(store, runs)
     note = missing_trajectories_note(runs, store.manifest())

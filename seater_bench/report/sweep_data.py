@@ -69,13 +69,34 @@ def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
 
 
 def load_sweep(folder: str | Path) -> Sweep:
+    """One results folder as the report shows it (of one controller: load_sweeps splits a study)."""
     from ..runs.runs_csv import load_results
     from ..runs.store import ResultStore
 
     folder = Path(folder)
     runs = load_results(folder)
-    manifest = ResultStore(folder, create=False).manifest()
     name = str(runs["scenario"].iloc[0]) if len(runs) else folder.name
+    return _sweep(folder, runs, ResultStore(folder, create=False).manifest(), name)
+
+
+def load_sweeps(folder: str | Path) -> list[Sweep]:
+    """A results folder as the report shows it: one Sweep, or one per controller of a study
+    with a controller axis (named `study:controller`), so that no table pools controllers."""
+    from ..runs.runs_csv import load_results
+    from ..runs.store import ResultStore
+
+    folder = Path(folder)
+    runs = load_results(folder)
+    if "controller_name" not in runs or runs["controller_name"].nunique() < 2:
+        return [load_sweep(folder)]
+    manifest = ResultStore(folder, create=False).manifest()
+    return [
+        _sweep(folder, part.reset_index(drop=True), manifest, f"{part['scenario'].iloc[0]}:{controller}")
+        for controller, part in runs.groupby("controller_name", sort=False)
+    ]
+
+
+def _sweep(folder: Path, runs: pd.DataFrame, manifest: dict, name: str) -> Sweep:
     waypoints = is_waypoint_results(runs)
     paper = manifest.get("config", {}).get("paper_table")
     if paper not in ((3, 4) if waypoints else (1, 2)):

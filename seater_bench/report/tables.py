@@ -347,6 +347,19 @@ def trial_latex(table: pd.DataFrame) -> str:
     return "\n\n".join(blocks) + "\n"
 
 
+def one_controller(runs: pd.DataFrame, results: str | Path, what: str) -> None:
+    """SeaterBenchError for the runs of a study of several controllers (a controller axis): their
+    cells would pool the controllers' runs."""
+    from ..errors import SeaterBenchError
+
+    if "controller_name" in runs and runs["controller_name"].nunique() > 1:
+        names = ", ".join(map(str, runs["controller_name"].unique()))
+        raise SeaterBenchError(
+            f"{results}: a study of {runs['controller_name'].nunique()} controllers ({names}); {what} "
+            "is of one controller: rank them with `leaderboard`, or pair two with `compare`"
+        )
+
+
 def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) -> str:
     """The table of a sweep's results folder as text ('md', 'csv' or 'tex'): per (dt, N) cell
     (Tables 1-2) or per trial for waypoint runs (Tables 3-4), with the paper's numbers beside ours
@@ -361,13 +374,7 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
     if fmt not in ("md", "csv", "tex"):
         raise SeaterBenchError(f"--format: expected md, csv or tex, got {fmt!r}")
     runs = load_results(results)
-    if runs.get("controller_name") is not None and runs["controller_name"].nunique() > 1:
-        # Its cells would pool the controllers' runs: one table of several controllers is no table.
-        names = ", ".join(map(str, runs["controller_name"].unique()))
-        raise SeaterBenchError(
-            f"{results}: a study of {runs['controller_name'].nunique()} controllers ({names}); a table "
-            "is of one controller: rank them with `leaderboard`, or pair two with `compare`"
-        )
+    one_controller(runs, results, "a table")
     waypoint_runs = is_waypoint_results(runs)
     allowed = (3, 4) if waypoint_runs else (1, 2)
     if paper is not None and paper not in allowed:
