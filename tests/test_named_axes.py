@@ -248,3 +248,18 @@ def test_table_and_plot_refuse_a_study_of_several_controllers_in_one_line():
     one_error_line(
         result, "baselines-table2", "a study of 3 controllers (mppi, dwa, pure-pursuit)", "leaderboard"
     )
+
+
+def test_margin_and_recommend_refuse_a_study_of_several_named_pairs():
+    """Both are of one controller: they would pool the axes' runs or lay a setting over none."""
+    from seater_bench.analysis.margin import cells_of
+    from seater_bench.analysis.search_space import applied
+
+    study = parse_scenario(TASK + CONTROLLERS, "axes.yaml")
+    with pytest.raises(SeaterBenchError, match="3 \\(vehicle, controller\\) pairs"):
+        cells_of(study)
+    single = parse_scenario(TASK.replace("horizon: [10]", "horizon: [10]\n  controller: [dwa]") + CONTROLLERS)
+    assert {len(specs) for specs in cells_of(single).values()} == {4}  # one name kept: its cells
+    searched = parse_scenario(TASK + CONTROLLERS + "search: {dt_s: [0.1, 0.5]}\n", "axes.yaml")
+    with pytest.raises(SeaterBenchError, match="recommend searches one controller"):
+        applied(searched, {"dt_s": 0.1})

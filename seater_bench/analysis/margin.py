@@ -17,7 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..errors import SeaterBenchError
 from ..scenario.loop_schema import MAX_SLOWDOWN
+from ..scenario.named_axes import variant_count
 from ..scenario.schema import Scenario
 from ..scenario.spec import RunSpec, iter_specs
 from .cells import CELL_PASS_RATE
@@ -70,7 +72,13 @@ def probe_value(low: float, high: float) -> float:
 
 
 def cells_of(scenario: Scenario) -> dict[tuple[float, int], list[RunSpec]]:
-    """The runs of each (dt, N) cell, with the loop's first combination of axes."""
+    """The runs of each (dt, N) cell, with the loop's first combination of axes. A margin is of
+    one controller and vehicle: a study of several named ones (named_axes.py) is refused."""
+    if variant_count(scenario) > 1:
+        raise SeaterBenchError(
+            f"{scenario.name}: {variant_count(scenario)} (vehicle, controller) pairs of its named axes; "
+            "a margin is of one: keep one name in grid.controller and grid.vehicle"
+        )
     first = scenario.loop.first()
     cells: dict[tuple[float, int], list[RunSpec]] = {}
     for spec in iter_specs(scenario):

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic import ValidationError
 
 from ..errors import SeaterBenchError
+from ..scenario.named_axes import has_axes
 from ..scenario.schema import Controller, Scenario
 from ..scenario.search_schema import AXES, FloatRange, IntRange, Search
 from ..scenario.spec import RunSpec, run_spec
@@ -98,6 +99,11 @@ def applied(scenario: Scenario, setting: Setting) -> Scenario:
     values (dt and N: its first grid case)."""
     search = scenario.search
     assert search is not None
+    if has_axes(scenario):  # the setting's controller would be laid over none of the named ones
+        raise SeaterBenchError(
+            f"{scenario.name}: recommend searches one controller's settings; expected no `controllers:` "
+            "or `vehicles:` (search.controller gives the variants)"
+        )
     first = scenario.grid.all_cases()[0]
     data = scenario.model_dump(mode="json", exclude={"search"})
     controller = dict(data["controller"])
