@@ -145,6 +145,7 @@ BLOCKS = st.sampled_from(
 @given(
     controllers=st.none() | st.lists(st.tuples(NAMES, BLOCKS), max_size=4),
     grid=st.none() | st.lists(NAMES, max_size=4),
+    vehicle_grid=st.none() | st.lists(NAMES, max_size=3),
     vehicles=st.none()
     | st.lists(
         st.tuples(NAMES, st.sampled_from(["{}", "{diameter_m: 0.5}", "{diameter_m: -1}"])), max_size=3
@@ -152,14 +153,27 @@ BLOCKS = st.sampled_from(
     single=st.booleans(),
 )
 @fuzz_settings(60)
-@example(controllers=[("a", "{}"), ("b", "{}")], grid=None, vehicles=None, single=False)
-@example(controllers=[("a", "{kind: mppi}")], grid=["b"], vehicles=[("a", "{}")], single=True)
-def test_axis_sections_load_with_a_true_count_or_fail_in_one_line(controllers, grid, vehicles, single):
-    """Any `controllers:`/`vehicles:`/`grid.controller` either loads, and then count_runs is
-    the expansion's length and every run id is distinct, or is refused in one line naming the file."""
+@example(controllers=[("a", "{}"), ("b", "{}")], grid=None, vehicle_grid=None, vehicles=None, single=False)
+@example(
+    controllers=[("a", "{kind: mppi}")], grid=["b"], vehicle_grid=["a"], vehicles=[("a", "{}")], single=True
+)
+@example(
+    controllers=[("a", "{kind: dwa}"), ("b", "{}")],
+    grid=["b", "a"],
+    vehicle_grid=["w"],
+    vehicles=[("n", "{}"), ("w", "{diameter_m: 0.5}")],
+    single=False,
+)
+def test_axis_sections_load_with_a_true_count_or_fail_in_one_line(
+    controllers, grid, vehicle_grid, vehicles, single
+):
+    """Any `controllers:`/`vehicles:`/`grid.controller`/`grid.vehicle` either loads, and then
+    count_runs is the expansion's length, every run id is distinct and each run's label names its
+    own block, or is refused in one line naming the file."""
     text = TASK
-    if grid is not None:
-        text = text.replace("horizon: [10]", f"horizon: [10]\n  controller: [{', '.join(map(repr, grid))}]")
+    for key, names in (("controller", grid), ("vehicle", vehicle_grid)):
+        if names is not None:
+            text = text.replace("horizon: [10]", f"horizon: [10]\n  {key}: [{', '.join(map(repr, names))}]")
     for section, entries in (("controllers", controllers), ("vehicles", vehicles)):
         if entries is not None:
             text += f"{section}:\n" + "".join(f"  {name!r}: {block}\n" for name, block in entries)
