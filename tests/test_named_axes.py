@@ -3,9 +3,11 @@
 
 from __future__ import annotations
 
+import io
 import textwrap
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
@@ -258,10 +260,40 @@ def test_a_committed_study_holds_its_configs_runs_labelled_in_expansion_order(na
 def test_table_and_plot_refuse_a_study_of_several_controllers_in_one_line():
     from tests.helpers import ROOT
 
-    result = runner.invoke(app, ["table", str(ROOT / "results" / "baselines-table2")])
-    one_error_line(
-        result, "baselines-table2", "a study of 3 controllers (mppi, dwa, pure-pursuit)", "leaderboard"
-    )
+    for command in ("table", "plot"):
+        result = runner.invoke(app, [command, str(ROOT / "results" / "baselines-table2")])
+        one_error_line(
+            result, "baselines-table2", "a study of 3 controllers (mppi, dwa, pure-pursuit)", "--controller"
+        )
+
+
+def test_table_of_one_controller_of_a_study_is_that_controllers_table():
+    from seater_bench.report.tables import cell_table
+    from seater_bench.runs.runs_csv import load_results
+    from tests.helpers import ROOT
+
+    study = ROOT / "results" / "baselines-table2"
+    result = runner.invoke(app, ["table", str(study), "--controller", "dwa", "-f", "csv"])
+    assert result.exit_code == 0, result.output
+    runs = load_results(study)
+    expected = cell_table(runs[runs["controller_name"] == "dwa"].reset_index(drop=True), 2)
+    table = pd.read_csv(io.StringIO(result.output))
+    assert len(table) == len(expected) == 3
+    assert list(table["pass_rate"]) == pytest.approx(list(expected["pass_rate"]))
+
+
+@given(name=st.text(max_size=12) | st.sampled_from(["mppi", "dwa", "pure-pursuit", "../x", "dwa/"]))
+@fuzz_settings(25)
+@example(name="pure-pursuit")
+@example(name="")
+def test_table_controller_option_tabulates_or_refuses_in_one_line(name):
+    from tests.helpers import ROOT
+
+    result = runner.invoke(app, ["table", str(ROOT / "results" / "baselines-table2"), "--controller", name])
+    if name in ("mppi", "dwa", "pure-pursuit"):
+        assert result.exit_code == 0, result.output
+    else:
+        one_error_line(result, "--controller", "its controllers: mppi, dwa, pure-pursuit")
 
 
 def test_margin_and_recommend_refuse_a_study_of_several_named_pairs():

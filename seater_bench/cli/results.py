@@ -11,6 +11,14 @@ import typer
 from ..errors import SeaterBenchError
 from .app import ResultsArg, app, check_folders, console, emit, errors, user_errors, write_text
 
+# One controller of a study folder with a controller axis (runs.csv's controller_name).
+ControllerOption = Annotated[
+    Optional[str],
+    typer.Option(
+        help="One controller of a study folder's controller axis (its controller_name).", show_default=False
+    ),
+]
+
 
 @app.command()
 @user_errors
@@ -52,6 +60,7 @@ def table(
             help="With --target-profile: the margins' bisection tolerance; default: margin.csv's own.",
         ),
     ] = None,
+    controller: ControllerOption = None,
 ) -> None:
     """Tabulate a sweep in the paper's layout with its numbers beside ours: per (dt, N) cell
     (Tables 1-2), or per trial for waypoint scenarios (Tables 3-4). A worlds sweep's pass rate
@@ -70,14 +79,20 @@ def table(
     check_folders(results)
     from ..report.tables import sweep_table
 
-    emit(sweep_table(results, format, paper), output, "table")
+    emit(sweep_table(results, format, paper, controller), output, "table")
 
 
 @app.command()
 @user_errors
 def plot(
     results: ResultsArg,
-    out: Annotated[Optional[Path], typer.Option(help="Folder for the PNGs; default: RESULTS/plots.")] = None,
+    out: Annotated[
+        Optional[Path],
+        typer.Option(
+            help="Folder for the PNGs; default: RESULTS/plots (with --controller, RESULTS/plots/NAME)."
+        ),
+    ] = None,
+    controller: ControllerOption = None,
 ) -> None:
     """Draw a sweep: paths per cell, pass-rate and error heatmaps, solve-time distributions.
     For waypoint scenarios: planned vs driven paths per cell (the paper's Fig. 3), solve times."""
@@ -85,8 +100,8 @@ def plot(
     from ..report.plots import plot_sweep
 
     notes: list[str] = []
-    written = plot_sweep(results, out, notes)
-    console.print(f"{len(written)} plots in {out or results / 'plots'}", highlight=False)
+    written = plot_sweep(results, out, notes, controller)
+    console.print(f"{len(written)} plots in {out or results / 'plots' / (controller or '')}", highlight=False)
     for note in notes:
         console.print(f"note: {note}", highlight=False, soft_wrap=True)
 

@@ -489,9 +489,13 @@ def _save(fig: Figure, path: str | Path | IO[bytes]) -> Path | IO[bytes]:
 
 
 def plot_sweep(
-    results: str | Path, out: str | Path | None = None, notes: list[str] | None = None
+    results: str | Path,
+    out: str | Path | None = None,
+    notes: list[str] | None = None,
+    controller: str | None = None,
 ) -> list[Path]:
-    """Every plot of a sweep's results folder, into `out` (default RESULTS/plots): per (dt, N)
+    """Every plot of a sweep's results folder, into `out` (default RESULTS/plots, or with
+    `controller`, one of a study's controller axis, RESULTS/plots/<controller>): per (dt, N)
     cell its paths (Fig. 1 style; for waypoint runs planned vs driven, Fig. 3), the pass-rate and
     error heatmaps over dt x N (not for waypoint runs), and the per-step solve-time distributions.
     Runs without a stored trajectory are not drawn: `notes` gets the sentence that says which.
@@ -503,14 +507,15 @@ def plot_sweep(
 
     results = Path(results)
     runs = load_results(results)
-    one_controller(runs, results, "a plot")
+    runs = one_controller(runs, results, "a plot", controller)
     store = ResultStore(results, create=False)
     runs = with_stored(store, runs)
     note = missing_trajectories_note(runs, store.manifest())
     if note and notes is not None:
         notes.append(note)
-    folder = Path(out) if out is not None else results / "plots"
+    folder = Path(out) if out is not None else results / "plots" / (controller or "")
     name = str(runs["scenario"].iloc[0]) if len(runs) else results.name
+    name += f":{controller}" if controller else ""
     waypoint_runs = is_waypoint_results(runs)
     draw_cell = plot_waypoint_paths if waypoint_runs else plot_cell_paths
     try:

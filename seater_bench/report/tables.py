@@ -14,6 +14,7 @@ minimum of its trials), and the ratio of our average to the paper's.
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -347,25 +348,37 @@ def trial_latex(table: pd.DataFrame) -> str:
     return "\n\n".join(blocks) + "\n"
 
 
-def one_controller(runs: pd.DataFrame, results: str | Path, what: str) -> None:
-    """SeaterBenchError for the runs of a study of several controllers (a controller axis): their
-    cells would pool the controllers' runs."""
+def one_controller(
+    runs: pd.DataFrame, results: str | Path, what: str, controller: str | None = None
+) -> pd.DataFrame:
+    """The runs of one controller: all of them, or with `controller` the runs of that name of a
+    study's controller axis. SeaterBenchError for several controllers without a name (their
+    cells would pool the controllers' runs), a name the study lacks, or a name without an axis."""
     from ..errors import SeaterBenchError
 
-    if "controller_name" in runs and runs["controller_name"].nunique() > 1:
-        names = ", ".join(map(str, runs["controller_name"].unique()))
+    names = list(map(str, runs["controller_name"].unique())) if "controller_name" in runs else []
+    if controller is not None:
+        if controller not in names or not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*", controller):
+            have = f"its controllers: {', '.join(names)}" if names else "it has no controller axis"
+            raise SeaterBenchError(f"--controller: {controller!r} is not a controller of {results} ({have})")
+        return runs[runs["controller_name"] == controller].reset_index(drop=True)
+    if len(names) > 1:
         raise SeaterBenchError(
-            f"{results}: a study of {runs['controller_name'].nunique()} controllers ({names}); {what} "
-            "is of one controller: rank them with `leaderboard`, or pair two with `compare`"
+            f"{results}: a study of {len(names)} controllers ({', '.join(names)}); {what} is of one "
+            "controller: name it with --controller, rank them with `leaderboard`, or pair two with `compare`"
         )
+    return runs
 
 
-def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) -> str:
+def sweep_table(
+    results: str | Path, fmt: str = "md", paper: int | None = None, controller: str | None = None
+) -> str:
     """The table of a sweep's results folder as text ('md', 'csv' or 'tex'): per (dt, N) cell
     (Tables 1-2) or per trial for waypoint runs (Tables 3-4), with the paper's numbers beside ours
     for `paper` (default: the scenario's paper_table, if it is a table of the same kind). A worlds
     sweep's table is followed by its pass rate by difficulty quintile (world_tables.py), after an
-    empty line (in csv too: a second header and its rows)."""
+    empty line (in csv too: a second header and its rows). `controller`: one controller of a
+    study's controller axis (one_controller)."""
     from ..errors import SeaterBenchError
     from ..runs.machine import overload_note
     from ..runs.runs_csv import load_results
@@ -374,7 +387,7 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
     if fmt not in ("md", "csv", "tex"):
         raise SeaterBenchError(f"--format: expected md, csv or tex, got {fmt!r}")
     runs = load_results(results)
-    one_controller(runs, results, "a table")
+    runs = one_controller(runs, results, "a table", controller)
     waypoint_runs = is_waypoint_results(runs)
     allowed = (3, 4) if waypoint_runs else (1, 2)
     if paper is not None and paper not in allowed:
