@@ -261,3 +261,50 @@ def test_the_table_comparison_agrees_with_compare_run_row_by_row(changes):
         if current.iloc[i]["run_id"] != baseline.iloc[i]["run_id"]:
             moved.append("controller changed")
         assert (rows.iloc[i]["outcome"], rows.iloc[i]["changes"]) == (outcome, "; ".join(moved))
+
+
+def test_identical_flags_exactly_the_run_whose_command_hash_changed():
+    runs = pd.DataFrame([_row(case_id=f"c{i}", run_id=f"r{i}", command_hash=f"{i:016x}") for i in range(3)])
+    changed = runs.copy()
+    changed.loc[1, "command_hash"] = "ffffffffffffffff"  # one run's commands are not the same bits
+    assert compare_with_baseline(changed, runs, TOLERANCES).count(REGRESSED) == 0  # not asked for
+    comparison = compare_with_baseline(changed, runs, TOLERANCES, identical=True)
+    rows = comparison.rows.iloc[: len(comparison.rows) - comparison.cells]  # the runs, not the cells
+    assert rows["outcome"].tolist() == [UNCHANGED, REGRESSED, UNCHANGED]
+    assert "command_hash 0000000000000001 -> ffffffffffffffff: not bit-identical" in rows["changes"][1]
+    assert compare_with_baseline(runs, runs, TOLERANCES, identical=True).count(REGRESSED) == 0
+
+
+def test_identical_holds_from_1_to_2_workers_and_fails_on_other_commands(tmp_path):
+    from tests.helpers import TINY, tiny_sweep
+
+    one, config = tiny_sweep(tmp_path)  # 1 worker
+    baseline = tmp_path / "ci.csv"
+    result = runner.invoke(app, ["check", str(one), "--baseline", str(baseline), "--update-baseline"])
+    assert result.exit_code == 0, result.output
+    two = tmp_path / "two"
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(two), "--workers", "2"])
+    assert result.exit_code == 0, result.output
+    result = runner.invoke(app, ["check", str(two), "--baseline", str(baseline), "--identical"])
+    assert result.exit_code == 0, result.output  # other processes, the same bits
+    # The same task (case ids match), a controller that commands otherwise: two SQP iterations.
+    other = tmp_path / "other.yaml"
+    other.write_text(TINY.replace("sqp_max_iter: 1", "sqp_max_iter: 2"))
+    moved = tmp_path / "moved"
+    result = runner.invoke(app, ["sweep", str(other), "--out", str(moved), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    result = runner.invoke(app, ["check", str(moved), "--baseline", str(baseline), "--identical"])
+    assert result.exit_code == 1 and "4 regressed" in " ".join(result.output.split()), result.output
+
+
+def test_identical_needs_the_hash_in_the_baseline(tmp_path):
+    from tests.helpers import tiny_sweep
+
+    folder, _ = tiny_sweep(tmp_path)
+    baseline = tmp_path / "ci.csv"
+    runner.invoke(app, ["check", str(folder), "--baseline", str(baseline), "--update-baseline"])
+    frame = pd.read_csv(baseline).drop(columns=["command_hash"])
+    frame.to_csv(baseline, index=False)
+    result = runner.invoke(app, ["check", str(folder), "--baseline", str(baseline), "--identical"])
+    assert result.exit_code == 2
+    assert "no column command_hash" in result.output and "Traceback" not in result.output

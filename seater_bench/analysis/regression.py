@@ -61,6 +61,9 @@ BASELINE_COLUMNS = [
     *RATIOS,
 ]
 
+# Kept in a baseline where the sweep has it; compared only when check demands bit-identical runs.
+IDENTITY = "command_hash"
+
 REGRESSED, IMPROVED, UNCHANGED, NOT_COMPARABLE = "regressed", "improved", "unchanged", "not comparable"
 
 
@@ -91,7 +94,7 @@ class BaselineComparison:
 
 def baseline_frame(runs: pd.DataFrame) -> pd.DataFrame:
     """The columns of a sweep's runs.csv that a baseline keeps (no timings: they are per machine)."""
-    return runs[[c for c in BASELINE_COLUMNS if c in runs]].copy()
+    return runs[[c for c in (*BASELINE_COLUMNS, IDENTITY) if c in runs]].copy()
 
 
 class BaselineMismatch(SeaterBenchError):
@@ -300,10 +303,27 @@ def _maybe_moved(now: pd.DataFrame, then: pd.DataFrame, tolerances: RegressionTo
     return maybe
 
 
+def not_identical(current: pd.DataFrame, baseline: pd.DataFrame) -> dict[str, str]:
+    """case_id -> what changed, for each matched run whose command_hash differs (its commands
+    are not bit-identical to the baseline's); an ok run without a hash counts as changed."""
+    matched = current.merge(baseline, on="case_id", suffixes=("", "_baseline"))
+    now = matched[IDENTITY].astype(object).fillna("").astype(str)
+    then = matched[f"{IDENTITY}_baseline"].astype(object).fillna("").astype(str)
+    differs = (now != then) | (now == "")
+    return {
+        case: f"{IDENTITY} {old or '(none)'} -> {new or '(none)'}: not bit-identical"
+        for case, new, old in zip(matched["case_id"][differs], now[differs], then[differs])
+    }
+
+
 def compare_with_baseline(
-    current: pd.DataFrame, baseline: pd.DataFrame, tolerances: RegressionTolerances
+    current: pd.DataFrame,
+    baseline: pd.DataFrame,
+    tolerances: RegressionTolerances,
+    identical: bool = False,
 ) -> BaselineComparison:
-    """Every run of either table: matched runs compared, unmatched ones not comparable."""
+    """Every run of either table: matched runs compared, unmatched ones not comparable. With
+    `identical`, a matched run whose command_hash differs from its baseline's is a regression."""
     now = current.set_index("case_id", drop=False)
     then = baseline.set_index("case_id", drop=False)
     matched = now.index.isin(then.index)
@@ -322,6 +342,14 @@ def compare_with_baseline(
         if old.run_id != row.run_id:
             changes.append("controller changed")
         current_rows.loc[position, ["outcome", "changes"]] = (outcome, "; ".join(changes))
+    if identical:
+        for case, change in not_identical(current, baseline).items():
+            position = int(np.flatnonzero(now.index == case)[0])
+            before = current_rows.loc[position, "changes"]
+            current_rows.loc[position, ["outcome", "changes"]] = (
+                REGRESSED,
+                f"{before}; {change}" if before else change,
+            )
     gone = then[~then.index.isin(now.index)]
     rows = list(current_rows.itertuples(index=False, name=None)) + [
         (run_id, cell, NOT_COMPARABLE, "in the baseline but not in these results")
@@ -357,12 +385,15 @@ class CheckOutcome:
         return self.baseline_written is None and self.comparison is not None and self.comparison.failed
 
 
-def check(results: str | Path, baseline: str | Path, *, update: bool = False) -> CheckOutcome:
+def check(
+    results: str | Path, baseline: str | Path, *, update: bool = False, identical: bool = False
+) -> CheckOutcome:
     """The regression gate: the sweep in `results` against the baseline CSV `baseline`.
 
     Tolerances are the scenario's (from the manifest), overridden by `<baseline>.tolerances.yaml`
     if present. update=True writes the baseline from these results (after comparing with the old
-    one if it is readable). Raises SeaterBenchError for a missing or malformed input."""
+    one if it is readable). identical=True also demands bit-identical commands, run by run (equal
+    command_hash). Raises SeaterBenchError for a missing or malformed input."""
     results, baseline = Path(results), Path(baseline)
     store = ResultStore(results, create=False)
     current = baseline_frame(checked_runs(read_sweep_table(results), results / "runs.csv"))
@@ -377,7 +408,14 @@ def check(results: str | Path, baseline: str | Path, *, update: bool = False) ->
             replaced = str(exc)
     elif not update:
         raise SeaterBenchError(f"{baseline}: no baseline here (create one with --update-baseline)")
-    comparison = compare_with_baseline(current, old, tolerances) if old is not None else None
+    if identical and old is not None:
+        for table, where in ((current, results / "runs.csv"), (old, baseline)):
+            if IDENTITY not in table:
+                raise SeaterBenchError(
+                    f"{where}: no column {IDENTITY} (identical needs the hash of every run's commands; "
+                    "rerun the sweep, or rewrite the baseline with --update-baseline)"
+                )
+    comparison = compare_with_baseline(current, old, tolerances, identical) if old is not None else None
     if not update:
         return CheckOutcome(comparison)
     try:

@@ -107,6 +107,13 @@ def check(
             "--update-baseline", help="Write the baseline from these results (after showing what changed)."
         ),
     ] = False,
+    identical: Annotated[
+        bool,
+        typer.Option(
+            "--identical",
+            help="Also demand bit-identical behaviour: every run's command_hash equal to its baseline's.",
+        ),
+    ] = False,
 ) -> None:
     """Regression gate: compare a finished sweep with a baseline, run by run.
 
@@ -115,7 +122,7 @@ def check(
     from ..analysis.regression import to_markdown
     from .terminal import print_comparison
 
-    outcome = check_sweep(results, baseline, update=update_baseline)
+    outcome = check_sweep(results, baseline, update=update_baseline, identical=identical)
     if outcome.replaced_old_format:
         errors.print(f"{outcome.replaced_old_format}; replacing it", highlight=False)
     if outcome.comparison is not None:
