@@ -181,3 +181,36 @@ def test_every_run_records_the_tracking_metrics():
     for name in ("cross_track_error_rms_m", "cross_track_error_max_m", "goal_overshoot_rad", "command_hash"):
         assert name in metrics
     assert metrics["cross_track_error_max_m"] == pytest.approx(0.0)  # straight along the line
+
+
+@pytest.mark.parametrize("dt", [0.1, 0.05, 0.5])
+def test_the_float_path_in_front_of_the_kinematic_plant_drives_the_same_bits(dt):
+    # ActuatedPlant integrates the Euler kinematic plant's pieces in floats (its speed-up): every
+    # pose must be bit for bit what the numpy plant's own step gives, every effect on, noise too.
+    every = Actuator(
+        deadband=0.01, gain=0.9, delay_s=0.25, tau_s=0.3, accel_max_per_s2=1.0,
+        decel_max_per_s2=2.0, noise_sigma=0.02,
+    )  # fmt: skip
+    fast = ActuatedPlant(KinematicPlant(), every, np.random.default_rng(3))
+    numpy_path = ActuatedPlant(KinematicPlant(), every, np.random.default_rng(3))
+    numpy_path.scalar = False
+    assert fast.scalar
+    commands = np.random.default_rng(4).uniform(-0.8, 0.8, (300, 2))
+    start = (0.3, -0.2, 3.1)  # near pi: the wrap is exercised
+    poses = []
+    for robot in (fast, numpy_path):
+        robot.reset(start)
+        poses.append(np.array([robot.step(command, dt).true for command in commands]))
+    assert poses[0].tobytes() == poses[1].tobytes()
+
+
+def test_the_noise_is_one_standard_normal_pair_per_plant_step_in_order():
+    # The draws are taken from the generator in blocks: the robot must still drive u + sigma z_k
+    # with z_k the first of the k-th standard_normal(2), as one call per step gives, past a block.
+    u, sigma, h, steps = 0.4, 0.05, 0.1, 300
+    robot = ActuatedPlant(KinematicPlant(), Actuator(v={"noise_sigma": sigma}), np.random.default_rng(7))
+    robot.reset((0.0, 0.0, 0.0))
+    xs = [robot.step(np.array((u, 0.0)), h).true[0] for _ in range(steps)]
+    reference = np.random.default_rng(7)
+    pairs = np.array([reference.standard_normal(2) for _ in range(steps)])
+    np.testing.assert_allclose(np.diff(xs, prepend=0.0), h * (u + sigma * pairs[:, 0]), rtol=0, atol=1e-12)

@@ -31,6 +31,7 @@ from .plant import KinematicPlant, PlantModel, PlantSample
 
 _EPS = 1e-9  # seconds: two instants closer than this are the same instant
 _MOVING = 1e-3  # noise acts while |v| or |omega| exceeds this (Nav2's rule)
+_DRAW_BLOCK = 256  # noise draws taken from the generator at once (an even number: 2 per step)
 
 
 def reachable(y: float, accel: float, decel: float, h: float) -> tuple[float, float]:
@@ -45,9 +46,14 @@ def reachable(y: float, accel: float, decel: float, h: float) -> tuple[float, fl
 
 
 class _Axis:
-    """One axis's state: the lag's output y and the commands still inside the transport delay."""
+    """One axis's state: the lag's output y and the commands still inside the transport delay.
+    Its parameters are unpacked into plain floats once (the step reads them every plant step),
+    and the lag's factors for the last step length are kept (most steps have the same h)."""
 
-    __slots__ = ("params", "y", "commands", "reference")
+    __slots__ = (
+        "params", "y", "commands", "reference", "deadband", "gain", "delay_s", "tau_s",
+        "accel", "decel", "_h", "_decay", "_tau_over_h", "_one_minus_decay",
+    )  # fmt: skip
 
     def __init__(self, params: AxisParams):
         self.params = params
@@ -55,14 +61,19 @@ class _Axis:
         # (time the command was given, its value after deadband and gain), oldest first
         self.commands: deque[tuple[float, float]] = deque()
         self.reference = 0.0  # the delayed value acting now
+        self.deadband, self.gain = params.deadband, params.gain
+        self.delay_s, self.tau_s = params.delay_s, params.tau_s
+        self.accel = params.accel_max_per_s2
+        self.decel = params.decel_max_per_s2 if params.decel_max_per_s2 is not None else self.accel
+        self._h = math.nan  # the step length the factors below are for
+        self._decay = self._tau_over_h = self._one_minus_decay = 0.0
 
     def command(self, t: float, u: float) -> None:
-        p = self.params
-        shaped = 0.0 if abs(u) < p.deadband else p.gain * u
-        if p.delay_s == 0.0:
+        shaped = 0.0 if abs(u) < self.deadband else self.gain * u
+        if self.delay_s == 0.0:
             self.reference = shaped
         else:
-            self.commands.append((t + p.delay_s, shaped))
+            self.commands.append((t + self.delay_s, shaped))
 
     def next_arrival(self, t: float) -> float:
         """Take every command due at t; when the next one arrives (inf: none pending)."""
@@ -73,18 +84,19 @@ class _Axis:
 
     def advance(self, h: float) -> float:
         """Move y over a step of h with the reference constant; the mean velocity over it."""
-        p, y, r = self.params, self.y, self.reference
+        y, r, tau = self.y, self.reference, self.tau_s
         if h <= 0.0:
             return y
-        if p.tau_s > 0.0:
-            decay = math.exp(-h / p.tau_s)
-            new = r + (y - r) * decay
-            mean = r + (y - r) * (p.tau_s / h) * (1.0 - decay)
+        if tau > 0.0:
+            if h != self._h:
+                self._h, self._decay = h, math.exp(-h / tau)
+                self._tau_over_h, self._one_minus_decay = tau / h, 1.0 - self._decay
+            new = r + (y - r) * self._decay
+            mean = r + (y - r) * self._tau_over_h * self._one_minus_decay
         else:
             new = mean = r
-        if p.accel_max_per_s2 is not None:
-            decel = p.decel_max_per_s2 if p.decel_max_per_s2 is not None else p.accel_max_per_s2
-            low, high = reachable(y, p.accel_max_per_s2, decel, h)
+        if self.accel is not None:
+            low, high = reachable(y, self.accel, self.decel, h)  # type: ignore[arg-type]
             if not low <= new <= high:
                 new = min(max(new, low), high)
                 mean = 0.5 * (y + new)
@@ -92,8 +104,19 @@ class _Axis:
         return mean
 
 
+def _wrapped(angle: float) -> float:
+    """control.model.wrap_angle on a float in plain arithmetic: the same bits (np.mod is
+    Python's float %), without numpy's per-call cost."""
+    wrapped = (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return wrapped + 2.0 * math.pi if wrapped <= -math.pi else wrapped
+
+
 class ActuatedPlant:
-    """A plant behind the actuator: step(command, duration) drives the actuator's velocity."""
+    """A plant behind the actuator: step(command, duration) drives the actuator's velocity.
+
+    In front of the Euler kinematic plant (the actuator's usual plant) the pieces of a step are
+    integrated here in floats, in the order of operations of control.model.euler_step, and the
+    plant's state is set once at the end: bit-identical, without a numpy step per piece."""
 
     def __init__(self, plant: PlantModel, actuator: Actuator, rng: np.random.Generator | None):
         v, omega = actuator.axes()
@@ -102,6 +125,12 @@ class ActuatedPlant:
         self.noise = (v.noise_sigma, omega.noise_sigma)
         self.rng = rng if self.noise != (0.0, 0.0) else None
         self.t = 0.0
+        self.scalar = type(plant) is KinematicPlant and plant.integrator == "euler"
+        # Standard normal draws taken from rng in blocks and used in order: the same values as
+        # one standard_normal(2) per plant step (the Generator's stream is sequential), each
+        # block one numpy call. The stream is the actuator's own: nothing else reads it.
+        self._draws: list[float] = []
+        self._next_draw = 0
 
     def reset(self, start: tuple[float, float, float]) -> PlantSample:
         for axis in self.axes:
@@ -119,24 +148,46 @@ class ActuatedPlant:
         t = self.t
         v_axis.command(t, float(control[0]))
         w_axis.command(t, float(control[1]))
-        sample, elapsed = None, 0.0
-        while sample is None or elapsed < dt - _EPS:
+        pose = [float(c) for c in self.plant._state] if self.scalar else None  # type: ignore[attr-defined]
+        sample, elapsed, first = None, 0.0, True
+        while first or elapsed < dt - _EPS:
+            first = False
             arrival = min(v_axis.next_arrival(t + elapsed), w_axis.next_arrival(t + elapsed)) - t
             h = arrival - elapsed if arrival < dt - _EPS else dt - elapsed  # exactly dt: no arrival
-            sample = self._drive(max(h, 0.0))
+            v, w = self._velocities(max(h, 0.0))
+            if pose is None:
+                sample = self.plant.step(np.array((v, w)), max(h, 0.0))
+            else:
+                _euler(pose, v, w, max(h, 0.0))
             elapsed = arrival if arrival < dt - _EPS else dt
         self.t = t + dt
+        if pose is not None:
+            state = np.array(pose)
+            self.plant._state = state  # type: ignore[attr-defined]
+            return PlantSample(state.copy(), state.copy())
+        assert sample is not None
         return sample
 
-    def _drive(self, h: float) -> PlantSample:
-        """One plant step of h with both references constant."""
+    def _velocities(self, h: float) -> tuple[float, float]:
+        """The (v, omega) the plant drives over a piece of h with both references constant."""
         v_axis, w_axis = self.axes
         v, w = v_axis.advance(h), w_axis.advance(h)
         if self.rng is not None and (abs(v_axis.y) > _MOVING or abs(w_axis.y) > _MOVING):
-            draw = self.rng.standard_normal(2)
-            v += self.noise[0] * float(draw[0])
-            w += self.noise[1] * float(draw[1])
-        return self.plant.step(np.array((v, w)), h)
+            if self._next_draw >= len(self._draws):
+                self._draws, self._next_draw = self.rng.standard_normal(_DRAW_BLOCK).tolist(), 0
+            at = self._next_draw
+            self._next_draw = at + 2
+            v += self.noise[0] * self._draws[at]
+            w += self.noise[1] * self._draws[at + 1]
+        return v, w
+
+
+def _euler(pose: list[float], v: float, w: float, h: float) -> None:
+    """control.model.euler_step and the wrap, in place on [x, y, theta]: x + h (v cos theta), ..."""
+    x, y, theta = pose
+    pose[0] = x + h * (v * math.cos(theta))
+    pose[1] = y + h * (v * math.sin(theta))
+    pose[2] = _wrapped(theta + h * w)
 
 
 def actuator_generator(spec: RunSpec) -> np.random.Generator:
