@@ -554,6 +554,7 @@ MERGED_CONTENT = {
     "mppi-sweep-s250.yaml": "f9f11c02f3f01308",
     "mppi-sweep-s4000.yaml": "026fbaba42e46bc5",
     "mppi-sweep.yaml": "c1cf10959ef11501",
+    "nav2-latency.yaml": "4f43ece86c39a9e8",
     "obstacles-escape.yaml": "732f2244e33bb5b4",
     "obstacles-fast.yaml": "4e5145db878efa4d",
     "obstacles-fig1.yaml": "d4561827dbad4501",

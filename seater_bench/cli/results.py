@@ -95,9 +95,13 @@ def plot(
 @user_errors
 def check(
     results: ResultsArg,
-    baseline: Annotated[Path, typer.Option(help="Baseline CSV written by --update-baseline.")] = Path(
-        "results/baseline/ci.csv"
-    ),
+    baseline: Annotated[
+        Optional[Path],
+        typer.Option(
+            help="Baseline CSV written by --update-baseline; default results/baseline/ci.csv "
+            "(with --rule: none, unless given)."
+        ),
+    ] = None,
     report: Annotated[
         Optional[Path], typer.Option(help="Also write the comparison as Markdown here.")
     ] = None,
@@ -114,14 +118,40 @@ def check(
             help="Also demand bit-identical behaviour: every run's command_hash equal to its baseline's.",
         ),
     ] = False,
+    rule: Annotated[
+        Optional[list[str]],
+        typer.Option(
+            help="A rule on RESULTS itself (repeatable): nav2-completes, nav2-delay-model-halves-cte "
+            "(docs/nav2-latency.md)."
+        ),
+    ] = None,
+    against: Annotated[
+        Optional[Path],
+        typer.Option(help="nav2-delay-model-halves-cte: the results folder without a delay model."),
+    ] = None,
 ) -> None:
     """Regression gate: compare a finished sweep with a baseline, run by run.
 
-    Exit 0: no regression; 1: a run regressed or is not comparable; 2: usage or config error."""
+    With --rule, the rules are checked on RESULTS (and the baseline only if --baseline is given).
+    Exit 0: no regression; 1: a run regressed, is not comparable, or a rule fails; 2: usage or
+    config error."""
+    from ..analysis.nav2_rules import check_rule
     from ..analysis.regression import check as check_sweep
     from ..analysis.regression import to_markdown
     from .terminal import print_comparison
 
+    rules_failed = False
+    for name in rule or []:
+        verdict = check_rule(name, results, against)
+        console.print(verdict.summary(), highlight=False)
+        for line in verdict.failures:
+            console.print(f"  {line}", highlight=False, soft_wrap=True)
+        rules_failed |= not verdict.passed
+    if rule and baseline is None:
+        if rules_failed:
+            raise typer.Exit(1)
+        return
+    baseline = baseline if baseline is not None else Path("results/baseline/ci.csv")
     outcome = check_sweep(results, baseline, update=update_baseline, identical=identical)
     if outcome.replaced_old_format:
         errors.print(f"{outcome.replaced_old_format}; replacing it", highlight=False)
@@ -132,7 +162,7 @@ def check(
             write_text(report, to_markdown(outcome.comparison, title), "report")
     if outcome.baseline_written is not None:
         console.print(f"baseline written: {baseline} ({outcome.baseline_written} runs)", highlight=False)
-    if outcome.failed:
+    if outcome.failed or rules_failed:
         raise typer.Exit(1)
 
 

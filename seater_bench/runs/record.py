@@ -51,7 +51,24 @@ class RunRecord:
             "status": self.status,
             "error": self.error,
         }
-        return {**row, **world_columns(spec.get("world")), **self.metrics}
+        plant = spec.get("plant")
+        actuator = plant.get("actuator") if isinstance(plant, dict) else None
+        return {**row, **world_columns(spec.get("world")), **actuator_columns(actuator), **self.metrics}
+
+
+def actuator_columns(actuator: object) -> dict:
+    """A run's actuator (plant.actuator) as table columns (none for the ideal one): a label of
+    every value it sets, and the linear axis's transport delay and lag (Nav2's rules read them)."""
+    if not isinstance(actuator, dict):
+        return {}
+    from ..scenario.actuator_schema import Actuator
+
+    try:
+        one = Actuator.model_validate(actuator)
+        v, _ = one.axes()
+    except ValueError:
+        return {}  # not an actuator this version reads: the spec keeps it, the table does not
+    return {"actuator": one.label(), "actuator_v_delay_s": v.delay_s, "actuator_v_tau_s": v.tau_s}
 
 
 def world_columns(world: object) -> dict:

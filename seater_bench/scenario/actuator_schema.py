@@ -138,6 +138,29 @@ class Actuator(ActuatorAxis):
     def ideal(self) -> bool:
         return all(axis.ideal for axis in self.axes())
 
+    def label(self) -> str:
+        """Every value that differs from the ideal actuator's, as `name=value` (`v.`/`omega.`
+        where the axes differ), in the fields' order: `delay_s=0.25 tau_s=0.2`; `ideal` if none."""
+        v, omega = self.axes()
+        parts = []
+        for name, default in AXIS_DEFAULTS.items():
+            if (
+                name == "decel_max_per_s2"
+                and v.decel_max_per_s2 == v.accel_max_per_s2
+                and (omega.decel_max_per_s2 == omega.accel_max_per_s2)
+            ):
+                continue  # the default: decel as accel
+            values = getattr(v, name), getattr(omega, name)
+            if values[0] == values[1]:
+                parts += [] if values[0] == default else [f"{name}={values[0]:g}"]
+            else:
+                parts += [
+                    f"{axis}.{name}={value:g}"
+                    for axis, value in zip(("v", "omega"), values)
+                    if value != default
+                ]
+        return " ".join(parts) or "ideal"
+
 
 ActuatorSection = Actuator | Annotated[list[Actuator], Field(min_length=1, max_length=100)]
 

@@ -27,6 +27,7 @@ from .loop_schema import LoopSection, loop_fits_plant
 from .metric_registry import GATED_METRICS
 from .motion import ObstacleMotion, Prediction
 from .plant_schema import MujocoParams, Plant  # noqa: F401 - re-exported
+from .reference_paths import ReferencePath, compile_path
 from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, Pose, PositiveFloat, sorted_pairs  # noqa: F401 - re-exported
 from .search_schema import Search
 from .store_schema import StoreSection
@@ -416,6 +417,9 @@ class Scenario(Frozen):
     world: World | None = None
     """Generated or imported worlds instead of hand-placed `obstacles` (docs/worlds.md); the
     grid's `world` axis says which."""
+    path: ReferencePath | None = None
+    """A reference path by kind (Nav2's latency benchmark's), compiled into `start` and
+    `waypoints` (docs/nav2-latency.md)."""
     waypoints: Annotated[list[Pose], Field(min_length=1)] | None = None
     """A path of poses; one run per seed follows it and the last is the goal (instead of targets)."""
     waypoint_switch: WaypointSwitch = Field(default_factory=WaypointSwitch)
@@ -448,6 +452,10 @@ class Scenario(Frozen):
     store: StoreSection = Field(default_factory=StoreSection)
     """What a sweep keeps of each run: metrics always, trajectories by `trajectories` (a property of
     the study, not of a run: it changes no run id)."""
+
+    _compiled_path = model_validator(mode="before")(
+        lambda data: compile_path(data) if isinstance(data, dict) else data
+    )
 
     @field_validator("targets")
     @classmethod

@@ -25,6 +25,7 @@ from .actuator_schema import Actuator, actuator_variants
 from .guidance import guide_waypoints
 from .loop_schema import LoopOptions
 from .moving_sweep import variant_count, variants
+from .reference_paths import model_delay
 from .schema import (
     Controller,
     Frozen,
@@ -65,6 +66,7 @@ _STUDY_FIELDS = {
     "search",
     "loop",  # its axes are spread over the runs, one LoopOptions each
     "store",  # what a sweep keeps of the runs, not what a run is
+    "path",  # compiled into start and waypoints (and a delay model into controller.model_actuator)
 }
 
 
@@ -307,6 +309,12 @@ def run_spec(
     if actuator is None:
         actuator = actuator_variants(scenario.plant.actuator)[0]
     common["plant"]["actuator"] = None if actuator is None else actuator.model_dump()
+    fraction = scenario.path.model_delay_fraction if scenario.path is not None else None
+    if fraction is not None:
+        delays = actuator.axes() if actuator is not None else None
+        common["controller"]["model_actuator"] = (
+            None if delays is None else model_delay(fraction, delays[0].delay_s, delays[1].delay_s)
+        )
     target = goals[target_index]
     waypoints = tuple(scenario.waypoints or ())
     if scenario.world is not None:
