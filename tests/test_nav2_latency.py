@@ -200,3 +200,20 @@ def test_the_two_assertions_through_check_on_a_small_grid(tmp_path):
     one_error_line(runner.invoke(app, ["check", str(folders["model"]), "--rule", "nav2-x"]), "nav2-x")
     lonely = runner.invoke(app, ["check", str(folders["model"]), "--rule", "nav2-delay-model-halves-cte"])
     one_error_line(lonely, "needs --against")
+
+
+def test_the_committed_page_is_what_the_committed_runs_give():
+    # results/nav2-latency.md is written from the runs: rendering the committed folders again
+    # must give the committed page, tables and rule verdicts alike.
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    spec = importlib.util.spec_from_file_location("nav2_latency", root / "benchmarks" / "nav2_latency.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    chosen = [(p, n) for p in module.PATHS for n in module.CONFIGURATIONS]
+    present = [(p, n) for p, n in chosen if module.swept(module.folder(module.OUT, p, n))]
+    assert present == chosen  # the whole study is committed
+    page = (root / "results" / "nav2-latency.md").read_text()
+    assert module.render(present, module.OUT) == page
