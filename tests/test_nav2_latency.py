@@ -217,3 +217,36 @@ def test_the_committed_page_is_what_the_committed_runs_give():
     assert present == chosen  # the whole study is committed
     page = (root / "results" / "nav2-latency.md").read_text()
     assert module.render(present, module.OUT) == page
+
+
+COMMITTED = "results/nav2-latency-straight-pure-pursuit"
+
+
+@given(
+    rules=st.lists(
+        st.one_of(st.sampled_from(["nav2-completes", "nav2-delay-model-halves-cte"]), st.text(max_size=8)),
+        min_size=1,
+        max_size=3,
+    ),
+    against=st.sampled_from([None, COMMITTED, "results/nav2-latency-straight-mppi", "nope", "README.md"]),
+    identical=st.booleans(),
+)
+@fuzz_settings(25)
+@example(rules=["nav2-delay-model-halves-cte"], against="README.md", identical=False)
+@example(rules=["nav2-completes"], against=None, identical=True)
+def test_property_check_rules_end_with_a_verdict_or_one_line(rules, against, identical):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    arguments = ["check", str(root / COMMITTED)]
+    for rule in rules:
+        arguments += ["--rule", rule]
+    if against is not None:
+        arguments += ["--against", str(root / against)]
+    if identical:
+        arguments.append("--identical")
+    result = runner.invoke(app, arguments)
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    assert result.exit_code in (0, 1, 2) and "Traceback" not in result.output
+    if result.exit_code == 2:
+        assert len([line for line in result.stderr.splitlines() if line.strip()]) == 1, result.stderr
