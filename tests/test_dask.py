@@ -204,3 +204,38 @@ def test_cli_help_documents_the_new_options():
     assert result.exit_code == 0
     for text in ("--executor", "--address", "tcp://HOST:8786", "LocalCluster"):
         assert text in result.output
+
+
+ACTUATED = """\
+name: actuated
+grid: {dt_s: [0.1], horizon: [10]}
+start: [0.0, 0.0, 0.0]
+targets: [[1.5, 0.5, 0.0], [1.0, -1.0, 0.0]]
+controller: {kind: pure_pursuit}
+noise: {control_rel: 0.1, localisation_sigma_m: 0.02, seeds: 2}
+plant: {actuator: {delay_s: 0.25, tau_s: 0.2, accel_max_per_s2: 1.0, noise_sigma: 0.02}}
+stop: {max_time_s: 8.0}
+"""
+
+
+def test_command_hashes_are_identical_on_1_and_2_workers_and_dask(tmp_path, cluster):
+    # `check --identical` against the 1-worker sweep: every command of every run the same bits
+    # on 2 workers and on the cluster (noise, actuator delay and its noise stream included).
+    from seater_bench import expand, parse_scenario
+
+    specs = expand(parse_scenario(ACTUATED))
+    makers = {"one": local_pool(1), "two": local_pool(2), "dask": dask_cluster(cluster.scheduler_address)}
+    for name, make in makers.items():
+        assert run_sweep(specs, ResultStore(tmp_path / name), make).computed == len(specs) == 4
+    baseline = tmp_path / "one.csv"
+    runner = CliRunner()
+    written = runner.invoke(
+        app, ["check", str(tmp_path / "one"), "--baseline", str(baseline), "--update-baseline"]
+    )
+    assert written.exit_code == 0, written.output
+    for name in ("two", "dask"):
+        result = runner.invoke(
+            app, ["check", str(tmp_path / name), "--baseline", str(baseline), "--identical"]
+        )
+        assert result.exit_code == 0, (name, result.output)
+    assert len(set(load_results(tmp_path / "dask")["command_hash"])) == 4  # four different runs
