@@ -121,8 +121,9 @@ def check(
     rule: Annotated[
         Optional[list[str]],
         typer.Option(
+            metavar="NAME",
             help="A rule on RESULTS itself (repeatable): nav2-completes, nav2-delay-model-halves-cte "
-            "(docs/nav2-latency.md)."
+            "(docs/nav2-latency.md).",
         ),
     ] = None,
     against: Annotated[
