@@ -544,6 +544,7 @@ MERGED_CONTENT = {
     "moving-head-on.yaml": "87640c57241f2fbc",
     "moving-overtaking.yaml": "77a88aec039d8583",
     "mppi-sweep.yaml": "08c03219ebd20d76",
+    "nav2-latency.yaml": "4f43ece86c39a9e8",
     "obstacles-escape.yaml": "732f2244e33bb5b4",
     "obstacles-fast.yaml": "4e5145db878efa4d",
     "obstacles-fig1.yaml": "d4561827dbad4501",

@@ -28,6 +28,7 @@ from .moving_sweep import variant_count, variants
 from .named_axes import AxisLabels, axis_labels, first_variant
 from .named_axes import variant_count as named_variant_count
 from .named_axes import variants as named_variants
+from .reference_paths import model_delay
 from .schema import (
     Controller,
     Frozen,
@@ -70,6 +71,7 @@ _STUDY_FIELDS = {
     "store",  # what a sweep keeps of the runs, not what a run is
     "controllers",  # named axes: each variant's block is its `controller` (named_axes.py)
     "vehicles",
+    "path",  # compiled into start and waypoints (and a delay model into controller.model_actuator)
 }
 
 
@@ -323,6 +325,12 @@ def run_spec(
     if actuator is None:
         actuator = actuator_variants(scenario.plant.actuator)[0]
     common["plant"]["actuator"] = None if actuator is None else actuator.model_dump()
+    fraction = scenario.path.model_delay_fraction if scenario.path is not None else None
+    if fraction is not None:
+        delays = actuator.axes() if actuator is not None else None
+        common["controller"]["model_actuator"] = (
+            None if delays is None else model_delay(fraction, delays[0].delay_s, delays[1].delay_s)
+        )
     target = goals[target_index]
     waypoints = tuple(scenario.waypoints or ())
     if scenario.world is not None:
