@@ -43,7 +43,8 @@ from .protocol import DONE_TOPIC, ODOM_TOPIC, ROS2_RUN_DOMAIN_IDS
 from .run import POLL_S, RUN_LIMIT_FACTOR, NodeCrashed, check_watchdog
 
 INSTALL_HINT = (
-    "ROS 2 is not installed: run `make ros2-deps` (rclpy and the messages from PyPI into .venv-ros2)"
+    "ROS 2 is not installed: run `make ros2-deps` (rclpy and the messages from PyPI into .venv-ros2, "
+    "tf2_msgs built there)"
 )
 # What the ROS 2 environment must import: rclpy on Fast DDS, the messages, the bag writer, us.
 REQUIRED_MODULES = (
@@ -55,6 +56,7 @@ REQUIRED_MODULES = (
     "nav_msgs.msg",
     "rosgraph_msgs.msg",
     "visualization_msgs.msg",
+    "tf2_msgs.msg",
     "rosbags.rosbag2",
     "seater_bench.ros.ros2_nodes",
 )
