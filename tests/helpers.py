@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from seater_bench import expand, parse_scenario
 from seater_bench.control.protocol import Plan
@@ -485,3 +486,51 @@ def run_command(folder: Path, *arguments: str, timeout_s: float = 60.0, **env: s
         except ProcessLookupError:
             pass
     return Outcome(process.returncode, stdout, stderr, elapsed, leftovers, children, timed_out)
+
+
+def moving_crossing_run(transport: str):
+    """One run of configs/moving-crossing.yaml (dt 0.5, N 10, 0.4 m/s, constant velocity, one
+    seed) over `transport`."""
+    text = (CONFIGS / "moving-crossing.yaml").read_text()
+    text = text.replace("  dt_s: [0.2, 0.5]\n  horizon: [10, 20]\n", "  dt_s: [0.5]\n  horizon: [10]\n")
+    text = text.replace("[0.2, 0.4, 0.6]", "[0.4]").replace(
+        "[static, constant_velocity, oracle]", "[constant_velocity]"
+    )
+    text = text.replace("seeds: 2", "seeds: 1") + f"transport: {transport}\n"
+    (spec,) = expand(parse_scenario(text, base_dir=CONFIGS))  # its extends: from configs/
+    return spec
+
+
+def moving_run_equals_inprocess(folder: Path, transport: str) -> tuple[dict, object]:
+    """One lockstep moving-crossing run swept over `transport` into `folder`; asserts that its
+    metrics equal the in-process run's (assert_same_metrics); its metrics and spec."""
+    from seater_bench.runs.executors import local_pool
+    from seater_bench.runs.sweep import run_sweep
+    from seater_bench.sim.closed_loop import simulate
+
+    spec = moving_crossing_run(transport)
+    store = ResultStore(folder)
+    report = run_sweep([spec], store, local_pool(1), timeout_s=120)
+    assert report.failed == 0, [r.error for r in report.failures]
+    over = store.load(spec.run_id).metrics
+    inprocess = simulate(spec.model_copy(update={"transport": "inprocess"})).metrics
+    assert inprocess["spacetime_collisions"] == 0 and inprocess["reached"]
+    assert_same_metrics(over, inprocess, transport)
+    return over, spec
+
+
+def assert_same_metrics(over: dict, inprocess: dict, transport: str) -> None:
+    """A lockstep run's metrics over a ROS transport equal the in-process run's, timing apart;
+    the controller node solves step by step (the compiled RTI without its C loop)."""
+    assert (inprocess["controller_impl"], over["controller_impl"]) == (
+        "compiled_rti+c_loop",
+        f"compiled_rti over {transport}",
+    )
+    for name, expected in inprocess.items():
+        # command_hash hashes the commands' bits: over ROS they agree to 1e-6, not bit for bit.
+        if name in TIMING_METRICS or name in ("controller_impl", "command_hash"):
+            continue
+        if isinstance(expected, float):
+            assert over[name] == pytest.approx(expected, abs=1e-6, nan_ok=True), name
+        else:
+            assert over[name] == expected, name

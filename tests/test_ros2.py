@@ -25,6 +25,7 @@ from seater_bench.runs.sweep import run_sweep
 from seater_bench.scenario.spec import expand
 from seater_bench.sim.closed_loop import simulate
 from seater_bench.sim.plant import make_plant
+from tests.helpers import moving_crossing_run, moving_run_equals_inprocess
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
@@ -147,21 +148,33 @@ def test_the_mcap_folder_reads_back_with_the_mcap_and_rosbags_readers(tmp_path):
         "import sys, collections\n"
         "from mcap.reader import make_reader\n"
         "from mcap_ros2.decoder import DecoderFactory\n"
-        "counts = collections.Counter()\n"
+        "counts, poses = collections.Counter(), collections.defaultdict(list)\n"
         "with open(sys.argv[1], 'rb') as f:\n"
         "    reader = make_reader(f, decoder_factories=[DecoderFactory()])\n"
         "    for schema, channel, message, decoded in reader.iter_decoded_messages():\n"
         "        counts[channel.topic] += 1\n"
-        "        if channel.topic == '/odom': assert decoded.header.frame_id == 'odom'\n"
-        "print(dict(counts))\n"
+        "        if channel.topic == '/odom':\n"
+        "            assert decoded.header.frame_id == 'odom'\n"
+        "            p = decoded.pose.pose\n"
+        "            poses['/odom'].append([p.position.x, p.position.y, p.orientation.z, p.orientation.w])\n"
+        "        if channel.topic == '/tf':\n"
+        "            (t,) = decoded.transforms\n"
+        "            assert (t.header.frame_id, t.child_frame_id) == ('odom', 'base_link')\n"
+        "            q, r = t.transform.translation, t.transform.rotation\n"
+        "            poses['/tf'].append([q.x, q.y, r.z, r.w])\n"
+        "print(repr((dict(counts), dict(poses))))\n"
     )
     out = subprocess.run(
         [PYTHON, "-c", script, str(bag / "run.mcap")], capture_output=True, text=True, timeout=60
     )
     assert out.returncode == 0, out.stderr
-    counts = eval(out.stdout)  # noqa: S307 - our own script's dict
+    counts, poses = eval(out.stdout)  # noqa: S307 - our own script's output
     assert counts["/cmd_vel"] == len(data.commands) and counts["/odom"] == len(data.steps) + 1
     assert counts["/obstacle_markers"] == 1
+    # /tf (tf2_msgs/TFMessage, decoded with the upstream definition mcap carries): odom -> base_link
+    # at the pose odom reports, one per odometry message.
+    assert counts["/tf"] == counts["/odom"]
+    assert np.array(poses["/tf"]) == pytest.approx(np.array(poses["/odom"]), abs=1e-12)
     metadata = (bag / "metadata.yaml").read_text()
     assert "storage_identifier: mcap" in metadata and "version: 9" in metadata
 
@@ -314,6 +327,82 @@ def test_sigkill_of_the_sweep_leaves_no_process(tmp_path):
                 os.kill(pid, signal.SIGKILL)
             except OSError:
                 pass
+
+
+def test_lockstep_with_moving_obstacles_over_ros2_equals_the_inprocess_run(tmp_path):
+    """The sim publishes the obstacles' centres each period (and their moving markers); the
+    controller solves each odometry with the centres of its time: every metric equals the
+    in-process run's to 1e-6."""
+    over, spec = moving_run_equals_inprocess(tmp_path, "ros2")
+    data = read_bag(tmp_path / "bags" / spec.run_id)
+    assert len(data.steps) == over["steps"]
+
+
+def read_topic(bag: Path, topic: str) -> tuple[str, list]:
+    """A ROS 2 bag's topic: its type and its messages, decoded by rosbags."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        (connection,) = [c for c in reader.connections if c.topic == topic]
+        messages = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages([connection])]
+        return connection.msgtype, messages
+
+
+def test_a_moving_obstacles_markers_move_with_it(tmp_path):
+    spec = moving_crossing_run("ros2")
+    ros2_run.simulate_ros2(spec, timeout_s=120, bag_path=tmp_path / "run.bag")
+    kind, markers = read_topic(tmp_path / "run", "/obstacle_markers")
+    assert kind == "visualization_msgs/msg/MarkerArray" and len(markers) > 2
+    ys = [m.markers[0].pose.position.y for m in markers]
+    stamps = [m.markers[0].header.stamp.sec + m.markers[0].header.stamp.nanosec * 1e-9 for m in markers]
+    obstacle = spec.obstacles[0]
+    assert ys == pytest.approx([obstacle.y + obstacle.velocity[1] * t for t in stamps], abs=1e-9)
+
+
+def test_twist_stamped_cmd_vel_over_ros2_equals_the_inprocess_run(tmp_path):
+    """ros.cmd_vel_type twist_stamped (Nav2 Jazzy's default): the same path to 1e-6 m, and
+    cmd_vel is geometry_msgs/TwistStamped in frame base_link, stamped on sim time."""
+    spec = next(s for s in specs() if s.seed == 0)
+    spec = spec.model_copy(update={"ros": spec.ros.model_copy(update={"cmd_vel_type": "twist_stamped"})})
+    result = ros2_run.simulate_ros2(spec, timeout_s=120, bag_path=tmp_path / "run.bag")
+    inprocess = simulate(spec.model_copy(update={"transport": "inprocess"}))
+    assert result.metrics["reached"] and result.metrics["ros_dropped_messages"] == 0
+    assert_same_path(result.trajectory.as_arrays(), inprocess.trajectory.as_arrays())
+    kind, commands = read_topic(tmp_path / "run", "/cmd_vel")
+    assert kind == "geometry_msgs/msg/TwistStamped"
+    assert {c.header.frame_id for c in commands} == {"base_link"}
+    stamps = [c.header.stamp.sec + c.header.stamp.nanosec * 1e-9 for c in commands]
+    assert stamps == sorted(stamps) and 0.0 <= stamps[0] and stamps[-1] <= result.metrics["sim_time_s"] + 1e-9
+
+
+def test_realtime_over_ros2_reaches_the_goal_on_time_and_its_bag_gives_its_metrics(tmp_path):
+    """ros.mode realtime: the controller's wall-clock timer every dt on the newest 50 Hz
+    odometry; the run reaches the goal with every command well inside its period, and
+    bag-metrics of its bag equals the run's record."""
+    text = scenario_text().replace(
+        "ros: {mode: lockstep}", "ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 1.0}"
+    )
+    config = tmp_path / "ros2-test.yaml"
+    config.write_text(text)
+    spec = [s for s in expand(parse_scenario(text, "ros2-test.yaml")) if s.seed == 0]
+    store = ResultStore(tmp_path)
+    report = run_sweep(spec, store, local_pool(1), timeout_s=120)
+    assert report.failed == 0, [r.error for r in report.failures]
+    record = store.load(spec[0].run_id).metrics
+    assert record["reached"] and record["controller_impl"].endswith(" over ros2")
+    assert 0 < record["ros_latency_median_s"] < spec[0].dt_s
+    assert record["ros_deadline_misses"] <= 1  # a loaded machine may be late once
+    data = read_bag(tmp_path / "bags" / spec[0].run_id)
+    stamps = data.receipt_s["odom"]
+    assert len(stamps) > 10 * record["steps"]  # odometry at 50 Hz, commands at 2 Hz
+    out = subprocess.run(
+        SB + ["bag-metrics", str(tmp_path / "bags" / spec[0].run_id), "--scenario", str(config), "--json"],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    from_bag = json.loads(out.stdout)
+    for name in ("position_error_m", "rotation_error_rad", "max_trajectory_error_m", "steps", "reached"):
+        assert from_bag[name] == pytest.approx(record[name], abs=1e-9), name
 
 
 # --- bad input: one line, exit 2 ------------------------------------------------------------

@@ -28,34 +28,31 @@ from typing import Any
 
 import numpy as np
 
-from ..control.factory import get_controller, implementation
-from ..control.kinds import protocol_controller
-from ..control.ocp import Structure
-from ..control.protocol import OCPController
+from ..control.factory import implementation
 from ..scenario.motion import any_moving
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import Steering, noise_generators
-from ..sim.plant import MujocoPlant, make_plant
+from ..sim.plant import make_plant
+from .node_common import (
+    body_velocity,
+    build_controller,
+    fill_odometry,
+    fill_transform,
+    fill_twist,
+    finite_command,
+    measured_pose,
+    noisy_command,
+    plan_states,
+    pose_of,
+    realtime_period,
+    retarget,
+    set_pose,
+    step_record,
+)
 from .obstacles import ObstacleListener, ObstacleMarkers, ObstaclePublisher
 from .protocol import DONE_TOPIC, STEP_TOPIC
 
 WAIT_S = 120.0  # wall-clock limit on waiting for the other nodes (the solver build included)
-
-
-def yaw_quaternion(theta: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation by theta about z."""
-    return 0.0, 0.0, math.sin(theta / 2), math.cos(theta / 2)
-
-
-def quaternion_yaw(x: float, y: float, z: float, w: float) -> float:
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def pose_of(msg: Any) -> np.ndarray:
-    """(x, y, theta) of a nav_msgs/Odometry or geometry_msgs/PoseStamped."""
-    pose = msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose
-    q = pose.orientation
-    return np.array([pose.position.x, pose.position.y, quaternion_yaw(q.x, q.y, q.z, q.w)])
 
 
 def _wait_connections(publishers: list, counts: list[int], what: str) -> None:
@@ -92,11 +89,7 @@ class ControllerNode:
         # Lockstep waits for its counterpart whatever it was told: a first message sent before the
         # other node subscribed would be lost, and the sim would wait for its answer in vain.
         self.spec, self.peers = spec, max(peers, 1) if self.lockstep else peers
-        controller: OCPController
-        if spec.controller.kind != "nmpc":  # a baseline or plugin, as closed_loop.simulate builds it
-            controller, built_now = protocol_controller(spec), True
-        else:
-            controller, built_now = get_controller(Structure.of(spec))  # build before the graph waits on us
+        controller, built_now = build_controller(spec)  # before the graph waits on us
         self.steering = Steering(spec, controller)
         _init_node("seater_controller", argv)
         rospy.set_param("~build_time_s", controller.build_time_s if built_now else 0.0)
@@ -146,11 +139,8 @@ class ControllerNode:
             rospy.logwarn("goal with NaN or inf ignored")
             return
         with self._lock:
-            old = self.steering
-            spec = self.spec.model_copy(update={"target": tuple(goal), "waypoints": ()})
-            self.steering = Steering(spec, old.controller)
-            self.steering.previous_plan, self.steering.previous_duals = old.previous_plan, old.previous_duals
-            self.spec, self.done = spec, False
+            self.spec, self.steering = retarget(self.spec, self.steering, goal)
+            self.done = False
         rospy.loginfo("new goal %s", goal)
 
     def on_timer(self, event: Any) -> None:
@@ -196,30 +186,12 @@ class ControllerNode:
             wait = self.spec.ros.lockstep_timeout_s if self.lockstep else 0.0
             steering.obstacle_centres = self.obstacles.centres_at(stamp if self.lockstep else -math.inf, wait)
         plan, controls = steering.solve(measured)
-        u = np.asarray(controls[0], dtype=float)
-        if not np.all(np.isfinite(u)):  # never command NaN, whatever the solver returned
-            u = np.zeros(2)
-        twist = self._twist()
-        twist.linear.x, twist.angular.z = float(u[0]), float(u[1])
-        self.cmd_pub.publish(twist)
+        u = finite_command(controls)
+        self.cmd_pub.publish(fill_twist(self._twist(), u))
         published = time.time()
-        latency = published - measured_wall
-        step = self._multi()
-        step.data = [
-            self.k,
-            plan.solve_time_s,
-            plan.iterations,
-            float(plan.success),
-            steering.index,
-            latency,
-            float(published - due_wall > self.spec.dt_s),
-            stamp,
-            self.gaps,
-            float(u[0]),
-            float(u[1]),
-            plan.cpu_time_s,
-        ]
-        self.step_pub.publish(step)
+        missed = published - due_wall > self.spec.dt_s
+        data = step_record(self.k, plan, steering, published - measured_wall, missed, stamp, self.gaps, u)
+        self.step_pub.publish(self._multi(data=data))
         self.publish_plan(measured, controls, stamp)
         self.k += 1
 
@@ -227,21 +199,13 @@ class ControllerNode:
         """The predicted path: the controller's own model (Euler) rolled out over the plan."""
         import rospy
 
-        from ..control.model import INTEGRATORS
-
         path = self._path()
         path.header.frame_id = "odom"
         path.header.stamp = rospy.Time.from_sec(stamp)
-        state = np.asarray(measured, dtype=float)
-        for u in [np.zeros(2)] + list(controls):
-            if len(path.poses):
-                state = INTEGRATORS["euler"](state, u, self.spec.dt_s)
+        for state in plan_states(measured, controls, self.spec.dt_s):
             pose = self._pose()
             pose.header = path.header
-            pose.pose.position.x, pose.pose.position.y = float(state[0]), float(state[1])
-            qx, qy, qz, qw = yaw_quaternion(float(state[2]))
-            o = pose.pose.orientation
-            o.x, o.y, o.z, o.w = qx, qy, qz, qw
+            set_pose(pose.pose, state)
             path.poses.append(pose)
         self.plan_pub.publish(path)
 
@@ -308,9 +272,7 @@ class SimNode:
         self.commands.put(None)
 
     def noisy(self, command: np.ndarray) -> np.ndarray:
-        if not np.all(np.isfinite(command)):
-            return np.zeros(2)
-        return command * (1.0 + self.spec.control_noise_rel * self.control_rng.normal(0.0, 1.0, 2))
+        return noisy_command(self.spec, self.control_rng, command)
 
     # --- outputs ----------------------------------------------------------------------------
 
@@ -318,9 +280,8 @@ class SimNode:
         """odom (what the controller measures), ground truth, wheel odometry and the TF at t."""
         import rospy
 
-        spec, sample = self.spec, self.sample
-        measured = (sample.odometry if spec.plant.localisation == "odometry" else sample.true).copy()
-        measured[:2] += self.localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
+        sample = self.sample
+        measured = measured_pose(self.spec, sample, self.localisation_rng)
         stamp = rospy.Time.from_sec(t)
         if self.clock_pub is not None:
             self.clock_pub.publish(self._clock(clock=stamp))
@@ -328,38 +289,20 @@ class SimNode:
             self.obstacles.publish(t)
         if self.markers is not None:
             self.markers.publish(t, stamp)
-        velocity = self.plant.body_velocity() if isinstance(self.plant, MujocoPlant) else self.velocity
+        velocity = body_velocity(self.plant, self.velocity)
         for publisher, pose in (
             (self.odom_pub, measured),
             (self.truth_pub, sample.true),
             (self.wheel_pub, sample.odometry),
         ):
-            publisher.publish(self.odometry(pose, velocity, stamp))
-        transform = self._tf()
-        transform.header.stamp, transform.header.frame_id = stamp, "odom"
-        transform.child_frame_id = "base_link"
-        transform.transform.translation.x, transform.transform.translation.y = measured[0], measured[1]
-        r = transform.transform.rotation
-        r.x, r.y, r.z, r.w = yaw_quaternion(float(measured[2]))
-        self.tf.sendTransform(transform)
-
-    def odometry(self, pose: np.ndarray, velocity: np.ndarray, stamp: Any) -> Any:
-        msg = self._odom()
-        msg.header.stamp, msg.header.frame_id, msg.child_frame_id = stamp, "odom", "base_link"
-        msg.pose.pose.position.x, msg.pose.pose.position.y = float(pose[0]), float(pose[1])
-        o = msg.pose.pose.orientation
-        o.x, o.y, o.z, o.w = yaw_quaternion(float(pose[2]))
-        msg.twist.twist.linear.x, msg.twist.twist.angular.z = float(velocity[0]), float(velocity[1])
-        return msg
+            publisher.publish(fill_odometry(self._odom(), pose, velocity, stamp))
+        self.tf.sendTransform(fill_transform(self._tf(), measured, stamp))
 
     def publish_applied(self, u: np.ndarray, t: float, source: str = "cmd_vel") -> None:
         """What the plant gets from now on; frame_id says why (a cmd_vel, or the watchdog)."""
         import rospy
 
-        msg = self._twist_stamped()
-        msg.header.stamp, msg.header.frame_id = rospy.Time.from_sec(t), source
-        msg.twist.linear.x, msg.twist.angular.z = float(u[0]), float(u[1])
-        self.applied_pub.publish(msg)
+        self.applied_pub.publish(fill_twist(self._twist_stamped(), u, rospy.Time.from_sec(t), source))
 
     # --- loops ------------------------------------------------------------------------------
 
@@ -396,10 +339,7 @@ class SimNode:
     def run_realtime(self) -> bool:
         import rospy
 
-        period = 1.0 / self.spec.ros.odom_rate_hz
-        if isinstance(self.plant, MujocoPlant):  # whole physics steps per odometry period
-            steps = max(1, round(period / self.plant.params.timestep_s))
-            period = steps * self.plant.params.timestep_s
+        period = realtime_period(self.plant, self.spec)
         rate = rospy.Rate(1.0 / period)
         last_command, stopped = time.monotonic(), False
         self.publish_state(time.time())

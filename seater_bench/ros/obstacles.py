@@ -29,6 +29,46 @@ MARKER_HEIGHT_M = 0.5
 MARKER_RGBA = (0.9, 0.4, 0.1, 0.8)
 
 
+# --- message-independent: both transports' nodes (nodes.py, ros2_nodes.py) use these ---------
+
+
+def centres_data(spec: RunSpec, t: float) -> list[float]:
+    """The OBSTACLES_TOPIC message's data at t: [t, x_0, y_0, d_0, ...]."""
+    centres = positions(spec.obstacles, np.array([t]))[:, 0]
+    diameters = np.array([o.diameter_m for o in spec.obstacles], dtype=float)
+    return [t, *np.column_stack([centres, diameters]).reshape(-1).tolist()]
+
+
+def parse_centres(data: Any) -> tuple[float, np.ndarray] | None:
+    """(t, centres (n, 2)) of an OBSTACLES_TOPIC message's data; None if it is not that layout."""
+    values = np.asarray(data, dtype=float)
+    if len(values) < 1 or (len(values) - 1) % 3 or not np.all(np.isfinite(values)):
+        return None
+    return float(values[0]), values[1:].reshape(-1, 3)[:, :2].copy()
+
+
+def fill_marker(marker: Any, index: int, diameter_m: float, cylinder: int, add: int) -> Any:
+    """One obstacle's visualization_msgs/Marker (its place: place_markers)."""
+    marker.ns, marker.id, marker.type, marker.action = "obstacles", index, cylinder, add
+    marker.header.frame_id = "odom"
+    marker.pose.position.z, marker.pose.orientation.w = MARKER_HEIGHT_M / 2, 1.0
+    marker.scale.x = marker.scale.y = float(diameter_m)
+    marker.scale.z = MARKER_HEIGHT_M
+    marker.color.r, marker.color.g, marker.color.b, marker.color.a = MARKER_RGBA
+    return marker
+
+
+def place_markers(markers: list[Any], spec: RunSpec, t: float, stamp: Any) -> None:
+    """Every obstacle's marker at its centre at time t, stamped `stamp`."""
+    centres = positions(spec.obstacles, np.array([t]))[:, 0]
+    for marker, (x, y) in zip(markers, centres.tolist()):
+        marker.header.stamp = stamp
+        marker.pose.position.x, marker.pose.position.y = x, y
+
+
+# --- ROS 1 (rospy) ----------------------------------------------------------------------------
+
+
 class ObstaclePublisher:
     """The sim's side: one message per period, before that period's odometry."""
 
@@ -38,13 +78,9 @@ class ObstaclePublisher:
 
         self.spec, self._message = spec, Float64MultiArray
         self.publisher = rospy.Publisher(OBSTACLES_TOPIC, Float64MultiArray, queue_size=100)
-        self.diameters = np.array([o.diameter_m for o in spec.obstacles], dtype=float)
 
     def publish(self, t: float) -> None:
-        centres = positions(self.spec.obstacles, np.array([t]))[:, 0]
-        msg = self._message()
-        msg.data = [t, *np.column_stack([centres, self.diameters]).reshape(-1).tolist()]
-        self.publisher.publish(msg)
+        self.publisher.publish(self._message(data=centres_data(self.spec, t)))
 
 
 class ObstacleMarkers:
@@ -56,24 +92,16 @@ class ObstacleMarkers:
 
         self.spec, self.moving, self.sent = spec, any_moving(spec.obstacles), False
         self.publisher = rospy.Publisher(MARKERS_TOPIC, MarkerArray, queue_size=10, latch=True)
-        markers = []
-        for index, obstacle in enumerate(spec.obstacles):
-            marker = Marker(ns="obstacles", id=index, type=Marker.CYLINDER, action=Marker.ADD)
-            marker.header.frame_id = "odom"
-            marker.pose.position.z, marker.pose.orientation.w = MARKER_HEIGHT_M / 2, 1.0
-            marker.scale.x = marker.scale.y = obstacle.diameter_m
-            marker.scale.z = MARKER_HEIGHT_M
-            marker.color.r, marker.color.g, marker.color.b, marker.color.a = MARKER_RGBA
-            markers.append(marker)
+        markers = [
+            fill_marker(Marker(), index, obstacle.diameter_m, Marker.CYLINDER, Marker.ADD)
+            for index, obstacle in enumerate(spec.obstacles)
+        ]
         self.message = MarkerArray(markers=markers)
 
     def publish(self, t: float, stamp: Any) -> None:
         if self.sent and not self.moving:
             return  # latched: a static scene's markers once
-        centres = positions(self.spec.obstacles, np.array([t]))[:, 0]
-        for marker, (x, y) in zip(self.message.markers, centres.tolist()):
-            marker.header.stamp = stamp
-            marker.pose.position.x, marker.pose.position.y = x, y
+        place_markers(self.message.markers, self.spec, t, stamp)
         self.publisher.publish(self.message)  # serialised now: the next period may reuse it
         self.sent = True
 
@@ -90,11 +118,11 @@ class ObstacleListener:
         rospy.Subscriber(OBSTACLES_TOPIC, Float64MultiArray, self.on_message, queue_size=100)
 
     def on_message(self, msg: Any) -> None:
-        data = np.asarray(msg.data, dtype=float)
-        if len(data) < 1 or (len(data) - 1) % 3 or not np.all(np.isfinite(data)):
+        parsed = parse_centres(msg.data)
+        if parsed is None:
             return  # not this layout: ignored, the prediction keeps the centres it had
         with self._ready:
-            self.latest = (float(data[0]), data[1:].reshape(-1, 3)[:, :2].copy())
+            self.latest = parsed
             self._ready.notify_all()
 
     def centres_at(self, t: float, timeout_s: float) -> np.ndarray | None:

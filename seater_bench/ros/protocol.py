@@ -14,6 +14,9 @@ PLAN_TOPIC = "plan"  # nav_msgs/Path
 STEP_TOPIC = "seater_bench/step"  # std_msgs/Float64MultiArray per control step, STEP_FIELDS
 DONE_TOPIC = "seater_bench/done"  # std_msgs/Bool, latched: the goal is reached
 TF_TOPIC = "tf"
+# tf2_msgs/TFMessage, odom -> base_link. ROS 2's tf2_ros broadcasts on the absolute /tf
+# (ros2/geometry2 tf2_ros_py/tf2_ros/transform_broadcaster.py, branch jazzy, 646342c).
+ROS2_TF_TOPIC = "/tf"
 GOAL_TOPIC_ROS2 = (
     "goal_pose"  # geometry_msgs/PoseStamped, RViz2's "2D Goal Pose" (ROS 1: move_base_simple/goal)
 )

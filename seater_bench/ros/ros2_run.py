@@ -179,9 +179,10 @@ def remove_stale_recordings(folder: Path) -> list[Path]:
 
 def check_spec(spec: RunSpec) -> None:
     check_watchdog(spec)
-    if any_moving(spec.obstacles):
+    # The obstacles' motion is a function of sim time; realtime stamps are wall-clock time.
+    if any_moving(spec.obstacles) and spec.ros.mode != "lockstep":
         raise SeaterBenchError(
-            "transport ros2: moving obstacles are not supported yet; use transport ros or inprocess"
+            "transport ros2: moving obstacles need ros.mode lockstep (their motion runs on sim time)"
         )
 
 

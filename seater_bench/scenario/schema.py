@@ -25,7 +25,7 @@ from .actuator_schema import Actuator, actuator_fits
 from .controller_kinds import ControllerKind, ControllerParams, tag_params
 from .loop_schema import LoopSection, loop_fits_plant
 from .metric_registry import GATED_METRICS
-from .motion import ObstacleMotion, Prediction
+from .motion import ObstacleMotion, Prediction, any_moving
 from .plant_schema import MujocoParams, Plant  # noqa: F401 - re-exported
 from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, Pose, PositiveFloat, sorted_pairs  # noqa: F401 - re-exported
 from .search_schema import Search
@@ -480,8 +480,18 @@ class Scenario(Frozen):
             )
         loop_fits_plant(self.loop, self.plant.type)
         self._actuator_fits()
+        self._moving_fits_transport()
         vehicle_fits(self.vehicle, self.plant.type, self.transport)
         return self
+
+    def _moving_fits_transport(self) -> None:
+        cases = [o for c in self.grid.cases for o in (c.obstacles or ())]
+        moving = any_moving([*self.obstacles, *cases]) or (
+            self.world is not None and self.world.moving_discs is not None
+        )
+        if moving and self.transport == "ros2" and self.ros.mode != "lockstep":
+            # Their motion is a function of sim time; realtime stamps are wall-clock time.
+            raise ValueError("moving obstacles over transport ros2 need ros.mode lockstep")
 
     def _actuator_fits(self) -> None:
         v_range = max(abs(self.vehicle.v_min_mps), self.vehicle.v_max_mps)
