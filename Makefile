@@ -207,16 +207,22 @@ baselines: $(STAMP)
 # .venv-ros2/bin/python. The wheels are cp311: PYTHON must be 3.11.
 VENV_ROS2 := .venv-ros2
 ROS2_STAMP := $(VENV_ROS2)/.installed
+ROS2_TF2_STAMP := $(VENV_ROS2)/.tf2_msgs
 
 .PHONY: ros2-deps
-ros2-deps: $(STAMP) $(ROS2_STAMP)
+ros2-deps: $(STAMP) $(ROS2_STAMP) $(ROS2_TF2_STAMP)
 
-$(ROS2_STAMP): pyproject.toml requirements-ros2.lock ros/ros2/build_tf2_msgs.py ros/ros2/tf2_msgs/msg/TFMessage.idl
+$(ROS2_STAMP): pyproject.toml requirements-ros2.lock
 	$(PYTHON) -m venv $(VENV_ROS2)
 	$(VENV_ROS2)/bin/pip install --quiet --upgrade pip
 	$(VENV_ROS2)/bin/pip install --quiet -r requirements-ros2.lock
 	$(VENV_ROS2)/bin/pip install --quiet --no-deps -e .
-	@# tf2_msgs (for /tf) is not on PyPI: rosidl's generators from the wheels and gcc build it (~5 s).
-	$(VENV_ROS2)/bin/python ros/ros2/build_tf2_msgs.py $(VENV_ROS2)
-	$(VENV_ROS2)/bin/python -c 'import rclpy, rmw_fastrtps_cpp, nav_msgs.msg, tf2_msgs.msg, visualization_msgs.msg, rosgraph_msgs.msg, mcap_ros2, seater_bench.ros.ros2_nodes'
+	$(VENV_ROS2)/bin/python -c 'import rclpy, rmw_fastrtps_cpp, nav_msgs.msg, visualization_msgs.msg, rosgraph_msgs.msg, mcap_ros2, seater_bench.ros.ros2_nodes'
 	touch $(ROS2_STAMP)
+
+# tf2_msgs (for /tf) is not on PyPI: rosidl's generators from the wheels and gcc/g++ build its
+# TFMessage into .venv-ros2 (about 5 s; docs/ros.md).
+$(ROS2_TF2_STAMP): $(ROS2_STAMP) ros/ros2/build_tf2_msgs.py ros/ros2/tf2_msgs/msg/TFMessage.idl
+	$(VENV_ROS2)/bin/python ros/ros2/build_tf2_msgs.py $(VENV_ROS2)
+	$(VENV_ROS2)/bin/python -c 'import tf2_msgs.msg'
+	touch $(ROS2_TF2_STAMP)

@@ -145,5 +145,10 @@ def build(prefix: Path) -> None:
 
 
 if __name__ == "__main__":
+    import logging
+
+    # The wheels register rosidl's entry points twice (dist-info and egg-info): harmless, and
+    # rosidl_cli warns of each duplicate.
+    logging.getLogger("rosidl_cli.entry_points").setLevel(logging.ERROR)
     os.environ.setdefault("AMENT_PREFIX_PATH", str(Path(sys.argv[1]).resolve()))
     build(Path(sys.argv[1]).resolve())
