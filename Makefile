@@ -182,8 +182,20 @@ reproduce-ros-tables: ros-deps
 	$(SB) table results/waypoints-obstacle-ros --format csv --output results/table4-ros.csv
 	for name in $(ROS_SWEEPS); do $(SB) plot results/$$name || exit 1; done
 
+# Paper Tables 3-4 over ROS 2 (the same runs on rclpy: make ros2-deps), beside ROS 1's.
+ROS2_SWEEPS := waypoints-ros2 waypoints-obstacle-ros2
+
+.PHONY: reproduce-ros2-tables
+reproduce-ros2-tables: ros2-deps
+	for name in $(ROS2_SWEEPS); do $(SB) sweep configs/$$name.yaml --workers $(WORKERS) || exit 1; done
+	for format in md csv; do \
+		$(SB) table results/waypoints-ros2 --format $$format --output results/table3-ros2.$$format || exit 1; \
+		$(SB) table results/waypoints-obstacle-ros2 --format $$format --output results/table4-ros2.$$format || exit 1; \
+	done
+	for name in $(ROS2_SWEEPS); do $(SB) plot results/$$name || exit 1; done
+
 # The ROS overhead benchmark (not a test; run it on a quiet machine) -> results/ros-overhead.md
-ros-overhead: ros-deps
+ros-overhead: ros-deps ros2-deps
 	$(BIN)/python benchmarks/ros_overhead.py --output results/ros-overhead.md
 
 # --- baselines: MPPI, DWA and pure pursuit against the NMPC on Table 1 and 2 cells
