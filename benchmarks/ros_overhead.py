@@ -11,6 +11,13 @@ MuJoCo plant, wheel odometry, seed 0) three ways:
   that left more than ΔT after its timer was due), messages dropped, and its departure from the reference
   (final position error, time to goal).
 
+Then the per-step overhead of the graph against in-process, ROS 1 beside ROS 2 (--transports):
+for each lockstep run over a graph, per control step k, the graph's period (the recorder's
+receipt of odom k+1 minus that of odom k) minus step k's own solve time, less the in-process
+loop's mean non-solve time per step ((wall_time_s - solve_time_total_s) / steps): what the graph
+adds to each step (messages both ways, serialisation, discovery-free delivery, callbacks, the
+sim's publishing). p50 and p99 over the steps; the target is <= 2 ms p50.
+
 Run it on a quiet machine (it takes a few minutes; every run is real time):
 
     python benchmarks/ros_overhead.py --output results/ros-overhead.md
@@ -22,9 +29,15 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
+from seater_bench.ros.bags import read_bag
+from seater_bench.ros.protocol import ODOM_TOPIC, STEP_FIELDS
+from seater_bench.ros.ros2_run import simulate_ros2
 from seater_bench.ros.run import simulate_ros
 from seater_bench.scenario.loading import load_scenario, parse_scenario
 from seater_bench.scenario.spec import run_spec
@@ -111,17 +124,86 @@ HEADER = [
 ]
 
 
+# transport -> (how a lockstep run is run, its bag's name in a folder)
+GRAPHS = {"ros": (simulate_ros, "run.bag"), "ros2": (simulate_ros2, "run")}
+
+
+def step_overhead_s(bag: Path) -> np.ndarray:
+    """Per control step: the graph's lockstep period minus that step's solve time [s]."""
+    data = read_bag(bag)
+    odom = np.asarray(data.receipt_s[ODOM_TOPIC], dtype=float)
+    assert data.steps is not None, f"{bag}: no seater_bench/step messages"
+    solve = data.steps[:, STEP_FIELDS.index("solve_time_s")]
+    n = min(len(odom) - 1, len(solve))
+    return np.diff(odom)[:n] - solve[:n]
+
+
+def overhead_row(transport: str, controller_name: str, spec) -> list[str]:
+    inprocess = simulate(spec.model_copy(update={"transport": "inprocess"})).metrics
+    baseline = (inprocess["wall_time_s"] - inprocess["solve_time_total_s"]) / max(inprocess["steps"], 1)
+    run, name = GRAPHS[transport]
+    with tempfile.TemporaryDirectory(prefix="seater-overhead-") as folder:
+        graph = with_mode(spec.model_copy(update={"transport": transport}), "lockstep")
+        metrics = run(graph, timeout_s=900, bag_path=Path(folder) / "run.bag").metrics
+        overhead = step_overhead_s(Path(folder) / name) - baseline
+    p50, p99 = np.percentile(overhead, [50, 99]) * 1000.0
+    same = abs(metrics["position_error_m"] - inprocess["position_error_m"]) <= 1e-6
+    return [
+        {"ros": "ROS 1 (rospy, TCPROS)", "ros2": "ROS 2 (rclpy, Fast DDS)"}[transport],
+        controller_name,
+        f"{spec.dt_s:g}",
+        str(spec.horizon),
+        str(len(overhead)),
+        f"{baseline * 1000:.3f}",
+        f"{p50:.2f}",
+        f"{p99:.2f}",
+        "yes" if p50 <= 2.0 else "NO",
+        "yes" if same and metrics["steps"] == inprocess["steps"] else "NO",
+    ]
+
+
+OVERHEAD_HEADER = [
+    "transport",
+    "controller",
+    "ΔT (s)",
+    "N",
+    "steps",
+    "in-process non-solve per step (ms)",
+    "graph overhead per step p50 (ms)",
+    "p99 (ms)",
+    "p50 <= 2 ms",
+    "lockstep = in-process",
+]
+
+
+def machine() -> str:
+    cpuinfo = Path("/proc/cpuinfo")
+    models = [
+        line.split(":", 1)[1].strip()
+        for line in cpuinfo.read_text().splitlines()
+        if line.startswith("model name")
+    ]
+    return models[0] if models else "unknown CPU"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output", type=Path, default=ROOT / "results" / "ros-overhead.md")
     parser.add_argument("--quick", action="store_true", help="one tiny run per controller (a check)")
+    parser.add_argument(
+        "--transports", default="ros,ros2", help="the graphs of the per-step overhead table (ros, ros2)"
+    )
+    parser.add_argument("--skip-realtime", action="store_true", help="only the per-step overhead table")
     args = parser.parse_args()
-    rows = [row(name, spec) for name, spec in specs(args.quick)]
+    transports = [t for t in args.transports.split(",") if t]
+    rows = [] if args.skip_realtime else [row(name, spec) for name, spec in specs(args.quick)]
+    overhead = [overhead_row(t, name, spec) for name, spec in specs(args.quick) for t in transports]
     load = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else ["?"]
+    flags = "".join(f" {a}" for a in ("--quick", "--skip-realtime") if getattr(args, a[2:].replace("-", "_")))
     lines = [
-        "# ROS overhead: the controller over a real ROS 1 graph",
+        "# ROS overhead: the controller over a real ROS 1 graph, and ROS 2's per step",
         "",
-        f"`python benchmarks/ros_overhead.py{' --quick' if args.quick else ''}` on {os.cpu_count()} cores, "
+        f"`python benchmarks/ros_overhead.py{flags}` on {os.cpu_count()} cores ({machine()}), "
         f"load average {' '.join(load)} at the end. Task: "
         + ("a tiny target run (--quick)." if args.quick else "configs/waypoints-obstacle-ros.yaml, seed 0.")
         + " Latency: from the measurement (realtime: the odometry's stamp, so the wait for the 50 Hz"
@@ -130,9 +212,18 @@ def main() -> None:
         " Lockstep wall: the loop (first odometry to done) and, in brackets, the whole run with"
         " master and node start-up.",
         "",
-        "| " + " | ".join(HEADER) + " |",
-        "|" + "---|" * len(HEADER),
+        *(["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)] if rows else []),
         *("| " + " | ".join(r) + " |" for r in rows),
+        "",
+        "## Per-step overhead of the graph against in-process (lockstep)",
+        "",
+        "Per control step k: the graph's period (the recorder's receipt of odom k+1 minus that of"
+        " odom k) minus step k's solve time, less the in-process loop's mean non-solve time per step"
+        " ((wall_time_s - solve_time_total_s) / steps). Target: <= 2 ms p50.",
+        "",
+        "| " + " | ".join(OVERHEAD_HEADER) + " |",
+        "|" + "---|" * len(OVERHEAD_HEADER),
+        *("| " + " | ".join(r) + " |" for r in overhead),
         "",
     ]
     args.output.parent.mkdir(parents=True, exist_ok=True)
