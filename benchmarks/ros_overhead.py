@@ -35,8 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seater_bench.ros.bags import read_bag
-from seater_bench.ros.protocol import ODOM_TOPIC, STEP_FIELDS
+from seater_bench.ros.bags import read_bag, step_overhead_s
 from seater_bench.ros.ros2_run import simulate_ros2
 from seater_bench.ros.run import simulate_ros
 from seater_bench.scenario.loading import load_scenario, parse_scenario
@@ -128,16 +127,6 @@ HEADER = [
 GRAPHS = {"ros": (simulate_ros, "run.bag"), "ros2": (simulate_ros2, "run")}
 
 
-def step_overhead_s(bag: Path) -> np.ndarray:
-    """Per control step: the graph's lockstep period minus that step's solve time [s]."""
-    data = read_bag(bag)
-    odom = np.asarray(data.receipt_s[ODOM_TOPIC], dtype=float)
-    assert data.steps is not None, f"{bag}: no seater_bench/step messages"
-    solve = data.steps[:, STEP_FIELDS.index("solve_time_s")]
-    n = min(len(odom) - 1, len(solve))
-    return np.diff(odom)[:n] - solve[:n]
-
-
 def overhead_row(transport: str, controller_name: str, spec) -> list[str]:
     inprocess = simulate(spec.model_copy(update={"transport": "inprocess"})).metrics
     baseline = (inprocess["wall_time_s"] - inprocess["solve_time_total_s"]) / max(inprocess["steps"], 1)
@@ -145,7 +134,7 @@ def overhead_row(transport: str, controller_name: str, spec) -> list[str]:
     with tempfile.TemporaryDirectory(prefix="seater-overhead-") as folder:
         graph = with_mode(spec.model_copy(update={"transport": transport}), "lockstep")
         metrics = run(graph, timeout_s=900, bag_path=Path(folder) / "run.bag").metrics
-        overhead = step_overhead_s(Path(folder) / name) - baseline
+        overhead = step_overhead_s(read_bag(Path(folder) / name)) - baseline
     p50, p99 = np.percentile(overhead, [50, 99]) * 1000.0
     same = abs(metrics["position_error_m"] - inprocess["position_error_m"]) <= 1e-6
     return [

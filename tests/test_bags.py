@@ -133,3 +133,22 @@ def test_ros_cli_without_ros_says_how_to_install_it_and_exits_2(tmp_path):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "make ros-deps" in lines[0] and "apt-get install ros-core" in lines[0]
+
+
+def test_step_overhead_is_the_graphs_period_less_the_steps_solve_time():
+    """Hand-computed: odometry received at 0, 0.1, 0.25 and 0.3 s; three steps solved in 10, 20
+    and 5 ms: 0.1 - 0.01, 0.15 - 0.02, 0.05 - 0.005 s."""
+    import numpy as np
+
+    from seater_bench.ros.bags import BagData, step_overhead_s
+    from seater_bench.ros.protocol import STEP_FIELDS
+
+    steps = np.zeros((3, len(STEP_FIELDS)))
+    steps[:, STEP_FIELDS.index("solve_time_s")] = [0.01, 0.02, 0.005]
+    empty = np.zeros((0, 3))
+    data = BagData(
+        topics=["odom"], odom_topic="odom", cmd_topic="cmd_vel", poses=empty, pose_stamps=np.zeros(0),
+        commands=np.zeros((0, 2)), command_stamps=np.zeros(0),
+        receipt_s={"odom": np.array([0.0, 0.1, 0.25, 0.3])}, steps=steps,
+    )  # fmt: skip
+    assert step_overhead_s(data) == pytest.approx([0.09, 0.13, 0.045], abs=1e-12)

@@ -251,6 +251,18 @@ def _steps(path: Path, items: list) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, len(STEP_FIELDS))
 
 
+def step_overhead_s(data: BagData) -> np.ndarray:
+    """Per control step of a lockstep run: the graph's period, the receipt of odom k+1 minus
+    that of odom k (the recorder's clock), minus step k's solve time [s]
+    (benchmarks/ros_overhead.py; docs/ros.md#measured-overhead)."""
+    if data.steps is None:
+        raise SeaterBenchError(f"{STEP_TOPIC}: no messages: not a bag of a seater-bench run")
+    odom = np.asarray(data.receipt_s.get(ODOM_TOPIC, ()), dtype=float)
+    solve = data.steps[:, STEP_FIELDS.index("solve_time_s")]
+    n = max(0, min(len(odom) - 1, len(solve)))
+    return np.diff(odom)[:n] - solve[:n]
+
+
 def replay(spec: RunSpec, poses: np.ndarray) -> tuple[int, np.ndarray, int | None]:
     """The switching rule and goal test on each recorded pose: (final waypoint index, index per
     sample, first sample at which the goal is reached or None), over every pose: the recording
