@@ -77,17 +77,25 @@ def command_type(spec: RunSpec) -> Any:
     return TwistStamped if spec.ros.cmd_vel_type == "twist_stamped" else Twist
 
 
-def wait_subscribers(node: Any, pairs: list[tuple[Any, int]], what: str, spin: bool = True) -> None:
-    """Until each publisher has its count of subscribers (wall clock, at most WAIT_S). spin:
-    serve the node's callbacks meanwhile (never from inside one: the controller waits in its
-    odometry callback, and the counts come from discovery, not from spinning)."""
-    import rclpy
+def executor_of(node: Any) -> Any:
+    """A single-threaded executor holding `node` for good: rclpy.spin_once(node) adds the
+    node to the global executor and removes it again on every call (rclpy/__init__.py)."""
+    from rclpy.executors import SingleThreadedExecutor
 
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    return executor
+
+
+def wait_subscribers(pairs: list[tuple[Any, int]], what: str, executor: Any = None) -> None:
+    """Until each publisher has its count of subscribers (wall clock, at most WAIT_S). executor:
+    serve its callbacks meanwhile (never from inside one: the controller waits in its odometry
+    callback, and the counts come from discovery, not from spinning)."""
     deadline = time.monotonic() + WAIT_S
     while any(p.get_subscription_count() < n for p, n in pairs):
         if time.monotonic() > deadline:
             raise RuntimeError(f"{what}: the other nodes did not connect within {WAIT_S:g} s")
-        if spin:
-            rclpy.spin_once(node, timeout_sec=SPIN_S)
+        if executor is not None:
+            executor.spin_once(timeout_sec=SPIN_S)
         else:
             time.sleep(SPIN_S)

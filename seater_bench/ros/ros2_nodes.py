@@ -66,7 +66,16 @@ from .protocol import (
     TRUTH_TOPIC,
     WHEEL_ODOM_TOPIC,
 )
-from .ros2_common import SPIN_S, check_domain_id, command_type, from_time, qos, to_time, wait_subscribers
+from .ros2_common import (
+    SPIN_S,
+    check_domain_id,
+    command_type,
+    executor_of,
+    from_time,
+    qos,
+    to_time,
+    wait_subscribers,
+)
 
 
 class ControllerNode:
@@ -194,10 +203,7 @@ class ControllerNode:
         if self.k == 0 and self.peers:
             recorded = [(self.step_pub, 1), (self.plan_pub, 1)] if self.peers > 1 else []
             wait_subscribers(
-                self.node,
-                [(self.cmd_pub, self.peers), (self.done_pub, self.peers), *recorded],
-                "controller",
-                spin=False,
+                [(self.cmd_pub, self.peers), (self.done_pub, self.peers), *recorded], "controller"
             )
             now = time.time()
             measured_wall, due_wall = max(measured_wall, now), max(due_wall, now)
@@ -226,7 +232,7 @@ class ControllerNode:
     def finish(self, reached: bool) -> None:
         self.done = True
         if self.peers:
-            wait_subscribers(self.node, [(self.done_pub, self.peers)], "controller", spin=False)
+            wait_subscribers([(self.done_pub, self.peers)], "controller")
         self.done_pub.publish(self._bool(data=reached))
         if not self.lockstep:
             self.cmd_pub.publish(self.twist(np.zeros(2)))
@@ -268,6 +274,7 @@ class SimNode:
         self.sample = self.plant.reset(spec.start)
         rclpy.init(args=args)
         self.node = rclpy.create_node("seater_sim")
+        self.executor = executor_of(self.node)
         self._odom, self._applied, self._clock = Odometry, TwistStamped, Clock
         self._tf, self._transform, self._multi = TFMessage, TransformStamped, Float64MultiArray
         self.odom_pub = self.node.create_publisher(Odometry, ODOM_TOPIC, qos("state"))
@@ -335,11 +342,10 @@ class SimNode:
             pairs = [(self.odom_pub, self.peers), *((p, 1) for p in recorded)]
             if self.obstacles_pub is not None:
                 pairs.append((self.obstacles_pub, self.peers))
-            wait_subscribers(self.node, pairs, "sim")
+            wait_subscribers(pairs, "sim", self.executor)
         return self.run_lockstep() if self.lockstep else self.run_realtime()
 
     def run_lockstep(self) -> bool:
-        import rclpy
 
         dt, k = self.spec.dt_s, 0
         while True:
@@ -351,7 +357,7 @@ class SimNode:
                         f"no cmd_vel for {self.spec.ros.lockstep_timeout_s:.1f} s in lockstep: stopping"
                     )
                     return False
-                rclpy.spin_once(self.node, timeout_sec=SPIN_S)
+                self.executor.spin_once(timeout_sec=SPIN_S)
             if self.finished:
                 return True
             u = noisy_command(self.spec, self.control_rng, self.commands.pop(0)[0])
@@ -361,14 +367,13 @@ class SimNode:
             k += 1
 
     def run_realtime(self) -> bool:
-        import rclpy
 
         period = realtime_period(self.plant, self.spec)
         last_command, stopped = time.monotonic(), False
         self.publish_state(time.time())
         due = time.monotonic()
         while not self.finished:
-            rclpy.spin_once(self.node, timeout_sec=0.0)
+            self.executor.spin_once(timeout_sec=0.0)
             for command, received in self.commands:
                 self.velocity = noisy_command(self.spec, self.control_rng, command)
                 self.publish_applied(self.velocity, time.time())
@@ -386,7 +391,7 @@ class SimNode:
             self.publish_state(time.time())
             due += period
             while (left := due - time.monotonic()) > 0:
-                rclpy.spin_once(self.node, timeout_sec=left)
+                self.executor.spin_once(timeout_sec=left)
                 if self.finished:
                     break
         return True

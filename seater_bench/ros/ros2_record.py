@@ -22,7 +22,7 @@ from .protocol import (
     TRUTH_TOPIC,
     WHEEL_ODOM_TOPIC,
 )
-from .ros2_common import qos
+from .ros2_common import executor_of, qos
 
 LATCHED_TOPICS = (DONE_TOPIC, MARKERS_TOPIC)
 
@@ -68,6 +68,7 @@ def record(spec: RunSpec, folder: Path, args: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("seater_recorder")
+    executor = executor_of(node)
     writer = Writer(folder, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     try:
@@ -84,10 +85,10 @@ def record(spec: RunSpec, folder: Path, args: list[str] | None = None) -> int:
             node.create_subscription(msg_class, topic, on_message, qos(profile), raw=True)
         print("recorder ready", flush=True)
         while not stop["now"]:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         # What is already queued is kept: a last spin without waiting.
         for _ in range(20):
-            rclpy.spin_once(node, timeout_sec=0.0)
+            executor.spin_once(timeout_sec=0.0)
     finally:
         writer.close()
         node.destroy_node()
