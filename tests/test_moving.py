@@ -167,6 +167,27 @@ def test_any_motion_input_is_accepted_with_a_finite_track_or_refused_in_one_line
             np.testing.assert_allclose(position(moving, t), (x, y), atol=1e-9)
 
 
+@fuzz_settings(60)
+@given(data=st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=13))
+def test_any_obstacles_message_off_the_graph_gives_finite_centres_or_is_ignored(data):
+    """The `obstacles` topic is input from the graph (ROS 1 and ROS 2 controller nodes): any
+    data gives its centres, all finite, or None (ignored), never an exception."""
+    from seater_bench.ros.obstacles import centres_data, parse_centres
+
+    parsed = parse_centres(data)
+    if parsed is None:
+        assert not data or (len(data) - 1) % 3 or not np.all(np.isfinite(data))
+        return
+    t, centres = parsed
+    assert t == data[0] and centres.shape == ((len(data) - 1) // 3, 2) and np.all(np.isfinite(centres))
+    spec = first_run_spec(
+        parse_scenario(
+            MINIMAL_YAML + "obstacles: [{x: 1.0, y: 2.0, diameter_m: 0.2, velocity: [0.5, 0.0]}]\n"
+        )
+    )
+    assert parse_centres(centres_data(spec, 2.0))[1].tolist() == [[2.0, 2.0]]  # x + v t
+
+
 def test_table_and_report_section_of_a_moving_sweep(tmp_path):
     from seater_bench.report.moving import GIF_NAME, markdown, moving_html, moving_table
 
