@@ -405,6 +405,47 @@ def test_realtime_over_ros2_reaches_the_goal_on_time_and_its_bag_gives_its_metri
         assert from_bag[name] == pytest.approx(record[name], abs=1e-9), name
 
 
+def test_realtime_sim_watchdog_stops_the_vehicle_when_the_controller_is_killed(tmp_path, graph):
+    """Realtime, nodes started by hand: the controller drives a far target, is SIGKILLed (no zero
+    twist on the way out), and the sim's watchdog (ros.watchdog_s 1 s) stops the vehicle: the
+    true pose does not move from 1 s after the last applied cmd_vel on."""
+    text = scenario_text().replace("ros: {mode: lockstep}", "ros: {mode: realtime, watchdog_s: 1.0}")
+    spec = next(s for s in expand(parse_scenario(text, "ros2-test.yaml")) if s.seed == 0)
+    spec = spec.model_copy(update={"target": (20.0, 0.0, 0.0), "waypoints": ()})  # far: still driving
+    spec_path = tmp_path / "spec.json"
+    spec_path.write_text(spec.model_dump_json())
+    recorder = graph.start(node("record", spec_path, "--bag", str(tmp_path / "bag")), "record")
+    assert "recorder ready" in recorder.stdout.readline(), (tmp_path / "record.log").read_text()
+    controller = graph.start(node("controller", spec_path), "controller")
+    sim = graph.start(node("sim", spec_path), "sim")
+    deadline = time.monotonic() + 90
+    while b"controller ready" not in (tmp_path / "controller.log").read_bytes():
+        assert time.monotonic() < deadline and controller.poll() is None, "the controller did not start"
+        time.sleep(0.1)
+    time.sleep(4.0)  # let it drive a while
+    os.killpg(controller.pid, signal.SIGKILL)
+    controller.wait(10)
+    time.sleep(2.5)
+    os.killpg(recorder.pid, signal.SIGINT)
+    assert recorder.wait(30) == 0, (tmp_path / "record.log").read_text()
+    assert sim.poll() is None  # still publishing, the vehicle stopped
+    data = read_bag(tmp_path / "bag", "ground_truth/odom")
+    driven = [
+        t
+        for t, (source, v, _w) in zip(data.receipt_s["cmd_vel_applied"], data.applied)
+        if source == "cmd_vel"
+    ]
+    assert driven and max(abs(v) for source, v, _w in data.applied if source == "cmd_vel") > 0.1, (
+        "it never drove"
+    )
+    stops = [a for a in data.applied if a[0] == "watchdog"]
+    assert stops and stops[0][1:] == (0.0, 0.0)
+    after = data.pose_stamps > max(driven) + spec.ros.watchdog_s + 0.2  # + a loaded machine's wake-ups
+    assert np.sum(after) > 10, "the sim stopped publishing"
+    still = data.poses[after]
+    assert np.max(np.abs(still - still[0])) == 0.0, "the vehicle still moved after the watchdog time"
+
+
 # --- bad input: one line, exit 2 ------------------------------------------------------------
 
 
