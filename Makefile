@@ -186,8 +186,20 @@ reproduce-ros-tables: ros-deps
 	$(SB) table results/waypoints-obstacle-ros --format csv --output results/table4-ros.csv
 	for name in $(ROS_SWEEPS); do $(SB) plot results/$$name || exit 1; done
 
+# Paper Tables 3-4 over ROS 2 (the same runs on rclpy: make ros2-deps), beside ROS 1's.
+ROS2_SWEEPS := waypoints-ros2 waypoints-obstacle-ros2
+
+.PHONY: reproduce-ros2-tables
+reproduce-ros2-tables: ros2-deps
+	for name in $(ROS2_SWEEPS); do $(SB) sweep configs/$$name.yaml --workers $(WORKERS) || exit 1; done
+	for format in md csv; do \
+		$(SB) table results/waypoints-ros2 --format $$format --output results/table3-ros2.$$format || exit 1; \
+		$(SB) table results/waypoints-obstacle-ros2 --format $$format --output results/table4-ros2.$$format || exit 1; \
+	done
+	for name in $(ROS2_SWEEPS); do $(SB) plot results/$$name || exit 1; done
+
 # The ROS overhead benchmark (not a test; run it on a quiet machine) -> results/ros-overhead.md
-ros-overhead: ros-deps
+ros-overhead: ros-deps ros2-deps
 	$(BIN)/python benchmarks/ros_overhead.py --output results/ros-overhead.md
 
 # --- baselines: MPPI, DWA and pure pursuit against the NMPC on Table 1 and 2 cells, Tables 3-4
@@ -212,9 +224,10 @@ baselines: $(STAMP)
 # .venv-ros2/bin/python. The wheels are cp311: PYTHON must be 3.11.
 VENV_ROS2 := .venv-ros2
 ROS2_STAMP := $(VENV_ROS2)/.installed
+ROS2_TF2_STAMP := $(VENV_ROS2)/.tf2_msgs
 
 .PHONY: ros2-deps
-ros2-deps: $(STAMP) $(ROS2_STAMP)
+ros2-deps: $(STAMP) $(ROS2_STAMP) $(ROS2_TF2_STAMP)
 
 $(ROS2_STAMP): pyproject.toml requirements-ros2.lock
 	$(PYTHON) -m venv $(VENV_ROS2)
@@ -223,3 +236,10 @@ $(ROS2_STAMP): pyproject.toml requirements-ros2.lock
 	$(VENV_ROS2)/bin/pip install --quiet --no-deps -e .
 	$(VENV_ROS2)/bin/python -c 'import rclpy, rmw_fastrtps_cpp, nav_msgs.msg, visualization_msgs.msg, rosgraph_msgs.msg, mcap_ros2, seater_bench.ros.ros2_nodes'
 	touch $(ROS2_STAMP)
+
+# tf2_msgs (for /tf) is not on PyPI: rosidl's generators from the wheels and gcc/g++ build its
+# TFMessage into .venv-ros2 (about 5 s; docs/ros.md).
+$(ROS2_TF2_STAMP): $(ROS2_STAMP) ros/ros2/build_tf2_msgs.py ros/ros2/tf2_msgs/msg/TFMessage.idl
+	$(VENV_ROS2)/bin/python ros/ros2/build_tf2_msgs.py $(VENV_ROS2)
+	$(VENV_ROS2)/bin/python -c 'import tf2_msgs.msg'
+	touch $(ROS2_TF2_STAMP)

@@ -18,7 +18,16 @@ from seater_bench.scenario.motion import position, positions
 from seater_bench.scenario.schema import Obstacle
 from seater_bench.scenario.spec import count_runs, first_run_spec
 from seater_bench.sim.closed_loop import simulate
-from tests.helpers import CONFIGS, MINIMAL_YAML, ROOT, fuzz_settings, write
+from tests.helpers import (
+    CONFIGS,
+    MINIMAL_YAML,
+    ROOT,
+    copy_pieces,
+    fuzz_settings,
+    moving_run_equals_inprocess,
+    one_error_line,
+    write,
+)
 
 runner = CliRunner()
 
@@ -158,6 +167,27 @@ def test_any_motion_input_is_accepted_with_a_finite_track_or_refused_in_one_line
             np.testing.assert_allclose(position(moving, t), (x, y), atol=1e-9)
 
 
+@fuzz_settings(60)
+@given(data=st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=13))
+def test_any_obstacles_message_off_the_graph_gives_finite_centres_or_is_ignored(data):
+    """The `obstacles` topic is input from the graph (ROS 1 and ROS 2 controller nodes): any
+    data gives its centres, all finite, or None (ignored), never an exception."""
+    from seater_bench.ros.obstacles import centres_data, parse_centres
+
+    parsed = parse_centres(data)
+    if parsed is None:
+        assert not data or (len(data) - 1) % 3 or not np.all(np.isfinite(data))
+        return
+    t, centres = parsed
+    assert t == data[0] and centres.shape == ((len(data) - 1) // 3, 2) and np.all(np.isfinite(centres))
+    spec = first_run_spec(
+        parse_scenario(
+            MINIMAL_YAML + "obstacles: [{x: 1.0, y: 2.0, diameter_m: 0.2, velocity: [0.5, 0.0]}]\n"
+        )
+    )
+    assert parse_centres(centres_data(spec, 2.0))[1].tolist() == [[2.0, 2.0]]  # x + v t
+
+
 def test_table_and_report_section_of_a_moving_sweep(tmp_path):
     from seater_bench.report.moving import GIF_NAME, markdown, moving_html, moving_table
 
@@ -192,38 +222,28 @@ def test_table_and_report_section_of_a_moving_sweep(tmp_path):
 @pytest.mark.ros
 def test_lockstep_over_ros_with_moving_obstacles_equals_the_inprocess_run(tmp_path):
     from seater_bench.ros import env
-    from seater_bench.runs.executors import local_pool
-    from seater_bench.runs.store import ResultStore
-    from seater_bench.runs.sweep import run_sweep
 
     if env.missing():
         pytest.skip(env.missing())
+    moving_run_equals_inprocess(tmp_path, "ros")
+
+
+@pytest.mark.parametrize(
+    ("transport", "mode", "refused"),
+    [("ros2", "realtime", True), ("ros2", "lockstep", False), ("inprocess", "realtime", False)],
+)
+def test_moving_obstacles_over_ros2_in_realtime_are_refused_in_one_line(tmp_path, transport, mode, refused):
+    """Their motion runs on sim time; a realtime ROS 2 graph stamps wall-clock time."""
+    copy_pieces(tmp_path)
     text = (CONFIGS / "moving-crossing.yaml").read_text()
-    text = text.replace("  dt_s: [0.2, 0.5]\n  horizon: [10, 20]\n", "  dt_s: [0.5]\n  horizon: [10]\n")
-    text = text.replace("[0.2, 0.4, 0.6]", "[0.4]").replace(
-        "[static, constant_velocity, oracle]", "[constant_velocity]"
+    config = write(
+        tmp_path, "moving.yaml", text + f"transport: {transport}\nros: {{mode: {mode}, watchdog_s: 1.0}}\n"
     )
-    text = text.replace("seeds: 2", "seeds: 1") + "transport: ros\n"
-    (spec,) = expand(parse_scenario(text, base_dir=CONFIGS))  # its extends: from configs/
-    store = ResultStore(tmp_path)
-    report = run_sweep([spec], store, local_pool(1), timeout_s=120)
-    assert report.failed == 0, [r.error for r in report.failures]
-    ros = store.load(spec.run_id).metrics
-    inprocess = simulate(spec.model_copy(update={"transport": "inprocess"})).metrics
-    assert inprocess["spacetime_collisions"] == 0 and inprocess["reached"]
-    # Over ROS the controller node solves step by step: the compiled RTI without its C loop.
-    assert (inprocess["controller_impl"], ros["controller_impl"]) == (
-        "compiled_rti+c_loop",
-        "compiled_rti over ros",
-    )
-    for name, expected in inprocess.items():
-        # command_hash hashes the commands' bits: over ROS they agree to 1e-6, not bit for bit.
-        if name in TIMING_METRICS or name in ("controller_impl", "command_hash"):
-            continue
-        if isinstance(expected, float):
-            assert ros[name] == pytest.approx(expected, abs=1e-6, nan_ok=True), name
-        else:
-            assert ros[name] == expected, name
+    result = CliRunner().invoke(app, ["validate", str(config)])
+    if refused:
+        one_error_line(result, "moving.yaml", "moving obstacles over transport ros2 need ros.mode lockstep")
+    else:
+        assert result.exit_code == 0, result.output
 
 
 def test_crossing_discs_of_a_world_cross_the_start_goal_line_at_their_speed():
