@@ -239,7 +239,15 @@ $(ROS2_STAMP): pyproject.toml requirements-ros2.lock
 
 # tf2_msgs (for /tf) is not on PyPI: rosidl's generators from the wheels and gcc/g++ build its
 # TFMessage into .venv-ros2 (about 5 s; docs/ros.md).
+# It needs gcc, g++ and Python's headers (apt-get on Debian as root, as for ROS 1).
+TF2_BUILD_DEBS := gcc g++ python3-dev
 $(ROS2_TF2_STAMP): $(ROS2_STAMP) ros/ros2/build_tf2_msgs.py ros/ros2/tf2_msgs/msg/TFMessage.idl
+	@include=$$($(VENV_ROS2)/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["include"])'); \
+	if command -v gcc >/dev/null && command -v g++ >/dev/null && [ -f "$$include/Python.h" ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && grep -q bookworm /etc/os-release; then \
+		DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(TF2_BUILD_DEBS) \
+		|| { apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $(TF2_BUILD_DEBS); }; \
+	else echo "building tf2_msgs needs gcc, g++ and $$include/Python.h: install $(TF2_BUILD_DEBS)"; exit 1; fi
 	$(VENV_ROS2)/bin/python ros/ros2/build_tf2_msgs.py $(VENV_ROS2)
 	$(VENV_ROS2)/bin/python -c 'import tf2_msgs.msg'
 	touch $(ROS2_TF2_STAMP)
