@@ -9,6 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from seater_bench import parse_scenario
+from seater_bench.analysis.cells import CELL_PASS_RATE, CellRule
 from seater_bench.analysis.margin import (
     DEFAULT_TOLERANCE,
     CellMargin,
@@ -85,6 +86,52 @@ def test_a_cell_that_fails_at_s_1_has_no_margin():
     cells = scenario("{dt_s: 0.001, horizon: 10}")  # 2 ms solves miss a 1 ms deadline
     (margin,) = cell_margins(cells_of(cells), fake_runner)
     assert margin == CellMargin(0.001, 10, 1, 0.0, 1.0, 1) and margin.label == "<1x"
+
+
+def seed_runner(specs):
+    """Run `seed` passes while its slowdown is below 2 (seed + 1): fewer pass as s grows."""
+    return {spec.run_id: spec.loop.slowdown < 2.0 * (spec.seed + 1) for spec in specs}
+
+
+def passing_at(s: float, runs: int) -> int:
+    return sum(s < 2.0 * (seed + 1) for seed in range(runs))
+
+
+def test_pass_rate_rule_bisects_on_the_wilson_lower_bound():
+    cells = cells_of(scenario("{dt_s: 0.5, horizon: 5}", "noise: {seeds: 10}\n"))
+    (default,) = cell_margins(cells, seed_runner, tolerance=0.01)
+    (wilson,) = cell_margins(cells, seed_runner, tolerance=0.01, rule=CellRule(0.5))
+    # Half of 10 runs pass below s = 12; a Wilson bound >= 0.5 needs 9 of 10 (8 give 0.49): s < 4.
+    assert passing_at(default.margin, 10) >= CELL_PASS_RATE * 10 > passing_at(default.above, 10)
+    assert passing_at(wilson.margin, 10) == 9 and passing_at(wilson.above, 10) == 8
+    assert 3.9 < wilson.margin < 4.0 <= wilson.above and 11.8 < default.margin < 12.0
+    (row,) = margin_rows([wilson])
+    assert row["cell_rule"] == CellRule(0.5).label and "Wilson" in row["cell_rule"]
+    assert margin_rows([default])[0]["cell_rule"] == CellRule().label
+
+
+def test_cell_rule_default_is_the_tables_and_wilson_needs_more_runs():
+    assert CellRule().passes(5, 10) and not CellRule().passes(4, 10) and not CellRule().passes(0, 0)
+    # One passing run: the cell rule passes it, its Wilson bound (0.21) does not reach 0.5.
+    assert CellRule().passes(1, 1) and not CellRule(0.5).passes(1, 1) and CellRule(0.2).passes(1, 1)
+
+
+def test_margin_rule_is_printed_and_pass_rate_out_of_range_is_exit_2(tmp_path):
+    config = write(tmp_path, "ok.yaml", MINIMAL_YAML)
+    for bad in ("0", "1"):
+        result = CliRunner().invoke(app, ["margin", str(config), "--pass-rate", bad])
+        assert result.exit_code == 2 and "--pass-rate" in result.output
+        assert "Traceback" not in result.output
+
+
+def test_prediction_table_states_the_cell_rule():
+    from seater_bench.analysis.calibrate import predicted_rows, prediction_markdown
+
+    rows = [{k: str(v) for k, v in row.items()} for row in margin_rows([CellMargin(0.1, 5, 12, 2.0, 2.5, 4)])]
+    text = prediction_markdown(predicted_rows(rows, 1.5), "robot", 1.5, "paper")
+    assert CellRule().label in text
+    del rows[0]["cell_rule"]  # a margin.csv from before the column: the cell rule
+    assert CellRule().label in prediction_markdown(predicted_rows(rows, 1.5), "robot", 1.5, "paper")
 
 
 def test_check_points_lie_one_bisection_step_beyond_the_bracket():

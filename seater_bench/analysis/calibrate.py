@@ -266,8 +266,12 @@ def predicted_rows(
 
 def prediction_markdown(rows: list[dict[str, Any]], target: str, slowdown: float, workload: str) -> str:
     """The margin table with the column "predicted on <target>" (rows of predicted_rows)."""
+    from .cells import CellRule
+
+    rules = {r.get("cell_rule") or CellRule().label for r in rows}  # older margin.csv: the cell rule
     lines = [
         f"Target {target}: {slowdown:.3g}x this machine's {workload} workload time (profiles' cpu_median_s).",
+        f"Margins found with: {'; '.join(sorted(rules))}.",
         "",
         f"| dt [s] | N | margin | predicted on {target} |",
         "|---|---|---|---|",

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 from ..scenario.loop_schema import MAX_SLOWDOWN
 from ..scenario.schema import Scenario
 from ..scenario.spec import RunSpec, iter_specs
-from .cells import CELL_PASS_RATE
+from .cells import CellRule
 
 if TYPE_CHECKING:
     from ..runs.executors import ExecutorFactory
@@ -49,6 +49,7 @@ class CellMargin:
     above: float
     probes: int
     tolerance: float = DEFAULT_TOLERANCE
+    rule: CellRule = CellRule()
 
     @property
     def label(self) -> str:
@@ -110,11 +111,12 @@ def cell_margins(
     cells: dict[tuple[float, int], list[RunSpec]],
     runner: Runner,
     tolerance: float = DEFAULT_TOLERANCE,
-    pass_rate: float = CELL_PASS_RATE,
+    rule: CellRule = CellRule(),
     on_round: Callable[[int, int], None] | None = None,
 ) -> list[CellMargin]:
     """Bisect every cell's margin at once: each round runs one probe of every open cell through
-    `runner` (so a parallel runner keeps its workers busy); on_round(round, runs) reports."""
+    `runner` (so a parallel runner keeps its workers busy); on_round(round, runs) reports.
+    A probe passes when `rule` passes the cell's runs at that s (default: the cell rule)."""
     brackets = {cell: _Bracket(specs) for cell, specs in cells.items()}
     round_number = 0
     while True:
@@ -128,9 +130,9 @@ def cell_margins(
         outcome = runner([spec for specs in batch.values() for spec in specs])
         for cell, specs in batch.items():
             passed = sum(bool(outcome.get(spec.run_id, False)) for spec in specs)
-            brackets[cell].record(probes[cell], passed >= pass_rate * len(specs))
+            brackets[cell].record(probes[cell], rule.passes(passed, len(specs)))
     return [
-        CellMargin(dt, n, len(b.specs), b.low, b.high, b.probes, tolerance)
+        CellMargin(dt, n, len(b.specs), b.low, b.high, b.probes, tolerance, rule)
         for (dt, n), b in sorted(brackets.items())
     ]
 
@@ -174,6 +176,7 @@ def margin_rows(margins: Iterable[CellMargin]) -> list[dict[str, object]]:
             "probes": m.probes,
             "tolerance": m.tolerance,
             "label": m.label,
+            "cell_rule": m.rule.label,
             "deterministic": False,  # measured solve times decide every probe
         }
         for m in margins

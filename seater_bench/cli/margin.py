@@ -37,6 +37,13 @@ def margin(
         Optional[list[float]],
         typer.Option(help="Only the cells of this dt (repeatable); default: every cell."),
     ] = None,
+    pass_rate: Annotated[
+        Optional[float],
+        typer.Option(
+            help="A probe passes when the cell's pass rate's lower 95 % Wilson bound is >= this, "
+            "in (0, 1); default: the cell rule (half its runs pass).",
+        ),
+    ] = None,
     profile: Annotated[
         bool,
         typer.Option(
@@ -51,11 +58,15 @@ def margin(
     import pandas as pd
 
     from ..analysis.calibrate import workload_for
+    from ..analysis.cells import CellRule
     from ..analysis.margin import cell_margins, cells_of, margin_rows, sweep_runner
     from ..report.margin_plot import plot_margins
     from ..runs.executors import local_pool
     from ..scenario.loading import load_scenario
 
+    if pass_rate is not None and not 0.0 < pass_rate < 1.0:
+        raise SeaterBenchError(f"--pass-rate: expected a number in (0, 1), got {pass_rate:g}")
+    rule = CellRule(pass_rate)
     scenario = load_scenario(config)
     folder = out or Path("results") / f"{scenario.name}-margin"
     cells = {cell: specs for cell, specs in cells_of(scenario).items() if not dt or cell[0] in dt}
@@ -66,7 +77,7 @@ def margin(
         console.print(f"round {number}: {runs} runs", highlight=False)
 
     runner = sweep_runner(folder, local_pool(workers), timeout)
-    margins = cell_margins(cells, runner, tolerance, on_round=progress)  # Ctrl-C ends its pool
+    margins = cell_margins(cells, runner, tolerance, rule, on_round=progress)  # Ctrl-C ends its pool
     runner.close()
     if profile:  # right after the probes, under the same conditions (docs/delay.md#calibrate)
         from ..analysis.calibrate import calibrate, profile_json
@@ -75,6 +86,7 @@ def margin(
     table = pd.DataFrame(margin_rows(margins)).assign(workload=workload_for(scenario.controller))
     write_text(folder / "margin.csv", table.to_csv(index=False), "margin table")
     plot_margins(margins, folder / "margin.png", f"{scenario.name}: slowdown margin (measured)")
+    console.print(f"rule: {rule.label}", highlight=False)
     for m in margins:
         console.print(f"dt {m.dt_s:g} N {m.horizon}: {m.label}  ({m.probes} probes)", highlight=False)
     console.print(
