@@ -17,7 +17,11 @@ def test_one_cell_rule_decides_the_tables_compare_and_the_margin():
 
     assert [cells.cell_verdict(p, 12) for p in (5, 6, 12)] == ["FAIL", "PASS", "PASS"]
     assert cells.cell_verdict(0, 0) == "FAIL"  # a cell of no runs
-    assert margin.CELL_PASS_RATE is cells.CELL_PASS_RATE
+    import inspect
+
+    # The margin's default rule is the cell rule itself.
+    assert inspect.signature(margin.cell_margins).parameters["rule"].default == cells.CellRule()
+    assert [cells.CellRule().passes(p, 12) for p in (5, 6, 12)] == [False, True, True]
     assert compare._verdict(pd.Series([True, False])) == "PASS"
     table = cell_table(pd.DataFrame([run_row(0.5, 10, s, s < 2, 0.01) for s in range(5)]))
     assert table.loc[0, "verdict"] == "FAIL"  # 2 of 5 passed

@@ -28,6 +28,7 @@ from ..errors import SeaterBenchError
 from ..runs.runs_csv import load_results
 from ..runs.status import RunStatus
 from ..runs.store import ResultStore
+from ..scenario.goal_rule import goal_rule_of_config
 from ..scenario.metric_registry import BY_NAME, TIMING_METRICS
 from .cells import cell_verdict
 from .stats import BOOTSTRAP_RESAMPLES, bootstrap_mean_ci
@@ -70,6 +71,9 @@ class Comparison:
     # Finished runs of A and of B whose trajectory their folder does not store (store.trajectories):
     # their metrics are compared all the same; compare draws no trajectory.
     without_trajectory: tuple[int, int] = (0, 0)
+    # The suite's goal rule (scenario/goal_rule.py): matched runs share their task, thresholds
+    # included, so A's manifest says it for both; unknown for a runs frame.
+    goal_rule: str = "goal rule: unknown"
 
     @property
     def unfinished_note(self) -> str:
@@ -249,7 +253,14 @@ def compare(
         int((~runs_b["case_id"].isin(matched)).sum()),
         unfinished,
         (_without_trajectory(a, runs_a), _without_trajectory(b, runs_b)),
+        _goal_rule_of(a),
     )
+
+
+def _goal_rule_of(source: str | Path | pd.DataFrame) -> str:
+    if isinstance(source, pd.DataFrame):
+        return goal_rule_of_config(None)
+    return goal_rule_of_config(ResultStore(source, create=False).manifest().get("config"))
 
 
 def _without_trajectory(source: str | Path | pd.DataFrame, runs: pd.DataFrame) -> int:
@@ -328,11 +339,13 @@ def to_markdown(comparison: Comparison) -> str:
         ]
         for row in comparison.changed.itertuples():
             lines.append(f"| {row.dt_s:g} | {row.horizon} | {row.target_index} | {row.seed} | {row.change} |")
-    lines += ["", comparison.summary() + "."]
+    rule = comparison.goal_rule
+    lines += ["", comparison.summary() + ".", "", f"{rule[0].upper()}{rule[1:]}."]
     return "\n".join(lines) + "\n"
 
 
 def to_csv(comparison: Comparison) -> str:
     """One row per (dt, N, metric), with the cell's verdicts beside it."""
     frame = comparison.metrics.merge(comparison.cells, on=KEY, how="left")
+    frame = frame.assign(goal_rule=comparison.goal_rule)
     return frame.to_csv(index=False, float_format="%.6g")

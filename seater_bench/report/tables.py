@@ -22,6 +22,7 @@ import pandas as pd
 from ..analysis.cells import cell_verdict
 from ..analysis.stats import mean_ci, wilson_interval
 from ..runs.status import RunStatus
+from ..scenario.goal_rule import goal_rule_of_config
 from ..scenario.metric_registry import BY_NAME
 from ..text import latex_table, markdown_table
 from .paper import paper_cells
@@ -352,7 +353,8 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
     (Tables 1-2) or per trial for waypoint runs (Tables 3-4), with the paper's numbers beside ours
     for `paper` (default: the scenario's paper_table, if it is a table of the same kind). A worlds
     sweep's table is followed by its pass rate by difficulty quintile (world_tables.py), after an
-    empty line (in csv too: a second header and its rows)."""
+    empty line (in csv too: a second header and its rows). Every format states the suite's goal
+    rule (scenario/goal_rule.py): a line under the table in md, a comment in tex, a column in csv."""
     from ..errors import SeaterBenchError
     from ..runs.machine import overload_note
     from ..runs.runs_csv import load_results
@@ -373,7 +375,15 @@ def sweep_table(results: str | Path, fmt: str = "md", paper: int | None = None) 
     compare = paper if paper is not None else store.paper_table
     if compare not in allowed:
         compare = None  # a manifest naming a table of the other kind: nothing to put beside
-    text = render((trial_table if waypoint_runs else cell_table)(runs, compare), fmt)
+    table = (trial_table if waypoint_runs else cell_table)(runs, compare)
+    rule = goal_rule_of_config(store.manifest().get("config"))
+    if fmt == "csv":  # every row says the suite's goal rule, so the CSV carries it alone
+        table = table.assign(goal_rule=rule)
+    text = render(table, fmt)
+    if fmt == "md":
+        text += f"\n{rule[0].upper()}{rule[1:]}.\n"
+    elif fmt == "tex":
+        text += f"% {rule}\n"
     if has_worlds(runs):  # a worlds sweep: the pass rate by difficulty quintile follows
         text += "\n" + render_quintiles(quintile_table(runs), fmt)
     # A sweep on an overloaded machine says so under the table (md; a LaTeX comment in tex).

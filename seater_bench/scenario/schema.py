@@ -323,8 +323,9 @@ class Thresholds(Frozen):
 
     position_error_m: PositiveFloat = 0.4
     """Pass needs a final position error at most this [m]."""
-    rotation_error_rad: PositiveFloat = 0.4
-    """Pass needs a final rotation error at most this [rad]."""
+    rotation_error_rad: PositiveFloat | None = 0.4
+    """Pass needs a final rotation error at most this [rad]; null: any heading (a goal region
+    of radius position_error_m alone, as BARN's; docs/metrics.md#the-goal-rule)."""
     max_solve_fraction_of_dt: PositiveFloat = 1.0
     """Real time: pass needs the slowest solve below this fraction of dt."""
     require_goal_reached: bool = True

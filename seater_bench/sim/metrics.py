@@ -165,7 +165,7 @@ def non_finite_inputs(metrics: dict, spec: RunSpec) -> list[str]:
     number): the errors, the real-time rule's max solve time where the deadline is judged, and
     min_clearance_m where collisions are, which may be +inf only in a run with no obstacle."""
     t = spec.thresholds
-    read = ["position_error_m", "rotation_error_rad"]
+    read = ["position_error_m"] + ([] if t.rotation_error_rad is None else ["rotation_error_rad"])
     clock_metric = REAL_TIME_METRIC[t.real_time_clock]
     # Under the normalised rule the verdict reads real_time_verdict, made from this metric.
     if spec.loop.judge_deadline and (t.real_time_clock != "normalised" or clock_metric in metrics):
@@ -180,7 +180,8 @@ def non_finite_inputs(metrics: dict, spec: RunSpec) -> list[str]:
 
 def verdict(metrics: dict, spec: RunSpec) -> Verdict:
     """Pass iff every enabled threshold holds:
-    position_error_m <= position threshold, rotation_error_rad <= rotation threshold,
+    position_error_m <= position threshold, rotation_error_rad <= rotation threshold (unless
+    it is null: any heading),
     max solve time < fraction * dt on the clock thresholds.real_time_clock names (real time:
     REAL_TIME_METRIC), goal reached before max_time_s, no collision (min body clearance >= 0,
     measured continuously). A NaN or infinite value of any metric the rule reads fails the run
@@ -193,7 +194,9 @@ def verdict(metrics: dict, spec: RunSpec) -> Verdict:
     reasons = [NON_FINITE_REASON] if bad else []
     if "position_error_m" not in bad and not metrics["position_error_m"] <= t.position_error_m:
         reasons.append("position")
-    if "rotation_error_rad" not in bad and not metrics["rotation_error_rad"] <= t.rotation_error_rad:
+    heading = t.rotation_error_rad  # None: a goal region without heading
+    judged_heading = heading is not None and "rotation_error_rad" not in bad
+    if judged_heading and not metrics["rotation_error_rad"] <= heading:
         reasons.append("rotation")
     if t.real_time_clock == "normalised":  # a marginal run is not failed (sim/probe.py)
         late = metrics.get("real_time_verdict") == "fail"
