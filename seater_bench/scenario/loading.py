@@ -18,6 +18,7 @@ from pydantic import BaseModel, ValidationError
 from ..errors import SeaterBenchError
 from ..files import read_text
 from .compose import DIRECTIVES, Composed, Layer, compose
+from .cost_bound import budget_problems
 from .moving_sweep import speed_axis_problems
 from .schema import MAX_RUNS, MAX_STEPS, Case, Grid, Noise, Obstacle, Pose, Scenario
 from .spec import RunSpec, count_runs, first_run_spec, run_spec
@@ -284,7 +285,14 @@ def _validated(composed: Composed, checks: Sequence[ProblemFinder], base_dir: Pa
     if scenario.world is not None and base_dir is not None:
         scenario = scenario.model_copy(update={"world": resolve_map_path(scenario.world, base_dir)})
     # In this order, each only once the ones before it pass: the size check bounds the others.
-    finders = (_size_problems, _geometry_problems, speed_axis_problems, _plant_problems, _world_problems)
+    finders = (
+        _size_problems,
+        budget_problems,
+        _geometry_problems,
+        speed_axis_problems,
+        _plant_problems,
+        _world_problems,
+    )
     _report_problems(composed, scenario, (*finders, *checks))
     return scenario
 
@@ -331,9 +339,12 @@ def checked_run_spec(
         raise SeaterBenchError(
             f"{_RUN_OPTIONS[field]}: {field}: {message}, got {_shown(error['input'])}"
         ) from None
-    for path, message in _size_problems(scenario.model_copy(update={"grid": Grid(cases=[case])})):
+    one_case = scenario.model_copy(update={"grid": Grid(cases=[case])})
+    for path, message in _size_problems(one_case):
         if path == ("stop", "max_time_s"):
             raise SeaterBenchError(f"--dt: dt_s: {message}")
+    for path, message in budget_problems(one_case):  # the run's own dt and N, within the budget
+        raise SeaterBenchError(f"--dt/--horizon: {format_path(path)}: {message}")
     spec = first_run_spec(scenario, dt_s, horizon, target_index, seed)
     if world is None:
         return spec
