@@ -2,6 +2,7 @@
 alone, refused at `validate` with one line naming the key and the bound (docs/validation.md)."""
 
 import math
+import re
 import time
 
 import pytest
@@ -49,7 +50,7 @@ def refusal(text: str) -> str:
             "plant samples per run",
         ),
         (
-            "loop: {odometry_rate_hz: [50.0, 1000000.0]}\nstop: {max_time_s: 100.0}\n",
+            "loop: {odometry_rate_hz: [50.0, 100000.0]}\nstop: {max_time_s: 200.0}\n",
             "loop.odometry_rate_hz",
             "plant samples per run",
         ),
@@ -127,6 +128,15 @@ def test_run_options_are_bounded_too(tmp_path):
     assert "controller.params.samples" in one_error_line(result, "--horizon", "MPPI's rollouts")
 
 
+def test_sweep_refuses_before_starting_and_writes_nothing(tmp_path):
+    mppi = "controller: {kind: mppi, params: {samples: 100000, horizon_steps: 500}}\n"
+    config = write(tmp_path, "mppi.yaml", MINIMAL_YAML + mppi)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", str(config), "--out", str(out)])
+    one_error_line(result, "controller.params.samples", "expected at most 1024 MiB")
+    assert not out.exists()
+
+
 def test_budget_table_in_the_docs_names_every_bound():
     from tests.helpers import ROOT
 
@@ -174,3 +184,56 @@ def test_validate_of_sized_configs_exits_0_or_2_in_one_line_fast(
     assert result.exit_code in (0, 2) and "Traceback" not in result.output
     assert len([line for line in result.stderr.splitlines() if line.strip()]) <= 3, result.stderr
 
+
+# --- physical bounds on the floats that size work ------------------------------------------------
+
+UNIT = re.compile(r"_(m|s|hz|mps|radps|per_s2|mps2|radps2)$")
+# Floats with a unit that size no work, and why they have no upper bound.
+UNBOUNDED = {
+    "origin_m": "a position, not a size",
+    "com_offset_m": "a position of the centre of mass, not a size",
+    "v_min_mps": "bounded below by -50 m/s and above by v_max_mps (a validator)",
+}
+
+
+def _numbers(schema: dict, defs: dict) -> list[dict]:
+    if "$ref" in schema:
+        return _numbers(defs[schema["$ref"].split("/")[-1]], defs)
+    found = [schema] if schema.get("type") == "number" else []
+    for key in ("anyOf", "oneOf", "allOf", "prefixItems"):
+        for part in schema.get(key, []):
+            found += _numbers(part, defs)
+    if isinstance(schema.get("items"), dict):
+        found += _numbers(schema["items"], defs)
+    return found
+
+
+def test_every_float_that_sizes_work_has_an_upper_bound():
+    from seater_bench.scenario.loading import _all_models
+
+    unbounded = []
+    for name, model in sorted(_all_models().items()):
+        schema = model.model_json_schema()
+        for field, prop in schema.get("properties", {}).items():
+            if not UNIT.search(field) or field in UNBOUNDED:
+                continue
+            for number in _numbers(prop, schema.get("$defs", {})):
+                if not {"le", "lt", "maximum", "exclusiveMaximum"} & set(number):
+                    unbounded.append(f"{name}.{field}")
+    assert unbounded == []
+
+
+@pytest.mark.parametrize(
+    "extra, key",
+    [
+        ("vehicle: {v_max_mps: 60.0}\n", "vehicle.v_max_mps"),
+        ("world: {generator: random_discs, count: 3, cell_m: 0.0001}\n", "world.cell_m"),
+        ("plant: {type: mujoco, mujoco: {timestep_s: 0.000001}}\n", "plant.mujoco.timestep_s"),
+        ("loop: {odometry_rate_hz: [50.0, 1000000.0]}\n", "loop.odometry_rate_hz[1]"),
+        ("stop: {max_time_s: 100000.0}\n", "stop.max_time_s"),
+        ("search: {dt_s: {low: 0.1, high: 20.0}}\n", "search.dt_s"),
+    ],
+)
+def test_a_float_beyond_its_physical_bound_is_one_line(extra, key):
+    message = refusal(MINIMAL_YAML + extra)
+    assert f": {key}: " in message and "\n" not in message, message

@@ -17,7 +17,7 @@ from typing import Annotated, Any, Self
 
 from pydantic import Field, model_validator
 
-from .schema_base import Frozen, NonNegativeFloat, PositiveFloat
+from .schema_base import Acceleration, Frozen, NonNegativeDuration, NonNegativeFloat, PositiveFloat
 
 # Per-axis parameters: name -> the value an omitted one takes (the ideal actuator's).
 AXIS_DEFAULTS: dict[str, float | None] = {
@@ -42,13 +42,13 @@ class ActuatorAxis(Frozen):
     """A command with |u| below this is 0 (a dead zone) [m/s or rad/s]; default 0."""
     gain: _axis(PositiveFloat) = None  # type: ignore[valid-type]
     """The robot drives gain x the command past the deadband; default 1."""
-    delay_s: _axis(NonNegativeFloat) = None  # type: ignore[valid-type]
+    delay_s: _axis(NonNegativeDuration) = None  # type: ignore[valid-type]
     """Transport delay [s] of the command (the drive's), on top of the `loop:` delays; default 0."""
-    tau_s: _axis(NonNegativeFloat) = None  # type: ignore[valid-type]
+    tau_s: _axis(NonNegativeDuration) = None  # type: ignore[valid-type]
     """Time constant [s] of the first-order lag from the delayed command to the velocity; default 0."""
-    accel_max_per_s2: _axis(PositiveFloat) = None  # type: ignore[valid-type]
+    accel_max_per_s2: _axis(Acceleration) = None  # type: ignore[valid-type]
     """Largest rate [m/s^2 or rad/s^2] at which |velocity| grows; default unlimited."""
-    decel_max_per_s2: _axis(PositiveFloat) = None  # type: ignore[valid-type]
+    decel_max_per_s2: _axis(Acceleration) = None  # type: ignore[valid-type]
     """Largest rate at which |velocity| shrinks; default accel_max_per_s2."""
     noise_sigma: _axis(NonNegativeFloat) = None  # type: ignore[valid-type]
     """Standard deviation of N(0, sigma^2) added to the driven velocity each plant step while

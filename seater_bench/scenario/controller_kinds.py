@@ -15,7 +15,18 @@ from typing import Annotated, Literal
 from pydantic import Field, Strict, field_validator, model_validator
 
 from .plugin_loader import resolve_plugin
-from .schema_base import Frozen, NonNegativeFloat, PositiveFloat, sorted_pairs
+from .schema_base import (
+    Acceleration,
+    Duration,
+    Frozen,
+    Length,
+    NonNegativeFloat,
+    NonNegativeLength,
+    Period,
+    PositiveFloat,
+    Speed,
+    sorted_pairs,
+)
 
 KINDS = ("nmpc", "mppi", "dwa", "pure_pursuit", "plugin")
 ControllerKind = Literal["nmpc", "mppi", "dwa", "pure_pursuit", "plugin"]
@@ -33,7 +44,7 @@ class MppiParams(Frozen):
     """Rollouts per control step."""
     horizon_steps: Annotated[int, Strict(), Field(ge=1, le=500)] | None = None
     """Steps of each rollout; omitted: the run's N (the grid's horizon)."""
-    model_dt_s: PositiveFloat | None = None
+    model_dt_s: Period | None = None
     """Step of the rollout model; omitted: the run's dt (the grid's dt_s)."""
     temperature: PositiveFloat = 0.1
     """lambda: lower trusts the best rollouts more."""
@@ -47,7 +58,7 @@ class MppiParams(Frozen):
     """On the squared distance to the segment from the last target (the start) to the target."""
     obstacle_weight: NonNegativeFloat = 50.0
     """On the squared depth inside `obstacle_margin_m` of a keep-out circle."""
-    obstacle_margin_m: NonNegativeFloat = 0.2
+    obstacle_margin_m: NonNegativeLength = 0.2
     """Clearance beyond the keep-out radius at which the obstacle cost starts."""
     collision_cost: NonNegativeFloat = 1000.0
     """Added per rollout step inside a keep-out circle."""
@@ -66,11 +77,11 @@ class DwaParams(Frozen):
     """Linear velocities sampled across the window (its ends included)."""
     omega_samples: Annotated[int, Strict(), Field(ge=2, le=1000)] = 20
     """Angular velocities sampled across the window (its ends included)."""
-    v_accel_mps2: PositiveFloat = 1.0
+    v_accel_mps2: Acceleration = 1.0
     """Linear acceleration limit: the window is the previous v +- this * dt."""
-    omega_accel_radps2: PositiveFloat = 3.0
+    omega_accel_radps2: Acceleration = 3.0
     """Angular acceleration limit: the window is the previous omega +- this * dt."""
-    sim_time_s: PositiveFloat = 1.0
+    sim_time_s: Duration = 1.0
     """How far ahead each sample is rolled out."""
     sim_steps: Annotated[int, Strict(), Field(ge=1, le=200)] = 10
     """Euler steps of each rollout."""
@@ -82,7 +93,7 @@ class DwaParams(Frozen):
     """On forward speed (gamma)."""
     goal_weight: NonNegativeFloat = 1.0
     """On the rollout end's distance to the target (DWB's GoalDist critic)."""
-    clearance_cap_m: PositiveFloat = 1.0
+    clearance_cap_m: Length = 1.0
     """Clearance beyond this scores as this (far obstacles do not matter)."""
 
 
@@ -94,21 +105,21 @@ class PurePursuitParams(Frozen):
     The path: the segment from the last target (the start) to the target, or the world's path."""
 
     kind: Literal["pure_pursuit"] = "pure_pursuit"
-    lookahead_m: PositiveFloat = 0.4
+    lookahead_m: Length = 0.4
     """Distance from the robot to the point it steers to."""
-    speed_mps: PositiveFloat | None = None
+    speed_mps: Speed | None = None
     """Desired speed; omitted: the vehicle's v_max."""
     regulated: bool = True
     """Scale speed by curvature (below `min_radius_m`) and by distance to the goal."""
-    min_radius_m: PositiveFloat = 0.9
+    min_radius_m: Length = 0.9
     """Regulated: below this turning radius, speed scales by radius / min_radius_m."""
-    approach_distance_m: PositiveFloat = 0.6
+    approach_distance_m: Length = 0.6
     """Regulated: within this of the goal, speed scales by distance / approach_distance_m."""
-    min_approach_speed_mps: PositiveFloat = 0.05
+    min_approach_speed_mps: Speed = 0.05
     """Regulated: the approach's lowest speed."""
     rotate_threshold_rad: PositiveFloat = 0.785
     """Rotate in place while the lookahead point is more than this off the heading."""
-    goal_radius_m: PositiveFloat = 0.03
+    goal_radius_m: Length = 0.03
     """Within this of the target position: rotate in place to its heading."""
     heading_gain: PositiveFloat = 2.0
     """omega = gain * heading error when rotating in place (clipped to omega_max)."""

@@ -15,8 +15,9 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from .controller_kinds import DwaParams, MppiParams
 from .schema import MAX_STEPS, Scenario
-from .world_config import MAX_DISCS, MAX_WORLD_CELLS
+from .world_config import MAX_DISCS, MAX_WORLD_CELLS, Cellular, Corridor, NarrowPassage, RandomDiscs
 
 # The budget of one run. Memory: what one worker may hold for one run's largest structure (a
 # 2-core machine with 4 GB runs two workers, and the sweep's parent needs room beside them).
@@ -84,23 +85,23 @@ def world_cells(scenario: Scenario) -> tuple[float, float]:
     world = scenario.world
     if world is None:
         return 0.0, 0.0
-    kind, cell = world.generator, getattr(world, "cell_m", 0.05)
+    cell = getattr(world, "cell_m", 0.05)
     width, height = getattr(world, "size_m", (0.0, 0.0))
     discs = 0.0
-    if kind == "corridor":  # a centre line of length L fits a box whose sides sum to L, plus margins
+    if isinstance(world, Corridor):  # a centre line of length L fits a box whose sides sum to L, plus margins
         side = world.length_m / 2 + 2.0 + world.width_m + 2 * world.wall_disc_diameter_m
         width = height = side
         discs = 2 * (world.length_m + (world.bends + 1) * (world.width_m + 2 * world.wall_disc_diameter_m))
         discs = discs / world.wall_disc_diameter_m + 4
-    elif kind == "random_discs":
+    elif isinstance(world, RandomDiscs):
         densities = world.density_per_m2
         most = max(densities) if isinstance(densities, tuple) else densities
         discs = float(
             world.count if world.count is not None else min(MAX_DISCS, (most or 0.0) * width * height)
         )
-    elif kind == "narrow_passage":
+    elif isinstance(world, NarrowPassage):
         discs = height / world.wall_disc_diameter_m + 2
-    elif kind == "cellular":  # one disc per automaton cell at most
+    elif isinstance(world, Cellular):  # one disc per automaton cell at most
         discs = math.ceil(width / world.automaton_cell_m) * math.ceil(height / world.automaton_cell_m)
     cells = (math.ceil(width / cell) + 1) * (math.ceil(height / cell) + 1) if width and height else 0.0
     return float(cells), discs
@@ -132,7 +133,7 @@ def _plant_steps(scenario: Scenario) -> tuple[tuple, float]:
 def _controller_memory(scenario: Scenario, discs: float) -> Cost | None:
     controller, horizon = scenario.controller, _largest_horizon(scenario)
     params = controller.params
-    if controller.kind == "mppi" and params is not None:
+    if isinstance(params, MppiParams):
         steps = params.horizon_steps or horizon
         value = MPPI_BYTES_PER_POINT * params.samples * steps
         return Cost(
@@ -142,7 +143,7 @@ def _controller_memory(scenario: Scenario, discs: float) -> Cost | None:
             RUN_MEMORY_BYTES,
             "bytes",
         )
-    if controller.kind == "dwa" and params is not None:
+    if isinstance(params, DwaParams):
         value = DWA_BYTES_PER_POINT * params.v_samples * params.omega_samples * params.sim_steps
         return Cost(
             ("controller", "params", "v_samples"),

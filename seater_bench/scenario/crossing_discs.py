@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Annotated
 import numpy as np
 from pydantic import Field, Strict, model_validator
 
-from .schema_base import Frozen, PositiveFloat
+from .schema_base import Duration, Frozen, Length, Speed
 
 if TYPE_CHECKING:
     from typing import Self
@@ -33,11 +33,11 @@ class MovingDiscs(Frozen):
 
     count: Annotated[int, Strict(), Field(ge=0, le=MAX_CROSSING_DISCS)] = 3
     """How many moving discs each world gets."""
-    speed_mps: tuple[PositiveFloat, PositiveFloat] = (0.2, 0.6)
+    speed_mps: tuple[Speed, Speed] = (0.2, 0.6)
     """Range of their speeds [m/s], drawn uniformly."""
-    diameter_m: PositiveFloat = 0.4
+    diameter_m: Length = 0.4
     """Their diameter [m]."""
-    time_s: tuple[PositiveFloat, PositiveFloat] = (2.0, 10.0)
+    time_s: tuple[Duration, Duration] = (2.0, 10.0)
     """Range of the times [s] at which each crosses the line, drawn uniformly."""
 
     @model_validator(mode="after")

@@ -17,7 +17,7 @@ from typing import Annotated, Literal, Self
 
 from pydantic import Field, field_validator, model_validator
 
-from .schema_base import Frozen, NonNegativeFloat, PositiveFloat
+from .schema_base import Frozen, NonNegativeDuration, PositiveFloat, Rate
 
 # The scaled mode's slowdown is bisected in [1, MAX_SLOWDOWN] by the margin (analysis/margin.py);
 # a run may go up to twice that, so a margin of 64 can be checked one bisection step (a factor
@@ -33,10 +33,10 @@ class LoopOptions(Frozen):
     """One run's loop (the fields of LoopSection, each a single value)."""
 
     compute_delay: ComputeDelay = "none"
-    delay_s: NonNegativeFloat = 0.0
+    delay_s: NonNegativeDuration = 0.0
     slowdown: Slowdown = 1.0
-    actuation_delay_s: NonNegativeFloat = 0.0
-    odometry_rate_hz: PositiveFloat | None = None
+    actuation_delay_s: NonNegativeDuration = 0.0
+    odometry_rate_hz: Rate | None = None
     judge_deadline: bool = True
     wheel_radius_scale: Scale = 1.0
     track_width_scale: Scale = 1.0
@@ -82,13 +82,13 @@ class LoopSection(Frozen):
     robot delay_s later), `scaled` (slowdown x the step's own solve time later, on the clock
     thresholds.real_time_clock names: measured, so not deterministic). Until it arrives the
     previous command holds; a solve longer than dt delays the next one (an overrun)."""
-    delay_s: _axis(NonNegativeFloat) = 0.0  # type: ignore[valid-type]
+    delay_s: _axis(NonNegativeDuration) = 0.0  # type: ignore[valid-type]
     """compute_delay fixed: the delay tau [s] from a measurement to its command."""
     slowdown: _axis(Slowdown) = 1.0  # type: ignore[valid-type]
     """compute_delay scaled: s in [1, 128], tau_k = s x the step's solve time (a computer s x slower)."""
-    actuation_delay_s: _axis(NonNegativeFloat) = 0.0  # type: ignore[valid-type]
+    actuation_delay_s: _axis(NonNegativeDuration) = 0.0  # type: ignore[valid-type]
     """Added to every command's delay [s] (drives, bus); does not hold up the next solve."""
-    odometry_rate_hz: _axis(PositiveFloat) | None = None  # type: ignore[valid-type]
+    odometry_rate_hz: _axis(Rate) | None = None  # type: ignore[valid-type]
     """Rate of the pose the controller sees [Hz]: it measures the latest sample, up to
     1 / rate old; omitted: the pose at the step's own instant. Kinematic plant only."""
     judge_deadline: bool = True

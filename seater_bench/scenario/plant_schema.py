@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field
 
 from .actuator_schema import ActuatorSection
-from .schema_base import FiniteFloat, Frozen, PositiveFloat
+from .schema_base import FiniteFloat, Frozen, Length, Period, PositiveFloat, Rate
 
 
 class MujocoParams(Frozen):
@@ -20,19 +20,19 @@ class MujocoParams(Frozen):
 
     chassis_mass_kg: PositiveFloat = 6.0
     """Chassis mass [kg], casters included."""
-    chassis_height_m: PositiveFloat = 0.10
+    chassis_height_m: Length = 0.10
     """Height [m] of the chassis, a cylinder of the vehicle's diameter."""
     com_offset_m: FiniteFloat = -0.03
     """Chassis centre of mass ahead of the axle [m] (< 0: behind)."""
-    wheel_radius_m: PositiveFloat = 0.05
+    wheel_radius_m: Length = 0.05
     """Drive wheel radius [m]."""
-    wheel_width_m: PositiveFloat = 0.03
+    wheel_width_m: Length = 0.03
     """Drive wheel width [m]."""
     wheel_mass_kg: PositiveFloat = 0.3
     """Mass of each drive wheel [kg]."""
-    track_m: PositiveFloat = 0.25
+    track_m: Length = 0.25
     """Wheel separation, centre to centre [m]."""
-    caster_radius_m: PositiveFloat = 0.02
+    caster_radius_m: Length = 0.02
     """Radius [m] of the frictionless ball casters, rear and (anti-tip) front."""
     wheel_friction: PositiveFloat = 0.8
     """Coulomb friction coefficient, rubber wheel on the floor."""
@@ -41,9 +41,9 @@ class MujocoParams(Frozen):
     torque = kv (target - speed), clamped to wheel_torque_max_nm."""
     wheel_torque_max_nm: PositiveFloat = 0.5
     """Torque limit of each wheel servo [N m]."""
-    timestep_s: PositiveFloat = 0.002
+    timestep_s: Period = 0.002
     """Physics step [s]; must divide the control period dt."""
-    odometry_rate_hz: PositiveFloat = 50.0
+    odometry_rate_hz: Rate = 50.0
     """How often the wheel encoders are read [Hz]."""
 
 

@@ -27,7 +27,22 @@ from .loop_schema import LoopSection, loop_fits_plant
 from .metric_registry import GATED_METRICS
 from .motion import ObstacleMotion, Prediction
 from .plant_schema import MujocoParams, Plant  # noqa: F401 - re-exported
-from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, Pose, PositiveFloat, sorted_pairs  # noqa: F401 - re-exported
+from .schema_base import (  # noqa: F401 - re-exported
+    MAX_SPEED_MPS,
+    Duration,
+    FiniteFloat,
+    Frozen,
+    Length,
+    NonNegativeFloat,
+    NonNegativeLength,
+    Period,
+    Pose,
+    PositiveFloat,
+    Rate,
+    Speed,
+    TurnRate,
+    sorted_pairs,
+)
 from .search_schema import Search
 from .store_schema import StoreSection
 from .vehicle_schema import BicycleFields, vehicle_fits
@@ -52,13 +67,13 @@ class Vehicle(BicycleFields):
     weights Q = diag(1, 5, 0.1), R = diag(0.5, 0.05) come from.
     """
 
-    diameter_m: PositiveFloat = 0.3
+    diameter_m: Length = 0.3
     """Footprint diameter [m]; the body is a disc of this size."""
-    v_min_mps: FiniteFloat = -0.6
+    v_min_mps: Annotated[FiniteFloat, Field(ge=-MAX_SPEED_MPS)] = -0.6
     """Lowest linear speed command [m/s] (negative: reversing is allowed)."""
-    v_max_mps: PositiveFloat = 0.6
+    v_max_mps: Speed = 0.6
     """Highest linear speed command [m/s]."""
-    omega_max_radps: PositiveFloat = math.pi / 4
+    omega_max_radps: TurnRate = math.pi / 4
     """Bound on the turn rate [rad/s], symmetric: |omega| <= omega_max."""
 
     @model_validator(mode="after")
@@ -101,7 +116,7 @@ class Controller(Frozen):
     """ipopt (the paper), fatrop (multiple shooting only) or sqp_gn (Gauss-Newton SQP on qp_solver)."""
     qp_solver: Literal[QP_SOLVERS] | None = None  # type: ignore[valid-type]
     """Only for solver sqp_gn: which CasADi QP plugin solves the QPs."""
-    sqp_max_iter: Annotated[int, Strict(), Field(ge=1)] = 1
+    sqp_max_iter: Annotated[int, Strict(), Field(ge=1, le=1000)] = 1
     """SQP iterations per control step; 1 is the real-time iteration."""
     sqp_tol: PositiveFloat = 1e-6
     """With sqp_max_iter > 1: stop when the step's infinity norm is below this."""
@@ -184,14 +199,14 @@ class Obstacle(ObstacleMotion):
     """Centre x [m]."""
     y: FiniteFloat
     """Centre y [m]."""
-    diameter_m: PositiveFloat
+    diameter_m: Length
     """Diameter [m]."""
 
 
 class Case(Frozen):
     """One (dt, N) cell of the grid, optionally with its own obstacles."""
 
-    dt_s: PositiveFloat
+    dt_s: Period
     """Sampling time ΔT [s]."""
     horizon: Horizon
     """Prediction horizon N (steps), between 1 and 500."""
@@ -203,7 +218,7 @@ class Case(Frozen):
 class Grid(Frozen):
     """Either the full product dt_s x horizon, or an explicit list of cases (or both: union)."""
 
-    dt_s: list[PositiveFloat] = Field(default_factory=list)
+    dt_s: list[Period] = Field(default_factory=list)
     """Sampling times ΔT [s] of the product grid."""
     horizon: list[Horizon] = Field(default_factory=list)
     """Horizons N of the product grid, each between 1 and 500."""
@@ -216,7 +231,7 @@ class Grid(Frozen):
     ) = None
     """With a `world:` section: a count n (worlds 0 .. n-1) or a list of distinct world indices;
     every (dt, N) cell runs on every world. Default: world 0 alone."""
-    obstacle_speed_mps: list[PositiveFloat] = Field(default_factory=list)
+    obstacle_speed_mps: list[Speed] = Field(default_factory=list)
     """Sweep axis: every moving obstacle at each of these speeds [m/s] (moving_sweep.py)."""
     obstacle_prediction: list[Prediction] = Field(default_factory=list)
     """Sweep axis: each of these controller.obstacle_prediction modes."""
@@ -274,7 +289,7 @@ class Noise(Frozen):
 
     control_rel: NonNegativeFloat = 0.0
     """Relative control noise: each applied control is u * (1 + control_rel * N(0, 1))."""
-    localisation_sigma_m: NonNegativeFloat = 0.0
+    localisation_sigma_m: NonNegativeLength = 0.0
     """Standard deviation [m] of the noise added to the measured x and y."""
     seeds: Annotated[int, Strict(), Field(ge=1)] | list[Annotated[int, Strict(), Field(ge=0)]] = 1
     """A count n (seeds 0 .. n-1) or a list of distinct seeds; one run per seed."""
@@ -301,7 +316,7 @@ class WaypointSwitch(Frozen):
     `acceptance_radius_m` of it and its heading within `heading_tol_rad`; the last waypoint is the
     goal and uses the `stop` tolerances."""
 
-    acceptance_radius_m: PositiveFloat = 0.2
+    acceptance_radius_m: Length = 0.2
     """A waypoint is passed within this distance [m] ..."""
     heading_tol_rad: PositiveFloat = 0.3
     """... and with its heading within this [rad]."""
@@ -310,9 +325,9 @@ class WaypointSwitch(Frozen):
 class Stop(Frozen):
     """The loop stops when the measured pose is within both tolerances, or at max_time_s."""
 
-    max_time_s: PositiveFloat = 10.0
+    max_time_s: Duration = 10.0
     """Simulated time limit [s]; max_time_s / dt may be at most 100000 steps."""
-    goal_position_tol_m: PositiveFloat = 0.05
+    goal_position_tol_m: Length = 0.05
     """Goal reached within this distance [m] of the target ..."""
     goal_rotation_tol_rad: PositiveFloat = 0.05
     """... and this heading error [rad]."""
@@ -321,7 +336,7 @@ class Stop(Frozen):
 class Thresholds(Frozen):
     """Pass/fail rule of one run (see metrics.verdict)."""
 
-    position_error_m: PositiveFloat = 0.4
+    position_error_m: Length = 0.4
     """Pass needs a final position error at most this [m]."""
     rotation_error_rad: PositiveFloat | None = 0.4
     """Pass needs a final rotation error at most this [rad]; null: any heading (a goal region
@@ -387,11 +402,11 @@ class RosOptions(Frozen):
 
     mode: Literal["lockstep", "realtime"] = "lockstep"
     """`lockstep` (reproduces the in-process run) or `realtime` (wall clock, as on a robot)."""
-    odom_rate_hz: PositiveFloat = 50.0
+    odom_rate_hz: Rate = 50.0
     """Realtime: rate of odom, ground truth, wheel odometry and the odom -> base_link TF [Hz]."""
-    watchdog_s: PositiveFloat = 0.5
+    watchdog_s: Duration = 0.5
     """No cmd_vel for this long: the simulator stops the vehicle [s] (realtime: must exceed dt)."""
-    lockstep_timeout_s: PositiveFloat = 30.0
+    lockstep_timeout_s: Duration = 30.0
     """Lockstep: wall-clock time the simulator waits for one period's cmd_vel before it gives up [s]."""
     cmd_vel_type: Literal["twist", "twist_stamped"] = "twist"
     """ROS 2: cmd_vel as geometry_msgs/Twist (default) or TwistStamped (ROS 1 runs use Twist)."""
@@ -425,7 +440,7 @@ class Scenario(Frozen):
     """Goal poses, one run each (instead of waypoints)."""
     obstacles: list[Obstacle] = Field(default_factory=list)
     """Circular obstacles the controller keeps out of."""
-    safety_margin_m: NonNegativeFloat = 0.0
+    safety_margin_m: NonNegativeLength = 0.0
     """Added to each keep-out radius (vehicle radius + obstacle radius) [m]."""
     noise: Noise = Field(default_factory=Noise)
     """Control and localisation noise, and the seeds."""

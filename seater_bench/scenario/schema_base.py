@@ -25,6 +25,34 @@ NonNegativeFloat = Annotated[float, PlainNumber, Field(ge=0, allow_inf_nan=False
 FiniteFloat = Annotated[float, PlainNumber, Field(allow_inf_nan=False)]
 Pose = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
 
+# Bounds from physical sense on every float that sizes work (docs/validation.md#physical-bounds):
+# a personal mobility vehicle's study is at most a kilometre across, resolved to a millimetre,
+# at most 50 m/s, stepped at most at 100 kHz and at least every 10 s, for at most a day.
+MAX_LENGTH_M = 1000.0
+MIN_RESOLUTION_M = 0.001
+MAX_RESOLUTION_M = 100.0
+MAX_SPEED_MPS = 50.0
+MAX_TURN_RATE_RADPS = 100.0
+MAX_ACCELERATION = 1000.0
+MAX_RATE_HZ = 100_000.0
+MIN_PERIOD_S = 1e-5
+MAX_PERIOD_S = 10.0
+MAX_DURATION_S = 86_400.0
+Length = Annotated[PositiveFloat, Field(le=MAX_LENGTH_M)]
+"""A width, gap, range, radius or distance [m] > 0."""
+NonNegativeLength = Annotated[NonNegativeFloat, Field(le=MAX_LENGTH_M)]
+# Built on PositiveFloat, so a value <= 0 is told "greater than 0" first, as everywhere else.
+Resolution = Annotated[PositiveFloat, Field(ge=MIN_RESOLUTION_M, le=MAX_RESOLUTION_M)]
+"""A cell size or a spacing [m]: how finely something is sampled."""
+Speed = Annotated[PositiveFloat, Field(le=MAX_SPEED_MPS)]
+TurnRate = Annotated[PositiveFloat, Field(le=MAX_TURN_RATE_RADPS)]
+Acceleration = Annotated[PositiveFloat, Field(le=MAX_ACCELERATION)]
+Rate = Annotated[PositiveFloat, Field(le=MAX_RATE_HZ)]
+Period = Annotated[PositiveFloat, Field(ge=MIN_PERIOD_S, le=MAX_PERIOD_S)]
+"""A control or physics step [s]."""
+Duration = Annotated[PositiveFloat, Field(le=MAX_DURATION_S)]
+NonNegativeDuration = Annotated[NonNegativeFloat, Field(le=MAX_DURATION_S)]
+
 
 class Frozen(BaseModel):
     # A string right below a field is its description (docs/scenario-reference.md is made from it).

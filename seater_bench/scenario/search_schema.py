@@ -8,7 +8,17 @@ from typing import Annotated, Any, Literal, Self
 
 from pydantic import Field, Strict, ValidationInfo, field_validator, model_validator
 
-from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, PositiveFloat
+from .schema_base import (
+    MAX_LENGTH_M,
+    MAX_PERIOD_S,
+    MIN_PERIOD_S,
+    FiniteFloat,
+    Frozen,
+    NonNegativeFloat,
+    NonNegativeLength,
+    Period,
+    PositiveFloat,
+)
 
 # Metrics `minimise` may name: each a per-run number that is better when smaller.
 OBJECTIVES = (
@@ -69,7 +79,7 @@ class Search(Frozen):
     """What `seater-bench recommend` searches over and for (docs/recommend.md). Each axis is a
     list of choices or a range; an axis left out keeps the scenario's value."""
 
-    dt_s: Annotated[list[PositiveFloat], Field(min_length=1)] | FloatRange | None = None
+    dt_s: Annotated[list[Period], Field(min_length=1)] | FloatRange | None = None
     """Sampling times [s] to try: a list, or a range {low, high, step, log}."""
     horizon: (
         Annotated[list[Annotated[int, Strict(), Field(ge=1, le=500)]], Field(min_length=1)] | IntRange | None
@@ -82,7 +92,7 @@ class Search(Frozen):
     """State weights to try, each [q_x, q_y, q_theta]."""
     R: Annotated[list[tuple[NonNegativeFloat, NonNegativeFloat]], Field(min_length=1)] | None = None
     """Input weights to try, each [r_v, r_omega]."""
-    safety_margin_m: Annotated[list[NonNegativeFloat], Field(min_length=1)] | FloatRange | None = None
+    safety_margin_m: Annotated[list[NonNegativeLength], Field(min_length=1)] | FloatRange | None = None
     """Safety margins [m] to try: a list, or a range."""
     controller: Annotated[list[dict[str, Any]], Field(min_length=1)] | None = None
     """Controller variants to try, each a partial `controller` section laid over the scenario's."""
@@ -127,12 +137,15 @@ class Search(Frozen):
     @field_validator("dt_s", "safety_margin_m")
     @classmethod
     def _range_in_bounds(cls, value: object, info: ValidationInfo) -> object:
-        # A list's items are checked by their type; a range's ends here: dt > 0, a margin >= 0.
+        # A list's items are checked by their type; a range's ends here, within the same bounds.
         if isinstance(value, FloatRange):
             if info.field_name == "dt_s" and value.low <= 0:
                 raise ValueError(f"a sampling time range needs low > 0, got {value.low}")
             if value.low < 0:
                 raise ValueError(f"a safety margin range needs low >= 0, got {value.low}")
+            bounds = (MIN_PERIOD_S, MAX_PERIOD_S) if info.field_name == "dt_s" else (0.0, MAX_LENGTH_M)
+            if value.low < bounds[0] or value.high > bounds[1]:
+                raise ValueError(f"expected a range within [{bounds[0]:g}, {bounds[1]:g}]")
         return value
 
     @model_validator(mode="after")

@@ -11,7 +11,7 @@ from typing import Annotated, Literal, Self
 
 from pydantic import Field, model_validator
 
-from .schema_base import Frozen, PlainNumber, PositiveFloat
+from .schema_base import Frozen, Length, PlainNumber, TurnRate
 
 SteeringAngle = Annotated[float, PlainNumber, Field(gt=0, lt=math.pi / 2, allow_inf_nan=False)]
 
@@ -32,11 +32,11 @@ class BicycleFields(Frozen):
     steering, front wheel steered, reference point on the rear axle; docs/vehicles.md). The command
     stays (v, omega), as cmd_vel of an Ackermann base; the bicycle's plant turns omega into a
     steering angle within the limits below."""
-    wheelbase_m: PositiveFloat = 0.5
+    wheelbase_m: Length = 0.5
     """Bicycle only: distance between the axles L [m]."""
     max_steering_rad: SteeringAngle = 0.6
     """Bicycle only: steering lock, |delta| <= max_steering, in (0, pi/2) [rad]."""
-    max_steering_rate_radps: PositiveFloat = 1.0
+    max_steering_rate_radps: TurnRate = 1.0
     """Bicycle only: the steering angle changes by at most this rate [rad/s]."""
 
     @property

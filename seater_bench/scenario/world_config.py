@@ -12,7 +12,7 @@ from typing import Annotated, Literal, Self
 from pydantic import Field, Strict, field_validator, model_validator
 
 from .crossing_discs import MovingDiscs
-from .schema_base import FiniteFloat, Frozen, NonNegativeFloat, PositiveFloat
+from .schema_base import FiniteFloat, Frozen, Length, NonNegativeFloat, NonNegativeLength, Resolution
 
 # Bounds that keep building one world fast and small: at most MAX_WORLD_CELLS grid cells (a
 # 20 x 20 m world at 0.05 m is 160,000), at most MAX_REDRAWS redraws, at most MAX_WORLDS worlds.
@@ -23,7 +23,7 @@ MAX_DISCS = 2_000  # of random_discs: placing them is quadratic in their number
 # Loading a scenario (`validate`, `sweep`) builds its first LOAD_CHECKED_WORLDS worlds, so a file
 # whose worlds cannot be built fails there with its line; `seater-bench worlds` builds them all.
 LOAD_CHECKED_WORLDS = 5
-Size = tuple[PositiveFloat, PositiveFloat]
+Size = tuple[Length, Length]
 Guidance = Literal["none", "waypoints", "path"]
 DEFAULT_GUIDANCE: Guidance = "waypoints"  # chosen from measurements: docs/worlds.md#guidance
 Point = tuple[FiniteFloat, FiniteFloat]
@@ -37,31 +37,31 @@ class Endpoints(Frozen):
     least `min_distance_m` apart (start facing the goal, the goal with the same heading; leave
     out `targets`); `generator`: the generator's own (corridor, always: its two ends; narrow_passage: either
     side of the wall, the midpoints of the world's left and right thirds; leave out `targets`)."""
-    min_distance_m: NonNegativeFloat = 5.0
+    min_distance_m: NonNegativeLength = 5.0
     """`random`: the least straight-line distance between start and goal [m]."""
-    edge_margin_m: NonNegativeFloat = 1.0
+    edge_margin_m: NonNegativeLength = 1.0
     """`random`: start and goal are at least this far inside the world's edges [m]."""
 
 
 class _WorldBase(Frozen):
     seed: Annotated[int, Strict(), Field(ge=0)] = 0
     """The world family's seed: world i, redraw r is drawn from SeedSequence([seed, i, r])."""
-    cell_m: PositiveFloat = 0.05
+    cell_m: Resolution = 0.05
     """Cell size [m] of the occupancy grid the feasibility search and the difficulty use."""
     max_redraws: Annotated[int, Strict(), Field(ge=0, le=MAX_REDRAWS)] = 20
     """How often an unsolvable draw is redrawn from the next sub-seed before the world is an error."""
     endpoints: Endpoints = Field(default_factory=Endpoints)
     """Where start and goal are (fixed, random, or the generator's own)."""
-    visibility_range_m: PositiveFloat = 5.0
+    visibility_range_m: Length = 5.0
     """Rays of the visibility, dispersion and characteristic-dimension scores end here [m]."""
     guidance: Guidance = DEFAULT_GUIDANCE
     """What the controller is told of the world's shortest path (docs/worlds.md#guidance): `none`
     (the goal alone: what the horizon can do by itself), `waypoints` (the path resampled every
     `waypoint_spacing_m`, followed under `waypoint_switch`, the goal last) or `path` (each step's
     target is the point `lookahead_m` along the path past its point nearest the robot)."""
-    waypoint_spacing_m: PositiveFloat = 0.5
+    waypoint_spacing_m: Resolution = 0.5
     """`waypoints`: the distance between two guide waypoints along the path [m]."""
-    lookahead_m: PositiveFloat = 0.6
+    lookahead_m: Length = 0.6
     """`path`: how far along the path, past its point nearest the robot, the target is [m]."""
     moving_discs: MovingDiscs | None = None
     """DynaBARN-style discs crossing each run's start -> goal line (crossing_discs.py)."""
@@ -96,11 +96,11 @@ class RandomDiscs(_Rectangle):
     ) = None
     """Discs per square metre of the world (give count or density_per_m2); a list of densities:
     world i has the (i mod length)-th, so one world axis covers several densities."""
-    radius_m: tuple[PositiveFloat, PositiveFloat] = (0.1, 0.4)
+    radius_m: tuple[Length, Length] = (0.1, 0.4)
     """Smallest and largest disc radius [m], drawn uniformly."""
-    min_gap_m: NonNegativeFloat = 0.0
+    min_gap_m: NonNegativeLength = 0.0
     """Least surface-to-surface gap between two discs [m]."""
-    clear_radius_m: NonNegativeFloat = 1.0
+    clear_radius_m: NonNegativeLength = 1.0
     """No disc surface comes closer than this to the start or the goal [m]."""
 
     @field_validator("radius_m")
@@ -130,14 +130,14 @@ class Corridor(_WorldBase):
 
     generator: Literal["corridor"]
     """A walled corridor; its world is its bounding box with a 1 m margin."""
-    width_m: PositiveFloat = 1.0
+    width_m: Length = 1.0
     """Clear width between the wall discs' surfaces [m]."""
-    length_m: PositiveFloat = 12.0
+    length_m: Length = 12.0
     """Length of the centre line from its start to its end [m]; each leg's share is drawn
     (uniform weights in [0.6, 1.4], normalised), so worlds differ in more than their turns."""
     bends: Annotated[int, Strict(), Field(ge=0, le=20)] = 1
     """How many right-angle bends; each turns left or right at random."""
-    wall_disc_diameter_m: PositiveFloat = 0.2
+    wall_disc_diameter_m: Resolution = 0.2
     """Diameter of the discs the walls are made of, placed touching [m]."""
     endpoints: Endpoints = Field(default_factory=lambda: Endpoints(mode="generator"))
     """Where start and goal are (default: the corridor's two ends, 0.5 m inside)."""
@@ -148,9 +148,9 @@ class NarrowPassage(_Rectangle):
 
     generator: Literal["narrow_passage"]
     """A wall across the middle of the world with one gap."""
-    gap_m: PositiveFloat = 0.6
+    gap_m: Length = 0.6
     """Clear width of the gap between the wall discs' surfaces [m]."""
-    wall_disc_diameter_m: PositiveFloat = 0.2
+    wall_disc_diameter_m: Resolution = 0.2
     """Diameter of the discs the wall is made of, placed touching [m]."""
     size_m: Size = (10.0, 10.0)
     """Width and height of the world [m]; the wall is at half the width."""
@@ -172,7 +172,7 @@ class Cellular(_Rectangle):
     """Filled neighbours that fill a cell."""
     clear_neighbours: Annotated[int, Strict(), Field(ge=0, le=8)] = 1
     """Filled neighbours at or below which a cell is cleared."""
-    automaton_cell_m: PositiveFloat = 0.3
+    automaton_cell_m: Resolution = 0.3
     """Side of one automaton cell [m] (BARN: 0.15 m on a 30 x 30 grid); one disc per cell."""
     size_m: Size = (9.0, 9.0)
     """Width and height of the world [m]."""
@@ -186,7 +186,7 @@ class MapWorld(_WorldBase):
     map_file: Annotated[str, Field(min_length=1, max_length=4096)]
     """The map's YAML file (image, resolution, origin, occupied_thresh, free_thresh, negate), relative
     to the scenario file's folder."""
-    disc_cell_m: PositiveFloat = 0.2
+    disc_cell_m: Resolution = 0.2
     """Occupied cells are grouped into squares of this side, one disc each (docs/worlds.md)."""
 
 
@@ -200,7 +200,7 @@ class MapCells(Frozen):
     clearance and collisions (the discs are only the controller's), and that its shortest path
     avoids. Exact and self-contained: a worker, or a rerun from the record, needs no map file."""
 
-    resolution_m: PositiveFloat
+    resolution_m: Resolution
     """Cell size [m]."""
     origin_m: Point
     """Lower-left corner (x, y) of cell (0, 0) [m]."""
