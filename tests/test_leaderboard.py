@@ -171,6 +171,12 @@ def test_the_committed_table1_baselines_load_as_one_suite_of_four_controllers():
     text = to_markdown(result)
     assert "(90/90)" in text and "time efficiency (valid/runs)" in text and "Demšar" in text
     assert to_csv(result).splitlines()[0].startswith("board,controller,average_rank")
+    # The suite's goal rule, from its folders' manifests: the paper's (base/thresholds.yaml).
+    rule = "goal rule: reach within 0.05 m and 0.05 rad before 10 s (the run ends there), ending"
+    assert result.goal_rules["baselines-table1"].startswith(rule)
+    assert "\nGoal rule: reach within 0.05 m" in text and to_csv(result).splitlines()[0].endswith(
+        ",goal_rule"
+    )
 
 
 def test_the_critical_difference_diagram_is_a_png(tmp_path):

@@ -33,7 +33,7 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -322,6 +322,8 @@ class Leaderboard:
     suites: list[Board]
     overall: Board | None  # every suite's tasks together; None with one suite (it is the suite's)
     single: list[str]  # suites with one controller: nothing to rank, left out
+    # Each board's goal rule (scenario/goal_rule.py), from the runs' goal_rule column if given.
+    goal_rules: dict[str, str] = field(default_factory=dict)
 
     @property
     def boards(self) -> list[Board]:
@@ -349,4 +351,8 @@ def leaderboard(runs: pd.DataFrame, seed: int = 0, resamples: int = BOOTSTRAP_RE
     suites = [board(groups[s], str(s), seed, resamples) for s in ranked]
     kept = runs[runs["suite"].isin(ranked)]
     overall = board(kept, "overall", seed, resamples) if len(suites) > 1 else None
-    return Leaderboard(suites, overall, single)
+    rules: dict[str, str] = {}
+    if "goal_rule" in runs:  # load_study's column: what each suite's folders were judged by
+        for name, group in [*((s, groups[s]) for s in ranked), ("overall", kept)]:
+            rules[str(name)] = "; ".join(sorted(set(group["goal_rule"].astype(str))))
+    return Leaderboard(suites, overall, single, rules)

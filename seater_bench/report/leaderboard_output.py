@@ -20,6 +20,8 @@ from ..analysis.compare import refresh_case_ids
 from ..analysis.leaderboard import ALPHA, AVERAGED, Board, Leaderboard
 from ..errors import SeaterBenchError
 from ..runs.runs_csv import load_results
+from ..runs.store import ResultStore
+from ..scenario.goal_rule import goal_rule_of_config
 
 SOLVE_NOTE = (
     "Solve time p50: the median over runs of each run's median solve time; p99: the 99th percentile "
@@ -76,7 +78,8 @@ def load_study(folders: Sequence[str | Path]) -> pd.DataFrame:
         runs = refresh_case_ids(load_results(path), path / "manifest.json")
         if "case_id" not in runs:
             raise SeaterBenchError(f"{path}: runs.csv has no case_id column (made by an older seater-bench)")
-        frames.append(runs)
+        config = ResultStore(path, create=False).manifest().get("config")
+        frames.append(runs.assign(goal_rule=goal_rule_of_config(config)))
     suites = _components([set(f["case_id"]) for f in frames])
     labelled = []
     for number in dict.fromkeys(suites):
@@ -200,6 +203,9 @@ def to_markdown(result: Leaderboard) -> str:
     for board in result.boards:
         title = "Overall (every suite's tasks)" if board is result.overall else f"Suite {board.name}"
         out += [f"## {title}", ""]
+        if board.name in result.goal_rules:
+            rule = result.goal_rules[board.name]
+            out += [f"{rule[0].upper()}{rule[1:]}.", ""]
         out += markdown_table(*summary_cells(board))
         out += [""] + [f"- {line}" for line in test_lines(board)] + [""]
         if len(board.pairs):
@@ -218,6 +224,8 @@ def to_csv(result: Leaderboard) -> str:
     ]
     frame = pd.concat(frames, ignore_index=True)
     frame = frame[["board", *[c for c in frame.columns if c != "board"]]]
+    if result.goal_rules:
+        frame["goal_rule"] = frame["board"].map(result.goal_rules)
     return frame.to_csv(index=False, float_format="%.6g")
 
 
