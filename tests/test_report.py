@@ -71,6 +71,7 @@ def test_report_is_self_contained_with_tables_plots_and_failed_runs(sweeps, tmp_
     # The table beside the paper: Table 2 at dt 0.5, N 5 and 10 (paper numbers 0.796, 0.781).
     assert "0.796" in page and "0.781" in page and "95 % CI (Wilson)" in page
     assert "verdicts agree with the paper in" in page
+    assert "Goal rule: reach within 0.05 m and 0.05 rad before 10 s" in page  # under its table
     # The two timed-out runs with the command that reruns each.
     for seed in (0, 1):
         assert f"--dt 0.5 --horizon 15 --target 0 --seed {seed}" in page

@@ -36,6 +36,7 @@ from ..analysis.cells import CELL_PASS_RATE
 from ..analysis.stats import wilson_interval
 from ..errors import SeaterBenchError
 from ..runs.status import RunStatus
+from ..scenario.goal_rule import goal_rule_of_config
 from .findings import differing_cells, table2_finding, world_finding
 from .leaderboard_section import controllers_section
 from .moving import moving_html
@@ -434,6 +435,8 @@ def build_report(
         description = sweep.manifest.get("config", {}).get("description", "")
         out.append(f'<h2 id="{anchor}">{_e(title)}</h2><p class="muted">{_e(description)}</p>')
         out.append(_trial_table_html(sweep.table) if sweep.waypoints else _cell_table_html(sweep.table))
+        rule = goal_rule_of_config(sweep.manifest.get("config"))
+        out.append(f'<p class="muted">{_e(rule[0].upper() + rule[1:])}.</p>')
         out += [f'<p class="note">{_e(n)}</p>' for n in sweep.notes]
         big = [f for f in sweep.figures if not f.thumbnail]
         thumbs = [f for f in sweep.figures if f.thumbnail]
