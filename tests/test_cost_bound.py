@@ -88,7 +88,7 @@ def test_a_single_shooting_nlp_grows_with_n_squared_and_max_obstacles_bounds_it(
     )
     assert nlp("", 100) > RUN_MEMORY_BYTES > nlp("controller: {max_obstacles: 8}\n", 100)
     multiple = "controller: {transcription: multiple_shooting}\n"
-    assert nlp(multiple, 100) < RUN_MEMORY_BYTES  # stage-wise: linear in N
+    assert nlp(multiple, 50) < RUN_MEMORY_BYTES < nlp("", 50)  # stage-wise: linear in N
 
 
 def test_world_bounds_come_from_the_fields_without_building():

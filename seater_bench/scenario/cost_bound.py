@@ -36,9 +36,10 @@ DWA_BYTES_PER_POINT = 8 + 8 + 8 + 16 + 8
 # The collision metrics (sim/collision.py, sim/metrics.py): obstacle-relative tracks (2 float64)
 # and about two temporaries of them, per (sample, disc).
 TRACK_BYTES_PER_POINT = 3 * 2 * 8
-# An NLP nonzero in IPOPT: its value and two indices (16 bytes), held about 4 times (Jacobian,
-# Hessian, the KKT matrix and its factor's fill-in, assumed equal to the matrix): 64 bytes.
-NLP_BYTES_PER_NONZERO = 64
+# Per NLP nonzero, measured (docs/validation.md): the growth of a run's peak RSS was 67 MB at
+# N 25 with 40 keep-outs (28,500 nonzeros) and 287 MB at N 50 with 100 (265,000), about 930
+# bytes a nonzero over 40 MB: CasADi's expression graph and IPOPT's matrices, not 16 bytes.
+NLP_BYTES_PER_NONZERO = 1024
 # A world's occupancy grid and its searches (scenario/occupancy.py): a bool cell, a float64
 # distance and an int32 label, rounded up.
 GRID_BYTES_PER_CELL = 16
