@@ -241,7 +241,7 @@ def test_runs_that_would_never_end_are_refused(tmp_path, change, fragment):
     text = (
         MINIMAL_YAML.replace("[10]", "[100000]")
         if change == "[10]"
-        else MINIMAL_YAML.replace("[0.5]", "[1.0e-9]")
+        else MINIMAL_YAML.replace("[0.5]", "[0.00001]")  # the shortest dt the schema allows
     )
     config = write(tmp_path, "long.yaml", text)
     one_error_line(runner.invoke(app, ["validate", str(config)]), str(config), fragment)
@@ -418,8 +418,8 @@ def test_bag_metrics_scenario_gets_the_same_parsing_checks(tmp_path, extra, frag
     "options, fragment",
     [
         (["--horizon", "100000"], "--horizon: horizon: Input should be less than or equal to 500"),
-        (["--dt", "1e-300"], "--dt: dt_s: max_time_s"),
-        (["--dt", "1e-300"], "control steps; expected at most 100000"),
+        (["--dt", "0.00001"], "--dt: dt_s: max_time_s"),
+        (["--dt", "0.00001"], "control steps; expected at most 100000"),
         (["--dt", "0"], "--dt: dt_s: Input should be greater than 0"),
     ],
 )
@@ -491,7 +491,7 @@ def test_dry_run_into_a_file_refuses_as_the_sweep_does(tmp_path, where):
 
 @pytest.mark.parametrize(
     "options, fragment",
-    [(["--dt", "1e-300"], "--dt: dt_s: max_time_s"), (["--horizon", "100000"], "--horizon: horizon")],
+    [(["--dt", "0.00001"], "--dt: dt_s: max_time_s"), (["--horizon", "100000"], "--horizon: horizon")],
 )
 def test_bag_metrics_options_get_the_bounds_of_the_schema(tmp_path, options, fragment):
     config = write(tmp_path, "bag.yaml", MINIMAL_YAML)
