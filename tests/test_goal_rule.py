@@ -14,7 +14,7 @@ from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.schema import Stop, Thresholds
 from seater_bench.sim.closed_loop import simulate
 from seater_bench.sim.metrics import verdict
-from tests.helpers import CONFIGS, MINIMAL_YAML, copy_pieces, write
+from tests.helpers import CONFIGS, MINIMAL_YAML, write
 
 PAPER_RULE = (
     "goal rule: reach within 0.05 m and 0.05 rad before 10 s (the run ends there), "
@@ -22,9 +22,15 @@ PAPER_RULE = (
 )
 
 
+# BARN's rule in keys, as docs/metrics.md#the-goal-rule gives it.
+BARN_RULE = """\
+stop: {goal_position_tol_m: 1.0, goal_rotation_tol_rad: 3.1416}
+thresholds: {position_error_m: 1.0, rotation_error_rad: null, require_goal_reached: true}
+"""
+
+
 def barn_scenario(tmp_path, extra: str = ""):
-    copy_pieces(tmp_path)
-    text = "extends: [base/barn-goal.yaml]\n" + MINIMAL_YAML.replace("[1.5, 0.0, 0.0]", "[1.5, 0.0, 1.5708]")
+    text = BARN_RULE + MINIMAL_YAML.replace("[1.5, 0.0, 0.0]", "[1.5, 0.0, 1.5708]")
     return load_scenario(write(tmp_path, "barn.yaml", text + "controller: {kind: pure_pursuit}\n" + extra))
 
 
@@ -96,3 +102,8 @@ def test_every_table_format_and_compare_state_the_goal_rule(folder):
     comparison = compare(results, results, resamples=10)
     assert comparison.goal_rule == PAPER_RULE and PAPER_RULE[1:] in to_markdown(comparison)
     assert set(pd.read_csv(pd.io.common.StringIO(to_csv(comparison)))["goal_rule"]) == {PAPER_RULE}
+
+
+def test_the_docs_give_barns_rule_as_tested():
+    page = (CONFIGS.parent / "docs" / "metrics.md").read_text()
+    assert all(line in page for line in BARN_RULE.splitlines())
