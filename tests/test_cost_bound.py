@@ -137,6 +137,17 @@ def test_sweep_refuses_before_starting_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
+def test_a_file_of_too_many_plain_values_is_refused_before_its_tree_is_composed(monkeypatch):
+    from seater_bench.scenario import loading
+
+    monkeypatch.setattr(loading, "MAX_YAML_VALUES", 1000)  # the bound, small: a quick test
+    monkeypatch.setattr(loading.yaml, "compose", lambda *a, **k: pytest.fail("composed"))
+    values = "description: [" + ", ".join(["1"] * 1500) + "]\n"  # 3 kB, no alias
+    message = refusal(MINIMAL_YAML + values)
+    expected = "more than 1000 values (scalars, lists and mappings); expected a scenario (a few hundred)"
+    assert message == f"big.yaml:8: {expected}"
+
+
 def test_budget_table_in_the_docs_names_every_bound():
     from tests.helpers import ROOT
 

@@ -43,9 +43,20 @@ class _Refused(Exception):
 
 
 def _check_depth(text: str) -> None:
-    """Refuse collections nested deeper than MAX_YAML_DEPTH, reading the events without recursion."""
-    depth = 0
+    """Refuse collections nested deeper than MAX_YAML_DEPTH, and more than MAX_YAML_VALUES written
+    values (scalars and collections, aliases not yet expanded: _expanded_size counts those),
+    reading the events without recursion and stopping at the first too many: a file of plain
+    values is refused before a tree of them is composed."""
+    depth = values = 0
     for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, (yaml.ScalarEvent, yaml.CollectionStartEvent)):
+            values += 1
+            if values > MAX_YAML_VALUES:
+                raise _Refused(
+                    event.start_mark.line + 1 if event.start_mark else None,
+                    f"more than {MAX_YAML_VALUES} values (scalars, lists and mappings); expected a "
+                    "scenario (a few hundred)",
+                )
         if isinstance(event, yaml.CollectionStartEvent):
             depth += 1
             if depth > MAX_YAML_DEPTH:
