@@ -18,6 +18,7 @@ from pydantic import BaseModel, ValidationError
 from ..errors import SeaterBenchError
 from ..files import read_text
 from .compose import DIRECTIVES, Composed, Layer, compose
+from .cost_bound import budget_problems
 from .generators import file_key
 from .moving_sweep import speed_axis_problems
 from .named_axes import NAMED_SECTIONS, axis_problems, per_variant
@@ -44,9 +45,20 @@ class _Refused(Exception):
 
 
 def _check_depth(text: str) -> None:
-    """Refuse collections nested deeper than MAX_YAML_DEPTH, reading the events without recursion."""
-    depth = 0
+    """Refuse collections nested deeper than MAX_YAML_DEPTH, and more than MAX_YAML_VALUES written
+    values (scalars and collections, aliases not yet expanded: _expanded_size counts those),
+    reading the events without recursion and stopping at the first too many: a file of plain
+    values is refused before a tree of them is composed."""
+    depth = values = 0
     for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, (yaml.ScalarEvent, yaml.CollectionStartEvent)):
+            values += 1
+            if values > MAX_YAML_VALUES:
+                raise _Refused(
+                    event.start_mark.line + 1 if event.start_mark else None,
+                    f"more than {MAX_YAML_VALUES} values (scalars, lists and mappings); expected a "
+                    "scenario (a few hundred)",
+                )
         if isinstance(event, yaml.CollectionStartEvent):
             depth += 1
             if depth > MAX_YAML_DEPTH:
@@ -287,7 +299,7 @@ def _validated(composed: Composed, checks: Sequence[ProblemFinder], base_dir: Pa
         scenario = scenario.model_copy(update={"world": resolve_map_path(scenario.world, base_dir)})
     # In this order, each only once the ones before it pass: the size check bounds the others.
     # Those after it look at one vehicle and controller: each pair of the named axes in turn.
-    per_pair = (_geometry_problems, speed_axis_problems, _plant_problems, _world_problems)
+    per_pair = (budget_problems, _geometry_problems, speed_axis_problems, _plant_problems, _world_problems)
     _report_problems(composed, scenario, (axis_problems, _size_problems, *map(per_variant, per_pair)))
     _report_problems(composed, scenario, [per_variant(check) for check in checks])
     return scenario
@@ -335,9 +347,12 @@ def checked_run_spec(
         raise SeaterBenchError(
             f"{_RUN_OPTIONS[field]}: {field}: {message}, got {_shown(error['input'])}"
         ) from None
-    for path, message in _size_problems(scenario.model_copy(update={"grid": Grid(cases=[case])})):
+    one_case = scenario.model_copy(update={"grid": Grid(cases=[case])})
+    for path, message in _size_problems(one_case):
         if path == ("stop", "max_time_s"):
             raise SeaterBenchError(f"--dt: dt_s: {message}")
+    for path, message in budget_problems(one_case):  # the run's own dt and N, within the budget
+        raise SeaterBenchError(f"--dt/--horizon: {format_path(path)}: {message}")
     spec = first_run_spec(scenario, dt_s, horizon, target_index, seed)
     if world is None:
         return spec
