@@ -17,7 +17,15 @@ from dataclasses import dataclass
 
 from .controller_kinds import DwaParams, MppiParams
 from .schema import MAX_STEPS, Scenario
-from .world_config import MAX_DISCS, MAX_WORLD_CELLS, Cellular, Corridor, NarrowPassage, RandomDiscs
+from .world_config import (
+    MAX_DISCS,
+    MAX_WORLD_CELLS,
+    Cellular,
+    Corridor,
+    DiscList,
+    NarrowPassage,
+    RandomDiscs,
+)
 
 # The budget of one run. Memory: what one worker may hold for one run's largest structure (a
 # 2-core machine with 4 GB runs two workers, and the sweep's parent needs room beside them).
@@ -87,7 +95,9 @@ def world_cells(scenario: Scenario) -> tuple[float, float]:
     if world is None:
         return 0.0, 0.0
     cell = getattr(world, "cell_m", 0.05)
-    width, height = getattr(world, "size_m", (0.0, 0.0))
+    # A disc list without size_m takes its discs' bounding box, and a disc file or BARN's files
+    # are bounded when they are read (at most MAX_DISCS discs): counted here as no grid.
+    width, height = getattr(world, "size_m", None) or (0.0, 0.0)
     discs = 0.0
     if isinstance(world, Corridor):  # a centre line of length L fits a box whose sides sum to L, plus margins
         side = world.length_m / 2 + 2.0 + world.width_m + 2 * world.wall_disc_diameter_m
@@ -102,6 +112,8 @@ def world_cells(scenario: Scenario) -> tuple[float, float]:
         )
     elif isinstance(world, NarrowPassage):
         discs = height / world.wall_disc_diameter_m + 2
+    elif isinstance(world, DiscList):
+        discs = float(len(world.discs) if world.discs is not None else MAX_DISCS)
     elif isinstance(world, Cellular):  # one disc per automaton cell at most
         discs = math.ceil(width / world.automaton_cell_m) * math.ceil(height / world.automaton_cell_m)
     cells = (math.ceil(width / cell) + 1) * (math.ceil(height / cell) + 1) if width and height else 0.0
