@@ -41,6 +41,21 @@ def test_rerun_reuses_and_force_recomputes(tmp_path):
     assert run_sweep(specs, store, local_pool(2), max_in_flight=2, force=True).computed == 4
 
 
+def test_a_rerun_that_computes_nothing_keeps_the_machine_its_timings_came_from(tmp_path, monkeypatch):
+    from seater_bench.runs import sweep
+
+    specs = small_specs()[:1]
+    store = ResultStore(tmp_path)
+    run_sweep(specs, store, lambda: ThreadPoolExecutor(1), max_in_flight=1)
+    computed = store.manifest()["machine"]
+    monkeypatch.setattr(sweep, "machine_state", lambda: {"load_average": [99.0, 99.0, 99.0]})
+    assert run_sweep(specs, store, lambda: ThreadPoolExecutor(1), max_in_flight=1).reused == 1
+    assert store.manifest()["machine"] == computed  # not the idle rerun's load
+    changed = [specs[0].model_copy(update={"seed": 99})]
+    assert run_sweep(changed, store, lambda: ThreadPoolExecutor(1), max_in_flight=1).computed == 1
+    assert store.manifest()["machine"]["end"] == {"load_average": [99.0, 99.0, 99.0]}
+
+
 def test_a_run_that_raises_is_recorded_and_the_sweep_completes(tmp_path, monkeypatch):
     from seater_bench.runs import transports
 

@@ -278,6 +278,14 @@ def _write_summary(
     failing = sys.exc_info()[0] is not None
     try:
         store.write_table(order, labels)
+        machine = {**machine_info(), "start": timing["machine_start"], "end": machine_state()}
+        reference = timing["reference_solve"]
+        try:
+            earlier = store.manifest() if report.computed == 0 else {}
+        except SeaterBenchError:  # damaged: this sweep's own record replaces it
+            earlier = {}
+        if "machine" in earlier:  # a rerun that computed nothing: the timings are the earlier sweep's
+            machine, reference = earlier["machine"], earlier.get("reference_solve")
         store.write_manifest(
             {
                 **(manifest or {}),
@@ -292,8 +300,8 @@ def _write_summary(
                     "failed": report.failed,
                     "batches": report.batches,
                 },
-                "machine": {**machine_info(), "start": timing["machine_start"], "end": machine_state()},
-                "reference_solve": timing["reference_solve"],
+                "machine": machine,  # of the sweep that computed the runs' timings
+                "reference_solve": reference,
             }
         )
     except OSError as exc:
