@@ -5,7 +5,7 @@ Each baseline answers the same replayed measured states (a closed loop of its ow
 first, then one unmeasured and at least `rounds` measured replays of its states, each through
 a fresh run of the controller, and more until 0.3 s were measured); the row is the
 median per-step thread CPU and wall time the controller reports (its own work, docs/timing.md).
-The plugin overhead: the time of the closed loop's call (ProtocolAdapter.solve) minus the
+The plugin overhead: the time of the closed loop's call (sim.steering.Steering.solve) minus the
 controller's own, for pure pursuit built in and the same class loaded as `module:Factory`.
 The section ends with the baselines' four targets side by side (quiet machine), with the CPU model
 and the load average at the start and the end.
@@ -28,11 +28,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from seater_bench import load_scenario, run_spec  # noqa: E402
-from seater_bench.control.guesses import keep_outs  # noqa: E402
-from seater_bench.control.kinds import protocol_controller  # noqa: E402
+from seater_bench.control.kinds import controller_for  # noqa: E402
 from seater_bench.runs.machine import cpu_model  # noqa: E402
 from seater_bench.scenario.schema import Controller  # noqa: E402
 from seater_bench.sim.closed_loop import simulate  # noqa: E402
+from seater_bench.sim.steering import Steering  # noqa: E402
 
 BASELINES = {
     "MPPI 1000 x 20": {"kind": "mppi", "params": {"samples": 1000, "horizon_steps": 20}},
@@ -63,14 +63,13 @@ def replay(
     them, and more until `min_seconds` were measured, after one unmeasured run. A cheap
     controller's round lasts about a millisecond, so one burst of another program's work
     doubled a 1-round row; the medians over a few hundred rounds do not move."""
-    target, obstacles = np.asarray(spec.target, float), keep_outs(spec)
     cpu, wall, call = [], [], []
     done, measured_s = -1, 0.0
     while done < rounds or measured_s < min_seconds:
-        adapter = protocol_controller(spec)
+        steering = Steering(spec, controller_for(spec)[0])  # a fresh run of the controller
         for measured in states:
             started = time.perf_counter()
-            plan = adapter.solve(measured, target, obstacles, spec.vehicle, None)
+            plan, _ = steering.solve(measured)
             if done >= 0:
                 call.append(time.perf_counter() - started)
                 measured_s += call[-1]

@@ -54,6 +54,7 @@ import peer_rockit  # noqa: E402
 from seater_bench import load_scenario, run_spec  # noqa: E402
 from seater_bench.control.factory import build_controller, get_controller  # noqa: E402
 from seater_bench.control.guesses import keep_outs, shifted  # noqa: E402
+from seater_bench.control.nmpc_policy import NMPC  # noqa: E402
 from seater_bench.control.ocp import Structure  # noqa: E402
 from seater_bench.scenario.schema import Controller  # noqa: E402
 from seater_bench.sim.closed_loop import best_plan, simulate  # noqa: E402
@@ -165,7 +166,7 @@ class PeerReplayer:
 
 def closed_loop_peer(spec) -> dict:
     """The closed loop of closed_loop.simulate with do-mpc as the controller (same noise draws)."""
-    return simulate(spec, controller=peer_dompc.DoMPCController(spec)).metrics
+    return simulate(spec, controller=NMPC(peer_dompc.DoMPCController(spec))).metrics
 
 
 def bench_cell(dt, horizon, with_obstacles, variants, peer_reason, rounds):
@@ -240,7 +241,7 @@ def bench_rockit(base, states, rows, rounds):
             row.times.append(plan.solve_time_s)
             row.iterations.append(plan.iterations)
             row.failures += not plan.success
-    row.closed = simulate(base, controller=peer_rockit.RockitController(base)).metrics
+    row.closed = simulate(base, controller=NMPC(peer_rockit.RockitController(base))).metrics
 
 
 def _ms(seconds: float) -> str:

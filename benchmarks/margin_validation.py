@@ -36,6 +36,7 @@ from seater_bench.analysis.margin import (
     slowed,
 )
 from seater_bench.control.factory import get_controller
+from seater_bench.control.nmpc_policy import NMPC
 from seater_bench.control.ocp import Structure
 from seater_bench.control.slowed import SlowedController
 from seater_bench.scenario.loading import load_scenario
@@ -53,7 +54,7 @@ def _passed(job: tuple[RunSpec, bool]) -> tuple[str, bool, float]:
     spec, emulate = job
     if emulate:
         controller, _ = get_controller(Structure.of(spec))
-        slow = SlowedController(controller, spec.loop.slowdown)
+        slow = NMPC(SlowedController(controller, spec.loop.slowdown))
         metrics = simulate(slowed(spec, 1.0), controller=slow).metrics
     else:
         metrics = simulate(spec).metrics

@@ -34,6 +34,7 @@ sys.path.insert(0, str(ROOT))
 from seater_bench import load_scenario, run_spec  # noqa: E402
 from seater_bench.control.factory import get_controller  # noqa: E402
 from seater_bench.control.guesses import keep_outs, shifted  # noqa: E402
+from seater_bench.control.nmpc_policy import NMPC  # noqa: E402
 from seater_bench.control.ocp import Structure  # noqa: E402
 from seater_bench.control.sqp import GaussNewtonSQP  # noqa: E402
 from seater_bench.scenario.spec import RunSpec  # noqa: E402
@@ -66,7 +67,7 @@ def measure(rounds: int) -> list[str]:
     cell = [run_spec(load_scenario(FAST), 0.5, 20, 0, seed) for seed in range(SEEDS)]
     specs = {"static": cell, "moving": [moving_twin(s) for s in cell]}
     specs["fallback"] = specs["moving"]
-    fallbacks = {"fallback": GaussNewtonSQP(Structure.of(specs["fallback"][0]))}  # built once
+    fallbacks = {"fallback": NMPC(GaussNewtonSQP(Structure.of(specs["fallback"][0])))}  # built once
     samples: dict[str, list[np.ndarray]] = {name: [] for name, _ in ROWS}
     passed: dict[str, int] = dict.fromkeys(samples, 0)
     for _ in range(rounds):  # alternating, so all see the same load

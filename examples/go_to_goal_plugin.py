@@ -1,8 +1,10 @@
 """A controller plugin for seater-bench, as a user's package would ship it (docs/extending.md).
 
-A proportional go-to-goal law behind the public controller interface: Factory(options) builds the
-controller once; start(spec) gives each run its state; compute(observation, state) returns a
-Decision, timed by `timed`. Use it from a scenario as
+A proportional go-to-goal law behind the one controller contract (seater_bench/control/interface.py):
+Factory(options) builds the controller once; start(spec) gives each run its state;
+compute(observation, state) returns a Decision, timed by `timed`; `replayable = True` lets the loop
+time its slowest steps again, as it does the NMPC's. seater_bench.testing.ControllerContract
+checks it (tests/test_controller_contract.py). Use it from a scenario as
 
     controller:
       kind: plugin
@@ -25,6 +27,8 @@ __version__ = "1.0"  # hashed into the run id when no installed distribution own
 
 class GoToGoal:
     """Steer towards the target's position, then turn to its heading."""
+
+    replayable = True  # compute() keeps no state, so a step computed again is the same step
 
     def __init__(self, gain: float):
         self.gain = gain

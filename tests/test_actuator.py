@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from seater_bench import expand, parse_scenario
+from seater_bench.control.nmpc_policy import NMPC
 from seater_bench.control.rti.coverage import IMPLEMENTED
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.actuator_schema import Actuator
@@ -126,8 +127,8 @@ def test_an_ideal_actuator_keeps_the_trajectory_and_the_c_loop_refuses_any():
     bare = expand(parse_scenario(scenario_text()))[0]
     ideal = expand(parse_scenario(scenario_text(extra="plant:\n  actuator: {gain: 1.0}\n")))[0]
     np.testing.assert_array_equal(
-        simulate(bare, controller=RampController()).trajectory.true_states,
-        simulate(ideal, controller=RampController()).trajectory.true_states,
+        simulate(bare, controller=NMPC(RampController())).trajectory.true_states,
+        simulate(ideal, controller=NMPC(RampController())).trajectory.true_states,
     )
     rule = IMPLEMENTED["plant.actuator"]  # the C loop has no actuator: any refuses it
     assert rule(bare) and not rule(ideal)
@@ -138,16 +139,16 @@ def test_the_actuator_noise_has_its_own_stream():
     localisation, control = noise_generators(spec)
     draws = {tuple(g.standard_normal(4)) for g in (localisation, control, actuator_generator(spec))}
     assert len(draws) == 3
-    one, two = (simulate(spec, controller=RampController()).trajectory.true_states for _ in range(2))
+    one, two = (simulate(spec, controller=NMPC(RampController())).trajectory.true_states for _ in range(2))
     np.testing.assert_array_equal(one, two)
     quiet = expand(parse_scenario(scenario_text()))[0]
-    assert not np.array_equal(one, simulate(quiet, controller=RampController()).trajectory.true_states)
+    assert not np.array_equal(one, simulate(quiet, controller=NMPC(RampController())).trajectory.true_states)
 
 
 def test_a_delay_model_predicts_the_pose_the_command_acts_from():
     extra = "plant:\n  actuator: {delay_s: 0.3}\ncontroller:\n  model_actuator: {delay_s: 0.3}\n"
     spec = expand(parse_scenario(scenario_text(extra=extra)))[0]
-    result = simulate(spec, controller=RampController())
+    result = simulate(spec, controller=NMPC(RampController()))
     assert not IMPLEMENTED["controller.model_actuator"](spec)
     assert math.isfinite(result.metrics["prediction_error_m"])
     assert result.metrics["accel_limit_violations"] == 0
@@ -177,7 +178,7 @@ def test_jitter_is_the_rms_second_difference():
 
 
 def test_every_run_records_the_tracking_metrics():
-    metrics = simulate(expand(parse_scenario(scenario_text()))[0], controller=RampController()).metrics
+    metrics = simulate(expand(parse_scenario(scenario_text()))[0], controller=NMPC(RampController())).metrics
     for name in ("cross_track_error_rms_m", "cross_track_error_max_m", "goal_overshoot_rad", "command_hash"):
         assert name in metrics
     assert metrics["cross_track_error_max_m"] == pytest.approx(0.0)  # straight along the line

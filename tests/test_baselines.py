@@ -213,27 +213,24 @@ def test_the_bench_rows_of_the_baselines_have_one_row_each_and_positive_times():
     assert lines[-2].startswith("Load average at the end")
 
 
-def test_the_adapter_hands_moving_obstacles_predictions_to_the_controller():
+def test_the_observation_hands_moving_obstacles_predictions_to_the_controller():
     """With moving obstacles the loop's obstacle rows are (x, y, r, x_1, y_1, ..., x_N, y_N):
     the controller sees the first three as obstacles and the rest as (n, N, 2) predictions."""
-    from types import SimpleNamespace
+    from seater_bench.control.interface import Observation
 
-    from seater_bench.control.interface import Decision, ProtocolAdapter
-
-    seen = []
-
-    class Recorder:
-        def start(self, spec):
-            return None
-
-        def compute(self, observation, state):
-            seen.append(observation)
-            return Decision(np.zeros(2), state, 0.0)
-
-    adapter = ProtocolAdapter(Recorder(), SimpleNamespace(dt_s=0.5))
     rows = np.array([[1.0, 2.0, 0.3, 1.1, 2.0, 1.2, 2.0]])
-    adapter.solve(np.zeros(3), np.ones(3), rows, None, None)
-    adapter.solve(np.zeros(3), np.ones(3), rows[:, :3], None, None)
-    assert seen[0].obstacles.tolist() == [[1.0, 2.0, 0.3]]
-    assert seen[0].predictions.tolist() == [[[1.1, 2.0], [1.2, 2.0]]]
-    assert seen[1].predictions is None and seen[1].step == 1
+    moving = Observation.of_rows(np.zeros(3), np.ones(3), rows, None, 0.5, 0, 0.0)
+    still = Observation.of_rows(np.zeros(3), np.ones(3), rows[:, :3], None, 0.5, 1, 0.5)
+    assert moving.obstacles.tolist() == [[1.0, 2.0, 0.3]]
+    assert moving.predictions.tolist() == [[[1.1, 2.0], [1.2, 2.0]]]
+    assert still.predictions is None and still.step == 1 and still.time_s == 0.5
+
+
+@pytest.mark.parametrize("kind, replayed", [("dwa", True), ("pure_pursuit", True), ("mppi", False)])
+def test_a_baseline_is_replayed_as_the_nmpc_is_where_it_declares_it(kind, replayed):
+    """Replay is a capability the controller declares: DWA and pure pursuit leave the state they
+    are given alone, so their slowest steps are timed again; MPPI draws from its generator."""
+    spec = expand(parse_scenario(MINIMAL_YAML + f"controller: {{kind: {kind}}}\n"))[0]
+    trajectory = simulate(spec).trajectory
+    assert (len(trajectory.replay_steps) > 0) == replayed
+    assert np.isfinite(trajectory.replay_times).all() and (trajectory.replay_times > 0).all()

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from seater_bench import expand, parse_scenario
+from seater_bench.control.nmpc_policy import NMPC
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.loop_schema import SLOWDOWN_LIMIT, LoopSection
 from seater_bench.sim.closed_loop import simulate
@@ -23,7 +24,7 @@ def one_spec(**kwargs):
 
 
 def final_x(spec, controller):
-    return simulate(spec, controller=controller).trajectory.true_states[-1, 0]
+    return simulate(spec, controller=NMPC(controller)).trajectory.true_states[-1, 0]
 
 
 def test_fixed_delay_lands_where_the_delayed_kinematics_put_it():
@@ -39,7 +40,7 @@ def test_fixed_delay_longer_than_dt_overruns_and_skips_samples():
     # tau = 0.15 > dt = 0.1: solves at t = 0, 0.2, ..., 0.8 (the first sample after each
     # delivery); solve n's v = 0.1 (n + 1) acts on [0.15 + 0.2 n, 0.35 + 0.2 n), cut at 1 s.
     spec = one_spec(dt=0.1, loop="{compute_delay: fixed, delay_s: 0.15}")
-    result = simulate(spec, controller=RampController())
+    result = simulate(spec, controller=NMPC(RampController()))
     expected = 0.02 + 0.04 + 0.06 + 0.08 + 0.5 * 0.05
     assert result.trajectory.true_states[-1, 0] == pytest.approx(expected, abs=1e-12)
     assert result.metrics["overruns"] == 5
@@ -49,7 +50,7 @@ def test_fixed_delay_longer_than_dt_overruns_and_skips_samples():
 def test_actuation_delay_adds_to_the_compute_delay_without_holding_up_solves():
     dt, steps = 0.1, 10
     spec = one_spec(dt=dt, loop="{compute_delay: fixed, delay_s: 0.01, actuation_delay_s: 0.03}")
-    result = simulate(spec, controller=RampController())
+    result = simulate(spec, controller=NMPC(RampController()))
     v = [0.1 * (k + 1) for k in range(steps)]
     expected = sum(0.04 * (v[k - 1] if k else 0.0) + 0.06 * v[k] for k in range(steps))
     assert result.trajectory.true_states[-1, 0] == pytest.approx(expected, abs=1e-12)
@@ -72,25 +73,25 @@ def test_overruns_are_counted_on_a_controller_that_sleeps():
     wall = one_spec(
         dt=0.02, max_time=0.2, loop="{compute_delay: scaled}", extra="thresholds: {real_time_clock: wall}\n"
     )
-    result = simulate(wall, controller=RampController(cpu_s=1e-4, sleep_s=0.025))
+    result = simulate(wall, controller=NMPC(RampController(cpu_s=1e-4, sleep_s=0.025)))
     solved = np.flatnonzero(result.trajectory.solve_times > 0)
     assert result.metrics["overruns"] == len(solved) >= 2
     assert np.all(np.diff(solved) >= 2)  # the sample after each solve was skipped
     assert "real_time" in result.metrics["fail_reasons"]
     cpu = one_spec(dt=0.02, max_time=0.2, loop="{compute_delay: scaled}")
-    assert simulate(cpu, controller=RampController(cpu_s=1e-4, sleep_s=0.025)).metrics["overruns"] == 0
+    assert simulate(cpu, controller=NMPC(RampController(cpu_s=1e-4, sleep_s=0.025))).metrics["overruns"] == 0
 
 
 def test_scaled_delay_and_recorded_times_are_slowed():
     spec = one_spec(dt=0.1, loop="{compute_delay: scaled, slowdown: 8}")
-    result = simulate(spec, controller=RampController(cpu_s=0.02))
+    result = simulate(spec, controller=NMPC(RampController(cpu_s=0.02)))
     assert result.metrics["compute_delay_max_s"] == pytest.approx(0.16)
     assert result.metrics["solve_cpu_time_max_s"] == pytest.approx(0.16)
     assert result.metrics["loop_deterministic"] is False and "real_time" in result.metrics["fail_reasons"]
     judged_by_loop = one_spec(dt=0.1, loop="{compute_delay: scaled, slowdown: 8, judge_deadline: false}")
     assert (
         "real_time"
-        not in simulate(judged_by_loop, controller=RampController(cpu_s=0.02)).metrics["fail_reasons"]
+        not in simulate(judged_by_loop, controller=NMPC(RampController(cpu_s=0.02))).metrics["fail_reasons"]
     )
 
 
@@ -118,7 +119,7 @@ def test_odometry_rate_shows_the_latest_sample():
 
     spec = one_spec(dt=0.1, loop="{odometry_rate_hz: 4.0}")
     recorder = Recorder()
-    states = simulate(spec, controller=recorder).trajectory.true_states
+    states = simulate(spec, controller=NMPC(recorder)).trajectory.true_states
     # samples at 0, 0.25, 0.5, 0.75: step k sees the state at floor(k / 2.5) * 0.25 s
     exact = [0.0, 0.0, 0.0, None, None, None, None, None, None, None]
     assert recorder.seen[:3] == exact[:3]
@@ -128,15 +129,15 @@ def test_odometry_rate_shows_the_latest_sample():
 
 def test_plant_mismatch_scales_the_driven_motion_and_odometry_drifts():
     spec = one_spec(dt=0.1, loop="{wheel_radius_scale: 0.5}", extra="plant: {localisation: odometry}\n")
-    result = simulate(spec, controller=RampController())
+    result = simulate(spec, controller=NMPC(RampController()))
     v = [0.1 * (k + 1) for k in range(10)]
     assert result.trajectory.true_states[-1, 0] == pytest.approx(0.5 * 0.1 * sum(v))
     assert result.trajectory.odometry_states[-1, 0] == pytest.approx(0.1 * sum(v))
     assert result.metrics["odometry_drift_final_m"] == pytest.approx(0.5 * 0.1 * sum(v))
     limited = one_spec(dt=0.1, loop="{velocity_limit_scale: 0.5}")
-    assert simulate(limited, controller=RampController()).trajectory.true_states[-1, 0] == pytest.approx(
-        0.1 * sum(min(x, 0.3) for x in v)
-    )
+    assert simulate(limited, controller=NMPC(RampController())).trajectory.true_states[
+        -1, 0
+    ] == pytest.approx(0.1 * sum(min(x, 0.3) for x in v))
 
 
 def test_a_loop_axis_multiplies_the_runs():

@@ -21,6 +21,7 @@ from seater_bench.analysis.margin import (
     sweep_runner,
 )
 from seater_bench.cli import app
+from seater_bench.control.nmpc_policy import NMPC
 from seater_bench.control.protocol import Plan
 from seater_bench.runs.executors import local_pool
 from seater_bench.sim.closed_loop import simulate
@@ -40,7 +41,7 @@ class StraightLine:
 
 
 def fake_runner(specs):
-    return {spec.run_id: simulate(spec, controller=StraightLine()).metrics["passed"] for spec in specs}
+    return {spec.run_id: simulate(spec, controller=NMPC(StraightLine())).metrics["passed"] for spec in specs}
 
 
 def scenario(cells: str, loop: str = ""):
@@ -76,9 +77,9 @@ def test_without_the_deadline_the_loop_itself_sets_the_margin():
     (margin,) = cell_margins(cells_of(cells), fake_runner, tolerance=0.05)
     spec = cells_of(cells)[(0.05, 20)][0]
     # The bracket is what the loop does: passes at the margin, fails just above it.
-    assert simulate(slowed(spec, margin.margin), controller=StraightLine()).metrics["passed"]
+    assert simulate(slowed(spec, margin.margin), controller=NMPC(StraightLine())).metrics["passed"]
     if not math.isinf(margin.above):
-        assert not simulate(slowed(spec, margin.above), controller=StraightLine()).metrics["passed"]
+        assert not simulate(slowed(spec, margin.above), controller=NMPC(StraightLine())).metrics["passed"]
 
 
 def test_a_cell_that_fails_at_s_1_has_no_margin():

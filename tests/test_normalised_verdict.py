@@ -10,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from seater_bench import parse_scenario
+from seater_bench.control.nmpc_policy import NMPC
 from seater_bench.control.protocol import Plan
 from seater_bench.scenario.spec import iter_specs
 from seater_bench.sim import closed_loop
@@ -68,14 +69,14 @@ def test_a_machine_slowed_halfway_keeps_the_normalised_verdict_and_flips_the_cpu
     machine = Machine()
     monkeypatch.setenv(QUIET_ENV, "0.01")
     monkeypatch.setattr(closed_loop, "Probe", partial(Probe, machine.probe))
-    result = simulate(spec_with("normalised"), controller=StraightLine(machine))
+    result = simulate(spec_with("normalised"), controller=NMPC(StraightLine(machine)))
     m = result.metrics
     assert m["steps"] > SWITCH + 1 and m["probe_count"] >= 3
     assert m["solve_cpu_time_max_s"] == pytest.approx(BASE_CPU_S * SLOWER)  # 0.6 s > dt: raw fails
     assert m["solve_cpu_time_normalised_max_s"] == pytest.approx(BASE_CPU_S)
     assert m["real_time_margin"] == pytest.approx(0.5 / BASE_CPU_S)
     assert m["real_time_verdict"] == "pass" and "real_time" not in m["fail_reasons"]
-    cpu = simulate(spec_with("cpu"), controller=StraightLine(Machine()))
+    cpu = simulate(spec_with("cpu"), controller=NMPC(StraightLine(Machine())))
     assert "real_time" in cpu.metrics["fail_reasons"]
 
 

@@ -10,6 +10,7 @@ from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
 from seater_bench.control.factory import build_controller
 from seater_bench.control.guesses import keep_outs, shifted
 from seater_bench.control.model import euler_step
+from seater_bench.control.nmpc_policy import NMPC
 from seater_bench.control.obstacle_slots import (
     EMPTY_SLOT,
     PARKED_KEEP_OUT,
@@ -141,7 +142,7 @@ class Recording:
 def test_each_solve_sees_the_k_obstacles_nearest_its_predicted_path():
     spec = cluttered({"solver": "sqp_gn", "qp_solver": "daqp", "max_obstacles": 4})
     recording = Recording(spec)
-    result = simulate(spec, controller=recording)
+    result = simulate(spec, controller=NMPC(recording))
     every, target = keep_outs(spec), np.array(spec.target)
     steps = result.metrics["steps"]
     assert len(every) > 20 and steps > 5

@@ -13,6 +13,7 @@ import pytest
 
 from seater_bench import SeaterBenchError, expand, parse_scenario
 from seater_bench.control.factory import build_controller, get_controller
+from seater_bench.control.nmpc_policy import NMPC
 from seater_bench.control.ocp import Structure
 from seater_bench.runs.machine import overload_note, reference_cpu_time
 from seater_bench.runs.runs_csv import load_results
@@ -95,9 +96,9 @@ def test_keep_slowest_holds_the_k_slowest_steps():
     heap = []
     times = [0.3, 0.1, 0.9, 0.5, 0.2, 0.8, 0.4]
     for k, t in enumerate(times):
-        keep_slowest(heap, 3, _SlowStep(t, k, None, None, None, None))
+        keep_slowest(heap, 3, _SlowStep(t, k, None, None))
     assert sorted(s.k for s in heap) == [2, 3, 5]
-    keep_slowest(heap, 0, _SlowStep(1.0, 9, None, None, None, None))
+    keep_slowest(heap, 0, _SlowStep(1.0, 9, None, None))
     assert len(heap) == 3
 
 
@@ -133,7 +134,7 @@ def test_sqp_phases_add_up_to_the_solve():
 def test_simulate_takes_a_controller_object():
     spec = spec_at()
     own = build_controller(Structure.of(spec))
-    given, cached = simulate(spec, controller=own), simulate(spec)
+    given, cached = simulate(spec, controller=NMPC(own)), simulate(spec)
     assert np.array_equal(given.trajectory.true_states, cached.trajectory.true_states)
     assert given.metrics["solver_build_time_s"] == own.build_time_s
 

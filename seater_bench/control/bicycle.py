@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from ..scenario.schema import Vehicle
-from .protocol import OCPController, Plan
+from .protocol import OCPSolver, Plan
 
 # Below this speed [m/s] a command's omega says nothing about the steering: it is held.
 STANDSTILL_MPS = 1e-6
@@ -93,7 +93,7 @@ class BicycleRun:
     obstacles' parameters (the solvers flatten `obstacles` into p[6:]). The loop reports each
     command it sends (`commanded`) and the adapter steers with it as the plant does."""
 
-    def __init__(self, inner: OCPController, vehicle: Vehicle, dt_s: float):
+    def __init__(self, inner: OCPSolver, vehicle: Vehicle, dt_s: float):
         self.inner, self.vehicle, self.dt_s = inner, vehicle, dt_s
         self.delta = 0.0  # the plant starts with its wheels straight
         self.build_time_s = inner.build_time_s
@@ -116,11 +116,3 @@ class BicycleRun:
 
     def commanded(self, command: np.ndarray) -> None:
         self.delta = steer(self.delta, command, self.dt_s, self.vehicle)
-
-
-def for_vehicle(controller: OCPController, vehicle: Vehicle, dt_s: float) -> OCPController:
-    """The controller one run drives: an NMPC built for a bicycle behind its BicycleRun."""
-    structure = getattr(controller, "structure", None)
-    if getattr(structure, "bicycle", None) is None:
-        return controller
-    return BicycleRun(controller, vehicle, dt_s)

@@ -8,10 +8,7 @@ from __future__ import annotations
 
 import threading
 
-from ..scenario.controller_kinds import PluginParams
-from .bicycle import BicycleRun
 from .controller import NMPCController
-from .interface import ProtocolAdapter
 from .nlp import NLPController
 from .ocp import Structure
 from .rti import CompiledRTI, unverified_daqp, warn_fallback
@@ -53,18 +50,12 @@ def get_controller(structure: Structure) -> tuple[NMPCController, bool]:
     return cache[structure], built_now
 
 
-def implementation(controller: object) -> str:
-    """What a run's `controller_impl` names (docs/metrics.md#provenance): which code solves."""
-    inner = controller.inner if isinstance(controller, BicycleRun) else controller
-    if isinstance(inner, CompiledRTI):
+def solver_implementation(solver: object) -> str:
+    """What a run's `controller_impl` names for an NMPC solver (docs/metrics.md#provenance)."""
+    if isinstance(solver, CompiledRTI):
         return "compiled_rti"
-    if isinstance(inner, GaussNewtonSQP):
-        return f"casadi_sqp_gn/{inner.structure.controller.qp_solver}"
-    if isinstance(inner, NLPController):
-        return f"casadi_nlp/{inner.structure.controller.solver}"
-    if isinstance(inner, ProtocolAdapter):
-        params = inner.spec.controller.params
-        if isinstance(params, PluginParams):
-            return f"plugin/{params.factory} {params.version}"
-        return f"baseline/{inner.spec.controller.kind}"
-    return type(inner).__name__  # a peer behind the NMPC's interface (benchmarks/)
+    if isinstance(solver, GaussNewtonSQP):
+        return f"casadi_sqp_gn/{solver.structure.controller.qp_solver}"
+    if isinstance(solver, NLPController):
+        return f"casadi_nlp/{solver.structure.controller.solver}"
+    return type(solver).__name__  # a peer behind the solvers' interface (benchmarks/)

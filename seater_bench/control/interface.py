@@ -1,15 +1,18 @@
-"""The public controller interface: what any controller (the baselines, a user's plugin) gets
-each step and gives back, and the adapter that lets the closed loop drive it.
+"""The one controller contract: what every controller (the NMPC with each of its solvers, the
+baselines, a user's plugin) gets each step and gives back. The closed loop, the ROS nodes and
+the replay of the slowest steps drive controllers through this and nothing else.
 
-A controller is built once by its factory, `Factory(options) -> SeaterController`, and serves
-many runs: `start(spec)` returns the state of one run (its warm start, its random generator...),
-and every step `compute(observation, state)` returns a `Decision` that carries the command and
-the state for the next step. The controller times itself (wall and thread CPU around its own
-work, docs/timing.md): `timed` does that for a function.
+A controller is built once (a plugin by its factory, `Factory(options) -> SeaterController`) and
+serves many runs: `start(spec)` returns the state of one run (its warm start, its random
+generator...), and every step `compute(observation, state)` returns a `Decision` that carries the
+command and the state for the next step. The controller times itself (wall and thread CPU around
+its own work, docs/timing.md): `timed` does that for a function.
 
-The NMPC keeps its own protocol (protocol.OCPController); `ProtocolAdapter` puts any
-SeaterController behind that one, so simulate(), the sweep, the tables, `compare` and `check`
-treat both alike.
+Replaying the slowest steps (thresholds.replay_steps) is a capability a controller declares with
+`replayable = True`: its compute() leaves the `state` it is given as it was, so the loop may call
+it again after the run from a step's own observation and state, and time that. Without the
+declaration (the default) the steps are not re-solved and the loop's own times stand.
+`seater_bench.testing.ControllerContract` checks a controller against all of this.
 """
 
 from __future__ import annotations
@@ -25,29 +28,48 @@ import numpy as np
 from ..errors import SeaterBenchError
 from ..scenario.schema import Vehicle
 from ..scenario.spec import RunSpec
-from .protocol import Plan
 
 
 @dataclass(frozen=True)
 class Observation:
-    """One step's input. obstacles: (n, 3) x, y and keep-out radius (vehicle radius + the
-    obstacle's + safety margin) of the obstacles this controller may see (controller.max_obstacles
-    applies); predictions: their predicted centres (n, steps, 2) where the scenario has moving
-    obstacles, else None."""
+    """One step's input: the state (`measured`), the target, the obstacles this controller may
+    see and the time. obstacles: (n, 3) x, y and keep-out radius (vehicle radius + the
+    obstacle's + safety margin), controller.max_obstacles applied; predictions: their predicted
+    centres (n, steps, 2) where the scenario has moving obstacles, else None."""
 
     measured: np.ndarray  # (3,) x, y, theta as measured (with localisation noise)
     target: np.ndarray  # (3,) the target, or the active waypoint of a waypoint run
     obstacles: np.ndarray
     vehicle: Vehicle
     dt_s: float  # the control period
-    step: int
+    step: int  # how many compute() calls of this run came before (a delayed loop skips samples)
     predictions: np.ndarray | None = None
+    time_s: float = math.nan  # the run's time at the measurement: sample index x dt_s
+
+    @classmethod
+    def of_rows(
+        cls,
+        measured: np.ndarray,
+        target: np.ndarray,
+        rows: np.ndarray,
+        vehicle: Vehicle,
+        dt_s: float,
+        step: int,
+        time_s: float,
+    ) -> Observation:
+        """From the loop's obstacle rows: (x, y, r), or with moving obstacles
+        (x, y, r, x_1, y_1, ..., x_N, y_N) (control/prediction.py)."""
+        predictions = rows[:, 3:].reshape(len(rows), -1, 2) if rows.shape[1] > 3 else None
+        return cls(measured, target, rows[:, :3], vehicle, dt_s, step, predictions, time_s)
 
 
 @dataclass(frozen=True)
 class Decision:
     """One step's output. plan: predicted controls (M, 2) from now (for plots and ROS `plan`),
-    or None; its first row, if given, should be `command`."""
+    or None; its first row, if given, should be `command`. success: whether the controller
+    found its command (False: the loop falls back to the shifted previous plan); None means
+    "if the command is finite". iterations and phases (linearisation, QP, the rest, in wall
+    seconds) are what an optimiser may report of its work."""
 
     command: np.ndarray  # (2,) v, omega
     state: object  # passed back to the next compute() of this run
@@ -55,10 +77,16 @@ class Decision:
     cpu_time_s: float = math.nan  # this thread's CPU time over the same work
     plan: np.ndarray | None = None
     cost: float = math.nan
+    success: bool | None = None
+    iterations: int = 1
+    phases: tuple[float, float, float] | None = None
 
 
 @runtime_checkable
 class SeaterController(Protocol):
+    """The contract. Optional: `replayable = True` (see the module docstring) and
+    `build_time_s` (seconds spent building it, charged to its first run)."""
+
     def start(self, spec: RunSpec) -> object: ...
 
     def compute(self, observation: Observation, state: object) -> Decision: ...
@@ -83,63 +111,28 @@ def timed(
     return Decision(np.asarray(command, dtype=float), new_state, elapsed, cpu, plan, cost)
 
 
-class ProtocolAdapter:
-    """One run of a SeaterController behind OCPController.solve. It keeps the run's state, so
-    it is built per run and its slowest steps are not re-solved (replayable = False)."""
-
-    replayable = False
-
-    def __init__(self, controller: SeaterController, spec: RunSpec, build_time_s: float = 0.0):
-        self.controller, self.spec, self.build_time_s = controller, spec, build_time_s
-        self.state = controller.start(spec)
-        self.step = 0
-
-    def solve(
-        self,
-        measured: np.ndarray,
-        target: np.ndarray,
-        obstacles: np.ndarray,
-        vehicle: Vehicle,
-        initial_guess: np.ndarray | None,
-        duals: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> Plan:
-        # With moving obstacles each row is (x, y, r, x_1, y_1, ..., x_N, y_N): control/prediction.py
-        predictions = obstacles[:, 3:].reshape(len(obstacles), -1, 2) if obstacles.shape[1] > 3 else None
-        observation = Observation(
-            measured, target, obstacles[:, :3], vehicle, self.spec.dt_s, self.step, predictions
+def decide(controller: SeaterController, observation: Observation, state: object, plugin: bool) -> Decision:
+    """controller.compute, its failures as one line when `plugin` (a user's code, not ours)."""
+    try:
+        decision = controller.compute(observation, state)
+    except BaseException as exc:  # a plugin's own fault: one line, as for a bad config
+        # sys.exit or an exception class of a plugin's own too; a KeyboardInterrupt goes on
+        # (here it may be Ctrl-C; in a sweep's worker, which ignores SIGINT, the run records it).
+        if not plugin or isinstance(exc, KeyboardInterrupt):
+            raise
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise SeaterBenchError(
+            f"controller plugin {type(controller).__name__}: compute failed at step "
+            f"{observation.step}: {type(exc).__name__}{': ' + detail if detail else ''}"
+        ) from None
+    if not isinstance(decision, Decision):
+        raise SeaterBenchError(
+            f"controller {type(controller).__name__}: compute returned "
+            f"{type(decision).__name__}, expected a seater_bench.control.interface.Decision"
         )
-        try:
-            decision = self.controller.compute(observation, self.state)
-        except BaseException as exc:  # a plugin's own fault: one line, as for a bad config
-            # sys.exit or an exception class of a plugin's own too; a KeyboardInterrupt goes on
-            # (here it may be Ctrl-C; in a sweep's worker, which ignores SIGINT, the run records it).
-            kind = self.spec.controller.kind
-            if kind != "plugin" or isinstance(exc, KeyboardInterrupt):
-                raise
-            detail = str(exc).splitlines()[0] if str(exc) else ""
-            raise SeaterBenchError(
-                f"controller plugin {type(self.controller).__name__}: compute failed at step "
-                f"{self.step}: {type(exc).__name__}{': ' + detail if detail else ''}"
-            ) from None
-        if not isinstance(decision, Decision):
-            raise SeaterBenchError(
-                f"controller {type(self.controller).__name__}: compute returned "
-                f"{type(decision).__name__}, expected a seater_bench.control.interface.Decision"
-            )
-        self.state, self.step = decision.state, self.step + 1
-        # Plain floats for the finite test: np.isfinite on a 2-vector costs ~5 us a step.
-        command = np.asarray(decision.command, dtype=float).reshape(2)
-        v, omega = command.tolist()
-        controls = command[None, :]
-        if decision.plan is not None and len(decision.plan):
-            controls = np.array(decision.plan, dtype=float).reshape(-1, 2)  # a copy: ours to edit
-            controls[0] = command  # the loop applies row 0: the command
-        return Plan(
-            controls,
-            decision.cost,
-            math.isfinite(v) and math.isfinite(omega),
-            "ok",
-            1,
-            decision.solve_time_s,
-            cpu_time_s=decision.cpu_time_s,
-        )
+    return decision
+
+
+def replayable(controller: object) -> bool:
+    """Whether the controller declared that its steps may be replayed (module docstring)."""
+    return getattr(controller, "replayable", False) is True

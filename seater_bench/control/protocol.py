@@ -1,4 +1,7 @@
-"""What every controller gives back for one solve (Plan), and what the closed loop drives."""
+"""What an NMPC solver gives back for one solve (Plan), and the solvers' own interface.
+
+The closed loop does not call solvers: it drives controllers (interface.SeaterController), and
+the NMPC controller (nmpc_policy.NMPC) calls its solver through OCPSolver."""
 
 from __future__ import annotations
 
@@ -31,9 +34,10 @@ class Plan:
     phases: tuple[float, float, float] | None = None
 
 
-class OCPController(Protocol):
-    """What simulate drives: the NMPC controllers of this package, or a peer behind their interface
-    (benchmarks/peer_dompc.py). A peer that keeps its own warm start sets replayable = False."""
+class OCPSolver(Protocol):
+    """One OCP solve: the solvers of this package, or a peer behind their interface
+    (benchmarks/peer_dompc.py), inside nmpc_policy.NMPC. A peer that keeps its own warm start
+    sets replayable = False."""
 
     build_time_s: float
 
@@ -105,10 +109,10 @@ class CompiledLoop:
 
 
 @runtime_checkable
-class ClosedLoopRunner(OCPController, Protocol):
+class ClosedLoopRunner(OCPSolver, Protocol):
     """A controller that also runs whole closed loops itself (the compiled RTI, control/rti):
     closed_loop.simulate hands it each run it can_run, and replays the slowest steps through
-    solve() from their warm starts (CompiledLoop.warm_start)."""
+    the NMPC controller from their warm starts (CompiledLoop.warm_start)."""
 
     def can_run(self, spec: RunSpec) -> bool: ...
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .protocol import OCPController, Plan
+from .protocol import OCPSolver, Plan
 
 # Between two repeats the caches are overwritten (untimed), as the loop's own work between two
 # steps (plant, noise, bookkeeping) does: repeats from the same inputs otherwise run with hot
@@ -52,7 +52,7 @@ def _busy(seconds: float) -> tuple[float, float]:
 class SlowedController:
     """`controller` on a computer `slowdown` x slower (slowdown >= 1)."""
 
-    def __init__(self, controller: OCPController, slowdown: float):
+    def __init__(self, controller: OCPSolver, slowdown: float):
         if slowdown < 1.0:
             raise ValueError("slowdown must be at least 1")
         self.controller, self.slowdown = controller, slowdown

@@ -28,10 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.factory import get_controller, implementation
-from ..control.kinds import protocol_controller
-from ..control.ocp import Structure
-from ..control.protocol import OCPController
+from ..control.kinds import controller_for, implementation
 from ..scenario.motion import any_moving
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import Steering, noise_generators
@@ -92,15 +89,12 @@ class ControllerNode:
         # Lockstep waits for its counterpart whatever it was told: a first message sent before the
         # other node subscribed would be lost, and the sim would wait for its answer in vain.
         self.spec, self.peers = spec, max(peers, 1) if self.lockstep else peers
-        controller: OCPController
-        if spec.controller.kind != "nmpc":  # a baseline or plugin, as closed_loop.simulate builds it
-            controller, built_now = protocol_controller(spec), True
-        else:
-            controller, built_now = get_controller(Structure.of(spec))  # build before the graph waits on us
+        # as closed_loop.simulate builds it; before the graph waits on us
+        controller, build_time = controller_for(spec)
         self.steering = Steering(spec, controller)
         _init_node("seater_controller", argv)
-        rospy.set_param("~build_time_s", controller.build_time_s if built_now else 0.0)
-        rospy.set_param("~controller_impl", implementation(controller))  # the run's provenance
+        rospy.set_param("~build_time_s", build_time)
+        rospy.set_param("~controller_impl", implementation(controller, spec))  # the run's provenance
         self._twist, self._multi, self._path, self._pose = Twist, Float64MultiArray, Path, PoseStamped
         self.cmd_pub = rospy.Publisher("cmd_vel", Twist, queue_size=10)
         self.plan_pub = rospy.Publisher("plan", Path, queue_size=10)
@@ -149,7 +143,7 @@ class ControllerNode:
             old = self.steering
             spec = self.spec.model_copy(update={"target": tuple(goal), "waypoints": ()})
             self.steering = Steering(spec, old.controller)
-            self.steering.previous_plan, self.steering.previous_duals = old.previous_plan, old.previous_duals
+            self.steering.carry_over(old)
             self.spec, self.done = spec, False
         rospy.loginfo("new goal %s", goal)
 

@@ -36,10 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.factory import get_controller, implementation
-from ..control.kinds import protocol_controller
-from ..control.ocp import Structure
-from ..control.protocol import OCPController
+from ..control.kinds import controller_for, implementation
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import Steering, noise_generators
 from ..sim.plant import MujocoPlant, make_plant
@@ -161,16 +158,11 @@ class ControllerNode:
 
         self.lockstep = spec.ros.mode == "lockstep"
         self.spec, self.peers = spec, max(peers, 1) if self.lockstep else peers
-        controller: OCPController
-        if spec.controller.kind != "nmpc":
-            controller, built_now = protocol_controller(spec), True
-        else:
-            controller, built_now = get_controller(Structure.of(spec))
+        controller, build_time = controller_for(spec)  # as closed_loop.simulate builds it
         self.steering = Steering(spec, controller)
         if info is not None:
-            build = controller.build_time_s if built_now else 0.0
             info.write_text(
-                json.dumps({"build_time_s": build, "controller_impl": implementation(controller)})
+                json.dumps({"build_time_s": build_time, "controller_impl": implementation(controller, spec)})
             )
         rclpy.init(args=args)
         self.node = rclpy.create_node(
@@ -227,7 +219,7 @@ class ControllerNode:
         old = self.steering
         spec = self.spec.model_copy(update={"target": tuple(goal), "waypoints": ()})
         self.steering = Steering(spec, old.controller)
-        self.steering.previous_plan, self.steering.previous_duals = old.previous_plan, old.previous_duals
+        self.steering.carry_over(old)
         self.spec, self.done = spec, False
 
     def on_timer(self) -> None:

@@ -35,13 +35,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..control.bicycle import for_vehicle
-from ..control.factory import get_controller, implementation
 from ..control.guesses import keep_outs
-from ..control.kinds import protocol_controller
+from ..control.interface import Observation, SeaterController, replayable
+from ..control.kinds import controller_for, implementation
+from ..control.nmpc_policy import NMPC
 from ..control.obstacle_slots import slot_keep_outs
-from ..control.ocp import Structure
-from ..control.protocol import ClosedLoopRunner, OCPController
+from ..control.protocol import ClosedLoopRunner
+from ..errors import SeaterBenchError
 from ..scenario.spec import RunSpec
 from ..solver_stack import casadi_version
 from .actuator import actuated, model_actuator
@@ -70,11 +70,11 @@ from .trajectory import RunResult, Trajectory, steps_trajectory
 
 
 def _simulate_compiled(
-    controller: ClosedLoopRunner, spec: RunSpec, timeout_s: float | None, build_time: float
+    nmpc: NMPC, runner: ClosedLoopRunner, spec: RunSpec, timeout_s: float | None, build_time: float
 ) -> tuple[dict, Trajectory]:
-    """simulate() for a controller that runs the whole loop itself (ClosedLoopRunner.can_run):
-    the same trajectory; its slowest steps replayed through solve() from their own warm starts."""
-    loop = controller.run_closed_loop(spec, timeout_s)
+    """simulate() for a solver that runs the whole loop itself (ClosedLoopRunner.can_run): the
+    same trajectory; its slowest steps replayed through the NMPC from their own warm starts."""
+    loop = runner.run_closed_loop(spec, timeout_s)
     if loop.timed_out:
         raise RunTimeout(f"still running after {timeout_s:g} s of wall-clock time (step {loop.steps})")
     target = np.asarray(spec.target, dtype=float)
@@ -85,9 +85,12 @@ def _simulate_compiled(
         plan, duals = loop.warm_start(int(k))
         rows = obstacles if loop.obstacle_rows is None else loop.obstacle_rows[k]  # moving: the step's
         seen = rows if loop.obstacle_slots is None else slot_keep_outs(rows, loop.obstacle_slots[k])
+        observation = Observation.of_rows(
+            loop.measured_states[k], target, seen, spec.vehicle, spec.dt_s, int(k), k * spec.dt_s
+        )
+        state = nmpc.state_at(spec, plan, duals)
         replays = (
-            best_plan(controller, loop.measured_states[k], target, seen, spec, plan, duals).solve_time_s
-            for _ in range(spec.thresholds.replay_repeats)
+            nmpc.compute(observation, state).solve_time_s for _ in range(spec.thresholds.replay_repeats)
         )
         minima.append(min(replays))
     trajectory = Trajectory(
@@ -115,17 +118,17 @@ def _simulate_compiled(
 def simulate(
     spec: RunSpec,
     timeout_s: float | None = None,
-    controller: OCPController | None = None,
+    controller: SeaterController | None = None,
     accelerate: bool = True,
 ) -> RunResult:
     """Run one closed loop of `spec` to the goal or the time limit and compute its metrics.
 
-    controller: any object with the NMPC controllers' `solve(measured, target, obstacles,
-    vehicle, initial_guess, duals) -> Plan` and a `build_time_s` (a peer such as do-mpc; it is
-    charged its build time); default the cached NMPC of the spec's structure. A controller with
-    `replayable = False` (it keeps its own warm start) is not re-solved after the run.
+    controller: any controller of the one contract (control/interface.py; an NMPC solver or a
+    peer such as do-mpc behind control.nmpc_policy.NMPC(solver)), charged its `build_time_s`;
+    default the spec's own (the cached NMPC of its structure, or its baseline or plugin). A
+    controller that does not declare `replayable = True` is not re-solved after the run.
 
-    accelerate: let a controller that runs whole loops itself (the compiled RTI's C loop) run
+    accelerate: let an NMPC solver that runs whole loops itself (the compiled RTI's C loop) run
     the spec where its allow-list covers every field; False runs this Python loop always (the
     differential test holds the two bit-identical).
 
@@ -133,19 +136,28 @@ def simulate(
     wall-clock time can change the trajectory is by raising RunTimeout. Timing metrics, and with
     them the real-time verdict, are measured (see docs/timing.md).
 
-    The record names what computed it: `controller_impl` (implementation; "+c_loop" where the
-    C loop ran) and `casadi_version`."""
-    if controller is None and spec.controller.kind != "nmpc":  # a baseline or plugin, in Python
-        controller = protocol_controller(spec)
+    The record names what computed it: `controller_impl` (kinds.implementation; "+c_loop" where
+    the C loop ran) and `casadi_version`."""
     if controller is None:
-        controller, built_now = get_controller(Structure.of(spec))
-        build_time = controller.build_time_s if built_now else 0.0
-        controller = for_vehicle(controller, spec.vehicle, spec.dt_s)  # the bicycle's adapter
+        controller, build_time = controller_for(spec)
+    elif not isinstance(controller, SeaterController):
+        name = type(controller).__name__
+        hint = (
+            "; an NMPC solver goes behind control.nmpc_policy.NMPC(solver)"
+            if hasattr(controller, "solve")
+            else ""
+        )
+        raise SeaterBenchError(
+            f"simulate(controller={name}): expected a controller with start(spec) and "
+            f"compute(observation, state) (control/interface.py){hint}"
+        )
     else:
-        build_time = controller.build_time_s
-    impl = implementation(controller)
-    if accelerate and isinstance(controller, ClosedLoopRunner) and controller.can_run(spec):
-        metrics, trajectory = _simulate_compiled(controller, spec, timeout_s, build_time)
+        build_time = float(getattr(controller, "build_time_s", 0.0))
+    impl = implementation(controller, spec)
+    runner = controller.closed_loop_runner(spec) if accelerate and isinstance(controller, NMPC) else None
+    if runner is not None:
+        assert isinstance(controller, NMPC)
+        metrics, trajectory = _simulate_compiled(controller, runner, spec, timeout_s, build_time)
         impl += "+c_loop"
     else:
         metrics, trajectory = _python_loop(spec, timeout_s, controller, build_time)
@@ -155,7 +167,7 @@ def simulate(
 
 
 def _python_loop(
-    spec: RunSpec, timeout_s: float | None, controller: OCPController, build_time: float
+    spec: RunSpec, timeout_s: float | None, controller: SeaterController, build_time: float
 ) -> tuple[dict, Trajectory]:
     """The loop of the module docstring, step by step in Python."""
     loop = spec.loop
@@ -176,7 +188,7 @@ def _python_loop(
     cpu_times: list[float] = []
     phase_times: list[tuple[float, ...] | None] = []  # per step; None where the solve gave none
     slowest: list[_SlowStep] = []
-    replay_size = spec.thresholds.replay_steps if getattr(controller, "replayable", True) else 0
+    replay_size = spec.thresholds.replay_steps if replayable(controller) else 0
     reached = False
     probe = Probe() if spec.thresholds.real_time_clock == "normalised" else None
     cpu_slowest: list[_SlowStep] = []  # the normalised rule replays the slowest by CPU time
@@ -212,11 +224,12 @@ def _python_loop(
             plan_iterations, plan_success = 0, True
             phases: tuple[float, ...] | None = (0.0, 0.0, 0.0)
         else:
-            # The warm start this step solves from, kept with its inputs for the replay.
-            prior = (steering.target, steering.previous_plan, steering.previous_duals)
             solve_from = measured if model is None else model.predict(measured, held)
             plan, controls = steering.solve(solve_from, step=k)
-            step = _SlowStep(plan.solve_time_s, k, solve_from, *prior, steering.step_obstacles)
+            # The observation and state this step was computed from, kept for the replay.
+            observation = steering.last_observation
+            assert observation is not None  # set by the solve above
+            step = _SlowStep(plan.solve_time_s, k, observation, steering.last_state)
             keep_slowest(slowest, replay_size, step)
             if probe is not None:  # between steps, outside both clocks: the trajectory is untouched
                 keep_slowest(cpu_slowest, replay_size, replace(step, solve_time_s=plan.cpu_time_s))
@@ -253,13 +266,11 @@ def _python_loop(
         iterations.append(plan_iterations)
         success.append(plan_success)
     wall_time = time.perf_counter() - started
-    replay_steps, replay_times = replay_slowest(
-        controller, slowest, steering.obstacles, spec, spec.thresholds.replay_repeats
-    )
+    replay_steps, replay_times = replay_slowest(controller, slowest, spec.thresholds.replay_repeats)
     normalised = None
     if probe is not None:
         probe.take(len(cpu_times))
-        replays = cpu_replays(controller, cpu_slowest, steering.obstacles, spec)
+        replays = cpu_replays(controller, cpu_slowest, spec)
         normalised = normalised_metrics(cpu_times, real_time_deadline_s(spec), probe, quiet_cpu_s(), replays)
 
     trajectory = steps_trajectory(

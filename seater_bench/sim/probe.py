@@ -164,10 +164,10 @@ def normalised_metrics(
     }
 
 
-def cpu_replays(controller: Any, heap: list[Any], obstacles: np.ndarray, spec: RunSpec) -> dict[int, float]:
+def cpu_replays(controller: Any, heap: list[Any], spec: RunSpec) -> dict[int, float]:
     """The kept CPU-slowest steps (steering._SlowStep) re-solved replay_repeats times from their
-    own inputs and warm start, as the replay rule's are (steering.replay_slowest): per step the
+    own observation and state, as the replay rule's are (steering.replay_slowest): per step the
     minimum thread-CPU time of its re-solves. (A controller that is not replayable keeps no
     steps: the loop's replay_size is 0 for it.)"""
     repeats = spec.thresholds.replay_repeats
-    return {s.k: min(replan(controller, s, obstacles, spec).cpu_time_s for _ in range(repeats)) for s in heap}
+    return {s.k: min(replan(controller, s).cpu_time_s for _ in range(repeats)) for s in heap}

@@ -1,22 +1,27 @@
 """The controller's side of a closed loop, shared by every loop that drives one (closed_loop's
-and the ROS controller node's): the waypoint switch and goal test, the solve
-from every initial guess with its warm start (Steering), the run's random streams, and the
+and the ROS controller node's): the waypoint switch and goal test, each step's observation and
+the controller's decision with the fallback (Steering), the run's random streams, and the
 slowest steps kept for the replay. closed_loop re-exports these names.
+
+Controllers are driven only through the one contract (control/interface.py): start, compute,
+and for one that declares it replayable, compute again from a kept step's observation and state.
 """
 
 from __future__ import annotations
 
 import heapq
-from dataclasses import dataclass, field, replace
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..control.bicycle import BicycleRun
-from ..control.guesses import initial_guess, keep_outs, shifted
+from ..control.guesses import keep_outs, shifted
+from ..control.interface import Decision, Observation, SeaterController, decide
 from ..control.model import wrap_angle
+from ..control.nmpc_policy import best_plan  # noqa: F401 - re-exported for benchmarks/
 from ..control.obstacle_slots import ObstacleSlots
 from ..control.prediction import ObstaclePredictor, slot_rows
-from ..control.protocol import OCPController, Plan
+from ..control.protocol import Plan
 from ..scenario.guidance import PathCarrot
 from ..scenario.motion import any_moving
 from ..scenario.schema import Pose
@@ -55,53 +60,20 @@ class RunCrashed(Exception):
     """A process the run depends on (a ROS node, its recorder) died before the run was done."""
 
 
-def best_plan(
-    controller: OCPController,
-    measured: np.ndarray,
-    target: np.ndarray,
-    obstacles: np.ndarray,
-    spec: RunSpec,
-    previous_plan: np.ndarray | None,
-    previous_duals: tuple[np.ndarray, np.ndarray] | None = None,
-) -> Plan:
-    """Solve from every initial guess of the controller; keep the successful one of least cost.
-
-    previous_duals (the last solution's multipliers, this run's own) warm-start the "shifted"
-    guess only. Its solve time is the sum over guesses: a real controller would run them one
-    after another."""
-    plans = [
-        controller.solve(
-            measured,
-            target,
-            obstacles,
-            spec.vehicle,
-            initial_guess(name, previous_plan, spec),
-            previous_duals if name == "shifted" else None,
-        )
-        for name in spec.controller.initial_guesses
-    ]
-    if len(plans) == 1:
-        return plans[0]
-    successful = [p for p in plans if p.success]
-    best = min(successful or plans, key=lambda p: p.cost)
-    total_time = sum(p.solve_time_s for p in plans)
-    return replace(
-        best,
-        solve_time_s=total_time,
-        cpu_time_s=sum(p.cpu_time_s for p in plans),
-        iterations=sum(p.iterations for p in plans),
-        phases=None if best.phases is None else _summed([p.phases for p in plans if p.phases]),
-    )
-
-
 class Steering:
     """The controller's side of the closed loop, one measurement at a time: the waypoint switch,
-    the goal test and the solve with its warm start (the shifted previous plan and this run's
-    own duals). simulate() and the ROS controller node (seater_bench.ros) both drive one, so a
-    ROS run steers exactly as an in-process run of the same spec."""
+    the goal test and the controller's decision from the run's state. simulate() and the ROS
+    controller node (seater_bench.ros) both drive one, so a ROS run steers exactly as an
+    in-process run of the same spec."""
 
-    def __init__(self, spec: RunSpec, controller: OCPController):
+    def __init__(self, spec: RunSpec, controller: SeaterController):
         self.spec, self.controller = spec, controller
+        self.plugin = spec.controller.kind == "plugin"  # its faults are reported as one line
+        self.state = controller.start(spec)
+        self.calls = 0
+        # What the last compute() was given: a slow step's replay starts from exactly these.
+        self.last_observation: Observation | None = None
+        self.last_state: object = None
         self.target = np.asarray(spec.target, dtype=float)
         self.waypoints = np.asarray(spec.waypoints, dtype=float).reshape(-1, 3)
         # world.guidance path: the target is a carrot on the world's shortest path
@@ -119,9 +91,12 @@ class Steering:
         self.predictor = ObstaclePredictor(spec) if any_moving(spec.obstacles) else None
         self.obstacle_centres: np.ndarray | None = None  # as received over ROS (ros/obstacles.py)
         self.step_obstacles = self.obstacles  # what the last solve saw
-        self.previous_plan: np.ndarray | None = None
-        self.previous_duals: tuple[np.ndarray, np.ndarray] | None = None
+        self.previous_plan: np.ndarray | None = None  # the controls applied last step
         self.index = 0
+
+    def carry_over(self, old: Steering) -> None:
+        """Go on from another Steering's warm start (the ROS node's new goal)."""
+        self.state, self.previous_plan, self.calls = old.state, old.previous_plan, old.calls
 
     def observe(self, measured: np.ndarray) -> bool:
         """Move on past reached waypoints; True if the goal is reached (the loop stops)."""
@@ -143,26 +118,45 @@ class Steering:
             self.step_obstacles = rows if self.slots is None else slot_rows(rows, self.slots, choose)
         elif self.slots is not None:
             self.step_obstacles = self.slots.choose(*choose)
-        plan = best_plan(
-            self.controller,
-            measured,
-            self.target,
-            self.step_obstacles,
-            self.spec,
-            self.previous_plan,
-            self.previous_duals,
+        time_s = (self.calls if step is None else step) * self.spec.dt_s
+        observation = Observation.of_rows(
+            measured, self.target, self.step_obstacles, self.spec.vehicle, self.spec.dt_s, self.calls, time_s
         )
+        self.last_observation, self.last_state = observation, self.state
+        decision = decide(self.controller, observation, self.state, self.plugin)
+        self.state, self.calls = decision.state, self.calls + 1
+        plan = as_plan(decision)
         if plan.success:
-            self.previous_duals = plan.duals
             controls = plan.controls
         elif self.previous_plan is not None:
             controls = shifted(self.previous_plan)
         else:
             controls = np.zeros_like(plan.controls)
         self.previous_plan = controls
-        if isinstance(self.controller, BicycleRun):  # it steers from the command, as the plant
-            self.controller.commanded(controls[0])
         return plan, controls
+
+
+def as_plan(decision: Decision) -> Plan:
+    """What the loop records of a decision; controls: the plan (M, 2) with the command as row 0."""
+    # Plain floats for the finite test: np.isfinite on a 2-vector costs ~5 us a step.
+    command = np.asarray(decision.command, dtype=float).reshape(2)
+    v, omega = command.tolist()
+    controls = command[None, :]
+    if decision.plan is not None and len(decision.plan):
+        controls = np.array(decision.plan, dtype=float).reshape(-1, 2)  # a copy: ours to edit
+        controls[0] = command  # the loop applies row 0: the command
+    finite = math.isfinite(v) and math.isfinite(omega)
+    success = finite if decision.success is None else bool(decision.success) and finite
+    return Plan(
+        controls,
+        decision.cost,
+        success,
+        "ok",
+        decision.iterations,
+        decision.solve_time_s,
+        cpu_time_s=decision.cpu_time_s,
+        phases=decision.phases,
+    )
 
 
 def noise_generators(spec: RunSpec) -> tuple[np.random.Generator, np.random.Generator]:
@@ -173,22 +167,14 @@ def noise_generators(spec: RunSpec) -> tuple[np.random.Generator, np.random.Gene
     return localisation, control
 
 
-def _summed(phases: list[tuple[float, float, float]]) -> tuple[float, float, float]:
-    lin, qp, python = (sum(values) for values in zip(*phases))
-    return lin, qp, python
-
-
 @dataclass(order=True)
 class _SlowStep:
-    """What re-solving step k needs: its inputs and warm start (references, no copies)."""
+    """What re-solving step k needs: the observation and state it was computed from."""
 
     solve_time_s: float
     k: int
-    measured: np.ndarray = field(compare=False)
-    target: np.ndarray = field(compare=False)
-    previous_plan: np.ndarray | None = field(compare=False)
-    previous_duals: tuple[np.ndarray, np.ndarray] | None = field(compare=False)
-    obstacles: np.ndarray | None = field(default=None, compare=False)  # the step's own (max_obstacles)
+    observation: Observation = field(compare=False)
+    state: object = field(compare=False)
 
 
 def keep_slowest(heap: list[_SlowStep], size: int, step: _SlowStep) -> None:
@@ -201,19 +187,16 @@ def keep_slowest(heap: list[_SlowStep], size: int, step: _SlowStep) -> None:
         heapq.heapreplace(heap, step)
 
 
-def replan(controller: OCPController, step: _SlowStep, obstacles: np.ndarray, spec: RunSpec) -> Plan:
-    """Step `step` solved again from exactly its own inputs and warm start."""
-    seen = obstacles if step.obstacles is None else step.obstacles
-    return best_plan(
-        controller, step.measured, step.target, seen, spec, step.previous_plan, step.previous_duals
-    )
+def replan(controller: SeaterController, step: _SlowStep) -> Decision:
+    """Step `step` computed again from exactly its own observation and state."""
+    return controller.compute(step.observation, step.state)
 
 
 def replay_slowest(
-    controller: OCPController, heap: list[_SlowStep], obstacles: np.ndarray, spec: RunSpec, repeats: int
+    controller: SeaterController, heap: list[_SlowStep], repeats: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Re-solve each kept step `repeats` times from the same inputs and warm start; per step the
+    """Re-solve each kept step `repeats` times from the same observation and state; per step the
     minimum wall time: what the step costs on this machine when no other program preempts it."""
     slow = sorted(heap, key=lambda s: s.k)
-    minima = [min(replan(controller, s, obstacles, spec).solve_time_s for _ in range(repeats)) for s in slow]
+    minima = [min(replan(controller, s).solve_time_s for _ in range(repeats)) for s in slow]
     return np.array([s.k for s in slow], dtype=int), np.array(minima, dtype=float)

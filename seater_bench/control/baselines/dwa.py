@@ -97,6 +97,8 @@ def nearest_clearance(
 class DWA:
     """The DWA baseline; one instance serves many runs (the run's state is DwaState)."""
 
+    replayable = True  # compute() builds a new state and leaves the one it is given
+
     def __init__(self, params: DwaParams):
         self.params = params
 

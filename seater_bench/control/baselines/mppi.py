@@ -66,6 +66,10 @@ def limit_curvature(v: np.ndarray, omega: np.ndarray, kappa: float, scratch: np.
 class MPPI:
     """The MPPI baseline; one instance serves many runs (the run's state is MppiState)."""
 
+    # Not replayable: compute() draws from the run's generator in place, so a step computed
+    # again after the run would not see the noise it first saw.
+    replayable = False
+
     def __init__(self, params: MppiParams):
         self.params = params
 

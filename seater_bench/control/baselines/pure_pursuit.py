@@ -164,6 +164,8 @@ def _as_path(points: np.ndarray) -> tuple[Point, ...]:
 class PurePursuit:
     """The pure pursuit baseline; one instance serves many runs (the run's state: its segment)."""
 
+    replayable = True  # compute() builds a new state and leaves the one it is given
+
     def __init__(self, params: PurePursuitParams):
         self.params = params
 
