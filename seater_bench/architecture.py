@@ -28,6 +28,7 @@ LAYERS = {
     "analysis": 5,  # the cell rule, the gate, comparisons, statistics
     "report": 6,  # tables, plots, the HTML page
     "cli": 7,  # parse, call one public function, print
+    "testing": 8,  # the controller contract's checks, for a plugin author's own test suite
 }
 # Top-level modules below every layer, which any module may import.
 SHARED = ("errors", "architecture", "files", "solver_stack", "text")
