@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from seater_bench import expand, parse_scenario
 from seater_bench.control.interface import Decision, Observation, timed
 from seater_bench.control.nmpc_policy import NMPC
 from seater_bench.errors import SeaterBenchError
@@ -249,3 +250,33 @@ def test_a_plugin_authors_own_suite_runs_the_contract_without_our_tests_folder(t
         timeout=300,
     )
     assert done.returncode == 0 and "5 passed" in done.stdout, done.stdout + done.stderr
+
+
+def test_each_kind_gets_its_controller_and_names_its_implementation():
+    from seater_bench.control.kinds import controller_for, implementation
+
+    for block, expected in (
+        ("", "casadi_nlp/ipopt"),
+        ("controller: {kind: dwa}\n", "baseline/dwa"),
+        ("controller: {kind: pure_pursuit}\n", "baseline/pure_pursuit"),
+    ):
+        spec = expand(parse_scenario(CONTRACT_SCENARIO + block))[0]
+        controller, _ = controller_for(spec)
+        assert implementation(controller, spec) == expected
+        assert isinstance(controller, NMPC) == (expected == "casadi_nlp/ipopt")
+
+
+def test_a_new_goal_carries_the_warm_start_over():
+    """What the ROS controller node does on a new goal: the next Steering goes on from the
+    controller's state and the plan of the last one."""
+    from seater_bench.sim.steering import Steering
+
+    spec = expand(parse_scenario(CONTRACT_SCENARIO))[0]
+    old = Steering(spec, NMPC())
+    old.solve(np.zeros(3))
+    new = Steering(spec.model_copy(update={"target": (0.5, 0.5, 0.0)}), NMPC())
+    assert new.state.previous_plan is None
+    new.carry_over(old)
+    assert new.state is old.state and new.previous_plan is old.previous_plan and new.calls == 1
+    plan, controls = new.solve(np.zeros(3))
+    assert plan.success and np.isfinite(controls).all()
