@@ -85,7 +85,8 @@ class Decision:
 @runtime_checkable
 class SeaterController(Protocol):
     """The contract. Optional: `replayable = True` (see the module docstring) and
-    `build_time_s` (seconds spent building it, charged to its first run)."""
+    `build_time_s` (seconds spent building it, which simulate(spec, controller=...) charges to
+    that run)."""
 
     def start(self, spec: RunSpec) -> object: ...
 
