@@ -11,10 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.factory import get_controller
-from ..control.kinds import protocol_controller
-from ..control.ocp import Structure
-from ..control.protocol import OCPController, Plan
+from ..control.protocol import Plan
 from ..scenario.spec import RunSpec
 from ..sim.plant import MujocoPlant, PlantModel, PlantSample
 from ..sim.steering import Steering
@@ -46,19 +43,11 @@ def set_pose(pose: Any, state: np.ndarray) -> None:
     o.x, o.y, o.z, o.w = yaw_quaternion(float(state[2]))
 
 
-def build_controller(spec: RunSpec) -> tuple[OCPController, bool]:
-    """The run's controller as closed_loop.simulate builds it, and whether it was built now
-    (a cached NMPC's build time is not this run's)."""
-    if spec.controller.kind != "nmpc":  # a baseline or plugin
-        return protocol_controller(spec), True
-    return get_controller(Structure.of(spec))
-
-
 def retarget(spec: RunSpec, steering: Steering, goal: np.ndarray) -> tuple[RunSpec, Steering]:
     """A new goal (RViz's goal tool): steer to it alone; the warm start carries over."""
     spec = spec.model_copy(update={"target": tuple(goal), "waypoints": ()})
     new = Steering(spec, steering.controller)
-    new.previous_plan, new.previous_duals = steering.previous_plan, steering.previous_duals
+    new.carry_over(steering)
     return spec, new
 
 

@@ -31,14 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from ..control.factory import implementation
+from ..control.kinds import controller_for, implementation
 from ..scenario.motion import any_moving
 from ..scenario.spec import RunSpec
 from ..sim.closed_loop import Steering, noise_generators
 from ..sim.plant import make_plant
 from .node_common import (
     body_velocity,
-    build_controller,
     fill_odometry,
     fill_transform,
     fill_twist,
@@ -99,12 +98,11 @@ class ControllerNode:
 
         self.lockstep = spec.ros.mode == "lockstep"
         self.spec, self.peers = spec, max(peers, 1) if self.lockstep else peers
-        controller, built_now = build_controller(spec)
+        controller, build_time = controller_for(spec)  # as closed_loop.simulate builds it
         self.steering = Steering(spec, controller)
         if info is not None:
-            build = controller.build_time_s if built_now else 0.0
             info.write_text(
-                json.dumps({"build_time_s": build, "controller_impl": implementation(controller)})
+                json.dumps({"build_time_s": build_time, "controller_impl": implementation(controller, spec)})
             )
         rclpy.init(args=args)
         self.node = rclpy.create_node(
