@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import http.server
 import os
+import shutil
 import signal
 import socket
 import socketserver
@@ -451,8 +452,8 @@ def _environ(pid: int) -> bytes:
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm", "sigkill"])
 def test_a_sweep_stopped_any_way_takes_its_ros_graphs_down_within_5_s(tmp_path, ros, how):
     config = write(tmp_path, "lifecycle.yaml", ROS_SCENARIO)
-    scratch = tmp_path / "tmp"
-    scratch.mkdir()
+    # short: the sweep's forkserver puts a Unix socket (at most 107 bytes of path) in TMPDIR
+    scratch = Path(tempfile.mkdtemp(prefix="sb-lifecycle-"))
     out = tmp_path / "out"
     sweep = subprocess.Popen(
         SB + ["sweep", str(config), "--out", str(out), "--workers", "1"],
@@ -484,5 +485,7 @@ def test_a_sweep_stopped_any_way_takes_its_ros_graphs_down_within_5_s(tmp_path, 
             sweep.wait()
         for pid in processes_under(scratch):  # nothing should be left; if it is, do not leak it
             os.kill(pid, signal.SIGKILL)
-    assert not processes_under(scratch)
+        left = processes_under(scratch)
+        shutil.rmtree(scratch, ignore_errors=True)
+    assert not left
     assert not list((out / "bags").glob("*.bag"))  # no bag under a finished run's name

@@ -292,5 +292,6 @@ def test_an_impossible_constraint_exits_2_with_the_best_found(tmp_path):
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert result.exit_code == 2 and len(lines) == 1 and "no setting meets" in lines[0], result.stderr
     assert "best found" in lines[0] and (out / "recommend.md").exists() and (out / "runs.csv").exists()
+    assert "A run passes by the goal rule: reach within 0.05 m" in (out / "recommend.md").read_text()
     again = runner.invoke(app, ["recommend", str(config), "--out", str(out), "--workers", "1"])
     assert again.exit_code == 2 and "(0 computed" in again.output  # the rerun: every run cached

@@ -354,9 +354,10 @@ def test_a_sweep_from_the_command_line_exits_with_its_output_and_files_complete(
         capture_output=True,
         text=True,
         timeout=120,
+        env={**os.environ, "COLUMNS": "1000"},  # rich wraps at 80 columns, inside a long path too
     )
     assert done.returncode == 0, done.stderr
-    printed = " ".join(done.stdout.split())  # rich wraps long lines at 80 columns
+    printed = " ".join(done.stdout.split())
     assert printed.endswith(f"done: 1 computed, 0 reused, 0 failed -> {out / 'runs.csv'}")
     assert len(load_results(out)) == 1 and ResultStore(out).manifest()["runs"]["computed"] == 1
     again = subprocess.run(

@@ -19,6 +19,7 @@ from ..analysis.pareto import Decision  # noqa: E402
 from ..analysis.recommend import Candidate, StudyResult  # noqa: E402
 from ..analysis.search_space import applied, describe, rerun_config, seed_list  # noqa: E402
 from ..errors import SeaterBenchError  # noqa: E402
+from ..scenario.goal_rule import goal_rule  # noqa: E402
 from ..scenario.schema import Scenario  # noqa: E402
 from ..text import markdown_table  # noqa: E402
 
@@ -140,14 +141,17 @@ def plot_front(result: StudyResult, path: Path) -> None:
     plt.close(fig)
 
 
-def summary_markdown(result: StudyResult, config: str, out: Path, computed: int | None) -> str:
-    """recommend.md: the recommendation, how sure, what it cost, the front and the rerun command."""
+def summary_markdown(
+    result: StudyResult, config: str, out: Path, computed: int | None, goal: str = ""
+) -> str:
+    """recommend.md: the recommendation, how sure, what it cost, the front and the rerun command;
+    `goal`: the scenario's goal rule in words (scenario/goal_rule.py), what a pass means."""
     search, chosen = result.search, result.chosen
     lines = [f"# Recommendation for {config}", ""]
     lines.append(
         f"Constraint: pass rate >= {search.min_pass_rate:g} on the lower 95 % Wilson bound"
         f"{' (real-time rule included)' if search.real_time else ''}; "
-        f"minimised: {', '.join(result.objectives)}."
+        f"minimised: {', '.join(result.objectives)}." + (f" A run passes by the {goal}." if goal else "")
     )
     lines.append(
         f"Tried {len(result.candidates)} settings in {result.trials} trials"
@@ -223,7 +227,8 @@ def write_outputs(
             paths["rerun"] = out / "rerun.yaml"
             header = f"# The setting `seater-bench recommend {config}` recommends, as an ordinary sweep.\n"
             paths["rerun"].write_text(header + yaml.safe_dump(data, sort_keys=False))
-        paths["summary"].write_text(summary_markdown(result, config, out, computed))
+        goal = goal_rule(scenario.thresholds, scenario.stop)
+        paths["summary"].write_text(summary_markdown(result, config, out, computed, goal))
     except OSError as exc:
         raise SeaterBenchError(f"{out}: cannot write the recommendation: {exc.strerror}") from None
     return paths
