@@ -31,14 +31,19 @@ lock:
 		--no-emit-find-links --output-file requirements.lock pyproject.toml
 	rm -rf .venv-lock
 
+# Over TEST_WORKERS pytest-xdist processes: many tests wait on subprocesses, ROS graphs and
+# timeouts, so three keep 2 cores busy. On the 2-core AMD EPYC (quiet, load 1.4 -> 2.9):
+# 1,313 tests in 288 s wall, 427 s CPU; one process took 837 s wall.
+TEST_WORKERS ?= 3
 test: $(STAMP)
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist worksteal
 
 # The quick loop while editing: no slow, Dask, ROS, browser or property (make fuzz) tests; all of
 # them run in `make test`. Of a test that repeats one check over variants (storages, damages,
 # configs) it runs one variant, the rest are marked slow. It should take under a minute; it prints
-# its wall and CPU time (bash's `time`: pytest and every process it starts). What it measured,
-# with the machine and its load, is in results/test-fast.md, not here: it changes with both.
+# its wall and CPU time (bash's `time`: pytest and every process it starts). Measured on the
+# 2-core AMD EPYC, quiet (load 0.76 -> 0.95), bytecode cached: 980 tests, 41.4 s wall, 41.3 s
+# CPU; results/test-fast.md keeps each measurement with its machine and load.
 test-fast: $(STAMP)
 	bash -c 'TIMEFORMAT="make test-fast: %1R s wall, %1U s user + %1S s system CPU"; \
 		time $(BIN)/pytest -q -m "not slow and not dask and not ros and not browser and not hypothesis"'
@@ -59,7 +64,7 @@ test-sanitize: $(STAMP)
 	set -e; dir=$$(mktemp -d); trap 'rm -rf "$$dir"' EXIT; \
 	gcc -shared -fPIC -O1 tests/sanitize_preload.c -o "$$dir/preload.so" -ldl; \
 	SEATER_BENCH_RTI_CFLAGS="$(SANITIZE_FLAGS)" ASAN_OPTIONS=detect_leaks=0:verify_asan_link_order=0 \
-	LD_PRELOAD="$$dir/preload.so $$(gcc -print-file-name=libasan.so)" $(BIN)/pytest -q -p no:cacheprovider tests/test_rti.py
+	LD_PRELOAD="$$dir/preload.so $$(gcc -print-file-name=libasan.so)" $(BIN)/pytest -q -p no:cacheprovider -n $(TEST_WORKERS) tests/test_rti.py
 
 # The property tests with a long budget: FUZZ_EXAMPLES random examples per property (make test runs
 # each with its own small, fixed set). Keep what it finds as an @example in the test.
