@@ -427,7 +427,7 @@ def test_a_batch_is_checked_whole_once_then_by_its_pages(tmp_path, monkeypatch):
 def test_a_stopping_sweep_commits_the_runs_a_batch_finished(tmp_path, monkeypatch):
     """After Ctrl-C the sweep leaves STOP_FILE in the folder: a worker finishes the run it is on
     and commits its batch's finished runs only (the rest are computed when the sweep resumes)."""
-    from seater_bench.runs.sweep import STOP_FILE
+    from seater_bench.runs.run_batch import STOP_FILE
 
     store = ResultStore(tmp_path)
     specs = small_specs()[:3]
@@ -441,7 +441,7 @@ def test_a_stopping_sweep_commits_the_runs_a_batch_finished(tmp_path, monkeypatc
         return execute(spec, *args)
 
     (tmp_path / STOP_FILE).unlink()
-    monkeypatch.setattr("seater_bench.runs.sweep.execute", stop_after_the_first)
+    monkeypatch.setattr("seater_bench.runs.run_batch.execute", stop_after_the_first)
     outcome = execute_batch(specs, None, None, 7, str(tmp_path))
     monkeypatch.undo()
     assert [record.run_id for record in outcome.records] == [specs[0].run_id] and len(calls) == 1

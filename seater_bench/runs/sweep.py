@@ -21,46 +21,47 @@ isolation.
 from __future__ import annotations
 
 import itertools
-import math
-import os
 import shutil
 import sys
 import time
-import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sized
 from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, wait
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import NamedTuple
 
 from ..errors import SeaterBenchError
 from ..scenario.named_axes import AxisLabels
 from ..scenario.schema import Scenario
 from ..scenario.spec import PlannedRun, RunSpec
 from ..scenario.store_schema import KEEP_ALL, Retention
-from ..sim.closed_loop import RunCrashed, RunTimeout
-from .capture import captured_output
 from .executors import ExecutorFactory, default_workers, kill_worker_groups, local_pool, worker_pids
-from .machine import machine_state, reference_cpu_time, reference_solve, worker_reference
+from .machine import machine_state, reference_solve
 from .manifest import machine_info
 from .planning import RunOrder, batch_plan, pending
-from .provenance import code_hash, git_state, software
+from .provenance import software
 from .record import RunRecord
+from .run_batch import (  # noqa: F401 - execute and with_time_ratio are used from here too
+    RUNNING_DIR,
+    STOP_FILE,
+    BatchOutcome,
+    computed_with,
+    execute,
+    execute_batch,
+    failed_record,
+    with_time_ratio,
+)
 from .status import RunStatus
 from .store import ResultStore
-from .transports import transport
 
 # Failed runs a SweepReport keeps whole (for the summary it prints); beyond, it only counts.
 MAX_FAILURES_KEPT = 1000
 # After Ctrl-C, workers finish the run each is on and commit what their batch has, for this long.
 STOP_GRACE_S = 10.0
-STOP_FILE = ".stopping"  # in the results folder while they do (workers look between runs)
-# With a timeout, each local worker notes here (one file per worker, named by its pid) which run
-# it is on and since when; a run still going KILL_GRACE_S past the timeout (a step that does not
-# return: asleep, spinning, stuck in C code) is killed with its worker and recorded as timeout.
-RUNNING_DIR = ".running"
+# With a timeout, a run still going KILL_GRACE_S past it (a step that does not return: asleep,
+# spinning, stuck in C code) is killed with its worker and recorded as timeout; each local worker
+# says which run it is on, and since when, in RUNNING_DIR (run_batch.py).
 KILL_GRACE_S = 5.0
 # How often the sweep looks at the running runs when it has a timeout to enforce.
 WATCH_INTERVAL_S = 0.5
@@ -81,108 +82,6 @@ class SweepReport:
     batches: int = 0  # committed by this sweep
 
 
-def failed_record(spec: RunSpec, status: RunStatus, message: str) -> RunRecord:
-    """The record of a run that produced no result (error, crashed, timeout)."""
-    return RunRecord(spec.run_id, status, spec.model_dump(mode="json"), error=message, case_id=spec.case_id)
-
-
-def execute(
-    spec: RunSpec, timeout_s: float | None = None, bag_dir: str | None = None
-) -> tuple[RunRecord, dict | None]:
-    """Run one spec in a worker through its transport (runs.transports); never raises for a
-    failure of the run itself. A transport that records its runs (ros: a bag) leaves the
-    recording in bag_dir."""
-    try:
-        bag = None if bag_dir is None else Path(bag_dir) / f"{spec.run_id}.bag"
-        with captured_output() as said:  # warnings go into the record, not over the progress bar
-            result = transport(spec.transport)(spec, timeout_s=timeout_s, bag_path=bag)
-    except RunTimeout as exc:
-        return failed_record(spec, RunStatus.TIMEOUT, str(exc)), None
-    except BaseException as exc:  # noqa: BLE001 - any failure of a run is recorded, not raised
-        # BaseException too: a plugin's sys.exit, KeyboardInterrupt (a worker ignores SIGINT, so
-        # it is the plugin's own) or exception class of its own is that run's failure.
-        detail = traceback.format_exception_only(type(exc), exc)[-1].strip().splitlines()[0]
-        # A run whose node died crashed, as one that kills its worker does; other failures are errors.
-        status = RunStatus.CRASHED if isinstance(exc, RunCrashed) else RunStatus.ERROR
-        return failed_record(spec, status, detail), None
-    metrics, spec_data = {**result.metrics, **said.as_metrics()}, spec.model_dump(mode="json")
-    # case_id computed here, where the spec is at hand: runs.csv then needs no spec validated again.
-    origin, case_id = computed_with(), spec.case_id
-    if metrics["steps"] > 0 and metrics["solver_failures"] == metrics["steps"]:
-        message = f"the solver failed in all {metrics['steps']} steps"
-        failed = RunRecord(spec.run_id, RunStatus.ERROR, spec_data, metrics, message, case_id, origin)
-        return failed, None
-    record = RunRecord(spec.run_id, RunStatus.OK, spec_data, metrics, "", case_id, origin)
-    return record, result.trajectory.as_arrays()
-
-
-class BatchOutcome(NamedTuple):
-    """What a worker sends back for a batch: its records, and either the encoded batch (for the
-    sweep to commit), the name of the file it committed itself, or why committing failed (an
-    OSError's text: the sweep stops on it)."""
-
-    records: list[RunRecord]
-    data: bytes | None = None
-    committed: str | None = None
-    unsaved: str | None = None
-
-
-def execute_batch(
-    specs: list[RunSpec],
-    timeout_s: float | None,
-    reference: dict | None,
-    number: int,
-    folder: str | None = None,
-    bag_dir: str | None = None,
-    retention: Retention = KEEP_ALL,
-) -> BatchOutcome:
-    """Run a batch of specs in a worker (execute, then each run's time ratio to the reference
-    timed in this worker, or to the job's `reference` where that fails) and encode it as batch
-    `number`. With `folder` (a worker that shares the results
-    folder's filesystem) the batch is committed there, else its bytes come back for the sweep to
-    commit (see BatchOutcome). `retention` says whose trajectories the batch keeps."""
-    from .batches import encode
-
-    records, trajectories = [], []
-    stopping = Path(folder, STOP_FILE) if folder is not None else None
-    board = Path(folder, RUNNING_DIR, str(os.getpid())) if folder is not None and timeout_s else None
-    for spec in specs:
-        if stopping is not None and stopping.exists():
-            break  # the sweep was interrupted: commit the runs finished so far, start no other
-        if board is not None:
-            _note_running(board, spec.run_id)
-        record, trajectory = execute(spec, timeout_s, bag_dir)
-        if board is not None:
-            board.unlink(missing_ok=True)
-        passed = record.metrics.get("passed")
-        if trajectory is not None and not retention.wants(spec.run_id, spec.seed, passed):
-            trajectory = None
-        record.trajectory_kept = trajectory is not None
-        records.append(with_time_ratio(record, _local_reference() or reference))
-        trajectories.append(trajectory)
-    if not records:
-        return BatchOutcome([])
-    data = encode(records, trajectories)
-    if folder is None:
-        return BatchOutcome(records, data=data)
-    try:
-        path = ResultStore(folder, create=False).commit_bytes(number, data)
-    except OSError as exc:
-        return BatchOutcome(records, unsaved=exc.strerror or type(exc).__name__)
-    return BatchOutcome(records, committed=path.name)
-
-
-def _note_running(board: Path, run_id: str) -> None:
-    """Say in board (RUNNING_DIR/<pid>) that this worker starts run_id now."""
-    try:
-        board.parent.mkdir(exist_ok=True)
-        temporary = board.with_suffix(".tmp")
-        temporary.write_text(f"{run_id} {time.time()!r}")
-        temporary.replace(board)
-    except OSError:
-        pass  # then only the loop's own check between steps bounds this run
-
-
 def _overdue_workers(folder: Path, pids: set[int], limit_s: float) -> dict[int, str]:
     """Of the workers `pids`, those whose run started more than limit_s ago: pid -> run id."""
     overdue, now = {}, time.time()
@@ -194,11 +93,6 @@ def _overdue_workers(folder: Path, pids: set[int], limit_s: float) -> dict[int, 
         except (OSError, ValueError):
             continue  # no run noted yet, or being replaced
     return overdue
-
-
-def computed_with() -> dict:
-    """What a run record keeps of the code that computed it."""
-    return {"code_hash": code_hash(), "git_commit": git_state()["git_commit"]}
 
 
 def _is_worker_death(exc: BaseException) -> bool:
@@ -309,28 +203,6 @@ def _write_summary(
             raise SeaterBenchError(
                 f"{store.folder}: cannot write runs.csv or the manifest: {exc.strerror}"
             ) from None
-
-
-def _local_reference() -> dict | None:
-    try:
-        return worker_reference()
-    except Exception:  # noqa: BLE001 - a worker without a working IPOPT: the job's reference
-        return None
-
-
-def with_time_ratio(record: RunRecord, reference: dict | None) -> RunRecord:
-    """Add solve_time_ratio = the run's median thread-CPU solve time / a reference solve's median
-    CPU time (reference_cpu_time_s): how fast the controller is against a fixed NLP on the same
-    machine at the time. Medians on both sides: steps slowed by a cold cache, another program or
-    the hypervisor do not move them (a p95 over a 20-step run is its max), and a controller twice
-    as slow doubles the ratio all the same."""
-    metrics = record.metrics
-    ref = reference_cpu_time(reference)
-    median = metrics.get("solve_cpu_time_median_s")
-    if record.status == RunStatus.OK and ref and isinstance(median, float) and math.isfinite(median):
-        metrics["solve_time_ratio"] = median / ref
-        metrics["reference_cpu_time_s"] = ref
-    return record
 
 
 def _run_all(
