@@ -31,7 +31,12 @@ def measured(report: str) -> dict[str, float]:
 
 
 def main() -> int:
-    threshold, path = float(sys.argv[1]), Path(sys.argv[2])
+    try:
+        threshold, path = float(sys.argv[1]), Path(sys.argv[2])
+    except (IndexError, ValueError):
+        usage = "usage: pytest ... --durations=0 | python benchmarks/slow_tests.py SECONDS LIST_FILE"
+        print(usage, file=sys.stderr)
+        return 2
     report = sys.stdin.read()
     old = (
         [line for line in path.read_text().splitlines() if line and not line.startswith("#")]

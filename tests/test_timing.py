@@ -249,3 +249,24 @@ def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
     normal, slowed = (pd.DataFrame([row.to_dict() | {"case_id": "c"}]) for row in rows)
     [(_, _, outcome, change)] = compare_speed(slowed, normal, RegressionTolerances())
     assert outcome == REGRESSED and change.startswith("solve_time_ratio"), change
+
+
+def test_slow_list_takes_the_tests_over_the_threshold_ids_with_spaces_too(tmp_path):
+    # make slow-list pipes pytest's --durations report into benchmarks/slow_tests.py
+    report = "\n".join(
+        [
+            "0.70s call     tests/test_a.py::test_x[a b]",
+            "0.20s setup    tests/test_a.py::test_x[a b]",
+            "0.30s call     tests/test_b.py::test_y",
+            "(12 durations < 0.01s hidden.)",
+        ]
+    )
+    listed = tmp_path / "slow.txt"
+    listed.write_text("# header\ntests/test_c.py::test_kept\n")
+    script = [sys.executable, str(ROOT / "benchmarks" / "slow_tests.py")]
+    done = subprocess.run([*script, "0.5", str(listed)], input=report, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    names = [line for line in listed.read_text().splitlines() if not line.startswith("#")]
+    assert names == ["tests/test_a.py::test_x[a b]", "tests/test_c.py::test_kept"]  # 0.9 s; kept
+    usage = subprocess.run([*script, "--help"], capture_output=True, text=True)
+    assert usage.returncode == 2 and usage.stderr.startswith("usage: ")
