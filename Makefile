@@ -31,12 +31,14 @@ lock:
 		--no-emit-find-links --output-file requirements.lock pyproject.toml
 	rm -rf .venv-lock
 
-# Over TEST_WORKERS pytest-xdist processes: many tests wait on subprocesses, ROS graphs and
-# timeouts, so three keep 2 cores busy. On the 2-core AMD EPYC (quiet, load 1.4 -> 2.9):
-# 1,313 tests in 288 s wall, 427 s CPU; one process took 837 s wall.
+# Over TEST_WORKERS pytest-xdist processes: many tests wait on subprocesses, Dask workers and
+# timeouts, so three keep 2 cores busy. Then, one at a time, the tests of live ROS graphs
+# (marker ros: beside two other workers a graph's recorder missed messages now and then) and
+# those whose verdict reads measured times (marker serial).
 TEST_WORKERS ?= 3
 test: $(STAMP)
-	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist worksteal
+	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist worksteal -m "not ros and not serial"
+	$(BIN)/pytest -q -m "ros or serial"
 
 # The quick loop while editing: no slow, Dask, ROS, browser or property (make fuzz) tests; all of
 # them run in `make test`. Of a test that repeats one check over variants (storages, damages,

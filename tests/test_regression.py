@@ -21,6 +21,9 @@ from seater_bench.cli import app
 from seater_bench.scenario.schema import RegressionTolerances
 from tests.helpers import CONFIGS
 
+# The gate's verdicts read solve-time ratios: beside other test workers they move (make test
+# runs this module after its parallel part).
+pytestmark = pytest.mark.serial
 runner = CliRunner()
 TOLERANCES = RegressionTolerances()
 

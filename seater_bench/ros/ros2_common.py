@@ -21,6 +21,7 @@ from .protocol import ROS2_DOMAIN_IDS
 
 WAIT_S = 120.0  # wall-clock limit on waiting for the other nodes (the solver build included)
 SPIN_S = 0.02  # one wait of a loop for a message
+DISCOVERY_SETTLE_S = 0.5  # after the sim's writers see their subscribers, for the readers to match
 
 # name -> (reliability, durability, depth); made into rclpy QoSProfiles by qos().
 QOS = {

@@ -66,6 +66,7 @@ from .protocol import (
     WHEEL_ODOM_TOPIC,
 )
 from .ros2_common import (
+    DISCOVERY_SETTLE_S,
     SPIN_S,
     check_domain_id,
     command_type,
@@ -341,6 +342,11 @@ class SimNode:
             if self.obstacles_pub is not None:
                 pairs.append((self.obstacles_pub, self.peers))
             wait_subscribers(pairs, "sim", self.executor)
+            # DDS matches each side on its own: the sim's writer can see a subscriber whose reader
+            # has not matched it yet, and that reader would miss the first messages.
+            settle = time.monotonic() + DISCOVERY_SETTLE_S
+            while (left := settle - time.monotonic()) > 0:
+                self.executor.spin_once(timeout_sec=left)
         return self.run_lockstep() if self.lockstep else self.run_realtime()
 
     def run_lockstep(self) -> bool:
