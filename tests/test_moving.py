@@ -304,6 +304,18 @@ def test_cli_refuses_a_speed_axis_without_a_moving_obstacle(tmp_path):
 
 
 @pytest.mark.ros
+def _wait_for_subscriber(master_uri: str, topic: str, within_s: float = 30.0) -> None:
+    import time
+
+    import rosgraph
+
+    master, name = rosgraph.Master("/seater_test", master_uri=master_uri), "/" + topic.lstrip("/")
+    deadline = time.monotonic() + within_s
+    while not any(subscribed == name for subscribed, _ in master.getSystemState()[1]):
+        assert time.monotonic() < deadline, f"nothing subscribed to {name} within {within_s:g} s"
+        time.sleep(0.05)
+
+
 def test_a_ros_run_publishes_the_obstacles_as_markers_at_their_centres(tmp_path):
     """On a real rosmaster: the sim's MarkerArray has one CYLINDER per obstacle, each at the
     obstacle's true centre at the markers' stamp, diameter_m wide, in the odometry's frame."""
@@ -337,6 +349,8 @@ def test_a_ros_run_publishes_the_obstacles_as_markers_at_their_centres(tmp_path)
                 node_command("sim", path, peers=2),
             ):
                 started.append(subprocess.Popen(command, env=master.env, start_new_session=True))
+                if len(started) == 1:  # a lockstep run lasts a second: rosbag subscribes first
+                    _wait_for_subscriber(master.env["ROS_MASTER_URI"], MARKERS_TOPIC)
             assert started[2].wait(120) == 0
         finally:
             for process in reversed(started[1:]):
