@@ -34,7 +34,8 @@ lock:
 # Over TEST_WORKERS pytest-xdist processes: many tests wait on subprocesses, Dask workers and
 # timeouts, so three keep 2 cores busy. Then, one at a time, the tests of live ROS graphs
 # (marker ros: beside two other workers a graph's recorder missed messages now and then) and
-# those whose verdict reads measured times (marker serial).
+# those whose verdict reads measured times (marker serial). On the 2-core AMD EPYC, quiet (load
+# 0.99 -> 0.89): 1,262 tests in 211 s, then 52 in 232 s: 7 min 26 s; in one process 837 s.
 TEST_WORKERS ?= 3
 test: $(STAMP)
 	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist worksteal -m "not ros and not serial"
