@@ -609,3 +609,20 @@ def assert_same_metrics(over: dict, inprocess: dict, transport: str) -> None:
             assert over[name] == pytest.approx(expected, abs=1e-6, nan_ok=True), name
         else:
             assert over[name] == expected, name
+
+
+# --- a realtime ROS 1 run for the lifecycle tests (its subprocesses import it from here too) ----
+
+ROS_SCENARIO = (
+    "name: lifecycle\ngrid: {cases: [{dt_s: 0.2, horizon: 8}]}\ntargets: [[3.0, 0.0, 0.0]]\n"
+    "stop: {max_time_s: 60.0}\ntransport: ros\n"
+    "ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}\n"
+)
+
+
+def lifecycle_spec(target_x: float = 3.0):
+    from seater_bench.scenario.loading import parse_scenario
+    from seater_bench.scenario.spec import expand
+
+    text = ROS_SCENARIO.replace("[[3.0, 0.0, 0.0]]", f"[[{target_x}, 0.0, 0.0]]")
+    return expand(parse_scenario(text, "lifecycle.yaml"))[0]

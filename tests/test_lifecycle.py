@@ -27,7 +27,7 @@ from typer.testing import CliRunner
 from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.runs.executors import from_options, scheduler_address
-from tests.helpers import SMALL, fuzz_settings, write
+from tests.helpers import ROS_SCENARIO, SMALL, fuzz_settings, lifecycle_spec, write
 
 runner = CliRunner()
 MAX_STDERR_LINES = 3
@@ -206,11 +206,6 @@ def test_property_sweep_on_any_address_ends_quickly_with_one_line(tmp_path, serv
 
 # --- ROS process lifecycle -------------------------------------------------------------------
 
-ROS_SCENARIO = (
-    "name: lifecycle\ngrid: {cases: [{dt_s: 0.2, horizon: 8}]}\ntargets: [[3.0, 0.0, 0.0]]\n"
-    "stop: {max_time_s: 60.0}\ntransport: ros\n"
-    "ros: {mode: realtime, odom_rate_hz: 50.0, watchdog_s: 0.5}\n"
-)
 SB = [sys.executable, "-m", "seater_bench"]
 
 
@@ -255,14 +250,6 @@ def test_ros_node_without_a_master_fails_within_10_s_with_one_line(tmp_path, ros
     stderr = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(stderr) == 1 and "no ROS master answers" in stderr[0], done.stderr
     assert seconds <= 10.0 + 5.0  # the wait, plus the interpreter's start and imports
-
-
-def lifecycle_spec(target_x: float = 3.0):
-    from seater_bench.scenario.loading import parse_scenario
-    from seater_bench.scenario.spec import expand
-
-    text = ROS_SCENARIO.replace("[[3.0, 0.0, 0.0]]", f"[[{target_x}, 0.0, 0.0]]")
-    return expand(parse_scenario(text, "lifecycle.yaml"))[0]
 
 
 @pytest.mark.ros
@@ -312,7 +299,7 @@ def graph_pids(owner: int) -> list[int]:
 RUNNER = """
 import sys
 from seater_bench.ros.run import simulate_ros
-from tests.test_lifecycle import lifecycle_spec
+from tests.helpers import lifecycle_spec
 simulate_ros(lifecycle_spec(), bag_path=sys.argv[1])
 """
 
