@@ -7,7 +7,6 @@ a MuJoCo vehicle that does not fit its footprint, and solver plugins this CasADi
 
 from __future__ import annotations
 
-import math
 import typing
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -18,14 +17,13 @@ from pydantic import BaseModel, ValidationError
 from ..errors import SeaterBenchError
 from ..files import read_text
 from .compose import DIRECTIVES, Composed, Layer, compose
+from .config_problems import format_path, geometry_problems, plant_problems, size_problems, world_problems
 from .cost_bound import budget_problems
-from .generators import file_key
 from .moving_sweep import speed_axis_problems
 from .named_axes import NAMED_SECTIONS, axis_problems, per_variant
-from .schema import MAX_RUNS, MAX_STEPS, Case, Grid, Noise, Obstacle, Pose, Scenario
-from .spec import RunSpec, count_runs, first_run_spec, run_spec
-from .world_config import LOAD_CHECKED_WORLDS
-from .worlds import WorldError, resolve_map_path, scenario_world
+from .schema import Case, Grid, Noise, Scenario
+from .spec import RunSpec, first_run_spec, run_spec
+from .worlds import resolve_map_path
 
 # A check of a validated scenario: (the YAML path of each problem, what is wrong), first first.
 ProblemFinder = Callable[[Scenario], list[tuple[tuple, str]]]
@@ -173,13 +171,6 @@ def _describe_yaml_error(exc: yaml.YAMLError, text: str, source: str) -> str:
     return f"{source}:{line}: not valid YAML: {problem}" if line else f"{source}: not valid YAML: {problem}"
 
 
-def format_path(path: tuple) -> str:
-    text = ""
-    for part in path:
-        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
-    return text or "(top level)"
-
-
 def parse_scenario(
     text: str, source: str = "<string>", checks: Sequence[ProblemFinder] = (), base_dir: Path | None = None
 ) -> Scenario:
@@ -299,8 +290,8 @@ def _validated(composed: Composed, checks: Sequence[ProblemFinder], base_dir: Pa
         scenario = scenario.model_copy(update={"world": resolve_map_path(scenario.world, base_dir)})
     # In this order, each only once the ones before it pass: the size check bounds the others.
     # Those after it look at one vehicle and controller: each pair of the named axes in turn.
-    per_pair = (budget_problems, _geometry_problems, speed_axis_problems, _plant_problems, _world_problems)
-    _report_problems(composed, scenario, (axis_problems, _size_problems, *map(per_variant, per_pair)))
+    per_pair = (budget_problems, geometry_problems, speed_axis_problems, plant_problems, world_problems)
+    _report_problems(composed, scenario, (axis_problems, size_problems, *map(per_variant, per_pair)))
     _report_problems(composed, scenario, [per_variant(check) for check in checks])
     return scenario
 
@@ -348,7 +339,7 @@ def checked_run_spec(
             f"{_RUN_OPTIONS[field]}: {field}: {message}, got {_shown(error['input'])}"
         ) from None
     one_case = scenario.model_copy(update={"grid": Grid(cases=[case])})
-    for path, message in _size_problems(one_case):
+    for path, message in size_problems(one_case):
         if path == ("stop", "max_time_s"):
             raise SeaterBenchError(f"--dt: dt_s: {message}")
     for path, message in budget_problems(one_case):  # the run's own dt and N, within the budget
@@ -426,101 +417,3 @@ def _allowed_keys(parent: tuple) -> list[str]:
         model = candidates[0]
     # At the top level, the loader's own directives too (a misspelt `extend:` lands here).
     return sorted([*model.model_fields, *(DIRECTIVES if not parent else ())])
-
-
-def _size_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
-    """A study too large to run, or a run too long to finish (see schema.MAX_RUNS, MAX_STEPS)."""
-    runs = count_runs(scenario)
-    if runs > MAX_RUNS:
-        return [(("grid",), f"expands to {runs} runs; expected at most {MAX_RUNS} per scenario (split it)")]
-    shortest = min([*scenario.grid.dt_s, *(case.dt_s for case in scenario.grid.cases)])
-    steps = scenario.stop.max_time_s / shortest
-    if steps > MAX_STEPS:
-        message = (
-            f"max_time_s {scenario.stop.max_time_s:g} s at dt {shortest:g} s is {steps:.3g} control "
-            f"steps; expected at most {MAX_STEPS} (a longer dt or a shorter max_time_s)"
-        )
-        return [(("stop", "max_time_s"), message)]
-    return []
-
-
-def _geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
-    """Poses the vehicle body cannot occupy: a start or target overlapping an obstacle."""
-    problems = []
-    radius = scenario.vehicle.radius_m
-    key = "targets" if scenario.targets is not None else "waypoints"
-    poses = [(("start",), scenario.start)] + [
-        ((key, i), t) for i, t in enumerate(getattr(scenario, key) or [])
-    ]
-    obstacle_lists = [(("obstacles",), scenario.obstacles)] + [
-        (("grid", "cases", i, "obstacles"), case.obstacles or [])
-        for i, case in enumerate(scenario.grid.cases)
-    ]
-    for where, obstacles in obstacle_lists:
-        problems += _overlaps(where, obstacles, poses, radius)
-    return problems
-
-
-def _overlaps(
-    where: tuple, obstacles: list[Obstacle], poses: list[tuple[tuple, Pose]], radius: float
-) -> list[tuple[tuple, str]]:
-    problems = []
-    for j, obstacle in enumerate(obstacles):
-        reach = radius + obstacle.diameter_m / 2
-        for path, pose in poses:
-            distance = math.hypot(pose[0] - obstacle.x, pose[1] - obstacle.y)
-            if distance < reach:
-                problems.append(
-                    (
-                        where + (j,),
-                        f"obstacle at ({obstacle.x}, {obstacle.y}) overlaps the vehicle at "
-                        f"{format_path(path)} ({distance:.3f} m apart, expected at least {reach:.3f} m)",
-                    )
-                )
-    return problems
-
-
-def _world_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
-    """The first LOAD_CHECKED_WORLDS worlds of the world axis built (and cached for the
-    expansion): the first that cannot be, with the key that decides it (a map file that cannot be
-    read, a pose inside an obstacle, a world too crowded to solve)."""
-    if scenario.world is None:
-        return []
-    for index in scenario.grid.world_list()[:LOAD_CHECKED_WORLDS]:
-        try:
-            scenario_world(scenario, index)
-        except WorldError as exc:
-            return [(exc.key, str(exc))]
-        except SeaterBenchError as exc:  # the world's file, named by its own path
-            return [(file_key(scenario.world), str(exc))]
-    return []
-
-
-def _plant_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
-    """A MuJoCo vehicle that does not fit its footprint, or a dt its physics step cannot divide."""
-    if scenario.plant.type != "mujoco":
-        return []
-    params, problems = scenario.plant.mujoco, []
-    where = ("plant", "mujoco")
-    if params.track_m + params.wheel_width_m > scenario.vehicle.diameter_m:
-        problems.append(
-            (
-                where + ("track_m",),
-                f"the wheels ({params.track_m} m track + {params.wheel_width_m} m wheel width) stick out of "
-                f"the vehicle's {scenario.vehicle.diameter_m} m footprint",
-            )
-        )
-    if params.caster_radius_m >= params.wheel_radius_m:
-        problems.append((where + ("caster_radius_m",), "expected a caster smaller than the wheels"))
-    for index, case in enumerate(scenario.grid.all_cases()):
-        steps = case.dt_s / params.timestep_s
-        if abs(steps - round(steps)) > 1e-6 * steps:
-            problems.append(
-                (
-                    where + ("timestep_s",),
-                    f"the physics step {params.timestep_s} s does not divide dt {case.dt_s} s "
-                    f"(grid case {index})",
-                )
-            )
-            break
-    return problems
