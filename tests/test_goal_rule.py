@@ -2,12 +2,13 @@
 reaching it or at the end, in the verdict and stated in every table."""
 
 import math
+from functools import partial
 
 import pandas as pd
 import pytest
 
 from seater_bench import expand, parse_scenario
-from seater_bench.analysis.compare import compare, to_csv, to_markdown
+from seater_bench.analysis.compare import compare, study_sides, to_csv, to_markdown
 from seater_bench.report.tables import sweep_table
 from seater_bench.scenario.goal_rule import goal_rule, goal_rule_of_config
 from seater_bench.scenario.loading import load_scenario
@@ -92,14 +93,15 @@ def test_unreadable_manifest_thresholds_say_unknown():
     assert goal_rule_of_config({"thresholds": "x"}).startswith("goal rule: unknown")
 
 
-@pytest.mark.parametrize("folder", ["baselines-table1-pure-pursuit"])
-def test_every_table_format_and_compare_state_the_goal_rule(folder):
-    results = CONFIGS.parent / "results" / folder
-    assert f"\n{PAPER_RULE[0].upper()}{PAPER_RULE[1:]}.\n" in sweep_table(results, "md")
-    assert f"% {PAPER_RULE}\n" in sweep_table(results, "tex")
-    csv = pd.read_csv(pd.io.common.StringIO(sweep_table(results, "csv")))
+def test_every_table_format_and_compare_state_the_goal_rule():
+    results = CONFIGS.parent / "results" / "baselines-table1"  # committed, so on a clean clone
+    table = partial(sweep_table, results, controller="pure-pursuit")
+    assert f"\n{PAPER_RULE[0].upper()}{PAPER_RULE[1:]}.\n" in table(fmt="md")
+    assert f"% {PAPER_RULE}\n" in table(fmt="tex")
+    csv = pd.read_csv(pd.io.common.StringIO(table(fmt="csv")))
     assert set(csv["goal_rule"]) == {PAPER_RULE}
-    comparison = compare(results, results, resamples=10)
+    sides = {side[1].split(":")[1]: side for side in study_sides(results)}
+    comparison = compare(sides["pure-pursuit"], sides["dwa"], resamples=10)
     assert comparison.goal_rule == PAPER_RULE and PAPER_RULE[1:] in to_markdown(comparison)
     assert set(pd.read_csv(pd.io.common.StringIO(to_csv(comparison)))["goal_rule"]) == {PAPER_RULE}
 
