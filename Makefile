@@ -92,20 +92,25 @@ docs: $(STAMP)
 # The paper's Tables 1-4 (and the Fig. 1 and Fig. 3 runs), from fresh or cached sweeps, with plots,
 # the MuJoCo step response and one HTML page of it all (results/index.html).
 # Tables 3-4 on two plants: kinematic (results/table3.md) and MuJoCo (results/table3-mujoco.md).
-WAYPOINT_SWEEPS := waypoints waypoints-obstacle waypoints-mujoco waypoints-obstacle-mujoco
-SWEEPS := table1 obstacles obstacles-escape obstacles-fig1 $(WAYPOINT_SWEEPS)
+# The scenarios (a file of configs/, or its variant FILE:NAME) and the results folder each writes
+# (results/<its name>).
+SWEEPS := configs/table1.yaml configs/obstacles.yaml configs/obstacles.yaml:escape \
+	configs/obstacles.yaml:fig1 configs/waypoints.yaml configs/waypoints-obstacle.yaml \
+	configs/waypoints.yaml:mujoco configs/waypoints-obstacle.yaml:mujoco
+SWEPT := table1 obstacles obstacles-escape obstacles-fig1 waypoints waypoints-obstacle \
+	waypoints-mujoco waypoints-obstacle-mujoco
 # sweep:table -> results/<table>.md and .csv (obstacles-fig1 is the Fig. 1 paths only: no table)
 TABLES := table1:table1 obstacles:table2 obstacles-escape:table2-escape waypoints:table3 \
 	waypoints-obstacle:table4 waypoints-mujoco:table3-mujoco waypoints-obstacle-mujoco:table4-mujoco
 
 reproduce-tables: $(STAMP)
-	for sweep in $(SWEEPS); do $(SB) sweep configs/$$sweep.yaml --workers $(WORKERS) || exit 1; done
+	$(SB) sweep $(SWEEPS) --workers $(WORKERS)
 	for pair in $(TABLES); do \
 		for format in md csv; do \
 			$(SB) table results/$${pair%%:*} --format $$format --output results/$${pair#*:}.$$format || exit 1; \
 		done; \
 	done
-	for sweep in $(SWEEPS); do $(SB) plot results/$$sweep || exit 1; done
+	for sweep in $(SWEPT); do $(SB) plot results/$$sweep || exit 1; done
 	$(BIN)/python benchmarks/step_response.py --output results/step-response.md
 	@# Tables 3-4 over ROS too where ROS 1 can be had (make ros-deps says what to install if not).
 	if $(MAKE) --no-print-directory ros-deps; then $(MAKE) --no-print-directory reproduce-ros-tables; \
@@ -183,45 +188,45 @@ ros-deps: $(STAMP)
 	$(BIN)/python -c 'import rospy, rosbag, nav_msgs.msg, visualization_msgs.msg, numpy; assert "dist-packages" not in numpy.__file__'
 
 # Paper Tables 3-4 over ROS (realtime, MuJoCo plant, wheel odometry), beside the in-process tables.
-ROS_SWEEPS := waypoints-ros waypoints-obstacle-ros
+ROS_SWEEPS := configs/waypoints.yaml:ros configs/waypoints-obstacle.yaml:ros
 
 .PHONY: reproduce-ros-tables
 reproduce-ros-tables: ros-deps
-	for name in $(ROS_SWEEPS); do $(SB) sweep configs/$$name.yaml --workers $(WORKERS) || exit 1; done
+	$(SB) sweep $(ROS_SWEEPS) --workers $(WORKERS)
 	$(SB) table results/waypoints-ros --format md --output results/table3-ros.md
 	$(SB) table results/waypoints-ros --format csv --output results/table3-ros.csv
 	$(SB) table results/waypoints-obstacle-ros --format md --output results/table4-ros.md
 	$(SB) table results/waypoints-obstacle-ros --format csv --output results/table4-ros.csv
-	for name in $(ROS_SWEEPS); do $(SB) plot results/$$name || exit 1; done
+	for name in waypoints-ros waypoints-obstacle-ros; do $(SB) plot results/$$name || exit 1; done
 
 # Paper Tables 3-4 over ROS 2 (the same runs on rclpy: make ros2-deps), beside ROS 1's.
-ROS2_SWEEPS := waypoints-ros2 waypoints-obstacle-ros2
+ROS2_SWEEPS := configs/waypoints.yaml:ros2 configs/waypoints-obstacle.yaml:ros2
 
 .PHONY: reproduce-ros2-tables
 reproduce-ros2-tables: ros2-deps
-	for name in $(ROS2_SWEEPS); do $(SB) sweep configs/$$name.yaml --workers $(WORKERS) || exit 1; done
+	$(SB) sweep $(ROS2_SWEEPS) --workers $(WORKERS)
 	for format in md csv; do \
 		$(SB) table results/waypoints-ros2 --format $$format --output results/table3-ros2.$$format || exit 1; \
 		$(SB) table results/waypoints-obstacle-ros2 --format $$format --output results/table4-ros2.$$format || exit 1; \
 	done
-	for name in $(ROS2_SWEEPS); do $(SB) plot results/$$name || exit 1; done
+	for name in waypoints-ros2 waypoints-obstacle-ros2; do $(SB) plot results/$$name || exit 1; done
 
 # The ROS overhead benchmark (not a test; run it on a quiet machine) -> results/ros-overhead.md
 ros-overhead: ros-deps ros2-deps
 	$(BIN)/python benchmarks/ros_overhead.py --output results/ros-overhead.md
 
 # --- baselines: MPPI, DWA and pure pursuit against the NMPC on Table 1 and 2 cells, Tables 3-4
-# and 10 random worlds, one study per task with a controller axis (configs/baselines-*.yaml ->
+# and 10 random worlds, one study per task with a controller axis (the variants `baselines` ->
 # results/baselines-*/: `seater-bench leaderboard results/baselines-table1`), and MPPI's
-# samples x horizon x model dt (configs/mppi-sweep.yaml, the sample count its controller axis ->
+# samples x horizon x model dt (configs/table1.yaml:mppi, the sample count its controller axis ->
 # results/mppi-sweep/; tables and the heatmap: results/baselines.md, results/mppi-sweep.md).
 # About 10 minutes on 2 loaded cores. The NMPC columns come from results/table1, obstacles and
 # worlds-random-fast (matched by case id), and the nmpc-fast controller of baselines-table1.
-BASELINE_CONFIGS := $(wildcard configs/baselines-*.yaml)
+BASELINE_CONFIGS := $(foreach file,table1 obstacles waypoints waypoints-obstacle worlds-random,configs/$(file).yaml:baselines)
 .PHONY: baselines
 baselines: $(STAMP)
 	$(SB) sweep $(BASELINE_CONFIGS) --workers $(WORKERS)
-	$(SB) sweep configs/mppi-sweep.yaml --workers $(WORKERS)
+	$(SB) sweep configs/table1.yaml:mppi --workers $(WORKERS)
 	$(BIN)/python benchmarks/mppi_sweep_report.py results/mppi-sweep --output results/mppi-sweep.md
 
 # --- ROS 2 -------------------------------------------------------------------------------------

@@ -371,8 +371,8 @@ def _verdicts(folder: Path) -> dict:
 
 FAST_SET = (
     "fast: table1-fast + obstacles-fast (RTI, DAQP)",
-    "configs/table1-fast.yaml",
-    "configs/obstacles-fast.yaml",
+    "configs/table1.yaml:fast",
+    "configs/obstacles.yaml:fast",
 )
 PAPER_SET = ("paper-style: table1 + obstacles (IPOPT)", "configs/table1.yaml", "configs/obstacles.yaml")
 
@@ -446,8 +446,8 @@ def profile_breakdown() -> list[str]:
     from seater_bench.runs.store import ResultStore
     from seater_bench.runs.sweep import execute
 
-    specs = expand(load(ROOT / "configs/table1-fast.yaml")) + expand(
-        load(ROOT / "configs/obstacles-fast.yaml")
+    specs = expand(load(ROOT / "configs/table1.yaml:fast")) + expand(
+        load(ROOT / "configs/obstacles.yaml:fast")
     )
     controllers._LOCAL.__dict__.clear()  # fresh solver cache: builds are counted
     with tempfile.TemporaryDirectory() as scratch:

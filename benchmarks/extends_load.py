@@ -1,7 +1,7 @@
 """What an `extends:` chain adds to loading a scenario: a 5-level chain against the same content
 in one file.
 
-The content is that of a shipped config merged (default configs/table1-fast.yaml). The chain is
+The content is that of a shipped config merged (default configs/table1.yaml:fast). The chain is
 the scenario file and five pieces, each extending the next, in a temporary folder: the file keeps
 name, description and grid; the pieces hold, from the top, the targets and stop rule, noise,
 thresholds, controller and vehicle (plus whatever else the config has, in the last piece). The
@@ -62,7 +62,7 @@ def timed(path: Path) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--config", type=Path, default=ROOT / "configs" / "table1-fast.yaml")
+    parser.add_argument("--config", type=Path, default=f"{ROOT}/configs/table1.yaml:fast")
     parser.add_argument("--rounds", type=int, default=300)
     args = parser.parse_args()
     load_before = os.getloadavg()

@@ -1,5 +1,5 @@
 """Which `world.guidance`: none, waypoints and path, on the first worlds of the
-shipped world configs, with the fast controller (configs/worlds-*-fast.yaml: compiled RTI on
+shipped world configs, with the fast controller (configs/worlds-*.yaml:fast: compiled RTI on
 DAQP, K = 8) and the paper's IPOPT (configs/worlds-*.yaml, K = 8, fewer worlds: it is slow in
 clutter). Per family, guidance and (dt, N): runs passed, the commonest failure, collisions and
 the median run time.
@@ -33,9 +33,9 @@ from seater_bench.sim.closed_loop import RunTimeout, simulate  # noqa: E402
 GUIDANCE = ("none", "waypoints", "path")
 # (config, worlds, cells) per controller: IPOPT gets fewer worlds and one cell.
 FAST_PLAN = [
-    ("worlds-corridor-fast.yaml", 6, [(0.5, 20), (0.2, 20)]),
-    ("worlds-random-fast.yaml", 9, [(0.5, 20), (0.2, 20)]),
-    ("worlds-barn-fast.yaml", 6, [(0.5, 20), (0.2, 20)]),
+    ("worlds-corridor.yaml:fast", 6, [(0.5, 20), (0.2, 20)]),
+    ("worlds-random.yaml:fast", 9, [(0.5, 20), (0.2, 20)]),
+    ("worlds-barn.yaml:fast", 6, [(0.5, 20), (0.2, 20)]),
 ]
 IPOPT_PLAN = [
     ("worlds-corridor.yaml", 2, [(0.5, 20)]),
@@ -78,7 +78,7 @@ def main() -> None:
     if args.only:
         plans = {label: plan for label, plan in plans.items() if label.lower().startswith(args.only)}
     if args.smoke:
-        plans = {"fast (RTI, DAQP, jit)": [("worlds-corridor-fast.yaml", 1, [(0.5, 20)])]}
+        plans = {"fast (RTI, DAQP, jit)": [("worlds-corridor.yaml:fast", 1, [(0.5, 20)])]}
     jobs = [
         (label, (config, guidance, worlds, cell))
         for label, plan in plans.items()

@@ -10,7 +10,7 @@ a fixed delay does to the paper's chosen cell (dt 0.5, N 20) with the paper's co
     .venv/bin/python benchmarks/margin_validation.py [--paper] [--seeds 1] [--calibrate] [--out FILE]
 
 Cells: Table 1's dt 0.1 and 0.5 rows and Table 2's cells (--rows adds rows), with the fast
-controller (configs/*-fast.yaml) unless --paper. In-process, one core. Measured: the numbers
+controller (configs/*.yaml:fast) unless --paper. In-process, one core. Measured: the numbers
 vary with the machine and its load (printed with them).
 """
 
@@ -247,12 +247,12 @@ def main() -> None:
     runs = Runs(args.workers)
     method = validate if args.bisect_both else functools.partial(check, calibrate=args.calibrate)
 
-    suffix = "" if args.paper else "-fast"
+    suffix = "" if args.paper else ":fast"
     started, load0 = time.perf_counter(), os.getloadavg()
     rows = {float(r) for r in args.rows.split(",")}
-    lines = method(f"configs/table1{suffix}.yaml", rows, args.seeds, args.tolerance, runs)
+    lines = method(f"configs/table1.yaml{suffix}", rows, args.seeds, args.tolerance, runs)
     if not args.no_table2:
-        lines += method(f"configs/obstacles{suffix}.yaml", None, args.seeds, args.tolerance, runs)
+        lines += method(f"configs/obstacles.yaml{suffix}", None, args.seeds, args.tolerance, runs)
     header = (
         ["config", "dt", "N", "runs", "predicted", "emulated", "agree"]
         if args.bisect_both

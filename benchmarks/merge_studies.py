@@ -1,6 +1,6 @@
 """Merge the tables of sweeps once run one folder per controller into one study folder.
 
-    python benchmarks/merge_studies.py configs/baselines-table1.yaml --out results/baselines-table1 \
+    python benchmarks/merge_studies.py configs/table1.yaml:baselines --out results/baselines-table1 \
         results/baselines-table1-nmpc-fast results/baselines-table1-mppi ...
 
 Every run of each folder must be a run of the config (same run id), and every run of the config

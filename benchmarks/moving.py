@@ -1,7 +1,7 @@
 """Solve time of the compiled RTI with moving obstacles against static ones (the target:
 the median solve with 3 moving obstacles within 1.3x of the static 3-obstacle cell).
 
-The cell: configs/obstacles-fast.yaml at (dt 0.5, N 20), 5 seeds. Its moving twin: the same
+The cell: configs/obstacles.yaml:fast at (dt 0.5, N 20), 5 seeds. Its moving twin: the same
 three discs, each going 0.1 m sideways and back at 0.1 m/s (a path that bounces), so the scene
 stays the cell's while every stage has its own keep-out centre (the default constant_velocity
 prediction). Three
@@ -44,7 +44,7 @@ from seater_bench.sim.steering import best_plan  # noqa: E402
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from obstacles_k import write_page  # noqa: E402
 
-FAST = ROOT / "configs" / "obstacles-fast.yaml"
+FAST = f"{ROOT}/configs/obstacles.yaml:fast"
 SEEDS = 5
 # Per disc of the cell (0.8, 0.3), (0.8, -0.3), (1.0, 0.0): where it is 1 s on, then back (bounce).
 SIDEWAYS_M = (0.1, -0.1, 0.1)
@@ -84,7 +84,7 @@ def measure(rounds: int) -> list[str]:
         "## 3 moving obstacles against the static 3-obstacle cell",
         "",
         f"dt 0.5 s, N 20; {SEEDS} seeds x {rounds} alternating rounds each. Cell: "
-        "configs/obstacles-fast.yaml (3 discs, target (1.5, 0)); moving: the same discs, each "
+        "configs/obstacles.yaml:fast (3 discs, target (1.5, 0)); moving: the same discs, each "
         f"going {SIDEWAYS_M} m sideways and back at 0.1 m/s, constant_velocity prediction.",
         "",
         "| | solved steps | runs passed | median CPU solve (us) | p95 (us) | median / static cell |",

@@ -2,7 +2,7 @@
 
     python benchmarks/mppi_sweep_report.py results/mppi-sweep --output results/mppi-sweep.md
 
-From the sweep of configs/mppi-sweep.yaml, whose controller axis is the sample count (one panel
+From the sweep of configs/table1.yaml:mppi, whose controller axis is the sample count (one panel
 per controller_name); writes results/mppi-sweep.png and
 results/mppi-sweep-tables.md (results/mppi-sweep.md is those tables with the text around them).
 

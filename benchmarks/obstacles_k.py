@@ -1,8 +1,8 @@
 """The fast controller in many-obstacle worlds with `controller.max_obstacles: K`.
 
-1. Solve time: the compiled RTI (configs/obstacles-fast.yaml's controller, dt 0.5, N 20) with
+1. Solve time: the compiled RTI (configs/obstacles.yaml:fast's controller, dt 0.5, N 20) with
    K = 8 in a field of ~200 random discs, against the paper's three-obstacle cell of
-   configs/obstacles-fast.yaml, in alternating rounds so that both see the same machine load;
+   configs/obstacles.yaml:fast, in alternating rounds so that both see the same machine load;
    the median per-step CPU solve time of each and their ratio (target <= 2x). Also the
    per-step wall time of the compiled loop, which includes choosing the K (not timed as solve).
 2. Choosing K: K in {4, 8, 16} (and every obstacle) on cluttered 6 x 4 m fields (WORLDS seeded
@@ -35,7 +35,7 @@ from seater_bench.scenario.schema import Obstacle  # noqa: E402
 from seater_bench.scenario.spec import RunSpec  # noqa: E402
 from seater_bench.sim.closed_loop import simulate  # noqa: E402
 
-FAST = ROOT / "configs" / "obstacles-fast.yaml"
+FAST = f"{ROOT}/configs/obstacles.yaml:fast"
 SEEDS = 5
 
 
@@ -90,7 +90,7 @@ def solve_time_ratio(rounds: int) -> list[str]:
         "",
         f"Compiled RTI, dt 0.5 s, N 20; {SEEDS} seeds x {rounds} alternating rounds each. World: "
         f"{len(discs)} discs of 0.2 m in a 20 x 10 m field, target (8, 0); cell: "
-        "configs/obstacles-fast.yaml (3 discs, target (1.5, 0)).",
+        "configs/obstacles.yaml:fast (3 discs, target (1.5, 0)).",
         "",
         "| | solved steps | median CPU solve (us) | median wall step incl. choosing K (us) |",
         "|---|---|---|---|",

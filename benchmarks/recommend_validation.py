@@ -48,8 +48,8 @@ OBJECTIVES = ["position_error_m", "time_to_goal_s"]
 BUDGET = 0.30
 PAPER_CHOICE = {"dt_s": 0.5, "horizon": 20}
 TABLES = {
-    "table1": ("configs/table1.yaml", "results/table1/runs.csv", "configs/table1-fast.yaml"),
-    "table2": ("configs/obstacles.yaml", "results/obstacles/runs.csv", "configs/obstacles-fast.yaml"),
+    "table1": ("configs/table1.yaml", "results/table1/runs.csv", "configs/table1.yaml:fast"),
+    "table2": ("configs/obstacles.yaml", "results/obstacles/runs.csv", "configs/obstacles.yaml:fast"),
 }
 
 

@@ -2,7 +2,7 @@
 far a realtime run departs from the in-process run of the same spec.
 
 For ΔT 0.5 and 0.1 s and two controllers (the paper's single-shooting IPOPT, and the fast RTI on
-DAQP of configs/table1-fast.yaml), one waypoint-and-obstacle run (configs/waypoints-obstacle-ros.yaml,
+DAQP of configs/table1.yaml:fast), one waypoint-and-obstacle run (configs/waypoints-obstacle.yaml:ros,
 MuJoCo plant, wheel odometry, seed 0) three ways:
 - in-process (closed_loop.simulate): the reference, and its wall time;
 - ROS lockstep (sim-time, the sim waits for each period's cmd_vel): must equal the reference;
@@ -59,7 +59,7 @@ def specs(quick: bool):
         scenario = parse_scenario(QUICK, "quick")
         cases = [(0.5, 10)]
     else:
-        scenario = load_scenario(ROOT / "configs" / "waypoints-obstacle-ros.yaml")
+        scenario = load_scenario(f"{ROOT}/configs/waypoints-obstacle.yaml:ros")
         cases = [(0.5, 20), (0.1, 20)]
     for controller_name, options in (("paper (IPOPT)", {}), ("fast (RTI, DAQP)", FAST)):
         for dt, horizon in cases:
@@ -194,7 +194,7 @@ def main() -> None:
         "",
         f"`python benchmarks/ros_overhead.py{flags}` on {os.cpu_count()} cores ({machine()}), "
         f"load average {' '.join(load)} at the end. Task: "
-        + ("a tiny target run (--quick)." if args.quick else "configs/waypoints-obstacle-ros.yaml, seed 0.")
+        + ("a tiny target run (--quick)." if args.quick else "configs/waypoints-obstacle.yaml:ros, seed 0.")
         + " Latency: from the measurement (realtime: the odometry's stamp, so the wait for the 50 Hz"
         " odometry and for the timer count too; lockstep: its receipt) to the cmd_vel's publication,"
         " the solve included. A deadline miss: a cmd_vel that left more than ΔT after it was due."

@@ -1,6 +1,6 @@
 """How the tool's cost grows with the number of runs: `make bench-scale`.
 
-For each size, configs/table1-fast.yaml with as many seeds as give that many runs (60 runs a
+For each size, configs/table1.yaml:fast with as many seeds as give that many runs (60 runs a
 seed), each command timed as a user runs it (the CLI in a fresh process; its own peak memory
 from a small parent process that waits for it):
 
@@ -92,7 +92,7 @@ def config_of(runs: int, folder: Path) -> tuple[Path, int]:
     """table1-fast with the seeds that give at least `runs` runs (and how many that is)."""
     from seater_bench.scenario.loading import compose_file
 
-    scenario = compose_file(ROOT / "configs/table1-fast.yaml").data  # its extends: merged in
+    scenario = compose_file(ROOT / "configs/table1.yaml:fast").data  # its extends: merged in
     seeds = math.ceil(runs / RUNS_PER_SEED)
     scenario["name"] = f"scale-{runs}"
     scenario["noise"]["seeds"] = seeds
@@ -151,7 +151,7 @@ def startup(scratch: Path, repeats: int = STARTUP_REPEATS) -> dict:
     on their input: the median of `repeats` runs each (after one that fills the caches)."""
     import statistics
 
-    pair = [ROOT / "configs/table1-fast.yaml", ROOT / "configs/obstacles-fast.yaml"]
+    pair = [ROOT / "configs/table1.yaml:fast", ROOT / "configs/obstacles.yaml:fast"]
     cwd = scratch / "pair"
     cwd.mkdir(exist_ok=True)
     cli("sweep", *pair, "--workers", 2, cwd=cwd)  # computes the 340 runs, or finds them cached
@@ -232,7 +232,7 @@ def startup_lines(row: dict) -> list[str]:
         "## Start-up",
         "",
         f"Median of {STARTUP_REPEATS} runs each, the CLI in a fresh process. `sweep` of the cached pair "
-        f"(configs/table1-fast.yaml and configs/obstacles-fast.yaml, {row['cached_pair_runs']} runs, "
+        f"(configs/table1.yaml:fast and configs/obstacles.yaml:fast, {row['cached_pair_runs']} runs, "
         "all reused: CLI start, code hash, checks, no pool needed): "
         f"{row['cached_pair_s']:.2f} s. A command that fails on its input:",
         "",
@@ -258,7 +258,7 @@ def write_markdown(
         "# Cost against the number of runs (`make bench-scale`)",
         "",
         f"Machine: {machine()}. Load average (1, 5, 15 min) at start {started}, at end {ended}.",
-        "Each command is the CLI in a fresh process (its import time included), configs/table1-fast.yaml",
+        "Each command is the CLI in a fresh process (its import time included), configs/table1.yaml:fast",
         "with more seeds, 2 workers. Parent peak: the CLI process itself, not its workers.",
         "",
         "| runs | pool runs/s | Dask runs/s | sweep parent peak MB | resume s (parent MB) | table s "

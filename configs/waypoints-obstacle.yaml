@@ -16,6 +16,8 @@
 # - Everything else as configs/waypoints.yaml (switching rule, tolerances, noise, dt 0.5 s, N 20).
 # The path is 1.5 + 0.8 + 3 + 0.8 + 1.5 = 7.6 m and four quarter turns (about 21 s); 120 s of
 # simulated time, as for the other map.
+# Its variants (`configs/waypoints-obstacle.yaml:NAME`, docs/scenarios.md#variants) are those of
+# configs/waypoints.yaml (read its comments): mujoco, ros, ros2, bicycle and baselines.
 extends:
   - base/vehicle.yaml
   - base/paper-controller.yaml
@@ -54,3 +56,50 @@ plant:
   integrator: euler
 stop:
   max_time_s: 120.0
+variants:
+  mujoco:
+    extends: base/mujoco.yaml
+    remove: plant.integrator
+    name: waypoints-obstacle-mujoco
+    description: >
+      Paper Table 4 (waypoint following past a static obstacle) on the MuJoCo plant (wheel odometry): start
+      (0, 3, -1.57), obstacle 0.5 m across at (0, 0), a detour 0.8 m to its side to the goal
+      (0, -3, -1.57); dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
+  ros:  # bags: results/waypoints-obstacle-ros/bags/
+    extends: base/mujoco.yaml
+    remove: plant.integrator
+    name: waypoints-obstacle-ros
+    description: >
+      Paper Table 4 (waypoint following past a static obstacle) over ROS (realtime, MuJoCo plant, wheel odometry): start
+      (0, 3, -1.57), obstacle 0.5 m across at (0, 0), a detour 0.8 m to its side to the goal
+      (0, -3, -1.57); dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
+    transport: ros
+    ros: &realtime
+      mode: realtime
+      odom_rate_hz: 50.0
+      watchdog_s: 1.0  # 2 dt: a cmd_vel comes every 0.5 s
+  ros2:  # bags (rosbag2's layout, MCAP): results/waypoints-obstacle-ros2/bags/
+    extends: base/mujoco.yaml
+    remove: plant.integrator
+    name: waypoints-obstacle-ros2
+    description: >
+      Paper Table 4 (waypoint following past a static obstacle) over ROS 2 (realtime, MuJoCo plant, wheel odometry): start
+      (0, 3, -1.57), obstacle 0.5 m across at (0, 0), a detour 0.8 m to its side to the goal
+      (0, -3, -1.57); dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
+    transport: ros2
+    ros: *realtime
+  # On a car: the detour is four quarter turns on the spot, which a car cannot make.
+  bicycle:
+    extends: base/bicycle.yaml
+    name: ackermann-waypoints-obstacle
+    description: >
+      Ackermann (kinematic bicycle) variant of configs/waypoints-obstacle.yaml.
+      Paper Table 4 (waypoint following past a static obstacle) on the kinematic plant: start
+      (0, 3, -1.57), obstacle 0.5 m across at (0, 0), a detour 0.8 m to its side to the goal
+      (0, -3, -1.57); dt 0.5 s, N 20; 15 % control noise, 0.04 m localisation noise; 3 trials.
+  baselines:  # results/baselines-table4, beside the NMPC's results/waypoints-obstacle
+    extends: base/baseline-controllers.yaml
+    remove: controller
+    name: baselines-table4
+    grid:
+      controller: [mppi, dwa, pure-pursuit]

@@ -1,6 +1,7 @@
 # The shipped room map (configs/maps/room.yaml, made by configs/maps/make_room.py): a 10 x 8 m
 # room with an inner wall and a door, a table and a pillar. Fixed start, two targets: one on the
-# start's side of the wall, one through the door (docs/worlds.md).
+# start's side of the wall, one through the door (docs/worlds.md). Its variant
+# `configs/worlds-map.yaml:fast` (docs/scenarios.md#variants): the fast controller.
 extends: [base/vehicle.yaml, base/paper-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: worlds-map
 description: >
@@ -24,3 +25,9 @@ grid:
   horizon: [10, 20]
 stop:
   max_time_s: 60.0
+variants:
+  # The fast controller (compiled RTI on DAQP, as table1.yaml:fast), one dt more.
+  fast:
+    extends: base/fast-controller.yaml
+    name: worlds-map-fast
+    grid: {dt_s: [0.1, 0.2, 0.5]}

@@ -1,7 +1,8 @@
 # Random discs at three densities (0.1, 0.25 and 0.5 discs per m², cycled through the world
 # indices: worlds 0, 3, 6, ... are the sparsest), worlds of 20 x 20 m, start and goal drawn
 # per world at least 10 m apart (docs/worlds.md). IPOPT is slow in clutter: 2 worlds here
-# (configs/worlds-random-fast.yaml sweeps 50).
+# (the variant fast sweeps 50). Its variants (`configs/worlds-random.yaml:NAME`,
+# docs/scenarios.md#variants): the fast controller, without guidance, the baselines, and recommend.
 extends: [base/vehicle.yaml, base/paper-controller.yaml, base/noise.yaml, base/thresholds.yaml]
 name: worlds-random
 description: >
@@ -27,3 +28,63 @@ grid:
   world: 2
 stop:
   max_time_s: 80.0
+variants:
+  # The fast controller (compiled RTI on DAQP, as table1.yaml:fast) on 50 worlds, a Table-1-like
+  # dt x N grid.
+  fast:
+    extends: base/fast-controller.yaml
+    name: worlds-random-fast
+    description: >
+      Random discs (radius 0.1-0.4 m, 0.1 m apart, 1 m clear around start and goal) at 0.1, 0.25 and
+      0.5 discs/m² on 20 x 20 m; 50 worlds over the three densities; start and goal drawn per world.
+    grid: {world: 50}
+  # Without guidance (world.guidance: none: what the horizon alone can do).
+  fast-none:
+    extends: base/fast-controller.yaml
+    name: worlds-random-fast-none
+    description: >
+      Random discs (radius 0.1-0.4 m, 0.1 m apart, 1 m clear around start and goal) at 0.1, 0.25 and
+      0.5 discs/m² on 20 x 20 m; 50 worlds over the three densities; start and goal drawn per world.
+    grid: {world: 50}
+    world:
+      guidance: none          # the goal alone, no global path (docs/worlds.md#guidance)
+  # The baselines on the task of the fast variant, on 10 of its worlds (the fast NMPC's own
+  # runs: results/worlds-random-fast): one study with a controller axis, as
+  # table1.yaml:baselines. Part of the baselines study: results/baselines.md.
+  baselines:
+    extends: base/baseline-controllers.yaml
+    remove: controller
+    name: baselines-worlds-random
+    description: >
+      Random discs (radius 0.1-0.4 m, 0.1 m apart, 1 m clear around start and goal) at 0.1, 0.25 and
+      0.5 discs/m² on 20 x 20 m; 50 worlds over the three densities; start and goal drawn per world.
+    controllers:        # the 8 discs nearest the predicted path, as the NMPC's
+      mppi: {max_obstacles: 8}
+      dwa: {max_obstacles: 8}
+      pure-pursuit: {max_obstacles: 8}
+    grid:
+      controller: [mppi, dwa, pure-pursuit]
+      dt_s: [0.2]
+      horizon: [20]
+      world: 10
+  # The new question of docs/recommend.md: the best (dt, N, Q, R) for these worlds with the fast
+  # controller at a pass rate >= 0.95 on the lower 95 % Wilson bound, the real-time rule
+  # included. `seater-bench recommend configs/worlds-random.yaml:recommend-fast`.
+  recommend-fast:
+    extends: base/fast-controller.yaml
+    name: recommend-worlds-random-fast
+    description: >
+      Random discs (radius 0.1-0.4 m, 0.1 m apart, 1 m clear around start and goal) at 0.1, 0.25 and
+      0.5 discs/m² on 20 x 20 m; 50 worlds over the three densities; start and goal drawn per world.
+    grid: {world: 50}
+    search:
+      dt_s: [0.2, 0.5]
+      horizon: [10, 20, 30]
+      Q: [[1.0, 5.0, 0.1], [1.0, 1.0, 0.1]]
+      R: [[0.5, 0.05], [0.1, 0.05]]
+      min_pass_rate: 0.95
+      minimise: [time_to_goal_s, position_error_m]
+      # A seed is one run on each of the 50 worlds; 100/100 passed is the least that reaches 0.95.
+      max_seeds: 2
+      trials: 24
+      max_runs: 1200

@@ -4,7 +4,7 @@ results/moving-<template>.png (a space-time picture) and results/moving-<templat
 (the same run animated; `seater-bench report` embeds it). The pictured run: dt 0.5, N 20,
 0.4 m/s, seed 0, the constant-velocity prediction.
 
-    seater-bench sweep configs/moving-crossing.yaml configs/moving-head-on.yaml configs/moving-overtaking.yaml
+    seater-bench sweep configs/moving.yaml configs/moving.yaml:head-on configs/moving.yaml:overtaking
     .venv/bin/python docs/moving_pictures.py
 """
 
@@ -35,6 +35,11 @@ TEMPLATES = {
 PICTURED = (0.5, 20, 0.4, 0, "constant_velocity")
 
 
+def config_of(template: str) -> str:
+    """The template's scenario: the file configs/moving.yaml is the crossing, the others its variants."""
+    return "configs/moving.yaml" if template == "crossing" else f"configs/moving.yaml:{template}"
+
+
 def pictured_spec(specs: list):
     dt, n, speed, seed, mode = PICTURED
     return next(
@@ -60,13 +65,13 @@ def main() -> None:
         runs = load_results(folder)
         table = moving_table(runs)
         parts += [
-            f"## {title.capitalize()} (`configs/moving-{template}.yaml`)",
+            f"## {title.capitalize()} (`{config_of(template)}`)",
             "",
             markdown(table),
             "",
         ]
         parts += [f"![space-time picture of {title}](moving-{template}.png)", ""]
-        specs = expand(load_scenario(ROOT / "configs" / f"moving-{template}.yaml"))
+        specs = expand(load_scenario(ROOT / config_of(template)))
         spec = pictured_spec(specs)
         states = ResultStore(folder).load_trajectory(spec.run_id)["true_states"]
         label = f"{title}: dt {spec.dt_s}, N {spec.horizon}, 0.4 m/s, constant velocity"
@@ -77,7 +82,7 @@ def main() -> None:
     runs = load_results(ROOT / "results" / "moving-dynabarn")
     ok = runs[runs["status"] == "ok"].sort_values(["world_index", "obstacle_prediction"])
     parts += [
-        "## Crossing discs in generated worlds (`configs/moving-dynabarn.yaml`)",
+        "## Crossing discs in generated worlds (`configs/moving.yaml:dynabarn`)",
         "",
         "Four random-disc worlds with three DynaBARN-style crossing discs each, (dt 0.5, N 20), one seed:",
         "",

@@ -1,4 +1,4 @@
-# The setting `seater-bench recommend configs/recommend-worlds-random-fast.yaml` recommends, as an ordinary sweep.
+# The setting `seater-bench recommend configs/worlds-random.yaml:recommend-fast` recommends, as an ordinary sweep.
 name: recommend-worlds-random-fast-recommended
 description: "Random discs (radius 0.1-0.4 m, 0.1 m apart, 1 m clear around start\
   \ and goal) at 0.1, 0.25 and 0.5 discs/m\xB2 on 20 x 20 m; 50 worlds over the three\

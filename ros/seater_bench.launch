@@ -2,7 +2,7 @@
      With this folder on ROS_PACKAGE_PATH (export ROS_PACKAGE_PATH=$PWD/ros:$ROS_PACKAGE_PATH) and
      seater-bench on the PATH (or SEATER_BENCH=/path/to/.venv/bin/seater-bench):
 
-       roslaunch ros/seater_bench.launch config:=$PWD/configs/waypoints-ros.yaml
+       roslaunch ros/seater_bench.launch config:=$PWD/configs/waypoints.yaml:ros
        roslaunch ros/seater_bench.launch config:=$PWD/my-robot.yaml sim:=false odom:=/base/odom cmd_vel:=/base/cmd_vel
 
      config: a scenario file (goal or waypoints, obstacles, controller, the first grid case's dt and N);

@@ -1,5 +1,6 @@
 """Shared test data and helpers (test modules import from here, never from each other)."""
 
+import functools
 import os
 import signal
 import subprocess
@@ -44,14 +45,38 @@ MINIMAL_YAML = textwrap.dedent(
 )
 
 
-# Shipped configs whose data the user brings (BARN's dataset, which is not shipped): without it
+# Shipped scenarios whose data the user brings (BARN's dataset, which is not shipped): without it
 # loading them is one line (tests/test_barn_dataset.py), so tests that load every config skip them.
-USER_DATA_CONFIGS = ("worlds-barn-dataset.yaml",)
+USER_DATA_CONFIGS = ("worlds-barn.yaml:dataset",)
 
 
-def loadable_configs() -> list[Path]:
-    """The shipped configs that load with what the repository holds."""
-    return [path for path in sorted(CONFIGS.glob("*.yaml")) if path.name not in USER_DATA_CONFIGS]
+def shipped_scenarios() -> list[str]:
+    """Every shipped scenario: each file of configs/ and each of its variants (`FILE:NAME`)."""
+    from seater_bench.scenario.loading import scenario_variants
+
+    files = sorted(CONFIGS.glob("*.yaml"))
+    return [
+        ref for path in files for ref in [str(path), *(f"{path}:{name}" for name in scenario_variants(path))]
+    ]
+
+
+def scenario_id(ref: str) -> str:
+    """A shipped scenario's test id: `table1`, `table1:fast`."""
+    return Path(ref).name.replace(".yaml", "")
+
+
+def loadable_configs() -> list[str]:
+    """The shipped scenarios that load with what the repository holds."""
+    return [ref for ref in shipped_scenarios() if Path(ref).name not in USER_DATA_CONFIGS]
+
+
+@functools.cache
+def config_named(name: str) -> str:
+    """The shipped scenario whose `name:` is `name` (the results folder it writes)."""
+    from seater_bench.scenario.loading import compose_file
+
+    (ref,) = [ref for ref in shipped_scenarios() if compose_file(ref).data.get("name") == name]
+    return ref
 
 
 def copy_pieces(folder: Path) -> None:
@@ -564,9 +589,9 @@ def write_barn_world(folder: Path, index: int, grid: np.ndarray, path_cells) -> 
 
 
 def moving_crossing_run(transport: str):
-    """One run of configs/moving-crossing.yaml (dt 0.5, N 10, 0.4 m/s, constant velocity, one
+    """One run of configs/moving.yaml (dt 0.5, N 10, 0.4 m/s, constant velocity, one
     seed) over `transport`."""
-    text = (CONFIGS / "moving-crossing.yaml").read_text()
+    text = (CONFIGS / "moving.yaml").read_text()
     text = text.replace("  dt_s: [0.2, 0.5]\n  horizon: [10, 20]\n", "  dt_s: [0.5]\n  horizon: [10]\n")
     text = text.replace("[0.2, 0.4, 0.6]", "[0.4]").replace(
         "[static, constant_velocity, oracle]", "[constant_velocity]"

@@ -108,7 +108,7 @@ def test_the_modules_real_runs_load_are_all_hashed(tmp_path):
     # the compiled RTI and a waypoint run, then list the package's modules the worker loaded: each
     # must be one the code hash covers.
     specs = []
-    for config in ("ci.yaml", "table1-fast.yaml", "waypoints.yaml"):
+    for config in ("ci.yaml", "table1.yaml:fast", "waypoints.yaml"):
         spec = run_spec(load_scenario(ROOT / "configs" / config), dt_s=0.5, horizon=5, target_index=0, seed=0)
         specs.append(spec.model_copy(update={"stop": spec.stop.model_copy(update={"max_time_s": 1.0})}))
     (tmp_path / "specs.pickle").write_bytes(pickle.dumps(specs))

@@ -204,10 +204,10 @@ def test_the_comparison_script_sets_barns_metrics_beside_ours(tmp_path):
 def test_the_shipped_config_names_its_folder_when_the_dataset_is_not_cloned():
     from tests.helpers import CONFIGS
 
-    config = CONFIGS / "worlds-barn-dataset.yaml"
+    config = f"{CONFIGS}/worlds-barn.yaml:dataset"
     folder = CONFIGS / "../../the-barn-challenge/jackal_helper/worlds/BARN"
     result = runner.invoke(app, ["validate", str(config)])
     if folder.is_dir():  # cloned as the config's comment says: it loads
         assert result.exit_code == 0, result.output
     else:
-        one_error_line(result, "worlds-barn-dataset.yaml:", "world.dataset_dir", "no such folder")
+        one_error_line(result, "worlds-barn.yaml:", "world.dataset_dir", "no such folder")

@@ -55,7 +55,7 @@ def test_obstacles_k_smoke_writes_the_ratio_and_one_row_per_k(tmp_path):
 @pytest.mark.slow
 def test_guidance_smoke_writes_one_row_per_guidance(tmp_path):
     text = run_smoke("guidance.py", tmp_path / "guidance.md", tmp_path).read_text()
-    rows = [line for line in text.splitlines() if "| worlds-corridor-fast.yaml | 0.5, 20 |" in line]
+    rows = [line for line in text.splitlines() if "| worlds-corridor.yaml:fast | 0.5, 20 |" in line]
     assert [row.split("|")[4].strip() for row in rows] == ["none", "waypoints", "path"]
     assert all(row.split("|")[5].strip().endswith("/ 1") for row in rows) and "CPU: " in text
 

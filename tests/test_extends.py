@@ -13,9 +13,9 @@ from typer.testing import CliRunner
 
 from seater_bench import SeaterBenchError, load_scenario, parse_scenario
 from seater_bench.cli import app
-from seater_bench.scenario.compose import MAX_EXTENDS_FILES, deep_merge
+from seater_bench.scenario.compose import MAX_EXTENDS_FILES, deep_merge, split_variant
 from seater_bench.scenario.loading import compose_file
-from tests.helpers import MINIMAL_YAML, ROOT, fuzz_settings
+from tests.helpers import CONFIGS, MINIMAL_YAML, ROOT, fuzz_settings, scenario_id, shipped_scenarios
 
 runner = CliRunner()
 
@@ -212,15 +212,15 @@ def test_bad_yaml_in_a_piece_names_the_piece(tmp_path):
 @pytest.mark.parametrize(
     "extends, expected",
     [
-        ("3", "s.yaml:8: extends: expected a file name or a list of file names, got 3"),
+        ("3", "s.yaml:8: extends: expected a file name or a list of them, got 3"),
         (
             "{a: b.yaml}",
-            "s.yaml:8: extends: expected a file name or a list of file names, got {'a': 'b.yaml'}",
+            "s.yaml:8: extends: expected a file name or a list of them, got {'a': 'b.yaml'}",
         ),
         ("[p.yaml, 2]", "s.yaml:8: extends[1]: expected a file name, got 2"),
         ("[p.yaml, [q.yaml]]", "s.yaml:8: extends[1]: expected a file name, got ['q.yaml']"),
         ("''", "s.yaml:8: extends: expected a file name, got ''"),
-        ("~", "s.yaml:8: extends: expected a file name or a list of file names, got None"),
+        ("~", "s.yaml:8: extends: expected a file name or a list of them, got None"),
         ("nope.yaml", "s.yaml:8: extends: nope.yaml: no such file (looked for {root}/nope.yaml)"),
         ("sub", "s.yaml:8: extends: sub: is a folder; expected a scenario file"),
         (
@@ -523,56 +523,55 @@ def test_random_chains_load_or_fail_in_one_line_naming_a_file(tmp_path, chain):
 # as JSON with the keys sorted and every value at its default left out, so that a value written
 # out that equals its default, a new schema field or another way of computing run ids leaves it
 # alone, and any value that decides a run moves it. Recorded from the configs as they were before
-# configs/base/ existed: splitting a config into pieces must keep it, and so every run id. A
-# config changed on purpose gets its new value from merged_fingerprint(path).
+# configs/base/ existed: splitting a config into pieces must keep it, and so every run id. The
+# same values again once the 44 configs became 11 files with variants (`FILE:NAME`): each variant
+# is the file it replaced. A config changed on purpose gets its new value from
+# merged_fingerprint(path).
 MERGED_CONTENT = {
-    "ackermann-obstacles-fast.yaml": "5637d3bfcdb638e6",
-    "ackermann-table1-fast.yaml": "6fa08c9e5993cbee",
-    "ackermann-waypoints-obstacle.yaml": "27d4399094253fa0",
-    "ackermann-waypoints.yaml": "27f680a91e83d3db",
-    # The baselines and the MPPI sweep as one study per task with a controller axis: new content,
-    # the runs of the per-controller configs they replace (tests/test_named_axes.py checks their
-    # run ids against the committed results).
-    "baselines-table1.yaml": "69ef72217208cdc1",
-    "baselines-table2.yaml": "22740eaa52b926cd",
-    "baselines-table3.yaml": "68d93a15702d3e7d",
-    "baselines-table4.yaml": "efc637a88a1ef68e",
-    "baselines-worlds-random.yaml": "61fd252e8c8412b5",
     "ci.yaml": "b9f0cd2f1d7d5c7a",
-    "moving-crossing.yaml": "dbcb030c8aea0355",
-    "moving-dynabarn.yaml": "f4fdffe7a60d3b3b",
-    "moving-head-on.yaml": "87640c57241f2fbc",
-    "moving-overtaking.yaml": "77a88aec039d8583",
-    "mppi-sweep.yaml": "08c03219ebd20d76",
+    "moving.yaml": "dbcb030c8aea0355",
+    "moving.yaml:dynabarn": "f4fdffe7a60d3b3b",
+    "moving.yaml:head-on": "87640c57241f2fbc",
+    "moving.yaml:overtaking": "77a88aec039d8583",
     "nav2-latency.yaml": "4f43ece86c39a9e8",
-    "obstacles-escape.yaml": "732f2244e33bb5b4",
-    "obstacles-fast.yaml": "4e5145db878efa4d",
-    "obstacles-fig1.yaml": "d4561827dbad4501",
     "obstacles.yaml": "5d1ccfbf10752a43",
-    "recommend-table1-fast.yaml": "675da8ebd18c090b",
-    "recommend-worlds-random-fast.yaml": "b009d008d633ffb0",
-    "table1-fast.yaml": "a1ffa3c5a311da82",
+    "obstacles.yaml:baselines": "22740eaa52b926cd",
+    "obstacles.yaml:bicycle-fast": "5637d3bfcdb638e6",
+    "obstacles.yaml:escape": "732f2244e33bb5b4",
+    "obstacles.yaml:fast": "4e5145db878efa4d",
+    "obstacles.yaml:fig1": "d4561827dbad4501",
     "table1.yaml": "86b9305ae9520375",
-    "waypoints-mujoco.yaml": "eb486f15be5ec1b3",
-    "waypoints-obstacle-mujoco.yaml": "b9b2c357c16b1aa7",
-    "waypoints-obstacle-ros.yaml": "9adca9f236f6b17f",
-    "waypoints-obstacle-ros2.yaml": "38556ad0906bd7bf",
+    "table1.yaml:baselines": "69ef72217208cdc1",
+    "table1.yaml:bicycle-fast": "6fa08c9e5993cbee",
+    "table1.yaml:fast": "a1ffa3c5a311da82",
+    "table1.yaml:mppi": "08c03219ebd20d76",
+    "table1.yaml:recommend-fast": "675da8ebd18c090b",
     "waypoints-obstacle.yaml": "134d1ff6838448b9",
-    "waypoints-ros.yaml": "74c1a8d69c8172de",
-    "waypoints-ros2.yaml": "61cddff2d5cd94a6",
+    "waypoints-obstacle.yaml:baselines": "efc637a88a1ef68e",
+    "waypoints-obstacle.yaml:bicycle": "27d4399094253fa0",
+    "waypoints-obstacle.yaml:mujoco": "b9b2c357c16b1aa7",
+    "waypoints-obstacle.yaml:ros": "9adca9f236f6b17f",
+    "waypoints-obstacle.yaml:ros2": "38556ad0906bd7bf",
     "waypoints.yaml": "a1fbe88309493b27",
-    "worlds-barn-fast-none.yaml": "7560270c640f7bf6",
-    "worlds-barn-dataset.yaml": "c3678f6a30886cd2",
-    "worlds-barn-fast.yaml": "0bf62bdbff67352f",
-    "worlds-barn.yaml": "a187bf0ffc8573ca",
-    "worlds-corridor-fast-none.yaml": "1757ddd3747b7d41",
-    "worlds-corridor-fast.yaml": "26d1d960ffaed79d",
-    "worlds-corridor.yaml": "f8f80b7362a66ea5",
-    "worlds-map-fast.yaml": "51716dab481142bd",
+    "waypoints.yaml:baselines": "68d93a15702d3e7d",
+    "waypoints.yaml:bicycle": "27f680a91e83d3db",
+    "waypoints.yaml:mujoco": "eb486f15be5ec1b3",
+    "waypoints.yaml:ros": "74c1a8d69c8172de",
+    "waypoints.yaml:ros2": "61cddff2d5cd94a6",
+    "worlds-barn.yaml": "b467c3a8760cab23",  # its description: the variant, not the old file
+    "worlds-barn.yaml:dataset": "c3678f6a30886cd2",
+    "worlds-barn.yaml:fast": "0bf62bdbff67352f",
+    "worlds-barn.yaml:fast-none": "7560270c640f7bf6",
+    "worlds-corridor.yaml": "92ff416fae110780",  # its description: the variant, not the old file
+    "worlds-corridor.yaml:fast": "26d1d960ffaed79d",
+    "worlds-corridor.yaml:fast-none": "1757ddd3747b7d41",
     "worlds-map.yaml": "3386edba62ca927d",
-    "worlds-random-fast-none.yaml": "634f34618822efe6",
-    "worlds-random-fast.yaml": "f73feec37d6d607d",
+    "worlds-map.yaml:fast": "51716dab481142bd",
     "worlds-random.yaml": "ef69c6d65cb2a5c6",
+    "worlds-random.yaml:baselines": "61fd252e8c8412b5",
+    "worlds-random.yaml:fast": "f73feec37d6d607d",
+    "worlds-random.yaml:fast-none": "634f34618822efe6",
+    "worlds-random.yaml:recommend-fast": "b009d008d633ffb0",
 }
 
 
@@ -587,43 +586,42 @@ def merged_fingerprint(path) -> str:
     return hashlib.sha256(content.encode()).hexdigest()[:16]
 
 
-def shipped_configs():
-    from tests.helpers import CONFIGS
-
-    return sorted(CONFIGS.glob("*.yaml"))
-
-
-@pytest.mark.parametrize("config", shipped_configs(), ids=lambda path: path.stem)
+@pytest.mark.parametrize("config", shipped_scenarios(), ids=scenario_id)
 def test_a_shipped_config_keeps_its_merged_content(config):
-    assert merged_fingerprint(config) == MERGED_CONTENT.get(config.name), config.name
+    name = config.removeprefix(f"{CONFIGS}/")
+    assert merged_fingerprint(config) == MERGED_CONTENT.get(name), name
 
 
 def test_every_shipped_config_has_a_recorded_content():
-    assert {path.name for path in shipped_configs()} == set(MERGED_CONTENT)
+    assert {config.removeprefix(f"{CONFIGS}/") for config in shipped_scenarios()} == set(MERGED_CONTENT)
 
 
-@pytest.mark.parametrize("config", shipped_configs(), ids=lambda path: path.stem)
+@pytest.mark.parametrize("config", shipped_scenarios(), ids=scenario_id)
 def test_a_shipped_config_loads_as_its_inlined_form(config):
     import yaml
 
     from seater_bench.scenario.loading import composed_yaml
 
     inlined = composed_yaml(compose_file(config))
-    assert "extends" not in yaml.safe_load(inlined)
-    assert loaded_or_error(lambda: parse_scenario(inlined, str(config), base_dir=config.parent)) == (
+    assert not {"extends", "variants"} & set(yaml.safe_load(inlined))
+    folder = split_variant(config)[0].parent
+    assert loaded_or_error(lambda: parse_scenario(inlined, config, base_dir=folder)) == (
         loaded_or_error(lambda: load_scenario(config))
     )
 
 
 def loaded_or_error(load):
-    """A scenario, or the line loading it gave: a config whose data is the user's own (BARN's
-    dataset, not shipped) fails the same way in both forms where the data is missing."""
+    """A scenario, or the problem loading it gave without its `file:line:` (the inlined form has
+    lines of its own): a config whose data is the user's own (BARN's dataset, not shipped) fails
+    the same way in both forms where the data is missing."""
+    import re
+
     from seater_bench.errors import SeaterBenchError
 
     try:
         return load()
     except SeaterBenchError as exc:
-        return str(exc)
+        return re.sub(r"^\S+?\.yaml(:[\w.-]+)?:\d+: ", "", str(exc))
 
 
 PIECES = sorted(path.name for path in (ROOT / "configs" / "base").glob("*.yaml"))
@@ -633,16 +631,20 @@ PIECES = sorted(path.name for path in (ROOT / "configs" / "base").glob("*.yaml")
 def piece_users() -> dict[str, list[Path]]:
     """The shipped configs that extend each piece of configs/base/, directly or not."""
     users: dict[str, list[Path]] = {name: [] for name in PIECES}
-    for path in shipped_configs():
-        for layer in compose_file(path).layers[:-1]:
-            users[Path(layer.source).name].append(path)
+    for config in shipped_scenarios():
+        composed = compose_file(config)
+        for layer in composed.layers:
+            if layer.source != composed.top.source:  # a piece, not the file or its variant
+                users[Path(layer.source).name].append(config)
     return users
 
 
 @pytest.mark.slow
 def test_every_piece_of_configs_base_is_extended_by_a_shipped_config():
     assert PIECES and [name for name, users in piece_users().items() if not users] == []
-    assert not {ROOT / "configs" / "base" / name for name in PIECES} & set(shipped_configs())  # no scenarios
+    assert not {str(ROOT / "configs" / "base" / name) for name in PIECES} & set(
+        shipped_scenarios()
+    )  # no scenarios
 
 
 EDITS = st.tuples(
@@ -671,10 +673,11 @@ def test_a_mutated_piece_under_the_shipped_configs_loads_or_fails_in_one_line(tm
         text = text[:at] + insert + text[at + cut :]
     target.write_text(text)
     for config in piece_users()[piece][:2]:  # the first two by name: no world configs (slow to load)
-        shutil.copy(config, root / config.name)
-        chain = [root / config.name, *(root / "base" / name for name in PIECES)]
+        file, variant = split_variant(config)
+        shutil.copy(file, root / file.name)
+        chain = [root / file.name, *(root / "base" / name for name in PIECES)]
         try:
-            load_scenario(root / config.name)
+            load_scenario(f"{root / file.name}:{variant}" if variant else root / file.name)
         except SeaterBenchError as exc:
             _assert_names_a_file_of(str(exc), chain)
 

@@ -5,7 +5,6 @@ import math
 from functools import partial
 
 import pandas as pd
-import pytest
 
 from seater_bench import expand, parse_scenario
 from seater_bench.analysis.compare import compare, study_sides, to_csv, to_markdown

@@ -17,7 +17,7 @@ from seater_bench.runs.runs_csv import load_results
 from tests.helpers import CONFIGS, ROOT
 
 STUDY = ROOT / "results" / "baselines-table3"
-CONFIG = CONFIGS / "baselines-table3.yaml"
+CONFIG = f"{CONFIGS}/waypoints.yaml:baselines"
 
 
 def _per_controller(tmp_path):

@@ -68,7 +68,7 @@ def test_static_results_are_unchanged():
 
 
 def test_speed_and_prediction_are_sweep_axes():
-    scenario = load_scenario(CONFIGS / "moving-crossing.yaml")
+    scenario = load_scenario(CONFIGS / "moving.yaml")
     specs = expand(scenario)
     assert len(specs) == count_runs(scenario) == 4 * 3 * 3 * 2
     seen = {(round(math.hypot(*s.obstacles[0].velocity), 9), s.controller.obstacle_prediction) for s in specs}
@@ -88,7 +88,7 @@ def test_constant_velocity_predicts_a_straight_walker_exactly_without_noise():
 
 
 def _crossing_run(mode: str) -> dict:
-    scenario = load_scenario(CONFIGS / "moving-crossing.yaml")
+    scenario = load_scenario(CONFIGS / "moving.yaml")
     spec = next(
         s
         for s in expand(scenario)
@@ -235,7 +235,7 @@ def test_lockstep_over_ros_with_moving_obstacles_equals_the_inprocess_run(tmp_pa
 def test_moving_obstacles_over_ros2_in_realtime_are_refused_in_one_line(tmp_path, transport, mode, refused):
     """Their motion runs on sim time; a realtime ROS 2 graph stamps wall-clock time."""
     copy_pieces(tmp_path)
-    text = (CONFIGS / "moving-crossing.yaml").read_text()
+    text = (CONFIGS / "moving.yaml").read_text()
     config = write(
         tmp_path, "moving.yaml", text + f"transport: {transport}\nros: {{mode: {mode}, watchdog_s: 1.0}}\n"
     )
@@ -264,7 +264,7 @@ def test_crossing_discs_of_a_world_cross_the_start_goal_line_at_their_speed():
 
 
 def test_a_world_with_moving_discs_gives_runs_with_them():
-    specs = expand(load_scenario(CONFIGS / "moving-dynabarn.yaml"))
+    specs = expand(load_scenario(f"{CONFIGS}/moving.yaml:dynabarn"))
     assert all(sum(o.velocity is not None for o in s.obstacles) == 3 for s in specs)
     assert {s.controller.obstacle_prediction for s in specs} == {"static", "constant_velocity", "oracle"}
 
@@ -330,7 +330,7 @@ def test_a_ros_run_publishes_the_obstacles_as_markers_at_their_centres(tmp_path)
         pytest.skip(env.missing())
     import rosbag
 
-    text = (CONFIGS / "moving-crossing.yaml").read_text()
+    text = (CONFIGS / "moving.yaml").read_text()
     text = text.replace(
         "  - {x: 2.0, y: -1.6,", "  - {x: 3.0, y: 1.0, diameter_m: 0.3}\n  - {x: 2.0, y: -1.6,"
     )

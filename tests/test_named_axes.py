@@ -240,9 +240,9 @@ def test_a_committed_study_holds_its_configs_runs_labelled_in_expansion_order(na
 
     from seater_bench import load_scenario
     from seater_bench.scenario.spec import iter_planned
-    from tests.helpers import CONFIGS
+    from tests.helpers import CONFIGS, config_named
 
-    scenario = load_scenario(CONFIGS / f"{name}.yaml")
+    scenario = load_scenario(config_named(name))
     committed = pd.read_csv(CONFIGS.parent / "results" / name / "runs.csv")
     planned = list(iter_planned(scenario))
     labels = run_labels(scenario)

@@ -36,7 +36,7 @@ def sweep_one_fast_run(package_parent: Path, results: Path) -> dict:
             SWEEP_ONE_FAST_RUN,
             str(package_parent),
             str(results),
-            str(ROOT / "configs/table1-fast.yaml"),
+            str(ROOT / "configs/table1.yaml:fast"),
         ],
         capture_output=True,
         text=True,
@@ -95,11 +95,11 @@ def test_a_worker_on_another_casadi_or_on_the_daqp_fallback_is_refused_in_one_li
 def test_the_run_id_covers_the_casadi_version_and_the_daqp_check(monkeypatch):
     from seater_bench import load_scenario, run_spec, solver_stack
 
-    fast = run_spec(load_scenario(ROOT / "configs/table1-fast.yaml"), 0.1, 10, 0, 0)
+    fast = run_spec(load_scenario(ROOT / "configs/table1.yaml:fast"), 0.1, 10, 0, 0)
     paper = run_spec(load_scenario(ROOT / "configs/table1.yaml"), 0.1, 10, 0, 0)
     from seater_bench.scenario.named_axes import variants
 
-    study = variants(load_scenario(ROOT / "configs/baselines-table1.yaml"))
+    study = variants(load_scenario(ROOT / "configs/table1.yaml:baselines"))
     mppi = run_spec(next(v for labels, v in study if labels["controller_name"] == "mppi"), 0.1, 10, 0, 0)
     ids = [spec.run_id for spec in (fast, paper, mppi)]
     for stack in (("9.9.9", True), (solver_stack.casadi_version(), False)):

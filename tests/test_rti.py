@@ -285,7 +285,7 @@ def _moving_spec(config: str, prediction: str, fields: dict | None = None):
 def test_per_stage_obstacle_centres_give_the_daqp_plugins_plan(from_other_controls):
     from seater_bench.control.prediction import ObstaclePredictor
 
-    spec = _moving_spec("moving-crossing.yaml", "oracle")
+    spec = _moving_spec("moving.yaml", "oracle")
     plugin_spec = spec.model_copy(update={"controller": spec.controller.model_copy(update={"jit": False})})
     compiled, plugin = (build_controller(Structure.of(s)) for s in (spec, plugin_spec))
     assert isinstance(compiled, CompiledRTI) and isinstance(plugin, GaussNewtonSQP)
@@ -309,8 +309,8 @@ def test_per_stage_obstacle_centres_give_the_daqp_plugins_plan(from_other_contro
 @pytest.mark.parametrize(
     "config, prediction",
     [
-        ("moving-crossing.yaml", "constant_velocity"),
-        pytest.param("moving-overtaking.yaml", "oracle", marks=pytest.mark.slow),
+        ("moving.yaml", "constant_velocity"),
+        pytest.param("moving.yaml:overtaking", "oracle", marks=pytest.mark.slow),
     ],
 )
 def test_the_closed_loop_in_c_with_moving_obstacles_gives_the_python_loops_trajectory(

@@ -30,7 +30,7 @@ def _cache(tmp_path_factory, monkeypatch):
 def fast_spec(**update):
     """A table1-fast run (the compiled RTI, whole loop in C) at dt 0.1, N 10, with K = 3 slots so
     that any number of obstacles keeps one build."""
-    spec = run_spec(load_scenario(CONFIGS / "table1-fast.yaml"), 0.1, 10, 1, 0)
+    spec = run_spec(load_scenario(f"{CONFIGS}/table1.yaml:fast"), 0.1, 10, 1, 0)
     controller = spec.controller.model_copy(update={"max_obstacles": 3})
     return spec.model_copy(update={"controller": controller, **update})
 

@@ -1,7 +1,7 @@
 import pytest
 
 from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
-from tests.helpers import CONFIGS, MINIMAL_YAML, loadable_configs
+from tests.helpers import CONFIGS, MINIMAL_YAML, config_named, loadable_configs, scenario_id
 
 
 def error_of(text: str) -> str:
@@ -87,7 +87,7 @@ def test_missing_file():
         load_scenario("nope.yaml")
 
 
-@pytest.mark.parametrize("config", loadable_configs(), ids=lambda p: p.stem)
+@pytest.mark.parametrize("config", loadable_configs(), ids=scenario_id)
 def test_planned_runs_and_their_specs_are_those_of_run_spec(config):
     # iter_planned copies one validated spec per case with each run's target and seed: each id
     # and spec must be exactly what building the spec whole gives (the first 40 runs of every config).
@@ -127,4 +127,4 @@ def test_the_committed_paper_results_carry_the_run_ids_of_this_code(name):
     root = CONFIGS.parent
     with open(root / REPRODUCED[name], newline="") as file:
         committed = {row["run_id"] for row in csv.DictReader(file)}
-    assert {planned.run_id for planned in iter_planned(load_scenario(CONFIGS / f"{name}.yaml"))} == committed
+    assert {planned.run_id for planned in iter_planned(load_scenario(config_named(name)))} == committed

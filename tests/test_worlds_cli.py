@@ -60,7 +60,7 @@ def one_line_error(arguments: list[str]) -> str:
 
 
 def test_worlds_prints_a_line_per_world(tmp_path):
-    result = runner.invoke(app, ["worlds", str(CONFIGS / "worlds-corridor-fast.yaml")])  # 20 worlds
+    result = runner.invoke(app, ["worlds", f"{CONFIGS}/worlds-corridor.yaml:fast"])  # 20 worlds
     assert result.exit_code == 0, result.output
     lines = [line for line in result.stdout.splitlines() if line.startswith("world ")]
     assert len(lines) == 20 and all("corridor" in line and "tortuosity" in line for line in lines)

@@ -47,7 +47,9 @@ def user_errors(command: Callable[_P, _T]) -> Callable[_P, _T]:
     return wrapper
 
 
-ConfigArg = Annotated[Path, typer.Argument(help="Scenario YAML file.", show_default=False)]
+ConfigArg = Annotated[
+    Path, typer.Argument(help="Scenario YAML file, or its variant as FILE:NAME.", show_default=False)
+]
 ResultsArg = Annotated[Path, typer.Argument(help="Results folder of a sweep.", show_default=False)]
 
 

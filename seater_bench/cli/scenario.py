@@ -14,7 +14,13 @@ from .app import ConfigArg, app, console, user_errors
 @app.command()
 @user_errors
 def validate(
-    files: Annotated[list[Path], typer.Argument(help="Scenario YAML files to check.", show_default=False)],
+    files: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Scenario YAML files to check (each with all its variants), or one variant as FILE:NAME.",
+            show_default=False,
+        ),
+    ],
     show: Annotated[
         bool,
         typer.Option(
@@ -24,20 +30,28 @@ def validate(
         ),
     ] = False,
 ) -> None:
-    """Check scenario files without running anything; exit 2 on the first bad one."""
+    """Check scenario files without running anything; exit 2 on the first bad one. A file with
+    `variants:` is checked with each of them, one line each (--show prints what was named)."""
     from ..control.runnable import RUNNABLE
-    from ..scenario.loading import compose_file, composed_yaml, load_scenario
+    from ..scenario.compose import split_variant
+    from ..scenario.loading import compose_file, composed_yaml, load_scenario, scenario_variants
     from ..scenario.spec import count_runs
 
     for index, path in enumerate(files):
-        ok = f"ok: {path} ({count_runs(load_scenario(path, RUNNABLE))} runs)"
-        if not show:
-            console.print(ok, highlight=False, soft_wrap=True)  # one line, however long the path
-            continue
-        composed = compose_file(path)
-        pieces = [layer.source for layer in composed.layers[:-1]]
-        header = f"# {ok}" + (f", extends {', '.join(pieces)}" if pieces else "")
-        typer.echo(("---\n" if index else "") + header + "\n" + composed_yaml(composed), nl=False)
+        named = [str(path)]
+        if split_variant(path)[1] is None:
+            named += [f"{path}:{name}" for name in scenario_variants(path)]
+        for ref in named if not show else named[:1]:
+            ok = f"ok: {ref} ({count_runs(load_scenario(ref, RUNNABLE))} runs)"
+            if not show:
+                console.print(ok, highlight=False, soft_wrap=True)  # one line, however long the path
+                continue
+            composed = compose_file(ref)
+            pieces = [layer.source for layer in composed.layers if layer.source != composed.top.source]
+            header = f"# {ok}" + (f", extends {', '.join(pieces)}" if pieces else "")
+            if len(named) > 1:
+                header += f"; variants (FILE:NAME): {', '.join(n.rsplit(':', 1)[1] for n in named[1:])}"
+            typer.echo(("---\n" if index else "") + header + "\n" + composed_yaml(composed), nl=False)
 
 
 @app.command()

@@ -10,6 +10,12 @@ reached twice (two pieces that extend the same one) is applied once, at its firs
 file lies over all the files it extends. Paths are relative to the file that names them and must
 stay inside the tree of the scenario file (its folder, or the folder its `extends_root:` names).
 
+Variants (docs/scenarios.md#variants): a scenario file's `variants:` maps names to studies that
+differ from the file's own in a few keys. `FILE:NAME` is the file's merged mapping, less the
+variant's `remove:` key paths, with the variant's pieces (`extends:`, each file still applied once)
+and then its own keys over it (a study with a controller axis removes the file's `controller`).
+`FILE` alone is the file without its variants.
+
 This module knows nothing of YAML: loading.py reads each file into a Layer (the checks of a file of
 its own) and hands the reader in.
 """
@@ -17,6 +23,7 @@ its own) and hands the reader in.
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,8 +32,11 @@ from ..errors import SeaterBenchError
 from ..files import checked_file
 
 # Directives of the loader, not scenario keys: removed from each file before the merge.
-EXTENDS, EXTENDS_ROOT = "extends", "extends_root"
-DIRECTIVES = (EXTENDS, EXTENDS_ROOT)
+EXTENDS, EXTENDS_ROOT, VARIANTS, REMOVE = "extends", "extends_root", "variants", "remove"
+DIRECTIVES = (EXTENDS, EXTENDS_ROOT, VARIANTS)
+# `configs/table1.yaml:fast`: the variant `fast` of configs/table1.yaml.
+_VARIANT_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+_WITH_VARIANT = re.compile(rf"(?P<file>.+\.ya?ml):(?P<variant>{_VARIANT_NAME.pattern})")
 # Distinct files in one chain, the scenario file included: a real chain has a handful.
 MAX_EXTENDS_FILES = 32
 
@@ -123,18 +133,67 @@ def deep_merge(low: Mapping, high: Mapping) -> dict:
     return merged
 
 
+def split_variant(path: str | Path) -> tuple[Path, str | None]:
+    """`FILE:NAME` as (FILE, NAME); any other path (an existing file whatever its name) as
+    (path, None)."""
+    match = _WITH_VARIANT.fullmatch(str(path))
+    if match is None or Path(path).exists():
+        return Path(path), None
+    return Path(match["file"]), match["variant"]
+
+
+def variant_names(top: Layer) -> list[str]:
+    """The names of a scenario file's variants (SeaterBenchError for a `variants:` that is no
+    mapping of names to mappings)."""
+    variants = top.directives.get(VARIANTS)
+    if variants is None:
+        return []
+    if not isinstance(variants, dict) or not variants:
+        raise SeaterBenchError(
+            f"{_at(top, (VARIANTS,))}: {VARIANTS}: expected a mapping of variant names to the keys "
+            f"each one changes, got {_shown(variants)}"
+        )
+    for name, keys in variants.items():
+        if not isinstance(name, str) or not _VARIANT_NAME.fullmatch(name):
+            raise SeaterBenchError(
+                f"{_at(top, (VARIANTS, name))}: {VARIANTS}: {_shown(name)}: expected a name of letters, "
+                "digits, '-', '_' and '.' (up to 64, a letter or digit first)"
+            )
+        if not isinstance(keys, dict):
+            raise SeaterBenchError(
+                f"{_at(top, (VARIANTS, name))}: {VARIANTS}.{name}: expected a mapping of scenario keys, "
+                f"got {_shown(keys)}"
+            )
+    return list(variants)
+
+
 def compose(
-    top: Layer, base_dir: Path | None, read: LayerReader, max_values: int, top_path: Path | None = None
+    top: Layer,
+    base_dir: Path | None,
+    read: LayerReader,
+    max_values: int,
+    top_path: Path | None = None,
+    variant: str | None = None,
 ) -> Composed:
-    """The scenario file `top` merged over every file its `extends:` chain names. Its names are
-    relative to `base_dir` (the file's folder; None: the current folder), and `top_path` is the
-    file itself (None: text that is no file). SeaterBenchError, one line naming the file and
-    line, for a bad chain. A file without directives touches no other file."""
+    """The scenario file `top` merged over every file its `extends:` chain names, and, for a
+    `variant`, that variant over it. Its names are relative to `base_dir` (the file's folder;
+    None: the current folder), and `top_path` is the file itself (None: text that is no file).
+    SeaterBenchError, one line naming the file and line, for a bad chain or an unknown variant.
+    A file without directives touches no other file."""
+    names = variant_names(top)
+    if variant is not None and variant not in names:
+        known = f"its variants: {', '.join(names)}" if names else "it has no `variants:`"
+        raise SeaterBenchError(f"{top.source}: no variant {variant!r} ({known})")
     if not top.directives:
         return Composed(top.data, (top,))
     base_dir = Path.cwd() if base_dir is None else base_dir
     chain = _Chain(read, _tree_root(top, base_dir), top.source)
-    chain.visit(top, base_dir, [(top_path.resolve() if top_path else None, top.source)])
+    stack = [(top_path.resolve() if top_path else None, top.source)]
+    chain.visit(top, base_dir, stack)
+    own = _variant_layer(top, variant) if variant is not None else None
+    base_files = len(chain.order)
+    if own is not None:
+        chain.visit(own, base_dir, stack)
     if len(chain.order) == 1:
         return Composed(top.data, (top,))
     if sum(layer.size for layer in chain.order) > max_values:
@@ -143,9 +202,52 @@ def compose(
             "expected a scenario of plain values"
         )
     data: dict = {}
-    for layer in chain.order:
+    for index, layer in enumerate(chain.order):
+        if index == base_files and own is not None:  # the file's scenario: what the variant removes
+            for entry, key_path in _removals(own):
+                data = _without(data, key_path, own, entry)
         data = deep_merge(data, layer.data)
     return Composed(data, tuple(chain.order))
+
+
+def _variant_layer(top: Layer, name: str) -> Layer:
+    """A variant of the scenario file as a layer of its own: its keys, their lines in the file,
+    and its `extends:` and `remove:` as directives."""
+    keys = top.directives[VARIANTS][name]
+    prefix = (VARIANTS, name)
+    lines = {path[2:]: line for path, line in top.lines.items() if path[:2] == prefix}
+    directives = {key: keys[key] for key in (EXTENDS, REMOVE) if key in keys}
+    for key in (EXTENDS_ROOT, VARIANTS):
+        if key in keys:
+            raise SeaterBenchError(
+                f"{_at(top, (*prefix, key))}: {VARIANTS}.{name}.{key}: only the scenario file's top "
+                "level may set it"
+            )
+    data = {key: value for key, value in keys.items() if key not in directives}
+    return Layer(top.source, data, lines, 0, directives)
+
+
+def _removals(layer: Layer) -> Iterator[tuple[int | None, str]]:
+    """The key paths a variant's `remove:` takes out, with their index (None: a single one)."""
+    return _strings(layer, REMOVE, "a dotted key path")
+
+
+def _without(data: dict, dotted: str, layer: Layer, index: int | None) -> dict:
+    """`data` without the key at a dotted path (the others shared, not copied)."""
+
+    def drop(node: dict, parts: list[str]) -> dict:
+        head, rest = parts[0], parts[1:]
+        if head not in node or (rest and not isinstance(node[head], dict)):
+            where = _at(layer, (REMOVE,) if index is None else (REMOVE, index))
+            raise SeaterBenchError(
+                f"{where}: {REMOVE}: {_printable(dotted)}: no such key in the merged scenario; "
+                "expected a key the file or its pieces give"
+            )
+        if not rest:
+            return {key: value for key, value in node.items() if key != head}
+        return {**node, head: drop(node[head], rest)}
+
+    return drop(data, dotted.split("."))
 
 
 def _tree_root(top: Layer, base_dir: Path) -> Path:
@@ -216,6 +318,11 @@ class _Chain:
                     f"{_at(piece, (EXTENDS_ROOT,))}: {EXTENDS_ROOT}: only the scenario file may set it, "
                     f"not a piece it extends ({layer.source} extends this one)"
                 )
+            if VARIANTS in piece.directives:
+                raise SeaterBenchError(
+                    f"{_at(piece, (VARIANTS,))}: {VARIANTS}: only the scenario file may have them, "
+                    f"not a piece it extends ({layer.source} extends this one)"
+                )
             self.seen.add(resolved)
             self.visit(piece, path.parent, [*stack, (resolved, shown)])
         self.order.append(layer)
@@ -223,24 +330,29 @@ class _Chain:
 
 def _entries(layer: Layer) -> Iterator[tuple[int | None, str]]:
     """The file names of a layer's extends, with their index (None: a single name)."""
-    if EXTENDS not in layer.directives:
+    return _strings(layer, EXTENDS, "a file name")
+
+
+def _strings(layer: Layer, directive: str, one: str) -> Iterator[tuple[int | None, str]]:
+    """A directive's strings (`one`, or a list of them), each with its index (None: a single
+    string); SeaterBenchError naming the line of anything else."""
+    if directive not in layer.directives:
         return
-    value = layer.directives[EXTENDS]
+    value = layer.directives[directive]
     if isinstance(value, str):
-        names: list[tuple[int | None, object]] = [(None, value)]
+        items: list[tuple[int | None, object]] = [(None, value)]
     elif isinstance(value, list):
-        names = list(enumerate(value))
+        items = list(enumerate(value))
     else:
         raise SeaterBenchError(
-            f"{_at(layer, (EXTENDS,))}: {EXTENDS}: expected a file name or a list of file names, "
-            f"got {_shown(value)}"
+            f"{_at(layer, (directive,))}: {directive}: expected {one} or a list of them, got {_shown(value)}"
         )
-    for index, name in names:
-        if not isinstance(name, str) or not name.strip():
-            key = f"{EXTENDS}[{index}]" if index is not None else EXTENDS
-            where = _at(layer, (EXTENDS, index) if index is not None else (EXTENDS,))
-            raise SeaterBenchError(f"{where}: {key}: expected a file name, got {_shown(name)}")
-        yield index, name
+    for index, item in items:
+        if not isinstance(item, str) or not item.strip():
+            key = f"{directive}[{index}]" if index is not None else directive
+            where = _at(layer, (directive, index) if index is not None else (directive,))
+            raise SeaterBenchError(f"{where}: {key}: expected {one}, got {_shown(item)}")
+        yield index, item
 
 
 def _inside(path: Path, root: Path) -> bool:

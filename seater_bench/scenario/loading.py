@@ -16,7 +16,7 @@ from pydantic import BaseModel, ValidationError
 
 from ..errors import SeaterBenchError
 from ..files import read_text
-from .compose import DIRECTIVES, Composed, Layer, compose
+from .compose import DIRECTIVES, Composed, Layer, compose, split_variant, variant_names
 from .config_problems import format_path, geometry_problems, plant_problems, size_problems, world_problems
 from .cost_bound import budget_problems
 from .moving_sweep import speed_axis_problems
@@ -184,8 +184,9 @@ def parse_scenario(
 
 
 def load_scenario(path: str | Path, checks: Sequence[ProblemFinder] = ()) -> Scenario:
-    """Read and validate a scenario file (see parse_scenario)."""
-    return _validated(compose_file(path), checks, Path(path).parent)
+    """Read and validate a scenario file, or one of its variants as `FILE:NAME` (see
+    parse_scenario; compose.py)."""
+    return _validated(compose_file(path), checks, split_variant(path)[0].parent)
 
 
 def load_in_two_steps(path: str | Path) -> tuple[Scenario, Callable[[Sequence[ProblemFinder]], None]]:
@@ -193,7 +194,7 @@ def load_in_two_steps(path: str | Path) -> tuple[Scenario, Callable[[Sequence[Pr
     problem is the same one line as load_scenario's): a sweep refuses a file that fails its
     schema before it starts anything, and runs the solver checks (CasADi) once its pool boots."""
     composed = compose_file(path)
-    scenario = _validated(composed, (), Path(path).parent)
+    scenario = _validated(composed, (), split_variant(path)[0].parent)
 
     def check(checks: Sequence[ProblemFinder]) -> None:
         _report_problems(composed, scenario, [per_variant(check) for check in checks])
@@ -202,17 +203,29 @@ def load_in_two_steps(path: str | Path) -> tuple[Scenario, Callable[[Sequence[Pr
 
 
 def compose_file(path: str | Path) -> Composed:
-    """A scenario file merged over the files its `extends:` chain names (compose.py), each file
-    checked as YAML (bounded, no duplicate keys) but the merged mapping not yet validated."""
-    text = read_text(path, "scenario file")  # a regular file within the size cap
-    return compose_text(text, str(path), Path(path).parent, Path(path))
+    """A scenario file (or its variant, `FILE:NAME`) merged over the files its `extends:` chain
+    names (compose.py), each file checked as YAML (bounded, no duplicate keys) but the merged
+    mapping not yet validated."""
+    file, variant = split_variant(path)
+    text = read_text(file, "scenario file")  # a regular file within the size cap
+    return compose_text(text, str(file), file.parent, file, variant)
+
+
+def scenario_variants(path: str | Path) -> list[str]:
+    """The names of a scenario file's variants (`FILE:NAME` loads one), in the file's order."""
+    file = split_variant(path)[0]
+    return variant_names(_read_layer(read_text(file, "scenario file"), str(file)))
 
 
 def compose_text(
-    text: str, source: str = "<string>", base_dir: Path | None = None, path: Path | None = None
+    text: str,
+    source: str = "<string>",
+    base_dir: Path | None = None,
+    path: Path | None = None,
+    variant: str | None = None,
 ) -> Composed:
     """compose_file of YAML text (`path`: the file it was read from, if any)."""
-    return compose(_read_layer(text, source), base_dir, _read_piece, MAX_YAML_VALUES, path)
+    return compose(_read_layer(text, source), base_dir, _read_piece, MAX_YAML_VALUES, path, variant)
 
 
 def composed_yaml(composed: Composed) -> str:
