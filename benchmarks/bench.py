@@ -56,6 +56,7 @@ from seater_bench.control.factory import build_controller, get_controller  # noq
 from seater_bench.control.guesses import keep_outs, shifted  # noqa: E402
 from seater_bench.control.nmpc_policy import NMPC  # noqa: E402
 from seater_bench.control.ocp import Structure  # noqa: E402
+from seater_bench.control.protocol import StepProblem  # noqa: E402
 from seater_bench.scenario.schema import Controller  # noqa: E402
 from seater_bench.sim.closed_loop import best_plan, simulate  # noqa: E402
 
@@ -158,10 +159,11 @@ class Replayer:
 
 class PeerReplayer:
     def __init__(self, spec, make=None):
+        self.spec = spec
         self.controller = (make or peer_dompc.DoMPCController)(spec)
 
     def solve(self, measured, target, obstacles):
-        return self.controller.solve(measured)
+        return self.controller.solve(StepProblem(measured, target, obstacles, self.spec.vehicle))
 
 
 def closed_loop_peer(spec) -> dict:

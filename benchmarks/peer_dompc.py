@@ -17,7 +17,7 @@ import warnings
 
 import numpy as np
 
-from seater_bench.control.protocol import Plan
+from seater_bench.control.protocol import Plan, StepProblem
 
 
 def import_failure(module: str, package: str) -> str | None:
@@ -95,9 +95,10 @@ class DoMPCController:
         self.build_time_s = time.perf_counter() - started
         self._started = False
 
-    def solve(self, measured, *_ignored) -> Plan:
-        """One make_step from `measured` (do-mpc warm-starts from its own previous solution)."""
-        x0 = np.asarray(measured, float).reshape(3, 1)
+    def solve(self, problem: StepProblem) -> Plan:
+        """One make_step from the measured state (do-mpc warm-starts from its own previous
+        solution; the problem's guess and duals are ours, not its)."""
+        x0 = np.asarray(problem.measured, float).reshape(3, 1)
         if not self._started:
             self._mpc.x0 = x0
             self._mpc.set_initial_guess()

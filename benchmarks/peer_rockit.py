@@ -17,7 +17,7 @@ import warnings
 import numpy as np
 from peer_dompc import import_failure
 
-from seater_bench.control.protocol import Plan
+from seater_bench.control.protocol import Plan, StepProblem
 
 
 def available() -> str | None:
@@ -80,8 +80,9 @@ class RockitController:
         self.build_time_s = time.perf_counter() - started
         self._first = True
 
-    def solve(self, measured, *_ignored) -> Plan:
-        """One solve from `measured`, warm-started from the previous solution."""
+    def solve(self, problem: StepProblem) -> Plan:
+        """One solve from the measured state, warm-started from its own previous solution."""
+        measured = problem.measured
         ocp = self._ocp
         ocp.set_value(self._measured, np.asarray(measured, float))
         if self._first:

@@ -20,6 +20,7 @@ from seater_bench.control.factory import get_controller
 from seater_bench.control.guesses import keep_outs
 from seater_bench.control.model import euler_step
 from seater_bench.control.ocp import Structure
+from seater_bench.control.protocol import StepProblem
 
 POSES = {"start (0, 0, 0)": (0.0, 0.0, 0.0), "pocket (0.7, 0, 0)": (0.7, 0.0, 0.0)}
 
@@ -59,7 +60,9 @@ def study(config: str, horizons=(5, 10, 15, 20, 25)) -> list[dict]:
         for pose_name, pose in POSES.items():
             stay, detour = [], []
             for name, guess in guesses(spec).items():
-                plan = controller.solve(np.array(pose), np.array(spec.target), obstacles, spec.vehicle, guess)
+                plan = controller.solve(
+                    StepProblem(np.array(pose), np.array(spec.target), obstacles, spec.vehicle, guess)
+                )
                 if not plan.success:
                     continue
                 path = predicted_path(spec, pose, plan.controls)

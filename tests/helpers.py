@@ -346,7 +346,7 @@ class RampController:
     def __init__(self, cpu_s: float = 1e-4, sleep_s: float = 0.0):
         self.calls, self.cpu_s, self.sleep_s = 0, cpu_s, sleep_s
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None):
+    def solve(self, problem):
         started = time.perf_counter()
         if self.sleep_s:
             time.sleep(self.sleep_s)

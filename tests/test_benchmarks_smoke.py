@@ -11,6 +11,7 @@ import pytest
 from seater_bench import load_scenario, run_spec
 from seater_bench.control.factory import build_controller
 from seater_bench.control.ocp import Structure
+from seater_bench.control.protocol import StepProblem
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -67,11 +68,10 @@ def test_rockit_peer_finds_our_optimum():
         pytest.skip(peer_rockit.available())
     spec = run_spec(load_scenario(ROOT / "configs" / "obstacles.yaml"), 0.5, 10, 0, 0)
     start = np.array([0.2, -0.1, 0.3])
-    plan = peer_rockit.RockitController(spec).solve(start)
     obstacles = np.array([(o.x, o.y, r) for o, r in zip(spec.obstacles, spec.keep_out_radii_m)])
-    ours = build_controller(Structure.of(spec)).solve(
-        start, np.array(spec.target), obstacles, spec.vehicle, None
-    )
+    problem = StepProblem(start, np.array(spec.target), obstacles, spec.vehicle)
+    plan = peer_rockit.RockitController(spec).solve(problem)
+    ours = build_controller(Structure.of(spec)).solve(problem)
     assert plan.success and ours.success
     assert plan.cost == pytest.approx(ours.cost, rel=1e-5)
     np.testing.assert_allclose(plan.controls, ours.controls, atol=1e-4)

@@ -189,7 +189,7 @@ def test_a_solver_of_the_old_interface_is_one_line():
     class OldSolver:
         build_time_s = 0.0
 
-        def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None): ...
+        def solve(self, problem): ...
 
     spec = contract(Proportional).specs()[0]
     with pytest.raises(SeaterBenchError, match=r"^simulate\(controller=OldSolver\): .*NMPC\(solver\)"):

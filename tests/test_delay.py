@@ -113,9 +113,9 @@ def test_compute_delay_none_is_todays_loop_bit_for_bit():
 def test_odometry_rate_shows_the_latest_sample():
     # 4 Hz at dt 0.1: the controller at t = 0.1 still sees the pose of t = 0 (the robot at 0).
     class Recorder(RampController):
-        def solve(self, measured, *args, **kwargs):
-            self.seen = [*getattr(self, "seen", []), measured[0]]
-            return super().solve(measured, *args, **kwargs)
+        def solve(self, problem):
+            self.seen = [*getattr(self, "seen", []), problem.measured[0]]
+            return super().solve(problem)
 
     spec = one_spec(dt=0.1, loop="{odometry_rate_hz: 4.0}")
     recorder = Recorder()

@@ -23,7 +23,7 @@ from seater_bench.analysis.margin import (
 )
 from seater_bench.cli import app
 from seater_bench.control.nmpc_policy import NMPC
-from seater_bench.control.protocol import Plan
+from seater_bench.control.protocol import Plan, StepProblem
 from seater_bench.runs.executors import local_pool
 from seater_bench.sim.closed_loop import simulate
 from tests.helpers import MINIMAL_YAML, committed_runs, write
@@ -36,8 +36,8 @@ class StraightLine:
 
     build_time_s = 0.0
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None):
-        v = float(np.clip(2.0 * (target[0] - measured[0]), -0.6, 0.6))
+    def solve(self, problem):
+        v = float(np.clip(2.0 * (problem.target[0] - problem.measured[0]), -0.6, 0.6))
         return Plan(np.tile([v, 0.0], (3, 1)), 0.0, True, "ok", 1, CPU_S, cpu_time_s=CPU_S)
 
 
@@ -198,17 +198,17 @@ def test_the_emulated_slower_computer_really_computes_s_times():
     class Counting(StraightLine):
         calls = 0
 
-        def solve(self, *args, **kwargs):
+        def solve(self, problem):
             self.calls += 1
             started = time.thread_time()
             while time.thread_time() - started < 1e-3:  # 1 ms of real CPU work per solve
                 pass
-            plan = super().solve(*args, **kwargs)
+            plan = super().solve(problem)
             return replace(plan, cpu_time_s=time.thread_time() - started)
 
     inner = Counting()
     slow = SlowedController(inner, 2.5)
-    plan = slow.solve(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.zeros((0, 3)), None, None)
+    plan = slow.solve(StepProblem(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.zeros((0, 3)), None))
     assert inner.calls == 2 and plan.iterations == 2
     assert plan.cpu_time_s >= 2.5e-3 and plan.solve_time_s >= plan.cpu_time_s * 0.9
     assert plan.controls[0, 0] == pytest.approx(0.6)  # the last solve's plan is applied

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from seater_bench import SeaterBenchError, expand, load_scenario, parse_scenario
 from seater_bench.cli import app
 from seater_bench.control.prediction import ObstaclePredictor
+from seater_bench.control.protocol import StepProblem
 from seater_bench.scenario.metric_registry import TIMING_METRICS
 from seater_bench.scenario.motion import position, positions
 from seater_bench.scenario.schema import Obstacle
@@ -284,12 +285,12 @@ def test_every_transcription_keeps_out_of_the_predicted_centre_of_each_stage(tra
     controller = build_controller(structure)
     measured, target = np.zeros(3), np.array(spec.target)
     far = np.array([[5.0, 5.0, 0.3, *([5.0, 5.0] * spec.horizon)]])
-    straight = controller.solve(measured, target, far, spec.vehicle, None)
+    straight = controller.solve(StepProblem(measured, target, far, spec.vehicle, None))
     # The obstacle is far away now, but predicted on the straight line at every stage from 3 on:
     # only a per-stage keep-out turns the plan off the line.
     ahead = far.copy()
     ahead[0, 3 + 4 :] = np.tile([0.9, 0.05], spec.horizon - 2)  # a little off: no tie
-    detour = controller.solve(measured, target, ahead, spec.vehicle, None)
+    detour = controller.solve(StepProblem(measured, target, ahead, spec.vehicle, None))
     assert straight.success and detour.success
     assert np.abs(straight.controls[:, 1]).max() < 1e-3 < np.abs(detour.controls[:, 1]).max()
 

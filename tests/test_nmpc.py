@@ -6,6 +6,7 @@ from seater_bench.control import solver_options
 from seater_bench.control.controller import NMPCController
 from seater_bench.control.factory import build_controller
 from seater_bench.control.ocp import Structure, _labels_to_shift
+from seater_bench.control.protocol import StepProblem
 from seater_bench.control.solver_options import RUNNABLE
 from seater_bench.sim.closed_loop import simulate
 from seater_bench.sim.trajectory import TIMING_ARRAYS
@@ -18,7 +19,7 @@ def first_plan(spec):
         -1, 3
     )
     start = np.array([0.2, -0.1, 0.3])  # not the start pose, so no constraint is trivially slack
-    return controller.solve(start, np.array(spec.target), obstacles, spec.vehicle, None)
+    return controller.solve(StepProblem(start, np.array(spec.target), obstacles, spec.vehicle, None))
 
 
 @pytest.mark.parametrize(

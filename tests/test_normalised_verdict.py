@@ -53,10 +53,10 @@ class StraightLine:
     def __init__(self, machine: Machine):
         self.machine = machine
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None):
+    def solve(self, problem):
         cpu = BASE_CPU_S * self.machine.factor
         self.machine.solves += 1
-        v = float(np.clip(2.0 * (target[0] - measured[0]), -0.6, 0.6))
+        v = float(np.clip(2.0 * (problem.target[0] - problem.measured[0]), -0.6, 0.6))
         return Plan(np.tile([v, 0.0], (3, 1)), 0.0, True, "ok", 1, cpu, cpu_time_s=cpu)
 
 

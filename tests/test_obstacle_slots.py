@@ -20,6 +20,7 @@ from seater_bench.control.obstacle_slots import (
     slot_keep_outs,
 )
 from seater_bench.control.ocp import Structure
+from seater_bench.control.protocol import StepProblem
 from seater_bench.sim.closed_loop import simulate
 from tests.helpers import MINIMAL_YAML, MS, SQP_CONVERGED, cluttered, spec_with
 
@@ -115,11 +116,13 @@ def test_the_optimum_with_every_obstacle_is_the_optimum_with_k_slots_on_every_so
     slotted = spec_with({**variant, "max_obstacles": 5}, obstacles=True)
     start, target, obstacles = np.array([0.2, -0.1, 0.3]), np.array(every.target), keep_outs(every)
     full = build_controller(Structure.of(every))
-    optimum = full.solve(start, target, obstacles, every.vehicle, None).controls
+    optimum = full.solve(StepProblem(start, target, obstacles, every.vehicle, None)).controls
     seen = slot_keep_outs(obstacles, np.array([2, EMPTY_SLOT, 0, 1, EMPTY_SLOT]))
     plans = [
-        full.solve(start, target, obstacles, every.vehicle, optimum),
-        build_controller(Structure.of(slotted)).solve(start, target, seen, every.vehicle, optimum),
+        full.solve(StepProblem(start, target, obstacles, every.vehicle, optimum)),
+        build_controller(Structure.of(slotted)).solve(
+            StepProblem(start, target, seen, every.vehicle, optimum)
+        ),
     ]
     assert plans[0].success and plans[1].success
     # HPIPM's default tolerances leave u_{N-1} (seen only by x_N's keep-outs) ~1e-4 from either.
@@ -134,9 +137,9 @@ class Recording:
         self.inner = build_controller(Structure.of(spec))
         self.build_time_s, self.calls = 0.0, []
 
-    def solve(self, measured, target, obstacles, vehicle, initial_guess, duals=None):
-        self.calls.append((np.array(measured), np.array(obstacles), initial_guess))
-        return self.inner.solve(measured, target, obstacles, vehicle, initial_guess, duals)
+    def solve(self, problem):
+        self.calls.append((np.array(problem.measured), np.array(problem.obstacles), problem.initial_guess))
+        return self.inner.solve(problem)
 
 
 def test_each_solve_sees_the_k_obstacles_nearest_its_predicted_path():

@@ -14,6 +14,7 @@ from seater_bench.control.factory import build_controller
 from seater_bench.control.guesses import shifted
 from seater_bench.control.model import euler_step
 from seater_bench.control.ocp import Structure, transcribe
+from seater_bench.control.protocol import StepProblem
 from seater_bench.control.rti import CompiledRTI
 from seater_bench.control.sqp import GaussNewtonSQP
 from seater_bench.sim.closed_loop import RunTimeout, simulate
@@ -44,7 +45,7 @@ def _plans(fields: dict, guess=None, duals=None, start=(0.2, -0.1, 0.3), obstacl
     plugin, compiled = (build_controller(Structure.of(s)) for s in specs)
     assert isinstance(compiled, CompiledRTI) and isinstance(plugin, GaussNewtonSQP)
     args = (np.array(start), np.array(specs[0].target), _obstacles(specs[0]), specs[0].vehicle, guess, duals)
-    return plugin.solve(*args), compiled.solve(*args), compiled
+    return plugin.solve(StepProblem(*args)), compiled.solve(StepProblem(*args)), compiled
 
 
 @pytest.mark.parametrize(
@@ -105,9 +106,9 @@ def test_the_second_guess_is_taken_where_the_plan_switches_sides_and_changes_not
         if duals is None or duals.earlier is None:
             continue
         guess = shifted(plan)  # the "shifted" initial guess, as the loop's
-        both = controller.solve(loop.measured_states[k], *args, guess, duals)
+        both = controller.solve(StepProblem(loop.measured_states[k], *args, guess, duals))
         with_both = controller.last_qp_iterations
-        first_only = controller.solve(loop.measured_states[k], *args, guess, tuple(duals))
+        first_only = controller.solve(StepProblem(loop.measured_states[k], *args, guess, tuple(duals)))
         fewer += with_both < controller.last_qp_iterations
         assert with_both <= controller.last_qp_iterations + 3  # a poor second guess costs no iterations
         np.testing.assert_allclose(both.controls, first_only.controls, rtol=0, atol=1e-9)
@@ -121,9 +122,9 @@ def test_a_solve_does_not_depend_on_what_the_controller_solved_before():
     )
     controller = build_controller(Structure.of(spec))
     args = (np.array(spec.target), _obstacles(spec), spec.vehicle, None)
-    first = controller.solve(np.array([0.2, -0.1, 0.3]), *args)
-    controller.solve(np.array([0.6, 0.2, -1.0]), *args)
-    again = controller.solve(np.array([0.2, -0.1, 0.3]), *args)
+    first = controller.solve(StepProblem(np.array([0.2, -0.1, 0.3]), *args))
+    controller.solve(StepProblem(np.array([0.6, 0.2, -1.0]), *args))
+    again = controller.solve(StepProblem(np.array([0.2, -0.1, 0.3]), *args))
     np.testing.assert_array_equal(first.controls, again.controls)
     for a, b in zip(first.duals, again.duals):
         np.testing.assert_array_equal(a, b)
@@ -296,14 +297,17 @@ def test_per_stage_obstacle_centres_give_the_daqp_plugins_plan(from_other_contro
     assert np.ptp(rows[0, 4::2]) > 0.5  # each stage its own centre
     guess = np.random.default_rng(1).uniform(-0.3, 0.3, (spec.horizon, 2)) if from_other_controls else None
     args = (np.array([0.8, -0.05, 0.1]), np.array(spec.target), rows, spec.vehicle, guess, None)
-    reference, plan = plugin.solve(*args), compiled.solve(*args)
+    reference, plan = plugin.solve(StepProblem(*args)), compiled.solve(StepProblem(*args))
     assert reference.success and plan.success
     np.testing.assert_allclose(plan.controls, reference.controls, rtol=0, atol=1e-9)
     assert plan.cost == pytest.approx(reference.cost, rel=1e-9)
     # The stages' own centres decide: held at the centre now, the plan is another one.
     held = rows.copy()
     held[:, 3:] = np.tile(rows[:, :2], spec.horizon)
-    assert np.abs(compiled.solve(args[0], args[1], held, *args[3:]).controls - plan.controls).max() > 1e-3
+    assert (
+        np.abs(compiled.solve(StepProblem(args[0], args[1], held, *args[3:])).controls - plan.controls).max()
+        > 1e-3
+    )
 
 
 @pytest.mark.parametrize(

@@ -18,6 +18,7 @@ from seater_bench.cli import app
 from seater_bench.control.bicycle import BicycleRun, steer
 from seater_bench.control.factory import build_controller
 from seater_bench.control.ocp import Structure
+from seater_bench.control.protocol import StepProblem
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.schema import Vehicle
 from seater_bench.scenario.spec import expand
@@ -104,7 +105,7 @@ def test_the_ocp_keeps_steering_and_its_rate_within_bounds(name):
     run.delta = -0.4  # the plant's wheels turned right: the plan must steer left from there
     target, obstacles = np.array([1.5, 0.8, 0.0]), np.zeros((0, 3))
     params = np.append(obstacles.reshape(-1), run.delta)
-    plan = inner.solve(np.zeros(3), target, params, spec.vehicle, None)
+    plan = inner.solve(StepProblem(np.zeros(3), target, params, spec.vehicle, None))
     assert plan.success, plan.status
     delta = plan.controls[:, 1]
     step = CAR.max_steering_rate_radps * spec.dt_s
@@ -112,7 +113,7 @@ def test_the_ocp_keeps_steering_and_its_rate_within_bounds(name):
     assert np.abs(np.diff(np.r_[run.delta, delta])).max() <= step + 1e-6
     assert delta[0] > run.delta + 0.5 * step  # it does steer left, as far as it may
     # what the closed loop gets back is (v, omega) with omega = v tan(delta) / L
-    commands = run.solve(np.zeros(3), target, obstacles, spec.vehicle, None).controls
+    commands = run.solve(StepProblem(np.zeros(3), target, obstacles, spec.vehicle, None)).controls
     np.testing.assert_allclose(commands[:, 1], plan.controls[:, 0] * np.tan(delta) / 0.5, atol=1e-6)
 
 

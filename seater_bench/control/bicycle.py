@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from ..scenario.schema import Vehicle
-from .protocol import OCPSolver, Plan
+from .protocol import OCPSolver, Plan, StepProblem
 
 # Below this speed [m/s] a command's omega says nothing about the steering: it is held.
 STANDSTILL_MPS = 1e-6
@@ -99,19 +99,11 @@ class BicycleRun:
         self.build_time_s = inner.build_time_s
         self.replayable = getattr(inner, "replayable", True)
 
-    def solve(
-        self,
-        measured: np.ndarray,
-        target: np.ndarray,
-        obstacles: np.ndarray,
-        vehicle: Vehicle,
-        initial_guess: np.ndarray | None,
-        duals: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> Plan:
-        wheelbase = vehicle.wheelbase_m
-        guess = None if initial_guess is None else to_steering(initial_guess, wheelbase, self.delta)
-        params = np.append(np.asarray(obstacles, float).reshape(-1), self.delta)
-        plan = self.inner.solve(measured, target, params, vehicle, guess, duals)
+    def solve(self, problem: StepProblem) -> Plan:
+        wheelbase, guess = problem.vehicle.wheelbase_m, problem.initial_guess
+        steering_guess = None if guess is None else to_steering(guess, wheelbase, self.delta)
+        params = np.append(np.asarray(problem.obstacles, float).reshape(-1), self.delta)
+        plan = self.inner.solve(replace(problem, obstacles=params, initial_guess=steering_guess))
         return replace(plan, controls=to_yaw_rate(plan.controls, wheelbase))
 
     def commanded(self, command: np.ndarray) -> None:

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..scenario.schema import Vehicle
 from .ocp import OCP, Structure, transcribe
-from .protocol import Plan
+from .protocol import Plan, StepProblem
 
 
 class NMPCController:
@@ -59,23 +59,15 @@ class NMPCController:
             return controls
         return np.asarray(self.ocp.guess(controls, measured)).reshape(-1)
 
-    def _load_inputs(
-        self,
-        inputs: list[np.ndarray],
-        measured: np.ndarray,
-        target: np.ndarray,
-        obstacles: np.ndarray,
-        vehicle: Vehicle,
-        initial_guess: np.ndarray | None,
-        duals: tuple[np.ndarray, np.ndarray] | None,
-    ) -> None:
-        """One solve's arguments into bound arrays: w (the primal guess), p, lbw, ubw, lam_w, lam_g."""
+    def _load_inputs(self, inputs: list[np.ndarray], problem: StepProblem) -> None:
+        """One solve's problem into bound arrays: w (the primal guess), p, lbw, ubw, lam_w, lam_g."""
         w_in, p_in, lbw_in, ubw_in, lam_w_in, lam_g_in = inputs
-        lower, upper = self.bounds(vehicle)
-        w_in[:] = self._primal_guess(measured, initial_guess)
-        p_in[:3], p_in[3:6], p_in[6:] = measured, target, np.asarray(obstacles, float).reshape(-1)
+        lower, upper = self.bounds(problem.vehicle)
+        w_in[:] = self._primal_guess(problem.measured, problem.initial_guess)
+        p_in[:3], p_in[3:6] = problem.measured, problem.target
+        p_in[6:] = np.asarray(problem.obstacles, float).reshape(-1)
         lbw_in[:], ubw_in[:] = lower, upper
-        dual_guess = self._dual_guess(duals)
+        dual_guess = self._dual_guess(problem.duals)
         if dual_guess is None:
             lam_w_in[:], lam_g_in[:] = 0.0, 0.0
         else:
@@ -90,17 +82,6 @@ class NMPCController:
         lam_w, lam_g = duals
         return lam_w[self.ocp.shift_w], lam_g[self.ocp.shift_g]
 
-    def solve(
-        self,
-        measured: np.ndarray,
-        target: np.ndarray,
-        obstacles: np.ndarray,
-        vehicle: Vehicle,
-        initial_guess: np.ndarray | None,
-        duals: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> Plan:
-        """Solve the OCP from `measured`; obstacles is (n, 3): x, y, keep-out radius.
-
-        initial_guess: (N, 2) controls; duals: the previous Plan's duals (used only with
-        warm_start_duals), shifted here by one stage."""
+    def solve(self, problem: StepProblem) -> Plan:
+        """Solve one step's OCP (StepProblem); the duals are shifted here by one stage."""
         raise NotImplementedError

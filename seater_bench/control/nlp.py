@@ -7,10 +7,9 @@ import time
 import casadi as ca
 import numpy as np
 
-from ..scenario.schema import Vehicle
 from .codegen import compiled_nlp
 from .controller import NMPCController
-from .protocol import Plan
+from .protocol import Plan, StepProblem
 from .solver_options import QUIET_FATROP, QUIET_IPOPT
 
 # IPOPT statuses that leave a plan we apply as it is.
@@ -57,18 +56,11 @@ class NLPController(NMPCController):
         moving = "_moving" if s.moving else ""
         return f"{s.controller.transcription}_{s.controller.solver}_N{s.horizon}_obs{s.n_obstacles}{moving}"
 
-    def solve(
-        self,
-        measured: np.ndarray,
-        target: np.ndarray,
-        obstacles: np.ndarray,
-        vehicle: Vehicle,
-        initial_guess: np.ndarray | None,
-        duals: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> Plan:
-        lower, upper = self.bounds(vehicle)
-        guess = self._primal_guess(measured, initial_guess)
-        params = np.concatenate([measured, target, np.asarray(obstacles, float).reshape(-1)])
+    def solve(self, problem: StepProblem) -> Plan:
+        lower, upper = self.bounds(problem.vehicle)
+        guess = self._primal_guess(problem.measured, problem.initial_guess)
+        obstacles = np.asarray(problem.obstacles, float).reshape(-1)
+        params = np.concatenate([problem.measured, problem.target, obstacles])
         if self._single:  # exactly the arguments of the paper's setup (kept bit-identical)
             lbg: float | np.ndarray
             ubg: float | np.ndarray
@@ -76,7 +68,7 @@ class NLPController(NMPCController):
         else:
             lbg, ubg = self.ocp.lbg, self.ocp.ubg
         extra = {}
-        dual_guess = self._dual_guess(duals)
+        dual_guess = self._dual_guess(problem.duals)
         if dual_guess is not None:
             extra = {"lam_x0": dual_guess[0], "lam_g0": dual_guess[1]}
         cpu_started, started = time.thread_time_ns(), time.perf_counter()

@@ -23,7 +23,7 @@ from .factory import get_controller
 from .guesses import initial_guess, shifted
 from .interface import Decision, Observation
 from .ocp import Structure
-from .protocol import ClosedLoopRunner, OCPSolver, Plan
+from .protocol import ClosedLoopRunner, OCPSolver, Plan, StepProblem
 
 
 @dataclass(frozen=True)
@@ -53,12 +53,14 @@ def best_plan(
     after another."""
     plans = [
         solver.solve(
-            measured,
-            target,
-            obstacles,
-            spec.vehicle,
-            initial_guess(name, previous_plan, spec),
-            previous_duals if name == "shifted" else None,
+            StepProblem(
+                measured,
+                target,
+                obstacles,
+                spec.vehicle,
+                initial_guess(name, previous_plan, spec),
+                previous_duals if name == "shifted" else None,
+            )
         )
         for name in spec.controller.initial_guesses
     ]

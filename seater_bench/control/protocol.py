@@ -34,6 +34,22 @@ class Plan:
     phases: tuple[float, float, float] | None = None
 
 
+@dataclass(frozen=True)
+class StepProblem:
+    """One step's optimal control problem, as a solver takes it: from the `measured` state to the
+    `target` pose, past the `obstacles` ((n, 3) rows x, y, keep-out radius; with predictions the
+    rows of nmpc_policy.solver_rows), within the `vehicle`'s bounds, from an `initial_guess` of
+    the controls ((N, 2); None: zeros) and the previous solve's `duals` (used only with
+    warm_start_duals, shifted by the solver)."""
+
+    measured: np.ndarray
+    target: np.ndarray
+    obstacles: np.ndarray
+    vehicle: Vehicle
+    initial_guess: np.ndarray | None = None
+    duals: tuple[np.ndarray, np.ndarray] | None = None
+
+
 class OCPSolver(Protocol):
     """One OCP solve: the solvers of this package, or a peer behind their interface
     (benchmarks/peer_dompc.py), inside nmpc_policy.NMPC. A peer that keeps its own warm start
@@ -41,15 +57,7 @@ class OCPSolver(Protocol):
 
     build_time_s: float
 
-    def solve(
-        self,
-        measured: np.ndarray,
-        target: np.ndarray,
-        obstacles: np.ndarray,
-        vehicle: Vehicle,
-        initial_guess: np.ndarray | None,
-        duals: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> Plan: ...
+    def solve(self, problem: StepProblem) -> Plan: ...
 
 
 class RTIDuals(tuple):

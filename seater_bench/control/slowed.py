@@ -16,11 +16,10 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 
-from .protocol import OCPSolver, Plan
+from .protocol import OCPSolver, Plan, StepProblem
 
 # Between two repeats the caches are overwritten (untimed), as the loop's own work between two
 # steps (plant, noise, bookkeeping) does: repeats from the same inputs otherwise run with hot
@@ -59,13 +58,13 @@ class SlowedController:
         self.build_time_s = controller.build_time_s
         self.replayable = getattr(controller, "replayable", True)
 
-    def solve(self, *args: Any, **kwargs: Any) -> Plan:
+    def solve(self, problem: StepProblem) -> Plan:
         repeats = math.floor(self.slowdown)
         plans = []
         for number in range(repeats):
             if number:
                 evict_caches()  # not timed: the plans' own times are summed below
-            plans.append(self.controller.solve(*args, **kwargs))
+            plans.append(self.controller.solve(problem))
         wall = sum(p.solve_time_s for p in plans)
         cpu = sum(p.cpu_time_s for p in plans)
         fraction = self.slowdown - repeats

@@ -14,10 +14,9 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from ..scenario.schema import Vehicle
 from .codegen import compiled_function
 from .controller import NMPCController
-from .protocol import Plan
+from .protocol import Plan, StepProblem
 from .solver_options import QP_DEFAULTS, nested_options
 
 # than this (the constraints are squared distances in m^2, the dynamics in m and rad).
@@ -116,20 +115,12 @@ class GaussNewtonSQP(NMPCController):
             buffer.set_res(index, memoryview(array))  # type: ignore[arg-type]
         return buffer, trigger
 
-    def solve(
-        self,
-        measured: np.ndarray,
-        target: np.ndarray,
-        obstacles: np.ndarray,
-        vehicle: Vehicle,
-        initial_guess: np.ndarray | None,
-        duals: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> Plan:
+    def solve(self, problem: StepProblem) -> Plan:
         entered = time.perf_counter_ns()
         cfg = self.structure.controller
         w_in, lam_w_in, lam_g_in = self._inputs[0], self._inputs[4], self._inputs[5]
         w_out, lam_w_out, lam_g_out, cost, step, violation = self._outputs
-        self._load_inputs(self._inputs, measured, target, obstacles, vehicle, initial_guess, duals)
+        self._load_inputs(self._inputs, problem)
         iterations, success, lin_ns, qp_ns = 0, True, 0, 0
         linearise, qp_step, clock = self._linearise, self._qp_step, time.perf_counter_ns
         cpu_started, started = time.thread_time_ns(), clock()

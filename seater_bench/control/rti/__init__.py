@@ -41,7 +41,6 @@ import casadi as ca
 import numpy as np
 
 from ...errors import SeaterBenchError
-from ...scenario.schema import Vehicle
 from ...scenario.spec import RunSpec
 from ..codegen import compiled_library
 from ..controller import NMPCController
@@ -58,7 +57,7 @@ from ..ocp import (
     transcribe,
 )
 from ..prediction import ObstaclePredictor
-from ..protocol import CompiledLoop, Plan, RTIDuals
+from ..protocol import CompiledLoop, Plan, RTIDuals, StepProblem
 from ..sqp import GN_REGULARISATION, QP_FEASIBILITY_TOL
 from .abi import (  # noqa: F401 - re-exported
     DOUBLE_P,
@@ -236,18 +235,11 @@ class CompiledRTI(NMPCController):
             self._free(context)
             self._context = None
 
-    def solve(
-        self,
-        measured: np.ndarray,
-        target: np.ndarray,
-        obstacles: np.ndarray,
-        vehicle: Vehicle,
-        initial_guess: np.ndarray | None,
-        duals: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> Plan:
+    def solve(self, problem: StepProblem) -> Plan:
         entered = time.perf_counter()
         inputs = [self._w0, self._p, self._lbw, self._ubw, self._lam_w0, self._lam_g0]
-        self._load_inputs(inputs, measured, target, obstacles, vehicle, initial_guess, duals)
+        self._load_inputs(inputs, problem)
+        duals = problem.duals
         # _load_inputs shifted the duals into lam_w0, lam_g0 (with warm_start_duals); the second
         # guess is the dual guess those duals' solve started from, shifted once more.
         guessed = duals is not None and self.structure.controller.warm_start_duals
