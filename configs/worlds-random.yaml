@@ -67,6 +67,33 @@ variants:
       dt_s: [0.2]
       horizon: [20]
       world: 10
+  # Five controllers ranked on the 50 worlds of the fast variant at one cell (dt 0.2 s, N 20):
+  # the fast NMPC, the paper's NMPC (IPOPT), MPPI, DWA and pure pursuit, each seeing the 8 discs
+  # nearest its predicted path. `seater-bench leaderboard results/leaderboard-worlds-random`.
+  leaderboard:
+    extends: base/baseline-controllers.yaml
+    remove: controller
+    name: leaderboard-worlds-random
+    description: >
+      Five controllers on 50 random-disc worlds (0.1, 0.25 and 0.5 discs/m² on 20 x 20 m, start and
+      goal drawn per world), dt 0.2 s, N 20: fast NMPC, IPOPT NMPC, MPPI, DWA, pure pursuit.
+    controllers:
+      nmpc-fast: {max_obstacles: 8}
+      nmpc-ipopt:             # the paper's controller (base/paper-controller.yaml), K = 8
+        transcription: single_shooting
+        Q: [1.0, 5.0, 0.1]
+        R: [0.5, 0.05]
+        solver: ipopt
+        warm_start: true
+        max_obstacles: 8
+      mppi: {max_obstacles: 8}
+      dwa: {max_obstacles: 8}
+      pure-pursuit: {max_obstacles: 8}
+    grid:
+      controller: [nmpc-fast, nmpc-ipopt, mppi, dwa, pure-pursuit]
+      dt_s: [0.2]
+      horizon: [20]
+      world: 50
   # The new question of docs/recommend.md: the best (dt, N, Q, R) for these worlds with the fast
   # controller at a pass rate >= 0.95 on the lower 95 % Wilson bound, the real-time rule
   # included. `seater-bench recommend configs/worlds-random.yaml:recommend-fast`.

@@ -569,6 +569,7 @@ MERGED_CONTENT = {
     "worlds-map.yaml:fast": "51716dab481142bd",
     "worlds-random.yaml": "ef69c6d65cb2a5c6",
     "worlds-random.yaml:baselines": "61fd252e8c8412b5",
+    "worlds-random.yaml:leaderboard": "a046a5062864e460",  # five controllers ranked: new
     "worlds-random.yaml:fast": "f73feec37d6d607d",
     "worlds-random.yaml:fast-none": "634f34618822efe6",
     "worlds-random.yaml:recommend-fast": "b009d008d633ffb0",
