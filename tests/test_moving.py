@@ -231,10 +231,16 @@ def test_lockstep_over_ros_with_moving_obstacles_equals_the_inprocess_run(tmp_pa
 
 @pytest.mark.parametrize(
     ("transport", "mode", "refused"),
-    [("ros2", "realtime", True), ("ros2", "lockstep", False), ("inprocess", "realtime", False)],
+    [
+        ("ros2", "realtime", True),
+        ("ros", "realtime", True),
+        ("ros2", "lockstep", False),
+        ("ros", "lockstep", False),
+        ("inprocess", "realtime", False),
+    ],
 )
-def test_moving_obstacles_over_ros2_in_realtime_are_refused_in_one_line(tmp_path, transport, mode, refused):
-    """Their motion runs on sim time; a realtime ROS 2 graph stamps wall-clock time."""
+def test_moving_obstacles_over_ros_in_realtime_are_refused_in_one_line(tmp_path, transport, mode, refused):
+    """Their motion runs on sim time; a realtime ROS graph (1 or 2) stamps wall-clock time."""
     copy_pieces(tmp_path)
     text = (CONFIGS / "moving.yaml").read_text()
     config = write(
@@ -242,7 +248,7 @@ def test_moving_obstacles_over_ros2_in_realtime_are_refused_in_one_line(tmp_path
     )
     result = CliRunner().invoke(app, ["validate", str(config)])
     if refused:
-        one_error_line(result, "moving.yaml", "moving obstacles over transport ros2 need ros.mode lockstep")
+        one_error_line(result, "moving.yaml", f"moving obstacles over transport {transport} need ros.mode lockstep")
     else:
         assert result.exit_code == 0, result.output
 

@@ -526,9 +526,9 @@ class Scenario(Frozen):
         moving = any_moving([*self.obstacles, *cases]) or (
             self.world is not None and self.world.moving_discs is not None
         )
-        if moving and self.transport == "ros2" and self.ros.mode != "lockstep":
+        if moving and self.transport != "inprocess" and self.ros.mode != "lockstep":
             # Their motion is a function of sim time; realtime stamps are wall-clock time.
-            raise ValueError("moving obstacles over transport ros2 need ros.mode lockstep")
+            raise ValueError(f"moving obstacles over transport {self.transport} need ros.mode lockstep")
 
     def _actuator_fits(self) -> None:
         v_range = max(abs(self.vehicle.v_min_mps), self.vehicle.v_max_mps)
