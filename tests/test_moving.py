@@ -248,7 +248,8 @@ def test_moving_obstacles_over_ros_in_realtime_are_refused_in_one_line(tmp_path,
     )
     result = CliRunner().invoke(app, ["validate", str(config)])
     if refused:
-        one_error_line(result, "moving.yaml", f"moving obstacles over transport {transport} need ros.mode lockstep")
+        expected = f"moving obstacles over transport {transport} need ros.mode lockstep"
+        one_error_line(result, "moving.yaml", expected)
     else:
         assert result.exit_code == 0, result.output
 
