@@ -215,6 +215,18 @@ reproduce-ros2-tables: ros2-deps
 ros-overhead: ros-deps ros2-deps
 	$(BIN)/python benchmarks/ros_overhead.py --output results/ros-overhead.md
 
+# --- worlds: the generated and map worlds of docs/worlds.md (IPOPT on 2 worlds each, the fast
+# controller on 20-50, the same without guidance) -> results/worlds-*/ and their tables
+# results/worlds-*.md (pass rate by difficulty quintile included).
+WORLD_SWEEPS := $(foreach file,worlds-random worlds-barn worlds-corridor,configs/$(file).yaml \
+	configs/$(file).yaml:fast configs/$(file).yaml:fast-none) configs/worlds-map.yaml configs/worlds-map.yaml:fast
+WORLD_TABLES := $(foreach file,worlds-random worlds-barn worlds-corridor,$(file) $(file)-fast $(file)-fast-none) \
+	worlds-map worlds-map-fast
+.PHONY: reproduce-worlds
+reproduce-worlds: $(STAMP)
+	$(SB) sweep $(WORLD_SWEEPS) --workers $(WORKERS)
+	for name in $(WORLD_TABLES); do $(SB) table results/$$name --format md --output results/$$name.md || exit 1; done
+
 # --- baselines: MPPI, DWA and pure pursuit against the NMPC on Table 1 and 2 cells, Tables 3-4
 # and 10 random worlds, one study per task with a controller axis (the variants `baselines` ->
 # results/baselines-*/: `seater-bench leaderboard results/baselines-table1`), and MPPI's
