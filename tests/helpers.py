@@ -651,3 +651,48 @@ def lifecycle_spec(target_x: float = 3.0):
 
     text = ROS_SCENARIO.replace("[[3.0, 0.0, 0.0]]", f"[[{target_x}, 0.0, 0.0]]")
     return expand(parse_scenario(text, "lifecycle.yaml"))[0]
+
+
+# --- a command measured in a child: its exit, output, wall time and peak memory --------------
+
+
+@dataclass
+class Measured:
+    returncode: int
+    stdout: str
+    stderr: str
+    elapsed_s: float
+    peak_mb: float  # the child's peak resident memory (wait4's ru_maxrss)
+
+    def stderr_lines(self) -> list[str]:
+        return [line for line in self.stderr.splitlines() if line.strip()]
+
+
+def measured_command(folder: Path, *arguments: str, timeout_s: float = 60.0) -> Measured:
+    """`python -m seater_bench ARGUMENTS` in folder, in its own session (killed with its group
+    past timeout_s), measured: the property tests' bounds are on the whole command."""
+    out, err = folder / ".measured-out", folder / ".measured-err"
+    started = time.monotonic()
+    with out.open("w") as stdout, err.open("w") as stderr:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "seater_bench", *arguments],
+            cwd=folder,
+            stdout=stdout,
+            stderr=stderr,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    while True:
+        pid, status, usage = os.wait4(process.pid, os.WNOHANG)
+        if pid:
+            break
+        if time.monotonic() - started > timeout_s:
+            os.killpg(process.pid, signal.SIGKILL)
+        time.sleep(0.02)
+    elapsed = time.monotonic() - started
+    process.returncode = os.waitstatus_to_exitcode(status)
+    try:
+        os.killpg(process.pid, signal.SIGKILL)  # nothing of the command outlives it
+    except ProcessLookupError:
+        pass
+    return Measured(process.returncode, out.read_text(), err.read_text(), elapsed, usage.ru_maxrss / 1024)

@@ -186,7 +186,7 @@ def test_any_loop_section_parses_or_fails_in_one_line(section):
     except SeaterBenchError as error:
         assert "\n" not in str(error) and "loop" in str(error)
         return
-    variants = scenario.loop.variants()
+    variants = list(scenario.loop.variants())
     assert len(expand(scenario)) == len(variants) >= 1
     assert all(math.isfinite(v.delay_s) and 1 <= v.slowdown <= SLOWDOWN_LIMIT for v in variants)
 

@@ -12,6 +12,8 @@ ideal actuator, the command is the velocity.
 from __future__ import annotations
 
 import itertools
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Annotated, Any, Self
 
@@ -92,10 +94,10 @@ class Actuator(ActuatorAxis):
             if twice:
                 name = sorted(twice)[0]
                 raise ValueError(f"{name} is given for both axes and under {axis}: give it one way")
-        for params in self.variants():
-            for axis, resolved in zip(("v", "omega"), params.axes()):
-                if resolved.decel_max_per_s2 is not None and resolved.accel_max_per_s2 is None:
-                    raise ValueError(f"{axis}: decel_max_per_s2 needs accel_max_per_s2")
+        for axis in ("v", "omega"):  # of every combination, from the keys alone (not built)
+            given = {**ActuatorAxis.given(self), **getattr(self, axis).given()}
+            if "decel_max_per_s2" in given and "accel_max_per_s2" not in given:
+                raise ValueError(f"{axis}: decel_max_per_s2 needs accel_max_per_s2")
         return self
 
     def _flat(self) -> dict[str, object]:
@@ -105,21 +107,28 @@ class Actuator(ActuatorAxis):
             flat.update({f"{axis}.{name}": value for name, value in getattr(self, axis).given().items()})
         return flat
 
-    def variants(self) -> list[Actuator]:
+    def _axes(self) -> dict[str, list]:
+        """Each given key's values, each once, in the order given."""
+        return {k: list(dict.fromkeys(v if isinstance(v, list) else [v])) for k, v in self._flat().items()}
+
+    def _combinations(self) -> Iterator[tuple]:
+        axes = self._axes()
+        return (tuple(zip(axes, combo)) for combo in itertools.product(*axes.values()))
+
+    def count(self) -> int:
+        """How many combinations variants() gives, without building them."""
+        return math.prod(len(values) for values in self._axes().values())
+
+    def variants(self) -> Iterator[Actuator]:
         """Every combination of the list-valued keys (in the order of the fields, the last fastest),
-        each an Actuator of single values."""
-        flat = self._flat()
-        axes = [v if isinstance(v, list) else [v] for v in flat.values()]
-        out = []
-        for combo in itertools.product(*axes):
-            both: dict[str, object] = {}
-            per_axis: dict[str, dict[str, object]] = {"v": {}, "omega": {}}
-            for key, value in zip(flat, combo):
-                axis, _, name = key.rpartition(".")
-                (per_axis[axis] if axis else both)[name] = value
-            fields: dict[str, Any] = {**both, **{a: ActuatorAxis(**p) for a, p in per_axis.items()}}
-            out.append(Actuator.model_construct(**fields))
-        return out
+        each an Actuator of single values, one at a time."""
+        return (_built(combo) for combo in self._combinations())
+
+    def values(self, axis: str, name: str) -> list:
+        """The values `name` takes on `axis` (v or omega): its own if given there, else the
+        section's; [] if given neither way."""
+        axes = self._axes()
+        return axes.get(f"{axis}.{name}", axes.get(name, []))
 
     def axes(self) -> tuple[AxisParams, AxisParams]:
         """(v, omega) of a single-valued actuator, every omitted value at its default."""
@@ -162,31 +171,80 @@ class Actuator(ActuatorAxis):
         return " ".join(parts) or "ideal"
 
 
+# A list of sections is joined with each combination once: that needs the combinations of the
+# earlier sections at hand, so a list of sections is bounded (one section's axes are not).
+MAX_LISTED_COMBINATIONS = 100_000
+
+
+def listed_problem(section: ActuatorSection | None) -> str | None:
+    """What is wrong with a list of sections too large to join, or None (plant.actuator)."""
+    if not isinstance(section, list):
+        return None
+    total = sum(one.count() for one in section)
+    if total <= MAX_LISTED_COMBINATIONS:
+        return None
+    return (
+        f"actuator: a list of sections with {total} combinations in all; expected at most "
+        f"{MAX_LISTED_COMBINATIONS} (one section with lists has no such bound)"
+    )
+
+
 ActuatorSection = Actuator | Annotated[list[Actuator], Field(min_length=1, max_length=100)]
 
 
-def actuator_variants(section: ActuatorSection | None) -> list[Actuator | None]:
-    """One run's actuator each: the combinations of a section's sweep axes, of each section of a
-    list in turn (a combination given twice runs once); [None] without a section."""
+def _built(combo: tuple) -> Actuator:
+    both: dict[str, object] = {}
+    per_axis: dict[str, dict[str, object]] = {"v": {}, "omega": {}}
+    for key, value in combo:
+        axis, _, name = key.rpartition(".")
+        (per_axis[axis] if axis else both)[name] = value
+    fields: dict[str, Any] = {**both, **{a: ActuatorAxis(**p) for a, p in per_axis.items()}}
+    return Actuator.model_construct(**fields)
+
+
+def _unique_combinations(section: ActuatorSection) -> Iterator[tuple]:
+    if not isinstance(section, list):
+        yield from section._combinations()  # distinct: each key's values are
+        return
+    seen: set[tuple] = set()  # at most MAX_LISTED_COMBINATIONS
+    for one in section:
+        for combo in one._combinations():
+            if combo not in seen:
+                seen.add(combo)
+                yield combo
+
+
+def actuator_variants(section: ActuatorSection | None) -> Iterator[Actuator | None]:
+    """One run's actuator each, one at a time: the combinations of a section's sweep axes, of
+    each section of a list in turn (a combination given twice runs once); None alone without a
+    section."""
     if section is None:
-        return [None]
-    sections = section if isinstance(section, list) else [section]
-    unique: dict[str, Actuator] = {}
-    for one in sections:
-        for variant in one.variants():
-            unique.setdefault(variant.model_dump_json(), variant)
-    return list(unique.values())
+        return iter([None])
+    return (_built(combo) for combo in _unique_combinations(section))
+
+
+def actuator_count(section: ActuatorSection | None) -> int:
+    """How many actuators actuator_variants gives: one section's without building them."""
+    if section is None:
+        return 1
+    if not isinstance(section, list):
+        return section.count()
+    return sum(1 for _ in _unique_combinations(section))
+
+
+def first_actuator(section: ActuatorSection | None) -> Actuator | None:
+    return next(actuator_variants(section))
 
 
 def actuator_fits(section: ActuatorSection | None, v_range: float, omega_range: float, where: str) -> None:
     """A ValueError naming the key for an actuator no command can move: a deadband at least as
     wide as the command range (|v| <= v_range, |omega| <= omega_range)."""
-    for variant in actuator_variants(section):
-        if variant is None:
-            continue
-        for axis, params, limit in zip(("v", "omega"), variant.axes(), (v_range, omega_range)):
-            if params.deadband >= limit:
-                raise ValueError(
-                    f"{where}.{axis} deadband {params.deadband:g} is as wide as the command range "
-                    f"(|{axis}| <= {limit:g}): no command would move the robot"
-                )
+    sections = [] if section is None else section if isinstance(section, list) else [section]
+    for one in sections:  # each deadband value on its own: the other keys do not change it
+        for axis, limit in zip(("v", "omega"), (v_range, omega_range)):
+            for deadband in one.values(axis, "deadband"):
+                if deadband >= limit:
+                    raise ValueError(
+                        f"{where}.{axis} deadband {deadband:g} is as wide as the command range "
+                        f"(|{axis}| <= {limit:g}): no command would move the robot"
+                    )

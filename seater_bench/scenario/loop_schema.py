@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Iterator
 from typing import Annotated, Literal, Self
 
 from pydantic import Field, field_validator, model_validator
@@ -123,37 +124,51 @@ class LoopSection(Frozen):
 
     @model_validator(mode="after")
     def _options_valid(self) -> Self:
-        for options in self._combinations():
-            LoopOptions.model_validate(options)  # its ValueError names the field
+        # LoopOptions' own checks tie one axis to compute_delay (a single value): each value of
+        # each axis, with the other axes at their first, stands for every combination it is in
+        # (O(values), where building every combination is the product of the axes' lengths).
+        first = {name: axis[0] for name, axis in self._axes().items()}
+        for name, axis in self._axes().items():
+            for value in axis:
+                LoopOptions.model_validate({**first, name: value})  # its ValueError names the field
         return self
 
-    def _combinations(self) -> list[dict]:
-        values = self.model_dump()
-        names = list(values)
-        axes = [v if isinstance(v, list) else [v] for v in values.values()]
-        return [dict(zip(names, combo)) for combo in itertools.product(*axes)]
+    def _axes(self) -> dict[str, list]:
+        return {name: v if isinstance(v, list) else [v] for name, v in self.model_dump().items()}
 
-    def variants(self) -> list[LoopOptions]:
-        """Every combination of the axes, in the order of the fields, the last fastest."""
-        return [LoopOptions.model_validate(options) for options in self._combinations()]
+    def _combinations(self) -> Iterator[dict]:
+        axes = self._axes()
+        names = list(axes)
+        return (dict(zip(names, combo)) for combo in itertools.product(*axes.values()))
+
+    def variants(self) -> Iterator[LoopOptions]:
+        """Every combination of the axes, in the order of the fields, the last fastest, one at a
+        time (four 100-value axes are 10^8 of them: count() says so without building them)."""
+        return (LoopOptions.model_validate(options) for options in self._combinations())
 
     def count(self) -> int:
-        return len(self._combinations())
+        """How many combinations variants() gives: the product of the axes' lengths (each axis's
+        values are distinct)."""
+        return math.prod(len(axis) for axis in self._axes().values())
+
+    def values(self, name: str) -> list:
+        """The values axis `name` takes (one without a list)."""
+        return self._axes()[name]
 
     def first(self) -> LoopOptions:
-        return self.variants()[0]
+        return next(self.variants())
 
 
 def loop_fits_plant(loop: LoopSection, plant_type: str) -> None:
     """What each plant can model: mismatch scales and the odometry rate on the kinematic
     plant, the friction scale on MuJoCo (a ValueError naming the key otherwise)."""
-    options = loop.variants()
-    if plant_type == "kinematic" and any(o.friction_scale != 1.0 for o in options):
+    if plant_type == "kinematic" and loop.values("friction_scale") != [1.0]:
         raise ValueError("loop.friction_scale needs plant type mujoco")
     if plant_type != "kinematic":
-        if any(o.mismatched for o in options):
+        scales = ("wheel_radius_scale", "track_width_scale", "velocity_limit_scale")
+        if any(loop.values(name) != [1.0] for name in scales):
             raise ValueError("loop wheel_radius/track_width/velocity_limit scales need the kinematic plant")
-        if any(o.odometry_rate_hz is not None for o in options):
+        if loop.values("odometry_rate_hz") != [None]:
             raise ValueError(
                 "loop.odometry_rate_hz needs the kinematic plant (MuJoCo: plant.mujoco.odometry_rate_hz)"
             )

@@ -9,6 +9,7 @@ nothing about such a study changes.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 from .motion import any_moving, with_speed
@@ -28,27 +29,24 @@ def _at_speed(obstacles: list[Obstacle] | None, speed: float | None) -> list[Obs
     return [with_speed(o, speed) for o in obstacles]  # type: ignore[misc]
 
 
-def variants(scenario: Scenario) -> list[Scenario]:
-    """The scenario once per (speed, prediction) of its grid's axes, speed outermost."""
+def variants(scenario: Scenario) -> Iterator[Scenario]:
+    """The scenario once per (speed, prediction) of its grid's axes, speed outermost, one at a time."""
     grid = scenario.grid
     if not grid.obstacle_speed_mps and not grid.obstacle_prediction:
-        return [scenario]
+        yield scenario
+        return
     speeds: list[float | None] = list(grid.obstacle_speed_mps) or [None]
     modes = list(grid.obstacle_prediction) or [scenario.controller.obstacle_prediction]
-    out = []
     for speed in speeds:
         cases = [c.model_copy(update={"obstacles": _at_speed(c.obstacles, speed)}) for c in grid.cases]
         for mode in modes:
-            out.append(
-                scenario.model_copy(
-                    update={
-                        "obstacles": _at_speed(scenario.obstacles, speed),
-                        "grid": grid.model_copy(update={"cases": cases}),
-                        "controller": scenario.controller.model_copy(update={"obstacle_prediction": mode}),
-                    }
-                )
+            yield scenario.model_copy(
+                update={
+                    "obstacles": _at_speed(scenario.obstacles, speed),
+                    "grid": grid.model_copy(update={"cases": cases}),
+                    "controller": scenario.controller.model_copy(update={"obstacle_prediction": mode}),
+                }
             )
-    return out
 
 
 def speed_axis_problems(scenario: Scenario) -> list[tuple[tuple, str]]:

@@ -12,8 +12,9 @@ in case_id, so the runs of two controllers on one task pair up by construction.
 
 from __future__ import annotations
 
+import itertools
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -55,35 +56,36 @@ def variant_count(scenario: Scenario) -> int:
     return count
 
 
-def variants(scenario: Scenario) -> list[tuple[dict[str, str], Scenario]]:
-    """(labels, scenario) per (vehicle, controller) of the axes, vehicle outermost: the scenario
-    with `vehicle` and `controller` set to the named blocks and the axes taken away. Without the
-    axes: the scenario alone, with no labels."""
+def variants(scenario: Scenario) -> Iterator[tuple[dict[str, str], Scenario]]:
+    """(labels, scenario) per (vehicle, controller) of the axes, vehicle outermost, one at a time:
+    the scenario with `vehicle` and `controller` set to the named blocks and the axes taken away.
+    Without the axes: the scenario alone, with no labels."""
     if not has_axes(scenario):
-        return [({}, scenario)]
+        return iter([({}, scenario)])
     problems = axis_problems(scenario)
     if problems:  # loading reports them with their file and line; here for a Scenario built in code
         path, message = problems[0]
         raise SeaterBenchError(f"{'.'.join(map(str, path))}: {message}")
-    combos: list[tuple[dict[str, str], dict]] = [({}, {})]
+    axes = []
     for section, _, field in _AXES:
         mapping = getattr(scenario, section)
-        if mapping is None:
-            continue
-        column = LABEL_COLUMNS[section]
-        combos = [
-            ({**labels, column: name}, {**update, field: mapping[name]})
-            for labels, update in combos
-            for name in axis_names(scenario, section)
-        ]
+        if mapping is not None:
+            names = axis_names(scenario, section)
+            axes.append([(LABEL_COLUMNS[section], name, field, mapping[name]) for name in names])
     grid = scenario.grid.model_copy(update={"controller": [], "vehicle": []})
     plain = {"controllers": None, "vehicles": None, "grid": grid}
-    return [(labels, scenario.model_copy(update={**plain, **update})) for labels, update in combos]
+    return (
+        (
+            {column: name for column, name, _, _ in combo},
+            scenario.model_copy(update={**plain, **{field: block for _, _, field, block in combo}}),
+        )
+        for combo in itertools.product(*axes)  # each axis a list of names: the pairs stream
+    )
 
 
 def first_variant(scenario: Scenario) -> Scenario:
     """The scenario of its first (vehicle, controller) pair; itself without the axes."""
-    return variants(scenario)[0][1] if has_axes(scenario) else scenario
+    return next(variants(scenario))[1] if has_axes(scenario) else scenario
 
 
 def axis_problems(scenario: Scenario) -> list[tuple[tuple, str]]:

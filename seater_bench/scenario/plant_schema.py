@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, Self
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
-from .actuator_schema import ActuatorSection
+from .actuator_schema import ActuatorSection, listed_problem
 from .schema_base import FiniteFloat, Frozen, Length, Period, PositiveFloat, Rate
 
 
@@ -68,3 +68,10 @@ class Plant(Frozen):
     actuator: ActuatorSection | None = None
     """The robot's actuator dynamics per axis (deadband, gain, delay, lag, rate limits, noise;
     docs/actuator.md), kinematic plant (and bicycle) only; omitted: the ideal actuator."""
+
+    @model_validator(mode="after")
+    def _joinable(self) -> Self:
+        problem = listed_problem(self.actuator)
+        if problem:
+            raise ValueError(problem)
+        return self

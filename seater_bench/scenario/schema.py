@@ -186,7 +186,7 @@ class Controller(Frozen):
                 raise ValueError("qp_solver hpipm needs transcription: multiple_shooting")
         elif self.qp_solver is not None:
             raise ValueError(f"qp_solver is only used by solver sqp_gn, not by {self.solver}")
-        if self.model_actuator is not None and len(self.model_actuator.variants()) > 1:
+        if self.model_actuator is not None and self.model_actuator.count() > 1:
             raise ValueError("model_actuator takes single values, not lists")
         if self.solver == "fatrop" and self.jit:
             raise ValueError(

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import itertools
 import math
 from collections.abc import Callable, Iterator, Mapping
 from typing import Annotated, Any, Literal, NamedTuple
@@ -21,7 +20,7 @@ from pydantic import Field, PrivateAttr, ValidationError
 from .. import solver_stack
 from ..architecture import PACKAGE_DIR, c_sources
 from ..errors import SeaterBenchError
-from .actuator_schema import Actuator, actuator_variants
+from .actuator_schema import Actuator, actuator_count, actuator_variants, first_actuator
 from .guidance import guide_waypoints
 from .loop_schema import LoopOptions
 from .moving_sweep import variant_count, variants
@@ -30,6 +29,7 @@ from .named_axes import variant_count as named_variant_count
 from .named_axes import variants as named_variants
 from .reference_paths import model_delay
 from .schema import (
+    Case,
     Controller,
     Frozen,
     Obstacle,
@@ -199,9 +199,7 @@ def implementation_key(spec: RunSpec) -> str:
 def count_runs(scenario: Scenario) -> int:
     """How many runs expand() gives, without building them (the named axes too)."""
     worlds = len(scenario.grid.world_list()) if scenario.world is not None else 1
-    cases = (
-        scenario.grid.case_count() * scenario.loop.count() * len(actuator_variants(scenario.plant.actuator))
-    )
+    cases = scenario.grid.case_count() * scenario.loop.count() * actuator_count(scenario.plant.actuator)
     per_variant = variant_count(scenario) * cases * worlds * len(scenario.goals) * scenario.noise.seed_count()
     return named_variant_count(scenario) * per_variant
 
@@ -246,10 +244,11 @@ def iter_planned_one(scenario: Scenario) -> Iterator[PlannedRun]:
     goals = scenario.goals
     seeds = scenario.noise.seeds
     seed_values = range(seeds) if isinstance(seeds, int) else seeds
-    loops = scenario.loop.variants()  # the loop's axes, outside the cases
-    actuators = actuator_variants(scenario.plant.actuator)  # the actuator's, inside the loop's
+    cases = scenario.grid.all_cases()
     for world in scenario.grid.world_list() if scenario.world is not None else [None]:
-        for loop, actuator, case in itertools.product(loops, actuators, scenario.grid.all_cases()):
+        # The loop's axes outside the actuator's, outside the cases; each streamed, as the runs
+        # are (itertools.product would hold every combination of the loop's axes at once).
+        for loop, actuator, case in _streamed_product(scenario, cases):
             template = None
             for index, goal in enumerate(goals):
                 for seed in seed_values:
@@ -283,6 +282,13 @@ def iter_planned_one(scenario: Scenario) -> Iterator[PlannedRun]:
                     yield PlannedRun(
                         spec.run_id, functools.partial(_same, spec), functools.partial(_case_id_of, spec)
                     )
+
+
+def _streamed_product(scenario: Scenario, cases: list[Case]) -> Iterator[tuple]:
+    for loop in scenario.loop.variants():
+        for actuator in actuator_variants(scenario.plant.actuator):
+            for case in cases:
+                yield loop, actuator, case
 
 
 def _same(spec: RunSpec) -> RunSpec:
@@ -323,7 +329,7 @@ def run_spec(
         )
     common = scenario.model_dump(exclude=_STUDY_FIELDS)
     if actuator is None:
-        actuator = actuator_variants(scenario.plant.actuator)[0]
+        actuator = first_actuator(scenario.plant.actuator)
     common["plant"]["actuator"] = None if actuator is None else actuator.model_dump()
     fraction = scenario.path.model_delay_fraction if scenario.path is not None else None
     if fraction is not None:
