@@ -125,6 +125,8 @@ def test_too_large_map_file(tmp_path):
         ({"negate": 2}, "negate: expected 0 or 1, got 2"),
         ({"resolution": 0}, "resolution: expected a cell size > 0"),
         ({"origin": [0, 0, 0.5]}, "a rotated map"),
+        ({"mode": "raw"}, "mode: expected trinary or scale (map_server's modes; raw is not read), got 'raw'"),
+        ({"mode": 3}, "mode: expected trinary or scale (map_server's modes; raw is not read), got 3"),
     ],
 )
 def test_wrong_map_values(tmp_path, changes, expected):
@@ -250,6 +252,7 @@ MAP_META = st.fixed_dictionaries(
         "negate": NUMBER,
         "occupied_thresh": NUMBER,
         "free_thresh": NUMBER,
+        "mode": st.sampled_from(["trinary", "scale", "raw", "", 3]),
     },
 )
 IMAGE = st.one_of(
@@ -283,6 +286,19 @@ def test_any_map_file_reads_or_fails_in_one_line(tmp_path, meta, image, as_json)
             assert str(exc) and "\n" not in str(exc), str(exc)
 
     within_bounds(read)
+
+
+def test_scale_mode_reads_a_pixel_that_is_not_opaque_as_unknown(tmp_path):
+    from PIL import Image
+
+    # Black, black half transparent, grey between the thresholds, white (map_server's scale mode).
+    pixels = np.array([[[0, 0, 0, 255], [0, 0, 0, 128], [128, 128, 128, 255], [255, 255, 255, 255]]])
+    Image.fromarray(pixels.astype(np.uint8), "RGBA").save(tmp_path / "m.png")
+    occupied = {}
+    for mode in ("trinary", "scale"):
+        (tmp_path / "m.yaml").write_text(map_yaml("m.png", mode=mode))
+        occupied[mode] = read_map(tmp_path / "m.yaml").occupied[0].tolist()
+    assert occupied == {"trinary": [True, True, False, False], "scale": [True, False, False, False]}
 
 
 def test_run_world_picks_the_world_of_the_run():

@@ -144,7 +144,7 @@ def _map_field(meta: dict, key: str, source: Path, kind: type) -> object:
 
 def read_map(path: str | Path) -> OccupancyMap:
     """A ROS map_server map: its YAML (image, resolution, origin, occupied_thresh, free_thresh,
-    negate) and image (PGM or PNG, through Pillow). A pixel's occupancy is p = (255 - v) / 255
+    negate, mode) and image (PGM or PNG, through Pillow). A pixel's occupancy is p = (255 - v) / 255
     (v / 255 with negate: 1); p > occupied_thresh is occupied, as map_server's trinary mode reads
     it (unknown cells, free_thresh <= p <= occupied_thresh, count as free: a robot may plan there).
     SeaterBenchError for a missing, unreadable, too large or inconsistent map."""
@@ -187,6 +187,11 @@ def read_map(path: str | Path) -> OccupancyMap:
     negate = meta.get("negate", 0)
     if negate not in (0, 1) or isinstance(negate, float):
         raise SeaterBenchError(f"{source}: negate: expected 0 or 1, got {negate!r}")
+    mode = meta.get("mode", "trinary")
+    if mode not in MAP_MODES:
+        raise SeaterBenchError(
+            f"{source}: mode: expected trinary or scale (map_server's modes; raw is not read), got {mode!r}"
+        )
     image_path = source.parent / image
     data = read_bytes(image_path, "map")
     try:
@@ -203,14 +208,32 @@ def read_map(path: str | Path) -> OccupancyMap:
                 pixels = np.asarray(picture.convert("RGB"), dtype=float).mean(axis=2)
             else:
                 pixels = np.asarray(picture.convert("L"), dtype=float)
+            # scale mode: a pixel that is not opaque is unknown, whatever its shade.
+            opaque = (
+                np.asarray(picture.convert("RGBA"))[:, :, 3] == 255
+                if mode == "scale" and _has_alpha(picture)
+                else True
+            )
     except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError, SyntaxError) as exc:
         reason = " ".join(str(exc).split())[:120] or type(exc).__name__
         raise SeaterBenchError(f"{image_path}: not a readable PGM or PNG image ({reason})") from None
     probability = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
     # Image row 0 is the top of the map; grid row 0 is its lower edge.
     return OccupancyMap(
-        np.flipud(probability > occupied_thresh), resolution, (float(origin[0]), float(origin[1]))
+        np.flipud((probability > occupied_thresh) & opaque), resolution, (float(origin[0]), float(origin[1]))
     )
+
+
+# map_server's modes read here (nav2_map_server map_io.cpp, loadMapFromFile): with either, a
+# cell is lethal (100) when p > occupied_thresh, and `scale` makes a pixel that is not opaque
+# unknown and grades the cells between the thresholds 0..99: not lethal, so free here, as the
+# unknown cells of trinary are. `raw` (the pixel value as the cell's) is refused.
+MAP_MODES = ("trinary", "scale")
+
+
+def _has_alpha(picture: object) -> bool:
+    mode = getattr(picture, "mode", "")
+    return mode in ("RGBA", "LA", "PA") or (mode == "P" and "transparency" in getattr(picture, "info", {}))
 
 
 # A map of at most this many pixels (a 4,000 x 4,000 image; 200 x 200 m at 0.05 m).
