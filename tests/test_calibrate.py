@@ -206,6 +206,19 @@ def test_a_prediction_widens_by_the_tolerance_each_margin_was_bisected_with():
         ),
         ("", [], "margin.csv: column dt_s"),
         (MARGINS.replace("22.6,24.2", "lots,24.2"), [], "margin.csv:2: margin"),
+        (
+            MARGINS.replace("22.6,24.2", "nan,24.2"),
+            [],
+            "margin.csv:2: margin: expected a slowdown >= 1, or 0 (failed at 1), got nan",
+        ),
+        (MARGINS.replace("22.6,24.2", "0.5,24.2"), [], "margin.csv:2: margin: expected a slowdown >= 1"),
+        (
+            MARGINS.replace("11.1,11.8", "11.1,nan"),
+            [],
+            "margin.csv:3: failed_at: expected a slowdown above the margin (11.1), or inf (never failed), "
+            "got nan",
+        ),
+        (MARGINS.replace("11.1,11.8", "11.1,5"), [], "margin.csv:3: failed_at: expected a slowdown above"),
         (MARGINS, ["--format", "csv"], "--format"),
     ],
 )

@@ -161,3 +161,11 @@ def test_no_code_doc_or_config_names_an_issue_number():
     examples = (f"({word} 23, item 6)", f"{word}s 21", f"# {word}\n# 25", f"{word} #7", f"{word}-24", pr)
     assert all(issue_references(text) for text in examples)
     assert issue_references(f"an {word} of timing, 4 x slower") == []
+
+
+def test_the_delay_page_gives_the_schema_s_slowdown_bounds():
+    from seater_bench.scenario.loop_schema import MAX_SLOWDOWN, SLOWDOWN_LIMIT
+
+    text = (ROOT / "docs" / "delay.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| `slowdown` |"))
+    assert f"s ∈ [1, {SLOWDOWN_LIMIT:g}]" in row and f"bisects in [1, {MAX_SLOWDOWN:g}]" in row, row

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
@@ -72,6 +73,16 @@ def margin_table_rows(results: Path) -> tuple[Path, list[dict[str, str]]]:
             raise SeaterBenchError(
                 f"{path}:{number}: margin, failed_at, dt_s, horizon: expected numbers"
             ) from None
+        margin, failed_at = float(row["margin"]), float(row["failed_at"])
+        if not (margin == 0.0 or 1.0 <= margin < math.inf):  # NaN would fall through to "marginal"
+            raise SeaterBenchError(
+                f"{path}:{number}: margin: expected a slowdown >= 1, or 0 (failed at 1), got {row['margin']}"
+            )
+        if math.isnan(failed_at) or failed_at <= margin:
+            raise SeaterBenchError(
+                f"{path}:{number}: failed_at: expected a slowdown above the margin ({margin:g}), "
+                f"or inf (never failed), got {row['failed_at']}"
+            )
         if row.get("tolerance") and not _is_tolerance(row["tolerance"]):
             raise SeaterBenchError(f"{path}:{number}: tolerance: expected a number in (0, 1]")
     return path, rows
