@@ -211,7 +211,7 @@ horizon = st.one_of(
     ),
 )
 extra = st.dictionaries(
-    st.sampled_from(["min_pass_rate", "trials", "sampler", "minimise", "colour", "max_seeds"]),
+    st.sampled_from(["min_pass_rate", "trials", "sampler", "minimise", "colour", "max_seeds", "min_seeds"]),
     st.one_of(
         st.integers(-1, 50),
         st.floats(-1, 2, allow_nan=False),
@@ -250,6 +250,39 @@ def test_the_search_section_is_valid_or_one_named_error(dt, n, margin, more):
 
 
 # --- the command ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "search, expected",
+    [
+        ("{dt_s: {low: 0.5, high: 0.1}}", "s.yaml:8: search.dt_s: low 0.5 is above high 0.1"),
+        ("{horizon: {low: 20, high: 5}}", "s.yaml:8: search.horizon: low 20 is above high 5"),
+        (
+            "{dt_s: [0.5], min_seeds: 2}",
+            "s.yaml:8: search.min_seeds: 2 seeds per new setting, but a setting gets at most the "
+            "scenario's 1 (noise.seeds); expected at most 1, or max_seeds >= 2",
+        ),
+        (
+            "{dt_s: [0.5], min_seeds: 1000000000}",
+            "s.yaml:8: search.min_seeds: Input should be less than or equal to 10000, got 1000000000",
+        ),
+        (
+            "{dt_s: [0.5], max_seeds: 1000000000}",
+            "s.yaml:8: search.max_seeds: Input should be less than or equal to 10000, got 1000000000",
+        ),
+        ("{dt_s: {low: 1.0e-300, high: 0.5}}", "s.yaml:8: search.dt_s: expected a range within [1e-05, 10]"),
+        ("{dt_s: {low: 0.1, high: 1.0e300}}", "s.yaml:8: search.dt_s: expected a range within [1e-05, 10]"),
+    ],
+)
+def test_each_bad_search_value_has_its_own_exact_message(search, expected):
+    with pytest.raises(SeaterBenchError) as error:
+        parse_scenario(MINIMAL_YAML + f"search: {search}\n", "s.yaml")
+    assert str(error.value) == expected
+
+
+def test_a_search_with_min_seeds_within_max_seeds_is_valid():
+    text = MINIMAL_YAML + "search: {dt_s: [0.5], min_seeds: 3, max_seeds: 4}\n"
+    assert parse_scenario(text).search.min_seeds == 3
 
 
 @pytest.mark.parametrize(

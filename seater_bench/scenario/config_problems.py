@@ -35,7 +35,23 @@ def size_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
             f"steps; expected at most {MAX_STEPS} (a longer dt or a shorter max_time_s)"
         )
         return [(("stop", "max_time_s"), message)]
-    return []
+    return search_problems(scenario)
+
+
+def search_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
+    """A `search:` whose min_seeds no setting can get: without max_seeds a setting gets at most
+    the scenario's seeds (analysis.search_space.seed_list would cap it without a word)."""
+    search = scenario.search
+    if search is None or search.max_seeds is not None:
+        return []
+    seeds = scenario.noise.seed_count()
+    if search.min_seeds <= seeds:
+        return []
+    message = (
+        f"{search.min_seeds} seeds per new setting, but a setting gets at most the scenario's "
+        f"{seeds} (noise.seeds); expected at most {seeds}, or max_seeds >= {search.min_seeds}"
+    )
+    return [(("search", "min_seeds"), message)]
 
 
 def geometry_problems(scenario: Scenario) -> list[tuple[tuple, str]]:

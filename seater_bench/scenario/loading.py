@@ -374,9 +374,10 @@ def checked_run_spec(
 
 
 def _describe_validation_error(exc: ValidationError, composed: Composed) -> str:
-    # Of a union's alternatives, the one that got deepest into the input says most.
+    # Of a union's alternatives, the one that got deepest into the input says most; of those as
+    # deep, one that took the input's type (a range's "low is above high", not "a valid list").
     errors = exc.errors()
-    error = max(errors, key=lambda e: len(_yaml_path(e["loc"])))
+    error = max(errors, key=lambda e: (len(_yaml_path(e["loc"])), not e["type"].endswith("_type")))
     loc = error["loc"]
     if error["type"] == "extra_forbidden":
         path = _yaml_path(loc[:-1]) + (loc[-1],)

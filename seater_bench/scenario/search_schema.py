@@ -33,6 +33,8 @@ OBJECTIVES = (
 )
 # A study tells Optuna at most this many trials (each at least one run): a typo of 10^9 is refused.
 MAX_TRIALS = 10_000
+# A setting gets at most this many seeds (its seed list is built: a typo of 10^9 is refused).
+MAX_SEEDS = 10_000
 Objective = Literal[OBJECTIVES]  # type: ignore[valid-type]
 AXES = ("dt_s", "horizon", "Q", "R", "safety_margin_m", "controller")
 
@@ -106,9 +108,9 @@ class Search(Frozen):
         "time_to_goal_s",
     ]
     """Per-run metrics whose mean over a setting's runs is minimised (a Pareto front of them)."""
-    min_seeds: Annotated[int, Strict(), Field(ge=1)] = 1
+    min_seeds: Annotated[int, Strict(), Field(ge=1, le=MAX_SEEDS)] = 1
     """Seeds a new setting gets; only a setting on the estimated front gets more."""
-    max_seeds: Annotated[int, Strict(), Field(ge=1)] | None = None
+    max_seeds: Annotated[int, Strict(), Field(ge=1, le=MAX_SEEDS)] | None = None
     """The most seeds a setting gets (each over all targets); default: the scenario's seed count."""
     trials: Annotated[int, Strict(), Field(ge=1, le=MAX_TRIALS)] = 40
     """Settings the optimiser proposes at most (a repeat of a tried one costs no run)."""
