@@ -165,6 +165,36 @@ def test_a_runs_parquet_with_rows_missing_is_refused(copy, command):
     one_error_line(result, "runs.parquet", "2 rows, but manifest.json counts 4 runs")
 
 
+@pytest.mark.parametrize("command", ["table", "compare"])
+@pytest.mark.parametrize(
+    "column, value, expected",
+    [
+        ("status", "weird", ": status: expected one of ok, error, crashed, timeout, got 'weird'"),
+        ("dt_s", float("nan"), ": dt_s: expected a sampling time > 0 [s], got nan"),
+        ("dt_s", -0.5, ": dt_s: expected a sampling time > 0 [s], got -0.5"),
+        ("horizon", 2.5, ": horizon: expected a whole N >= 1, got 2.5"),
+    ],
+)
+def test_a_runs_parquet_with_a_key_no_sweep_writes_is_refused(copy, command, column, value, expected):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    results, _ = copy()
+    reference, _ = copy()
+    path = results / "runs.parquet"
+    table = pq.read_table(path)
+    values = table.column(column).to_pylist()
+    values[1] = value
+    run_id = table.column("run_id").to_pylist()[1]
+    kind = pa.string() if column == "status" else pa.float64()
+    table = table.set_column(table.schema.get_field_index(column), column, pa.array(values, kind))
+    pq.write_table(table, path)
+    args = ("table", results) if command == "table" else ("compare", reference, results)
+    result, _ = _invoke(*args)
+    line = one_error_line(result, f"runs.parquet: run {run_id}{expected}; rerun the sweep")
+    assert line.endswith("rerun the sweep on this folder to rewrite it from its batches"), line
+
+
 def _without_finished_runs(results: Path) -> None:
     """Mark every run of the folder 'crashed': a later batch of crashed records, then the table."""
     from seater_bench.runs.record import RunRecord

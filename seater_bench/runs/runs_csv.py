@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 from ..errors import SeaterBenchError
 from ..files import checked_file
 from .record import REQUIRED_METRICS, SUMMARY_METRICS
+from .status import RunStatus
 from .store import ResultStore
 from .store_format import folder_version
 from .table_export import TABLE_ONLY
@@ -51,6 +52,7 @@ def load_results(folder: str | Path, columns: Sequence[str] | None = None) -> pd
     missing = [c for c in ("run_id", "scenario", "dt_s", "horizon", "status") if c not in frame]
     if missing:
         raise SeaterBenchError(f"{path}: no column {', '.join(missing)} (expected the runs.csv of a sweep)")
+    _check_keys(frame, Path(folder))
     # A sweep whose every run failed without metrics (crashed, timeout) has no metric columns.
     for column in (*REQUIRED_METRICS, *SUMMARY_METRICS):
         if column not in frame and (columns is None or column in columns):
@@ -59,6 +61,35 @@ def load_results(folder: str | Path, columns: Sequence[str] | None = None) -> pd
         if text_column in frame:
             frame[text_column] = frame[text_column].astype(object).fillna("").astype(str)
     return frame
+
+
+def _check_keys(frame: pd.DataFrame, folder: Path) -> None:
+    """Refuse a table whose keys no sweep writes: a status outside RunStatus, a dt_s that is not
+    a sampling time > 0, a horizon that is not a whole number >= 1 (one line: the file, the row,
+    the column, what was expected). The tables group and judge by these: a NaN dt_s would be a
+    cell of its own, a status `weird` a run that is neither finished nor failed."""
+    import numpy as np
+    import pandas as pd
+
+    where = folder / "runs.parquet" if (folder / "runs.parquet").exists() else folder / "runs.csv"
+    fix = "rerun the sweep on this folder to rewrite it from its batches"
+    allowed = [status.value for status in RunStatus]
+    status = frame["status"].astype(object)
+    bad = ~status.isin(allowed)
+    dt = pd.to_numeric(frame["dt_s"], errors="coerce").to_numpy(dtype=float)
+    horizon = pd.to_numeric(frame["horizon"], errors="coerce").to_numpy(dtype=float)
+    checks = (
+        ("status", bad.to_numpy(), f"expected one of {', '.join(allowed)}"),
+        ("dt_s", ~(np.isfinite(dt) & (dt > 0)), "expected a sampling time > 0 [s]"),
+        ("horizon", ~(np.isfinite(horizon) & (horizon >= 1) & (horizon % 1 == 0)), "expected a whole N >= 1"),
+    )
+    for column, wrong, expected in checks:
+        if wrong.any():
+            row = int(np.flatnonzero(wrong)[0])
+            value = frame[column].iloc[row]
+            value = value.item() if isinstance(value, np.generic) else value
+            run = f"run {frame['run_id'].iloc[row]}" if "run_id" in frame else f"row {row + 1}"
+            raise SeaterBenchError(f"{where}: {run}: {column}: {expected}, got {value!r}; {fix}")
 
 
 def read_sweep_table(folder: str | Path, columns: Sequence[str] | None = None) -> pd.DataFrame:
