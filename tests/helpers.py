@@ -668,9 +668,10 @@ class Measured:
         return [line for line in self.stderr.splitlines() if line.strip()]
 
 
-def measured_command(folder: Path, *arguments: str, timeout_s: float = 60.0) -> Measured:
-    """`python -m seater_bench ARGUMENTS` in folder, in its own session (killed with its group
-    past timeout_s), measured: the property tests' bounds are on the whole command."""
+def measured_command(folder: Path, *arguments: str, timeout_s: float = 60.0, **env: str) -> Measured:
+    """`python -m seater_bench ARGUMENTS` in folder (importable there: a plugin beside it), in its
+    own session (killed with its group past timeout_s), measured: the property tests' bounds are
+    on the whole command."""
     out, err = folder / ".measured-out", folder / ".measured-err"
     started = time.monotonic()
     with out.open("w") as stdout, err.open("w") as stderr:
@@ -681,6 +682,7 @@ def measured_command(folder: Path, *arguments: str, timeout_s: float = 60.0) -> 
             stderr=stderr,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
+            env={**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), *sys.path]), **env},
         )
     while True:
         pid, status, usage = os.wait4(process.pid, os.WNOHANG)

@@ -81,10 +81,13 @@ def run(
     scenario = load_scenario(config, RUNNABLE)
     spec = checked_run_spec(scenario, dt, horizon, target, seed, world)
     # The closed loop and its solvers are imported once the file and the options are known good.
+    from ..runs.capture import captured_output
     from ..sim.closed_loop import simulate
     from .terminal import print_run
 
-    result = simulate(spec)
+    with captured_output() as said:  # warnings counted beside the metrics, as a sweep's are
+        result = simulate(spec)
+    result.metrics.update(said.as_metrics())
     print_run(console, scenario.name, result)
     if plot is not None:
         from ..report.run_figure import plot_run
