@@ -45,6 +45,12 @@ class _Silent(socketserver.BaseRequestHandler):
         self.server.done.wait(30)  # type: ignore[attr-defined]
 
 
+class _Banner(socketserver.BaseRequestHandler):
+    def handle(self) -> None:  # greets as an SSH server does, then waits
+        self.request.sendall(b"SSH-2.0-OpenSSH_9.6\r\n")
+        self.server.done.wait(30)  # type: ignore[attr-defined]
+
+
 class _Server(socketserver.ThreadingTCPServer):
     daemon_threads = True
     allow_reuse_address = True
@@ -52,16 +58,25 @@ class _Server(socketserver.ThreadingTCPServer):
 
 @pytest.fixture(scope="module")
 def servers() -> Iterator[dict[str, int]]:
-    """A TCP server that accepts and says nothing, and an HTTP server, each in a thread."""
+    """A TCP server that accepts and says nothing, one that greets as SSH does, and an HTTP
+    server, each in a thread."""
     silent = _Server(("127.0.0.1", 0), _Silent)
     silent.done = threading.Event()  # type: ignore[attr-defined]
+    banner = _Server(("127.0.0.1", 0), _Banner)
+    banner.done = threading.Event()  # type: ignore[attr-defined]
     web = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _QuietHTTP)
     web.daemon_threads = True
-    for server in (silent, web):
+    for server in (silent, banner, web):
         threading.Thread(target=server.serve_forever, daemon=True).start()
-    yield {"silent": silent.server_address[1], "http": web.server_address[1], "closed": closed_port()}
+    yield {
+        "silent": silent.server_address[1],
+        "banner": banner.server_address[1],
+        "http": web.server_address[1],
+        "closed": closed_port(),
+    }
     silent.done.set()  # type: ignore[attr-defined]
-    for server in (silent, web):
+    banner.done.set()  # type: ignore[attr-defined]
+    for server in (silent, banner, web):
         server.shutdown()
         server.server_close()
 
@@ -152,6 +167,27 @@ def test_a_server_that_is_not_a_scheduler_is_given_up_on_with_one_line(tmp_path,
     assert_one_line_error(result, "not as a Dask scheduler")
     assert seconds < 5.0, seconds
     assert not out.exists()
+
+
+@pytest.mark.dask
+@pytest.mark.parametrize("kind", ["silent", "http", "banner"])
+def test_a_server_that_does_not_greet_as_dask_is_refused_within_2_s(servers, kind):
+    factory = from_options("dask", address=f"127.0.0.1:{servers[kind]}")
+    started = time.monotonic()
+    with pytest.raises(SeaterBenchError) as error:
+        factory.start_early()
+    assert time.monotonic() - started <= 2.0
+    said = "it sent b'SSH-2.0-OpenSSH_')" if kind == "banner" else "it sent nothing within 1 s)"
+    assert f"not as a Dask scheduler ({said};" in str(error.value), str(error.value)
+
+
+def test_the_greeting_of_a_dask_scheduler_is_told_from_others():
+    from seater_bench.runs.executors import _greets_as_dask
+
+    # The first 16 bytes a distributed 2024 scheduler sends on accepting: length 58, one frame.
+    assert _greets_as_dask(bytes.fromhex("3a000000000000000100000000000000"))
+    for other in (b"", b"SSH-2.0-OpenSSH_9.6\r\n", b"HTTP/1.0 400 Bad", bytes(16), b"\xff" * 16):
+        assert not _greets_as_dask(other[:16]), other
 
 
 @pytest.mark.dask

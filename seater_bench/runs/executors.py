@@ -13,6 +13,7 @@ import multiprocessing.forkserver
 import os
 import signal
 import socket
+import struct
 import threading
 import time
 from collections.abc import Callable
@@ -179,7 +180,9 @@ def from_options(
         return local_pool(workers)
     if address is not None:
         address = scheduler_address(address)
-    return dask_cluster(address, workers, connect_timeout_s or DEFAULT_CONNECT_TIMEOUT_S)
+    # An explicit --connect-timeout is patience with a slow scheduler: its greeting may take as long.
+    greeting_s = connect_timeout_s if connect_timeout_s is not None else None
+    return dask_cluster(address, workers, connect_timeout_s or DEFAULT_CONNECT_TIMEOUT_S, greeting_s)
 
 
 def _at_most(count: int, runs: int | None) -> int:
@@ -221,17 +224,54 @@ def scheduler_address(address: str) -> str:
     return f"tcp://[{host}]:{port}" if ":" in host else f"tcp://{host}:{port}"
 
 
-def probe_scheduler(address: str, timeout_s: float) -> None:
+# A Dask scheduler greets a new connection at once, unasked (distributed.comm.core's handshake:
+# each side writes its handshake info on connecting): a message whose first 8 bytes are its
+# length and the next 8 its frame count, little-endian, both small. A server that sends nothing
+# within GREETING_S (an HTTP server waits for a request) or something else (SSH's banner) is not
+# a scheduler, said at once rather than after the whole connect timeout.
+GREETING_S = 1.0
+GREETING_MAX_BYTES = 1 << 20  # a handshake is about a hundred bytes
+
+
+def _greeting(connection: socket.socket, wait_s: float) -> bytes:
+    """The first 16 bytes the server sends within wait_s (fewer if it stops or closes)."""
+    received = b""
+    deadline = time.monotonic() + wait_s
+    while len(received) < 16:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        connection.settimeout(left)
+        try:
+            chunk = connection.recv(16 - len(received))
+        except (TimeoutError, OSError):
+            break
+        if not chunk:
+            break
+        received += chunk
+    return received
+
+
+def _greets_as_dask(greeting: bytes) -> bool:
+    if len(greeting) < 16:
+        return False
+    length, frames = struct.unpack("<QQ", greeting)
+    return 0 < length <= GREETING_MAX_BYTES and 0 < frames <= 64
+
+
+def probe_scheduler(address: str, timeout_s: float, greeting_s: float | None = None) -> None:
     """Raise SeaterBenchError (one line) unless a Dask scheduler answers at `address`
-    (tcp://HOST:PORT) within timeout_s: nothing listening is reported at once, and a server that
-    accepts but is not a scheduler (it says nothing, or something else) after timeout_s."""
+    (tcp://HOST:PORT) within timeout_s: nothing listening is reported at once, a server that does
+    not greet as a scheduler does within greeting_s (default GREETING_S, at most timeout_s) after
+    that, and one that greets but does not answer as a scheduler after timeout_s."""
     parts = urlsplit(address)
     host, port = parts.hostname or "", parts.port or 0
     where = f"--address {address}"
     deadline = time.monotonic() + timeout_s  # one budget for the TCP connect and the reply
     try:
-        with socket.create_connection((host, port), timeout=timeout_s):
-            pass
+        with socket.create_connection((host, port), timeout=timeout_s) as connection:
+            wait = min(timeout_s, GREETING_S if greeting_s is None else greeting_s)
+            greeting = _greeting(connection, min(wait, max(0.0, deadline - time.monotonic())))
     except ConnectionRefusedError:
         raise SeaterBenchError(
             f"{where}: cannot connect: connection refused (is `dask scheduler` running there?)"
@@ -244,6 +284,12 @@ def probe_scheduler(address: str, timeout_s: float) -> None:
         ) from None
     except OSError as exc:
         raise SeaterBenchError(f"{where}: cannot connect: {exc.strerror or exc}") from None
+    if not _greets_as_dask(greeting):
+        said = f"it sent {greeting[:16]!r}" if greeting else f"it sent nothing within {wait:g} s"
+        raise SeaterBenchError(
+            f"{where}: something answers there but not as a Dask scheduler ({said}); expected the "
+            f"address a running `dask scheduler` prints, e.g. {ADDRESS_EXAMPLE}"
+        )
     try:
         left = max(0.1, deadline - time.monotonic())
         identity = asyncio.run(asyncio.wait_for(_identity(address, left), left))
@@ -267,6 +313,7 @@ def dask_cluster(
     address: str | None = None,
     workers: int | None = None,
     connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S,
+    greeting_s: float | None = None,
 ) -> ExecutorFactory:
     """A factory of executors that run on a Dask cluster: the scheduler at `address`
     (e.g. tcp://host:8786), or else a fresh LocalCluster of `workers` processes on loopback.
@@ -276,19 +323,23 @@ def dask_cluster(
     factory's start_early() connects at once (the sweep calls it before it creates the results
     folder) and the first executor uses that Client. Raises SeaterBenchError if the `dask` extra
     is not installed or no scheduler answers within connect_timeout_s."""
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:
+    import importlib.util
+
+    # Found, not imported yet (about a second): a server at --address that is no scheduler is
+    # refused before that (probe_scheduler's greeting needs only a socket).
+    if importlib.util.find_spec("distributed") is None or importlib.util.find_spec("dask") is None:
         raise SeaterBenchError(
             f"--executor dask needs dask and distributed, which are not installed: {DASK_INSTALL_HINT}"
-        ) from None
+        )
     count = workers or default_workers()
 
     connected: list[distributed.Client] = []  # the Client start_early made, for the first make
 
     def connect() -> distributed.Client:
         assert address is not None
-        probe_scheduler(address, connect_timeout_s)
+        probe_scheduler(address, connect_timeout_s, greeting_s)
+        from distributed import Client
+
         try:
             return Client(address, timeout=connect_timeout_s)
         except (OSError, ValueError) as exc:  # went away since the probe (a TimeoutError is an OSError)
@@ -304,6 +355,8 @@ def dask_cluster(
     def make(runs: int | None = None) -> Executor:
         if address is not None:
             return DaskExecutor.checked(connected.pop() if connected else connect())
+        from distributed import Client, LocalCluster
+
         # One thread per worker process: a run is CPU-bound Python and CasADi holding the GIL, so
         # more threads in one process would only take turns, each building its own solvers
         # (the solver cache is per thread). Processes give real parallelism and one cache each.
