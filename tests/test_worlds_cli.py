@@ -321,3 +321,27 @@ def test_run_world_picks_the_world_of_the_run():
 )
 def test_run_world_errors(config, world, expected):
     assert expected in one_line_error(["run", str(CONFIGS / config), "--world", world])
+
+
+@pytest.mark.slow
+def test_worlds_prints_each_line_as_its_world_is_built(tmp_path):
+    import subprocess
+    import sys
+
+    path = scenario_file(
+        tmp_path,
+        "generator: random_discs\nsize_m: [12, 12]\ndensity_per_m2: 0.6\nradius_m: [0.1, 0.3]\n"
+        "endpoints: {mode: random, min_distance_m: 6}\n",
+    )
+    text = open(path).read().replace("  horizon: [20]\n", "  horizon: [20]\n  world: 60\n")
+    open(path, "w").write(text)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "seater_bench", "worlds", path], stdout=subprocess.PIPE, text=True
+    )
+    arrived = []
+    for line in process.stdout:
+        arrived.append((time.monotonic(), line))
+    assert process.wait() == 0 and len(arrived) == 60
+    assert [line.split(":")[0] for _, line in arrived] == [f"world {i}" for i in range(60)]
+    # Built one after another, the lines come one after another (not all at the end).
+    assert arrived[-1][0] - arrived[0][0] > 0.3, arrived[-1][0] - arrived[0][0]

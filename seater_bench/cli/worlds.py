@@ -25,17 +25,20 @@ def worlds(
     """Build the worlds of a scenario's world section (each checked solvable and scored) and print
     one line per world: size, discs, redraws, shortest path and BARN's difficulty metrics."""
     from ..scenario.loading import load_scenario
-    from ..scenario.worlds import scenario_worlds, summary_line
+    from ..scenario.worlds import iter_scenario_worlds, summary_line
 
     scenario = load_scenario(config)
-    built = scenario_worlds(scenario)
-    for world in built:
+    drawn = 0
+    # Each world's line as soon as it is built (and drawn), none held: 10^4 worlds stream.
+    for world in iter_scenario_worlds(scenario):
         console.print(summary_line(world), highlight=False, soft_wrap=True)
-    if render is not None:
-        from ..report.worlds import render_world
+        if render is not None:
+            from ..report.worlds import render_world
 
-        assert scenario.world is not None  # scenario_worlds refuses a scenario without one
-        for world in built:
-            target = render / f"{scenario.name}-world-{world.infos[0].index}.png"
-            render_world(world, scenario.world.cell_m, target)
-        console.print(f"pictures: {len(built)} in {render}", highlight=False, soft_wrap=True)
+            assert scenario.world is not None  # iter_scenario_worlds refuses a scenario without one
+            render_world(
+                world, scenario.world.cell_m, render / f"{scenario.name}-world-{world.infos[0].index}.png"
+            )
+            drawn += 1
+    if render is not None:
+        console.print(f"pictures: {drawn} in {render}", highlight=False, soft_wrap=True)

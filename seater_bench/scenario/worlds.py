@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
@@ -307,11 +307,16 @@ def inflated_map(built: BuiltWorld, cell_m: float) -> tuple[Grid, np.ndarray]:
 
 def scenario_worlds(scenario: Scenario) -> list[BuiltWorld]:
     """Every world of the scenario's world axis, in order (built once each, cached)."""
+    return list(iter_scenario_worlds(scenario))
+
+
+def iter_scenario_worlds(scenario: Scenario) -> Iterator[BuiltWorld]:
+    """scenario_worlds one world at a time, each as it is built (`worlds` prints its line then)."""
     if scenario.world is None:
         raise SeaterBenchError(
             f"scenario {scenario.name} has no world section; expected one (docs/worlds.md)"
         )
-    return [_named_world(scenario, index) for index in scenario.grid.world_list()]
+    return (_named_world(scenario, index) for index in scenario.grid.world_list())
 
 
 def summary_line(built: BuiltWorld) -> str:
