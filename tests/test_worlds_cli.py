@@ -345,3 +345,58 @@ def test_worlds_prints_each_line_as_its_world_is_built(tmp_path):
     assert [line.split(":")[0] for _, line in arrived] == [f"world {i}" for i in range(60)]
     # Built one after another, the lines come one after another (not all at the end).
     assert arrived[-1][0] - arrived[0][0] > 0.3, arrived[-1][0] - arrived[0][0]
+
+
+CROWDED = (
+    "generator: random_discs\nsize_m: [10, 10]\ndensity_per_m2: 8.0\nradius_m: [0.2, 0.3]\n"
+    "endpoints: {mode: random, min_distance_m: 6}\n"
+)
+
+
+@pytest.mark.slow
+def test_a_crowded_unsolvable_world_is_told_without_the_exact_search(tmp_path, monkeypatch):
+    from seater_bench.scenario import worlds as built_worlds
+
+    searches = []
+    exact = built_worlds.shortest_path
+    monkeypatch.setattr(built_worlds, "shortest_path", lambda *a: searches.append(a) or exact(*a))
+    path = scenario_file(tmp_path, CROWDED)
+    started = time.perf_counter()
+    line = one_line_error(["validate", path])
+    assert line.startswith(f"error: {path}:8: world.density_per_m2: world 0 (random_discs, seed 0): ")
+    assert "no solvable draw in 21 tries (no path from the start to target 0" in line
+    assert searches == [] and time.perf_counter() - started < 5.0  # 8 s before, on a loaded machine
+
+
+@given(
+    density=st.floats(0.5, 8.0),
+    gap=st.sampled_from([0.0, 0.05, 0.2]),
+    radius=st.sampled_from([(0.1, 0.3), (0.2, 0.5), (0.05, 0.15)]),
+    seed=st.integers(0, 10**6),
+)
+@fuzz_settings(30)
+def test_a_world_the_grid_calls_cut_has_no_exact_path(density, gap, radius, seed):
+    from seater_bench.scenario.generators import draw_endpoints
+    from seater_bench.scenario.shortest_path import shortest_path
+    from seater_bench.scenario.world_config import RandomDiscs
+    from seater_bench.scenario.worlds import _grid_of, _surely_cut, path_obstacles
+
+    world = RandomDiscs(
+        generator="random_discs", size_m=(6.0, 6.0), density_per_m2=density, radius_m=radius, min_gap_m=gap
+    )
+    rng = np.random.default_rng(seed)
+    layout = random_layout(world, rng)
+    endpoints = layout.endpoints or draw_endpoints(world, rng, layout.rectangle)
+    if endpoints is None:
+        return
+    start, goals = endpoints
+    avoid = path_obstacles(layout, 0.15)
+    cut = _surely_cut(_grid_of(layout.rectangle, world.cell_m), layout, 0.15, start, goals)
+    if cut is not None:
+        assert shortest_path(avoid, np.array(start[:2]), np.array(goals[cut][:2])).reason
+
+
+def random_layout(world, rng):
+    from seater_bench.scenario.generators import GENERATORS
+
+    return GENERATORS["random_discs"](world, rng, None, 0)

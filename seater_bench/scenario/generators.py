@@ -95,19 +95,55 @@ def _random_discs(world: RandomDiscs, rng: np.random.Generator, fixed: tuple | N
     bucket = 2 * world.radius_m[1] + world.min_gap_m
     buckets: dict[tuple[int, int], list[tuple[float, float, float]]] = {}
     placed: list[tuple[float, float, float]] = []
-    for k in candidates.tolist():
+    gap = world.min_gap_m
+    xs, ys, rs = centres[:, 0].tolist(), centres[:, 1].tolist(), radii.tolist()
+    kept = np.zeros((0, 3))
+    for start in range(0, len(candidates), _CHUNK):
         if len(placed) == count:
             break
-        x, y, radius = float(centres[k, 0]), float(centres[k, 1]), float(radii[k])
-        bx, by = int((x - x0) // bucket), int((y - y0) // bucket)
-        near = (
-            disc for dx in (-1, 0, 1) for dy in (-1, 0, 1) for disc in buckets.get((bx + dx, by + dy), ())
-        )
-        if any((px - x) ** 2 + (py - y) ** 2 < (pr + radius + world.min_gap_m) ** 2 for px, py, pr in near):
-            continue
-        placed.append((x, y, radius))
-        buckets.setdefault((bx, by), []).append((x, y, radius))
+        chunk = candidates[start : start + _CHUNK]
+        # A candidate that clearly clashes with a disc kept before its chunk is refused at once
+        # (the kept discs only grow: the one-by-one check below would refuse it too); the rest
+        # go through that check in order, so the discs kept are exactly the one-by-one ones.
+        if len(kept) and len(chunk):
+            d2 = (kept[None, :, 0] - centres[chunk, 0, None]) ** 2 + (
+                kept[None, :, 1] - centres[chunk, 1, None]
+            ) ** 2
+            reach = (kept[None, :, 2] + radii[chunk, None] + gap) ** 2
+            chunk = chunk[~(d2 < reach * (1.0 - 1e-9)).any(axis=1)]
+        for k in chunk.tolist():
+            if len(placed) == count:
+                break
+            x, y, radius = xs[k], ys[k], rs[k]
+            bx, by = int((x - x0) // bucket), int((y - y0) // bucket)
+            if not _clashes(buckets, bx, by, x, y, radius, gap):
+                placed.append((x, y, radius))
+                buckets.setdefault((bx, by), []).append((x, y, radius))
+        kept = np.array(placed).reshape(-1, 3)
     return Layout(np.array(placed).reshape(-1, 3), rectangle, endpoints)
+
+
+_CHUNK = 256  # candidates checked against the kept discs at once (256 x 1,000 discs: 2 MB)
+
+
+def _clashes(
+    buckets: dict[tuple[int, int], list[tuple[float, float, float]]],
+    bx: int,
+    by: int,
+    x: float,
+    y: float,
+    radius: float,
+    gap: float,
+) -> bool:
+    """Whether a disc at (x, y) of `radius` comes closer than `gap` to a kept disc of the 3 x 3
+    buckets around (bx, by): plain loops that stop at the first clash (a crowded world tries
+    tens of thousands of candidates)."""
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for px, py, pr in buckets.get((bx + dx, by + dy), ()):
+                if (px - x) ** 2 + (py - y) ** 2 < (pr + radius + gap) ** 2:
+                    return True
+    return False
 
 
 def density_of(world: RandomDiscs, index: int) -> float:

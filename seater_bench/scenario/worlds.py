@@ -22,6 +22,7 @@ from ..errors import SeaterBenchError
 from .crossing_discs import crossing_discs
 from .difficulty import difficulty
 from .generators import FIXED_WORLDS, GENERATORS, Layout, crowding_key, draw_endpoints
+from .geometry import TOLERANCE_M
 from .guidance import with_room
 from .occupancy import Grid, OccupancyMap, rasterise, resample, run_lengths
 from .schema_base import Pose
@@ -72,6 +73,30 @@ def _grid_of(rectangle: tuple[float, float, float, float], cell_m: float) -> Gri
             f"most {MAX_WORLD_CELLS} (a larger cell_m)",
         )
     return Grid(x0, y0, cell_m, rows, cols)
+
+
+def _surely_cut(grid: Grid, layout: Layout, inflation_m: float, start: Pose, goals: tuple) -> int | None:
+    """The first goal of a disc world that no path reaches from `start`, told on the grid alone
+    (None: maybe reachable, the exact search decides). Only the cells wholly inside one inflated
+    disc count as blocked (the disc shrunk by the cell's half diagonal and the search's
+    tolerance), so every free point lies in an unblocked cell and a path's cells are 8-connected:
+    start and goal in different 8-connected parts of the unblocked cells have no path between
+    them (shortest_path would search its whole tangent graph to say so: seconds in a crowded
+    world)."""
+    from scipy import ndimage
+
+    if layout.cells is not None or len(layout.discs) == 0:
+        return None
+    shrunk = layout.discs[:, 2] + inflation_m - TOLERANCE_M - grid.cell_m * math.sqrt(0.5) - 1e-9
+    inner = np.column_stack((layout.discs[:, :2], shrunk))[shrunk > 0]
+    labels, _ = ndimage.label(~rasterise(grid, inner), structure=np.ones((3, 3), dtype=bool))
+
+    def part(pose: Pose) -> int:
+        row, col = grid.cell_of(pose[0], pose[1])
+        return int(labels[min(max(row, 0), grid.rows - 1), min(max(col, 0), grid.cols - 1)])
+
+    home = part(start)
+    return next((i for i, goal in enumerate(goals) if part(goal) != home), None)
 
 
 def _free_point(obstacles: Obstacles, point: np.ndarray) -> bool:
@@ -197,6 +222,10 @@ def build_world(
                 raise _unsolvable(world, index, reason, inflation_m, blocked_key)
             continue
         blocked_key = None
+        cut = _surely_cut(grid, layout, inflation_m, here, targets)
+        if cut is not None:  # what the exact search would find, in milliseconds
+            reason = f"no path from the start to target {cut}"
+            continue
         found = [shortest_path(avoid, np.array(here[:2]), np.array(goal[:2])) for goal in targets]
         missing = [i for i, path in enumerate(found) if path.reason]
         if missing:
