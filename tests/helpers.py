@@ -663,6 +663,7 @@ class Measured:
     stderr: str
     elapsed_s: float
     peak_mb: float  # the child's peak resident memory (wait4's ru_maxrss)
+    left_behind: bool = False  # a process of the command's session outlived it (then killed)
 
     def stderr_lines(self) -> list[str]:
         return [line for line in self.stderr.splitlines() if line.strip()]
@@ -693,8 +694,15 @@ def measured_command(folder: Path, *arguments: str, timeout_s: float = 60.0, **e
         time.sleep(0.02)
     elapsed = time.monotonic() - started
     process.returncode = os.waitstatus_to_exitcode(status)
-    try:
-        os.killpg(process.pid, signal.SIGKILL)  # nothing of the command outlives it
-    except ProcessLookupError:
-        pass
-    return Measured(process.returncode, out.read_text(), err.read_text(), elapsed, usage.ru_maxrss / 1024)
+    left_behind = False
+    for _ in range(20):  # a child the command killed as it ended may take a moment to go
+        try:
+            os.killpg(process.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        left_behind = True
+        os.killpg(process.pid, signal.SIGKILL)  # nothing of the command outlives the test
+    text = out.read_text(), err.read_text()
+    return Measured(process.returncode, *text, elapsed, usage.ru_maxrss / 1024, left_behind)
