@@ -225,6 +225,8 @@ def build_world(
         cut = _surely_cut(grid, layout, inflation_m, here, targets)
         if cut is not None:  # what the exact search would find, in milliseconds
             reason = f"no path from the start to target {cut}"
+            if one_draw:
+                raise _unsolvable(world, index, reason, inflation_m, None)
             continue
         found = [shortest_path(avoid, np.array(here[:2]), np.array(goal[:2])) for goal in targets]
         missing = [i for i, path in enumerate(found) if path.reason]
