@@ -171,6 +171,64 @@ def fuzz_settings(examples: int):
     )
 
 
+def map_metas(number):
+    """Hypothesis: a ROS map YAML's keys, each optional, its numbers drawn from `number`."""
+    from hypothesis import strategies as st
+
+    return st.fixed_dictionaries(
+        {},
+        optional={
+            "image": st.sampled_from(["m.pgm", "m.png", "", "missing.pgm", 3]),
+            "resolution": number,
+            "origin": st.one_of(number, st.lists(number, max_size=4)),
+            "negate": number,
+            "occupied_thresh": number,
+            "free_thresh": number,
+            "mode": st.sampled_from(["trinary", "scale", "raw", "", 3]),
+        },
+    )
+
+
+def _png(width: int, height: int, mode: str, body: bytes) -> bytes:
+    import io
+
+    from PIL import Image
+
+    channels = {"L": 1, "LA": 2, "RGB": 3, "RGBA": 4}[mode]
+    raw = (body * (width * height * channels // max(len(body), 1) + 1))[: width * height * channels]
+    buffer = io.BytesIO()
+    Image.frombytes(mode, (width, height), raw).save(buffer, "PNG")
+    return buffer.getvalue()
+
+
+def map_images():
+    """Hypothesis: a map image's bytes: any bytes, PGM headers of any size over any bytes, small
+    plain PGMs, and PNGs of each mode (grey, with alpha, colour)."""
+    from hypothesis import strategies as st
+
+    return st.one_of(
+        st.binary(max_size=300),
+        st.builds(
+            lambda w, h, body: f"P5\n{w} {h}\n255\n".encode() + body,
+            st.integers(0, 100_000),
+            st.integers(0, 100_000),
+            st.binary(max_size=500),
+        ),
+        st.builds(
+            lambda w, h: f"P2\n{w} {h}\n255\n".encode() + b"0 254 " * (w * h // 2),
+            st.integers(1, 30),
+            st.integers(1, 30),
+        ),
+        st.builds(
+            _png,
+            st.integers(1, 60),
+            st.integers(1, 60),
+            st.sampled_from(["L", "LA", "RGB", "RGBA"]),
+            st.binary(min_size=1, max_size=64),
+        ),
+    )
+
+
 def map_yaml(image: str, **changes) -> str:
     """A ROS map_server map YAML (as JSON, which is YAML) for `image`, its keys changed by `changes`."""
     import json

@@ -8,14 +8,20 @@ Each example starts a Python process (about a second of imports): the counts are
 `make test` and `make fuzz` sets its own (FUZZ_EXAMPLES)."""
 
 import hashlib
-import io
 import json
 from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.helpers import FUZZ_EXAMPLES, MINIMAL_YAML, measured_command, write_barn_world
+from tests.helpers import (
+    FUZZ_EXAMPLES,
+    MINIMAL_YAML,
+    map_images,
+    map_metas,
+    measured_command,
+    write_barn_world,
+)
 
 SECONDS, MEGABYTES, MAX_STDERR_LINES = 5.0, 500, 3
 ROOM = Path(__file__).resolve().parent.parent / "configs" / "maps"
@@ -134,43 +140,8 @@ def test_any_world_section_validates_within_bounds(tmp_path_factory, generator, 
 # --- map files -----------------------------------------------------------------------------------
 
 
-def png(width: int, height: int, mode: str, body: bytes) -> bytes:
-    from PIL import Image
-
-    channels = {"L": 1, "LA": 2, "RGB": 3, "RGBA": 4}[mode]
-    raw = (body * (width * height * channels // max(len(body), 1) + 1))[: width * height * channels]
-    buffer = io.BytesIO()
-    Image.frombytes(mode, (width, height), raw or bytes(width * height * channels)).save(buffer, "PNG")
-    return buffer.getvalue()
-
-
-IMAGE = st.one_of(
-    st.binary(max_size=300),
-    st.builds(
-        lambda w, h, body: f"P5\n{w} {h}\n255\n".encode() + body,
-        st.integers(0, 5000),
-        st.integers(0, 5000),
-        st.binary(max_size=500),
-    ),
-    st.builds(
-        png,
-        st.integers(1, 60),
-        st.integers(1, 60),
-        st.sampled_from(["L", "LA", "RGB", "RGBA"]),
-        st.binary(min_size=1, max_size=64),
-    ),
-)
-META = st.fixed_dictionaries(
-    {"image": st.sampled_from(["m.pgm", "m.png"])},
-    optional={
-        "resolution": NUMBER,
-        "origin": st.one_of(NUMBER, st.lists(NUMBER, max_size=4)),
-        "negate": NUMBER,
-        "occupied_thresh": NUMBER,
-        "free_thresh": NUMBER,
-        "mode": st.sampled_from(["trinary", "scale", "raw", "", 3]),
-    },
-)
+IMAGE = map_images()
+META = map_metas(NUMBER)
 
 
 @given(meta=META, image=IMAGE)
@@ -186,7 +157,7 @@ def test_any_map_file_validates_within_bounds(tmp_path_factory, meta, image):
         "occupied_thresh": 0.65,
         "free_thresh": 0.2,
     }
-    (folder / "m.yaml").write_text(json.dumps({**defaults, **meta}, default=str))
+    (folder / "m.yaml").write_text(json.dumps({**defaults, "image": "m.png", **meta}, default=str))
     world = {"generator": "map", "map_file": "m.yaml"}
     extra = {"world": world, "start": [0.5, 0.5, 0], "targets": [[1.0, 1.0, 0]]}
     text = MINIMAL_YAML.split("start:")[0] + "".join(f"{k}: {json.dumps(v)}\n" for k, v in extra.items())

@@ -17,7 +17,7 @@ from seater_bench.cli import app
 from seater_bench.errors import SeaterBenchError
 from seater_bench.scenario.loading import load_scenario
 from seater_bench.scenario.occupancy import read_map
-from tests.helpers import CONFIGS, fuzz_settings, map_yaml, write_barn_world
+from tests.helpers import CONFIGS, fuzz_settings, map_images, map_metas, map_yaml, write_barn_world
 
 runner = CliRunner()
 ROOM = CONFIGS / "maps"
@@ -243,32 +243,8 @@ def test_any_world_section_loads_or_fails_in_one_line(tmp_path, section, worlds)
     assert result.exit_code == 0 or (len(lines) == 1 and str(path) in lines[0]), result.stderr
 
 
-MAP_META = st.fixed_dictionaries(
-    {},
-    optional={
-        "image": st.sampled_from(["m.pgm", "m.png", "", "missing.pgm", 3]),
-        "resolution": NUMBER,
-        "origin": st.one_of(NUMBER, st.lists(NUMBER, max_size=4)),
-        "negate": NUMBER,
-        "occupied_thresh": NUMBER,
-        "free_thresh": NUMBER,
-        "mode": st.sampled_from(["trinary", "scale", "raw", "", 3]),
-    },
-)
-IMAGE = st.one_of(
-    st.binary(max_size=200),
-    st.builds(
-        lambda w, h, body: f"P5\n{w} {h}\n255\n".encode() + body,
-        st.integers(0, 100_000),
-        st.integers(0, 100_000),
-        st.binary(max_size=400),
-    ),
-    st.builds(
-        lambda w, h: f"P2\n{w} {h}\n255\n".encode() + b"0 254 " * (w * h // 2),
-        st.integers(1, 30),
-        st.integers(1, 30),
-    ),
-)
+MAP_META = map_metas(NUMBER)
+IMAGE = map_images()
 
 
 @given(meta=MAP_META, image=IMAGE, as_json=st.booleans())
