@@ -5,18 +5,18 @@ calibrate profiles and margin folders. Whatever the input: exit 0 or 2, at most 
 stderr and no traceback, within 5 s and 500 MB, the inputs left as they were, no process left.
 
 Each example starts a Python process (about a second of imports): the counts are small in
-`make test` and `make fuzz` sets its own (FUZZ_EXAMPLES)."""
+`make test` (helpers.fuzz_settings) and `make fuzz` sets its own (FUZZ_EXAMPLES)."""
 
 import hashlib
 import json
 from pathlib import Path
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from tests.helpers import (
-    FUZZ_EXAMPLES,
     MINIMAL_YAML,
+    fuzz_settings,
     map_images,
     map_metas,
     measured_command,
@@ -25,15 +25,6 @@ from tests.helpers import (
 
 SECONDS, MEGABYTES, MAX_STDERR_LINES = 5.0, 500, 3
 ROOM = Path(__file__).resolve().parent.parent / "configs" / "maps"
-
-
-def child_settings(examples: int):
-    return settings(
-        max_examples=FUZZ_EXAMPLES or examples,
-        deadline=None,
-        derandomize=not FUZZ_EXAMPLES,
-        suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-    )
 
 
 # Numbers a user may type, and the extremes validation must bound.
@@ -84,30 +75,11 @@ def fresh(tmp_path_factory) -> Path:
 
 GENERATORS = ["random_discs", "corridor", "narrow_passage", "cellular", "map", "disc_list", "barn", "maze"]
 WORLD_KEYS = st.sampled_from(
-    [
-        "size_m",
-        "count",
-        "density_per_m2",
-        "radius_m",
-        "min_gap_m",
-        "cell_m",
-        "seed",
-        "length_m",
-        "width_m",
-        "bends",
-        "gap_m",
-        "fill_ratio",
-        "smoothing_passes",
-        "automaton_cell_m",
-        "visibility_range_m",
-        "wall_disc_diameter_m",
-        "max_redraws",
-        "disc_cell_m",
-        "guidance",
-        "waypoint_spacing_m",
-        "lookahead_m",
-        "bogus",
-    ]
+    (
+        "size_m count density_per_m2 radius_m min_gap_m cell_m seed length_m width_m bends gap_m "
+        "fill_ratio smoothing_passes automaton_cell_m visibility_range_m wall_disc_diameter_m "
+        "max_redraws disc_cell_m guidance waypoint_spacing_m lookahead_m bogus"
+    ).split()
 )
 
 
@@ -116,7 +88,7 @@ WORLD_KEYS = st.sampled_from(
     keys=st.dictionaries(WORLD_KEYS, VALUE, max_size=4),
     worlds=st.sampled_from([None, 1, 3, [0, 7], 0, 10**6]),
 )
-@child_settings(8)
+@fuzz_settings(8)
 def test_any_world_section_validates_within_bounds(tmp_path_factory, generator, keys, worlds):
     import numpy as np
 
@@ -145,7 +117,7 @@ META = map_metas(NUMBER)
 
 
 @given(meta=META, image=IMAGE)
-@child_settings(8)
+@fuzz_settings(8)
 def test_any_map_file_validates_within_bounds(tmp_path_factory, meta, image):
     folder = fresh(tmp_path_factory)
     (folder / "m.pgm").write_bytes(image)
@@ -217,6 +189,14 @@ SEARCH = st.dictionaries(
     ),
     max_size=4,
 )
+
+
+def controller_of(kind: str, *keys: str):
+    """Hypothesis: a controller section of `kind` with some of its params `keys` (odd values)."""
+    params = st.dictionaries(st.sampled_from(keys), VALUE, max_size=3)
+    return st.fixed_dictionaries({"kind": st.just(kind)}, optional={"params": params})
+
+
 PARAMS = st.one_of(
     st.fixed_dictionaries(
         {"kind": st.just("nmpc")},
@@ -225,43 +205,14 @@ PARAMS = st.one_of(
             "transcription": st.sampled_from(["single_shooting", "multiple_shooting", "x"]),
         },
     ),
-    st.fixed_dictionaries(
-        {"kind": st.just("mppi")},
-        optional={
-            "params": st.dictionaries(
-                st.sampled_from(
-                    ["samples", "horizon_steps", "model_dt_s", "temperature", "noise_sigma", "bogus"]
-                ),
-                VALUE,
-                max_size=3,
-            )
-        },
-    ),
-    st.fixed_dictionaries(
-        {"kind": st.just("dwa")},
-        optional={
-            "params": st.dictionaries(
-                st.sampled_from(["v_samples", "omega_samples", "sim_time_s", "sim_steps", "clearance_cap_m"]),
-                VALUE,
-                max_size=3,
-            )
-        },
-    ),
-    st.fixed_dictionaries(
-        {"kind": st.just("pure_pursuit")},
-        optional={
-            "params": st.dictionaries(
-                st.sampled_from(["lookahead_m", "speed_mps", "min_radius_m", "goal_radius_m", "regulated"]),
-                VALUE,
-                max_size=3,
-            )
-        },
-    ),
+    controller_of("mppi", "samples", "horizon_steps", "model_dt_s", "temperature", "noise_sigma", "bogus"),
+    controller_of("dwa", "v_samples", "omega_samples", "sim_time_s", "sim_steps", "clearance_cap_m"),
+    controller_of("pure_pursuit", "lookahead_m", "speed_mps", "min_radius_m", "goal_radius_m", "regulated"),
 )
 
 
 @given(section=st.sampled_from(["loop", "vehicle", "search", "controller"]), data=st.data())
-@child_settings(12)
+@fuzz_settings(12)
 def test_any_loop_vehicle_search_or_params_section_validates_within_bounds(tmp_path_factory, section, data):
     strategy = {"loop": LOOP, "vehicle": VEHICLE, "search": SEARCH, "controller": PARAMS}[section]
     folder = fresh(tmp_path_factory)
@@ -299,7 +250,7 @@ PROFILE = st.one_of(
 
 
 @given(target=PROFILE, reference=PROFILE, workload=st.sampled_from(["paper", "fast", None]))
-@child_settings(8)
+@fuzz_settings(8)
 def test_any_profile_predicts_within_bounds(tmp_path_factory, target, reference, workload):
     folder = fresh(tmp_path_factory)
     (folder / "margin.csv").write_text(MARGINS)
@@ -319,7 +270,7 @@ CELL = st.one_of(NUMBER.map(str), st.text(max_size=5), st.just(""))
     ),
     manifest=st.sampled_from([None, "{", "[]", '{"config": {"controller": {"solver": "ipopt"}}}']),
 )
-@child_settings(8)
+@fuzz_settings(8)
 def test_any_margin_folder_predicts_within_bounds(tmp_path_factory, rows, header, manifest):
     folder = fresh(tmp_path_factory)
     body = "\n".join(",".join(c.replace(",", ";").replace("\n", " ") for c in row) for row in rows)
