@@ -220,10 +220,10 @@ def _numbers(schema: dict, defs: dict) -> list[dict]:
 
 
 def test_every_float_that_sizes_work_has_an_upper_bound():
-    from seater_bench.scenario.loading import _all_models
+    from seater_bench.scenario.loading import all_models
 
     unbounded = []
-    for name, model in sorted(_all_models().items()):
+    for name, model in sorted(all_models().items()):
         schema = model.model_json_schema()
         for field, prop in schema.get("properties", {}).items():
             if not UNIT.search(field) or field in UNBOUNDED:

@@ -33,6 +33,10 @@ MAX_YAML_VALUES = 100_000
 # A scenario nests about 5 deep (grid.cases[0].obstacles[0].x); PyYAML composes recursively, so
 # a file 5,000 deep would exhaust the stack: the depth is counted on the event stream first.
 MAX_YAML_DEPTH = 32
+# Once PyYAML's own parser has read a file whole (_check_depth: its errors and bounds are what a
+# user sees), libyaml's safe loader, where PyYAML has it, composes and constructs it: the same
+# values, several times faster.
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class _Refused(Exception):
@@ -74,7 +78,7 @@ def _construct(text: str, line: int | None = None) -> object:
     for an int of 5,000 digits or 2020-13-45, KeyError for `!!bool maybe`, AttributeError for
     `!!timestamp 2020`) is _Refused, naming the value's line if known."""
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
     except yaml.YAMLError:
         raise
     except Exception as exc:
@@ -264,7 +268,7 @@ def _read_layer(text: str, source: str) -> Layer:
     as a Layer: its keys without the loader's directives, and the line of every key path."""
     try:
         _check_depth(text)
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_LOADER)
         size = _expanded_size(node, {}) if node is not None else 0
         if size > MAX_YAML_VALUES:
             raise SeaterBenchError(
@@ -406,17 +410,18 @@ def _nested_models(annotation: object) -> list[type[BaseModel]]:
     return [model for argument in typing.get_args(annotation) for model in _nested_models(argument)]
 
 
-def _all_models(model: type[BaseModel] = Scenario, seen: dict | None = None) -> dict[str, type[BaseModel]]:
+def all_models(model: type[BaseModel] = Scenario, seen: dict | None = None) -> dict[str, type[BaseModel]]:
+    """Every pydantic model a scenario is made of (`model` and those its fields nest), by name."""
     seen = {} if seen is None else seen
     if model.__name__ not in seen:
         seen[model.__name__] = model
         for field in model.model_fields.values():
             for nested in _nested_models(field.annotation):
-                _all_models(nested, seen)
+                all_models(nested, seen)
     return seen
 
 
-_FIELD_NAMES = {name for model in _all_models().values() for name in model.model_fields}
+_FIELD_NAMES = {name for model in all_models().values() for name in model.model_fields}
 
 
 def _allowed_keys(parent: tuple) -> list[str]:

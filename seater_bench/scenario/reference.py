@@ -4,8 +4,14 @@ fails when the committed page is out of date)."""
 
 from __future__ import annotations
 
+import ast
+import inspect
 import json
+import textwrap
 
+from pydantic import BaseModel
+
+from .loading import all_models
 from .schema import Scenario
 
 _HEADER = """# Scenario file reference
@@ -69,10 +75,49 @@ def _section(title: str, model: dict, defs: dict) -> list[str]:
     return lines + [""]
 
 
+def attribute_docstrings(model: type[BaseModel]) -> dict[str, str]:
+    """The string right below each field in the class bodies of `model` and its bases (the
+    nearest class first), by field name: what pydantic's use_attribute_docstrings would read."""
+    found: dict[str, str] = {}
+    for cls in model.__mro__:
+        if not (isinstance(cls, type) and issubclass(cls, BaseModel)) or cls is BaseModel:
+            continue
+        try:
+            body = ast.parse(textwrap.dedent(inspect.getsource(cls))).body[0]
+        except (OSError, TypeError):
+            continue  # no source (made at run time): no docstrings
+        assert isinstance(body, ast.ClassDef)
+        for field, after in zip(body.body, body.body[1:]):
+            if (
+                isinstance(field, ast.AnnAssign)
+                and isinstance(field.target, ast.Name)
+                and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            ):
+                found.setdefault(field.target.id, inspect.cleandoc(after.value.value))
+    return found
+
+
+def _describe_fields(model: dict, cls: type[BaseModel]) -> None:
+    """Give each property of the JSON schema `model` of `cls` its field's docstring, where its
+    field has no description of its own (Field(description=...) wins, as in pydantic)."""
+    docs = attribute_docstrings(cls)
+    for name, info in cls.model_fields.items():
+        prop = model.get("properties", {}).get(info.alias or name)
+        if prop is not None and info.description is None and name in docs:
+            prop["description"] = docs[name]
+
+
 def scenario_reference() -> str:
     """The reference page as Markdown: the top level, then each nested section."""
     schema = Scenario.model_json_schema()
     defs = schema.get("$defs", {})
+    models = all_models()
+    _describe_fields(schema, Scenario)
+    for name, model in defs.items():
+        if name in models:
+            _describe_fields(model, models[name])
     lines = [_HEADER, *_section("Scenario (top level)", schema, defs)]
     for name in sorted(defs):
         lines += _section(name, defs[name], defs)

@@ -55,8 +55,10 @@ NonNegativeDuration = Annotated[NonNegativeFloat, Field(le=MAX_DURATION_S)]
 
 
 class Frozen(BaseModel):
-    # A string right below a field is its description (docs/scenario-reference.md is made from it).
-    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
+    # A string right below a field is its description: docs/scenario-reference.md is made from
+    # it (reference.py reads it from the source; not use_attribute_docstrings, which reads each
+    # model's source at import, a fifth of a second of every command's start-up).
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 def sorted_pairs(options: object, names: str) -> object:
