@@ -92,15 +92,19 @@ class ExecutorFactory:
     # Its workers see this process's filesystem (a local pool): each saves the runs it computes
     # into the results folder itself, so a trajectory never crosses a pipe (see sweep.py).
     same_filesystem: bool = False
+    # Its warm_up checks what the user gave (a remote scheduler's address), rather than only
+    # booting something: start_early runs it even when nothing is expected to compute.
+    warm_up_checks: bool = False
 
     def __call__(self, runs: int | None = None) -> Executor:
         return self.make(runs)
 
-    def start_early(self) -> None:
+    def start_early(self, computing: bool = True) -> None:
         """Begin starting the workers' machinery now, so that it boots while the caller goes on
         (loads the scenario, times the reference solve); connect to a remote scheduler (raising
-        SeaterBenchError if none answers); nothing for executors without any."""
-        if self.warm_up is not None:
+        SeaterBenchError if none answers); nothing for executors without any. computing=False
+        (the caller expects every run to be reused): only the scheduler's check, no pool boots."""
+        if self.warm_up is not None and (computing or self.warm_up_checks):
             self.warm_up()
 
 
@@ -328,7 +332,9 @@ def dask_cluster(
     # cluster can grow or shrink): the sweep keeps two batches per worker thread submitted
     # (max_in_flight None; DaskExecutor.capacity).
     where = f"Dask scheduler {address}" if address else f"Dask LocalCluster, {count} workers"
-    return ExecutorFactory(make, None, where, connect_early if address is not None else None)
+    if address is None:
+        return ExecutorFactory(make, None, where)
+    return ExecutorFactory(make, None, where, connect_early, warm_up_checks=True)
 
 
 def dask_setup(worker: distributed.Worker) -> None:

@@ -130,10 +130,18 @@ def software() -> dict:
     """Versions of seater-bench, its code hash, its git state and the solver stack."""
     from .. import __version__
 
-    versions: dict[str, str | None] = {}
+    versions = dict(package_versions())
+    return {"seater_bench": __version__, "code_hash": code_hash(), **git_state(), "packages": versions}
+
+
+@functools.cache
+def package_versions() -> tuple[tuple[str, str | None], ...]:
+    """The installed version of each package of SOLVER_STACK (None: not installed), looked up
+    once per process (a few milliseconds each: a sweep of several configs asks for each)."""
+    versions: list[tuple[str, str | None]] = []
     for name in SOLVER_STACK:
         try:
-            versions[name] = metadata.version(name)
+            versions.append((name, metadata.version(name)))
         except metadata.PackageNotFoundError:
-            versions[name] = None
-    return {"seater_bench": __version__, "code_hash": code_hash(), **git_state(), "packages": versions}
+            versions.append((name, None))
+    return tuple(versions)

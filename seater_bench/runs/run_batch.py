@@ -14,7 +14,6 @@ from typing import NamedTuple
 
 from ..scenario.spec import RunSpec
 from ..scenario.store_schema import KEEP_ALL, Retention
-from ..sim.closed_loop import RunCrashed, RunTimeout
 from .capture import captured_output
 from .machine import reference_cpu_time, worker_reference
 from .provenance import code_hash, git_state
@@ -42,6 +41,9 @@ def execute(
     """Run one spec in a worker through its transport (runs.transports); never raises for a
     failure of the run itself. A transport that records its runs (ros: a bag) leaves the
     recording in bag_dir."""
+    # Here, not at import: the sweep's parent imports this module and runs nothing itself.
+    from ..sim.closed_loop import RunCrashed, RunTimeout
+
     try:
         bag = None if bag_dir is None else Path(bag_dir) / f"{spec.run_id}.bag"
         with captured_output() as said:  # warnings go into the record, not over the progress bar

@@ -5,6 +5,7 @@ through callbacks, and each config's outcome comes back as a ConfigSweep."""
 from __future__ import annotations
 
 import errno
+import functools
 import itertools
 import math
 import os
@@ -91,17 +92,24 @@ def sweep_configs(
         )
     # Each file's schema first (pydantic alone): a bad one is refused before anything starts.
     loaded = [load_in_two_steps(config) for config in configs]
-    if not dry_run:
-        make_executor.start_early()  # boots while the solver stack loads (a no-op once running)
+    scenarios = [scenario for scenario, _ in loaded]
+    folders = [Path(out) if out is not None else Path("results") / s.name for s in scenarios]
+    # A config swept into its folder before, whole: most likely nothing of it is computed now, so
+    # neither the pool nor its solver check (CasADi) is needed before its runs are looked up.
+    reused = [
+        not (force or dry_run) and swept_whole(scenario, folder)
+        for scenario, folder in zip(scenarios, folders)
+    ]
+    if not dry_run:  # boots while the solver stack loads (a no-op once running)
+        make_executor.start_early(computing=not all(reused))
     from .sweep import sweep_manifest
     from .transports import check_transports
 
-    for _, check in loaded:
-        check(RUNNABLE)  # this build's solvers and their options (CasADi)
-    scenarios = [scenario for scenario, _ in loaded]
+    for (_, check), later in zip(loaded, reused):
+        if not later:
+            check(RUNNABLE)  # this build's solvers and their options (CasADi)
     if not dry_run:  # a transport that cannot run here says so once, not in every run's record
         check_transports({scenario.transport for scenario in scenarios})
-    folders = [Path(out) if out is not None else Path("results") / s.name for s in scenarios]
     for index, folder in enumerate(folders):
         if folder in folders[:index]:
             raise SeaterBenchError(
@@ -109,7 +117,9 @@ def sweep_configs(
                 f"{configs[folders.index(folder)]}; both would write {folder}"
             )
     sweeps = []
-    for config, scenario, folder in zip(configs, scenarios, folders):
+    for (config, scenario, folder), (_, check), later in zip(
+        zip(configs, scenarios, folders), loaded, reused
+    ):
         if dry_run:
             _check_results_folder(folder)  # what ResultStore(folder) would refuse, creating nothing
             sweep = ConfigSweep(Path(config), scenario, folder, count_runs(scenario))
@@ -130,6 +140,8 @@ def sweep_configs(
                 manifest=sweep_manifest(scenario, str(config)),
                 retention=Retention(scenario.store, scenario.noise.seed_list()),
                 labels=run_labels(scenario),
+                # Checked once a run of it is to compute, if not checked above.
+                before_compute=functools.partial(check, RUNNABLE) if later else None,
             )
         sweeps.append(sweep)
         if on_finish:
@@ -142,6 +154,24 @@ def run_sweep(*args: Any, **kwargs: Any) -> SweepReport:
     from .sweep import run_sweep as run
 
     return run(*args, **kwargs)
+
+
+def swept_whole(scenario: Scenario, folder: Path) -> bool:
+    """Whether the last sweep into `folder` was of this same scenario (its manifest's config),
+    ran to its end and left no run failed: then its runs are most likely all reused now. A
+    guess, from the manifest alone (the store's index says for sure, once a sweep reads it)."""
+    try:
+        manifest = ResultStore(folder, create=False).manifest()
+    except SeaterBenchError:
+        return False  # damaged: the sweep says so
+    runs = manifest.get("runs")
+    return (
+        isinstance(runs, dict)
+        and manifest.get("interrupted") is False
+        and runs.get("failed") == 0
+        and runs.get("total") == count_runs(scenario)
+        and manifest.get("config") == scenario.model_dump(mode="json")
+    )
 
 
 def _check_results_folder(folder: Path) -> None:

@@ -113,6 +113,7 @@ def run_sweep(
     manifest: dict | None = None,
     retention: Retention = KEEP_ALL,
     labels: AxisLabels | None = None,
+    before_compute: Callable[[], None] | None = None,
 ) -> SweepReport:
     """Run every spec that has no finished result in `store`; return what happened.
 
@@ -129,6 +130,9 @@ def run_sweep(
     than the sweep). retention (the scenario's store section): whose trajectories are kept;
     a finished run whose trajectory it keeps but the store lacks is computed again.
     labels (spec.run_labels): the named axes' columns of the table, by expansion order.
+    before_compute() is called once the first run to compute is known, before any executor
+    starts (not at all when every run is reused): a check that only matters then, raising
+    SeaterBenchError to stop the sweep before anything runs.
     KeyboardInterrupt stops the sweep, keeps every committed batch and is
     re-raised after runs.csv and the manifest are written.
     """
@@ -147,7 +151,16 @@ def run_sweep(
         try:
             todo = pending(specs, store, force, report, on_record, order, computed_with(), retention)
             _run_all(
-                todo, store, make_executor, max_in_flight, timeout_s, report, on_record, timing, retention
+                todo,
+                store,
+                make_executor,
+                max_in_flight,
+                timeout_s,
+                report,
+                on_record,
+                timing,
+                retention,
+                before_compute,
             )
         except KeyboardInterrupt:
             report.interrupted = True
@@ -215,10 +228,13 @@ def _run_all(
     on_record: Callable[[RunRecord, bool], None] | None,
     timing: dict,
     retention: Retention = KEEP_ALL,
+    before_compute: Callable[[], None] | None = None,
 ) -> None:
     first = next(windows, None)
     if first is None:
         return  # start no executor (a Dask cluster takes seconds) when every run is reused
+    if before_compute is not None:
+        before_compute()
     # A reference solve timed in this job, for the manifest and for workers that cannot time
     # their own: only when runs are computed here, so it belongs to the job that timed them.
     reference = timing["reference_solve"] = reference_solve()

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import importlib
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from ..errors import SeaterBenchError
 from ..scenario.spec import RunSpec
-from ..sim.closed_loop import simulate
-from ..sim.trajectory import RunResult
+
+if TYPE_CHECKING:
+    from ..sim.trajectory import RunResult
 
 
 class Transport(Protocol):
@@ -31,6 +32,9 @@ class Transport(Protocol):
 
 
 def _inprocess(spec: RunSpec, timeout_s: float | None = None, bag_path: Path | None = None) -> RunResult:
+    # Imported here, in the worker that runs it: a sweep's parent never loads the closed loop.
+    from ..sim.closed_loop import simulate
+
     return simulate(spec, timeout_s=timeout_s)  # records nothing but its own result
 
 
