@@ -6,6 +6,7 @@ expected, raised before a byte more than the cap is read.
 
 from __future__ import annotations
 
+import errno
 import os
 import stat
 import tempfile
@@ -119,3 +120,19 @@ def atomic_write(path: Path, write: Callable[[IO[bytes]], object]) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def check_writable(path: str | Path, kind: str) -> None:
+    """Raise SeaterBenchError (one line) if a file cannot be written at `path`: it is a folder,
+    or its nearest existing parent is not a folder this process may create files in. Nothing is
+    created: for a command that would find out only after minutes of work."""
+    path = Path(path)
+    if path.is_dir() or path.name == "..":
+        raise SeaterBenchError(f"{path}: cannot write {kind}: {os.strerror(errno.EISDIR)}")
+    existing = path.parent
+    while not os.path.lexists(existing) and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise SeaterBenchError(f"{path}: cannot write {kind}: {os.strerror(errno.ENOTDIR)}")
+    if not os.access(existing, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise SeaterBenchError(f"{path}: cannot write {kind}: {os.strerror(errno.EACCES)}")

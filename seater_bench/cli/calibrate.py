@@ -36,6 +36,9 @@ def calibrate(
     """Time a fixed reference workload (Table 1 solves: IPOPT at dt 0.5 N 20, the compiled RTI
     at dt 0.1 N 20, from fixed states and warm starts) and write this computer's profile, for
     `table MARGIN --target-profile`."""
+    from ..files import check_writable
+
+    check_writable(out, "profile")  # before seconds of timing, not after
     from ..analysis.calibrate import calibrate as run_calibrate
     from ..analysis.calibrate import profile_json
 

@@ -55,6 +55,11 @@ def margin(
     """Per (dt, N) cell, the largest s in [1, 64] at which it still passes when every command
     waits s x its own solve time (loop.compute_delay scaled): "works on a computer up to s x
     slower than this one". Measured, so not deterministic. Each probe is a cached sweep."""
+    from ..scenario.loading import load_scenario
+
+    if pass_rate is not None and not 0.0 < pass_rate < 1.0:
+        raise SeaterBenchError(f"--pass-rate: expected a number in (0, 1), got {pass_rate:g}")
+    scenario = load_scenario(config)  # a bad file is one line before the solvers and plots load
     import pandas as pd
 
     from ..analysis.calibrate import workload_for
@@ -62,12 +67,8 @@ def margin(
     from ..analysis.margin import cell_margins, cells_of, margin_rows, sweep_runner
     from ..report.margin_plot import plot_margins
     from ..runs.executors import local_pool
-    from ..scenario.loading import load_scenario
 
-    if pass_rate is not None and not 0.0 < pass_rate < 1.0:
-        raise SeaterBenchError(f"--pass-rate: expected a number in (0, 1), got {pass_rate:g}")
     rule = CellRule(pass_rate)
-    scenario = load_scenario(config)
     folder = out or Path("results") / f"{scenario.name}-margin"
     cells = {cell: specs for cell, specs in cells_of(scenario).items() if not dt or cell[0] in dt}
     if not cells:

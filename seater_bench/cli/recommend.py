@@ -53,20 +53,24 @@ def recommend(
     make_executor = from_options(executor, workers, address)
     if timeout is not None and not (timeout > 0 and math.isfinite(timeout)):
         raise SeaterBenchError(f"--timeout: expected a finite number of seconds > 0, got {timeout}")
+    from ..scenario.loading import load_in_two_steps
+
+    # The file's schema and its search section first: a bad file is one line before the pool,
+    # the solvers and the report's modules load.
+    scenario, check = load_in_two_steps(config)
+    if scenario.search is None:
+        raise SeaterBenchError(
+            f"{config}: no search: section; expected one naming what to vary (docs/recommend.md)"
+        )
     make_executor.start_early()
     from ..analysis.recommend import run_study
     from ..analysis.trial_runs import SweepEvaluator
     from ..control.runnable import RUNNABLE
     from ..report.recommend_output import write_outputs
     from ..runs.sweep import sweep_manifest
-    from ..scenario.loading import load_scenario
     from ..scenario.search_schema import with_overrides
 
-    scenario = load_scenario(config, RUNNABLE)
-    if scenario.search is None:
-        raise SeaterBenchError(
-            f"{config}: no search: section; expected one naming what to vary (docs/recommend.md)"
-        )
+    check(RUNNABLE)  # this build's solvers and their options (CasADi)
     overrides: dict[str, object] = {"min_pass_rate": min_pass_rate, "trials": trials, "max_runs": max_runs}
     if minimise is not None:
         overrides["minimise"] = [name.strip() for name in minimise.split(",") if name.strip()]

@@ -151,6 +151,7 @@ def check(
     With --rule, the rules are checked on RESULTS (and the baseline only if --baseline is given).
     Exit 0: no regression; 1: a run regressed, is not comparable, or a rule fails; 2: usage or
     config error."""
+    check_folders(results)  # a folder with no results is one line before the analysis loads
     from ..analysis.nav2_rules import check_rule
     from ..analysis.regression import check as check_sweep
     from ..analysis.regression import to_markdown

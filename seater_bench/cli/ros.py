@@ -41,12 +41,14 @@ def _node(
 
     from ..ros.env import check_master_uri, require, wait_for_master
     from ..ros.launch import node_spec
-    from ..ros.nodes import run_node
-    from ..ros.run import check_watchdog
 
     require()
     uri = check_master_uri(os.environ.get("ROS_MASTER_URI"))  # rospy would wait for ever on a bad one
     spec = node_spec(config, dt, horizon, target, seed, mode)
+    # The nodes and the closed loop once ROS and the file are found good: a bad one is one line first.
+    from ..ros.nodes import run_node
+    from ..ros.run import check_watchdog
+
     check_watchdog(spec)
     wait_for_master(uri)
     raise typer.Exit(run_node(role, spec, list(ctx.args), peers))
@@ -100,10 +102,11 @@ def bag_metrics(
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
 ) -> None:
     """The paper's metrics from a recorded bag, as seater-bench scores its own runs."""
-    from ..ros.bags import bag_metrics as score_bag
     from ..ros.launch import node_spec
 
     spec = node_spec(scenario, dt, horizon, target, None, None)
+    from ..ros.bags import bag_metrics as score_bag  # the closed loop's metrics, once the file is good
+
     metrics = score_bag(bag, spec, odom_topic, cmd_topic)
     if as_json:
         console.print_json(json.dumps({k: _value(v) for k, v in metrics.items()}))

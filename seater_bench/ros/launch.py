@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..control.solver_options import RUNNABLE
+from ..control.runnable import RUNNABLE  # CasADi imported once the file passes its schema
 from ..errors import SeaterBenchError
 from ..scenario.loading import checked_run_spec, load_scenario
 from ..scenario.spec import RunSpec
