@@ -295,3 +295,37 @@ def test_an_impossible_constraint_exits_2_with_the_best_found(tmp_path):
     assert "A run passes by the goal rule: reach within 0.05 m" in (out / "recommend.md").read_text()
     again = runner.invoke(app, ["recommend", str(config), "--out", str(out), "--workers", "1"])
     assert again.exit_code == 2 and "(0 computed" in again.output  # the rerun: every run cached
+
+
+def test_ahead_specs_are_one_run_of_each_setting_that_compiles():
+    from seater_bench.analysis.search_space import ahead_specs
+    from seater_bench.scenario.loading import load_scenario
+    from tests.helpers import CONFIGS
+
+    fast = load_scenario(CONFIGS / "recommend-table1-fast.yaml")
+    specs = ahead_specs(fast)
+    assert fast.controller.jit and fast.search is not None
+    assert sorted((s.dt_s, s.horizon) for s in specs) == sorted(
+        (dt, n) for dt in fast.search.dt_s for n in fast.search.horizon
+    )
+    assert all(spec.controller.jit for spec in specs)
+    plain = parse_scenario(MINIMAL_YAML + "search: {dt_s: [0.1, 0.5], horizon: [5, 10]}\n")
+    assert not plain.controller.jit and ahead_specs(plain) == []  # nothing compiled to C
+    ranged = parse_scenario(
+        MINIMAL_YAML + "controller: {solver: sqp_gn, qp_solver: daqp, jit: true}\n"
+        "search: {dt_s: {low: 0.05, high: 0.5}}\n"
+    )
+    assert ahead_specs(ranged) == []  # a continuous axis: trials see only some of its values
+
+
+@pytest.mark.slow  # compiles one controller (seconds)
+def test_compile_ahead_leaves_the_controller_in_the_code_cache(tmp_path, monkeypatch):
+    from seater_bench.analysis.search_space import ahead_specs
+    from seater_bench.runs.run_batch import compile_ahead
+    from seater_bench.scenario.loading import load_scenario
+    from tests.helpers import CONFIGS
+
+    monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path / "cache"))
+    spec = min(ahead_specs(load_scenario(CONFIGS / "recommend-table1-fast.yaml")), key=lambda s: s.horizon)
+    assert compile_ahead(spec) is True  # compiled now, into the empty cache
+    assert compile_ahead(spec) is False  # found there: what a trial's run then does

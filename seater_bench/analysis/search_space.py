@@ -4,6 +4,7 @@ grid steps. A setting is a dict axis -> value (`controller`: the index of its va
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from typing import TYPE_CHECKING, Any
@@ -53,6 +54,37 @@ def space_size(search: Search) -> int | None:
             return None
         size *= len(values)
     return size
+
+
+# Beyond this many settings a space is not compiled ahead (ahead_specs): trials see a few of them.
+MAX_AHEAD = 256
+
+
+def ahead_specs(scenario: Scenario) -> list[RunSpec]:
+    """One run of each setting of a finite search space that compiles its controller to C (jit),
+    so that a study can have them compiled ahead of the trials, in parallel; [] for a continuous
+    space, one of more than MAX_AHEAD settings, or a controller that compiles nothing."""
+    search = scenario.search
+    if search is None or not (scenario.controller.jit or search.controller is not None):
+        return []
+    size = space_size(search)
+    if size is None or size > MAX_AHEAD:
+        return []
+    axes = searched(search)
+    values = [axis_values(search, axis) or [] for axis in axes]
+    seed = seed_list(scenario, search)[0]
+    specs = []
+    for chosen in itertools.product(*values):
+        setting: Setting = {
+            axis: list(value) if axis in ("Q", "R") else value for axis, value in zip(axes, chosen)
+        }
+        try:
+            cell = applied(scenario, setting)
+        except SeaterBenchError:
+            return []  # a bad variant: the study says so (check_variants), in its own words
+        if cell.controller.jit:
+            specs.append(round_specs(cell, seed)[0])
+    return specs
 
 
 def suggest(trial: optuna.Trial, search: Search) -> Setting:

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..runs.executors import ExecutorFactory, local_pool
+from ..runs.run_batch import compile_ahead
 from ..runs.store import ResultStore
 from ..runs.sweep import run_sweep
 from ..scenario.spec import RunSpec
@@ -90,6 +91,20 @@ class SweepEvaluator:
             record = self.store.finished(spec.run_id)
             results.append(None if record is None else record.metrics)
         return results
+
+    def compile_ahead(self, specs: list[RunSpec]) -> list[Future]:
+        """Have the pool build the controller of each spec (once per structure): each compiled
+        library lands in the code cache, several at once, before the trials that need them
+        queue behind. The futures, to wait for; close() cancels those not started."""
+        from ..control.ocp import Structure
+
+        pool, seen, futures = self.pool(), set(), []
+        for spec in specs:
+            structure = Structure.of(spec)
+            if structure not in seen:
+                seen.add(structure)
+                futures.append(pool.submit(compile_ahead, spec))
+        return futures
 
     def close(self, terminate: bool = False) -> None:
         """End the pool; write the store's runs.csv of every run the study used, and its

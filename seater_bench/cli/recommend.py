@@ -64,6 +64,7 @@ def recommend(
         )
     make_executor.start_early()
     from ..analysis.recommend import run_study
+    from ..analysis.search_space import ahead_specs
     from ..analysis.trial_runs import SweepEvaluator
     from ..control.runnable import RUNNABLE
     from ..report.recommend_output import write_outputs
@@ -78,6 +79,9 @@ def recommend(
     scenario = scenario.model_copy(update={"search": search})
     folder = out if out is not None else Path("results") / f"{scenario.name}-recommend"
     evaluator = SweepEvaluator(folder, make_executor, timeout, sweep_manifest(scenario, str(config)))
+    # Every setting's compiled controller, built on the pool's workers side by side, ahead of
+    # the trials (one at a time, which would leave a worker idle while the other compiles).
+    evaluator.compile_ahead(ahead_specs(scenario))
     storage = _journal(folder / "study.journal")
     console.print(f"{scenario.name}: searching -> {folder} ({make_executor.description})", highlight=False)
 

@@ -79,6 +79,21 @@ class BatchOutcome(NamedTuple):
     unsaved: str | None = None
 
 
+def compile_ahead(spec: RunSpec) -> bool:
+    """In a worker: build the controller of `spec`'s structure once, which leaves its compiled C
+    in the on-disk code cache (control.codegen) for every later build, in any worker; whether it
+    was compiled now. Nothing is kept in this worker (its runs build their own, and charge the
+    build to their first run as always); a build that fails is left to that run to record."""
+    from ..control.factory import build_controller
+    from ..control.ocp import Structure
+
+    try:
+        controller = build_controller(Structure.of(spec))
+    except Exception:  # noqa: BLE001 - the run that needs it records why
+        return False
+    return bool(getattr(controller, "compiled_now", False))
+
+
 def execute_batch(
     specs: list[RunSpec],
     timeout_s: float | None,
