@@ -13,7 +13,9 @@ from a small parent process that waits for it):
   obstacles-fast, 340 runs: CLI start, code hash, checks, no run), and how long a command that
   fails on its input takes to say so (a folder with no results, a file that fails its schema),
   with the modules it imported (`--startup-only` measures these alone, `--python` with another
-  interpreter: another checkout's, side by side).
+  interpreter: another checkout's, side by side);
+- `recommend` on configs/recommend-table1-fast.yaml cold (an empty code cache) and warm
+  (`--recommend-only` measures these alone).
 
 Writes results/scale.md and results/scale.png. Run it on a quiet machine: nothing else running.
 """
@@ -179,6 +181,37 @@ def startup(scratch: Path, repeats: int = STARTUP_REPEATS) -> dict:
     return row
 
 
+def recommend_cold(scratch: Path, workers: int = 2) -> dict:
+    """`recommend` on configs/recommend-table1-fast.yaml: cold (an empty code cache: every
+    setting's controller compiled) and warm (the same cache, a fresh results folder: every run
+    computed again, nothing compiled)."""
+    cache = scratch / "recommend-code-cache"
+    shutil.rmtree(cache, ignore_errors=True)
+    config = ROOT / "configs/recommend-table1-fast.yaml"
+    previous = os.environ.get("SEATER_BENCH_CACHE_DIR")
+    os.environ["SEATER_BENCH_CACHE_DIR"] = str(cache)  # the CLI's child process inherits it
+    try:
+        cold = cli("recommend", config, "--workers", workers, "--out", scratch / "recommend-cold")
+        warm = cli("recommend", config, "--workers", workers, "--out", scratch / "recommend-warm")
+    finally:
+        if previous is None:
+            os.environ.pop("SEATER_BENCH_CACHE_DIR", None)
+        else:
+            os.environ["SEATER_BENCH_CACHE_DIR"] = previous
+    return {"recommend_cold_s": cold["seconds"], "recommend_warm_s": warm["seconds"], "workers": workers}
+
+
+def recommend_lines(row: dict) -> list[str]:
+    return [
+        "",
+        "## `recommend` cold and warm",
+        "",
+        f"configs/recommend-table1-fast.yaml, {row['workers']} workers, the CLI in a fresh process: cold "
+        f"(an empty code cache) {row['recommend_cold_s']:.1f} s, warm (the code cache filled, a fresh "
+        f"results folder) {row['recommend_warm_s']:.1f} s.",
+    ]
+
+
 def machine() -> str:
     model = next(
         (line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
@@ -252,7 +285,13 @@ def startup_lines(row: dict) -> list[str]:
 
 
 def write_markdown(
-    rows: list[dict], million: dict, started: str, ended: str, path: Path, start_up: dict | None = None
+    rows: list[dict],
+    million: dict,
+    started: str,
+    ended: str,
+    path: Path,
+    start_up: dict | None = None,
+    recommend: dict | None = None,
 ) -> None:
     lines = [
         "# Cost against the number of runs (`make bench-scale`)",
@@ -290,6 +329,7 @@ def write_markdown(
         "",
         "![cost against runs](scale.png)",
         *(startup_lines(start_up) if start_up else []),
+        *(recommend_lines(recommend) if recommend else []),
         "",
     ]
     path.write_text("\n".join(lines))
@@ -305,6 +345,9 @@ def main() -> None:
         "--from-log", type=Path, help="write the page from the JSON lines a run printed (no measuring)"
     )
     parser.add_argument("--startup-only", action="store_true", help="print the start-up rows alone")
+    parser.add_argument(
+        "--recommend-only", action="store_true", help="print the cold and warm `recommend` times alone"
+    )
     parser.add_argument("--python", help="the interpreter whose seater-bench is measured (default: this one)")
     args = parser.parse_args()
     if args.python:
@@ -315,16 +358,23 @@ def main() -> None:
             print(json.dumps(startup(Path(scratch))), flush=True)
             print(f"load average: {load()}", flush=True)
         return
+    if args.recommend_only:
+        with tempfile.TemporaryDirectory(prefix="seater-bench-recommend-") as scratch:
+            print(f"load average: {load()}", flush=True)
+            print(json.dumps(recommend_cold(Path(scratch), args.workers)), flush=True)
+            print(f"load average: {load()}", flush=True)
+        return
     if args.from_log:
         lines = args.from_log.read_text().splitlines()
         found = [json.loads(line) for line in lines if line.startswith("{")]
         loads = [line.split("load average: ")[1] for line in lines if "load average: " in line]
         rows, million = [r for r in found if "pool_s" in r], next(r for r in found if "validate_s" in r)
         start_up = next((r for r in found if "cached_pair_s" in r), None)
+        recommend = next((r for r in found if "recommend_cold_s" in r), None)
         plot(rows, args.output.with_suffix(".png"))
         # The log of a run: `uptime` before it and right after it, first.
         started, ended = loads[0].replace(",", ""), loads[1].replace(",", "")
-        write_markdown(rows, million, started, ended, args.output, start_up)
+        write_markdown(rows, million, started, ended, args.output, start_up, recommend)
         return
     started = load()
     rows = []
@@ -344,9 +394,11 @@ def main() -> None:
         print(json.dumps(million), flush=True)
         start_up = startup(Path(scratch))
         print(json.dumps(start_up), flush=True)
+        recommend = recommend_cold(Path(scratch), args.workers)
+        print(json.dumps(recommend), flush=True)
     ended = load()
     plot(rows, args.output.with_suffix(".png"))
-    write_markdown(rows, million, started, ended, args.output, start_up)
+    write_markdown(rows, million, started, ended, args.output, start_up, recommend)
     print(f"wrote {args.output}")
 
 
