@@ -14,7 +14,7 @@ from a small parent process that waits for it):
   fails on its input takes to say so (a folder with no results, a file that fails its schema),
   with the modules it imported (`--startup-only` measures these alone, `--python` with another
   interpreter: another checkout's, side by side);
-- `recommend` on configs/recommend-table1-fast.yaml cold (an empty code cache) and warm
+- `recommend` on configs/table1.yaml:recommend-fast cold (an empty code cache) and warm
   (`--recommend-only` measures these alone).
 
 Writes results/scale.md and results/scale.png. Run it on a quiet machine: nothing else running.
@@ -182,12 +182,12 @@ def startup(scratch: Path, repeats: int = STARTUP_REPEATS) -> dict:
 
 
 def recommend_cold(scratch: Path, workers: int = 2) -> dict:
-    """`recommend` on configs/recommend-table1-fast.yaml: cold (an empty code cache: every
+    """`recommend` on configs/table1.yaml:recommend-fast: cold (an empty code cache: every
     setting's controller compiled) and warm (the same cache, a fresh results folder: every run
     computed again, nothing compiled)."""
     cache = scratch / "recommend-code-cache"
     shutil.rmtree(cache, ignore_errors=True)
-    config = ROOT / "configs/recommend-table1-fast.yaml"
+    config = ROOT / "configs/table1.yaml:recommend-fast"
     previous = os.environ.get("SEATER_BENCH_CACHE_DIR")
     os.environ["SEATER_BENCH_CACHE_DIR"] = str(cache)  # the CLI's child process inherits it
     try:
@@ -206,7 +206,7 @@ def recommend_lines(row: dict) -> list[str]:
         "",
         "## `recommend` cold and warm",
         "",
-        f"configs/recommend-table1-fast.yaml, {row['workers']} workers, the CLI in a fresh process: cold "
+        f"configs/table1.yaml:recommend-fast, {row['workers']} workers, the CLI in a fresh process: cold "
         f"(an empty code cache) {row['recommend_cold_s']:.1f} s, warm (the code cache filled, a fresh "
         f"results folder) {row['recommend_warm_s']:.1f} s.",
     ]

@@ -302,7 +302,7 @@ def test_ahead_specs_are_one_run_of_each_setting_that_compiles():
     from seater_bench.scenario.loading import load_scenario
     from tests.helpers import CONFIGS
 
-    fast = load_scenario(CONFIGS / "recommend-table1-fast.yaml")
+    fast = load_scenario(CONFIGS / "table1.yaml:recommend-fast")
     specs = ahead_specs(fast)
     assert fast.controller.jit and fast.search is not None
     assert sorted((s.dt_s, s.horizon) for s in specs) == sorted(
@@ -326,6 +326,6 @@ def test_compile_ahead_leaves_the_controller_in_the_code_cache(tmp_path, monkeyp
     from tests.helpers import CONFIGS
 
     monkeypatch.setenv("SEATER_BENCH_CACHE_DIR", str(tmp_path / "cache"))
-    spec = min(ahead_specs(load_scenario(CONFIGS / "recommend-table1-fast.yaml")), key=lambda s: s.horizon)
+    spec = min(ahead_specs(load_scenario(CONFIGS / "table1.yaml:recommend-fast")), key=lambda s: s.horizon)
     assert compile_ahead(spec) is True  # compiled now, into the empty cache
     assert compile_ahead(spec) is False  # found there: what a trial's run then does
