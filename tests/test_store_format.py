@@ -83,6 +83,27 @@ def test_a_sweep_stamps_its_manifest_and_every_batch(base):
     one_error_line(invoke("migrate", folder / "nothing"), "not a results folder")
 
 
+def test_a_batch_keeps_its_stamp_but_not_the_arrow_schema_nor_dictionaries(base):
+    """What a batch that keeps no trajectory is mostly made of, left out (results/scale.md,
+    bytes per run): the footer holds the format stamp alone, no column chunk has a dictionary,
+    and every column reads back with the type it was written with."""
+    from seater_bench.runs.batches import encode_table
+
+    folder, _ = base
+    for path in batch_files(folder):
+        opened = pq.ParquetFile(path)
+        assert opened.metadata.metadata == {b"format_version": str(FORMAT_VERSION).encode()}
+        chunks = [
+            opened.metadata.row_group(g).column(c)
+            for g in range(opened.num_row_groups)
+            for c in range(opened.metadata.num_columns)
+        ]
+        assert not any("DICTIONARY" in encoding for chunk in chunks for encoding in chunk.encodings)
+        table = opened.read()
+        again = pq.read_table(io.BytesIO(encode_table(table)))
+        assert again.schema.equals(table.schema) and again.equals(table)
+
+
 def test_the_migrations_are_one_per_step_applied_in_order(copy, monkeypatch):
     assert sorted(store_format.MIGRATIONS) == list(range(1, FORMAT_VERSION))
     folder = copy()

@@ -116,23 +116,29 @@ def encode_table(table: pa.Table, version: int | None = FORMAT_VERSION) -> bytes
         and pa.types.is_list(item.type)
         and pa.types.is_floating(item.type.value_type)
     ]
-    stamp = None if version is None else {FORMAT_KEY: str(version)}
+    table = table.replace_schema_metadata(None)
     buffer = io.BytesIO()
-    pq.write_table(
-        table.replace_schema_metadata(stamp),
+    with pq.ParquetWriter(
         buffer,
+        table.schema,
         compression="zstd",
-        row_group_size=ROW_GROUP,
-        # Dictionaries help the record columns (a batch repeats its scenario, spec and grid
-        # values) but not noisy floats, which byte-stream-split compresses better.
-        use_dictionary=[c for c in table.column_names if c not in floats],
+        # No dictionaries: zstd finds a batch's repeated values (its scenario, spec and grid
+        # values) as well, without a dictionary page per column and row group (at 240 runs in
+        # 19 batches that keep no trajectory, 13 % of their bytes).
+        use_dictionary=False,
         # Named by their leaf (a list's values): the column's own name is silently ignored.
         use_byte_stream_split=[f"{column}.list.element" for column in floats] or False,
         write_page_checksum=True,
         # No reader filters on min/max, and those of the JSON columns (a whole record each, per
         # row group of 16) were half of a batch that keeps no trajectory.
         write_statistics=False,
-    )
+        # Nor the Arrow schema a second time in the footer (ARROW:schema): every column's type
+        # reads back the same from the Parquet schema, and it was 17 % of such a batch's bytes.
+        store_schema=False,
+    ) as writer:
+        writer.write_table(table, row_group_size=ROW_GROUP)
+        if version is not None:  # the file's key-value metadata (without the Arrow schema's)
+            writer.add_key_value_metadata({FORMAT_KEY: str(version)})
     return buffer.getvalue()
 
 
