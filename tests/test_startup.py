@@ -201,3 +201,15 @@ def test_check_writable_refuses_exactly_the_paths_a_file_cannot_be_written_at(tm
     assert (refused is None) == wrote, (parts, refused)
     if refused is not None:
         assert refused.startswith(f"{path}: cannot write profile: ") and "\n" not in refused
+
+
+@pytest.mark.slow  # a fresh process importing the report (seconds)
+def test_the_report_loads_without_scipy_which_only_a_leaderboard_needs():
+    done = subprocess.run(
+        [sys.executable, "-c", "import sys, seater_bench.report.html; print('scipy' in sys.modules)"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    assert done.stdout.strip() == "False", done.stderr

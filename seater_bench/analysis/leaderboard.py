@@ -34,10 +34,10 @@ import itertools
 import math
 import warnings
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 import pandas as pd
-from scipy import stats as scipy_stats
 
 from ..errors import SeaterBenchError
 from ..runs.status import RunStatus
@@ -53,6 +53,14 @@ NEMENYI_Q = {
 # Averages of the summary: (column of the runs, label); left out when the runs have no such column.
 AVERAGED = (("time_efficiency", "time efficiency"), ("spl", "SPL"), ("collision_count", "collisions"))
 SOLVE_P50_QUANTILE, SOLVE_P99_QUANTILE = 0.50, 0.99
+
+
+def _scipy_stats() -> ModuleType:
+    """scipy.stats, imported on first use: a second of the report's start-up, which a report of
+    one controller (no leaderboard) does not need."""
+    from scipy import stats
+
+    return stats
 
 
 def nemenyi_critical_difference(k: int, n: int, alpha: float = ALPHA) -> float:
@@ -89,7 +97,7 @@ def task_scores(runs: pd.DataFrame) -> pd.DataFrame:
 def rank_matrix(scores: pd.DataFrame) -> pd.DataFrame:
     """Ranks within each task (row): 1 for the highest score, ties get the average rank."""
     values = scores.to_numpy(dtype=float)
-    ranks = np.array([scipy_stats.rankdata(-row) for row in values]).reshape(values.shape)
+    ranks = np.array([_scipy_stats().rankdata(-row) for row in values]).reshape(values.shape)
     return pd.DataFrame(ranks, index=scores.index, columns=scores.columns)
 
 
@@ -112,7 +120,7 @@ def friedman(scores: pd.DataFrame) -> Friedman | None:
     columns = [scores[c].to_numpy(dtype=float) for c in scores.columns]
     if all(np.ptp(row) == 0 for row in scores.to_numpy(dtype=float)):
         return Friedman(0.0, 1.0, 0.0, 1.0, k, n)
-    result = scipy_stats.friedmanchisquare(*columns)
+    result = _scipy_stats().friedmanchisquare(*columns)
     chi2, p = float(result.statistic), float(result.pvalue)
     f, f_p = iman_davenport(chi2, n, k)
     return Friedman(chi2, p, f, f_p, k, n)
@@ -125,7 +133,7 @@ def iman_davenport(chi2: float, n: int, k: int) -> tuple[float, float]:
     if denominator <= 0:
         return math.inf, 0.0
     f = (n - 1) * chi2 / denominator
-    return f, float(scipy_stats.f.sf(f, k - 1, (k - 1) * (n - 1)))
+    return f, float(_scipy_stats().f.sf(f, k - 1, (k - 1) * (n - 1)))
 
 
 def holm(p_values: list[float]) -> list[float]:
@@ -145,7 +153,7 @@ def _wilcoxon(a: np.ndarray, b: np.ndarray) -> float:
         return 1.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # scipy's note that ties force the normal approximation
-        return float(scipy_stats.wilcoxon(b, a, zero_method="wilcox").pvalue)
+        return float(_scipy_stats().wilcoxon(b, a, zero_method="wilcox").pvalue)
 
 
 def cliques(average_ranks: pd.Series, cd: float) -> list[list[str]]:

@@ -115,7 +115,11 @@ def _add_figures(sweep: Sweep) -> None:
         sweep.figures.append(
             Figure(
                 "pass rate and mean position error over ΔT × N",
-                _png(lambda f: plots.plot_heatmaps(sweep.table, f, title=sweep.name)),
+                _cached(  # drawn from the table alone
+                    "heatmaps",
+                    [sweep.name, sweep.table.to_csv(index=False)],
+                    lambda f: plots.plot_heatmaps(sweep.table, f, title=sweep.name),
+                ),
             )
         )
     margin = folder / "margin.png"  # a `seater-bench margin` folder (docs/delay.md)
