@@ -83,6 +83,7 @@ def test_a_sweep_stamps_its_manifest_and_every_batch(base):
     one_error_line(invoke("migrate", folder / "nothing"), "not a results folder")
 
 
+@pytest.mark.slow  # the module's sweep (seconds), which test-fast would otherwise not run
 def test_a_batch_keeps_its_stamp_but_not_the_arrow_schema_nor_dictionaries(base):
     """What a batch that keeps no trajectory is mostly made of, left out (results/scale.md,
     bytes per run): the footer holds the format stamp alone, no column chunk has a dictionary,
