@@ -53,20 +53,25 @@ def recommend(
     make_executor = from_options(executor, workers, address)
     if timeout is not None and not (timeout > 0 and math.isfinite(timeout)):
         raise SeaterBenchError(f"--timeout: expected a finite number of seconds > 0, got {timeout}")
-    make_executor.start_early()
-    from ..analysis.recommend import run_study
-    from ..analysis.trial_runs import SweepEvaluator
-    from ..control.runnable import RUNNABLE
-    from ..report.recommend_output import write_outputs
-    from ..runs.sweep import sweep_manifest
-    from ..scenario.loading import load_scenario
-    from ..scenario.search_schema import with_overrides
+    from ..scenario.loading import load_in_two_steps
 
-    scenario = load_scenario(config, RUNNABLE)
+    # The file's schema and its search section first: a bad file is one line before the pool,
+    # the solvers and the report's modules load.
+    scenario, check = load_in_two_steps(config)
     if scenario.search is None:
         raise SeaterBenchError(
             f"{config}: no search: section; expected one naming what to vary (docs/recommend.md)"
         )
+    make_executor.start_early()
+    from ..analysis.recommend import run_study
+    from ..analysis.search_space import ahead_specs
+    from ..analysis.trial_runs import SweepEvaluator
+    from ..control.runnable import RUNNABLE
+    from ..report.recommend_output import write_outputs
+    from ..runs.sweep import sweep_manifest
+    from ..scenario.search_schema import with_overrides
+
+    check(RUNNABLE)  # this build's solvers and their options (CasADi)
     overrides: dict[str, object] = {"min_pass_rate": min_pass_rate, "trials": trials, "max_runs": max_runs}
     if minimise is not None:
         overrides["minimise"] = [name.strip() for name in minimise.split(",") if name.strip()]
@@ -74,6 +79,9 @@ def recommend(
     scenario = scenario.model_copy(update={"search": search})
     folder = out if out is not None else Path("results") / f"{scenario.name}-recommend"
     evaluator = SweepEvaluator(folder, make_executor, timeout, sweep_manifest(scenario, str(config)))
+    # Every setting's compiled controller, built on the pool's workers side by side, ahead of
+    # the trials (one at a time, which would leave a worker idle while the other compiles).
+    evaluator.compile_ahead(ahead_specs(scenario))
     storage = _journal(folder / "study.journal")
     console.print(f"{scenario.name}: searching -> {folder} ({make_executor.description})", highlight=False)
 

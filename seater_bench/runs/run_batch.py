@@ -14,7 +14,6 @@ from typing import NamedTuple
 
 from ..scenario.spec import RunSpec
 from ..scenario.store_schema import KEEP_ALL, Retention
-from ..sim.closed_loop import RunCrashed, RunTimeout
 from .capture import captured_output
 from .machine import reference_cpu_time, worker_reference
 from .provenance import code_hash, git_state
@@ -42,6 +41,9 @@ def execute(
     """Run one spec in a worker through its transport (runs.transports); never raises for a
     failure of the run itself. A transport that records its runs (ros: a bag) leaves the
     recording in bag_dir."""
+    # Here, not at import: the sweep's parent imports this module and runs nothing itself.
+    from ..sim.closed_loop import RunCrashed, RunTimeout
+
     try:
         bag = None if bag_dir is None else Path(bag_dir) / f"{spec.run_id}.bag"
         with captured_output() as said:  # warnings go into the record, not over the progress bar
@@ -75,6 +77,21 @@ class BatchOutcome(NamedTuple):
     data: bytes | None = None
     committed: str | None = None
     unsaved: str | None = None
+
+
+def compile_ahead(spec: RunSpec) -> bool:
+    """In a worker: build the controller of `spec`'s structure once, which leaves its compiled C
+    in the on-disk code cache (control.codegen) for every later build, in any worker; whether it
+    was compiled now. Nothing is kept in this worker (its runs build their own, and charge the
+    build to their first run as always); a build that fails is left to that run to record."""
+    from ..control.factory import build_controller
+    from ..control.ocp import Structure
+
+    try:
+        controller = build_controller(Structure.of(spec))
+    except Exception:  # noqa: BLE001 - the run that needs it records why
+        return False
+    return bool(getattr(controller, "compiled_now", False))
 
 
 def execute_batch(

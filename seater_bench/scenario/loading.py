@@ -33,9 +33,10 @@ MAX_YAML_VALUES = 100_000
 # A scenario nests about 5 deep (grid.cases[0].obstacles[0].x); PyYAML composes recursively, so
 # a file 5,000 deep would exhaust the stack: the depth is counted on the event stream first.
 MAX_YAML_DEPTH = 32
-# The counting above reads every event of the file: libyaml's parser does that ten times faster
-# than PyYAML's (a 300,000-key file: 0.2 s against 3 s), where PyYAML is built with it.
-_FAST_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+# libyaml's safe loader, where PyYAML is built with it: the same events and values, several times
+# faster (counting a 300,000-key file: 0.2 s against 3 s). Where a file is bad YAML, PyYAML's own
+# parser reads it again, so that its errors (and bounds) are what a user sees.
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class _Refused(Exception):
@@ -51,7 +52,7 @@ def _check_depth(text: str) -> None:
     reading the events without recursion and stopping at the first too many: a file of plain
     values is refused before a tree of them is composed."""
     try:
-        _count_events(text, _FAST_LOADER)
+        _count_events(text, _LOADER)
     except yaml.YAMLError:  # libyaml's word on bad YAML may differ: PyYAML's is the one shown
         _count_events(text, yaml.SafeLoader)
 
@@ -84,7 +85,7 @@ def _construct(text: str, line: int | None = None) -> object:
     for an int of 5,000 digits or 2020-13-45, KeyError for `!!bool maybe`, AttributeError for
     `!!timestamp 2020`) is _Refused, naming the value's line if known."""
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
     except yaml.YAMLError:
         raise
     except Exception as exc:
@@ -274,7 +275,7 @@ def _read_layer(text: str, source: str) -> Layer:
     as a Layer: its keys without the loader's directives, and the line of every key path."""
     try:
         _check_depth(text)
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_LOADER)
         size = _expanded_size(node, {}) if node is not None else 0
         if size > MAX_YAML_VALUES:
             raise SeaterBenchError(
@@ -417,17 +418,18 @@ def _nested_models(annotation: object) -> list[type[BaseModel]]:
     return [model for argument in typing.get_args(annotation) for model in _nested_models(argument)]
 
 
-def _all_models(model: type[BaseModel] = Scenario, seen: dict | None = None) -> dict[str, type[BaseModel]]:
+def all_models(model: type[BaseModel] = Scenario, seen: dict | None = None) -> dict[str, type[BaseModel]]:
+    """Every pydantic model a scenario is made of (`model` and those its fields nest), by name."""
     seen = {} if seen is None else seen
     if model.__name__ not in seen:
         seen[model.__name__] = model
         for field in model.model_fields.values():
             for nested in _nested_models(field.annotation):
-                _all_models(nested, seen)
+                all_models(nested, seen)
     return seen
 
 
-_FIELD_NAMES = {name for model in _all_models().values() for name in model.model_fields}
+_FIELD_NAMES = {name for model in all_models().values() for name in model.model_fields}
 
 
 def _allowed_keys(parent: tuple) -> list[str]:
