@@ -517,3 +517,40 @@ def test_a_bag_from_a_foreign_graph_with_other_topics_is_one_line(tmp_path):
     )
     line = one_line_exit_2(out)
     assert "robot/base/odometry" in line
+
+
+# The type hash a real Jazzy install gives tf2_msgs/msg/TFMessage: it is in the key expressions
+# rmw_zenoh gives /tf and /tf_static on live Jazzy graphs
+# ("tf2_msgs::msg::dds_::TFMessage_/RIHS01_e369d0f0...": in public code declaring rmw_zenoh's
+# liveliness tokens for /tf, and in two independent captures of a live Jazzy graph's keys).
+JAZZY_TFMESSAGE_HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+TYPE_HASHES = """
+import sys, time, rclpy
+from geometry_msgs.msg import TransformStamped
+from tf2_msgs.msg import TFMessage
+rclpy.init()
+node = rclpy.create_node("type_hashes")
+node.create_publisher(TFMessage, "/tf", 1)
+node.create_publisher(TransformStamped, "transform", 1)
+deadline = time.monotonic() + 20
+while len(node.get_publishers_info_by_topic("/tf")) < 1 and time.monotonic() < deadline:
+    time.sleep(0.05)
+for topic in ("/tf", "/transform"):
+    for info in node.get_publishers_info_by_topic(topic):
+        print(info.topic_type, info.topic_type_hash)
+"""
+
+
+def test_the_built_tf2_msgs_has_jazzys_own_type_hash(tmp_path):
+    """build_tf2_msgs.py's TFMessage announces on the graph the type hash Jazzy's own tf2_msgs
+    has (ros2/geometry2, jazzy), beside the PyPI wheel's TransformStamped it is made of."""
+    with ros2_run.domain_lease() as domain:
+        out = subprocess.run(
+            [PYTHON, "-c", TYPE_HASHES], env=ros2_run.ros2_env(domain, tmp_path),
+            capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    hashes = dict(line.split() for line in out.stdout.splitlines())
+    assert hashes["tf2_msgs/msg/TFMessage"] == JAZZY_TFMESSAGE_HASH
+    assert hashes["geometry_msgs/msg/TransformStamped"].startswith("RIHS01_")
+
