@@ -554,3 +554,21 @@ def test_the_built_tf2_msgs_has_jazzys_own_type_hash(tmp_path):
     assert hashes["tf2_msgs/msg/TFMessage"] == JAZZY_TFMESSAGE_HASH
     assert hashes["geometry_msgs/msg/TransformStamped"].startswith("RIHS01_")
 
+
+def test_the_nodes_spin_on_rclpys_events_executor():
+    """The nodes and the recorder use rclpy's EventsExecutor (ros2_common.executor_of), which the
+    pinned rclpy has; the SingleThreadedExecutor only where it is missing."""
+    check = (
+        "import rclpy\n"
+        "from seater_bench.ros.ros2_common import executor_class, executor_of\n"
+        "from rclpy.experimental import EventsExecutor\n"
+        "rclpy.init()\n"
+        "executor = executor_of(rclpy.create_node('probe'))\n"
+        "print(executor_class() is EventsExecutor, type(executor).__name__)\n"
+    )
+    with ros2_run.domain_lease() as domain:
+        out = subprocess.run(
+            [PYTHON, "-c", check], env=ros2_run.ros2_env(domain, None), capture_output=True, text=True, timeout=60
+        )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True", "EventsExecutor"]

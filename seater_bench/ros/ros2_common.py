@@ -78,12 +78,25 @@ def command_type(spec: RunSpec) -> Any:
     return TwistStamped if spec.ros.cmd_vel_type == "twist_stamped" else Twist
 
 
-def executor_of(node: Any) -> Any:
-    """A single-threaded executor holding `node` for good: rclpy.spin_once(node) adds the
-    node to the global executor and removes it again on every call (rclpy/__init__.py)."""
-    from rclpy.executors import SingleThreadedExecutor
+def executor_class() -> Any:
+    """rclpy's EventsExecutor (rclpy.experimental, in Jazzy's rclpy since 7.1.4), else the
+    SingleThreadedExecutor. The events executor dispatches in C++ the events the middleware
+    pushes, where the single-threaded one rebuilds its wait set in Python on every spin_once:
+    about 60 against 220 us of CPU per message here (docs/ros.md#per-step-overhead). Used through
+    spin_once only: its spin() delivered no message to the controller here (rclpy 7.1.6)."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        from rclpy.executors import SingleThreadedExecutor
 
-    executor = SingleThreadedExecutor()
+        return SingleThreadedExecutor
+    return EventsExecutor
+
+
+def executor_of(node: Any) -> Any:
+    """An executor holding `node` for good (rclpy.spin_once(node) adds the node to the global
+    executor and removes it again on every call, rclpy/__init__.py)."""
+    executor = executor_class()()
     executor.add_node(node)
     return executor
 

@@ -242,7 +242,9 @@ class ControllerNode:
         from rclpy.executors import ExternalShutdownException
 
         try:
-            rclpy.spin(self.node)
+            executor = executor_of(self.node)
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=SPIN_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
