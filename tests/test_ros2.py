@@ -175,6 +175,22 @@ def test_the_mcap_folder_reads_back_with_the_mcap_and_rosbags_readers(tmp_path):
     # at the pose odom reports, one per odometry message.
     assert counts["/tf"] == counts["/odom"]
     assert np.array(poses["/tf"]) == pytest.approx(np.array(poses["/odom"]), abs=1e-12)
+    # The plan (one Path message the controller fills again each step): N + 1 poses from the
+    # step's odometry, stamped with it, the header on every pose.
+    _, plans = read_topic(bag, "/plan")
+    _, odoms = read_topic(bag, "/odom")
+    assert len(plans) == len(data.steps)
+    for plan, odom in zip(plans, odoms):
+        assert len(plan.poses) == spec.horizon + 1
+        assert (plan.header.stamp.sec, plan.header.stamp.nanosec) == (
+            odom.header.stamp.sec, odom.header.stamp.nanosec
+        )  # fmt: skip
+        assert {(p.header.frame_id, p.header.stamp.nanosec) for p in plan.poses} == {
+            ("odom", odom.header.stamp.nanosec)
+        }
+        first, measured = plan.poses[0].pose.position, odom.pose.pose.position
+        assert (first.x, first.y) == (measured.x, measured.y)
+    assert len({(p.poses[-1].pose.position.x, p.poses[-1].pose.position.y) for p in plans}) > 1
     metadata = (bag / "metadata.yaml").read_text()
     assert "storage_identifier: mcap" in metadata and "version: 9" in metadata
 

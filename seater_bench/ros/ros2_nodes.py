@@ -111,12 +111,13 @@ class ControllerNode:
             parameter_overrides=[Parameter("use_sim_time", value=self.lockstep)],
         )
         self._twist = command_type(spec)
-        self._multi, self._path, self._pose, self._bool = Float64MultiArray, PathMsg, PoseStamped, Bool
+        self._multi, self._pose, self._bool = Float64MultiArray, PoseStamped, Bool
         self.cmd_pub = self.node.create_publisher(self._twist, CMD_VEL_TOPIC, qos("command"))
         self.plan_pub = self.node.create_publisher(PathMsg, PLAN_TOPIC, qos("state"))
         self.step_pub = self.node.create_publisher(Float64MultiArray, STEP_TOPIC, qos("record"))
         self.done_pub = self.node.create_publisher(Bool, DONE_TOPIC, qos("latched"))
         self.k, self.done, self.gaps = 0, False, 0
+        self._plan = PathMsg()  # filled again every step (a new one costs 20 PoseStamped)
         self._last_stamp: float | None = None
         self._latest: tuple[np.ndarray, float, float] | None = None
         # moving obstacles: the newest centres (t, (n, 2)); lockstep odometry waiting for them
@@ -219,13 +220,17 @@ class ControllerNode:
         self.k += 1
 
     def publish_plan(self, measured: np.ndarray, controls: np.ndarray, stamp: float) -> None:
-        path = self._path()
+        """The predicted path, in the one Path message of the node: publish serialises it at
+        once, so it is filled again, not built again, every step."""
+        path = self._plan
         path.header.frame_id, path.header.stamp = "odom", to_time(stamp)
-        for state in plan_states(measured, controls, self.spec.dt_s):
-            pose = self._pose()
+        states = plan_states(measured, controls, self.spec.dt_s)
+        poses = path.poses
+        del poses[len(states) :]
+        poses.extend(self._pose() for _ in range(len(states) - len(poses)))
+        for pose, state in zip(poses, states):
             pose.header = path.header
             set_pose(pose.pose, state)
-            path.poses.append(pose)
         self.plan_pub.publish(path)
 
     def finish(self, reached: bool) -> None:
@@ -276,8 +281,7 @@ class SimNode:
         rclpy.init(args=args)
         self.node = rclpy.create_node("seater_sim")
         self.executor = executor_of(self.node)
-        self._odom, self._applied, self._clock = Odometry, TwistStamped, Clock
-        self._tf, self._transform, self._multi = TFMessage, TransformStamped, Float64MultiArray
+        self._multi = Float64MultiArray
         self.odom_pub = self.node.create_publisher(Odometry, ODOM_TOPIC, qos("state"))
         self.truth_pub = self.node.create_publisher(Odometry, TRUTH_TOPIC, qos("state"))
         self.wheel_pub = self.node.create_publisher(Odometry, WHEEL_ODOM_TOPIC, qos("state"))
@@ -299,6 +303,11 @@ class SimNode:
                     for index, obstacle in enumerate(spec.obstacles)
                 ]
             )
+        # One message of each per topic, filled again for every publication (publish serialises
+        # it at once): an Odometry built anew costs more than filling one (its covariances).
+        self._msgs = {name: Odometry() for name in (ODOM_TOPIC, TRUTH_TOPIC, WHEEL_ODOM_TOPIC)}
+        self._tf_msg = TFMessage(transforms=[TransformStamped()])
+        self._applied_msg, self._clock_msg = TwistStamped(), Clock()
         self.commands: list[tuple[np.ndarray, float]] = []
         self.finished = False
         self.velocity = np.zeros(2)
@@ -317,7 +326,8 @@ class SimNode:
         measured = measured_pose(self.spec, sample, self.localisation_rng)
         stamp = to_time(t)
         if self.clock_pub is not None:
-            self.clock_pub.publish(self._clock(clock=stamp))
+            self._clock_msg.clock = stamp
+            self.clock_pub.publish(self._clock_msg)
         if self.obstacles_pub is not None:
             self.obstacles_pub.publish(self._multi(data=centres_data(self.spec, t)))
         if self.markers_pub is not None and (self.moving or not self.markers_sent):
@@ -325,14 +335,19 @@ class SimNode:
             self.markers_pub.publish(self.markers)
             self.markers_sent = True
         velocity = body_velocity(self.plant, self.velocity)
-        for publisher, pose in ((self.truth_pub, sample.true), (self.wheel_pub, sample.odometry)):
-            publisher.publish(fill_odometry(self._odom(), pose, velocity, stamp))
-        self.tf_pub.publish(self._tf(transforms=[fill_transform(self._transform(), measured, stamp)]))
+        msgs = self._msgs
+        for topic, publisher, pose in (
+            (TRUTH_TOPIC, self.truth_pub, sample.true),
+            (WHEEL_ODOM_TOPIC, self.wheel_pub, sample.odometry),
+        ):
+            publisher.publish(fill_odometry(msgs[topic], pose, velocity, stamp))
+        fill_transform(self._tf_msg.transforms[0], measured, stamp)
+        self.tf_pub.publish(self._tf_msg)
         # last: the controller steps on it
-        self.odom_pub.publish(fill_odometry(self._odom(), measured, velocity, stamp))
+        self.odom_pub.publish(fill_odometry(msgs[ODOM_TOPIC], measured, velocity, stamp))
 
     def publish_applied(self, u: np.ndarray, t: float, source: str = "cmd_vel") -> None:
-        self.applied_pub.publish(fill_twist(self._applied(), u, to_time(t), source))
+        self.applied_pub.publish(fill_twist(self._applied_msg, u, to_time(t), source))
 
     def run(self) -> bool:
         """Until the controller says done (True) or the node times out (False)."""
