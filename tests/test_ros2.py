@@ -583,8 +583,7 @@ def test_the_nodes_spin_on_rclpys_events_executor():
         "print(executor_class() is EventsExecutor, type(executor).__name__)\n"
     )
     with ros2_run.domain_lease() as domain:
-        out = subprocess.run(
-            [PYTHON, "-c", check], env=ros2_run.ros2_env(domain, None), capture_output=True, text=True, timeout=60
-        )
+        env = ros2_run.ros2_env(domain, None)
+        out = subprocess.run([PYTHON, "-c", check], env=env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True", "EventsExecutor"]
