@@ -357,9 +357,11 @@ def test_the_world_numbers_are_the_registry_world_metrics():
     info = expand(parse_scenario(RANDOM_DISCS, "discs.yaml"))[0].world
     registered = [m.name for m in METRICS if m.name.startswith("world_")]
     assert sorted(info.as_metrics()) == sorted(registered)
-    numbers = {name: v for name, v in info.as_metrics().items() if name != "world_guidance"}
+    words = ("world_guidance", "world_sensing")
+    numbers = {name: v for name, v in info.as_metrics().items() if name not in words}
     assert all(isinstance(v, float) and math.isfinite(v) for v in numbers.values())
     assert info.as_metrics()["world_guidance"] == DEFAULT_GUIDANCE
+    assert info.as_metrics()["world_sensing"] == "perfect"
 
 
 def test_fixed_endpoints_use_every_target():

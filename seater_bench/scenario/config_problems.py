@@ -9,6 +9,7 @@ import math
 from ..errors import SeaterBenchError
 from .generators import file_key
 from .schema import MAX_RUNS, MAX_STEPS, Obstacle, Pose, Scenario
+from .sensing_schema import sensing_problems, sensing_refusal
 from .spec import count_runs
 from .world_config import LOAD_CHECKED_WORLDS
 from .worlds import WorldError, scenario_world
@@ -104,6 +105,18 @@ def world_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
         except SeaterBenchError as exc:  # the world's file, named by its own path
             return [(file_key(scenario.world), str(exc))]
     return []
+
+
+def sensing_config_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
+    """A world.sensing no run can use: a block given twice, a range inside the robot's body, or
+    range/lidar where they cannot apply (a map world, moving discs, a ROS transport)."""
+    world = scenario.world
+    if world is None:
+        return []
+    problem = sensing_problems(world.sensing, scenario.vehicle.radius_m) or sensing_refusal(
+        world.sensing, world.generator, world.moving_discs is not None, scenario.transport
+    )
+    return [] if problem is None else [(("world", "sensing"), problem)]
 
 
 def plant_problems(scenario: Scenario) -> list[tuple[tuple, str]]:

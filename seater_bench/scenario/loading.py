@@ -17,7 +17,14 @@ from pydantic import BaseModel, ValidationError
 from ..errors import SeaterBenchError
 from ..files import read_text
 from .compose import DIRECTIVES, Composed, Layer, compose, split_variant, variant_names
-from .config_problems import format_path, geometry_problems, plant_problems, size_problems, world_problems
+from .config_problems import (
+    format_path,
+    geometry_problems,
+    plant_problems,
+    sensing_config_problems,
+    size_problems,
+    world_problems,
+)
 from .cost_bound import budget_problems
 from .moving_sweep import speed_axis_problems
 from .named_axes import NAMED_SECTIONS, axis_problems, per_variant
@@ -314,7 +321,14 @@ def _validated(composed: Composed, checks: Sequence[ProblemFinder], base_dir: Pa
         scenario = scenario.model_copy(update={"world": resolve_map_path(scenario.world, base_dir)})
     # In this order, each only once the ones before it pass: the size check bounds the others.
     # Those after it look at one vehicle and controller: each pair of the named axes in turn.
-    per_pair = (budget_problems, geometry_problems, speed_axis_problems, plant_problems, world_problems)
+    per_pair = (
+        budget_problems,
+        geometry_problems,
+        speed_axis_problems,
+        plant_problems,
+        sensing_config_problems,
+        world_problems,
+    )
     _report_problems(composed, scenario, (axis_problems, size_problems, *map(per_variant, per_pair)))
     _report_problems(composed, scenario, [per_variant(check) for check in checks])
     return scenario

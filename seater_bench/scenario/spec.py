@@ -43,6 +43,7 @@ from .schema import (
     Vehicle,
     WaypointSwitch,
 )
+from .sensing_schema import Sensing, sensing_variants
 from .world_config import WorldInfo
 from .worlds import world_for_run
 
@@ -52,6 +53,7 @@ from .worlds import world_for_run
 # (the CasADi version, the DAQP check); no field is left out to keep older ids.
 # 5: plant.actuator, controller.model_actuator and ros.cmd_vel_type in the spec; the exact
 # shortest path (L*, SPL, world difficulty), BARN's own barn_score, the non_finite verdict.
+# (world.sensing, in a world run's WorldInfo, changes the ids of world runs alone: no bump.)
 MODEL_VERSION = "5"
 
 # Scenario fields that describe the study, not one run (the grid, targets and seeds are spread
@@ -198,7 +200,7 @@ def implementation_key(spec: RunSpec) -> str:
 
 def count_runs(scenario: Scenario) -> int:
     """How many runs expand() gives, without building them (the named axes too)."""
-    worlds = len(scenario.grid.world_list()) if scenario.world is not None else 1
+    worlds = len(scenario.grid.world_list()) * len(_sensings(scenario)) if scenario.world is not None else 1
     cases = scenario.grid.case_count() * scenario.loop.count() * actuator_count(scenario.plant.actuator)
     per_variant = variant_count(scenario) * cases * worlds * len(scenario.goals) * scenario.noise.seed_count()
     return named_variant_count(scenario) * per_variant
@@ -245,7 +247,10 @@ def iter_planned_one(scenario: Scenario) -> Iterator[PlannedRun]:
     seeds = scenario.noise.seeds
     seed_values = range(seeds) if isinstance(seeds, int) else seeds
     cases = scenario.grid.all_cases()
-    for world in scenario.grid.world_list() if scenario.world is not None else [None]:
+    worlds = scenario.grid.world_list() if scenario.world is not None else [None]
+    sensings = _sensings(scenario)
+    # world.sensing's axis inside the world's: each world is built once for all its sensings
+    for world, sensing in ((world, sensing) for world in worlds for sensing in sensings):
         # The loop's axes outside the actuator's, outside the cases; each streamed, as the runs
         # are (itertools.product would hold every combination of the loop's axes at once).
         for loop, actuator, case in _streamed_product(scenario, cases):
@@ -263,6 +268,7 @@ def iter_planned_one(scenario: Scenario) -> Iterator[PlannedRun]:
                             world,
                             loop,
                             actuator,
+                            sensing,
                         )
                     else:
                         if template is None:
@@ -291,6 +297,11 @@ def _streamed_product(scenario: Scenario, cases: list[Case]) -> Iterator[tuple]:
                 yield loop, actuator, case
 
 
+def _sensings(scenario: Scenario) -> list[Sensing | None]:
+    """The blocks of world.sensing's axis; [None] without a world (a run of listed obstacles)."""
+    return [None] if scenario.world is None else list(sensing_variants(scenario.world.sensing))
+
+
 def _same(spec: RunSpec) -> RunSpec:
     return spec
 
@@ -314,10 +325,12 @@ def run_spec(
     world: int | None = None,
     loop: LoopOptions | None = None,
     actuator: Actuator | None = None,
+    sensing: Sensing | None = None,
 ) -> RunSpec:
     """One run of this scenario; dt and N need not be on the grid. `obstacles` replaces the
     scenario's (see Case.obstacles); with a world section, the run is on world `world` (default
-    0): its discs, start and goal; `loop` is one combination of the loop's axes (default the
+    0): its discs, start and goal, seen through `sensing` (one block of world.sensing's axis,
+    default the first); `loop` is one combination of the loop's axes (default the
     first); `actuator` one combination of plant.actuator's axes (default the first). A scenario
     with named controllers or vehicles runs its first pair (named_axes.first_variant)."""
     scenario = first_variant(scenario)
@@ -342,6 +355,8 @@ def run_spec(
     if scenario.world is not None:
         obstacles, world_info, start, target = world_for_run(scenario, world or 0, target_index)
         world_info, waypoints = _guided(scenario, world_info, target, waypoints)
+        seen = sensing if sensing is not None else sensing_variants(scenario.world.sensing)[0]
+        world_info = world_info.model_copy(update={"sensing": seen})
         common.update(start=start, world=world_info)
     try:
         return RunSpec(

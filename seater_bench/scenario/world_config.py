@@ -14,6 +14,7 @@ from pydantic import Field, Strict, field_validator, model_validator
 from .crossing_discs import MovingDiscs
 from .difficulty import DISPERSION_RADIUS_M
 from .schema_base import FiniteFloat, Frozen, Length, NonNegativeFloat, NonNegativeLength, Resolution
+from .sensing_schema import PERFECT, Sensing, SensingSection
 
 # Bounds that keep building one world fast and small: at most MAX_WORLD_CELLS grid cells (a
 # 20 x 20 m world at 0.05 m is 160,000), at most MAX_REDRAWS redraws, at most MAX_WORLDS worlds.
@@ -69,6 +70,11 @@ class _WorldBase(Frozen):
     """`path`: how far along the path, past its point nearest the robot, the target is [m]."""
     moving_discs: MovingDiscs | None = None
     """DynaBARN-style discs crossing each run's start -> goal line (crossing_discs.py)."""
+    sensing: SensingSection = PERFECT
+    """What of the world the controller may see (docs/sensing.md): `perfect` (default: every
+    disc), `range` (discs within range_m in line of sight) or `lidar` (rays into a rolling
+    occupancy grid, a disc per occupied cell); a block or its kind alone, or a list of them (a
+    sweep axis). Collisions and clearance are judged on the whole world."""
 
     @model_validator(mode="after")
     def _endpoint_modes(self) -> Self:
@@ -303,12 +309,15 @@ class WorldInfo(Frozen):
     reference_path_m: float | None = None
     """A world imported from BARN: the length of BARN's reference path (its start, the world's path
     file, its goal) that barn_score measures t* on [m]; None elsewhere (barn_score uses L*)."""
+    sensing: Sensing = PERFECT
+    """What of the world the controller saw: one block of the scenario's `world.sensing`."""
 
     def as_metrics(self) -> dict[str, float | str]:
         """The world's numbers under their metric-registry names (the `world_*` metrics); the
         guidance is a word, so tables can group by it."""
         return {
             "world_guidance": self.guidance,
+            "world_sensing": self.sensing.label(),
             "world_shortest_path_m": self.shortest_path_m,
             "world_redraws": float(self.redraws),
             "world_closest_obstacle_m": self.closest_obstacle_m,

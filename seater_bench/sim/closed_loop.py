@@ -211,6 +211,7 @@ def _python_loop(
             source = seen if loop.odometry_rate_hz is not None else sample
             measured = (source.odometry if use_odometry else source.true).copy()
             measured[:2] += localisation_rng.normal(0.0, 1.0, 2) * spec.localisation_sigma_m
+            steering.sense(source.true, measured, k * dt)  # world.sensing's scan, if it has one
         measured_states.append(measured)
         if not busy and steering.observe(measured):
             reached = True

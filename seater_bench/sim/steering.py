@@ -19,13 +19,14 @@ from ..control.guesses import keep_outs, shifted
 from ..control.interface import Decision, Observation, SeaterController, decide
 from ..control.model import wrap_angle
 from ..control.nmpc_policy import best_plan  # noqa: F401 - re-exported for benchmarks/
-from ..control.obstacle_slots import ObstacleSlots
+from ..control.obstacle_slots import EMPTY_SLOT, ObstacleSlots, nearest, predicted_path, slot_keep_outs
 from ..control.prediction import ObstaclePredictor, slot_rows
 from ..control.protocol import Plan
 from ..scenario.guidance import PathCarrot
 from ..scenario.motion import any_moving
 from ..scenario.schema import Pose
 from ..scenario.spec import RunSpec
+from .sensing import sensor_for
 
 
 def within(measured: np.ndarray, pose: Pose, radius: float, heading_tol: float) -> bool:
@@ -90,6 +91,9 @@ class Steering:
         # moving obstacles: each step's predicted centres per stage (control/prediction.py)
         self.predictor = ObstaclePredictor(spec) if any_moving(spec.obstacles) else None
         self.obstacle_centres: np.ndarray | None = None  # as received over ROS (ros/obstacles.py)
+        # world.sensing range or lidar: what the sensor shows this step (sense), not the world
+        self.sensor = sensor_for(spec, self.obstacles)
+        self.sensed: np.ndarray | None = None
         self.step_obstacles = self.obstacles  # what the last solve saw
         self.previous_plan: np.ndarray | None = None  # the controls applied last step
         self.index = 0
@@ -108,12 +112,35 @@ class Steering:
             self.target = self.carrot.target(measured)
         return (self.index == len(waypoints) - 1 or not len(waypoints)) and goal_reached(measured, self.spec)
 
+    def sense(self, truth: np.ndarray, measured: np.ndarray, time_s: float) -> None:
+        """Take this step's scan (a run with world.sensing range or lidar): from the true pose,
+        placed by the measured one; the next solve sees its rows."""
+        if self.sensor is not None:
+            self.sensed = self.sensor.rows(truth, measured, time_s)
+
+    def _sensed_rows(self, choose: tuple) -> np.ndarray:
+        """The sensed rows as the controller takes them: through its K slots; without slots,
+        a stable sensor's rows as they are, a map's nearest len(obstacles) to the path."""
+        assert self.sensor is not None and self.sensed is not None, "sense() before solve()"
+        rows = self.sensed
+        if self.slots is not None:
+            self.slots.keep_outs = rows
+            return self.slots.choose(*choose)
+        if self.sensor.stable:
+            return rows
+        width = len(self.obstacles)
+        chosen = nearest(rows, predicted_path(*choose), width)
+        slots = np.concatenate([chosen, np.full(width - len(chosen), EMPTY_SLOT, dtype=int)])
+        return slot_keep_outs(rows.reshape(-1, 3), slots)
+
     def solve(self, measured: np.ndarray, step: int | None = None) -> tuple[Plan, np.ndarray]:
         """The plan of this step and the controls applied (its own, or on failure the shifted
         previous plan, or zero); controls[0] is the command. step: the sample measured at, where
         solves skip samples (a delayed loop), for the obstacles' predicted tracks."""
         choose = (measured, self.previous_plan, self.target, self.spec.dt_s)
-        if self.predictor is not None:
+        if self.sensor is not None:
+            self.step_obstacles = self._sensed_rows(choose)
+        elif self.predictor is not None:
             rows = self.predictor.parameters(self.obstacle_centres, step)
             self.step_obstacles = rows if self.slots is None else slot_rows(rows, self.slots, choose)
         elif self.slots is not None:

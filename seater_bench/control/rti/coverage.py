@@ -78,6 +78,8 @@ IMPLEMENTED: dict[str, Rule] = {
     "waypoints": lambda s: not s.waypoints,
     "transport": lambda s: s.transport == "inprocess",
     "world.guidance": lambda s: s.world is None or s.world.guidance != "path",  # a carrot: Python
+    # perfect: every disc, as the C loop has them; a range sensor or a lidar's map: Python
+    "world.sensing": lambda s: s.world is None or s.world.sensing.kind == "perfect",
     "loop.compute_delay": lambda s: s.loop.compute_delay == "none",
     "loop.delay_s": lambda s: s.loop.delay_s == 0.0,
     "loop.slowdown": lambda s: s.loop.slowdown == 1.0,
