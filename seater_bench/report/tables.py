@@ -28,6 +28,7 @@ from ..scenario.metric_registry import BY_NAME
 from ..text import latex_table, markdown_table
 from .paper import paper_cells
 from .paper import paper_table as paper_numbers
+from .sensing_tables import has_sensing, render_sensing, sensing_table
 from .world_tables import has_worlds, quintile_table, render_quintiles
 
 
@@ -413,6 +414,8 @@ def sweep_table(
         text += f"% {rule}\n"
     if has_worlds(runs):  # a worlds sweep: the pass rate by difficulty quintile follows
         text += "\n" + render_quintiles(quintile_table(runs), fmt)
+    if has_sensing(runs):  # a sensing axis: the pass rate by sensing follows
+        text += "\n" + render_sensing(sensing_table(runs), fmt)
     # A sweep on an overloaded machine says so under the table (md; a LaTeX comment in tex).
     note = overload_note(store.manifest())
     if note and fmt == "md":

@@ -76,11 +76,12 @@ class Lidar(Frozen):
     """Shortest range [m]: a nearer return is dropped (the sensor's blind zone)."""
     noise_sigma_m: Annotated[NonNegativeFloat, Field(le=MAX_NOISE_M)] = 0.001
     """Standard deviation of the N(0, sigma^2) noise on each return's range [m], seeded by the run."""
-    map_cell_m: Resolution = 0.1
-    """Cell side of the local occupancy grid [m]; each occupied cell is a disc of radius
-    map_cell_m / sqrt(2) (the cell's circumscribed circle)."""
+    map_cell_m: Resolution = 0.05
+    """Cell side of the local occupancy grid [m] (ROS 1 costmap_2d's default resolution); each
+    occupied cell is a disc of radius map_cell_m / sqrt(2) (the cell's circumscribed circle)."""
     map_size_m: Length = 10.0
-    """Side of the square window of the grid, centred on the robot [m]: cells leaving it are forgotten."""
+    """Side of the square window of the grid, centred on the robot [m] (costmap_2d's default
+    width and height): cells leaving it are forgotten."""
     memory_s: NonNegativeDuration | None = None
     """How long an occupied cell without a new hit stays occupied [s]: None (default) keeps it
     while it is inside the window; 0 keeps only this scan's hits."""
@@ -141,12 +142,12 @@ def sensing_problems(section: SensingSection, vehicle_radius_m: float) -> str | 
     blocks = sensing_variants(section)
     for index, block in enumerate(blocks):
         if block in blocks[:index]:
-            return f"sensing[{index}] is sensing[{blocks.index(block)}] again; expected distinct blocks"
+            return f"block {index} is block {blocks.index(block)} again; expected distinct blocks"
         reach = getattr(block, "range_m", None)
         if reach is not None and reach < vehicle_radius_m:
-            where = f"sensing[{index}]" if len(blocks) > 1 else "sensing"
+            where = f"block {index}: " if len(blocks) > 1 else ""
             return (
-                f"{where}.range_m {reach:g} is below the robot's radius {vehicle_radius_m:g} m; "
+                f"{where}range_m {reach:g} is below the robot's radius {vehicle_radius_m:g} m; "
                 "expected a range that reaches past the robot"
             )
     return None

@@ -135,37 +135,43 @@ class LocalMap:
     """The rolling occupancy grid: world-aligned cells of side map_cell_m; a cell is occupied
     from a hit in it until it leaves the map_size_m window around the robot, or, with memory_s,
     until memory_s passes without a new hit. No ray clears a cell (the world is static: a hit is
-    off by the range noise at most)."""
+    off by the range noise at most). Cells are kept as sorted int64 keys (row << 32 | column)."""
 
     def __init__(self, lidar: Lidar):
         self.lidar = lidar
-        self.last_hit: dict[tuple[int, int], float] = {}
+        self.keys = np.zeros(0, dtype=np.int64)
+        self.last_hit = np.zeros(0)
 
     def update(self, points: np.ndarray, centre: np.ndarray, time_s: float) -> None:
         """Mark the cells of this scan's hit points (world frame), then forget what the window
         around `centre` and the memory rule drop."""
         cell = self.lidar.map_cell_m
         indices = np.floor(points / cell).astype(np.int64)
-        for key in set(zip(indices[:, 0].tolist(), indices[:, 1].tolist())):
-            self.last_hit[key] = time_s
+        new = (indices[:, 0] << 32) + (indices[:, 1] + _COLUMN_OFFSET)
+        # New keys first: np.unique keeps each key's first place, so a new hit's time wins.
+        keys, first = np.unique(np.concatenate([new, self.keys]), return_index=True)
+        times = np.concatenate([np.full(len(new), time_s), self.last_hit])[first]
+        rows, cols = _cell_indices(keys)
         half = self.lidar.map_size_m / 2.0
-        memory = self.lidar.memory_s
-        cx, cy = float(centre[0]), float(centre[1])
-        self.last_hit = {
-            (i, j): t
-            for (i, j), t in self.last_hit.items()
-            if abs((i + 0.5) * cell - cx) <= half
-            and abs((j + 0.5) * cell - cy) <= half
-            and (memory is None or time_s - t <= memory + _SAME_TIME_S)
-        }
+        keep = (np.abs((rows + 0.5) * cell - centre[0]) <= half) & (np.abs((cols + 0.5) * cell - centre[1]) <= half)
+        if self.lidar.memory_s is not None:
+            keep &= time_s - times <= self.lidar.memory_s + _SAME_TIME_S
+        self.keys, self.last_hit = keys[keep], times[keep]
 
     def discs(self) -> np.ndarray:
         """(n, 3): each occupied cell as its circumscribed disc (centre x, y, radius), in the
         cells' order (by row index, then column)."""
+        rows, cols = _cell_indices(self.keys)
         cell = self.lidar.map_cell_m
-        keys = sorted(self.last_hit)
-        centres = (np.array(keys, dtype=float).reshape(-1, 2) + 0.5) * cell
-        return np.column_stack([centres, np.full(len(keys), self.lidar.disc_radius_m)])
+        return np.column_stack([(rows + 0.5) * cell, (cols + 0.5) * cell, np.full(len(rows), self.lidar.disc_radius_m)])
+
+
+_COLUMN_OFFSET = 1 << 31  # a column index in [-2^31, 2^31) as the key's low 32 bits
+
+
+def _cell_indices(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(row, column) cell indices of keys (row << 32) + column + 2^31."""
+    return keys >> 32, (keys & 0xFFFFFFFF) - _COLUMN_OFFSET
 
 
 class Sensor:
@@ -198,7 +204,7 @@ class Sensor:
             seen = visible_discs(truth, self.discs, sensing.range_m)
             self.last_seen[seen] = time_s
             memory = math.inf if sensing.memory_s is None else sensing.memory_s + _SAME_TIME_S
-            known = time_s - self.last_seen <= memory
+            known = np.isfinite(self.last_seen) & (time_s - self.last_seen <= memory)
             return park(self.keep_outs, known)
         ranges = scan_ranges(truth, self.angles, self.discs)
         ranges = ranges + sensing.noise_sigma_m * self.rng.standard_normal(len(ranges))
