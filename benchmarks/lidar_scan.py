@@ -72,8 +72,10 @@ def main() -> None:
     step = timed(lidar_step, args.repeats)
     sight = timed(lambda: visible_discs(pose, discs, 5.0), args.repeats)
     load_after = os.getloadavg()
-    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; load average "
-          f"{load_before[0]:.2f} before, {load_after[0]:.2f} after")
+    print(
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores; load average "
+        f"{load_before[0]:.2f} before, {load_after[0]:.2f} after"
+    )
     print(f"{len(angles)} rays over {lidar.fov_deg:g} deg, {len(discs)} discs; us per call, min / median:")
     print(f"  scan_ranges (ray-disc intersection): {scan[0]:7.1f} / {scan[1]:7.1f}")
     print(f"  lidar step (scan, noise, local map): {step[0]:7.1f} / {step[1]:7.1f}")

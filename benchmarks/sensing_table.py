@@ -57,7 +57,10 @@ def studies() -> dict[str, tuple[Scenario, str]]:
     data["stop"] = {**data.get("stop", {}), "max_time_s": BARN_MAX_TIME_S}
     barn = Scenario.model_validate(data)
     return {
-        random_worlds.name: (random_worlds, "random discs, 0.1-0.5 discs/m² on 20 x 20 m (worlds-random-fast's)"),
+        random_worlds.name: (
+            random_worlds,
+            "random discs, 0.1-0.5 discs/m² on 20 x 20 m (worlds-random-fast's)",
+        ),
         barn.name: (barn, "BARN-like cellular worlds on 9 x 9 m (worlds-barn-fast's)"),
     }
 

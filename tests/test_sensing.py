@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from seater_bench import expand, parse_scenario
+from seater_bench.cli import app
 from seater_bench.control.interface import Decision
 from seater_bench.control.obstacle_slots import PARKED_KEEP_OUT
-from seater_bench.cli import app
 from seater_bench.control.rti.coverage import IMPLEMENTED
 from seater_bench.errors import SeaterBenchError
 from seater_bench.report.sensing_tables import has_sensing, render_sensing, sensing_table
@@ -30,12 +30,16 @@ from seater_bench.sim.sensing import LocalMap, ray_angles, scan_ranges, visible_
 from tests.helpers import CONFIGS, ROOT, fuzz_settings, one_error_line
 
 # Three discs seen from the origin: A ahead, B hidden behind A, C off to the left.
-DISCS = "[{x: 3.0, y: 0.0, diameter_m: 1.0}, {x: 6.0, y: 0.0, diameter_m: 1.0}, {x: 3.0, y: 3.0, diameter_m: 0.6}]"
+DISCS = (
+    "[{x: 3.0, y: 0.0, diameter_m: 1.0}, {x: 6.0, y: 0.0, diameter_m: 1.0}, "
+    "{x: 3.0, y: 3.0, diameter_m: 0.6}]"
+)
 
 
 def sensed_scenario(sensing: str, extra: str = "", max_time: float = 1.0) -> str:
-    return textwrap.dedent(
-        f"""\
+    return (
+        textwrap.dedent(
+            f"""\
         name: sensed
         grid: {{dt_s: [0.5], horizon: [5]}}
         world:
@@ -46,7 +50,9 @@ def sensed_scenario(sensing: str, extra: str = "", max_time: float = 1.0) -> str
         targets: [[8.0, 2.0, 0.0]]
         stop: {{max_time_s: {max_time}}}
         """
-    ) + extra
+        )
+        + extra
+    )
 
 
 class Recorder:

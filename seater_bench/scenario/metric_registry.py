@@ -225,7 +225,7 @@ METRICS: tuple[Metric, ...] = (
     # A word, not a number: what the controller was told of the path (world.guidance).
     Metric("world_guidance", "", "worlds: the guidance the controller had: none, waypoints or path"),
     # A word too: what of the world the controller saw (world.sensing, docs/sensing.md).
-    Metric("world_sensing", "", "worlds: what the controller saw: perfect, range R m or lidar (its settings)"),
+    Metric("world_sensing", "", "worlds: what the controller saw: perfect, range R m or lidar (settings)"),
     # --- moving obstacles: only in runs with a moving obstacle (docs/moving-obstacles.md) ---
     Metric(
         "spacetime_clearance_min_m",

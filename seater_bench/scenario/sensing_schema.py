@@ -127,7 +127,9 @@ Sensing = Annotated[
     Field(discriminator="kind"),
     BeforeValidator(_kind_word),
 ]
-SensingSection = Sensing | Annotated[tuple[Sensing, ...], Field(min_length=1, max_length=MAX_SENSING_VARIANTS)]
+SensingSection = (
+    Sensing | Annotated[tuple[Sensing, ...], Field(min_length=1, max_length=MAX_SENSING_VARIANTS)]
+)
 PERFECT = Perfect()
 
 

@@ -89,7 +89,9 @@ def scan_ranges(pose: np.ndarray, angles: np.ndarray, discs: np.ndarray) -> np.n
     return ranges
 
 
-def _segments_blocked(origin: np.ndarray, ends: np.ndarray, owners: np.ndarray, discs: np.ndarray) -> np.ndarray:
+def _segments_blocked(
+    origin: np.ndarray, ends: np.ndarray, owners: np.ndarray, discs: np.ndarray
+) -> np.ndarray:
     """Per segment origin -> ends[s]: whether a disc other than owners[s] meets it."""
     cx, cy, r = discs[:, 0], discs[:, 1], discs[:, 2]
     ax, ay = float(origin[0]), float(origin[1])
@@ -153,7 +155,9 @@ class LocalMap:
         times = np.concatenate([np.full(len(new), time_s), self.last_hit])[first]
         rows, cols = _cell_indices(keys)
         half = self.lidar.map_size_m / 2.0
-        keep = (np.abs((rows + 0.5) * cell - centre[0]) <= half) & (np.abs((cols + 0.5) * cell - centre[1]) <= half)
+        keep = (np.abs((rows + 0.5) * cell - centre[0]) <= half) & (
+            np.abs((cols + 0.5) * cell - centre[1]) <= half
+        )
         if self.lidar.memory_s is not None:
             keep &= time_s - times <= self.lidar.memory_s + _SAME_TIME_S
         self.keys, self.last_hit = keys[keep], times[keep]
@@ -163,7 +167,9 @@ class LocalMap:
         cells' order (by row index, then column)."""
         rows, cols = _cell_indices(self.keys)
         cell = self.lidar.map_cell_m
-        return np.column_stack([(rows + 0.5) * cell, (cols + 0.5) * cell, np.full(len(rows), self.lidar.disc_radius_m)])
+        return np.column_stack(
+            [(rows + 0.5) * cell, (cols + 0.5) * cell, np.full(len(rows), self.lidar.disc_radius_m)]
+        )
 
 
 _COLUMN_OFFSET = 1 << 31  # a column index in [-2^31, 2^31) as the key's low 32 bits
@@ -183,7 +189,9 @@ class Sensor:
         assert spec.world is not None
         self.sensing = spec.world.sensing
         self.keep_outs = keep_outs
-        self.discs = np.array([(o.x, o.y, o.diameter_m / 2) for o in spec.obstacles], dtype=float).reshape(-1, 3)
+        self.discs = np.array([(o.x, o.y, o.diameter_m / 2) for o in spec.obstacles], dtype=float).reshape(
+            -1, 3
+        )
         self.inflation_m = spec.vehicle.radius_m + spec.safety_margin_m
         self.stable = isinstance(self.sensing, RangeSensing)
         self.last_seen = np.full(len(self.discs), -np.inf)
