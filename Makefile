@@ -155,6 +155,13 @@ bench-scaling: $(STAMP)
 bench-scale: $(STAMP)
 	$(BIN)/python benchmarks/scale.py --output results/scale.md
 
+# The pass rate with perfect knowledge, a range sensor and a lidar (docs/sensing.md):
+# configs/sensing.yaml on random worlds and on BARN-like worlds -> results/sensing.md (a few
+# minutes on 2 workers; cached: a rerun runs only what is missing).
+.PHONY: sensing-table
+sensing-table: $(STAMP)
+	$(BIN)/python benchmarks/sensing_table.py --workers $(WORKERS) --output results/sensing.md
+
 # `seater-bench recommend` against the exhaustive Tables 1-2 (docs/recommend.md#validation): the
 # paper's controller from the committed sweeps, the fast one run for real (a few minutes).
 .PHONY: recommend-validation

@@ -83,10 +83,11 @@ def render(chosen: dict[str, tuple[Scenario, str]], out: Path) -> str:
         "",
         "What limited sensing does to the fast controller (compiled RTI on DAQP, 8 obstacle slots, "
         "guide waypoints): the same worlds, goals and seeds with perfect knowledge of every disc, "
-        "with a range sensor (discs within 5 m in line of sight, remembered once seen) and with a "
-        "Jackal-like lidar (720 rays over 270°, 0.1-30 m, σ 0.001 m) into a 10 m rolling "
-        "occupancy grid of 0.05 m cells, a disc per occupied cell (docs/sensing.md). Collisions "
-        "and the verdict are judged on the whole world. `make sensing-table` reruns it.",
+        "with a range sensor (discs in line of sight within 5 m, remembered once seen, or within "
+        "1 m and forgotten out of sight) and with a Jackal-like lidar (720 rays over 270°, "
+        "0.1-30 m, σ 0.001 m) into a 10 m rolling occupancy grid of 0.05 m (costmap_2d's "
+        "resolution) or 0.02 m cells, a disc per occupied cell (docs/sensing.md). Collisions and "
+        "the verdict are judged on the whole world. `make sensing-table` reruns it.",
         "",
     ]
     for name, (study, worlds) in chosen.items():

@@ -349,6 +349,8 @@ def test_any_sensing_section_loads_as_an_axis_or_is_one_line(section):
     blocks = section if isinstance(section, list) else [section]
     specs = expand(scenario)
     assert count_runs(scenario) == len(specs) == len(blocks)
+    labels = [spec.world.as_metrics()["world_sensing"] for spec in specs]
+    assert len(set(labels)) == len(labels)  # distinct blocks, distinct table rows
     for spec, block in zip(specs, blocks, strict=True):
         kind = block if isinstance(block, str) else block["kind"]
         assert spec.world.sensing.kind == kind

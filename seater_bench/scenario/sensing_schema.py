@@ -57,7 +57,7 @@ class RangeSensing(Frozen):
     seen; 0 keeps only what is in sight at this step."""
 
     def label(self) -> str:
-        return f"range {self.range_m:g} m" + _memory_label(self.memory_s)
+        return f"range {_number(self.range_m)} m" + _memory_label(self.memory_s)
 
 
 class Lidar(Frozen):
@@ -102,8 +102,17 @@ class Lidar(Frozen):
         return self
 
     def label(self) -> str:
+        """`lidar RAYSxFOV deg RANGE m sigma S m`, then every other setting that is not its
+        default (`map_cell_m 0.02`), then the memory: two blocks have two labels."""
+        others = "".join(
+            f" {name} {_number(getattr(self, name))}"
+            for name in ("range_min_m", "map_cell_m", "map_size_m")
+            if getattr(self, name) != type(self).model_fields[name].default
+        )
         return (
-            f"lidar {self.rays}x{self.fov_deg:g} deg {self.range_m:g} m sigma {self.noise_sigma_m:g} m"
+            f"lidar {self.rays}x{_number(self.fov_deg)} deg {_number(self.range_m)} m "
+            f"sigma {_number(self.noise_sigma_m)} m"
+            + others
             + _memory_label(self.memory_s)
         )
 
@@ -113,8 +122,14 @@ class Lidar(Frozen):
         return self.map_cell_m / math.sqrt(2.0)
 
 
+def _number(value: float) -> str:
+    """A setting as a label shows it: short (5, 0.001), exact where short would round."""
+    short = f"{value:g}"
+    return short if float(short) == value else repr(float(value))
+
+
 def _memory_label(memory_s: float | None) -> str:
-    return "" if memory_s is None else f" memory {memory_s:g} s"
+    return "" if memory_s is None else f" memory {_number(memory_s)} s"
 
 
 def _kind_word(value: object) -> object:
