@@ -540,6 +540,7 @@ MERGED_CONTENT = {
     "obstacles.yaml:escape": "732f2244e33bb5b4",
     "obstacles.yaml:fast": "4e5145db878efa4d",
     "obstacles.yaml:fig1": "d4561827dbad4501",
+    "sensing.yaml": "8008148e611e85aa",
     "table1.yaml": "86b9305ae9520375",
     "table1.yaml:baselines": "69ef72217208cdc1",
     "table1.yaml:bicycle-fast": "6fa08c9e5993cbee",
