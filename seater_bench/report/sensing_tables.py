@@ -11,8 +11,7 @@ from collections import Counter
 import pandas as pd
 
 from ..analysis.stats import wilson_interval
-from ..text import latex_table, markdown_table
-from .world_tables import finite, passed_mask
+from .world_tables import finite, passed_mask, render_titled
 
 SENSING_COLUMN = "world_sensing"
 TITLE = (
@@ -99,8 +98,4 @@ def display_rows(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
 
 def render_sensing(table: pd.DataFrame, fmt: str) -> str:
     """The sensing table as 'md' (with its title), 'csv' or 'tex' text."""
-    if fmt == "csv":
-        return table.to_csv(index=False, float_format="%.6g")
-    if fmt == "tex":
-        return f"% {TITLE}\n" + latex_table(*display_rows(table)) + "\n"
-    return TITLE + "\n\n" + "\n".join(markdown_table(*display_rows(table))) + "\n"
+    return render_titled(table, fmt, TITLE, display_rows)

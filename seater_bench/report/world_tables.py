@@ -17,6 +17,8 @@ world's quintile, failed runs included.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pandas as pd
 
@@ -170,11 +172,22 @@ def display_rows(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
 
 def render_quintiles(table: pd.DataFrame, fmt: str) -> str:
     """The quintile table as 'md' (with its title), 'csv' or 'tex' text."""
+    return render_titled(table, fmt, TITLE, display_rows)
+
+
+def render_titled(
+    table: pd.DataFrame,
+    fmt: str,
+    title: str,
+    rows: Callable[[pd.DataFrame], tuple[list[str], list[list[str]]]],
+) -> str:
+    """A table of the report as 'md' (its title, then the header and body of `rows`), 'csv' (its
+    columns as they are) or 'tex' (the title as a comment)."""
     if fmt == "csv":
         return table.to_csv(index=False, float_format="%.6g")
     if fmt == "tex":
-        return f"% {TITLE}\n" + latex_table(*display_rows(table)) + "\n"
-    return TITLE + "\n\n" + "\n".join(markdown_table(*display_rows(table))) + "\n"
+        return f"% {title}\n" + latex_table(*rows(table)) + "\n"
+    return title + "\n\n" + "\n".join(markdown_table(*rows(table))) + "\n"
 
 
 def reference_cell(cells: list[tuple[float, int]]) -> tuple[float, int] | None:

@@ -128,7 +128,11 @@ def visible_discs(position: np.ndarray, discs: np.ndarray, range_m: float) -> np
     for sign in (-1.0, 1.0):
         angle = bearing + sign * half
         ends.append(np.column_stack([x + tangent * np.cos(angle), y + tangent * np.sin(angle)]))
-    blocked = _segments_blocked(position, np.vstack(ends), np.tile(candidates, 3), discs)
+    # A disc blocks a sight line only if it starts nearer than the line's end: within range_m
+    # plus the largest candidate's radius. Only those are tried (indices kept for the owners).
+    blockers = np.flatnonzero(d - r <= range_m + rc.max())
+    owners = np.searchsorted(blockers, np.tile(candidates, 3))
+    blocked = _segments_blocked(position, np.vstack(ends), owners, discs[blockers])
     seen[candidates] = ~blocked.reshape(3, -1).all(axis=0)
     return seen
 
