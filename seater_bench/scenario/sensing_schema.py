@@ -111,9 +111,7 @@ class Lidar(Frozen):
         )
         return (
             f"lidar {self.rays}x{_number(self.fov_deg)} deg {_number(self.range_m)} m "
-            f"sigma {_number(self.noise_sigma_m)} m"
-            + others
-            + _memory_label(self.memory_s)
+            f"sigma {_number(self.noise_sigma_m)} m" + others + _memory_label(self.memory_s)
         )
 
     @property
