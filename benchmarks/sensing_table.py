@@ -2,9 +2,9 @@
 
     .venv/bin/python benchmarks/sensing_table.py [--workers 2] [--render-only]
 
-From configs/sensing.yaml (random discs as worlds-random-fast, its `world.sensing` axis over
-perfect, range and lidar), two studies: the file itself into results/sensing/, and the same
-study on BARN-like cellular worlds (the world section below, worlds-barn-fast's) into
+Two studies: configs/sensing.yaml (random discs as worlds-random.yaml:fast, its `world.sensing`
+axis over perfect, range and lidar) into results/sensing/, and its variant
+configs/sensing.yaml:barn (the same on BARN-like cellular worlds, as worlds-barn.yaml:fast) into
 results/sensing-barn/. Both sweeps are cached (a rerun runs only what is missing). The tables
 are the report layer's (seater_bench/report/sensing_tables.py, as `seater-bench table` prints
 under a sweep with a sensing axis), with the CPU model, the load and the wall time of each
@@ -14,7 +14,6 @@ sweep from its manifest. `make sensing-table` runs this.
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import sys
 from datetime import datetime
@@ -27,42 +26,28 @@ from seater_bench.report.sensing_tables import render_sensing, sensing_table  # 
 from seater_bench.runs.executors import local_pool  # noqa: E402
 from seater_bench.runs.runs_csv import load_results  # noqa: E402
 from seater_bench.runs.sweep import run_sweep, sweep_manifest  # noqa: E402
-from seater_bench.scenario.loading import compose_file, load_scenario  # noqa: E402
+from seater_bench.scenario.loading import load_scenario  # noqa: E402
 from seater_bench.scenario.schema import Scenario  # noqa: E402
 from seater_bench.scenario.spec import count_runs, iter_planned  # noqa: E402
 
 CONFIG = ROOT / "configs" / "sensing.yaml"
 OUT = ROOT / "results"
-# BARN-like worlds as configs/worlds-barn-fast.yaml draws them: a cellular automaton on 0.3 m
-# cells over 9 x 9 m, start and goal drawn per world at least 6 m apart.
-BARN_WORLD = {
-    "generator": "cellular",
-    "seed": 0,
-    "size_m": [9.0, 9.0],
-    "automaton_cell_m": 0.3,
-    "fill_ratio": 0.3,
-    "smoothing_passes": 4,
-    "endpoints": {"mode": "random", "min_distance_m": 6.0, "edge_margin_m": 0.5},
+# The two studies: the file (random discs) and its variant on BARN-like worlds, with what
+# their worlds are.
+STUDIES = {
+    "": "random discs, 0.1-0.5 discs/m² on 20 x 20 m (worlds-random.yaml:fast's)",
+    ":barn": "BARN-like cellular worlds on 9 x 9 m (worlds-barn.yaml:fast's)",
 }
-BARN_MAX_TIME_S = 60.0
 
 
-def studies() -> dict[str, tuple[Scenario, str]]:
-    """name -> (the study, what its worlds are)."""
-    random_worlds = load_scenario(CONFIG)
-    data = copy.deepcopy(compose_file(CONFIG).data)
-    data["world"] = {**BARN_WORLD, "sensing": data["world"]["sensing"]}
-    data["name"] = f"{random_worlds.name}-barn"
-    data["description"] = "configs/sensing.yaml's study on BARN-like cellular worlds (as worlds-barn-fast)"
-    data["stop"] = {**data.get("stop", {}), "max_time_s": BARN_MAX_TIME_S}
-    barn = Scenario.model_validate(data)
-    return {
-        random_worlds.name: (
-            random_worlds,
-            "random discs, 0.1-0.5 discs/m² on 20 x 20 m (worlds-random-fast's)",
-        ),
-        barn.name: (barn, "BARN-like cellular worlds on 9 x 9 m (worlds-barn-fast's)"),
-    }
+def studies() -> dict[str, tuple[Scenario, str, str]]:
+    """name -> (the study, its config as FILE[:NAME], what its worlds are)."""
+    chosen = {}
+    for variant, worlds in STUDIES.items():
+        config = f"{CONFIG.relative_to(ROOT)}{variant}"
+        study = load_scenario(ROOT / config)
+        chosen[study.name] = (study, config, worlds)
+    return chosen
 
 
 def machine_line(folder: Path) -> str:
@@ -77,7 +62,7 @@ def machine_line(folder: Path) -> str:
     )
 
 
-def render(chosen: dict[str, tuple[Scenario, str]], out: Path) -> str:
+def render(chosen: dict[str, tuple[Scenario, str, str]], out: Path) -> str:
     lines = [
         "# Pass rate by sensing (benchmarks/sensing_table.py)",
         "",
@@ -90,13 +75,13 @@ def render(chosen: dict[str, tuple[Scenario, str]], out: Path) -> str:
         "the verdict are judged on the whole world. `make sensing-table` reruns it.",
         "",
     ]
-    for name, (study, worlds) in chosen.items():
+    for name, (study, config, worlds) in chosen.items():
         folder = out / name
         runs = load_results(folder)
         lines += [
             f"## {worlds}",
             "",
-            f"{count_runs(study)} runs in results/{name}/; {machine_line(folder)}.",
+            f"{count_runs(study)} runs of `{config}` in results/{name}/; {machine_line(folder)}.",
             "",
             render_sensing(sensing_table(runs), "md"),
         ]
@@ -111,14 +96,14 @@ def main() -> None:
     parser.add_argument("--render-only", action="store_true", help="write the page from the folders")
     args = parser.parse_args()
     chosen = studies()
-    for name, (study, _) in [] if args.render_only else chosen.items():
+    for name, (study, config, _) in [] if args.render_only else chosen.items():
         total = count_runs(study)
         report = run_sweep(
             iter_planned(study),
             args.out / name,
             local_pool(args.workers),
             total=total,
-            manifest=sweep_manifest(study, str(CONFIG.relative_to(ROOT))),
+            manifest=sweep_manifest(study, config),
         )
         print(f"{name}: {total} runs, {report.failed} failed", flush=True)
     args.output.write_text(render(chosen, args.out))

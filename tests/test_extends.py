@@ -541,6 +541,7 @@ MERGED_CONTENT = {
     "obstacles.yaml:fast": "4e5145db878efa4d",
     "obstacles.yaml:fig1": "d4561827dbad4501",
     "sensing.yaml": "8008148e611e85aa",
+    "sensing.yaml:barn": "cee2e25662e21756",
     "table1.yaml": "86b9305ae9520375",
     "table1.yaml:baselines": "69ef72217208cdc1",
     "table1.yaml:bicycle-fast": "6fa08c9e5993cbee",

@@ -233,7 +233,7 @@ def test_perfect_sensing_is_the_run_as_before():
 @pytest.mark.slow
 def test_perfect_sensing_drives_the_committed_worlds_runs_bit_for_bit():
     committed = load_results(ROOT / "results" / "worlds-random-fast")
-    specs = expand(load_scenario(CONFIGS / "worlds-random-fast.yaml"))
+    specs = expand(load_scenario(f"{CONFIGS / 'worlds-random.yaml'}:fast"))
     for spec in specs[:4]:  # world 0: each (dt, N) cell
         row = committed[
             (committed["world_index"] == spec.world.index)
