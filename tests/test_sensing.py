@@ -231,10 +231,13 @@ def test_perfect_sensing_is_the_run_as_before():
 
 
 @pytest.mark.slow
-def test_perfect_sensing_drives_the_committed_worlds_runs_bit_for_bit():
-    committed = load_results(ROOT / "results" / "worlds-random-fast")
-    specs = expand(load_scenario(f"{CONFIGS / 'worlds-random.yaml'}:fast"))
-    for spec in specs[:4]:  # world 0: each (dt, N) cell
+@pytest.mark.parametrize("variant, loop", [("fast", "compiled_rti"), ("fast-none", "compiled_rti+c_loop")])
+def test_perfect_sensing_drives_the_committed_worlds_runs_bit_for_bit(variant, loop):
+    # The committed runs (computed before sensing existed, or regenerated since): the same
+    # commands, in Python (guide waypoints) and in the C loop (no guidance).
+    committed = load_results(ROOT / "results" / f"worlds-random-{variant}")
+    specs = expand(load_scenario(f"{CONFIGS / 'worlds-random.yaml'}:{variant}"))
+    for spec in specs[:2]:  # world 0
         row = committed[
             (committed["world_index"] == spec.world.index)
             & (committed["dt_s"] == spec.dt_s)
@@ -243,6 +246,7 @@ def test_perfect_sensing_drives_the_committed_worlds_runs_bit_for_bit():
         ]
         assert len(row) == 1
         metrics = simulate(spec).metrics
+        assert metrics["controller_impl"] == loop == row["controller_impl"].iloc[0]
         assert metrics["command_hash"] == row["command_hash"].iloc[0]
         assert metrics["position_error_m"] == row["position_error_m"].iloc[0]
 
