@@ -58,27 +58,36 @@ def scan_ranges(pose: np.ndarray, angles: np.ndarray, discs: np.ndarray) -> np.n
     d2 = dx * dx + dy * dy
     d = np.sqrt(d2)
     inside = d <= r
-    half = np.where(inside, math.pi, np.arcsin(np.minimum(r / np.where(d > 0, d, 1.0), 1.0)))
-    first, step = float(angles[0]), float(angles[1] - angles[0]) if count > 1 else 1.0
-    bearing = np.arctan2(dy, dx) - heading - first
-    bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi  # from the first ray, in [-pi, pi)
-    # A disc's extent, shifted by -2 pi, 0 and +2 pi, meets the fan [0, span] in at most two pieces.
-    lows = np.concatenate([bearing - half - 2.0 * math.pi, bearing - half, bearing - half + 2.0 * math.pi])
-    highs = lows + 2.0 * np.tile(half, 3)
-    which = np.tile(np.arange(len(discs)), 3)
+    half = np.arcsin(np.minimum(r / np.maximum(d, 1e-300), 1.0))
+    first = float(angles[0])
+    step = float(angles[1] - angles[0]) if count > 1 else 1.0
+    centre = float(angles[-1] - first) / 2.0
+    # Bearings from the first ray in [centre - pi, centre + pi): the fan [0, span] lies inside.
+    back_low, back_high = centre - math.pi, centre + math.pi
+    bearing = (np.arctan2(dy, dx) - heading - first - back_low) % (2.0 * math.pi) + back_low
+    lows, highs = bearing - half, bearing + half
+    which = np.arange(len(discs))
+    # An extent across the back (centre +- pi) also enters the fan from its other side.
+    back = np.flatnonzero((lows < back_low) | (highs >= back_high))
+    if len(back):
+        shift = np.where(lows[back] < back_low, 2.0 * math.pi, -2.0 * math.pi)
+        lows = np.concatenate([lows, lows[back] + shift])
+        highs = np.concatenate([highs, highs[back] + shift])
+        which = np.concatenate([which, back])
     start = np.maximum(np.ceil(lows / step), 0).astype(np.int64)
     stop = np.minimum(np.floor(highs / step), count - 1).astype(np.int64) + 1
-    start = np.where(inside[which], 0, start)
-    stop = np.where(inside[which], count, stop)
+    if inside.any():  # from inside a disc every ray meets it (at 0)
+        whole = inside[which]
+        start[whole], stop[whole] = 0, count
     keep = stop > start
     start, stop, which = start[keep], stop[keep], which[keep]
     if not len(which):
         return ranges
+    # Each disc's rays start..stop-1, one pair each, laid end to end.
     lengths = stop - start
-    total = int(lengths.sum())
+    ends = np.cumsum(lengths)
     owner = np.repeat(which, lengths)
-    offsets = np.repeat(start - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths)
-    ray = np.arange(total) + offsets
+    ray = np.arange(int(ends[-1])) + np.repeat(start - ends + lengths, lengths)
     theta = heading + angles
     b = -(dx[owner] * np.cos(theta)[ray] + dy[owner] * np.sin(theta)[ray])  # (p - c).u
     q = d2[owner] - r[owner] * r[owner]
