@@ -390,6 +390,13 @@ def dask_cluster(
     return ExecutorFactory(make, None, where, connect_early, warm_up_checks=True)
 
 
+def close_supervised() -> int:
+    """Run on each Dask worker as the sweep's executor shuts down (supervised.close_all)."""
+    from .supervised import close_all
+
+    return close_all()
+
+
 def dask_setup(worker: distributed.Worker) -> None:
     """Run by Dask in each worker process of our LocalCluster (as its `preload` module): as in
     the local pool, Ctrl-C reaches the whole process group, and only the client decides."""
@@ -403,6 +410,10 @@ class DaskExecutor(Executor):
     workers, that executor's relay coroutine can raise the KilledWorker instead of passing it on,
     leaving the future (and the sweep) pending forever; and its shutdown() takes no
     cancel_futures. Here every outcome of a task, result or exception, is passed on."""
+
+    # A Dask worker cannot be killed from here: each runs its runs in a child process it
+    # supervises (run_batch.isolated), which it kills for a step that does not return.
+    supervises_runs = True
 
     def __init__(self, client: distributed.Client, cluster: distributed.LocalCluster | None = None):
         self._client, self._cluster = client, cluster
@@ -457,6 +468,10 @@ class DaskExecutor(Executor):
             self._client.cancel(tasks)
         elif wait:
             concurrent.futures.wait(ours)
+        try:  # each worker's supervised child, and what a plugin started there, ends with the sweep
+            self._client.run(close_supervised, on_error="ignore")
+        except Exception:  # noqa: BLE001 - a scheduler gone: each worker's child ends with it
+            pass
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()

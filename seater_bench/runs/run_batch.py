@@ -102,12 +102,18 @@ def execute_batch(
     folder: str | None = None,
     bag_dir: str | None = None,
     retention: Retention = KEEP_ALL,
+    *,
+    isolate: bool = False,
 ) -> BatchOutcome:
     """Run a batch of specs in a worker (execute, then each run's time ratio to the reference
     timed in this worker, or to the job's `reference` where that fails) and encode it as batch
     `number`. With `folder` (a worker that shares the results
     folder's filesystem) the batch is committed there, else its bytes come back for the sweep to
-    commit (see BatchOutcome). `retention` says whose trajectories the batch keeps."""
+    commit (see BatchOutcome). `retention` says whose trajectories the batch keeps.
+
+    isolate (a Dask worker, which the sweep cannot kill): each run goes through a child process
+    this worker supervises (supervised.py), so that a run that exits, crashes or hangs is that
+    run's `crashed` or `timeout`, killed with all it started, and the worker goes on."""
     from .batches import encode
 
     records, trajectories = [], []
@@ -118,7 +124,7 @@ def execute_batch(
             break  # the sweep was interrupted: commit the runs finished so far, start no other
         if board is not None:
             _note_running(board, spec.run_id)
-        record, trajectory = execute(spec, timeout_s, bag_dir)
+        record, trajectory = (isolated if isolate else execute)(spec, timeout_s, bag_dir)
         if board is not None:
             board.unlink(missing_ok=True)
         passed = record.metrics.get("passed")
@@ -137,6 +143,33 @@ def execute_batch(
     except OSError as exc:
         return BatchOutcome(records, unsaved=exc.strerror or type(exc).__name__)
     return BatchOutcome(records, committed=path.name)
+
+
+# A run still going this long past its timeout (a step that does not return) is killed with the
+# process it runs in: by the sweep in a local pool, by its supervising worker where isolated.
+KILL_GRACE_S = 5.0
+
+
+def isolated(
+    spec: RunSpec, timeout_s: float | None = None, bag_dir: str | None = None
+) -> tuple[RunRecord, dict | None]:
+    """execute() in this thread's supervised child: its death is the run's `crashed`, and with a
+    timeout a run still going KILL_GRACE_S past it is killed with the child and is `timeout`."""
+    from .supervised import CallFailed, ChildDied, ChildTimedOut, worker_supervisor
+
+    deadline = None if timeout_s is None else timeout_s + KILL_GRACE_S
+    try:
+        return worker_supervisor().call(execute, spec, timeout_s, bag_dir, deadline_s=deadline)
+    except ChildTimedOut:
+        message = (
+            f"a step did not return: killed with its process {deadline:g} s after the run started "
+            f"(timeout {timeout_s:g} s + {KILL_GRACE_S:g} s)"
+        )
+        return failed_record(spec, RunStatus.TIMEOUT, message), None
+    except ChildDied as exc:
+        return failed_record(spec, RunStatus.CRASHED, f"the process running it {exc}"), None
+    except CallFailed as exc:  # execute records a run's own failures: this is the machinery's
+        return failed_record(spec, RunStatus.ERROR, str(exc)), None
 
 
 def _note_running(board: Path, run_id: str) -> None:

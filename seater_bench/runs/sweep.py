@@ -43,6 +43,7 @@ from .planning import RunOrder, batch_plan, pending
 from .provenance import software
 from .record import RunRecord
 from .run_batch import (  # noqa: F401 - execute and with_time_ratio are used from here too
+    KILL_GRACE_S,
     RUNNING_DIR,
     STOP_FILE,
     BatchOutcome,
@@ -59,10 +60,10 @@ from .store import ResultStore
 MAX_FAILURES_KEPT = 1000
 # After Ctrl-C, workers finish the run each is on and commit what their batch has, for this long.
 STOP_GRACE_S = 10.0
-# With a timeout, a run still going KILL_GRACE_S past it (a step that does not return: asleep,
-# spinning, stuck in C code) is killed with its worker and recorded as timeout; each local worker
-# says which run it is on, and since when, in RUNNING_DIR (run_batch.py).
-KILL_GRACE_S = 5.0
+# With a timeout, a run still going KILL_GRACE_S (run_batch.py) past it (a step that does not
+# return: asleep, spinning, stuck in C code) is killed with its worker and recorded as timeout;
+# each local worker says which run it is on, and since when, in RUNNING_DIR (run_batch.py). On
+# Dask each worker runs its runs in a child it supervises and kills (run_batch.isolated).
 # How often the sweep looks at the running runs when it has a timeout to enforce.
 WATCH_INTERVAL_S = 0.5
 
@@ -262,7 +263,19 @@ def _run_all(
         folder = str(store.folder) if in_worker else None
         # A store policy other than `all`, the last argument (bag_dir before it, None if not ROS).
         extra = (*(ros or (None,)), retention) if retention.policy != "all" else ros
-        future = executor.submit(execute_batch, batch, timeout_s, reference, number, folder, *extra)
+        # Where the sweep cannot kill a worker (Dask), the worker runs each run in a child it
+        # supervises: a run that exits, crashes or hangs is then its own record, not a dead worker.
+        options: dict[str, bool] = {"isolate": True} if getattr(executor, "supervises_runs", False) else {}
+        future = executor.submit(
+            execute_batch,
+            batch,
+            timeout_s,
+            reference,
+            number,
+            folder,
+            *extra,
+            **options,  # type: ignore[arg-type]
+        )
         in_flight[future] = (number, batch)
         number += 1
 
