@@ -431,6 +431,20 @@ ACTIONS = {
     "segfault": "import ctypes\nctypes.string_at(0)",
     "sleep": "time.sleep(10**6)",
     "spin": "while True:\n    pass",
+    # A double-forked daemon: its own session, so no process group kill reaches it.
+    "daemon": (
+        "child = os.fork()\n"
+        "if child == 0:\n"
+        "    os.setsid()\n"
+        "    grandchild = os.fork()\n"
+        "    if grandchild == 0:\n"
+        "        time.sleep(10**6)\n"
+        "        os._exit(0)\n"
+        "    with open(os.environ['HOSTILE_PIDS'], 'a') as pids:\n"
+        "        pids.write(f'{grandchild}\\n')\n"
+        "    os._exit(0)\n"
+        "os.waitpid(child, 0)\n"
+    ),
     "fork": (
         "for _ in range(3):\n"
         "    child = os.fork()\n"
@@ -529,9 +543,16 @@ def _tagged(tag: str) -> list[int]:
     return found
 
 
-def run_command(folder: Path, *arguments: str, timeout_s: float = 60.0, **env: str) -> Outcome:
+def run_command(
+    folder: Path,
+    *arguments: str,
+    timeout_s: float = 60.0,
+    signal_at: int | None = None,
+    **env: str,
+) -> Outcome:
     """`python -m seater_bench ARGUMENTS` in folder, with the plugin importable; killed (and
-    recorded as taking timeout_s) if it runs longer. Every process it left is killed after."""
+    recorded as taking timeout_s) if it runs longer. signal_at: a signal to send it once a
+    forking plugin has recorded its first child (mid-run). Every process it left is killed after."""
     tag = f"HOSTILE_TAG_{uuid.uuid4().hex}"
     pids_file = folder / "hostile-pids.txt"
     environment = {
@@ -552,8 +573,14 @@ def run_command(folder: Path, *arguments: str, timeout_s: float = 60.0, **env: s
         start_new_session=True,
     )
     timed_out = False
+    while signal_at is not None and process.poll() is None and time.monotonic() - started < timeout_s:
+        if pids_file.exists() and pids_file.read_text().strip():
+            time.sleep(0.5)  # a step or two later: the run is under way
+            process.send_signal(signal_at)
+            break
+        time.sleep(0.05)
     try:
-        stdout, stderr = process.communicate(timeout=timeout_s)
+        stdout, stderr = process.communicate(timeout=max(1.0, timeout_s - (time.monotonic() - started)))
     except subprocess.TimeoutExpired:
         timed_out = True
         leftover = _tagged(tag)  # the command and what it left, while they hold its output open

@@ -131,8 +131,13 @@ class _GuardedStdout(io.TextIOBase):
 
 def main() -> None:
     """The `seater-bench` entry point (pyproject's seater_bench.cli:main)."""
+    from ..runs.orphans import become_subreaper, kill_orphans
+
     stdout = _GuardedStdout(sys.stdout)
     sys.stdout = stdout
+    # Orphans among this command's descendants (a plugin's double-forked daemon) come to this
+    # process, which kills them as it ends.
+    become_subreaper()
     try:
         app()
     except SystemExit as exc:
@@ -140,6 +145,7 @@ def main() -> None:
             raise SystemExit(EXIT_OUTPUT_LOST) from None
         raise
     finally:
+        kill_orphans()
         # The process ends next. Its shutdown still runs the exit handlers and flushes and
         # closes what is open, but its garbage collections need not walk the objects a command
         # leaves alive (a sweep: some 50,000, of numpy, pydantic and CasADi), which the OS frees

@@ -69,21 +69,23 @@ def sweep(
     # sweep_configs checks each file's schema, then starts the local pool's forkserver (which
     # imports the solver stack on another core) while this process imports the sweep: a bad
     # file is one line before any of them starts.
+    from ..runs.orphans import terminated_as_interrupt
     from ..runs.study import sweep_configs
 
     shown = _SweepOutput()
     try:
-        sweep_configs(
-            configs,
-            out=out,
-            make_executor=make_executor,
-            force=force,
-            dry_run=dry_run,
-            timeout_s=timeout,
-            on_start=shown.start,
-            on_record=shown.record,
-            on_finish=shown.finish,
-        )
+        with terminated_as_interrupt():  # SIGTERM stops it as Ctrl-C does: runs saved, workers killed
+            sweep_configs(
+                configs,
+                out=out,
+                make_executor=make_executor,
+                force=force,
+                dry_run=dry_run,
+                timeout_s=timeout,
+                on_start=shown.start,
+                on_record=shown.record,
+                on_finish=shown.finish,
+            )
     except KeyboardInterrupt:
         shown.interrupted()
         raise typer.Exit(130) from None
