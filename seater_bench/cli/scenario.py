@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -73,21 +74,41 @@ def run(
         Optional[Path],
         typer.Option(help="Write a Fig. 1-style plot to this PNG (into a folder: <name>-<run id>.png)."),
     ] = None,
+    timeout: Annotated[
+        Optional[float],
+        typer.Option(
+            help="Stop the run after this many seconds of wall-clock time; a plugin's step still "
+            "going 5 s later is killed with its process.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run one closed-loop NMPC simulation and print its metrics."""
     from ..control.runnable import RUNNABLE
     from ..scenario.loading import checked_run_spec, load_scenario
 
+    if timeout is not None and not (timeout > 0 and math.isfinite(timeout)):
+        raise SeaterBenchError(f"--timeout: expected a finite number of seconds > 0, got {timeout}")
     scenario = load_scenario(config, RUNNABLE)
     spec = checked_run_spec(scenario, dt, horizon, target, seed, world)
     # The closed loop and its solvers are imported once the file and the options are known good.
     from ..runs.capture import captured_output
+    from ..runs.orphans import terminated_as_interrupt
     from ..sim.closed_loop import simulate
     from .terminal import print_run
 
-    with captured_output() as said:  # warnings counted beside the metrics, as a sweep's are
-        result = simulate(spec)
-    result.metrics.update(said.as_metrics())
+    try:
+        with terminated_as_interrupt():
+            if spec.controller.kind == "plugin":  # untrusted code: in a child process, never here
+                from ..runs.supervised import simulate_apart
+
+                result = simulate_apart(spec, timeout)  # its warnings counted there
+            else:
+                with captured_output() as said:  # warnings counted beside the metrics, as a sweep's are
+                    result = simulate(spec, timeout)
+                result.metrics.update(said.as_metrics())
+    except KeyboardInterrupt:
+        raise typer.Exit(130) from None
     print_run(console, scenario.name, result)
     if plot is not None:
         from ..report.run_figure import plot_run

@@ -273,18 +273,29 @@ def _child_main(request_fd: int, answer_fd: int) -> None:
 # --- one run apart: `seater-bench run` of a plugin -----------------------------------------------
 
 
+def _simulate_counting_warnings(spec: RunSpec, timeout_s: float | None) -> RunResult:
+    """In the child: simulate(spec), its warnings and output counted in its metrics (capture.py)."""
+    from ..sim.closed_loop import simulate
+    from .capture import captured_output
+
+    with captured_output() as said:
+        result = simulate(spec, timeout_s)
+    result.metrics.update(said.as_metrics())
+    return result
+
+
 def simulate_apart(spec: RunSpec, timeout_s: float | None = None, grace_s: float = 5.0) -> RunResult:
-    """sim.closed_loop.simulate(spec, timeout_s) in a supervised child, killed with all it started
+    """sim.closed_loop.simulate(spec, timeout_s) (its warnings counted in its metrics, as `run`
+    counts them) in a supervised child, killed with all it started
     once it returns; with a timeout, a step still going grace_s past it is killed. Any failure of
     the run (a raise, an exit, a crash, a hang past the bound) is one SeaterBenchError line."""
     from ..errors import SeaterBenchError
-    from ..sim.closed_loop import simulate
 
     supervised = Supervised()
     deadline = None if timeout_s is None else timeout_s + grace_s
     where = f"run {spec.run_id}"
     try:
-        result = supervised.call(simulate, spec, timeout_s, deadline_s=deadline)
+        result = supervised.call(_simulate_counting_warnings, spec, timeout_s, deadline_s=deadline)
     except CallFailed as exc:
         status = {"seater": "", "timeout": "timeout: "}.get(exc.kind, "the run raised ")
         raise SeaterBenchError(f"{where}: {status}{exc}") from None
