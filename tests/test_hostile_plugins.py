@@ -2,14 +2,18 @@
 compute, `validate` and `sweep` end with exit 0 or 2, a few lines and no traceback, in bounded
 time, with every run recorded and no process of the plugin's left behind."""
 
+import math
+import signal
 import sys
 
 import pandas as pd
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from typer.testing import CliRunner
 
 from seater_bench import parse_scenario
+from seater_bench.cli import app
 from seater_bench.scenario import plugin_loader
 from tests.helpers import ACTIONS, PLACES, fuzz_settings, hostile_config, run_command
 
@@ -133,3 +137,98 @@ def test_property_a_hostile_plugin_never_breaks_the_sweep(tmp_path_factory, acti
     else:  # nothing lost: the run is recorded, as what happened to it
         (status,) = runs_table(out)["status"]
         assert status in ("ok", "error", "crashed", "timeout"), status
+
+
+# --- `run`: the plugin's run in a child process, never in the command's own -------------------
+
+
+@pytest.mark.slow  # a command in a fresh process, seconds each
+@pytest.mark.parametrize(
+    ("action", "fragment"),
+    [
+        ("sys_exit", "compute failed at step 0: SystemExit: 3"),
+        ("keyboard_interrupt", "the run raised KeyboardInterrupt"),
+        ("base_exception", "compute failed at step 0: Hostile: hostile"),
+        ("os_exit", "crashed: the process running it exited with code 7"),
+        ("segfault", "crashed: the process running it was killed by SIGSEGV"),
+        ("sleep", "timeout: a step did not return: killed with its process 6 s after"),
+    ],
+)
+def test_run_executes_a_plugin_apart_and_its_failure_is_one_line(tmp_path, action, fragment):
+    config = hostile_config(tmp_path, action, "compute")
+    outcome = run_command(tmp_path, "run", str(config), "--timeout", "1", timeout_s=40, **FAST_LOAD)
+    (line,) = quiet(outcome, codes=(2,))
+    assert line.startswith("error: run ") and fragment in line, line
+    assert outcome.elapsed_s < 30, outcome.elapsed_s
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("action", ["fork", "daemon"])
+def test_run_kills_what_a_plugin_starts(tmp_path, action):
+    config = hostile_config(tmp_path, action, "compute")
+    outcome = run_command(tmp_path, "run", str(config), timeout_s=40, **FAST_LOAD)
+    quiet(outcome, codes=(0,))
+    assert outcome.children and "verdict: PASS" in outcome.stdout
+
+
+@pytest.mark.slow  # 25 commands through the CLI runner, about 1.5 s
+@fuzz_settings(25)
+@given(st.one_of(st.floats(max_value=0.0), st.sampled_from([math.nan, math.inf, -math.inf])))
+def test_property_run_refuses_a_timeout_that_is_not_seconds_in_one_line(tmp_path, value):
+    config = hostile_config(tmp_path, "raise", "compute")
+    result = CliRunner().invoke(app, ["run", str(config), "--timeout", repr(value)])
+    assert result.exit_code == 2, result.output
+    assert "--timeout: expected a finite number of seconds > 0" in result.output
+    assert "Traceback" not in result.output and len(result.output.splitlines()) == 1
+
+
+# --- processes: a double-forked daemon, and a sweep ended by a signal ----------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ending", [None, signal.SIGINT, signal.SIGTERM])
+def test_no_process_a_plugin_starts_outlives_the_sweep_however_it_ends(tmp_path, ending):
+    config = hostile_config(tmp_path, "daemon", "compute")
+    config.write_text(config.read_text() + "noise: {seeds: 4}\n")
+    out = tmp_path / "out"
+    outcome = run_command(
+        tmp_path, "sweep", str(config), "--out", str(out), "--workers", "2", signal_at=ending, **FAST_LOAD
+    )
+    quiet(outcome, codes=(0,) if ending is None else (130,))
+    assert outcome.children, "the plugin started no daemon"
+
+
+# --- Dask: each worker runs its runs in a child process it supervises --------------------------
+
+
+@pytest.mark.dask
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("action", "status", "fragment"),
+    [
+        ("sys_exit", "error", "SystemExit: 3"),
+        ("keyboard_interrupt", "error", "KeyboardInterrupt"),
+        ("base_exception", "error", "Hostile: hostile"),
+        ("os_exit", "crashed", "the process running it exited with code 7"),
+        ("segfault", "crashed", "the process running it was killed by SIGSEGV"),
+        ("sleep", "timeout", "a step did not return: killed with its process 6 s after"),
+    ],
+)
+def test_on_dask_a_plugin_that_ends_or_hangs_its_run_is_that_runs_record(tmp_path, action, status, fragment):
+    pytest.importorskip("distributed")
+    outcome, out = sweep(tmp_path, action, "compute", "--executor", "dask", "--timeout", "1", runs=2)
+    quiet(outcome, codes=(0,))
+    runs = runs_table(out)
+    assert len(runs) == 2 and set(runs["status"]) == {status}, runs[["status", "error"]]
+    assert all(fragment in error for error in runs["error"]), list(runs["error"])
+
+
+@pytest.mark.dask
+@pytest.mark.slow
+@pytest.mark.parametrize("action", ["fork", "daemon"])
+def test_on_dask_what_a_plugin_starts_dies_with_the_sweep(tmp_path, action):
+    pytest.importorskip("distributed")
+    outcome, out = sweep(tmp_path, action, "compute", "--executor", "dask", runs=2)
+    quiet(outcome, codes=(0,))
+    assert outcome.children, "the plugin forked no child"
+    assert (runs_table(out)["status"] == "ok").all()
