@@ -390,6 +390,10 @@ def dask_cluster(
     return ExecutorFactory(make, None, where, connect_early, warm_up_checks=True)
 
 
+# How long a Dask executor's shutdown waits for its workers to close their supervised children.
+SUPERVISED_CLOSE_S = 5.0
+
+
 def close_supervised() -> int:
     """Run on each Dask worker as the sweep's executor shuts down (supervised.close_all)."""
     from .supervised import close_all
@@ -456,6 +460,12 @@ class DaskExecutor(Executor):
         except BaseException as exc:  # noqa: BLE001 - the run's error, KilledWorker, a cancellation
             ours.set_exception(exc)
 
+    def _close_supervised(self) -> None:
+        try:
+            self._client.run(close_supervised, on_error="ignore")
+        except Exception:  # noqa: BLE001 - a scheduler gone: each worker's child ends with it
+            pass
+
     def capacity(self) -> int:
         """Tasks the cluster runs at once now: its workers' threads (the sweep sizes batches and
         keeps twice as many submitted, so a cluster of any size stays busy)."""
@@ -468,10 +478,11 @@ class DaskExecutor(Executor):
             self._client.cancel(tasks)
         elif wait:
             concurrent.futures.wait(ours)
-        try:  # each worker's supervised child, and what a plugin started there, ends with the sweep
-            self._client.run(close_supervised, on_error="ignore")
-        except Exception:  # noqa: BLE001 - a scheduler gone: each worker's child ends with it
-            pass
+        # Each worker's supervised child, and what a plugin started there, ends with the sweep;
+        # bounded, as a worker being replaced may not answer (its child then ends with it).
+        closing = threading.Thread(target=self._close_supervised, daemon=True)
+        closing.start()
+        closing.join(SUPERVISED_CLOSE_S)
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()
