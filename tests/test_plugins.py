@@ -2,6 +2,7 @@
 version in the run id, and every bad plugin path one line and exit 2."""
 
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -203,7 +204,11 @@ def test_run_with_a_plugin_whose_compute_raises_is_one_line_and_exit_2(tmp_path,
     result = runner.invoke(app, ["run", str(config)])
     assert result.exit_code == 2, result.output
     (line,) = result.output.strip().splitlines()
-    assert line == "error: controller plugin Straight: compute failed at step 0: KeyError: 'no map'"
+    # run in a child process (never in the command's): the line names the run
+    assert re.fullmatch(
+        r"error: run [0-9a-f]{16}: controller plugin Straight: compute failed at step 0: KeyError: 'no map'",
+        line,
+    ), line
 
 
 def test_one_plugin_named_in_two_places_of_a_controller_axis_is_one_line(package, tmp_path):
