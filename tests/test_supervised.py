@@ -43,7 +43,8 @@ def test_an_answer_comes_back_and_the_child_is_kept(supervised):
 
 
 def test_what_the_callee_raises_comes_back_as_one_line_of_text(supervised):
-    with pytest.raises(CallFailed, match=r"^ZeroDivisionError: integer division or modulo by zero$") as caught:
+    message = r"^ZeroDivisionError: integer division or modulo by zero$"
+    with pytest.raises(CallFailed, match=message) as caught:
         supervised.call(divmod, 1, 0)
     assert caught.value.kind == "other"
     assert supervised.call(divmod, 4, 2) == (2, 0)  # the same child answers on
