@@ -131,7 +131,10 @@ class _GuardedStdout(io.TextIOBase):
 
 def main() -> None:
     """The `seater-bench` entry point (pyproject's seater_bench.cli:main)."""
+    from ..control.interrupts import count_interrupts
     from ..runs.orphans import become_subreaper, kill_orphans
+
+    count_interrupts()  # Ctrl-C inside a CasADi solve is not lost (control/interrupts.py)
 
     stdout = _GuardedStdout(sys.stdout)
     sys.stdout = stdout

@@ -9,6 +9,7 @@ import numpy as np
 
 from .codegen import compiled_nlp
 from .controller import NMPCController
+from .interrupts import interrupts, raise_if_interrupted
 from .protocol import Plan, StepProblem
 from .solver_options import QUIET_FATROP, QUIET_IPOPT
 
@@ -71,10 +72,12 @@ class NLPController(NMPCController):
         dual_guess = self._dual_guess(problem.duals)
         if dual_guess is not None:
             extra = {"lam_x0": dual_guess[0], "lam_g0": dual_guess[1]}
+        interrupted = interrupts()
         cpu_started, started = time.thread_time_ns(), time.perf_counter()
         solution = self.solver(x0=guess, p=params, lbx=lower, ubx=upper, lbg=lbg, ubg=ubg, **extra)
         elapsed = time.perf_counter() - started
         cpu = (time.thread_time_ns() - cpu_started) * 1e-9
+        raise_if_interrupted(interrupted)  # a Ctrl-C the solver caught (interrupts.py)
         stats = self.solver.stats()
         status = str(stats["return_status"])
         success = (

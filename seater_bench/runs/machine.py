@@ -67,8 +67,10 @@ def machine_state() -> dict:
 def reference_solve(repeats: int = REFERENCE_REPEATS) -> dict:
     """Solve the reference NLP (reference_nlp) `repeats` times from a fixed start; the minimum
     and the median wall and thread-CPU time of one solve."""
+    from ..control.interrupts import interrupts, raise_if_interrupted
     from ..control.reference_ocp import REFERENCE_STAGES, reference_nlp  # casadi: only when timed
 
+    interrupted = interrupts()
     solver, bounds = reference_nlp()
     start = [0.0] * (2 * REFERENCE_STAGES)
     solver(x0=start, **bounds)  # first call allocates: not timed
@@ -78,6 +80,7 @@ def reference_solve(repeats: int = REFERENCE_REPEATS) -> dict:
         solver(x0=start, **bounds)
         walls.append(time.perf_counter() - started)
         cpus.append((time.thread_time_ns() - cpu_started) * 1e-9)
+    raise_if_interrupted(interrupted)  # a Ctrl-C IPOPT caught (control/interrupts.py)
     return {
         "problem": f"unicycle single-shooting OCP, {REFERENCE_STAGES} stages, RK4, IPOPT",
         "repeats": repeats,

@@ -15,7 +15,6 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from types import FrameType
 
 PR_SET_CHILD_SUBREAPER = 36  # linux/prctl.h
 # How long kill_orphans keeps killing (an orphan's own children are re-parented to us in turn).
@@ -89,8 +88,7 @@ def terminated_as_interrupt() -> Iterator[None]:
     """In the block, SIGTERM raises KeyboardInterrupt (the command stops as after Ctrl-C, saving
     what it has and killing its workers); the earlier handler is put back after."""
 
-    def interrupt(signum: int, frame: FrameType | None) -> None:
-        raise KeyboardInterrupt
+    from ..control.interrupts import interrupt  # counted: a solve that swallows it re-raises it
 
     try:
         earlier = signal.signal(signal.SIGTERM, interrupt)
