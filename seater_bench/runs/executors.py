@@ -373,7 +373,10 @@ def dask_cluster(
             # No dashboard; the scheduler's small HTTP endpoint (health, metrics) still listens, on
             # a free loopback port rather than 8787, which another cluster may hold.
             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.ERROR,
+            # Its workers' log lines are not the user's: a task's failure comes back through its
+            # future, and closing the cluster races (a heartbeat to a scheduler already gone is
+            # logged as an ERROR with its traceback).
+            silence_logs=logging.CRITICAL,
             preload=[__name__],  # each worker runs dask_setup below
             # Dask's statistical profiler samples the running task's stack every 10 ms; measured
             # on the Table 1 runs it made the solves ~1.5x slower (docs/dask.md).
