@@ -231,6 +231,7 @@ STUDIES = (
     "baselines-table4",
     "baselines-worlds-random",
     "mppi-sweep",
+    "leaderboard-worlds-random",
 )
 
 
