@@ -281,7 +281,7 @@ def accepted(monkeypatch):
     """simulate() replaced: the property is about the options, not minutes of closed loop."""
     seen = []
 
-    def simulate(spec):
+    def simulate(spec, timeout_s=None):
         seen.append(spec)
         raise _Accepted
 
