@@ -52,6 +52,8 @@ def checked_file(path: str | Path, kind: str) -> Path:
         info = os.stat(path)
     except OSError as exc:
         raise SeaterBenchError(f"{path}: cannot read {kind}: {exc.strerror}") from None
+    except ValueError:  # a NUL byte in the name: no file can have it
+        raise SeaterBenchError(f"{path!r}: cannot read {kind}: a NUL byte in its name") from None
     if stat.S_ISDIR(info.st_mode):
         raise SeaterBenchError(f"{path}: is a folder; expected a {kind}")
     if not stat.S_ISREG(info.st_mode):

@@ -124,6 +124,13 @@ def test_a_piece_may_not_have_variants(tmp_path):
         load_scenario(path)
 
 
+@pytest.mark.parametrize("name", ["a\x00b.yaml:fast", "x" * 5000 + ".yaml:fast"])
+def test_an_unopenable_name_with_a_variant_is_one_line(name):
+    with pytest.raises(SeaterBenchError) as caught:
+        load_scenario(name)
+    assert "\n" not in str(caught.value) and "cannot read scenario file" in str(caught.value)
+
+
 def test_a_file_whose_name_has_a_colon_is_that_file(tmp_path):
     path = tmp_path / "odd.yaml:fast"
     path.write_text(MINIMAL_YAML)

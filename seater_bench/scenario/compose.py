@@ -137,9 +137,16 @@ def split_variant(path: str | Path) -> tuple[Path, str | None]:
     """`FILE:NAME` as (FILE, NAME); any other path (an existing file whatever its name) as
     (path, None)."""
     match = _WITH_VARIANT.fullmatch(str(path))
-    if match is None or Path(path).exists():
+    if match is None or _exists(Path(path)):
         return Path(path), None
     return Path(match["file"]), match["variant"]
+
+
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except (OSError, ValueError):  # a name too long, or with a NUL byte: reading it says so
+        return False
 
 
 def variant_names(top: Layer) -> list[str]:
