@@ -149,7 +149,7 @@ def sweep_time(folders: list[Path]) -> str:
     span = datetime.fromisoformat(last["finished"]) - datetime.fromisoformat(first["started"])
     start, end = first["machine"]["start"], last["machine"]["end"]
     return (
-        f"{start['cpu_model']}, {start['cpu_count']} cores, shared with other jobs (load average "
+        f"{start['cpu_model']}, {start['cpu_count']} cores (load average "
         f"{start['load_average'][0]:.2f} at the start, {end['load_average'][0]:.2f} at the end); "
         f"the sweeps ran under nice from {first['started'][:16]} to {last['finished'][:16]} UTC, "
         f"{span.total_seconds() / 60:.1f} min on 2 workers"
@@ -216,9 +216,8 @@ def render(chosen: list[tuple[str, str]], out: Path) -> str:
     lines = [INTRO.rstrip(), ""]
     lines += [f"Computed by `benchmarks/nav2_latency.py`, {runs} runs: {sweep_time(folders)}.", ""]
     lines += [
-        "Minutes each configuration's sweeps took over the three paths (under that load: the",
-        "issue's target, the full grid with the fast controllers in at most 10 min on 2 workers,",
-        "is for a quiet machine):",
+        "Minutes each configuration's sweeps took over the three paths, at the load above (the",
+        "target: the full grid in at most 10 min on 2 workers, on a quiet machine):",
         "",
         *markdown_table(
             ("configuration", "minutes"),
