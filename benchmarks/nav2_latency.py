@@ -26,8 +26,9 @@ sys.path.insert(0, str(ROOT))
 
 from seater_bench.analysis.nav2_rules import COMPLETES, HALVES_CTE, check_rule  # noqa: E402
 from seater_bench.runs.executors import local_pool  # noqa: E402
+from seater_bench.runs.manifest import sweep_manifest  # noqa: E402
 from seater_bench.runs.runs_csv import load_results  # noqa: E402
-from seater_bench.runs.sweep import run_sweep, sweep_manifest  # noqa: E402
+from seater_bench.runs.sweep import run_sweep  # noqa: E402
 from seater_bench.scenario.compose import deep_merge  # noqa: E402
 from seater_bench.scenario.loading import compose_file  # noqa: E402
 from seater_bench.scenario.reference_paths import nav2_path  # noqa: E402

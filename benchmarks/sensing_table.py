@@ -24,8 +24,9 @@ sys.path.insert(0, str(ROOT))
 
 from seater_bench.report.sensing_tables import render_sensing, sensing_table  # noqa: E402
 from seater_bench.runs.executors import local_pool  # noqa: E402
+from seater_bench.runs.manifest import sweep_manifest  # noqa: E402
 from seater_bench.runs.runs_csv import load_results  # noqa: E402
-from seater_bench.runs.sweep import run_sweep, sweep_manifest  # noqa: E402
+from seater_bench.runs.sweep import run_sweep  # noqa: E402
 from seater_bench.scenario.loading import load_scenario  # noqa: E402
 from seater_bench.scenario.schema import Scenario  # noqa: E402
 from seater_bench.scenario.spec import count_runs, iter_planned  # noqa: E402

@@ -135,7 +135,7 @@ def test_a_seeded_share_is_about_its_share_and_the_same_each_time():
 @pytest.fixture(scope="module")
 def partial(tmp_path_factory):
     """A sweep of SMALL's dt 0.5 runs that keeps the trajectories of seed 0 only, with its manifest."""
-    from seater_bench.runs.sweep import sweep_manifest
+    from seater_bench.runs.manifest import sweep_manifest
 
     scenario = parse_scenario(SMALL + "store: {trajectories: sample, first_seeds: 1}\n")
     specs = expand(scenario)[:8]

@@ -68,7 +68,7 @@ def recommend(
     from ..analysis.trial_runs import SweepEvaluator
     from ..control.runnable import RUNNABLE
     from ..report.recommend_output import write_outputs
-    from ..runs.sweep import sweep_manifest
+    from ..runs.manifest import sweep_manifest
     from ..scenario.search_schema import with_overrides
 
     check(RUNNABLE)  # this build's solvers and their options (CasADi)

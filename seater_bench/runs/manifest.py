@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import os
 import platform
+import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import SeaterBenchError
+from .provenance import software
+
+if TYPE_CHECKING:
+    from ..scenario.schema import Scenario
 
 # Fields of a manifest that its readers use, with the type each must have when present.
 MANIFEST_FIELDS: dict[str, type | tuple[type, ...]] = {
@@ -63,4 +69,21 @@ def machine_info() -> dict:
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
         "cpu_count": os.cpu_count(),
+    }
+
+
+def sweep_manifest(scenario: Scenario, config_path: str) -> dict:
+    """What a sweep's manifest.json records besides its counts and times: the scenario, and the
+    software that computed it (provenance.software)."""
+    stack = software()
+    return {
+        "scenario": scenario.name,
+        "config_path": config_path,
+        "config": scenario.model_dump(mode="json"),
+        # Kept under their earlier names too, which readers of older manifests use.
+        "seater_bench_version": stack["seater_bench"],
+        "code_hash": stack["code_hash"],
+        "casadi_version": stack["packages"]["casadi"],
+        "software": stack,
+        "created_unix": time.time(),
     }

@@ -102,7 +102,7 @@ def sweep_configs(
     ]
     if not dry_run:  # boots while the solver stack loads (a no-op once running)
         make_executor.start_early(computing=not all(reused))
-    from .sweep import sweep_manifest
+    from .manifest import sweep_manifest
     from .transports import check_transports
 
     for (_, check), later in zip(loaded, reused):

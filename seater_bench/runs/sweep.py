@@ -33,14 +33,12 @@ from pathlib import Path
 
 from ..errors import SeaterBenchError
 from ..scenario.named_axes import AxisLabels
-from ..scenario.schema import Scenario
 from ..scenario.spec import PlannedRun, RunSpec
 from ..scenario.store_schema import KEEP_ALL, Retention
-from .executors import ExecutorFactory, default_workers, kill_worker_groups, local_pool, worker_pids
+from .executors import ExecutorFactory, kill_worker_groups, local_pool, worker_pids
 from .machine import machine_state, reference_solve
 from .manifest import machine_info
 from .planning import RunOrder, batch_plan, pending
-from .provenance import software
 from .record import RunRecord
 from .run_batch import (  # noqa: F401 - execute and with_time_ratio are used from here too
     KILL_GRACE_S,
@@ -55,6 +53,7 @@ from .run_batch import (  # noqa: F401 - execute and with_time_ratio are used fr
 )
 from .status import RunStatus
 from .store import ResultStore
+from .worker_watch import is_worker_death, overdue_workers, start_executor, terminate_workers, worker_count
 
 # Failed runs a SweepReport keeps whole (for the summary it prints); beyond, it only counts.
 MAX_FAILURES_KEPT = 1000
@@ -81,24 +80,6 @@ class SweepReport:
     # Cached batches that could not be trusted (damaged): run again, one line each.
     warnings: list[str] = field(default_factory=list)
     batches: int = 0  # committed by this sweep
-
-
-def _overdue_workers(folder: Path, pids: set[int], limit_s: float) -> dict[int, str]:
-    """Of the workers `pids`, those whose run started more than limit_s ago: pid -> run id."""
-    overdue, now = {}, time.time()
-    for pid in pids:
-        try:
-            run_id, started = Path(folder, RUNNING_DIR, str(pid)).read_text().split()
-            if now - float(started) > limit_s:
-                overdue[pid] = run_id
-        except (OSError, ValueError):
-            continue  # no run noted yet, or being replaced
-    return overdue
-
-
-def _is_worker_death(exc: BaseException) -> bool:
-    # A process pool says BrokenExecutor; Dask gives up on a task that killed workers with KilledWorker.
-    return isinstance(exc, BrokenExecutor) or type(exc).__name__ == "KilledWorker"
 
 
 def run_sweep(
@@ -242,8 +223,8 @@ def _run_all(
     windows = itertools.chain([first], windows)
     number = store.next_batch_number()
     suspects: deque[RunSpec] = deque()  # in a batch when a worker died: retried one at a time
-    executor = _start(make_executor, len(first) + max(0, report.total - report.reused - len(first)))
-    workers = _worker_count(executor, make_executor)
+    executor = start_executor(make_executor, len(first) + max(0, report.total - report.reused - len(first)))
+    workers = worker_count(executor, make_executor)
     limit = max_in_flight or getattr(make_executor, "max_in_flight", None) or 2 * workers
     queue: deque[list[RunSpec]] = deque()
     in_flight: dict[Future, tuple[int, list[RunSpec]]] = {}
@@ -280,7 +261,7 @@ def _run_all(
         number += 1
 
     def stop_workers() -> None:
-        _terminate_workers(executor)
+        terminate_workers(executor)
         executor.shutdown(wait=False, cancel_futures=True)
 
     def settle(records: list[RunRecord]) -> None:
@@ -316,7 +297,7 @@ def _run_all(
         assert timeout_s is not None
         limit = timeout_s + KILL_GRACE_S
         running = {spec.run_id for _, batch in in_flight.values() for spec in batch}
-        for pid, run_id in _overdue_workers(store.folder, worker_pids(executor), limit).items():
+        for pid, run_id in overdue_workers(store.folder, worker_pids(executor), limit).items():
             if run_id in running and run_id not in timed_out:
                 timed_out[run_id] = (
                     f"a step did not return: killed with its worker {limit:g} s after the run "
@@ -366,15 +347,15 @@ def _run_all(
                     raise  # not from a run (execute records those): a worker with other code
                 except BaseException as exc:  # noqa: BLE001 - whatever a worker sent back
                     pool_broken |= isinstance(exc, BrokenExecutor)
-                    if _is_worker_death(exc) and timed_out:
+                    if is_worker_death(exc) and timed_out:
                         batch = settle_timed_out(batch)
                         if not batch:
                             continue
                     # A broken pool fails every batch in flight, a KilledWorker only its own.
                     blamed = alone or (not isinstance(exc, BrokenExecutor) and len(batch) == 1)
-                    if _is_worker_death(exc) and not blamed:
+                    if is_worker_death(exc) and not blamed:
                         lost.append((batch_number, batch))  # one of these runs killed the worker
-                    elif _is_worker_death(exc):
+                    elif is_worker_death(exc):
                         message = f"the worker process died while running it ({type(exc).__name__})"
                         fail_alone(batch[0], RunStatus.CRASHED, message)
                     else:
@@ -405,7 +386,7 @@ def _run_all(
                 else:
                     suspects.extend(settle_timed_out(batch))
             if pool_broken:
-                executor = _start(make_executor, len(suspects) + sum(map(len, queue)))
+                executor = start_executor(make_executor, len(suspects) + sum(map(len, queue)))
     except KeyboardInterrupt:
         # Not a ROS run: Ctrl-C reached its graph too, so its end would be recorded as an error.
         ros = any(spec.transport != "inprocess" for _, batch in in_flight.values() for spec in batch)
@@ -474,42 +455,3 @@ def _committed_records(store: ResultStore, number: int, batch: list[RunSpec]) ->
         return None  # damaged: its runs are computed again
     found = [records.get(spec.run_id) for spec in batch]
     return None if any(r is None for r in found) else [r for r in found if r is not None]
-
-
-def _worker_count(executor: Executor, make_executor: Callable[[], Executor]) -> int:
-    """How many runs the executor runs at once: a Dask cluster's threads, a pool's processes."""
-    capacity = getattr(executor, "capacity", None)
-    if callable(capacity):
-        return max(1, int(capacity()))
-    in_flight = getattr(make_executor, "max_in_flight", None)
-    return max(1, (in_flight or 2 * default_workers()) // 2)
-
-
-def _start(make_executor: Callable[[], Executor], runs: int) -> Executor:
-    # An ExecutorFactory (local_pool, dask_cluster) starts no more workers than there are runs left.
-    return make_executor(runs) if isinstance(make_executor, ExecutorFactory) else make_executor()
-
-
-def _terminate_workers(executor: Executor) -> None:
-    # Workers ignore SIGINT, so a pool interrupted mid-run is ended here rather than left behind
-    # (ProcessPoolExecutor keeps its processes in a private dict; other executors are left alone).
-    for process in list((getattr(executor, "_processes", None) or {}).values()):
-        if process.is_alive():
-            process.terminate()
-
-
-def sweep_manifest(scenario: Scenario, config_path: str) -> dict:
-    """What a sweep's manifest.json records besides its counts and times: the scenario, and the
-    software that computed it (provenance.software)."""
-    stack = software()
-    return {
-        "scenario": scenario.name,
-        "config_path": config_path,
-        "config": scenario.model_dump(mode="json"),
-        # Kept under their earlier names too, which readers of older manifests use.
-        "seater_bench_version": stack["seater_bench"],
-        "code_hash": stack["code_hash"],
-        "casadi_version": stack["packages"]["casadi"],
-        "software": stack,
-        "created_unix": time.time(),
-    }
