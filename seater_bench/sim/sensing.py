@@ -199,7 +199,7 @@ class Sensor:
     ones parked) or rows are rebuilt each scan (lidar: the map's cells)."""
 
     def __init__(self, spec: RunSpec, keep_outs: np.ndarray):
-        assert spec.world is not None
+        assert spec.world is not None and not isinstance(spec.world.sensing, Perfect)  # sensor_for
         self.sensing = spec.world.sensing
         self.keep_outs = keep_outs
         self.discs = np.array([(o.x, o.y, o.diameter_m / 2) for o in spec.obstacles], dtype=float).reshape(
@@ -219,8 +219,6 @@ class Sensor:
         radius and the safety margin. truth: the pose the sensor is at; measured: where the robot
         thinks it is (lidar hits are placed from it)."""
         sensing = self.sensing
-        if isinstance(sensing, Perfect):
-            return self.keep_outs
         if isinstance(sensing, RangeSensing):
             seen = visible_discs(truth, self.discs, sensing.range_m)
             self.last_seen[seen] = time_s
