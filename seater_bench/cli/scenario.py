@@ -92,21 +92,15 @@ def run(
     scenario = load_scenario(config, RUNNABLE)
     spec = checked_run_spec(scenario, dt, horizon, target, seed, world)
     # The closed loop and its solvers are imported once the file and the options are known good.
-    from ..runs.capture import captured_output
     from ..runs.orphans import terminated_as_interrupt
-    from ..sim.closed_loop import simulate
+    from ..runs.supervised import simulate_apart, simulate_counting_warnings
     from .terminal import print_run
 
     try:
         with terminated_as_interrupt():
-            if spec.controller.kind == "plugin":  # untrusted code: in a child process, never here
-                from ..runs.supervised import simulate_apart
-
-                result = simulate_apart(spec, timeout)  # its warnings counted there
-            else:
-                with captured_output() as said:  # warnings counted beside the metrics, as a sweep's are
-                    result = simulate(spec, timeout)
-                result.metrics.update(said.as_metrics())
+            # A plugin is untrusted code: it runs in a child process, never here.
+            run_one = simulate_apart if spec.controller.kind == "plugin" else simulate_counting_warnings
+            result = run_one(spec, timeout)
     except KeyboardInterrupt:
         raise typer.Exit(130) from None
     print_run(console, scenario.name, result)

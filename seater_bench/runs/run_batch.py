@@ -155,17 +155,13 @@ def isolated(
 ) -> tuple[RunRecord, dict | None]:
     """execute() in this thread's supervised child: its death is the run's `crashed`, and with a
     timeout a run still going KILL_GRACE_S past it is killed with the child and is `timeout`."""
-    from .supervised import CallFailed, ChildDied, ChildTimedOut, worker_supervisor
+    from .supervised import CallFailed, ChildDied, ChildTimedOut, killed_past_timeout, worker_supervisor
 
     deadline = None if timeout_s is None else timeout_s + KILL_GRACE_S
     try:
         return worker_supervisor().call(execute, spec, timeout_s, bag_dir, deadline_s=deadline)
     except ChildTimedOut:
-        message = (
-            f"a step did not return: killed with its process {deadline:g} s after the run started "
-            f"(timeout {timeout_s:g} s + {KILL_GRACE_S:g} s)"
-        )
-        return failed_record(spec, RunStatus.TIMEOUT, message), None
+        return failed_record(spec, RunStatus.TIMEOUT, killed_past_timeout(timeout_s, KILL_GRACE_S)), None
     except ChildDied as exc:
         return failed_record(spec, RunStatus.CRASHED, f"the process running it {exc}"), None
     except CallFailed as exc:  # execute records a run's own failures: this is the machinery's

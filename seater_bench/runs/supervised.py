@@ -273,8 +273,9 @@ def _child_main(request_fd: int, answer_fd: int) -> None:
 # --- one run apart: `seater-bench run` of a plugin -----------------------------------------------
 
 
-def _simulate_counting_warnings(spec: RunSpec, timeout_s: float | None) -> RunResult:
-    """In the child: simulate(spec), its warnings and output counted in its metrics (capture.py)."""
+def simulate_counting_warnings(spec: RunSpec, timeout_s: float | None) -> RunResult:
+    """simulate(spec, timeout_s), its warnings and output counted in its metrics (capture.py), as
+    a sweep counts them: `run` of a built-in controller here, of a plugin in simulate_apart's child."""
     from ..sim.closed_loop import simulate
     from .capture import captured_output
 
@@ -282,6 +283,14 @@ def _simulate_counting_warnings(spec: RunSpec, timeout_s: float | None) -> RunRe
         result = simulate(spec, timeout_s)
     result.metrics.update(said.as_metrics())
     return result
+
+
+def killed_past_timeout(timeout_s: float | None, grace_s: float) -> str:
+    """What a run killed past its timeout (ChildTimedOut) is recorded with."""
+    return (
+        f"a step did not return: killed with its process {(timeout_s or 0.0) + grace_s:g} s after "
+        f"the run started (timeout {timeout_s:g} s + {grace_s:g} s)"
+    )
 
 
 def simulate_apart(spec: RunSpec, timeout_s: float | None = None, grace_s: float = 5.0) -> RunResult:
@@ -295,17 +304,14 @@ def simulate_apart(spec: RunSpec, timeout_s: float | None = None, grace_s: float
     deadline = None if timeout_s is None else timeout_s + grace_s
     where = f"run {spec.run_id}"
     try:
-        result = supervised.call(_simulate_counting_warnings, spec, timeout_s, deadline_s=deadline)
+        result = supervised.call(simulate_counting_warnings, spec, timeout_s, deadline_s=deadline)
     except CallFailed as exc:
         status = {"seater": "", "timeout": "timeout: "}.get(exc.kind, "the run raised ")
         raise SeaterBenchError(f"{where}: {status}{exc}") from None
     except ChildDied as exc:
         raise SeaterBenchError(f"{where}: crashed: the process running it {exc}") from None
     except ChildTimedOut:
-        raise SeaterBenchError(
-            f"{where}: timeout: a step did not return: killed with its process {deadline:g} s "
-            f"after the run started (timeout {timeout_s:g} s + {grace_s:g} s)"
-        ) from None
+        raise SeaterBenchError(f"{where}: timeout: {killed_past_timeout(timeout_s, grace_s)}") from None
     finally:
         supervised.close()
     if not isinstance(result, RunResult):
