@@ -45,7 +45,7 @@ test: $(STAMP)
 # them run in `make test`. Of a test that repeats one check over variants (storages, damages,
 # configs) it runs one variant, the rest are marked slow. It should take under a minute; it prints
 # its wall and CPU time (bash's `time`: pytest and every process it starts). Measured on the
-# 2-core AMD EPYC, quiet (load 1.15 -> 1.14), bytecode cached: 1054 tests, 57.9 s wall, 56.8 s
+# 2-core AMD EPYC, quiet (load 0.71 -> 0.92), bytecode cached: 1054 tests, 34.2 s wall, 33.5 s
 # CPU; results/test-fast.md keeps each measurement with its machine and load.
 test-fast: $(STAMP)
 	bash -c 'TIMEFORMAT="make test-fast: %1R s wall, %1U s user + %1S s system CPU"; \
