@@ -311,7 +311,6 @@ def test_cli_refuses_a_speed_axis_without_a_moving_obstacle(tmp_path):
     assert lines[0].startswith(f"error: {path}:5: grid.obstacle_speed_mps: expected a moving obstacle")
 
 
-@pytest.mark.ros
 def _wait_for_subscriber(master_uri: str, topic: str, within_s: float = 30.0) -> None:
     import time
 
@@ -324,6 +323,7 @@ def _wait_for_subscriber(master_uri: str, topic: str, within_s: float = 30.0) ->
         time.sleep(0.05)
 
 
+@pytest.mark.ros
 def test_a_ros_run_publishes_the_obstacles_as_markers_at_their_centres(tmp_path):
     """On a real rosmaster: the sim's MarkerArray has one CYLINDER per obstacle, each at the
     obstacle's true centre at the markers' stamp, diameter_m wide, in the odometry's frame."""
