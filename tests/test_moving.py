@@ -15,9 +15,9 @@ from seater_bench.cli import app
 from seater_bench.control.prediction import ObstaclePredictor
 from seater_bench.control.protocol import StepProblem
 from seater_bench.scenario.metric_registry import TIMING_METRICS
-from seater_bench.scenario.motion import position, positions
 from seater_bench.scenario.schema import Obstacle
 from seater_bench.scenario.spec import count_runs, first_run_spec
+from seater_bench.scenario.tracks import position, positions
 from seater_bench.sim.closed_loop import simulate
 from tests.helpers import (
     CONFIGS,
@@ -255,7 +255,8 @@ def test_moving_obstacles_over_ros_in_realtime_are_refused_in_one_line(tmp_path,
 
 
 def test_crossing_discs_of_a_world_cross_the_start_goal_line_at_their_speed():
-    from seater_bench.scenario.crossing_discs import MovingDiscs, crossing_discs
+    from seater_bench.scenario.crossing_discs import crossing_discs
+    from seater_bench.scenario.world_config import MovingDiscs
 
     config = MovingDiscs(count=5, speed_mps=(0.2, 0.6), diameter_m=0.4, time_s=(2.0, 10.0))
     discs = crossing_discs(config, 0, 3, (0.0, 0.0, 0.0), (6.0, 0.0, 0.0), 0.25)

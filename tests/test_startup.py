@@ -28,6 +28,9 @@ _CLI = (
 # Each seconds to import (on the machine of results/scale.md); none is needed to refuse an input.
 SOLVER_AND_PLOTS = ("casadi", "matplotlib", "seater_bench.sim.closed_loop", "seater_bench.report.html")
 TABLES = ("pandas", "pyarrow", "seater_bench.report.plots", "seater_bench.analysis.compare")
+# What the checks beyond the schema import (numpy, the world generators, the run expansion): a
+# file the schema refuses needs none of them.
+BEYOND_SCHEMA = ("numpy", "seater_bench.scenario.generators", "seater_bench.scenario.spec")
 BAD_FILE = "name: bad\ngrid:\n  dt_s: [0.5, -0.1]\n  horizon: [5]\ntargets: [[1, 0, 0]]\n"
 
 
@@ -73,7 +76,8 @@ def test_a_folder_with_no_results_is_refused_before_the_report_loads(tmp_path, c
 def test_a_file_that_fails_its_schema_is_refused_before_the_solvers_load(tmp_path, command):
     (tmp_path / "bad.yaml").write_text(BAD_FILE)
     loaded = _failing(tmp_path, *command)
-    assert not loaded & {*SOLVER_AND_PLOTS, *TABLES}, sorted(loaded & {*SOLVER_AND_PLOTS, *TABLES})
+    heavy = {*SOLVER_AND_PLOTS, *TABLES, *BEYOND_SCHEMA}
+    assert not loaded & heavy, sorted(loaded & heavy)
     assert not (tmp_path / "out").exists()  # nothing created for a sweep that never started
 
 

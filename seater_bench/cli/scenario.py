@@ -36,14 +36,16 @@ def validate(
     from ..control.runnable import RUNNABLE
     from ..scenario.compose import split_variant
     from ..scenario.loading import compose_file, composed_yaml, load_scenario, scenario_variants
-    from ..scenario.spec import count_runs
 
     for index, path in enumerate(files):
         named = [str(path)]
         if split_variant(path)[1] is None:
             named += [f"{path}:{name}" for name in scenario_variants(path)]
         for ref in named if not show else named[:1]:
-            ok = f"ok: {ref} ({count_runs(load_scenario(ref, RUNNABLE))} runs)"
+            scenario = load_scenario(ref, RUNNABLE)
+            from ..scenario.spec import count_runs  # once a file passed: it imports numpy
+
+            ok = f"ok: {ref} ({count_runs(scenario)} runs)"
             if not show:
                 console.print(ok, highlight=False, soft_wrap=True)  # one line, however long the path
                 continue

@@ -64,11 +64,13 @@ def sweep(
 ) -> None:
     """Run every (dt, N) x target x seed of each scenario; reuse finished runs, resume after Ctrl-C."""
     from ..runs.executors import from_options
+    from ..scenario.loading import load_in_two_steps
 
     make_executor = from_options(executor, workers, address, connect_timeout)
-    # sweep_configs checks each file's schema, then starts the local pool's forkserver (which
-    # imports the solver stack on another core) while this process imports the sweep: a bad
-    # file is one line before any of them starts.
+    # Each file's schema before the sweep's modules (numpy, the store) load: a bad file is one
+    # line at once. sweep_configs then starts the local pool's forkserver (which imports the
+    # solver stack on another core) while this process runs the further checks.
+    loaded = [load_in_two_steps(config) for config in configs]
     from ..runs.orphans import terminated_as_interrupt
     from ..runs.study import sweep_configs
 
@@ -85,6 +87,7 @@ def sweep(
                 on_start=shown.start,
                 on_record=shown.record,
                 on_finish=shown.finish,
+                loaded=loaded,
             )
     except KeyboardInterrupt:
         shown.interrupted()

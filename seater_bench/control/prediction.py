@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scenario.motion import positions
 from ..scenario.spec import RunSpec
+from ..scenario.tracks import positions
 from .guesses import keep_outs
 from .obstacle_slots import ObstacleSlots, slot_keep_outs
 

@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from ..scenario.motion import is_moving, positions
+from ..scenario.motion import is_moving
+from ..scenario.tracks import positions
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from ..scenario.motion import any_moving, positions
+from ..scenario.motion import any_moving
 from ..scenario.spec import RunSpec
+from ..scenario.tracks import positions
 
 OBSTACLES_TOPIC = "obstacles"
 MARKERS_TOPIC = "obstacle_markers"

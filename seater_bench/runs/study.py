@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..control.runnable import RUNNABLE
 from ..errors import SeaterBenchError
-from ..scenario.loading import load_in_two_steps
+from ..scenario.loading import Loaded, load_in_two_steps
 from ..scenario.schema import Scenario
 from ..scenario.spec import RunSpec, count_runs, iter_planned, iter_specs, run_labels
 from ..scenario.store_schema import Retention
@@ -70,6 +70,7 @@ def sweep_configs(
     on_start: Callable[[ConfigSweep, str], None] | None = None,
     on_record: Callable[[RunRecord, bool], None] | None = None,
     on_finish: Callable[[ConfigSweep], None] | None = None,
+    loaded: Sequence[Loaded] | None = None,
 ) -> list[ConfigSweep]:
     """Run every (dt, N) x target x seed of each config, one config after the other, reusing
     finished runs (run_sweep); every file is loaded and checked before anything runs.
@@ -79,8 +80,10 @@ def sweep_configs(
     dry_run: run nothing; each ConfigSweep gets a preview instead of a report.
     on_start(sweep, executor description) is called before a config's runs start,
     on_record(record, reused) as each run is settled (run_sweep), on_finish(sweep) once a config
-    is done (also in a dry run). KeyboardInterrupt stops the sweep with every finished run saved
-    and is re-raised. Raises SeaterBenchError for a bad option or file, before running anything.
+    is done (also in a dry run). loaded: the configs as load_in_two_steps gave them, if the caller
+    loaded them already (the CLI does, before it imports this module). KeyboardInterrupt stops
+    the sweep with every finished run saved and is re-raised. Raises SeaterBenchError for a bad
+    option or file, before running anything.
     """
     make_executor = make_executor or local_pool()
     if timeout_s is not None and not (timeout_s > 0 and math.isfinite(timeout_s)):
@@ -91,7 +94,7 @@ def sweep_configs(
             "(without --out each goes to results/<scenario name>)"
         )
     # Each file's schema first (pydantic alone): a bad one is refused before anything starts.
-    loaded = [load_in_two_steps(config) for config in configs]
+    loaded = loaded if loaded is not None else [load_in_two_steps(config) for config in configs]
     scenarios = [scenario for scenario, _ in loaded]
     folders = [Path(out) if out is not None else Path("results") / s.name for s in scenarios]
     # A config swept into its folder before, whole: most likely nothing of it is computed now, so

@@ -121,6 +121,14 @@ def _hashable(value: object) -> bool:
     return True
 
 
+def format_path(path: tuple) -> str:
+    """A key path as a config names it: grid.cases[0].dt_s."""
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text or "(top level)"
+
+
 def deep_merge(low: Mapping, high: Mapping) -> dict:
     """`high` over `low`: mappings merge key by key, anything else in `high` replaces, whole.
     Neither is changed; the result shares their unchanged values."""

@@ -5,22 +5,19 @@ world that does not fit its plant, a plant that cannot run the scenario."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from ..errors import SeaterBenchError
+from .compose import format_path
+from .cost_bound import budget_problems
 from .generators import file_key
+from .moving_sweep import speed_axis_problems
+from .named_axes import ProblemFinder, axis_problems, per_variant
 from .schema import MAX_RUNS, MAX_STEPS, Obstacle, Pose, Scenario
 from .sensing_schema import sensing_problems, sensing_refusal
 from .spec import count_runs
 from .world_config import LOAD_CHECKED_WORLDS
 from .worlds import WorldError, scenario_world
-
-
-def format_path(path: tuple) -> str:
-    """A key path as a config names it: grid.cases[0].dt_s."""
-    text = ""
-    for part in path:
-        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
-    return text or "(top level)"
 
 
 def size_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
@@ -147,3 +144,20 @@ def plant_problems(scenario: Scenario) -> list[tuple[tuple, str]]:
             )
             break
     return problems
+
+
+def scenario_problems(checks: Sequence[ProblemFinder] = ()) -> list[ProblemFinder]:
+    """The checks a scenario that passed its schema gets, in this order, each only once those
+    before it pass: the size check bounds the others, and those after it look at one vehicle and
+    controller (each pair of the named axes in turn). `checks`, a higher layer's (the solver
+    checks), run last, per pair too."""
+    per_pair = (
+        budget_problems,
+        geometry_problems,
+        speed_axis_problems,
+        plant_problems,
+        sensing_config_problems,
+        world_problems,
+        *checks,
+    )
+    return [axis_problems, size_problems, *map(per_variant, per_pair)]

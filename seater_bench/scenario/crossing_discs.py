@@ -13,40 +13,15 @@ static discs: the moving ones do not enter the feasibility search.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pydantic import Field, Strict, model_validator
-
-from .schema_base import Duration, Frozen, Length, Speed
 
 if TYPE_CHECKING:
-    from typing import Self
+    from .world_config import MovingDiscs
 
 CROSSING_STREAM = 24  # keeps these draws apart from the world's own SeedSequence([seed, w, r])
-MAX_CROSSING_DISCS = 50
 _MAX_TRIES = 100
-
-
-class MovingDiscs(Frozen):
-    """`world.moving_discs`: DynaBARN-style discs crossing the start -> goal line."""
-
-    count: Annotated[int, Strict(), Field(ge=0, le=MAX_CROSSING_DISCS)] = 3
-    """How many moving discs each world gets."""
-    speed_mps: tuple[Speed, Speed] = (0.2, 0.6)
-    """Range of their speeds [m/s], drawn uniformly."""
-    diameter_m: Length = 0.4
-    """Their diameter [m]."""
-    time_s: tuple[Duration, Duration] = (2.0, 10.0)
-    """Range of the times [s] at which each crosses the line, drawn uniformly."""
-
-    @model_validator(mode="after")
-    def _ranges(self) -> Self:
-        for name in ("speed_mps", "time_s"):
-            low, high = getattr(self, name)
-            if low > high:
-                raise ValueError(f"{name}: expected [low, high] with low <= high, got [{low}, {high}]")
-        return self
 
 
 def crossing_discs(

@@ -14,10 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .occupancy import Grid, path_length
+from .world_config import DISPERSION_RADIUS_M
 
 RAYS = 16  # directions, 22.5 degrees apart; 8 axes for the characteristic dimension
-# BARN's dispersion radius: 3 of its 0.15 m cells (jackal-map-creation difficulty_quant.py).
-DISPERSION_RADIUS_M = 0.45
 
 
 @dataclass(frozen=True)

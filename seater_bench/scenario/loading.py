@@ -10,30 +10,23 @@ from __future__ import annotations
 import typing
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 from pydantic import BaseModel, ValidationError
 
 from ..errors import SeaterBenchError
 from ..files import read_text
-from .compose import DIRECTIVES, Composed, Layer, compose, split_variant, variant_names
-from .config_problems import (
-    format_path,
-    geometry_problems,
-    plant_problems,
-    sensing_config_problems,
-    size_problems,
-    world_problems,
-)
-from .cost_bound import budget_problems
-from .moving_sweep import speed_axis_problems
-from .named_axes import NAMED_SECTIONS, axis_problems, per_variant
+from .compose import DIRECTIVES, Composed, Layer, compose, format_path, split_variant, variant_names
+from .named_axes import NAMED_SECTIONS, ProblemFinder
 from .schema import Case, Grid, Noise, Scenario
-from .spec import RunSpec, first_run_spec, run_spec
-from .worlds import resolve_map_path
 
-# A check of a validated scenario: (the YAML path of each problem, what is wrong), first first.
-ProblemFinder = Callable[[Scenario], list[tuple[tuple, str]]]
+if TYPE_CHECKING:
+    from .spec import RunSpec
+
+# The checks beyond the schema (config_problems, spec, worlds) are imported once a file has passed
+# its schema: they bring numpy and the world generators, and a file the schema refuses is
+# refused without them (tests/test_startup.py counts the modules).
 
 # A scenario is a few hundred values; aliases could make a small file expand to billions.
 MAX_YAML_VALUES = 100_000
@@ -207,7 +200,11 @@ def load_scenario(path: str | Path, checks: Sequence[ProblemFinder] = ()) -> Sce
     return _validated(compose_file(path), checks, split_variant(path)[0].parent)
 
 
-def load_in_two_steps(path: str | Path) -> tuple[Scenario, Callable[[Sequence[ProblemFinder]], None]]:
+# A scenario that passed its schema, and the function that runs the further checks on it.
+Loaded = tuple[Scenario, Callable[[Sequence[ProblemFinder]], None]]
+
+
+def load_in_two_steps(path: str | Path) -> Loaded:
     """load_scenario without `checks`, and a function that runs them later on the same file (a
     problem is the same one line as load_scenario's): a sweep refuses a file that fails its
     schema before it starts anything, and runs the solver checks (CasADi) once its pool boots."""
@@ -215,6 +212,8 @@ def load_in_two_steps(path: str | Path) -> tuple[Scenario, Callable[[Sequence[Pr
     scenario = _validated(composed, (), split_variant(path)[0].parent)
 
     def check(checks: Sequence[ProblemFinder]) -> None:
+        from .named_axes import per_variant
+
         _report_problems(composed, scenario, [per_variant(check) for check in checks])
 
     return scenario, check
@@ -317,20 +316,12 @@ def _validated(composed: Composed, checks: Sequence[ProblemFinder], base_dir: Pa
         scenario = Scenario.model_validate(composed.data)
     except ValidationError as exc:
         raise SeaterBenchError(_describe_validation_error(exc, composed)) from None
+    from .config_problems import scenario_problems
+    from .worlds import resolve_map_path
+
     if scenario.world is not None and base_dir is not None:
         scenario = scenario.model_copy(update={"world": resolve_map_path(scenario.world, base_dir)})
-    # In this order, each only once the ones before it pass: the size check bounds the others.
-    # Those after it look at one vehicle and controller: each pair of the named axes in turn.
-    per_pair = (
-        budget_problems,
-        geometry_problems,
-        speed_axis_problems,
-        plant_problems,
-        sensing_config_problems,
-        world_problems,
-    )
-    _report_problems(composed, scenario, (axis_problems, size_problems, *map(per_variant, per_pair)))
-    _report_problems(composed, scenario, [per_variant(check) for check in checks])
+    _report_problems(composed, scenario, scenario_problems(checks))
     return scenario
 
 
@@ -358,6 +349,9 @@ def checked_run_spec(
     checked first by the same schema fields and size checks as the file's own values; a problem
     is one line naming the option and the field: `--dt: dt_s: what was expected`. `world`: the run
     is on that world of the scenario's world section (default: world 0)."""
+    from .config_problems import budget_problems, size_problems
+    from .spec import first_run_spec, run_spec
+
     if world is not None and scenario.world is None:
         raise SeaterBenchError("--world: the scenario has no world section; expected one (docs/worlds.md)")
     if world is not None and world < 0:

@@ -1,7 +1,7 @@
 """The sweep axes of moving obstacles: `grid.obstacle_speed_mps` and `grid.obstacle_prediction`.
 
 Each (speed, prediction) pair is a variant of the scenario: every moving obstacle (in
-`obstacles` and in the grid's cases) set to that speed along its own track (motion.with_speed),
+`obstacles` and in the grid's cases) set to that speed along its own track (tracks.with_speed),
 and `controller.obstacle_prediction` set to that mode. spec.iter_planned expands each variant as
 it expands a scenario without these axes; without them the scenario is its only variant, so
 nothing about such a study changes.
@@ -12,7 +12,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
-from .motion import any_moving, with_speed
+from .motion import any_moving
+from .tracks import with_speed
 
 if TYPE_CHECKING:
     from .schema import Obstacle, Scenario

@@ -18,12 +18,11 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from ..errors import SeaterBenchError
 from .plugin_loader import plugin_target
 
 if TYPE_CHECKING:
+    import numpy as np
     from pydantic import BaseModel
 
     from .schema import Scenario
@@ -158,6 +157,8 @@ class AxisLabels:
 
     def values(self, column: str, order: np.ndarray) -> list[str]:
         """The column's value of the runs at these places of the expansion."""
+        import numpy as np  # here, not above: loading a scenario file needs NAMED_SECTIONS only
+
         names = [dict(variant)[column] for variant in self.labels]
         at = np.minimum(np.asarray(order, dtype=np.int64) // max(self.per_variant, 1), len(names) - 1)
         return [names[int(i)] for i in at]

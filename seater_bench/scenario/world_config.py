@@ -11,9 +11,16 @@ from typing import Annotated, Literal, Self
 
 from pydantic import Field, Strict, field_validator, model_validator
 
-from .crossing_discs import MovingDiscs
-from .difficulty import DISPERSION_RADIUS_M
-from .schema_base import FiniteFloat, Frozen, Length, NonNegativeFloat, NonNegativeLength, Resolution
+from .schema_base import (
+    Duration,
+    FiniteFloat,
+    Frozen,
+    Length,
+    NonNegativeFloat,
+    NonNegativeLength,
+    Resolution,
+    Speed,
+)
 from .sensing_schema import PERFECT, Sensing, SensingSection
 
 # Bounds that keep building one world fast and small: at most MAX_WORLD_CELLS grid cells (a
@@ -29,6 +36,30 @@ Size = tuple[Length, Length]
 Guidance = Literal["none", "waypoints", "path"]
 DEFAULT_GUIDANCE: Guidance = "waypoints"  # chosen from measurements: docs/worlds.md#guidance
 Point = tuple[FiniteFloat, FiniteFloat]
+# BARN's dispersion radius: 3 of its 0.15 m cells (jackal-map-creation difficulty_quant.py).
+DISPERSION_RADIUS_M = 0.45
+MAX_CROSSING_DISCS = 50
+
+
+class MovingDiscs(Frozen):
+    """`world.moving_discs`: DynaBARN-style discs crossing the start -> goal line."""
+
+    count: Annotated[int, Strict(), Field(ge=0, le=MAX_CROSSING_DISCS)] = 3
+    """How many moving discs each world gets."""
+    speed_mps: tuple[Speed, Speed] = (0.2, 0.6)
+    """Range of their speeds [m/s], drawn uniformly."""
+    diameter_m: Length = 0.4
+    """Their diameter [m]."""
+    time_s: tuple[Duration, Duration] = (2.0, 10.0)
+    """Range of the times [s] at which each crosses the line, drawn uniformly."""
+
+    @model_validator(mode="after")
+    def _ranges(self) -> Self:
+        for name in ("speed_mps", "time_s"):
+            low, high = getattr(self, name)
+            if low > high:
+                raise ValueError(f"{name}: expected [low, high] with low <= high, got [{low}, {high}]")
+        return self
 
 
 class Endpoints(Frozen):

@@ -16,9 +16,9 @@ import math
 
 import numpy as np
 
-from ..scenario.motion import mean_speed
-from ..scenario.motion import positions as obstacle_positions
 from ..scenario.spec import RunSpec
+from ..scenario.tracks import mean_speed
+from ..scenario.tracks import positions as obstacle_positions
 
 
 def relative_tracks(spec: RunSpec, robot: np.ndarray) -> np.ndarray:
