@@ -32,14 +32,15 @@ lock:
 	rm -rf .venv-lock
 
 # Over TEST_WORKERS pytest-xdist processes: many tests wait on subprocesses, Dask workers and
-# timeouts, so three keep 2 cores busy. Then, one at a time, the tests of live ROS graphs
-# (marker ros: beside two other workers a graph's recorder missed messages now and then) and
-# those whose verdict reads measured times (marker serial). On the 2-core AMD EPYC, quiet (load
-# 0.99 -> 0.89): 1,262 tests in 211 s, then 52 in 232 s: 7 min 26 s; in one process 837 s.
+# timeouts, so three keep 2 cores busy. Then the tests of live ROS graphs (marker ros: beside
+# CPU-bound workers a graph's recorder missed messages now and then) and those whose verdict
+# reads measured times (marker serial), in two streams of one test at a time (tests/conftest.py:
+# ROS 2 and the timing verdicts, ROS 1). On the 2-core AMD EPYC, quiet (load 0.99 -> 0.89):
+# 1,262 tests in 211 s, then 52 in 232 s: 7 min 26 s; in one process 837 s.
 TEST_WORKERS ?= 3
 test: $(STAMP)
 	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist worksteal -m "not ros and not serial"
-	$(BIN)/pytest -q -m "ros or serial"
+	$(BIN)/pytest -q -n 2 --dist loadgroup -m "ros or serial"
 
 # The quick loop while editing: no slow, Dask, ROS, browser or property (make fuzz) tests; all of
 # them run in `make test`. Of a test that repeats one check over variants (storages, damages,
