@@ -19,8 +19,10 @@ def folder(tmp_path_factory):
 
 
 def _count_drawing(monkeypatch):
+    """The plot calls a report makes, counted here: its figures drawn in this process."""
     from seater_bench.report import plots
 
+    monkeypatch.setenv("SEATER_BENCH_FIGURE_WORKERS", "1")
     calls = []
     for name in ("plot_cell_paths", "plot_solve_times"):
         real = getattr(plots, name)
@@ -58,6 +60,53 @@ def test_the_cache_can_be_turned_off(folder, monkeypatch):
     build_report([folder])
     build_report([folder])
     assert calls.count("plot_cell_paths") == 4
+
+
+def test_figures_drawn_in_parallel_are_those_drawn_one_after_the_other(folder, monkeypatch):
+    from seater_bench.report import figure_cache
+    from seater_bench.report.html import build_report
+
+    monkeypatch.setenv("SEATER_BENCH_FIGURE_CACHE", "off")
+    forked = []
+    real = figure_cache.ProcessPoolExecutor
+    counted = lambda *a, **k: forked.append(a) or real(*a, **k)  # noqa: E731
+    monkeypatch.setattr(figure_cache, "ProcessPoolExecutor", counted)
+    reports = {}
+    for workers in ("1", "2"):
+        monkeypatch.setenv("SEATER_BENCH_FIGURE_WORKERS", workers)
+        reports[workers] = build_report([folder]).split("Generated")[1][20:]
+    assert forked == [(2,)]  # the second report's 3 figures on 2 processes, the first's on none
+    assert reports["1"] == reports["2"]  # every PNG byte for byte
+
+
+def test_a_figure_that_fails_in_a_drawing_process_fails_the_report_and_leaves_none(monkeypatch):
+    import os
+    import signal
+
+    from seater_bench.report.figure_cache import cached_pngs
+
+    monkeypatch.setenv("SEATER_BENCH_FIGURE_CACHE", "off")
+    monkeypatch.setenv("SEATER_BENCH_FIGURE_WORKERS", "2")
+
+    def fails():
+        raise ValueError("no such column")
+
+    with pytest.raises(ValueError, match="no such column"):
+        cached_pngs([("a", lambda: b"png"), ("b", fails)])
+    from concurrent.futures.process import BrokenProcessPool
+
+    with pytest.raises(BrokenProcessPool):  # a process that dies: an error, not a wait for ever
+        cached_pngs([("a", lambda: b"png"), ("b", lambda: os.kill(os.getpid(), signal.SIGKILL))])
+
+
+@pytest.mark.parametrize("value", ["0", "two", "-1"])
+def test_a_bad_number_of_figure_workers_is_one_line(value, monkeypatch):
+    from seater_bench.errors import SeaterBenchError
+    from seater_bench.report.figure_cache import cached_pngs
+
+    monkeypatch.setenv("SEATER_BENCH_FIGURE_WORKERS", value)
+    with pytest.raises(SeaterBenchError, match=rf"SEATER_BENCH_FIGURE_WORKERS: expected .*got '{value}'"):
+        cached_pngs([("a", lambda: b"png")])
 
 
 def test_a_cell_is_drawn_with_a_few_collections_whatever_its_runs(folder, monkeypatch, tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import io
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,11 +53,29 @@ def _png(draw: Callable[..., object]) -> bytes:
     return buffer.getvalue()
 
 
-def _cached(kind: str, inputs: list[str], draw: Callable[..., object]) -> bytes:
-    """_png(draw), from the figure cache when its inputs are those of a figure drawn before."""
-    from .figure_cache import cached_png, figure_key
+@dataclass
+class _ToDraw:
+    """The figures of a sweep to be drawn from their inputs: each is drawn (or taken from the
+    figure cache) once all are known, together (figure_cache.cached_pngs: in parallel)."""
 
-    return cached_png(figure_key(kind, inputs), lambda: _png(draw))
+    pending: list[tuple[Figure, str, Callable[..., object]]] = field(default_factory=list)
+
+    def __call__(
+        self, caption: str, kind: str, inputs: list[str], draw: Callable[..., object], thumbnail: bool = False
+    ) -> Figure:
+        """A figure of `caption`, its PNG drawn by draw(file) from `inputs` (its cache key)."""
+        from .figure_cache import figure_key
+
+        figure = Figure(caption, b"", thumbnail)
+        self.pending.append((figure, figure_key(kind, inputs), draw))
+        return figure
+
+    def draw(self) -> None:
+        from .figure_cache import cached_pngs
+
+        pngs = cached_pngs([(key, functools.partial(_png, draw)) for _, key, draw in self.pending])
+        for (figure, _, _), png in zip(self.pending, pngs):
+            figure.png = png
 
 
 def _has_trajectories(folder: Path, runs: pd.DataFrame) -> bool:
@@ -110,16 +129,20 @@ def _sweep(folder: Path, runs: pd.DataFrame, manifest: dict, name: str) -> Sweep
 
 
 def _add_figures(sweep: Sweep) -> None:
+    to_draw = _ToDraw()
+    _list_figures(sweep, to_draw)
+    to_draw.draw()
+
+
+def _list_figures(sweep: Sweep, to_draw: _ToDraw) -> None:
     runs, folder = sweep.runs, sweep.folder
     if not sweep.waypoints and len(sweep.table):
         sweep.figures.append(
-            Figure(
+            to_draw(
                 "pass rate and mean position error over ΔT × N",
-                _cached(  # drawn from the table alone
-                    "heatmaps",
-                    [sweep.name, sweep.table.to_csv(index=False)],
-                    lambda f: plots.plot_heatmaps(sweep.table, f, title=sweep.name),
-                ),
+                "heatmaps",  # drawn from the table alone
+                [sweep.name, sweep.table.to_csv(index=False)],
+                lambda f: plots.plot_heatmaps(sweep.table, f, title=sweep.name),
             )
         )
     margin = folder / "margin.png"  # a `seater-bench margin` folder (docs/delay.md)
@@ -148,25 +171,26 @@ def _add_figures(sweep: Sweep) -> None:
         batch_names = " ".join(path.name for path in store.batch_files().values())
         title = f"{sweep.name}: per-step solve time"
         sweep.figures.append(
-            Figure(
+            to_draw(
                 "per-step solve time per cell, with each cell's deadline ΔT (red)",
-                _cached(
-                    "solve-times",
-                    [title, batch_names, runs.to_csv(index=False)],
-                    lambda f: plots.plot_solve_times(store, runs, f, title=title),
-                ),
+                "solve-times",
+                [title, batch_names, runs.to_csv(index=False)],
+                lambda f: plots.plot_solve_times(store, runs, f, title=title),
             )
         )
         draw = plots.plot_waypoint_paths if sweep.waypoints else plots.plot_cell_paths
         # A cell of a worlds sweep drives on many worlds: one picture of its paths would draw
         # them all over the first world's discs. The world thumbnails (_add_worlds) show them.
         for (dt, horizon), cell in [] if has_worlds(runs) else cells:
-            image = _cached(
-                f"paths-{draw.__name__}",
-                [batch_names, cell.to_csv(index=False)],
-                lambda f, c=cell: draw(store, c, f),
+            sweep.figures.append(
+                to_draw(
+                    f"paths, ΔT = {dt:g} s, N = {horizon}",
+                    f"paths-{draw.__name__}",
+                    [batch_names, cell.to_csv(index=False)],
+                    lambda f, c=cell: draw(store, c, f),
+                    thumbnail=True,
+                )
             )
-            sweep.figures.append(Figure(f"paths, ΔT = {dt:g} s, N = {horizon}", image, True))
         return
     # No trajectories: the PNGs a `seater-bench plot` left in <folder>/plots, if any.
     committed = folder / "plots"

@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 PR_SET_CHILD_SUBREAPER = 36  # linux/prctl.h
+PR_SET_PDEATHSIG = 1
 # How long kill_orphans keeps killing (an orphan's own children are re-parented to us in turn).
 KILL_ROUNDS_S = 2.0
 
@@ -29,6 +30,19 @@ def become_subreaper() -> bool:
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         return libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def die_with_parent() -> bool:
+    """Have the kernel SIGKILL this process when its parent ends, however it ends (SIGKILL too:
+    no cleanup of the parent's runs then). For helper processes forked to share a command's
+    work; False where the platform has no such thing (not Linux)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
     except (OSError, AttributeError):
         return False
 
