@@ -156,6 +156,13 @@ bench-scaling: $(STAMP)
 bench-scale: $(STAMP)
 	$(BIN)/python benchmarks/scale.py --output results/scale.md
 
+# --- 10^6 runs of table1-fast in 10 slices that each resume the ones before, then resume, table,
+# report and compare on the whole folder -> results/scale-million.md. About 1.5 hours on 2 cores
+# and 28 GB of disk (in a temporary folder, removed after); on a quiet machine.
+.PHONY: bench-million
+bench-million: $(STAMP)
+	$(BIN)/python benchmarks/scale_million.py --output results/scale-million.md
+
 # The pass rate with perfect knowledge, a range sensor and a lidar (docs/sensing.md):
 # configs/sensing.yaml on random worlds and on BARN-like worlds -> results/sensing.md (a few
 # minutes on 2 workers; cached: a rerun runs only what is missing).

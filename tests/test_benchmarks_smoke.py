@@ -89,3 +89,34 @@ def test_noise_probe_is_a_fixed_computation_of_the_length_asked(tmp_path, monkey
     probe.iterations *= 8
     long = np.median([probe.solve(None, None, None).solve_time_s for _ in range(21)])
     assert long > 3 * short
+
+
+@pytest.mark.slow
+def test_million_study_in_slices_smoke_resumes_each_slice_and_writes_the_page(tmp_path):
+    # 2 seeds in 2 slices (120 runs): slice 2 reuses slice 1's 60 runs and computes 60 more.
+    output = tmp_path / "million.md"
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks/scale_million.py"), "--seeds", "2", "--slices", "2"]
+        + ["--scratch", str(tmp_path), "--output", str(output)],
+        check=True,
+        timeout=600,
+        capture_output=True,
+        text=True,
+        env={
+            "SEATER_BENCH_CACHE_DIR": str(tmp_path / "cache"),
+            "PATH": "/usr/bin:/bin",
+            "HOME": str(tmp_path),
+        },
+    )
+    text = output.read_text()
+    assert [
+        line.split("|")[2].strip() for line in text.splitlines() if line.startswith(("| 1 |", "| 2 |"))
+    ] == [
+        "60",
+        "120",
+    ]
+    for command in ("everything reused", "`table`", "`report`", "`compare A A`"):
+        assert sum(command in line and line.startswith("| ") for line in text.splitlines()) == 1, command
+    assert "16 workers would compute about" in text
+    assert not list(tmp_path.glob("seater-bench-million-*"))  # the scratch folder removed
+    assert '"whole": true' in done.stdout

@@ -321,7 +321,9 @@ class SimNode:
         self.finished = True
 
     def publish_state(self, t: float) -> None:
-        """The obstacles, then ground truth, wheel odometry, /tf and last odom, at t."""
+        """At t: /clock and the obstacles' centres, then odom (the controller steps on it, with
+        the clock and centres of its time), then what only observers read: ground truth, wheel
+        odometry, /tf and the markers, published while the controller solves."""
         sample = self.sample
         measured = measured_pose(self.spec, sample, self.localisation_rng)
         stamp = to_time(t)
@@ -330,12 +332,9 @@ class SimNode:
             self.clock_pub.publish(self._clock_msg)
         if self.obstacles_pub is not None:
             self.obstacles_pub.publish(self._multi(data=centres_data(self.spec, t)))
-        if self.markers_pub is not None and (self.moving or not self.markers_sent):
-            place_markers(self.markers.markers, self.spec, t, stamp)
-            self.markers_pub.publish(self.markers)
-            self.markers_sent = True
         velocity = body_velocity(self.plant, self.velocity)
         msgs = self._msgs
+        self.odom_pub.publish(fill_odometry(msgs[ODOM_TOPIC], measured, velocity, stamp))
         for topic, publisher, pose in (
             (TRUTH_TOPIC, self.truth_pub, sample.true),
             (WHEEL_ODOM_TOPIC, self.wheel_pub, sample.odometry),
@@ -343,8 +342,10 @@ class SimNode:
             publisher.publish(fill_odometry(msgs[topic], pose, velocity, stamp))
         fill_transform(self._tf_msg.transforms[0], measured, stamp)
         self.tf_pub.publish(self._tf_msg)
-        # last: the controller steps on it
-        self.odom_pub.publish(fill_odometry(msgs[ODOM_TOPIC], measured, velocity, stamp))
+        if self.markers_pub is not None and (self.moving or not self.markers_sent):
+            place_markers(self.markers.markers, self.spec, t, stamp)
+            self.markers_pub.publish(self.markers)
+            self.markers_sent = True
 
     def publish_applied(self, u: np.ndarray, t: float, source: str = "cmd_vel") -> None:
         self.applied_pub.publish(fill_twist(self._applied_msg, u, to_time(t), source))
