@@ -16,7 +16,8 @@ for each lockstep run over a graph, per control step k, the graph's period (the 
 receipt of odom k+1 minus that of odom k) minus step k's own solve time, less the in-process
 loop's mean non-solve time per step ((wall_time_s - solve_time_total_s) / steps): what the graph
 adds to each step (messages both ways, serialisation, discovery-free delivery, callbacks, the
-sim's publishing). p50 and p99 over the steps; the target is <= 2 ms p50.
+sim's publishing). p50 and p99 over the steps of --repeats lockstep runs (3), the in-process
+cost the median of 2 in-process runs right before each; the target is <= 2 ms p50.
 
 Run it on a quiet machine (it takes a few minutes; every run is real time):
 
@@ -35,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seater_bench.ros.bags import read_bag, step_overhead_s
+from seater_bench.ros.bags import read_bag, step_halves_s, step_overhead_s
 from seater_bench.ros.ros2_run import simulate_ros2
 from seater_bench.ros.run import simulate_ros
 from seater_bench.scenario.loading import load_scenario, parse_scenario
@@ -127,27 +128,42 @@ HEADER = [
 GRAPHS = {"ros": (simulate_ros, "run.bag"), "ros2": (simulate_ros2, "run")}
 
 
-def overhead_row(transport: str, controller_name: str, spec) -> list[str]:
-    inprocess = simulate(spec.model_copy(update={"transport": "inprocess"})).metrics
-    baseline = (inprocess["wall_time_s"] - inprocess["solve_time_total_s"]) / max(inprocess["steps"], 1)
+def overhead_row(transport: str, controller_name: str, spec, repeats: int) -> list[str]:
+    """The row of one graph: `repeats` lockstep runs over it, their steps pooled, against the
+    median non-solve time per step of 2 in-process runs before each (one run's moved by 1.5 ms
+    between two quiet runs of this benchmark, the machine's drift: the in-process runs are
+    taken beside the lockstep runs they are the baseline of)."""
     run, name = GRAPHS[transport]
-    with tempfile.TemporaryDirectory(prefix="seater-overhead-") as folder:
-        graph = with_mode(spec.model_copy(update={"transport": transport}), "lockstep")
-        metrics = run(graph, timeout_s=900, bag_path=Path(folder) / "run.bag").metrics
-        overhead = step_overhead_s(read_bag(Path(folder) / name)) - baseline
+    inprocess_runs, overheads, halves, same = [], [], [], True
+    for _ in range(repeats):
+        for _ in range(2):
+            inprocess_runs.append(simulate(spec.model_copy(update={"transport": "inprocess"})).metrics)
+        with tempfile.TemporaryDirectory(prefix="seater-overhead-") as folder:
+            graph = with_mode(spec.model_copy(update={"transport": transport}), "lockstep")
+            metrics = run(graph, timeout_s=900, bag_path=Path(folder) / "run.bag").metrics
+            bag = read_bag(Path(folder) / name)
+            overheads.append(step_overhead_s(bag))
+            halves.append(step_halves_s(bag))
+        inprocess = inprocess_runs[-1]
+        same &= abs(metrics["position_error_m"] - inprocess["position_error_m"]) <= 1e-6
+        same &= metrics["steps"] == inprocess["steps"]
+    per_step = [(m["wall_time_s"] - m["solve_time_total_s"]) / max(m["steps"], 1) for m in inprocess_runs]
+    baseline = float(np.median(per_step))
+    overhead = np.concatenate(overheads) - baseline
     p50, p99 = np.percentile(overhead, [50, 99]) * 1000.0
-    same = abs(metrics["position_error_m"] - inprocess["position_error_m"]) <= 1e-6
+    controller_side, sim_side = (np.median(np.concatenate(side)) * 1000.0 for side in zip(*halves))
     return [
         {"ros": "ROS 1 (rospy, TCPROS)", "ros2": "ROS 2 (rclpy, Fast DDS)"}[transport],
         controller_name,
         f"{spec.dt_s:g}",
         str(spec.horizon),
-        str(len(overhead)),
+        f"{len(overhead)} ({repeats})",
         f"{baseline * 1000:.3f}",
         f"{p50:.2f}",
         f"{p99:.2f}",
+        f"{controller_side:.2f} / {sim_side:.2f}",
         "yes" if p50 <= 2.0 else "NO",
-        "yes" if same and metrics["steps"] == inprocess["steps"] else "NO",
+        "yes" if same else "NO",
     ]
 
 
@@ -156,10 +172,11 @@ OVERHEAD_HEADER = [
     "controller",
     "ΔT (s)",
     "N",
-    "steps",
+    "steps (runs)",
     "in-process non-solve per step (ms)",
     "graph overhead per step p50 (ms)",
     "p99 (ms)",
+    "p50 controller side (odom -> cmd_vel, less the solve) / sim side (cmd_vel -> next odom) (ms)",
     "p50 <= 2 ms",
     "lockstep = in-process",
 ]
@@ -183,10 +200,14 @@ def main() -> None:
         "--transports", default="ros,ros2", help="the graphs of the per-step overhead table (ros, ros2)"
     )
     parser.add_argument("--skip-realtime", action="store_true", help="only the per-step overhead table")
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="lockstep runs per overhead row (steps pooled)"
+    )
     args = parser.parse_args()
     transports = [t for t in args.transports.split(",") if t]
     rows = [] if args.skip_realtime else [row(name, spec) for name, spec in specs(args.quick)]
-    overhead = [overhead_row(t, name, spec) for name, spec in specs(args.quick) for t in transports]
+    repeats = 1 if args.quick else args.repeats
+    overhead = [overhead_row(t, name, spec, repeats) for name, spec in specs(args.quick) for t in transports]
     load = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else ["?"]
     flags = "".join(f" {a}" for a in ("--quick", "--skip-realtime") if getattr(args, a[2:].replace("-", "_")))
     lines = [
@@ -208,7 +229,13 @@ def main() -> None:
         "",
         "Per control step k: the graph's period (the recorder's receipt of odom k+1 minus that of"
         " odom k) minus step k's solve time, less the in-process loop's mean non-solve time per step"
-        " ((wall_time_s - solve_time_total_s) / steps). Target: <= 2 ms p50.",
+        " ((wall_time_s - solve_time_total_s) / steps), the median of that over 2 in-process runs"
+        f" right before each lockstep run ({repeats} a row, their steps pooled)."
+        " Target: <= 2 ms p50. The period split where the recorder received cmd_vel k: the"
+        " controller's side (odom k -> cmd_vel k, less the solve: its own Python work and one hop) and"
+        " the simulator's (cmd_vel k -> odom k+1: the plant step, the sim's publishing and one hop);"
+        " the in-process non-solve time (the controller's Python work and the plant step) is"
+        " subtracted from their sum only.",
         "",
         "| " + " | ".join(OVERHEAD_HEADER) + " |",
         "|" + "---|" * len(OVERHEAD_HEADER),

@@ -152,3 +152,27 @@ def test_step_overhead_is_the_graphs_period_less_the_steps_solve_time():
         receipt_s={"odom": np.array([0.0, 0.1, 0.25, 0.3])}, steps=steps,
     )  # fmt: skip
     assert step_overhead_s(data) == pytest.approx([0.09, 0.13, 0.045], abs=1e-12)
+
+
+def test_the_steps_halves_split_the_period_where_the_command_was_received():
+    """The same odometry and solves, cmd_vel received at 0.04, 0.2 and 0.26 s: the controller's
+    side 0.04 - 0.01, 0.1 - 0.02, 0.01 - 0.005 s; the sim's 0.06, 0.05, 0.04 s; they sum to
+    step_overhead_s."""
+    import numpy as np
+
+    from seater_bench.ros.bags import BagData, step_halves_s, step_overhead_s
+    from seater_bench.ros.protocol import STEP_FIELDS
+
+    steps = np.zeros((3, len(STEP_FIELDS)))
+    steps[:, STEP_FIELDS.index("solve_time_s")] = [0.01, 0.02, 0.005]
+    empty = np.zeros((0, 3))
+    data = BagData(
+        topics=["odom", "cmd_vel"], odom_topic="odom", cmd_topic="cmd_vel", poses=empty,
+        pose_stamps=np.zeros(0), commands=np.zeros((0, 2)), command_stamps=np.zeros(0),
+        receipt_s={"odom": np.array([0.0, 0.1, 0.25, 0.3]), "cmd_vel": np.array([0.04, 0.2, 0.26])},
+        steps=steps,
+    )  # fmt: skip
+    controller, sim = step_halves_s(data)
+    assert controller == pytest.approx([0.03, 0.08, 0.005], abs=1e-12)
+    assert sim == pytest.approx([0.06, 0.05, 0.04], abs=1e-12)
+    assert controller + sim == pytest.approx(step_overhead_s(data), abs=1e-12)

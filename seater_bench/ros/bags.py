@@ -263,6 +263,19 @@ def step_overhead_s(data: BagData) -> np.ndarray:
     return np.diff(odom)[:n] - solve[:n]
 
 
+def step_halves_s(data: BagData) -> tuple[np.ndarray, np.ndarray]:
+    """step_overhead_s split where the command crosses (the recorder's receipts): per step k,
+    the controller's side, cmd_vel k's receipt minus odom k's less step k's solve time, and the
+    simulator's, odom k+1's receipt minus cmd_vel k's [s]."""
+    if data.steps is None:
+        raise SeaterBenchError(f"{STEP_TOPIC}: no messages: not a bag of a seater-bench run")
+    odom = np.asarray(data.receipt_s.get(ODOM_TOPIC, ()), dtype=float)
+    command = np.asarray(data.receipt_s.get(data.cmd_topic, ()), dtype=float)
+    solve = data.steps[:, STEP_FIELDS.index("solve_time_s")]
+    n = max(0, min(len(odom) - 1, len(command), len(solve)))
+    return command[:n] - odom[:n] - solve[:n], odom[1 : n + 1] - command[:n]
+
+
 def replay(spec: RunSpec, poses: np.ndarray) -> tuple[int, np.ndarray, int | None]:
     """The switching rule and goal test on each recorded pose: (final waypoint index, index per
     sample, first sample at which the goal is reached or None), over every pose: the recording
