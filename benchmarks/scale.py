@@ -132,6 +132,23 @@ def measure(runs: int, scratch: Path, dask: bool, workers: int) -> dict:
     return row
 
 
+def first_reports(sizes: list[int], scratch: Path, workers: int) -> list[dict]:
+    """For each size, a fresh sweep and two reports of it: the first draws every figure (an
+    empty figure cache), the second finds them cached."""
+    rows = []
+    for size in sizes:
+        config, total = config_of(size, scratch)
+        out = scratch / f"report-{size}"
+        row = {"runs": total, "sweep_s": cli("sweep", config, "--out", out, "--workers", workers)["seconds"]}
+        first = cli("report", out, "-o", scratch / "report.html")
+        row.update(report_first_s=first["seconds"], report_first_mb=first["parent_peak_mb"])
+        row["report_again_s"] = cli("report", out, "-o", scratch / "report.html")["seconds"]
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+        shutil.rmtree(out)
+    return rows
+
+
 def dry_run_of_a_million(scratch: Path) -> dict:
     config, total = config_of(10**6, scratch)
     validate = cli("validate", config)
@@ -348,6 +365,9 @@ def main() -> None:
     parser.add_argument(
         "--recommend-only", action="store_true", help="print the cold and warm `recommend` times alone"
     )
+    parser.add_argument(
+        "--reports-only", action="store_true", help="print a first and a second report's time per --sizes"
+    )
     parser.add_argument("--python", help="the interpreter whose seater-bench is measured (default: this one)")
     args = parser.parse_args()
     if args.python:
@@ -362,6 +382,13 @@ def main() -> None:
         with tempfile.TemporaryDirectory(prefix="seater-bench-recommend-") as scratch:
             print(f"load average: {load()}", flush=True)
             print(json.dumps(recommend_cold(Path(scratch), args.workers)), flush=True)
+            print(f"load average: {load()}", flush=True)
+        return
+    if args.reports_only:
+        with tempfile.TemporaryDirectory(prefix="seater-bench-reports-") as scratch:
+            os.environ["SEATER_BENCH_FIGURE_CACHE"] = str(Path(scratch) / "figure-cache")
+            print(f"load average: {load()}", flush=True)
+            first_reports([int(s) for s in args.sizes.split(",")], Path(scratch), args.workers)
             print(f"load average: {load()}", flush=True)
         return
     if args.from_log:

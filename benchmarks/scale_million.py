@@ -65,16 +65,17 @@ def slice_config(scratch: Path, seeds: int) -> Path:
     return out
 
 
-def measure(scratch: Path, workers: int, slices: int, seeds: int) -> list[dict]:
+def measure(scratch: Path, workers: int, slices: int, seeds: int, swept: int) -> list[dict]:
+    """The first `swept` of the study's `slices` slices, then the commands on the folder they made."""
     folder = scratch / "million"
     rows = []
-    for k in range(1, slices + 1):
+    for k in range(1, swept + 1):
         config = slice_config(scratch, math.ceil(seeds * k / slices))
         row = {"slice": k, "runs": math.ceil(seeds * k / slices) * RUNS_PER_SEED, "load": load()}
         row.update(timed("sweep", config, "--out", folder, "--workers", workers))
         rows.append(row)
         print(json.dumps(row), flush=True)
-    whole = {"whole": True, "runs": seeds * RUNS_PER_SEED, "load": load()}
+    whole = {"whole": True, "runs": rows[-1]["runs"], "of": seeds * RUNS_PER_SEED, "load": load()}
     resume = timed("sweep", config, "--out", folder, "--workers", workers)
     whole.update({f"resume_{key}": value for key, value in resume.items()})
     for name, args in (
@@ -99,10 +100,15 @@ def write_markdown(rows: list[dict], started: str, ended: str, output: Path, wor
         "# A study of 10^6 runs, in slices (`make bench-million`)",
         "",
         f"Machine: {machine()}. Load average (1, 5, 15 min) at start {started}, at end {ended}.",
-        f"configs/table1.yaml:fast with {whole['runs'] // RUNS_PER_SEED} seeds ({whole['runs']} runs), "
-        f"{workers} workers, `store.trajectories: all`, into one folder in {len(slices)} sweeps: slice k "
-        "sweeps the first k slices' seeds, reusing what the slices before it computed. Each command "
-        "is the CLI in a fresh process; parent: the CLI process alone (CPU: user + system).",
+        f"configs/table1.yaml:fast with {whole['of'] // RUNS_PER_SEED} seeds ({whole['of']} runs), "
+        f"{workers} workers, `store.trajectories: all`, into one folder in slices of {step} runs: slice k "
+        "sweeps the first k slices' seeds, reusing what the slices before it computed"
+        + (
+            f"; the first {len(slices)} slices were swept ({whole['runs']} runs), the rest is estimated below"
+            if whole["runs"] < whole["of"]
+            else ""
+        )
+        + ". Each command is the CLI in a fresh process; parent: the CLI process alone (CPU: user + system).",
         "",
         "| slice | runs in the folder after it | wall s | new runs/s | parent CPU s | parent CPU ms/new run "
         "| parent peak MB | load at start |",
@@ -141,19 +147,25 @@ def write_markdown(rows: list[dict], started: str, ended: str, output: Path, wor
     wall = sum(r["seconds"] for r in slices)
     parent = sum(r["parent_cpu_s"] for r in slices)
     worker_ms = 1e3 * (wall * workers - parent) / computed
-    parent_ms = 1e3 * parent / computed
-    cluster = min(16 / worker_ms, 1 / parent_ms) * 1e3
+    # The first slice's parent has no runs before it: its cost a run is a single sweep's.
+    first_ms = 1e3 * slices[0]["parent_cpu_s"] / slices[0]["runs"]
+    last_ms = 1e3 * slices[-1]["parent_cpu_s"] / (step if len(slices) > 1 else slices[0]["runs"])
+    cluster = min(16 / worker_ms, 1 / first_ms) * 1e3
     lines += [
         "",
         f"Bytes per run {whole['bytes_per_run']:.0f}, files per run {whole['files_per_run']:.4f}.",
         "",
         "**What a 16-worker Dask cluster would take** (from these figures, not measured): a run "
         f"costs a worker about {worker_ms:.1f} ms of CPU (the slices' {wall:.0f} s on {workers} cores, "
-        f"less the parent's {parent:.0f} s, over {computed} runs) and the parent {parent_ms:.3f} ms "
-        f"(its index, batches and runs.csv). 16 workers would compute about {16e3 / worker_ms:.0f} runs/s "
-        f"and the parent can settle {1e3 / parent_ms:.0f} runs/s, so the study would run at about "
-        f"{cluster:.0f} runs/s: {computed / cluster / 60:.0f} min for its {computed} runs, against "
-        f"{wall / 60:.0f} min here. Dask's own cost a task is left out (the Dask rows of "
+        f"less the parent's {parent:.0f} s, over {computed} runs), so 16 workers would compute about "
+        f"{16e3 / worker_ms:.0f} runs/s. The parent's CPU a new run grows with the runs already in the "
+        f"folder: {first_ms:.2f} ms in the first slice, {last_ms:.2f} ms in slice {len(slices)}. At the "
+        f"first slice's cost (one sweep of the whole study) it settles {1e3 / first_ms:.0f} runs/s, so "
+        f"16 workers would run the {whole['of']} runs at about {cluster:.0f} runs/s: "
+        f"{whole['of'] / cluster / 60:.0f} min, against {whole['of'] * wall / computed / 3600:.1f} h on "
+        f"these {workers} workers at these slices' wall time a run. Swept in slices, the parent would "
+        f"bound the later ones: at slice {len(slices)}'s {last_ms:.2f} ms a run it settles "
+        f"{1e3 / last_ms:.0f} runs/s. Dask's own cost a task is left out (the Dask rows of "
         "results/scale.md measure it on 2 workers).",
     ]
     output.write_text("\n".join(lines) + "\n")
@@ -164,6 +176,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--slices", type=int, default=SLICES)
     parser.add_argument("--seeds", type=int, default=SEEDS, help="seeds of the whole study (60 runs each)")
+    parser.add_argument(
+        "--stop-after", type=int, help="sweep only the first slices (default: all), then the commands on them"
+    )
     parser.add_argument("--scratch", type=Path, help="where the folder goes (default: a temporary one)")
     parser.add_argument("--output", type=Path, default=ROOT / "results/scale-million.md")
     parser.add_argument("--from-log", type=Path, help="write the page from the JSON lines a run printed")
@@ -183,7 +198,8 @@ def main() -> None:
         # The compiled RTI's C is built once per machine and source: paid before the first slice.
         warm_up, _ = config_of(1, scratch)
         timed("sweep", warm_up, "--out", scratch / "warm-up", "--workers", args.workers)
-        rows = measure(scratch, args.workers, args.slices, args.seeds)
+        swept = min(args.stop_after or args.slices, args.slices)
+        rows = measure(scratch, args.workers, args.slices, args.seeds, swept)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     ended = load()
