@@ -23,6 +23,7 @@ import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import cast
 
 from ..errors import SeaterBenchError
 from ..files import PNG_SIGNATURE, atomic_write
@@ -54,12 +55,12 @@ def figure_key(kind: str, inputs: Iterable[str]) -> str:
     return digest.hexdigest()[:32]
 
 
+Draw = Callable[[], bytes]
+
+
 def cached_png(key: str, draw: Draw) -> bytes:
     """The PNG cached under `key`, else draw() (and keep it)."""
     return cached_pngs([(key, draw)])[0]
-
-
-Draw = Callable[[], bytes]
 
 
 def figure_workers() -> int:
@@ -81,7 +82,7 @@ def cached_pngs(figures: Sequence[tuple[str, Draw]]) -> list[bytes]:
     for index, png in zip(missing, drawn):
         found[index] = png
         _keep(folder, figures[index][0], png)
-    return [png for png in found if png is not None]
+    return cast("list[bytes]", found)  # each missing one drawn now
 
 
 def _read(folder: Path | None, key: str) -> bytes | None:

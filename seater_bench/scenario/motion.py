@@ -1,5 +1,5 @@
-"""Obstacles that move: the `velocity` / `path` / `at_end` keys of an obstacle, and
-where a moving obstacle is at time t.
+"""Obstacles that move: the `velocity` / `path` / `at_end` keys of an obstacle (tracks.py: where
+one is at time t).
 
 An obstacle's track starts at its (x, y) at t = 0. `velocity: [vx, vy]` moves it in a straight
 line for ever; `path: [[t, x, y], ...]` (times > 0, increasing) moves it linearly from (x, y)
