@@ -35,8 +35,9 @@ lock:
 # timeouts, so three keep 2 cores busy. Then the tests of live ROS graphs (marker ros: beside
 # CPU-bound workers a graph's recorder missed messages now and then) and those whose verdict
 # reads measured times (marker serial), in two streams of one test at a time (tests/conftest.py:
-# ROS 2 and the timing verdicts, ROS 1). On the 2-core AMD EPYC, quiet (load 0.99 -> 0.89):
-# 1,262 tests in 211 s, then 52 in 232 s: 7 min 26 s; in one process 837 s.
+# ROS 2 and the timing verdicts, ROS 1). On the 2-core AMD EPYC with nothing else running (load
+# 0.38 -> 1.42, the VM in a slow hour: results/test-fast.md): 1,423 tests in 431 s, then 55 in
+# 153 s (one at a time: 243 s): 9 min 48 s; in one process (an older suite) 837 s.
 TEST_WORKERS ?= 3
 test: $(STAMP)
 	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist worksteal -m "not ros and not serial"
