@@ -318,3 +318,28 @@ def test_property_any_format_version_through_table(copy, value):
         one_error_line(result, f"{folder}: a results folder of format version {shown}", "versions up to 3")
     else:
         one_error_line(result, f"{folder / 'manifest.json'}: format_version is ", "from 3 to 3")
+
+
+def test_a_rows_arrays_are_read_as_numpy_and_a_mistyped_column_as_it_is():
+    """store._row_values gives what to_pylist gave, the `t.` list columns as numpy arrays; a `t.`
+    column of another type, or a null list, comes back as its Python value (decode_trajectory
+    then calls the row damaged)."""
+    import numpy as np
+    import pyarrow as pa
+
+    from seater_bench.runs.store import _row_values
+
+    table = pa.table(
+        {
+            "run_id": ["a"],
+            "t.x": pa.array([[1.0, 2.5, -3.0]]),
+            "t.k": pa.array([[1, 2]], pa.list_(pa.int64())),
+            "t.bad": pa.array([3], pa.int64()),
+            "t.none": pa.array([None], pa.list_(pa.float64())),
+        }
+    )
+    values, plain = _row_values(table), table.to_pylist()[0]
+    assert values.keys() == plain.keys()
+    for name in ("t.x", "t.k"):
+        assert isinstance(values[name], np.ndarray) and values[name].tolist() == plain[name]
+    assert values["run_id"] == "a" and values["t.bad"] == 3 and values["t.none"] is None

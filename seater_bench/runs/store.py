@@ -41,6 +41,8 @@ from .record import REQUIRED_METRICS, DamagedTrajectory, RunRecord, checked_reco
 from .status import RunStatus
 
 if TYPE_CHECKING:
+    import pyarrow as pa
+
     from ..scenario.named_axes import AxisLabels
 
 # A cache in the results folder, written by sweeps: the index as last read, each batch's part with
@@ -372,7 +374,7 @@ class ResultStore:
             }
             for run_id, row in runs:
                 group, offset = divmod(row, batches.ROW_GROUP)
-                values = table.slice(first_row[group] + offset, 1).to_pylist()[0]
+                values = _row_values(table.slice(first_row[group] + offset, 1))
                 record, _ = _trusted(values, run_id)
                 if record is None or values.get("trajectory") is None:
                     continue
@@ -459,6 +461,22 @@ class ResultStore:
         text = json.dumps(stamped, indent=1, default=batches.json_default).encode()
         atomic_write(path, lambda f: f.write(text))
         return path
+
+
+def _row_values(row: pa.Table) -> dict[str, Any]:
+    """A one-row table's values by column: the trajectory's arrays (the `t.` columns) as numpy,
+    the rest as Python values. (The arrays as Python lists cost most of a report's reading: 4,000
+    runs' solve times were a few million floats made and unmade.)"""
+    import pyarrow as pa
+
+    values: dict[str, Any] = {}
+    for name, column in zip(row.column_names, row.columns):
+        array = name.startswith(batches.TRAJECTORY_PREFIX) and pa.types.is_list(column.type)
+        if array and not column.null_count:
+            values[name] = column.combine_chunks().flatten().to_numpy(zero_copy_only=False)
+        else:  # (a column of another type: decode_trajectory says the row is damaged)
+            values[name] = column[0].as_py()
+    return values
 
 
 def _trusted(row: dict, run_id: str) -> tuple[RunRecord | None, str]:
