@@ -109,12 +109,8 @@ def test_million_study_in_slices_smoke_resumes_each_slice_and_writes_the_page(tm
         },
     )
     text = output.read_text()
-    assert [
-        line.split("|")[2].strip() for line in text.splitlines() if line.startswith(("| 1 |", "| 2 |"))
-    ] == [
-        "60",
-        "120",
-    ]
+    slices = [line for line in text.splitlines() if line.startswith(("| 1 |", "| 2 |"))]
+    assert [line.split("|")[2].strip() for line in slices] == ["60", "120"]  # runs in the folder
     for command in ("everything reused", "`table`", "`report`", "`compare A A`"):
         assert sum(command in line and line.startswith("| ") for line in text.splitlines()) == 1, command
     assert "16 workers would compute about" in text

@@ -91,12 +91,15 @@ def test_a_figure_that_fails_in_a_drawing_process_fails_the_report_and_leaves_no
     def fails():
         raise ValueError("no such column")
 
-    with pytest.raises(ValueError, match="no such column"):
-        cached_pngs([("a", lambda: b"png"), ("b", fails)])
+    import multiprocessing
     from concurrent.futures.process import BrokenProcessPool
 
+    with pytest.raises(ValueError, match="no such column"):
+        cached_pngs([("a", lambda: b"png"), ("b", fails)])
+    assert multiprocessing.active_children() == []  # the drawing processes ended with the error
     with pytest.raises(BrokenProcessPool):  # a process that dies: an error, not a wait for ever
         cached_pngs([("a", lambda: b"png"), ("b", lambda: os.kill(os.getpid(), signal.SIGKILL))])
+    assert multiprocessing.active_children() == []
 
 
 @pytest.mark.parametrize("value", ["0", "two", "-1"])
