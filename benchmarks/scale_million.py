@@ -114,14 +114,15 @@ def write_markdown(rows: list[dict], started: str, ended: str, output: Path, wor
         "| parent peak MB | load at start |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for row in slices:
-        new = step if row["slice"] > 1 else row["runs"]
+    # What each slice computed: the runs it added to the folder.
+    added = [row["runs"] - before for row, before in zip(slices, [0] + [r["runs"] for r in slices])]
+    for row, new in zip(slices, added):
         lines.append(
             f"| {row['slice']} | {row['runs']} | {row['seconds']:.0f} | {new / row['seconds']:.0f} | "
             f"{row['parent_cpu_s']:.0f} | {1e3 * row['parent_cpu_s'] / new:.3f} | "
             f"{row['parent_peak_mb']:.0f} | {row['load'].split()[0]} |"
         )
-    rates = [(step if r["slice"] > 1 else r["runs"]) / r["seconds"] for r in slices]
+    rates = [new / row["seconds"] for row, new in zip(slices, added)]
     lines += [
         "",
         f"New runs per second, first slice {rates[0]:.0f}, last {rates[-1]:.0f}: the last slice's cost "
@@ -143,13 +144,13 @@ def write_markdown(rows: list[dict], started: str, ended: str, output: Path, wor
             f"{whole[f'{name}_parent_peak_mb']:.0f} |"
         )
     # A worker's CPU a run: the slices' wall time on `workers` busy cores, less the parent's share.
-    computed = sum(step if r["slice"] > 1 else r["runs"] for r in slices)
+    computed = sum(added)
     wall = sum(r["seconds"] for r in slices)
     parent = sum(r["parent_cpu_s"] for r in slices)
     worker_ms = 1e3 * (wall * workers - parent) / computed
     # The first slice's parent has no runs before it: its cost a run is a single sweep's.
     first_ms = 1e3 * slices[0]["parent_cpu_s"] / slices[0]["runs"]
-    last_ms = 1e3 * slices[-1]["parent_cpu_s"] / (step if len(slices) > 1 else slices[0]["runs"])
+    last_ms = 1e3 * slices[-1]["parent_cpu_s"] / added[-1]
     cluster = min(16 / worker_ms, 1 / first_ms) * 1e3
     lines += [
         "",
