@@ -375,6 +375,43 @@ def test_a_moving_obstacles_markers_move_with_it(tmp_path):
     assert ys == pytest.approx([obstacle.y + obstacle.velocity[1] * t for t in stamps], abs=1e-9)
 
 
+MARKER_BURST = """
+import sys, time, rclpy
+from visualization_msgs.msg import Marker, MarkerArray
+from seater_bench.ros.ros2_common import qos
+rclpy.init()
+node = rclpy.create_node("marker_burst")
+publisher = node.create_publisher(MarkerArray, "obstacle_markers", qos("latched"))  # as the sim's
+deadline = time.monotonic() + 30
+while publisher.get_subscription_count() < 1 and time.monotonic() < deadline:
+    time.sleep(0.05)
+time.sleep(0.5)
+for k in range(int(sys.argv[1])):  # as fast as Python goes: far faster than the recorder spins
+    marker = Marker(id=k)
+    marker.pose.position.y = float(k)
+    publisher.publish(MarkerArray(markers=[marker]))
+time.sleep(1.0)
+"""
+
+
+def test_the_recorder_keeps_every_marker_of_a_burst(tmp_path, graph):
+    """Moving markers come every step on a latched topic; a recorder that falls behind (a busy
+    machine) still records each one, not only the newest (it once kept 1 of 20 in CI)."""
+    spec = moving_crossing_run("ros2")
+    spec_path = tmp_path / "spec.json"
+    spec_path.write_text(spec.model_dump_json())
+    recorder = graph.start(node("record", spec_path, "--bag", str(tmp_path / "bag")), "record")
+    assert recorder.stdout.readline() == "recorder ready\n"
+    burst = subprocess.run(
+        [PYTHON, "-c", MARKER_BURST, "200"], env=graph.env, capture_output=True, text=True, timeout=60
+    )
+    assert burst.returncode == 0, burst.stderr
+    recorder.send_signal(signal.SIGINT)
+    assert recorder.wait(30) == 0
+    _, markers = read_topic(tmp_path / "bag", "/obstacle_markers")
+    assert [m.markers[0].pose.position.y for m in markers] == [float(k) for k in range(200)]
+
+
 def test_twist_stamped_cmd_vel_over_ros2_equals_the_inprocess_run(tmp_path):
     """ros.cmd_vel_type twist_stamped (Nav2 Jazzy's default): the same path to 1e-6 m, and
     cmd_vel is geometry_msgs/TwistStamped in frame base_link, stamped on sim time."""

@@ -8,7 +8,9 @@ other state topics reliable, keep last 10 (the recorder must not lose one in a b
 controller uses the newest). done and obstacle_markers reliable, transient local, keep last 1
 (ROS 1's latched). /tf reliable, volatile, keep last 100: tf2_ros's DynamicBroadcasterQoS
 (ros2/geometry2 tf2_ros/include/tf2_ros/qos.hpp, branch jazzy, 646342c). The recorder
-subscribes reliable and volatile, which matches every one of them."""
+subscribes reliable, keep last 100: volatile, and transient local to done and the markers so it
+gets the latched sample it joined after. Its depth is its own: moving markers come every step,
+and a recorder slowed by a busy machine kept only the newest one at depth 1."""
 
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ QOS = {
     "latched": ("reliable", "transient_local", 1),
     "tf": ("reliable", "volatile", 100),
     "record": ("reliable", "volatile", 100),
+    "record_latched": ("reliable", "transient_local", 100),
 }
 
 

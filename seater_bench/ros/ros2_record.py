@@ -48,6 +48,16 @@ def recorded_types(spec: RunSpec) -> dict[str, tuple[str, str]]:
     return types
 
 
+def drain(executor: Any, written: dict[str, int], quiet_spins: int = 5, limit_s: float = 5.0) -> None:
+    """Spin until `quiet_spins` spins in a row write nothing (or `limit_s` passes): what is
+    already queued is kept, however far a busy machine left the recorder behind."""
+    quiet, deadline = 0, time.monotonic() + limit_s
+    while quiet < quiet_spins and time.monotonic() < deadline:
+        before = written["count"]
+        executor.spin_once(timeout_sec=0.01)
+        quiet = quiet + 1 if written["count"] == before else 0
+
+
 def record(spec: RunSpec, folder: Path, args: list[str] | None = None) -> int:
     """Record the run's topics into `folder` until SIGINT/SIGTERM; 0 once the bag is closed."""
     import importlib
@@ -60,6 +70,7 @@ def record(spec: RunSpec, folder: Path, args: list[str] | None = None) -> int:
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
     stop = {"now": False}
+    written = {"count": 0}
 
     def on_signal(_sig: int, _frame: Any) -> None:
         stop["now"] = True
@@ -80,15 +91,14 @@ def record(spec: RunSpec, folder: Path, args: list[str] | None = None) -> int:
 
             def on_message(data: bytes, connection: Any = connection) -> None:
                 writer.write(connection, time.time_ns(), data)
+                written["count"] += 1
 
-            profile = "latched" if topic in LATCHED_TOPICS else "record"
+            profile = "record_latched" if topic in LATCHED_TOPICS else "record"
             node.create_subscription(msg_class, topic, on_message, qos(profile), raw=True)
         print("recorder ready", flush=True)
         while not stop["now"]:
             executor.spin_once(timeout_sec=0.05)
-        # What is already queued is kept: a last spin without waiting.
-        for _ in range(20):
-            executor.spin_once(timeout_sec=0.0)
+        drain(executor, written)
     finally:
         writer.close()
         node.destroy_node()
