@@ -253,6 +253,31 @@ def test_a_batch_reads_back_its_records_and_arrays_exactly(tmp_path):
     assert store.load(ok.run_id).status == "timeout" and not store.index().is_finished(ok.run_id)
 
 
+def test_load_arrays_reads_the_arrays_asked_for_as_load_runs_does(tmp_path):
+    """store.load_arrays (the solve-time figure's read): the named arrays of the finished runs
+    only, equal to load_runs'; an array stored as the same as one it did not read (odometry, the
+    truth here) comes from the whole row."""
+    import numpy as np
+
+    from seater_bench.runs.sweep import failed_record
+
+    specs = small_specs()[:3]
+    (ok, trajectory), (other, other_trajectory) = execute(specs[0]), execute(specs[1])
+    store = ResultStore(tmp_path)
+    failed = failed_record(specs[2], "error", "boom")
+    store.commit(0, [ok, other, failed], [trajectory, other_trajectory, None])
+    ids = [spec.run_id for spec in specs] + ["0" * 16]
+    whole = store.load_runs(ids)
+    names = ["solve_times", "odometry_states", "applied"]
+    arrays = store.load_arrays(ids, names)
+    assert list(arrays) == list(whole) == [ok.run_id, other.run_id]
+    for run_id, found in arrays.items():
+        assert list(found) == names
+        for name in names:
+            np.testing.assert_array_equal(found[name], whole[run_id][1][name], strict=True)
+    np.testing.assert_array_equal(arrays[ok.run_id]["odometry_states"], trajectory["true_states"])
+
+
 def test_runs_csv_reads_back_as_the_dataframe_pandas_would_write(tmp_path):
     import numpy as np
     import pandas as pd

@@ -322,7 +322,9 @@ def plot_solve_times(store: ResultStore, runs: pd.DataFrame, path: str | Path, t
     cells = runs.groupby(["dt_s", "horizon"], sort=True)
     samples, labels, deadlines = [], [], []
     for (dt, horizon), cell in cells:
-        times = [t.solve_times for _, t in load_runs(store, cell_sample(cell, SOLVE_TIME_SAMPLE)["run_id"])]
+        run_ids = list(cell_sample(cell, SOLVE_TIME_SAMPLE)["run_id"])
+        found = store.load_arrays(run_ids, ["solve_times"])  # this one array alone
+        times = [found[run_id]["solve_times"] for run_id in run_ids if run_id in found]
         samples.append(np.concatenate(times) * 1e3 if times else np.array([np.nan]))
         labels.append(f"{dt:g}/{horizon}")
         deadlines.append(dt * 1e3)

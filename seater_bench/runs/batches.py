@@ -21,7 +21,7 @@ import io
 import json
 import math
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -146,16 +146,19 @@ def crc32(data: bytes) -> int:
     return zlib.crc32(data) & 0xFFFFFFFF
 
 
-def decode_trajectory(row: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """The arrays of one run from its batch row: `trajectory` (JSON) and the `t.` columns."""
+def decode_trajectory(row: Mapping[str, Any], names: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+    """The arrays of one run (only `names`, if given) from its batch row: `trajectory` (JSON)
+    and the `t.` columns. KeyError if an array's column, or the one it is the same as, is not
+    in the row."""
     described = json.loads(row["trajectory"])
     arrays: dict[str, np.ndarray] = {}
-    for name, entry in described.items():
-        if entry["same_as"] is not None:
-            arrays[name] = arrays[entry["same_as"]].copy()
-            continue
-        flat = np.asarray(row[f"{TRAJECTORY_PREFIX}{name}"], dtype=np.dtype(entry["dtype"]))
-        arrays[name] = flat.reshape(entry["shape"])
+    for name in described if names is None else names:
+        entry = described[name]
+        stored = entry["same_as"] or name  # an array equal to one before it is stored once
+        array = np.asarray(row[f"{TRAJECTORY_PREFIX}{stored}"], dtype=np.dtype(entry["dtype"]))
+        arrays[name] = (
+            array.reshape(entry["shape"]).copy() if entry["same_as"] else array.reshape(entry["shape"])
+        )
     return arrays
 
 

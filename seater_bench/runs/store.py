@@ -349,10 +349,10 @@ class ResultStore:
         """The record of a run that finished ok, else None."""
         return self.check_finished(run_id)[0]
 
-    def load_runs(self, run_ids: Iterable[str]) -> dict[str, tuple[RunRecord, dict[str, np.ndarray]]]:
-        """The record and arrays of each of `run_ids` that finished ok and can be read, batch by
-        batch (each batch opened once, only the row groups of the runs asked for read). Runs that
-        are missing, failed or damaged are left out (check_finished says why)."""
+    def _rows(self, run_ids: Iterable[str], columns: list[str] | None = None) -> Iterator[tuple[str, dict]]:
+        """Each of `run_ids` that finished, with its batch row's values (only `columns`, if
+        given), batch by batch: each batch opened once, only the row groups of the runs asked for
+        read. Runs in a batch that cannot be read are left out."""
         import pyarrow as pa
 
         index, wanted = self.index(), dict[int, list[tuple[str, int]]]()
@@ -360,12 +360,14 @@ class ResultStore:
             located = index.locate(run_id)
             if located is not None and located[2]:
                 wanted.setdefault(located[0], []).append((run_id, located[1]))
-        loaded = {}
         for number, runs in sorted(wanted.items()):
             try:
                 opened = self.open_batch(number)
                 groups = sorted({row // batches.ROW_GROUP for _, row in runs})
-                table = opened.read_row_groups(groups)
+                present = opened.schema_arrow.names
+                table = opened.read_row_groups(
+                    groups, columns=[c for c in columns if c in present] if columns else None
+                )
             except (SeaterBenchError, OSError, pa.ArrowException):
                 continue
             first_row = {
@@ -374,14 +376,40 @@ class ResultStore:
             }
             for run_id, row in runs:
                 group, offset = divmod(row, batches.ROW_GROUP)
-                values = _row_values(table.slice(first_row[group] + offset, 1))
-                record, _ = _trusted(values, run_id)
-                if record is None or values.get("trajectory") is None:
-                    continue
-                try:
-                    loaded[run_id] = (record, batches.decode_trajectory(values))
-                except (ValueError, TypeError, KeyError):
-                    continue
+                yield run_id, _row_values(table.slice(first_row[group] + offset, 1))
+
+    def load_runs(self, run_ids: Iterable[str]) -> dict[str, tuple[RunRecord, dict[str, np.ndarray]]]:
+        """The record and arrays of each of `run_ids` that finished ok and can be read (see
+        _rows). Runs that are missing, failed or damaged are left out (check_finished says why)."""
+        loaded = {}
+        for run_id, values in self._rows(run_ids):
+            record, _ = _trusted(values, run_id)
+            if record is None or values.get("trajectory") is None:
+                continue
+            try:
+                loaded[run_id] = (record, batches.decode_trajectory(values))
+            except (ValueError, TypeError, KeyError):
+                continue
+        return loaded
+
+    def load_arrays(self, run_ids: Iterable[str], names: list[str]) -> dict[str, dict[str, np.ndarray]]:
+        """The arrays `names` of each of `run_ids` that finished ok with a stored trajectory,
+        read alone: no record, no other array (the row's run id and status are checked). For a
+        plot of one array of many runs: 1,020 runs' solve times in 0.3 s, not the 2.6 s of
+        load_runs (results/scale.md)."""
+        columns = ["run_id", "status", "trajectory", *(batches.TRAJECTORY_PREFIX + n for n in names)]
+        loaded = {}
+        for run_id, values in self._rows(run_ids, columns):
+            if values["run_id"] != run_id or values["status"] != RunStatus.OK or not values["trajectory"]:
+                continue
+            try:
+                loaded[run_id] = batches.decode_trajectory(values, names)
+            except KeyError:  # an array stored as the same as one not read: the whole row, then
+                with contextlib.suppress(FileNotFoundError, DamagedTrajectory, KeyError):
+                    arrays = self.load_trajectory(run_id)
+                    loaded[run_id] = {name: arrays[name] for name in names}
+            except (ValueError, TypeError):
+                continue
         return loaded
 
     def load_trajectory(self, run_id: str) -> dict[str, np.ndarray]:
