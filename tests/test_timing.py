@@ -215,6 +215,7 @@ def test_realtime_agreement_counts_per_rule():
 
 
 @pytest.mark.slow
+@pytest.mark.serial  # its verdict reads CPU times: beside four test workers it failed (1.43x, not 1.6x)
 def test_a_controller_twice_as_slow_fails_the_gate(monkeypatch):
     from seater_bench.analysis.regression import REGRESSED, compare_speed
     from seater_bench.runs.machine import reference_solve
