@@ -52,6 +52,28 @@ def test_a_second_report_of_the_same_folder_draws_nothing_again(folder, monkeypa
     (store.batch_files()[number]).unlink()
 
 
+def test_a_tables_digest_changes_with_any_value_name_type_or_order_of_its_rows():
+    """frame_digest, a figure's key for the runs it draws: equal tables, equal digests; one value,
+    one column's name or type, or the rows' order changed, another digest."""
+    import pandas as pd
+
+    from seater_bench.report.figure_cache import frame_digest
+
+    table = pd.DataFrame({"run_id": ["a", "b", "c"], "dt_s": [0.5, 0.5, 0.1], "passed": [True, False, True]})
+    same = [table.copy(), table.set_index("dt_s", drop=False)]  # the index is not an input
+    assert {frame_digest(frame) for frame in [table, *same]} == {frame_digest(table)}
+    changed = [
+        table.assign(dt_s=[0.5, 0.5, 0.2]),
+        table.assign(run_id=["a", "b", "d"]),
+        table.rename(columns={"passed": "reached"}),
+        table.astype({"dt_s": "float32"}),
+        table.iloc[[1, 0, 2]].reset_index(drop=True),
+        table.iloc[:2],
+    ]
+    digests = {frame_digest(frame) for frame in [table, *changed]}
+    assert len(digests) == len(changed) + 1
+
+
 def test_the_cache_can_be_turned_off(folder, monkeypatch):
     from seater_bench.report.html import build_report
 

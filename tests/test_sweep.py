@@ -228,6 +228,9 @@ def test_a_batch_reads_back_its_records_and_arrays_exactly(tmp_path):
     path = store.commit(0, [ok, other, failed], [trajectory, other_trajectory, None])
     assert path.name.startswith("00000000-") and path.suffix == ".parquet"
     assert store.index().is_finished(ok.run_id) and not store.index().is_finished(failed.run_id)
+    asked = [ok.run_id, failed.run_id, other.run_id, "0" * 16]
+    assert store.index().are_finished(asked).tolist() == [store.index().is_finished(r) for r in asked]
+    assert store.index().are_finished(asked).tolist() == [True, False, True, False]
     reused, problem = store.check_finished(ok.run_id)
     assert problem == "" and reused is not None and reused.metrics == ok.metrics and reused.spec == ok.spec
     assert store.load(failed.run_id).error == "ValueError: boom"

@@ -14,6 +14,7 @@ from ..files import read_png
 from ..runs.status import RunStatus
 from . import plots
 from . import worlds as world_pictures
+from .figure_cache import frame_digest
 from .tables import cell_table, is_waypoint_results, trial_table
 from .world_tables import WORLD_KEY, has_worlds, quintile_table, reference_cell, world_scores
 
@@ -141,7 +142,7 @@ def _list_figures(sweep: Sweep, to_draw: _ToDraw) -> None:
             to_draw(
                 "pass rate and mean position error over ΔT × N",
                 "heatmaps",  # drawn from the table alone
-                [sweep.name, sweep.table.to_csv(index=False)],
+                [sweep.name, frame_digest(sweep.table)],
                 lambda f: plots.plot_heatmaps(sweep.table, f, title=sweep.name),
             )
         )
@@ -160,7 +161,8 @@ def _list_figures(sweep: Sweep, to_draw: _ToDraw) -> None:
             sweep.notes.append(note)
         ok = runs.loc[runs["status"] == RunStatus.OK, "run_id"]
         index = store.index()
-        unreadable = [str(r) for r in ok if not index.is_finished(str(r))]
+        ok_ids = [str(r) for r in ok]
+        unreadable = [r for r, finished in zip(ok_ids, index.are_finished(ok_ids)) if not finished]
         if unreadable:
             why = index.damaged[0] if index.damaged else "no finished record in the batches"
             sweep.notes.append(
@@ -174,7 +176,7 @@ def _list_figures(sweep: Sweep, to_draw: _ToDraw) -> None:
             to_draw(
                 "per-step solve time per cell, with each cell's deadline ΔT (red)",
                 "solve-times",
-                [title, batch_names, runs.to_csv(index=False)],
+                [title, batch_names, frame_digest(runs)],
                 lambda f: plots.plot_solve_times(store, runs, f, title=title),
             )
         )
@@ -186,7 +188,7 @@ def _list_figures(sweep: Sweep, to_draw: _ToDraw) -> None:
                 to_draw(
                     f"paths, ΔT = {dt:g} s, N = {horizon}",
                     f"paths-{draw.__name__}",
-                    [batch_names, cell.to_csv(index=False)],
+                    [batch_names, frame_digest(cell)],
                     lambda f, c=cell: draw(store, c, f),
                     thumbnail=True,
                 )

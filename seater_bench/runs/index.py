@@ -50,11 +50,18 @@ class RunIndex:
 
     def has_trajectory(self, run_ids: list[str]) -> np.ndarray:
         """For each of `run_ids`, whether the store holds its trajectory (False if not there)."""
+        return self._flags(run_ids, self.stored)
+
+    def are_finished(self, run_ids: list[str]) -> np.ndarray:
+        """is_finished of each of `run_ids`, at once (100,020 one by one took 0.64 s)."""
+        return self._flags(run_ids, self.finished)
+
+    def _flags(self, run_ids: list[str], flags: np.ndarray) -> np.ndarray:
         if not len(self.ids) or not run_ids:
             return np.zeros(len(run_ids), dtype=bool)
         keys = np.array(run_ids, dtype=f"S{RUN_ID_BYTES}")
         at = np.searchsorted(self.ids, keys).clip(max=len(self.ids) - 1)
-        return (self.ids[at] == keys) & self.stored[at]
+        return (self.ids[at] == keys) & flags[at]
 
     def __len__(self) -> int:
         return len(self.ids)
