@@ -111,6 +111,8 @@ class ControllerNode:
             parameter_overrides=[Parameter("use_sim_time", value=self.lockstep)],
         )
         self._twist = command_type(spec)
+        self._command = self._twist()  # filled again every step, as the plan
+        self._stamped = hasattr(self._command, "header")
         self._multi, self._pose, self._bool = Float64MultiArray, PoseStamped, Bool
         self.cmd_pub = self.node.create_publisher(self._twist, CMD_VEL_TOPIC, qos("command"))
         self.plan_pub = self.node.create_publisher(PathMsg, PLAN_TOPIC, qos("state"))
@@ -135,7 +137,8 @@ class ControllerNode:
         )
 
     def twist(self, u: np.ndarray) -> Any:
-        return fill_twist(self._twist(), u, self.node.get_clock().now().to_msg())
+        stamp = self.node.get_clock().now().to_msg() if self._stamped else None
+        return fill_twist(self._command, u, stamp)
 
     def on_odom(self, msg: Any) -> None:
         pose = pose_of(msg)
@@ -369,9 +372,11 @@ class SimNode:
 
     def run_lockstep(self) -> bool:
 
-        dt, k = self.spec.dt_s, 0
+        dt, k, applied = self.spec.dt_s, 0, None
         while True:
             self.publish_state(k * dt)
+            if applied is not None:  # only observers read it: after the odometry the loop waits for
+                self.publish_applied(*applied)
             deadline = time.monotonic() + self.spec.ros.lockstep_timeout_s
             while not self.commands and not self.finished:
                 if time.monotonic() > deadline:
@@ -383,8 +388,7 @@ class SimNode:
             if self.finished:
                 return True
             u = noisy_command(self.spec, self.control_rng, self.commands.pop(0)[0])
-            self.velocity = u
-            self.publish_applied(u, k * dt)
+            self.velocity, applied = u, (u, k * dt)
             self.sample = self.plant.step(u, dt)
             k += 1
 
