@@ -98,3 +98,12 @@ def test_sweep_configs_reports_through_callbacks_and_prints_nothing(tmp_path, ca
     (again,) = sweep_configs([config], out=out, dry_run=True)
     assert again.preview.pending == 0 and [reused for _, reused in again.preview.first] == [True, True]
     assert capsys.readouterr() == ("", "")  # the library prints nothing
+
+
+def test_a_user_error_is_its_text_verbatim_off_a_terminal(capsys):
+    """print_error off a terminal: the message as it is, no markup or emoji codes read into it
+    (on a terminal, rich prints it escaped and with emoji=False)."""
+    from seater_bench.cli.app import print_error
+
+    print_error("pip install 'seater-bench[dask]' :warning: a:b:c")
+    assert capsys.readouterr().err == "error: pip install 'seater-bench[dask]' :warning: a:b:c\n"

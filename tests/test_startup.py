@@ -31,6 +31,8 @@ TABLES = ("pandas", "pyarrow", "seater_bench.report.plots", "seater_bench.analys
 # What the checks beyond the schema import (numpy, the world generators, the run expansion): a
 # file the schema refuses needs none of them.
 BEYOND_SCHEMA = ("numpy", "seater_bench.scenario.generators", "seater_bench.scenario.spec")
+# The terminal's library: a refusal writes its one line without it (cli.app.print_error).
+TERMINAL = ("rich", "rich.console")
 BAD_FILE = "name: bad\ngrid:\n  dt_s: [0.5, -0.1]\n  horizon: [5]\ntargets: [[1, 0, 0]]\n"
 
 
@@ -67,7 +69,8 @@ def _failing(tmp_path, *args):
 def test_a_folder_with_no_results_is_refused_before_the_report_loads(tmp_path, command):
     (tmp_path / "empty").mkdir()
     loaded = _failing(tmp_path, *command)
-    assert not loaded & {*SOLVER_AND_PLOTS, *TABLES}, sorted(loaded & {*SOLVER_AND_PLOTS, *TABLES})
+    heavy = {*SOLVER_AND_PLOTS, *TABLES, *TERMINAL}
+    assert not loaded & heavy, sorted(loaded & heavy)
 
 
 @pytest.mark.parametrize(
@@ -76,7 +79,7 @@ def test_a_folder_with_no_results_is_refused_before_the_report_loads(tmp_path, c
 def test_a_file_that_fails_its_schema_is_refused_before_the_solvers_load(tmp_path, command):
     (tmp_path / "bad.yaml").write_text(BAD_FILE)
     loaded = _failing(tmp_path, *command)
-    heavy = {*SOLVER_AND_PLOTS, *TABLES, *BEYOND_SCHEMA}
+    heavy = {*SOLVER_AND_PLOTS, *TABLES, *BEYOND_SCHEMA, *TERMINAL}
     assert not loaded & heavy, sorted(loaded & heavy)
     assert not (tmp_path / "out").exists()  # nothing created for a sweep that never started
 
@@ -107,7 +110,8 @@ def test_every_other_command_refuses_its_input_before_its_heavy_layers_load(tmp_
     (tmp_path / "empty").mkdir()
     (tmp_path / "bad.yaml").write_text(BAD_FILE)
     loaded = _failing(tmp_path, *command)
-    assert not loaded & {*SOLVER_AND_PLOTS, *TABLES}, sorted(loaded & {*SOLVER_AND_PLOTS, *TABLES})
+    heavy = {*SOLVER_AND_PLOTS, *TABLES, *TERMINAL}
+    assert not loaded & heavy, sorted(loaded & heavy)
 
 
 @pytest.mark.slow  # 4 runs, then the CLI in a fresh process

@@ -10,13 +10,14 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, ParamSpec, TextIO, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, ParamSpec, TextIO, TypeVar, cast
 
 import typer
-from rich.console import Console
-from rich.markup import escape
 
 from ..errors import SeaterBenchError
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 app = typer.Typer(
     help="Reproduce, check and extend the SEATER single-shooting NMPC paper.",
@@ -25,8 +26,50 @@ app = typer.Typer(
     add_completion=False,
     rich_markup_mode=None,  # help texts say "[s]" and ".[dask]": plain text, not markup
 )
-console = Console()
-errors = Console(stderr=True, soft_wrap=True)
+
+
+class _LazyConsole:
+    """A rich Console made at its first use: a command that only refuses its input never imports
+    rich (some 80 ms of a 0.5 s refusal; print_error writes that line itself)."""
+
+    def __init__(self, **options: Any) -> None:
+        self._options: dict[str, Any] = options
+        self._console: Console | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.real, name)
+
+    @property
+    def real(self) -> Console:
+        if self._console is None:
+            from rich.console import Console
+
+            self._console = Console(**self._options)
+        return self._console
+
+    # rich's progress bar enters its console (`with console:`), which __getattr__ cannot answer.
+    def __enter__(self) -> Console:
+        return self.real.__enter__()
+
+    def __exit__(self, *exc: object) -> None:
+        self.real.__exit__(*exc)
+
+
+console = cast("Console", _LazyConsole())
+errors = cast("Console", _LazyConsole(stderr=True, soft_wrap=True))
+
+
+def print_error(message: str) -> None:
+    """A user error's one line on stderr: "error:" in bold red on a terminal (rich), the plain
+    text anywhere else (a pipe, a log, a test)."""
+    if sys.stderr is not None and sys.stderr.isatty():
+        from rich.markup import escape
+
+        # escape(): a message is text, not markup ("seater-bench[dask]" would lose "[dask]").
+        errors.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True, emoji=False)
+    elif sys.stderr is not None:
+        sys.stderr.write(f"error: {message}\n")
+
 
 _P = ParamSpec("_P")
 _T = TypeVar("_T")
@@ -40,8 +83,7 @@ def user_errors(command: Callable[_P, _T]) -> Callable[_P, _T]:
         try:
             return command(*args, **kwargs)
         except SeaterBenchError as exc:
-            # escape(): a message is text, not markup ("seater-bench[dask]" would lose "[dask]").
-            errors.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
+            print_error(str(exc))
             raise typer.Exit(2) from None
 
     return wrapper

@@ -192,10 +192,11 @@ def migrate(
     into the columnar store, in place: batches/, runs.parquet and runs.csv; runs/ and
     trajectories/ are removed once everything is written (docs/results-store.md)."""
     from ..runs.migrate import migrate_folder
-    from .terminal import print_warnings
 
     for folder in folders:
         migration = migrate_folder(folder)
+        from .terminal import print_warnings  # (rich: once there is something to show)
+
         print_warnings(errors, migration.skipped)
         batches = f"{migration.batches} batch" + ("" if migration.batches == 1 else "es")
         console.print(
