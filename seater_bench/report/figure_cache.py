@@ -2,9 +2,10 @@
 (readers change nothing in it): a second report of the same folder draws nothing again.
 
 A figure's key hashes what it is drawn from: the kind of figure, its inputs (the rows of runs it
-draws or the table, as frame_digest: their columns, types and pandas' hash of each row), the names of the folder's batches (each carries the CRC-32 of its
-bytes, so the set of names stands for what the trajectories hold), and the code that draws it
-(the package's code hash and matplotlib's version). The cache is $SEATER_BENCH_FIGURE_CACHE, else
+draws or the table, as frame_digest: their columns, types and pandas' hash of each row), the
+names of the folder's batches (each carries the CRC-32 of its bytes, so the set of names stands
+for what the trajectories hold), and the code that draws it (the package's code hash and
+matplotlib's version). The cache is $SEATER_BENCH_FIGURE_CACHE, else
 $XDG_CACHE_HOME/seater-bench/figures, else ~/.cache/seater-bench/figures; `off` turns it off. A
 cache that cannot be written only costs time.
 
