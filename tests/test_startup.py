@@ -30,7 +30,10 @@ SOLVER_AND_PLOTS = ("casadi", "matplotlib", "seater_bench.sim.closed_loop", "sea
 TABLES = ("pandas", "pyarrow", "seater_bench.report.plots", "seater_bench.analysis.compare")
 # What the checks beyond the schema import (numpy, the world generators, the run expansion): a
 # file the schema refuses needs none of them.
-BEYOND_SCHEMA = ("numpy", "seater_bench.scenario.generators", "seater_bench.scenario.spec")
+BEYOND_SCHEMA = (
+    *("numpy", "seater_bench.scenario.generators", "seater_bench.scenario.spec"),
+    "seater_bench.runs.executors",  # (and asyncio, which it imports: a sweep's options come next)
+)
 # The terminal's library: a refusal writes its one line without it (cli.app.print_error).
 TERMINAL = ("rich", "rich.console")
 BAD_FILE = "name: bad\ngrid:\n  dt_s: [0.5, -0.1]\n  horizon: [5]\ntargets: [[1, 0, 0]]\n"

@@ -63,14 +63,15 @@ def sweep(
     ] = None,
 ) -> None:
     """Run every (dt, N) x target x seed of each scenario; reuse finished runs, resume after Ctrl-C."""
-    from ..runs.executors import from_options
     from ..scenario.loading import load_in_two_steps
 
-    make_executor = from_options(executor, workers, address, connect_timeout)
-    # Each file's schema before the sweep's modules (numpy, the store) load: a bad file is one
-    # line at once. sweep_configs then starts the local pool's forkserver (which imports the
-    # solver stack on another core) while this process runs the further checks.
+    # Each file's schema before the sweep's modules (the executors, numpy, the store) load: a bad
+    # file is one line at once. sweep_configs then starts the local pool's forkserver (which
+    # imports the solver stack on another core) while this process runs the further checks.
     loaded = [load_in_two_steps(config) for config in configs]
+    from ..runs.executors import from_options
+
+    make_executor = from_options(executor, workers, address, connect_timeout)
     from ..runs.orphans import terminated_as_interrupt
     from ..runs.study import sweep_configs
 
