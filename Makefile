@@ -35,9 +35,9 @@ lock:
 # timeouts, so three keep 2 cores busy. Then the tests of live ROS graphs (marker ros: beside
 # CPU-bound workers a graph's recorder missed messages now and then) and those whose verdict
 # reads measured times (marker serial), in two streams of one test at a time (tests/conftest.py:
-# ROS 2 and the timing verdicts, ROS 1). On the 2-core AMD EPYC with nothing else running (load
-# 0.38 -> 1.42, the VM in a slow hour: results/test-fast.md): 1,423 tests in 431 s, then 55 in
-# 153 s (one at a time: 243 s): 9 min 48 s; in one process (an older suite) 837 s.
+# ROS 2 and the timing verdicts, ROS 1). On the 2-core AMD EPYC with nothing else running
+# (results/test-fast.md): 1,426 tests in 455 s (738 s of CPU), then 56 in 176 s: 10.5 min; in
+# CI's script the same day 423 + 136 s. In one process (an older suite) 837 s.
 TEST_WORKERS ?= 3
 test: $(STAMP)
 	$(BIN)/pytest -q -n $(TEST_WORKERS) --dist worksteal -m "not ros and not serial"
@@ -47,8 +47,9 @@ test: $(STAMP)
 # them run in `make test`. Of a test that repeats one check over variants (storages, damages,
 # configs) it runs one variant, the rest are marked slow. It should take under a minute; it prints
 # its wall and CPU time (bash's `time`: pytest and every process it starts). Measured on the
-# 2-core AMD EPYC, quiet (load 0.71 -> 0.92), bytecode cached: 1054 tests, 34.2 s wall, 33.5 s
-# CPU; results/test-fast.md keeps each measurement with its machine and load.
+# 2-core AMD EPYC, quiet (load 1.44 -> 1.23), bytecode cached: 1064 tests, 39.2 s wall, 38.7 s
+# CPU (60.0 s in a slow hour of the VM); results/test-fast.md keeps each measurement with its
+# machine and load.
 test-fast: $(STAMP)
 	bash -c 'TIMEFORMAT="make test-fast: %1R s wall, %1U s user + %1S s system CPU"; \
 		time $(BIN)/pytest -q -m "not slow and not dask and not ros and not browser and not hypothesis"'
