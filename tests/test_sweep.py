@@ -279,6 +279,9 @@ def test_load_arrays_reads_the_arrays_asked_for_as_load_runs_does(tmp_path):
         for name in names:
             np.testing.assert_array_equal(found[name], whole[run_id][1][name], strict=True)
     np.testing.assert_array_equal(arrays[ok.run_id]["odometry_states"], trajectory["true_states"])
+    # A later batch holding `other` without its trajectory (a store policy that keeps none).
+    store.commit(1, [other], [None])
+    assert list(store.load_arrays(ids, names)) == list(store.load_runs(ids)) == [ok.run_id]
 
 
 def test_runs_csv_reads_back_as_the_dataframe_pandas_would_write(tmp_path):

@@ -400,7 +400,8 @@ class ResultStore:
         columns = ["run_id", "status", "trajectory", *(batches.TRAJECTORY_PREFIX + n for n in names)]
         loaded = {}
         for run_id, values in self._rows(run_ids, columns):
-            if values["run_id"] != run_id or values["status"] != RunStatus.OK or not values["trajectory"]:
+            stored = values.get("trajectory")  # (None: the run's store policy kept none)
+            if values.get("run_id") != run_id or values.get("status") != RunStatus.OK or not stored:
                 continue
             try:
                 loaded[run_id] = batches.decode_trajectory(values, names)
