@@ -321,13 +321,13 @@ def test_property_any_format_version_through_table(copy, value):
 
 
 def test_a_rows_arrays_are_read_as_numpy_and_a_mistyped_column_as_it_is():
-    """store._row_values gives what to_pylist gave, the `t.` list columns as numpy arrays; a `t.`
+    """batches.row_values gives what to_pylist gave, the `t.` list columns as numpy arrays; a `t.`
     column of another type, or a null list, comes back as its Python value (decode_trajectory
     then calls the row damaged)."""
     import numpy as np
     import pyarrow as pa
 
-    from seater_bench.runs.store import _row_values
+    from seater_bench.runs.batches import row_values
 
     table = pa.table(
         {
@@ -338,7 +338,7 @@ def test_a_rows_arrays_are_read_as_numpy_and_a_mistyped_column_as_it_is():
             "t.none": pa.array([None], pa.list_(pa.float64())),
         }
     )
-    values, plain = _row_values(table), table.to_pylist()[0]
+    values, plain = row_values(table), table.to_pylist()[0]
     assert values.keys() == plain.keys()
     for name in ("t.x", "t.k"):
         assert isinstance(values[name], np.ndarray) and values[name].tolist() == plain[name]

@@ -26,10 +26,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .record import RunRecord, checked_record
+
 if TYPE_CHECKING:
     import pyarrow as pa
-
-    from .record import RunRecord
 
 ROW_GROUP = 16
 # The results store's format version, which this code writes (in every batch and the manifest):
@@ -167,3 +167,28 @@ def record_data(row: Mapping[str, Any]) -> dict[str, Any]:
     ones parsed (ValueError, TypeError or KeyError if they are not there or not JSON)."""
     data = {"run_id": row["run_id"], "status": row["status"], "error": row["error"] or ""}
     return {**data, **{name: json.loads(row[name]) for name in RECORD_JSON}}
+
+
+def row_values(row: pa.Table) -> dict[str, Any]:
+    """A one-row table's values by column: the trajectory's arrays (the `t.` columns) as numpy,
+    the rest as Python values. (The arrays as Python lists cost most of a report's reading: 4,000
+    runs' solve times were a few million floats made and unmade.)"""
+    import pyarrow as pa
+
+    values: dict[str, Any] = {}
+    for name, column in zip(row.column_names, row.columns):
+        array = name.startswith(TRAJECTORY_PREFIX) and pa.types.is_list(column.type)
+        if array and not column.null_count:
+            values[name] = column.combine_chunks().flatten().to_numpy(zero_copy_only=False)
+        else:  # (a column of another type: decode_trajectory says the row is damaged)
+            values[name] = column[0].as_py()
+    return values
+
+
+def trusted_record(row: dict, run_id: str) -> tuple[RunRecord | None, str]:
+    """The record in one batch row, if checked_record trusts it, and "", else None and why."""
+    try:
+        data = record_data(row)
+    except (ValueError, TypeError, KeyError) as exc:
+        return None, f"unreadable ({type(exc).__name__})"
+    return checked_record(run_id, data)

@@ -37,12 +37,10 @@ from ..files import atomic_write, checked_file, read_text
 from . import batches, store_format
 from .index import BATCH_NAME, RUN_ID_BYTES, RunIndex, empty_index, read_saved_parts, write_saved_parts
 from .manifest import checked_manifest
-from .record import REQUIRED_METRICS, DamagedTrajectory, RunRecord, checked_record
+from .record import REQUIRED_METRICS, DamagedTrajectory, RunRecord
 from .status import RunStatus
 
 if TYPE_CHECKING:
-    import pyarrow as pa
-
     from ..scenario.named_axes import AxisLabels
 
 # A cache in the results folder, written by sweeps: the index as last read, each batch's part with
@@ -322,12 +320,12 @@ class ResultStore:
             row = self._row(run_id, ["run_id", "status", "error", *batches.RECORD_JSON])
         except SeaterBenchError as exc:
             return None, str(exc)
-        return (None, "") if row is None else _trusted(row, run_id)
+        return (None, "") if row is None else batches.trusted_record(row, run_id)
 
     def batch_records(self, number: int) -> list[RunRecord]:
         """The trusted records of one batch (SeaterBenchError if the batch is damaged)."""
         table = self.open_batch(number).read(columns=["run_id", "status", "error", *batches.RECORD_JSON])
-        trusted = (_trusted(row, str(row["run_id"]))[0] for row in table.to_pylist())
+        trusted = (batches.trusted_record(row, str(row["run_id"]))[0] for row in table.to_pylist())
         return [record for record in trusted if record is not None]
 
     def load(self, run_id: str) -> RunRecord | None:
@@ -376,14 +374,14 @@ class ResultStore:
             }
             for run_id, row in runs:
                 group, offset = divmod(row, batches.ROW_GROUP)
-                yield run_id, _row_values(table.slice(first_row[group] + offset, 1))
+                yield run_id, batches.row_values(table.slice(first_row[group] + offset, 1))
 
     def load_runs(self, run_ids: Iterable[str]) -> dict[str, tuple[RunRecord, dict[str, np.ndarray]]]:
         """The record and arrays of each of `run_ids` that finished ok and can be read (see
         _rows). Runs that are missing, failed or damaged are left out (check_finished says why)."""
         loaded = {}
         for run_id, values in self._rows(run_ids):
-            record, _ = _trusted(values, run_id)
+            record, _ = batches.trusted_record(values, run_id)
             if record is None or values.get("trajectory") is None:
                 continue
             try:
@@ -490,28 +488,3 @@ class ResultStore:
         text = json.dumps(stamped, indent=1, default=batches.json_default).encode()
         atomic_write(path, lambda f: f.write(text))
         return path
-
-
-def _row_values(row: pa.Table) -> dict[str, Any]:
-    """A one-row table's values by column: the trajectory's arrays (the `t.` columns) as numpy,
-    the rest as Python values. (The arrays as Python lists cost most of a report's reading: 4,000
-    runs' solve times were a few million floats made and unmade.)"""
-    import pyarrow as pa
-
-    values: dict[str, Any] = {}
-    for name, column in zip(row.column_names, row.columns):
-        array = name.startswith(batches.TRAJECTORY_PREFIX) and pa.types.is_list(column.type)
-        if array and not column.null_count:
-            values[name] = column.combine_chunks().flatten().to_numpy(zero_copy_only=False)
-        else:  # (a column of another type: decode_trajectory says the row is damaged)
-            values[name] = column[0].as_py()
-    return values
-
-
-def _trusted(row: dict, run_id: str) -> tuple[RunRecord | None, str]:
-    """The record in one batch row, if checked_record trusts it, and "", else None and why."""
-    try:
-        data = batches.record_data(row)
-    except (ValueError, TypeError, KeyError) as exc:
-        return None, f"unreadable ({type(exc).__name__})"
-    return checked_record(run_id, data)
