@@ -319,11 +319,14 @@ def plot_heatmaps(cells: pd.DataFrame, path: str | Path, title: str = "") -> Pat
 def plot_solve_times(store: ResultStore, runs: pd.DataFrame, path: str | Path, title: str = "") -> Path:
     """Distribution of per-step solve times per cell (log scale), with each cell's dt deadline;
     of a cell of more than SOLVE_TIME_SAMPLE finished runs, that many (cell_sample)."""
-    cells = runs.groupby(["dt_s", "horizon"], sort=True)
+    cells = [
+        (dt, horizon, list(cell_sample(cell, SOLVE_TIME_SAMPLE)["run_id"]))
+        for (dt, horizon), cell in runs.groupby(["dt_s", "horizon"], sort=True)
+    ]
+    # This one array alone, every cell's in one read (each batch opened once, not once a cell).
+    found = store.load_arrays([run_id for *_, run_ids in cells for run_id in run_ids], ["solve_times"])
     samples, labels, deadlines = [], [], []
-    for (dt, horizon), cell in cells:
-        run_ids = list(cell_sample(cell, SOLVE_TIME_SAMPLE)["run_id"])
-        found = store.load_arrays(run_ids, ["solve_times"])  # this one array alone
+    for dt, horizon, run_ids in cells:
         times = [found[run_id]["solve_times"] for run_id in run_ids if run_id in found]
         samples.append(np.concatenate(times) * 1e3 if times else np.array([np.nan]))
         labels.append(f"{dt:g}/{horizon}")

@@ -251,14 +251,19 @@ def _steps(path: Path, items: list) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, len(STEP_FIELDS))
 
 
+def _odom_receipts_and_solves(data: BagData) -> tuple[np.ndarray, np.ndarray]:
+    """The recorder's receipt time of each odometry message and each step's solve time [s]."""
+    if data.steps is None:
+        raise SeaterBenchError(f"{STEP_TOPIC}: no messages: not a bag of a seater-bench run")
+    odom = np.asarray(data.receipt_s.get(ODOM_TOPIC, ()), dtype=float)
+    return odom, data.steps[:, STEP_FIELDS.index("solve_time_s")]
+
+
 def step_overhead_s(data: BagData) -> np.ndarray:
     """Per control step of a lockstep run: the graph's period, the receipt of odom k+1 minus
     that of odom k (the recorder's clock), minus step k's solve time [s]
     (benchmarks/ros_overhead.py; docs/ros.md#measured-overhead)."""
-    if data.steps is None:
-        raise SeaterBenchError(f"{STEP_TOPIC}: no messages: not a bag of a seater-bench run")
-    odom = np.asarray(data.receipt_s.get(ODOM_TOPIC, ()), dtype=float)
-    solve = data.steps[:, STEP_FIELDS.index("solve_time_s")]
+    odom, solve = _odom_receipts_and_solves(data)
     n = max(0, min(len(odom) - 1, len(solve)))
     return np.diff(odom)[:n] - solve[:n]
 
@@ -267,11 +272,8 @@ def step_halves_s(data: BagData) -> tuple[np.ndarray, np.ndarray]:
     """step_overhead_s split where the command crosses (the recorder's receipts): per step k,
     the controller's side, cmd_vel k's receipt minus odom k's less step k's solve time, and the
     simulator's, odom k+1's receipt minus cmd_vel k's [s]."""
-    if data.steps is None:
-        raise SeaterBenchError(f"{STEP_TOPIC}: no messages: not a bag of a seater-bench run")
-    odom = np.asarray(data.receipt_s.get(ODOM_TOPIC, ()), dtype=float)
+    odom, solve = _odom_receipts_and_solves(data)
     command = np.asarray(data.receipt_s.get(data.cmd_topic, ()), dtype=float)
-    solve = data.steps[:, STEP_FIELDS.index("solve_time_s")]
     n = max(0, min(len(odom) - 1, len(command), len(solve)))
     return command[:n] - odom[:n] - solve[:n], odom[1 : n + 1] - command[:n]
 
